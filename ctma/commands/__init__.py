@@ -1,0 +1,1 @@
+"""Sub-commands of the ``ctma`` command line (see :mod:`ctma.cli`)."""

@@ -1,0 +1,1 @@
+"""Simulations: the actual games and the simplified training sims built from them."""

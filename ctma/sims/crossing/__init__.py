@@ -1,0 +1,62 @@
+"""The Crossing game: two apple piles, a local optimum near the spawn and a rich pile 37 cells away.
+
+* :class:`CrossingVecEnv` — the batched engine (numpy, leading env axis).
+* :class:`ReferenceCrossing` — a plain one-agent-at-a-time implementation written to be read against the spec.
+* :func:`parallel_env` / :func:`env` — the PettingZoo ``ParallelEnv`` and AEC forms.
+
+Registered ids: ``"crossing-v0"`` (PettingZoo ParallelEnv) and ``"crossing-vec-v0"`` (batched engine).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ctma import registry
+from ctma.sims.crossing.config import CrossingConfig, RulesConfig, Zone
+from ctma.sims.crossing.types import CrossingEvents, CrossingStep
+
+_LAZY = {
+    "CrossingVecEnv": "ctma.sims.crossing.engine",
+    "unpack_observations": "ctma.sims.crossing.engine",
+    "ReferenceCrossing": "ctma.sims.crossing.reference",
+    "parallel_env": "ctma.sims.crossing.env",
+    "env": "ctma.sims.crossing.env",
+    "CrossingParallelEnv": "ctma.sims.crossing.env",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'ctma.sims.crossing' has no attribute {name!r}")
+
+
+def _make_parallel_env(**kwargs: Any) -> Any:
+    from ctma.sims.crossing.env import parallel_env
+
+    return parallel_env(**kwargs)
+
+
+def _make_vec_env(**kwargs: Any) -> Any:
+    from ctma.sims.crossing.engine import CrossingVecEnv
+
+    return CrossingVecEnv(**kwargs)
+
+
+registry.register("sim", "crossing-v0", _make_parallel_env, description="the Crossing (PettingZoo ParallelEnv)")
+registry.register("sim", "crossing-vec-v0", _make_vec_env, description="the Crossing (batched numpy engine)")
+
+__all__ = [
+    "CrossingConfig",
+    "CrossingEvents",
+    "CrossingStep",
+    "CrossingVecEnv",
+    "ReferenceCrossing",
+    "RulesConfig",
+    "Zone",
+    "env",
+    "parallel_env",
+    "unpack_observations",
+]
