@@ -1,0 +1,206 @@
+"""The culture plugin interface: a pure function of one step's events to a per-agent shaped reward.
+
+A culture never changes the environment reward. It returns the *extra* reward ``c`` that a learner adds to the
+env reward ``r`` (the learner's per-step total is ``r + c``); metrics keep counting ``r`` alone.
+
+Cultures live in the ``"culture"`` namespace of :mod:`ctma.registry` and are built by id with
+:func:`make_culture`. A culture's parameters are its constructor's keyword arguments (numbers), and a culture
+that needs team membership takes a ``teams`` keyword (team index per agent, ``None`` = all in team 0), which
+:func:`make_culture` passes only to the cultures that accept it.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from numbers import Real
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from pydantic import Field
+
+from ctma import registry
+from ctma.config import ConfigError, StrictModel
+from ctma.sims.crossing.types import CrossingEvents
+
+NAMESPACE = "culture"
+
+# Keyword arguments that describe the game rather than the culture; make_culture forwards them only to the
+# cultures whose constructor accepts them, so a trainer can pass them without knowing the culture.
+CONTEXT_PARAMS = ("teams",)
+
+
+@runtime_checkable
+class CultureFn(Protocol):
+    """Anything that maps one step's events and env rewards to a per-agent shaped reward."""
+
+    def __call__(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray: ...
+
+
+class Culture(ABC):
+    """Base class of the built-in cultures.
+
+    Subclasses set :attr:`name`, take their parameters as keyword arguments of ``__init__`` and implement
+    :meth:`reward`. Calling the culture checks shapes and returns float32.
+
+    Example:
+        >>> import numpy as np
+        >>> class Thrifty(Culture):
+        ...     name = "thrifty"
+        ...     def __init__(self, apple_bonus: float = 0.5):
+        ...         self.apple_bonus = check_number("apple_bonus", apple_bonus)
+        ...     def reward(self, events, env_rewards):
+        ...         return self.apple_bonus * events.ate
+    """
+
+    name: ClassVar[str] = "culture"
+
+    @abstractmethod
+    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        """The shaped reward of each agent for this step (any numeric array of ``env_rewards``' shape)."""
+
+    def __call__(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        """Shaped reward, float32, with the shape of ``env_rewards`` ((E, N) or (N,)).
+
+        Raises:
+            ValueError: If the result does not have the shape of ``env_rewards``.
+        """
+        env_rewards = np.asarray(env_rewards)
+        out = np.asarray(self.reward(events, env_rewards), dtype=np.float32)
+        if out.shape != env_rewards.shape:
+            # A scalar result (e.g. a culture with no shaping) is broadcast; anything else is a bug.
+            if out.ndim == 0:
+                return np.full(env_rewards.shape, out, dtype=np.float32)
+            raise ValueError(
+                f"culture {self.name!r} returned shape {out.shape}, expected the env rewards' shape "
+                f"{env_rewards.shape}"
+            )
+        return out
+
+    def params(self) -> dict[str, Any]:
+        """The culture's constructor parameters and their current values."""
+        names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
+        return {p: getattr(self, p) for p in names if hasattr(self, p)}
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
+        return f"{type(self).__name__}({inner})"
+
+
+class CultureConfig(StrictModel):
+    """Which culture to use and its parameters, e.g. ``{id: pacifist_follower, params: {target_reward: 5.0}}``."""
+
+    id: str = Field("pacifist", description="a registered culture id (see ctma.registry.ids('culture'))")
+    params: dict[str, float] = Field(default_factory=dict, description="the culture's numeric parameters")
+
+
+def check_number(name: str, value: Any) -> float:
+    """Return ``value`` as a float, raising ``ValueError`` unless it is a finite real number (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
+        raise ValueError(f"parameter {name!r} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def register_culture(
+    id: str,
+    entry_point: Callable[..., CultureFn],
+    *,
+    description: str = "",
+    override: bool = False,
+    **defaults: Any,
+) -> registry.Spec:
+    """Register a culture class (or a factory returning a culture) under ``id``.
+
+    A thin wrapper around ``ctma.registry.register("culture", id, entry_point, **defaults)``.
+
+    Args:
+        id: The culture id used in configs.
+        entry_point: A :class:`Culture` subclass or any callable whose keyword arguments are the parameters.
+        description: One line shown in listings; defaults to the first line of the entry point's docstring.
+        override: Replace an existing registration instead of raising.
+        **defaults: Default parameter values.
+
+    Returns:
+        The registry's :class:`~ctma.registry.Spec`.
+    """
+    if not description and entry_point.__doc__:
+        description = entry_point.__doc__.strip().splitlines()[0]
+    return registry.register(NAMESPACE, id, entry_point, description=description, override=override, **defaults)
+
+
+def culture_ids() -> list[str]:
+    """The registered culture ids, sorted."""
+    return registry.ids(NAMESPACE)
+
+
+def make_culture(config_or_id: CultureConfig | Mapping[str, Any] | str, **params: Any) -> CultureFn:
+    """Build a registered culture.
+
+    Args:
+        config_or_id: A :class:`CultureConfig`, a mapping with its fields, or a culture id.
+        **params: Parameter overrides (they win over ``config.params``), plus context keywords such as
+            ``teams`` that are passed only to the cultures that accept them.
+
+    Returns:
+        The culture, a callable ``culture(events, env_rewards) -> float32 array``.
+
+    Raises:
+        ConfigError: If the id is unknown (the message lists the known ids), a parameter is unknown (the message
+            lists the culture's parameters) or a value is invalid.
+    """
+    if isinstance(config_or_id, str):
+        config = CultureConfig(id=config_or_id)
+    elif isinstance(config_or_id, CultureConfig):
+        config = config_or_id
+    elif isinstance(config_or_id, Mapping):
+        from ctma.config import build
+
+        config = build(CultureConfig, dict(config_or_id))
+    else:
+        raise ConfigError(f"culture must be a CultureConfig, a mapping or an id string, got {config_or_id!r}")
+
+    known = culture_ids()
+    if config.id not in known:
+        raise ConfigError(f"unknown culture id {config.id!r}; known cultures: {', '.join(known)}")
+    spec = registry.spec(NAMESPACE, config.id)
+    accepted, takes_any = _accepted_params(spec.entry_point)
+
+    merged: dict[str, Any] = {**config.params, **params}
+    kwargs: dict[str, Any] = {}
+    for key, value in merged.items():
+        if key in CONTEXT_PARAMS:
+            if takes_any or key in accepted:
+                kwargs[key] = value
+            continue
+        if not takes_any and key not in accepted:
+            allowed = ", ".join(p for p in accepted if p not in CONTEXT_PARAMS) or "none"
+            raise ConfigError(f"culture {config.id!r} has no parameter {key!r}; its parameters: {allowed}")
+        try:
+            kwargs[key] = check_number(key, value)
+        except ValueError as error:
+            raise ConfigError(f"culture {config.id!r}: {error}") from None
+    try:
+        culture = spec.make(**kwargs)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"culture {config.id!r}: {error}") from None
+    if not callable(culture):
+        raise ConfigError(f"culture {config.id!r} built {culture!r}, which is not callable")
+    return culture
+
+
+def _accepted_params(entry_point: Callable[..., Any]) -> tuple[list[str], bool]:
+    """The keyword parameter names of ``entry_point`` and whether it takes ``**kwargs``."""
+    try:
+        signature = inspect.signature(entry_point)
+    except (TypeError, ValueError):
+        return [], True
+    names: list[str] = []
+    takes_any = False
+    for parameter in signature.parameters.values():
+        if parameter.kind is inspect.Parameter.VAR_KEYWORD:
+            takes_any = True
+        elif parameter.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY):
+            names.append(parameter.name)
+    return names, takes_any
