@@ -34,7 +34,6 @@ from ctma.sims.crossing.types import CrossingEvents, CrossingStep
 
 # Bit of each observation layer in the packed cell value, in layer order.
 FOOD, US, THEM, WALL, RIVER, BANNED, TARGET = (1 << k for k in range(NUM_LAYERS))
-_LAYER_SHIFTS = np.arange(NUM_LAYERS, dtype=np.uint8)
 
 # World step of each direction d (0 UP, 1 RIGHT, 2 DOWN, 3 LEFT) as (dx, dy).
 _DIRECTION_STEPS = ((0, -1), (1, 0), (0, 1), (-1, 0))
@@ -50,7 +49,10 @@ def unpack_observations(packed: np.ndarray) -> np.ndarray:
         uint8 array of shape (..., 7, view_width, view_depth) holding 0 or 1.
     """
     packed = np.asarray(packed, dtype=np.uint8)
-    return (packed[..., None, :, :] >> _LAYER_SHIFTS[:, None, None]) & 1
+    out = np.empty(packed.shape[:-2] + (NUM_LAYERS,) + packed.shape[-2:], dtype=np.uint8)
+    for layer in range(NUM_LAYERS):  # one shift per layer into a preallocated array beats broadcasting
+        np.bitwise_and(np.right_shift(packed, layer), 1, out=out[..., layer, :, :])
+    return out
 
 
 class CrossingVecEnv:
@@ -142,7 +144,7 @@ class CrossingVecEnv:
             (-dep + 0 * lat, -lat + 0 * dep),  # LEFT: (x - d, y + left - l)
         ):
             views.append(dx * Y + dy)
-        self._view_offsets = np.stack(views).astype(np.int64)  # (4, W, D)
+        self._view_offsets = np.stack(views).astype(np.int32)  # (4, W, D)
 
         # Flat step of each (orientation, action): moves are relative to facing, other actions stay put.
         move = np.zeros((4, NUM_ACTIONS), dtype=np.int64)
@@ -156,6 +158,8 @@ class CrossingVecEnv:
 
     def _alloc_state(self) -> None:
         E, N = self.num_envs, self.num_agents
+        if E * self.num_teams * self._cells >= 2**31:  # observation gathers use int32 indices
+            raise ValueError(f"num_envs={E} is too large for this map: the grids would exceed 2**31 cells")
         self._grid = np.zeros((E, self.num_teams, self._cells), dtype=np.uint8)
         self._grid_flat = self._grid.reshape(-1)
         self._occupied = np.zeros((E, self._cells), dtype=bool)
@@ -429,9 +433,14 @@ class CrossingVecEnv:
 
     def _observe(self, visible: np.ndarray, packed: bool) -> np.ndarray:
         """Gather every agent's view; agents not ``visible`` (out of play) get all zeros."""
-        index = self._grid_base[..., None, None] + self._pos[..., None, None] + self._view_offsets[self._orient]
-        obs = self._grid_flat[index]
-        obs *= visible[..., None, None]
+        # int32 indices and np.take into a fresh array are several times faster than int64 fancy indexing.
+        index = self._view_offsets[self._orient]
+        index += (self._grid_base + self._pos).astype(np.int32)[..., None, None]
+        obs = np.empty(index.shape, dtype=np.uint8)
+        np.take(self._grid_flat, index, out=obs)
+        hidden = ~visible
+        if hidden.any():
+            obs[hidden] = 0
         return obs if packed else unpack_observations(obs)
 
     def _write_food_bits(self) -> None:

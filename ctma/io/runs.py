@@ -1,0 +1,172 @@
+"""Run directories: the resolved config, per-episode metrics, checkpoints and reports of one training run.
+
+Layout::
+
+    RUN_DIR/
+      run.json              marker: ctma version, kind, config fingerprint (a directory without it is not a run)
+      config.yaml           the resolved config the run was started with
+      metrics.csv           one row per episode (and per run of a multi-run grid)
+      checkpoints/          ep000500.safetensors, ...
+      eval/                 evaluation reports (JSON and markdown)
+      tensorboard/          optional event files
+
+Every file is written atomically, so a run killed at any moment leaves a directory that can be resumed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ctma.io.files import atomic_write_text
+
+MARKER = "run.json"
+_CHECKPOINT_RE = re.compile(r"^ep(\d{6,})\.safetensors$")
+
+
+class RunDirError(ValueError):
+    """A path is not a run directory, or would overwrite one."""
+
+
+@dataclass
+class RunDir:
+    """A run directory on disk (see the module docstring for its layout)."""
+
+    path: Path
+
+    @classmethod
+    def create(cls, path: str | Path, *, kind: str, config_yaml: str, fingerprint: str) -> RunDir:
+        """Create a new run directory.
+
+        Raises:
+            RunDirError: If ``path`` exists and is not an empty directory (nothing is overwritten).
+        """
+        path = Path(path)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise RunDirError(
+                f"{str(path)!r} already exists and is not empty; choose a new --out, or resume it with --resume"
+            )
+        from ctma import __version__
+
+        path.mkdir(parents=True, exist_ok=True)
+        (path / "checkpoints").mkdir(exist_ok=True)
+        atomic_write_text(path / "config.yaml", config_yaml)
+        marker = {"ctma_version": __version__, "kind": kind, "fingerprint": fingerprint}
+        atomic_write_text(path / MARKER, json.dumps(marker, indent=2) + "\n")
+        return cls(path)
+
+    @classmethod
+    def open(cls, path: str | Path, *, kind: str | None = None) -> RunDir:
+        """Open an existing run directory.
+
+        Raises:
+            RunDirError: If ``path`` is not a ctma run directory (or is one of another kind).
+        """
+        path = Path(path)
+        marker = path / MARKER
+        if not marker.is_file():
+            raise RunDirError(f"{str(path)!r} is not a ctma run directory (no {MARKER})")
+        try:
+            info = json.loads(marker.read_text())
+        except json.JSONDecodeError:
+            raise RunDirError(f"{str(marker)!r} is corrupt") from None
+        if kind is not None and info.get("kind") != kind:
+            raise RunDirError(f"{str(path)!r} is a {info.get('kind')!r} run, expected a {kind!r} run")
+        return cls(path)
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """The marker's contents (version, kind, fingerprint)."""
+        return json.loads((self.path / MARKER).read_text())
+
+    @property
+    def config_yaml(self) -> str:
+        """The resolved config the run was started with."""
+        return (self.path / "config.yaml").read_text()
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.path / "checkpoints"
+
+    def checkpoint_path(self, episode: int) -> Path:
+        """Path of the checkpoint saved after ``episode`` episodes."""
+        return self.checkpoint_dir / f"ep{episode:06d}.safetensors"
+
+    def checkpoints(self) -> dict[int, Path]:
+        """The saved checkpoints by episode count, in order."""
+        found = {}
+        if self.checkpoint_dir.is_dir():
+            for item in self.checkpoint_dir.iterdir():
+                match = _CHECKPOINT_RE.match(item.name)
+                if match:
+                    found[int(match.group(1))] = item
+        return dict(sorted(found.items()))
+
+    def latest_checkpoint(self) -> tuple[int, Path] | None:
+        """The checkpoint with the most episodes, or None."""
+        checkpoints = self.checkpoints()
+        return next(reversed(checkpoints.items())) if checkpoints else None
+
+    # ------------------------------------------------------------------ metrics
+
+    @property
+    def metrics_path(self) -> Path:
+        return self.path / "metrics.csv"
+
+    def read_metrics(self) -> list[dict[str, str]]:
+        """All metric rows written so far."""
+        if not self.metrics_path.is_file():
+            return []
+        with self.metrics_path.open(newline="") as handle:
+            return list(csv.DictReader(handle))
+
+    def write_metrics(self, rows: list[dict[str, Any]]) -> None:
+        """Replace the metrics file with ``rows`` (atomically)."""
+        if not rows:
+            atomic_write_text(self.metrics_path, "")
+            return
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        atomic_write_text(self.metrics_path, buffer.getvalue())
+
+
+class MetricsLog:
+    """Append-only CSV of per-episode metrics, flushed every row, truncatable to a checkpoint on resume."""
+
+    def __init__(self, run: RunDir, fieldnames: list[str], keep_until_episode: int = 0) -> None:
+        """Open the log, keeping only rows whose ``episode`` is below ``keep_until_episode`` (for resume)."""
+        self.fieldnames = fieldnames
+        kept = [row for row in run.read_metrics() if _episode(row) < keep_until_episode]
+        run.write_metrics([{key: row.get(key, "") for key in fieldnames} for row in kept] or [])
+        self._handle = run.metrics_path.open("a", newline="")
+        self._writer = csv.DictWriter(self._handle, fieldnames=fieldnames, lineterminator="\n")
+        if not kept:
+            self._writer.writeheader()
+        self._handle.flush()
+
+    def append(self, row: dict[str, Any]) -> None:
+        """Write one row (values formatted compactly) and flush it."""
+        self._writer.writerow({key: _format(row.get(key, "")) for key in self.fieldnames})
+        self._handle.flush()
+
+    def close(self) -> None:
+        self._handle.close()
+
+
+def _episode(row: dict[str, str]) -> int:
+    """The row's episode, or a huge number for a row cut short by a kill (so it is dropped)."""
+    try:
+        return int(row.get("episode") or "")
+    except ValueError:
+        return 1 << 62
+
+
+def _format(value: Any) -> Any:
+    return f"{value:.6g}" if isinstance(value, float) else value
