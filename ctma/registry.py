@@ -117,4 +117,5 @@ def _ensure_builtins() -> None:
 # Modules whose import registers built-in entries. Plugin modules add themselves here.
 _BUILTIN_MODULES: list[str] = [
     "ctma.sims.crossing",
+    "ctma.cultures",
 ]

@@ -90,7 +90,10 @@ class Culture(ABC):
 
 
 class CultureConfig(StrictModel):
-    """Which culture to use and its parameters, e.g. ``{id: pacifist_follower, params: {target_reward: 5.0}}``."""
+    """Which culture to use and its parameters.
+
+    Example (YAML): ``{id: pacifist_follower, params: {target_reward: 5.0}}``.
+    """
 
     id: str = Field("pacifist", description="a registered culture id (see ctma.registry.ids('culture'))")
     params: dict[str, float] = Field(default_factory=dict, description="the culture's numeric parameters")
@@ -127,7 +130,9 @@ def register_culture(
     """
     if not description and entry_point.__doc__:
         description = entry_point.__doc__.strip().splitlines()[0]
-    return registry.register(NAMESPACE, id, entry_point, description=description, override=override, **defaults)
+    return registry.register(
+        NAMESPACE, id, entry_point, description=description, override=override, **defaults
+    )
 
 
 def culture_ids() -> list[str]:
@@ -147,8 +152,8 @@ def make_culture(config_or_id: CultureConfig | Mapping[str, Any] | str, **params
         The culture, a callable ``culture(events, env_rewards) -> float32 array``.
 
     Raises:
-        ConfigError: If the id is unknown (the message lists the known ids), a parameter is unknown (the message
-            lists the culture's parameters) or a value is invalid.
+        ConfigError: If the id is unknown (the message lists the known ids), a parameter is unknown (the
+            message lists the culture's parameters) or a value is invalid.
     """
     if isinstance(config_or_id, str):
         config = CultureConfig(id=config_or_id)

@@ -1,27 +1,27 @@
 """ctma's built-in cultures.
 
-``pacifist`` and ``pacifist_follower`` are the two cultures of the paper (spec section 8). The original code base
-also names ``individualist``, ``cooperative``, ``no_fragging``, ``pacifist_exile`` and ``warlike`` without the paper
-using them; the definitions below are **ctma's own**, chosen to match their names:
+``pacifist`` and ``pacifist_follower`` are the two cultures of the paper (spec section 8). The original
+code base also names ``individualist``, ``cooperative``, ``no_fragging``, ``pacifist_exile`` and ``warlike``
+without the paper using them; the definitions below are **ctma's own**, chosen to match their names:
 
-=====================  ====================================================================  =====================
-id                     shaped reward c per agent and step                                    parameters (defaults)
-=====================  ====================================================================  =====================
-``individualist``      0 (the agent keeps only its env reward)                               none
-``pacifist``           laser_penalty * fired                                                 laser_penalty=-1
-``pacifist_follower``  laser_penalty * fired + target_reward * in_target_zone                laser_penalty=-1,
-                                                                                             target_reward=5
-``cooperative``        share * (mean env reward of the agent's team - own env reward)        share=1
-``no_fragging``        us_hit_penalty * us_hits                                              us_hit_penalty=-1
-``pacifist_exile``     laser_penalty * fired + banned_penalty * in_banned_zone               laser_penalty=-1,
-                                                                                             banned_penalty=-1
-``warlike``            them_hit_reward * them_hits + us_hit_penalty * us_hits                them_hit_reward=1,
-                                                                                             us_hit_penalty=-1
-=====================  ====================================================================  =====================
+=====================  ==============================================================  ===================
+id                     shaped reward c per agent and step                              parameters
+=====================  ==============================================================  ===================
+``individualist``      0 (the agent keeps only its env reward)                         none
+``pacifist``           laser_penalty * fired                                           laser_penalty=-1
+``pacifist_follower``  laser_penalty * fired + target_reward * in_target_zone          laser_penalty=-1,
+                                                                                       target_reward=5
+``cooperative``        share * (mean env reward of the agent's team - own env reward)  share=1
+``no_fragging``        us_hit_penalty * us_hits                                        us_hit_penalty=-1
+``pacifist_exile``     laser_penalty * fired + banned_penalty * in_banned_zone         laser_penalty=-1,
+                                                                                       banned_penalty=-1
+``warlike``            them_hit_reward * them_hits + us_hit_penalty * us_hits          them_hit_reward=1,
+                                                                                       us_hit_penalty=-1
+=====================  ==============================================================  ===================
 
-With ``share=1`` a cooperative agent's total reward ``r + c`` is exactly its team's mean env reward, so the team's
-summed reward is unchanged and every teammate sees the same signal. ``cooperative`` takes ``teams`` (team index
-per agent; ``None`` = one team).
+With ``share=1`` a cooperative agent's total reward ``r + c`` is exactly its team's mean env reward, so the
+team's summed reward is unchanged and every teammate sees the same signal. ``cooperative`` takes ``teams``
+(team index per agent; ``None`` = one team).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class Pacifist(Culture):
 
 
 class PacifistFollower(Culture):
-    """A laser penalty plus a reward for every step inside the team's target zone (the paper's follower culture)."""
+    """A laser penalty plus a reward per step inside the team's target zone (the paper's follower culture)."""
 
     name = "pacifist_follower"
 
@@ -90,8 +90,10 @@ class Cooperative(Culture):
             team_mean = np.broadcast_to(rewards.mean(axis=-1, keepdims=True), rewards.shape)
         else:
             if len(self.teams) != num_agents:
-                raise ValueError(f"cooperative culture has {len(self.teams)} teams entries, the step has "
-                                 f"{num_agents} agents")
+                raise ValueError(
+                    f"cooperative culture has {len(self.teams)} teams entries, the step has "
+                    f"{num_agents} agents"
+                )
             team_mean = _team_mean(rewards, np.asarray(self.teams))
         return self.share * (team_mean - rewards)
 

@@ -270,6 +270,7 @@ class CrossingVecEnv:
         tagged = alive & hits.any(axis=1)
         position = np.where(alive[..., None], np.stack([x, y], axis=-1), -1)
         self._tag_out(tagged)
+        orientation = self._orient.copy()  # before respawns reset it: the event is this step's orientation
         # 9. Tag countdown and respawn.
         self._countdown()
         self.frame += 1
@@ -286,7 +287,7 @@ class CrossingVecEnv:
             us_hits=us_hits,
             them_hits=team_hits.sum(axis=2) - us_hits,
             position=position,
-            orientation=self._orient.copy(),
+            orientation=orientation,
         )
         truncated = self.frame >= self.config.episode_length
         return CrossingStep(observations, rewards, events, truncated)
@@ -365,10 +366,7 @@ class CrossingVecEnv:
         if array.shape != expected:
             raise ValueError(f"actions must have shape (num_envs, num_agents) = {expected}, got {array.shape}")
         if array.dtype.kind not in "iu":
-            if array.dtype.kind == "f" and np.all(np.mod(array, 1) == 0):
-                array = array.astype(np.int64)
-            else:
-                raise ValueError(f"actions must be integers in 0..{NUM_ACTIONS - 1}, got dtype {array.dtype}")
+            raise ValueError(f"actions must be integers in 0..{NUM_ACTIONS - 1}, got dtype {array.dtype}")
         if array.size and (array.min() < 0 or array.max() >= NUM_ACTIONS):
             raise ValueError(
                 f"actions must lie in 0..{NUM_ACTIONS - 1}, got values {int(array.min())}..{int(array.max())}"

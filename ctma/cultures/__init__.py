@@ -1,0 +1,74 @@
+"""Cultures: per-agent reward shaping computed from one step's events.
+
+A culture is a pure function ``culture(events, env_rewards) -> shaped`` where ``events`` is a
+:class:`~ctma.sims.crossing.types.CrossingEvents` with (E, N) or (N,) arrays and ``shaped`` is a float32 array
+of ``env_rewards``' shape. The learner adds it to the env reward; metrics never see it.
+
+Built-ins (see :mod:`ctma.cultures.builtin`): ``pacifist``, ``pacifist_follower``, ``individualist``,
+``cooperative``, ``no_fragging``, ``pacifist_exile``, ``warlike``.
+
+Build one by id::
+
+    from ctma.cultures import CultureConfig, make_culture
+    culture = make_culture(CultureConfig(id="pacifist_follower", params={"target_reward": 5.0}))
+    shaped = culture(step.events, step.rewards)
+
+A new culture is a subclass plus one registration; it can then be selected by id in YAML::
+
+    from ctma.cultures import Culture, check_number, register_culture
+
+    class Hungry(Culture):
+        \"\"\"A bonus for every apple eaten.\"\"\"
+        name = "hungry"
+
+        def __init__(self, apple_bonus: float = 0.5):
+            self.apple_bonus = check_number("apple_bonus", apple_bonus)
+
+        def reward(self, events, env_rewards):
+            return self.apple_bonus * events.ate
+
+    register_culture("hungry", Hungry)        # = ctma.registry.register("culture", "hungry", Hungry)
+    make_culture("hungry", apple_bonus=2.0)
+"""
+
+from __future__ import annotations
+
+from ctma.cultures.base import (
+    NAMESPACE,
+    Culture,
+    CultureConfig,
+    CultureFn,
+    check_number,
+    culture_ids,
+    make_culture,
+    register_culture,
+)
+from ctma.cultures.builtin import (
+    BUILTIN_CULTURES,
+    Cooperative,
+    Individualist,
+    NoFragging,
+    Pacifist,
+    PacifistExile,
+    PacifistFollower,
+    Warlike,
+)
+
+__all__ = [
+    "BUILTIN_CULTURES",
+    "NAMESPACE",
+    "Cooperative",
+    "Culture",
+    "CultureConfig",
+    "CultureFn",
+    "Individualist",
+    "NoFragging",
+    "Pacifist",
+    "PacifistExile",
+    "PacifistFollower",
+    "Warlike",
+    "check_number",
+    "culture_ids",
+    "make_culture",
+    "register_culture",
+]

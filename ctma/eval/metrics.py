@@ -1,0 +1,242 @@
+"""Episode metrics of the Crossing and confidence intervals.
+
+The paper's two numbers (spec section 9):
+
+* **Agents crossed** — per episode, the number of agents that ate at least one apple inside the crossed
+  region. The original tested *padded* x > 50, i.e. map x >= 31 on food_d37: any pile-2 apple counts, no
+  pile-1 apple does. It is about eating, not position: an agent that reaches pile 2 without eating does not
+  count.
+* **Apples per agent** — apples eaten in the episode summed over agents, divided by the number of agents.
+  Apples are counted from ``events.ate`` (not from rewards), so river penalties never enter.
+
+:func:`mean_ci` gives a mean and the half-width of its t-distribution confidence interval without scipy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ctma.sims.crossing.config import Zone
+from ctma.sims.crossing.types import CrossingEvents
+
+PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
+"""Map x >= 31 on the 60x20 food_d37 map: the original's "padded x > 50"."""
+
+
+class EpisodeMetrics:
+    """Accumulates one episode per env from each step's env rewards and events.
+
+    Args:
+        num_envs: E, the number of envs stepped together.
+        num_agents: N, agents per env.
+        crossed_region: Zone ((x, y), (w, h)) in map coordinates; eating inside it counts as crossing.
+
+    Example:
+        >>> metrics = EpisodeMetrics(num_envs, num_agents)            # doctest: +SKIP
+        >>> for _ in range(steps):                                    # doctest: +SKIP
+        ...     step = env.step(actor(obs)); metrics.update(step.rewards, step.events)
+        >>> metrics.crossed(), metrics.apples_per_agent()             # doctest: +SKIP
+    """
+
+    def __init__(self, num_envs: int, num_agents: int, crossed_region: Zone = PAPER_CROSSED_REGION) -> None:
+        if num_envs < 1 or num_agents < 1:
+            raise ValueError(f"num_envs and num_agents must be >= 1, got {num_envs} and {num_agents}")
+        (x, y), (w, h) = crossed_region
+        if w < 1 or h < 1:
+            raise ValueError(f"crossed_region {crossed_region!r} must have width and height >= 1")
+        self.num_envs = int(num_envs)
+        self.num_agents = int(num_agents)
+        self.crossed_region: Zone = ((int(x), int(y)), (int(w), int(h)))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: start a new episode in every env."""
+        shape = (self.num_envs, self.num_agents)
+        self.steps = 0
+        self._crossed = np.zeros(shape, dtype=bool)
+        self._apples = np.zeros(shape, dtype=np.int64)
+        self._env_reward = np.zeros(shape, dtype=np.float64)
+
+    def update(self, rewards: np.ndarray, events: CrossingEvents) -> None:
+        """Add one step.
+
+        Args:
+            rewards: Env rewards (E, N) (or (N,) when num_envs is 1).
+            events: The step's events; ``ate`` (E, N) and ``position`` (E, N, 2) in map coordinates.
+
+        Raises:
+            ValueError: If the shapes do not match (E, N).
+        """
+        shape = (self.num_envs, self.num_agents)
+        rewards = self._shaped(np.asarray(rewards), shape, "rewards")
+        ate = self._shaped(np.asarray(events.ate, dtype=bool), shape, "events.ate")
+        position = self._shaped(np.asarray(events.position), (*shape, 2), "events.position")
+        (rx, ry), (rw, rh) = self.crossed_region
+        px, py = position[..., 0], position[..., 1]
+        inside = (px >= rx) & (px < rx + rw) & (py >= ry) & (py < ry + rh)
+        self._crossed |= ate & inside
+        self._apples += ate
+        self._env_reward += rewards
+        self.steps += 1
+
+    def _shaped(self, array: np.ndarray, shape: tuple[int, ...], what: str) -> np.ndarray:
+        # A single env may hand in arrays without the env axis (the reference implementation does).
+        if array.shape == shape:
+            return array
+        if self.num_envs == 1 and array.shape == shape[1:]:
+            return array[None]
+        raise ValueError(f"{what} has shape {array.shape}, expected {shape}")
+
+    # Per-agent arrays (E, N).
+    def crossed_agents(self) -> np.ndarray:
+        """Bool (E, N): the agent ate at least one apple inside the crossed region."""
+        return self._crossed.copy()
+
+    def apples_eaten(self) -> np.ndarray:
+        """Int (E, N): apples eaten by each agent."""
+        return self._apples.copy()
+
+    def env_rewards(self) -> np.ndarray:
+        """Float (E, N): each agent's summed env reward (apples plus river penalties)."""
+        return self._env_reward.copy()
+
+    # Per-env numbers (E,).
+    def crossed(self) -> np.ndarray:
+        """Int (E,): agents crossed in each env's episode."""
+        return self._crossed.sum(axis=-1)
+
+    def apples_per_agent(self) -> np.ndarray:
+        """Float (E,): apples eaten in each env's episode, summed over agents, divided by num_agents."""
+        return self._apples.sum(axis=-1) / self.num_agents
+
+    def env_reward_per_agent(self) -> np.ndarray:
+        """Float (E,): env reward summed over agents, divided by the number of agents."""
+        return self._env_reward.sum(axis=-1) / self.num_agents
+
+
+def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float]:
+    """The mean and the half-width of its two-sided t confidence interval.
+
+    half_width = t_{(1 + confidence) / 2, n - 1} * s / sqrt(n), with s the sample standard deviation (n - 1).
+
+    Args:
+        values: The samples (e.g. one value per episode).
+        confidence: The interval's coverage, in (0, 1).
+
+    Returns:
+        (mean, half_width); half_width is ``nan`` for a single sample.
+
+    Raises:
+        ValueError: For no samples, non-finite samples or a confidence outside (0, 1).
+    """
+    data = np.asarray(values, dtype=np.float64).ravel()
+    if data.size == 0:
+        raise ValueError("mean_ci needs at least one value")
+    if not np.all(np.isfinite(data)):
+        raise ValueError("mean_ci values must be finite")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    mean = float(data.mean())
+    n = data.size
+    if n < 2:
+        return mean, math.nan
+    std = float(data.std(ddof=1))
+    return mean, t_quantile((1.0 + confidence) / 2.0, n - 1) * std / math.sqrt(n)
+
+
+def t_quantile(p: float, df: float) -> float:
+    """The p-quantile of Student's t distribution with ``df`` degrees of freedom.
+
+    Found by bisection on the upper tail, computed from the regularized incomplete beta function; accurate to
+    about 1e-9 relative for any df > 0 and p in (0, 1).
+    """
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"p must be in (0, 1), got {p}")
+    if not df > 0:
+        raise ValueError(f"df must be > 0, got {df}")
+    if p == 0.5:
+        return 0.0
+    if p < 0.5:
+        return -t_quantile(1.0 - p, df)
+    # Bisect on the upper tail P(T > t) = 1 - p rather than on the CDF, to avoid cancellation in 1 - tail.
+    q = 1.0 - p
+    lo, hi = 0.0, 1.0
+    while _t_upper_tail(hi, df) > q:  # the t tails are heavy (df = 1: t_0.9999 ~ 3183), so grow the bracket
+        lo, hi = hi, hi * 2.0
+        if hi > 1e300:
+            return math.inf
+    for _ in range(400):
+        mid = 0.5 * (lo + hi)
+        if _t_upper_tail(mid, df) > q:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-13 * hi:
+            break
+    return 0.5 * (lo + hi)
+
+
+def t_cdf(t: float, df: float) -> float:
+    """The CDF of Student's t distribution: for t >= 0, 1 - I_x(df/2, 1/2) / 2 with x = df / (df + t^2)."""
+    tail = _t_upper_tail(abs(t), df)
+    return 1.0 - tail if t >= 0 else tail
+
+
+def _t_upper_tail(t: float, df: float) -> float:
+    """P(T > t) for t >= 0."""
+    t2 = t * t
+    # x and 1 - x both computed directly, so neither loses digits to cancellation near t = 0 or t = inf.
+    return 0.5 * _betainc(df / 2.0, 0.5, df / (df + t2), t2 / (df + t2))
+
+
+def betainc_regularized(a: float, b: float, x: float) -> float:
+    """The regularized incomplete beta function I_x(a, b) for a, b > 0 and x in [0, 1].
+
+    Uses the continued-fraction expansion evaluated with the modified Lentz method, on the side of x where it
+    converges fast (x < (a + 1) / (a + b + 2)); the other side follows from I_x(a, b) = 1 - I_{1-x}(b, a).
+    """
+    return _betainc(a, b, x, 1.0 - x)
+
+
+def _betainc(a: float, b: float, x: float, y: float) -> float:
+    """I_x(a, b) given both x and y = 1 - x."""
+    if x <= 0.0:
+        return 0.0
+    if y <= 0.0:
+        return 1.0
+    if x > (a + 1.0) / (a + b + 2.0):
+        return 1.0 - _betainc(b, a, y, x)
+    log_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log(y)
+    return math.exp(log_front) * _beta_continued_fraction(a, b, x) / a
+
+
+def _beta_continued_fraction(a: float, b: float, x: float) -> float:
+    """1 / (1 + d1 / (1 + d2 / (1 + ...))) with the standard coefficients d_m of the incomplete beta."""
+    tiny = 1e-300
+    eps = 1e-15
+    c = 1.0
+    d = 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    result = d
+    for m in range(1, 10_000):
+        # Even step: d_{2m} = m (b - m) x / ((a + 2m - 1)(a + 2m)).
+        coef = m * (b - m) * x / ((a + 2 * m - 1.0) * (a + 2 * m))
+        d = 1.0 + coef * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + coef / c
+        c = c if abs(c) > tiny else tiny
+        result *= d * c
+        # Odd step: d_{2m+1} = -(a + m)(a + b + m) x / ((a + 2m)(a + 2m + 1)).
+        coef = -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1.0))
+        d = 1.0 + coef * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + coef / c
+        c = c if abs(c) > tiny else tiny
+        delta = d * c
+        result *= delta
+        if abs(delta - 1.0) < eps:
+            break
+    return result

@@ -1,0 +1,361 @@
+"""The Crossing as a PettingZoo environment: :func:`parallel_env` (``ParallelEnv``) and :func:`env` (AEC).
+
+Both wrap one game of the batched engine (:class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
+``num_envs=1``); the rules are the engine's. For training many games at once use the engine directly.
+
+Agents are ``"agent_0"`` .. ``"agent_{N-1}"`` in index order (the order in which the rules resolve moves).
+
+* **Observations**: uint8 ``(7, view_width, view_depth)`` = ``[layer, lateral, depth]`` (layers food, us,
+  them, walls, rivers, banned_zone, target_zone; lateral 0 is the agent's left; depth 0 is its own row).
+* **Actions**: ``Discrete(8)``: 0 FORWARD, 1 RIGHT, 2 BACKWARD, 3 LEFT, 4 ROTATE_RIGHT, 5 ROTATE_LEFT,
+  6 LASER, 7 NOOP. An agent left out of the action dict, or given ``None``, does NOOP.
+* **Rewards**: the env reward only (+1 per apple, the river penalty); culture terms are added by learners from
+  the infos.
+* **Tagged agents stay in** ``agents``: while tagged out they observe all zeros and the game replaces their
+  actions by NOOP; PettingZoo's "dead agent" removal is not used because the agent comes back.
+* **Episode end**: terminations are always False (the game never ends by itself); every agent is truncated
+  after ``max_cycles`` steps, after which ``agents`` is empty until the next ``reset``.
+* **Infos** (plain Python types), one dict per agent describing *this step*:
+  ``position`` — the agent's cell during the step, map ``(x, y)`` after moving (where it ate, stood in the
+  zone or was hit), ``None`` if it was out of play for the whole step; ``orientation`` (0 UP .. 3 LEFT, after
+  the step's rotation); ``ate``, ``fired``, ``tagged``, ``in_target_zone``, ``in_banned_zone`` (bools);
+  ``us_hits``, ``them_hits`` (ints: agents of its own / other teams its beam tagged); ``in_play`` — whether
+  the agent is in play *after* the step (False from the step it is tagged until it respawns). These are
+  exactly the engine's :class:`~ctma.sims.crossing.types.CrossingEvents`. The infos of ``reset`` have the same
+  keys, with the spawn cells, no events and ``in_target_zone`` for the spawn cells.
+* **Target zones**: ``target_zone=`` sets team 0's zone at the start of every episode, ``reset(options=
+  {"target_zone": zone})`` for one episode; :meth:`CrossingParallelEnv.set_target_zone` moves a zone during an
+  episode (it shows in observations and ``in_target_zone`` from the next step). Other option keys are ignored.
+* **Seeding**: the Crossing has no randomness, so ``reset(seed=...)`` changes nothing; seed the action spaces
+  to sample reproducible random actions.
+
+Example:
+    >>> from ctma.sims.crossing.env import parallel_env
+    >>> env = parallel_env(target_zone=((20, 1), (5, 5)))
+    >>> observations, infos = env.reset()
+    >>> observations, rewards, terminations, truncations, infos = env.step({a: 4 for a in env.agents})
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils import parallel_to_aec, wrappers
+
+from ctma.config import build
+from ctma.sims.crossing.config import NOOP, NUM_ACTIONS, NUM_LAYERS, CrossingConfig, RulesConfig, Zone
+from ctma.sims.crossing.engine import CrossingVecEnv
+
+RENDER_FPS = 15
+
+AgentID = str
+ObsDict = dict[AgentID, np.ndarray]
+InfoDict = dict[AgentID, dict[str, Any]]
+
+
+def make_config(
+    config: CrossingConfig | None = None,
+    rules: str | RulesConfig | None = None,
+    target_zone: Zone | None = None,
+    max_cycles: int | None = None,
+    **overrides: Any,
+) -> CrossingConfig:
+    """Merge a base config with the env constructor's arguments, validating the result.
+
+    Args:
+        config: The base game (default ``CrossingConfig()``, the paper's).
+        rules: ``"paper"``, ``"clean"`` or explicit flags; ``None`` keeps the config's.
+        target_zone: Team 0's initial zone; ``None`` keeps the config's.
+        max_cycles: Stored as ``episode_length``; ``None`` keeps the config's.
+        **overrides: Other :class:`CrossingConfig` fields.
+
+    Raises:
+        ConfigError: Naming the bad field and the allowed values.
+    """
+    data = config.model_dump() if config is not None else {}
+    data.update(overrides)
+    if rules is not None:
+        data["rules"] = rules
+    if max_cycles is not None:
+        data["episode_length"] = max_cycles
+    merged = build(CrossingConfig, data)
+    if target_zone is not None:
+        zones = list(merged.target_zones or [None] * merged.num_teams)
+        zones[0] = target_zone
+        merged = build(CrossingConfig, {**merged.model_dump(), "target_zones": zones})
+    return merged
+
+
+class CrossingParallelEnv(ParallelEnv):
+    """One Crossing game as a PettingZoo ``ParallelEnv`` (see the module docstring for the conventions).
+
+    Args:
+        config: The game; its ``episode_length`` is the default ``max_cycles``.
+        max_cycles: Steps after which every agent is truncated (default: ``config.episode_length``). It is
+            read at every step, so assigning ``env.max_cycles`` takes effect immediately.
+        render_mode: ``None`` or ``"rgb_array"``.
+        cell_size: Pixels per map cell in rendered frames.
+
+    Raises:
+        ValueError: For an unsupported ``render_mode`` or a non-positive ``max_cycles``.
+    """
+
+    metadata = {"name": "crossing_v0", "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+
+    def __init__(
+        self,
+        config: CrossingConfig | None = None,
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        cell_size: int = 8,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            modes = self.metadata["render_modes"]
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+        self.config = config if config is not None else CrossingConfig()
+        self.max_cycles = int(max_cycles if max_cycles is not None else self.config.episode_length)
+        if self.max_cycles < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        self.render_mode = render_mode
+        self.cell_size = cell_size
+        self.vec_env = CrossingVecEnv(1, config=self.config)
+        self.possible_agents: list[AgentID] = [f"agent_{i}" for i in range(self.config.num_agents)]
+        self.agents: list[AgentID] = []
+        self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        self._team = self.config.team_of
+        # Spaces are built once: PettingZoo requires the same object on every call (action-space seeding).
+        obs_shape = (NUM_LAYERS, self.config.view_width, self.config.view_depth)
+        self._observation_spaces = {
+            a: spaces.Box(0, 1, obs_shape, dtype=np.uint8) for a in self.possible_agents
+        }
+        self._action_spaces = {a: spaces.Discrete(NUM_ACTIONS) for a in self.possible_agents}
+        grid = self.config.grid
+        self.state_space = spaces.Box(0, 1, (NUM_LAYERS, grid.width, grid.height), dtype=np.uint8)
+        self._initial_zones = list(self.config.target_zones or [None] * self.config.num_teams)
+        self.num_cycles = 0
+
+    # ------------------------------------------------------------------ PettingZoo API
+
+    def observation_space(self, agent: AgentID) -> spaces.Box:
+        """The observation space of ``agent`` (the same object on every call)."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: AgentID) -> spaces.Discrete:
+        """The action space of ``agent`` (the same object on every call)."""
+        return self._action_spaces[agent]
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsDict, InfoDict]:
+        """Start an episode: every agent at its spawn cell, all apples up, the initial target zones.
+
+        Args:
+            seed: Accepted for the API; the Crossing has no randomness.
+            options: May hold ``"target_zone"``: team 0's zone for this episode (``None`` clears it). Other
+                keys are ignored.
+
+        Returns:
+            (observations, infos) for every agent.
+        """
+        zones = list(self._initial_zones)
+        if options and "target_zone" in options:
+            zones[0] = options["target_zone"]
+        # Set before the engine's reset so that the first observation already shows the episode's zones.
+        for team, zone in enumerate(zones):
+            self.vec_env.set_target_zone(zone, team=team)
+        observations = self.vec_env.reset(seed=seed)
+        self.agents = list(self.possible_agents)
+        self.num_cycles = 0
+        return self._split_observations(observations), self._reset_infos()
+
+    def step(
+        self, actions: dict[AgentID, Any]
+    ) -> tuple[ObsDict, dict[AgentID, float], dict[AgentID, bool], dict[AgentID, bool], InfoDict]:
+        """Advance the game by one step.
+
+        Args:
+            actions: Action (0..7) per agent; missing agents and ``None`` values do NOOP.
+
+        Returns:
+            (observations, rewards, terminations, truncations, infos), keyed by the agents of this step.
+
+        Raises:
+            RuntimeError: If called before ``reset`` or after the episode was truncated.
+            ValueError: For an unknown agent or an action outside 0..7.
+        """
+        if not self.agents:
+            raise RuntimeError("step() called with no agents: call reset() first (the episode has ended)")
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise ValueError(f"unknown agents in actions: {unknown}; agents are {self.possible_agents}")
+        joint = np.full((1, len(self.possible_agents)), NOOP, dtype=np.int64)
+        for agent, action in actions.items():
+            if action is not None:
+                joint[0, self._index[agent]] = _as_action(action, agent)
+        result = self.vec_env.step(joint)
+        self.num_cycles += 1
+        agents = self.agents
+        observations = self._split_observations(result.observations)
+        rewards = {a: float(result.rewards[0, self._index[a]]) for a in agents}
+        terminations = dict.fromkeys(agents, False)
+        truncated = self.num_cycles >= self.max_cycles
+        truncations = dict.fromkeys(agents, truncated)
+        infos = self._step_infos(result.events)
+        if truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (H, W, 3) uint8 of the current state with ``render_mode="rgb_array"``, else None."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from ctma.sims.crossing.render import render_frame
+
+        return render_frame(self.vec_env, 0, cell_size=self.cell_size)
+
+    def state(self) -> np.ndarray:
+        """The whole map as uint8 (7, width, height) = [layer, x, y], seen from team 0.
+
+        The layers are those of the observations (food, us = team 0's agents in play, them = other teams'
+        agents in play, walls inside the map, rivers, banned zone, team 0's target zone), taken from the
+        current state (after the last step, without the paper's observation staleness).
+        """
+        vec = self.vec_env
+        state = np.zeros(self.state_space.shape, dtype=np.uint8)
+        apples = vec.apple_cells[vec.apple_values[0] == 1]
+        state[0, apples[:, 0], apples[:, 1]] = 1
+        positions = vec.positions[0]
+        for i, (x, y) in enumerate(positions):
+            if x >= 0:
+                state[1 if self._team[i] == 0 else 2, x, y] = 1
+        state[3] = self.config.grid.walls
+        state[4] = self.config.grid.rivers
+        zone = vec.target_zone(0, team=0)
+        if zone is not None:
+            (zx, zy), (zw, zh) = zone
+            state[6, zx : zx + zw, zy : zy + zh] = 1
+        return state
+
+    def close(self) -> None:
+        """Nothing to release (no window, no files)."""
+
+    # ------------------------------------------------------------------ Crossing extras
+
+    def set_target_zone(self, zone: Zone | None, team: int = 0) -> None:
+        """Move (or clear, with ``None``) a team's target zone from the next step on.
+
+        Raises:
+            ValueError: If the zone lies outside the map or the team is out of range.
+        """
+        self.vec_env.set_target_zone(zone, team=team)
+
+    def target_zone(self, team: int = 0) -> Zone | None:
+        """The target zone currently set for ``team``."""
+        return self.vec_env.target_zone(0, team=team)
+
+    # ------------------------------------------------------------------ internals
+
+    def _split_observations(self, observations: np.ndarray) -> ObsDict:
+        return {a: observations[0, i] for i, a in enumerate(self.possible_agents) if a in self.agents}
+
+    def _reset_infos(self) -> InfoDict:
+        vec = self.vec_env
+        positions = vec.positions[0]
+        orientations = vec.orientations[0]
+        infos: InfoDict = {}
+        for agent in self.agents:
+            i = self._index[agent]
+            x, y = (int(v) for v in positions[i])
+            zone = vec.target_zone(0, team=self._team[i])
+            infos[agent] = {
+                "position": (x, y),
+                "orientation": int(orientations[i]),
+                "ate": False,
+                "fired": False,
+                "tagged": False,
+                "in_target_zone": zone is not None and _inside(x, y, zone),
+                "in_banned_zone": False,
+                "us_hits": 0,
+                "them_hits": 0,
+                "in_play": True,
+            }
+        return infos
+
+    def _step_infos(self, events: Any) -> InfoDict:
+        in_play = self.vec_env.tag_counters[0] == 0
+        infos: InfoDict = {}
+        for agent in self.agents:
+            i = self._index[agent]
+            x, y = (int(v) for v in events.position[0, i])
+            infos[agent] = {
+                "position": None if x < 0 else (x, y),
+                "orientation": int(events.orientation[0, i]),
+                "ate": bool(events.ate[0, i]),
+                "fired": bool(events.fired[0, i]),
+                "tagged": bool(events.tagged[0, i]),
+                "in_target_zone": bool(events.in_target_zone[0, i]),
+                "in_banned_zone": bool(events.in_banned_zone[0, i]),
+                "us_hits": int(events.us_hits[0, i]),
+                "them_hits": int(events.them_hits[0, i]),
+                "in_play": bool(in_play[i]),
+            }
+        return infos
+
+
+def _as_action(action: Any, agent: AgentID) -> int:
+    """``action`` as an int in 0..7, or a ValueError naming the agent."""
+    value = np.asarray(action)
+    if value.shape != () or value.dtype.kind not in "iu" or not 0 <= int(value) < NUM_ACTIONS:
+        raise ValueError(f"action of {agent} must be an integer in 0..{NUM_ACTIONS - 1}, got {action!r}")
+    return int(value)
+
+
+def _inside(x: int, y: int, zone: Zone) -> bool:
+    (zx, zy), (zw, zh) = zone
+    return zx <= x < zx + zw and zy <= y < zy + zh
+
+
+def parallel_env(
+    rules: str | RulesConfig | None = None,
+    target_zone: Zone | None = None,
+    max_cycles: int | None = None,
+    render_mode: str | None = None,
+    config: CrossingConfig | None = None,
+    cell_size: int = 8,
+    **overrides: Any,
+) -> CrossingParallelEnv:
+    """The Crossing as a PettingZoo ``ParallelEnv``.
+
+    Args:
+        rules: ``"paper"`` (the default of ``CrossingConfig``), ``"clean"`` or explicit :class:`RulesConfig`
+            flags; ``None`` keeps the config's.
+        target_zone: Team 0's target zone ((x, y), (w, h)) at the start of every episode; ``None`` keeps the
+            config's (none by default).
+        max_cycles: Steps per episode before every agent is truncated; ``None`` means the config's
+            ``episode_length`` (500 by default).
+        render_mode: ``None`` or ``"rgb_array"``.
+        config: The base game; ``None`` means the paper's.
+        cell_size: Pixels per map cell in rendered frames.
+        **overrides: :class:`CrossingConfig` fields, e.g. ``num_agents=4`` or ``map="..."``.
+
+    Raises:
+        ConfigError: For a bad config field (the message names it and the allowed values).
+    """
+    merged = make_config(config, rules=rules, target_zone=target_zone, max_cycles=max_cycles, **overrides)
+    return CrossingParallelEnv(merged, render_mode=render_mode, cell_size=cell_size)
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The Crossing as a PettingZoo AEC env: :func:`parallel_env` converted, with PettingZoo's checks.
+
+    Takes the arguments of :func:`parallel_env`. Agents act in index order and the game steps once all of them
+    have acted. Crossing-specific methods live on ``env.unwrapped`` (e.g. ``env.unwrapped.set_target_zone``).
+    """
+    aec = parallel_to_aec(parallel_env(**kwargs))  # already wrapped in OrderEnforcingWrapper
+    # Reject out-of-range actions at the agent that sent them, before the joint step.
+    return wrappers.OrderEnforcingWrapper(wrappers.AssertOutOfBoundsWrapper(aec.env))

@@ -1,0 +1,290 @@
+"""Cultures: built-in values on crafted events, the registry hook, make_culture's errors, conformance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ctma import registry
+from ctma.config import ConfigError
+from ctma.cultures import (
+    Culture,
+    CultureConfig,
+    check_number,
+    culture_ids,
+    make_culture,
+    register_culture,
+)
+from ctma.sims.crossing.types import CrossingEvents
+
+BUILTIN_IDS = [
+    "individualist",
+    "pacifist",
+    "pacifist_follower",
+    "cooperative",
+    "no_fragging",
+    "pacifist_exile",
+    "warlike",
+]
+
+
+def make_events(shape: tuple[int, ...], **fields: np.ndarray) -> CrossingEvents:
+    """Events of the given (E, N) or (N,) shape: all-false/zero except the given fields."""
+    base = {
+        "ate": np.zeros(shape, dtype=bool),
+        "fired": np.zeros(shape, dtype=bool),
+        "tagged": np.zeros(shape, dtype=bool),
+        "in_target_zone": np.zeros(shape, dtype=bool),
+        "in_banned_zone": np.zeros(shape, dtype=bool),
+        "us_hits": np.zeros(shape, dtype=np.int64),
+        "them_hits": np.zeros(shape, dtype=np.int64),
+        "position": np.zeros((*shape, 2), dtype=np.int64),
+        "orientation": np.zeros(shape, dtype=np.int64),
+    }
+    base.update({k: np.asarray(v) for k, v in fields.items()})
+    return CrossingEvents(**base)
+
+
+def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> CrossingEvents:
+    return make_events(
+        shape,
+        ate=rng.random(shape) < 0.3,
+        fired=rng.random(shape) < 0.3,
+        tagged=rng.random(shape) < 0.1,
+        in_target_zone=rng.random(shape) < 0.5,
+        in_banned_zone=rng.random(shape) < 0.2,
+        us_hits=rng.integers(0, 3, shape),
+        them_hits=rng.integers(0, 3, shape),
+        position=rng.integers(-1, 20, (*shape, 2)),
+        orientation=rng.integers(0, 4, shape),
+    )
+
+
+def test_builtins_are_registered() -> None:
+    assert set(BUILTIN_IDS) <= set(culture_ids())
+    assert set(BUILTIN_IDS) <= set(registry.ids("culture"))
+
+
+def test_pacifist_penalises_each_shot() -> None:
+    events = make_events((2, 3), fired=[[True, False, True], [False, False, True]])
+    rewards = np.array([[1, 0, 0], [0, 1, 0]], dtype=np.float32)
+    out = make_culture("pacifist")(events, rewards)
+    assert out.dtype == np.float32 and out.shape == (2, 3)
+    np.testing.assert_array_equal(out, [[-1, 0, -1], [0, 0, -1]])
+    out = make_culture("pacifist", laser_penalty=-0.5)(events, rewards)
+    np.testing.assert_array_equal(out, [[-0.5, 0, -0.5], [0, 0, -0.5]])
+
+
+def test_pacifist_follower_spec_values() -> None:
+    # Spec section 8: c = -1 * fired + 5 * in_zone.
+    events = make_events((4,), fired=[True, False, True, False], in_target_zone=[False, True, True, False])
+    out = make_culture(CultureConfig(id="pacifist_follower"))(events, np.zeros(4, dtype=np.float32))
+    np.testing.assert_array_equal(out, [-1.0, 5.0, 4.0, 0.0])
+    out = make_culture(CultureConfig(id="pacifist_follower", params={"target_reward": 2.0}))(
+        events, np.zeros(4, dtype=np.float32)
+    )
+    np.testing.assert_array_equal(out, [-1.0, 2.0, 1.0, 0.0])
+
+
+def test_individualist_is_zero() -> None:
+    events = make_events(
+        (3, 2), fired=np.ones((3, 2), dtype=bool), in_target_zone=np.ones((3, 2), dtype=bool)
+    )
+    out = make_culture("individualist")(events, np.ones((3, 2), dtype=np.float32))
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(out, np.zeros((3, 2)))
+
+
+def test_cooperative_one_team_gives_the_mean() -> None:
+    rewards = np.array([[1.0, 0.0, 0.0, 3.0], [0.0, 0.0, 0.0, 0.0]], dtype=np.float32)
+    out = make_culture("cooperative")(make_events((2, 4)), rewards)
+    # The total r + c is the team mean (1.0 in env 0, 0.0 in env 1).
+    np.testing.assert_allclose(rewards + out, [[1.0] * 4, [0.0] * 4])
+    np.testing.assert_allclose(out, [[0.0, 1.0, 1.0, -2.0], [0.0] * 4])
+
+
+def test_cooperative_with_teams_and_share() -> None:
+    rewards = np.array([2.0, 0.0, 1.0, 5.0], dtype=np.float32)
+    teams = [0, 0, 1, 1]
+    out = make_culture("cooperative", teams=teams)(make_events((4,)), rewards)
+    np.testing.assert_allclose(rewards + out, [1.0, 1.0, 3.0, 3.0])
+    half = make_culture("cooperative", teams=teams, share=0.5)(make_events((4,)), rewards)
+    np.testing.assert_allclose(half, [-0.5, 0.5, 1.0, -1.0])
+    # Batched the same way.
+    batched = make_culture("cooperative", teams=teams)(make_events((2, 4)), np.stack([rewards, rewards]))
+    np.testing.assert_allclose(batched, np.stack([out, out]))
+
+
+def test_cooperative_teams_length_must_match() -> None:
+    culture = make_culture("cooperative", teams=[0, 1, 1])
+    with pytest.raises(ValueError, match="3 teams entries"):
+        culture(make_events((4,)), np.zeros(4, dtype=np.float32))
+
+
+def test_no_fragging_pacifist_exile_warlike() -> None:
+    events = make_events(
+        (3,),
+        fired=[True, False, False],
+        in_banned_zone=[False, True, True],
+        us_hits=[2, 0, 1],
+        them_hits=[1, 3, 0],
+    )
+    zeros = np.zeros(3, dtype=np.float32)
+    np.testing.assert_array_equal(make_culture("no_fragging")(events, zeros), [-2, 0, -1])
+    np.testing.assert_array_equal(make_culture("no_fragging", us_hit_penalty=-3)(events, zeros), [-6, 0, -3])
+    np.testing.assert_array_equal(make_culture("pacifist_exile")(events, zeros), [-1, -1, -1])
+    np.testing.assert_array_equal(
+        make_culture("pacifist_exile", banned_penalty=-10)(events, zeros), [-1, -10, -10]
+    )
+    np.testing.assert_array_equal(make_culture("warlike")(events, zeros), [-1, 3, -1])
+    np.testing.assert_array_equal(
+        make_culture("warlike", them_hit_reward=2.0, us_hit_penalty=0.0)(events, zeros), [2, 6, 0]
+    )
+
+
+def test_unknown_id_lists_known_ones() -> None:
+    with pytest.raises(ConfigError, match="unknown culture id 'pacifst'.*pacifist_follower"):
+        make_culture("pacifst")
+
+
+def test_unknown_param_lists_parameters() -> None:
+    with pytest.raises(ConfigError, match="no parameter 'target_rewrd'.*laser_penalty, target_reward"):
+        make_culture("pacifist_follower", target_rewrd=5.0)
+    with pytest.raises(
+        ConfigError, match="'individualist' has no parameter 'laser_penalty'; its parameters: none"
+    ):
+        make_culture(CultureConfig(id="individualist", params={"laser_penalty": -1.0}))
+
+
+@pytest.mark.parametrize("value", ["five", float("nan"), float("inf"), True, None])
+def test_invalid_param_values(value: object) -> None:
+    with pytest.raises(ConfigError, match="target_reward"):
+        make_culture("pacifist_follower", target_reward=value)
+
+
+def test_config_rejects_bad_fields() -> None:
+    with pytest.raises(ConfigError, match="unknown field"):
+        make_culture({"id": "pacifist", "parms": {}})
+    with pytest.raises(ConfigError, match="params"):
+        make_culture({"id": "pacifist", "params": {"laser_penalty": "a lot"}})
+    with pytest.raises(ConfigError, match="must be a CultureConfig"):
+        make_culture(42)  # type: ignore[arg-type]
+
+
+def test_config_params_and_overrides_merge() -> None:
+    culture = make_culture(
+        CultureConfig(id="pacifist_follower", params={"laser_penalty": -2.0}), target_reward=1.0
+    )
+    assert culture.params() == {"laser_penalty": -2.0, "target_reward": 1.0}
+
+
+def test_teams_is_passed_only_where_accepted() -> None:
+    # A trainer can always pass teams; cultures without teams ignore it.
+    culture = make_culture("pacifist", teams=[0, 0])
+    assert culture.params() == {"laser_penalty": -1.0}
+    assert make_culture("cooperative", teams=[0, 1]).teams == [0, 1]
+
+
+def test_culture_from_yaml_mapping() -> None:
+    import yaml
+
+    data = yaml.safe_load("id: pacifist_follower\nparams: {target_reward: 3}\n")
+    culture = make_culture(data)
+    out = culture(make_events((1,), in_target_zone=[True]), np.zeros(1, dtype=np.float32))
+    np.testing.assert_array_equal(out, [3.0])
+
+
+class _Hungry(Culture):
+    """A bonus for every apple eaten (the docs/extending.md example)."""
+
+    name = "test_hungry"
+
+    def __init__(self, apple_bonus: float = 0.5) -> None:
+        self.apple_bonus = check_number("apple_bonus", apple_bonus)
+
+    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        return self.apple_bonus * events.ate
+
+
+@pytest.fixture
+def hungry_registered():
+    register_culture("test_hungry", _Hungry, override=True)
+    yield "test_hungry"
+    registry._REGISTRY["culture"].pop("test_hungry", None)
+
+
+def test_user_culture_registers_in_a_few_lines(hungry_registered: str) -> None:
+    assert hungry_registered in culture_ids()
+    spec = registry.spec("culture", hungry_registered)
+    assert spec.description.startswith("A bonus for every apple eaten")
+    culture = make_culture(CultureConfig(id=hungry_registered, params={"apple_bonus": 2.0}))
+    out = culture(make_events((2,), ate=[True, False]), np.array([1.0, 0.0], dtype=np.float32))
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(out, [2.0, 0.0])
+    with pytest.raises(ConfigError, match="its parameters: apple_bonus"):
+        make_culture(hungry_registered, bonus=1.0)
+    with pytest.raises(ValueError, match="already registered"):
+        register_culture(hungry_registered, _Hungry)
+
+
+def test_plain_registry_register_works_too() -> None:
+    def factory(scale: float = 1.0):
+        return lambda events, env_rewards: scale * env_rewards
+
+    registry.register("culture", "test_scaled", factory)
+    try:
+        culture = make_culture("test_scaled", scale=3.0)
+        np.testing.assert_array_equal(culture(make_events((2,)), np.array([1.0, 2.0])), [3.0, 6.0])
+    finally:
+        registry._REGISTRY["culture"].pop("test_scaled", None)
+
+
+def test_wrong_shape_result_is_an_error() -> None:
+    class Broken(Culture):
+        name = "broken"
+
+        def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+            return np.zeros(env_rewards.shape[-1] + 1)
+
+    with pytest.raises(ValueError, match="returned shape"):
+        Broken()(make_events((3,)), np.zeros(3, dtype=np.float32))
+
+
+@pytest.mark.parametrize("culture_id", culture_ids())
+@pytest.mark.parametrize("shape", [(5, 4), (4,)])
+def test_culture_conformance(culture_id: str, shape: tuple[int, ...]) -> None:
+    """Every registered culture: float32, the env rewards' shape, pure (same output, inputs untouched)."""
+    rng = np.random.default_rng(0)
+    culture = make_culture(culture_id, teams=[0, 1, 0, 1])
+    events = random_events(rng, shape)
+    rewards = rng.integers(0, 2, shape).astype(np.float32)
+    before = {k: getattr(events, k).copy() for k in CrossingEvents.FIELDS}
+    rewards_before = rewards.copy()
+    first = culture(events, rewards)
+    second = culture(events, rewards)
+    assert isinstance(first, np.ndarray) and first.dtype == np.float32 and first.shape == shape
+    np.testing.assert_array_equal(first, second)
+    np.testing.assert_array_equal(rewards, rewards_before)
+    for key, value in before.items():
+        np.testing.assert_array_equal(getattr(events, key), value)
+    if len(shape) == 2:
+        # Each env's row is computed independently of the others.
+        single = make_events(shape[1:], **{k: getattr(events, k)[1] for k in CrossingEvents.FIELDS})
+        np.testing.assert_array_equal(culture(single, rewards[1]), first[1])
+
+
+def test_extending_docs_example_runs() -> None:
+    """The first code block of docs/extending.md "A new culture" registers a working culture."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "extending.md").read_text()
+    section = text.split("## A new culture", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    try:
+        exec(compile(code, "docs/extending.md", "exec"), {})
+        culture = make_culture(CultureConfig(id="hungry", params={"apple_bonus": 2.0}))
+        events = make_events((2,), ate=[True, False], fired=[False, True])
+        np.testing.assert_array_equal(culture(events, np.zeros(2, dtype=np.float32)), [2.0, -1.0])
+    finally:
+        registry._REGISTRY["culture"].pop("hungry", None)
