@@ -49,6 +49,19 @@ def test_aec_api() -> None:
         api_test(env(target_zone=ZONE), num_cycles=1000)
 
 
+def test_aec_reaches_the_crossing_env() -> None:
+    aec = env()
+    aec.reset()
+    aec.unwrapped.set_target_zone(ZONE)
+    assert aec.unwrapped.target_zone() == ZONE
+    for _ in aec.possible_agents:
+        aec.step(ROTATE_RIGHT)
+    _, _, _, _, info = aec.last()
+    assert info["orientation"] == 1
+    with pytest.raises(AssertionError, match="action space"):
+        aec.step(8)
+
+
 def test_max_cycles() -> None:
     max_cycles_test(types.SimpleNamespace(parallel_env=parallel_env, env=env))
 

@@ -216,9 +216,11 @@ def test_record_episode_frame_selection(tmp_path: Path) -> None:
 def test_record_episode_follows_the_schedule() -> None:
     schedule = paper_trajectory("T8")
     frames = record_episode(RandomActor(seed=0), schedule=schedule, steps=250, every=250, cell_size=CS)
+    first, last = cell_slices(15, 0, CS), cell_slices(55, 5, CS)
+    assert tuple(frames[0][first[0].start, first[1].start]) == ZONE  # the first waypoint from the start
     # After step 250 the zone is the last waypoint (55, 5): its north-west pixel is green.
-    rows, cols = cell_slices(55, 5, CS)
-    assert tuple(frames[-1][rows.start, cols.start]) == ZONE
+    assert tuple(frames[-1][last[0].start, last[1].start]) == ZONE
+    assert tuple(frames[-1][first[0].start, first[1].start]) != ZONE
 
 
 def _view(config: CrossingConfig) -> np.ndarray:

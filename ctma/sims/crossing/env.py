@@ -44,7 +44,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
-from pettingzoo.utils import parallel_to_aec, wrappers
+from pettingzoo.utils import wrappers
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from ctma.config import build
 from ctma.sims.crossing.config import NOOP, NUM_ACTIONS, NUM_LAYERS, CrossingConfig, RulesConfig, Zone
@@ -354,8 +355,10 @@ def env(**kwargs: Any) -> AECEnv:
     """The Crossing as a PettingZoo AEC env: :func:`parallel_env` converted, with PettingZoo's checks.
 
     Takes the arguments of :func:`parallel_env`. Agents act in index order and the game steps once all of them
-    have acted. Crossing-specific methods live on ``env.unwrapped`` (e.g. ``env.unwrapped.set_target_zone``).
+    have acted. Crossing-specific methods live on ``env.unwrapped`` (the :class:`CrossingParallelEnv`, e.g.
+    ``env.unwrapped.set_target_zone``).
     """
-    aec = parallel_to_aec(parallel_env(**kwargs))  # already wrapped in OrderEnforcingWrapper
-    # Reject out-of-range actions at the agent that sent them, before the joint step.
-    return wrappers.OrderEnforcingWrapper(wrappers.AssertOutOfBoundsWrapper(aec.env))
+    aec = parallel_to_aec_wrapper(parallel_env(**kwargs))
+    # Out-of-range actions are rejected at the agent that sent them, not at the joint step; the order
+    # enforcer rejects step() before reset() (what pettingzoo's parallel_to_aec adds too).
+    return wrappers.OrderEnforcingWrapper(wrappers.AssertOutOfBoundsWrapper(aec))

@@ -306,6 +306,9 @@ def record_episode(
     reset = getattr(actor, "reset", None)
     if callable(reset):
         reset()
+    if schedule is not None:
+        # After the reset, as the paper's loops do; the first frame then shows the first zone.
+        vec.set_target_zone(schedule.zone_at(0), team=team)
     frames = [render_frame(vec, 0, cell_size)]
     for frame_index in range(steps):
         if schedule is not None:

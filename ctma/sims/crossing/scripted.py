@@ -42,7 +42,7 @@ class ZoneSeekingActor:
        ties broken at random). Ahead at least as far as to the side: FORWARD (a sideways step when a teammate
        or wall blocks the cell ahead); further to the side than ahead: a sideways step; level with the agent
        (beside it): rotate to face it.
-    4. No zone in view: wander, east first, turning back at each wall (the side walls of a corridor). The
+    4. No zone in view: wander east, turning back west at a wall ahead (and east again at the next). The
        view shows nothing behind the agent and not its orientation, so it tracks its own heading by dead
        reckoning: the spawn orientation after :meth:`reset` and after every all-zero view (respawns face it),
        plus its own rotations.
