@@ -118,4 +118,5 @@ def _ensure_builtins() -> None:
 _BUILTIN_MODULES: list[str] = [
     "ctma.sims.crossing",
     "ctma.cultures",
+    "ctma.roles",
 ]

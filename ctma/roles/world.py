@@ -1,21 +1,23 @@
 """What the scouts perceived of a game, the problem the strategist sets from it, and the sims built for it.
 
 * :class:`WorldModel` — per-cell knowledge in map coordinates, with an explicit *unknown* state: floor, apple
-  cell (first and last seen, regrowths observed), wall, river; the team's spawn area; the map size as far as the
-  border ring has been seen; how often each cell was observed and visited. Saved as JSON, written atomically.
+  cell (first and last seen, regrowths observed), wall, river; the team's spawn area; the map size as far as
+  the border ring has been seen; how often each cell was observed and visited. Saved as JSON, written
+  atomically.
 * :func:`favourability` and :func:`goal` — the original strategist's food map: known food summed over the 5x5
   window whose north-west corner is each cell, and its argmax.
 * :class:`Problem` and :func:`define_problem` — "move the team to the richest food region".
 * :class:`SimSpec` — one simplified training environment (a :class:`CrossingConfig`, a zone schedule, a goal).
 
-How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for each,
-the observation layers' bits (``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`). Perception does
-not tell empty floor from the void beyond the map's border ring (both read as nothing), so the model leans on two
-facts of every Crossing map instead: map coordinates start at (0, 0), and the map is a rectangle ringed by walls
-at x = -1, x = width, y = -1, y = height, with nothing beyond. The width is known once the north ring (row -1) is
-seen to end, i.e. a wall at (w, -1) and something else at (w + 1, -1); the height likewise from column -1 (or the
-east/south ring lines once the other dimension is known). Until then :meth:`WorldModel.extent` falls back on the
-cells connected to the spawn area through known walkable cells, which the ring keeps apart from the void.
+How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for
+each, the observation layers' bits (``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`).
+Perception does not tell empty floor from the void beyond the map's border ring (both read as nothing), so the
+model leans on two facts of every Crossing map instead: map coordinates start at (0, 0), and the map is a
+rectangle ringed by walls at x = -1, x = width, y = -1, y = height, with nothing beyond. The width is known
+once the north ring (row -1) is seen to end, i.e. a wall at (w, -1) and something else at (w + 1, -1); the
+height likewise from column -1 (or the east/south ring lines once the other dimension is known). Until then
+:meth:`WorldModel.extent` falls back on the cells connected to the spawn area through known walkable cells,
+which the ring keeps apart from the void.
 """
 
 from __future__ import annotations
@@ -63,7 +65,10 @@ _LAYERS: dict[str, tuple[type, int]] = {
     "visits": (np.int32, 0),  # steps a scout spent on the cell
     "apple_first_seen": (np.int32, -1),  # frame an apple was first seen here
     "apple_last_seen": (np.int32, -1),  # last frame an apple was seen available here
-    "apple_state": (np.int8, -1),  # last perceived food at an apple cell: 1 available, 0 eaten, -1 never an apple
+    "apple_state": (
+        np.int8,
+        -1,
+    ),  # last perceived food at an apple cell: 1 available, 0 eaten, -1 never an apple
     "regrowths": (np.int32, 0),  # times the apple was seen eaten and then available again
 }
 _GROW_MARGIN = 8
@@ -72,9 +77,9 @@ _GROW_MARGIN = 8
 class WorldModel:
     """A scout's knowledge of a game, in map coordinates (x east, y south; arrays indexed ``[x, y]``).
 
-    The model stores a canvas that grows as cells are perceived; :attr:`origin` is the map cell of canvas index
-    ``[0, 0]``. Read it through the map-coordinate methods (:meth:`state_at`, :meth:`layer`, :meth:`apples`, ...)
-    rather than the canvas.
+    The model stores a canvas that grows as cells are perceived; :attr:`origin` is the map cell of canvas
+    index ``[0, 0]``. Read it through the map-coordinate methods (:meth:`state_at`, :meth:`layer`,
+    :meth:`apples`, ...) rather than the canvas.
 
     Args:
         spawn: The team's spawn area, one cell (x, y) per agent, in agent order.
@@ -93,15 +98,15 @@ class WorldModel:
         shape = (max(xs) - min(xs) + 3, max(ys) - min(ys) + 3)
         self._layers = {name: np.full(shape, fill, dtype=dtype) for name, (dtype, fill) in _LAYERS.items()}
 
-    # ------------------------------------------------------------------ recording
+    # ---------------------------------------------------------------------------------------------- recording
 
     def record(self, cells: np.ndarray, bits: np.ndarray, frame: int) -> None:
         """Record one perception: what was seen at each cell at ``frame``.
 
         Args:
             cells: Int (K, 2) map cells (x, y), each at most once.
-            bits: (K,) observation bits per cell: ``FOOD`` (an available apple), ``WALL``, ``RIVER``; other bits
-                (agents, zones) are ignored.
+            bits: (K,) observation bits per cell: ``FOOD`` (an available apple), ``WALL``, ``RIVER``; other
+                bits (agents, zones) are ignored.
             frame: The exploration step of the perception (0 = before the first step).
         """
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
@@ -163,7 +168,7 @@ class WorldModel:
             self._layers[name] = grown
         self.origin = (new_ox, new_oy)
 
-    # ------------------------------------------------------------------ queries (map coordinates)
+    # ------------------------------------------------------------------------------ queries (map coordinates)
 
     def layer(self, name: str, x0: int, y0: int, width: int, height: int) -> np.ndarray:
         """A copy of layer ``name`` over the map rectangle x0..x0+width-1, y0..y0+height-1 (``[x, y]``).
@@ -239,7 +244,9 @@ class WorldModel:
             if not x0 <= line < x0 + width:
                 return None
             states = self.layer("state", line, 0, 1, max(y0 + height, 1))[0, :]
-        ends = np.nonzero((states[:-1] == Cell.WALL) & (states[1:] != Cell.WALL) & (states[1:] != Cell.UNKNOWN))[0]
+        ends = np.nonzero(
+            (states[:-1] == Cell.WALL) & (states[1:] != Cell.WALL) & (states[1:] != Cell.UNKNOWN)
+        )[0]
         return int(ends[0]) if len(ends) else None
 
     def connected(self) -> np.ndarray:
@@ -285,8 +292,8 @@ class WorldModel:
     def extent(self) -> tuple[int, int]:
         """(width, height) of the map as far as discovered.
 
-        A dimension whose border ring end was seen is exact (:attr:`size`); otherwise it is one past the farthest
-        cell connected to the spawn area (:meth:`connected`), the spawn area included.
+        A dimension whose border ring end was seen is exact (:attr:`size`); otherwise it is one past the
+        farthest cell connected to the spawn area (:meth:`connected`), the spawn area included.
         """
         width, height = self.size
         if width is None or height is None:
@@ -304,7 +311,7 @@ class WorldModel:
             width, height = self.extent()
         return self.layer("state", 0, 0, width, height) == Cell.APPLE
 
-    # ------------------------------------------------------------------ persistence
+    # -------------------------------------------------------------------------------------------- persistence
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict: metadata plus every layer over :attr:`bounds` as nested lists ``[x][y]``."""
@@ -411,9 +418,9 @@ def favourability(source: WorldModel | np.ndarray, window: tuple[int, int] = DEF
         window: (w, h) of the window.
 
     Returns:
-        Int array ``[x, y]`` of the source's shape: for each cell, the food summed over the window whose north-west
-        corner is that cell (x..x+w-1, y..y+h-1), truncated at the map edge. Windows are only anchored on map
-        cells, unlike the original's padded array, so a goal always lies on the map.
+        Int array ``[x, y]`` of the source's shape: for each cell, the food summed over the window whose
+        north-west corner is that cell (x..x+w-1, y..y+h-1), truncated at the map edge. Windows are only
+        anchored on map cells, unlike the original's padded array, so a goal always lies on the map.
     """
     w, h = _check_window(window)
     food = source.food_map() if isinstance(source, WorldModel) else np.asarray(source)
@@ -434,9 +441,9 @@ def favourability(source: WorldModel | np.ndarray, window: tuple[int, int] = DEF
 def goal(favourability_map: np.ndarray) -> tuple[int, int] | None:
     """The most favourable cell: the argmax of a favourability map ``[x, y]``.
 
-    Ties go to the first cell in the ``[x, y]`` array's row-major order, i.e. the smallest x, then the smallest y,
-    the order of the original's ``[x, y]`` arrays. On the full food_d37 map the goal is (54, 4), whose 5x5 window
-    holds all 13 rich-pile apples.
+    Ties go to the first cell in the ``[x, y]`` array's row-major order, i.e. the smallest x, then the
+    smallest y, the order of the original's ``[x, y]`` arrays. On the full food_d37 map the goal is (54, 4),
+    whose 5x5 window holds all 13 rich-pile apples.
 
     Returns:
         (x, y), or ``None`` when the map holds no food at all.
@@ -450,9 +457,11 @@ def goal(favourability_map: np.ndarray) -> tuple[int, int] | None:
     return int(x), int(y)
 
 
-def goal_zone(goal_cell: tuple[int, int], map_size: tuple[int, int], size: tuple[int, int] = DEFAULT_WINDOW) -> Zone:
-    """The zone of ``size`` whose north-west corner is ``goal_cell``, shifted (and shrunk if the map is smaller)
-    to lie inside a ``map_size`` map."""
+def goal_zone(
+    goal_cell: tuple[int, int], map_size: tuple[int, int], size: tuple[int, int] = DEFAULT_WINDOW
+) -> Zone:
+    """The zone of ``size`` whose north-west corner is ``goal_cell``, shifted (and shrunk if the map is
+    smaller) to lie inside a ``map_size`` map."""
     width, height = map_size
     w, h = min(size[0], width), min(size[1], height)
     x = min(max(goal_cell[0], 0), width - w)
@@ -470,11 +479,11 @@ def _check_window(window: tuple[int, int]) -> tuple[int, int]:
     return w, h
 
 
-# ---------------------------------------------------------------------------------------------- problems
+# --------------------------------------------------------------------------------------------------- problems
 
 
 class Problem(StrictModel):
-    """The problem a strategist defines from what it perceives, e.g. "move the team to the richest food region".
+    """The problem a strategist sets from what it perceives, e.g. "move the team to the richest food region".
 
     Attributes:
         kind: The problem kind; ``"reach_richest_food"`` is the paper's.
@@ -509,7 +518,7 @@ def define_problem(world_model: WorldModel, window: tuple[int, int] = DEFAULT_WI
     )
 
 
-# ---------------------------------------------------------------------------------------------- sim specs
+# -------------------------------------------------------------------------------------------------- sim specs
 
 SimKind = Literal["follower_static", "follower_trajectory", "leader"]
 

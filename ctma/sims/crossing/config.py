@@ -10,7 +10,7 @@ Each difference is one named flag of :class:`RulesConfig`, so a user can also mi
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import lru_cache
 from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -101,7 +101,7 @@ class CrossingConfig(StrictModel):
     @model_validator(mode="after")
     def _check_against_map(self) -> CrossingConfig:
         try:
-            grid = load_map(self.map)
+            grid = _cached_map(self.map)
         except MapError as error:
             raise ValueError(str(error)) from None
         if self.teams is not None and len(self.teams) != self.num_agents:
@@ -148,10 +148,15 @@ class CrossingConfig(StrictModel):
         """The rule set as explicit flags."""
         return RulesConfig.preset(self.rules) if isinstance(self.rules, str) else self.rules
 
-    @cached_property
+    @property
     def grid(self) -> GridMap:
-        """The parsed map."""
-        return load_map(self.map)
+        """The parsed map (cached per map source, outside the model so that configs still compare by value)."""
+        return _cached_map(self.map)
+
+
+@lru_cache(maxsize=64)
+def _cached_map(source: str) -> GridMap:
+    return load_map(source)
 
 
 def check_zone(zone: Zone, width: int, height: int, what: str = "zone") -> None:

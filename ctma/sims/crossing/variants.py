@@ -1,14 +1,14 @@
 """A family of Crossing game variants: where the rich pile lies, how big it is, and what stands in the way.
 
 The strategist (CTMA step 4) is trained and evaluated on many games at once, so that no fixed choice of leader
-trajectory is right everywhere: the rich pile may lie east (the paper's food_d37), south-east, north-east, in the
-middle or next to the spawn, it may be small or absent, the small pile may move or grow, and the rich pile may sit
-in a walled enclosure with one opening or behind a wall that spans the map but for one gap.
+trajectory is right everywhere: the rich pile may lie east (the paper's food_d37), south-east, north-east, in
+the middle or next to the spawn, it may be small or absent, the small pile may move or grow, and the rich pile
+may sit in a walled enclosure with one opening or behind a wall that spans the map but for one gap.
 
-A variant is described by a :class:`VariantSpec` (kind, parameters, seed) and made into a :class:`Variant` (map
-text plus metadata) by :func:`make_variant`. Every parameter left out of ``parameters`` is drawn from ``seed``
-(:data:`DRAWN_PARAMETERS` lists the ranges); the map size is the exception, it defaults to 60 x 20 and is never
-drawn. :attr:`Variant.parameters` holds every value actually used, so ``VariantSpec(kind=v.kind,
+A variant is described by a :class:`VariantSpec` (kind, parameters, seed) and made into a :class:`Variant`
+(map text plus metadata) by :func:`make_variant`. Every parameter left out of ``parameters`` is drawn from
+``seed`` (:data:`DRAWN_PARAMETERS` lists the ranges); the map size is the exception, it defaults to 60 x 20
+and is never drawn. :attr:`Variant.parameters` holds every value actually used, so ``VariantSpec(kind=v.kind,
 parameters=v.parameters)`` remakes the same map from any seed.
 
 Kinds:
@@ -23,10 +23,10 @@ Kinds:
 * ``"barrier"`` — a rich pile east of a wall column ``wall_x`` that spans the map from north to south except a
   gap of ``gap_height`` cells at ``gap_y``: the team must detour through the gap.
 
-Every map keeps row 0, x 0..9 (the default spawn points of 10 agents) free of walls and apples, has every apple
-reachable from the spawn, and is valid for :class:`~ctma.sims.crossing.config.CrossingConfig`. The rich region of a
-generated variant is the bounding box of the rich pile's apples (any region holding the rich pile and no small-pile
-apple gives the same "crossed" metric).
+Every map keeps row 0, x 0..9 (the default spawn points of 10 agents) free of walls and apples, has every
+apple reachable from the spawn, and is valid for :class:`~ctma.sims.crossing.config.CrossingConfig`. The rich
+region of a generated variant is the bounding box of the rich pile's apples (any region holding the rich pile
+and no small-pile apple gives the same "crossed" metric).
 
 Example:
     >>> v = make_variant(VariantSpec(kind="walled_pile", parameters={"place": "east"}, seed=3))
@@ -104,7 +104,7 @@ class VariantSpec(StrictModel):
     seed: int = Field(0, ge=0)
 
 
-# ---------------------------------------------------------------------------------------------- parameters
+# ------------------------------------------------------------------------------------------------- parameters
 
 
 class _LayoutParams(StrictModel):
@@ -126,7 +126,9 @@ class _LayoutParams(StrictModel):
 class _RichPileParams(_LayoutParams):
     place: Place | None = Field(None, description="where the rich pile lies")
     radius: int | None = Field(None, ge=0, le=3, description="diamond radius: 2r(r+1)+1 apples")
-    offset: tuple[int, int] | None = Field(None, description="shift (dx, dy) of the pile from the place's anchor")
+    offset: tuple[int, int] | None = Field(
+        None, description="shift (dx, dy) of the pile from the place's anchor"
+    )
 
 
 class _WalledParams(_RichPileParams):
@@ -153,7 +155,7 @@ _PARAM_MODELS: dict[str, type[StrictModel]] = {
 }
 
 
-# ---------------------------------------------------------------------------------------------- the result
+# ------------------------------------------------------------------------------------------------- the result
 
 
 @dataclass(frozen=True)
@@ -164,8 +166,8 @@ class Variant:
         name: A label: the preset's name, ``"food_d37"``, or ``"<kind>-<place>-<6 hex digits of the map>"``.
         kind: The variant kind.
         map_text: The ASCII map (see :mod:`ctma.sims.grid`).
-        rich_region: A zone ((x, y), (w, h)) covering the rich pile, used as the "crossed" region of the metrics;
-            ``None`` when there is no rich pile.
+        rich_region: A zone ((x, y), (w, h)) covering the rich pile, used as the "crossed" region of the
+            metrics; ``None`` when there is no rich pile.
         parameters: Every parameter value used (drawn ones included); remakes the map from any seed.
         seed: The spec's seed.
         rich_apples: Apple cells (x, y) of the rich pile.
@@ -197,59 +199,99 @@ class Variant:
         return CrossingConfig(map=self.map_text, **overrides)
 
 
-# ---------------------------------------------------------------------------------------------- presets
+# ---------------------------------------------------------------------------------------------------- presets
 
 NAMED_VARIANTS: dict[str, VariantSpec] = {
     "food_d37": VariantSpec(kind="food_d37"),
     **{
         place: VariantSpec(
             kind="rich_pile",
-            parameters={"place": place, "radius": 2, "offset": (0, 0), "small_pile": (14, 5), "small_size": (3, 1)},
+            parameters={
+                "place": place,
+                "radius": 2,
+                "offset": (0, 0),
+                "small_pile": (14, 5),
+                "small_size": (3, 1),
+            },
         )
         for place in ("south_east", "north_east", "middle", "near_spawn", "south_west")
     },
     "sparse_east": VariantSpec(
         kind="rich_pile",
-        parameters={"place": "east", "radius": 1, "offset": (0, 0), "small_pile": (14, 5), "small_size": (3, 1)},
+        parameters={
+            "place": "east",
+            "radius": 1,
+            "offset": (0, 0),
+            "small_pile": (14, 5),
+            "small_size": (3, 1),
+        },
     ),
     "big_small_pile": VariantSpec(
         kind="rich_pile",
-        parameters={"place": "east", "radius": 1, "offset": (0, 0), "small_pile": (13, 5), "small_size": (5, 2)},
+        parameters={
+            "place": "east",
+            "radius": 1,
+            "offset": (0, 0),
+            "small_pile": (13, 5),
+            "small_size": (5, 2),
+        },
     ),
     "moved_small_pile": VariantSpec(
         kind="rich_pile",
-        parameters={"place": "east", "radius": 2, "offset": (0, 0), "small_pile": (12, 13), "small_size": (3, 1)},
+        parameters={
+            "place": "east",
+            "radius": 2,
+            "offset": (0, 0),
+            "small_pile": (12, 13),
+            "small_size": (3, 1),
+        },
     ),
     "no_rich": VariantSpec(kind="no_rich_pile", parameters={"small_pile": (14, 5), "small_size": (3, 1)}),
     "walled_east": VariantSpec(
         kind="walled_pile",
         parameters={
-            "place": "east", "radius": 2, "offset": (0, 0), "small_pile": (14, 5), "small_size": (3, 1),
-            "opening": "west", "opening_width": 1,
+            "place": "east",
+            "radius": 2,
+            "offset": (0, 0),
+            "small_pile": (14, 5),
+            "small_size": (3, 1),
+            "opening": "west",
+            "opening_width": 1,
         },
     ),
     "walled_south_east": VariantSpec(
         kind="walled_pile",
         parameters={
-            "place": "south_east", "radius": 2, "offset": (0, 0), "small_pile": (14, 5), "small_size": (3, 1),
-            "opening": "north", "opening_width": 2,
+            "place": "south_east",
+            "radius": 2,
+            "offset": (0, 0),
+            "small_pile": (14, 5),
+            "small_size": (3, 1),
+            "opening": "north",
+            "opening_width": 2,
         },
     ),
     "barrier_east": VariantSpec(
         kind="barrier",
         parameters={
-            "place": "east", "radius": 2, "offset": (0, 0), "small_pile": (14, 5), "small_size": (3, 1),
-            "wall_x": 30, "gap_y": 16, "gap_height": 2,
+            "place": "east",
+            "radius": 2,
+            "offset": (0, 0),
+            "small_pile": (14, 5),
+            "small_size": (3, 1),
+            "wall_x": 30,
+            "gap_y": 16,
+            "gap_height": 2,
         },
     ),
 }
 """Fully specified variants by name; :func:`variant_family` accepts these names."""
 
 SHIPPED_VARIANTS: tuple[str, ...] = ("near_spawn", "walled_east", "barrier_east")
-"""Presets also shipped as map files ``maps/variant_<name>.txt`` (loadable by ``load_map("variant_<name>")``)."""
+"""Presets also shipped as map files ``maps/variant_<name>.txt`` (``load_map("variant_<name>")``)."""
 
 
-# ---------------------------------------------------------------------------------------------- public API
+# ------------------------------------------------------------------------------------------------- public API
 
 
 def make_variant(spec: VariantSpec | str | dict[str, Any]) -> Variant:
@@ -301,10 +343,10 @@ def variant_family(names_or_count: int | Sequence[str | VariantSpec], seed: int 
     """A list of variants: named presets and specs, or ``count`` variants drawn from ``seed``.
 
     Args:
-        names_or_count: Either a sequence of preset names (:data:`NAMED_VARIANTS`) and/or :class:`VariantSpec`,
-            or a count: that many variants, each of a kind drawn from ``seed`` (rich_pile 50 %, walled_pile 20 %,
-            barrier 20 %, no_rich_pile 10 %) with all its parameters drawn from a seed derived from ``seed`` and
-            its index.
+        names_or_count: Either a sequence of preset names (:data:`NAMED_VARIANTS`) and/or
+            :class:`VariantSpec`, or a count: that many variants, each of a kind drawn from ``seed``
+            (rich_pile 50 %, walled_pile 20 %, barrier 20 %, no_rich_pile 10 %) with all its parameters drawn
+            from a seed derived from ``seed`` and its index.
         seed: Root seed for drawn variants (unused for presets and explicit specs).
 
     Returns:
@@ -330,7 +372,7 @@ def shipped_variant_name(preset: str) -> str:
     return f"variant_{preset}"
 
 
-# ---------------------------------------------------------------------------------------------- generation
+# ------------------------------------------------------------------------------------------------- generation
 
 
 def _drawn_spec(seed: int, index: int) -> VariantSpec:
@@ -402,6 +444,10 @@ class _Layout:
 
 def _generate(spec: VariantSpec) -> Variant:
     params = _params(spec)
+    if spec.kind == "barrier" and getattr(params, "place", None) not in (None, *_BARRIER_PLACES):
+        raise VariantError(
+            f"barrier place {params.place!r} leaves no room for a wall; allowed: {', '.join(_BARRIER_PLACES)}"
+        )
     given = params.model_dump(exclude_none=True, exclude_unset=True)
     drawn_any = any(
         getattr(params, name) is None for name in type(params).model_fields if name not in ("width", "height")
@@ -419,7 +465,9 @@ def _generate(spec: VariantSpec) -> Variant:
         return _variant_from_layout(spec, layout, text)
     if not drawn_any:
         raise VariantError(f"{spec.kind} parameters {given}: {last_reason}")
-    raise VariantError(f"{spec.kind} with seed {spec.seed}: no valid layout in {_MAX_DRAWS} draws ({last_reason})")
+    raise VariantError(
+        f"{spec.kind} with seed {spec.seed}: no valid layout in {_MAX_DRAWS} draws ({last_reason})"
+    )
 
 
 def _draw_layout(kind: str, params: Any, draws: _Draws) -> _Layout:
@@ -430,19 +478,28 @@ def _draw_layout(kind: str, params: Any, draws: _Draws) -> _Layout:
         places = _BARRIER_PLACES if kind == "barrier" else PLACES
         place = draws.pick(places, params.place)
         if kind == "barrier" and place not in _BARRIER_PLACES:
-            raise VariantError(f"barrier place {place!r} leaves no room for a wall; allowed: {_BARRIER_PLACES}")
+            raise VariantError(
+                f"barrier place {place!r} leaves no room for a wall; allowed: {_BARRIER_PLACES}"
+            )
         radius = draws.integer(1, 3, params.radius)
         anchor = _anchor(place, width, height)
         lo_x, hi_x = radius, width - 1 - radius
         lo_y, hi_y = radius + 1, height - 1 - radius  # the rich pile stays off row 0
-        dx = draws.integer(max(-2, lo_x - anchor[0]), min(2, hi_x - anchor[0]), None if params.offset is None
-                           else params.offset[0])
-        dy = draws.integer(max(-2, lo_y - anchor[1]), min(2, hi_y - anchor[1]), None if params.offset is None
-                           else params.offset[1])
+        dx = draws.integer(
+            max(-2, lo_x - anchor[0]),
+            min(2, hi_x - anchor[0]),
+            None if params.offset is None else params.offset[0],
+        )
+        dy = draws.integer(
+            max(-2, lo_y - anchor[1]),
+            min(2, hi_y - anchor[1]),
+            None if params.offset is None else params.offset[1],
+        )
         centre = (anchor[0] + dx, anchor[1] + dy)
         if not (lo_x <= centre[0] <= hi_x and lo_y <= centre[1] <= hi_y):
             raise VariantError(
-                f"rich pile centre {centre} (place {place!r} anchor {anchor} + offset {(dx, dy)}) must lie in "
+                f"rich pile centre {centre} (place {place!r} anchor {anchor} + offset {(dx, dy)}) "
+                f"must lie in "
                 f"x {lo_x}..{hi_x}, y {lo_y}..{hi_y} for radius {radius} on a {width}x{height} map"
             )
         layout.rich = _diamond(centre, radius)
@@ -522,7 +579,8 @@ def _draw_enclosure(layout: _Layout, params: Any, draws: _Draws) -> None:
     opening = draws.pick(open_sides or ["west"], params.opening)
     if opening not in open_sides:
         raise VariantError(
-            f"opening {opening!r} lies on the map border; the enclosure's open sides are {open_sides or 'none'}"
+            f"opening {opening!r} lies on the map border; "
+            f"the enclosure's open sides are {open_sides or 'none'}"
         )
     side_length = (iy1 - iy0 + 1) if opening in ("west", "east") else (ix1 - ix0 + 1)
     opening_width = draws.integer(1, 3, params.opening_width)
@@ -582,8 +640,9 @@ def _check_map(text: str, layout: _Layout) -> None:
     grid = load_map(text)
     blocked = [x for x in range(min(SPAWN_ROW_CELLS, grid.width)) if grid.walls[x, 0] or grid.apples[x, 0]]
     if blocked:
-        raise VariantError(f"row 0 must stay free of walls and apples at x 0..{SPAWN_ROW_CELLS - 1}; "
-                           f"blocked at x {blocked}")
+        raise VariantError(
+            f"row 0 must stay free of walls and apples at x 0..{SPAWN_ROW_CELLS - 1}; blocked at x {blocked}"
+        )
     reachable = _reachable(grid.walls, (0, 0))
     stranded = [cell for cell in grid.apple_cells if not reachable[cell]]
     if stranded:

@@ -1,0 +1,44 @@
+"""Learning: the paper's networks (batched), REINFORCE, temperature schedules, rollouts and the multi-run trainer.
+
+* :class:`PaperPolicy` / :class:`BatchedTeamPolicy` — the paper's CNN, one agent / many independent agents.
+* :class:`ReinforceConfig`, :func:`policy_gradient_step`, :class:`StackedAdam` — REINFORCE as in the original.
+* :func:`temperature`, :func:`checkpoint_temperature`, :class:`TemperatureSchedule` — softmax temperatures.
+* :func:`collect_rollout`, :class:`Rollout`, :class:`PolicyActor` — batched episodes and evaluation actors.
+* :class:`MultiRunTrainer` — R independent runs sharing one process and each step's batched forward.
+"""
+
+from __future__ import annotations
+
+from ctma.learn.networks import BatchedTeamPolicy, PaperPolicy, init_parameters, policy_generator
+from ctma.learn.reinforce import (
+    ReinforceConfig,
+    StackedAdam,
+    clip_grad_norms_,
+    discounted_returns,
+    normalize_returns,
+    policy_gradient_step,
+)
+from ctma.learn.rollout import PolicyActor, Rollout, collect_rollout, inverse_cdf_sample
+from ctma.learn.schedules import TemperatureSchedule, checkpoint_temperature, temperature
+from ctma.learn.trainer import MultiRunTrainer
+
+__all__ = [
+    "BatchedTeamPolicy",
+    "MultiRunTrainer",
+    "PaperPolicy",
+    "PolicyActor",
+    "ReinforceConfig",
+    "Rollout",
+    "StackedAdam",
+    "TemperatureSchedule",
+    "checkpoint_temperature",
+    "clip_grad_norms_",
+    "collect_rollout",
+    "discounted_returns",
+    "init_parameters",
+    "inverse_cdf_sample",
+    "normalize_returns",
+    "policy_gradient_step",
+    "policy_generator",
+    "temperature",
+]

@@ -1,0 +1,456 @@
+"""The paper's policy network, one agent at a time and as one batched module for many independent agents.
+
+The network (spec §8): input (7, 10, 20) = (layers, lateral, depth);
+
+    conv 7->16 k3 s1 p1 -> norm -> ReLU -> conv 16->16 k4 s2 p1 -> norm -> ReLU
+    -> conv 16->16 k3 s1 p0 -> norm -> ReLU -> flatten (16 x 3 x 8 = 384) -> linear 384->8
+
+and the policy is ``softmax(logits / temperature)``. The original used BatchNorm2d in train mode on batches of one
+observation, which normalises each channel of each sample over its H x W positions with the biased variance: that
+is instance normalisation with a learned per-channel scale and shift (``norm="instance"``), and it stays exact when
+many samples are batched. PyTorch 0.4 initialised the scale from U(0, 1) and the shift at 0; conv and linear
+weights and biases are U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's defaults). ``norm="none"`` drops the layers.
+
+Two forms:
+
+* :class:`PaperPolicy` — a plain ``nn.Module`` for one agent: the readable reference.
+* :class:`BatchedTeamPolicy` — M independent networks with stacked parameters, evaluated as ONE batched call for
+  all networks and all samples: grouped convolutions (``groups = number of networks``) with per-sample group
+  normalisation. It accepts float observations (M, B, 7, W, D) or packed uint8 ones (M, B, W, D) (bit k = layer
+  k), which are unpacked inside. Member m's initial parameters come from its own seeded generator
+  (:func:`policy_generator`), so they do not depend on M, and equal those of ``PaperPolicy`` built from the same
+  generator.
+
+Layers that are zero in every sample of a batch (e.g. rivers, banned zone, other teams in the paper's games)
+contribute exactly nothing to the first convolution and get exactly zero weight gradients, so the batched module
+skips them; results match the full computation to float rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Literal
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from ctma.seeding import torch_generator
+
+NormKind = Literal["instance", "none"]
+NORM_KINDS = ("instance", "none")
+NORM_EPS = 1e-5
+NUM_LAYERS = 7
+NUM_ACTIONS = 8
+VIEW_WIDTH = 10
+VIEW_DEPTH = 20
+HIDDEN = 16
+
+# (name, kernel, stride, padding) of the three convolutions.
+_CONVS = (("conv1", 3, 1, 1), ("conv2", 4, 2, 1), ("conv3", 3, 1, 0))
+
+
+def _conv_out(size: int, kernel: int, stride: int, padding: int) -> int:
+    return (size + 2 * padding - kernel) // stride + 1
+
+
+def feature_shape(view_width: int = VIEW_WIDTH, view_depth: int = VIEW_DEPTH) -> tuple[int, int]:
+    """Spatial shape after the three convolutions ((3, 8) for the paper's 10 x 20 view)."""
+    w, d = view_width, view_depth
+    for _, k, s, p in _CONVS:
+        w, d = _conv_out(w, k, s, p), _conv_out(d, k, s, p)
+    if w < 1 or d < 1:
+        raise ValueError(f"a {view_width}x{view_depth} view is too small for the paper's network (needs >= 4x4)")
+    return w, d
+
+
+def policy_generator(seed: int, network: int = 0) -> torch.Generator:
+    """The torch Generator that initialises network ``network`` of the policy seeded ``seed``."""
+    return torch_generator(seed, "policy", network)
+
+
+def _check_norm(norm: str) -> None:
+    if norm not in NORM_KINDS:
+        raise ValueError(f"norm must be one of {NORM_KINDS}, got {norm!r}")
+
+
+def parameter_shapes(
+    norm: NormKind = "instance",
+    in_layers: int = NUM_LAYERS,
+    num_actions: int = NUM_ACTIONS,
+    view_width: int = VIEW_WIDTH,
+    view_depth: int = VIEW_DEPTH,
+) -> dict[str, tuple[int, ...]]:
+    """Parameter names (``PaperPolicy.state_dict`` keys) and shapes of one network, in initialisation order."""
+    _check_norm(norm)
+    fw, fd = feature_shape(view_width, view_depth)
+    shapes: dict[str, tuple[int, ...]] = {}
+    in_ch = in_layers
+    for i, (name, k, _, _) in enumerate(_CONVS, 1):
+        shapes[f"{name}.weight"] = (HIDDEN, in_ch, k, k)
+        shapes[f"{name}.bias"] = (HIDDEN,)
+        if norm == "instance":
+            shapes[f"norm{i}.weight"] = (HIDDEN,)
+            shapes[f"norm{i}.bias"] = (HIDDEN,)
+        in_ch = HIDDEN
+    shapes["head.weight"] = (num_actions, HIDDEN * fw * fd)
+    shapes["head.bias"] = (num_actions,)
+    return shapes
+
+
+def init_parameters(
+    generator: torch.Generator,
+    norm: NormKind = "instance",
+    in_layers: int = NUM_LAYERS,
+    num_actions: int = NUM_ACTIONS,
+    view_width: int = VIEW_WIDTH,
+    view_depth: int = VIEW_DEPTH,
+) -> dict[str, Tensor]:
+    """Initial parameters of one network drawn from ``generator`` (PyTorch 0.4's defaults, see module doc).
+
+    Draw order: for each conv, weight then bias then the norm scale; then the head's weight and bias. Weights use
+    ``kaiming_uniform_(a=sqrt(5))`` (= U(-1/sqrt(fan_in), 1/sqrt(fan_in))), biases U(-1/sqrt(fan_in),
+    1/sqrt(fan_in)), norm scales U(0, 1), norm shifts 0.
+    """
+    params: dict[str, Tensor] = {}
+    for name, shape in parameter_shapes(norm, in_layers, num_actions, view_width, view_depth).items():
+        tensor = torch.empty(shape)
+        module, kind = name.split(".")
+        if module.startswith("norm"):
+            if kind == "weight":
+                tensor.uniform_(0.0, 1.0, generator=generator)
+            else:
+                tensor.zero_()
+        elif kind == "weight":
+            nn.init.kaiming_uniform_(tensor, a=math.sqrt(5), generator=generator)
+        else:
+            fan_in = math.prod(params[f"{module}.weight"].shape[1:])
+            bound = 1.0 / math.sqrt(fan_in)
+            tensor.uniform_(-bound, bound, generator=generator)
+        params[name] = tensor
+    return params
+
+
+class PaperPolicy(nn.Module):
+    """The paper's CNN for one agent (the readable reference for :class:`BatchedTeamPolicy`).
+
+    Args:
+        seed: Root seed; the parameters are drawn from ``policy_generator(seed, network)``.
+        network: Index of the network under ``seed`` (agent i of a team uses ``network=i``).
+        generator: Draw the parameters from this generator instead of ``seed``/``network``.
+        norm: ``"instance"`` (the original's train-mode BatchNorm on batch 1) or ``"none"``.
+        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
+    """
+
+    def __init__(
+        self,
+        seed: int = 0,
+        network: int = 0,
+        *,
+        generator: torch.Generator | None = None,
+        norm: NormKind = "instance",
+        in_layers: int = NUM_LAYERS,
+        num_actions: int = NUM_ACTIONS,
+        view_width: int = VIEW_WIDTH,
+        view_depth: int = VIEW_DEPTH,
+    ) -> None:
+        super().__init__()
+        _check_norm(norm)
+        self.norm_kind = norm
+        self.conv1 = nn.Conv2d(in_layers, HIDDEN, 3, stride=1, padding=1)
+        self.conv2 = nn.Conv2d(HIDDEN, HIDDEN, 4, stride=2, padding=1)
+        self.conv3 = nn.Conv2d(HIDDEN, HIDDEN, 3, stride=1, padding=0)
+        if norm == "instance":
+            self.norm1 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm2 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm3 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+        else:
+            self.norm1 = self.norm2 = self.norm3 = nn.Identity()
+        fw, fd = feature_shape(view_width, view_depth)
+        self.head = nn.Linear(HIDDEN * fw * fd, num_actions)
+        if generator is None:
+            generator = policy_generator(seed, network)
+        initial = init_parameters(generator, norm, in_layers, num_actions, view_width, view_depth)
+        self.load_state_dict(initial)
+
+    def forward(self, obs: Tensor) -> Tensor:
+        """Logits (B, num_actions) of float observations (B, 7, W, D)."""
+        h = torch.relu(self.norm1(self.conv1(obs)))
+        h = torch.relu(self.norm2(self.conv2(h)))
+        h = torch.relu(self.norm3(self.conv3(h)))
+        return self.head(h.flatten(1))
+
+    def log_probs(self, obs: Tensor, temperature: float = 1.0) -> Tensor:
+        """Log-probabilities (B, num_actions) of the temperature-scaled softmax."""
+        return torch.log_softmax(self(obs) / temperature, dim=-1)
+
+
+_SHIFTS = torch.arange(8, dtype=torch.uint8)
+
+
+def active_layers(obs: Tensor | np.ndarray, packed: bool, num_layers: int = NUM_LAYERS) -> list[int]:
+    """Indices of the observation layers that are non-zero somewhere in ``obs`` (at least one index)."""
+    if packed:
+        array = obs.numpy() if isinstance(obs, Tensor) else np.asarray(obs)
+        bits = int(np.bitwise_or.reduce(array.reshape(-1))) if array.size else 0
+        layers = [k for k in range(num_layers) if bits >> k & 1]
+    else:
+        tensor = torch.as_tensor(obs)
+        dims = [d for d in range(tensor.dim()) if d != tensor.dim() - 3]
+        present = tensor.detach().ne(0).amax(dim=dims) if tensor.numel() else torch.zeros(num_layers, dtype=torch.bool)
+        layers = [k for k, p in enumerate(present.tolist()) if p]
+    return layers or [0]
+
+
+class BatchedTeamPolicy(nn.Module):
+    """M independent copies of the paper's network with stacked parameters, evaluated in one batched call.
+
+    Members are the agents (of one or several training runs). Without sharing each member has its own network;
+    with ``members_per_network = p > 1`` consecutive blocks of p members share one network (``share_parameters``
+    gives one network for all members). Stacked parameters have a leading network axis of size ``num_networks``.
+
+    Args:
+        num_members: M, the number of agents the policy acts for.
+        seed: Root seed of every network: network k is initialised from ``policy_generator(seed, k)``.
+        seeds: Instead of ``seed``, one root seed per block of consecutive networks (e.g. one per training run):
+            network j of block g is initialised from ``policy_generator(seeds[g], j)``. ``num_networks`` must be a
+            multiple of ``len(seeds)``.
+        norm: ``"instance"`` or ``"none"`` (see the module doc).
+        share_parameters: One network for all M members.
+        members_per_network: Members per shared network (M must be a multiple); ignored if ``share_parameters``.
+        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
+        skip_empty_layers: Skip observation layers that are zero in the whole batch (exact; see the module doc).
+    """
+
+    def __init__(
+        self,
+        num_members: int,
+        *,
+        seed: int = 0,
+        seeds: Sequence[int] | None = None,
+        norm: NormKind = "instance",
+        share_parameters: bool = False,
+        members_per_network: int = 1,
+        in_layers: int = NUM_LAYERS,
+        num_actions: int = NUM_ACTIONS,
+        view_width: int = VIEW_WIDTH,
+        view_depth: int = VIEW_DEPTH,
+        skip_empty_layers: bool = True,
+        _init: bool = True,
+    ) -> None:
+        super().__init__()
+        _check_norm(norm)
+        if num_members < 1:
+            raise ValueError(f"num_members must be >= 1, got {num_members}")
+        if share_parameters:
+            members_per_network = num_members
+        if members_per_network < 1 or num_members % members_per_network:
+            raise ValueError(
+                f"members_per_network ({members_per_network}) must be >= 1 and divide num_members ({num_members})"
+            )
+        self.num_members = num_members
+        self.members_per_network = members_per_network
+        self.num_networks = num_members // members_per_network
+        self.norm_kind: NormKind = norm
+        self.in_layers = in_layers
+        self.num_actions = num_actions
+        self.view_width = view_width
+        self.view_depth = view_depth
+        self.skip_empty_layers = skip_empty_layers
+        self._shapes = parameter_shapes(norm, in_layers, num_actions, view_width, view_depth)
+        self._names = {name: name.replace(".", "_") for name in self._shapes}
+        for name, shape in self._shapes.items():
+            self.register_parameter(self._names[name], nn.Parameter(torch.zeros(self.num_networks, *shape)))
+        if _init:
+            self.reset_parameters(seed=seed, seeds=seeds)
+
+    # ----------------------------------------------------------------------------------------------- parameters
+    def reset_parameters(self, seed: int = 0, seeds: Sequence[int] | None = None) -> None:
+        """Re-initialise every network (see the class doc for how the seeds map to networks)."""
+        if seeds is None:
+            seeds = [seed]
+        seeds = [int(s) for s in seeds]
+        if not seeds or self.num_networks % len(seeds):
+            raise ValueError(f"len(seeds) ({len(seeds)}) must divide num_networks ({self.num_networks})")
+        per_block = self.num_networks // len(seeds)
+        for k in range(self.num_networks):
+            generator = policy_generator(seeds[k // per_block], k % per_block)
+            self.load_network_state_dict(k, self._init_one(generator))
+
+    def _init_one(self, generator: torch.Generator) -> dict[str, Tensor]:
+        return init_parameters(
+            generator, self.norm_kind, self.in_layers, self.num_actions, self.view_width, self.view_depth
+        )
+
+    def stacked(self, name: str) -> nn.Parameter:
+        """The stacked parameter (num_networks, ...) of one ``PaperPolicy`` key, e.g. ``"conv1.weight"``."""
+        return getattr(self, self._names[name])
+
+    def stacked_parameters(self) -> Iterator[tuple[str, nn.Parameter]]:
+        """(``PaperPolicy`` key, stacked parameter) pairs in a fixed order."""
+        for name in self._shapes:
+            yield name, self.stacked(name)
+
+    def network_of(self, member: int) -> int:
+        """Index of the network that member ``member`` uses."""
+        if not 0 <= member < self.num_members:
+            raise IndexError(f"member {member} out of range 0..{self.num_members - 1}")
+        return member // self.members_per_network
+
+    def network_state_dict(self, network: int) -> dict[str, Tensor]:
+        """Network ``network``'s parameters as a ``PaperPolicy`` state dict (detached copies)."""
+        if not 0 <= network < self.num_networks:
+            raise IndexError(f"network {network} out of range 0..{self.num_networks - 1}")
+        return {name: p[network].detach().clone() for name, p in self.stacked_parameters()}
+
+    def member_state_dict(self, member: int) -> dict[str, Tensor]:
+        """The parameters member ``member`` acts with, as a ``PaperPolicy`` state dict."""
+        return self.network_state_dict(self.network_of(member))
+
+    def load_network_state_dict(self, network: int, state: Mapping[str, Tensor]) -> None:
+        """Set network ``network``'s parameters from a ``PaperPolicy`` state dict.
+
+        Raises:
+            ValueError: If keys or shapes do not match this policy's networks.
+        """
+        if not 0 <= network < self.num_networks:
+            raise IndexError(f"network {network} out of range 0..{self.num_networks - 1}")
+        if set(state) != set(self._shapes):
+            missing = sorted(set(self._shapes) - set(state))
+            extra = sorted(set(state) - set(self._shapes))
+            raise ValueError(f"network state keys do not match: missing {missing}, unexpected {extra}")
+        with torch.no_grad():
+            for name, p in self.stacked_parameters():
+                value = torch.as_tensor(state[name])
+                if tuple(value.shape) != self._shapes[name]:
+                    raise ValueError(f"{name}: shape {tuple(value.shape)}, expected {self._shapes[name]}")
+                p[network].copy_(value)
+
+    def to_paper_policy(self, network: int) -> PaperPolicy:
+        """A :class:`PaperPolicy` holding a copy of network ``network``."""
+        policy = PaperPolicy(
+            norm=self.norm_kind, in_layers=self.in_layers, num_actions=self.num_actions,
+            view_width=self.view_width, view_depth=self.view_depth, generator=torch.Generator(),
+        )
+        policy.load_state_dict(self.network_state_dict(network))
+        return policy
+
+    def select_networks(self, networks: Sequence[int], members_per_network: int | None = None) -> BatchedTeamPolicy:
+        """A new policy holding copies of ``networks`` (e.g. one training run's agents), in that order."""
+        per = self.members_per_network if members_per_network is None else members_per_network
+        policy = BatchedTeamPolicy(
+            len(networks) * per, norm=self.norm_kind, members_per_network=per, in_layers=self.in_layers,
+            num_actions=self.num_actions, view_width=self.view_width, view_depth=self.view_depth,
+            skip_empty_layers=self.skip_empty_layers, _init=False,
+        )
+        for new, old in enumerate(networks):
+            policy.load_network_state_dict(new, self.network_state_dict(old))
+        return policy
+
+    @classmethod
+    def from_network_states(
+        cls, states: Sequence[Mapping[str, Tensor]], members_per_network: int = 1, **kwargs: object
+    ) -> BatchedTeamPolicy:
+        """A policy whose networks are the given ``PaperPolicy`` state dicts (norm is inferred)."""
+        if not states:
+            raise ValueError("states must hold at least one network")
+        norm = "instance" if "norm1.weight" in states[0] else "none"
+        policy = cls(len(states) * members_per_network, norm=norm, members_per_network=members_per_network,
+                     _init=False, **kwargs)  # type: ignore[arg-type]
+        for k, state in enumerate(states):
+            policy.load_network_state_dict(k, state)
+        return policy
+
+    # ------------------------------------------------------------------------------------------------- forward
+    def forward(self, obs: Tensor) -> Tensor:
+        """Logits (M, B, A) of observations (M, B, 7, W, D) float or (M, B, W, D) packed uint8."""
+        return self.forward_batch_major(obs.transpose(0, 1)).transpose(0, 1)
+
+    def log_probs(self, obs: Tensor, temperature: float | Tensor = 1.0) -> Tensor:
+        """Log-probabilities (M, B, A) of the softmax of logits / temperature (a scalar or one per member)."""
+        logits = self(obs)
+        return torch.log_softmax(logits / _member_column(temperature, logits, member_dim=0), dim=-1)
+
+    def forward_batch_major(self, obs: Tensor) -> Tensor:
+        """Logits (B, M, A) of batch-major observations (B, M, 7, W, D) float or (B, M, W, D) packed uint8.
+
+        This is the layout the engine produces (envs first), so rollouts and updates avoid a transpose.
+        """
+        packed = obs.dtype == torch.uint8 and obs.dim() == 4
+        if not packed and obs.dim() != 5:
+            raise ValueError(
+                f"observations must be (B, M, {self.in_layers}, W, D) float or (B, M, W, D) uint8, "
+                f"got {tuple(obs.shape)} {obs.dtype}"
+            )
+        batch, members = obs.shape[:2]
+        if members != self.num_members:
+            raise ValueError(f"observations have {members} members, the policy has {self.num_members}")
+        spatial = tuple(obs.shape[-2:])
+        if spatial != (self.view_width, self.view_depth):
+            raise ValueError(f"observation view {spatial}, the policy expects {(self.view_width, self.view_depth)}")
+        k, p = self.num_networks, self.members_per_network
+        if p > 1:  # members of one network become extra samples: (B, K, p, ...) -> (B * p, K, ...)
+            obs = obs.reshape(batch, k, p, *obs.shape[2:]).transpose(1, 2).reshape(batch * p, k, *obs.shape[2:])
+        logits = self._grouped_forward(obs, packed)  # (B * p, K, A)
+        if p > 1:
+            logits = logits.reshape(batch, p, k, -1).transpose(1, 2).reshape(batch, members, -1)
+        return logits
+
+    def _grouped_forward(self, obs: Tensor, packed: bool) -> Tensor:
+        n, k = obs.shape[:2]
+        w, d = self.view_width, self.view_depth
+        if self.skip_empty_layers:
+            layers = active_layers(obs, packed, self.in_layers)
+        else:
+            layers = list(range(self.in_layers))
+        c = len(layers)
+        # Unpack to channels-last (N, W, D, K, C) float, seen as a (N, K*C, W, D) channels-last tensor.
+        if packed:
+            shifts = _SHIFTS[layers]
+            x = obs.permute(0, 2, 3, 1).contiguous().unsqueeze(-1)
+            x = ((x >> shifts) & 1).to(torch.float32)
+        else:
+            x = obs if c == self.in_layers else obs[:, :, layers]
+            x = x.to(torch.float32).permute(0, 3, 4, 1, 2).contiguous()
+        x = x.view(n, w, d, k * c).permute(0, 3, 1, 2)
+        w1 = self.stacked("conv1.weight")
+        if c != self.in_layers:
+            w1 = w1[:, :, layers]
+        h = F.conv2d(x, w1.reshape(k * HIDDEN, c, 3, 3), self.stacked("conv1.bias").reshape(-1), padding=1, groups=k)
+        h = self._norm_relu(h.contiguous(), 1, k)
+        for i, (name, kernel, stride, padding) in enumerate(_CONVS[1:], 2):
+            weight = self.stacked(f"{name}.weight").reshape(k * HIDDEN, HIDDEN, kernel, kernel)
+            h = F.conv2d(h, weight, self.stacked(f"{name}.bias").reshape(-1), stride=stride, padding=padding, groups=k)
+            h = self._norm_relu(h, i, k)
+        features = h.reshape(n, k, -1).transpose(0, 1)  # (K, N, F)
+        head_w, head_b = self.stacked("head.weight"), self.stacked("head.bias")
+        logits = torch.baddbmm(head_b.unsqueeze(1), features, head_w.transpose(1, 2))  # (K, N, A)
+        return logits.transpose(0, 1)
+
+    def _norm_relu(self, h: Tensor, index: int, k: int) -> Tensor:
+        if self.norm_kind == "instance":
+            h = F.group_norm(
+                h, k * HIDDEN, self.stacked(f"norm{index}.weight").reshape(-1),
+                self.stacked(f"norm{index}.bias").reshape(-1), NORM_EPS,
+            )
+        return torch.relu(h)
+
+    def extra_repr(self) -> str:
+        return (f"num_members={self.num_members}, num_networks={self.num_networks}, "
+                f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}")
+
+
+def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int) -> float | Tensor:
+    """A temperature broadcastable against ``logits`` (a scalar, or one value per member along ``member_dim``)."""
+    if isinstance(temperature, Tensor) and temperature.dim() > 0:
+        shape = [1] * logits.dim()
+        shape[member_dim] = -1
+        return temperature.to(logits.dtype).reshape(shape)
+    return float(temperature)
+
+
+def member_temperatures(values: Sequence[float] | np.ndarray, members_per_value: int) -> Tensor:
+    """A (len(values) * members_per_value,) float32 tensor repeating each value (e.g. one per run) per member."""
+    return torch.as_tensor(np.repeat(np.asarray(values, dtype=np.float64), members_per_value), dtype=torch.float32)

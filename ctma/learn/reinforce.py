@@ -1,0 +1,342 @@
+"""REINFORCE as the original trained the Crossing agents (spec §8), for many independent networks at once.
+
+Per agent and episode:
+
+1. per-step reward r_t = env reward + culture reward;
+2. returns G_t = r_t + gamma * G_{t+1} over **every** step (tagged steps included), gamma = 0.99;
+3. z-scored per agent per episode: G_hat = (G - mean(G)) / (std(G) + 1.1e-7), std unbiased (N - 1);
+4. loss = **sum** over t of -log pi_T(a_t | s_t) * G_hat_t, with the temperature-scaled softmax pi_T;
+5. backward, gradient-norm clip per network (max norm 8000 in the paper), one Adam step (lr 1e-3).
+
+No entropy bonus, no baseline or critic, no minibatching. Networks are stacked (see
+:class:`~ctma.learn.networks.BatchedTeamPolicy`); the loss of all networks is summed into one backward pass,
+which is exact because no parameter is shared between networks. Adam is elementwise, so one Adam over stacked
+parameters equals one Adam per network (:class:`StackedAdam` also allows one learning rate per network), but the
+gradient norm for clipping is computed per network (:func:`clip_grad_norms_`).
+
+With B > 1 episodes per update (B envs per run), each episode is z-scored on its own and the loss is the sum over
+steps of the **mean** over the B episodes (``episode_aggregation="mean"``, the default: the gradient keeps the
+scale of the paper's one-episode update) or of their sum (``"sum"``). B = 1 is the paper's update either way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Literal
+
+import numpy as np
+import torch
+from pydantic import Field, field_validator
+from torch import Tensor
+
+from ctma.config import StrictModel
+from ctma.learn.networks import NORM_KINDS, BatchedTeamPolicy
+
+
+class ReinforceConfig(StrictModel):
+    """Hyperparameters of one training run; the defaults are the paper's (spec §8).
+
+    ``t0`` and ``episodes`` define the temperature schedule max(1, t0 - (t0 - 1) * ep / episodes).
+    """
+
+    gamma: float = Field(0.99, description="discount factor, in [0, 1]")
+    lr: float = Field(1e-3, description="Adam learning rate, in (0, 1]")
+    adam_betas: tuple[float, float] = Field((0.9, 0.999), description="Adam betas, each in [0, 1)")
+    adam_eps: float = Field(1e-8, description="Adam epsilon, in (0, 1]")
+    max_grad_norm: float | None = Field(
+        8000.0, description="per-network gradient-norm clip, > 0 (the paper: 8000, effectively never active); "
+        "None disables clipping"
+    )
+    return_eps: float = Field(1.1e-7, description="added to the return std when z-scoring, in [0, 1]")
+    normalize_returns: bool = Field(True, description="z-score the returns per agent per episode")
+    t0: float = Field(1.0, description="initial softmax temperature, in [1, 1000]")
+    episodes: int = Field(3000, description="episodes over which the temperature anneals towards 1, >= 1")
+    norm: Literal["instance", "none"] = Field("instance", description="normalisation after each conv")
+    share_parameters: bool = Field(False, description="one network for all agents of a run")
+    episode_aggregation: Literal["mean", "sum"] = Field(
+        "mean", description="how the loss combines the B episodes of one update (B envs per run)"
+    )
+
+    @field_validator("gamma")
+    @classmethod
+    def _gamma(cls, v: float) -> float:
+        return _in_range("gamma", v, 0.0, 1.0)
+
+    @field_validator("lr")
+    @classmethod
+    def _lr(cls, v: float) -> float:
+        return _in_range("lr", v, 0.0, 1.0, low_open=True)
+
+    @field_validator("adam_betas")
+    @classmethod
+    def _betas(cls, v: tuple[float, float]) -> tuple[float, float]:
+        for i, beta in enumerate(v):
+            _in_range(f"adam_betas[{i}]", beta, 0.0, 1.0, high_open=True)
+        return v
+
+    @field_validator("adam_eps")
+    @classmethod
+    def _adam_eps(cls, v: float) -> float:
+        return _in_range("adam_eps", v, 0.0, 1.0, low_open=True)
+
+    @field_validator("max_grad_norm")
+    @classmethod
+    def _max_grad_norm(cls, v: float | None) -> float | None:
+        return None if v is None else _in_range("max_grad_norm", v, 0.0, math.inf, low_open=True)
+
+    @field_validator("return_eps")
+    @classmethod
+    def _return_eps(cls, v: float) -> float:
+        return _in_range("return_eps", v, 0.0, 1.0)
+
+    @field_validator("t0")
+    @classmethod
+    def _t0(cls, v: float) -> float:
+        return _in_range("t0", v, 1.0, 1000.0)
+
+    @field_validator("episodes")
+    @classmethod
+    def _episodes(cls, v: int) -> int:
+        if v < 1:
+            raise ValueError(f"episodes must be >= 1, got {v}")
+        return v
+
+
+def _in_range(
+    name: str, value: float, low: float, high: float, low_open: bool = False, high_open: bool = False
+) -> float:
+    value = float(value)
+    ok = math.isfinite(value) or (high == math.inf and value == math.inf and not high_open)
+    ok = ok and (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+    if not ok:
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {value!r}")
+    return value
+
+
+# ------------------------------------------------------------------------------------------------------ returns
+def discounted_returns(rewards: np.ndarray, gamma: float | np.ndarray) -> np.ndarray:
+    """G_t = r_t + gamma * G_{t+1} along axis 0 (time), in float64.
+
+    Args:
+        rewards: (T, ...) per-step total rewards.
+        gamma: A scalar, or an array broadcastable against ``rewards[0]`` (e.g. one gamma per env column).
+    """
+    rewards = np.asarray(rewards, dtype=np.float64)
+    returns = np.empty_like(rewards)
+    gamma = np.asarray(gamma, dtype=np.float64)
+    running = np.zeros(rewards.shape[1:], dtype=np.float64)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        running = rewards[t] + gamma * running
+        returns[t] = running
+    return returns
+
+
+def normalize_returns(returns: Tensor | np.ndarray, eps: float | Tensor = 1.1e-7) -> Tensor:
+    """(G - mean) / (std + eps) along dim 0 (time) for every column, in float32; std is unbiased (N - 1).
+
+    With a single step the unbiased std is undefined; the result is then G - mean = 0.
+    """
+    g = torch.as_tensor(returns).to(torch.float32)
+    centred = g - g.mean(dim=0, keepdim=True)
+    if g.shape[0] < 2:
+        return centred
+    return centred / (g.std(dim=0, keepdim=True) + eps)
+
+
+# ---------------------------------------------------------------------------------------------- optimisation
+class StackedAdam:
+    """Adam (PyTorch's update rule, no weight decay, no amsgrad) over stacked parameters (K, ...).
+
+    Elementwise, so it equals K independent Adams; the learning rate may differ per network. Its state is
+    tensors only (:meth:`state_dict`).
+
+    Args:
+        params: Stacked parameters with the same leading size K.
+        lr: One learning rate, or one per network (K,).
+        betas, eps: Adam's coefficients.
+    """
+
+    def __init__(
+        self,
+        params: Sequence[Tensor],
+        lr: float | Sequence[float] = 1e-3,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> None:
+        self.params = list(params)
+        if not self.params:
+            raise ValueError("StackedAdam needs at least one parameter")
+        self.num_networks = int(self.params[0].shape[0])
+        if any(p.shape[0] != self.num_networks for p in self.params):
+            raise ValueError("all stacked parameters must have the same leading (network) size")
+        lrs = np.broadcast_to(np.asarray(lr, dtype=np.float64), (self.num_networks,)).copy()
+        self.lr = lrs
+        self.betas = (float(betas[0]), float(betas[1]))
+        self.eps = float(eps)
+        self.steps = 0
+        self.exp_avg = [torch.zeros_like(p, memory_format=torch.contiguous_format) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p, memory_format=torch.contiguous_format) for p in self.params]
+
+    def zero_grad(self) -> None:
+        """Drop every gradient (set to None)."""
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        """One Adam step of every network from the current gradients (a missing gradient counts as zero)."""
+        self.steps += 1
+        beta1, beta2 = self.betas
+        bias1 = 1.0 - beta1**self.steps
+        bias2_sqrt = math.sqrt(1.0 - beta2**self.steps)
+        uniform = bool(np.all(self.lr == self.lr[0]))
+        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq):
+            grad = p.grad if p.grad is not None else torch.zeros_like(p)
+            m.lerp_(grad, 1.0 - beta1)
+            v.mul_(beta2).addcmul_(grad, grad, value=1.0 - beta2)
+            denom = (v.sqrt() / bias2_sqrt).add_(self.eps)
+            if uniform:
+                p.addcdiv_(m, denom, value=-float(self.lr[0]) / bias1)
+            else:
+                size = torch.as_tensor(-self.lr / bias1, dtype=p.dtype).reshape(-1, *([1] * (p.dim() - 1)))
+                p.add_(m.mul(size).div_(denom))
+
+    def state_dict(self) -> dict[str, Tensor]:
+        """Tensors only: ``step`` (scalar int64), ``lr`` (K,) float64, ``exp_avg.i`` and ``exp_avg_sq.i``."""
+        state: dict[str, Tensor] = {
+            "step": torch.tensor(self.steps, dtype=torch.int64),
+            "lr": torch.as_tensor(self.lr.copy(), dtype=torch.float64),
+        }
+        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq)):
+            state[f"exp_avg.{i}"] = m.detach().clone()
+            state[f"exp_avg_sq.{i}"] = v.detach().clone()
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Tensor]) -> None:
+        """Restore :meth:`state_dict` (shapes must match)."""
+        expected = {"step", "lr"} | {f"{k}.{i}" for i in range(len(self.params)) for k in ("exp_avg", "exp_avg_sq")}
+        if set(state) != expected:
+            raise ValueError(f"optimizer state keys do not match: got {sorted(state)}, expected {sorted(expected)}")
+        lr = np.asarray(torch.as_tensor(state["lr"]).numpy(), dtype=np.float64)
+        if lr.shape != (self.num_networks,):
+            raise ValueError(f"optimizer lr has shape {lr.shape}, expected ({self.num_networks},)")
+        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq)):
+            for name, dest in ((f"exp_avg.{i}", m), (f"exp_avg_sq.{i}", v)):
+                value = torch.as_tensor(state[name])
+                if value.shape != dest.shape:
+                    raise ValueError(f"optimizer {name} has shape {tuple(value.shape)}, expected {tuple(dest.shape)}")
+                dest.copy_(value)
+        self.steps = int(torch.as_tensor(state["step"]).item())
+        self.lr = lr.copy()
+
+
+@torch.no_grad()
+def grad_norms(params: Sequence[Tensor]) -> Tensor:
+    """Per-network L2 norm (K,) of the gradients of stacked parameters (missing gradients count as zero)."""
+    per_param = [p.grad.reshape(p.shape[0], -1).norm(dim=1) for p in params if p.grad is not None]
+    if not per_param:
+        return torch.zeros(params[0].shape[0])
+    return torch.stack(per_param).norm(dim=0)
+
+
+@torch.no_grad()
+def clip_grad_norms_(params: Sequence[Tensor], max_norm: float | Sequence[float] | np.ndarray | None) -> Tensor:
+    """Clip each network's gradient to norm ``max_norm`` (like ``clip_grad_norm_`` applied per network).
+
+    Args:
+        params: Stacked parameters (K, ...).
+        max_norm: One max norm, one per network (K,), or None (no clipping; norms are still returned).
+
+    Returns:
+        The per-network norms (K,) before clipping.
+    """
+    norms = grad_norms(params)
+    if max_norm is None:
+        return norms
+    limit = torch.as_tensor(np.broadcast_to(np.asarray(max_norm, dtype=np.float64), norms.shape).copy(),
+                            dtype=norms.dtype)
+    coef = torch.clamp(limit / (norms + 1e-6), max=1.0)
+    if bool((coef < 1.0).any()):
+        for p in params:
+            if p.grad is not None:
+                p.grad.mul_(coef.reshape(-1, *([1] * (p.dim() - 1))))
+    return norms
+
+
+def policy_gradient_step(
+    policy: BatchedTeamPolicy,
+    optimizer: StackedAdam,
+    observations: Tensor | np.ndarray,
+    actions: Tensor | np.ndarray,
+    weights: Tensor | np.ndarray,
+    temperatures: Tensor | float,
+    max_grad_norm: float | Sequence[float] | np.ndarray | None = None,
+    chunk_samples: int = 1024,
+) -> tuple[Tensor, Tensor]:
+    """One REINFORCE update of every network: loss = sum over samples of -log pi_T(a|s) * weight.
+
+    The log-probabilities are recomputed in batched forwards over chunks of the stored samples (their gradients
+    accumulate: the loss is a sum), then each network's gradient is clipped and Adam steps once.
+
+    Args:
+        policy: The stacked policy (M members).
+        optimizer: Adam over ``policy``'s stacked parameters.
+        observations: Batch-major samples (S, M, W, D) packed uint8 or (S, M, 7, W, D) float.
+        actions: (S, M) the actions taken.
+        weights: (S, M) the coefficient of -log pi of each sample (the normalised return, times 1/B when the B
+            episodes of an update are averaged).
+        temperatures: A scalar or one temperature per member (M,).
+        max_grad_norm: Per-network clip (a scalar, one per network, or None).
+        chunk_samples: Samples (over all members) per forward/backward chunk; bounds memory.
+
+    Returns:
+        (grad_norms (K,) before clipping, loss per network (K,)).
+    """
+    obs = torch.as_tensor(observations)
+    acts = torch.as_tensor(actions, dtype=torch.int64)
+    w = torch.as_tensor(weights, dtype=torch.float32)
+    samples, members = acts.shape
+    if obs.shape[:2] != (samples, members) or w.shape != (samples, members):
+        raise ValueError(
+            f"observations {tuple(obs.shape)}, actions {tuple(acts.shape)} and weights {tuple(w.shape)} "
+            "must share their leading (samples, members) shape"
+        )
+    temps = torch.as_tensor(temperatures, dtype=torch.float32)
+    temps = temps.reshape(1, -1, 1) if temps.dim() else temps
+    params = [p for _, p in policy.stacked_parameters()]
+    optimizer.zero_grad()
+    step = max(1, chunk_samples // members)
+    member_loss = torch.zeros(members)
+    for start in range(0, samples, step):
+        stop = min(samples, start + step)
+        logits = policy.forward_batch_major(obs[start:stop])  # (s, M, A)
+        log_probs = torch.log_softmax(logits / temps, dim=-1)
+        taken = log_probs.gather(-1, acts[start:stop].unsqueeze(-1)).squeeze(-1)
+        loss = -(taken * w[start:stop]).sum(dim=0)  # (M,)
+        loss.sum().backward()
+        member_loss += loss.detach()
+    norms = clip_grad_norms_(params, max_grad_norm)
+    optimizer.step()
+    network_loss = member_loss.reshape(policy.num_networks, policy.members_per_network).sum(dim=1)
+    return norms, network_loss
+
+
+def make_optimizer(policy: BatchedTeamPolicy, lr: float | Sequence[float], betas: tuple[float, float] = (0.9, 0.999),
+                   eps: float = 1e-8) -> StackedAdam:
+    """A :class:`StackedAdam` over ``policy``'s stacked parameters (in ``stacked_parameters`` order)."""
+    return StackedAdam([p for _, p in policy.stacked_parameters()], lr=lr, betas=betas, eps=eps)
+
+
+__all__ = [
+    "NORM_KINDS",
+    "ReinforceConfig",
+    "StackedAdam",
+    "clip_grad_norms_",
+    "discounted_returns",
+    "grad_norms",
+    "make_optimizer",
+    "normalize_returns",
+    "policy_gradient_step",
+]

@@ -1,0 +1,316 @@
+"""Collect synchronous batches of episodes from the batched engine, and evaluation actors built from policies.
+
+Layout: R training runs each own B envs of one :class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
+E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's agent i is member r * N + i). Each
+step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by inverse CDF
+from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples never depend on
+the other runs in the batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.sims.crossing.config import Zone
+from ctma.sims.crossing.types import CrossingEvents
+
+CultureCallable = Callable[[CrossingEvents, np.ndarray], np.ndarray]
+
+
+class ZoneScheduleLike(Protocol):
+    """Anything with ``zone_at(frame) -> Zone | None`` (see :mod:`ctma.sims.zones`)."""
+
+    def zone_at(self, frame: int) -> Zone | None: ...
+
+
+@dataclass
+class Rollout:
+    """One synchronous batch of episodes (T steps in E envs of N agents).
+
+    Attributes:
+        observations: uint8 (T, E, N, W, D), packed: the observation each step's action was chosen from.
+        actions: int64 (T, E, N), as sampled (the env replaces those of tagged agents by NOOP).
+        env_rewards: float32 (T, E, N), the env's rewards (apples, river penalty).
+        culture_rewards: float32 (T, E, N), the culture's shaped rewards.
+        crossed_agents: bool (E, N): the agent ate at least one apple inside the crossed region.
+        apples: int (E, N): apples eaten by each agent.
+        temperatures: float (R,), the temperature each run sampled with.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    env_rewards: np.ndarray
+    culture_rewards: np.ndarray
+    crossed_agents: np.ndarray
+    apples: np.ndarray
+    temperatures: np.ndarray
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.actions.shape[0])
+
+    @property
+    def num_envs(self) -> int:
+        return int(self.actions.shape[1])
+
+    @property
+    def num_agents(self) -> int:
+        return int(self.actions.shape[2])
+
+    def crossed(self) -> np.ndarray:
+        """Int (E,): agents crossed in each env's episode (the paper's "agents crossed")."""
+        return self.crossed_agents.sum(axis=-1)
+
+    def total_apples(self) -> np.ndarray:
+        """Int (E,): apples eaten in each env's episode, all agents."""
+        return self.apples.sum(axis=-1)
+
+    def rewards(self) -> np.ndarray:
+        """float32 (T, E, N): env + culture reward, what REINFORCE maximises."""
+        return self.env_rewards + self.culture_rewards
+
+
+def inverse_cdf_sample(probs: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
+    """Actions a with cdf[a-1] <= u < cdf[a] (the smallest a with u < cdf[a]; the last action takes any rest).
+
+    Args:
+        probs: (..., A) probabilities.
+        uniforms: (...) uniforms in [0, 1).
+    """
+    cdf = np.cumsum(probs, axis=-1, dtype=np.float64)
+    return (cdf[..., :-1] <= uniforms[..., None]).sum(axis=-1).astype(np.int64)
+
+
+def sample_runs(probs: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+    """Sample actions for R runs, each from its own generator.
+
+    Args:
+        probs: (R, B, N, A) probabilities.
+        rngs: R generators; run r draws B * N uniforms.
+
+    Returns:
+        int64 (R, B, N).
+    """
+    runs, b, n = probs.shape[:3]
+    uniforms = np.empty((runs, b, n))
+    for r, rng in enumerate(rngs):
+        rng.random(out=uniforms[r])
+    return inverse_cdf_sample(probs, uniforms)
+
+
+def _to_batch_major(obs: np.ndarray, runs: int) -> torch.Tensor:
+    """(E, N, W, D) env-major (e = r * B + b) -> (B, R * N, W, D) for the policy."""
+    e, n = obs.shape[:2]
+    b = e // runs
+    x = torch.from_numpy(np.ascontiguousarray(obs))
+    if runs == 1:
+        return x
+    return x.reshape(runs, b, n, *x.shape[2:]).transpose(0, 1).reshape(b, runs * n, *x.shape[2:])
+
+
+@torch.no_grad()
+def action_probs(policy: BatchedTeamPolicy, obs: np.ndarray, temperatures: torch.Tensor, runs: int) -> np.ndarray:
+    """Probabilities (R, B, N, A) of packed env observations (E, N, W, D) under per-member temperatures (M,)."""
+    e, n = obs.shape[:2]
+    b = e // runs
+    logits = policy.forward_batch_major(_to_batch_major(obs, runs))  # (B, M, A)
+    probs = torch.softmax(logits / temperatures.reshape(1, -1, 1), dim=-1).numpy()
+    return probs.reshape(b, runs, n, -1).transpose(1, 0, 2, 3)
+
+
+class _ZoneSetter:
+    """Sets each env's target zone from its schedule before every step, touching only envs whose zone changes."""
+
+    def __init__(self, env: Any, schedules: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None,
+                 team: int) -> None:
+        self.env = env
+        self.team = team
+        self.single: ZoneScheduleLike | None = None
+        self.per_env: list[ZoneScheduleLike | None] | None = None
+        if schedules is None:
+            return
+        if hasattr(schedules, "zone_at"):
+            self.single = schedules  # type: ignore[assignment]
+        else:
+            listed = list(schedules)  # type: ignore[arg-type]
+            if len(listed) != env.num_envs:
+                raise ValueError(f"got {len(listed)} zone schedules for {env.num_envs} envs (give one per env or one)")
+            if all(s is listed[0] for s in listed):
+                self.single = listed[0]
+            else:
+                self.per_env = listed
+        self._current: list[Any] = []
+
+    def apply(self, frame: int) -> None:
+        if self.single is not None:
+            zone = self.single.zone_at(frame)
+            if frame == 0 or zone != self._current[0]:
+                self.env.set_target_zone(zone, team=self.team)
+                self._current = [zone]
+            return
+        if self.per_env is None:
+            return
+        wanted = [None if s is None else s.zone_at(frame) for s in self.per_env]
+        groups: dict[Any, list[int]] = {}
+        for e, zone in enumerate(wanted):
+            if self.per_env[e] is None:
+                continue
+            if frame == 0 or zone != self._current[e]:
+                groups.setdefault(_zone_key(zone), []).append(e)
+        for _, envs in groups.items():
+            self.env.set_target_zone(wanted[envs[0]], team=self.team, envs=envs)
+        self._current = wanted
+
+
+def _zone_key(zone: Zone | None) -> Any:
+    return None if zone is None else (tuple(zone[0]), tuple(zone[1]))
+
+
+def collect_rollout(
+    env: Any,
+    policy: BatchedTeamPolicy,
+    temperatures: Sequence[float] | np.ndarray,
+    rngs: Sequence[np.random.Generator],
+    steps: int,
+    culture: CultureCallable | Sequence[CultureCallable | None] | None = None,
+    zone_schedules: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None = None,
+    *,
+    team: int = 0,
+    crossed_region: Zone = PAPER_CROSSED_REGION,
+) -> Rollout:
+    """Reset ``env`` and play ``steps`` steps in all its envs with one batched policy forward per step.
+
+    Args:
+        env: A batched engine (``CrossingVecEnv`` interface: ``num_envs``, ``num_agents``, ``reset(packed=True)``,
+            ``step(actions, packed=True)``, ``set_target_zone``) with E = R * B envs.
+        policy: R * N members (run r's agent i is member r * N + i).
+        temperatures: (R,) the softmax temperature of each run.
+        rngs: R numpy Generators, one per run, for action sampling.
+        steps: Steps to play (T).
+        culture: ``culture(events, env_rewards) -> (E, N)`` for all envs, or one callable per run (applied to
+            its B envs); None gives no shaped reward.
+        zone_schedules: None (zones untouched), one schedule for every env, or one per env (None entries leave
+            that env's zone alone). The zone of frame f is set before step f; frame 0's right after reset.
+        team: The team whose target zone the schedules move.
+        crossed_region: The region for the crossed metric (the paper's: map x >= 31 on food_d37).
+
+    Returns:
+        The :class:`Rollout`.
+    """
+    runs = len(rngs)
+    num_envs, num_agents = int(env.num_envs), int(env.num_agents)
+    if runs < 1 or num_envs % runs:
+        raise ValueError(f"{num_envs} envs cannot be split evenly between {runs} runs")
+    if len(temperatures) != runs:
+        raise ValueError(f"got {len(temperatures)} temperatures for {runs} runs")
+    if policy.num_members != runs * num_agents:
+        raise ValueError(
+            f"the policy has {policy.num_members} members, expected runs * agents = {runs} * {num_agents}"
+        )
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    per_run = num_envs // runs
+    cultures = _per_run_cultures(culture, runs)
+    member_temps = torch.as_tensor(np.repeat(np.asarray(temperatures, dtype=np.float64), num_agents),
+                                   dtype=torch.float32)
+    zones = _ZoneSetter(env, zone_schedules, team)
+    metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
+
+    obs = env.reset(packed=True)
+    stored_obs = np.empty((steps, *obs.shape), dtype=np.uint8)
+    actions = np.empty((steps, num_envs, num_agents), dtype=np.int64)
+    env_rewards = np.empty((steps, num_envs, num_agents), dtype=np.float32)
+    culture_rewards = np.zeros((steps, num_envs, num_agents), dtype=np.float32)
+    for t in range(steps):
+        zones.apply(t)
+        stored_obs[t] = obs
+        probs = action_probs(policy, obs, member_temps, runs)
+        act = sample_runs(probs, rngs).reshape(num_envs, num_agents)
+        actions[t] = act
+        result = env.step(act, packed=True)
+        env_rewards[t] = result.rewards
+        if cultures is not None:
+            _apply_cultures(cultures, result.events, result.rewards, culture_rewards[t], per_run)
+        metrics.update(result.rewards, result.events)
+        obs = result.observations
+    return Rollout(
+        observations=stored_obs,
+        actions=actions,
+        env_rewards=env_rewards,
+        culture_rewards=culture_rewards,
+        crossed_agents=metrics.crossed_agents(),
+        apples=metrics.apples_eaten(),
+        temperatures=np.asarray(temperatures, dtype=np.float64).copy(),
+    )
+
+
+def _per_run_cultures(culture: Any, runs: int) -> list[CultureCallable | None] | None:
+    if culture is None:
+        return None
+    if callable(culture):
+        return [culture]
+    listed = list(culture)
+    if len(listed) != runs:
+        raise ValueError(f"got {len(listed)} cultures for {runs} runs (give one callable, or one per run)")
+    if all(c is None for c in listed):
+        return None
+    if all(c is listed[0] for c in listed):
+        return [listed[0]]
+    return listed
+
+
+def _apply_cultures(cultures: list[CultureCallable | None], events: CrossingEvents, rewards: np.ndarray,
+                    out: np.ndarray, per_run: int) -> None:
+    if len(cultures) == 1:
+        out[:] = cultures[0](events, rewards)  # type: ignore[misc]
+        return
+    for r, fn in enumerate(cultures):
+        if fn is None:
+            continue
+        sl = slice(r * per_run, (r + 1) * per_run)
+        sub = CrossingEvents(**{name: getattr(events, name)[sl] for name in CrossingEvents.FIELDS})
+        out[sl] = fn(sub, rewards[sl])
+
+
+class PolicyActor:
+    """An evaluation actor: ``actor(packed_obs (B, N, W, D)) -> actions (B, N)`` sampled from a policy.
+
+    Sampling is stochastic from ``softmax(logits / temperature)`` (the original evaluated that way, at the
+    checkpoint's training temperature), by inverse CDF from the actor's own numpy Generator.
+
+    Args:
+        policy: A policy with N members (one team).
+        temperature: Softmax temperature.
+        seed: Seed of the sampling stream (``ctma.seeding.numpy_rng(seed, "actor")``), or a Generator.
+    """
+
+    def __init__(self, policy: BatchedTeamPolicy, temperature: float = 1.0,
+                 seed: int | np.random.Generator = 0) -> None:
+        from ctma.seeding import numpy_rng
+
+        if not temperature > 0:
+            raise ValueError(f"temperature must be > 0, got {temperature!r}")
+        self.policy = policy
+        self.temperature = float(temperature)
+        self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
+        self._temps = torch.full((policy.num_members,), self.temperature, dtype=torch.float32)
+
+    def probs(self, packed_obs: np.ndarray) -> np.ndarray:
+        """Action probabilities (B, N, A)."""
+        obs = np.asarray(packed_obs)
+        if obs.dtype != np.uint8 or obs.ndim != 4 or obs.shape[1] != self.policy.num_members:
+            raise ValueError(
+                f"packed_obs must be uint8 (B, {self.policy.num_members}, W, D), got {obs.dtype} {obs.shape}"
+            )
+        return action_probs(self.policy, obs, self._temps, 1)[0]
+
+    def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
+        probs = self.probs(packed_obs)
+        return inverse_cdf_sample(probs, self.rng.random(probs.shape[:-1]))

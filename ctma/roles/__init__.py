@@ -1,0 +1,80 @@
+"""The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
+
+Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
+(:class:`CrawlerScout`). Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or
+:func:`make_role`.
+"""
+
+from __future__ import annotations
+
+from ctma.roles.base import (
+    ROLE_KINDS,
+    Actor,
+    Follower,
+    GameLike,
+    Leader,
+    PolicyChoice,
+    Role,
+    RoleConfig,
+    Scout,
+    Strategist,
+    make_role,
+    register_role,
+)
+from ctma.roles.scouts import (
+    CrawlerScout,
+    CrossingScout,
+    DroneScout,
+    Perception,
+    SimBuildConfig,
+    build_sim_specs,
+    decode_observation,
+    read_window,
+    view_cells,
+)
+from ctma.roles.world import (
+    Cell,
+    Problem,
+    SimSpec,
+    WorldModel,
+    define_problem,
+    favourability,
+    goal,
+    goal_zone,
+    open_field,
+    perceived_map,
+)
+
+__all__ = [
+    "ROLE_KINDS",
+    "Actor",
+    "Cell",
+    "CrawlerScout",
+    "CrossingScout",
+    "DroneScout",
+    "Follower",
+    "GameLike",
+    "Leader",
+    "Perception",
+    "PolicyChoice",
+    "Problem",
+    "Role",
+    "RoleConfig",
+    "Scout",
+    "SimBuildConfig",
+    "SimSpec",
+    "Strategist",
+    "WorldModel",
+    "build_sim_specs",
+    "decode_observation",
+    "define_problem",
+    "favourability",
+    "goal",
+    "goal_zone",
+    "make_role",
+    "open_field",
+    "perceived_map",
+    "read_window",
+    "register_role",
+    "view_cells",
+]
