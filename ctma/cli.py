@@ -14,6 +14,9 @@ from collections.abc import Sequence
 
 COMMAND_MODULES = [
     "ctma.commands.render",
+    "ctma.commands.train",
+    "ctma.commands.evaluate",
+    "ctma.commands.presets",
 ]
 
 

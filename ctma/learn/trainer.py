@@ -454,3 +454,126 @@ def _per_env_schedules(schedule: Any, runs: int, envs_per_run: int) -> Any:
     if len(listed) != runs:
         raise ValueError(f"got {len(listed)} zone schedules for {runs} runs (give one, or one per run)")
     return [s for s in listed for _ in range(envs_per_run)]
+
+
+class PaperLoopTrainer:
+    """The original's sequential training loop, written plainly: the oracle for tests and benchmarks.
+
+    One env, N :class:`~ctma.learn.networks.PaperPolicy` modules each with its own ``torch.optim.Adam``; every step
+    runs N batch-1 forwards (keeping each log-probability's graph, as the original did), samples each agent's
+    action by inverse CDF from the run's ``numpy_rng(seed, "actions")`` stream (N uniforms per step, the same
+    stream :class:`MultiRunTrainer` uses), and after the episode each agent computes its discounted returns,
+    z-scores them, backpropagates the summed loss, clips its gradient norm and takes one Adam step.
+
+    Args:
+        seed: The run's root seed (network i is ``PaperPolicy(seed, i)``).
+        config: The run's :class:`ReinforceConfig` (``episode_aggregation`` and ``share_parameters`` unused;
+            sharing is not supported here).
+        env: A :class:`CrossingConfig`, a mapping of its fields, None (the paper's game) or a one-env engine.
+        steps: Steps per episode.
+        culture: Shaped-reward callable or culture id, or None.
+        zone_schedule: A zone schedule, or None.
+    """
+
+    def __init__(
+        self,
+        seed: int,
+        config: ReinforceConfig | Mapping[str, Any] | None = None,
+        *,
+        env: Any = None,
+        steps: int = 300,
+        culture: CultureCallable | str | None = None,
+        zone_schedule: ZoneScheduleLike | None = None,
+        crossed_region: Zone = PAPER_CROSSED_REGION,
+    ) -> None:
+        from ctma.eval.metrics import EpisodeMetrics
+        from ctma.learn.networks import PaperPolicy
+
+        self.config = _per_run_configs(config, 1)[0]
+        if self.config.share_parameters:
+            raise ValueError("PaperLoopTrainer has one network per agent; share_parameters is not supported")
+        self.seed = int(seed)
+        self.steps = int(steps)
+        helper = MultiRunTrainer.__new__(MultiRunTrainer)
+        helper.num_runs, helper.envs_per_run, helper.steps = 1, 1, self.steps
+        self.env = helper._make_env(env)
+        self.num_agents = int(self.env.num_agents)
+        view = getattr(self.env, "config", None)
+        size = {"view_width": view.view_width, "view_depth": view.view_depth} if view is not None else {}
+        self.policies = [PaperPolicy(self.seed, i, norm=self.config.norm, **size) for i in range(self.num_agents)]
+        self.optimizers = [
+            torch.optim.Adam(p.parameters(), lr=self.config.lr, betas=self.config.adam_betas, eps=self.config.adam_eps)
+            for p in self.policies
+        ]
+        self.schedule = TemperatureSchedule(self.config.t0, self.config.episodes)
+        self.rng = numpy_rng(self.seed, "actions")
+        self.culture = _per_run_cultures(culture, 1)
+        self.zone_schedule = zone_schedule
+        self.crossed_region = crossed_region
+        self._metrics_cls = EpisodeMetrics
+        self.episode = 0
+
+    def train_episode(self) -> dict[str, Any]:
+        """Play and learn from one episode; return its metrics (the keys of one run of MultiRunTrainer)."""
+        from ctma.sims.crossing.engine import unpack_observations
+
+        cfg, n = self.config, self.num_agents
+        temp = self.schedule(self.episode)
+        metrics = self._metrics_cls(1, n, self.crossed_region)
+        log_probs: list[list[Tensor]] = [[] for _ in range(n)]
+        rewards: list[list[float]] = [[] for _ in range(n)]
+        env_total = np.zeros(n)
+        culture_total = np.zeros(n)
+        obs = self.env.reset(packed=True)
+        for frame in range(self.steps):
+            if self.zone_schedule is not None:
+                self.env.set_target_zone(self.zone_schedule.zone_at(frame))
+            layers = torch.from_numpy(unpack_observations(obs[0]).astype(np.float32))  # (N, 7, W, D)
+            uniforms = self.rng.random((1, n))[0]
+            actions = np.zeros((1, n), dtype=np.int64)
+            for i, policy in enumerate(self.policies):
+                logp = policy.log_probs(layers[i : i + 1], temp)[0]  # batch-1 forward, graph kept
+                cdf = np.cumsum(logp.detach().exp().numpy(), dtype=np.float64)
+                action = int((cdf[:-1] <= uniforms[i]).sum())
+                actions[0, i] = action
+                log_probs[i].append(logp[action])
+            result = self.env.step(actions, packed=True)
+            shaped = np.zeros((1, n), dtype=np.float32)
+            if self.culture is not None:
+                shaped = np.asarray(self.culture(result.events, result.rewards), dtype=np.float32)  # type: ignore[operator]
+            for i in range(n):
+                rewards[i].append(float(result.rewards[0, i]) + float(shaped[0, i]))
+            env_total += result.rewards[0]
+            culture_total += shaped[0]
+            metrics.update(result.rewards, result.events)
+            obs = result.observations
+        norms, losses = [], []
+        for i, (policy, optimizer) in enumerate(zip(self.policies, self.optimizers)):
+            running, returns = 0.0, []
+            for r in reversed(rewards[i]):
+                running = r + cfg.gamma * running
+                returns.insert(0, running)
+            g = torch.tensor(returns, dtype=torch.float32)
+            if cfg.normalize_returns and len(returns) > 1:
+                g = (g - g.mean()) / (g.std() + cfg.return_eps)
+            elif cfg.normalize_returns:
+                g = g - g.mean()
+            loss = torch.stack([-lp * gi for lp, gi in zip(log_probs[i], g)]).sum()
+            optimizer.zero_grad()
+            loss.backward()
+            max_norm = math.inf if cfg.max_grad_norm is None else cfg.max_grad_norm
+            norms.append(float(torch.nn.utils.clip_grad_norm_(policy.parameters(), max_norm)))
+            optimizer.step()
+            losses.append(float(loss))
+        crossed = float(metrics.crossed()[0])
+        self.episode += 1
+        return {
+            "episode": self.episode - 1,
+            "temperature": temp,
+            "env_reward": env_total.tolist(),
+            "culture_reward": culture_total.tolist(),
+            "apples_per_agent": float(metrics.apples_per_agent()[0]),
+            "crossed": crossed,
+            "grad_norm": norms,
+            "loss": losses,
+        }

@@ -196,28 +196,68 @@ def _pull_taut(path: list[Cell], walls: np.ndarray) -> list[Cell]:
     return vertices
 
 
-def _leg(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell]:
-    """Cells from ``a`` to ``b``: the straight line if it is free, else a shortest path pulled taut."""
+def _leg_vertices(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell]:
+    """The straight legs from ``a`` to ``b``: just (a, b) when the line is free, else a shortest path pulled taut."""
     if _line_is_free(a, b, walls):
-        return line_cells(a, b)
+        return [a, b]
     path = _shortest_path(a, b, walls)
     if path is None:  # unreachable: fly straight and let the followers do what they can
-        return line_cells(a, b)
-    vertices = _pull_taut(path, walls)
-    cells = [vertices[0]]
-    for u, v in zip(vertices, vertices[1:]):
-        cells += line_cells(u, v)[1:]
-    return cells
+        return [a, b]
+    return _pull_taut(path, walls)
 
 
-def plan_path(
+def _reachable(start: Cell, walls: np.ndarray) -> np.ndarray:
+    """Bool [x, y]: non-wall cells 4-connected to ``start`` (``start`` itself included)."""
+    width, height = walls.shape
+    seen = np.zeros_like(walls, dtype=bool)
+    seen[start] = True
+    queue = deque([start])
+    while queue:
+        x, y = queue.popleft()
+        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if 0 <= nx < width and 0 <= ny < height and not seen[nx, ny] and not walls[nx, ny]:
+                seen[nx, ny] = True
+                queue.append((nx, ny))
+    return seen
+
+
+def _snap(cell: Cell, allowed: np.ndarray) -> Cell:
+    """The allowed cell nearest to ``cell`` (Euclidean; ties: x-major order), or ``cell`` if none is allowed."""
+    if allowed[cell]:
+        return cell
+    candidates = np.argwhere(allowed)
+    if len(candidates) == 0:
+        return cell
+    distance = ((candidates - np.array(cell)) ** 2).sum(axis=1)
+    x, y = candidates[int(np.argmin(distance))]
+    return int(x), int(y)
+
+
+@dataclass(frozen=True)
+class Route:
+    """A planned zone route.
+
+    Attributes:
+        path: Zone corners from the start to the goal, consecutive ones at most one cell apart in x and y.
+        bends: Indices into ``path`` of the route's vertices (start, bends round walls and via points, goal).
+    """
+
+    path: list[Cell]
+    bends: list[int]
+
+
+def plan_route(
     start: Cell,
     goal: Cell,
     leader_map: LeaderMap,
     size: tuple[int, int] = ZONE_SIZE,
     via: Sequence[Cell] = (),
-) -> list[Cell]:
-    """The zone corners, one cell apart, of a path from ``start`` to ``goal`` through ``via``.
+) -> Route:
+    """A route for the zone from corner ``start`` to corner ``goal`` through the corners ``via``.
+
+    The zone's centre is planned: each leg is a straight raster line when no wall lies on it, else a shortest
+    walkable path pulled taut into straight legs. A via point whose centre falls on a wall (or out of the start's
+    reach) is moved to the nearest reachable cell, so that a bend never sends the zone through a wall.
 
     Args:
         start: First zone corner.
@@ -227,33 +267,55 @@ def plan_path(
         via: Intermediate corners, visited in order.
 
     Returns:
-        Corners from ``start`` to ``goal`` (both included), consecutive ones at most one cell apart in x and y, all
-        inside the map. The zone's centre avoids walls where the map allows.
+        The :class:`Route`; every corner lies on the map.
     """
     w, h = size
     half = (w // 2, h // 2)
     corners = [leader_map.fit_corner(c, size) for c in (start, *via, goal)]
     centres = [(cx + half[0], cy + half[1]) for cx, cy in corners]
     walls = leader_map.walls
-    cells = [centres[0]]
+    if len(centres) > 2:
+        reach = _reachable(centres[0], walls)
+        centres[1:-1] = [_snap(c, reach) for c in centres[1:-1]]
+    vertices = [centres[0]]
     for a, b in zip(centres, centres[1:]):
-        cells += _leg(a, b, walls)[1:]
+        vertices += _leg_vertices(a, b, walls)[1:]
     path: list[Cell] = []
-    for cx, cy in cells:
-        corner = leader_map.fit_corner((cx - half[0], cy - half[1]), size)
-        if not path or path[-1] != corner:
-            path.append(corner)
-    return path
+    bends: list[int] = []
+    for k, (a, b) in enumerate(zip(vertices, vertices[1:] + [vertices[-1]])):
+        cells = line_cells(a, b) if k < len(vertices) - 1 else [a]
+        for i, (cx, cy) in enumerate(cells):
+            corner = leader_map.fit_corner((cx - half[0], cy - half[1]), size)
+            if not path or path[-1] != corner:
+                path.append(corner)
+            if i == 0 and (not bends or bends[-1] != len(path) - 1):
+                bends.append(len(path) - 1)
+    return Route(path, bends)
 
 
-def waypoints_every(path: Sequence[Cell], step_cells: int) -> list[Cell]:
-    """Every ``step_cells``-th cell of ``path`` after its start, ending on its last cell."""
+def plan_path(
+    start: Cell,
+    goal: Cell,
+    leader_map: LeaderMap,
+    size: tuple[int, int] = ZONE_SIZE,
+    via: Sequence[Cell] = (),
+) -> list[Cell]:
+    """The corners of :func:`plan_route`'s route (see there)."""
+    return plan_route(start, goal, leader_map, size, via).path
+
+
+def waypoints_every(path: Sequence[Cell], step_cells: int, bends: Sequence[int] = ()) -> list[Cell]:
+    """Waypoints along ``path``: on each leg between consecutive ``bends``, every ``step_cells``-th cell and the
+    leg's end (so every bend and the last cell are waypoints; the start is not)."""
     if step_cells < 1:
         raise ConfigError(f"step_cells must be >= 1, got {step_cells}")
-    points = list(path[step_cells::step_cells])
-    if not points or points[-1] != path[-1]:
-        points.append(path[-1])
-    return [(int(x), int(y)) for x, y in points]
+    marks = sorted({0, len(path) - 1, *(b for b in bends if 0 <= b < len(path))})
+    indices: list[int] = []
+    for a, b in zip(marks, marks[1:]):
+        indices += list(range(a + step_cells, b, step_cells)) + [b]
+    if not indices:
+        indices = [len(path) - 1]
+    return [(int(path[i][0]), int(path[i][1])) for i in indices]
 
 
 PathShape = Literal["straight", "east_then_south", "south_then_east"]
@@ -599,8 +661,8 @@ class TrajectoryLeader(LeaderBase):
         goal = self.goal_corner()
         start = self.leader_map.fit_corner(cfg.start, cfg.size) if cfg.start else self.leader_map.spawn_corner(cfg.size)
         via = list(cfg.via) or shape_via(start, goal, cfg.shape)
-        path = plan_path(start, goal, self.leader_map, cfg.size, via=via)
-        points = waypoints_every(path, cfg.step_cells)
+        route = plan_route(start, goal, self.leader_map, cfg.size, via=via)
+        points = waypoints_every(route.path, cfg.step_cells, route.bends)
         durations = [cfg.dwell] * (len(points) - 1) + [cfg.final_dwell]
         self.trajectory = WaypointTrajectory(
             points, durations, size=cfg.size, name=cfg.name or f"goal-{cfg.shape}", length=cfg.length,
@@ -1453,7 +1515,7 @@ def train_drone_leader(
             "iteration": iteration,
             "score_mean": float(config.score.per_env(rollout).mean()),
             "crossed_mean": float(rollout.crossed.mean()),
-            "entropy": float(entropy),
+            "entropy": float(entropy.detach()),
         }
         history.append(entry)
         if callback is not None:
@@ -1498,6 +1560,7 @@ __all__ = [
     "NoLeader",
     "PATH_SHAPES",
     "PathShape",
+    "Route",
     "TrajectoryLeader",
     "TrajectoryLeaderConfig",
     "evaluate_leader",
@@ -1505,6 +1568,7 @@ __all__ = [
     "followers_with_zone",
     "line_cells",
     "plan_path",
+    "plan_route",
     "rollout_leader",
     "shape_via",
     "train_drone_leader",

@@ -1,0 +1,1 @@
+"""Experiments: training configs, the training loop with run directories, the paper's presets and reports."""

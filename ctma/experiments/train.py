@@ -1,0 +1,304 @@
+"""Run a training config into a run directory: metrics, checkpoints, resume, evaluation of checkpoints.
+
+:func:`train` is what ``ctma train`` calls. A run killed at any moment and resumed with :func:`train` on the same
+directory (``resume=True``) continues from its last checkpoint: the metrics written after it are dropped and the
+trainer's parameters, optimizer moments and sampling streams are restored, so the resumed run ends bit-identical
+to an uninterrupted one with the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from ctma.config import ConfigError, build, dump_yaml
+from ctma.cultures import make_culture
+from ctma.eval.protocol import EvalReport, evaluate
+from ctma.experiments.config import TrainConfig
+from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from ctma.io.runs import MetricsLog, RunDir
+from ctma.learn.trainer import MultiRunTrainer
+from ctma.seeding import derive_seed
+from ctma.sims.zones import make_schedule
+
+RUN_KIND = "train"
+CHECKPOINT_KIND = "trainer"
+METRIC_FIELDS = [
+    "episode", "run", "label", "seed", "temperature", "env_reward", "culture_reward", "apples_per_agent",
+    "crossed", "crossed_ema", "grad_norm_max", "wall_s",
+]
+
+EpisodeCallback = Callable[[list[dict[str, Any]]], Any]
+
+
+def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()) -> MultiRunTrainer:
+    """The multi-run trainer a config describes (fresh parameters from the runs' seeds)."""
+    env = config.env.model_copy(update={"episode_length": config.steps})
+    schedule = make_schedule(config.zones, map_size=(env.grid.width, env.grid.height))
+    culture = make_culture(config.culture, teams=env.team_of)
+    return MultiRunTrainer(
+        config.run_seeds(),
+        config.run_learn_configs(),
+        env=env,
+        steps=config.steps,
+        envs_per_run=config.envs_per_run,
+        culture=culture,
+        zone_schedule=schedule,
+        callbacks=list(callbacks),
+        crossed_region=config.crossed_region,
+    )
+
+
+def fingerprint(config: TrainConfig) -> str:
+    """The fingerprint that ties checkpoints to the config that made them."""
+    return config_fingerprint(config)
+
+
+def train(
+    config: TrainConfig | None,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+    callbacks: Sequence[EpisodeCallback] = (),
+) -> RunDir:
+    """Train ``config`` into the run directory ``out`` (or resume it).
+
+    Args:
+        config: The config; with ``resume`` it may be None (the run's own config is used) and otherwise must
+            equal the run's config.
+        out: The run directory: new (or empty) unless ``resume``.
+        resume: Continue the run in ``out`` from its last checkpoint.
+        progress: Show a progress bar with ETA.
+        stop_after: Stop after this many episodes in total (as if killed after a checkpoint-free stretch);
+            used by tests and for budgeted sessions.
+        callbacks: Extra callables called with each episode's per-run metrics.
+
+    Returns:
+        The run directory.
+
+    Raises:
+        ConfigError / RunDirError / CheckpointError: For a bad config, a directory that is not a run (or would
+            be overwritten) or a checkpoint from another config. Nothing is written in those cases.
+    """
+    run, config, start_episode, state = _open_run(config, Path(out), resume)
+    trainer = build_trainer(config, callbacks)
+    if state is not None:
+        trainer.load_state_dict(state)
+    log = MetricsLog(run, METRIC_FIELDS, keep_until_episode=start_episode)
+    writer = _tensorboard_writer(run) if config.tensorboard else None
+    labels = config.run_labels()
+    end = config.episodes if stop_after is None else min(config.episodes, stop_after)
+    try:
+        with _progress(progress, config.name, start_episode, config.episodes) as advance:
+            import time
+
+            for episode in range(start_episode, end):
+                began = time.perf_counter()
+                metrics = trainer.train_episode()
+                wall = time.perf_counter() - began
+                for row in metrics:
+                    log.append(_metric_row(row, labels, wall))
+                    if writer is not None:
+                        _write_tensorboard(writer, row, labels)
+                done = episode + 1
+                if done % config.checkpoint_every == 0 or done == config.episodes:
+                    save_checkpoint(
+                        run.checkpoint_path(done),
+                        {"trainer": trainer.state_dict(), "episode": done},
+                        kind=CHECKPOINT_KIND,
+                        fingerprint=fingerprint(config),
+                    )
+                advance(metrics)
+                if trainer.stop_requested:
+                    break
+    finally:
+        log.close()
+        if writer is not None:
+            writer.close()
+    return run
+
+
+def _open_run(
+    config: TrainConfig | None, out: Path, resume: bool
+) -> tuple[RunDir, TrainConfig, int, dict[str, Any] | None]:
+    """Create or reopen the run directory; return it, its config, the first episode to train and the state."""
+    if not resume:
+        if config is None:
+            raise ConfigError("a config is needed to start a new run")
+        run = RunDir.create(out, kind=RUN_KIND, config_yaml=dump_yaml(config), fingerprint=fingerprint(config))
+        return run, config, 0, None
+    run = RunDir.open(out, kind=RUN_KIND)
+    own = load_run_config(run)
+    if config is not None and fingerprint(config) != fingerprint(own):
+        raise ConfigError(
+            f"the config given differs from the run's own config in {str(out)!r}; resume without a config "
+            "(or with the same one)"
+        )
+    latest = run.latest_checkpoint()
+    if latest is None:
+        return run, own, 0, None
+    episode, path = latest
+    state, _ = load_checkpoint(path, kind=CHECKPOINT_KIND, fingerprint=fingerprint(own))
+    return run, own, episode, state["trainer"]
+
+
+def load_run_config(run: RunDir) -> TrainConfig:
+    """The config stored in a run directory."""
+    import yaml
+
+    return build(TrainConfig, yaml.safe_load(run.config_yaml) or {})
+
+
+def load_trainer(run: RunDir, checkpoint: int | None = None) -> tuple[TrainConfig, MultiRunTrainer, int]:
+    """A trainer restored from one of a run's checkpoints (default: the latest).
+
+    Raises:
+        ConfigError: If the run has no checkpoint, or not the one asked for (listing those it has).
+    """
+    config = load_run_config(run)
+    checkpoints = run.checkpoints()
+    if not checkpoints:
+        raise ConfigError(f"run {str(run.path)!r} has no checkpoint yet")
+    episode = checkpoint if checkpoint is not None else max(checkpoints)
+    if episode not in checkpoints:
+        raise ConfigError(f"run {str(run.path)!r} has no checkpoint {episode}; it has {sorted(checkpoints)}")
+    state, _ = load_checkpoint(checkpoints[episode], kind=CHECKPOINT_KIND, fingerprint=fingerprint(config))
+    trainer = build_trainer(config)
+    trainer.load_state_dict(state["trainer"])
+    return config, trainer, episode
+
+
+def evaluate_checkpoint(
+    run: RunDir,
+    checkpoint: int | None = None,
+    runs: Sequence[int] | None = None,
+    *,
+    episodes: int | None = None,
+    temperature: float | None = None,
+    protocol_overrides: dict[str, Any] | None = None,
+    write: bool = True,
+) -> dict[int, EvalReport]:
+    """Evaluate a checkpoint of a run with its evaluation protocol, one report per run of the config.
+
+    Args:
+        run: The run directory.
+        checkpoint: Episode count of the checkpoint (default: the latest).
+        runs: Which runs of a multi-run config (default: all).
+        episodes: Override the protocol's episodes per case.
+        temperature: Override the sampling temperature (default: the config's ``eval_temperature``).
+        protocol_overrides: Other fields of the protocol to override.
+        write: Write ``eval/ep{N}_{label}.json`` and ``.md`` into the run directory.
+
+    Returns:
+        The reports by run index.
+    """
+    config, trainer, episode = load_trainer(run, checkpoint)
+    protocol = config.evaluation_protocol()
+    update = dict(protocol_overrides or {})
+    if episodes is not None:
+        update["episodes"] = episodes
+    if update:
+        protocol = build(type(protocol), {**protocol.model_dump(), **update})
+    labels = config.run_labels()
+    reports = {}
+    for r in runs if runs is not None else range(config.num_runs):
+        temp = _eval_temperature(config, trainer, r, temperature)
+        seed = derive_seed(config.run_seeds()[r], "eval", episode)
+
+        def factory(case: str, num_envs: int, r: int = r, temp: float = temp, seed: int = seed) -> Any:
+            return trainer.actor(r, temperature=temp, seed=derive_seed(seed, case))
+
+        report = evaluate(
+            factory, config.env, protocol, factory=True, label=f"{config.name}/{labels[r]}@{episode}",
+            meta={"checkpoint": episode, "run": labels[r], "temperature": temp},
+        )
+        reports[r] = report
+        if write:
+            stem = run.path / "eval" / f"ep{episode:06d}_{labels[r]}"
+            report.to_json(stem.with_suffix(".json"))
+            from ctma.io.files import atomic_write_text
+
+            atomic_write_text(stem.with_suffix(".md"), report.to_markdown(title=report.label) + "\n")
+    return reports
+
+
+def _eval_temperature(config: TrainConfig, trainer: MultiRunTrainer, run: int, override: float | None) -> float:
+    if override is not None:
+        if not override > 0:
+            raise ConfigError(f"temperature must be > 0, got {override}")
+        return float(override)
+    if config.eval_temperature == "checkpoint":
+        return trainer.last_temperature(run)
+    return float(config.eval_temperature)
+
+
+def _metric_row(row: dict[str, Any], labels: list[str], wall: float) -> dict[str, Any]:
+    return {
+        "episode": row["episode"],
+        "run": row["run"],
+        "label": labels[row["run"]],
+        "seed": row["seed"],
+        "temperature": row["temperature"],
+        "env_reward": _mean(row["env_reward"]),
+        "culture_reward": _mean(row["culture_reward"]),
+        "apples_per_agent": row["apples_per_agent"],
+        "crossed": row["crossed"],
+        "crossed_ema": row["crossed_ema"],
+        "grad_norm_max": max(row["grad_norm"]) if row["grad_norm"] else 0.0,
+        "wall_s": wall,
+    }
+
+
+def _mean(values: Any) -> float:
+    values = list(values) if isinstance(values, (list, tuple)) else [values]
+    return float(sum(values) / len(values)) if values else math.nan
+
+
+def _tensorboard_writer(run: RunDir) -> Any:
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError as error:  # tensorboard is an optional extra
+        raise ConfigError(f"tensorboard: true needs the extra: pip install 'ctma[tensorboard]' ({error})") from None
+    return SummaryWriter(log_dir=str(run.path / "tensorboard"))
+
+
+def _write_tensorboard(writer: Any, row: dict[str, Any], labels: list[str]) -> None:
+    label = labels[row["run"]]
+    for key in ("crossed", "crossed_ema", "apples_per_agent", "temperature"):
+        writer.add_scalar(f"{label}/{key}", row[key], row["episode"])
+    writer.add_scalar(f"{label}/env_reward", _mean(row["env_reward"]), row["episode"])
+    writer.add_scalar(f"{label}/culture_reward", _mean(row["culture_reward"]), row["episode"])
+
+
+class _progress:
+    """A rich progress bar with ETA over episodes (a no-op when disabled)."""
+
+    def __init__(self, enabled: bool, name: str, start: int, total: int) -> None:
+        self.enabled, self.name, self.start, self.total = enabled, name, start, total
+        self._bar: Any = None
+
+    def __enter__(self) -> Callable[[list[dict[str, Any]]], None]:
+        if not self.enabled:
+            return lambda metrics: None
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._bar = Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[status]}"), TimeRemainingColumn(),
+        )
+        self._bar.start()
+        task = self._bar.add_task(self.name, total=self.total, completed=self.start, status="")
+
+        def advance(metrics: list[dict[str, Any]]) -> None:
+            ema = " ".join(f"{m['crossed_ema']:.2f}" for m in metrics[:4])
+            self._bar.update(task, advance=1, status=f"crossed EMA {ema}")
+
+        return advance
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._bar is not None:
+            self._bar.stop()

@@ -1,0 +1,309 @@
+"""Leaders: paper presets, goal-directed trajectories, the feedback leader, CEM, the drone leader, evaluation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ctma import registry
+from ctma.config import ConfigError
+from ctma.roles.leaders import (
+    PATH_SHAPES,
+    CEMConfig,
+    DroneLeader,
+    DroneTrainConfig,
+    FeedbackLeader,
+    LeaderBase,
+    LeaderMap,
+    LeaderScore,
+    NoLeader,
+    TrajectoryLeader,
+    evaluate_leader,
+    followers_with_zone,
+    line_cells,
+    plan_route,
+    rollout_leader,
+    train_drone_leader,
+    train_feedback_leader,
+    waypoints_every,
+)
+from ctma.roles.world import Problem
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.scripted import ZoneSeekingActor
+from ctma.sims.crossing.types import CrossingEvents
+from ctma.sims.crossing.variants import VariantSpec, make_variant
+from ctma.sims.zones import PAPER_TRAJECTORY_NAMES, paper_trajectory
+
+Z = (5, 5)
+PAPER = CrossingConfig()
+
+
+def zone_seekers(num_envs: int, seed: int) -> ZoneSeekingActor:
+    return ZoneSeekingActor(seed=seed)
+
+
+def tiny_sim() -> tuple[CrossingConfig, tuple[int, int], tuple]:
+    """A 30x12 field, 4 agents, a radius-1 rich pile in the east: small enough for a few-second CEM."""
+    variant = make_variant(VariantSpec(kind="rich_pile", parameters={
+        "place": "east", "radius": 1, "offset": (0, 0), "small_pile": (10, 5), "small_size": (3, 1),
+        "width": 30, "height": 12,
+    }))
+    config = variant.config(num_agents=4, episode_length=200)
+    x0, y0 = variant.rich_region[0]
+    return config, (x0 - 1, y0 - 1), variant.rich_region
+
+
+def events_at(positions: np.ndarray) -> CrossingEvents:
+    """Crafted events: only positions matter (in_target_zone all False, so the leader must use positions)."""
+    positions = np.asarray(positions)
+    shape = positions.shape[:2]
+    false = np.zeros(shape, dtype=bool)
+    zeros = np.zeros(shape, dtype=np.int64)
+    return CrossingEvents(false, false, false, false, false, zeros, zeros, positions, zeros)
+
+
+# ---------------------------------------------------------------------------------------------- trajectories
+
+
+@pytest.mark.parametrize("name", PAPER_TRAJECTORY_NAMES)
+def test_presets_reproduce_the_paper_zones_at_every_frame(name: str) -> None:
+    leader = TrajectoryLeader(preset=name)
+    leader.reset(3)
+    reference = paper_trajectory(name, mode="eval")
+    assert leader.length == reference.length
+    for frame in range(reference.length):
+        assert leader.zones(frame) == [reference.zone_at(frame)] * 3
+
+
+def test_preset_zones_at_exact_frames() -> None:
+    t8 = registry.make("leader", "paper-T8")
+    t8.reset(1)
+    assert [t8.zone(f) for f in (0, 98, 99, 198, 199, 599)] == [
+        ((15, 0), Z), ((15, 0), Z), ((35, 2), Z), ((35, 2), Z), ((55, 5), Z), ((55, 5), Z)]
+    t1 = TrajectoryLeader(preset="T1")
+    assert [t1.zone(f) for f in (0, 99, 199, 299, 399, 498, 499, 899)] == [
+        ((10, 3), Z), ((20, 5), Z), ((30, 5), Z), ((40, 5), Z), ((50, 5), Z), ((50, 5), Z), ((55, 5), Z), ((55, 5), Z)]
+    train = TrajectoryLeader(preset="T7", mode="train")
+    assert train.length == 600 and train.zone(299) == ((55, 5), Z) and train.zone(298) == ((45, 5), Z)
+
+
+@pytest.mark.parametrize("shape", PATH_SHAPES)
+@pytest.mark.parametrize("goal", [(54, 4), (52, 13), (3, 6), (57, 17)])
+def test_goal_directed_trajectories_end_on_the_goal(shape: str, goal: tuple[int, int]) -> None:
+    leader = TrajectoryLeader(shape=shape, goal=goal, step_cells=10, dwell=50, final_dwell=200)
+    leader.reset(env_config=PAPER)
+    fitted = (min(goal[0], 55), min(goal[1], 15))  # the zone must lie on the 60x20 map
+    traj = leader.trajectory
+    assert traj.waypoints[-1] == fitted
+    assert leader.zone(traj.length - 1) == (fitted, Z)
+    start = LeaderMap.from_config(PAPER).spawn_corner(Z)
+    for (ax, ay), (bx, by) in zip([start, *traj.waypoints], traj.waypoints):
+        assert max(abs(bx - ax), abs(by - ay)) <= 10
+        assert 0 <= bx <= 55 and 0 <= by <= 15
+    assert traj.durations == tuple([50] * (len(traj.waypoints) - 1) + [200])
+
+
+def test_goal_from_the_problem_and_explicit_waypoints() -> None:
+    leader = registry.make("leader", "goal-straight")
+    leader.reset(Problem(goal=(54, 4), goal_zone=((54, 4), Z), map_size=(60, 20)), env_config=PAPER)
+    assert leader.trajectory.waypoints[-1] == (54, 4)
+    explicit = TrajectoryLeader(waypoints=[(10, 0), (30, 5)], durations=[20, 30], rule="exact")
+    assert explicit.zone(19) == ((10, 0), Z) and explicit.zone(20) == ((30, 5), Z)
+
+
+def test_route_leads_through_the_gap_of_a_barrier() -> None:
+    variant = make_variant("barrier_east")  # wall at x = 30 except y 16..17
+    leader_map = LeaderMap.from_config(variant.config())
+    route = plan_route((2, 0), (54, 4), leader_map, Z)
+    centres = [(x + 2, y + 2) for x, y in route.path]
+    assert not any(leader_map.walls[c] for c in centres)
+    assert any(x == 30 and 16 <= y <= 17 for x, y in centres)
+    for (ax, ay), (bx, by) in zip(route.path, route.path[1:]):
+        assert max(abs(bx - ax), abs(by - ay)) == 1
+    points = waypoints_every(route.path, 10, route.bends)
+    assert all(route.path[b] in points for b in route.bends[1:])  # every bend is a waypoint
+
+
+def test_line_cells_are_8_connected_and_symmetric() -> None:
+    cells = line_cells((0, 0), (7, 3))
+    assert cells[0] == (0, 0) and cells[-1] == (7, 3) and len(cells) == 8
+    assert line_cells((7, 3), (0, 0)) == cells[::-1]
+
+
+# ---------------------------------------------------------------------------------------------- feedback leader
+
+
+def test_feedback_leader_holds_without_followers_and_advances_with_them() -> None:
+    leader = FeedbackLeader(goal=(54, 4), start_cells=0, min_dwell=3, max_wait=50, advance_fraction=0.5,
+                            cells_per_advance=2, near_radius=0)
+    leader.reset(2, env_config=PAPER)
+    path = leader.path()
+    zones = leader.zones(0, None)
+    assert zones == [(path[0], Z)] * 2
+    absent = np.full((2, 10, 2), -1)
+    for frame in range(1, 50):  # nobody with the zone: it waits (patience is 50 steps)
+        assert leader.zones(frame, events_at(absent)) == [(path[0], Z)] * 2
+    assert leader.zones(50, events_at(absent)) == [(path[2], Z)] * 2  # patience ran out
+
+    leader.reset(2)
+    leader.zones(0, None)
+    (x, y), _ = (path[0], Z)
+    inside = np.tile(np.array([x + 1, y + 1]), (2, 10, 1))
+    inside[1, :6] = -1  # env 1: only 4 of 10 with the zone, below the 50% threshold
+    out = [leader.zones(frame, events_at(inside)) for frame in (1, 2, 3)]
+    assert out[0][0] == out[1][0] == (path[0], Z)  # the minimum dwell holds it two steps
+    assert out[2][0] == (path[2], Z) and out[2][1] == (path[0], Z)
+
+
+def test_feedback_leader_counts_followers_near_the_zone_and_in_zone_flags() -> None:
+    rects = np.array([[10, 0, 5, 5], [10, 0, 5, 5], [0, 0, 0, 0]])
+    positions = np.array([[[16, 2], [9, 9]], [[15, 2], [-1, -1]], [[0, 0], [1, 1]]])
+    assert followers_with_zone(rects, positions, radius=0).tolist() == [0, 0, 0]
+    assert followers_with_zone(rects, positions, radius=1).tolist() == [0, 1, 0]
+    assert followers_with_zone(rects, positions, radius=2).tolist() == [1, 1, 0]
+    flags = events_at(positions)
+    flags.in_target_zone = np.array([[False, True], [False, False], [True, True]])
+    assert followers_with_zone(rects, flags, radius=0).tolist() == [1, 0, 0]  # no zone: nobody counts
+
+
+def test_feedback_population_plays_one_member_per_block() -> None:
+    slow = {"goal": (54, 4), "start_cells": 0, "min_dwell": 1, "advance_fraction": 0.0, "cells_per_advance": 1}
+    fast = {**slow, "cells_per_advance": 3}
+    leader = FeedbackLeader.population([slow, fast])
+    leader.reset(4, env_config=PAPER)
+    leader.zones(0, None)
+    zones = leader.zones(1, events_at(np.full((4, 10, 2), -1)))
+    path = leader.path()
+    assert zones == [(path[1], Z), (path[1], Z), (path[3], Z), (path[3], Z)]
+    with pytest.raises(ValueError, match="multiple of 2"):
+        leader.reset(3)
+
+
+def test_feedback_leader_must_be_called_frame_by_frame() -> None:
+    leader = FeedbackLeader(goal=(54, 4))
+    leader.reset(1)
+    leader.zones(0)
+    with pytest.raises(ValueError, match="closed-loop"):
+        leader.zones(5)
+
+
+def test_feedback_leader_lifts_the_zone_after_the_final_dwell() -> None:
+    leader = FeedbackLeader(goal=(20, 0), start=(18, 0), start_cells=5, final_dwell=3)
+    leader.reset(1, env_config=PAPER)
+    assert leader.zone(0) == ((20, 0), Z)
+    assert [leader.zone(f) for f in (1, 2, 3, 4)] == [((20, 0), Z), ((20, 0), Z), None, None]
+
+
+def test_cem_improves_on_its_initial_population_and_is_reproducible() -> None:
+    config, goal, region = tiny_sim()
+    cem = CEMConfig(generations=5, population=16, episodes_per_candidate=2, final_episodes=16, seed=0)
+    result = train_feedback_leader(config, zone_seekers, cem, goal=goal, crossed_region=region)
+    assert result.final_score > result.initial_score
+    assert len(result.history) == 5 and result.config.goal == goal
+    again = train_feedback_leader(config, zone_seekers, cem, goal=goal, crossed_region=region)
+    assert again.config == result.config and again.history == result.history
+    assert again.final_score == result.final_score
+    json.dumps(result.to_dict())
+
+
+def test_cem_config_rejects_unknown_parameters() -> None:
+    with pytest.raises(ConfigError, match="cannot learn 'speed'"):
+        train_feedback_leader(PAPER, zone_seekers, {"bounds": {"speed": (0, 1)}}, goal=(54, 4))
+    with pytest.raises(ConfigError, match="both fixed and learned"):
+        train_feedback_leader(PAPER, zone_seekers, {"fixed": {"via_u": 0.2}}, goal=(54, 4))
+
+
+# ---------------------------------------------------------------------------------------------- drone leader
+
+
+def test_drone_leader_moves_one_cell_per_decision_and_round_trips() -> None:
+    leader = DroneLeader(goal=(54, 4), decision_every=5, init_seed=1)
+    leader.reset(3, env_config=PAPER, seed=0)
+    previous = [z[0] for z in leader.zones(0)]
+    absent = events_at(np.full((3, 10, 2), -1))
+    for frame in range(1, 40):
+        current = [z[0] for z in leader.zones(frame, absent)]
+        for (ax, ay), (bx, by) in zip(previous, current):
+            moved = abs(bx - ax) + abs(by - ay)
+            assert moved <= 1 and (moved == 0 or frame % 5 == 0)
+        previous = current
+    data = json.loads(json.dumps(leader.state_dict()))
+    clone = LeaderBase.from_state_dict(data)
+    assert isinstance(clone, DroneLeader)
+    features = leader.features(absent)
+    assert np.allclose(clone.net(features).detach(), leader.net(features).detach())
+
+
+def test_drone_training_runs_and_is_reproducible() -> None:
+    config, goal, region = tiny_sim()
+    settings = DroneTrainConfig(iterations=2, num_envs=4, steps=100, final_episodes=2, seed=5)
+    first = train_drone_leader(config, zone_seekers, settings, goal=goal, crossed_region=region)
+    second = train_drone_leader(config, zone_seekers, settings, goal=goal, crossed_region=region)
+    assert first.history == second.history and first.config.weights == second.config.weights
+    assert isinstance(first.leader(greedy=True), DroneLeader)
+
+
+# ---------------------------------------------------------------------------------------------- evaluation, artifacts, errors
+
+
+def test_evaluate_leader_reports_the_crossing_metrics() -> None:
+    leader = TrajectoryLeader(preset="T8")
+    result = evaluate_leader(leader, zone_seekers, PAPER, episodes=4, steps=600, seed=0)
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci",
+                "first_crossing_mean", "majority_crossing_mean", "score_mean"):
+        assert key in result
+    assert result["crossed_mean"] > 3 and len(result["crossed"]) == 4
+    assert result == evaluate_leader(leader, zone_seekers, PAPER, episodes=4, steps=600, seed=0)
+    none = evaluate_leader(NoLeader(), zone_seekers, PAPER, episodes=2, steps=50, crossed_region=None)
+    assert none["with_zone_mean"] == 0.0 and none["crossed_mean"] == 0.0 and none["first_crossing_mean"] is None
+
+
+def test_rollout_sets_each_envs_own_zone() -> None:
+    leader = FeedbackLeader.population([
+        {"goal": (54, 4), "start_cells": 0, "advance_fraction": 0.0, "min_dwell": 1},
+        {"goal": (54, 4), "start_cells": 0, "advance_fraction": 1.0, "min_dwell": 1, "max_wait": 1000},
+    ])
+    rollout = rollout_leader(leader, zone_seekers, PAPER, num_envs=2, steps=80)
+    assert rollout.steps == 80
+    assert leader.arrival_frames[0] >= 0 and leader.arrival_frames[1] == -1
+
+
+@pytest.mark.parametrize("leader", [
+    NoLeader(), TrajectoryLeader(preset="T3"), TrajectoryLeader(shape="south_then_east", goal=(50, 10)),
+    FeedbackLeader(goal=(54, 4), via_u=0.9), FeedbackLeader.population([{"goal": (54, 4)}, {"goal": (50, 5)}]),
+])
+def test_state_dict_round_trips_through_json(leader: LeaderBase) -> None:
+    data = json.loads(json.dumps(leader.state_dict()))
+    clone = LeaderBase.from_state_dict(data)
+    assert type(clone) is type(leader) and clone.state_dict() == leader.state_dict()
+    leader.reset(2, env_config=PAPER)
+    clone.reset(2, env_config=PAPER)
+    assert leader.zones(0) == clone.zones(0)
+
+
+def test_bad_inputs_raise_clear_errors() -> None:
+    with pytest.raises(KeyError, match="unknown leader id 'wizard'.*registered leader ids: .*feedback"):
+        registry.make("leader", "wizard")
+    with pytest.raises(ConfigError, match=r"goal \(70, 4\) is off the 60x20 map"):
+        TrajectoryLeader(goal=(70, 4)).reset(env_config=PAPER)
+    with pytest.raises(ConfigError, match=r"goal \(10, -1\) is off"):
+        FeedbackLeader().reset(Problem(goal=(10, -1)), env_config=PAPER)
+    with pytest.raises(ConfigError, match="unknown trajectory preset 'T9'"):
+        TrajectoryLeader(preset="T9")
+    with pytest.raises(ConfigError, match="has no goal"):
+        TrajectoryLeader().reset(env_config=PAPER)
+    with pytest.raises(ConfigError, match="advance_fraction"):
+        FeedbackLeader(advance_fraction=1.5)
+    with pytest.raises(ConfigError, match="not a leader state"):
+        LeaderBase.from_state_dict({"format": "something else"})
+    with pytest.raises(ValueError, match="num_envs must be >= 1"):
+        NoLeader().reset(0)
+
+
+def test_leader_score_weights() -> None:
+    config, goal, region = tiny_sim()
+    rollout = rollout_leader(FeedbackLeader(goal=goal), zone_seekers, config, 2, 200, region)
+    only_crossed = LeaderScore(crossed=1.0, apples_per_agent=0.0, speed=0.0).per_env(rollout)
+    assert np.array_equal(only_crossed, rollout.crossed)
