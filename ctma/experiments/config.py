@@ -49,7 +49,10 @@ class TrainConfig(StrictModel):
     envs_per_run: int = Field(1, ge=1, le=4096, description="episodes per update per run (1 = the paper)")
     env: CrossingConfig = Field(default_factory=CrossingConfig, description="the training game")
     culture: CultureConfig = Field(default_factory=CultureConfig, description="team reward shaping")
-    zones: ZoneScheduleConfig = Field(default_factory=ZoneScheduleConfig, description="target-zone schedule")
+    zones: ZoneScheduleConfig | list[ZoneScheduleConfig] = Field(
+        default_factory=ZoneScheduleConfig,
+        description="target-zone schedule; a list gives env b of every run schedule b mod len (multi-task)",
+    )
     learn: ReinforceConfig = Field(default_factory=ReinforceConfig, description="REINFORCE hyperparameters")
     runs: list[RunOverride] | None = Field(None, description="several runs of the same shape in one process")
     checkpoint_every: int = Field(500, ge=1, description="save a checkpoint every N episodes (and at the end)")
@@ -71,6 +74,8 @@ class TrainConfig(StrictModel):
             raise ValueError(f"eval_temperature must be 'checkpoint' or > 0, got {self.eval_temperature}")
         if self.runs is not None and not self.runs:
             raise ValueError("runs, when given, must hold at least one run")
+        if isinstance(self.zones, list) and not self.zones:
+            raise ValueError("zones, when a list, must hold at least one schedule")
         labels = [r.label for r in self.runs or [] if r.label is not None]
         if len(set(labels)) != len(labels):
             raise ValueError(f"run labels must be unique, got {labels}")
@@ -99,9 +104,14 @@ class TrainConfig(StrictModel):
             configs.append(self.learn.model_copy(update=update) if update else self.learn)
         return configs
 
+    def zone_schedules(self) -> list[ZoneScheduleConfig]:
+        """The zone schedules as a list (one entry when a single schedule is configured)."""
+        return list(self.zones) if isinstance(self.zones, list) else [self.zones]
+
     def evaluation_protocol(self) -> EvalProtocolConfig:
         """The evaluation protocol: the configured one, or the paper's for this kind of run."""
         if self.evaluation is not None:
             return self.evaluation
-        kind = "baseline" if self.zones.kind == "none" else "followers"
+        kinds = {z.kind for z in self.zone_schedules()}
+        kind = "baseline" if kinds == {"none"} else "followers"
         return EvalProtocolConfig(kind=kind, crossed_region=self.crossed_region)

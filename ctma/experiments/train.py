@@ -36,19 +36,26 @@ EpisodeCallback = Callable[[list[dict[str, Any]]], Any]
 def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()) -> MultiRunTrainer:
     """The multi-run trainer a config describes (fresh parameters from the runs' seeds)."""
     env = config.env.model_copy(update={"episode_length": config.steps})
-    schedule = make_schedule(config.zones, map_size=(env.grid.width, env.grid.height))
+    size = (env.grid.width, env.grid.height)
+    schedules = [make_schedule(z, map_size=size) for z in config.zone_schedules()]
     culture = make_culture(config.culture, teams=env.team_of)
-    return MultiRunTrainer(
+    trainer = MultiRunTrainer(
         config.run_seeds(),
         config.run_learn_configs(),
         env=env,
         steps=config.steps,
         envs_per_run=config.envs_per_run,
         culture=culture,
-        zone_schedule=schedule,
+        zone_schedule=schedules[0],
         callbacks=list(callbacks),
         crossed_region=config.crossed_region,
     )
+    if len(schedules) > 1:
+        # Multi-task runs: env b of every run follows schedule b mod len (the rollout takes one per env).
+        trainer.zone_schedules = [
+            schedules[b % len(schedules)] for _ in range(config.num_runs) for b in range(config.envs_per_run)
+        ]
+    return trainer
 
 
 def fingerprint(config: TrainConfig) -> str:

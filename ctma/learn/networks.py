@@ -11,6 +11,20 @@ is instance normalisation with a learned per-channel scale and shift (``norm="in
 many samples are batched. PyTorch 0.4 initialised the scale from U(0, 1) and the shift at 0; conv and linear
 weights and biases are U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's defaults). ``norm="none"`` drops the layers.
 
+**Constant channels** (``stable_norm``, default on). A tagged agent observes all zeros, so every first-layer
+channel is constant (its bias) and its normalised value is mathematically 0 (spec: "every BN output equals beta").
+In float arithmetic the computed mean differs from the constant by rounding, so the normalised channel is a tiny
+constant of arbitrary sign: rounding then decides whether the whole channel passes the ReLU, and the gradient of
+the norm shift (summed over 200 positions) becomes large noise that depends on the kernel that computed the mean
+(in a 40-step episode with many tagged steps it dominated the gradient norm: ~980 against ~17 exactly). With
+``stable_norm`` each channel's first value is subtracted before normalising -- a shift the normalisation is
+invariant to -- so constant channels normalise to exactly 0 and every implementation (batched, per-agent, float64)
+agrees to float rounding. For the same reason the conv biases in front of a norm are not applied: the norm cancels
+them exactly, so their true gradient is 0, while the computed one is rounding noise that Adam (which divides by
+the gradient's magnitude) would turn into steps of about ``lr`` in random directions. They stay parameters (the
+original's layout, for checkpoints) and keep their initial values. ``stable_norm=False`` keeps the plain
+computation (the original had such noise too, from its own GPU kernels, which cannot be reproduced bit for bit).
+
 Two forms:
 
 * :class:`PaperPolicy` — a plain ``nn.Module`` for one agent: the readable reference.
@@ -133,6 +147,14 @@ def init_parameters(
     return params
 
 
+class ShiftedInstanceNorm2d(nn.InstanceNorm2d):
+    """``InstanceNorm2d`` applied to ``x - x[..., :1, :1]``: the same function, but a constant channel
+    normalises to exactly 0 (see "Constant channels" in the module doc)."""
+
+    def forward(self, x: Tensor) -> Tensor:
+        return super().forward(x - x[:, :, :1, :1])
+
+
 class PaperPolicy(nn.Module):
     """The paper's CNN for one agent (the readable reference for :class:`BatchedTeamPolicy`).
 
@@ -141,6 +163,7 @@ class PaperPolicy(nn.Module):
         network: Index of the network under ``seed`` (agent i of a team uses ``network=i``).
         generator: Draw the parameters from this generator instead of ``seed``/``network``.
         norm: ``"instance"`` (the original's train-mode BatchNorm on batch 1) or ``"none"``.
+        stable_norm: Normalise constant channels to exactly 0 (see the module doc).
         in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
     """
 
@@ -151,6 +174,7 @@ class PaperPolicy(nn.Module):
         *,
         generator: torch.Generator | None = None,
         norm: NormKind = "instance",
+        stable_norm: bool = True,
         in_layers: int = NUM_LAYERS,
         num_actions: int = NUM_ACTIONS,
         view_width: int = VIEW_WIDTH,
@@ -163,9 +187,10 @@ class PaperPolicy(nn.Module):
         self.conv2 = nn.Conv2d(HIDDEN, HIDDEN, 4, stride=2, padding=1)
         self.conv3 = nn.Conv2d(HIDDEN, HIDDEN, 3, stride=1, padding=0)
         if norm == "instance":
-            self.norm1 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
-            self.norm2 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
-            self.norm3 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+            kind = ShiftedInstanceNorm2d if stable_norm else nn.InstanceNorm2d
+            self.norm1 = kind(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm2 = kind(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm3 = kind(HIDDEN, eps=NORM_EPS, affine=True)
         else:
             self.norm1 = self.norm2 = self.norm3 = nn.Identity()
         fw, fd = feature_shape(view_width, view_depth)
@@ -175,11 +200,17 @@ class PaperPolicy(nn.Module):
         initial = init_parameters(generator, norm, in_layers, num_actions, view_width, view_depth)
         self.load_state_dict(initial)
 
+        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module doc).
+        self.conv_bias = not (norm == "instance" and stable_norm)
+
+    def _conv(self, conv: nn.Conv2d, x: Tensor) -> Tensor:
+        return F.conv2d(x, conv.weight, conv.bias if self.conv_bias else None, conv.stride, conv.padding)
+
     def forward(self, obs: Tensor) -> Tensor:
         """Logits (B, num_actions) of float observations (B, 7, W, D)."""
-        h = torch.relu(self.norm1(self.conv1(obs)))
-        h = torch.relu(self.norm2(self.conv2(h)))
-        h = torch.relu(self.norm3(self.conv3(h)))
+        h = torch.relu(self.norm1(self._conv(self.conv1, obs)))
+        h = torch.relu(self.norm2(self._conv(self.conv2, h)))
+        h = torch.relu(self.norm3(self._conv(self.conv3, h)))
         return self.head(h.flatten(1))
 
     def log_probs(self, obs: Tensor, temperature: float = 1.0) -> Tensor:
@@ -222,6 +253,7 @@ class BatchedTeamPolicy(nn.Module):
         members_per_network: Members per shared network (M must be a multiple); ignored if ``share_parameters``.
         in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
         skip_empty_layers: Skip observation layers that are zero in the whole batch (exact; see the module doc).
+        stable_norm: Normalise constant channels to exactly 0 (see the module doc).
     """
 
     def __init__(
@@ -238,6 +270,7 @@ class BatchedTeamPolicy(nn.Module):
         view_width: int = VIEW_WIDTH,
         view_depth: int = VIEW_DEPTH,
         skip_empty_layers: bool = True,
+        stable_norm: bool = True,
         _init: bool = True,
     ) -> None:
         super().__init__()
@@ -259,6 +292,7 @@ class BatchedTeamPolicy(nn.Module):
         self.view_width = view_width
         self.view_depth = view_depth
         self.skip_empty_layers = skip_empty_layers
+        self.stable_norm = stable_norm
         self._shapes = parameter_shapes(norm, in_layers, num_actions, view_width, view_depth)
         self._names = {name: name.replace(".", "_") for name in self._shapes}
         for name, shape in self._shapes.items():
@@ -333,6 +367,7 @@ class BatchedTeamPolicy(nn.Module):
         policy = PaperPolicy(
             norm=self.norm_kind, in_layers=self.in_layers, num_actions=self.num_actions,
             view_width=self.view_width, view_depth=self.view_depth, generator=torch.Generator(),
+            stable_norm=self.stable_norm,
         )
         policy.load_state_dict(self.network_state_dict(network))
         return policy
@@ -343,7 +378,7 @@ class BatchedTeamPolicy(nn.Module):
         policy = BatchedTeamPolicy(
             len(networks) * per, norm=self.norm_kind, members_per_network=per, in_layers=self.in_layers,
             num_actions=self.num_actions, view_width=self.view_width, view_depth=self.view_depth,
-            skip_empty_layers=self.skip_empty_layers, _init=False,
+            skip_empty_layers=self.skip_empty_layers, stable_norm=self.stable_norm, _init=False,
         )
         for new, old in enumerate(networks):
             policy.load_network_state_dict(new, self.network_state_dict(old))
@@ -418,19 +453,27 @@ class BatchedTeamPolicy(nn.Module):
         w1 = self.stacked("conv1.weight")
         if c != self.in_layers:
             w1 = w1[:, :, layers]
-        h = F.conv2d(x, w1.reshape(k * HIDDEN, c, 3, 3), self.stacked("conv1.bias").reshape(-1), padding=1, groups=k)
+        h = F.conv2d(x, w1.reshape(k * HIDDEN, c, 3, 3), self._conv_bias("conv1"), padding=1, groups=k)
         h = self._norm_relu(h.contiguous(), 1, k)
         for i, (name, kernel, stride, padding) in enumerate(_CONVS[1:], 2):
             weight = self.stacked(f"{name}.weight").reshape(k * HIDDEN, HIDDEN, kernel, kernel)
-            h = F.conv2d(h, weight, self.stacked(f"{name}.bias").reshape(-1), stride=stride, padding=padding, groups=k)
+            h = F.conv2d(h, weight, self._conv_bias(name), stride=stride, padding=padding, groups=k)
             h = self._norm_relu(h, i, k)
         features = h.reshape(n, k, -1).transpose(0, 1)  # (K, N, F)
         head_w, head_b = self.stacked("head.weight"), self.stacked("head.bias")
         logits = torch.baddbmm(head_b.unsqueeze(1), features, head_w.transpose(1, 2))  # (K, N, A)
         return logits.transpose(0, 1)
 
+    def _conv_bias(self, name: str) -> Tensor | None:
+        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module doc).
+        if self.norm_kind == "instance" and self.stable_norm:
+            return None
+        return self.stacked(f"{name}.bias").reshape(-1)
+
     def _norm_relu(self, h: Tensor, index: int, k: int) -> Tensor:
         if self.norm_kind == "instance":
+            if self.stable_norm:
+                h = h - h[:, :, :1, :1]
             h = F.group_norm(
                 h, k * HIDDEN, self.stacked(f"norm{index}.weight").reshape(-1),
                 self.stacked(f"norm{index}.bias").reshape(-1), NORM_EPS,
@@ -439,7 +482,8 @@ class BatchedTeamPolicy(nn.Module):
 
     def extra_repr(self) -> str:
         return (f"num_members={self.num_members}, num_networks={self.num_networks}, "
-                f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}")
+                f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}, "
+                f"stable_norm={self.stable_norm}")
 
 
 def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int) -> float | Tensor:

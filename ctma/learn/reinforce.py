@@ -53,6 +53,10 @@ class ReinforceConfig(StrictModel):
     t0: float = Field(1.0, description="initial softmax temperature, in [1, 1000]")
     episodes: int = Field(3000, description="episodes over which the temperature anneals towards 1, >= 1")
     norm: Literal["instance", "none"] = Field("instance", description="normalisation after each conv")
+    stable_norm: bool = Field(
+        True, description="normalise constant channels (all-zero observations of tagged agents) to exactly 0 "
+        "instead of rounding noise (see ctma.learn.networks)"
+    )
     share_parameters: bool = Field(False, description="one network for all agents of a run")
     episode_aggregation: Literal["mean", "sum"] = Field(
         "mean", description="how the loss combines the B episodes of one update (B envs per run)"

@@ -7,7 +7,7 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (spec §8).
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation and parameter sharing, and Adam's betas/eps; gamma, lr, max_grad_norm, return_eps,
+normalisation (``norm``, ``stable_norm``) and parameter sharing, and Adam's betas/eps; gamma, lr, max_grad_norm, return_eps,
 normalize_returns, the temperature schedule (t0, episodes), episode_aggregation, the culture and the zone schedule
 may differ per run.
 
@@ -47,7 +47,7 @@ STATE_VERSION = 1
 EMA_DECAY = 0.99
 
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
-_SHARED_FIELDS = ("norm", "share_parameters", "adam_betas", "adam_eps")
+_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps")
 
 Callback = Callable[[list[dict[str, Any]]], Any]
 
@@ -111,7 +111,8 @@ class MultiRunTrainer:
         self.networks_per_run = 1 if first.share_parameters else self.num_agents
         members_per_network = self.num_agents if first.share_parameters else 1
         self.policy = BatchedTeamPolicy(
-            self.num_runs * self.num_agents, seeds=seeds, norm=first.norm, members_per_network=members_per_network,
+            self.num_runs * self.num_agents, seeds=seeds, norm=first.norm, stable_norm=first.stable_norm,
+            members_per_network=members_per_network,
             view_width=int(self.env.config.view_width) if hasattr(self.env, "config") else 10,
             view_depth=int(self.env.config.view_depth) if hasattr(self.env, "config") else 20,
         )
@@ -500,7 +501,10 @@ class PaperLoopTrainer:
         self.num_agents = int(self.env.num_agents)
         view = getattr(self.env, "config", None)
         size = {"view_width": view.view_width, "view_depth": view.view_depth} if view is not None else {}
-        self.policies = [PaperPolicy(self.seed, i, norm=self.config.norm, **size) for i in range(self.num_agents)]
+        self.policies = [
+            PaperPolicy(self.seed, i, norm=self.config.norm, stable_norm=self.config.stable_norm, **size)
+            for i in range(self.num_agents)
+        ]
         self.optimizers = [
             torch.optim.Adam(p.parameters(), lr=self.config.lr, betas=self.config.adam_betas, eps=self.config.adam_eps)
             for p in self.policies
@@ -564,7 +568,7 @@ class PaperLoopTrainer:
             max_norm = math.inf if cfg.max_grad_norm is None else cfg.max_grad_norm
             norms.append(float(torch.nn.utils.clip_grad_norm_(policy.parameters(), max_norm)))
             optimizer.step()
-            losses.append(float(loss))
+            losses.append(float(loss.detach()))
         crossed = float(metrics.crossed()[0])
         self.episode += 1
         return {

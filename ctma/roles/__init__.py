@@ -1,7 +1,7 @@
 """The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
 
 Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
-(:class:`CrawlerScout`). Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or
+(:class:`CrawlerScout`); follower ``"reinforce"`` (:class:`ReinforceFollower`). Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or
 :func:`make_role`.
 """
 
@@ -21,6 +21,7 @@ from ctma.roles.base import (
     make_role,
     register_role,
 )
+from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.scouts import (
     CrawlerScout,
     CrossingScout,
@@ -47,6 +48,8 @@ from ctma.roles.world import (
 
 __all__ = [
     "ROLE_KINDS",
+    "ReinforceFollower",
+    "ReinforceFollowerConfig",
     "Actor",
     "Cell",
     "CrawlerScout",

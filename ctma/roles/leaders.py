@@ -1,40 +1,44 @@
 """Leaders: who moves a team's target zone, and how a leader learns to (CTMA step 3).
 
-In the Crossing the leader is a drone hovering over the team's 5x5 target zone: it decides where the zone is before
-every step, and its followers (any :data:`~ctma.roles.base.Actor`) were trained to gather inside it. Leaders here:
+In the Crossing the leader is a drone hovering over the team's 5x5 target zone: it decides where the zone is
+before every step, and its followers (any :data:`~ctma.roles.base.Actor`) were trained to gather inside it.
+Leaders here:
 
 * :class:`NoLeader` (``"none"``) — no zone at all (the baseline).
-* :class:`TrajectoryLeader` (``"trajectory"``; the paper's presets as ``"paper-T1"`` .. ``"paper-T8"``; goal-directed
-  shapes as ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``) — open loop: waypoints and
-  dwell times, a :class:`~ctma.sims.zones.WaypointTrajectory` underneath. Goal-directed trajectories put a waypoint
-  every ``step_cells`` cells along a path from the spawn to the goal and end on the goal.
-* :class:`FeedbackLeader` (``"feedback"``) — closed loop, the learned leader: each step it counts the followers in
-  or near its zone (what a drone above the zone sees) and advances the zone along its path to the goal only when
-  enough of them are with it. Its few parameters (advance threshold, cells per advance, minimum dwell, patience,
-  perception radius, where it starts, the path's bend) are learned by the cross-entropy method
-  (:func:`train_feedback_leader`) over batched leader-sim episodes with the followers frozen: one generation is
-  one batched rollout, one env per candidate and repeat.
-* :class:`DroneLeader` (``"drone"``) — the original's drone-leader idea: a small MLP over the normalised delta to the
-  goal and the fraction of followers with the zone picks N/E/S/W/stay every few steps, trained with REINFORCE
-  (:func:`train_drone_leader`).
+* :class:`TrajectoryLeader` (``"trajectory"``; the paper's presets as ``"paper-T1"`` .. ``"paper-T8"``;
+  goal-directed shapes as ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``) — open
+  loop: waypoints and dwell times, a :class:`~ctma.sims.zones.WaypointTrajectory` underneath. Goal-directed
+  trajectories put a waypoint every ``step_cells`` cells along a path from the spawn to the goal and end on
+  the goal.
+* :class:`FeedbackLeader` (``"feedback"``) — closed loop, the learned leader: each step it counts the
+  followers in or near its zone (what a drone above the zone sees) and advances the zone along its path to the
+  goal only when enough of them are with it. Its few parameters (advance threshold, cells per advance, minimum
+  dwell, patience, perception radius, where it starts, the path's bend) are learned by the cross-entropy
+  method (:func:`train_feedback_leader`) over batched leader-sim episodes with the followers frozen: one
+  generation is one batched rollout, one env per candidate and repeat.
+* :class:`DroneLeader` (``"drone"``) — the original's drone-leader idea: a small MLP over the normalised delta
+  to the goal and the fraction of followers with the zone picks N/E/S/W/stay every few steps, trained with
+  REINFORCE (:func:`train_drone_leader`).
 
-The leader's dilemma is the paper's open problem: reach the rich pile fast, yet keep the majority of the team with
-the zone so that it crosses over. :class:`LeaderScore` turns an episode into one number that weighs both (agents
-crossed, apples per agent, how early the majority crossed).
+The leader's dilemma is the paper's open problem: reach the rich pile fast, yet keep the majority of the team
+with the zone so that it crosses over. :class:`LeaderScore` turns an episode into one number that weighs both
+(agents crossed, apples per agent, how early the majority crossed).
 
 Interface (every leader here, batched over envs)::
 
-    leader.reset(problem, num_envs=E, env_config=config)    # goal from the problem, walls/spawn from the config
-    zones = leader.zones(frame, events)     # before step `frame`: one Zone | None per env; events = last step's
-    leader.state_dict() / Leader.from_state_dict(data)       # JSON-able parameters for artifacts
+    leader.reset(problem, num_envs=E, env_config=config)   # goal: the problem's; walls, spawn: the config's
+    zones = leader.zones(frame, events)    # before step `frame`: one Zone | None per env (last step's events)
+    leader.state_dict() / Leader.from_state_dict(data)      # JSON-able parameters for artifacts
 
-``reset(E)`` (an int) only restarts E episodes toward the goal already known. :func:`evaluate_leader` plays all
-episodes of a leader and a follower actor as one batch and reports the crossing metrics with confidence intervals.
+``reset(E)`` (an int) only restarts E episodes toward the goal already known. :func:`evaluate_leader` plays
+all episodes of a leader and a follower actor as one batch and reports the crossing metrics with confidence
+intervals.
 
-Paths. A zone moves through *corners* (its north-west cell). Paths are planned for the zone's centre: a straight
-raster line when no wall lies on it, otherwise a shortest walkable path (breadth-first) pulled taut into straight
-legs, so that a leader leads through the gap of a barrier instead of into the wall. The leader is assumed to know
-the map (the paper's leader "has a map of the game space"); without one it plans on an open field.
+Paths. A zone moves through *corners* (its north-west cell). Paths are planned for the zone's centre: a
+straight raster line when no wall lies on it, otherwise a shortest walkable path (breadth-first) pulled taut
+into straight legs, so that a leader leads through the gap of a barrier instead of into the wall. The leader
+is assumed to know the map (the paper's leader "has a map of the game space"); without one it plans on an open
+field.
 """
 
 from __future__ import annotations
@@ -79,7 +83,7 @@ STATE_FORMAT = "ctma.leader/1"
 _NO_ZONE = np.zeros(4, dtype=np.int64)  # a zone row (x, y, w, h) with w = 0 means "no zone"
 
 
-# ---------------------------------------------------------------------------------------------- the map a leader knows
+# ---------------------------------------------------------------------- the map a leader knows
 
 
 @dataclass(frozen=True)
@@ -102,7 +106,9 @@ class LeaderMap:
     def from_config(cls, config: CrossingConfig, team: int = 0) -> LeaderMap:
         """The map of a game config; the spawns are those of ``team``'s agents."""
         grid = config.grid
-        spawns = tuple(s for s, t in zip(config.spawns, config.team_of) if t == team) or tuple(config.spawns)
+        spawns = tuple(s for s, t in zip(config.spawns, config.team_of, strict=True) if t == team) or tuple(
+            config.spawns
+        )
         return cls(grid.width, grid.height, grid.walls.copy(), tuple((int(x), int(y)) for x, y in spawns))
 
     @classmethod
@@ -133,11 +139,11 @@ class LeaderMap:
         return self.fit_corner((centre[0] - size[0] // 2, centre[1] - size[1] // 2), size)
 
 
-# ---------------------------------------------------------------------------------------------- paths
+# ---------------------------------------------------------------------- paths
 
 
 def line_cells(a: Cell, b: Cell) -> list[Cell]:
-    """The 8-connected raster line from ``a`` to ``b``, both ends included (one cell per step of the longer axis)."""
+    """The 8-connected raster line from ``a`` to ``b``, ends included: a cell per step of the longer axis."""
     (ax, ay), (bx, by) = a, b
     steps = max(abs(bx - ax), abs(by - ay))
     if steps == 0:
@@ -146,13 +152,13 @@ def line_cells(a: Cell, b: Cell) -> list[Cell]:
     # floor(v + 0.5) rounds halves the same way in both directions of travel, unlike banker's rounding.
     xs = np.floor(ax + t * (bx - ax) + 0.5).astype(int)
     ys = np.floor(ay + t * (by - ay) + 0.5).astype(int)
-    return [(int(x), int(y)) for x, y in zip(xs, ys)]
+    return [(int(x), int(y)) for x, y in zip(xs, ys, strict=True)]
 
 
 def _line_is_free(a: Cell, b: Cell, walls: np.ndarray) -> bool:
     """No wall on the raster line, and no diagonal step squeezing between two walls."""
     cells = line_cells(a, b)
-    for (x0, y0), (x1, y1) in zip(cells, cells[1:] + [cells[-1]]):
+    for (x0, y0), (x1, y1) in zip(cells, cells[1:] + [cells[-1]], strict=True):
         if walls[x1, y1]:
             return False
         if x0 != x1 and y0 != y1 and walls[x1, y0] and walls[x0, y1]:
@@ -176,7 +182,12 @@ def _shortest_path(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell] | None:
                 path.append((int(px), int(py)))
             return path[::-1]
         for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < width and 0 <= ny < height and not seen[nx, ny] and (not walls[nx, ny] or (nx, ny) == b):
+            if (
+                0 <= nx < width
+                and 0 <= ny < height
+                and not seen[nx, ny]
+                and (not walls[nx, ny] or (nx, ny) == b)
+            ):
                 seen[nx, ny] = True
                 previous[nx, ny] = (x, y)
                 queue.append((nx, ny))
@@ -184,7 +195,7 @@ def _shortest_path(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell] | None:
 
 
 def _pull_taut(path: list[Cell], walls: np.ndarray) -> list[Cell]:
-    """The vertices of ``path`` after replacing every run that a free straight line can cut short by that line."""
+    """The vertices of ``path`` once every run that a free straight line can cut short is replaced by it."""
     vertices = [path[0]]
     i = 0
     while i < len(path) - 1:
@@ -197,7 +208,7 @@ def _pull_taut(path: list[Cell], walls: np.ndarray) -> list[Cell]:
 
 
 def _leg_vertices(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell]:
-    """The straight legs from ``a`` to ``b``: just (a, b) when the line is free, else a shortest path pulled taut."""
+    """Legs from ``a`` to ``b``: just (a, b) when the line is free, else a shortest path pulled taut."""
     if _line_is_free(a, b, walls):
         return [a, b]
     path = _shortest_path(a, b, walls)
@@ -222,7 +233,7 @@ def _reachable(start: Cell, walls: np.ndarray) -> np.ndarray:
 
 
 def _snap(cell: Cell, allowed: np.ndarray) -> Cell:
-    """The allowed cell nearest to ``cell`` (Euclidean; ties: x-major order), or ``cell`` if none is allowed."""
+    """The allowed cell nearest to ``cell`` (Euclidean; ties: x-major order); ``cell`` if none is."""
     if allowed[cell]:
         return cell
     candidates = np.argwhere(allowed)
@@ -256,8 +267,8 @@ def plan_route(
     """A route for the zone from corner ``start`` to corner ``goal`` through the corners ``via``.
 
     The zone's centre is planned: each leg is a straight raster line when no wall lies on it, else a shortest
-    walkable path pulled taut into straight legs. A via point whose centre falls on a wall (or out of the start's
-    reach) is moved to the nearest reachable cell, so that a bend never sends the zone through a wall.
+    walkable path pulled taut into straight legs. A via point whose centre falls on a wall (or out of the
+    start's reach) is moved to the nearest reachable cell, so that a bend never sends the zone through a wall.
 
     Args:
         start: First zone corner.
@@ -278,11 +289,11 @@ def plan_route(
         reach = _reachable(centres[0], walls)
         centres[1:-1] = [_snap(c, reach) for c in centres[1:-1]]
     vertices = [centres[0]]
-    for a, b in zip(centres, centres[1:]):
+    for a, b in zip(centres, centres[1:], strict=False):
         vertices += _leg_vertices(a, b, walls)[1:]
     path: list[Cell] = []
     bends: list[int] = []
-    for k, (a, b) in enumerate(zip(vertices, vertices[1:] + [vertices[-1]])):
+    for k, (a, b) in enumerate(zip(vertices, vertices[1:] + [vertices[-1]], strict=True)):
         cells = line_cells(a, b) if k < len(vertices) - 1 else [a]
         for i, (cx, cy) in enumerate(cells):
             corner = leader_map.fit_corner((cx - half[0], cy - half[1]), size)
@@ -305,13 +316,13 @@ def plan_path(
 
 
 def waypoints_every(path: Sequence[Cell], step_cells: int, bends: Sequence[int] = ()) -> list[Cell]:
-    """Waypoints along ``path``: on each leg between consecutive ``bends``, every ``step_cells``-th cell and the
-    leg's end (so every bend and the last cell are waypoints; the start is not)."""
+    """Waypoints along ``path``: on each leg between consecutive ``bends``, every ``step_cells``-th cell and
+    the leg's end (so every bend and the last cell are waypoints; the start is not)."""
     if step_cells < 1:
         raise ConfigError(f"step_cells must be >= 1, got {step_cells}")
     marks = sorted({0, len(path) - 1, *(b for b in bends if 0 <= b < len(path))})
     indices: list[int] = []
-    for a, b in zip(marks, marks[1:]):
+    for a, b in zip(marks, marks[1:], strict=False):
         indices += list(range(a + step_cells, b, step_cells)) + [b]
     if not indices:
         indices = [len(path) - 1]
@@ -325,8 +336,8 @@ PATH_SHAPES: tuple[str, ...] = ("straight", "east_then_south", "south_then_east"
 def shape_via(start: Cell, goal: Cell, shape: PathShape) -> list[Cell]:
     """The bend of a path shape: none (straight), along x first (east_then_south) or along y first.
 
-    ``east`` and ``south`` name the paper's case (goal east and south of the spawn); for other goals the legs run
-    the same way along x first or y first.
+    ``east`` and ``south`` name the paper's case (goal east and south of the spawn); for other goals the legs
+    run the same way along x first or y first.
     """
     if shape == "straight":
         return []
@@ -337,7 +348,7 @@ def shape_via(start: Cell, goal: Cell, shape: PathShape) -> list[Cell]:
     raise ConfigError(f"unknown path shape {shape!r}; allowed: {', '.join(PATH_SHAPES)}")
 
 
-# ---------------------------------------------------------------------------------------------- perception
+# ---------------------------------------------------------------------- perception
 
 
 def followers_with_zone(rects: np.ndarray, events: Any, radius: int | np.ndarray = 0) -> np.ndarray:
@@ -345,8 +356,8 @@ def followers_with_zone(rects: np.ndarray, events: Any, radius: int | np.ndarray
 
     Args:
         rects: Int (E, 4) zones (x, y, w, h); w = 0 means no zone (then nobody counts).
-        events: The last step's :class:`CrossingEvents` ((E, N) arrays; ``position`` (E, N, 2), (-1, -1) while out),
-            or an (E, N, 2) array of positions.
+        events: The last step's :class:`CrossingEvents` ((E, N) arrays; ``position`` (E, N, 2), (-1, -1) while
+            out), or an (E, N, 2) array of positions.
         radius: Chebyshev distance from the zone rectangle that still counts (one value or one per env).
 
     Returns:
@@ -375,12 +386,14 @@ def _batched_events(perception: Any) -> Any:
     if isinstance(perception, CrossingEvents):
         if np.asarray(perception.position).ndim == 3:
             return perception
-        return CrossingEvents(**{name: np.asarray(getattr(perception, name))[None] for name in CrossingEvents.FIELDS})
+        return CrossingEvents(
+            **{name: np.asarray(getattr(perception, name))[None] for name in CrossingEvents.FIELDS}
+        )
     positions = np.asarray(perception)
     return positions[None] if positions.ndim == 2 else positions
 
 
-# ---------------------------------------------------------------------------------------------- base
+# ---------------------------------------------------------------------- base
 
 
 class LeaderConfig(StrictModel):
@@ -418,7 +431,7 @@ class LeaderBase(Leader):
         self._next_frame = 0
         self._ready = False
 
-    # ------------------------------------------------------------------ episodes
+    # ---------------------------------------------------------------------- episodes
 
     def reset(
         self,
@@ -431,8 +444,9 @@ class LeaderBase(Leader):
         """Start ``num_envs`` episodes.
 
         Args:
-            problem: The strategist's problem (its ``goal_zone`` corner, else ``goal``, becomes the goal unless the
-                config fixes one), or an int: the number of envs (the goal stays the one already known).
+            problem: The strategist's problem (its ``goal_zone`` corner, else ``goal``, becomes the goal
+                unless the config fixes one), or an int: the number of envs (the goal stays the one already
+                known).
             num_envs: Episodes played side by side (default: the previous value, 1 at first).
             seed: Seed of the leader's own randomness (if any).
             env_config: The game: map size, walls and spawn cells the leader plans with (default: the previous
@@ -484,7 +498,7 @@ class LeaderBase(Leader):
         """The zone size (w, h)."""
         return tuple(self.config.size)  # type: ignore[attr-defined,return-value]
 
-    # ------------------------------------------------------------------ zones
+    # ---------------------------------------------------------------------- zones
 
     def zone_array(self, frame: int, events: Any = None) -> np.ndarray:
         """Int (E, 4) zones (x, y, w, h) to set before step ``frame``; a row with w = 0 means no zone.
@@ -499,7 +513,8 @@ class LeaderBase(Leader):
         if self.closed_loop:
             if frame != self._next_frame:
                 raise ValueError(
-                    f"{type(self).__name__} is closed-loop: call zones() once per frame in order after reset() "
+                    f"{type(self).__name__} is closed-loop: call zones() once per frame, in order, "
+                    "after reset() "
                     f"(expected frame {self._next_frame}, got {frame})"
                 )
             self._next_frame += 1
@@ -526,7 +541,7 @@ class LeaderBase(Leader):
             raise ValueError(f"zone() serves one episode; this leader plays {self.num_envs}: use zones()")
         return self.zones(frame, _batched_events(perception))[0]
 
-    # ------------------------------------------------------------------ artifacts
+    # ---------------------------------------------------------------------- artifacts
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-able parameters: the class, the registry id and the config."""
@@ -565,7 +580,7 @@ def _as_zone(row: np.ndarray) -> Zone | None:
     return None if w == 0 else ((x, y), (w, h))
 
 
-# ---------------------------------------------------------------------------------------------- open-loop leaders
+# ---------------------------------------------------------------------- open-loop leaders
 
 
 @register_role("leader", "none", description="no target zone (the baseline)")
@@ -579,18 +594,24 @@ class NoLeader(LeaderBase):
 class TrajectoryLeaderConfig(LeaderConfig):
     """A waypoint trajectory: a paper preset, explicit waypoints, or a path toward the goal.
 
-    Exactly one source: ``preset`` (``"T1"`` .. ``"T8"``), ``waypoints`` (with ``durations``), or neither — then the
-    trajectory is goal-directed: a waypoint every ``step_cells`` cells along a ``shape`` path (bending through
-    ``via``) from ``start`` to the goal, each held ``dwell`` steps, the goal ``final_dwell``.
+    Exactly one source: ``preset`` (``"T1"`` .. ``"T8"``), ``waypoints`` (with ``durations``), or neither —
+    then the trajectory is goal-directed: a waypoint every ``step_cells`` cells along a ``shape`` path
+    (bending through ``via``) from ``start`` to the goal, each held ``dwell`` steps, the goal ``final_dwell``.
     """
 
     preset: str | None = Field(None, description="a paper trajectory, T1..T8")
-    mode: Literal["eval", "train"] = Field("eval", description="preset durations: eval (100, last 400) or train")
+    mode: Literal["eval", "train"] = Field(
+        "eval", description="preset durations: eval (100, last 400) or train"
+    )
     waypoints: list[tuple[int, int]] | None = Field(None, description="explicit zone corners")
     durations: list[int] | None = Field(None, description="explicit steps per waypoint")
     shape: PathShape = Field("straight", description="goal-directed path shape")
-    via: list[tuple[int, int]] = Field(default_factory=list, description="goal-directed: corners to pass through")
-    start: tuple[int, int] | None = Field(None, description="goal-directed: first corner (default: the spawn's)")
+    via: list[tuple[int, int]] = Field(
+        default_factory=list, description="goal-directed: corners to pass through"
+    )
+    start: tuple[int, int] | None = Field(
+        None, description="goal-directed: first corner (default: the spawn's)"
+    )
     step_cells: int = Field(10, ge=1, description="goal-directed: cells between waypoints")
     dwell: int = Field(100, ge=1, description="goal-directed: steps at each waypoint but the last")
     final_dwell: int = Field(400, ge=1, description="goal-directed: steps at the goal")
@@ -605,7 +626,9 @@ class TrajectoryLeaderConfig(LeaderConfig):
             return None
         key = preset.strip().upper()
         if key not in PAPER_TRAJECTORY_NAMES:
-            raise ValueError(f"unknown trajectory preset {preset!r}; allowed: {', '.join(PAPER_TRAJECTORY_NAMES)}")
+            raise ValueError(
+                f"unknown trajectory preset {preset!r}; allowed: {', '.join(PAPER_TRAJECTORY_NAMES)}"
+            )
         return key
 
     @model_validator(mode="after")
@@ -622,9 +645,11 @@ class TrajectoryLeaderConfig(LeaderConfig):
         return self
 
 
-@register_role("leader", "trajectory", description="waypoints and dwell times (paper presets or toward the goal)")
+@register_role(
+    "leader", "trajectory", description="waypoints and dwell times (paper presets or toward the goal)"
+)
 class TrajectoryLeader(LeaderBase):
-    """An open-loop leader: the zone follows a :class:`~ctma.sims.zones.WaypointTrajectory`, the same in every env.
+    """An open-loop leader: the zone follows a :class:`~ctma.sims.zones.WaypointTrajectory` in every env.
 
     Examples:
         >>> TrajectoryLeader(preset="T8").zones(199)                       # doctest: +SKIP
@@ -647,7 +672,11 @@ class TrajectoryLeader(LeaderBase):
         if cfg.preset is not None:
             return paper_trajectory(cfg.preset, mode=cfg.mode, length=cfg.length, rule=cfg.rule)
         return WaypointTrajectory(
-            cfg.waypoints, cfg.durations, size=cfg.size, name=cfg.name or "trajectory", length=cfg.length,
+            cfg.waypoints,
+            cfg.durations,
+            size=cfg.size,
+            name=cfg.name or "trajectory",
+            length=cfg.length,
             rule=cfg.rule,
         )
 
@@ -659,13 +688,21 @@ class TrajectoryLeader(LeaderBase):
             self.trajectory.validate(self.leader_map.width, self.leader_map.height)
             return
         goal = self.goal_corner()
-        start = self.leader_map.fit_corner(cfg.start, cfg.size) if cfg.start else self.leader_map.spawn_corner(cfg.size)
+        start = (
+            self.leader_map.fit_corner(cfg.start, cfg.size)
+            if cfg.start
+            else self.leader_map.spawn_corner(cfg.size)
+        )
         via = list(cfg.via) or shape_via(start, goal, cfg.shape)
         route = plan_route(start, goal, self.leader_map, cfg.size, via=via)
         points = waypoints_every(route.path, cfg.step_cells, route.bends)
         durations = [cfg.dwell] * (len(points) - 1) + [cfg.final_dwell]
         self.trajectory = WaypointTrajectory(
-            points, durations, size=cfg.size, name=cfg.name or f"goal-{cfg.shape}", length=cfg.length,
+            points,
+            durations,
+            size=cfg.size,
+            name=cfg.name or f"goal-{cfg.shape}",
+            length=cfg.length,
             rule=cfg.rule,
         )
 
@@ -682,34 +719,49 @@ class TrajectoryLeader(LeaderBase):
 
 for _name in PAPER_TRAJECTORY_NAMES:
     registry.register(
-        "leader", f"paper-{_name}", TrajectoryLeader, description=f"the paper's trajectory {_name}", preset=_name
+        "leader",
+        f"paper-{_name}",
+        TrajectoryLeader,
+        description=f"the paper's trajectory {_name}",
+        preset=_name,
     )
 for _shape in PATH_SHAPES:
     registry.register(
-        "leader", f"goal-{_shape.replace('_', '-')}", TrajectoryLeader,
-        description=f"waypoints every 10 cells along a {_shape.replace('_', ' ')} path to the goal", shape=_shape,
+        "leader",
+        f"goal-{_shape.replace('_', '-')}",
+        TrajectoryLeader,
+        description=f"waypoints every 10 cells along a {_shape.replace('_', ' ')} path to the goal",
+        shape=_shape,
     )
 
 
-# ---------------------------------------------------------------------------------------------- the feedback leader
+# ---------------------------------------------------------------------- the feedback leader
 
 
 class FeedbackLeaderConfig(LeaderConfig):
-    """A closed-loop leader's parameters (the ones :func:`train_feedback_leader` learns are marked *learned*)."""
+    """A closed-loop leader's parameters (those :func:`train_feedback_leader` learns are marked *learned*)."""
 
     start: tuple[int, int] | None = Field(None, description="path start corner (default: the spawn's)")
     advance_fraction: float = Field(
         0.6, ge=0.0, le=1.0, description="learned: advance when this fraction of the team is with the zone"
     )
-    cells_per_advance: int = Field(1, ge=1, le=64, description="learned: cells moved along the path per advance")
+    cells_per_advance: int = Field(
+        1, ge=1, le=64, description="learned: cells moved along the path per advance"
+    )
     min_dwell: int = Field(5, ge=1, description="learned: steps at a position before the next advance")
     max_wait: int = Field(
         150, ge=1, description="learned: patience; advance anyway after this many steps at one position"
     )
-    near_radius: int = Field(1, ge=0, le=20, description="learned: followers this close to the zone count as with it")
+    near_radius: int = Field(
+        1, ge=0, le=20, description="learned: followers this close to the zone count as with it"
+    )
     start_cells: int = Field(5, ge=0, description="learned: the zone starts this many cells along its path")
-    via_u: float = Field(0.5, ge=0.0, le=1.0, description="learned: bend point x, as a fraction of start->goal")
-    via_v: float = Field(0.5, ge=0.0, le=1.0, description="learned: bend point y, as a fraction of start->goal")
+    via_u: float = Field(
+        0.5, ge=0.0, le=1.0, description="learned: bend point x, as a fraction of start->goal"
+    )
+    via_v: float = Field(
+        0.5, ge=0.0, le=1.0, description="learned: bend point y, as a fraction of start->goal"
+    )
     final_dwell: int | None = Field(
         None, ge=0, description="steps at the goal before the zone is lifted (None: it stays to the end)"
     )
@@ -727,19 +779,22 @@ class _FeedbackState:
     arrival: np.ndarray  # (E,) frame the goal was reached, -1 before
 
 
-@register_role("leader", "feedback", description="closed loop: advances toward the goal when followers keep up")
+@register_role(
+    "leader", "feedback", description="closed loop: advances toward the goal when followers keep up"
+)
 class FeedbackLeader(LeaderBase):
     """A closed-loop leader that waits for its followers.
 
-    Each frame, from the previous step's events, it counts the followers inside its zone or within ``near_radius``
-    cells of it. After at least ``min_dwell`` steps at a position it advances ``cells_per_advance`` cells along its
-    path to the goal when that count reaches ``advance_fraction`` of the team, or after ``max_wait`` steps in any
-    case (a leader that waits forever for a lost follower loses the whole team's time). The path runs from the
-    spawn's zone through a bend point (``via_u``, ``via_v``: fractions of the start-to-goal offset along x and y;
-    0.5/0.5 is straight, 1/0 along x first, 0/1 along y first) to the goal, around walls.
+    Each frame, from the previous step's events, it counts the followers inside its zone or within
+    ``near_radius`` cells of it. After at least ``min_dwell`` steps at a position it advances
+    ``cells_per_advance`` cells along its path to the goal when that count reaches ``advance_fraction`` of the
+    team, or after ``max_wait`` steps in any case (a leader that waits forever for a lost follower loses the
+    whole team's time). The path runs from the spawn's zone through a bend point (``via_u``, ``via_v``:
+    fractions of the start-to-goal offset along x and y; 0.5/0.5 is straight, 1/0 along x first, 0/1 along y
+    first) to the goal, around walls.
 
-    A *population* leader plays a different parameter set in each block of envs (:meth:`population`); that is how
-    the cross-entropy method evaluates a whole generation in one batched rollout.
+    A *population* leader plays a different parameter set in each block of envs (:meth:`population`); that is
+    how the cross-entropy method evaluates a whole generation in one batched rollout.
     """
 
     Config = FeedbackLeaderConfig
@@ -758,7 +813,10 @@ class FeedbackLeader(LeaderBase):
         """
         if len(members) == 0:
             raise ConfigError("a population needs at least one member")
-        configs = [m if isinstance(m, FeedbackLeaderConfig) else build(FeedbackLeaderConfig, dict(m)) for m in members]
+        configs = [
+            m if isinstance(m, FeedbackLeaderConfig) else build(FeedbackLeaderConfig, dict(m))
+            for m in members
+        ]
         leader = cls(configs[0])
         leader.members = configs
         return leader
@@ -772,10 +830,13 @@ class FeedbackLeader(LeaderBase):
     def _member_path(self, member: FeedbackLeaderConfig) -> list[Cell]:
         assert self.leader_map is not None
         size = tuple(member.size)
-        goal = self.leader_map.fit_corner(member.goal if member.goal is not None else self.goal_corner(), size)
+        goal = self.leader_map.fit_corner(
+            member.goal if member.goal is not None else self.goal_corner(), size
+        )
         start = (
             self.leader_map.fit_corner(member.start, size)
-            if member.start is not None else self.leader_map.spawn_corner(size)
+            if member.start is not None
+            else self.leader_map.spawn_corner(size)
         )
         via = (
             int(round(start[0] + member.via_u * (goal[0] - start[0]))),
@@ -844,7 +905,9 @@ class FeedbackLeader(LeaderBase):
         else:  # nothing perceived: only patience can move the zone
             enough = np.zeros(self.num_envs, dtype=bool)
         advance = ~reached & (state.dwell >= p["min_dwell"]) & (enough | (state.dwell >= p["max_wait"]))
-        state.index = np.where(advance, np.minimum(state.index + p["cells_per_advance"], state.last), state.index)
+        state.index = np.where(
+            advance, np.minimum(state.index + p["cells_per_advance"], state.last), state.index
+        )
         state.dwell[advance] = 0
         state.arrival = np.where((state.arrival < 0) & (state.index == state.last), frame, state.arrival)
         return self._rects()
@@ -873,7 +936,7 @@ class FeedbackLeader(LeaderBase):
         return cls(dict(data.get("config", {})))
 
 
-# ---------------------------------------------------------------------------------------------- the drone leader
+# ---------------------------------------------------------------------- the drone leader
 
 DRONE_MOVES = np.array([(0, -1), (1, 0), (0, 1), (-1, 0), (0, 0)], dtype=np.int64)
 """The drone's actions: N, E, S, W (one cell each) and stay."""
@@ -896,12 +959,15 @@ class DroneLeaderConfig(LeaderConfig):
 class DroneNet(torch.nn.Module):
     """Linear(3 -> hidden) + ReLU + Linear(hidden -> 5): inputs (dx / width, dy / height, fraction with zone).
 
-    Weights start as PyTorch's default U(-1/sqrt(fan_in), 1/sqrt(fan_in)), drawn from ``seed`` (not the global RNG).
+    Weights start as PyTorch's default U(-1/sqrt(fan_in), 1/sqrt(fan_in)), drawn from ``seed`` (not the global
+    RNG).
     """
 
     def __init__(self, hidden: int = 32, seed: int = 0) -> None:
         super().__init__()
-        self.body = torch.nn.Sequential(torch.nn.Linear(3, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, 5))
+        self.body = torch.nn.Sequential(
+            torch.nn.Linear(3, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, 5)
+        )
         generator = torch_generator(seed, "drone-net")
         with torch.no_grad():
             for layer in (self.body[0], self.body[2]):
@@ -914,12 +980,14 @@ class DroneNet(torch.nn.Module):
         return self.body(features)
 
 
-@register_role("leader", "drone", description="an MLP drone (delta to goal + follower fraction -> N/E/S/W/stay)")
+@register_role(
+    "leader", "drone", description="an MLP drone (delta to goal + follower fraction -> N/E/S/W/stay)"
+)
 class DroneLeader(LeaderBase):
     """The original's drone-leader idea: an MLP moves the zone one cell N/E/S/W or keeps it, every few steps.
 
-    Inputs per env: the normalised delta from the zone to the goal ((gx - x) / width, (gy - y) / height) and the
-    fraction of the team in or near the zone. Train it with :func:`train_drone_leader`.
+    Inputs per env: the normalised delta from the zone to the goal ((gx - x) / width, (gy - y) / height) and
+    the fraction of the team in or near the zone. Train it with :func:`train_drone_leader`.
     """
 
     Config = DroneLeaderConfig
@@ -929,7 +997,9 @@ class DroneLeader(LeaderBase):
         super().__init__(config, **overrides)
         self.net = DroneNet(self.config.hidden, self.config.init_seed)
         if self.config.weights is not None:
-            self.net.load_state_dict({k: torch.tensor(v, dtype=torch.float32) for k, v in self.config.weights.items()})
+            self.net.load_state_dict(
+                {k: torch.tensor(v, dtype=torch.float32) for k, v in self.config.weights.items()}
+            )
         self._corner = np.zeros((1, 2), dtype=np.int64)
         self._generator: torch.Generator | None = None
         self.record: list[tuple[torch.Tensor, torch.Tensor]] | None = None
@@ -939,7 +1009,11 @@ class DroneLeader(LeaderBase):
         assert self.leader_map is not None
         size = self.zone_size
         self.goal_corner()  # fail early without a goal
-        start = self.leader_map.fit_corner(self.config.start, size) if self.config.start else self.leader_map.spawn_corner(size)
+        start = (
+            self.leader_map.fit_corner(self.config.start, size)
+            if self.config.start
+            else self.leader_map.spawn_corner(size)
+        )
         self._corner = np.tile(np.array(start, dtype=np.int64), (self.num_envs, 1))
         self._generator = torch_generator(self.seed if self.seed is not None else 0, "drone-leader")
 
@@ -990,7 +1064,7 @@ LEADER_CLASSES: dict[str, type[LeaderBase]] = {
 """Leader classes :meth:`LeaderBase.from_state_dict` can rebuild, by class name."""
 
 
-# ---------------------------------------------------------------------------------------------- rollouts and scores
+# ---------------------------------------------------------------------- rollouts and scores
 
 
 @dataclass
@@ -1019,8 +1093,8 @@ class LeaderRollout:
 class LeaderScore(StrictModel):
     """One number per episode: ``crossed * agents crossed + apples_per_agent * apples per agent + speed * s``.
 
-    ``s`` = 1 - (step at which the majority had crossed) / steps, 0 if the majority never crossed: a small reward
-    for getting the team over early.
+    ``s`` = 1 - (step at which the majority had crossed) / steps, 0 if the majority never crossed: a small
+    reward for getting the team over early.
     """
 
     crossed: float = Field(1.0, description="weight of the agents crossed")
@@ -1029,8 +1103,14 @@ class LeaderScore(StrictModel):
 
     def per_env(self, rollout: LeaderRollout) -> np.ndarray:
         """Float (E,) scores."""
-        speed = np.where(np.isnan(rollout.majority_crossing), 0.0, 1.0 - rollout.majority_crossing / rollout.steps)
-        return self.crossed * rollout.crossed + self.apples_per_agent * rollout.apples_per_agent + self.speed * speed
+        speed = np.where(
+            np.isnan(rollout.majority_crossing), 0.0, 1.0 - rollout.majority_crossing / rollout.steps
+        )
+        return (
+            self.crossed * rollout.crossed
+            + self.apples_per_agent * rollout.apples_per_agent
+            + self.speed * speed
+        )
 
 
 def _is_factory(source: Any) -> bool:
@@ -1064,7 +1144,7 @@ def rollout_leader(
     seed: int = 0,
     problem: Problem | None = None,
 ) -> LeaderRollout:
-    """Play ``num_envs`` episodes of ``steps`` steps as one batch: the leader moves each env's zone, the follower acts.
+    """Play ``num_envs`` episodes of ``steps`` steps in one batch: the leader moves each env's zone.
 
     Args:
         leader: The leader (reset here with ``num_envs``, ``env_config`` and ``problem``).
@@ -1103,7 +1183,9 @@ def rollout_leader(
             current = rects.copy()
         actions = np.asarray(actor(obs))
         if actions.shape != (num_envs, N):
-            raise ValueError(f"follower actor returned actions of shape {actions.shape}, expected {(num_envs, N)}")
+            raise ValueError(
+                f"follower actor returned actions of shape {actions.shape}, expected {(num_envs, N)}"
+            )
         step = env.step(actions, packed=True)
         events = step.events
         metrics.update(step.rewards, events)
@@ -1146,8 +1228,8 @@ def evaluate_leader(
         env_config: The game (default: the paper's).
         episodes: Episodes, played side by side.
         steps: Steps per episode (default: the env config's ``episode_length``).
-        crossed_region: Eating inside it counts as crossing (default: the paper's, map x >= 31); ``None`` when the
-            game has no rich region (nobody crosses).
+        crossed_region: Eating inside it counts as crossing (default: the paper's, map x >= 31); ``None`` when
+            the game has no rich region (nobody crosses).
         seed: Seeds the follower factory and the leader's randomness.
         problem: The problem handed to the leader's reset.
         score: How to score an episode (default :class:`LeaderScore`).
@@ -1157,15 +1239,17 @@ def evaluate_leader(
         ``crossed_mean``, ``crossed_ci``, ``apples_per_agent_mean``, ``apples_per_agent_ci``, ``score_mean``,
         ``score_ci``, ``first_crossing_mean`` (mean step of the first crossing over the episodes that had one,
         ``None`` if none), ``majority_crossing_mean`` (likewise for the majority), ``episodes_with_crossing``,
-        ``with_zone_mean``, ``episodes``, ``steps``, and the per-episode lists ``crossed`` and ``apples_per_agent``.
-        Intervals are half-widths (``None`` for a single episode).
+        ``with_zone_mean``, ``episodes``, ``steps``, and the per-episode lists ``crossed`` and
+        ``apples_per_agent``. Intervals are half-widths (``None`` for a single episode).
     """
     if isinstance(env_config, Mapping):
         env_config = build(CrossingConfig, dict(env_config))
     env_config = env_config or CrossingConfig()
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    rollout = rollout_leader(leader, follower_actor, env_config, episodes, steps, crossed_region, seed, problem)
+    rollout = rollout_leader(
+        leader, follower_actor, env_config, episodes, steps, crossed_region, seed, problem
+    )
     scores = (score or LeaderScore()).per_env(rollout)
 
     def ci(values: np.ndarray) -> tuple[float, float | None]:
@@ -1197,7 +1281,7 @@ def evaluate_leader(
     }
 
 
-# ---------------------------------------------------------------------------------------------- CEM training
+# ---------------------------------------------------------------------- CEM training
 
 LEARNED_BOUNDS: dict[str, tuple[float, float]] = {
     "advance_fraction": (0.0, 1.0),
@@ -1217,9 +1301,10 @@ _INTEGER_PARAMS = {"cells_per_advance", "min_dwell", "max_wait", "near_radius", 
 class CEMConfig(StrictModel):
     """The cross-entropy method over :class:`FeedbackLeader` parameters.
 
-    Each generation samples ``population`` parameter vectors from a Gaussian (clipped to ``bounds``), plays each for
-    ``episodes_per_candidate`` episodes in one batched rollout, keeps the best ``elite_fraction`` and moves the mean
-    and standard deviation toward them (``smoothing``; the deviation never falls below ``min_std`` of the range).
+    Each generation samples ``population`` parameter vectors from a Gaussian (clipped to ``bounds``), plays
+    each for ``episodes_per_candidate`` episodes in one batched rollout, keeps the best ``elite_fraction`` and
+    moves the mean and standard deviation toward them (``smoothing``; the deviation never falls below
+    ``min_std`` of the range).
     """
 
     generations: int = Field(8, ge=1, le=1000)
@@ -1260,7 +1345,9 @@ class CEMConfig(StrictModel):
             raise ValueError(f"parameters both fixed and learned: {clash}")
         bad = [k for k in self.fixed if k not in FeedbackLeaderConfig.model_fields]
         if bad:
-            raise ValueError(f"unknown fixed parameters {bad}; allowed: {', '.join(FeedbackLeaderConfig.model_fields)}")
+            raise ValueError(
+                f"unknown fixed parameters {bad}; allowed: {', '.join(FeedbackLeaderConfig.model_fields)}"
+            )
         return self
 
 
@@ -1270,8 +1357,9 @@ class CEMResult:
 
     Attributes:
         config: The learned leader's parameters (the final mean of the search, rounded).
-        history: One dict per generation: ``generation``, ``mean_score`` (over the population), ``elite_score``,
-            ``best_score``, ``mean_candidate_score`` (the current mean's, when included), ``mean`` and ``std``.
+        history: One dict per generation: ``generation``, ``mean_score`` (over the population),
+            ``elite_score``, ``best_score``, ``mean_candidate_score`` (the current mean's, when included),
+            ``mean`` and ``std``.
         initial_score: Mean score of the first generation's population (the starting point).
         final_score: Mean score of the learned parameters over ``final_episodes`` episodes.
         final_eval: :func:`evaluate_leader`'s dict for the learned parameters.
@@ -1318,7 +1406,9 @@ def _leader_sim(
     elif isinstance(sim, Mapping):
         config = build(CrossingConfig, dict(sim))
     else:
-        raise ConfigError(f"a leader sim must be a SimSpec, a CrossingConfig or a mapping, got {type(sim).__name__}")
+        raise ConfigError(
+            f"a leader sim must be a SimSpec, a CrossingConfig or a mapping, got {type(sim).__name__}"
+        )
     if goal is None:
         raise ConfigError("the leader sim has no goal: pass goal=(x, y) or a SimSpec with a goal")
     leader_map = LeaderMap.from_config(config)
@@ -1327,9 +1417,11 @@ def _leader_sim(
     return config, corner, region
 
 
-def _vector_to_config(vector: np.ndarray, names: Sequence[str], fixed: Mapping[str, Any], goal: Cell) -> FeedbackLeaderConfig:
+def _vector_to_config(
+    vector: np.ndarray, names: Sequence[str], fixed: Mapping[str, Any], goal: Cell
+) -> FeedbackLeaderConfig:
     values: dict[str, Any] = {"goal": goal, **fixed}
-    for name, value in zip(names, vector):
+    for name, value in zip(names, vector, strict=True):
         values[name] = int(round(float(value))) if name in _INTEGER_PARAMS else float(value)
     return build(FeedbackLeaderConfig, values)
 
@@ -1367,7 +1459,10 @@ def train_feedback_leader(
     low = np.array([config.bounds[n][0] for n in names], dtype=np.float64)
     high = np.array([config.bounds[n][1] for n in names], dtype=np.float64)
     span = np.maximum(high - low, 1e-12)
-    mean = np.array([config.initial.get(n, (lo + hi) / 2) for n, lo, hi in zip(names, low, high)], dtype=np.float64)
+    mean = np.array(
+        [config.initial.get(n, (lo + hi) / 2) for n, lo, hi in zip(names, low, high, strict=True)],
+        dtype=np.float64,
+    )
     std = config.init_std * span
     rng = numpy_rng(config.seed, "cem", "sampling")
     num_elite = max(1, int(math.ceil(config.elite_fraction * config.population)))
@@ -1381,7 +1476,12 @@ def train_feedback_leader(
         members = [_vector_to_config(v, names, config.fixed, corner) for v in samples]
         leader = FeedbackLeader.population(members)
         rollout = rollout_leader(
-            leader, follower, env_config, config.population * repeats, steps, region,
+            leader,
+            follower,
+            env_config,
+            config.population * repeats,
+            steps,
+            region,
             seed=derive_seed(config.seed, "cem", "generation", generation),
         )
         scores = config.score.per_env(rollout).reshape(config.population, repeats).mean(axis=1)
@@ -1389,15 +1489,17 @@ def train_feedback_leader(
         elite = samples[order[:num_elite]]
         if generation == 0:
             # The starting point: the population drawn around the initial mean (the mean itself excluded).
-            initial_score = float(scores[1:].mean() if config.include_mean and config.population > 1 else scores.mean())
+            initial_score = float(
+                scores[1:].mean() if config.include_mean and config.population > 1 else scores.mean()
+            )
         entry = {
             "generation": generation,
             "mean_score": float(scores.mean()),
             "elite_score": float(scores[order[:num_elite]].mean()),
             "best_score": float(scores[order[0]]),
             "mean_candidate_score": float(scores[0]) if config.include_mean else None,
-            "mean": dict(zip(names, mean.round(4).tolist())),
-            "std": dict(zip(names, std.round(4).tolist())),
+            "mean": dict(zip(names, mean.round(4).tolist(), strict=True)),
+            "std": dict(zip(names, std.round(4).tolist(), strict=True)),
         }
         history.append(entry)
         if callback is not None:
@@ -1407,8 +1509,14 @@ def train_feedback_leader(
         std = np.maximum(a * elite.std(axis=0) + (1 - a) * std, config.min_std * span)
     learned = _vector_to_config(mean, names, config.fixed, corner)
     final_eval = evaluate_leader(
-        FeedbackLeader(learned), follower, env_config, config.final_episodes, steps, region,
-        seed=derive_seed(config.seed, "cem", "final"), score=config.score,
+        FeedbackLeader(learned),
+        follower,
+        env_config,
+        config.final_episodes,
+        steps,
+        region,
+        seed=derive_seed(config.seed, "cem", "final"),
+        score=config.score,
     )
     return CEMResult(
         config=learned,
@@ -1422,16 +1530,17 @@ def train_feedback_leader(
     )
 
 
-# ---------------------------------------------------------------------------------------------- REINFORCE training
+# ---------------------------------------------------------------------- REINFORCE training
 
 
 class DroneTrainConfig(StrictModel):
     """REINFORCE for the :class:`DroneLeader` in a leader sim.
 
     Each iteration plays ``num_envs`` episodes in one batch; each episode's return is its :class:`LeaderScore`
-    plus ``progress_reward`` times the goal progress made while at least ``progress_fraction`` of the team was with
-    the zone (dense shaping: move toward the goal, but only with the team). The advantage is the return minus the
-    batch mean, over the batch std; the loss is the summed -log pi(a) * advantage minus an entropy bonus.
+    plus ``progress_reward`` times the goal progress made while at least ``progress_fraction`` of the team was
+    with the zone (dense shaping: move toward the goal, but only with the team). The advantage is the return
+    minus the batch mean, over the batch std; the loss is the summed -log pi(a) * advantage minus an entropy
+    bonus.
     """
 
     iterations: int = Field(30, ge=1, le=100_000)
@@ -1451,7 +1560,7 @@ class DroneTrainConfig(StrictModel):
 
 @dataclass
 class DroneTrainResult:
-    """What :func:`train_drone_leader` learned: the leader's config (weights included) and the score history."""
+    """What :func:`train_drone_leader` learned: the leader's config (with weights) and the score history."""
 
     config: DroneLeaderConfig
     history: list[dict[str, Any]]
@@ -1487,21 +1596,35 @@ def train_drone_leader(
         config = build(DroneTrainConfig, dict(config))
     env_config, corner, region = _leader_sim(sim, goal, crossed_region)
     steps = config.steps or env_config.episode_length
-    leader = DroneLeader(goal=corner, hidden=config.hidden, decision_every=config.decision_every,
-                         temperature=config.temperature, init_seed=derive_seed(config.seed, "drone", "init"))
+    leader = DroneLeader(
+        goal=corner,
+        hidden=config.hidden,
+        decision_every=config.decision_every,
+        temperature=config.temperature,
+        init_seed=derive_seed(config.seed, "drone", "init"),
+    )
     optimizer = torch.optim.Adam(leader.net.parameters(), lr=config.lr)
     history: list[dict[str, Any]] = []
     E = config.num_envs
     for iteration in range(config.iterations):
         leader.record = []
-        rollout = rollout_leader(leader, follower, env_config, E, steps, region,
-                                 seed=derive_seed(config.seed, "drone", "iteration", iteration))
+        rollout = rollout_leader(
+            leader,
+            follower,
+            env_config,
+            E,
+            steps,
+            region,
+            seed=derive_seed(config.seed, "drone", "iteration", iteration),
+        )
         returns = torch.tensor(config.score.per_env(rollout), dtype=torch.float32)
         records, leader.record = leader.record, None
         features = torch.stack([f for f, _ in records])  # (T, E, 3)
         actions = torch.stack([a for _, a in records])  # (T, E)
         if config.progress_reward > 0:
-            returns = returns + config.progress_reward * _progress_with_team(features, config.progress_fraction, leader)
+            returns = returns + config.progress_reward * _progress_with_team(
+                features, config.progress_fraction, leader
+            )
         advantage = (returns - returns.mean()) / (returns.std() + 1e-8)
         logits = leader.net(features) / config.temperature
         log_probs = torch.log_softmax(logits, dim=-1)
@@ -1522,13 +1645,21 @@ def train_drone_leader(
             callback(entry)
     weights = {k: v.tolist() for k, v in leader.net.state_dict().items()}
     trained = build(DroneLeaderConfig, {**leader.config.model_dump(), "weights": weights})
-    final_eval = evaluate_leader(DroneLeader(trained), follower, env_config, config.final_episodes, steps, region,
-                                 seed=derive_seed(config.seed, "drone", "final"), score=config.score)
+    final_eval = evaluate_leader(
+        DroneLeader(trained),
+        follower,
+        env_config,
+        config.final_episodes,
+        steps,
+        region,
+        seed=derive_seed(config.seed, "drone", "final"),
+        score=config.score,
+    )
     return DroneTrainResult(config=trained, history=history, final_eval=final_eval)
 
 
 def _progress_with_team(features: torch.Tensor, fraction: float, leader: DroneLeader) -> torch.Tensor:
-    """Per env: cells of goal distance closed over decisions taken while enough of the team was with the zone."""
+    """Per env: cells of goal distance closed by decisions taken while enough of the team was with it."""
     assert leader.leader_map is not None
     scale = torch.tensor([leader.leader_map.width, leader.leader_map.height], dtype=torch.float32)
     distance = (features[..., :2] * scale).abs().sum(-1)  # (T, E) Manhattan cells to the goal

@@ -1,33 +1,35 @@
 """The strategist (CTMA step 4): perceive the problem, then pick the leader and follower policies for it.
 
 Perception follows the original strategist: the *favourability* of each cell is the food summed over the 5x5
-window whose north-west corner is that cell (truncated at the map edge; :func:`ctma.roles.world.favourability`),
-and the goal is its argmax — map (54, 4) on food_d37, whose window holds all 13 rich-pile apples. On top of the
-goal, :func:`perceive` computes the features a master policy needs to tell problems apart (:data:`FEATURE_NAMES`):
-where the goal is, how rich it is, how much food lies near the spawn already, how far the goal is along a walkable
-path, whether walls stand in between or enclose it.
+window whose north-west corner is that cell (truncated at the map edge;
+:func:`ctma.roles.world.favourability`), and the goal is its argmax — map (54, 4) on food_d37, whose window
+holds all 13 rich-pile apples. On top of the goal, :func:`perceive` computes the features a master policy
+needs to tell problems apart (:data:`FEATURE_NAMES`): where the goal is, how rich it is, how much food lies
+near the spawn already, how far the goal is along a walkable path, whether walls stand in between or enclose
+it.
 
-The *master policy* (:class:`MasterPolicy`) maps those features to one of a candidate set of (leader, follower)
-pairs (:class:`CandidateSetConfig`). It is learned on a family of game variants (:mod:`ctma.sims.crossing.variants`)
-where no fixed pair is right everywhere:
+The *master policy* (:class:`MasterPolicy`) maps those features to one of a candidate set of (leader,
+follower) pairs (:class:`CandidateSetConfig`). It is learned on a family of game variants
+(:mod:`ctma.sims.crossing.variants`) where no fixed pair is right everywhere:
 
 1. every candidate pair plays every training variant (:func:`payoff_table`: batched episodes, a
    :class:`~ctma.roles.leaders.LeaderScore` per episode mixing agents crossed, apples per agent and speed);
 2. a softmax-linear policy over the standardised features is fitted to that table. The default objective is a
-   cross-entropy to *soft* targets — a softmax of each variant's range-normalised scores at a low temperature — so
-   that near-ties between pairs do not force arbitrary labels (``objective="cross_entropy"``). The alternative,
-   ``"expected_score"``, is the full-information contextual-bandit policy gradient: maximise the policy's expected
-   normalised score. Both are convex-ish, deterministic full-batch gradient descent from zero weights.
+   cross-entropy to *soft* targets — a softmax of each variant's range-normalised scores at a low temperature
+   — so that near-ties between pairs do not force arbitrary labels (``objective="cross_entropy"``). The
+   alternative, ``"expected_score"``, is the full-information contextual-bandit policy gradient: maximise the
+   policy's expected normalised score. Both are convex-ish, deterministic full-batch gradient descent from
+   zero weights.
 
-:func:`train_strategist` does both and reports, on held-out variants, the strategist's choice against every fixed
-choice and against the best choice per variant (:class:`StrategistReport`; the headline is the ratio of the
-strategist's mean score to the per-variant best's).
+:func:`train_strategist` does both and reports, on held-out variants, the strategist's choice against every
+fixed choice and against the best choice per variant (:class:`StrategistReport`; the headline is the ratio of
+the strategist's mean score to the per-variant best's).
 
 Registered strategists: ``"master-policy"`` (:class:`MasterPolicyStrategist`, a learned policy) and
 ``"fixed"`` (:class:`FixedStrategist`, always the same pair: the favourability goal with no choice, like the
-original). Candidate followers are the scripted ones (:data:`SCRIPTED_FOLLOWERS`: ``"zone-seeking"``, which walks
-to the zone it sees, and ``"food-seeking"``, a baseline-like actor that ignores zones and stays near the food it
-sees) or any follower role in the registry.
+original). Candidate followers are the scripted ones (:data:`SCRIPTED_FOLLOWERS`: ``"zone-seeking"``, which
+walks to the zone it sees, and ``"food-seeking"``, a baseline-like actor that ignores zones and stays near the
+food it sees) or any follower role in the registry.
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ from ctma.sims.crossing.scripted import ZoneSeekingActor
 from ctma.sims.crossing.variants import Variant
 from ctma.sims.grid import GridMap, load_map
 
-# ---------------------------------------------------------------------------------------------- perception
+# ---------------------------------------------------------------------- perception
 
 FEATURE_NAMES: tuple[str, ...] = (
     "goal_x",
@@ -151,10 +153,16 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
         return Terrain(food, walls, tuple(spawn or source.spawn), source.source or "world_model")
     if isinstance(source, Variant):
         config = source.config()
-        return Terrain(config.grid.apples.copy(), config.grid.walls.copy(), tuple(spawn or config.spawns), source.name)
+        return Terrain(
+            config.grid.apples.copy(), config.grid.walls.copy(), tuple(spawn or config.spawns), source.name
+        )
     if isinstance(source, CrossingConfig):
-        return Terrain(source.grid.apples.copy(), source.grid.walls.copy(), tuple(spawn or source.spawns),
-                       source.grid.name)
+        return Terrain(
+            source.grid.apples.copy(),
+            source.grid.walls.copy(),
+            tuple(spawn or source.spawns),
+            source.grid.name,
+        )
     if isinstance(source, GridMap):
         grid = source
     elif isinstance(source, str):
@@ -164,7 +172,8 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
             raise ConfigError(str(error)) from None
     else:
         raise ConfigError(
-            f"cannot perceive a {type(source).__name__}; pass a WorldModel, Variant, CrossingConfig, GridMap or map"
+            f"cannot perceive a {type(source).__name__}; pass a WorldModel, Variant, CrossingConfig, GridMap "
+            "or map"
         )
     default_spawn = [(i, 0) for i in range(min(10, grid.width))]
     return Terrain(grid.apples.copy(), grid.walls.copy(), tuple(spawn or default_spawn), grid.name)
@@ -181,8 +190,8 @@ def perceive(
     Args:
         source: What to perceive (see :func:`terrain_of`).
         window: The favourability window (w, h), also the zone size.
-        near_spawn: Windows whose corner lies within this many cells (Chebyshev) of the spawn's zone corner count
-            as "near the spawn".
+        near_spawn: Windows whose corner lies within this many cells (Chebyshev) of the spawn's zone corner
+            count as "near the spawn".
         spawn: Spawn cells override.
 
     Returns:
@@ -200,8 +209,13 @@ def perceive(
     features = dict.fromkeys(FEATURE_NAMES, 0.0)
     features["total_food"] = float(terrain.food.sum()) / 100.0
     if target is None:
-        return PerceivedProblem(window=window, map_size=(width, height), features=features,
-                                spawn=list(terrain.spawn), source=terrain.source)
+        return PerceivedProblem(
+            window=window,
+            map_size=(width, height),
+            features=features,
+            spawn=list(terrain.spawn),
+            source=terrain.source,
+        )
     zone = goal_zone(target, (width, height), window)
     corner = zone[0]
     xs, ys = np.meshgrid(np.arange(width), np.arange(height), indexing="ij")
@@ -210,7 +224,9 @@ def perceive(
     path = plan_path(start, corner, leader_map, zone_size)
     straight = max(abs(corner[0] - start[0]), abs(corner[1] - start[1]))
     half = (zone_size[0] // 2, zone_size[1] // 2)
-    centre_line = line_cells((start[0] + half[0], start[1] + half[1]), (corner[0] + half[0], corner[1] + half[1]))
+    centre_line = line_cells(
+        (start[0] + half[0], start[1] + half[1]), (corner[0] + half[0], corner[1] + half[1])
+    )
     features.update(
         goal_x=corner[0] / width,
         goal_y=corner[1] / height,
@@ -235,7 +251,7 @@ def perceive(
 
 
 def _ring_walls(walls: np.ndarray, zone: Zone, max_distance: int = 3) -> float:
-    """How walled-in ``zone`` is: the largest fraction of wall cells on a ring 1..``max_distance`` cells outside it.
+    """How walled-in ``zone`` is: the largest wall fraction of a ring 1..``max_distance`` cells outside it.
 
     Cells off the map are left out, so a goal by the map edge is not "enclosed" by the edge alone.
     """
@@ -252,18 +268,19 @@ def _ring_walls(walls: np.ndarray, zone: Zone, max_distance: int = 3) -> float:
     return best
 
 
-# ---------------------------------------------------------------------------------------------- candidate followers
+# ---------------------------------------------------------------------- candidate followers
 
 
 class FoodSeekingActor:
-    """A baseline-like follower that ignores zones: it walks to the nearest food it sees, else wanders at random.
+    """A baseline-like follower that ignores zones: it walks to the nearest food it sees, else wanders.
 
     Per agent, from its own packed observation: out of play (all-zero view) NOOP; food in view (its own cell
-    excluded: that apple is being eaten) — aim at the nearest (Manhattan in the view, ties at random): rotate to
-    face it when it is level, step forward when it is at least as far ahead as aside (sideways round a teammate or
-    wall ahead), else step sideways; no food in view — rotate with probability ``turn`` (either way), else step
-    forward (rotate when blocked). It never fires. Like the paper's baseline it tends to stay by the first food it
-    finds, the local optimum.
+    excluded: that apple is being eaten) — aim at the nearest (Manhattan in the view, ties at random): rotate
+        to
+    face it when it is level, step forward when it is at least as far ahead as aside (sideways round a
+    teammate or wall ahead), else step sideways; no food in view — rotate with probability ``turn`` (either
+    way), else step forward (rotate when blocked). It never fires. Like the paper's baseline it tends to stay
+    by the first food it finds, the local optimum.
 
     Args:
         config: The game (view size); default the paper's.
@@ -296,8 +313,10 @@ class FoodSeekingActor:
         """Actions (B, N) int64 for packed observations (B, N, W, D)."""
         packed = np.asarray(packed, dtype=np.uint8)
         if packed.ndim != 4 or packed.shape[2:] != self.view_shape:
-            raise ValueError(f"expected packed observations (B, N, {self.view_shape[0]}, {self.view_shape[1]}), "
-                             f"got {packed.shape}")
+            raise ValueError(
+                f"expected packed observations (B, N, {self.view_shape[0]}, {self.view_shape[1]}), "
+                f"got {packed.shape}"
+            )
         batch = packed.shape[:2]
         flat = packed.reshape(*batch, -1)
         own = self.left * self.view_shape[1]
@@ -311,7 +330,9 @@ class FoodSeekingActor:
         sees_food = np.isfinite(score.min(axis=-1))
         lateral, depth = self._lateral[target], self._depth[target]
         coin = self._rng.random(batch) < 0.5
-        side = np.where(lateral > 0, STEP_RIGHT, np.where(lateral < 0, STEP_LEFT, np.where(coin, STEP_RIGHT, STEP_LEFT)))
+        side = np.where(
+            lateral > 0, STEP_RIGHT, np.where(lateral < 0, STEP_LEFT, np.where(coin, STEP_RIGHT, STEP_LEFT))
+        )
         seek = np.where(
             depth == 0,
             np.where(lateral > 0, ROTATE_RIGHT, ROTATE_LEFT),
@@ -330,7 +351,7 @@ SCRIPTED_FOLLOWERS: dict[str, ScriptedFollowerFactory] = {
     "zone-seeking": lambda config, seed, **params: ZoneSeekingActor(config, seed=seed, **params),
     "food-seeking": lambda config, seed, **params: FoodSeekingActor(config, seed=seed, **params),
 }
-"""Scripted follower actors a candidate set can name (add your own with :func:`register_scripted_follower`)."""
+"""Scripted follower actors a candidate set can name (add one with :func:`register_scripted_follower`)."""
 
 
 def register_scripted_follower(name: str, factory: ScriptedFollowerFactory, override: bool = False) -> None:
@@ -340,7 +361,7 @@ def register_scripted_follower(name: str, factory: ScriptedFollowerFactory, over
     SCRIPTED_FOLLOWERS[name] = factory
 
 
-# ---------------------------------------------------------------------------------------------- candidate sets
+# ---------------------------------------------------------------------- candidate sets
 
 
 class LeaderCandidate(StrictModel):
@@ -400,10 +421,13 @@ class CandidateSetConfig(StrictModel):
             followers = {c.name for c in self.followers}
             for leader, follower in self.pairs:
                 if leader not in leaders:
-                    raise ValueError(f"pair ({leader}, {follower}): unknown leader {leader!r}; known: {sorted(leaders)}")
+                    raise ValueError(
+                        f"pair ({leader}, {follower}): unknown leader {leader!r}; known: {sorted(leaders)}"
+                    )
                 if follower not in followers:
                     raise ValueError(
-                        f"pair ({leader}, {follower}): unknown follower {follower!r}; known: {sorted(followers)}"
+                        f"pair ({leader}, {follower}): unknown follower {follower!r}; "
+                        f"known: {sorted(followers)}"
                     )
             if len(set(self.pairs)) != len(self.pairs):
                 raise ValueError("pairs must not repeat")
@@ -413,7 +437,9 @@ class CandidateSetConfig(StrictModel):
         """Every candidate pair, in order."""
         if self.pairs is not None:
             return [PolicyChoice(leader, follower) for leader, follower in self.pairs]
-        return [PolicyChoice(leader.name, follower.name) for leader in self.leaders for follower in self.followers]
+        return [
+            PolicyChoice(leader.name, follower.name) for leader in self.leaders for follower in self.followers
+        ]
 
     def leader(self, name: str) -> LeaderCandidate:
         """The leader candidate called ``name``."""
@@ -436,15 +462,18 @@ def pair_name(choice: PolicyChoice) -> str:
 
 
 def default_candidates(feedback_params: Mapping[str, Any] | None = None) -> CandidateSetConfig:
-    """A small candidate set: zone-following teams under five leaders, and the zone-ignoring baseline-like team.
+    """A small candidate set: zone-following teams under five leaders, and a zone-ignoring baseline team.
 
-    Leaders: ``none``, three goal-directed trajectories (straight, east-then-south, south-then-east; waypoints every
+    Leaders: ``none``, three goal-directed trajectories (straight, east-then-south, south-then-east; waypoints
+        every
     10 cells, 60 steps each) and the ``feedback`` leader (``feedback_params``: e.g. a
     :class:`~ctma.roles.leaders.CEMResult`'s ``config.model_dump()``, default its defaults). Followers:
-    ``zone-seeking`` and ``food-seeking``. A zone-ignoring follower plays the same episodes under every leader, so
-    it is paired with ``none`` only.
+    ``zone-seeking`` and ``food-seeking``. A zone-ignoring follower plays the same episodes under every
+    leader, so it is paired with ``none`` only.
     """
-    params = {k: v for k, v in dict(feedback_params or {}).items() if k != "goal"}  # the goal is the problem's
+    params = {
+        k: v for k, v in dict(feedback_params or {}).items() if k != "goal"
+    }  # the goal is the problem's
     trajectory = {"step_cells": 10, "dwell": 60, "final_dwell": 400}
     leaders = [
         LeaderCandidate(name="none", id="none"),
@@ -453,8 +482,10 @@ def default_candidates(feedback_params: Mapping[str, Any] | None = None) -> Cand
         LeaderCandidate(name="south-then-east", id="goal-south-then-east", params=trajectory),
         LeaderCandidate(name="feedback", id="feedback", params=params),
     ]
-    followers = [FollowerCandidate(name="zone-seeking", id="zone-seeking"),
-                 FollowerCandidate(name="food-seeking", id="food-seeking")]
+    followers = [
+        FollowerCandidate(name="zone-seeking", id="zone-seeking"),
+        FollowerCandidate(name="food-seeking", id="food-seeking"),
+    ]
     pairs = [(leader.name, "zone-seeking") for leader in leaders] + [("none", "food-seeking")]
     return CandidateSetConfig(leaders=leaders, followers=followers, pairs=pairs)
 
@@ -475,7 +506,7 @@ def make_candidate_follower(candidate: FollowerCandidate, config: CrossingConfig
     return role.actor(seed=seed)  # type: ignore[attr-defined]
 
 
-# ---------------------------------------------------------------------------------------------- payoffs
+# ---------------------------------------------------------------------- payoffs
 
 
 class PayoffTable(StrictModel):
@@ -524,11 +555,11 @@ def payoff_table(
     seed: int = 0,
     progress: Callable[[str, str, dict[str, Any]], None] | None = None,
 ) -> PayoffTable:
-    """Play every candidate pair on every variant (:func:`~ctma.roles.leaders.evaluate_leader`, one batch each).
+    """Play every candidate pair on every variant (:func:`~ctma.roles.leaders.evaluate_leader`, one batch).
 
-    The leader goes to the perceived goal of each variant; the crossed region is the variant's rich region (none:
-    nobody crosses). Episode seeds derive from ``seed``, the variant and the pair, so cells are reproducible one
-    by one.
+    The leader goes to the perceived goal of each variant; the crossed region is the variant's rich region
+    (none: nobody crosses). Episode seeds derive from ``seed``, the variant and the pair, so cells are
+    reproducible one by one.
 
     Args:
         variants: The games.
@@ -552,13 +583,24 @@ def payoff_table(
             follower = candidates.follower(choice.follower_id)
             cell_seed = derive_seed(seed, "payoff", variant.name, pair_name(choice))
 
-            def factory(num_envs: int, actor_seed: int, follower: FollowerCandidate = follower,
-                        config: CrossingConfig = config) -> Actor:
+            def factory(
+                num_envs: int,
+                actor_seed: int,
+                follower: FollowerCandidate = follower,
+                config: CrossingConfig = config,
+            ) -> Actor:
                 return make_candidate_follower(follower, config, actor_seed)
 
             result = evaluate_leader(
-                leader, factory, config, settings.episodes, settings.steps, variant.rich_region, cell_seed,
-                problem=problem, score=settings.score,
+                leader,
+                factory,
+                config,
+                settings.episodes,
+                settings.steps,
+                variant.rich_region,
+                cell_seed,
+                problem=problem,
+                score=settings.score,
             )
             row_s.append(result["score_mean"])
             row_c.append(result["crossed_mean"])
@@ -578,7 +620,7 @@ def payoff_table(
     )
 
 
-# ---------------------------------------------------------------------------------------------- the master policy
+# ---------------------------------------------------------------------- the master policy
 
 
 class MasterPolicyConfig(StrictModel):
@@ -590,7 +632,7 @@ class MasterPolicyConfig(StrictModel):
         "expected_score: maximise the expected normalised score (contextual-bandit policy gradient)",
     )
     target_temperature: float = Field(0.05, gt=0.0, description="softness of the cross-entropy targets")
-    l2: float = Field(1e-3, ge=0.0, description="weight decay on the non-bias weights")
+    l2: float = Field(1e-2, ge=0.0, description="weight decay on the non-bias weights")
     lr: float = Field(0.5, gt=0.0)
     iterations: int = Field(3000, ge=1, le=1_000_000)
 
@@ -646,13 +688,15 @@ class MasterPolicy:
             scores: Float (V, K), each pair's score on each variant (higher is better).
 
         Returns:
-            ``loss`` (final objective), ``accuracy`` (share of variants where the chosen pair is a best one) and
-            ``regret`` (mean normalised score lost to the best pair).
+            ``loss`` (final objective), ``accuracy`` (share of variants where the chosen pair is a best one)
+            and ``regret`` (mean normalised score lost to the best pair).
         """
         X = np.asarray(features, dtype=np.float64)
         S = np.asarray(scores, dtype=np.float64)
         if X.ndim != 2 or S.ndim != 2 or len(X) != len(S) or S.shape[1] != len(self.pairs):
-            raise ValueError(f"features (V, F) and scores (V, {len(self.pairs)}) must agree, got {X.shape}, {S.shape}")
+            raise ValueError(
+                f"features (V, F) and scores (V, {len(self.pairs)}) must agree, got {X.shape}, {S.shape}"
+            )
         if len(X) == 0:
             raise ValueError("fit needs at least one variant")
         self.feature_mean = X.mean(axis=0)
@@ -714,7 +758,9 @@ class MasterPolicy:
             ConfigError: If a field is missing or the shapes disagree.
         """
         try:
-            policy = cls(data["pairs"], data["feature_names"], build(MasterPolicyConfig, dict(data.get("config", {}))))
+            policy = cls(
+                data["pairs"], data["feature_names"], build(MasterPolicyConfig, dict(data.get("config", {})))
+            )
             weights = np.asarray(data["weights"], dtype=np.float64)
             mean = np.asarray(data["feature_mean"], dtype=np.float64)
             scale = np.asarray(data["feature_scale"], dtype=np.float64)
@@ -727,7 +773,7 @@ class MasterPolicy:
         return policy
 
 
-# ---------------------------------------------------------------------------------------------- strategists
+# ---------------------------------------------------------------------- strategists
 
 
 class StrategistConfig(StrictModel):
@@ -737,7 +783,9 @@ class StrategistConfig(StrictModel):
     near_spawn: int = Field(12, ge=0, description="cells around the spawn's zone that count as near it")
     candidates: CandidateSetConfig = Field(default_factory=default_candidates)
     policy: dict[str, Any] | None = Field(None, description="a trained MasterPolicy's to_dict()")
-    fixed_pair: tuple[str, str] | None = Field(None, description="fixed strategist: the (leader, follower) names")
+    fixed_pair: tuple[str, str] | None = Field(
+        None, description="fixed strategist: the (leader, follower) names"
+    )
 
 
 class _CandidateStrategist(Strategist):
@@ -746,7 +794,7 @@ class _CandidateStrategist(Strategist):
     Config = StrategistConfig
 
     def perceive(self, world_model: PerceptionSource) -> PerceivedProblem:  # type: ignore[override]
-        """The problem perceived from a world model (or a variant, game config or map): see :func:`perceive`."""
+        """The problem perceived from a world model (or variant, game config, map): see :func:`perceive`."""
         return perceive(world_model, self.config.window, self.config.near_spawn)
 
     def pairs(self) -> list[PolicyChoice]:
@@ -761,7 +809,7 @@ class _CandidateStrategist(Strategist):
         num_envs: int = 1,
         seed: int = 0,
     ) -> tuple[LeaderBase, Actor]:
-        """The leader (reset toward the problem's goal for ``num_envs`` episodes) and the follower actor of a pair.
+        """A pair's leader (reset toward the problem's goal for ``num_envs`` episodes) and follower actor.
 
         Raises:
             KeyError: If ``choice`` names no candidate.
@@ -770,7 +818,9 @@ class _CandidateStrategist(Strategist):
         candidates = self.config.candidates
         leader = make_candidate_leader(candidates.leader(choice.leader_id))
         leader.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=env_config)
-        actor = make_candidate_follower(candidates.follower(choice.follower_id), env_config, derive_seed(seed, "follower"))
+        actor = make_candidate_follower(
+            candidates.follower(choice.follower_id), env_config, derive_seed(seed, "follower")
+        )
         return leader, actor
 
 
@@ -788,24 +838,32 @@ class MasterPolicyStrategist(_CandidateStrategist):
             self.policy = MasterPolicy.from_dict(self.config.policy)
             expected = [pair_name(c) for c in self.pairs()]
             if self.policy.pairs != expected:
-                raise ConfigError(f"the policy's pairs {self.policy.pairs} differ from the candidates' {expected}")
+                raise ConfigError(
+                    f"the policy's pairs {self.policy.pairs} differ from the candidates' {expected}"
+                )
 
     def fit(self, table: PayoffTable, config: MasterPolicyConfig | None = None) -> dict[str, float]:
         """Fit the master policy to a payoff table over this strategist's candidate pairs."""
         expected = [pair_name(c) for c in self.pairs()]
         if table.pairs != expected:
-            raise ConfigError(f"the payoff table's pairs {table.pairs} differ from the candidates' {expected}")
+            raise ConfigError(
+                f"the payoff table's pairs {table.pairs} differ from the candidates' {expected}"
+            )
         self.policy = MasterPolicy(expected, FEATURE_NAMES, config)
         stats = self.policy.fit(table.feature_array(), table.score_array())
         self.config = self.config.model_copy(update={"policy": self.policy.to_dict()})
         return stats
 
     def choose(self, problem: Problem) -> PolicyChoice:
-        """The pair for ``problem`` (a :class:`PerceivedProblem`; a plain Problem has no features: all zero)."""
+        """The pair for ``problem`` (a :class:`PerceivedProblem`; a plain Problem's features count as 0)."""
         pairs = self.pairs()
         if self.policy is None:
             return pairs[0]
-        features = problem.feature_vector() if isinstance(problem, PerceivedProblem) else np.zeros(len(FEATURE_NAMES))
+        features = (
+            problem.feature_vector()
+            if isinstance(problem, PerceivedProblem)
+            else np.zeros(len(FEATURE_NAMES))
+        )
         return pairs[int(self.policy.choose(features)[0])]
 
     def state_dict(self) -> dict[str, Any]:
@@ -815,7 +873,7 @@ class MasterPolicyStrategist(_CandidateStrategist):
 
 @register_role("strategist", "fixed", description="the favourability goal and always the same pair")
 class FixedStrategist(_CandidateStrategist):
-    """Always the same pair (``fixed_pair``; default the first candidate): the original strategist's goal, no choice."""
+    """Always one pair (``fixed_pair``; default the first candidate): the original's goal, no choice."""
 
     def choose(self, problem: Problem) -> PolicyChoice:
         if self.config.fixed_pair is not None:
@@ -826,7 +884,7 @@ class FixedStrategist(_CandidateStrategist):
         return self.pairs()[0]
 
 
-# ---------------------------------------------------------------------------------------------- training and report
+# ---------------------------------------------------------------------- training and report
 
 
 class StrategistTrainConfig(StrictModel):
@@ -892,7 +950,8 @@ class StrategistReport(StrictModel):
             "### Strategist on held-out variants",
             "",
             f"{len(self.train.variants)} training variants, {len(self.test.variants)} held-out, "
-            f"{len(self.pairs)} candidate pairs, seed {self.seed}. Score = mean episode score (higher is better).",
+            f"{len(self.pairs)} candidate pairs, seed {self.seed}. "
+            "Score = mean episode score (higher is better).",
             "",
             "| choice | mean score | ratio to best per variant |",
             "|---|---:|---:|",
@@ -912,8 +971,10 @@ class StrategistReport(StrictModel):
             "|---|---|---:|---|---:|",
         ]
         for o in self.outcomes:
-            lines.append(f"| {o.variant} | {o.chosen} | {f.format(o.chosen_score)} | {o.best} | "
-                         f"{f.format(o.best_score)} |")
+            lines.append(
+                f"| {o.variant} | {o.chosen} | {f.format(o.chosen_score)} | {o.best} | "
+                f"{f.format(o.best_score)} |"
+            )
         return "\n".join(lines) + "\n"
 
 
@@ -937,8 +998,13 @@ def report_on(
     fixed = {name: float(S[:, k].mean()) for k, name in enumerate(test.pairs)}
     best_fixed = max(fixed, key=lambda name: fixed[name])
     outcomes = [
-        VariantOutcome(variant=test.variants[v], chosen=test.pairs[chosen[v]], chosen_score=float(S[v, chosen[v]]),
-                       best=test.pairs[best[v]], best_score=float(S[v, best[v]]))
+        VariantOutcome(
+            variant=test.variants[v],
+            chosen=test.pairs[chosen[v]],
+            chosen_score=float(S[v, chosen[v]]),
+            best=test.pairs[best[v]],
+            best_score=float(S[v, best[v]]),
+        )
         for v in rows
     ]
     return StrategistReport(
@@ -989,7 +1055,9 @@ def train_strategist(
         raise ConfigError("train_strategist needs at least one training and one held-out variant")
     candidates = candidates or default_candidates()
     settings = config.evaluation
-    strategist = MasterPolicyStrategist(candidates=candidates, window=settings.window, near_spawn=settings.near_spawn)
+    strategist = MasterPolicyStrategist(
+        candidates=candidates, window=settings.window, near_spawn=settings.near_spawn
+    )
     train = payoff_table(train_variants, candidates, settings, derive_seed(config.seed, "train"), progress)
     test = payoff_table(test_variants, candidates, settings, derive_seed(config.seed, "test"), progress)
     fit = strategist.fit(train, config.policy)
@@ -998,11 +1066,17 @@ def train_strategist(
 
 
 def crafted_payoffs(
-    features: np.ndarray, rule: Callable[[np.ndarray], int], num_pairs: int, seed: int = 0, noise: float = 0.05
+    features: np.ndarray,
+    rule: Callable[[np.ndarray], int],
+    num_pairs: int,
+    seed: int = 0,
+    noise: float = 0.05,
 ) -> np.ndarray:
-    """A synthetic payoff table for tests and demos: the pair ``rule(x)`` scores 1, the others less (with noise)."""
+    """A synthetic payoff table for tests and demos: pair ``rule(x)`` scores 1, the others less (noisy)."""
     rng = numpy_rng(seed, "crafted-payoffs")
-    scores = rng.uniform(0.2, 0.8, size=(len(features), num_pairs)) + rng.normal(0, noise, (len(features), num_pairs))
+    scores = rng.uniform(0.2, 0.8, size=(len(features), num_pairs)) + rng.normal(
+        0, noise, (len(features), num_pairs)
+    )
     for v, x in enumerate(features):
         scores[v, rule(x)] = 1.0
     return scores

@@ -1,4 +1,4 @@
-"""Leaders: paper presets, goal-directed trajectories, the feedback leader, CEM, the drone leader, evaluation."""
+"""Leaders: paper presets, goal-directed trajectories, the feedback leader, CEM, the drone leader, eval."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError
+from ctma.eval.metrics import PAPER_CROSSED_REGION
 from ctma.roles.leaders import (
     PATH_SHAPES,
     CEMConfig,
@@ -46,10 +47,20 @@ def zone_seekers(num_envs: int, seed: int) -> ZoneSeekingActor:
 
 def tiny_sim() -> tuple[CrossingConfig, tuple[int, int], tuple]:
     """A 30x12 field, 4 agents, a radius-1 rich pile in the east: small enough for a few-second CEM."""
-    variant = make_variant(VariantSpec(kind="rich_pile", parameters={
-        "place": "east", "radius": 1, "offset": (0, 0), "small_pile": (10, 5), "small_size": (3, 1),
-        "width": 30, "height": 12,
-    }))
+    variant = make_variant(
+        VariantSpec(
+            kind="rich_pile",
+            parameters={
+                "place": "east",
+                "radius": 1,
+                "offset": (0, 0),
+                "small_pile": (10, 5),
+                "small_size": (3, 1),
+                "width": 30,
+                "height": 12,
+            },
+        )
+    )
     config = variant.config(num_agents=4, episode_length=200)
     x0, y0 = variant.rich_region[0]
     return config, (x0 - 1, y0 - 1), variant.rich_region
@@ -81,10 +92,24 @@ def test_preset_zones_at_exact_frames() -> None:
     t8 = registry.make("leader", "paper-T8")
     t8.reset(1)
     assert [t8.zone(f) for f in (0, 98, 99, 198, 199, 599)] == [
-        ((15, 0), Z), ((15, 0), Z), ((35, 2), Z), ((35, 2), Z), ((55, 5), Z), ((55, 5), Z)]
+        ((15, 0), Z),
+        ((15, 0), Z),
+        ((35, 2), Z),
+        ((35, 2), Z),
+        ((55, 5), Z),
+        ((55, 5), Z),
+    ]
     t1 = TrajectoryLeader(preset="T1")
     assert [t1.zone(f) for f in (0, 99, 199, 299, 399, 498, 499, 899)] == [
-        ((10, 3), Z), ((20, 5), Z), ((30, 5), Z), ((40, 5), Z), ((50, 5), Z), ((50, 5), Z), ((55, 5), Z), ((55, 5), Z)]
+        ((10, 3), Z),
+        ((20, 5), Z),
+        ((30, 5), Z),
+        ((40, 5), Z),
+        ((50, 5), Z),
+        ((50, 5), Z),
+        ((55, 5), Z),
+        ((55, 5), Z),
+    ]
     train = TrajectoryLeader(preset="T7", mode="train")
     assert train.length == 600 and train.zone(299) == ((55, 5), Z) and train.zone(298) == ((45, 5), Z)
 
@@ -99,7 +124,7 @@ def test_goal_directed_trajectories_end_on_the_goal(shape: str, goal: tuple[int,
     assert traj.waypoints[-1] == fitted
     assert leader.zone(traj.length - 1) == (fitted, Z)
     start = LeaderMap.from_config(PAPER).spawn_corner(Z)
-    for (ax, ay), (bx, by) in zip([start, *traj.waypoints], traj.waypoints):
+    for (ax, ay), (bx, by) in zip([start, *traj.waypoints], traj.waypoints, strict=False):
         assert max(abs(bx - ax), abs(by - ay)) <= 10
         assert 0 <= bx <= 55 and 0 <= by <= 15
     assert traj.durations == tuple([50] * (len(traj.waypoints) - 1) + [200])
@@ -120,7 +145,7 @@ def test_route_leads_through_the_gap_of_a_barrier() -> None:
     centres = [(x + 2, y + 2) for x, y in route.path]
     assert not any(leader_map.walls[c] for c in centres)
     assert any(x == 30 and 16 <= y <= 17 for x, y in centres)
-    for (ax, ay), (bx, by) in zip(route.path, route.path[1:]):
+    for (ax, ay), (bx, by) in zip(route.path, route.path[1:], strict=False):
         assert max(abs(bx - ax), abs(by - ay)) == 1
     points = waypoints_every(route.path, 10, route.bends)
     assert all(route.path[b] in points for b in route.bends[1:])  # every bend is a waypoint
@@ -132,12 +157,20 @@ def test_line_cells_are_8_connected_and_symmetric() -> None:
     assert line_cells((7, 3), (0, 0)) == cells[::-1]
 
 
-# ---------------------------------------------------------------------------------------------- feedback leader
+# ---------------------------------------------------------------------------------------------- feedback
+# leader
 
 
 def test_feedback_leader_holds_without_followers_and_advances_with_them() -> None:
-    leader = FeedbackLeader(goal=(54, 4), start_cells=0, min_dwell=3, max_wait=50, advance_fraction=0.5,
-                            cells_per_advance=2, near_radius=0)
+    leader = FeedbackLeader(
+        goal=(54, 4),
+        start_cells=0,
+        min_dwell=3,
+        max_wait=50,
+        advance_fraction=0.5,
+        cells_per_advance=2,
+        near_radius=0,
+    )
     leader.reset(2, env_config=PAPER)
     path = leader.path()
     zones = leader.zones(0, None)
@@ -169,7 +202,13 @@ def test_feedback_leader_counts_followers_near_the_zone_and_in_zone_flags() -> N
 
 
 def test_feedback_population_plays_one_member_per_block() -> None:
-    slow = {"goal": (54, 4), "start_cells": 0, "min_dwell": 1, "advance_fraction": 0.0, "cells_per_advance": 1}
+    slow = {
+        "goal": (54, 4),
+        "start_cells": 0,
+        "min_dwell": 1,
+        "advance_fraction": 0.0,
+        "cells_per_advance": 1,
+    }
     fast = {**slow, "cells_per_advance": 3}
     leader = FeedbackLeader.population([slow, fast])
     leader.reset(4, env_config=PAPER)
@@ -225,7 +264,7 @@ def test_drone_leader_moves_one_cell_per_decision_and_round_trips() -> None:
     absent = events_at(np.full((3, 10, 2), -1))
     for frame in range(1, 40):
         current = [z[0] for z in leader.zones(frame, absent)]
-        for (ax, ay), (bx, by) in zip(previous, current):
+        for (ax, ay), (bx, by) in zip(previous, current, strict=True):
             moved = abs(bx - ax) + abs(by - ay)
             assert moved <= 1 and (moved == 0 or frame % 5 == 0)
         previous = current
@@ -245,35 +284,53 @@ def test_drone_training_runs_and_is_reproducible() -> None:
     assert isinstance(first.leader(greedy=True), DroneLeader)
 
 
-# ---------------------------------------------------------------------------------------------- evaluation, artifacts, errors
+# ---------------------------------------------------------------------------------------------- evaluation,
+# artifacts, errors
 
 
 def test_evaluate_leader_reports_the_crossing_metrics() -> None:
     leader = TrajectoryLeader(preset="T8")
     result = evaluate_leader(leader, zone_seekers, PAPER, episodes=4, steps=600, seed=0)
-    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci",
-                "first_crossing_mean", "majority_crossing_mean", "score_mean"):
+    for key in (
+        "crossed_mean",
+        "crossed_ci",
+        "apples_per_agent_mean",
+        "apples_per_agent_ci",
+        "first_crossing_mean",
+        "majority_crossing_mean",
+        "score_mean",
+    ):
         assert key in result
     assert result["crossed_mean"] > 3 and len(result["crossed"]) == 4
     assert result == evaluate_leader(leader, zone_seekers, PAPER, episodes=4, steps=600, seed=0)
     none = evaluate_leader(NoLeader(), zone_seekers, PAPER, episodes=2, steps=50, crossed_region=None)
-    assert none["with_zone_mean"] == 0.0 and none["crossed_mean"] == 0.0 and none["first_crossing_mean"] is None
+    assert (
+        none["with_zone_mean"] == 0.0 and none["crossed_mean"] == 0.0 and none["first_crossing_mean"] is None
+    )
 
 
 def test_rollout_sets_each_envs_own_zone() -> None:
-    leader = FeedbackLeader.population([
-        {"goal": (54, 4), "start_cells": 0, "advance_fraction": 0.0, "min_dwell": 1},
-        {"goal": (54, 4), "start_cells": 0, "advance_fraction": 1.0, "min_dwell": 1, "max_wait": 1000},
-    ])
+    leader = FeedbackLeader.population(
+        [
+            {"goal": (54, 4), "start_cells": 0, "advance_fraction": 0.0, "min_dwell": 1},
+            {"goal": (54, 4), "start_cells": 0, "advance_fraction": 1.0, "min_dwell": 1, "max_wait": 1000},
+        ]
+    )
     rollout = rollout_leader(leader, zone_seekers, PAPER, num_envs=2, steps=80)
     assert rollout.steps == 80
     assert leader.arrival_frames[0] >= 0 and leader.arrival_frames[1] == -1
 
 
-@pytest.mark.parametrize("leader", [
-    NoLeader(), TrajectoryLeader(preset="T3"), TrajectoryLeader(shape="south_then_east", goal=(50, 10)),
-    FeedbackLeader(goal=(54, 4), via_u=0.9), FeedbackLeader.population([{"goal": (54, 4)}, {"goal": (50, 5)}]),
-])
+@pytest.mark.parametrize(
+    "leader",
+    [
+        NoLeader(),
+        TrajectoryLeader(preset="T3"),
+        TrajectoryLeader(shape="south_then_east", goal=(50, 10)),
+        FeedbackLeader(goal=(54, 4), via_u=0.9),
+        FeedbackLeader.population([{"goal": (54, 4)}, {"goal": (50, 5)}]),
+    ],
+)
 def test_state_dict_round_trips_through_json(leader: LeaderBase) -> None:
     data = json.loads(json.dumps(leader.state_dict()))
     clone = LeaderBase.from_state_dict(data)
@@ -307,3 +364,43 @@ def test_leader_score_weights() -> None:
     rollout = rollout_leader(FeedbackLeader(goal=goal), zone_seekers, config, 2, 200, region)
     only_crossed = LeaderScore(crossed=1.0, apples_per_agent=0.0, speed=0.0).per_env(rollout)
     assert np.array_equal(only_crossed, rollout.crossed)
+
+
+def test_single_episode_zone_takes_one_envs_perception() -> None:
+    leader = FeedbackLeader(goal=(54, 4), start_cells=0, min_dwell=1, advance_fraction=1.0, near_radius=0)
+    leader.reset(Problem(goal=(54, 4)), env_config=PAPER)
+    start = leader.zone(0)
+    (x, y), _ = start
+    assert leader.zone(1, np.full((10, 2), -1)) == start  # positions (N, 2): nobody there
+    assert leader.zone(2, np.tile([x, y], (10, 1))) != start  # everyone in the zone: it advances
+    leader.reset(2)
+    with pytest.raises(ValueError, match="use zones"):
+        leader.zone(0)
+
+
+@pytest.mark.slow
+def test_cem_on_food_d37_beats_the_paper_trajectories() -> None:
+    """About 15 s: 8 generations x 16 candidates x 2 episodes of 600 steps, then 16 evaluation episodes."""
+    config = CrossingConfig(episode_length=600)
+    cem = CEMConfig(generations=8, population=16, episodes_per_candidate=2, final_episodes=16, seed=0)
+    result = train_feedback_leader(
+        config, zone_seekers, cem, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
+    )
+    assert result.final_score > result.initial_score + 1.0  # measured: 8.13 -> 11.00
+    best_paper = max(
+        evaluate_leader(TrajectoryLeader(preset=name), zone_seekers, config, 16, 600, seed=0)["crossed_mean"]
+        for name in PAPER_TRAJECTORY_NAMES
+    )
+    assert result.final_eval["crossed_mean"] > best_paper  # measured: 9.94 against T8's 7.75
+
+
+@pytest.mark.slow
+def test_drone_leader_learns_with_reinforce_on_food_d37() -> None:
+    """About 2.5 minutes: 40 iterations of 16 episodes of 600 steps."""
+    config = CrossingConfig(episode_length=600)
+    settings = DroneTrainConfig(iterations=40, num_envs=16, final_episodes=16, seed=0)
+    result = train_drone_leader(
+        config, zone_seekers, settings, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
+    )
+    first = np.mean([h["score_mean"] for h in result.history[:4]])
+    assert result.final_eval["score_mean"] > first + 2.0  # measured: 4.5 -> 8.9 (crossed 8.3)

@@ -1,0 +1,297 @@
+"""The CTMA pipeline: scouts build sims, followers learn to follow, leaders learn to lead, the strategist learns
+to choose — then the team is evaluated on the actual game against the temperature baseline.
+
+Each step is a function of the previous steps' typed results; its own result is stored as an artifact in the
+run directory (``steps/<n>_<name>/``, finished when its ``result.json`` exists, written last and atomically),
+so :meth:`Pipeline.run` resumes from the last finished step. Steps only see each other's results, never each
+other's internals; callbacks (``on_step_start(name)``, ``on_step_end(name, result)``, ``on_message(text)``) are
+the hook for logging and progress.
+
+Run directory::
+
+    RUN/
+      pipeline.json          marker (kind, config fingerprint)
+      config.yaml            the resolved pipeline config
+      steps/1_scout/         world_model.json, problem.json, sims.json, result.json
+      steps/2_followers/     one training run directory per follower candidate, result.json
+      steps/3_leaders/       leaders.json (trained parameters), result.json
+      steps/4_strategist/    strategist.json, strategist.md, result.json
+      steps/5_evaluate/      baseline/ (training run), eval.json, report.md, curves.png, team.gif, result.json
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Literal, Protocol
+
+from pydantic import Field, field_validator
+
+from ctma.config import ConfigError, StrictModel, build, dump_yaml
+from ctma.io.checkpoint import config_fingerprint
+from ctma.io.files import atomic_write_text
+from ctma.io.runs import RunDirError
+from ctma.sims.crossing.config import CrossingConfig, Zone
+
+StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]
+STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "evaluate")
+MARKER = "pipeline.json"
+
+
+class RoleSpec(StrictModel):
+    """A role chosen by registry id, with its parameters (the role's own Config fields)."""
+
+    id: str = Field(..., description="the registry id of the role")
+    name: str | None = Field(None, description="a name for this candidate (default: the id)")
+    params: dict[str, Any] = Field(default_factory=dict, description="the role's config fields")
+
+    @property
+    def label(self) -> str:
+        return self.name or self.id
+
+
+class BaselineConfig(StrictModel):
+    """The temperature baseline the team is compared with: the paper's pacifist team in the actual game."""
+
+    episodes: int = Field(300, ge=1)
+    steps: int = Field(300, ge=1)
+    t0: float = Field(1.0, ge=1.0, le=1000.0)
+
+
+class PipelineEvaluationConfig(StrictModel):
+    """The final evaluation on the actual game (the paper's baseline protocol: 30 episodes x 500 steps)."""
+
+    episodes: int = Field(30, ge=2, le=10_000)
+    steps: int = Field(500, ge=1)
+    gif: bool = Field(True, description="write a GIF of the team's first evaluation episode")
+    gif_every: int = Field(2, ge=1, description="render every n-th step into the GIF")
+
+
+class PipelineConfig(StrictModel):
+    """Everything one pipeline run does; every role is chosen by id and configured here."""
+
+    name: str = Field("ctma", min_length=1)
+    seed: int = Field(0, ge=0)
+    game: CrossingConfig = Field(default_factory=CrossingConfig, description="the actual game")
+    crossed_region: Zone = Field(((31, 0), (29, 20)), description="the far region of the crossed metric")
+    scout: RoleSpec = Field(default_factory=lambda: RoleSpec(id="drone"))
+    followers: list[RoleSpec] = Field(
+        default_factory=lambda: [RoleSpec(id="reinforce", name="zone_follower")],
+        description="follower candidates, each trained in the scouts' sims",
+    )
+    leaders: list[RoleSpec] = Field(
+        default_factory=lambda: [RoleSpec(id="trajectory", name="straight")],
+        description="leader candidates (learned ones are trained in the leader sim with followers frozen)",
+    )
+    strategist: RoleSpec = Field(default_factory=lambda: RoleSpec(id="master"))
+    baseline: BaselineConfig = Field(default_factory=BaselineConfig)
+    evaluation: PipelineEvaluationConfig = Field(default_factory=PipelineEvaluationConfig)
+    steps: list[StepName] = Field(list(STEP_ORDER), description="the steps to run, in order")
+
+    @field_validator("steps")
+    @classmethod
+    def _steps_in_order(cls, steps: list[str]) -> list[str]:
+        if not steps:
+            raise ValueError(f"steps must name at least one step of {list(STEP_ORDER)}")
+        positions = [STEP_ORDER.index(s) for s in steps]
+        if positions != sorted(positions) or len(set(positions)) != len(positions):
+            raise ValueError(f"steps must be in the pipeline's order {list(STEP_ORDER)} without repeats, got {steps}")
+        return steps
+
+    @field_validator("followers", "leaders")
+    @classmethod
+    def _unique_labels(cls, specs: list[RoleSpec]) -> list[RoleSpec]:
+        if not specs:
+            raise ValueError("at least one candidate is needed")
+        labels = [s.label for s in specs]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"candidate names must be unique, got {labels} (give each a `name`)")
+        return specs
+
+
+class PipelineCallback(Protocol):
+    """What a pipeline callback may implement (every method is optional)."""
+
+    def on_step_start(self, name: str) -> None: ...
+
+    def on_step_end(self, name: str, result: dict[str, Any]) -> None: ...
+
+    def on_message(self, text: str) -> None: ...
+
+
+class Pipeline:
+    """Runs the four CTMA steps (and the final evaluation) of a :class:`PipelineConfig` in a run directory.
+
+    Args:
+        config: The pipeline config (or a mapping of its fields).
+        run_dir: Where artifacts go. A new directory, or one written by the same config (then it resumes).
+        callbacks: Objects with ``on_step_start`` / ``on_step_end`` / ``on_message`` methods.
+
+    Example:
+        >>> pipeline = Pipeline(PipelineConfig(), "runs/ctma")      # doctest: +SKIP
+        >>> results = pipeline.run()                               # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        config: PipelineConfig | dict[str, Any],
+        run_dir: str | Path,
+        callbacks: Sequence[Any] = (),
+    ) -> None:
+        self.config = config if isinstance(config, PipelineConfig) else build(PipelineConfig, config)
+        self.path = Path(run_dir)
+        self.callbacks = list(callbacks)
+        self._check_roles()
+
+    # ------------------------------------------------------------------ public API
+
+    def run(self, stop_after: str | None = None) -> dict[str, dict[str, Any]]:
+        """Run the configured steps, skipping those already finished; return every step's result.
+
+        Args:
+            stop_after: Stop once this step is finished (the rest can run later: the pipeline resumes).
+
+        Raises:
+            ConfigError: If a step needs an artifact of a step that has not run (naming both).
+            RunDirError: If the run directory belongs to another config or is not a pipeline run.
+        """
+        if stop_after is not None and stop_after not in self.config.steps:
+            raise ConfigError(f"stop_after={stop_after!r} is not one of the configured steps {self.config.steps}")
+        self._open_run_dir()
+        results: dict[str, dict[str, Any]] = {}
+        for name in STEP_ORDER:
+            if self.is_finished(name):
+                results[name] = self.result(name)
+            if name not in self.config.steps or name in results:
+                if name == stop_after:
+                    break
+                continue
+            missing = [dep for dep in _NEEDS[name] if dep not in results]
+            if missing:
+                raise ConfigError(
+                    f"step {name!r} needs the artifacts of step(s) {missing}, which have not run in "
+                    f"{str(self.path)!r}; add them to `steps` (order: {list(STEP_ORDER)})"
+                )
+            self._emit("on_step_start", name)
+            began = time.perf_counter()
+            result = _STEPS[name](self, results)
+            result["seconds"] = round(time.perf_counter() - began, 2)
+            atomic_write_text(self.step_dir(name) / "result.json", json.dumps(result, indent=2) + "\n")
+            results[name] = result
+            self._emit("on_step_end", name, result)
+            if name == stop_after:
+                break
+        return results
+
+    def step_dir(self, name: str) -> Path:
+        """The artifact directory of step ``name``."""
+        return self.path / "steps" / f"{STEP_ORDER.index(name) + 1}_{name}"
+
+    def is_finished(self, name: str) -> bool:
+        """Whether step ``name`` has finished (its result is stored)."""
+        return (self.step_dir(name) / "result.json").is_file()
+
+    def result(self, name: str) -> dict[str, Any]:
+        """The stored result of a finished step.
+
+        Raises:
+            ConfigError: If the step has not finished.
+        """
+        path = self.step_dir(name) / "result.json"
+        if not path.is_file():
+            raise ConfigError(f"step {name!r} has no result in {str(self.path)!r} (it has not finished)")
+        return json.loads(path.read_text())
+
+    def message(self, text: str) -> None:
+        """Send a progress message to the callbacks."""
+        self._emit("on_message", text)
+
+    # ------------------------------------------------------------------ internals
+
+    def _check_roles(self) -> None:
+        """Fail early, before any work, on unknown role ids."""
+        from ctma import registry
+
+        checks = [("scout", self.config.scout), ("strategist", self.config.strategist)]
+        checks += [("follower", spec) for spec in self.config.followers]
+        checks += [("leader", spec) for spec in self.config.leaders]
+        for kind, spec in checks:
+            if spec.id not in registry.ids(kind):
+                raise ConfigError(f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))}")
+
+    def _open_run_dir(self) -> None:
+        marker = self.path / MARKER
+        fingerprint = config_fingerprint(self._identity())
+        if marker.is_file():
+            info = json.loads(marker.read_text())
+            if info.get("kind") != "pipeline":
+                raise RunDirError(f"{str(self.path)!r} is not a pipeline run directory")
+            if info.get("fingerprint") != fingerprint:
+                raise RunDirError(
+                    f"{str(self.path)!r} holds a pipeline run of another config; choose a new directory"
+                )
+            return
+        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+            raise RunDirError(f"{str(self.path)!r} exists and is not a pipeline run directory; choose a new one")
+        self.path.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.path / "config.yaml", dump_yaml(self.config))
+        atomic_write_text(marker, json.dumps({"kind": "pipeline", "fingerprint": fingerprint}, indent=2) + "\n")
+
+    def _identity(self) -> dict[str, Any]:
+        # Which steps run does not change what a step computes, so a run may be resumed with more steps.
+        return self.config.model_dump(mode="json", exclude={"steps"})
+
+    def _emit(self, method: str, *args: Any) -> None:
+        for callback in self.callbacks:
+            handler: Callable[..., Any] | None = getattr(callback, method, None)
+            if handler is not None:
+                handler(*args)
+
+
+def _step_scout(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from ctma.pipeline_steps import scout_step
+
+    return scout_step(pipeline, results)
+
+
+def _step_followers(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from ctma.pipeline_steps import followers_step
+
+    return followers_step(pipeline, results)
+
+
+def _step_leaders(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from ctma.pipeline_steps import leaders_step
+
+    return leaders_step(pipeline, results)
+
+
+def _step_strategist(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from ctma.pipeline_steps import strategist_step
+
+    return strategist_step(pipeline, results)
+
+
+def _step_evaluate(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from ctma.pipeline_steps import evaluate_step
+
+    return evaluate_step(pipeline, results)
+
+
+_STEPS: dict[str, Callable[[Pipeline, dict[str, dict[str, Any]]], dict[str, Any]]] = {
+    "scout": _step_scout,
+    "followers": _step_followers,
+    "leaders": _step_leaders,
+    "strategist": _step_strategist,
+    "evaluate": _step_evaluate,
+}
+# The artifacts each step reads.
+_NEEDS: dict[str, tuple[str, ...]] = {
+    "scout": (),
+    "followers": ("scout",),
+    "leaders": ("scout", "followers"),
+    "strategist": ("scout", "followers", "leaders"),
+    "evaluate": ("scout", "followers", "leaders", "strategist"),
+}

@@ -1,0 +1,146 @@
+"""Followers: a team of independent REINFORCE agents trained in the scouts' sims (CTMA step 2).
+
+:class:`ReinforceFollower` trains the paper's team (10 independent CNNs, REINFORCE, a culture) in one or more sims
+at once: every sim of the same map becomes one env of the run (multi-task: static zones and moving-zone
+trajectories side by side), so one update sees every maneuver. Training goes through
+:func:`ctma.experiments.train.train`, so a follower's training is an ordinary run directory (metrics, checkpoints,
+exact resume) inside the pipeline's artifacts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.cultures import CultureConfig
+from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.world import SimSpec
+
+
+class ReinforceFollowerConfig(StrictModel):
+    """How a follower team is trained."""
+
+    episodes: int = Field(300, ge=1, description="training episodes (updates)")
+    t0: float = Field(1.5, ge=1.0, le=1000.0, description="starting softmax temperature")
+    lr: float = Field(1e-3, gt=0.0, le=1.0, description="Adam learning rate")
+    repeats: int = Field(1, ge=1, le=64, description="envs per sim in each update")
+    culture: CultureConfig = Field(
+        default_factory=lambda: CultureConfig(id="pacifist_follower"), description="the follower culture"
+    )
+    sim_kinds: list[Literal["follower_static", "follower_trajectory", "leader"]] = Field(
+        ["follower_trajectory"], description="which of the scouts' sims to train in"
+    )
+    steps: int | None = Field(None, ge=1, description="steps per episode (default: the longest sim's)")
+    checkpoint_every: int = Field(100, ge=1, description="checkpoint every N episodes")
+    eval_temperature: Literal["final"] | float = Field(
+        "final", description="sampling temperature of the actor: the last training temperature, or a value"
+    )
+
+
+@register_role("follower", "reinforce")
+class ReinforceFollower(Follower):
+    """The paper's follower team: independent CNN policies trained with REINFORCE under a culture."""
+
+    Config = ReinforceFollowerConfig
+
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.run_dir: Path | None = None
+
+    def train_config(self, sims: Sequence[SimSpec], seed: int = 0, name: str = "followers") -> Any:
+        """The :class:`~ctma.experiments.config.TrainConfig` that trains this team in ``sims``.
+
+        Raises:
+            ConfigError: If no sim has one of the configured kinds, or the sims are on different maps.
+        """
+        from ctma.experiments.config import TrainConfig
+
+        cfg = self.config
+        chosen = [s for s in sims if s.kind in cfg.sim_kinds]
+        if not chosen:
+            kinds = sorted({s.kind for s in sims})
+            raise ConfigError(f"no sim of kinds {cfg.sim_kinds} to train followers in (sims have kinds {kinds})")
+        maps = {s.config.map for s in chosen}
+        if len(maps) != 1:
+            raise ConfigError(f"follower sims must share one map to train together, got {len(maps)} maps")
+        env = chosen[0].config
+        steps = cfg.steps or max(s.episode_length for s in chosen)
+        return build(
+            TrainConfig,
+            {
+                "name": name,
+                "seed": seed,
+                "episodes": cfg.episodes,
+                "steps": steps,
+                "envs_per_run": len(chosen) * cfg.repeats,
+                "env": env.model_dump(),
+                "culture": cfg.culture.model_dump(),
+                "zones": [s.zones.model_dump() for s in chosen],
+                "learn": {"t0": cfg.t0, "lr": cfg.lr},
+                "checkpoint_every": min(cfg.checkpoint_every, cfg.episodes),
+            },
+        )
+
+    def train(
+        self,
+        sims: Sequence[SimSpec],
+        *,
+        seed: int = 0,
+        run_dir: str | Path | None = None,
+        resume: bool = False,
+        progress: bool = False,
+        callbacks: Sequence[Any] = (),
+        **options: Any,
+    ) -> dict[str, Any]:
+        """Train the team in ``sims`` into ``run_dir`` (a ctma training run directory).
+
+        Returns:
+            A summary: episodes, the final crossed EMA and apples per agent, the run directory.
+        """
+        from ctma.experiments.train import train
+
+        if options:
+            raise ConfigError(f"unknown follower training options: {sorted(options)}")
+        if run_dir is None:
+            raise ConfigError("ReinforceFollower.train needs a run_dir for its checkpoints")
+        config = self.train_config(sims, seed)
+        run = train(None if resume else config, run_dir, resume=resume, progress=progress, callbacks=callbacks)
+        self.run_dir = run.path
+        rows = run.read_metrics()
+        last = rows[-1] if rows else {}
+        return {
+            "episodes": len(rows),
+            "crossed_ema": float(last.get("crossed_ema", "nan") or "nan"),
+            "apples_per_agent": float(last.get("apples_per_agent", "nan") or "nan"),
+            "run_dir": str(run.path),
+        }
+
+    def load(self, run_dir: str | Path) -> ReinforceFollower:
+        """Use the team trained in ``run_dir`` (e.g. when a pipeline resumes)."""
+        self.run_dir = Path(run_dir)
+        return self
+
+    def actor(self, *, seed: int = 0, temperature: float | None = None, checkpoint: int | None = None,
+              **options: Any) -> Actor:
+        """A sampling actor of the trained team.
+
+        Args:
+            seed: Seed of the action-sampling stream.
+            temperature: Sampling temperature (default: the configured ``eval_temperature``).
+            checkpoint: Which checkpoint (default: the latest).
+        """
+        from ctma.experiments.train import load_trainer
+        from ctma.io.runs import RunDir
+
+        if options:
+            raise ConfigError(f"unknown follower actor options: {sorted(options)}")
+        if self.run_dir is None:
+            raise ConfigError("this follower has not been trained or loaded yet (call train() or load())")
+        _, trainer, _ = load_trainer(RunDir.open(self.run_dir), checkpoint)
+        if temperature is None and self.config.eval_temperature != "final":
+            temperature = float(self.config.eval_temperature)
+        return trainer.actor(0, temperature=temperature, seed=seed)

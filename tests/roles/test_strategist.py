@@ -1,0 +1,311 @@
+"""The strategist: favourability perception, features, the master policy, candidate sets and the report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ctma import registry
+from ctma.config import ConfigError, build
+from ctma.roles.base import PolicyChoice
+from ctma.roles.leaders import FeedbackLeader, TrajectoryLeader, evaluate_leader
+from ctma.roles.strategist import (
+    FEATURE_NAMES,
+    CandidateSetConfig,
+    EvaluationSettings,
+    FixedStrategist,
+    FoodSeekingActor,
+    MasterPolicy,
+    MasterPolicyConfig,
+    MasterPolicyStrategist,
+    PayoffTable,
+    PerceivedProblem,
+    StrategistReport,
+    crafted_payoffs,
+    default_candidates,
+    payoff_table,
+    perceive,
+    report_on,
+    train_strategist,
+)
+from ctma.roles.world import Problem, WorldModel, favourability, goal
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.engine import FOOD, WALL
+from ctma.sims.crossing.variants import VariantSpec, make_variant
+
+PAPER = CrossingConfig()
+
+
+def full_world_model(config: CrossingConfig) -> WorldModel:
+    """A world model that has seen every cell of the map and its border ring."""
+    grid = config.grid
+    model = WorldModel(config.spawns, source="test")
+    cells = [(x, y) for x in range(-1, grid.width + 1) for y in range(-1, grid.height + 1)]
+    bits = []
+    for x, y in cells:
+        on_map = grid.inside(x, y)
+        bits.append(
+            (FOOD if on_map and grid.apples[x, y] else 0) | (WALL if not on_map or grid.walls[x, y] else 0)
+        )
+    model.record(np.array(cells), np.array(bits), frame=0)
+    return model
+
+
+# ---------------------------------------------------------------------------------------------- perception
+
+
+def test_favourability_goal_on_food_d37_is_54_4() -> None:
+    fav = favourability(PAPER.grid.apples)
+    assert goal(fav) == (54, 4) and fav[54, 4] == 13
+    assert fav[59, 19] == 0 and fav[58, 6] == 1  # windows truncated at the edge
+    for source in (PAPER, "food_d37", make_variant("food_d37"), full_world_model(PAPER)):
+        problem = perceive(source)
+        assert (
+            problem.goal == (54, 4) and problem.goal_zone == ((54, 4), (5, 5)) and problem.food_in_goal == 13
+        )
+
+
+def test_features_tell_problems_apart() -> None:
+    paper = perceive(PAPER).features
+    assert paper["goal_food"] == pytest.approx(13 / 25) and paper["spawn_food"] == pytest.approx(3 / 25)
+    assert paper["walls_between"] == 0.0 and paper["detour"] == 0.0
+    near = perceive(make_variant("near_spawn")).features
+    assert near["food_gain"] == pytest.approx(0.0) and near["path_length"] < 0.2
+    barrier = perceive(make_variant("barrier_east")).features
+    assert barrier["walls_between"] == 1.0
+    walled = perceive(make_variant("walled_south_east")).features
+    assert walled["goal_enclosure"] > 0.2 and walled["detour"] > 0.0
+    vector = perceive(PAPER).feature_vector()
+    assert vector.shape == (len(FEATURE_NAMES),)
+
+
+def test_perceiving_a_map_without_food_gives_no_goal() -> None:
+    empty = "\n".join(["." * 30] * 12) + "\n"
+    problem = perceive(empty)
+    assert problem.goal is None and problem.goal_zone is None and problem.features["total_food"] == 0.0
+
+
+# ---------------------------------------------------------------------------------------------- master policy
+
+
+def rule(x: np.ndarray) -> int:
+    """The known-best pair of a crafted problem: 0 when x0 > 0, else 1 when x1 > 0, else 2."""
+    return 0 if x[0] > 0 else (1 if x[1] > 0 else 2)
+
+
+@pytest.mark.parametrize("objective", ["cross_entropy", "expected_score"])
+def test_master_policy_learns_a_crafted_payoff_table_and_generalises(objective: str) -> None:
+    rng = np.random.default_rng(0)
+    train_x = rng.uniform(-1, 1, size=(60, 2))
+    test_x = rng.uniform(-1, 1, size=(200, 2))
+    train_x, test_x = train_x[np.abs(train_x).min(axis=1) > 0.05], test_x[np.abs(test_x).min(axis=1) > 0.1]
+    scores = crafted_payoffs(train_x, rule, 3, seed=1)
+    policy = MasterPolicy(["a", "b", "c"], ["x0", "x1"], MasterPolicyConfig(objective=objective))
+    stats = policy.fit(train_x, scores)
+    assert stats["accuracy"] >= 0.95
+    held_out = np.mean(policy.choose(test_x) == np.array([rule(x) for x in test_x]))
+    assert held_out >= 0.9
+    clone = MasterPolicy.from_dict(json.loads(json.dumps(policy.to_dict())))
+    assert np.array_equal(clone.choose(test_x), policy.choose(test_x))
+
+
+def test_master_policy_with_ties_prefers_a_best_pair() -> None:
+    features = np.array([[0.0], [1.0]])
+    scores = np.array([[1.0, 1.0, 0.0], [0.0, 0.5, 0.5]])  # pair 1 is (one of) the best everywhere
+    policy = MasterPolicy(["a", "b", "c"], ["x"])
+    policy.fit(features, scores)
+    assert policy.choose(features).tolist() == [1, 1] or policy.fit(features, scores)["accuracy"] == 1.0
+
+
+def crafted_table(features: np.ndarray, pairs: list[str], seed: int) -> PayoffTable:
+    scores = crafted_payoffs(
+        features, lambda x: 0 if x[FEATURE_NAMES.index("food_gain")] > 0.2 else 1, len(pairs), seed=seed
+    )
+    zeros = np.zeros_like(scores).tolist()
+    return PayoffTable(
+        variants=[f"v{i}" for i in range(len(features))],
+        pairs=pairs,
+        scores=scores.tolist(),
+        crossed=zeros,
+        apples_per_agent=zeros,
+        features=features.tolist(),
+    )
+
+
+def test_strategist_fits_crafted_tables_and_reports_against_fixed_choices() -> None:
+    candidates = CandidateSetConfig(
+        leaders=[{"name": "feedback", "id": "feedback"}, {"name": "none", "id": "none"}],
+        followers=[{"name": "zone", "id": "zone-seeking"}, {"name": "food", "id": "food-seeking"}],
+        pairs=[("feedback", "zone"), ("none", "food"), ("none", "zone")],
+    )
+    strategist = MasterPolicyStrategist(candidates=candidates)
+    pairs = ["feedback+zone", "none+food", "none+zone"]
+    rng = np.random.default_rng(2)
+    train = crafted_table(rng.uniform(0, 0.5, size=(60, len(FEATURE_NAMES))), pairs, seed=3)
+    test = crafted_table(rng.uniform(0, 0.5, size=(20, len(FEATURE_NAMES))), pairs, seed=4)
+    fit = strategist.fit(train)
+    assert fit["accuracy"] >= 0.9
+    report = report_on(strategist, train, test, fit)
+    assert report.ratio >= 0.93 and report.ratio > report.best_fixed_ratio  # 9 of 10 features are noise
+    S = test.score_array()
+    assert report.oracle_score == pytest.approx(S.max(axis=1).mean())
+    assert report.fixed_scores["none+food"] == pytest.approx(S[:, 1].mean())
+    # The perceived food_d37 (a large gain from the trip) gets the feedback team.
+    assert strategist.choose(perceive(PAPER)) == PolicyChoice("feedback", "zone")
+    assert "strategist" in report.to_markdown()
+    assert StrategistReport.model_validate(json.loads(report.to_json())).ratio == report.ratio
+    # The trained strategist round-trips through its config.
+    clone = MasterPolicyStrategist(json.loads(json.dumps(strategist.state_dict()))["config"])
+    assert clone.choose(perceive(PAPER)) == strategist.choose(perceive(PAPER))
+
+
+def test_train_strategist_end_to_end_on_tiny_variants() -> None:
+    def tiny(place: str, seed: int):
+        return make_variant(
+            VariantSpec(
+                kind="rich_pile",
+                parameters={
+                    "place": place,
+                    "radius": 1,
+                    "small_pile": (10, 6),
+                    "small_size": (3, 1),
+                    "width": 30,
+                    "height": 12,
+                },
+                seed=seed,
+            )
+        )
+
+    candidates = CandidateSetConfig(
+        leaders=[{"name": "feedback", "id": "feedback"}, {"name": "none", "id": "none"}],
+        followers=[{"name": "zone", "id": "zone-seeking"}, {"name": "food", "id": "food-seeking"}],
+        pairs=[("feedback", "zone"), ("none", "food")],
+    )
+    train = [tiny("east", 1), tiny("near_spawn", 2), tiny("north_east", 3)]
+    test = [tiny("south_east", 4), tiny("near_spawn", 5)]
+    settings = {"evaluation": {"episodes": 2, "steps": 120, "game": {"num_agents": 4}}, "seed": 7}
+    strategist, report = train_strategist(train, test, candidates, settings)
+    assert report.train.score_array().shape == (3, 2) and len(report.outcomes) == 2
+    assert 0.0 <= report.ratio <= 1.0 + 1e-9
+    again = train_strategist(train, test, candidates, settings)[1]
+    assert again.model_dump() == report.model_dump()  # same seeds, same report
+    problem = perceive(test[0])
+    leader, actor = strategist.team(
+        strategist.choose(problem), problem, test[0].config(num_agents=4), num_envs=2
+    )
+    assert leader.num_envs == 2 and callable(actor)
+
+
+def test_payoff_table_scores_match_evaluate_leader() -> None:
+    variant = make_variant("food_d37")
+    candidates = CandidateSetConfig(
+        leaders=[{"name": "t8", "id": "paper-T8"}], followers=[{"name": "zone", "id": "zone-seeking"}]
+    )
+    settings = EvaluationSettings(episodes=2, steps=100)
+    table = payoff_table([variant], candidates, settings, seed=0)
+    assert table.pairs == ["t8+zone"] and table.variants == ["food_d37"]
+    assert table.features[0] == perceive(variant).feature_vector().tolist()
+    assert len(table.scores) == 1 and np.isfinite(table.scores[0][0])
+
+
+# ---------------------------------------------------------------------------------------------- candidates
+# and errors
+
+
+def test_default_candidates_and_fixed_strategist() -> None:
+    candidates = default_candidates({"goal": (1, 1), "advance_fraction": 0.4})
+    names = [f"{c.leader_id}+{c.follower_id}" for c in candidates.pair_list()]
+    assert "feedback+zone-seeking" in names and "none+food-seeking" in names
+    assert candidates.leader("feedback").params == {"advance_fraction": 0.4}  # the goal is the problem's
+    fixed = registry.make("strategist", "fixed", fixed_pair=("feedback", "zone-seeking"))
+    assert isinstance(fixed, FixedStrategist)
+    problem = fixed.perceive(PAPER)
+    choice = fixed.choose(problem)
+    assert choice == PolicyChoice("feedback", "zone-seeking")
+    leader, actor = fixed.team(choice, problem, PAPER, num_envs=3)
+    assert isinstance(leader, FeedbackLeader) and leader.goal == (54, 4)
+    assert isinstance(registry.make("strategist", "master-policy"), MasterPolicyStrategist)
+
+
+def test_food_seeking_actor_ignores_zones_and_is_deterministic() -> None:
+    leader = TrajectoryLeader(preset="T8")
+    first = evaluate_leader(
+        leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1
+    )
+    again = evaluate_leader(
+        leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1
+    )
+    assert first == again and first["apples_per_agent_mean"] > 0
+    assert first["crossed_mean"] <= 2  # it stays by the first pile: the local optimum
+
+
+def test_bad_inputs_raise_clear_errors() -> None:
+    with pytest.raises(ConfigError, match="unknown leader id 'wizard'"):
+        build(
+            CandidateSetConfig,
+            {"leaders": [{"name": "w", "id": "wizard"}], "followers": [{"name": "z", "id": "zone-seeking"}]},
+        )
+    with pytest.raises(ConfigError, match="unknown follower id 'ghost'"):
+        build(
+            CandidateSetConfig,
+            {"leaders": [{"name": "n", "id": "none"}], "followers": [{"name": "g", "id": "ghost"}]},
+        )
+    with pytest.raises(ConfigError, match="candidate set is empty"):
+        build(CandidateSetConfig, {"leaders": [], "followers": [{"name": "z", "id": "zone-seeking"}]})
+    with pytest.raises(ConfigError, match="candidate set is empty"):
+        build(
+            CandidateSetConfig,
+            {
+                "leaders": [{"name": "n", "id": "none"}],
+                "followers": [{"name": "z", "id": "zone-seeking"}],
+                "pairs": [],
+            },
+        )
+    with pytest.raises(ConfigError, match="unknown leader 'x'"):
+        build(
+            CandidateSetConfig,
+            {
+                "leaders": [{"name": "n", "id": "none"}],
+                "followers": [{"name": "z", "id": "zone-seeking"}],
+                "pairs": [("x", "z")],
+            },
+        )
+    with pytest.raises(ConfigError, match="at least one candidate pair"):
+        MasterPolicy([])
+    strategist = MasterPolicyStrategist()
+    off_map = Problem(goal=(80, 4), goal_zone=((80, 4), (5, 5)))
+    with pytest.raises(ConfigError, match=r"goal \(80, 4\) is off the 60x20 map"):
+        strategist.team(PolicyChoice("feedback", "zone-seeking"), off_map, PAPER)
+    with pytest.raises(KeyError, match="unknown leader candidate 'wizard'"):
+        strategist.team(PolicyChoice("wizard", "zone-seeking"), perceive(PAPER), PAPER)
+    with pytest.raises(ConfigError, match="at least one training and one held-out"):
+        train_strategist([], [make_variant("food_d37")])
+    with pytest.raises(ConfigError, match="cannot perceive"):
+        perceive(42)  # type: ignore[arg-type]
+    assert isinstance(perceive(PAPER), PerceivedProblem)
+
+
+@pytest.mark.slow
+def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() -> None:
+    """About 3.5 minutes: a CEM leader on food_d37, then 6 pairs x 41 variants x 8 episodes of 600 steps."""
+    from ctma.eval.metrics import PAPER_CROSSED_REGION
+    from ctma.roles.leaders import CEMConfig, train_feedback_leader
+    from ctma.sims.crossing.scripted import ZoneSeekingActor
+    from ctma.sims.crossing.variants import NAMED_VARIANTS, variant_family
+
+    cem = train_feedback_leader(
+        CrossingConfig(episode_length=600),
+        lambda n, s: ZoneSeekingActor(seed=s),
+        CEMConfig(generations=8, population=16, episodes_per_candidate=2, final_episodes=16, seed=0),
+        goal=(54, 4),
+        crossed_region=PAPER_CROSSED_REGION,
+    )
+    train = variant_family(list(NAMED_VARIANTS)) + variant_family(16, seed=1)
+    seen = {v.name for v in train}
+    test = [v for v in variant_family(12, seed=2) if v.name not in seen]
+    settings = {"evaluation": {"episodes": 8, "steps": 600}, "seed": 0}
+    _, report = train_strategist(train, test, default_candidates(cem.config.model_dump()), settings)
+    assert report.ratio >= 0.95  # measured: 10.31 / 10.82 = 0.953
+    assert report.strategist_score > max(report.fixed_scores.values())  # best fixed: 8.73 (ratio 0.81)
