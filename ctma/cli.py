@@ -17,12 +17,15 @@ COMMAND_MODULES = [
     "ctma.commands.train",
     "ctma.commands.evaluate",
     "ctma.commands.presets",
+    "ctma.commands.run",
+    "ctma.commands.demo",
 ]
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     """The argument parser and the command modules by name."""
     parser = argparse.ArgumentParser(prog="ctma", description="Cross-functional team multi-agent RL.")
+    parser.add_argument("--threads", type=int, help="torch intra-op threads (default: $CTMA_NUM_THREADS or 1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules: dict[str, object] = {}
     for name in COMMAND_MODULES:
@@ -31,6 +34,23 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
         module.add_arguments(command)
         modules[module.NAME] = module
     return parser, modules
+
+
+def configure_threads(threads: int | None) -> None:
+    """Set torch's intra-op threads: ``--threads``, else ``CTMA_NUM_THREADS``, else 1.
+
+    ctma's networks are tiny and its batches small, so extra intra-op threads mostly add synchronisation; on a
+    busy machine a 2-thread forward was measured 40x slower than a 1-thread one (see docs/performance.md).
+    Parallelism comes from batching many envs and runs instead.
+    """
+    import os
+
+    value = threads if threads is not None else int(os.environ.get("CTMA_NUM_THREADS", "1"))
+    if value < 1:
+        raise ValueError(f"--threads must be >= 1, got {value}")
+    import torch
+
+    torch.set_num_threads(value)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -43,6 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        configure_threads(args.threads)
         return int(modules[args.command].run(args) or 0)  # type: ignore[attr-defined]
     except (ConfigError, ValueError, KeyError, FileNotFoundError, FileExistsError) as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error

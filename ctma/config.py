@@ -102,16 +102,29 @@ def apply_override(data: dict[str, Any], item: str) -> None:
     if not key:
         raise ConfigError(f"override {item!r} has an empty key")
     value = yaml.safe_load(raw) if raw else None
-    node = data
+    node: Any = data
     parts = key.split(".")
     for part in parts[:-1]:
+        if isinstance(node, list):
+            node = node[_list_index(node, part, item)]
+            continue
         child = node.get(part)
         if child is None:
             child = node[part] = {}
-        if not isinstance(child, dict):
-            raise ConfigError(f"override {item!r}: {part!r} is not a mapping")
+        if not isinstance(child, (dict, list)):
+            raise ConfigError(f"override {item!r}: {part!r} is not a mapping or a list")
         node = child
-    node[parts[-1]] = value
+    if isinstance(node, list):
+        node[_list_index(node, parts[-1], item)] = value
+    else:
+        node[parts[-1]] = value
+
+
+def _list_index(items: list[Any], part: str, item: str) -> int:
+    """The list index named by ``part`` in an override (``followers.0.params.episodes=5``)."""
+    if not part.lstrip("-").isdigit() or not -len(items) <= int(part) < len(items):
+        raise ConfigError(f"override {item!r}: {part!r} is not an index of a list of {len(items)} items")
+    return int(part)
 
 
 def dump_yaml(model: BaseModel) -> str:

@@ -46,6 +46,9 @@ class RoleSpec(StrictModel):
     id: str = Field(..., description="the registry id of the role")
     name: str | None = Field(None, description="a name for this candidate (default: the id)")
     params: dict[str, Any] = Field(default_factory=dict, description="the role's config fields")
+    train: dict[str, Any] | None = Field(
+        None, description="how the pipeline trains a learned role (leaders: CEM settings; strategist: variants)"
+    )
 
     @property
     def label(self) -> str:
@@ -82,10 +85,15 @@ class PipelineConfig(StrictModel):
         description="follower candidates, each trained in the scouts' sims",
     )
     leaders: list[RoleSpec] = Field(
-        default_factory=lambda: [RoleSpec(id="trajectory", name="straight")],
+        default_factory=lambda: [
+            RoleSpec(id="none"),
+            RoleSpec(id="goal-straight", name="straight", params={"step_cells": 10, "dwell": 60, "final_dwell": 400}),
+            RoleSpec(id="feedback", name="learned", train={}),
+        ],
         description="leader candidates (learned ones are trained in the leader sim with followers frozen)",
     )
-    strategist: RoleSpec = Field(default_factory=lambda: RoleSpec(id="master"))
+    strategist: RoleSpec = Field(default_factory=lambda: RoleSpec(id="master-policy", train={}))
+    leader_eval_episodes: int = Field(8, ge=1, le=10_000, description="episodes scoring each leader in the sim")
     baseline: BaselineConfig = Field(default_factory=BaselineConfig)
     evaluation: PipelineEvaluationConfig = Field(default_factory=PipelineEvaluationConfig)
     steps: list[StepName] = Field(list(STEP_ORDER), description="the steps to run, in order")

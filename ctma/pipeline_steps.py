@@ -97,3 +97,204 @@ def _read_json(path: Path) -> Any:
     if not path.is_file():
         raise ConfigError(f"artifact {str(path)!r} is missing")
     return json.loads(path.read_text())
+
+
+def follower_factory(pipeline: Pipeline, label: str) -> Any:
+    """``factory(num_envs, seed) -> actor`` of a trained follower candidate (a fresh seeded actor per call)."""
+    follower = load_follower(pipeline, label)
+
+    def factory(num_envs: int, seed: int) -> Any:
+        return follower.actor(seed=seed)
+
+    return factory
+
+
+def perceived_problem(pipeline: Pipeline) -> Any:
+    """The strategist's problem for the actual game, perceived from the scouts' world model."""
+    strategist = make_role("strategist", pipeline.config.strategist.id, pipeline.config.strategist.params)
+    return strategist.perceive(load_world(pipeline))
+
+
+# ---------------------------------------------------------------------------------------------- step 3
+
+
+def leaders_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Learned leaders train in the leader sim with the followers frozen; every leader is scored there."""
+    from ctma.roles.leaders import CEMConfig, evaluate_leader, train_feedback_leader
+
+    config = pipeline.config
+    sims = load_sims(pipeline)
+    leader_sims = [s for s in sims if s.kind == "leader"]
+    if not leader_sims:
+        raise ConfigError("the scout built no leader sim; leaders need one to train and be scored in")
+    sim = leader_sims[0]
+    problem = perceived_problem(pipeline)
+    default_follower = config.followers[0].label
+    candidates, scores = [], {}
+    for spec in config.leaders:
+        params = dict(spec.params)
+        follower_label = (spec.train or {}).get("follower", default_follower)
+        factory = follower_factory(pipeline, follower_label)
+        training = None
+        if spec.train is not None and spec.id == "feedback":
+            cem = {k: v for k, v in spec.train.items() if k != "follower"}
+            cem.setdefault("seed", derive_seed(config.seed, "leaders", spec.label))
+            pipeline.message(f"leader {spec.label}: learning with the {follower_label!r} followers frozen (CEM)")
+            learned = train_feedback_leader(sim, factory, CEMConfig(**cem))
+            params = {k: v for k, v in learned.config.model_dump(mode="json").items() if k != "goal"}
+            training = {
+                "initial_score": learned.initial_score,
+                "final_score": learned.final_score,
+                "generations": len(learned.history),
+                "history": [{k: h[k] for k in ("generation", "mean_score", "best_score")} for h in learned.history],
+            }
+        elif spec.train is not None:
+            raise ConfigError(f"leader {spec.label!r}: the pipeline trains only 'feedback' leaders (got {spec.id!r})")
+        leader = make_role("leader", spec.id, params)
+        score = evaluate_leader(
+            leader, factory, sim.config, config.leader_eval_episodes, sim.episode_length,
+            sim.goal_zone, derive_seed(config.seed, "leader-eval", spec.label), problem=problem,
+        )
+        scores[spec.label] = {k: v for k, v in score.items() if k not in ("crossed", "apples_per_agent")}
+        if training is not None:
+            scores[spec.label]["training"] = training
+        candidates.append({"name": spec.label, "id": spec.id, "params": params})
+    atomic_write_text(pipeline.step_dir("leaders") / "leaders.json", json.dumps(candidates, indent=2) + "\n")
+    return {"sim": sim.name, "follower": default_follower, "leaders": scores}
+
+
+def load_leader_candidates(pipeline: Pipeline) -> list[dict[str, Any]]:
+    return _read_json(pipeline.step_dir("leaders") / "leaders.json")
+
+
+# ---------------------------------------------------------------------------------------------- step 4
+
+
+def strategist_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The strategist learns its master policy over a family of game variants, then picks the actual game's pair."""
+    from ctma.roles.strategist import (
+        CandidateSetConfig,
+        FollowerCandidate,
+        LeaderCandidate,
+        StrategistTrainConfig,
+        train_strategist,
+    )
+    from ctma.sims.crossing.variants import variant_family
+
+    config = pipeline.config
+    spec = config.strategist
+    train = dict(spec.train or {})
+    followers = [
+        FollowerCandidate(
+            name=f.label, id=f.id,
+            params={**f.params, "run_dir": str(pipeline.step_dir("followers") / f.label)},
+        )
+        for f in config.followers
+    ]
+    followers += [FollowerCandidate(name=name, id=name) for name in train.pop("scripted_followers", [])]
+    leaders = [LeaderCandidate(**c) for c in load_leader_candidates(pipeline)]
+    candidates = CandidateSetConfig(leaders=leaders, followers=followers, pairs=train.pop("pairs", None))
+    variant_seed = train.pop("variant_seed", config.seed)
+    train_variants = variant_family(train.pop("variants", 8), seed=variant_seed)
+    test_variants = variant_family(
+        train.pop("held_out", ["food_d37", "south_east", "north_east", "no_rich", "walled_east"]),
+        seed=derive_seed(variant_seed, "held-out"),
+    )
+    settings = StrategistTrainConfig(**{"seed": derive_seed(config.seed, "strategist"), **train})
+    pipeline.message(
+        f"strategist: {len(candidates.pair_list())} pairs x {len(train_variants)} training + "
+        f"{len(test_variants)} held-out variants"
+    )
+    strategist, report = train_strategist(train_variants, test_variants, candidates, settings)
+    out = pipeline.step_dir("strategist")
+    atomic_write_text(out / "strategist.json", json.dumps(strategist.state_dict(), indent=2) + "\n")
+    atomic_write_text(out / "report.json", report.to_json() + "\n")
+    atomic_write_text(out / "strategist.md", report.to_markdown() + "\n")
+    choice = strategist.choose(strategist.perceive(load_world(pipeline)))
+    summary = json.loads(report.to_json())
+    return {
+        "choice": {"leader": choice.leader_id, "follower": choice.follower_id},
+        "held_out_ratio": summary["ratio"],
+        "best_fixed": summary["best_fixed"],
+        "best_fixed_ratio": summary["best_fixed_ratio"],
+        "report": "strategist.md",
+    }
+
+
+def load_strategist(pipeline: Pipeline) -> Any:
+    data = _read_json(pipeline.step_dir("strategist") / "strategist.json")
+    return make_role("strategist", data["id"], data["config"])
+
+
+# ---------------------------------------------------------------------------------------------- step 5
+
+
+def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Train the temperature baseline in the actual game, then evaluate it and the team on the same episodes."""
+    from ctma.experiments.config import TrainConfig
+    from ctma.experiments.train import load_trainer, train
+    from ctma.io.runs import RunDir
+    from ctma.roles.leaders import NoLeader, evaluate_leader
+    from ctma.roles.strategist import pair_name
+
+    config = pipeline.config
+    out = pipeline.step_dir("evaluate")
+    evaluation = config.evaluation
+    game = config.game.model_copy(update={"episode_length": evaluation.steps})
+    region = config.crossed_region
+
+    baseline_dir = out / "baseline"
+    baseline_config = TrainConfig(
+        name="temperature_baseline", seed=derive_seed(config.seed, "baseline"), episodes=config.baseline.episodes,
+        steps=config.baseline.steps, env=config.game, culture={"id": "pacifist"}, zones={"kind": "none"},
+        learn={"t0": config.baseline.t0}, checkpoint_every=config.baseline.episodes,
+    )
+    resume = (baseline_dir / "run.json").is_file()
+    pipeline.message(f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game")
+    train(None if resume else baseline_config, baseline_dir, resume=resume, progress=False)
+    _, baseline_trainer, _ = load_trainer(RunDir.open(baseline_dir))
+
+    def baseline_factory(num_envs: int, seed: int) -> Any:
+        return baseline_trainer.actor(0, seed=seed)
+
+    eval_seed = derive_seed(config.seed, "evaluate")
+    rows: dict[str, dict[str, Any]] = {}
+    pipeline.message(f"evaluating on the actual game: {evaluation.episodes} episodes x {evaluation.steps} steps")
+    rows["temperature baseline"] = _strip(evaluate_leader(
+        NoLeader(), baseline_factory, game, evaluation.episodes, evaluation.steps, region, eval_seed
+    ))
+    strategist = load_strategist(pipeline)
+    problem = strategist.perceive(load_world(pipeline))
+    choice = strategist.choose(problem)
+    team_label = f"CTMA team ({pair_name(choice)})"
+    for pair in strategist.pairs():
+        leader, actor = strategist.team(pair, problem, game, evaluation.episodes, eval_seed)
+        label = team_label if pair == choice else f"fixed: {pair_name(pair)}"
+        rows[label] = _strip(evaluate_leader(
+            leader, actor, game, evaluation.episodes, evaluation.steps, region, eval_seed, problem=problem
+        ))
+    atomic_write_text(out / "eval.json", json.dumps(rows, indent=2) + "\n")
+    from ctma.report import learning_curves_png, pipeline_report, team_gif
+
+    curves = learning_curves_png(pipeline, out / "curves.png")
+    gif = None
+    if evaluation.gif:
+        leader, actor = strategist.team(choice, problem, game, 1, eval_seed)
+        gif = team_gif(leader, actor, game, out / "team.gif", every=evaluation.gif_every)
+    report = pipeline_report(pipeline, rows, team_label, results, curves, gif)
+    atomic_write_text(out / "report.md", report)
+    team, base = rows[team_label], rows["temperature baseline"]
+    return {
+        "team": team_label,
+        "team_crossed": team["crossed_mean"],
+        "team_apples_per_agent": team["apples_per_agent_mean"],
+        "baseline_crossed": base["crossed_mean"],
+        "baseline_apples_per_agent": base["apples_per_agent_mean"],
+        "report": str(out / "report.md"),
+    }
+
+
+def _strip(result: dict[str, Any]) -> dict[str, Any]:
+    keep = ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "first_crossing_mean",
+            "majority_crossing_mean", "episodes", "steps")
+    return {k: result[k] for k in keep}

@@ -119,4 +119,6 @@ _BUILTIN_MODULES: list[str] = [
     "ctma.sims.crossing",
     "ctma.cultures",
     "ctma.roles",
+    "ctma.roles.leaders",
+    "ctma.roles.strategist",
 ]

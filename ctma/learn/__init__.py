@@ -1,10 +1,11 @@
-"""Learning: the paper's networks (batched), REINFORCE, temperature schedules, rollouts and the multi-run trainer.
+"""Learning: the paper's networks (batched), REINFORCE, temperature schedules, rollouts and the trainers.
 
 * :class:`PaperPolicy` / :class:`BatchedTeamPolicy` — the paper's CNN, one agent / many independent agents.
 * :class:`ReinforceConfig`, :func:`policy_gradient_step`, :class:`StackedAdam` — REINFORCE as in the original.
 * :func:`temperature`, :func:`checkpoint_temperature`, :class:`TemperatureSchedule` — softmax temperatures.
 * :func:`collect_rollout`, :class:`Rollout`, :class:`PolicyActor` — batched episodes and evaluation actors.
-* :class:`MultiRunTrainer` — R independent runs sharing one process and each step's batched forward.
+* :class:`MultiRunTrainer` — R independent runs sharing one process and each step's batched forward;
+  :class:`PaperLoopTrainer` — the original's per-agent loop, the oracle for tests and benchmarks.
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ from ctma.learn.reinforce import (
 )
 from ctma.learn.rollout import PolicyActor, Rollout, collect_rollout, inverse_cdf_sample
 from ctma.learn.schedules import TemperatureSchedule, checkpoint_temperature, temperature
-from ctma.learn.trainer import MultiRunTrainer
+from ctma.learn.trainer import MultiRunTrainer, PaperLoopTrainer, tune_malloc
 
 __all__ = [
     "BatchedTeamPolicy",
     "MultiRunTrainer",
+    "PaperLoopTrainer",
     "PaperPolicy",
     "PolicyActor",
     "ReinforceConfig",
@@ -41,4 +43,5 @@ __all__ = [
     "policy_gradient_step",
     "policy_generator",
     "temperature",
+    "tune_malloc",
 ]

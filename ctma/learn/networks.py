@@ -5,39 +5,46 @@ The network (spec §8): input (7, 10, 20) = (layers, lateral, depth);
     conv 7->16 k3 s1 p1 -> norm -> ReLU -> conv 16->16 k4 s2 p1 -> norm -> ReLU
     -> conv 16->16 k3 s1 p0 -> norm -> ReLU -> flatten (16 x 3 x 8 = 384) -> linear 384->8
 
-and the policy is ``softmax(logits / temperature)``. The original used BatchNorm2d in train mode on batches of one
-observation, which normalises each channel of each sample over its H x W positions with the biased variance: that
-is instance normalisation with a learned per-channel scale and shift (``norm="instance"``), and it stays exact when
-many samples are batched. PyTorch 0.4 initialised the scale from U(0, 1) and the shift at 0; conv and linear
-weights and biases are U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's defaults). ``norm="none"`` drops the layers.
+and the policy is ``softmax(logits / temperature)``. The original used BatchNorm2d in train mode on batches of
+one observation, which normalises each channel of each sample over its H x W positions with the biased
+variance: that is instance normalisation with a learned per-channel scale and shift (``norm="instance"``), and
+it stays exact when many samples are batched. PyTorch 0.4 initialised the scale from U(0, 1) and the shift at
+0; conv and linear weights and biases are U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's defaults).
+``norm="none"`` drops the layers.
 
-**Constant channels** (``stable_norm``, default on). A tagged agent observes all zeros, so every first-layer
-channel is constant (its bias) and its normalised value is mathematically 0 (spec: "every BN output equals beta").
-In float arithmetic the computed mean differs from the constant by rounding, so the normalised channel is a tiny
-constant of arbitrary sign: rounding then decides whether the whole channel passes the ReLU, and the gradient of
-the norm shift (summed over 200 positions) becomes large noise that depends on the kernel that computed the mean
-(in a 40-step episode with many tagged steps it dominated the gradient norm: ~980 against ~17 exactly). With
-``stable_norm`` each channel's first value is subtracted before normalising -- a shift the normalisation is
-invariant to -- so constant channels normalise to exactly 0 and every implementation (batched, per-agent, float64)
-agrees to float rounding. For the same reason the conv biases in front of a norm are not applied: the norm cancels
-them exactly, so their true gradient is 0, while the computed one is rounding noise that Adam (which divides by
-the gradient's magnitude) would turn into steps of about ``lr`` in random directions. They stay parameters (the
-original's layout, for checkpoints) and keep their initial values. ``stable_norm=False`` keeps the plain
-computation (the original had such noise too, from its own GPU kernels, which cannot be reproduced bit for bit).
+**Constant channels** (``stable_norm``, default on). A tagged agent observes all zeros. Mathematically every
+normalised channel of such a sample is then 0 and each norm outputs its shift beta (spec §8). In float
+arithmetic a channel holding a constant c != 0 normalises to a tiny constant of arbitrary sign (the computed
+mean differs from c by rounding), so rounding decides whether the whole channel passes the ReLU, and the
+gradients of the norm shifts (sums over all positions) become large noise that depends on the kernel computing
+the mean (in a 40-step episode with many tagged steps it dominated the gradient norm: ~980 against ~17
+computed exactly). ``stable_norm`` makes these cases exact:
+
+* the conv biases in front of a norm are not applied: the norm cancels them exactly, so their true gradient is
+  0, while the computed one is rounding noise that Adam (which divides by the gradient's magnitude) would turn
+  into steps of about ``lr`` in random directions. They stay parameters (the original's layout, for
+  checkpoints) and keep their initial values. An all-zero input then gives exactly-zero channels through the
+  padded convolutions, which every norm maps to beta exactly;
+* after the unpadded third convolution (a constant input gives a constant output there) each channel's first
+  value is subtracted before normalising -- a shift the normalisation is invariant to.
+
+Every implementation (batched, per-agent, float64) then agrees to float rounding. ``stable_norm=False`` keeps
+the plain computation (the original had such noise too, from its own GPU kernels, which cannot be reproduced
+bit for bit).
 
 Two forms:
 
 * :class:`PaperPolicy` — a plain ``nn.Module`` for one agent: the readable reference.
-* :class:`BatchedTeamPolicy` — M independent networks with stacked parameters, evaluated as ONE batched call for
-  all networks and all samples: grouped convolutions (``groups = number of networks``) with per-sample group
-  normalisation. It accepts float observations (M, B, 7, W, D) or packed uint8 ones (M, B, W, D) (bit k = layer
-  k), which are unpacked inside. Member m's initial parameters come from its own seeded generator
-  (:func:`policy_generator`), so they do not depend on M, and equal those of ``PaperPolicy`` built from the same
-  generator.
+* :class:`BatchedTeamPolicy` — M independent networks with stacked parameters, evaluated as ONE batched call
+  for all networks and all samples: grouped convolutions (``groups = number of networks``) with per-sample
+  group normalisation. It accepts float observations (M, B, 7, W, D) or packed uint8 ones (M, B, W, D) (bit k
+  = layer k), which are unpacked inside. Member m's initial parameters come from its own seeded generator
+  (:func:`policy_generator`), so they do not depend on M, and equal those of ``PaperPolicy`` built from the
+  same generator.
 
 Layers that are zero in every sample of a batch (e.g. rivers, banned zone, other teams in the paper's games)
-contribute exactly nothing to the first convolution and get exactly zero weight gradients, so the batched module
-skips them; results match the full computation to float rounding.
+contribute exactly nothing to the first convolution and get exactly zero weight gradients, so the batched
+module skips them; results match the full computation to float rounding.
 """
 
 from __future__ import annotations
@@ -76,7 +83,9 @@ def feature_shape(view_width: int = VIEW_WIDTH, view_depth: int = VIEW_DEPTH) ->
     for _, k, s, p in _CONVS:
         w, d = _conv_out(w, k, s, p), _conv_out(d, k, s, p)
     if w < 1 or d < 1:
-        raise ValueError(f"a {view_width}x{view_depth} view is too small for the paper's network (needs >= 4x4)")
+        raise ValueError(
+            f"a {view_width}x{view_depth} view is too small for the paper's network (needs >= 4x4)"
+        )
     return w, d
 
 
@@ -97,7 +106,8 @@ def parameter_shapes(
     view_width: int = VIEW_WIDTH,
     view_depth: int = VIEW_DEPTH,
 ) -> dict[str, tuple[int, ...]]:
-    """Parameter names (``PaperPolicy.state_dict`` keys) and shapes of one network, in initialisation order."""
+    """Parameter names (``PaperPolicy.state_dict`` keys) and shapes of one network, in initialisation
+    order."""
     _check_norm(norm)
     fw, fd = feature_shape(view_width, view_depth)
     shapes: dict[str, tuple[int, ...]] = {}
@@ -124,8 +134,8 @@ def init_parameters(
 ) -> dict[str, Tensor]:
     """Initial parameters of one network drawn from ``generator`` (PyTorch 0.4's defaults, see module doc).
 
-    Draw order: for each conv, weight then bias then the norm scale; then the head's weight and bias. Weights use
-    ``kaiming_uniform_(a=sqrt(5))`` (= U(-1/sqrt(fan_in), 1/sqrt(fan_in))), biases U(-1/sqrt(fan_in),
+    Draw order: for each conv, weight then bias then the norm scale; then the head's weight and bias. Weights
+    use ``kaiming_uniform_(a=sqrt(5))`` (= U(-1/sqrt(fan_in), 1/sqrt(fan_in))), biases U(-1/sqrt(fan_in),
     1/sqrt(fan_in)), norm scales U(0, 1), norm shifts 0.
     """
     params: dict[str, Tensor] = {}
@@ -187,10 +197,12 @@ class PaperPolicy(nn.Module):
         self.conv2 = nn.Conv2d(HIDDEN, HIDDEN, 4, stride=2, padding=1)
         self.conv3 = nn.Conv2d(HIDDEN, HIDDEN, 3, stride=1, padding=0)
         if norm == "instance":
-            kind = ShiftedInstanceNorm2d if stable_norm else nn.InstanceNorm2d
-            self.norm1 = kind(HIDDEN, eps=NORM_EPS, affine=True)
-            self.norm2 = kind(HIDDEN, eps=NORM_EPS, affine=True)
-            self.norm3 = kind(HIDDEN, eps=NORM_EPS, affine=True)
+            # With stable_norm the norm after the unpadded conv3 is shifted (see "Constant channels").
+            self.norm1 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm2 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
+            self.norm3 = (ShiftedInstanceNorm2d if stable_norm else nn.InstanceNorm2d)(
+                HIDDEN, eps=NORM_EPS, affine=True
+            )
         else:
             self.norm1 = self.norm2 = self.norm3 = nn.Identity()
         fw, fd = feature_shape(view_width, view_depth)
@@ -200,7 +212,8 @@ class PaperPolicy(nn.Module):
         initial = init_parameters(generator, norm, in_layers, num_actions, view_width, view_depth)
         self.load_state_dict(initial)
 
-        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module doc).
+        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module
+        # doc).
         self.conv_bias = not (norm == "instance" and stable_norm)
 
     def _conv(self, conv: nn.Conv2d, x: Tensor) -> Tensor:
@@ -230,7 +243,11 @@ def active_layers(obs: Tensor | np.ndarray, packed: bool, num_layers: int = NUM_
     else:
         tensor = torch.as_tensor(obs)
         dims = [d for d in range(tensor.dim()) if d != tensor.dim() - 3]
-        present = tensor.detach().ne(0).amax(dim=dims) if tensor.numel() else torch.zeros(num_layers, dtype=torch.bool)
+        present = (
+            tensor.detach().ne(0).amax(dim=dims)
+            if tensor.numel()
+            else torch.zeros(num_layers, dtype=torch.bool)
+        )
         layers = [k for k, p in enumerate(present.tolist()) if p]
     return layers or [0]
 
@@ -239,20 +256,23 @@ class BatchedTeamPolicy(nn.Module):
     """M independent copies of the paper's network with stacked parameters, evaluated in one batched call.
 
     Members are the agents (of one or several training runs). Without sharing each member has its own network;
-    with ``members_per_network = p > 1`` consecutive blocks of p members share one network (``share_parameters``
-    gives one network for all members). Stacked parameters have a leading network axis of size ``num_networks``.
+    with ``members_per_network = p > 1`` consecutive blocks of p members share one network
+    (``share_parameters`` gives one network for all members). Stacked parameters have a leading network axis
+    of size ``num_networks``.
 
     Args:
         num_members: M, the number of agents the policy acts for.
         seed: Root seed of every network: network k is initialised from ``policy_generator(seed, k)``.
-        seeds: Instead of ``seed``, one root seed per block of consecutive networks (e.g. one per training run):
-            network j of block g is initialised from ``policy_generator(seeds[g], j)``. ``num_networks`` must be a
-            multiple of ``len(seeds)``.
+        seeds: Instead of ``seed``, one root seed per block of consecutive networks (e.g. one per training
+            run): network j of block g is initialised from ``policy_generator(seeds[g], j)``. ``num_networks``
+            must be a multiple of ``len(seeds)``.
         norm: ``"instance"`` or ``"none"`` (see the module doc).
         share_parameters: One network for all M members.
-        members_per_network: Members per shared network (M must be a multiple); ignored if ``share_parameters``.
+        members_per_network: Members per shared network (M must be a multiple); ignored if
+            ``share_parameters``.
         in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
-        skip_empty_layers: Skip observation layers that are zero in the whole batch (exact; see the module doc).
+        skip_empty_layers: Skip observation layers that are zero in the whole batch (exact; see the module
+            doc).
         stable_norm: Normalise constant channels to exactly 0 (see the module doc).
     """
 
@@ -281,7 +301,8 @@ class BatchedTeamPolicy(nn.Module):
             members_per_network = num_members
         if members_per_network < 1 or num_members % members_per_network:
             raise ValueError(
-                f"members_per_network ({members_per_network}) must be >= 1 and divide num_members ({num_members})"
+                f"members_per_network ({members_per_network}) must be >= 1 and divide "
+                f"num_members ({num_members})"
             )
         self.num_members = num_members
         self.members_per_network = members_per_network
@@ -300,7 +321,8 @@ class BatchedTeamPolicy(nn.Module):
         if _init:
             self.reset_parameters(seed=seed, seeds=seeds)
 
-    # ----------------------------------------------------------------------------------------------- parameters
+    # -----------------------------------------------------------------------------------------------
+    # parameters
     def reset_parameters(self, seed: int = 0, seeds: Sequence[int] | None = None) -> None:
         """Re-initialise every network (see the class doc for how the seeds map to networks)."""
         if seeds is None:
@@ -365,20 +387,33 @@ class BatchedTeamPolicy(nn.Module):
     def to_paper_policy(self, network: int) -> PaperPolicy:
         """A :class:`PaperPolicy` holding a copy of network ``network``."""
         policy = PaperPolicy(
-            norm=self.norm_kind, in_layers=self.in_layers, num_actions=self.num_actions,
-            view_width=self.view_width, view_depth=self.view_depth, generator=torch.Generator(),
+            norm=self.norm_kind,
+            in_layers=self.in_layers,
+            num_actions=self.num_actions,
+            view_width=self.view_width,
+            view_depth=self.view_depth,
+            generator=torch.Generator(),
             stable_norm=self.stable_norm,
         )
         policy.load_state_dict(self.network_state_dict(network))
         return policy
 
-    def select_networks(self, networks: Sequence[int], members_per_network: int | None = None) -> BatchedTeamPolicy:
+    def select_networks(
+        self, networks: Sequence[int], members_per_network: int | None = None
+    ) -> BatchedTeamPolicy:
         """A new policy holding copies of ``networks`` (e.g. one training run's agents), in that order."""
         per = self.members_per_network if members_per_network is None else members_per_network
         policy = BatchedTeamPolicy(
-            len(networks) * per, norm=self.norm_kind, members_per_network=per, in_layers=self.in_layers,
-            num_actions=self.num_actions, view_width=self.view_width, view_depth=self.view_depth,
-            skip_empty_layers=self.skip_empty_layers, stable_norm=self.stable_norm, _init=False,
+            len(networks) * per,
+            norm=self.norm_kind,
+            members_per_network=per,
+            in_layers=self.in_layers,
+            num_actions=self.num_actions,
+            view_width=self.view_width,
+            view_depth=self.view_depth,
+            skip_empty_layers=self.skip_empty_layers,
+            stable_norm=self.stable_norm,
+            _init=False,
         )
         for new, old in enumerate(networks):
             policy.load_network_state_dict(new, self.network_state_dict(old))
@@ -392,13 +427,19 @@ class BatchedTeamPolicy(nn.Module):
         if not states:
             raise ValueError("states must hold at least one network")
         norm = "instance" if "norm1.weight" in states[0] else "none"
-        policy = cls(len(states) * members_per_network, norm=norm, members_per_network=members_per_network,
-                     _init=False, **kwargs)  # type: ignore[arg-type]
+        policy = cls(
+            len(states) * members_per_network,
+            norm=norm,
+            members_per_network=members_per_network,
+            _init=False,
+            **kwargs,
+        )  # type: ignore[arg-type]
         for k, state in enumerate(states):
             policy.load_network_state_dict(k, state)
         return policy
 
-    # ------------------------------------------------------------------------------------------------- forward
+    # -------------------------------------------------------------------------------------------------
+    # forward
     def forward(self, obs: Tensor) -> Tensor:
         """Logits (M, B, A) of observations (M, B, 7, W, D) float or (M, B, W, D) packed uint8."""
         return self.forward_batch_major(obs.transpose(0, 1)).transpose(0, 1)
@@ -424,10 +465,14 @@ class BatchedTeamPolicy(nn.Module):
             raise ValueError(f"observations have {members} members, the policy has {self.num_members}")
         spatial = tuple(obs.shape[-2:])
         if spatial != (self.view_width, self.view_depth):
-            raise ValueError(f"observation view {spatial}, the policy expects {(self.view_width, self.view_depth)}")
+            raise ValueError(
+                f"observation view {spatial}, the policy expects {(self.view_width, self.view_depth)}"
+            )
         k, p = self.num_networks, self.members_per_network
         if p > 1:  # members of one network become extra samples: (B, K, p, ...) -> (B * p, K, ...)
-            obs = obs.reshape(batch, k, p, *obs.shape[2:]).transpose(1, 2).reshape(batch * p, k, *obs.shape[2:])
+            obs = (
+                obs.reshape(batch, k, p, *obs.shape[2:]).transpose(1, 2).reshape(batch * p, k, *obs.shape[2:])
+            )
         logits = self._grouped_forward(obs, packed)  # (B * p, K, A)
         if p > 1:
             logits = logits.reshape(batch, p, k, -1).transpose(1, 2).reshape(batch, members, -1)
@@ -437,57 +482,94 @@ class BatchedTeamPolicy(nn.Module):
         n, k = obs.shape[:2]
         w, d = self.view_width, self.view_depth
         if self.skip_empty_layers:
-            layers = active_layers(obs, packed, self.in_layers)
+            layers = tuple(active_layers(obs, packed, self.in_layers))
         else:
-            layers = list(range(self.in_layers))
+            layers = tuple(range(self.in_layers))
         c = len(layers)
+        weights = self._weights(layers)
         # Unpack to channels-last (N, W, D, K, C) float, seen as a (N, K*C, W, D) channels-last tensor.
         if packed:
-            shifts = _SHIFTS[layers]
             x = obs.permute(0, 2, 3, 1).contiguous().unsqueeze(-1)
-            x = ((x >> shifts) & 1).to(torch.float32)
+            x = ((x >> weights["shifts"]) & 1).to(torch.float32)
         else:
-            x = obs if c == self.in_layers else obs[:, :, layers]
+            x = obs if c == self.in_layers else obs[:, :, list(layers)]
             x = x.to(torch.float32).permute(0, 3, 4, 1, 2).contiguous()
         x = x.view(n, w, d, k * c).permute(0, 3, 1, 2)
-        w1 = self.stacked("conv1.weight")
-        if c != self.in_layers:
-            w1 = w1[:, :, layers]
-        h = F.conv2d(x, w1.reshape(k * HIDDEN, c, 3, 3), self._conv_bias("conv1"), padding=1, groups=k)
-        h = self._norm_relu(h.contiguous(), 1, k)
-        for i, (name, kernel, stride, padding) in enumerate(_CONVS[1:], 2):
-            weight = self.stacked(f"{name}.weight").reshape(k * HIDDEN, HIDDEN, kernel, kernel)
-            h = F.conv2d(h, weight, self._conv_bias(name), stride=stride, padding=padding, groups=k)
-            h = self._norm_relu(h, i, k)
+        h = F.conv2d(x, weights["conv1.weight"], weights["conv1.bias"], padding=1, groups=k)
+        h = self._norm_relu(h.contiguous(), weights, 1, shift=False)
+        for i, (name, _, stride, padding) in enumerate(_CONVS[1:], 2):
+            h = F.conv2d(
+                h,
+                weights[f"{name}.weight"],
+                weights[f"{name}.bias"],
+                stride=stride,
+                padding=padding,
+                groups=k,
+            )
+            h = self._norm_relu(h, weights, i, shift=padding == 0)
         features = h.reshape(n, k, -1).transpose(0, 1)  # (K, N, F)
-        head_w, head_b = self.stacked("head.weight"), self.stacked("head.bias")
-        logits = torch.baddbmm(head_b.unsqueeze(1), features, head_w.transpose(1, 2))  # (K, N, A)
+        logits = torch.baddbmm(weights["head.bias"], features, weights["head.weight"])  # (K, N, A)
         return logits.transpose(0, 1)
 
-    def _conv_bias(self, name: str) -> Tensor | None:
-        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module doc).
-        if self.norm_kind == "instance" and self.stable_norm:
-            return None
-        return self.stacked(f"{name}.bias").reshape(-1)
-
-    def _norm_relu(self, h: Tensor, index: int, k: int) -> Tensor:
+    def _weights(self, layers: tuple[int, ...]) -> dict[str, Tensor | None]:
+        """The stacked parameters in the shapes the grouped ops take; cached while no gradient is needed (a
+        rollout's many small forwards), keyed by the parameters' versions so any update invalidates it."""
+        params = [p for _, p in self.stacked_parameters()]
+        cacheable = not (torch.is_grad_enabled() and any(p.requires_grad for p in params))
+        if cacheable:
+            key = (layers, tuple((p._version, p.data_ptr()) for p in params))
+            cached = getattr(self, "_weights_cache", None)
+            if cached is not None and cached[0] == key:
+                return cached[1]
+        k, c = self.num_networks, len(layers)
+        w1 = self.stacked("conv1.weight")
+        if c != self.in_layers:
+            w1 = w1[:, :, list(layers)]
+        # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module
+        # doc).
+        conv_bias = not (self.norm_kind == "instance" and self.stable_norm)
+        weights: dict[str, Tensor | None] = {
+            "shifts": _SHIFTS[list(layers)],
+            "conv1.weight": w1.reshape(k * HIDDEN, c, 3, 3),
+            "head.weight": self.stacked("head.weight").transpose(1, 2),
+            "head.bias": self.stacked("head.bias").unsqueeze(1),
+        }
+        for name, kernel, _, _ in _CONVS:
+            if name != "conv1":
+                weights[f"{name}.weight"] = self.stacked(f"{name}.weight").reshape(
+                    k * HIDDEN, HIDDEN, kernel, kernel
+                )
+            weights[f"{name}.bias"] = self.stacked(f"{name}.bias").reshape(-1) if conv_bias else None
         if self.norm_kind == "instance":
-            if self.stable_norm:
+            for i in (1, 2, 3):
+                weights[f"norm{i}.weight"] = self.stacked(f"norm{i}.weight").reshape(-1)
+                weights[f"norm{i}.bias"] = self.stacked(f"norm{i}.bias").reshape(-1)
+        if cacheable:
+            if not torch.is_grad_enabled():
+                weights = {name: None if t is None else t.contiguous() for name, t in weights.items()}
+            self._weights_cache = (key, weights)
+        return weights
+
+    def _norm_relu(self, h: Tensor, weights: dict[str, Tensor | None], index: int, shift: bool) -> Tensor:
+        if self.norm_kind == "instance":
+            if self.stable_norm and shift:  # after an unpadded conv (see "Constant channels")
                 h = h - h[:, :, :1, :1]
             h = F.group_norm(
-                h, k * HIDDEN, self.stacked(f"norm{index}.weight").reshape(-1),
-                self.stacked(f"norm{index}.bias").reshape(-1), NORM_EPS,
+                h, h.shape[1], weights[f"norm{index}.weight"], weights[f"norm{index}.bias"], NORM_EPS
             )
-        return torch.relu(h)
+        return torch.relu_(h)  # in place: neither group_norm nor conv2d needs its output for the backward
 
     def extra_repr(self) -> str:
-        return (f"num_members={self.num_members}, num_networks={self.num_networks}, "
-                f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}, "
-                f"stable_norm={self.stable_norm}")
+        return (
+            f"num_members={self.num_members}, num_networks={self.num_networks}, "
+            f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}, "
+            f"stable_norm={self.stable_norm}"
+        )
 
 
 def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int) -> float | Tensor:
-    """A temperature broadcastable against ``logits`` (a scalar, or one value per member along ``member_dim``)."""
+    """A temperature broadcastable against ``logits`` (a scalar, or one value per member along
+    ``member_dim``)."""
     if isinstance(temperature, Tensor) and temperature.dim() > 0:
         shape = [1] * logits.dim()
         shape[member_dim] = -1
@@ -496,5 +578,8 @@ def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int)
 
 
 def member_temperatures(values: Sequence[float] | np.ndarray, members_per_value: int) -> Tensor:
-    """A (len(values) * members_per_value,) float32 tensor repeating each value (e.g. one per run) per member."""
-    return torch.as_tensor(np.repeat(np.asarray(values, dtype=np.float64), members_per_value), dtype=torch.float32)
+    """A (len(values) * members_per_value,) float32 tensor repeating each value (e.g. one per run) per
+    member."""
+    return torch.as_tensor(
+        np.repeat(np.asarray(values, dtype=np.float64), members_per_value), dtype=torch.float32
+    )

@@ -11,12 +11,13 @@ Per agent and episode:
 No entropy bonus, no baseline or critic, no minibatching. Networks are stacked (see
 :class:`~ctma.learn.networks.BatchedTeamPolicy`); the loss of all networks is summed into one backward pass,
 which is exact because no parameter is shared between networks. Adam is elementwise, so one Adam over stacked
-parameters equals one Adam per network (:class:`StackedAdam` also allows one learning rate per network), but the
-gradient norm for clipping is computed per network (:func:`clip_grad_norms_`).
+parameters equals one Adam per network (:class:`StackedAdam` also allows one learning rate per network), but
+the gradient norm for clipping is computed per network (:func:`clip_grad_norms_`).
 
-With B > 1 episodes per update (B envs per run), each episode is z-scored on its own and the loss is the sum over
-steps of the **mean** over the B episodes (``episode_aggregation="mean"``, the default: the gradient keeps the
-scale of the paper's one-episode update) or of their sum (``"sum"``). B = 1 is the paper's update either way.
+With B > 1 episodes per update (B envs per run), each episode is z-scored on its own and the loss is the sum
+over steps of the **mean** over the B episodes (``episode_aggregation="mean"``, the default: the gradient
+keeps the scale of the paper's one-episode update) or of their sum (``"sum"``). B = 1 is the paper's update
+either way.
 """
 
 from __future__ import annotations
@@ -45,8 +46,9 @@ class ReinforceConfig(StrictModel):
     adam_betas: tuple[float, float] = Field((0.9, 0.999), description="Adam betas, each in [0, 1)")
     adam_eps: float = Field(1e-8, description="Adam epsilon, in (0, 1]")
     max_grad_norm: float | None = Field(
-        8000.0, description="per-network gradient-norm clip, > 0 (the paper: 8000, effectively never active); "
-        "None disables clipping"
+        8000.0,
+        description="per-network gradient-norm clip, > 0 (the paper: 8000, effectively never active); "
+        "None disables clipping",
     )
     return_eps: float = Field(1.1e-7, description="added to the return std when z-scoring, in [0, 1]")
     normalize_returns: bool = Field(True, description="z-score the returns per agent per episode")
@@ -54,8 +56,9 @@ class ReinforceConfig(StrictModel):
     episodes: int = Field(3000, description="episodes over which the temperature anneals towards 1, >= 1")
     norm: Literal["instance", "none"] = Field("instance", description="normalisation after each conv")
     stable_norm: bool = Field(
-        True, description="normalise constant channels (all-zero observations of tagged agents) to exactly 0 "
-        "instead of rounding noise (see ctma.learn.networks)"
+        True,
+        description="normalise constant channels (all-zero observations of tagged agents) to exactly 0 "
+        "instead of rounding noise (see ctma.learn.networks)",
     )
     share_parameters: bool = Field(False, description="one network for all agents of a run")
     episode_aggregation: Literal["mean", "sum"] = Field(
@@ -119,7 +122,8 @@ def _in_range(
     return value
 
 
-# ------------------------------------------------------------------------------------------------------ returns
+# ------------------------------------------------------------------------------------------------------
+# returns
 def discounted_returns(rewards: np.ndarray, gamma: float | np.ndarray) -> np.ndarray:
     """G_t = r_t + gamma * G_{t+1} along axis 0 (time), in float64.
 
@@ -196,7 +200,7 @@ class StackedAdam:
         bias1 = 1.0 - beta1**self.steps
         bias2_sqrt = math.sqrt(1.0 - beta2**self.steps)
         uniform = bool(np.all(self.lr == self.lr[0]))
-        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq):
+        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq, strict=True):
             grad = p.grad if p.grad is not None else torch.zeros_like(p)
             m.lerp_(grad, 1.0 - beta1)
             v.mul_(beta2).addcmul_(grad, grad, value=1.0 - beta2)
@@ -213,24 +217,30 @@ class StackedAdam:
             "step": torch.tensor(self.steps, dtype=torch.int64),
             "lr": torch.as_tensor(self.lr.copy(), dtype=torch.float64),
         }
-        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq)):
+        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq, strict=True)):
             state[f"exp_avg.{i}"] = m.detach().clone()
             state[f"exp_avg_sq.{i}"] = v.detach().clone()
         return state
 
     def load_state_dict(self, state: Mapping[str, Tensor]) -> None:
         """Restore :meth:`state_dict` (shapes must match)."""
-        expected = {"step", "lr"} | {f"{k}.{i}" for i in range(len(self.params)) for k in ("exp_avg", "exp_avg_sq")}
+        expected = {"step", "lr"} | {
+            f"{k}.{i}" for i in range(len(self.params)) for k in ("exp_avg", "exp_avg_sq")
+        }
         if set(state) != expected:
-            raise ValueError(f"optimizer state keys do not match: got {sorted(state)}, expected {sorted(expected)}")
+            raise ValueError(
+                f"optimizer state keys do not match: got {sorted(state)}, expected {sorted(expected)}"
+            )
         lr = np.asarray(torch.as_tensor(state["lr"]).numpy(), dtype=np.float64)
         if lr.shape != (self.num_networks,):
             raise ValueError(f"optimizer lr has shape {lr.shape}, expected ({self.num_networks},)")
-        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq)):
+        for i, (m, v) in enumerate(zip(self.exp_avg, self.exp_avg_sq, strict=True)):
             for name, dest in ((f"exp_avg.{i}", m), (f"exp_avg_sq.{i}", v)):
                 value = torch.as_tensor(state[name])
                 if value.shape != dest.shape:
-                    raise ValueError(f"optimizer {name} has shape {tuple(value.shape)}, expected {tuple(dest.shape)}")
+                    raise ValueError(
+                        f"optimizer {name} has shape {tuple(value.shape)}, expected {tuple(dest.shape)}"
+                    )
                 dest.copy_(value)
         self.steps = int(torch.as_tensor(state["step"]).item())
         self.lr = lr.copy()
@@ -246,7 +256,9 @@ def grad_norms(params: Sequence[Tensor]) -> Tensor:
 
 
 @torch.no_grad()
-def clip_grad_norms_(params: Sequence[Tensor], max_norm: float | Sequence[float] | np.ndarray | None) -> Tensor:
+def clip_grad_norms_(
+    params: Sequence[Tensor], max_norm: float | Sequence[float] | np.ndarray | None
+) -> Tensor:
     """Clip each network's gradient to norm ``max_norm`` (like ``clip_grad_norm_`` applied per network).
 
     Args:
@@ -259,8 +271,9 @@ def clip_grad_norms_(params: Sequence[Tensor], max_norm: float | Sequence[float]
     norms = grad_norms(params)
     if max_norm is None:
         return norms
-    limit = torch.as_tensor(np.broadcast_to(np.asarray(max_norm, dtype=np.float64), norms.shape).copy(),
-                            dtype=norms.dtype)
+    limit = torch.as_tensor(
+        np.broadcast_to(np.asarray(max_norm, dtype=np.float64), norms.shape).copy(), dtype=norms.dtype
+    )
     coef = torch.clamp(limit / (norms + 1e-6), max=1.0)
     if bool((coef < 1.0).any()):
         for p in params:
@@ -281,7 +294,8 @@ def policy_gradient_step(
 ) -> tuple[Tensor, Tensor]:
     """One REINFORCE update of every network: loss = sum over samples of -log pi_T(a|s) * weight.
 
-    The log-probabilities are recomputed in batched forwards over chunks of the stored samples (their gradients
+    The log-probabilities are recomputed in batched forwards over chunks of the stored samples (their
+    gradients
     accumulate: the loss is a sum), then each network's gradient is clipped and Adam steps once.
 
     Args:
@@ -327,8 +341,12 @@ def policy_gradient_step(
     return norms, network_loss
 
 
-def make_optimizer(policy: BatchedTeamPolicy, lr: float | Sequence[float], betas: tuple[float, float] = (0.9, 0.999),
-                   eps: float = 1e-8) -> StackedAdam:
+def make_optimizer(
+    policy: BatchedTeamPolicy,
+    lr: float | Sequence[float],
+    betas: tuple[float, float] = (0.9, 0.999),
+    eps: float = 1e-8,
+) -> StackedAdam:
     """A :class:`StackedAdam` over ``policy``'s stacked parameters (in ``stacked_parameters`` order)."""
     return StackedAdam([p for _, p in policy.stacked_parameters()], lr=lr, betas=betas, eps=eps)
 

@@ -1,10 +1,10 @@
 """Collect synchronous batches of episodes from the batched engine, and evaluation actors built from policies.
 
 Layout: R training runs each own B envs of one :class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
-E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's agent i is member r * N + i). Each
-step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by inverse CDF
-from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples never depend on
-the other runs in the batch.
+E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's agent i is member r * N + i).
+Each step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by
+inverse CDF from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples
+never depend on the other runs in the batch.
 """
 
 from __future__ import annotations
@@ -116,8 +116,11 @@ def _to_batch_major(obs: np.ndarray, runs: int) -> torch.Tensor:
 
 
 @torch.no_grad()
-def action_probs(policy: BatchedTeamPolicy, obs: np.ndarray, temperatures: torch.Tensor, runs: int) -> np.ndarray:
-    """Probabilities (R, B, N, A) of packed env observations (E, N, W, D) under per-member temperatures (M,)."""
+def action_probs(
+    policy: BatchedTeamPolicy, obs: np.ndarray, temperatures: torch.Tensor, runs: int
+) -> np.ndarray:
+    """Probabilities (R, B, N, A) of packed env observations (E, N, W, D) under per-member temperatures
+    (M,)."""
     e, n = obs.shape[:2]
     b = e // runs
     logits = policy.forward_batch_major(_to_batch_major(obs, runs))  # (B, M, A)
@@ -126,10 +129,12 @@ def action_probs(policy: BatchedTeamPolicy, obs: np.ndarray, temperatures: torch
 
 
 class _ZoneSetter:
-    """Sets each env's target zone from its schedule before every step, touching only envs whose zone changes."""
+    """Sets each env's target zone from its schedule before every step, touching only envs whose zone
+    changes."""
 
-    def __init__(self, env: Any, schedules: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None,
-                 team: int) -> None:
+    def __init__(
+        self, env: Any, schedules: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None, team: int
+    ) -> None:
         self.env = env
         self.team = team
         self.single: ZoneScheduleLike | None = None
@@ -141,7 +146,9 @@ class _ZoneSetter:
         else:
             listed = list(schedules)  # type: ignore[arg-type]
             if len(listed) != env.num_envs:
-                raise ValueError(f"got {len(listed)} zone schedules for {env.num_envs} envs (give one per env or one)")
+                raise ValueError(
+                    f"got {len(listed)} zone schedules for {env.num_envs} envs (give one per env or one)"
+                )
             if all(s is listed[0] for s in listed):
                 self.single = listed[0]
             else:
@@ -188,8 +195,8 @@ def collect_rollout(
     """Reset ``env`` and play ``steps`` steps in all its envs with one batched policy forward per step.
 
     Args:
-        env: A batched engine (``CrossingVecEnv`` interface: ``num_envs``, ``num_agents``, ``reset(packed=True)``,
-            ``step(actions, packed=True)``, ``set_target_zone``) with E = R * B envs.
+        env: A batched engine (``CrossingVecEnv`` interface: ``num_envs``, ``num_agents``,
+            ``reset(packed=True)``, ``step(actions, packed=True)``, ``set_target_zone``) with E = R * B envs.
         policy: R * N members (run r's agent i is member r * N + i).
         temperatures: (R,) the softmax temperature of each run.
         rngs: R numpy Generators, one per run, for action sampling.
@@ -218,8 +225,9 @@ def collect_rollout(
         raise ValueError(f"steps must be >= 1, got {steps}")
     per_run = num_envs // runs
     cultures = _per_run_cultures(culture, runs)
-    member_temps = torch.as_tensor(np.repeat(np.asarray(temperatures, dtype=np.float64), num_agents),
-                                   dtype=torch.float32)
+    member_temps = torch.as_tensor(
+        np.repeat(np.asarray(temperatures, dtype=np.float64), num_agents), dtype=torch.float32
+    )
     zones = _ZoneSetter(env, zone_schedules, team)
     metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
 
@@ -266,8 +274,13 @@ def _per_run_cultures(culture: Any, runs: int) -> list[CultureCallable | None] |
     return listed
 
 
-def _apply_cultures(cultures: list[CultureCallable | None], events: CrossingEvents, rewards: np.ndarray,
-                    out: np.ndarray, per_run: int) -> None:
+def _apply_cultures(
+    cultures: list[CultureCallable | None],
+    events: CrossingEvents,
+    rewards: np.ndarray,
+    out: np.ndarray,
+    per_run: int,
+) -> None:
     if len(cultures) == 1:
         out[:] = cultures[0](events, rewards)  # type: ignore[misc]
         return
@@ -291,8 +304,9 @@ class PolicyActor:
         seed: Seed of the sampling stream (``ctma.seeding.numpy_rng(seed, "actor")``), or a Generator.
     """
 
-    def __init__(self, policy: BatchedTeamPolicy, temperature: float = 1.0,
-                 seed: int | np.random.Generator = 0) -> None:
+    def __init__(
+        self, policy: BatchedTeamPolicy, temperature: float = 1.0, seed: int | np.random.Generator = 0
+    ) -> None:
         from ctma.seeding import numpy_rng
 
         if not temperature > 0:

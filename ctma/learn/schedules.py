@@ -5,10 +5,10 @@ At the start of episode ``ep`` (0-based) of training every agent's temperature i
     T(ep) = max(1, T0 - (T0 - 1) * ep / E)
 
 with E the schedule length (3000 in the paper, the number of training episodes). It is linear and reaches only
-``T0 - (T0 - 1) * (E - 1) / E`` in the last episode (1.00033 for T0 = 2). A checkpoint saved after ``c`` episodes
-(after episode index ``c - 1``) keeps that episode's temperature, and the original evaluated it at that
-temperature: for T0 = 2 the checkpoints 500, 1000, ..., 3000 run at 1.8337, 1.6670, 1.5003, 1.3337, 1.1670,
-1.00033 (:func:`checkpoint_temperature`).
+``T0 - (T0 - 1) * (E - 1) / E`` in the last episode (1.00033 for T0 = 2). A checkpoint saved after ``c``
+episodes (after episode index ``c - 1``) keeps that episode's temperature, and the original evaluated it at
+that temperature: for T0 = 2 the checkpoints 500, 1000, ..., 3000 run at 1.8337, 1.6670, 1.5003, 1.3337,
+1.1670, 1.00033 (:func:`checkpoint_temperature`).
 """
 
 from __future__ import annotations

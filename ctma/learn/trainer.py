@@ -7,9 +7,9 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (spec §8).
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation (``norm``, ``stable_norm``) and parameter sharing, and Adam's betas/eps; gamma, lr, max_grad_norm, return_eps,
-normalize_returns, the temperature schedule (t0, episodes), episode_aggregation, the culture and the zone schedule
-may differ per run.
+normalisation (``norm``, ``stable_norm``) and parameter sharing, and Adam's betas/eps; gamma, lr,
+max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes), episode_aggregation,
+the culture and the zone schedule may differ per run.
 
 Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of run r is initialised from
 ``policy_generator(seed_r, k)`` and actions are sampled from ``numpy_rng(seed_r, "actions")``.
@@ -17,8 +17,10 @@ Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of 
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -57,26 +59,31 @@ class MultiRunTrainer:
 
     Args:
         seeds: One root seed per run (R = len(seeds)).
-        config: One :class:`ReinforceConfig` for every run, one per run, or a mapping (validated). Default: the
-            paper's hyperparameters with t0 = 1.
-        env: The game: a :class:`CrossingConfig`, a mapping of its fields, None (the paper's game), or an engine
-            instance with R * envs_per_run envs (e.g. a test double). A config is built with ``episode_length =
-            steps``.
+        config: One :class:`ReinforceConfig` for every run, one per run, or a mapping (validated). Default:
+            the paper's hyperparameters with t0 = 1.
+        env: The game: a :class:`CrossingConfig`, a mapping of its fields, None (the paper's game), or an
+            engine instance with R * envs_per_run envs (e.g. a test double). A config is built with
+            ``episode_length = steps``.
         steps: Steps per episode (T).
         envs_per_run: B, episodes per run per update (1 = the paper).
-        culture: ``culture(events, env_rewards) -> (E, N)`` shaped reward, a culture id (``ctma.cultures``), one
-            per run, or None (no shaped reward).
+        culture: ``culture(events, env_rewards) -> (E, N)`` shaped reward, a culture id (``ctma.cultures``),
+            one per run, or None (no shaped reward).
         zone_schedule: A zone schedule for every run, one per run (None entries: no zone changes), or None.
         callbacks: Callables called with each episode's per-run metrics (a list of dicts); the only hook into
             the loop. A callback returning ``False`` stops :meth:`train`.
-        update_chunk_samples: Samples per forward/backward chunk of the update (memory bound; exact).
+        update_chunk_samples: Samples (all members together) per forward/backward chunk of the update; it
+            bounds memory and does not change the result beyond float rounding (512 was fastest on a 2-core
+            Zen 4).
         crossed_region: Region of the crossed metric (the paper's: map x >= 31).
     """
 
     def __init__(
         self,
         seeds: Sequence[int],
-        config: ReinforceConfig | Mapping[str, Any] | Sequence[ReinforceConfig | Mapping[str, Any]] | None = None,
+        config: ReinforceConfig
+        | Mapping[str, Any]
+        | Sequence[ReinforceConfig | Mapping[str, Any]]
+        | None = None,
         *,
         env: Any = None,
         steps: int = 300,
@@ -84,7 +91,7 @@ class MultiRunTrainer:
         culture: CultureCallable | str | Sequence[CultureCallable | str | None] | None = None,
         zone_schedule: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None = None,
         callbacks: Sequence[Callback] = (),
-        update_chunk_samples: int = 1024,
+        update_chunk_samples: int = 512,
         crossed_region: Zone = PAPER_CROSSED_REGION,
     ) -> None:
         seeds = [int(s) for s in seeds]
@@ -105,19 +112,25 @@ class MultiRunTrainer:
         self.crossed_region = crossed_region
         self.callbacks: list[Callback] = list(callbacks)
 
-        self.env = self._make_env(env)
+        self.env = make_env(env, self.num_runs * self.envs_per_run, self.steps)
         self.num_agents = int(self.env.num_agents)
         first = self.configs[0]
         self.networks_per_run = 1 if first.share_parameters else self.num_agents
         members_per_network = self.num_agents if first.share_parameters else 1
         self.policy = BatchedTeamPolicy(
-            self.num_runs * self.num_agents, seeds=seeds, norm=first.norm, stable_norm=first.stable_norm,
+            self.num_runs * self.num_agents,
+            seeds=seeds,
+            norm=first.norm,
+            stable_norm=first.stable_norm,
             members_per_network=members_per_network,
             view_width=int(self.env.config.view_width) if hasattr(self.env, "config") else 10,
             view_depth=int(self.env.config.view_depth) if hasattr(self.env, "config") else 20,
         )
         self.optimizer: StackedAdam = make_optimizer(
-            self.policy, lr=self._per_network([c.lr for c in self.configs]), betas=first.adam_betas, eps=first.adam_eps
+            self.policy,
+            lr=self._per_network([c.lr for c in self.configs]),
+            betas=first.adam_betas,
+            eps=first.adam_eps,
         )
         self.schedules = [TemperatureSchedule(c.t0, c.episodes) for c in self.configs]
         self.rngs = [numpy_rng(s, "actions") for s in seeds]
@@ -129,22 +142,6 @@ class MultiRunTrainer:
         self.stop_requested = False
 
     # --------------------------------------------------------------------------------------------- set-up
-    def _make_env(self, env: Any) -> Any:
-        num_envs = self.num_runs * self.envs_per_run
-        if env is None or isinstance(env, (CrossingConfig, Mapping)):
-            from ctma.sims.crossing.engine import CrossingVecEnv
-
-            if env is None:
-                config = CrossingConfig(episode_length=self.steps)
-            elif isinstance(env, CrossingConfig):
-                config = CrossingConfig(**{**env.model_dump(), "episode_length": self.steps})
-            else:
-                config = build(CrossingConfig, dict(env), episode_length=self.steps)
-            return CrossingVecEnv(num_envs, config=config)
-        if int(env.num_envs) != num_envs:
-            raise ValueError(f"the env has {env.num_envs} envs, expected runs * envs_per_run = {num_envs}")
-        return env
-
     def _per_network(self, values: Sequence[Any]) -> np.ndarray:
         return np.repeat(np.asarray(values, dtype=np.float64), self.networks_per_run)
 
@@ -168,15 +165,22 @@ class MultiRunTrainer:
     def train_episode(self) -> list[dict[str, Any]]:
         """Play one episode in every env, update every run once, call the callbacks; return per-run metrics.
 
-        Each run's metrics dict holds ``run``, ``seed``, ``episode`` (0-based index of the episode just trained),
-        ``temperature``, ``env_reward`` and ``culture_reward`` (per agent, summed over steps, mean over the
-        run's envs), ``apples_per_agent``, ``crossed`` (mean over the run's envs), ``crossed_ema`` (0.99 / 0.01,
-        starting at the first episode's value), ``grad_norm`` and ``loss`` (per network, before clipping).
+        Each run's metrics dict holds ``run``, ``seed``, ``episode`` (0-based index of the episode just
+        trained), ``temperature``, ``env_reward`` and ``culture_reward`` (per agent, summed over steps, mean
+        over the run's envs), ``apples_per_agent``, ``crossed`` (mean over the run's envs), ``crossed_ema``
+        (0.99 / 0.01, starting at the first episode's value), ``grad_norm`` and ``loss`` (per network, before
+        clipping).
         """
         temps = self.temperatures()
         rollout = collect_rollout(
-            self.env, self.policy, temps, self.rngs, self.steps, culture=self.cultures,
-            zone_schedules=self.zone_schedules, crossed_region=self.crossed_region,
+            self.env,
+            self.policy,
+            temps,
+            self.rngs,
+            self.steps,
+            culture=self.cultures,
+            zone_schedules=self.zone_schedules,
+            crossed_region=self.crossed_region,
         )
         norms, losses = self._update(rollout, temps)
         metrics = self._metrics(rollout, temps, norms, losses)
@@ -218,16 +222,30 @@ class MultiRunTrainer:
                 weights[:, sl] /= b
         # Batch-major samples (T * B, R * N): sample (t, b), member (r, i).
         obs = torch.from_numpy(rollout.observations)  # (T, E, N, W, D)
-        obs = obs.reshape(t, runs, b, n, *obs.shape[3:]).transpose(1, 2).reshape(t * b, runs * n, *obs.shape[3:])
-        acts = torch.from_numpy(rollout.actions).reshape(t, runs, b, n).transpose(1, 2).reshape(t * b, runs * n)
+        obs = (
+            obs.reshape(t, runs, b, n, *obs.shape[3:])
+            .transpose(1, 2)
+            .reshape(t * b, runs * n, *obs.shape[3:])
+        )
+        acts = (
+            torch.from_numpy(rollout.actions).reshape(t, runs, b, n).transpose(1, 2).reshape(t * b, runs * n)
+        )
         w = weights.reshape(t, runs, b, n).transpose(1, 2).reshape(t * b, runs * n)
         member_temps = torch.as_tensor(np.repeat(np.asarray(temps, dtype=np.float64), n), dtype=torch.float32)
         return policy_gradient_step(
-            self.policy, self.optimizer, obs, acts, w, member_temps, self._max_grad_norms(),
+            self.policy,
+            self.optimizer,
+            obs,
+            acts,
+            w,
+            member_temps,
+            self._max_grad_norms(),
             chunk_samples=self.update_chunk_samples,
         )
 
-    def _metrics(self, rollout: Rollout, temps: Sequence[float], norms: Tensor, losses: Tensor) -> list[dict[str, Any]]:
+    def _metrics(
+        self, rollout: Rollout, temps: Sequence[float], norms: Tensor, losses: Tensor
+    ) -> list[dict[str, Any]]:
         b, k = self.envs_per_run, self.networks_per_run
         env_reward = rollout.env_rewards.sum(axis=0, dtype=np.float64)  # (E, N)
         culture_reward = rollout.culture_rewards.sum(axis=0, dtype=np.float64)
@@ -240,19 +258,21 @@ class MultiRunTrainer:
             previous = self.crossed_ema[r]
             ema = value if previous is None else EMA_DECAY * previous + (1.0 - EMA_DECAY) * value
             self.crossed_ema[r] = ema
-            out.append({
-                "run": r,
-                "seed": self.seeds[r],
-                "episode": self.episode,
-                "temperature": float(temps[r]),
-                "env_reward": env_reward[sl].mean(axis=0).tolist(),
-                "culture_reward": culture_reward[sl].mean(axis=0).tolist(),
-                "apples_per_agent": float(apples[sl].mean() / self.num_agents),
-                "crossed": value,
-                "crossed_ema": ema,
-                "grad_norm": norms[r * k:(r + 1) * k].tolist(),
-                "loss": losses[r * k:(r + 1) * k].tolist(),
-            })
+            out.append(
+                {
+                    "run": r,
+                    "seed": self.seeds[r],
+                    "episode": self.episode,
+                    "temperature": float(temps[r]),
+                    "env_reward": env_reward[sl].mean(axis=0).tolist(),
+                    "culture_reward": culture_reward[sl].mean(axis=0).tolist(),
+                    "apples_per_agent": float(apples[sl].mean() / self.num_agents),
+                    "crossed": value,
+                    "crossed_ema": ema,
+                    "grad_norm": norms[r * k : (r + 1) * k].tolist(),
+                    "loss": losses[r * k : (r + 1) * k].tolist(),
+                }
+            )
         return out
 
     # --------------------------------------------------------------------------------------- policies/actors
@@ -287,8 +307,8 @@ class MultiRunTrainer:
 
         ``tensors`` maps names to tensors (network parameters stacked over all runs' networks, Adam moments,
         Adam step and per-network lr); ``meta`` is JSON-able (episode, seeds, configs, EMA values, the numpy
-        sampling-generator states with big integers as decimal strings). Nothing is pickled. The update uses no
-        torch random numbers, so there is no torch RNG state to keep.
+        sampling-generator states with big integers as decimal strings). Nothing is pickled. The update uses
+        no torch random numbers, so there is no torch RNG state to keep.
         """
         return self._state(range(self.num_runs))
 
@@ -344,20 +364,26 @@ class MultiRunTrainer:
         meta, tensors = state["meta"], state["tensors"]
         if len(meta["seeds"]) != len(runs):
             raise ValueError(f"the state holds {len(meta['seeds'])} runs, expected {len(runs)}")
-        for key, mine in (("steps", self.steps), ("envs_per_run", self.envs_per_run), ("num_agents", self.num_agents)):
+        for key, mine in (
+            ("steps", self.steps),
+            ("envs_per_run", self.envs_per_run),
+            ("num_agents", self.num_agents),
+        ):
             if meta[key] != mine:
                 raise ValueError(f"the state has {key} = {meta[key]}, this trainer has {mine}")
         configs = [build(ReinforceConfig, c) for c in meta["configs"]]
-        for r, cfg in zip(runs, configs):
+        for r, cfg in zip(runs, configs, strict=True):
             if cfg != self.configs[r]:
-                raise ValueError(f"run {r}: the state's config {cfg!r} differs from this trainer's {self.configs[r]!r}")
+                raise ValueError(
+                    f"run {r}: the state's config {cfg!r} differs from this trainer's {self.configs[r]!r}"
+                )
         if len(runs) != self.num_runs and int(meta["episode"]) != self.episode:
             raise ValueError(f"the run state is at episode {meta['episode']}, this trainer at {self.episode}")
         nets = torch.as_tensor([k for r in runs for k in self.run_networks(r)])
         with torch.no_grad():
             for name, p in self.policy.stacked_parameters():
                 _copy_rows(p, nets, tensors[f"policy.{name}"], f"policy.{name}")
-            for i, (m, v) in enumerate(zip(self.optimizer.exp_avg, self.optimizer.exp_avg_sq)):
+            for i, (m, v) in enumerate(zip(self.optimizer.exp_avg, self.optimizer.exp_avg_sq, strict=True)):
                 _copy_rows(m, nets, tensors[f"adam.exp_avg.{i}"], f"adam.exp_avg.{i}")
                 _copy_rows(v, nets, tensors[f"adam.exp_avg_sq.{i}"], f"adam.exp_avg_sq.{i}")
         lr = torch.as_tensor(tensors["adam.lr"], dtype=torch.float64).numpy()
@@ -368,6 +394,57 @@ class MultiRunTrainer:
             self.crossed_ema[r] = meta["crossed_ema"][j]
             self.rngs[r] = _rng_from_state(meta["rng_states"][j])
         self.episode = int(meta["episode"])
+
+
+def make_env(env: Any, num_envs: int, steps: int) -> Any:
+    """The engine a trainer steps: built from a config (``episode_length = steps``) or checked if given.
+
+    Args:
+        env: A :class:`CrossingConfig`, a mapping of its fields, None (the paper's game) or an engine.
+        num_envs: The number of envs the trainer needs.
+        steps: Steps per episode.
+
+    Raises:
+        ValueError: If a given engine does not have ``num_envs`` envs.
+    """
+    if env is None or isinstance(env, (CrossingConfig, Mapping)):
+        from ctma.sims.crossing.engine import CrossingVecEnv
+
+        if env is None:
+            config = CrossingConfig(episode_length=steps)
+        elif isinstance(env, CrossingConfig):
+            config = CrossingConfig(**{**env.model_dump(), "episode_length": steps})
+        else:
+            config = build(CrossingConfig, dict(env), episode_length=steps)
+        return CrossingVecEnv(num_envs, config=config)
+    if int(env.num_envs) != num_envs:
+        raise ValueError(f"the env has {env.num_envs} envs, expected runs * envs_per_run = {num_envs}")
+    return env
+
+
+def tune_malloc(mmap_threshold: int = 32 * 2**20, trim_threshold: int = 2**30) -> bool:
+    """Opt-in, process-wide: make glibc's malloc keep freed memory instead of returning it to the OS.
+
+    The update allocates and frees many tensors of a few MB per chunk. With glibc's defaults these are often
+    served by fresh ``mmap`` pages or a re-grown heap, so every chunk pays page faults (up to a third of the
+    update's time in our measurements, seen as system time). Raising the mmap and trim thresholds lets the
+    heap reuse that memory; the cost is that the process keeps its peak heap size. Call it once at the start
+    of a training process (the benchmark's ``--tune-malloc``); a library never calls it on its own.
+
+    Returns:
+        True if both settings were applied (Linux with glibc), False otherwise.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    return bool(
+        libc.mallopt(m_mmap_threshold, int(mmap_threshold)) == 1
+        and libc.mallopt(m_trim_threshold, int(trim_threshold)) == 1
+    )
 
 
 def _copy_rows(dest: Tensor, rows: Tensor, value: Any, name: str) -> None:
@@ -460,11 +537,11 @@ def _per_env_schedules(schedule: Any, runs: int, envs_per_run: int) -> Any:
 class PaperLoopTrainer:
     """The original's sequential training loop, written plainly: the oracle for tests and benchmarks.
 
-    One env, N :class:`~ctma.learn.networks.PaperPolicy` modules each with its own ``torch.optim.Adam``; every step
-    runs N batch-1 forwards (keeping each log-probability's graph, as the original did), samples each agent's
-    action by inverse CDF from the run's ``numpy_rng(seed, "actions")`` stream (N uniforms per step, the same
-    stream :class:`MultiRunTrainer` uses), and after the episode each agent computes its discounted returns,
-    z-scores them, backpropagates the summed loss, clips its gradient norm and takes one Adam step.
+    One env, N :class:`~ctma.learn.networks.PaperPolicy` modules each with its own ``torch.optim.Adam``; every
+    step runs N batch-1 forwards (keeping each log-probability's graph, as the original did), samples each
+    agent's action by inverse CDF from the run's ``numpy_rng(seed, "actions")`` stream (N uniforms per step,
+    the same stream :class:`MultiRunTrainer` uses), and after the episode each agent computes its discounted
+    returns, z-scores them, backpropagates the summed loss, clips its gradient norm and takes one Adam step.
 
     Args:
         seed: The run's root seed (network i is ``PaperPolicy(seed, i)``).
@@ -495,9 +572,7 @@ class PaperLoopTrainer:
             raise ValueError("PaperLoopTrainer has one network per agent; share_parameters is not supported")
         self.seed = int(seed)
         self.steps = int(steps)
-        helper = MultiRunTrainer.__new__(MultiRunTrainer)
-        helper.num_runs, helper.envs_per_run, helper.steps = 1, 1, self.steps
-        self.env = helper._make_env(env)
+        self.env = make_env(env, 1, self.steps)
         self.num_agents = int(self.env.num_agents)
         view = getattr(self.env, "config", None)
         size = {"view_width": view.view_width, "view_depth": view.view_depth} if view is not None else {}
@@ -506,7 +581,9 @@ class PaperLoopTrainer:
             for i in range(self.num_agents)
         ]
         self.optimizers = [
-            torch.optim.Adam(p.parameters(), lr=self.config.lr, betas=self.config.adam_betas, eps=self.config.adam_eps)
+            torch.optim.Adam(
+                p.parameters(), lr=self.config.lr, betas=self.config.adam_betas, eps=self.config.adam_eps
+            )
             for p in self.policies
         ]
         self.schedule = TemperatureSchedule(self.config.t0, self.config.episodes)
@@ -552,7 +629,7 @@ class PaperLoopTrainer:
             metrics.update(result.rewards, result.events)
             obs = result.observations
         norms, losses = [], []
-        for i, (policy, optimizer) in enumerate(zip(self.policies, self.optimizers)):
+        for i, (policy, optimizer) in enumerate(zip(self.policies, self.optimizers, strict=True)):
             running, returns = 0.0, []
             for r in reversed(rewards[i]):
                 running = r + cfg.gamma * running
@@ -562,7 +639,7 @@ class PaperLoopTrainer:
                 g = (g - g.mean()) / (g.std() + cfg.return_eps)
             elif cfg.normalize_returns:
                 g = g - g.mean()
-            loss = torch.stack([-lp * gi for lp, gi in zip(log_probs[i], g)]).sum()
+            loss = torch.stack([-lp * gi for lp, gi in zip(log_probs[i], g, strict=True)]).sum()
             optimizer.zero_grad()
             loss.backward()
             max_norm = math.inf if cfg.max_grad_norm is None else cfg.max_grad_norm

@@ -39,6 +39,7 @@ class ReinforceFollowerConfig(StrictModel):
     eval_temperature: Literal["final"] | float = Field(
         "final", description="sampling temperature of the actor: the last training temperature, or a value"
     )
+    run_dir: str | None = Field(None, description="a trained team's run directory to act from (no training)")
 
 
 @register_role("follower", "reinforce")
@@ -49,7 +50,7 @@ class ReinforceFollower(Follower):
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
-        self.run_dir: Path | None = None
+        self.run_dir: Path | None = Path(self.config.run_dir) if self.config.run_dir else None
 
     def train_config(self, sims: Sequence[SimSpec], seed: int = 0, name: str = "followers") -> Any:
         """The :class:`~ctma.experiments.config.TrainConfig` that trains this team in ``sims``.

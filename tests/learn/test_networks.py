@@ -1,4 +1,5 @@
-"""The paper's CNN: initialisation, the batched module against per-agent PaperPolicy modules, parameter handling."""
+"""The paper's CNN: initialisation, the batched module against per-agent PaperPolicy modules, parameter
+handling."""
 
 from __future__ import annotations
 
@@ -23,7 +24,9 @@ from ctma.learn.networks import (
 LAYER_DENSITY = torch.tensor([0.1, 0.05, 0.02, 0.3, 0.0, 0.0, 0.05]).view(7, 1, 1)
 
 
-def random_obs(members: int, batch: int, seed: int = 0, zero_samples: int = 1) -> tuple[torch.Tensor, torch.Tensor]:
+def random_obs(
+    members: int, batch: int, seed: int = 0, zero_samples: int = 1
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Binary observations (float (M, B, 7, 10, 20)) and their packed form; some samples all zero (tagged)."""
     g = torch.Generator().manual_seed(seed)
     bits = (torch.rand(members, batch, 7, 10, 20, generator=g) < LAYER_DENSITY).to(torch.uint8)
@@ -63,16 +66,22 @@ def test_member_init_equals_paper_policy_and_does_not_depend_on_m() -> None:
         for name, value in reference.items():
             assert torch.equal(small.network_state_dict(k)[name], value)
             assert torch.equal(large.network_state_dict(k)[name], value)
-    assert not torch.equal(small.network_state_dict(0)["conv1.weight"], small.network_state_dict(1)["conv1.weight"])
+    assert not torch.equal(
+        small.network_state_dict(0)["conv1.weight"], small.network_state_dict(1)["conv1.weight"]
+    )
     other = BatchedTeamPolicy(3, seed=12)
-    assert not torch.equal(other.network_state_dict(0)["conv1.weight"], small.network_state_dict(0)["conv1.weight"])
+    assert not torch.equal(
+        other.network_state_dict(0)["conv1.weight"], small.network_state_dict(0)["conv1.weight"]
+    )
 
 
 def test_block_seeds_map_to_runs() -> None:
     policy = BatchedTeamPolicy(6, seeds=[4, 9])  # two blocks (runs) of three networks
     for k in range(6):
         seed, index = (4, 9)[k // 3], k % 3
-        assert torch.equal(policy.network_state_dict(k)["head.weight"], PaperPolicy(seed, index).head.weight.detach())
+        assert torch.equal(
+            policy.network_state_dict(k)["head.weight"], PaperPolicy(seed, index).head.weight.detach()
+        )
     with pytest.raises(ValueError, match="divide"):
         BatchedTeamPolicy(5, seeds=[1, 2])
 
@@ -104,11 +113,16 @@ def test_shifted_norm_maps_constant_channels_to_exactly_beta() -> None:
 @pytest.mark.parametrize("norm", ["instance", "none"])
 @pytest.mark.parametrize("stable", [True, False])
 @pytest.mark.parametrize("per_network", [1, 5])
-def test_batched_forward_and_gradients_equal_separate_modules(norm: str, stable: bool, per_network: int) -> None:
+def test_batched_forward_and_gradients_equal_separate_modules(
+    norm: str, stable: bool, per_network: int
+) -> None:
     members, batch = 10, 6
-    policy = BatchedTeamPolicy(members, seed=3, norm=norm, stable_norm=stable, members_per_network=per_network)
+    policy = BatchedTeamPolicy(
+        members, seed=3, norm=norm, stable_norm=stable, members_per_network=per_network
+    )
     refs = [PaperPolicy(3, k, norm=norm, stable_norm=stable) for k in range(policy.num_networks)]
-    # stable_norm=False keeps rounding noise on constant channels (see the module doc): no all-zero samples there.
+    # stable_norm=False keeps rounding noise on constant channels (see the module doc): no all-zero samples
+    # there.
     x, packed = random_obs(members, batch, zero_samples=1 if stable else 0)
     expected = torch.stack([refs[m // per_network](x[m]) for m in range(members)])
     torch.testing.assert_close(policy(packed), expected, atol=1e-5, rtol=1e-5)
@@ -120,7 +134,10 @@ def test_batched_forward_and_gradients_equal_separate_modules(norm: str, stable:
     taken = policy.log_probs(packed, temps).gather(-1, actions[..., None])[..., 0]
     (taken * weights).sum().backward()
     total = sum(
-        (refs[m // per_network].log_probs(x[m], float(temps[m])).gather(-1, actions[m][:, None])[:, 0] * weights[m]).sum()
+        (
+            refs[m // per_network].log_probs(x[m], float(temps[m])).gather(-1, actions[m][:, None])[:, 0]
+            * weights[m]
+        ).sum()
         for m in range(members)
     )
     total.backward()
@@ -154,7 +171,8 @@ def test_members_do_not_see_each_other() -> None:
 
 
 def test_all_zero_observation_gives_head_of_beta() -> None:
-    """A tagged agent's all-zero view: every norm outputs its shift beta (= 0 at init), so logits = head bias."""
+    """A tagged agent's all-zero view: every norm outputs its shift beta (= 0 at init), so logits = head
+    bias."""
     policy = BatchedTeamPolicy(3, seed=0)
     logits = policy(torch.zeros(3, 2, 10, 20, dtype=torch.uint8))
     for k in range(3):

@@ -1,4 +1,5 @@
-"""Batched rollouts on the real engine: stored data, per-run sampling independence, zones, cultures, actors."""
+"""Batched rollouts on the real engine: stored data, per-run sampling independence, zones, cultures,
+actors."""
 
 from __future__ import annotations
 
@@ -44,11 +45,15 @@ def pacifist(events, env_rewards):  # type: ignore[no-untyped-def]
 def test_rollout_stores_what_the_env_returned() -> None:
     env = CrossingVecEnv(2, episode_length=STEPS)
     policy = BatchedTeamPolicy(2 * env.num_agents, seeds=[1, 2])
-    rollout = collect_rollout(env, policy, [2.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, culture=pacifist)
+    rollout = collect_rollout(
+        env, policy, [2.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, culture=pacifist
+    )
     assert rollout.observations.shape == (STEPS, 2, 10, 10, 20) and rollout.observations.dtype == np.uint8
     assert rollout.actions.shape == (STEPS, 2, 10) and rollout.actions.dtype == np.int64
     assert rollout.env_rewards.dtype == np.float32 and rollout.culture_rewards.dtype == np.float32
-    fired = rollout.culture_rewards == -1.0  # pacifist: -1 per laser actually fired (tagged agents cannot fire)
+    fired = (
+        rollout.culture_rewards == -1.0
+    )  # pacifist: -1 per laser actually fired (tagged agents cannot fire)
     assert (fired | (rollout.culture_rewards == 0)).all() and fired.any()
     assert (rollout.actions[fired] == 6).all()
     # Replaying the actions in a fresh env gives the stored observations and rewards.
@@ -69,11 +74,18 @@ def test_run_samples_do_not_depend_on_the_other_runs() -> None:
     """Run 1 of a two-run batch plays exactly what it plays alone (own networks, own generator)."""
     steps = 20
     both = collect_rollout(
-        CrossingVecEnv(4, episode_length=steps), BatchedTeamPolicy(20, seeds=[5, 6]), [1.5, 2.0],
-        [numpy_rng(5, "a"), numpy_rng(6, "a")], steps,
+        CrossingVecEnv(4, episode_length=steps),
+        BatchedTeamPolicy(20, seeds=[5, 6]),
+        [1.5, 2.0],
+        [numpy_rng(5, "a"), numpy_rng(6, "a")],
+        steps,
     )
     alone = collect_rollout(
-        CrossingVecEnv(2, episode_length=steps), BatchedTeamPolicy(10, seed=6), [2.0], [numpy_rng(6, "a")], steps,
+        CrossingVecEnv(2, episode_length=steps),
+        BatchedTeamPolicy(10, seed=6),
+        [2.0],
+        [numpy_rng(6, "a")],
+        steps,
     )
     np.testing.assert_array_equal(both.actions[:, 2:], alone.actions)
     np.testing.assert_array_equal(both.observations[:, 2:], alone.observations)
@@ -85,17 +97,23 @@ def test_zone_schedule_is_applied_before_each_step_and_only_on_change() -> None:
     env.calls.clear()
     policy = BatchedTeamPolicy(20, seeds=[1, 2])
     schedule = SwitchAt(((20, 0), (5, 5)), ((30, 2), (5, 5)), at=4)
-    collect_rollout(env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, zone_schedules=schedule)
+    collect_rollout(
+        env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, zone_schedules=schedule
+    )
     assert env.calls == [(0, ((20, 0), (5, 5)), None), (4, ((30, 2), (5, 5)), None)]
     assert env.target_zone(0) == ((30, 2), (5, 5))
 
     env.calls.clear()
     per_env = [StaticZone(((20, 1), (5, 5))), None]
-    collect_rollout(env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, zone_schedules=per_env)
+    collect_rollout(
+        env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], STEPS, zone_schedules=per_env
+    )
     assert env.calls == [(0, ((20, 1), (5, 5)), [0])]
     assert env.target_zone(1) == ((30, 2), (5, 5))  # untouched
     with pytest.raises(ValueError, match="zone schedules"):
-        collect_rollout(env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], 2, zone_schedules=[None])
+        collect_rollout(
+            env, policy, [1.0, 1.0], [numpy_rng(1, "a"), numpy_rng(2, "a")], 2, zone_schedules=[None]
+        )
 
 
 def test_zone_shows_in_observations_from_the_next_step() -> None:

@@ -17,7 +17,7 @@ SPEC_VALUES = {
 
 @pytest.mark.parametrize("t0", sorted(SPEC_VALUES))
 def test_checkpoint_temperatures_match_the_spec(t0: float) -> None:
-    for checkpoint, printed in zip(CHECKPOINTS, SPEC_VALUES[t0]):
+    for checkpoint, printed in zip(CHECKPOINTS, SPEC_VALUES[t0], strict=True):
         decimals = len(printed.split(".")[1])
         value = checkpoint_temperature(t0, 3000, checkpoint)
         assert f"{value:.{decimals}f}" == printed, (t0, checkpoint, value)

@@ -1,4 +1,5 @@
-"""The multi-run trainer: the paper's loop, determinism, runs independent of the batch, resume, actors, callbacks."""
+"""The multi-run trainer: the paper's loop, determinism, runs independent of the batch, resume, actors,
+callbacks."""
 
 from __future__ import annotations
 
@@ -20,19 +21,25 @@ STEPS = 25
 
 
 def params_close(a: MultiRunTrainer, b: MultiRunTrainer, runs_a, runs_b, atol: float = 1e-5) -> None:  # type: ignore[no-untyped-def]
-    for ra, rb in zip(runs_a, runs_b):
-        for na, nb in zip(a.run_networks(ra), b.run_networks(rb)):
+    for ra, rb in zip(runs_a, runs_b, strict=True):
+        for na, nb in zip(a.run_networks(ra), b.run_networks(rb), strict=True):
             sa, sb = a.policy.network_state_dict(na), b.policy.network_state_dict(nb)
             for name in sa:
-                torch.testing.assert_close(sa[name], sb[name], atol=atol, rtol=1e-5, msg=f"{name} run {ra}/{rb}")
+                torch.testing.assert_close(
+                    sa[name], sb[name], atol=atol, rtol=1e-5, msg=f"{name} run {ra}/{rb}"
+                )
 
 
 def params_equal(a: MultiRunTrainer, b: MultiRunTrainer) -> bool:
-    return all(torch.equal(p, q) for (_, p), (_, q) in zip(a.policy.stacked_parameters(), b.policy.stacked_parameters()))
+    return all(
+        torch.equal(p, q)
+        for (_, p), (_, q) in zip(a.policy.stacked_parameters(), b.policy.stacked_parameters(), strict=True)
+    )
 
 
 def test_one_run_is_the_papers_sequential_loop() -> None:
-    """1 run x 1 env equals the per-agent loop (batch-1 forwards, one torch Adam per agent, clip_grad_norm_)."""
+    """1 run x 1 env equals the per-agent loop (batch-1 forwards, one torch Adam per agent,
+    clip_grad_norm_)."""
     config = {"t0": 2.0, "episodes": 10}
     fast = MultiRunTrainer([3], config, env=SMALL, steps=STEPS, culture="pacifist")
     slow = PaperLoopTrainer(3, config, env=SMALL, steps=STEPS, culture="pacifist")
@@ -179,7 +186,11 @@ def test_several_envs_per_run_average_the_episodes(monkeypatch: pytest.MonkeyPat
 
 def test_shared_parameters_and_zone_schedules() -> None:
     trainer = MultiRunTrainer(
-        [1, 2], {"share_parameters": True}, env=SMALL, steps=6, culture="pacifist_follower",
+        [1, 2],
+        {"share_parameters": True},
+        env=SMALL,
+        steps=6,
+        culture="pacifist_follower",
         zone_schedule=[StaticZone(((0, 1), (5, 5))), None],
     )
     assert trainer.policy.num_networks == 2 and trainer.networks_per_run == 1
@@ -206,3 +217,12 @@ def test_bad_arguments() -> None:
 
     with pytest.raises(ConfigError, match="gamma"):
         MultiRunTrainer([1], {"gamma": 2.0}, env=SMALL)
+
+
+@pytest.mark.slow
+def test_pacifist_agents_learn_to_stop_firing() -> None:
+    """A short learning check: under the pacifist culture (-1 per laser) the laser penalty shrinks."""
+    trainer = MultiRunTrainer([0], {"t0": 1.0}, steps=100, culture="pacifist")
+    history = trainer.train(60)
+    penalty = [float(np.mean(m[0]["culture_reward"])) for m in history]
+    assert np.mean(penalty[-10:]) > np.mean(penalty[:10]) + 2.0, penalty

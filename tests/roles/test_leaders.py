@@ -387,11 +387,12 @@ def test_cem_on_food_d37_beats_the_paper_trajectories() -> None:
         config, zone_seekers, cem, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
     )
     assert result.final_score > result.initial_score + 1.0  # measured: 8.13 -> 11.00
-    best_paper = max(
-        evaluate_leader(TrajectoryLeader(preset=name), zone_seekers, config, 16, 600, seed=0)["crossed_mean"]
-        for name in PAPER_TRAJECTORY_NAMES
+    best_paper = max(  # each trajectory at its own evaluation length (900 / 700 / 600 steps)
+        evaluate_leader(leader, zone_seekers, config, 16, leader.length, seed=0)["crossed_mean"]
+        for leader in (TrajectoryLeader(preset=name) for name in PAPER_TRAJECTORY_NAMES)
     )
-    assert result.final_eval["crossed_mean"] > best_paper  # measured: 9.94 against T8's 7.75
+    # measured: 9.94 crossed in 600 steps; the best preset, T4, about 8.6 in 900
+    assert result.final_eval["crossed_mean"] > best_paper
 
 
 @pytest.mark.slow

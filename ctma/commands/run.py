@@ -1,0 +1,69 @@
+"""``ctma run CONFIG.yaml [--out RUN_DIR] [--stop-after STEP]``: run (or resume) the CTMA pipeline."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+NAME = "run"
+HELP = "run the four-step CTMA pipeline of a YAML config (resumes a run directory from its last finished step)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("config", help="a pipeline YAML config")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config value, e.g. --set seed=3")
+    parser.add_argument("--out", help="the run directory (default: runs/<name>)")
+    parser.add_argument("--stop-after", choices=["scout", "followers", "leaders", "strategist", "evaluate"],
+                        help="stop once this step is finished")
+
+
+class ConsoleProgress:
+    """Prints each step's start and end, and the pipeline's messages, with elapsed time."""
+
+    def __init__(self, stream: Any = None) -> None:
+        self.stream = stream or sys.stdout
+        self.began = time.perf_counter()
+
+    def _say(self, text: str) -> None:
+        print(f"[{time.perf_counter() - self.began:7.1f}s] {text}", file=self.stream, flush=True)
+
+    def on_step_start(self, name: str) -> None:
+        self._say(f"step {name}: started")
+
+    def on_step_end(self, name: str, result: dict[str, Any]) -> None:
+        self._say(f"step {name}: finished in {result.get('seconds', 0):.1f}s")
+
+    def on_message(self, text: str) -> None:
+        self._say(f"  {text}")
+
+
+def run_pipeline(config: Any, out: Path, stop_after: str | None = None) -> dict[str, Any]:
+    """Run a pipeline config into ``out`` with console progress; print where the report is."""
+    from ctma.pipeline import Pipeline
+
+    pipeline = Pipeline(config, out, callbacks=[ConsoleProgress()])
+    results = pipeline.run(stop_after=stop_after)
+    if "evaluate" in results:
+        evaluation = results["evaluate"]
+        print(
+            f"{evaluation['team']}: {evaluation['team_crossed']:.2f} crossed, "
+            f"{evaluation['team_apples_per_agent']:.2f} apples per agent; temperature baseline: "
+            f"{evaluation['baseline_crossed']:.2f} crossed, {evaluation['baseline_apples_per_agent']:.2f} apples "
+            "per agent"
+        )
+        print(f"report: {evaluation['report']}")
+    return results
+
+
+def run(args: argparse.Namespace) -> int:
+    from ctma.config import load_config
+    from ctma.pipeline import PipelineConfig
+
+    config = load_config(PipelineConfig, args.config, args.overrides)
+    out = Path(args.out) if args.out else Path("runs") / config.name
+    run_pipeline(config, out, args.stop_after)
+    return 0
