@@ -12,7 +12,9 @@ Cases (one line each, ``name: <figure> <unit>``):
 
 An agent-step is one agent acting in one env step, with its share of the end-of-episode update. Figures are
 medians over the timed episodes (after one warm-up episode per case); on a shared machine they are noisy, the
-ratios less so.
+ratios less so. One intra-op thread is the default: the ops are small, so with two threads every op waits for
+both cores, and when another process holds one of them each op can stall for a scheduler tick (on a shared
+2-core machine two threads were several times slower; on a quiet one they gave up to ~1.5x for 8 runs).
 
 Usage::
 
@@ -64,7 +66,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--reps", type=int, default=None, help="timed episodes per case (default 3; --quick 2)"
     )
-    parser.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch intra-op threads (default 1; see above)"
+    )
     parser.add_argument("--runs", type=int, default=8, help="runs sharing the process in the multi-run case")
     parser.add_argument("--profile", action="store_true", help="print a torch.profiler op table per case")
     parser.add_argument(

@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "ctma.commands.presets",
     "ctma.commands.run",
     "ctma.commands.demo",
+    "ctma.commands.reproduce",
 ]
 
 

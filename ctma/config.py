@@ -7,7 +7,7 @@ error that names the key and the allowed ones instead of being silently ignored.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_args
 
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -42,15 +42,27 @@ def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
     """The field names of the (nested) model at ``loc``; empty when it cannot be resolved."""
     current: Any = model
     for part in loc:
-        if not (isinstance(current, type) and issubclass(current, BaseModel)):
+        if isinstance(part, int):
+            # A list index (``followers.0.nme``): step into the list's item model.
+            current = _item_model(current)
+            continue
+        current = _item_model(current)
+        if current is None:
             return []
         field = current.model_fields.get(str(part))
         if field is None:
             return []
         current = field.annotation
-    if isinstance(current, type) and issubclass(current, BaseModel):
-        return sorted(current.model_fields)
-    return []
+    current = _item_model(current)
+    return sorted(current.model_fields) if current is not None else []
+
+
+def _item_model(annotation: Any) -> type[BaseModel] | None:
+    """The model an annotation holds: itself, or the one model inside ``list[M]``, ``M | None`` and such."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    models = {m for m in map(_item_model, get_args(annotation)) if m is not None}
+    return models.pop() if len(models) == 1 else None
 
 
 def build(model: type[M], data: dict[str, Any] | None = None, **overrides: Any) -> M:

@@ -167,6 +167,9 @@ class Pipeline:
         """
         if stop_after is not None and stop_after not in self.config.steps:
             raise ConfigError(f"stop_after={stop_after!r} is not one of the configured steps {self.config.steps}")
+        # Both checks come before _open_run_dir writes anything, so a bad request leaves no directory behind.
+        self._check_run_dir()
+        self._check_dependencies()
         self._open_run_dir()
         results: dict[str, dict[str, Any]] = {}
         for name in STEP_ORDER:
@@ -186,7 +189,10 @@ class Pipeline:
             began = time.perf_counter()
             result = _STEPS[name](self, results)
             result["seconds"] = round(time.perf_counter() - began, 2)
-            atomic_write_text(self.step_dir(name) / "result.json", json.dumps(result, indent=2) + "\n")
+            text = json.dumps(result, indent=2) + "\n"
+            atomic_write_text(self.step_dir(name) / "result.json", text)
+            # Later steps and callbacks see exactly what a resumed run reads back (lists, not tuples).
+            result = json.loads(text)
             results[name] = result
             self._emit("on_step_end", name, result)
             if name == stop_after:
@@ -219,30 +225,59 @@ class Pipeline:
     # ------------------------------------------------------------------ internals
 
     def _check_roles(self) -> None:
-        """Fail early, before any work, on unknown role ids."""
+        """Fail early, before any work, on unknown role ids and invalid role params."""
         from ctma import registry
 
         checks = [("scout", self.config.scout), ("strategist", self.config.strategist)]
         checks += [("follower", spec) for spec in self.config.followers]
         checks += [("leader", spec) for spec in self.config.leaders]
+        from ctma.roles.base import make_role
+
         for kind, spec in checks:
             if spec.id not in registry.ids(kind):
                 raise ConfigError(f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))}")
+            # Building a role only validates its params; a typo found here costs nothing, found in step 3 it
+            # would cost the steps before it (and a fixed config no longer matches the run directory).
+            try:
+                make_role(kind, spec.id, spec.params)
+            except ConfigError as error:
+                raise ConfigError(f"{kind} {spec.label!r}: {error}") from None
 
-    def _open_run_dir(self) -> None:
+    def _check_run_dir(self) -> bool:
+        """Whether the run directory already holds this config's pipeline; raise if it holds anything else."""
         marker = self.path / MARKER
-        fingerprint = config_fingerprint(self._identity())
         if marker.is_file():
             info = json.loads(marker.read_text())
             if info.get("kind") != "pipeline":
                 raise RunDirError(f"{str(self.path)!r} is not a pipeline run directory")
-            if info.get("fingerprint") != fingerprint:
+            if info.get("fingerprint") != config_fingerprint(self._identity()):
                 raise RunDirError(
                     f"{str(self.path)!r} holds a pipeline run of another config; choose a new directory"
                 )
-            return
+            return True
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise RunDirError(f"{str(self.path)!r} exists and is not a pipeline run directory; choose a new one")
+        return False
+
+    def _check_dependencies(self) -> None:
+        """Raise, naming them, if a configured step needs steps that neither ran here nor are configured."""
+        available = {name for name in STEP_ORDER if self.is_finished(name)}
+        for name in STEP_ORDER:
+            if name not in self.config.steps or name in available:
+                continue
+            missing = [dep for dep in _NEEDS[name] if dep not in available]
+            if missing:
+                raise ConfigError(
+                    f"step {name!r} needs the artifacts of step(s) {missing}, which have not run in "
+                    f"{str(self.path)!r}; add them to `steps` (order: {list(STEP_ORDER)})"
+                )
+            available.add(name)
+
+    def _open_run_dir(self) -> None:
+        if self._check_run_dir():
+            return
+        fingerprint = config_fingerprint(self._identity())
+        marker = self.path / MARKER
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.path / "config.yaml", dump_yaml(self.config))
         atomic_write_text(marker, json.dumps({"kind": "pipeline", "fingerprint": fingerprint}, indent=2) + "\n")

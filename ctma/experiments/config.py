@@ -37,6 +37,7 @@ class RunOverride(StrictModel):
     seed: int | None = Field(None, ge=0, description="the run's root seed (default: config seed + run index)")
     t0: float | None = Field(None, ge=1.0, le=1000.0, description="the run's starting temperature")
     lr: float | None = Field(None, gt=0.0, le=1.0, description="the run's Adam learning rate")
+    zones: ZoneScheduleConfig | None = Field(None, description="the run's own zone schedule")
 
 
 class TrainConfig(StrictModel):
@@ -76,6 +77,8 @@ class TrainConfig(StrictModel):
             raise ValueError("runs, when given, must hold at least one run")
         if isinstance(self.zones, list) and not self.zones:
             raise ValueError("zones, when a list, must hold at least one schedule")
+        if isinstance(self.zones, list) and any(r.zones is not None for r in self.runs or []):
+            raise ValueError("runs may override zones only when `zones` is a single schedule, not a list")
         labels = [r.label for r in self.runs or [] if r.label is not None]
         if len(set(labels)) != len(labels):
             raise ValueError(f"run labels must be unique, got {labels}")
@@ -108,10 +111,17 @@ class TrainConfig(StrictModel):
         """The zone schedules as a list (one entry when a single schedule is configured)."""
         return list(self.zones) if isinstance(self.zones, list) else [self.zones]
 
+    def run_zone_schedules(self) -> list[ZoneScheduleConfig] | None:
+        """Each run's zone schedule when some run overrides it (else None: all runs share ``zones``)."""
+        overrides = self.runs or []
+        if isinstance(self.zones, list) or all(r.zones is None for r in overrides):
+            return None
+        return [r.zones if r.zones is not None else self.zones for r in overrides]
+
     def evaluation_protocol(self) -> EvalProtocolConfig:
         """The evaluation protocol: the configured one, or the paper's for this kind of run."""
         if self.evaluation is not None:
             return self.evaluation
-        kinds = {z.kind for z in self.zone_schedules()}
+        kinds = {z.kind for z in self.zone_schedules() + (self.run_zone_schedules() or [])}
         kind = "baseline" if kinds == {"none"} else "followers"
         return EvalProtocolConfig(kind=kind, crossed_region=self.crossed_region)

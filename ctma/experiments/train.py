@@ -38,6 +38,7 @@ def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()
     env = config.env.model_copy(update={"episode_length": config.steps})
     size = (env.grid.width, env.grid.height)
     schedules = [make_schedule(z, map_size=size) for z in config.zone_schedules()]
+    per_run = config.run_zone_schedules()
     culture = make_culture(config.culture, teams=env.team_of)
     trainer = MultiRunTrainer(
         config.run_seeds(),
@@ -46,7 +47,7 @@ def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()
         steps=config.steps,
         envs_per_run=config.envs_per_run,
         culture=culture,
-        zone_schedule=schedules[0],
+        zone_schedule=[make_schedule(z, map_size=size) for z in per_run] if per_run else schedules[0],
         callbacks=list(callbacks),
         crossed_region=config.crossed_region,
     )
@@ -92,6 +93,7 @@ def train(
             be overwritten) or a checkpoint from another config. Nothing is written in those cases.
     """
     run, config, start_episode, state = _open_run(config, Path(out), resume)
+    run_fingerprint = run.info["fingerprint"]
     trainer = build_trainer(config, callbacks)
     if state is not None:
         trainer.load_state_dict(state)
@@ -117,7 +119,7 @@ def train(
                         run.checkpoint_path(done),
                         {"trainer": trainer.state_dict(), "episode": done},
                         kind=CHECKPOINT_KIND,
-                        fingerprint=fingerprint(config),
+                        fingerprint=run_fingerprint,
                     )
                 advance(metrics)
                 if trainer.stop_requested:
@@ -149,7 +151,7 @@ def _open_run(
     if latest is None:
         return run, own, 0, None
     episode, path = latest
-    state, _ = load_checkpoint(path, kind=CHECKPOINT_KIND, fingerprint=fingerprint(own))
+    state, _ = load_checkpoint(path, kind=CHECKPOINT_KIND, fingerprint=run.info["fingerprint"])
     return run, own, episode, state["trainer"]
 
 
@@ -173,7 +175,8 @@ def load_trainer(run: RunDir, checkpoint: int | None = None) -> tuple[TrainConfi
     episode = checkpoint if checkpoint is not None else max(checkpoints)
     if episode not in checkpoints:
         raise ConfigError(f"run {str(run.path)!r} has no checkpoint {episode}; it has {sorted(checkpoints)}")
-    state, _ = load_checkpoint(checkpoints[episode], kind=CHECKPOINT_KIND, fingerprint=fingerprint(config))
+    # The fingerprint recorded at creation: later ctma versions may add config fields with defaults.
+    state, _ = load_checkpoint(checkpoints[episode], kind=CHECKPOINT_KIND, fingerprint=run.info["fingerprint"])
     trainer = build_trainer(config)
     trainer.load_state_dict(state["trainer"])
     return config, trainer, episode
@@ -225,12 +228,18 @@ def evaluate_checkpoint(
         )
         reports[r] = report
         if write:
-            stem = run.path / "eval" / f"ep{episode:06d}_{labels[r]}"
-            report.to_json(stem.with_suffix(".json"))
+            json_path, md_path = eval_report_paths(run, episode, labels[r])
+            report.to_json(json_path)
             from ctma.io.files import atomic_write_text
 
-            atomic_write_text(stem.with_suffix(".md"), report.to_markdown(title=report.label) + "\n")
+            atomic_write_text(md_path, report.to_markdown(title=report.label) + "\n")
     return reports
+
+
+def eval_report_paths(run: RunDir, episode: int, label: str) -> tuple[Path, Path]:
+    """Where the evaluation of checkpoint ``episode`` of run ``label`` is written (JSON, markdown)."""
+    stem = f"ep{episode:06d}_{label}"  # labels may hold dots (t1.0), so no with_suffix
+    return run.path / "eval" / f"{stem}.json", run.path / "eval" / f"{stem}.md"
 
 
 def _eval_temperature(config: TrainConfig, trainer: MultiRunTrainer, run: int, override: float | None) -> float:

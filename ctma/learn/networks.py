@@ -575,11 +575,3 @@ def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int)
         shape[member_dim] = -1
         return temperature.to(logits.dtype).reshape(shape)
     return float(temperature)
-
-
-def member_temperatures(values: Sequence[float] | np.ndarray, members_per_value: int) -> Tensor:
-    """A (len(values) * members_per_value,) float32 tensor repeating each value (e.g. one per run) per
-    member."""
-    return torch.as_tensor(
-        np.repeat(np.asarray(values, dtype=np.float64), members_per_value), dtype=torch.float32
-    )

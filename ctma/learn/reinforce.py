@@ -290,7 +290,7 @@ def policy_gradient_step(
     weights: Tensor | np.ndarray,
     temperatures: Tensor | float,
     max_grad_norm: float | Sequence[float] | np.ndarray | None = None,
-    chunk_samples: int = 1024,
+    chunk_samples: int = 512,
 ) -> tuple[Tensor, Tensor]:
     """One REINFORCE update of every network: loss = sum over samples of -log pi_T(a|s) * weight.
 
