@@ -27,6 +27,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
     """The argument parser and the command modules by name."""
     parser = argparse.ArgumentParser(prog="ctma", description="Cross-functional team multi-agent RL.")
     parser.add_argument("--threads", type=int, help="torch intra-op threads (default: $CTMA_NUM_THREADS or 1)")
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE_OR_FILE",
+                        help="import a module or .py file first (it registers its sims, cultures, roles)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules: dict[str, object] = {}
     for name in COMMAND_MODULES:
@@ -54,6 +56,27 @@ def configure_threads(threads: int | None) -> None:
     torch.set_num_threads(value)
 
 
+def load_plugin(name: str) -> None:
+    """Import a plugin: a module name (``my_pkg.roles``) or a path to a ``.py`` file."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(name)
+    if name.endswith(".py"):
+        if not path.is_file():
+            raise FileNotFoundError(f"plugin file {name!r} does not exist")
+        spec = importlib.util.spec_from_file_location(f"ctma_plugin_{path.stem}", path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
+        return
+    try:
+        importlib.import_module(name)
+    except ModuleNotFoundError as error:
+        raise ValueError(f"plugin module {name!r} cannot be imported: {error}") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ctma`` console script."""
     from ctma.config import ConfigError
@@ -65,6 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         configure_threads(args.threads)
+        for plugin in args.plugin:
+            load_plugin(plugin)
         return int(modules[args.command].run(args) or 0)  # type: ignore[attr-defined]
     except (ConfigError, ValueError, KeyError, FileNotFoundError, FileExistsError) as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error

@@ -19,8 +19,9 @@ Run it from the repository root (``--tiny``: every step at a smoke-test budget, 
     python examples/extend_custom_game.py --tiny
     python examples/extend_custom_game.py --out runs/walled_crossing      # the full budget of the YAML
 
-``ctma run examples/walled_crossing.yaml`` would not work: the ids it names are registered by importing this
-file, so this script loads the YAML and runs the pipeline itself.
+The ids the YAML names are registered by importing this file, so the command line needs it as a plugin::
+
+    ctma --plugin examples/extend_custom_game.py run examples/walled_crossing.yaml
 """
 
 from __future__ import annotations

@@ -182,6 +182,8 @@ def test_a_stopped_run_resumes_to_the_same_results(
         ours = json.loads((path / "steps" / artifact).read_text())
         theirs = json.loads((straight / "steps" / artifact).read_text())
         assert normalised(ours, path) == normalised(theirs, straight), artifact
+    report = "5_evaluate/report.md"
+    assert (path / "steps" / report).read_text() == (straight / "steps" / report).read_text()
 
     again = Recorder()
     Pipeline(tiny_config(), path, callbacks=[again]).run()

@@ -43,7 +43,9 @@ class Culture(ABC):
     """Base class of the built-in cultures.
 
     Subclasses set :attr:`name`, take their parameters as keyword arguments of ``__init__`` and implement
-    :meth:`reward`. Calling the culture checks shapes and returns float32.
+    :meth:`reward`. Calling the culture checks shapes and returns float32. Cultures should be pure functions of
+    one step's events; one that must remember something within an episode (e.g. cells already visited) defines a
+    ``reset()`` method, which the training rollout calls at the start of every batch of episodes.
 
     Example:
         >>> import numpy as np

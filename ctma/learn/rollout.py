@@ -232,6 +232,7 @@ def collect_rollout(
     metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
 
     obs = env.reset(packed=True)
+    _reset_cultures(cultures)
     stored_obs = np.empty((steps, *obs.shape), dtype=np.uint8)
     actions = np.empty((steps, num_envs, num_agents), dtype=np.int64)
     env_rewards = np.empty((steps, num_envs, num_agents), dtype=np.float32)
@@ -257,6 +258,14 @@ def collect_rollout(
         apples=metrics.apples_eaten(),
         temperatures=np.asarray(temperatures, dtype=np.float64).copy(),
     )
+
+
+def _reset_cultures(cultures: Any) -> None:
+    """Tell stateful cultures (those with a ``reset()``) that new episodes start; pure ones need nothing."""
+    for culture in cultures if isinstance(cultures, list) else [cultures]:
+        reset = getattr(culture, "reset", None)
+        if callable(reset):
+            reset()
 
 
 def _per_run_cultures(culture: Any, runs: int) -> list[CultureCallable | None] | None:

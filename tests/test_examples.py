@@ -1,0 +1,218 @@
+"""The examples: the extension example runs and its plugins behave, the training YAMLs equal the presets, and
+every code block of docs/extending.md from "A new game" on is an excerpt of an example file or is run here."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+import yaml
+
+import ctma
+from ctma import registry
+from ctma.config import ConfigError, load_config
+from ctma.cultures import make_culture
+from ctma.experiments.config import TrainConfig
+from ctma.experiments.paper import preset
+from ctma.pipeline import Pipeline, PipelineConfig
+from ctma.roles.world import Problem
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.types import CrossingEvents
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+SCRIPT = EXAMPLES / "extend_custom_game.py"
+DOCS = ROOT / "docs" / "extending.md"
+
+TINY_COMMAND = "python examples/extend_custom_game.py --tiny"
+"""The command docs/extending.md shows (``test_the_example_runs_the_pipeline_at_a_tiny_budget`` runs it)."""
+
+FOOD_D37_PROBLEM = Problem(goal=(54, 4), goal_zone=((54, 4), (5, 5)), food_in_goal=13, map_size=(60, 20))
+
+
+def load_module(path: Path, name: str) -> ModuleType:
+    """Import a Python file as a fresh module."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def example(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
+    """The example module, imported into copies of the registry's tables so that its plugins vanish after."""
+    registry.namespaces()  # load the built-ins first: they must stay in the real tables
+    for namespace in ("sim", "culture", "leader"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    return load_module(SCRIPT, "extend_custom_game")
+
+
+def events(position: list, fired: list | None = None, in_zone: list | None = None) -> CrossingEvents:
+    """Events of the given positions ((E, N, 2) or (N, 2)); everything else false."""
+    where = np.asarray(position, dtype=np.int64)
+    shape = where.shape[:-1]
+    flags = {name: np.zeros(shape, dtype=bool) for name in ("ate", "tagged", "in_banned_zone")}
+    counts = {name: np.zeros(shape, dtype=np.int64) for name in ("us_hits", "them_hits", "orientation")}
+    return CrossingEvents(
+        fired=np.asarray(fired if fired is not None else np.zeros(shape), dtype=bool),
+        in_target_zone=np.asarray(in_zone if in_zone is not None else np.zeros(shape), dtype=bool),
+        position=where,
+        **flags,
+        **counts,
+    )
+
+
+# ------------------------------------------------------------------------------------------ the script
+
+
+def test_the_example_runs_the_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
+    out = tmp_path / "walled"
+    env = {**os.environ, "CTMA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    command = [sys.executable, *TINY_COMMAND.split()[1:], "--out", str(out)]
+    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "my-walled-crossing-v0: 60x20, 10 agents, a wall at x=36 open in rows 14..16" in done.stdout
+    assert "report:" in done.stdout
+
+    stored = yaml.safe_load((out / "config.yaml").read_text())
+    assert stored["game"]["map"] == (EXAMPLES / "maps" / "walled_crossing.txt").read_text()
+    assert stored["followers"][0]["params"]["culture"]["id"] == "pacifist_explorer"
+    steps = out / "steps"
+    assert json.loads((steps / "1_scout" / "result.json").read_text())["goal"] == [54, 4]
+    leaders = json.loads((steps / "3_leaders" / "leaders.json").read_text())
+    assert [c["id"] for c in leaders] == ["none", "goal-straight", "doorway", "feedback"]
+    rows = json.loads((steps / "5_evaluate" / "eval.json").read_text())
+    assert any("doorway+explorers" in name for name in rows)  # a fixed pair or the chosen team
+    assert all(0.0 <= row["crossed_mean"] <= 10.0 for row in rows.values())
+    assert (steps / "5_evaluate" / "report.md").is_file() and (steps / "5_evaluate" / "team.gif").is_file()
+
+
+def test_the_example_config_validates_and_checks_the_culture(example: ModuleType, tmp_path: Path) -> None:
+    config = example.load_pipeline_config()
+    assert isinstance(config, PipelineConfig)
+    assert config.game.map == example.MAP_PATH.read_text()
+    assert [s.label for s in config.leaders] == ["none", "straight", "doorway", "learned"]
+    Pipeline(config, tmp_path / "run")  # every role id and role param is known
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(ConfigError, match="episode_steps equal to params.steps"):
+        example.load_pipeline_config(overrides=["followers.0.params.steps=30"])
+
+
+def test_main_reports_bad_input_in_one_line(example: ModuleType, capsys: pytest.CaptureFixture) -> None:
+    assert example.main(["--set", "leaders.2.id=no-such-leader"]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("extend_custom_game: error: unknown leader id 'no-such-leader'")
+    assert len(error.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------------------------------ the plugins
+
+
+def test_the_walled_map_and_its_sim(example: ModuleType) -> None:
+    grid = example.load_walled_map()
+    assert example.find_doorway(grid.walls) == (36, 14, 16)
+    assert example.find_doorway(CrossingConfig().grid.walls) is None
+    with pytest.raises(ConfigError, match="no wall across it"):
+        example.load_walled_map(ROOT / "ctma" / "sims" / "crossing" / "maps" / "food_d37.txt")
+    env = ctma.make(example.SIM_ID, max_cycles=5)
+    assert env.config.grid.to_text() == grid.to_text() and env.max_cycles == 5
+    # The shared sim conformance checks, on the example's sim.
+    conformance = load_module(ROOT / "tests" / "sims" / "test_sim_conformance.py", "_sim_conformance")
+    conformance.test_every_sim_plays_by_a_known_interface(example.SIM_ID)
+    conformance.test_every_sim_rejects_an_unknown_keyword(example.SIM_ID)
+
+
+def test_pacifist_explorer_rewards_first_visits_per_episode(example: ModuleType) -> None:
+    culture = make_culture("pacifist_explorer", visit_bonus=0.5, episode_steps=3)
+    start = [[(0, 0), (1, 0)], [(0, 0), (-1, -1)]]  # env 1's agent 1 is tagged out: no cell
+    rewards = np.zeros((2, 2), dtype=np.float32)
+    first = culture(events(start, fired=[[1, 0], [0, 0]]), rewards)
+    np.testing.assert_array_equal(first, [[-0.5, 0.5], [0.5, 0]])
+    np.testing.assert_array_equal(culture(events(start), rewards), [[0, 0], [0, 0]])  # visited already
+    moved = [[(30, 15), (1, 0)], [(0, 0), (2, 3)]]  # beyond the cells seen so far: the memory grows
+    np.testing.assert_array_equal(culture(events(moved), rewards), [[0.5, 0], [0, 0.5]])
+    np.testing.assert_array_equal(culture(events(start), rewards), [[0.5, 0.5], [0.5, 0]])  # a new episode
+
+    single = make_culture("pacifist_explorer", target_reward=5.0, episode_steps=10)
+    out = single(events([(3, 4), (3, 4)], in_zone=[1, 0]), np.zeros(2, dtype=np.float32))
+    assert out.dtype == np.float32 and out.shape == (2,)
+    np.testing.assert_allclose(out, [5.1, 0.1])
+    for bad in (0, 2.5):
+        with pytest.raises(ConfigError, match="episode_steps"):
+            make_culture("pacifist_explorer", episode_steps=bad)
+    with pytest.raises(ConfigError, match="its parameters: laser_penalty, visit_bonus, target_reward"):
+        make_culture("pacifist_explorer", bonus=1.0)
+
+
+def test_doorway_leader_waits_in_front_of_the_opening(example: ModuleType) -> None:
+    walled = CrossingConfig(map=example.MAP_PATH.read_text())
+    params = {"step_cells": 10, "dwell": 60, "door_dwell": 120, "final_dwell": 400}
+    leader = registry.make("leader", "doorway", **params)
+    leader.reset(FOOD_D37_PROBLEM, env_config=walled)
+    waypoints, durations = list(leader.trajectory.waypoints), list(leader.trajectory.durations)
+    wait = durations.index(120)
+    (bx, by), (ax, _) = waypoints[wait], waypoints[wait + 1]
+    assert bx + 4 < 36 < ax  # the zone waits west of the wall, then moves east of it
+    assert by <= 14 and by + 4 >= 16  # ... covering the opening's rows
+    assert waypoints[-1] == (54, 4) and durations[-1] == 400
+    walls = walled.grid.walls
+    assert not any(walls[x + 2, y + 2] for x, y in waypoints)  # no waypoint centres the zone on a wall
+
+    # Without a wall across the map it is the goal-straight leader.
+    plain = registry.make("leader", "doorway", **params)
+    straight = registry.make("leader", "goal-straight", step_cells=10, dwell=60, final_dwell=400)
+    plain.reset(FOOD_D37_PROBLEM, env_config=CrossingConfig())
+    straight.reset(FOOD_D37_PROBLEM, env_config=CrossingConfig())
+    assert plain.trajectory.waypoints == straight.trajectory.waypoints
+
+    # The shared role conformance checks, on the example's leader: registering it is all it takes.
+    conformance = load_module(ROOT / "tests" / "roles" / "test_conformance.py", "_role_conformance")
+    conformance.test_every_role_builds_from_its_defaults("leader", "doorway")
+    conformance.test_every_role_config_rejects_unknown_keys("leader", "doorway")
+    conformance.test_every_leader_gives_zones_inside_the_map("doorway")
+    conformance.test_every_batched_leader_plays_several_envs("doorway")
+
+
+# ------------------------------------------------------------------------------------------ YAML examples
+
+
+@pytest.mark.parametrize(
+    ("filename", "preset_name"),
+    [("paper_baseline.yaml", "baseline_t1.0_300"), ("traj_T8.yaml", "traj_T8_t1.5")],
+)
+def test_training_examples_equal_the_presets(filename: str, preset_name: str) -> None:
+    assert load_config(TrainConfig, EXAMPLES / filename) == preset(preset_name)
+
+
+def test_the_documented_culture_and_zone_swap() -> None:
+    swap = ["culture={id: pacifist}", "zones={kind: none}"]
+    config = load_config(TrainConfig, EXAMPLES / "traj_T8.yaml", swap)
+    assert make_culture(config.culture).params() == {"laser_penalty": -1.0}
+    assert config.evaluation_protocol().kind == "followers"  # the file names the follower protocol
+    with pytest.raises(ConfigError, match="has no parameter 'target_reward'"):
+        make_culture(load_config(TrainConfig, EXAMPLES / "traj_T8.yaml", ["culture.id=pacifist"]).culture)
+
+
+# ------------------------------------------------------------------------------------------ the docs
+
+
+def test_every_extending_code_block_is_an_example_excerpt_or_is_run() -> None:
+    """From "A new game" on, each block is part of an example file, or (bash) a command run by these tests."""
+    text = DOCS.read_text().split("## A new game", 1)[1]
+    blocks = re.findall(r"```(\w+)\n(.*?)```", text, re.S)
+    assert len(blocks) >= 6
+    sources = [p.read_text() for p in sorted(EXAMPLES.rglob("*")) if p.suffix in (".py", ".yaml", ".txt")]
+    for language, body in blocks:
+        if language == "bash":
+            assert body.strip().splitlines() == [TINY_COMMAND], body
+        else:
+            assert any(body in source for source in sources), f"not an excerpt of examples/:\n{body}"
