@@ -61,6 +61,7 @@ class BaselineConfig(StrictModel):
     episodes: int = Field(300, ge=1)
     steps: int = Field(300, ge=1)
     t0: float = Field(1.0, ge=1.0, le=1000.0)
+    lr: float = Field(1e-3, gt=0.0, le=1.0, description="Adam learning rate (give it the followers' for a fair match)")
 
 
 class PipelineEvaluationConfig(StrictModel):

@@ -74,7 +74,7 @@ def followers_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> di
         follower = make_role("follower", spec.id, spec.params)
         run_dir = pipeline.step_dir("followers") / spec.label
         resume = (run_dir / "run.json").is_file()
-        pipeline.message(f"follower {spec.label}: {'resuming' if resume else 'training'} in {len(sims)} sims")
+        pipeline.message(f"follower {spec.label}: {'resuming' if resume else 'training'} in the scouts' sims")
         summaries[spec.label] = follower.train(
             sims, seed=derive_seed(config.seed, "followers", spec.label), run_dir=run_dir, resume=resume
         )
@@ -247,7 +247,7 @@ def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dic
     baseline_config = TrainConfig(
         name="temperature_baseline", seed=derive_seed(config.seed, "baseline"), episodes=config.baseline.episodes,
         steps=config.baseline.steps, env=config.game, culture={"id": "pacifist"}, zones={"kind": "none"},
-        learn={"t0": config.baseline.t0}, checkpoint_every=config.baseline.episodes,
+        learn={"t0": config.baseline.t0, "lr": config.baseline.lr}, checkpoint_every=config.baseline.episodes,
     )
     resume = (baseline_dir / "run.json").is_file()
     pipeline.message(f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game")

@@ -135,7 +135,7 @@ def pipeline_report(
         "",
         f"Means with 95% t confidence intervals over episodes. The temperature baseline is the paper's pacifist "
         f"team trained in the actual game for {config.baseline.episodes} episodes of {config.baseline.steps} "
-        f"steps from T0 = {config.baseline.t0}.",
+        f"steps from T0 = {config.baseline.t0} (Adam lr {config.baseline.lr:g}).",
         "",
         "## Step 1: scouts",
         "",

@@ -3,15 +3,16 @@
 name: demo
 seed: 0
 game: {map: food_d37, rules: paper}
-scout: {id: drone}
+scout:
+  id: drone
+  # Follower sims keep the food the drone saw, and one 3-waypoint trajectory toward the goal (like T8).
+  params: {sims: {follower_food: seen, trajectory_waypoints: [3]}}
 followers:
   - id: reinforce
     name: zone_follower
-    params:
-      episodes: 150
-      t0: 1.5
-      sim_kinds: [follower_trajectory]
-      checkpoint_every: 50
+    # lr 3e-3 instead of the paper's 1e-3: at this small budget it follows sooner (measured: crossed EMA 1.6
+    # against 0.8 after 150 episodes of T8 training).
+    params: {episodes: 250, t0: 1.5, lr: 0.003, sim_kinds: [follower_trajectory], checkpoint_every: 50}
 leaders:
   - {id: none}
   - {id: goal-straight, name: straight, params: {step_cells: 10, dwell: 60, final_dwell: 400}}
@@ -29,5 +30,6 @@ strategist:
     pairs: [[none, zone_follower], [straight, zone_follower], [T8, zone_follower], [learned, zone_follower],
             [none, food-seeking]]
     evaluation: {episodes: 2, steps: 500}
-baseline: {episodes: 150, steps: 300, t0: 1.0}
+# The temperature baseline gets the same budget and learning rate as the followers.
+baseline: {episodes: 250, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}
