@@ -165,3 +165,10 @@ def test_paper_presets_validate() -> None:
     assert (config.steps, config.zones.name, config.zones.mode, config.learn.t0) == (500, "T8", "train", 1.5)
     assert config.culture.params == {"laser_penalty": -1.0, "target_reward": 5.0}
     assert preset("baseline_t1.0_300").evaluation_protocol().kind == "baseline"
+
+
+def test_tensorboard_event_files(tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard")
+    run = train(tiny(episodes=2, tensorboard=True), tmp_path / "tb", progress=False)
+    events = list((run.path / "tensorboard").glob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
