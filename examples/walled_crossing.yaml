@@ -8,7 +8,7 @@
 name: walled_crossing
 seed: 0
 game:                           # the actual game (CrossingConfig fields)
-  map: maps/walled_crossing.txt # relative to this file; the script inlines the map text
+  map: maps/walled_crossing.txt # relative to this file
   rules: paper
 crossed_region: [[37, 0], [23, 20]]   # "crossed" = ate an apple east of the wall
 scout:

@@ -216,3 +216,24 @@ def test_every_extending_code_block_is_an_example_excerpt_or_is_run() -> None:
             assert body.strip().splitlines() == [TINY_COMMAND], body
         else:
             assert any(body in source for source in sources), f"not an excerpt of examples/:\n{body}"
+
+
+def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "walled"
+    command = [
+        sys.executable, "-m", "ctma.cli", "--plugin", str(root / "examples" / "extend_custom_game.py"), "run",
+        str(root / "examples" / "walled_crossing.yaml"), "--stop-after", "scout", "--out", str(out),
+    ]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    # The map path in the YAML is relative to the YAML file, not to the working directory.
+    assert (out / "steps" / "1_scout" / "world_model.json").is_file()
+    missing = subprocess.run(
+        [sys.executable, "-m", "ctma.cli", "--plugin", "nope_plugin.py", "presets"],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+    )
+    assert missing.returncode == 2 and "plugin file 'nope_plugin.py' does not exist" in missing.stderr

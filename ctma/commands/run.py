@@ -59,11 +59,24 @@ def run_pipeline(config: Any, out: Path, stop_after: str | None = None) -> dict[
     return results
 
 
-def run(args: argparse.Namespace) -> int:
-    from ctma.config import load_config
+def load_pipeline_config(path: str, overrides: list[str]) -> Any:
+    """A PipelineConfig from YAML; a relative ``game.map`` path is taken relative to the YAML file."""
+    from ctma.config import apply_override, build, load_yaml
     from ctma.pipeline import PipelineConfig
 
-    config = load_config(PipelineConfig, args.config, args.overrides)
+    data = load_yaml(path)
+    game = data.get("game")
+    if isinstance(game, dict) and isinstance(game.get("map"), str) and "\n" not in game["map"]:
+        beside = Path(path).parent / game["map"]
+        if not Path(game["map"]).is_absolute() and beside.is_file():
+            game["map"] = str(beside.resolve())
+    for item in overrides:
+        apply_override(data, item)
+    return build(PipelineConfig, data)
+
+
+def run(args: argparse.Namespace) -> int:
+    config = load_pipeline_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.name
     run_pipeline(config, out, args.stop_after)
     return 0
