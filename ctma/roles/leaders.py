@@ -63,6 +63,7 @@ from ctma.seeding import derive_seed, numpy_rng, torch_generator
 from ctma.sims.crossing.config import CrossingConfig, Zone
 from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.crossing.types import CrossingEvents
+from ctma.sims.grid import reachable
 from ctma.sims.zones import (
     PAPER_TRAJECTORY_NAMES,
     ZONE_SIZE,
@@ -219,17 +220,7 @@ def _leg_vertices(a: Cell, b: Cell, walls: np.ndarray) -> list[Cell]:
 
 def _reachable(start: Cell, walls: np.ndarray) -> np.ndarray:
     """Bool [x, y]: non-wall cells 4-connected to ``start`` (``start`` itself included)."""
-    width, height = walls.shape
-    seen = np.zeros_like(walls, dtype=bool)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        x, y = queue.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < width and 0 <= ny < height and not seen[nx, ny] and not walls[nx, ny]:
-                seen[nx, ny] = True
-                queue.append((nx, ny))
-    return seen
+    return reachable(walls, start)
 
 
 def _snap(cell: Cell, allowed: np.ndarray) -> Cell:

@@ -38,7 +38,6 @@ Example:
 from __future__ import annotations
 
 import hashlib
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
@@ -49,7 +48,7 @@ from pydantic import Field, ValidationError, field_validator
 from ctma.config import ConfigError, StrictModel, build, format_validation_error
 from ctma.seeding import derive_seed, numpy_rng
 from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.grid import APPLE, EMPTY, WALL, load_map
+from ctma.sims.grid import APPLE, EMPTY, WALL, load_map, reachable
 
 VariantKind = Literal["food_d37", "rich_pile", "no_rich_pile", "walled_pile", "barrier"]
 Place = Literal["east", "south_east", "north_east", "middle", "near_spawn", "south_west"]
@@ -643,29 +642,14 @@ def _check_map(text: str, layout: _Layout) -> None:
         raise VariantError(
             f"row 0 must stay free of walls and apples at x 0..{SPAWN_ROW_CELLS - 1}; blocked at x {blocked}"
         )
-    reachable = _reachable(grid.walls, (0, 0))
-    stranded = [cell for cell in grid.apple_cells if not reachable[cell]]
+    connected = reachable(grid.walls, (0, 0))
+    stranded = [cell for cell in grid.apple_cells if not connected[cell]]
     if stranded:
         raise VariantError(f"apples {stranded[:4]} cannot be reached from the spawn")
     try:
         CrossingConfig(map=text)
     except ValidationError as error:
         raise VariantError(format_validation_error(error, CrossingConfig)) from None
-
-
-def _reachable(walls: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Bool [x, y]: cells 4-connected to ``start`` through non-wall cells."""
-    width, height = walls.shape
-    seen = np.zeros_like(walls, dtype=bool)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        x, y = queue.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < width and 0 <= ny < height and not walls[nx, ny] and not seen[nx, ny]:
-                seen[nx, ny] = True
-                queue.append((nx, ny))
-    return seen
 
 
 def _variant_from_layout(spec: VariantSpec, layout: _Layout, text: str) -> Variant:
