@@ -188,7 +188,7 @@ class Pipeline:
                 )
             self._emit("on_step_start", name)
             began = time.perf_counter()
-            result = _STEPS[name](self, results)
+            result = _run_step(name, self, results)
             result["seconds"] = round(time.perf_counter() - began, 2)
             text = json.dumps(result, indent=2) + "\n"
             atomic_write_text(self.step_dir(name) / "result.json", text)
@@ -294,43 +294,14 @@ class Pipeline:
                 handler(*args)
 
 
-def _step_scout(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from ctma.pipeline_steps import scout_step
+def _run_step(name: str, pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Run step ``name``: ``ctma.pipeline_steps.<name>_step`` (imported lazily: it pulls in torch and the roles)."""
+    from ctma import pipeline_steps
 
-    return scout_step(pipeline, results)
-
-
-def _step_followers(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from ctma.pipeline_steps import followers_step
-
-    return followers_step(pipeline, results)
+    step: Callable[[Pipeline, dict[str, dict[str, Any]]], dict[str, Any]] = getattr(pipeline_steps, f"{name}_step")
+    return step(pipeline, results)
 
 
-def _step_leaders(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from ctma.pipeline_steps import leaders_step
-
-    return leaders_step(pipeline, results)
-
-
-def _step_strategist(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from ctma.pipeline_steps import strategist_step
-
-    return strategist_step(pipeline, results)
-
-
-def _step_evaluate(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    from ctma.pipeline_steps import evaluate_step
-
-    return evaluate_step(pipeline, results)
-
-
-_STEPS: dict[str, Callable[[Pipeline, dict[str, dict[str, Any]]], dict[str, Any]]] = {
-    "scout": _step_scout,
-    "followers": _step_followers,
-    "leaders": _step_leaders,
-    "strategist": _step_strategist,
-    "evaluate": _step_evaluate,
-}
 # The artifacts each step reads.
 _NEEDS: dict[str, tuple[str, ...]] = {
     "scout": (),

@@ -9,6 +9,7 @@ to an uninterrupted one with the same seed.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -103,8 +104,6 @@ def train(
     end = config.episodes if stop_after is None else min(config.episodes, stop_after)
     try:
         with _progress(progress, config.name, start_episode, config.episodes) as advance:
-            import time
-
             for episode in range(start_episode, end):
                 began = time.perf_counter()
                 metrics = trainer.train_episode()

@@ -200,7 +200,7 @@ class CrossingVecEnv:
         self._write_food_bits()
         self._zones_dirty[:] = True
         self._apply_zones()
-        self._write_agent_bits(np.ones((E, self.num_agents), dtype=bool), set_bits=True)
+        self._set_agent_bits(*np.nonzero(np.ones((E, self.num_agents), dtype=bool)))
         self.frame = 0
         return self._observe(self._counter == 0, packed)
 
@@ -458,13 +458,6 @@ class CrossingVecEnv:
         cells = self._grid[env_idx, team_idx] & ~np.uint8(TARGET)
         self._grid[env_idx, team_idx] = cells | (inside.reshape(len(env_idx), -1) * np.uint8(TARGET))
         self._zones_dirty[:] = False
-
-    def _write_agent_bits(self, mask: np.ndarray, set_bits: bool) -> None:
-        env_idx, agent_idx = np.nonzero(mask)
-        if set_bits:
-            self._set_agent_bits(env_idx, agent_idx)
-        else:
-            self._clear_agent_bits(env_idx, agent_idx)
 
     def _agent_cells(self, env_idx: np.ndarray, agent_idx: np.ndarray, pos: np.ndarray | None = None) -> np.ndarray:
         """Flat grid indices (teams, k) of the given agents' cells in every team's grid."""
