@@ -42,7 +42,7 @@ from ctma.cultures import Culture, check_number, register_culture
 from ctma.pipeline import PipelineConfig
 from ctma.roles import register_role
 from ctma.roles.leaders import TrajectoryLeader, TrajectoryLeaderConfig, plan_route, waypoints_every
-from ctma.sims.crossing.env import parallel_env
+from ctma.sims.crossing import parallel_env
 from ctma.sims.crossing.types import CrossingEvents
 from ctma.sims.grid import GridMap, load_map
 from ctma.sims.zones import WaypointTrajectory

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ctma.cli import main
-from ctma.sims.crossing import render
+from ctma.sims.crossing import parallel_env, render
 from ctma.sims.crossing.config import (
     FORWARD,
     LASER,
@@ -21,7 +21,6 @@ from ctma.sims.crossing.config import (
     CrossingConfig,
 )
 from ctma.sims.crossing.engine import TARGET, US, WALL, CrossingVecEnv
-from ctma.sims.crossing.env import parallel_env
 from ctma.sims.crossing.render import (
     APPLE,
     BEAM,

@@ -2,9 +2,13 @@
 
 * :class:`CrossingVecEnv` — the batched engine (numpy, leading env axis).
 * :class:`ReferenceCrossing` — a plain one-agent-at-a-time implementation written to be read against the spec.
-* :func:`parallel_env` / :func:`env` — the PettingZoo ``ParallelEnv`` and AEC forms.
+* :func:`parallel_env` / :func:`env` / :func:`raw_env` — the PettingZoo ``ParallelEnv`` and AEC forms,
+  defined in :mod:`ctma.sims.crossing.crossing_v0`. The package re-exports them the way PettingZoo's env
+  modules expose them, so it can stand in for such a module: ``from ctma.sims.crossing import env`` or
+  ``pettingzoo.test.max_cycles_test(ctma.sims.crossing)``.
 
-Registered ids: ``"crossing-v0"`` (PettingZoo ParallelEnv) and ``"crossing-vec-v0"`` (batched engine).
+Registered ids: ``"crossing-v0"`` (PettingZoo ParallelEnv), ``"crossing-aec-v0"`` (PettingZoo AEC env) and
+``"crossing-vec-v0"`` (batched engine).
 """
 
 from __future__ import annotations
@@ -19,9 +23,10 @@ _LAZY = {
     "CrossingVecEnv": "ctma.sims.crossing.engine",
     "unpack_observations": "ctma.sims.crossing.engine",
     "ReferenceCrossing": "ctma.sims.crossing.reference",
-    "parallel_env": "ctma.sims.crossing.env",
-    "env": "ctma.sims.crossing.env",
-    "CrossingParallelEnv": "ctma.sims.crossing.env",
+    "parallel_env": "ctma.sims.crossing.crossing_v0",
+    "env": "ctma.sims.crossing.crossing_v0",
+    "raw_env": "ctma.sims.crossing.crossing_v0",
+    "CrossingParallelEnv": "ctma.sims.crossing.crossing_v0",
 }
 
 
@@ -34,9 +39,15 @@ def __getattr__(name: str) -> Any:
 
 
 def _make_parallel_env(**kwargs: Any) -> Any:
-    from ctma.sims.crossing.env import parallel_env
+    from ctma.sims.crossing.crossing_v0 import parallel_env
 
     return parallel_env(**kwargs)
+
+
+def _make_aec_env(**kwargs: Any) -> Any:
+    from ctma.sims.crossing.crossing_v0 import env
+
+    return env(**kwargs)
 
 
 def _make_vec_env(**kwargs: Any) -> Any:
@@ -45,7 +56,10 @@ def _make_vec_env(**kwargs: Any) -> Any:
     return CrossingVecEnv(**kwargs)
 
 
-registry.register("sim", "crossing-v0", _make_parallel_env, description="the Crossing (PettingZoo ParallelEnv)")
+registry.register(
+    "sim", "crossing-v0", _make_parallel_env, description="the Crossing (PettingZoo ParallelEnv)"
+)
+registry.register("sim", "crossing-aec-v0", _make_aec_env, description="the Crossing (PettingZoo AEC env)")
 registry.register("sim", "crossing-vec-v0", _make_vec_env, description="the Crossing (batched numpy engine)")
 
 __all__ = [
@@ -58,5 +72,6 @@ __all__ = [
     "Zone",
     "env",
     "parallel_env",
+    "raw_env",
     "unpack_observations",
 ]

@@ -13,6 +13,9 @@ A frame shows the map with its one-cell wall ring, so map cell (x, y) occupies t
 
 Only the public state of :class:`~ctma.sims.crossing.engine.CrossingVecEnv` is read, so frames show the true
 state after a step (not the paper's stale observations).
+
+:func:`render_text` draws the same state as text (the PettingZoo env's ``ansi`` mode) and :class:`HumanWindow`
+shows frames in a matplotlib window (its ``human`` mode).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -153,6 +157,117 @@ def _draw_outline(frame: np.ndarray, zone: Any, cell_size: int, colour: Sequence
     frame[bottom - line : bottom, left:right] = colour
     frame[top:bottom, left : left + line] = colour
     frame[top:bottom, right - line : right] = colour
+
+
+TEXT_FLOOR, TEXT_WALL, TEXT_RIVER, TEXT_APPLE, TEXT_ZONE = ".", "#", "R", "O", "+"
+TEXT_AGENTS = ("^>v<", "NESW")
+"""Agent glyphs by orientation (UP, RIGHT, DOWN, LEFT): team 0, then every other team."""
+
+
+def render_text(vec_env: CrossingVecEnv, env_index: int = 0) -> str:
+    """Draw one env of the engine as text, one line per row, the wall ring included.
+
+    Cells use the map format's characters (``.`` floor, ``#`` wall, ``R`` river, ``O`` available apple), ``+``
+    marks floor inside a target zone, and each agent in play is drawn facing its orientation: ``^ > v <`` for
+    team 0, ``N E S W`` for the other teams. A last line lists the agents that are tagged out.
+
+    Raises:
+        ValueError: If ``env_index`` is out of range.
+    """
+    if not 0 <= env_index < vec_env.num_envs:
+        raise ValueError(f"env_index {env_index} out of range 0..{vec_env.num_envs - 1}")
+    width, height = vec_env.width, vec_env.height
+    grid = vec_env.config.grid
+    cells = np.full((width + 2, height + 2), TEXT_WALL, dtype="<U1")  # [x, y] with the ring at 0 and -1
+    inner = cells[1:-1, 1:-1]
+    inner[:] = TEXT_FLOOR
+    for team in range(vec_env.num_teams):
+        zone = vec_env.target_zone(env_index, team=team)
+        if zone is not None:
+            (zx, zy), (zw, zh) = zone
+            inner[zx : zx + zw, zy : zy + zh] = TEXT_ZONE
+    inner[grid.rivers] = TEXT_RIVER
+    inner[grid.walls] = TEXT_WALL
+    for x, y in vec_env.apple_cells[vec_env.apple_values[env_index] == 1]:
+        inner[x, y] = TEXT_APPLE
+    teams = vec_env.config.team_of
+    out = []
+    positions, orientations = vec_env.positions[env_index], vec_env.orientations[env_index]
+    for i, ((x, y), facing) in enumerate(zip(positions, orientations, strict=True)):
+        if x < 0:
+            out.append(f"agent_{i}")
+            continue
+        inner[x, y] = TEXT_AGENTS[min(teams[i], 1)][int(facing)]
+    rows = ["".join(cells[:, y]) for y in range(height + 2)]
+    rows.append("tagged out: " + (", ".join(out) if out else "none"))
+    return "\n".join(rows)
+
+
+class HumanWindow:
+    """A matplotlib window showing RGB frames, for the PettingZoo env's ``human`` render mode.
+
+    Without an interactive matplotlib backend (no display, or ``MPLBACKEND=Agg``) it shows nothing and warns
+    once, so code written for a desktop also runs on a headless machine.
+
+    Args:
+        title: The window title.
+        fps: Frames per second: :meth:`show` pauses 1/fps seconds so that the window keeps up.
+    """
+
+    def __init__(self, title: str = "crossing", fps: float = 15) -> None:
+        self.title = title
+        self.fps = float(fps)
+        self._figure: Any = None
+        self._image: Any = None
+        self._headless: bool | None = None
+
+    @property
+    def headless(self) -> bool:
+        """True when matplotlib has no interactive backend (frames are then dropped)."""
+        if self._headless is None:
+            import matplotlib
+            import matplotlib.pyplot  # noqa: F401  (resolves the default backend)
+
+            self._headless = matplotlib.get_backend().lower() in _non_interactive_backends()
+            if self._headless:
+                warnings.warn(
+                    f"render_mode='human' needs an interactive matplotlib backend, got "
+                    f"{matplotlib.get_backend()!r} (no display?): nothing is drawn; use "
+                    "render_mode='rgb_array' for frames",
+                    stacklevel=3,
+                )
+        return self._headless
+
+    def show(self, frame: np.ndarray) -> None:
+        """Draw ``frame`` (H, W, 3) uint8 in the window, opening it on the first call."""
+        if self.headless:
+            return
+        import matplotlib.pyplot as plt
+
+        if self._figure is None or not plt.fignum_exists(self._figure.number):
+            self._figure = plt.figure(self.title)
+            axes = self._figure.add_axes((0, 0, 1, 1))
+            axes.set_axis_off()
+            self._image = axes.imshow(frame, interpolation="nearest")
+        else:
+            self._image.set_data(frame)
+        plt.pause(1.0 / self.fps)
+
+    def close(self) -> None:
+        """Close the window (nothing to do if none was opened)."""
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = self._image = None
+
+
+def _non_interactive_backends() -> set[str]:
+    try:
+        from matplotlib.backends import BackendFilter, backend_registry
+    except ImportError:  # matplotlib < 3.9
+        return {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
+    return set(backend_registry.list_builtin(BackendFilter.NON_INTERACTIVE))
 
 
 def check_video_path(path: str | os.PathLike[str]) -> Path:

@@ -1,6 +1,13 @@
-"""The Crossing as a PettingZoo environment: :func:`parallel_env` (``ParallelEnv``) and :func:`env` (AEC).
+"""The Crossing as a PettingZoo environment, following PettingZoo's module conventions.
 
-Both wrap one game of the batched engine (:class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
+* :func:`parallel_env` — the ``ParallelEnv`` (the native form: the game steps all agents at once);
+* :func:`env` — the AEC form with PettingZoo's default wrappers (order enforcing, action bounds);
+* :func:`raw_env` — the AEC form without those wrappers.
+
+All three take the same arguments. The module is versioned the PettingZoo way: ``metadata["name"]`` is
+``"crossing_v0"`` and any change that alters what an agent can learn gets a new ``_v1`` module.
+
+Each env wraps one game of the batched engine (:class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
 ``num_envs=1``); the rules are the engine's. For training many games at once use the engine directly.
 
 Agents are ``"agent_0"`` .. ``"agent_{N-1}"`` in index order (the order in which the rules resolve moves).
@@ -15,25 +22,37 @@ Agents are ``"agent_0"`` .. ``"agent_{N-1}"`` in index order (the order in which
   actions by NOOP; PettingZoo's "dead agent" removal is not used because the agent comes back.
 * **Episode end**: terminations are always False (the game never ends by itself); every agent is truncated
   after ``max_cycles`` steps, after which ``agents`` is empty until the next ``reset``.
-* **Infos** (plain Python types), one dict per agent describing *this step*:
-  ``position`` — the agent's cell during the step, map ``(x, y)`` after moving (where it ate, stood in the
-  zone or was hit), ``None`` if it was out of play for the whole step; ``orientation`` (0 UP .. 3 LEFT, after
-  the step's rotation); ``ate``, ``fired``, ``tagged``, ``in_target_zone``, ``in_banned_zone`` (bools);
-  ``us_hits``, ``them_hits`` (ints: agents of its own / other teams its beam tagged); ``in_play`` — whether
-  the agent is in play *after* the step (False from the step it is tagged until it respawns). These are
-  exactly the engine's :class:`~ctma.sims.crossing.types.CrossingEvents`. The infos of ``reset`` have the same
-  keys, with the spawn cells, no events and ``in_target_zone`` for the spawn cells.
-* **Target zones**: ``target_zone=`` sets team 0's zone at the start of every episode, ``reset(options=
-  {"target_zone": zone})`` for one episode; :meth:`CrossingParallelEnv.set_target_zone` moves a zone during an
-  episode (it shows in observations and ``in_target_zone`` from the next step). Other option keys are ignored.
+* **Infos**: one dict per agent with the same keys, types and shapes at every step (see :data:`INFO_KEYS`):
+
+  - the state *after* the step, as the original implementation holds it: ``position`` (an ``(x, y)`` int
+    pair, ``(-1, -1)`` while off the map), ``orientation`` (0 UP .. 3 LEFT) and ``in_play`` (bool). The step
+    an agent is tagged shows ``(-1, -1)``; the step it respawns shows its spawn cell and the spawn
+    orientation;
+  - the events of the step: ``ate``, ``fired``, ``tagged``, ``in_target_zone``, ``in_banned_zone`` (bools),
+    ``us_hits``, ``them_hits`` (ints: agents of its own / other teams its beam tagged) and ``ate_position``
+    (the ``(x, y)`` of the apple it ate, ``(-1, -1)`` if it ate none; the paper's "crossed" metric counts an
+    agent that ate inside the crossed region).
+
+  These are the engine's :class:`~ctma.sims.crossing.types.CrossingEvents` plus the state. The infos of
+  ``reset`` have the same keys: spawn cells, no events, ``in_target_zone`` for the spawn cells.
+* **Target zones**: ``target_zone=`` sets team 0's zone at the start of every episode, and
+  ``reset(options={"target_zone": zone})`` for one episode; ``reset()`` never carries a zone over from the
+  previous episode (unlike the original, whose zone list simply persisted). :meth:`CrossingParallelEnv.
+  set_target_zone` moves a zone during an episode (it shows in observations and ``in_target_zone`` from the
+  next step).
 * **Seeding**: the Crossing has no randomness, so ``reset(seed=...)`` changes nothing; seed the action spaces
   to sample reproducible random actions.
+* **Rendering**: ``render_mode="rgb_array"`` (an RGB frame), ``"ansi"`` (the map as text) or ``"human"`` (a
+  matplotlib window, redrawn after every ``reset`` and ``step``; without a display it draws nothing and warns
+  once).
 
 Example:
-    >>> from ctma.sims.crossing.env import parallel_env
+    >>> from ctma.sims.crossing import parallel_env
     >>> env = parallel_env(target_zone=((20, 1), (5, 5)))
     >>> observations, infos = env.reset()
     >>> observations, rewards, terminations, truncations, infos = env.step({a: 4 for a in env.agents})
+    >>> infos["agent_0"]["position"], infos["agent_0"]["orientation"]
+    ((0, 0), 1)
 """
 
 from __future__ import annotations
@@ -50,12 +69,32 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from ctma.config import build
 from ctma.sims.crossing.config import NOOP, NUM_ACTIONS, NUM_LAYERS, CrossingConfig, RulesConfig, Zone
 from ctma.sims.crossing.engine import CrossingVecEnv
+from ctma.sims.crossing.types import CrossingEvents
 
 RENDER_FPS = 15
+RENDER_MODES = ("rgb_array", "ansi", "human")
 
 AgentID = str
 ObsDict = dict[AgentID, np.ndarray]
 InfoDict = dict[AgentID, dict[str, Any]]
+
+OFF_MAP: tuple[int, int] = (-1, -1)
+"""The position of an agent that is off the map (tagged out), as in the original."""
+
+INFO_KEYS: tuple[str, ...] = (
+    "position",
+    "orientation",
+    "in_play",
+    "ate",
+    "ate_position",
+    "fired",
+    "tagged",
+    "in_target_zone",
+    "in_banned_zone",
+    "us_hits",
+    "them_hits",
+)
+"""The keys of every agent's info dict, at reset and at every step."""
 
 
 def make_config(
@@ -98,14 +137,19 @@ class CrossingParallelEnv(ParallelEnv):
         config: The game; its ``episode_length`` is the default ``max_cycles``.
         max_cycles: Steps after which every agent is truncated (default: ``config.episode_length``). It is
             read at every step, so assigning ``env.max_cycles`` takes effect immediately.
-        render_mode: ``None`` or ``"rgb_array"``.
-        cell_size: Pixels per map cell in rendered frames.
+        render_mode: ``None``, ``"rgb_array"``, ``"ansi"`` or ``"human"``.
+        cell_size: Pixels per map cell in rendered frames (``rgb_array`` and ``human``).
 
     Raises:
         ValueError: For an unsupported ``render_mode`` or a non-positive ``max_cycles``.
     """
 
-    metadata = {"name": "crossing_v0", "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+    metadata = {
+        "name": "crossing_v0",
+        "render_modes": list(RENDER_MODES),
+        "render_fps": RENDER_FPS,
+        "is_parallelizable": True,
+    }
 
     def __init__(
         self,
@@ -114,9 +158,8 @@ class CrossingParallelEnv(ParallelEnv):
         render_mode: str | None = None,
         cell_size: int = 8,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            modes = self.metadata["render_modes"]
-            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {list(RENDER_MODES)}, got {render_mode!r}")
         self.config = config if config is not None else CrossingConfig()
         self.max_cycles = int(max_cycles if max_cycles is not None else self.config.episode_length)
         if self.max_cycles < 1:
@@ -137,6 +180,7 @@ class CrossingParallelEnv(ParallelEnv):
         grid = self.config.grid
         self.state_space = spaces.Box(0, 1, (NUM_LAYERS, grid.width, grid.height), dtype=np.uint8)
         self._initial_zones = list(self.config.target_zones or [None] * self.config.num_teams)
+        self._window: Any = None  # the human-mode window, opened by the first render
         self.num_cycles = 0
 
     # ------------------------------------------------------------------ PettingZoo API
@@ -152,18 +196,26 @@ class CrossingParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[ObsDict, InfoDict]:
-        """Start an episode: every agent at its spawn cell, all apples up, the initial target zones.
+        """Start an episode: every agent at its spawn cell, all apples up, the constructor's target zones.
+
+        The zones never carry over from the previous episode: ``reset()`` always restores the zones given to
+        the constructor (the original kept whatever zone was last set; pass ``options={"target_zone":
+        env.target_zone()}`` for that).
 
         Args:
             seed: Accepted for the API; the Crossing has no randomness.
             options: May hold ``"target_zone"``: team 0's zone for this episode (``None`` clears it). Other
-                keys are ignored.
+                keys are ignored, as PettingZoo expects (its ``api_test`` passes options of its own).
 
         Returns:
             (observations, infos) for every agent.
+
+        Raises:
+            ValueError: For a zone outside the map.
         """
+        options = options or {}
         zones = list(self._initial_zones)
-        if options and "target_zone" in options:
+        if "target_zone" in options:
             zones[0] = options["target_zone"]
         # Set before the engine's reset so that the first observation already shows the episode's zones.
         for team, zone in enumerate(zones):
@@ -171,7 +223,10 @@ class CrossingParallelEnv(ParallelEnv):
         observations = self.vec_env.reset(seed=seed)
         self.agents = list(self.possible_agents)
         self.num_cycles = 0
-        return self._split_observations(observations), self._reset_infos()
+        infos = self._infos(events=None)
+        if self.render_mode == "human":
+            self.render()
+        return self._split_observations(observations), infos
 
     def step(
         self, actions: dict[AgentID, Any]
@@ -205,19 +260,37 @@ class CrossingParallelEnv(ParallelEnv):
         terminations = dict.fromkeys(agents, False)
         truncated = self.num_cycles >= self.max_cycles
         truncations = dict.fromkeys(agents, truncated)
-        infos = self._step_infos(result.events)
+        infos = self._infos(events=result.events)
         if truncated:
             self.agents = []
+        if self.render_mode == "human":
+            self.render()
         return observations, rewards, terminations, truncations, infos
 
-    def render(self) -> np.ndarray | None:
-        """An RGB frame (H, W, 3) uint8 of the current state with ``render_mode="rgb_array"``, else None."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        from ctma.sims.crossing.render import render_frame
+    def render(self) -> np.ndarray | str | None:
+        """Render the current state in the ``render_mode`` given to the constructor.
 
-        return render_frame(self.vec_env, 0, cell_size=self.cell_size)
+        Returns:
+            ``rgb_array``: an RGB frame (H, W, 3) uint8; ``ansi``: the map as text (see
+            :func:`~ctma.sims.crossing.render.render_text`); ``human``: None, after drawing the frame in a
+            window; no render mode: None, with a warning.
+        """
+        from ctma.sims.crossing import render
+
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                f"render() called without a render_mode; pass render_mode= one of {list(RENDER_MODES)}"
+            )
+            return None
+        if self.render_mode == "ansi":
+            return render.render_text(self.vec_env, 0)
+        frame = render.render_frame(self.vec_env, 0, cell_size=self.cell_size)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = render.HumanWindow(title=self.metadata["name"], fps=RENDER_FPS)
+        self._window.show(frame)
+        return None
 
     def state(self) -> np.ndarray:
         """The whole map as uint8 (7, width, height) = [layer, x, y], seen from team 0.
@@ -243,7 +316,10 @@ class CrossingParallelEnv(ParallelEnv):
         return state
 
     def close(self) -> None:
-        """Nothing to release (no window, no files)."""
+        """Close the human-mode window, if one was opened."""
+        if self._window is not None:
+            self._window.close()
+            self._window = None
 
     # ------------------------------------------------------------------ Crossing extras
 
@@ -264,47 +340,48 @@ class CrossingParallelEnv(ParallelEnv):
     def _split_observations(self, observations: np.ndarray) -> ObsDict:
         return {a: observations[0, i] for i, a in enumerate(self.possible_agents) if a in self.agents}
 
-    def _reset_infos(self) -> InfoDict:
+    def _infos(self, events: CrossingEvents | None) -> InfoDict:
+        """Every agent's info: the state after the step plus the step's events (none at reset)."""
         vec = self.vec_env
-        positions = vec.positions[0]
+        positions = vec.positions[0]  # (-1, -1) while out: the original's sentinel
         orientations = vec.orientations[0]
+        in_play = vec.tag_counters[0] == 0
         infos: InfoDict = {}
         for agent in self.agents:
             i = self._index[agent]
-            x, y = (int(v) for v in positions[i])
-            zone = vec.target_zone(0, team=self._team[i])
-            infos[agent] = {
-                "position": (x, y),
+            position = (int(positions[i, 0]), int(positions[i, 1]))
+            info: dict[str, Any] = {
+                "position": position,
                 "orientation": int(orientations[i]),
-                "ate": False,
-                "fired": False,
-                "tagged": False,
-                "in_target_zone": zone is not None and _inside(x, y, zone),
-                "in_banned_zone": False,
-                "us_hits": 0,
-                "them_hits": 0,
-                "in_play": True,
-            }
-        return infos
-
-    def _step_infos(self, events: Any) -> InfoDict:
-        in_play = self.vec_env.tag_counters[0] == 0
-        infos: InfoDict = {}
-        for agent in self.agents:
-            i = self._index[agent]
-            x, y = (int(v) for v in events.position[0, i])
-            infos[agent] = {
-                "position": None if x < 0 else (x, y),
-                "orientation": int(events.orientation[0, i]),
-                "ate": bool(events.ate[0, i]),
-                "fired": bool(events.fired[0, i]),
-                "tagged": bool(events.tagged[0, i]),
-                "in_target_zone": bool(events.in_target_zone[0, i]),
-                "in_banned_zone": bool(events.in_banned_zone[0, i]),
-                "us_hits": int(events.us_hits[0, i]),
-                "them_hits": int(events.them_hits[0, i]),
                 "in_play": bool(in_play[i]),
             }
+            if events is None:
+                zone = vec.target_zone(0, team=self._team[i])
+                info.update(
+                    ate=False,
+                    ate_position=OFF_MAP,
+                    fired=False,
+                    tagged=False,
+                    in_target_zone=zone is not None and _inside(position, zone),
+                    in_banned_zone=False,
+                    us_hits=0,
+                    them_hits=0,
+                )
+            else:
+                ate = bool(events.ate[0, i])
+                # The engine's event position is the cell the agent stood on during the step: where it ate.
+                cell = (int(events.position[0, i, 0]), int(events.position[0, i, 1]))
+                info.update(
+                    ate=ate,
+                    ate_position=cell if ate else OFF_MAP,
+                    fired=bool(events.fired[0, i]),
+                    tagged=bool(events.tagged[0, i]),
+                    in_target_zone=bool(events.in_target_zone[0, i]),
+                    in_banned_zone=bool(events.in_banned_zone[0, i]),
+                    us_hits=int(events.us_hits[0, i]),
+                    them_hits=int(events.them_hits[0, i]),
+                )
+            infos[agent] = {key: info[key] for key in INFO_KEYS}
         return infos
 
 
@@ -316,8 +393,9 @@ def _as_action(action: Any, agent: AgentID) -> int:
     return int(value)
 
 
-def _inside(x: int, y: int, zone: Zone) -> bool:
+def _inside(cell: tuple[int, int], zone: Zone) -> bool:
     (zx, zy), (zw, zh) = zone
+    x, y = cell
     return zx <= x < zx + zw and zy <= y < zy + zh
 
 
@@ -339,26 +417,45 @@ def parallel_env(
             config's (none by default).
         max_cycles: Steps per episode before every agent is truncated; ``None`` means the config's
             ``episode_length`` (500 by default).
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None``, ``"rgb_array"``, ``"ansi"`` or ``"human"``.
         config: The base game; ``None`` means the paper's.
         cell_size: Pixels per map cell in rendered frames.
         **overrides: :class:`CrossingConfig` fields, e.g. ``num_agents=4`` or ``map="..."``.
 
     Raises:
         ConfigError: For a bad config field (the message names it and the allowed values).
+        ValueError: For an unsupported ``render_mode``.
     """
     merged = make_config(config, rules=rules, target_zone=target_zone, max_cycles=max_cycles, **overrides)
     return CrossingParallelEnv(merged, render_mode=render_mode, cell_size=cell_size)
 
 
-def env(**kwargs: Any) -> AECEnv:
-    """The Crossing as a PettingZoo AEC env: :func:`parallel_env` converted, with PettingZoo's checks.
+def raw_env(**kwargs: Any) -> AECEnv:
+    """The Crossing as a PettingZoo AEC env without PettingZoo's default wrappers.
 
     Takes the arguments of :func:`parallel_env`. Agents act in index order and the game steps once all of them
-    have acted. Crossing-specific methods live on ``env.unwrapped`` (the :class:`CrossingParallelEnv`, e.g.
-    ``env.unwrapped.set_target_zone``).
+    have acted.
     """
-    aec = parallel_to_aec_wrapper(parallel_env(**kwargs))
+    return parallel_to_aec_wrapper(parallel_env(**kwargs))
+
+
+def env(**kwargs: Any) -> AECEnv:
+    """The Crossing as a PettingZoo AEC env: :func:`raw_env` with PettingZoo's default checks.
+
+    Takes the arguments of :func:`parallel_env`. Crossing-specific methods live on ``env.unwrapped`` (the
+    :class:`CrossingParallelEnv`, e.g. ``env.unwrapped.set_target_zone``).
+    """
     # Out-of-range actions are rejected at the agent that sent them, not at the joint step; the order
     # enforcer rejects step() before reset() (what pettingzoo's parallel_to_aec adds too).
-    return wrappers.OrderEnforcingWrapper(wrappers.AssertOutOfBoundsWrapper(aec))
+    return wrappers.OrderEnforcingWrapper(wrappers.AssertOutOfBoundsWrapper(raw_env(**kwargs)))
+
+
+__all__ = [
+    "INFO_KEYS",
+    "OFF_MAP",
+    "CrossingParallelEnv",
+    "env",
+    "make_config",
+    "parallel_env",
+    "raw_env",
+]
