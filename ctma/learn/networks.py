@@ -417,7 +417,12 @@ class BatchedTeamPolicy(nn.Module):
         )
         for new, old in enumerate(networks):
             policy.load_network_state_dict(new, self.network_state_dict(old))
-        return policy
+        return policy.to(self.device)
+
+    @property
+    def device(self) -> torch.device:
+        """The device the parameters live on."""
+        return self.stacked("head.weight").device
 
     @classmethod
     def from_network_states(
@@ -478,22 +483,50 @@ class BatchedTeamPolicy(nn.Module):
             logits = logits.reshape(batch, p, k, -1).transpose(1, 2).reshape(batch, members, -1)
         return logits
 
-    def _grouped_forward(self, obs: Tensor, packed: bool) -> Tensor:
+    def forward_groups(self, obs: Tensor, networks: Tensor) -> Tensor:
+        """Logits (B, G, A) of observations (B, G, 7, W, D) float or (B, G, W, D) packed uint8, where column g
+        is evaluated by network ``networks[g]``.
+
+        A network may evaluate several columns (its samples spread over them) or none: this is how an update
+        batches networks that have different numbers of samples (see
+        :func:`ctma.learn.reinforce.pack_samples`). Gradients flow back into the stacked parameters (the
+        columns of one network add up).
+
+        Args:
+            obs: The observations, ``B`` samples in each of ``G`` columns.
+            networks: int64 (G,), the network index of each column.
+        """
+        packed = obs.dtype == torch.uint8 and obs.dim() == 4
+        if not packed and obs.dim() != 5:
+            raise ValueError(
+                f"observations must be (B, G, {self.in_layers}, W, D) float or (B, G, W, D) uint8, "
+                f"got {tuple(obs.shape)} {obs.dtype}"
+            )
+        networks = torch.as_tensor(networks, dtype=torch.int64)
+        if networks.dim() != 1 or len(networks) != obs.shape[1]:
+            raise ValueError(f"networks must be (G,) = ({obs.shape[1]},), got {tuple(networks.shape)}")
+        if len(networks) and not 0 <= int(networks.min()) <= int(networks.max()) < self.num_networks:
+            raise ValueError(f"network indices must be in 0..{self.num_networks - 1}")
+        return self._grouped_forward(obs, packed, networks)
+
+    def _grouped_forward(self, obs: Tensor, packed: bool, networks: Tensor | None = None) -> Tensor:
         n, k = obs.shape[:2]
         w, d = self.view_width, self.view_depth
-        if self.skip_empty_layers:
+        if self.skip_empty_layers and obs.device.type == "cpu":
+            # Off the CPU the check would cost a device sync; the skipped layers contribute exact zeros anyway.
             layers = tuple(active_layers(obs, packed, self.in_layers))
         else:
             layers = tuple(range(self.in_layers))
         c = len(layers)
-        weights = self._weights(layers)
+        weights = self._weights(layers, networks)
+        dtype = self.stacked("head.weight").dtype
         # Unpack to channels-last (N, W, D, K, C) float, seen as a (N, K*C, W, D) channels-last tensor.
         if packed:
             x = obs.permute(0, 2, 3, 1).contiguous().unsqueeze(-1)
-            x = ((x >> weights["shifts"]) & 1).to(torch.float32)
+            x = ((x >> weights["shifts"]) & 1).to(dtype)
         else:
             x = obs if c == self.in_layers else obs[:, :, list(layers)]
-            x = x.to(torch.float32).permute(0, 3, 4, 1, 2).contiguous()
+            x = x.to(dtype).permute(0, 3, 4, 1, 2).contiguous()
         x = x.view(n, w, d, k * c).permute(0, 3, 1, 2)
         h = F.conv2d(x, weights["conv1.weight"], weights["conv1.bias"], padding=1, groups=k)
         h = self._norm_relu(h.contiguous(), weights, 1, shift=False)
@@ -511,39 +544,45 @@ class BatchedTeamPolicy(nn.Module):
         logits = torch.baddbmm(weights["head.bias"], features, weights["head.weight"])  # (K, N, A)
         return logits.transpose(0, 1)
 
-    def _weights(self, layers: tuple[int, ...]) -> dict[str, Tensor | None]:
-        """The stacked parameters in the shapes the grouped ops take; cached while no gradient is needed (a
-        rollout's many small forwards), keyed by the parameters' versions so any update invalidates it."""
+    def _weights(self, layers: tuple[int, ...], networks: Tensor | None = None) -> dict[str, Tensor | None]:
+        """The stacked parameters in the shapes the grouped ops take (of the networks ``networks``, one per
+        group, if given); cached while no gradient is needed (a rollout's many small forwards), keyed by the
+        parameters' versions so any update invalidates it."""
         params = [p for _, p in self.stacked_parameters()]
-        cacheable = not (torch.is_grad_enabled() and any(p.requires_grad for p in params))
+        cacheable = networks is None and not (torch.is_grad_enabled() and any(p.requires_grad for p in params))
         if cacheable:
             key = (layers, tuple((p._version, p.data_ptr()) for p in params))
             cached = getattr(self, "_weights_cache", None)
             if cached is not None and cached[0] == key:
                 return cached[1]
-        k, c = self.num_networks, len(layers)
-        w1 = self.stacked("conv1.weight")
+
+        def stacked(name: str) -> Tensor:
+            p = self.stacked(name)
+            return p if networks is None else p.index_select(0, networks)
+
+        k, c = self.num_networks if networks is None else len(networks), len(layers)
+        w1 = stacked("conv1.weight")
         if c != self.in_layers:
             w1 = w1[:, :, list(layers)]
         # With stable_norm the norms cancel the conv biases exactly; they are not applied (see the module
         # doc).
         conv_bias = not (self.norm_kind == "instance" and self.stable_norm)
         weights: dict[str, Tensor | None] = {
-            "shifts": _SHIFTS[list(layers)],
+            "shifts": _SHIFTS[list(layers)].to(w1.device),
             "conv1.weight": w1.reshape(k * HIDDEN, c, 3, 3),
-            "head.weight": self.stacked("head.weight").transpose(1, 2),
-            "head.bias": self.stacked("head.bias").unsqueeze(1),
+            "head.weight": stacked("head.weight").transpose(1, 2),
+            "head.bias": stacked("head.bias").unsqueeze(1),
         }
         for name, kernel, _, _ in _CONVS:
             if name != "conv1":
-                weights[f"{name}.weight"] = self.stacked(f"{name}.weight").reshape(
+                weights[f"{name}.weight"] = stacked(f"{name}.weight").reshape(
                     k * HIDDEN, HIDDEN, kernel, kernel
                 )
-            weights[f"{name}.bias"] = self.stacked(f"{name}.bias").reshape(-1) if conv_bias else None
+            weights[f"{name}.bias"] = stacked(f"{name}.bias").reshape(-1) if conv_bias else None
         if self.norm_kind == "instance":
             for i in (1, 2, 3):
-                weights[f"norm{i}.weight"] = self.stacked(f"norm{i}.weight").reshape(-1)
-                weights[f"norm{i}.bias"] = self.stacked(f"norm{i}.bias").reshape(-1)
+                weights[f"norm{i}.weight"] = stacked(f"norm{i}.weight").reshape(-1)
+                weights[f"norm{i}.bias"] = stacked(f"norm{i}.bias").reshape(-1)
         if cacheable:
             if not torch.is_grad_enabled():
                 weights = {name: None if t is None else t.contiguous() for name, t in weights.items()}

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -61,6 +62,12 @@ class ReinforceConfig(StrictModel):
         "instead of rounding noise (see ctma.learn.networks)",
     )
     share_parameters: bool = Field(False, description="one network for all agents of a run")
+    dedup_tagged: bool = Field(
+        True,
+        description="evaluate the all-zero observation (every tagged step) once per agent in the update and "
+        "weight its log-probabilities by the summed returns per action: the same gradient (to float "
+        "rounding), less work",
+    )
     episode_aggregation: Literal["mean", "sum"] = Field(
         "mean", description="how the loss combines the B episodes of one update (B envs per run)"
     )
@@ -208,7 +215,8 @@ class StackedAdam:
             if uniform:
                 p.addcdiv_(m, denom, value=-float(self.lr[0]) / bias1)
             else:
-                size = torch.as_tensor(-self.lr / bias1, dtype=p.dtype).reshape(-1, *([1] * (p.dim() - 1)))
+                size = torch.as_tensor(-self.lr / bias1, dtype=p.dtype, device=p.device)
+                size = size.reshape(-1, *([1] * (p.dim() - 1)))
                 p.add_(m.mul(size).div_(denom))
 
     def state_dict(self) -> dict[str, Tensor]:
@@ -251,7 +259,7 @@ def grad_norms(params: Sequence[Tensor]) -> Tensor:
     """Per-network L2 norm (K,) of the gradients of stacked parameters (missing gradients count as zero)."""
     per_param = [p.grad.reshape(p.shape[0], -1).norm(dim=1) for p in params if p.grad is not None]
     if not per_param:
-        return torch.zeros(params[0].shape[0])
+        return torch.zeros(params[0].shape[0], dtype=params[0].dtype, device=params[0].device)
     return torch.stack(per_param).norm(dim=0)
 
 
@@ -272,7 +280,9 @@ def clip_grad_norms_(
     if max_norm is None:
         return norms
     limit = torch.as_tensor(
-        np.broadcast_to(np.asarray(max_norm, dtype=np.float64), norms.shape).copy(), dtype=norms.dtype
+        np.broadcast_to(np.asarray(max_norm, dtype=np.float64), norms.shape).copy(),
+        dtype=norms.dtype,
+        device=norms.device,
     )
     coef = torch.clamp(limit / (norms + 1e-6), max=1.0)
     if bool((coef < 1.0).any()):
@@ -280,6 +290,104 @@ def clip_grad_norms_(
             if p.grad is not None:
                 p.grad.mul_(coef.reshape(-1, *([1] * (p.dim() - 1))))
     return norms
+
+
+@dataclass
+class PackedSamples:
+    """An update's samples without repeated all-zero observations, in columns of equal length.
+
+    Each agent (member) keeps its samples with a non-zero observation; all its samples with the all-zero
+    observation (tagged steps) become ONE item, the zero observation, whose weight vector holds, for each
+    action a, the sum of the weights of the zero samples that took a. Since
+    ``sum_t w_t * log pi(a_t | 0) = sum_a W_a * log pi(a | 0)``, the loss and its gradient are those of the
+    plain samples (up to float summation order). The items of one network are laid out in ``columns``
+    columns of ``length`` items each (the last one padded with zero observations of zero weight, which
+    contribute exactly nothing), so that networks with different numbers of items share one grouped forward
+    (:meth:`~ctma.learn.networks.BatchedTeamPolicy.forward_groups`).
+
+    Attributes:
+        observations: (L, G, ...) the items, in the dtype and layout of the samples.
+        weights: (L, G, A): each item's coefficient of -log pi per action (the samples' weight dtype).
+        temperatures: (L, G): each item's temperature (1 for padding).
+        networks: int64 (G,): the network of each column.
+        items: The number of items (non-padding) over all columns.
+    """
+
+    observations: Tensor
+    weights: Tensor
+    temperatures: Tensor
+    networks: Tensor
+    items: int
+
+    def to(self, device: torch.device) -> PackedSamples:
+        """The same samples on ``device``."""
+        return PackedSamples(
+            self.observations.to(device),
+            self.weights.to(device),
+            self.temperatures.to(device),
+            self.networks.to(device),
+            self.items,
+        )
+
+
+def pack_samples(
+    observations: Tensor,
+    actions: Tensor,
+    weights: Tensor,
+    temperatures: Tensor,
+    members_per_network: int,
+    num_actions: int,
+    length: int = 32,
+) -> PackedSamples:
+    """Collapse each member's all-zero observations into one item and lay the items out by network.
+
+    Args:
+        observations: (S, M, ...) samples (packed uint8 or float).
+        actions: int64 (S, M).
+        weights: (S, M), the coefficient of -log pi(a|s) of each sample (float32, or the policy's dtype).
+        temperatures: (M,) one temperature per member.
+        members_per_network: p: members m * p .. m * p + p - 1 share network m.
+        num_actions: A.
+        length: Items per column (L); the last column of a network is padded.
+    """
+    samples, members = actions.shape
+    flat = observations.reshape(samples, members, -1)
+    nonzero = flat.ne(0).any(dim=-1)  # (S, M)
+    # Per member, the summed weight per action of its all-zero samples (accumulated in float64).
+    zero_weights = torch.zeros(members, num_actions, dtype=torch.float64)
+    zero_weights.scatter_add_(
+        1, actions.t(), torch.where(nonzero, 0.0, weights.to(torch.float64)).t()
+    )
+    sample_s, sample_m = nonzero.nonzero(as_tuple=True)  # row-major: by step, then member
+    zero_m = (~nonzero).any(dim=0).nonzero(as_tuple=True)[0]
+    member = torch.cat([sample_m, zero_m])
+    step = torch.cat([sample_s, torch.full_like(zero_m, -1)])  # -1: the member's zero item
+    order = torch.argsort(member // members_per_network, stable=True)
+    member, step = member[order], step[order]
+    network = member // members_per_network
+    num_networks = members // members_per_network
+    counts = torch.bincount(network, minlength=num_networks)
+    columns = (counts + length - 1) // length
+    first_item = torch.cumsum(counts, 0) - counts
+    first_column = torch.cumsum(columns, 0) - columns
+    rank = torch.arange(len(member)) - first_item[network]
+    column = first_column[network] + rank // length
+    slot = rank % length
+    total = int(columns.sum())
+
+    obs = torch.zeros((length, total, *observations.shape[2:]), dtype=observations.dtype)
+    dtype = weights.dtype
+    coef = torch.zeros((length, total, num_actions), dtype=dtype)
+    temps = torch.ones((length, total), dtype=dtype)
+    is_sample = step >= 0
+    s, m, c, j = step[is_sample], member[is_sample], column[is_sample], slot[is_sample]
+    obs[j, c] = observations[s, m]
+    coef[j, c, actions[s, m]] = weights[s, m]
+    zero = ~is_sample
+    coef[slot[zero], column[zero]] = zero_weights[member[zero]].to(dtype)
+    temps[slot, column] = temperatures.to(dtype)[member]
+    networks = torch.repeat_interleave(torch.arange(num_networks), columns)
+    return PackedSamples(obs, coef, temps, networks, int(len(member)))
 
 
 def policy_gradient_step(
@@ -291,12 +399,16 @@ def policy_gradient_step(
     temperatures: Tensor | float,
     max_grad_norm: float | Sequence[float] | np.ndarray | None = None,
     chunk_samples: int = 512,
+    *,
+    dedup_tagged: bool = False,
+    column_length: int = 32,
 ) -> tuple[Tensor, Tensor]:
     """One REINFORCE update of every network: loss = sum over samples of -log pi_T(a|s) * weight.
 
     The log-probabilities are recomputed in batched forwards over chunks of the stored samples (their
-    gradients
-    accumulate: the loss is a sum), then each network's gradient is clipped and Adam steps once.
+    gradients accumulate: the loss is a sum), then each network's gradient is clipped and Adam steps once.
+    With ``dedup_tagged`` each member's all-zero observations are evaluated once (:func:`pack_samples`): the
+    same loss and gradient up to float summation order, with less work when many steps are tagged.
 
     Args:
         policy: The stacked policy (M members).
@@ -308,25 +420,39 @@ def policy_gradient_step(
         temperatures: A scalar or one temperature per member (M,).
         max_grad_norm: Per-network clip (a scalar, one per network, or None).
         chunk_samples: Samples (over all members) per forward/backward chunk; bounds memory.
+        dedup_tagged: Evaluate each member's all-zero observation once (see above).
+        column_length: With ``dedup_tagged``, items per column of the packed layout (:func:`pack_samples`).
 
     Returns:
         (grad_norms (K,) before clipping, loss per network (K,)).
     """
+    params = [p for _, p in policy.stacked_parameters()]
+    device, dtype = params[0].device, params[0].dtype
     obs = torch.as_tensor(observations)
     acts = torch.as_tensor(actions, dtype=torch.int64)
-    w = torch.as_tensor(weights, dtype=torch.float32)
+    w = torch.as_tensor(weights).to(dtype)
     samples, members = acts.shape
     if obs.shape[:2] != (samples, members) or w.shape != (samples, members):
         raise ValueError(
             f"observations {tuple(obs.shape)}, actions {tuple(acts.shape)} and weights {tuple(w.shape)} "
             "must share their leading (samples, members) shape"
         )
-    temps = torch.as_tensor(temperatures, dtype=torch.float32)
+    if dedup_tagged:
+        temps = torch.as_tensor(temperatures, dtype=dtype).cpu().expand(members)
+        packed = pack_samples(
+            obs.cpu(), acts.cpu(), w.cpu(), temps, policy.members_per_network, policy.num_actions, column_length
+        ).to(device)
+        optimizer.zero_grad()
+        network_loss = _packed_backward(policy, packed, max(1, chunk_samples // column_length))
+        norms = clip_grad_norms_(params, max_grad_norm)
+        optimizer.step()
+        return norms, network_loss
+    temps = torch.as_tensor(temperatures, dtype=dtype).to(device)
     temps = temps.reshape(1, -1, 1) if temps.dim() else temps
-    params = [p for _, p in policy.stacked_parameters()]
+    obs, acts, w = obs.to(device), acts.to(device), w.to(device)
     optimizer.zero_grad()
     step = max(1, chunk_samples // members)
-    member_loss = torch.zeros(members)
+    member_loss = torch.zeros(members, dtype=dtype, device=device)
     for start in range(0, samples, step):
         stop = min(samples, start + step)
         logits = policy.forward_batch_major(obs[start:stop])  # (s, M, A)
@@ -341,6 +467,21 @@ def policy_gradient_step(
     return norms, network_loss
 
 
+def _packed_backward(policy: BatchedTeamPolicy, packed: PackedSamples, columns_per_chunk: int) -> Tensor:
+    """Accumulate the gradient of the packed samples' loss, chunk by chunk; return the loss per network."""
+    network_loss = torch.zeros(policy.num_networks, dtype=torch.float64, device=packed.networks.device)
+    total = packed.networks.shape[0]
+    for start in range(0, total, columns_per_chunk):
+        cols = slice(start, min(total, start + columns_per_chunk))
+        nets = packed.networks[cols]
+        logits = policy.forward_groups(packed.observations[:, cols], nets)  # (L, g, A)
+        log_probs = torch.log_softmax(logits / packed.temperatures[:, cols].unsqueeze(-1), dim=-1)
+        loss = -(log_probs * packed.weights[:, cols]).sum(dim=(0, 2))  # (g,)
+        loss.sum().backward()
+        network_loss.index_add_(0, nets, loss.detach().to(torch.float64))
+    return network_loss.to(packed.weights.dtype)
+
+
 def make_optimizer(
     policy: BatchedTeamPolicy,
     lr: float | Sequence[float],
@@ -353,6 +494,7 @@ def make_optimizer(
 
 __all__ = [
     "NORM_KINDS",
+    "PackedSamples",
     "ReinforceConfig",
     "StackedAdam",
     "clip_grad_norms_",
@@ -360,5 +502,6 @@ __all__ = [
     "grad_norms",
     "make_optimizer",
     "normalize_returns",
+    "pack_samples",
     "policy_gradient_step",
 ]

@@ -7,7 +7,7 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (spec §8).
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation (``norm``, ``stable_norm``) and parameter sharing, and Adam's betas/eps; gamma, lr,
+normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged`` and Adam's betas/eps; gamma, lr,
 max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes), episode_aggregation,
 the culture and the zone schedule may differ per run.
 
@@ -54,7 +54,7 @@ STATE_VERSION = 1
 EMA_DECAY = 0.99
 
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
-_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps")
+_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged")
 
 Callback = Callable[[list[dict[str, Any]]], Any]
 
@@ -246,6 +246,7 @@ class MultiRunTrainer:
             member_temps,
             self._max_grad_norms(),
             chunk_samples=self.update_chunk_samples,
+            dedup_tagged=self.configs[0].dedup_tagged,
         )
 
     def _metrics(

@@ -19,6 +19,7 @@ from ctma.learn.reinforce import (
     discounted_returns,
     make_optimizer,
     normalize_returns,
+    pack_samples,
     policy_gradient_step,
 )
 
@@ -164,3 +165,93 @@ def test_bad_hyperparameters_name_the_field_and_range(field: str, value: object,
 def test_unknown_field_lists_the_allowed_ones() -> None:
     with pytest.raises(ConfigError, match="allowed fields: .*gamma"):
         build(ReinforceConfig, {"gama": 0.9})
+
+
+# ------------------------------------------------------------------------------ tagged steps evaluated once
+def _samples(samples: int, members: int, tagged: int, seed: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Packed observations with ``tagged`` all-zero (tagged) steps per member at varying places, actions and
+    z-scored returns."""
+    g = torch.Generator().manual_seed(seed)
+    bits = (torch.rand(samples, members, 7, 10, 20, generator=g) < 0.15).to(torch.uint8)
+    bits[:, :, 4:6] = 0
+    for m in range(members):  # each member is tagged at its own steps (different counts per member)
+        count = min(samples, tagged + m) if tagged else 0
+        steps = torch.randperm(samples, generator=g)[:count]
+        bits[steps, m] = 0
+    obs = (bits << torch.arange(7, dtype=torch.uint8).view(7, 1, 1)).sum(2).to(torch.uint8)
+    actions = torch.randint(0, 8, (samples, members), generator=g)
+    weights = normalize_returns(torch.randn(samples, members, generator=g, dtype=torch.float64))
+    return obs, actions, weights
+
+
+def _one_update(
+    dedup: bool, stable_norm: bool, dtype: torch.dtype, members_per_network: int, tagged: int
+) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor], list[torch.Tensor]]:
+    members, samples = 6, 40
+    policy = BatchedTeamPolicy(
+        members, seeds=[3, 4], stable_norm=stable_norm, members_per_network=members_per_network
+    ).to(dtype)
+    optimizer = make_optimizer(policy, lr=1e-3)
+    obs, actions, weights = _samples(samples, members, tagged, seed=5)
+    temps = torch.tensor([1.0, 1.0, 1.0, 2.5, 2.5, 2.5])  # two runs of three agents
+    norms, losses = policy_gradient_step(
+        policy, optimizer, obs, actions, weights.to(dtype), temps, 8000.0,
+        chunk_samples=50, dedup_tagged=dedup, column_length=7,
+    )
+    params = [p.detach().clone() for _, p in policy.stacked_parameters()]
+    grads = [torch.zeros_like(p) if p.grad is None else p.grad.clone() for _, p in policy.stacked_parameters()]
+    return norms, losses, grads, params
+
+
+@pytest.mark.parametrize("stable_norm", [True, False])
+@pytest.mark.parametrize("members_per_network", [1, 3])
+@pytest.mark.parametrize("tagged", [25, 0])
+def test_tagged_steps_once_equals_the_plain_update(stable_norm: bool, members_per_network: int, tagged: int) -> None:
+    """The deduplicated update has the plain update's loss, gradient and Adam step (float64: the maths).
+
+    In float64 the rounding noise of near-constant normalised planes (``stable_norm=False``) is ~1e-16, so
+    both computations must agree to tight tolerance whatever the numerics option.
+    """
+    plain = _one_update(False, stable_norm, torch.float64, members_per_network, tagged)
+    dedup = _one_update(True, stable_norm, torch.float64, members_per_network, tagged)
+    torch.testing.assert_close(dedup[0], plain[0], rtol=1e-9, atol=1e-9)  # gradient norms
+    torch.testing.assert_close(dedup[1], plain[1], rtol=1e-9, atol=1e-9)  # losses
+    for g_dedup, g_plain in zip(dedup[2], plain[2], strict=True):
+        # atol: the conv biases' true gradient is 0; without stable_norm their computed one is float64 noise
+        # (~1e-9, amplified by the norms), against gradient norms of order 100.
+        torch.testing.assert_close(g_dedup, g_plain, rtol=1e-7, atol=1e-7)
+    names = [name for name, _ in BatchedTeamPolicy(1).stacked_parameters()]
+    for name, p_dedup, p_plain in zip(names, dedup[3], plain[3], strict=True):
+        if not stable_norm and name.startswith("conv") and name.endswith(".bias"):
+            # Their true gradient is 0 and the computed one rounding noise, which Adam (dividing by its own
+            # magnitude) turns into steps of up to lr in either computation: only that bound is the maths.
+            assert (p_dedup - p_plain).abs().max() <= 2e-3
+            continue
+        torch.testing.assert_close(p_dedup, p_plain, rtol=1e-9, atol=1e-9, msg=name)
+    assert plain[0].min() > 0  # a real update
+
+
+def test_tagged_steps_once_in_float32_agrees_to_rounding() -> None:
+    plain = _one_update(False, True, torch.float32, 1, 25)
+    dedup = _one_update(True, True, torch.float32, 1, 25)
+    torch.testing.assert_close(dedup[0], plain[0], rtol=1e-5, atol=1e-5)
+    for p_dedup, p_plain in zip(dedup[3], plain[3], strict=True):
+        torch.testing.assert_close(p_dedup, p_plain, rtol=1e-5, atol=1e-6)
+
+
+def test_pack_samples_collapses_zero_observations_by_hand() -> None:
+    # 2 members, 5 steps; member 0 tagged at steps 1, 3, 4 (actions 2, 2, 5), member 1 never tagged.
+    obs = torch.ones(5, 2, 10, 20, dtype=torch.uint8)
+    obs[[1, 3, 4], 0] = 0
+    actions = torch.tensor([[0, 1], [2, 1], [3, 1], [2, 1], [5, 1]])
+    weights = torch.tensor([[0.5, 1.0], [1.0, 2.0], [-1.0, 3.0], [0.25, 4.0], [2.0, 5.0]])
+    packed = pack_samples(obs, actions, weights, torch.tensor([1.0, 2.0]), 1, 8, length=2)
+    assert packed.items == 3 + 5  # member 0: 2 observed steps + 1 zero item; member 1: 5 steps
+    assert packed.networks.tolist() == [0, 0, 1, 1, 1]  # columns of length 2, the last ones padded
+    zero_item = packed.weights[0, 1]  # member 0's third item: the zero observation
+    assert torch.equal(packed.observations[0, 1], torch.zeros(10, 20, dtype=torch.uint8))
+    assert zero_item.tolist() == [0, 0, 1.25, 0, 0, 2.0, 0, 0]
+    assert packed.weights[1, 1].abs().sum() == 0  # padding has zero weight
+    assert packed.weights[0, 0, 0] == 0.5 and packed.weights[1, 0, 3] == -1.0  # observed steps, in order
+    assert packed.temperatures[:, 2:].eq(2.0).logical_or(packed.weights[:, 2:].abs().sum(-1) == 0).all()
+    assert packed.weights[:, 2:].sum() == 15.0

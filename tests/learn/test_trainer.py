@@ -226,3 +226,24 @@ def test_pacifist_agents_learn_to_stop_firing() -> None:
     history = trainer.train(60)
     penalty = [float(np.mean(m[0]["culture_reward"])) for m in history]
     assert np.mean(penalty[-10:]) > np.mean(penalty[:10]) + 2.0, penalty
+
+
+def test_tagged_steps_once_is_the_plain_update_in_training() -> None:
+    """learn.dedup_tagged (the default) trains like the plain update: 2 runs x 2 envs, same episode, same
+    update to float rounding."""
+    def make(dedup: bool) -> MultiRunTrainer:
+        config = {"t0": 1.5, "dedup_tagged": dedup}
+        return MultiRunTrainer([6, 7], config, env=SMALL, steps=STEPS, envs_per_run=2, culture="pacifist")
+
+    assert ReinforceConfig().dedup_tagged
+    fast, plain = make(True), make(False)
+    mine, ref = fast.train_episode(), plain.train_episode()
+    tagged = (fast.last_rollout.observations.reshape(STEPS, 4, 4, -1).max(-1) == 0).mean()
+    assert tagged > 0.05  # the episode has tagged steps to deduplicate
+    for a, b in zip(mine, ref, strict=True):
+        assert a["env_reward"] == b["env_reward"]
+        np.testing.assert_allclose(a["grad_norm"], b["grad_norm"], rtol=1e-5)
+        np.testing.assert_allclose(a["loss"], b["loss"], rtol=1e-5, atol=1e-5)
+    params_close(fast, plain, [0, 1], [0, 1], atol=1e-6)
+    with pytest.raises(ValueError, match="dedup_tagged"):
+        MultiRunTrainer([1, 2], [{"dedup_tagged": True}, {"dedup_tagged": False}], env=SMALL, steps=STEPS)
