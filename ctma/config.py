@@ -1,16 +1,20 @@
 """Configuration helpers: strict pydantic models and YAML in and out.
 
 Every config model in ctma derives from :class:`StrictModel` (``extra="forbid"``), so a misspelt key is an
-error that names the key and the allowed ones instead of being silently ignored.
+error that names the key and the allowed ones instead of being silently ignored. Booleans are kept apart from
+numbers both ways: ``episodes: true`` is an error, not 1, and ``tensorboard: 1`` is an error, not ``true``.
 """
 
 from __future__ import annotations
 
+import types
+import typing
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -24,6 +28,65 @@ class StrictModel(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_number_confusion(cls, value: Any, info: ValidationInfo) -> Any:
+        # pydantic's lax mode reads True as 1 and 1 as True; in a config either is almost surely a mistake.
+        field = cls.model_fields.get(info.field_name or "")
+        if field is not None:
+            problem = _bool_mismatch(field.annotation, value)
+            if problem is not None:
+                raise ValueError(problem)
+        return value
+
+
+def _bool_mismatch(annotation: Any, value: Any) -> str | None:
+    """Why ``value`` confuses booleans and numbers for ``annotation`` (None when it does not)."""
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _bool_mismatch(get_args(annotation)[0], value)
+    if origin in (Union, types.UnionType):
+        members = get_args(annotation)
+        if isinstance(value, bool):
+            if any(_admits_bool(m) for m in members):
+                return None
+            return next((p for m in members if (p := _bool_mismatch(m, value)) is not None), None)
+        problems = [_bool_mismatch(m, value) for m in members]
+        return problems[0] if problems and all(p is not None for p in problems) else None
+    if annotation is bool:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, str, np.number)):
+            return None
+        return f"expected true or false, got {value!r}"
+    if annotation in (int, float):
+        if isinstance(value, (bool, np.bool_)):
+            kind = "an integer" if annotation is int else "a number"
+            return f"expected {kind}, got the boolean {str(bool(value)).lower()}"
+        return None
+    if origin in (list, tuple, set, frozenset) and isinstance(value, (list, tuple)):
+        args = [a for a in get_args(annotation) if a is not Ellipsis]
+        if not args:
+            return None
+        item_types = args * len(value) if origin is not tuple or len(args) == 1 else args
+        return next((p for t, v in zip(item_types, value) if (p := _bool_mismatch(t, v)) is not None), None)
+    if origin is dict and isinstance(value, dict):
+        args = get_args(annotation)
+        if len(args) != 2:
+            return None
+        return next((p for v in value.values() if (p := _bool_mismatch(args[1], v)) is not None), None)
+    return None
+
+
+def _admits_bool(annotation: Any) -> bool:
+    """Whether a boolean is a meant value of ``annotation`` (bool, Any, or a Literal holding one)."""
+    if annotation in (bool, Any, object) or isinstance(annotation, typing.TypeVar):
+        return True
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _admits_bool(get_args(annotation)[0])
+    if origin is Literal:
+        return any(isinstance(a, bool) for a in get_args(annotation))
+    return False
+
 
 def format_validation_error(error: ValidationError, model: type[BaseModel]) -> str:
     """Turn a pydantic error into one readable line per problem, naming each field and the allowed keys."""
@@ -31,6 +94,8 @@ def format_validation_error(error: ValidationError, model: type[BaseModel]) -> s
     for item in error.errors():
         where = ".".join(str(p) for p in item["loc"]) or "(root)"
         message = item["msg"]
+        if item["type"] == "value_error":
+            message = message.removeprefix("Value error, ")
         if item["type"] == "extra_forbidden":
             allowed = _allowed_keys(model, item["loc"][:-1])
             message = f"unknown field; allowed fields: {', '.join(allowed)}" if allowed else "unknown field"
@@ -84,11 +149,18 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
+        with path.open(encoding="utf-8") as handle:
+            data = yaml.safe_load(handle)
     except yaml.YAMLError as error:
-        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {error}") from None
-    if data is None:
-        return {}
+        raise ConfigError(f"config file {str(path)!r} is not valid YAML: {yaml_problem(error)}") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"config file {str(path)!r} is not UTF-8 text ({error.reason})") from None
+    if data is None or data == {}:
+        # An empty file is far more likely a wrong path or an unsaved editor buffer than a wish for defaults.
+        raise ConfigError(
+            f"config file {str(path)!r} is empty (or holds only comments); write the config's fields into it "
+            "(an empty mapping `{}` is not accepted either)"
+        )
     if not isinstance(data, dict):
         raise ConfigError(f"config file {str(path)!r} must hold a mapping, got {type(data).__name__}")
     return data
@@ -113,7 +185,10 @@ def apply_override(data: dict[str, Any], item: str) -> None:
     key, raw = item.split("=", 1)
     if not key:
         raise ConfigError(f"override {item!r} has an empty key")
-    value = yaml.safe_load(raw) if raw else None
+    try:
+        value = yaml.safe_load(raw) if raw else None
+    except yaml.YAMLError as error:
+        raise ConfigError(f"override {item!r}: the value is not valid YAML: {yaml_problem(error)}") from None
     node: Any = data
     parts = key.split(".")
     for part in parts[:-1]:
@@ -137,6 +212,15 @@ def _list_index(items: list[Any], part: str, item: str) -> int:
     if not part.lstrip("-").isdigit() or not -len(items) <= int(part) < len(items):
         raise ConfigError(f"override {item!r}: {part!r} is not an index of a list of {len(items)} items")
     return int(part)
+
+
+def yaml_problem(error: yaml.YAMLError) -> str:
+    """A one-line description of a YAML error: where (line, column) and what."""
+    mark = getattr(error, "problem_mark", None)
+    problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    context = getattr(error, "context", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    return f"{where}{problem}" + (f" ({context})" if context else "")
 
 
 def dump_yaml(model: BaseModel) -> str:

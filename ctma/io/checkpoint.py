@@ -4,7 +4,9 @@ A checkpoint stores a nested *state*: a dict whose leaves are tensors, numpy arr
 strings, lists, dicts, None). Tensors and arrays go to the safetensors payload under dotted keys; everything else
 goes to a JSON document in the safetensors header. Loading never unpickles anything, so a checkpoint cannot run
 code. The metadata records the kind of object saved and a fingerprint of its configuration, so loading a
-checkpoint into a different config is a clear error instead of a silent mismatch.
+checkpoint into a different config is a clear error instead of a silent mismatch, and a SHA-256 digest of the
+tensor data (names, dtypes, shapes and bytes), checked on every load, so flipped bits on disk are an error
+instead of silently wrong weights.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from safetensors.torch import save as safetensors_save
 
 from ctma.io.files import atomic_write_bytes
 
-FORMAT = "ctma-checkpoint-v1"
+FORMAT = "ctma-checkpoint-v2"
+_LEGACY_FORMATS = ("ctma-checkpoint-v1",)  # written before the digest existed; loaded without the check
 _META_KEY = "ctma"
 _ARRAY_TAG = "__ndarray__"
 _TENSOR_TAG = "__tensor__"
@@ -51,7 +54,10 @@ def save_checkpoint(path: str | Path, state: dict[str, Any], *, kind: str, finge
     """
     tensors: dict[str, torch.Tensor] = {}
     skeleton = _split(state, "", tensors)
-    header = {"format": FORMAT, "kind": kind, "fingerprint": fingerprint, "state": skeleton}
+    header = {
+        "format": FORMAT, "kind": kind, "fingerprint": fingerprint, "sha256": tensor_digest(tensors),
+        "state": skeleton,
+    }
     payload = safetensors_save(tensors, metadata={_META_KEY: json.dumps(header)})
     atomic_write_bytes(path, payload)
 
@@ -70,8 +76,8 @@ def load_checkpoint(
         ``(state, header)``: the nested state and the header (format, kind, fingerprint).
 
     Raises:
-        CheckpointError: If the file is missing, truncated or corrupt, not a ctma checkpoint, or of another kind
-            or configuration.
+        CheckpointError: If the file is missing, truncated or corrupt (its tensor data does not match the
+            SHA-256 digest in its header), not a ctma checkpoint, or of another kind or configuration.
     """
     path = Path(path)
     if not path.is_file():
@@ -82,8 +88,13 @@ def load_checkpoint(
         header = _read_header(data)
     except (SafetensorError, ValueError, json.JSONDecodeError, OSError) as error:
         raise CheckpointError(f"checkpoint {str(path)!r} is truncated or corrupt ({error})") from None
-    if header.get("format") != FORMAT:
+    if header.get("format") not in (FORMAT, *_LEGACY_FORMATS):
         raise CheckpointError(f"{str(path)!r} is not a ctma checkpoint (format {header.get('format')!r})")
+    if header.get("format") == FORMAT and tensor_digest(tensors) != header.get("sha256"):
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} is corrupt: its tensor data does not match the SHA-256 digest in its "
+            "header; delete it (a run then resumes from its previous checkpoint) or restore it from a copy"
+        )
     if kind is not None and header["kind"] != kind:
         raise CheckpointError(f"checkpoint {str(path)!r} holds a {header['kind']!r}, expected a {kind!r}")
     if fingerprint is not None and header["fingerprint"] != fingerprint:
@@ -93,6 +104,17 @@ def load_checkpoint(
         )
     state = _join(header.pop("state"), tensors)
     return state, header
+
+
+def tensor_digest(tensors: dict[str, torch.Tensor]) -> str:
+    """SHA-256 (hex) over every tensor's name, dtype, shape and bytes, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(tensors):
+        tensor = tensors[name].detach().cpu().contiguous()
+        digest.update(f"{name}\0{tensor.dtype}\0{tuple(tensor.shape)}\0".encode())
+        if tensor.numel():
+            digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
 
 
 def _read_header(data: bytes) -> dict[str, Any]:

@@ -19,13 +19,16 @@ import csv
 import io
 import json
 import re
+import shutil
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ctma.io.files import atomic_write_text
+from ctma.io.files import atomic_write_text, remove_orphans
 
 MARKER = "run.json"
+_LOCK_NAME = ".ctma.lock"  # ctma.io.locks.LOCK_NAME (not imported: that module imports this one)
 _CHECKPOINT_RE = re.compile(r"^ep(\d{6,})\.safetensors$")
 
 
@@ -40,24 +43,44 @@ class RunDir:
     path: Path
 
     @classmethod
-    def create(cls, path: str | Path, *, kind: str, config_yaml: str, fingerprint: str) -> RunDir:
-        """Create a new run directory.
+    def check_new(cls, path: str | Path) -> None:
+        """Raise unless ``path`` can become a new run directory (missing, or an empty directory).
 
         Raises:
             RunDirError: If ``path`` exists and is not an empty directory (nothing is overwritten).
         """
         path = Path(path)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise RunDirError(
-                f"{str(path)!r} already exists and is not empty; choose a new --out, or resume it with --resume"
-            )
+        if path.exists() and (not path.is_dir() or any(p.name != _LOCK_NAME for p in path.iterdir())):
+            hint = "resume it with --resume" if (path / MARKER).is_file() else "or remove it"
+            raise RunDirError(f"{str(path)!r} already exists and is not empty; choose a new --out, {hint}")
+
+    @classmethod
+    def create(
+        cls, path: str | Path, *, kind: str, config_yaml: str, fingerprint: str, existed: bool | None = None
+    ) -> RunDir:
+        """Create a new run directory (the caller should hold its lock, see :mod:`ctma.io.locks`).
+
+        If writing fails part-way (a full disk, a read-only file system), what was written is removed again:
+        the whole directory when it did not exist before (``existed``, default: whether it exists now; pass it
+        when taking the lock made the directory).
+
+        Raises:
+            RunDirError: If ``path`` exists and is not an empty directory (nothing is overwritten).
+        """
+        path = Path(path)
+        cls.check_new(path)
         from ctma import __version__
 
-        path.mkdir(parents=True, exist_ok=True)
-        (path / "checkpoints").mkdir(exist_ok=True)
-        atomic_write_text(path / "config.yaml", config_yaml)
-        marker = {"ctma_version": __version__, "kind": kind, "fingerprint": fingerprint}
-        atomic_write_text(path / MARKER, json.dumps(marker, indent=2) + "\n")
+        existed = path.exists() if existed is None else existed
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            (path / "checkpoints").mkdir(exist_ok=True)
+            atomic_write_text(path / "config.yaml", config_yaml)
+            marker = {"ctma_version": __version__, "kind": kind, "fingerprint": fingerprint}
+            atomic_write_text(path / MARKER, json.dumps(marker, indent=2) + "\n")
+        except BaseException:
+            _remove_partial(path, existed)
+            raise
         return cls(path)
 
     @classmethod
@@ -78,6 +101,16 @@ class RunDir:
         if kind is not None and info.get("kind") != kind:
             raise RunDirError(f"{str(path)!r} is a {info.get('kind')!r} run, expected a {kind!r} run")
         return cls(path)
+
+    def lock(self) -> AbstractContextManager[Path]:
+        """The directory's exclusive lock (see :mod:`ctma.io.locks`): ``with run.lock(): ...``."""
+        from ctma.io.locks import lock_run_dir
+
+        return lock_run_dir(self.path)
+
+    def remove_orphans(self) -> list[Path]:
+        """Delete temporary files left by writers that were killed (call it holding the lock)."""
+        return remove_orphans(self.path, skip=(MARKER, "pipeline.json"))
 
     @property
     def info(self) -> dict[str, Any]:
@@ -158,6 +191,19 @@ class MetricsLog:
 
     def close(self) -> None:
         self._handle.close()
+
+
+def _remove_partial(path: Path, existed: bool) -> None:
+    """Undo a run directory's creation: remove it if it was made here, else the files written into it."""
+    if not existed:
+        shutil.rmtree(path, ignore_errors=True)
+        return
+    for name in ("config.yaml", MARKER, "checkpoints"):
+        item = path / name
+        if item.is_dir():
+            shutil.rmtree(item, ignore_errors=True)
+        else:
+            item.unlink(missing_ok=True)
 
 
 def _episode(row: dict[str, str]) -> int:
