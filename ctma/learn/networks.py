@@ -513,7 +513,7 @@ class BatchedTeamPolicy(nn.Module):
         n, k = obs.shape[:2]
         w, d = self.view_width, self.view_depth
         if self.skip_empty_layers and obs.device.type == "cpu":
-            # Off the CPU the check would cost a device sync; the skipped layers contribute exact zeros anyway.
+            # Off the CPU the check would cost a device sync; skipped layers contribute exact zeros anyway.
             layers = tuple(active_layers(obs, packed, self.in_layers))
         else:
             layers = tuple(range(self.in_layers))
@@ -549,7 +549,9 @@ class BatchedTeamPolicy(nn.Module):
         group, if given); cached while no gradient is needed (a rollout's many small forwards), keyed by the
         parameters' versions so any update invalidates it."""
         params = [p for _, p in self.stacked_parameters()]
-        cacheable = networks is None and not (torch.is_grad_enabled() and any(p.requires_grad for p in params))
+        cacheable = networks is None and not (
+            torch.is_grad_enabled() and any(p.requires_grad for p in params)
+        )
         if cacheable:
             key = (layers, tuple((p._version, p.data_ptr()) for p in params))
             cached = getattr(self, "_weights_cache", None)

@@ -355,9 +355,7 @@ def pack_samples(
     nonzero = flat.ne(0).any(dim=-1)  # (S, M)
     # Per member, the summed weight per action of its all-zero samples (accumulated in float64).
     zero_weights = torch.zeros(members, num_actions, dtype=torch.float64)
-    zero_weights.scatter_add_(
-        1, actions.t(), torch.where(nonzero, 0.0, weights.to(torch.float64)).t()
-    )
+    zero_weights.scatter_add_(1, actions.t(), torch.where(nonzero, 0.0, weights.to(torch.float64)).t())
     sample_s, sample_m = nonzero.nonzero(as_tuple=True)  # row-major: by step, then member
     zero_m = (~nonzero).any(dim=0).nonzero(as_tuple=True)[0]
     member = torch.cat([sample_m, zero_m])
@@ -440,7 +438,13 @@ def policy_gradient_step(
     if dedup_tagged:
         temps = torch.as_tensor(temperatures, dtype=dtype).cpu().expand(members)
         packed = pack_samples(
-            obs.cpu(), acts.cpu(), w.cpu(), temps, policy.members_per_network, policy.num_actions, column_length
+            obs.cpu(),
+            acts.cpu(),
+            w.cpu(),
+            temps,
+            policy.members_per_network,
+            policy.num_actions,
+            column_length,
         ).to(device)
         optimizer.zero_grad()
         network_loss = _packed_backward(policy, packed, max(1, chunk_samples // column_length))

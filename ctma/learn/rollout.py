@@ -123,8 +123,9 @@ def action_probs(
     (M,)."""
     e, n = obs.shape[:2]
     b = e // runs
-    logits = policy.forward_batch_major(_to_batch_major(obs, runs))  # (B, M, A)
-    probs = torch.softmax(logits / temperatures.reshape(1, -1, 1), dim=-1).numpy()
+    device = policy.device
+    logits = policy.forward_batch_major(_to_batch_major(obs, runs).to(device))  # (B, M, A)
+    probs = torch.softmax(logits / temperatures.to(device).reshape(1, -1, 1), dim=-1).cpu().numpy()
     return probs.reshape(b, runs, n, -1).transpose(1, 0, 2, 3)
 
 
@@ -227,7 +228,7 @@ def collect_rollout(
     cultures = _per_run_cultures(culture, runs)
     member_temps = torch.as_tensor(
         np.repeat(np.asarray(temperatures, dtype=np.float64), num_agents), dtype=torch.float32
-    )
+    ).to(policy.device)
     zones = _ZoneSetter(env, zone_schedules, team)
     metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
 
@@ -323,7 +324,9 @@ class PolicyActor:
         self.policy = policy
         self.temperature = float(temperature)
         self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
-        self._temps = torch.full((policy.num_members,), self.temperature, dtype=torch.float32)
+        self._temps = torch.full(
+            (policy.num_members,), self.temperature, dtype=torch.float32, device=policy.device
+        )
 
     def probs(self, packed_obs: np.ndarray) -> np.ndarray:
         """Action probabilities (B, N, A)."""

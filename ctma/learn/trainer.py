@@ -7,8 +7,8 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (spec §8).
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged`` and Adam's betas/eps; gamma, lr,
-max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes), episode_aggregation,
+normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged`` and Adam's betas/eps; gamma,
+lr, max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes), episode_aggregation,
 the culture and the zone schedule may differ per run.
 
 Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of run r is initialised from
@@ -80,6 +80,9 @@ class MultiRunTrainer:
             bounds memory and does not change the result beyond float rounding (512 was fastest on a 2-core
             Zen 4).
         crossed_region: Region of the crossed metric (the paper's: map x >= 31).
+        device: Where the networks live and the forwards and updates run (``"cpu"``, ``"cuda"``, a
+            ``torch.device``); the engine stays on the CPU (numpy). A runtime choice: results agree across
+            devices to float rounding, and :meth:`state_dict` is always on the CPU.
     """
 
     def __init__(
@@ -98,6 +101,7 @@ class MultiRunTrainer:
         callbacks: Sequence[Callback] = (),
         update_chunk_samples: int = 512,
         crossed_region: Zone = PAPER_CROSSED_REGION,
+        device: str | torch.device = "cpu",
     ) -> None:
         seeds = [int(s) for s in seeds]
         if not seeds:
@@ -130,7 +134,8 @@ class MultiRunTrainer:
             members_per_network=members_per_network,
             view_width=int(self.env.config.view_width) if hasattr(self.env, "config") else 10,
             view_depth=int(self.env.config.view_depth) if hasattr(self.env, "config") else 20,
-        )
+        ).to(device)
+        self.device = self.policy.device
         self.optimizer: StackedAdam = make_optimizer(
             self.policy,
             lr=self._per_network([c.lr for c in self.configs]),
@@ -327,14 +332,15 @@ class MultiRunTrainer:
         nets = [k for r in runs for k in self.run_networks(r)]
         index = torch.as_tensor(nets)
         tensors: dict[str, Tensor] = {}
+        # On the CPU whatever the trainer's device: checkpoints load anywhere.
         for name, p in self.policy.stacked_parameters():
-            tensors[f"policy.{name}"] = p.detach()[index].clone()
+            tensors[f"policy.{name}"] = p.detach().cpu()[index].clone()
         opt = self.optimizer.state_dict()
         for key, value in opt.items():
             if key == "step":
-                tensors["adam.step"] = value.clone()
+                tensors["adam.step"] = value.cpu().clone()
             else:
-                tensors[f"adam.{key}"] = value[index].clone()
+                tensors[f"adam.{key}"] = value.cpu()[index].clone()
         meta = {
             "episode": self.episode,
             "seeds": [self.seeds[r] for r in runs],
@@ -458,7 +464,7 @@ def _copy_rows(dest: Tensor, rows: Tensor, value: Any, name: str) -> None:
     expected = (len(rows), *dest.shape[1:])
     if tuple(value.shape) != expected:
         raise ValueError(f"{name}: shape {tuple(value.shape)}, expected {expected}")
-    dest[rows] = value.to(dest.dtype)
+    dest[rows.to(dest.device)] = value.to(device=dest.device, dtype=dest.dtype)
 
 
 def _jsonable_rng_state(rng: np.random.Generator) -> dict[str, Any]:

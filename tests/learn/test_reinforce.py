@@ -168,7 +168,9 @@ def test_unknown_field_lists_the_allowed_ones() -> None:
 
 
 # ------------------------------------------------------------------------------ tagged steps evaluated once
-def _samples(samples: int, members: int, tagged: int, seed: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def _samples(
+    samples: int, members: int, tagged: int, seed: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Packed observations with ``tagged`` all-zero (tagged) steps per member at varying places, actions and
     z-scored returns."""
     g = torch.Generator().manual_seed(seed)
@@ -195,18 +197,30 @@ def _one_update(
     obs, actions, weights = _samples(samples, members, tagged, seed=5)
     temps = torch.tensor([1.0, 1.0, 1.0, 2.5, 2.5, 2.5])  # two runs of three agents
     norms, losses = policy_gradient_step(
-        policy, optimizer, obs, actions, weights.to(dtype), temps, 8000.0,
-        chunk_samples=50, dedup_tagged=dedup, column_length=7,
+        policy,
+        optimizer,
+        obs,
+        actions,
+        weights.to(dtype),
+        temps,
+        8000.0,
+        chunk_samples=50,
+        dedup_tagged=dedup,
+        column_length=7,
     )
     params = [p.detach().clone() for _, p in policy.stacked_parameters()]
-    grads = [torch.zeros_like(p) if p.grad is None else p.grad.clone() for _, p in policy.stacked_parameters()]
+    grads = [
+        torch.zeros_like(p) if p.grad is None else p.grad.clone() for _, p in policy.stacked_parameters()
+    ]
     return norms, losses, grads, params
 
 
 @pytest.mark.parametrize("stable_norm", [True, False])
 @pytest.mark.parametrize("members_per_network", [1, 3])
 @pytest.mark.parametrize("tagged", [25, 0])
-def test_tagged_steps_once_equals_the_plain_update(stable_norm: bool, members_per_network: int, tagged: int) -> None:
+def test_tagged_steps_once_equals_the_plain_update(
+    stable_norm: bool, members_per_network: int, tagged: int
+) -> None:
     """The deduplicated update has the plain update's loss, gradient and Adam step (float64: the maths).
 
     In float64 the rounding noise of near-constant normalised planes (``stable_norm=False``) is ~1e-16, so

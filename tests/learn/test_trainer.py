@@ -231,6 +231,7 @@ def test_pacifist_agents_learn_to_stop_firing() -> None:
 def test_tagged_steps_once_is_the_plain_update_in_training() -> None:
     """learn.dedup_tagged (the default) trains like the plain update: 2 runs x 2 envs, same episode, same
     update to float rounding."""
+
     def make(dedup: bool) -> MultiRunTrainer:
         config = {"t0": 1.5, "dedup_tagged": dedup}
         return MultiRunTrainer([6, 7], config, env=SMALL, steps=STEPS, envs_per_run=2, culture="pacifist")
