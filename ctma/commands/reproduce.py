@@ -1,32 +1,60 @@
-"""``ctma reproduce [--experiments baseline static trajectory] [--episodes N] [--out DIR]``."""
+"""``ctma reproduce [--experiments ...] [--presets NAME ...] [--seeds N] [--backend local|ray] [--out DIR]``."""
 
 from __future__ import annotations
 
 import argparse
 
 NAME = "reproduce"
-HELP = "train the paper's grids, evaluate every checkpoint with its protocol, and print its tables beside ours"
+HELP = "train the paper's grids over seeds, evaluate every checkpoint, and print its tables beside ours"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--experiments", nargs="+", default=["baseline", "static", "trajectory"],
-                        choices=["baseline", "static", "trajectory"], help="which of the paper's experiments")
+    parser.add_argument("--experiments", nargs="+", choices=["baseline", "static", "trajectory"],
+                        help="the paper's experiments (default: all three unless --presets is given)")
+    parser.add_argument("--presets", nargs="+", metavar="NAME", help="presets to train (see `ctma presets`)")
+    parser.add_argument("--seeds", type=int, default=1, metavar="N",
+                        help="train every preset with N seeds: --seed, --seed + 1, ... (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="the first seed (default 0)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a value of every preset, e.g. --set learn.stable_norm=false")
     parser.add_argument("--episodes", type=int, help="episodes per run (default: the paper's 3000)")
     parser.add_argument("--checkpoint-every", type=int, help="checkpoint spacing (default: the paper's 500)")
+    parser.add_argument("--until", type=int, metavar="EPISODE",
+                        help="train only up to this episode for now (schedules stay the full run's); "
+                             "run again without it to continue")
     parser.add_argument("--eval-episodes", type=int, default=30, help="episodes per evaluation case (paper: 30)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--jobs", type=int, default=1, help="groups trained side by side in local processes")
+    parser.add_argument("--backend", choices=["local", "ray"], default="local",
+                        help="local: this process or a local process pool (--jobs); ray: Ray tasks")
+    parser.add_argument("--address", help="the Ray cluster's address (default: start a local Ray for the grid)")
+    parser.add_argument("--jobs", type=int,
+                        help="groups trained side by side (local default 1; ray default: all its CPUs)")
+    parser.add_argument("--device", default="cpu", help="where the networks run: auto, cpu or cuda")
     parser.add_argument("--out", default="runs/reproduce", help="output directory (resumable)")
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def resume_hint(args: argparse.Namespace) -> str:
+    """What to run to continue an interrupted grid: the same command (its --out resumes)."""
+    return "rerun the same `ctma reproduce` command: finished runs and evaluations are skipped"
 
 
 def run(args: argparse.Namespace) -> int:
+    from ctma.config import ConfigError
     from ctma.experiments.reproduce import reproduce
 
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    if args.address and args.backend != "ray":
+        raise ConfigError("--address is for --backend ray")
     report = reproduce(
-        args.out, args.experiments, episodes=args.episodes, checkpoint_every=args.checkpoint_every,
-        eval_episodes=args.eval_episodes, seed=args.seed, jobs=args.jobs, progress=not args.no_progress,
+        args.out, args.experiments, presets=args.presets,
+        seeds=list(range(args.seed, args.seed + args.seeds)), overrides=args.overrides,
+        episodes=args.episodes, checkpoint_every=args.checkpoint_every, until=args.until,
+        eval_episodes=args.eval_episodes, backend=args.backend, jobs=args.jobs, address=args.address,
+        device=args.device, progress=not args.no_progress,
     )
     print(report.read_text())
-    print(f"report: {report}")
+    print(f"report: {report}  results: {report.with_name('reproduce.json')}")
     return 0

@@ -35,6 +35,20 @@ TRAINING_CURVES: dict[str, tuple[float, ...]] = {
     "baseline_t1.0_300": (0.52, 2.80, 4.39, 5.27, 4.96, 5.14, 4.84, 4.67, 4.80, 5.00, 4.20, 4.32, 5.12, 5.03, 4.78),
 }
 
+# Every printed point, as episode -> crossed EMA (reference spec section 12: some curves were printed only in
+# part, e.g. the first six points and the last one).
+PRINTED_CURVES: dict[str, dict[int, float]] = {
+    "baseline_t1.0_300": {200 * (i + 1): v for i, v in enumerate(TRAINING_CURVES["baseline_t1.0_300"])},
+    "baseline_t1.0_600": {3000: 5.23},
+    "baseline_t1.25_300": {200: 0.09, 400: 1.51, 600: 2.96, 800: 3.84, 1000: 4.18, 1200: 5.43, 3000: 3.08},
+    "baseline_t1.25_600": {200: 1.37, 400: 3.99, 600: 3.92, 800: 4.37, 1000: 4.99, 1200: 5.30, 3000: 2.05},
+    "traj_T7_t2.0": {200: 0.42, 400: 4.95, 600: 7.20, 800: 8.36, 1000: 8.90, 1200: 9.40,
+                     2600: 9.15, 2800: 9.14, 3000: 8.15},
+    "traj_T8_t2.0": {200: 0.36, 400: 4.13, 600: 7.56, 800: 8.56, 1000: 8.73, 1200: 7.91, 3000: 8.40},
+    "traj_T7_t1.5": {200: 0.66, 400: 5.89, 600: 8.08, 800: 8.60, 1000: 8.72, 1200: 9.07, 3000: 8.80},
+    "traj_T8_t1.5": {200: 1.12, 400: 6.21, 600: 8.21, 800: 8.76, 1000: 9.44, 1200: 9.41, 3000: 9.59},
+}
+
 # The paper's aggregate rows: means over the 8 evaluation trajectories x 2 training settings, per checkpoint.
 TABLE6_STATIC: dict[float, tuple[tuple[float, ...], tuple[float, ...]]] = {
     # T0 -> (crossed, apples per agent); followers trained on static zones (20, 1) and (20, 2).
