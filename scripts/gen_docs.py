@@ -1,0 +1,201 @@
+"""Regenerate every published table of the README and docs/ from the committed results in docs/results/.
+
+Usage::
+
+    python scripts/gen_docs.py            # rewrite the generated blocks (and the band plots)
+    python scripts/gen_docs.py --check    # exit 1 naming each block that differs from the results
+    python scripts/gen_docs.py --import-demo runs/demo      # copy a finished `ctma demo` run's results in
+    python scripts/gen_docs.py --import-grid DIR NAME       # copy DIR/reproduce.json to docs/results/NAME.json
+
+A generated block sits between ``<!-- begin generated: KEY -->`` and ``<!-- end generated: KEY -->``; its text is
+a pure function of the results files, so a hand edit inside a block, or a results file that changed without the
+docs, is caught by ``--check`` (and by tests/test_published_docs.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+GRID = RESULTS / "reproduce.json"
+PLAIN_NORM = RESULTS / "numerics_plain_norm.json"
+DEMO = RESULTS / "demo"
+DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md"]
+NUMERICS_POINTS = (200, 400, 600, 800, 1000)
+BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
+                   re.S)
+
+
+def _grid():  # noqa: ANN202 - ReproduceResults, imported lazily so --help works without the package
+    from ctma.experiments.results import ReproduceResults
+
+    return ReproduceResults.load(GRID)
+
+
+def _lines(lines: list[str]) -> str:
+    return "\n".join(lines) + "\n"
+
+
+def grid_block(preset: str) -> Callable[[], str]:
+    """The checkpoint table, the last checkpoint's cases and the curve table of one preset of the grid."""
+
+    def render() -> str:
+        from ctma.experiments.tables import case_table, checkpoint_table, curve_table
+
+        results = _grid()
+        seeds = results.seeds_of(preset)
+        lines = [
+            f"{len(seeds)} seeds ({', '.join(map(str, seeds))}), {results.grid.episodes.get(preset, 0)} of 3000 "
+            f"episodes trained; evaluation {results.grid.eval_episodes} episodes per case; mean ± 95% t-interval "
+            "over seeds.",
+            "",
+            *checkpoint_table(results, preset),
+        ]
+        checkpoints = results.checkpoints_of(preset)
+        rows = [r for r in results.runs if r.preset == preset and checkpoints and r.checkpoint == checkpoints[-1]]
+        if rows and len(rows[0].cases) > 1:
+            lines += ["", f"Checkpoint {checkpoints[-1]}, per evaluation trajectory:", "",
+                      *case_table(results, preset, checkpoints[-1])]
+        lines += ["", "Training curve (crossed EMA 0.99), the seeds against the original's printed points:", "",
+                  *curve_table(results, preset)]
+        return _lines(lines)
+
+    return render
+
+
+def numerics_block(preset: str) -> Callable[[], str]:
+    """The first 1000 episodes of one preset with ``stable_norm`` on (the default) and off, side by side."""
+
+    def render() -> str:
+        from ctma.experiments.results import ReproduceResults
+        from ctma.experiments.tables import variants_checkpoint_table, variants_curve_table
+
+        variants = {"stable_norm (default)": _grid(), "plain norm": ReproduceResults.load(PLAIN_NORM)}
+        lines = ["Crossed EMA during training:", "", *variants_curve_table(variants, preset, NUMERICS_POINTS), "",
+                 "Evaluation (30 episodes × 500 steps per seed):", "",
+                 *variants_checkpoint_table(variants, preset, (500, 1000))]
+        return _lines(lines)
+
+    return render
+
+
+def demo_block() -> str:
+    """The table of the full `ctma demo` report: every team on the same evaluation episodes."""
+    from ctma.report import results_table
+
+    rows = json.loads((DEMO / "eval.json").read_text())
+    summary = json.loads((DEMO / "summary.json").read_text())
+    team = summary["team"]
+    ratio = summary.get("held_out_ratio")
+    held_out = "—" if ratio is None else f"{100 * ratio:.1f}%"
+    return _lines([
+        results_table(rows, highlight=team),
+        "",
+        f"`ctma demo` (seed {summary['seed']}): followers trained {summary['follower_episodes']} episodes in the "
+        f"scout's sims, the temperature baseline {summary['baseline_episodes']} episodes in the actual game; "
+        f"evaluation {summary['eval_episodes']} episodes × {summary['eval_steps']} steps on food_d37 (`paper` rules), "
+        f"mean ± 95% t-interval over episodes. The strategist picks **{team}**; on its held-out variants its choice "
+        f"reaches {held_out} of the best per-variant choice.",
+    ])
+
+
+BLOCKS: dict[str, Callable[[], str]] = {
+    "demo-table": demo_block,
+    "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
+    "grid-traj_T8_t1.5": grid_block("traj_T8_t1.5"),
+    "numerics-baseline_t1.0_300": numerics_block("baseline_t1.0_300"),
+}
+
+
+def regenerate(text: str, blocks: dict[str, Callable[[], str]] = BLOCKS) -> tuple[str, list[str]]:
+    """The text with every generated block rewritten, and the keys of the blocks that changed.
+
+    Raises:
+        KeyError: For a block whose key has no generator.
+    """
+    changed: list[str] = []
+
+    def replace(match: re.Match[str]) -> str:
+        key = match["key"]
+        if key not in blocks:
+            raise KeyError(f"generated block {key!r} has no generator; known: {', '.join(blocks)}")
+        body = blocks[key]()
+        if body != match["body"]:
+            changed.append(key)
+        return match.group(1) + body + match.group(4)
+
+    return BLOCK.sub(replace, text), changed
+
+
+def plots() -> list[Path]:
+    """The seed-band plots of the grid's presets, written beside the results."""
+    from ctma.experiments.tables import band_plot
+
+    results = _grid()
+    return [band_plot(results, preset, RESULTS / f"curves_{preset}.png") for preset in results.presets()]
+
+
+def import_demo(run_dir: Path) -> None:
+    """Copy a finished `ctma demo` run's evaluation rows, summary and report into docs/results/demo/."""
+    import yaml
+
+    evaluate = run_dir / "steps" / "5_evaluate"
+    if not (evaluate / "eval.json").is_file():
+        raise SystemExit(f"{evaluate / 'eval.json'} does not exist: run `ctma demo` to the end first")
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    strategist = json.loads(next((run_dir / "steps").glob("4_*/result.json")).read_text())
+    rows = json.loads((evaluate / "eval.json").read_text())
+    team = next(name for name in rows if name.startswith("CTMA team"))
+    summary = {
+        "seed": config.get("seed", 0),
+        "team": team,
+        "held_out_ratio": strategist.get("held_out_ratio"),
+        "follower_episodes": config["followers"][0].get("params", {}).get("episodes"),
+        "baseline_episodes": config.get("baseline", {}).get("episodes"),
+        "eval_episodes": config.get("evaluation", {}).get("episodes"),
+        "eval_steps": config.get("evaluation", {}).get("steps"),
+    }
+    DEMO.mkdir(parents=True, exist_ok=True)
+    (DEMO / "eval.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (DEMO / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    shutil.copyfile(evaluate / "report.md", DEMO / "report.md")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only check; exit 1 if a block is stale")
+    parser.add_argument("--import-demo", type=Path, metavar="RUN_DIR")
+    parser.add_argument("--import-grid", nargs=2, metavar=("DIR", "NAME"))
+    args = parser.parse_args(argv)
+    if args.import_demo:
+        import_demo(args.import_demo)
+    if args.import_grid:
+        source, name = Path(args.import_grid[0]) / "reproduce.json", args.import_grid[1]
+        shutil.copyfile(source, RESULTS / f"{name}.json")
+    stale = []
+    for path in DOCS:
+        text = path.read_text()
+        new, changed = regenerate(text)
+        stale += [f"{path.relative_to(ROOT)}: {key}" for key in changed]
+        if changed and not args.check:
+            path.write_text(new)
+    if args.check:
+        if stale:
+            print("stale generated blocks (run `python scripts/gen_docs.py`):\n  " + "\n  ".join(stale))
+            return 1
+        print("every generated block matches docs/results/")
+        return 0
+    plots()
+    print("\n".join(f"rewrote {s}" for s in stale) or "every generated block was up to date")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
