@@ -33,9 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
-def resume_hint(args: argparse.Namespace) -> str:
-    """What to run to continue an interrupted grid: the same command (its --out resumes)."""
-    return "rerun the same `ctma reproduce` command: finished runs and evaluations are skipped"
+def resume_hint(args: argparse.Namespace) -> tuple[str | None, str]:
+    """Where an interrupted grid stopped and what resumes it: the same command (see :mod:`ctma.cli`)."""
+    from ctma.cli import command_line
+
+    where = f"{args.out} keeps every finished checkpoint and evaluation"
+    return where, command_line(args)
 
 
 def run(args: argparse.Namespace) -> int:

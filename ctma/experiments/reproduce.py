@@ -180,21 +180,20 @@ def run_group(
 
     run_dir = Path(out) / config.name
     target = config.episodes if until is None else min(until, config.episodes)
-    device_kw = {} if device == "cpu" else {"device": device}
     if (run_dir / "run.json").is_file():
         run = RunDir.open(run_dir)
         latest = run.latest_checkpoint()
         if latest is None or latest[0] < target:
-            run = train(config, run_dir, resume=True, progress=progress, stop_after=target, **device_kw)
+            run = train(config, run_dir, resume=True, progress=progress, stop_after=target, device=device)
     else:
-        run = train(config, run_dir, progress=progress, stop_after=target, **device_kw)
+        run = train(config, run_dir, progress=progress, stop_after=target, device=device)
     labels = config.run_labels()
     reports: dict[str, dict[int, str]] = {label: {} for label in labels}
     for episode in sorted(e for e in run.checkpoints() if e <= target):
         paths = [eval_report_paths(run, episode, label)[0] for label in labels]
         missing = [r for r, path in enumerate(paths) if not path.is_file()]
         if missing:
-            evaluate_checkpoint(run, episode, missing, episodes=eval_episodes, **device_kw)
+            evaluate_checkpoint(run, episode, missing, episodes=eval_episodes, device=device)
         for label, path in zip(labels, paths, strict=True):
             reports[label][episode] = str(path)
     return reports
@@ -296,6 +295,9 @@ def reproduce(
         raise ConfigError(f"eval_episodes must be >= 2 (for confidence intervals), got {eval_episodes}")
     if until is not None and until < 1:
         raise ConfigError(f"until must be >= 1, got {until}")
+    from ctma.learn.device import resolve_device
+
+    resolve_device(device)  # a bad or missing device fails before anything is written
     names, configs = plan(experiments=experiments, presets=presets, seeds=seeds, overrides=overrides,
                           episodes=episodes, checkpoint_every=checkpoint_every)
     check_existing(configs, out)

@@ -129,12 +129,25 @@ def test_reproduce_cli_refuses_another_grid_in_the_same_out(tmp_path: Path, caps
     assert sorted(p for p in out.rglob("*")) == before
 
 
+def test_reproduce_on_ray_gives_the_local_backends_numbers(tmp_path: Path, capsys) -> None:
+    pytest.importorskip("ray", reason="the ray backend needs ctma[ray]")
+    args = ["--presets", "baseline_t1.0_300", "baseline_t2.0_300", "--seeds", "2", "--until", "2"]
+    assert _cli(tmp_path / "local", *args) == 0
+    assert _cli(tmp_path / "ray", *args, "--backend", "ray", "--jobs", "2") == 0
+    capsys.readouterr()
+    local = ReproduceResults.load(tmp_path / "local" / "reproduce.json")
+    on_ray = ReproduceResults.load(tmp_path / "ray" / "reproduce.json")
+    assert len(local.runs) == 4 and local.runs == on_ray.runs and local.curves == on_ray.curves
+
+
 def test_reproduce_cli_rejects_bad_options_before_writing(tmp_path: Path, capsys) -> None:
     out = tmp_path / "nothing"
     assert main(["reproduce", "--presets", "nope", "--out", str(out)]) == 2
     assert "unknown presets ['nope']" in capsys.readouterr().err
     assert main(["reproduce", "--presets", "baseline_t1.0_300", "--seeds", "0", "--out", str(out)]) == 2
     assert "--seeds must be >= 1" in capsys.readouterr().err
+    assert main(["reproduce", "--presets", "baseline_t1.0_300", "--device", "tpu", "--out", str(out)]) == 2
+    assert "tpu" in capsys.readouterr().err
     assert not out.exists()
 
 
