@@ -7,6 +7,8 @@ step as the original holds it, checked against the reference implementation) and
 
 from __future__ import annotations
 
+import copy
+import pickle
 import warnings
 from typing import Any
 
@@ -368,6 +370,28 @@ def test_state() -> None:
     assert state[1].sum() == 10 and state[1, :10, 0].all()
     assert state[6].sum() == 25 and state[6, 20:25, 1:6].all()
     assert not state[2].any() and not state[3].any()
+
+
+@pytest.mark.parametrize("clone", ["pickle", "deepcopy"])
+def test_a_copied_env_plays_the_same_game_across_resets(clone: str) -> None:
+    """Vector-env libraries pickle envs (SuperSuit's concat_vec_envs_v1, subprocess workers)."""
+    original = parallel_env(max_cycles=40)
+    original.reset()
+    copied = pickle.loads(pickle.dumps(original)) if clone == "pickle" else copy.deepcopy(original)
+    rng = np.random.default_rng(3)
+    for _episode in range(3):
+        for game in (original, copied):
+            game.reset()
+        while original.agents:
+            actions = _random_actions(rng, original.agents)
+            first, second = original.step(actions), copied.step(actions)
+            for part_a, part_b in zip(first, second, strict=True):
+                for agent in part_a:
+                    np.testing.assert_array_equal(part_a[agent], part_b[agent])
+    fresh_observations, _ = parallel_env(max_cycles=40).reset()
+    observations, _ = copied.reset()
+    for agent, observation in observations.items():
+        np.testing.assert_array_equal(observation, fresh_observations[agent])
 
 
 # ---------------------------------------------------------------------- render modes

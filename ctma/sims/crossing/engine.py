@@ -156,6 +156,12 @@ class CrossingVecEnv:
         self._beam_lat = (-beam_side, config.beam_width - beam_side - 1)
         self._grid_base = (np.arange(self.num_envs)[:, None] * self.num_teams + self._team[None, :]) * self._cells
 
+    def __setstate__(self, state: dict) -> None:
+        # Pickling (copy.deepcopy, SuperSuit's vector envs, multiprocessing) stores each array on its own, so
+        # the flat view of the grids would come back as a separate copy: re-link it.
+        self.__dict__.update(state)
+        self._grid_flat = self._grid.reshape(-1)
+
     def _alloc_state(self) -> None:
         E, N = self.num_envs, self.num_agents
         if E * self.num_teams * self._cells >= 2**31:  # observation gathers use int32 indices
