@@ -137,6 +137,9 @@ class Pipeline:
         config: The pipeline config (or a mapping of its fields).
         run_dir: Where artifacts go. A new directory, or one written by the same config (then it resumes).
         callbacks: Objects with ``on_step_start`` / ``on_step_end`` / ``on_message`` methods.
+        device: Where the learning roles' networks train and act (``"auto"``, ``"cpu"``, ``"cuda"``; see
+            :func:`ctma.learn.device.resolve_device`). A runtime choice, not part of the config: a pipeline
+            may resume on another device.
 
     Example:
         >>> pipeline = Pipeline(PipelineConfig(), "runs/ctma")      # doctest: +SKIP
@@ -148,10 +151,14 @@ class Pipeline:
         config: PipelineConfig | dict[str, Any],
         run_dir: str | Path,
         callbacks: Sequence[Any] = (),
+        device: str | Any = "cpu",
     ) -> None:
+        from ctma.learn.device import resolve_device
+
         self.config = config if isinstance(config, PipelineConfig) else build(PipelineConfig, config)
         self.path = Path(run_dir)
         self.callbacks = list(callbacks)
+        self.device = resolve_device(device)
         self._check_roles()
 
     # ------------------------------------------------------------------ public API

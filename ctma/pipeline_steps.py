@@ -76,7 +76,11 @@ def followers_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> di
         resume = (run_dir / "run.json").is_file()
         pipeline.message(f"follower {spec.label}: {'resuming' if resume else 'training'} in the scouts' sims")
         summaries[spec.label] = follower.train(
-            sims, seed=derive_seed(config.seed, "followers", spec.label), run_dir=run_dir, resume=resume
+            sims,
+            seed=derive_seed(config.seed, "followers", spec.label),
+            run_dir=run_dir,
+            resume=resume,
+            **device_options(pipeline),
         )
     return {"followers": summaries}
 
@@ -89,8 +93,14 @@ def load_follower(pipeline: Pipeline, label: str) -> Any:
             run_dir = pipeline.step_dir("followers") / label
             if not (run_dir / "run.json").is_file():
                 raise ConfigError(f"follower {label!r} has no trained run in {str(run_dir)!r}")
-            return follower.load(run_dir)
+            return follower.load(run_dir, **device_options(pipeline))
     raise ConfigError(f"unknown follower {label!r}; candidates: {[s.label for s in pipeline.config.followers]}")
+
+
+def device_options(pipeline: Pipeline) -> dict[str, Any]:
+    """``{"device": ...}`` for a role's train/load when the pipeline runs off the CPU, else nothing (so that
+    roles without a device option keep working on the CPU)."""
+    return {} if pipeline.device.type == "cpu" else {"device": pipeline.device}
 
 
 def _read_json(path: Path) -> Any:
@@ -251,8 +261,10 @@ def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dic
     )
     resume = (baseline_dir / "run.json").is_file()
     pipeline.message(f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game")
-    train(None if resume else baseline_config, baseline_dir, resume=resume, progress=False)
-    _, baseline_trainer, _ = load_trainer(RunDir.open(baseline_dir))
+    train(
+        None if resume else baseline_config, baseline_dir, resume=resume, progress=False, device=pipeline.device
+    )
+    _, baseline_trainer, _ = load_trainer(RunDir.open(baseline_dir), device=pipeline.device)
 
     def baseline_factory(num_envs: int, seed: int) -> Any:
         return baseline_trainer.actor(0, seed=seed)

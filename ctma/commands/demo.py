@@ -14,6 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="runs/demo", help="the run directory (default: runs/demo)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a value of the demo config")
+    from ctma.commands.run import add_device_argument
+
+    add_device_argument(parser)
 
 
 def demo_config_path() -> Path:
@@ -27,5 +30,5 @@ def run(args: argparse.Namespace) -> int:
     from ctma.pipeline import PipelineConfig
 
     config = load_config(PipelineConfig, demo_config_path(), args.overrides)
-    run_pipeline(config, Path(args.out))
+    run_pipeline(config, Path(args.out), device=args.device)
     return 0

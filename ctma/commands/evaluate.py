@@ -15,6 +15,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--run", type=int, action="append", help="which run of a multi-run config (default all)")
     parser.add_argument("--episodes", type=int, help="episodes per case (default: the protocol's, 30)")
     parser.add_argument("--temperature", type=float, help="sampling temperature (default: the checkpoint's)")
+    from ctma.commands.run import add_device_argument
+
+    add_device_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,7 +30,8 @@ def run(args: argparse.Namespace) -> int:
     checkpoints = list(run_dir.checkpoints()) if args.all_checkpoints else [args.checkpoint]
     for checkpoint in checkpoints:
         reports = evaluate_checkpoint(
-            run_dir, checkpoint, args.run, episodes=args.episodes, temperature=args.temperature
+            run_dir, checkpoint, args.run, episodes=args.episodes, temperature=args.temperature,
+            device=args.device,
         )
         for report in reports.values():
             print(report.to_markdown(title=report.label))

@@ -19,6 +19,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", help="the run directory (default: runs/<name>)")
     parser.add_argument("--stop-after", choices=["scout", "followers", "leaders", "strategist", "evaluate"],
                         help="stop once this step is finished")
+    add_device_argument(parser)
+
+
+def add_device_argument(parser: argparse.ArgumentParser) -> None:
+    """``--device auto|cpu|cuda`` (where the networks train and act; the engine stays on the CPU)."""
+    parser.add_argument("--device", default="cpu",
+                        help="where the networks run: auto (a CUDA GPU if there is one), cpu (default) or cuda")
 
 
 class ConsoleProgress:
@@ -41,11 +48,13 @@ class ConsoleProgress:
         self._say(f"  {text}")
 
 
-def run_pipeline(config: Any, out: Path, stop_after: str | None = None) -> dict[str, Any]:
+def run_pipeline(
+    config: Any, out: Path, stop_after: str | None = None, device: str = "cpu"
+) -> dict[str, Any]:
     """Run a pipeline config into ``out`` with console progress; print where the report is."""
     from ctma.pipeline import Pipeline
 
-    pipeline = Pipeline(config, out, callbacks=[ConsoleProgress()])
+    pipeline = Pipeline(config, out, callbacks=[ConsoleProgress()], device=device)
     results = pipeline.run(stop_after=stop_after)
     if "evaluate" in results:
         evaluation = results["evaluate"]
@@ -78,5 +87,5 @@ def load_pipeline_config(path: str, overrides: list[str]) -> Any:
 def run(args: argparse.Namespace) -> int:
     config = load_pipeline_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.name
-    run_pipeline(config, out, args.stop_after)
+    run_pipeline(config, out, args.stop_after, device=args.device)
     return 0

@@ -17,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--evaluate", action="store_true", help="evaluate every checkpoint when training ends")
+    from ctma.commands.run import add_device_argument
+
+    add_device_argument(parser)
 
 
 def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - TrainConfig, imported lazily
@@ -43,16 +46,16 @@ def run(args: argparse.Namespace) -> int:
         if args.overrides:
             raise ValueError("--set cannot change a run being resumed; resume uses the run's own config")
         config = load_train_config(args.config, []) if args.config else None
-        run_dir = train(config, args.resume, resume=True, progress=not args.no_progress)
+        run_dir = train(config, args.resume, resume=True, progress=not args.no_progress, device=args.device)
     else:
         if not args.config:
             raise ValueError("give a CONFIG (a YAML file or preset:NAME), or --resume RUN_DIR")
         config = load_train_config(args.config, args.overrides)
         out = Path(args.out) if args.out else Path("runs") / config.name
-        run_dir = train(config, out, progress=not args.no_progress)
+        run_dir = train(config, out, progress=not args.no_progress, device=args.device)
     print(f"run directory: {run_dir.path}")
     if args.evaluate:
         for episode in run_dir.checkpoints():
-            for report in evaluate_checkpoint(run_dir, episode).values():
+            for report in evaluate_checkpoint(run_dir, episode, device=args.device).values():
                 print(report.to_markdown(title=report.label))
     return 0

@@ -14,12 +14,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from ctma.config import ConfigError, build, dump_yaml
 from ctma.cultures import make_culture
 from ctma.eval.protocol import EvalReport, evaluate
 from ctma.experiments.config import TrainConfig
 from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
 from ctma.io.runs import MetricsLog, RunDir
+from ctma.learn.device import resolve_device
 from ctma.learn.trainer import MultiRunTrainer
 from ctma.seeding import derive_seed
 from ctma.sims.zones import make_schedule
@@ -34,8 +37,11 @@ METRIC_FIELDS = [
 EpisodeCallback = Callable[[list[dict[str, Any]]], Any]
 
 
-def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()) -> MultiRunTrainer:
-    """The multi-run trainer a config describes (fresh parameters from the runs' seeds)."""
+def build_trainer(
+    config: TrainConfig, callbacks: Sequence[EpisodeCallback] = (), *, device: str | torch.device = "cpu"
+) -> MultiRunTrainer:
+    """The multi-run trainer a config describes (fresh parameters from the runs' seeds), its networks on
+    ``device`` (see :func:`resolve_device`; a runtime choice, not part of the config)."""
     env = config.env.model_copy(update={"episode_length": config.steps})
     size = (env.grid.width, env.grid.height)
     schedules = [make_schedule(z, map_size=size) for z in config.zone_schedules()]
@@ -51,6 +57,7 @@ def build_trainer(config: TrainConfig, callbacks: Sequence[EpisodeCallback] = ()
         zone_schedule=[make_schedule(z, map_size=size) for z in per_run] if per_run else schedules[0],
         callbacks=list(callbacks),
         crossed_region=config.crossed_region,
+        device=resolve_device(device),
     )
     if len(schedules) > 1:
         # Multi-task runs: env b of every run follows schedule b mod len (the rollout takes one per env).
@@ -73,6 +80,7 @@ def train(
     progress: bool = True,
     stop_after: int | None = None,
     callbacks: Sequence[EpisodeCallback] = (),
+    device: str | torch.device = "cpu",
 ) -> RunDir:
     """Train ``config`` into the run directory ``out`` (or resume it).
 
@@ -85,6 +93,8 @@ def train(
         stop_after: Stop after this many episodes in total (as if killed after a checkpoint-free stretch);
             used by tests and for budgeted sessions.
         callbacks: Extra callables called with each episode's per-run metrics.
+        device: Where the networks train: ``"auto"``, ``"cpu"``, ``"cuda"`` (see :func:`resolve_device`). Not
+            part of the config: a run may resume on another device.
 
     Returns:
         The run directory.
@@ -93,9 +103,10 @@ def train(
         ConfigError / RunDirError / CheckpointError: For a bad config, a directory that is not a run (or would
             be overwritten) or a checkpoint from another config. Nothing is written in those cases.
     """
+    device = resolve_device(device)  # a bad device name fails before anything is written
     run, config, start_episode, state = _open_run(config, Path(out), resume)
     run_fingerprint = run.info["fingerprint"]
-    trainer = build_trainer(config, callbacks)
+    trainer = build_trainer(config, callbacks, device=device)
     if state is not None:
         trainer.load_state_dict(state)
     log = MetricsLog(run, METRIC_FIELDS, keep_until_episode=start_episode)
@@ -161,8 +172,11 @@ def load_run_config(run: RunDir) -> TrainConfig:
     return build(TrainConfig, yaml.safe_load(run.config_yaml) or {})
 
 
-def load_trainer(run: RunDir, checkpoint: int | None = None) -> tuple[TrainConfig, MultiRunTrainer, int]:
-    """A trainer restored from one of a run's checkpoints (default: the latest).
+def load_trainer(
+    run: RunDir, checkpoint: int | None = None, *, device: str | torch.device = "cpu"
+) -> tuple[TrainConfig, MultiRunTrainer, int]:
+    """A trainer restored from one of a run's checkpoints (default: the latest), its networks on ``device``
+    (checkpoints hold CPU tensors: any device loads any checkpoint).
 
     Raises:
         ConfigError: If the run has no checkpoint, or not the one asked for (listing those it has).
@@ -176,7 +190,7 @@ def load_trainer(run: RunDir, checkpoint: int | None = None) -> tuple[TrainConfi
         raise ConfigError(f"run {str(run.path)!r} has no checkpoint {episode}; it has {sorted(checkpoints)}")
     # The fingerprint recorded at creation: later ctma versions may add config fields with defaults.
     state, _ = load_checkpoint(checkpoints[episode], kind=CHECKPOINT_KIND, fingerprint=run.info["fingerprint"])
-    trainer = build_trainer(config)
+    trainer = build_trainer(config, device=device)
     trainer.load_state_dict(state["trainer"])
     return config, trainer, episode
 
@@ -190,6 +204,7 @@ def evaluate_checkpoint(
     temperature: float | None = None,
     protocol_overrides: dict[str, Any] | None = None,
     write: bool = True,
+    device: str | torch.device = "cpu",
 ) -> dict[int, EvalReport]:
     """Evaluate a checkpoint of a run with its evaluation protocol, one report per run of the config.
 
@@ -201,11 +216,12 @@ def evaluate_checkpoint(
         temperature: Override the sampling temperature (default: the config's ``eval_temperature``).
         protocol_overrides: Other fields of the protocol to override.
         write: Write ``eval/ep{N}_{label}.json`` and ``.md`` into the run directory.
+        device: Where the policies run (see :func:`resolve_device`); the engine stays on the CPU.
 
     Returns:
         The reports by run index.
     """
-    config, trainer, episode = load_trainer(run, checkpoint)
+    config, trainer, episode = load_trainer(run, checkpoint, device=resolve_device(device))
     protocol = config.evaluation_protocol()
     update = dict(protocol_overrides or {})
     if episodes is not None:

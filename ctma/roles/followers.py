@@ -51,6 +51,7 @@ class ReinforceFollower(Follower):
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
         self.run_dir: Path | None = Path(self.config.run_dir) if self.config.run_dir else None
+        self.device: Any = "cpu"  # where actors run; set by train() and load()
 
     def train_config(self, sims: Sequence[SimSpec], seed: int = 0, name: str = "followers") -> Any:
         """The :class:`~ctma.experiments.config.TrainConfig` that trains this team in ``sims``.
@@ -95,9 +96,11 @@ class ReinforceFollower(Follower):
         resume: bool = False,
         progress: bool = False,
         callbacks: Sequence[Any] = (),
+        device: str | Any = "cpu",
         **options: Any,
     ) -> dict[str, Any]:
-        """Train the team in ``sims`` into ``run_dir`` (a ctma training run directory).
+        """Train the team in ``sims`` into ``run_dir`` (a ctma training run directory), its networks on
+        ``device`` (``"auto"``, ``"cpu"``, ``"cuda"``; later actors use it too).
 
         Returns:
             A summary: episodes, the final crossed EMA and apples per agent, the run directory.
@@ -109,8 +112,12 @@ class ReinforceFollower(Follower):
         if run_dir is None:
             raise ConfigError("ReinforceFollower.train needs a run_dir for its checkpoints")
         config = self.train_config(sims, seed)
-        run = train(None if resume else config, run_dir, resume=resume, progress=progress, callbacks=callbacks)
+        run = train(
+            None if resume else config, run_dir, resume=resume, progress=progress, callbacks=callbacks,
+            device=device,
+        )
         self.run_dir = run.path
+        self.device = device
         rows = run.read_metrics()
         last = rows[-1] if rows else {}
         return {
@@ -120,9 +127,10 @@ class ReinforceFollower(Follower):
             "run_dir": str(run.path),
         }
 
-    def load(self, run_dir: str | Path) -> ReinforceFollower:
-        """Use the team trained in ``run_dir`` (e.g. when a pipeline resumes)."""
+    def load(self, run_dir: str | Path, device: str | Any = "cpu") -> ReinforceFollower:
+        """Use the team trained in ``run_dir`` (e.g. when a pipeline resumes), acting on ``device``."""
         self.run_dir = Path(run_dir)
+        self.device = device
         return self
 
     def actor(self, *, seed: int = 0, temperature: float | None = None, checkpoint: int | None = None,
@@ -141,7 +149,7 @@ class ReinforceFollower(Follower):
             raise ConfigError(f"unknown follower actor options: {sorted(options)}")
         if self.run_dir is None:
             raise ConfigError("this follower has not been trained or loaded yet (call train() or load())")
-        _, trainer, _ = load_trainer(RunDir.open(self.run_dir), checkpoint)
+        _, trainer, _ = load_trainer(RunDir.open(self.run_dir), checkpoint, device=self.device)
         if temperature is None and self.config.eval_temperature != "final":
             temperature = float(self.config.eval_temperature)
         return trainer.actor(0, temperature=temperature, seed=seed)
