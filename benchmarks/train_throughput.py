@@ -1,25 +1,33 @@
-"""Training throughput of ctma.learn against the original's per-agent loop, measured in the same run.
+"""Training and evaluation throughput of ctma.learn against the original's per-agent loop, in the same run.
 
 Cases (one line each, ``name: <figure> <unit>``):
 
 * ``train_1run_*`` — one run: 1 env, 10 agents, 300-step episodes (the paper's baseline training episode);
 * ``train_8runs_*`` — 8 independent runs sharing one process (8 envs, 80 networks, one batched forward per
-  step);
+  step), with the default update (each agent's all-zero observation evaluated once, ``learn.dedup_tagged``);
+* ``train_8runs_plain_update_*`` — the same 8 runs with ``learn.dedup_tagged=false`` (every sample evaluated);
 * ``reference_*`` — the original's loop: 10 ``PaperPolicy`` modules with batch-1 forwards, one
   ``torch.optim.Adam`` each, 1 env (:class:`ctma.learn.trainer.PaperLoopTrainer`);
 * ``ratio_*`` — agent-steps/s against the reference, episode by episode (the cases are interleaved so that
-  they share the machine's load); the medians are reported.
+  they share the machine's load); the medians are reported;
+* ``eval_traj_T8_*`` — the evaluation of one ``traj_T8_t1.5`` follower checkpoint: 8 trajectories x 30
+  episodes x 500 steps (the paper's protocol; 30 envs per trajectory in one batch);
+* ``*_cuda`` — the same cases with the networks on a CUDA GPU (the engine stays on the CPU), when torch sees
+  one.
 
 An agent-step is one agent acting in one env step, with its share of the end-of-episode update. Figures are
-medians over the timed episodes (after one warm-up episode per case); on a shared machine they are noisy, the
-ratios less so. One intra-op thread is the default: the ops are small, so with two threads every op waits for
-both cores, and when another process holds one of them each op can stall for a scheduler tick (on a shared
-2-core machine two threads were several times slower; on a quiet one they gave up to ~1.5x for 8 runs).
+medians over the timed episodes (after one warm-up episode per case). Each case is timed in wall seconds and
+in CPU seconds of the process (``*_per_cpu_s``, ``*_cpu_time``): with one thread the CPU time is the work
+done, so on a machine shared with other jobs the CPU-time figures and ratios stay close to an idle machine's
+while the wall-clock ones do not. The fraction of tagged agent-steps (all-zero observations) is printed
+because the update's cost depends on it: it is highest early in training. One intra-op thread is the default: the ops are small,
+so with two threads every op waits for both cores, and when another process holds one of them each op can
+stall for a scheduler tick.
 
 Usage::
 
-    python benchmarks/train_throughput.py            # about 1-2 minutes
-    python benchmarks/train_throughput.py --quick    # 100-step episodes, fewer repetitions
+    python benchmarks/train_throughput.py            # a few minutes on 2 cores
+    python benchmarks/train_throughput.py --quick    # 100-step episodes, 2 repetitions, 5 eval episodes
     python benchmarks/train_throughput.py --profile  # also print where the time goes
 """
 
@@ -29,37 +37,185 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
+import numpy as np
 import torch
 
 from ctma.learn.trainer import MultiRunTrainer, PaperLoopTrainer, tune_malloc
 
-
-def _timed(fn: Callable[[], object]) -> float:
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
+AGENTS = 10
 
 
 class _SplitTimer:
     """Times a trainer's update separately from its rollout."""
 
     def __init__(self, trainer: MultiRunTrainer) -> None:
-        self.update = 0.0
+        self.update = self.update_cpu = 0.0
         original = trainer._update
 
         def timed_update(*args):  # type: ignore[no-untyped-def]
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             result = original(*args)
+            if trainer.device.type == "cuda":
+                torch.cuda.synchronize()
             self.update = time.perf_counter() - start
+            self.update_cpu = time.process_time() - cpu
             return result
 
         trainer._update = timed_update  # type: ignore[method-assign]
 
 
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of this process) of one call."""
+    start, cpu = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - start, time.process_time() - cpu
+
+
+def _tagged_fraction(trainer: MultiRunTrainer) -> float:
+    obs = trainer.last_rollout.observations if trainer.last_rollout is not None else None
+    if obs is None:
+        return float("nan")
+    return float((obs.reshape(*obs.shape[:3], -1).max(axis=-1) == 0).mean())
+
+
+def _print(name: str, value: float, unit: str) -> None:
+    print(f"{name}: {value:.4g} {unit}" if abs(value) < 100 else f"{name}: {value:.1f} {unit}", flush=True)
+
+
+def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
+    """The training cases, interleaved episode by episode, and their ratios against the reference."""
+    config = {"t0": 2.0}  # a baseline config; every run follows the paper's hyperparameters
+    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() and not args.cpu_only else [])
+    trainers: dict[str, tuple[MultiRunTrainer, int]] = {}
+    for device in devices:
+        suffix = "" if device == "cpu" else f"_{device}"
+        trainers[f"1run{suffix}"] = (
+            MultiRunTrainer([0], config, steps=steps, culture="pacifist", device=device),
+            1,
+        )
+        trainers[f"{args.runs}runs{suffix}"] = (
+            MultiRunTrainer(list(range(args.runs)), config, steps=steps, culture="pacifist", device=device),
+            args.runs,
+        )
+        plain = {**config, "dedup_tagged": False}
+        trainers[f"{args.runs}runs_plain_update{suffix}"] = (
+            MultiRunTrainer(list(range(args.runs)), plain, steps=steps, culture="pacifist", device=device),
+            args.runs,
+        )
+    reference = PaperLoopTrainer(0, config, steps=steps, culture="pacifist")
+    splits = {name: _SplitTimer(trainer) for name, (trainer, _) in trainers.items()}
+    for trainer, _ in trainers.values():  # warm-up: first-call costs (kernel selection, allocations)
+        trainer.train_episode()
+    reference.train_episode()
+
+    totals: dict[str, list[float]] = {name: [] for name in trainers}
+    cpus: dict[str, list[float]] = {name: [] for name in trainers}
+    updates: dict[str, list[float]] = {name: [] for name in trainers}
+    tagged: dict[str, list[float]] = {name: [] for name in trainers}
+    t_ref: list[float] = []
+    cpu_ref: list[float] = []
+    for _ in range(reps):
+        for name, (trainer, _) in trainers.items():
+            wall, cpu = _timed(trainer.train_episode)
+            totals[name].append(wall)
+            cpus[name].append(cpu)
+            updates[name].append(splits[name].update)
+            tagged[name].append(_tagged_fraction(trainer))
+        wall, cpu = _timed(reference.train_episode)
+        t_ref.append(wall)
+        cpu_ref.append(cpu)
+
+    med = statistics.median
+    print(
+        f"# training: steps={steps} reps={reps} threads={torch.get_num_threads()} "
+        f"tune_malloc={args.tune_malloc} devices={','.join(devices)} (medians)"
+    )
+    for name, (_, runs) in trainers.items():
+        total, update = med(totals[name]), med(updates[name])
+        _print(f"train_{name}_agent_steps_per_s", runs * AGENTS * steps / total, "agent-steps/s")
+        _print(
+            f"train_{name}_agent_steps_per_cpu_s",
+            runs * AGENTS * steps / med(cpus[name]),
+            "agent-steps/CPU-s",
+        )
+        _print(f"train_{name}_seconds_per_{steps}step_episode", total, "s")
+        _print(
+            f"train_{name}_rollout_seconds_per_episode",
+            med(a - b for a, b in zip(totals[name], updates[name], strict=True)),
+            "s",
+        )
+        _print(f"train_{name}_update_seconds_per_episode", update, "s")
+        _print(f"train_{name}_tagged_fraction", med(tagged[name]), "of agent-steps")
+    _print("reference_agent_steps_per_s", AGENTS * steps / med(t_ref), "agent-steps/s")
+    _print("reference_agent_steps_per_cpu_s", AGENTS * steps / med(cpu_ref), "agent-steps/CPU-s")
+    _print(f"reference_seconds_per_{steps}step_episode", med(t_ref), "s")
+    for name, (_, runs) in trainers.items():
+        ratio = med(runs * r / o for r, o in zip(t_ref, totals[name], strict=True))
+        _print(f"ratio_{name}_vs_reference", ratio, "x")
+        if not name.endswith("_cuda"):  # a GPU's work is not this process's CPU time
+            ratio = med(runs * r / o for r, o in zip(cpu_ref, cpus[name], strict=True))
+            _print(f"ratio_{name}_vs_reference_cpu_time", ratio, "x")
+    many = f"{args.runs}runs"
+    update_ratio = med(p / d for p, d in zip(updates[f"{many}_plain_update"], updates[many], strict=True))
+    _print(f"ratio_{many}_update_dedup_vs_plain", update_ratio, "x")
+
+    if args.profile:
+        from torch.profiler import ProfilerActivity, profile
+
+        for name in ("1run", many):
+            trainer = trainers[name][0]
+            with profile(activities=[ProfilerActivity.CPU]) as prof:
+                trainer.train_episode()
+            print(f"\n# profile of one {name} episode (torch ops, self CPU time)")
+            print(
+                prof.key_averages().table(
+                    sort_by="self_cpu_time_total", row_limit=14, max_name_column_width=36
+                )
+            )
+
+
+def evaluation_cases(args: argparse.Namespace) -> None:
+    """The 8-trajectory evaluation of one traj_T8_t1.5 checkpoint (fresh networks: the speed is the same)."""
+    from ctma.eval.protocol import evaluate
+    from ctma.experiments.paper import preset
+    from ctma.experiments.train import build_trainer
+
+    config = preset("traj_T8_t1.5")
+    protocol = config.evaluation_protocol()
+    protocol = protocol.model_copy(update={"episodes": args.eval_episodes})
+    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() and not args.cpu_only else [])
+    print(f"# evaluation: traj_T8_t1.5, {args.eval_episodes} episodes per trajectory (the paper: 30)")
+    for device in devices:
+        suffix = "" if device == "cpu" else f"_{device}"
+        trainer = build_trainer(config, device=device)
+        counted: dict[str, Any] = {"steps": 0, "cases": 0}
+
+        def factory(
+            case: str, num_envs: int, trainer: MultiRunTrainer = trainer, counted: dict[str, Any] = counted
+        ) -> Any:
+            counted["cases"] += 1
+            return trainer.actor(0, seed=0)
+
+        def on_progress(done: int, total: int, counted: dict[str, Any] = counted) -> None:
+            counted["steps"] = total
+
+        seconds, cpu = _timed(
+            lambda: evaluate(factory, config.env, protocol, factory=True, on_progress=on_progress)  # noqa: B023
+        )
+        agent_steps = counted["steps"] * args.eval_episodes * AGENTS
+        name = f"eval_traj_T8_{counted['cases']}x{args.eval_episodes}{suffix}"
+        _print(f"{name}_seconds", seconds, "s")
+        _print(f"{name}_cpu_seconds", cpu, "CPU-s")
+        _print(f"{name}_agent_steps_per_s", agent_steps / seconds, "agent-steps/s")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="100-step episodes, 2 timed repetitions")
+    parser.add_argument(
+        "--quick", action="store_true", help="100-step episodes, 2 repetitions, 5 eval episodes"
+    )
     parser.add_argument(
         "--steps", type=int, default=None, help="steps per episode (default 300; --quick 100)"
     )
@@ -70,6 +226,15 @@ def main(argv: list[str] | None = None) -> None:
         "--threads", type=int, default=1, help="torch intra-op threads (default 1; see above)"
     )
     parser.add_argument("--runs", type=int, default=8, help="runs sharing the process in the multi-run case")
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="evaluation episodes per trajectory (default 30; --quick 5)",
+    )
+    parser.add_argument("--no-eval", action="store_true", help="skip the evaluation case")
+    parser.add_argument("--no-train", action="store_true", help="skip the training cases")
+    parser.add_argument("--cpu-only", action="store_true", help="no GPU cases even when a GPU is present")
     parser.add_argument("--profile", action="store_true", help="print a torch.profiler op table per case")
     parser.add_argument(
         "--tune-malloc", action="store_true", help="call ctma.learn.trainer.tune_malloc() first"
@@ -77,75 +242,18 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     steps = args.steps or (100 if args.quick else 300)
     reps = args.reps or (2 if args.quick else 3)
+    if args.eval_episodes is None:
+        args.eval_episodes = 5 if args.quick else 30
     torch.set_num_threads(args.threads)
+    np.random.seed(0)
     if args.tune_malloc:
         tune_malloc()
-    config = {"t0": 2.0}  # a baseline config; every run follows the paper's hyperparameters
-    agents = 10
-
-    one = MultiRunTrainer([0], config, steps=steps, culture="pacifist")
-    many = MultiRunTrainer(list(range(args.runs)), config, steps=steps, culture="pacifist")
-    reference = PaperLoopTrainer(0, config, steps=steps, culture="pacifist")
-    one_split, many_split = _SplitTimer(one), _SplitTimer(many)
-    for trainer in (one, many, reference):  # warm-up: first-call costs (kernel selection, allocations)
-        trainer.train_episode()
-
-    t_one, t_many, t_ref, u_one, u_many = [], [], [], [], []
-    for _ in range(reps):
-        t_one.append(_timed(one.train_episode))
-        u_one.append(one_split.update)
-        t_many.append(_timed(many.train_episode))
-        u_many.append(many_split.update)
-        t_ref.append(_timed(reference.train_episode))
-
-    def rate(seconds: float, runs: int = 1) -> float:
-        return runs * agents * steps / seconds
-
-    med = statistics.median
-
-    def diff(a: list[float], b: list[float]) -> list[float]:
-        return [x - y for x, y in zip(a, b, strict=True)]
-
-    def ratio(ref: list[float], ours: list[float], runs: int = 1) -> float:
-        return med(runs * r / o for r, o in zip(ref, ours, strict=True))
-
-    lines = [
-        ("train_1run_agent_steps_per_s", rate(med(t_one)), "agent-steps/s"),
-        (f"train_1run_seconds_per_{steps}step_episode", med(t_one), "s"),
-        ("train_1run_rollout_seconds_per_episode", med(diff(t_one, u_one)), "s"),
-        ("train_1run_update_seconds_per_episode", med(u_one), "s"),
-        (f"train_{args.runs}runs_agent_steps_per_s", rate(med(t_many), args.runs), "agent-steps/s"),
-        (f"train_{args.runs}runs_seconds_per_episode", med(t_many), "s"),
-        (
-            f"train_{args.runs}runs_rollout_seconds_per_episode",
-            med(diff(t_many, u_many)),
-            "s",
-        ),
-        (f"train_{args.runs}runs_update_seconds_per_episode", med(u_many), "s"),
-        ("reference_agent_steps_per_s", rate(med(t_ref)), "agent-steps/s"),
-        (f"reference_seconds_per_{steps}step_episode", med(t_ref), "s"),
-        ("ratio_1run_vs_reference", ratio(t_ref, t_one), "x"),
-        (f"ratio_{args.runs}runs_vs_reference", ratio(t_ref, t_many, args.runs), "x"),
-    ]
-    print(
-        f"# steps={steps} reps={reps} threads={args.threads} tune_malloc={args.tune_malloc} "
-        "(medians; the original on a GPU: ~900 agent-steps/s)"
-    )
-    for name, value, unit in lines:
-        print(f"{name}: {value:.4g} {unit}" if value < 100 else f"{name}: {value:.1f} {unit}")
-
-    if args.profile:
-        from torch.profiler import ProfilerActivity, profile
-
-        for label, trainer in (("1run", one), (f"{args.runs}runs", many)):
-            with profile(activities=[ProfilerActivity.CPU]) as prof:
-                trainer.train_episode()
-            print(f"\n# profile of one {label} episode (torch ops, self CPU time)")
-            print(
-                prof.key_averages().table(
-                    sort_by="self_cpu_time_total", row_limit=12, max_name_column_width=36
-                )
-            )
+    if torch.cuda.is_available() and not args.cpu_only:
+        print(f"# GPU: {torch.cuda.get_device_name(0)}")
+    if not args.no_train:
+        training_cases(args, steps, reps)
+    if not args.no_eval:
+        evaluation_cases(args)
 
 
 if __name__ == "__main__":
