@@ -20,9 +20,9 @@ medians over the timed episodes (after one warm-up episode per case). Each case 
 in CPU seconds of the process (``*_per_cpu_s``, ``*_cpu_time``): with one thread the CPU time is the work
 done, so on a machine shared with other jobs the CPU-time figures and ratios stay close to an idle machine's
 while the wall-clock ones do not. The fraction of tagged agent-steps (all-zero observations) is printed
-because the update's cost depends on it: it is highest early in training. One intra-op thread is the default: the ops are small,
-so with two threads every op waits for both cores, and when another process holds one of them each op can
-stall for a scheduler tick.
+because the update's cost depends on it: it is highest early in training. One intra-op thread is the
+default: the ops are small, so with two threads every op waits for both cores, and when another process holds
+one of them each op can stall for a scheduler tick.
 
 Usage::
 
