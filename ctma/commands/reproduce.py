@@ -22,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--until", type=int, metavar="EPISODE",
                         help="train only up to this episode for now (schedules stay the full run's); "
                              "run again without it to continue")
+    parser.add_argument("--report-only", action="store_true",
+                        help="train nothing: evaluate the checkpoints the grid has so far and write its report")
     parser.add_argument("--eval-episodes", type=int, default=30, help="episodes per evaluation case (paper: 30)")
     parser.add_argument("--backend", choices=["local", "ray"], default="local",
                         help="local: this process or a local process pool (--jobs); ray: Ray tasks")
@@ -56,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         seeds=list(range(args.seed, args.seed + args.seeds)), overrides=args.overrides,
         episodes=args.episodes, checkpoint_every=args.checkpoint_every, until=args.until,
         eval_episodes=args.eval_episodes, backend=args.backend, jobs=args.jobs, address=args.address,
-        device=args.device, progress=not args.no_progress,
+        device=args.device, report_only=args.report_only, progress=not args.no_progress,
     )
     print(report.read_text())
     print(f"report: {report}  results: {report.with_name('reproduce.json')}")

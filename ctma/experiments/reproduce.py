@@ -157,6 +157,7 @@ def run_group(
     *,
     until: int | None = None,
     device: str = "cpu",
+    train_runs: bool = True,
 ) -> dict[str, dict[int, str]]:
     """Train (or resume) one group, then evaluate each of its checkpoints; return the report paths.
 
@@ -171,6 +172,8 @@ def run_group(
         until: Train only up to this episode (the schedules stay those of the full run), e.g. to look at the
             first 1000 episodes of a 3000-episode grid and continue it later.
         device: Where the networks run (``"cpu"``, ``"cuda"`` or ``"auto"``).
+        train_runs: False evaluates the checkpoints the group already has and trains nothing (a group without
+            a run directory yet gives no reports).
 
     Returns:
         ``{run label: {checkpoint episode: path of its evaluation report (JSON)}}``.
@@ -180,14 +183,16 @@ def run_group(
 
     run_dir = Path(out) / config.name
     target = config.episodes if until is None else min(until, config.episodes)
+    labels = config.run_labels()
+    if not train_runs and not (run_dir / "run.json").is_file():
+        return {label: {} for label in labels}
     if (run_dir / "run.json").is_file():
         run = RunDir.open(run_dir)
         latest = run.latest_checkpoint()
-        if latest is None or latest[0] < target:
+        if train_runs and (latest is None or latest[0] < target):
             run = train(config, run_dir, resume=True, progress=progress, stop_after=target, device=device)
     else:
         run = train(config, run_dir, progress=progress, stop_after=target, device=device)
-    labels = config.run_labels()
     reports: dict[str, dict[int, str]] = {label: {} for label in labels}
     for episode in sorted(e for e in run.checkpoints() if e <= target):
         paths = [eval_report_paths(run, episode, label)[0] for label in labels]
@@ -257,6 +262,7 @@ def reproduce(
     jobs: int | None = None,
     address: str | None = None,
     device: str = "cpu",
+    report_only: bool = False,
     progress: bool = True,
 ) -> Path:
     """Train, evaluate and report a (preset, seed) grid into ``out``; return the markdown report's path.
@@ -279,6 +285,8 @@ def reproduce(
         jobs: Groups trained side by side (local default 1; Ray default: all the cluster's CPUs).
         address: A Ray cluster's address (``backend="ray"``; default: a local Ray started for the grid).
         device: Where the networks run.
+        report_only: Train nothing: evaluate the checkpoints the grid has so far and report them (e.g. while
+            the grid trains elsewhere).
         progress: Show progress.
 
     Raises:
@@ -303,7 +311,7 @@ def reproduce(
     check_existing(configs, out)
     tasks = [
         {"config": config, "out": str(out), "eval_episodes": eval_episodes, "progress": progress and (jobs or 1) == 1 and backend == "local",
-         "until": until, "device": device}
+         "until": until, "device": device, "train_runs": not report_only}
         for config in configs
     ]
     run_groups(run_group, tasks, backend=backend, jobs=jobs, address=address,  # type: ignore[arg-type]

@@ -207,6 +207,8 @@ def collect(
     curves: list[CurveRow] = []
     trained: dict[str, int] = {}
     for path in group_dirs:
+        if not (Path(path) / "run.json").is_file():
+            continue  # a group not started yet has no results
         run = RunDir.open(path)
         config = load_run_config(run)
         metrics = run.read_metrics()

@@ -208,7 +208,8 @@ def band_plot(results: ReproduceResults, preset: str, path: str | Path) -> Path:
         ax.set_xlabel("episode")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     figure.suptitle(preset)
     figure.tight_layout()
     import io

@@ -90,6 +90,8 @@ def _cli(out: Path, *extra: str) -> int:
 
 def test_reproduce_cli_writes_results_tables_and_plots_and_resumes(tmp_path: Path, capsys) -> None:
     out = tmp_path / "grid"
+    assert _cli(out, "--report-only") == 0  # nothing trained yet: an empty report, no run directory
+    assert ReproduceResults.load(out / "reproduce.json").runs == [] and not (out / "baseline_t1.0_300").exists()
     assert _cli(out, "--until", "2") == 0
     partial = ReproduceResults.load(out / "reproduce.json")
     assert partial.grid.episodes == {"baseline_t1.0_300": 2}
