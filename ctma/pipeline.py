@@ -4,14 +4,21 @@ to choose — then the team is evaluated on the actual game against the temperat
 Each step is a function of the previous steps' typed results; its own result is stored as an artifact in the
 run directory (``steps/<n>_<name>/``, finished when its ``result.json`` exists, written last and atomically),
 so :meth:`Pipeline.run` resumes from the last finished step. Steps only see each other's results, never each
-other's internals; callbacks (``on_step_start(name)``, ``on_step_end(name, result)``, ``on_message(text)``) are
-the hook for logging and progress.
+other's internals; callbacks (``on_step_start(name)``, ``on_step_end(name, result)``, ``on_message(text)``,
+``on_progress(task, done, total, unit, status)``) are the hook for logging and progress bars.
+
+Every step records the fingerprint of the config it depends on (its own section and, through the step before
+it, everything upstream) in ``step.json``. Run again with a changed config, the pipeline keeps the steps whose
+fingerprint still matches and runs the first changed step and those after it again; a run directory whose
+first step was made by another config is refused. The whole config, every role id, variant name and training
+setting included, is checked before anything is written, and the run directory is locked while in use.
 
 Run directory::
 
     RUN/
       pipeline.json          marker (kind, config fingerprint)
-      config.yaml            the resolved pipeline config
+      config.yaml            the resolved pipeline config (of the latest run)
+      steps/<n>_<name>/step.json   the fingerprint of the config the step was made with
       steps/1_scout/         world_model.json, problem.json, sims.json, result.json
       steps/2_followers/     one training run directory per follower candidate, result.json
       steps/3_leaders/       leaders.json (trained parameters), result.json
@@ -31,13 +38,15 @@ from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel, build, dump_yaml
 from ctma.io.checkpoint import config_fingerprint
-from ctma.io.files import atomic_write_text
+from ctma.io.files import atomic_write_text, remove_orphans
+from ctma.io.locks import LOCK_NAME, lock_run_dir
 from ctma.io.runs import RunDirError
 from ctma.sims.crossing.config import CrossingConfig, Zone
 
 StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]
 STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "evaluate")
 MARKER = "pipeline.json"
+STEP_MARKER = "step.json"
 
 
 class RoleSpec(StrictModel):
@@ -129,6 +138,8 @@ class PipelineCallback(Protocol):
 
     def on_message(self, text: str) -> None: ...
 
+    def on_progress(self, task: str, done: int, total: int, unit: str, status: str) -> None: ...
+
 
 class Pipeline:
     """Runs the four CTMA steps (and the final evaluation) of a :class:`PipelineConfig` in a run directory.
@@ -171,18 +182,30 @@ class Pipeline:
 
         Raises:
             ConfigError: If a step needs an artifact of a step that has not run (naming both).
-            RunDirError: If the run directory belongs to another config or is not a pipeline run.
+            RunDirError: If the run directory's first step was made by another config, or it is not a pipeline
+                run. RunDirInUseError (a RunDirError): if another process is using it.
         """
         if stop_after is not None and stop_after not in self.config.steps:
             raise ConfigError(f"stop_after={stop_after!r} is not one of the configured steps {self.config.steps}")
-        # Both checks come before _open_run_dir writes anything, so a bad request leaves no directory behind.
+        # The checks come before anything is written, so a bad request leaves no directory (or lock) behind.
         self._check_run_dir()
         self._check_dependencies()
+        with lock_run_dir(self.path):
+            return self._run_locked(stop_after)
+
+    def _run_locked(self, stop_after: str | None) -> dict[str, dict[str, Any]]:
+        """:meth:`run` once the run directory is checked and locked."""
+        self._check_run_dir()  # again, now that no other process can change it
         self._open_run_dir()
+        remove_orphans(self.path, skip=("run.json", MARKER))  # nested training runs clean their own
+        self._drop_stale_steps()
+        fingerprints = self.step_fingerprints()
         results: dict[str, dict[str, Any]] = {}
         for name in STEP_ORDER:
             if self.is_finished(name):
                 results[name] = self.result(name)
+                if name in self.config.steps:
+                    self.message(f"step {name}: already finished in {str(self.path)!r}; using its result")
             if name not in self.config.steps or name in results:
                 if name == stop_after:
                     break
@@ -195,6 +218,7 @@ class Pipeline:
                 )
             self._emit("on_step_start", name)
             began = time.perf_counter()
+            self._write_step_marker(name, fingerprints[name])
             result = _run_step(name, self, results)
             result["seconds"] = round(time.perf_counter() - began, 2)
             text = json.dumps(result, indent=2) + "\n"
@@ -212,8 +236,17 @@ class Pipeline:
         return self.path / "steps" / f"{STEP_ORDER.index(name) + 1}_{name}"
 
     def is_finished(self, name: str) -> bool:
-        """Whether step ``name`` has finished (its result is stored)."""
-        return (self.step_dir(name) / "result.json").is_file()
+        """Whether step ``name`` has finished for this config (its result is stored, made by the same config)."""
+        return (self.step_dir(name) / "result.json").is_file() and self._step_is_current(name)
+
+    def step_fingerprints(self) -> dict[str, str]:
+        """Each step's fingerprint: the config sections it reads, chained with the step before it."""
+        inputs = self._step_inputs()
+        fingerprints, previous = {}, ""
+        for name in STEP_ORDER:
+            previous = config_fingerprint({"after": previous, "inputs": inputs[name]})
+            fingerprints[name] = previous
+        return fingerprints
 
     def result(self, name: str) -> dict[str, Any]:
         """The stored result of a finished step.
@@ -230,6 +263,10 @@ class Pipeline:
         """Send a progress message to the callbacks."""
         self._emit("on_message", text)
 
+    def progress(self, task: str, done: int, total: int, unit: str = "", status: str = "") -> None:
+        """Report that ``done`` of ``total`` units of ``task`` are done (for progress bars) to the callbacks."""
+        self._emit("on_progress", task, done, total, unit, status)
+
     # ------------------------------------------------------------------ internals
 
     def _check_roles(self) -> None:
@@ -243,29 +280,71 @@ class Pipeline:
 
         for kind, spec in checks:
             if spec.id not in registry.ids(kind):
-                raise ConfigError(f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))}")
+                raise ConfigError(
+                    f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))} (a {kind} "
+                    "of your own? load the module that registers it: ctma --plugin MODULE_OR_FILE run ...)"
+                )
             # Building a role only validates its params; a typo found here costs nothing, found in step 3 it
             # would cost the steps before it (and a fixed config no longer matches the run directory).
             try:
                 make_role(kind, spec.id, spec.params)
             except ConfigError as error:
                 raise ConfigError(f"{kind} {spec.label!r}: {error}") from None
+        from ctma.pipeline_steps import check_step_configs
+
+        check_step_configs(self.config)
 
     def _check_run_dir(self) -> bool:
-        """Whether the run directory already holds this config's pipeline; raise if it holds anything else."""
+        """Whether the run directory already holds a pipeline run this config may continue; raise if it holds
+        anything else (nothing is written)."""
         marker = self.path / MARKER
         if marker.is_file():
-            info = json.loads(marker.read_text())
+            try:
+                info = json.loads(marker.read_text())
+            except json.JSONDecodeError:
+                raise RunDirError(f"{str(marker)!r} is corrupt") from None
             if info.get("kind") != "pipeline":
                 raise RunDirError(f"{str(self.path)!r} is not a pipeline run directory")
-            if info.get("fingerprint") != config_fingerprint(self._identity()):
+            if self.step_dir("scout").is_dir() and not self._step_is_current("scout"):
                 raise RunDirError(
-                    f"{str(self.path)!r} holds a pipeline run of another config; choose a new directory"
+                    f"{str(self.path)!r} holds a pipeline run of another config (its first step was made with "
+                    "another seed, game, scout or strategist); choose a new directory"
                 )
             return True
-        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+        if self.path.exists() and (
+            not self.path.is_dir() or any(p.name != LOCK_NAME for p in self.path.iterdir())
+        ):
             raise RunDirError(f"{str(self.path)!r} exists and is not a pipeline run directory; choose a new one")
         return False
+
+    def _step_is_current(self, name: str) -> bool:
+        """Whether the artifacts in step ``name``'s directory were made by this config."""
+        marker = self.step_dir(name) / STEP_MARKER
+        if marker.is_file():
+            try:
+                return json.loads(marker.read_text()).get("fingerprint") == self.step_fingerprints()[name]
+            except json.JSONDecodeError:
+                return False
+        # A run directory from before per-step fingerprints: its steps are current if the whole config is.
+        try:
+            info = json.loads((self.path / MARKER).read_text())
+        except (OSError, json.JSONDecodeError):
+            return False
+        return "steps_fingerprinted" not in info and info.get("fingerprint") == config_fingerprint(self._identity())
+
+    def _drop_stale_steps(self) -> None:
+        """Remove the artifacts of steps made by another config (the first changed step and all after it)."""
+        import shutil
+
+        stale = [n for n in STEP_ORDER if self.step_dir(n).is_dir() and not self._step_is_current(n)]
+        if stale:
+            self.message(
+                f"the config of step(s) {', '.join(stale)} changed since they ran; running them again "
+                f"(steps {', '.join(n for n in STEP_ORDER if n not in stale and self.is_finished(n)) or 'none'} "
+                "are kept)"
+            )
+        for name in stale:
+            shutil.rmtree(self.step_dir(name))
 
     def _check_dependencies(self) -> None:
         """Raise, naming them, if a configured step needs steps that neither ran here nor are configured."""
@@ -282,17 +361,43 @@ class Pipeline:
             available.add(name)
 
     def _open_run_dir(self) -> None:
-        if self._check_run_dir():
-            return
+        """Write the marker and the config (again when the config changed; finished steps are then kept by
+        their fingerprints, so the marker no longer stands for the whole config)."""
         fingerprint = config_fingerprint(self._identity())
         marker = self.path / MARKER
+        info = {"kind": "pipeline", "fingerprint": fingerprint, "steps_fingerprinted": True}
+        if marker.is_file() and json.loads(marker.read_text()) == info:
+            return
+        for name in STEP_ORDER:
+            # Steps of a directory from before per-step fingerprints get theirs while the old marker is here.
+            if self.step_dir(name).is_dir() and self._step_is_current(name):
+                if not (self.step_dir(name) / STEP_MARKER).is_file():
+                    self._write_step_marker(name, self.step_fingerprints()[name])
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.path / "config.yaml", dump_yaml(self.config))
-        atomic_write_text(marker, json.dumps({"kind": "pipeline", "fingerprint": fingerprint}, indent=2) + "\n")
+        atomic_write_text(marker, json.dumps(info, indent=2) + "\n")
+
+    def _write_step_marker(self, name: str, fingerprint: str) -> None:
+        """Record which config step ``name``'s artifacts come from (written before the step runs)."""
+        atomic_write_text(self.step_dir(name) / STEP_MARKER, json.dumps({"fingerprint": fingerprint}) + "\n")
 
     def _identity(self) -> dict[str, Any]:
         # Which steps run does not change what a step computes, so a run may be resumed with more steps.
         return self.config.model_dump(mode="json", exclude={"steps"})
+
+    def _step_inputs(self) -> dict[str, Any]:
+        """The config sections each step reads itself (what earlier steps read comes in through the chain)."""
+        config = self._identity()
+        strategist = config["strategist"]
+        return {
+            # The scout step also asks the strategist to perceive the problem (not to train).
+            "scout": {k: config[k] for k in ("seed", "game", "scout")}
+            | {"perceive": {"id": strategist["id"], "params": strategist["params"]}},
+            "followers": {"followers": config["followers"]},
+            "leaders": {k: config[k] for k in ("leaders", "leader_eval_episodes")},
+            "strategist": {"strategist": strategist},
+            "evaluate": {k: config[k] for k in ("name", "baseline", "evaluation", "crossed_region")},
+        }
 
     def _emit(self, method: str, *args: Any) -> None:
         for callback in self.callbacks:

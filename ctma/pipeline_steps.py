@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ctma.config import ConfigError
@@ -80,6 +81,7 @@ def followers_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> di
             seed=derive_seed(config.seed, "followers", spec.label),
             run_dir=run_dir,
             resume=resume,
+            callbacks=[episode_progress(pipeline, f"follower {spec.label}", follower.config.episodes)],
             **device_options(pipeline),
         )
     return {"followers": summaries}
@@ -95,6 +97,17 @@ def load_follower(pipeline: Pipeline, label: str) -> Any:
                 raise ConfigError(f"follower {label!r} has no trained run in {str(run_dir)!r}")
             return follower.load(run_dir, **device_options(pipeline))
     raise ConfigError(f"unknown follower {label!r}; candidates: {[s.label for s in pipeline.config.followers]}")
+
+
+def episode_progress(pipeline: Pipeline, task: str, episodes: int) -> Callable[[list[dict[str, Any]]], None]:
+    """A training callback that reports episodes done (and run 0's crossed EMA) as the pipeline's progress."""
+
+    def report(metrics: list[dict[str, Any]]) -> None:
+        first = metrics[0]
+        pipeline.progress(task, int(first["episode"]) + 1, episodes, "episodes",
+                          f"crossed EMA {first['crossed_ema']:.2f}")
+
+    return report
 
 
 def device_options(pipeline: Pipeline) -> dict[str, Any]:
@@ -150,7 +163,14 @@ def leaders_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict
             cem = {k: v for k, v in spec.train.items() if k != "follower"}
             cem.setdefault("seed", derive_seed(config.seed, "leaders", spec.label))
             pipeline.message(f"leader {spec.label}: learning with the {follower_label!r} followers frozen (CEM)")
-            learned = train_feedback_leader(sim, factory, CEMConfig(**cem))
+            settings = CEMConfig(**cem)
+
+            def on_generation(entry: dict[str, Any], task: str = f"leader {spec.label}",
+                              total: int = settings.generations) -> None:
+                pipeline.progress(task, int(entry["generation"]) + 1, total, "generations",
+                                  f"best score {entry['best_score']:.2f}")
+
+            learned = train_feedback_leader(sim, factory, settings, callback=on_generation)
             params = {k: v for k, v in learned.config.model_dump(mode="json").items() if k != "goal"}
             training = {
                 "initial_score": learned.initial_score,
@@ -182,40 +202,24 @@ def load_leader_candidates(pipeline: Pipeline) -> list[dict[str, Any]]:
 
 def strategist_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The strategist learns its master policy over a family of game variants, then picks the actual game's pair."""
-    from ctma.roles.strategist import (
-        CandidateSetConfig,
-        FollowerCandidate,
-        LeaderCandidate,
-        StrategistTrainConfig,
-        train_strategist,
-    )
-    from ctma.sims.crossing.variants import variant_family
+    from ctma.roles.strategist import LeaderCandidate, train_strategist
 
     config = pipeline.config
-    spec = config.strategist
-    train = dict(spec.train or {})
-    followers = [
-        FollowerCandidate(
-            name=f.label, id=f.id,
-            params={**f.params, "run_dir": str(pipeline.step_dir("followers") / f.label)},
-        )
-        for f in config.followers
-    ]
-    followers += [FollowerCandidate(name=name, id=name) for name in train.pop("scripted_followers", [])]
     leaders = [LeaderCandidate(**c) for c in load_leader_candidates(pipeline)]
-    candidates = CandidateSetConfig(leaders=leaders, followers=followers, pairs=train.pop("pairs", None))
-    variant_seed = train.pop("variant_seed", config.seed)
-    train_variants = variant_family(train.pop("variants", 8), seed=variant_seed)
-    test_variants = variant_family(
-        train.pop("held_out", ["food_d37", "south_east", "north_east", "no_rich", "walled_east"]),
-        seed=derive_seed(variant_seed, "held-out"),
+    candidates, train_variants, test_variants, settings = strategist_plan(
+        config, leaders, lambda label: str(pipeline.step_dir("followers") / label)
     )
-    settings = StrategistTrainConfig(**{"seed": derive_seed(config.seed, "strategist"), **train})
     pipeline.message(
         f"strategist: {len(candidates.pair_list())} pairs x {len(train_variants)} training + "
         f"{len(test_variants)} held-out variants"
     )
-    strategist, report = train_strategist(train_variants, test_variants, candidates, settings)
+    cells = (len(train_variants) + len(test_variants)) * len(candidates.pair_list())
+    played = iter(range(1, cells + 1))
+
+    def on_cell(variant: str, pair: str, result: dict[str, Any]) -> None:
+        pipeline.progress("strategist", next(played), cells, "variant x pair games", f"{variant}: {pair}")
+
+    strategist, report = train_strategist(train_variants, test_variants, candidates, settings, on_cell)
     out = pipeline.step_dir("strategist")
     atomic_write_text(out / "strategist.json", json.dumps(strategist.state_dict(), indent=2) + "\n")
     atomic_write_text(out / "report.json", report.to_json() + "\n")
@@ -231,6 +235,98 @@ def strategist_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> d
     }
 
 
+def strategist_plan(
+    config: Any, leaders: list[Any], follower_run_dir: Callable[[str], str]
+) -> tuple[Any, list[Any], list[Any], Any]:
+    """The strategist's candidate pairs, training and held-out variants and settings, from its ``train`` section.
+
+    Args:
+        config: The pipeline config.
+        leaders: The leader candidates (:class:`~ctma.roles.strategist.LeaderCandidate`).
+        follower_run_dir: The run directory of a follower candidate, by label.
+
+    Raises:
+        ConfigError: For an unknown variant name, scripted follower, pair, or setting (naming the allowed ones).
+    """
+    from ctma.config import build
+    from ctma.roles.strategist import CandidateSetConfig, FollowerCandidate, StrategistTrainConfig
+    from ctma.sims.crossing.variants import variant_family
+
+    train = dict(config.strategist.train or {})
+    followers = [
+        FollowerCandidate(name=f.label, id=f.id, params={**f.params, "run_dir": follower_run_dir(f.label)})
+        for f in config.followers
+    ]
+    followers += [FollowerCandidate(name=name, id=name) for name in train.pop("scripted_followers", [])]
+    candidates = CandidateSetConfig(leaders=leaders, followers=followers, pairs=train.pop("pairs", None))
+    variant_seed = train.pop("variant_seed", config.seed)
+    train_variants = variant_family(train.pop("variants", 8), seed=variant_seed)
+    test_variants = variant_family(
+        train.pop("held_out", ["food_d37", "south_east", "north_east", "no_rich", "walled_east"]),
+        seed=derive_seed(variant_seed, "held-out"),
+    )
+    settings = build(StrategistTrainConfig, {"seed": derive_seed(config.seed, "strategist"), **train})
+    return candidates, train_variants, test_variants, settings
+
+
+def check_step_configs(config: Any) -> None:
+    """Build everything the steps build from ``config`` alone, so a typo fails before step 1, not in step 4.
+
+    Checks the learned leaders' CEM settings and follower, the strategist's ``train`` section (variant names,
+    scripted followers, pairs, settings) and the temperature baseline's training config. What needs the
+    scouts' sims (the sims a follower trains in) can only be checked when step 1 has run.
+
+    Raises:
+        ConfigError: Naming the role and what is wrong.
+    """
+    from pydantic import ValidationError
+
+    from ctma.config import build
+    from ctma.experiments.train import check_config
+    from ctma.roles.leaders import CEMConfig
+    from ctma.roles.strategist import LeaderCandidate
+
+    follower_labels = [f.label for f in config.followers]
+    for spec in config.leaders:
+        if spec.train is None:
+            continue
+        if spec.id != "feedback":
+            raise ConfigError(f"leader {spec.label!r}: the pipeline trains only 'feedback' leaders (got {spec.id!r})")
+        follower = spec.train.get("follower", follower_labels[0])
+        if follower not in follower_labels:
+            raise ConfigError(
+                f"leader {spec.label!r}: train.follower {follower!r} is not a follower candidate; "
+                f"candidates: {', '.join(follower_labels)}"
+            )
+        try:
+            build(CEMConfig, {k: v for k, v in spec.train.items() if k != "follower"})
+        except ConfigError as error:
+            raise ConfigError(f"leader {spec.label!r} train: {error}") from None
+    try:
+        leaders = [LeaderCandidate(name=s.label, id=s.id, params=s.params) for s in config.leaders]
+        strategist_plan(config, leaders, lambda label: label)
+    except ValidationError as error:
+        problems = "; ".join(
+            f"{'.'.join(map(str, e['loc'])) or error.title}: {e['msg'].removeprefix('Value error, ')}"
+            for e in error.errors()
+        )
+        raise ConfigError(f"strategist.train: {problems}") from None
+    except ConfigError as error:
+        raise ConfigError(f"strategist.train: {error}") from None
+    check_config(baseline_train_config(config))
+
+
+def baseline_train_config(config: Any) -> Any:
+    """The training config of the temperature baseline (the paper's pacifist team in the actual game)."""
+    from ctma.experiments.config import TrainConfig
+
+    return TrainConfig(
+        name="temperature_baseline", seed=derive_seed(config.seed, "baseline"), episodes=config.baseline.episodes,
+        steps=config.baseline.steps, env=config.game, culture={"id": "pacifist"}, zones={"kind": "none"},
+        learn={"t0": config.baseline.t0, "lr": config.baseline.lr}, checkpoint_every=config.baseline.episodes,
+    )
+
+
 def load_strategist(pipeline: Pipeline) -> Any:
     data = _read_json(pipeline.step_dir("strategist") / "strategist.json")
     return make_role("strategist", data["id"], data["config"])
@@ -241,7 +337,6 @@ def load_strategist(pipeline: Pipeline) -> Any:
 
 def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """Train the temperature baseline in the actual game, then evaluate it and the team on the same episodes."""
-    from ctma.experiments.config import TrainConfig
     from ctma.experiments.train import load_trainer, train
     from ctma.io.runs import RunDir
     from ctma.roles.leaders import NoLeader, evaluate_leader
@@ -254,15 +349,12 @@ def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dic
     region = config.crossed_region
 
     baseline_dir = out / "baseline"
-    baseline_config = TrainConfig(
-        name="temperature_baseline", seed=derive_seed(config.seed, "baseline"), episodes=config.baseline.episodes,
-        steps=config.baseline.steps, env=config.game, culture={"id": "pacifist"}, zones={"kind": "none"},
-        learn={"t0": config.baseline.t0, "lr": config.baseline.lr}, checkpoint_every=config.baseline.episodes,
-    )
+    baseline_config = baseline_train_config(config)
     resume = (baseline_dir / "run.json").is_file()
     pipeline.message(f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game")
     train(
-        None if resume else baseline_config, baseline_dir, resume=resume, progress=False, device=pipeline.device
+        None if resume else baseline_config, baseline_dir, resume=resume, progress=False, device=pipeline.device,
+        callbacks=[episode_progress(pipeline, "temperature baseline", baseline_config.episodes)],
     )
     _, baseline_trainer, _ = load_trainer(RunDir.open(baseline_dir), device=pipeline.device)
 
@@ -272,19 +364,23 @@ def evaluate_step(pipeline: Pipeline, results: dict[str, dict[str, Any]]) -> dic
     eval_seed = derive_seed(config.seed, "evaluate")
     rows: dict[str, dict[str, Any]] = {}
     pipeline.message(f"evaluating on the actual game: {evaluation.episodes} episodes x {evaluation.steps} steps")
+    strategist = load_strategist(pipeline)
+    teams = 1 + len(strategist.pairs())
+    pipeline.progress("evaluate", 0, teams, "teams", "temperature baseline")
     rows["temperature baseline"] = _strip(evaluate_leader(
         NoLeader(), baseline_factory, game, evaluation.episodes, evaluation.steps, region, eval_seed
     ))
-    strategist = load_strategist(pipeline)
     problem = strategist.perceive(load_world(pipeline))
     choice = strategist.choose(problem)
     team_label = f"CTMA team ({pair_name(choice)})"
-    for pair in strategist.pairs():
+    for done, pair in enumerate(strategist.pairs(), start=1):
+        pipeline.progress("evaluate", done, teams, "teams", pair_name(pair))
         leader, actor = strategist.team(pair, problem, game, evaluation.episodes, eval_seed)
         label = team_label if pair == choice else f"fixed: {pair_name(pair)}"
         rows[label] = _strip(evaluate_leader(
             leader, actor, game, evaluation.episodes, evaluation.steps, region, eval_seed, problem=problem
         ))
+    pipeline.progress("evaluate", teams, teams, "teams")
     atomic_write_text(out / "eval.json", json.dumps(rows, indent=2) + "\n")
     from ctma.report import learning_curves_png, pipeline_report, team_gif
 

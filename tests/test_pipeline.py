@@ -313,3 +313,187 @@ def test_ctma_run_reports_a_bad_config_in_one_line(
     if one_line:
         assert len(error.strip().splitlines()) == 1
     assert not out.exists()
+
+
+# ------------------------------------------------------------------------------------------ fail safe
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("strategist.train.held_out=[food_d37, nope]", "strategist.train: unknown variant 'nope'; named variants:"),
+     ("strategist.train.variants=[south_east, eats]", "unknown variant 'eats'"),
+     ("strategist.train.scripted_followers=[walker]", "unknown follower id 'walker'"),
+     ("strategist.train.pairs=[[nobody, zone_follower]]", "unknown leader 'nobody'"),
+     ("strategist.train.evaluation={episods: 1}", "episods: unknown field"),
+     ("leaders.3.train.generatons=2", "leader 'learned' train: invalid CEMConfig"),
+     ("leaders.3.train.follower=ghost", "train.follower 'ghost' is not a follower candidate"),
+     ("leaders.1.train={}", "the pipeline trains only 'feedback' leaders (got 'goal-straight')")],
+)
+def test_bad_training_settings_fail_before_step_1(
+    override: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    out = tmp_path / "cli"
+    overrides = [arg for item in [*TINY, override] for arg in ("--set", item)]
+    assert main(["run", str(demo_config_path()), "--out", str(out), *overrides, "--no-progress"]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("ctma run: error: ") and message in captured.err
+    assert "Traceback" not in captured.err and "step scout" not in captured.out
+    assert not out.exists()
+
+
+def test_an_unknown_role_id_hints_at_plugins(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"unknown leader id 'walled-leader'.*ctma --plugin MODULE_OR_FILE run"):
+        Pipeline(tiny_config("leaders.1.id=walled-leader"), tmp_path / "run")
+
+
+def _copy(source: Path, target: Path) -> Path:
+    import shutil
+
+    shutil.copytree(source, target)
+    return target
+
+
+@pytest.mark.parametrize(
+    ("override", "rerun"),
+    [("strategist.train.policy={iterations: 60}", ["strategist", "evaluate"]),
+     ("evaluation.gif_every=25", ["evaluate"]),
+     ("leader_eval_episodes=2", ["leaders", "strategist", "evaluate"])],
+)
+def test_a_changed_step_config_reruns_that_step_and_later_ones_only(
+    override: str, rerun: list[str], straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
+) -> None:
+    straight, _, _, _ = straight_run
+    path = _copy(straight, tmp_path / "run")
+    kept = [name for name in STEP_ORDER if name not in rerun]
+    before = {name: tree(Pipeline(tiny_config(), path).step_dir(name)) for name in kept}
+    recorder = Recorder()
+    Pipeline(tiny_config(override), path, callbacks=[recorder]).run()
+    assert recorder.started == rerun
+    assert any(f"step(s) {', '.join(rerun)} changed since they ran" in m for m in recorder.messages)
+    for name in kept:
+        assert tree(Pipeline(tiny_config(), path).step_dir(name)) == before[name], name
+    assert load_config(PipelineConfig, path / "config.yaml") == tiny_config(override)
+    # Run again with the changed config: everything is finished now, and says so.
+    again = Recorder()
+    Pipeline(tiny_config(override), path, callbacks=[again]).run()
+    assert again.started == []
+    assert sum("already finished" in m for m in again.messages) == len(STEP_ORDER)
+
+
+def test_a_fixed_typo_in_step_4_keeps_steps_1_to_3(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    # The case: a config whose strategist section is wrong is refused before step 1, and once the
+    # user fixes it, a run stopped after step 3 with the first config goes on at step 4.
+    out = tmp_path / "cli"
+    args = ["run", str(demo_config_path()), "--out", str(out), "--no-progress",
+            *[arg for item in TINY for arg in ("--set", item)]]
+    assert main([*args, "--stop-after", "leaders"]) == 0
+    before = tree(out / "steps")
+    assert main([*args, "--set", "strategist.train.held_out=[food_d73]"]) == 2
+    assert "unknown variant 'food_d73'" in capsys.readouterr().err
+    assert tree(out / "steps") == before
+    assert main([*args, "--set", "strategist.train.policy={iterations: 60}"]) == 0
+    printed = capsys.readouterr().out
+    assert "step scout: already finished" in printed and "step strategist: started" in printed
+    assert "step followers: started" not in printed
+
+
+def test_the_pipeline_reports_progress_through_its_callbacks(
+    straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
+) -> None:
+    class Progress:
+        def __init__(self) -> None:
+            self.calls: list[tuple[str, int, int, str]] = []
+
+        def on_progress(self, task: str, done: int, total: int, unit: str, status: str) -> None:
+            self.calls.append((task, done, total, unit))
+
+    straight, _, _, _ = straight_run
+    path = _copy(straight, tmp_path / "run")
+    # Follower training and the learned leader's search: run them again by changing the followers.
+    progress = Progress()
+    Pipeline(tiny_config("followers.0.params.episodes=3"), path, callbacks=[progress]).run()
+    tasks = {task: (done, total, unit) for task, done, total, unit in progress.calls}
+    assert tasks["follower zone_follower"] == (3, 3, "episodes")
+    assert tasks["leader learned"] == (1, 1, "generations")
+    assert tasks["temperature baseline"] == (2, 2, "episodes")
+    assert tasks["evaluate"] == (6, 6, "teams")  # the baseline and the 5 pairs
+    done, total, unit = tasks["strategist"]
+    assert (done, unit) == (total, "variant x pair games") and total == 2 * 5  # 2 variants x 5 pairs
+    follower = [done for task, done, _, _ in progress.calls if task == "follower zone_follower"]
+    assert follower == [1, 2, 3]
+
+
+def test_ctma_run_shows_plain_progress_lines_in_a_log(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    out = tmp_path / "cli"
+    overrides = [arg for item in TINY for arg in ("--set", item)]
+    command = [sys.executable, "-m", "ctma.cli", "run", str(demo_config_path()), "--out", str(out), *overrides,
+               "--stop-after", "followers"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "follower zone_follower: 0/2 episodes, started" in done.stderr.splitlines()
+    assert any(line.startswith("follower zone_follower: 2/2 episodes in ") for line in done.stderr.splitlines())
+    assert "\x1b[" not in done.stderr
+    assert "step followers: started (2/5 to run)" in done.stdout
+    quiet = subprocess.run([*command[:6], str(tmp_path / "quiet"), *command[7:], "--no-progress"],
+                           capture_output=True, text=True, timeout=300)
+    assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_ctrl_c_in_ctma_run_says_which_steps_finished_and_how_to_resume(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "cli"
+    overrides = [arg for item in TINY if not item.startswith("followers.0.params.episodes")
+                 for arg in ("--set", item)]
+    command = [sys.executable, "-m", "ctma.cli", "run", str(demo_config_path()), "--out", str(out), *overrides,
+               "--set", "followers.0.params.episodes=5000", "--no-progress"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    checkpoint = out / "steps" / "2_followers" / "zone_follower" / "checkpoints" / "ep000002.safetensors"
+    deadline = time.time() + 300
+    while time.time() < deadline and not checkpoint.exists():
+        time.sleep(0.05)
+    # While the pipeline trains its followers, `ctma train --resume` on their run directory is refused.
+    second = subprocess.run([sys.executable, "-m", "ctma.cli", "train", "--resume", str(checkpoint.parent.parent),
+                             "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert second.returncode == 2 and "is in use by another ctma process" in second.stderr
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 130
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert lines[-2] == f"ctma run: interrupted: steps finished in {str(out)!r}: scout (stopped in: followers)"
+    assert lines[-1].startswith("  resume with: ctma run ") and "--set followers.0.params.episodes=5000" in lines[-1]
+    assert Pipeline(tiny_config("followers.0.params.episodes=5000"), out).is_finished("scout")
+
+
+def test_a_second_pipeline_on_one_directory_is_refused(
+    straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    import signal
+    import subprocess
+    import sys
+
+    straight, _, _, _ = straight_run
+    path = _copy(straight, tmp_path / "run")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom ctma.io.locks import lock_run_dir\n"
+         "with lock_run_dir(sys.argv[1]):\n    print('locked', flush=True)\n    time.sleep(600)\n", str(path)],
+        stdout=subprocess.PIPE, text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
+        before = tree(path)
+        overrides = [arg for item in TINY for arg in ("--set", item)]
+        assert main(["run", str(demo_config_path()), "--out", str(path), *overrides, "--no-progress"]) == 2
+        error = capsys.readouterr().err
+        assert f"{str(path)!r} is in use by another ctma process" in error and len(error.strip().splitlines()) == 1
+        assert tree(path) == before
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()

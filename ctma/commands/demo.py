@@ -14,8 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="runs/demo", help="the run directory (default: runs/demo)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a value of the demo config")
-    from ctma.commands.run import add_device_argument
+    from ctma.commands.run import add_device_argument, add_progress_argument
 
+    add_progress_argument(parser)
     add_device_argument(parser)
 
 
@@ -30,5 +31,13 @@ def run(args: argparse.Namespace) -> int:
     from ctma.pipeline import PipelineConfig
 
     config = load_config(PipelineConfig, demo_config_path(), args.overrides)
-    run_pipeline(config, Path(args.out), device=args.device)
+    args.run_dir = Path(args.out)
+    run_pipeline(config, args.run_dir, device=args.device, progress=not args.no_progress)
     return 0
+
+
+def resume_hint(args: argparse.Namespace) -> tuple[str | None, str] | None:
+    """The same command resumes the demo from its last finished step (see :mod:`ctma.cli`)."""
+    from ctma.commands.run import resume_hint as pipeline_hint
+
+    return pipeline_hint(args)

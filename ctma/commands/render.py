@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 from ctma.sims.crossing.config import CrossingConfig, check_zone
 
@@ -50,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from ctma.sims.zones import StaticZone, paper_trajectory
 
     out = check_video_path(args.out)
+    check_writable(out)
     _check_range("--cell-size", args.cell_size, 1, 64)
     _check_range("--every", args.every, 1, None)
     if args.steps is not None:
@@ -86,6 +88,30 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {out}: {len(frames)} frames of {steps} steps, {label}, {args.rules} rules, "
           f"{args.actor} actor, {seconds:.1f} s")
     return 0
+
+
+def check_writable(path: Path) -> None:
+    """Raise the OSError a write of ``path`` would meet (read-only, no space, no permission), before any work.
+
+    Missing parent directories are created, as the write would; they are removed again if the check fails.
+    """
+    import tempfile
+
+    created = []
+    parent = path.parent
+    while not parent.exists():
+        created.append(parent)
+        parent = parent.parent
+    try:
+        for directory in reversed(created):
+            directory.mkdir()
+        with tempfile.TemporaryFile(dir=path.parent):
+            pass
+    except OSError as error:
+        for directory in created:
+            if directory.is_dir():
+                directory.rmdir()
+        raise OSError(error.errno, error.strerror, str(path)) from None
 
 
 def _check_range(option: str, value: int, low: int, high: int | None) -> None:

@@ -19,7 +19,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", help="the run directory (default: runs/<name>)")
     parser.add_argument("--stop-after", choices=["scout", "followers", "leaders", "strategist", "evaluate"],
                         help="stop once this step is finished")
+    add_progress_argument(parser)
     add_device_argument(parser)
+
+
+def add_progress_argument(parser: argparse.ArgumentParser) -> None:
+    """``--no-progress``: no progress bars (step and message lines are still printed)."""
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (in a log, progress is one line per 30 s and task)")
 
 
 def add_device_argument(parser: argparse.ArgumentParser) -> None:
@@ -29,33 +36,71 @@ def add_device_argument(parser: argparse.ArgumentParser) -> None:
 
 
 class ConsoleProgress:
-    """Prints each step's start and end, and the pipeline's messages, with elapsed time."""
+    """Prints each step's start and end and the pipeline's messages with the elapsed time, and shows the steps'
+    work (episodes, generations, games) as progress bars with ETA (see :mod:`ctma.progress`).
 
-    def __init__(self, stream: Any = None) -> None:
+    Args:
+        stream: Where step and message lines go (default: standard output).
+        progress: Show progress bars (on standard error); False for ``--no-progress``.
+        steps: The number of configured steps, shown as ``step 2/5``.
+    """
+
+    def __init__(self, stream: Any = None, *, progress: bool = True, steps: int | None = None) -> None:
+        from ctma.progress import ProgressDisplay
+
         self.stream = stream or sys.stdout
         self.began = time.perf_counter()
+        self.steps = steps
+        self._started = 0
+        self.display = ProgressDisplay(progress)
+        self._tasks: set[str] = set()
 
     def _say(self, text: str) -> None:
-        print(f"[{time.perf_counter() - self.began:7.1f}s] {text}", file=self.stream, flush=True)
+        line = f"[{time.perf_counter() - self.began:7.1f}s] {text}"
+        if self.stream is sys.stdout:
+            self.display.log(line)  # above the bars when both are the terminal
+        else:
+            print(line, file=self.stream, flush=True)
 
     def on_step_start(self, name: str) -> None:
-        self._say(f"step {name}: started")
+        self._started += 1
+        count = f" ({self._started}/{self.steps} to run)" if self.steps else ""
+        self._say(f"step {name}: started{count}")
 
     def on_step_end(self, name: str, result: dict[str, Any]) -> None:
+        for task in list(self._tasks):
+            self.display.finish(task)
+        self._tasks.clear()
         self._say(f"step {name}: finished in {result.get('seconds', 0):.1f}s")
 
     def on_message(self, text: str) -> None:
         self._say(f"  {text}")
 
+    def on_progress(self, task: str, done: int, total: int, unit: str, status: str) -> None:
+        if task not in self._tasks:
+            self._tasks.add(task)
+            self.display.start(task, total, task, completed=max(done - 1, 0), unit=unit)
+        self.display.update(task, done, status)
+        if done >= total:
+            self._tasks.discard(task)
+
+    def close(self) -> None:
+        """Stop the progress bars."""
+        self.display.close()
+
 
 def run_pipeline(
-    config: Any, out: Path, stop_after: str | None = None, device: str = "cpu"
+    config: Any, out: Path, stop_after: str | None = None, device: str = "cpu", progress: bool = True
 ) -> dict[str, Any]:
     """Run a pipeline config into ``out`` with console progress; print where the report is."""
     from ctma.pipeline import Pipeline
 
-    pipeline = Pipeline(config, out, callbacks=[ConsoleProgress()], device=device)
-    results = pipeline.run(stop_after=stop_after)
+    console = ConsoleProgress(progress=progress, steps=len(config.steps))
+    pipeline = Pipeline(config, out, callbacks=[console], device=device)
+    try:
+        results = pipeline.run(stop_after=stop_after)
+    finally:
+        console.close()
     if "evaluate" in results:
         evaluation = results["evaluate"]
         print(
@@ -87,5 +132,27 @@ def load_pipeline_config(path: str, overrides: list[str]) -> Any:
 def run(args: argparse.Namespace) -> int:
     config = load_pipeline_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.name
-    run_pipeline(config, out, args.stop_after, device=args.device)
+    args.run_dir = out
+    run_pipeline(config, out, args.stop_after, device=args.device, progress=not args.no_progress)
     return 0
+
+
+def resume_hint(args: argparse.Namespace) -> tuple[str | None, str] | None:
+    """Which steps an interrupted pipeline finished, and the command that resumes it: the same command line
+    (a pipeline run directory resumes from its last finished step; see :mod:`ctma.cli`)."""
+    from ctma.cli import command_line
+
+    out = getattr(args, "run_dir", None)
+    if out is None or not (out / "pipeline.json").is_file():
+        return None
+    return pipeline_progress(out), command_line(args)
+
+
+def pipeline_progress(out: Path) -> str:
+    """``steps finished in OUT: scout, followers (next: leaders)``, read from the run directory."""
+    from ctma.pipeline import STEP_ORDER
+
+    finished = [n for i, n in enumerate(STEP_ORDER, 1) if (out / "steps" / f"{i}_{n}" / "result.json").is_file()]
+    following = next((n for n in STEP_ORDER if n not in finished), None)
+    done = ", ".join(finished) if finished else "none"
+    return f"steps finished in {str(out)!r}: {done}" + (f" (stopped in: {following})" if following else "")

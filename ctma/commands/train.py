@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 from pathlib import Path
 
 NAME = "train"
@@ -40,22 +42,69 @@ def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - Trai
 
 
 def run(args: argparse.Namespace) -> int:
-    from ctma.experiments.train import evaluate_checkpoint, train
+    from ctma.experiments.train import train
 
     if args.resume:
         if args.overrides:
             raise ValueError("--set cannot change a run being resumed; resume uses the run's own config")
         config = load_train_config(args.config, []) if args.config else None
-        run_dir = train(config, args.resume, resume=True, progress=not args.no_progress, device=args.device)
+        args.run_dir = Path(args.resume)
+        finished = _finished_notice(args.run_dir)
+        run_dir = train(config, args.run_dir, resume=True, progress=not args.no_progress, device=args.device)
+        if finished:
+            print(finished, file=sys.stderr)
     else:
         if not args.config:
             raise ValueError("give a CONFIG (a YAML file or preset:NAME), or --resume RUN_DIR")
         config = load_train_config(args.config, args.overrides)
-        out = Path(args.out) if args.out else Path("runs") / config.name
-        run_dir = train(config, out, progress=not args.no_progress, device=args.device)
+        args.run_dir = Path(args.out) if args.out else Path("runs") / config.name
+        run_dir = train(config, args.run_dir, progress=not args.no_progress, device=args.device)
     print(f"run directory: {run_dir.path}")
     if args.evaluate:
-        for episode in run_dir.checkpoints():
-            for report in evaluate_checkpoint(run_dir, episode, device=args.device).values():
-                print(report.to_markdown(title=report.label))
+        from ctma.commands.evaluate import evaluate_with_progress
+
+        evaluate_with_progress(
+            run_dir, list(run_dir.checkpoints()), None, progress=not args.no_progress, device=args.device
+        )
     return 0
+
+
+def _finished_notice(path: Path) -> str | None:
+    """What to tell the user when a run asked to resume has nothing left to train (else None)."""
+    from ctma.experiments.train import load_run_config
+    from ctma.io.runs import RunDir, RunDirError
+
+    try:
+        run = RunDir.open(path, kind="train")
+        config = load_run_config(run)
+    except RunDirError:
+        return None  # train() reports it, with the same message
+    latest = run.latest_checkpoint()
+    if latest is not None and latest[0] >= config.episodes:
+        return f"run {str(path)!r} is already finished ({latest[0]} of {config.episodes} episodes); nothing to train"
+    return None
+
+
+def resume_hint(args: argparse.Namespace) -> tuple[str, str] | None:
+    """Where an interrupted ``ctma train`` stopped, and the command that resumes it (see :mod:`ctma.cli`)."""
+    return run_dir_hint(getattr(args, "run_dir", None))
+
+
+def run_dir_hint(path: Path | None) -> tuple[str, str] | None:
+    """(``stopped after episode N of M (last checkpoint: K)``, ``ctma train --resume PATH``), or None."""
+    from ctma.experiments.train import load_run_config
+    from ctma.io.runs import RunDir, RunDirError
+
+    if path is None or not (path / "run.json").is_file():
+        return None
+    try:
+        run = RunDir.open(path, kind="train")
+        config = load_run_config(run)
+    except (RunDirError, ValueError):
+        return None
+    rows = [row for row in run.read_metrics() if row.get("run", "0") == "0"]
+    latest = run.latest_checkpoint()
+    saved = latest[0] if latest is not None else 0
+    where = (f"{str(path)!r} stopped after episode {len(rows)} of {config.episodes} (last checkpoint: episode "
+             f"{saved}, where a resume continues)")
+    return where, f"ctma train --resume {shlex.quote(str(path))}"

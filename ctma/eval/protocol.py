@@ -364,6 +364,7 @@ def evaluate(
     meta: dict[str, Any] | None = None,
     env_factory: EnvFactory | None = None,
     on_case: Callable[[CaseResult], None] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> EvalReport:
     """Run the evaluation protocol.
 
@@ -378,6 +379,8 @@ def evaluate(
         meta: Extra JSON-compatible values stored in the report.
         env_factory: Builds the env, ``env_factory(num_envs, config)``; default the batched engine.
         on_case: Called with each case's result as soon as it is done (progress reporting).
+        on_progress: Called as ``on_progress(steps_done, steps_total)`` after every step, counting the steps
+            of all cases (a progress bar's hook; see :class:`ctma.progress.ProgressDisplay`).
 
     Returns:
         The :class:`EvalReport`.
@@ -395,9 +398,17 @@ def evaluate(
     is_factory = _looks_like_factory(actor_or_factory) if factory is None else factory
     grid = env_config.grid
     schedules = protocol_cases(protocol, map_size=(grid.width, grid.height))
+    case_steps = [protocol.steps or schedule.length or BASELINE_STEPS for schedule in schedules]
+    total_steps = sum(case_steps)
     results = []
-    for schedule in schedules:
-        steps = protocol.steps or schedule.length or BASELINE_STEPS
+    for index, (schedule, steps) in enumerate(zip(schedules, case_steps)):
+        on_step = None
+        if on_progress is not None:
+            offset = sum(case_steps[:index])
+
+            def on_step(frame: int, offset: int = offset) -> None:
+                on_progress(offset + frame + 1, total_steps)
+
         if is_factory:
             actor = actor_or_factory(schedule.name, protocol.episodes)  # type: ignore[call-arg]
         else:
@@ -413,6 +424,7 @@ def evaluate(
             zone_team=protocol.zone_team,
             seed=case_seed(protocol.seed, schedule.name),
             env_factory=env_factory,
+            on_step=on_step,
         )
         results.append(result)
         if on_case is not None:
@@ -433,8 +445,12 @@ def run_case(
     zone_team: int = 0,
     seed: int | None = None,
     env_factory: EnvFactory | None = None,
+    on_step: Callable[[int], None] | None = None,
 ) -> CaseResult:
-    """Play ``episodes`` episodes of ``steps`` steps as one batch, the zone following ``schedule``."""
+    """Play ``episodes`` episodes of ``steps`` steps as one batch, the zone following ``schedule``.
+
+    ``on_step(frame)`` is called after each step (progress reporting).
+    """
     start = time.perf_counter()
     config = CrossingConfig(**{**env_config.model_dump(), "episode_length": steps})
     env = _default_env_factory(episodes, config) if env_factory is None else env_factory(episodes, config)
@@ -454,6 +470,8 @@ def run_case(
         step = env.step(actions, packed=True)
         metrics.update(step.rewards, step.events)
         obs = step.observations
+        if on_step is not None:
+            on_step(frame)
     return CaseResult.from_episodes(
         schedule.name,
         steps,

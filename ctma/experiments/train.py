@@ -21,6 +21,7 @@ from ctma.cultures import make_culture
 from ctma.eval.protocol import EvalReport, evaluate
 from ctma.experiments.config import TrainConfig
 from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from ctma.io.locks import lock_run_dir
 from ctma.io.runs import MetricsLog, RunDir
 from ctma.learn.device import resolve_device
 from ctma.learn.trainer import MultiRunTrainer
@@ -88,7 +89,7 @@ def train(
         config: The config; with ``resume`` it may be None (the run's own config is used) and otherwise must
             equal the run's config.
         out: The run directory: new (or empty) unless ``resume``.
-        resume: Continue the run in ``out`` from its last checkpoint.
+        resume: Continue the run in ``out`` from its last checkpoint (a finished run is left as it is).
         progress: Show a progress bar with ETA.
         stop_after: Stop after this many episodes in total (as if killed after a checkpoint-free stretch);
             used by tests and for budgeted sessions.
@@ -101,10 +102,55 @@ def train(
 
     Raises:
         ConfigError / RunDirError / CheckpointError: For a bad config, a directory that is not a run (or would
-            be overwritten) or a checkpoint from another config. Nothing is written in those cases.
+            be overwritten) or a checkpoint from another config or corrupt. Nothing is written in those cases.
+        RunDirInUseError: If another process is writing the run directory (each holds its lock).
     """
+    out = Path(out)
     device = resolve_device(device)  # a bad device name fails before anything is written
-    run, config, start_episode, state = _open_run(config, Path(out), resume)
+    if resume:
+        RunDir.open(out, kind=RUN_KIND)  # a path that is not a run gets no lock file
+        existed = True
+    else:
+        if config is None:
+            raise ConfigError("a config is needed to start a new run")
+        check_config(config)
+        RunDir.check_new(out)
+        existed = out.exists()
+    with lock_run_dir(out):
+        run, config, start_episode, state = _open_run(config, out, resume, existed)
+        if start_episode < config.episodes:  # a finished run resumes to itself: nothing to train
+            _train_episodes(run, config, start_episode, state, progress, stop_after, callbacks, device=device)
+    return run
+
+
+def check_config(config: TrainConfig) -> None:
+    """Check everything a run of ``config`` needs before anything is written (registry ids, the zone schedules
+    and the evaluation protocol on the map, the tensorboard extra).
+
+    Raises:
+        ConfigError: Naming what is wrong.
+    """
+    from ctma.eval.protocol import protocol_cases
+
+    build_trainer(config)
+    grid = config.env.grid
+    protocol_cases(config.evaluation_protocol(), map_size=(grid.width, grid.height))
+    if config.tensorboard:
+        _require_tensorboard()
+
+
+def _train_episodes(
+    run: RunDir,
+    config: TrainConfig,
+    start_episode: int,
+    state: dict[str, Any] | None,
+    progress: bool,
+    stop_after: int | None,
+    callbacks: Sequence[EpisodeCallback],
+    *,
+    device: torch.device,
+) -> None:
+    """The training loop of :func:`train` (the caller holds the run directory's lock)."""
     run_fingerprint = run.info["fingerprint"]
     trainer = build_trainer(config, callbacks, device=device)
     if state is not None:
@@ -138,19 +184,22 @@ def train(
         log.close()
         if writer is not None:
             writer.close()
-    return run
 
 
 def _open_run(
-    config: TrainConfig | None, out: Path, resume: bool
+    config: TrainConfig | None, out: Path, resume: bool, existed: bool
 ) -> tuple[RunDir, TrainConfig, int, dict[str, Any] | None]:
-    """Create or reopen the run directory; return it, its config, the first episode to train and the state."""
+    """Create or reopen the run directory (its lock held); return it, its config, the first episode to train
+    and the state."""
     if not resume:
         if config is None:
             raise ConfigError("a config is needed to start a new run")
-        run = RunDir.create(out, kind=RUN_KIND, config_yaml=dump_yaml(config), fingerprint=fingerprint(config))
+        run = RunDir.create(
+            out, kind=RUN_KIND, config_yaml=dump_yaml(config), fingerprint=fingerprint(config), existed=existed
+        )
         return run, config, 0, None
     run = RunDir.open(out, kind=RUN_KIND)
+    run.remove_orphans()
     own = load_run_config(run)
     if config is not None and fingerprint(config) != fingerprint(own):
         raise ConfigError(
@@ -204,6 +253,7 @@ def evaluate_checkpoint(
     temperature: float | None = None,
     protocol_overrides: dict[str, Any] | None = None,
     write: bool = True,
+    on_progress: Callable[[str, int, int], None] | None = None,
     device: str | torch.device = "cpu",
 ) -> dict[int, EvalReport]:
     """Evaluate a checkpoint of a run with its evaluation protocol, one report per run of the config.
@@ -215,13 +265,50 @@ def evaluate_checkpoint(
         episodes: Override the protocol's episodes per case.
         temperature: Override the sampling temperature (default: the config's ``eval_temperature``).
         protocol_overrides: Other fields of the protocol to override.
-        write: Write ``eval/ep{N}_{label}.json`` and ``.md`` into the run directory.
+        write: Write ``eval/ep{N}_{label}.json`` and ``.md`` into the run directory (holding its lock).
+        on_progress: Called as ``on_progress(label, steps_done, steps_total)`` while each run is evaluated.
         device: Where the policies run (see :func:`resolve_device`); the engine stays on the CPU.
 
     Returns:
         The reports by run index.
+
+    Raises:
+        ConfigError: For a checkpoint the run does not have, a run index out of range, or a bad override.
+        RunDirInUseError: With ``write``, if another process is writing the run directory.
     """
-    config, trainer, episode = load_trainer(run, checkpoint, device=resolve_device(device))
+    config = load_run_config(run)
+    device = resolve_device(device)
+    chosen = list(range(config.num_runs)) if runs is None else list(runs)
+    bad = [r for r in chosen if not 0 <= r < config.num_runs]
+    if bad:
+        raise ConfigError(
+            f"run {bad[0]} does not exist in {str(run.path)!r}: its config has {config.num_runs} run(s), "
+            f"indices 0..{config.num_runs - 1} ({', '.join(config.run_labels())})"
+        )
+    if not write:
+        return _evaluate_runs(
+            run, checkpoint, chosen, episodes, temperature, protocol_overrides, False, on_progress, device=device
+        )
+    with lock_run_dir(run.path):
+        return _evaluate_runs(
+            run, checkpoint, chosen, episodes, temperature, protocol_overrides, True, on_progress, device=device
+        )
+
+
+def _evaluate_runs(
+    run: RunDir,
+    checkpoint: int | None,
+    runs: list[int],
+    episodes: int | None,
+    temperature: float | None,
+    protocol_overrides: dict[str, Any] | None,
+    write: bool,
+    on_progress: Callable[[str, int, int], None] | None,
+    *,
+    device: torch.device,
+) -> dict[int, EvalReport]:
+    """The body of :func:`evaluate_checkpoint` (runs checked; the lock held when writing)."""
+    config, trainer, episode = load_trainer(run, checkpoint, device=device)
     protocol = config.evaluation_protocol()
     update = dict(protocol_overrides or {})
     if episodes is not None:
@@ -230,16 +317,22 @@ def evaluate_checkpoint(
         protocol = build(type(protocol), {**protocol.model_dump(), **update})
     labels = config.run_labels()
     reports = {}
-    for r in runs if runs is not None else range(config.num_runs):
+    for r in runs:
         temp = _eval_temperature(config, trainer, r, temperature)
         seed = derive_seed(config.run_seeds()[r], "eval", episode)
 
         def factory(case: str, num_envs: int, r: int = r, temp: float = temp, seed: int = seed) -> Any:
             return trainer.actor(r, temperature=temp, seed=derive_seed(seed, case))
 
+        label = f"{config.name}/{labels[r]}@{episode}"
+
+        def step_progress(done: int, total: int, label: str = label) -> None:
+            if on_progress is not None:
+                on_progress(label, done, total)
+
         report = evaluate(
-            factory, config.env, protocol, factory=True, label=f"{config.name}/{labels[r]}@{episode}",
-            meta={"checkpoint": episode, "run": labels[r], "temperature": temp},
+            factory, config.env, protocol, factory=True, label=label,
+            meta={"checkpoint": episode, "run": labels[r], "temperature": temp}, on_progress=step_progress,
         )
         reports[r] = report
         if write:
@@ -289,12 +382,17 @@ def _mean(values: Any) -> float:
     return float(sum(values) / len(values)) if values else math.nan
 
 
-def _tensorboard_writer(run: RunDir) -> Any:
+def _require_tensorboard() -> Any:
+    """torch's SummaryWriter class, or a ConfigError naming the extra to install."""
     try:
         from torch.utils.tensorboard import SummaryWriter
     except ImportError as error:  # tensorboard is an optional extra
         raise ConfigError(f"tensorboard: true needs the extra: pip install 'ctma[tensorboard]' ({error})") from None
-    return SummaryWriter(log_dir=str(run.path / "tensorboard"))
+    return SummaryWriter
+
+
+def _tensorboard_writer(run: RunDir) -> Any:
+    return _require_tensorboard()(log_dir=str(run.path / "tensorboard"))
 
 
 def _write_tensorboard(writer: Any, row: dict[str, Any], labels: list[str]) -> None:
@@ -306,30 +404,26 @@ def _write_tensorboard(writer: Any, row: dict[str, Any], labels: list[str]) -> N
 
 
 class _progress:
-    """A rich progress bar with ETA over episodes (a no-op when disabled)."""
+    """Progress with ETA over episodes (see :mod:`ctma.progress`; a no-op when disabled)."""
 
     def __init__(self, enabled: bool, name: str, start: int, total: int) -> None:
         self.enabled, self.name, self.start, self.total = enabled, name, start, total
-        self._bar: Any = None
+        self._display: Any = None
 
     def __enter__(self) -> Callable[[list[dict[str, Any]]], None]:
         if not self.enabled:
             return lambda metrics: None
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        from ctma.progress import ProgressDisplay
 
-        self._bar = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[status]}"), TimeRemainingColumn(),
-        )
-        self._bar.start()
-        task = self._bar.add_task(self.name, total=self.total, completed=self.start, status="")
+        self._display = ProgressDisplay()
+        self._display.start("train", self.total, f"train {self.name}", completed=self.start, unit="episodes")
 
         def advance(metrics: list[dict[str, Any]]) -> None:
             ema = " ".join(f"{m['crossed_ema']:.2f}" for m in metrics[:4])
-            self._bar.update(task, advance=1, status=f"crossed EMA {ema}")
+            self._display.advance("train", status=f"crossed EMA {ema}")
 
         return advance
 
     def __exit__(self, *exc: Any) -> None:
-        if self._bar is not None:
-            self._bar.stop()
+        if self._display is not None:
+            self._display.close()
