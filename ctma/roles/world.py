@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections import deque
 from collections.abc import Iterable, Sequence
 from enum import IntEnum
 from pathlib import Path
@@ -37,6 +36,7 @@ from pydantic import Field, model_validator
 from ctma.config import ConfigError, StrictModel
 from ctma.sims.crossing.config import CrossingConfig, Zone, check_zone
 from ctma.sims.crossing.engine import FOOD, RIVER, WALL
+from ctma.sims.paths import flood
 from ctma.sims.zones import ZoneScheduleConfig, make_schedule
 
 FORMAT = "ctma.world_model/1"
@@ -253,22 +253,9 @@ class WorldModel:
         """Bool over :attr:`bounds`: known walkable cells 4-connected to the spawn area through known walkable
         cells, on the map side of the border (x, y >= 0, and below the width/height once known)."""
         walkable = np.isin(self._layers["state"], [int(c) for c in WALKABLE]) & self._map_side_mask()
-        seen = np.zeros_like(walkable)
         ox, oy = self.origin
-        queue = deque()
-        for x, y in self.spawn:
-            ix, iy = x - ox, y - oy
-            if walkable[ix, iy] and not seen[ix, iy]:
-                seen[ix, iy] = True
-                queue.append((ix, iy))
-        width, height = walkable.shape
-        while queue:
-            x, y = queue.popleft()
-            for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-                if 0 <= nx < width and 0 <= ny < height and walkable[nx, ny] and not seen[nx, ny]:
-                    seen[nx, ny] = True
-                    queue.append((nx, ny))
-        return seen
+        starts = [(x - ox, y - oy) for x, y in self.spawn if walkable[x - ox, y - oy]]
+        return flood(walkable, starts)
 
     def _map_side_mask(self) -> np.ndarray:
         """Bool over :attr:`bounds`: cells that may lie on the map (x, y >= 0; inside the size once known)."""

@@ -135,17 +135,11 @@ def parse_map(text: str, name: str = "<string>") -> GridMap:
 
 
 def reachable(walls: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Bool [x, y]: the cells 4-connected to ``start`` through non-wall cells (``start`` included)."""
-    from collections import deque
+    """Bool [x, y]: the cells 4-connected to ``start`` through non-wall cells (``start`` included).
 
-    width, height = walls.shape
-    seen = np.zeros_like(walls, dtype=bool)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        x, y = queue.popleft()
-        for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
-            if 0 <= nx < width and 0 <= ny < height and not walls[nx, ny] and not seen[nx, ny]:
-                seen[nx, ny] = True
-                queue.append((nx, ny))
-    return seen
+    The same as :func:`ctma.sims.paths.reachable`, which holds the search.
+    """
+    # Imported here: ctma.sims.paths builds on the zone module, whose game config imports this module.
+    from ctma.sims.paths import reachable as search
+
+    return search(walls, start)

@@ -8,7 +8,6 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
-from ctma.roles import scouts as scouts_module
 from ctma.roles.base import (
     ROLE_KINDS,
     Follower,
@@ -30,6 +29,7 @@ from ctma.roles.scouts import (
     read_window,
     view_cells,
 )
+from ctma.roles.scouts import drone as drone_module
 from ctma.roles.world import Cell, WorldModel, define_problem
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import FOOD, WALL, CrossingVecEnv
@@ -203,13 +203,13 @@ def test_full_drone_sweep_of_food_d37() -> None:
 
 def test_drone_reads_only_its_window(monkeypatch) -> None:
     calls = []
-    original = scouts_module.read_window
+    original = drone_module.read_window
 
     def spy(env, x0, y0, width, height, env_index=0):
         calls.append((x0, y0, width, height))
         return original(env, x0, y0, width, height, env_index)
 
-    monkeypatch.setattr(scouts_module, "read_window", spy)
+    monkeypatch.setattr(drone_module, "read_window", spy)
     world, perceptions, seen = explore(DroneScout(view=7, steps=60), CrossingConfig())
     assert len(calls) == len(perceptions) == 61
     for (x0, y0, width, height), perception in zip(calls, perceptions, strict=True):

@@ -1,0 +1,108 @@
+"""Leaders: who moves a team's target zone, and how a leader learns to (CTMA step 3).
+
+In the Crossing the leader is a drone hovering over the team's 5x5 target zone: it decides where the zone is
+before every step, and its followers (any :data:`~ctma.roles.base.Actor`) were trained to gather inside it.
+One room per concern:
+
+* :mod:`~ctma.roles.leaders.base` — the batched interface (:class:`LeaderBase`, :class:`LeaderConfig`),
+  the map a leader knows (:class:`LeaderMap`), the artifact format, and :class:`NoLeader` (``"none"``, the
+  baseline).
+* :mod:`~ctma.roles.leaders.trajectory` — :class:`TrajectoryLeader` (``"trajectory"``, ``"paper-T1"``
+  .. ``"paper-T8"``, ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``): open
+  loop.
+* :mod:`~ctma.roles.leaders.feedback` — :class:`FeedbackLeader` (``"feedback"``): closed loop, the learned
+  leader.
+* :mod:`~ctma.roles.leaders.drone` — :class:`DroneLeader` (``"drone"``): an MLP picks N/E/S/W/stay.
+* :mod:`~ctma.roles.leaders.training` — :func:`train_feedback_leader` (the cross-entropy method) and
+  :func:`train_drone_leader` (REINFORCE), in a leader sim with the followers frozen.
+
+Route planning lives in :mod:`ctma.sims.paths` and leader evaluation in :mod:`ctma.eval.leader`; both are
+re-exported here. The leader's dilemma is the paper's open problem: reach the rich pile fast, yet keep the
+majority of the team with the zone so that it crosses over. :class:`LeaderScore` turns an episode into one
+number that weighs both (agents crossed, apples per agent, how early the majority crossed).
+"""
+
+from __future__ import annotations
+
+from ctma.eval.leader import (
+    FollowerFactory,
+    FollowerSource,
+    LeaderRollout,
+    LeaderScore,
+    evaluate_leader,
+    follower_for,
+    followers_with_zone,
+    rollout_leader,
+)
+from ctma.roles.leaders.base import (
+    LEADER_CLASSES,
+    STATE_FORMAT,
+    LeaderBase,
+    LeaderConfig,
+    LeaderMap,
+    NoLeader,
+)
+from ctma.roles.leaders.drone import DRONE_ACTION_NAMES, DroneLeader, DroneLeaderConfig, DroneNet
+from ctma.roles.leaders.feedback import FeedbackLeader, FeedbackLeaderConfig
+from ctma.roles.leaders.training import (
+    CEMConfig,
+    CEMResult,
+    DroneTrainConfig,
+    DroneTrainResult,
+    train_drone_leader,
+    train_feedback_leader,
+)
+from ctma.roles.leaders.trajectory import TrajectoryLeader, TrajectoryLeaderConfig
+from ctma.sims.paths import (
+    PATH_SHAPES,
+    PathShape,
+    Route,
+    line_cells,
+    plan_path,
+    plan_route,
+    shape_via,
+    waypoints_every,
+)
+
+LEADER_CLASSES.update(
+    {cls.__name__: cls for cls in (NoLeader, TrajectoryLeader, FeedbackLeader, DroneLeader)}
+)
+
+__all__ = [
+    "CEMConfig",
+    "CEMResult",
+    "DRONE_ACTION_NAMES",
+    "DroneLeader",
+    "DroneLeaderConfig",
+    "DroneNet",
+    "DroneTrainConfig",
+    "DroneTrainResult",
+    "FeedbackLeader",
+    "FeedbackLeaderConfig",
+    "FollowerFactory",
+    "FollowerSource",
+    "LEADER_CLASSES",
+    "LeaderBase",
+    "LeaderConfig",
+    "LeaderMap",
+    "LeaderRollout",
+    "LeaderScore",
+    "NoLeader",
+    "PATH_SHAPES",
+    "PathShape",
+    "Route",
+    "STATE_FORMAT",
+    "TrajectoryLeader",
+    "TrajectoryLeaderConfig",
+    "evaluate_leader",
+    "follower_for",
+    "followers_with_zone",
+    "line_cells",
+    "plan_path",
+    "plan_route",
+    "rollout_leader",
+    "shape_via",
+    "train_drone_leader",
+    "train_feedback_leader",
+    "waypoints_every",
+]

@@ -1,0 +1,222 @@
+"""The closed-loop, learned leader: :class:`FeedbackLeader` (``"feedback"``).
+
+Each step it counts the followers in or near its zone (what a drone above the zone sees) and advances the zone
+along its route to the goal only when enough of them are with it. Its few parameters (advance threshold, cells
+per advance, minimum dwell, patience, perception radius, where it starts, the route's bend) are learned by
+:func:`~ctma.roles.leaders.training.train_feedback_leader`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.eval.leader import followers_with_zone
+from ctma.roles.base import register_role
+from ctma.roles.leaders.base import LeaderBase, LeaderConfig
+from ctma.sims.paths import Cell, plan_path
+
+_NO_ZONE = np.zeros(4, dtype=np.int64)  # a zone row (x, y, w, h) with w = 0 means "no zone"
+
+
+class FeedbackLeaderConfig(LeaderConfig):
+    """A closed-loop leader's parameters (those :func:`train_feedback_leader` learns are marked *learned*)."""
+
+    start: tuple[int, int] | None = Field(None, description="path start corner (default: the spawn's)")
+    advance_fraction: float = Field(
+        0.6, ge=0.0, le=1.0, description="learned: advance when this fraction of the team is with the zone"
+    )
+    cells_per_advance: int = Field(
+        1, ge=1, le=64, description="learned: cells moved along the path per advance"
+    )
+    min_dwell: int = Field(5, ge=1, description="learned: steps at a position before the next advance")
+    max_wait: int = Field(
+        150, ge=1, description="learned: patience; advance anyway after this many steps at one position"
+    )
+    near_radius: int = Field(
+        1, ge=0, le=20, description="learned: followers this close to the zone count as with it"
+    )
+    start_cells: int = Field(5, ge=0, description="learned: the zone starts this many cells along its path")
+    via_u: float = Field(
+        0.5, ge=0.0, le=1.0, description="learned: bend point x, as a fraction of start->goal"
+    )
+    via_v: float = Field(
+        0.5, ge=0.0, le=1.0, description="learned: bend point y, as a fraction of start->goal"
+    )
+    final_dwell: int | None = Field(
+        None, ge=0, description="steps at the goal before the zone is lifted (None: it stays to the end)"
+    )
+
+
+@dataclass
+class _FeedbackState:
+    """Per-env state of a batch of feedback-leader episodes."""
+
+    paths: np.ndarray  # (E, L, 2) corners, padded with the goal
+    last: np.ndarray  # (E,) index of the goal in each path
+    index: np.ndarray  # (E,) current position along the path
+    dwell: np.ndarray  # (E,) steps spent at the current position
+    at_goal: np.ndarray  # (E,) steps spent at the goal
+    arrival: np.ndarray  # (E,) frame the goal was reached, -1 before
+
+
+@register_role(
+    "leader", "feedback", description="closed loop: advances toward the goal when followers keep up"
+)
+class FeedbackLeader(LeaderBase):
+    """A closed-loop leader that waits for its followers.
+
+    Each frame, from the previous step's events, it counts the followers inside its zone or within
+    ``near_radius`` cells of it. After at least ``min_dwell`` steps at a position it advances
+    ``cells_per_advance`` cells along its path to the goal when that count reaches ``advance_fraction`` of the
+    team, or after ``max_wait`` steps in any case (a leader that waits forever for a lost follower loses the
+    whole team's time). The path runs from the spawn's zone through a bend point (``via_u``, ``via_v``:
+    fractions of the start-to-goal offset along x and y; 0.5/0.5 is straight, 1/0 along x first, 0/1 along y
+    first) to the goal, around walls.
+
+    A *population* leader plays a different parameter set in each block of envs (:meth:`population`); that is
+    how the cross-entropy method evaluates a whole generation in one batched rollout.
+    """
+
+    Config = FeedbackLeaderConfig
+    closed_loop = True
+
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.members: list[FeedbackLeaderConfig] = [self.config]  # type: ignore[list-item]
+        self._state: _FeedbackState | None = None
+
+    @classmethod
+    def population(cls, members: Sequence[FeedbackLeaderConfig | Mapping[str, Any]]) -> FeedbackLeader:
+        """A leader whose envs are split into ``len(members)`` equal blocks, block m playing ``members[m]``.
+
+        ``reset`` then needs a multiple of ``len(members)`` envs (the repeats of each member are consecutive).
+        """
+        if len(members) == 0:
+            raise ConfigError("a population needs at least one member")
+        configs = [
+            m if isinstance(m, FeedbackLeaderConfig) else build(FeedbackLeaderConfig, dict(m))
+            for m in members
+        ]
+        leader = cls(configs[0])
+        leader.members = configs
+        return leader
+
+    def _per_env(self, name: str) -> np.ndarray:
+        """A parameter as an (E,) array over the envs (members repeated over their blocks)."""
+        repeats = self.num_envs // len(self.members)
+        values = [getattr(m, name) for m in self.members]
+        return np.repeat(np.asarray(values), repeats)
+
+    def _member_path(self, member: FeedbackLeaderConfig) -> list[Cell]:
+        assert self.leader_map is not None
+        size = tuple(member.size)
+        goal = self.leader_map.fit_corner(
+            member.goal if member.goal is not None else self.goal_corner(), size
+        )
+        start = (
+            self.leader_map.fit_corner(member.start, size)
+            if member.start is not None
+            else self.leader_map.spawn_corner(size)
+        )
+        via = (
+            int(round(start[0] + member.via_u * (goal[0] - start[0]))),
+            int(round(start[1] + member.via_v * (goal[1] - start[1]))),
+        )
+        return plan_path(start, goal, self.leader_map, size, via=[via])
+
+    def _begin(self) -> None:
+        if self.num_envs % len(self.members):
+            raise ValueError(
+                f"a population of {len(self.members)} leaders needs a multiple of {len(self.members)} envs, "
+                f"got {self.num_envs}"
+            )
+        cache: dict[str, list[Cell]] = {}
+        paths = []
+        for member in self.members:
+            key = member.model_dump_json(include={"goal", "start", "via_u", "via_v", "size"})
+            if key not in cache:
+                cache[key] = self._member_path(member)
+            paths.append(cache[key])
+        longest = max(len(p) for p in paths)
+        padded = np.array([p + [p[-1]] * (longest - len(p)) for p in paths], dtype=np.int64)
+        repeats = self.num_envs // len(self.members)
+        last = np.repeat([len(p) - 1 for p in paths], repeats)
+        start = np.minimum(self._per_env("start_cells"), last)
+        E = self.num_envs
+        self._state = _FeedbackState(
+            paths=np.repeat(padded, repeats, axis=0),
+            last=last,
+            index=start.astype(np.int64),
+            dwell=np.zeros(E, dtype=np.int64),
+            at_goal=np.zeros(E, dtype=np.int64),
+            arrival=np.where(start == last, 0, -1).astype(np.int64),
+        )
+        self._params = {
+            name: self._per_env(name)
+            for name in ("advance_fraction", "cells_per_advance", "min_dwell", "max_wait", "near_radius")
+        }
+        final = [m.final_dwell if m.final_dwell is not None else -1 for m in self.members]
+        self._params["final_dwell"] = np.repeat(final, repeats)
+        self._sizes = np.repeat(np.array([m.size for m in self.members], dtype=np.int64), repeats, axis=0)
+
+    def _rects(self) -> np.ndarray:
+        state = self._state
+        assert state is not None
+        corners = state.paths[np.arange(self.num_envs), state.index]
+        rects = np.concatenate([corners, self._sizes], axis=1)
+        final = self._params["final_dwell"]
+        lifted = (final >= 0) & (state.at_goal >= final) & (state.index == state.last)
+        rects[lifted] = _NO_ZONE
+        return rects
+
+    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
+        state = self._state
+        assert state is not None
+        if frame == 0:
+            return self._rects()
+        p = self._params
+        reached = state.index == state.last
+        state.at_goal += reached
+        state.dwell += 1
+        if events is not None:
+            with_zone = followers_with_zone(self._rects(), events, p["near_radius"])
+            num_agents = np.asarray(getattr(events, "position", events)).shape[1]
+            enough = with_zone >= p["advance_fraction"] * num_agents - 1e-9
+        else:  # nothing perceived: only patience can move the zone
+            enough = np.zeros(self.num_envs, dtype=bool)
+        advance = ~reached & (state.dwell >= p["min_dwell"]) & (enough | (state.dwell >= p["max_wait"]))
+        state.index = np.where(
+            advance, np.minimum(state.index + p["cells_per_advance"], state.last), state.index
+        )
+        state.dwell[advance] = 0
+        state.arrival = np.where((state.arrival < 0) & (state.index == state.last), frame, state.arrival)
+        return self._rects()
+
+    @property
+    def arrival_frames(self) -> np.ndarray:
+        """Int (E,): the frame each env's zone reached the goal, -1 where it has not (yet)."""
+        return np.full(self.num_envs, -1) if self._state is None else self._state.arrival.copy()
+
+    def path(self, member: int = 0) -> list[Cell]:
+        """The path (zone corners) of a member, planned on the map known at the last :meth:`reset`."""
+        if self.leader_map is None:
+            self.reset()
+        return self._member_path(self.members[member])
+
+    def state_dict(self) -> dict[str, Any]:
+        data = super().state_dict()
+        if len(self.members) > 1:
+            data["members"] = [m.model_dump(mode="json") for m in self.members]
+        return data
+
+    @classmethod
+    def _from_state(cls, data: Mapping[str, Any]) -> LeaderBase:
+        if "members" in data:
+            return cls.population(list(data["members"]))
+        return cls(dict(data.get("config", {})))

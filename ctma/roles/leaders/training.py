@@ -1,0 +1,422 @@
+"""How leaders learn in a leader sim with the followers frozen (CTMA step 3).
+
+* :func:`train_feedback_leader`: the cross-entropy method (:func:`ctma.learn.cem.cross_entropy_search`) over
+  :class:`~ctma.roles.leaders.feedback.FeedbackLeader` parameters; one generation is one batched rollout, one
+  env per candidate and repeat.
+* :func:`train_drone_leader`: REINFORCE for the :class:`~ctma.roles.leaders.drone.DroneLeader`'s network.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from pydantic import Field, field_validator, model_validator
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.eval.leader import FollowerSource, LeaderScore, evaluate_leader, rollout_leader
+from ctma.learn.cem import CEMGeneration, cross_entropy_search
+from ctma.roles.leaders.base import LeaderMap
+from ctma.roles.leaders.drone import DroneLeader, DroneLeaderConfig
+from ctma.roles.leaders.feedback import FeedbackLeader, FeedbackLeaderConfig
+from ctma.roles.world import SimSpec
+from ctma.seeding import derive_seed, numpy_rng
+from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.paths import Cell
+from ctma.sims.zones import ZONE_SIZE
+
+LEARNED_BOUNDS: dict[str, tuple[float, float]] = {
+    "advance_fraction": (0.0, 1.0),
+    "cells_per_advance": (1.0, 6.0),
+    "min_dwell": (1.0, 40.0),
+    "max_wait": (10.0, 300.0),
+    "near_radius": (0.0, 4.0),
+    "start_cells": (0.0, 20.0),
+    "via_u": (0.0, 1.0),
+    "via_v": (0.0, 1.0),
+}
+"""The search box of each parameter the cross-entropy method learns (integers are rounded when used)."""
+
+_INTEGER_PARAMS = {"cells_per_advance", "min_dwell", "max_wait", "near_radius", "start_cells", "final_dwell"}
+
+
+class CEMConfig(StrictModel):
+    """The cross-entropy method over :class:`FeedbackLeader` parameters.
+
+    Each generation samples ``population`` parameter vectors from a Gaussian (clipped to ``bounds``), plays
+    each for ``episodes_per_candidate`` episodes in one batched rollout, keeps the best ``elite_fraction`` and
+    moves the mean and standard deviation toward them (``smoothing``; the deviation never falls below
+    ``min_std`` of the range).
+    """
+
+    generations: int = Field(8, ge=1, le=1000)
+    population: int = Field(16, ge=2, le=4096)
+    episodes_per_candidate: int = Field(2, ge=1, le=256)
+    elite_fraction: float = Field(0.25, gt=0.0, le=1.0)
+    smoothing: float = Field(0.7, gt=0.0, le=1.0, description="weight of the elite in the new mean and std")
+    init_std: float = Field(0.35, gt=0.0, description="initial std as a fraction of each range")
+    min_std: float = Field(0.03, ge=0.0, description="std floor as a fraction of each range")
+    include_mean: bool = Field(True, description="candidate 0 of every generation is the current mean")
+    steps: int | None = Field(None, ge=1, description="steps per episode (default: the sim's episode length)")
+    final_episodes: int = Field(8, ge=1, description="episodes to score the learned parameters at the end")
+    score: LeaderScore = Field(default_factory=LeaderScore)
+    bounds: dict[str, tuple[float, float]] = Field(default_factory=lambda: dict(LEARNED_BOUNDS))
+    initial: dict[str, float] = Field(default_factory=dict, description="initial mean (default: box centre)")
+    fixed: dict[str, Any] = Field(default_factory=dict, description="other FeedbackLeaderConfig fields")
+    seed: int = Field(0, description="root seed of sampling and of the follower factory")
+
+    @field_validator("bounds")
+    @classmethod
+    def _known_bounds(cls, bounds: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+        if not bounds:
+            raise ValueError("bounds must name at least one parameter to learn")
+        for name, (lo, hi) in bounds.items():
+            if name not in LEARNED_BOUNDS:
+                raise ValueError(f"cannot learn {name!r}; learnable: {', '.join(LEARNED_BOUNDS)}")
+            if not lo <= hi:
+                raise ValueError(f"bounds of {name!r} must have low <= high, got {(lo, hi)}")
+        return bounds
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CEMConfig:
+        unknown = [k for k in self.initial if k not in self.bounds]
+        if unknown:
+            raise ValueError(f"initial values for parameters not learned: {unknown}")
+        clash = [k for k in self.fixed if k in self.bounds]
+        if clash:
+            raise ValueError(f"parameters both fixed and learned: {clash}")
+        bad = [k for k in self.fixed if k not in FeedbackLeaderConfig.model_fields]
+        if bad:
+            raise ValueError(
+                f"unknown fixed parameters {bad}; allowed: {', '.join(FeedbackLeaderConfig.model_fields)}"
+            )
+        return self
+
+
+@dataclass
+class CEMResult:
+    """What :func:`train_feedback_leader` learned.
+
+    Attributes:
+        config: The learned leader's parameters (the final mean of the search, rounded).
+        history: One dict per generation: ``generation``, ``mean_score`` (over the population),
+            ``elite_score``, ``best_score``, ``mean_candidate_score`` (the current mean's, when included),
+            ``mean`` and ``std``.
+        initial_score: Mean score of the first generation's population (the starting point).
+        final_score: Mean score of the learned parameters over ``final_episodes`` episodes.
+        final_eval: :func:`evaluate_leader`'s dict for the learned parameters.
+        goal: The goal corner trained toward.
+        seed: The root seed.
+    """
+
+    config: FeedbackLeaderConfig
+    history: list[dict[str, Any]]
+    initial_score: float
+    final_score: float
+    final_eval: dict[str, Any]
+    goal: Cell
+    seed: int
+    names: list[str] = field(default_factory=list)
+
+    def leader(self) -> FeedbackLeader:
+        """The learned :class:`FeedbackLeader`."""
+        return FeedbackLeader(self.config)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "config": self.config.model_dump(mode="json"),
+            "history": self.history,
+            "initial_score": self.initial_score,
+            "final_score": self.final_score,
+            "final_eval": self.final_eval,
+            "goal": list(self.goal),
+            "seed": self.seed,
+            "names": list(self.names),
+        }
+
+
+def _leader_sim(
+    sim: SimSpec | CrossingConfig | Mapping[str, Any], goal: Cell | None, crossed_region: Zone | None
+) -> tuple[CrossingConfig, Cell, Zone]:
+    """The env config, goal corner and crossed region of a leader sim."""
+    if isinstance(sim, SimSpec):
+        config = sim.config
+        goal = goal if goal is not None else (sim.goal_zone[0] if sim.goal_zone is not None else sim.goal)
+    elif isinstance(sim, CrossingConfig):
+        config = sim
+    elif isinstance(sim, Mapping):
+        config = build(CrossingConfig, dict(sim))
+    else:
+        raise ConfigError(
+            f"a leader sim must be a SimSpec, a CrossingConfig or a mapping, got {type(sim).__name__}"
+        )
+    if goal is None:
+        raise ConfigError("the leader sim has no goal: pass goal=(x, y) or a SimSpec with a goal")
+    leader_map = LeaderMap.from_config(config)
+    corner = leader_map.fit_corner(leader_map.check_cell(goal, "goal"), ZONE_SIZE)
+    region = crossed_region if crossed_region is not None else (corner, ZONE_SIZE)
+    return config, corner, region
+
+
+def _vector_to_config(
+    vector: np.ndarray, names: Sequence[str], fixed: Mapping[str, Any], goal: Cell
+) -> FeedbackLeaderConfig:
+    values: dict[str, Any] = {"goal": goal, **fixed}
+    for name, value in zip(names, vector, strict=True):
+        values[name] = int(round(float(value))) if name in _INTEGER_PARAMS else float(value)
+    return build(FeedbackLeaderConfig, values)
+
+
+def train_feedback_leader(
+    sim: SimSpec | CrossingConfig | Mapping[str, Any],
+    follower: FollowerSource,
+    config: CEMConfig | Mapping[str, Any] | None = None,
+    *,
+    goal: Cell | None = None,
+    crossed_region: Zone | None = None,
+    callback: Callable[[dict[str, Any]], None] | None = None,
+) -> CEMResult:
+    """Learn a :class:`FeedbackLeader` in a leader sim with the followers frozen, by the cross-entropy method.
+
+    Args:
+        sim: The leader sim: a :class:`SimSpec` (its config and goal) or a game config.
+        follower: The frozen followers: an actor or a factory ``factory(num_envs, seed)`` (preferred: a fresh,
+            seeded actor per generation makes the result independent of anything run before).
+        config: The search (:class:`CEMConfig`).
+        goal: The goal corner (default: the sim's goal zone).
+        crossed_region: Where eating counts as crossing (default: the goal zone).
+        callback: Called with each generation's history entry.
+
+    Returns:
+        The :class:`CEMResult`; the same inputs and seed give the same result.
+    """
+    if config is None:
+        config = CEMConfig()
+    elif isinstance(config, Mapping):
+        config = build(CEMConfig, dict(config))
+    env_config, corner, region = _leader_sim(sim, goal, crossed_region)
+    steps = config.steps or env_config.episode_length
+    names = list(config.bounds)
+    low = np.array([config.bounds[n][0] for n in names], dtype=np.float64)
+    high = np.array([config.bounds[n][1] for n in names], dtype=np.float64)
+    initial_mean = np.array(
+        [config.initial.get(n, (lo + hi) / 2) for n, lo, hi in zip(names, low, high, strict=True)],
+        dtype=np.float64,
+    )
+    repeats = config.episodes_per_candidate
+    history: list[dict[str, Any]] = []
+    starting: list[float] = []
+
+    def score(generation: int, samples: np.ndarray) -> np.ndarray:
+        members = [_vector_to_config(v, names, config.fixed, corner) for v in samples]
+        rollout = rollout_leader(
+            FeedbackLeader.population(members),
+            follower,
+            env_config,
+            config.population * repeats,
+            steps,
+            region,
+            seed=derive_seed(config.seed, "cem", "generation", generation),
+        )
+        return config.score.per_env(rollout).reshape(config.population, repeats).mean(axis=1)
+
+    def record(step: CEMGeneration) -> None:
+        scores = step.scores
+        if step.generation == 0:
+            # The starting point: the population drawn around the initial mean (the mean itself excluded).
+            starting.append(
+                float(scores[1:].mean() if config.include_mean and config.population > 1 else scores.mean())
+            )
+        entry = {
+            "generation": step.generation,
+            "mean_score": float(scores.mean()),
+            "elite_score": float(step.elite_scores.mean()),
+            "best_score": float(scores[step.order[0]]),
+            "mean_candidate_score": float(scores[0]) if config.include_mean else None,
+            "mean": dict(zip(names, step.mean.round(4).tolist(), strict=True)),
+            "std": dict(zip(names, step.std.round(4).tolist(), strict=True)),
+        }
+        history.append(entry)
+        if callback is not None:
+            callback(entry)
+
+    mean = cross_entropy_search(
+        score,
+        low,
+        high,
+        initial_mean,
+        numpy_rng(config.seed, "cem", "sampling"),
+        generations=config.generations,
+        population=config.population,
+        elite_fraction=config.elite_fraction,
+        smoothing=config.smoothing,
+        init_std=config.init_std,
+        min_std=config.min_std,
+        include_mean=config.include_mean,
+        on_generation=record,
+    )
+    initial_score = starting[0] if starting else math.nan
+    learned = _vector_to_config(mean, names, config.fixed, corner)
+    final_eval = evaluate_leader(
+        FeedbackLeader(learned),
+        follower,
+        env_config,
+        config.final_episodes,
+        steps,
+        region,
+        seed=derive_seed(config.seed, "cem", "final"),
+        score=config.score,
+    )
+    return CEMResult(
+        config=learned,
+        history=history,
+        initial_score=initial_score,
+        final_score=float(final_eval["score_mean"]),
+        final_eval=final_eval,
+        goal=corner,
+        seed=config.seed,
+        names=names,
+    )
+
+
+# ---------------------------------------------------------------------- REINFORCE training
+
+
+class DroneTrainConfig(StrictModel):
+    """REINFORCE for the :class:`DroneLeader` in a leader sim.
+
+    Each iteration plays ``num_envs`` episodes in one batch; each episode's return is its :class:`LeaderScore`
+    plus ``progress_reward`` times the goal progress made while at least ``progress_fraction`` of the team was
+    with the zone (dense shaping: move toward the goal, but only with the team). The advantage is the return
+    minus the batch mean, over the batch std; the loss is the summed -log pi(a) * advantage minus an entropy
+    bonus.
+    """
+
+    iterations: int = Field(30, ge=1, le=100_000)
+    num_envs: int = Field(16, ge=2, le=4096)
+    steps: int | None = Field(None, ge=1, description="steps per episode (default: the sim's)")
+    lr: float = Field(1e-2, gt=0.0)
+    entropy_coef: float = Field(0.01, ge=0.0)
+    progress_reward: float = Field(0.1, ge=0.0, description="per cell of goal progress made with the team")
+    progress_fraction: float = Field(0.5, ge=0.0, le=1.0)
+    hidden: int = Field(32, ge=1, le=1024)
+    decision_every: int = Field(5, ge=1)
+    temperature: float = Field(1.0, gt=0.0)
+    final_episodes: int = Field(8, ge=1)
+    score: LeaderScore = Field(default_factory=LeaderScore)
+    seed: int = 0
+
+
+@dataclass
+class DroneTrainResult:
+    """What :func:`train_drone_leader` learned: the leader's config (with weights) and the score history."""
+
+    config: DroneLeaderConfig
+    history: list[dict[str, Any]]
+    final_eval: dict[str, Any]
+
+    def leader(self, greedy: bool = False) -> DroneLeader:
+        """The trained :class:`DroneLeader` (sampling, or greedy)."""
+        return DroneLeader(self.config, greedy=greedy)
+
+
+def train_drone_leader(
+    sim: SimSpec | CrossingConfig | Mapping[str, Any],
+    follower: FollowerSource,
+    config: DroneTrainConfig | Mapping[str, Any] | None = None,
+    *,
+    goal: Cell | None = None,
+    crossed_region: Zone | None = None,
+    callback: Callable[[dict[str, Any]], None] | None = None,
+) -> DroneTrainResult:
+    """Train a :class:`DroneLeader` with REINFORCE in a leader sim with the followers frozen.
+
+    Args:
+        sim: The leader sim (:class:`SimSpec` or game config).
+        follower: The frozen followers (actor or ``factory(num_envs, seed)``).
+        config: :class:`DroneTrainConfig`.
+        goal: Goal corner (default: the sim's goal zone).
+        crossed_region: Where eating counts as crossing (default: the goal zone).
+        callback: Called with each iteration's history entry.
+    """
+    if config is None:
+        config = DroneTrainConfig()
+    elif isinstance(config, Mapping):
+        config = build(DroneTrainConfig, dict(config))
+    env_config, corner, region = _leader_sim(sim, goal, crossed_region)
+    steps = config.steps or env_config.episode_length
+    leader = DroneLeader(
+        goal=corner,
+        hidden=config.hidden,
+        decision_every=config.decision_every,
+        temperature=config.temperature,
+        init_seed=derive_seed(config.seed, "drone", "init"),
+    )
+    optimizer = torch.optim.Adam(leader.net.parameters(), lr=config.lr)
+    history: list[dict[str, Any]] = []
+    E = config.num_envs
+    for iteration in range(config.iterations):
+        leader.record = []
+        rollout = rollout_leader(
+            leader,
+            follower,
+            env_config,
+            E,
+            steps,
+            region,
+            seed=derive_seed(config.seed, "drone", "iteration", iteration),
+        )
+        returns = torch.tensor(config.score.per_env(rollout), dtype=torch.float32)
+        records, leader.record = leader.record, None
+        features = torch.stack([f for f, _ in records])  # (T, E, 3)
+        actions = torch.stack([a for _, a in records])  # (T, E)
+        if config.progress_reward > 0:
+            returns = returns + config.progress_reward * _progress_with_team(
+                features, config.progress_fraction, leader
+            )
+        advantage = (returns - returns.mean()) / (returns.std() + 1e-8)
+        logits = leader.net(features) / config.temperature
+        log_probs = torch.log_softmax(logits, dim=-1)
+        chosen = log_probs.gather(-1, actions[..., None])[..., 0]  # (T, E)
+        entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
+        loss = -(chosen.sum(0) * advantage).mean() - config.entropy_coef * entropy
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        entry = {
+            "iteration": iteration,
+            "score_mean": float(config.score.per_env(rollout).mean()),
+            "crossed_mean": float(rollout.crossed.mean()),
+            "entropy": float(entropy.detach()),
+        }
+        history.append(entry)
+        if callback is not None:
+            callback(entry)
+    weights = {k: v.tolist() for k, v in leader.net.state_dict().items()}
+    trained = build(DroneLeaderConfig, {**leader.config.model_dump(), "weights": weights})
+    final_eval = evaluate_leader(
+        DroneLeader(trained),
+        follower,
+        env_config,
+        config.final_episodes,
+        steps,
+        region,
+        seed=derive_seed(config.seed, "drone", "final"),
+        score=config.score,
+    )
+    return DroneTrainResult(config=trained, history=history, final_eval=final_eval)
+
+
+def _progress_with_team(features: torch.Tensor, fraction: float, leader: DroneLeader) -> torch.Tensor:
+    """Per env: cells of goal distance closed by decisions taken while enough of the team was with it."""
+    assert leader.leader_map is not None
+    scale = torch.tensor([leader.leader_map.width, leader.leader_map.height], dtype=torch.float32)
+    distance = (features[..., :2] * scale).abs().sum(-1)  # (T, E) Manhattan cells to the goal
+    progress = distance[:-1] - distance[1:]
+    with_team = features[:-1, :, 2] >= fraction
+    return (progress * with_team).sum(0)

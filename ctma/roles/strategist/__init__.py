@@ -1,0 +1,81 @@
+"""The strategist (CTMA step 4): perceive the problem, then pick the leader and follower policies for it.
+
+One room per concern:
+
+* :mod:`~ctma.roles.strategist.features` — :func:`perceive`: the favourability goal and the features
+  (:data:`FEATURE_NAMES`) a master policy needs to tell problems apart.
+* :mod:`~ctma.roles.strategist.candidates` — the candidate (leader, follower) pairs
+  (:class:`CandidateSetConfig`) and the scripted followers they can name (:data:`SCRIPTED_FOLLOWERS`,
+  :class:`FoodSeekingActor`).
+* :mod:`~ctma.roles.strategist.payoffs` — :func:`payoff_table`: every candidate pair on every variant.
+* :mod:`~ctma.roles.strategist.master_policy` — :class:`MasterPolicy`, a softmax-linear policy over the
+  features fitted to a payoff table.
+* :mod:`~ctma.roles.strategist.strategists` — the registered strategists ``"master-policy"``
+  (:class:`MasterPolicyStrategist`) and ``"fixed"`` (:class:`FixedStrategist`).
+* :mod:`~ctma.roles.strategist.training` — :func:`train_strategist` and its :class:`StrategistReport`.
+
+The master policy is learned on a family of game variants (:mod:`ctma.sims.crossing.variants`) where no fixed
+pair is right everywhere: every candidate pair plays every training variant, the policy is fitted to that
+table, and the report compares, on held-out variants, the strategist's choice with every fixed choice and with
+the best choice per variant.
+"""
+
+from __future__ import annotations
+
+from ctma.roles.strategist.candidates import (
+    SCRIPTED_FOLLOWERS,
+    CandidateSetConfig,
+    FollowerCandidate,
+    FoodSeekingActor,
+    LeaderCandidate,
+    default_candidates,
+    make_candidate_follower,
+    make_candidate_leader,
+    pair_name,
+    register_scripted_follower,
+)
+from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Terrain, perceive, terrain_of
+from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
+from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
+
+# A test helper, importable from here but kept out of __all__.
+from ctma.roles.strategist.payoffs import crafted_payoffs as crafted_payoffs
+from ctma.roles.strategist.strategists import FixedStrategist, MasterPolicyStrategist, StrategistConfig
+from ctma.roles.strategist.training import (
+    StrategistReport,
+    StrategistTrainConfig,
+    VariantOutcome,
+    report_on,
+    train_strategist,
+)
+
+__all__ = [
+    "FEATURE_NAMES",
+    "SCRIPTED_FOLLOWERS",
+    "CandidateSetConfig",
+    "EvaluationSettings",
+    "FixedStrategist",
+    "FollowerCandidate",
+    "FoodSeekingActor",
+    "LeaderCandidate",
+    "MasterPolicy",
+    "MasterPolicyConfig",
+    "MasterPolicyStrategist",
+    "PayoffTable",
+    "PerceivedProblem",
+    "StrategistConfig",
+    "StrategistReport",
+    "StrategistTrainConfig",
+    "Terrain",
+    "VariantOutcome",
+    "default_candidates",
+    "make_candidate_follower",
+    "make_candidate_leader",
+    "pair_name",
+    "payoff_table",
+    "perceive",
+    "register_scripted_follower",
+    "report_on",
+    "terrain_of",
+    "train_strategist",
+]

@@ -1,0 +1,141 @@
+"""The registered strategists: ``"master-policy"`` (:class:`MasterPolicyStrategist`, a learned master policy)
+and ``"fixed"`` (:class:`FixedStrategist`, always the same pair: the favourability goal with no choice,
+like the original).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel
+from ctma.roles.base import Actor, PolicyChoice, Strategist, register_role
+from ctma.roles.leaders.base import LeaderBase
+from ctma.roles.strategist.candidates import (
+    CandidateSetConfig,
+    default_candidates,
+    make_candidate_follower,
+    make_candidate_leader,
+    pair_name,
+)
+from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, PerceptionSource, perceive
+from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
+from ctma.roles.strategist.payoffs import PayoffTable
+from ctma.roles.world import DEFAULT_WINDOW, Problem
+from ctma.seeding import derive_seed
+from ctma.sims.crossing.config import (
+    CrossingConfig,
+)
+
+# ---------------------------------------------------------------------- strategists
+
+
+class StrategistConfig(StrictModel):
+    """A strategist: how it perceives, its candidate pairs and (once trained) its master policy."""
+
+    window: tuple[int, int] = Field(DEFAULT_WINDOW, description="favourability window (w, h)")
+    near_spawn: int = Field(12, ge=0, description="cells around the spawn's zone that count as near it")
+    candidates: CandidateSetConfig = Field(default_factory=default_candidates)
+    policy: dict[str, Any] | None = Field(None, description="a trained MasterPolicy's to_dict()")
+    fixed_pair: tuple[str, str] | None = Field(
+        None, description="fixed strategist: the (leader, follower) names"
+    )
+
+
+class _CandidateStrategist(Strategist):
+    """Shared perception and team building of the strategists here."""
+
+    Config = StrategistConfig
+
+    def perceive(self, world_model: PerceptionSource) -> PerceivedProblem:  # type: ignore[override]
+        """The problem perceived from a world model (or variant, game config, map): see :func:`perceive`."""
+        return perceive(world_model, self.config.window, self.config.near_spawn)
+
+    def pairs(self) -> list[PolicyChoice]:
+        """The candidate pairs."""
+        return self.config.candidates.pair_list()
+
+    def team(
+        self,
+        choice: PolicyChoice,
+        problem: Problem,
+        env_config: CrossingConfig,
+        num_envs: int = 1,
+        seed: int = 0,
+    ) -> tuple[LeaderBase, Actor]:
+        """A pair's leader (reset toward the problem's goal for ``num_envs`` episodes) and follower actor.
+
+        Raises:
+            KeyError: If ``choice`` names no candidate.
+            ConfigError: If the goal is off the game's map.
+        """
+        candidates = self.config.candidates
+        leader = make_candidate_leader(candidates.leader(choice.leader_id))
+        leader.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=env_config)
+        actor = make_candidate_follower(
+            candidates.follower(choice.follower_id), env_config, derive_seed(seed, "follower")
+        )
+        return leader, actor
+
+
+@register_role("strategist", "master-policy", description="a learned master policy over perceived features")
+class MasterPolicyStrategist(_CandidateStrategist):
+    """Picks the pair its trained :class:`MasterPolicy` rates best for the perceived problem.
+
+    Untrained, it picks the first candidate pair. Train it with :func:`train_strategist` (or :meth:`fit`).
+    """
+
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.policy: MasterPolicy | None = None
+        if self.config.policy is not None:
+            self.policy = MasterPolicy.from_dict(self.config.policy)
+            expected = [pair_name(c) for c in self.pairs()]
+            if self.policy.pairs != expected:
+                raise ConfigError(
+                    f"the policy's pairs {self.policy.pairs} differ from the candidates' {expected}"
+                )
+
+    def fit(self, table: PayoffTable, config: MasterPolicyConfig | None = None) -> dict[str, float]:
+        """Fit the master policy to a payoff table over this strategist's candidate pairs."""
+        expected = [pair_name(c) for c in self.pairs()]
+        if table.pairs != expected:
+            raise ConfigError(
+                f"the payoff table's pairs {table.pairs} differ from the candidates' {expected}"
+            )
+        self.policy = MasterPolicy(expected, FEATURE_NAMES, config)
+        stats = self.policy.fit(table.feature_array(), table.score_array())
+        self.config = self.config.model_copy(update={"policy": self.policy.to_dict()})
+        return stats
+
+    def choose(self, problem: Problem) -> PolicyChoice:
+        """The pair for ``problem`` (a :class:`PerceivedProblem`; a plain Problem's features count as 0)."""
+        pairs = self.pairs()
+        if self.policy is None:
+            return pairs[0]
+        features = (
+            problem.feature_vector()
+            if isinstance(problem, PerceivedProblem)
+            else np.zeros(len(FEATURE_NAMES))
+        )
+        return pairs[int(self.policy.choose(features)[0])]
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able config, trained policy included."""
+        return {"id": self.id, "config": self.config.model_dump(mode="json")}
+
+
+@register_role("strategist", "fixed", description="the favourability goal and always the same pair")
+class FixedStrategist(_CandidateStrategist):
+    """Always one pair (``fixed_pair``; default the first candidate): the original's goal, no choice."""
+
+    def choose(self, problem: Problem) -> PolicyChoice:
+        if self.config.fixed_pair is not None:
+            choice = PolicyChoice(*self.config.fixed_pair)
+            self.config.candidates.leader(choice.leader_id)
+            self.config.candidates.follower(choice.follower_id)
+            return choice
+        return self.pairs()[0]

@@ -1,0 +1,202 @@
+"""Training a strategist: payoff tables on training and held-out variants, the master policy's fit, and the
+report of its choices against every fixed choice and the best choice per variant (:class:`StrategistReport`;
+the headline is the ratio of the strategist's mean score to the per-variant best's).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.roles.strategist.candidates import CandidateSetConfig, default_candidates
+from ctma.roles.strategist.master_policy import MasterPolicyConfig
+from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
+from ctma.roles.strategist.strategists import MasterPolicyStrategist
+from ctma.seeding import derive_seed
+from ctma.sims.crossing.variants import Variant
+
+# ---------------------------------------------------------------------- training and report
+
+
+class StrategistTrainConfig(StrictModel):
+    """Training and evaluating a master-policy strategist on variant families."""
+
+    evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
+    policy: MasterPolicyConfig = Field(default_factory=MasterPolicyConfig)
+    seed: int = Field(0, description="root seed of every episode")
+
+
+class VariantOutcome(StrictModel):
+    """One held-out variant: what the strategist chose and what was best."""
+
+    variant: str
+    chosen: str
+    chosen_score: float
+    best: str
+    best_score: float
+
+
+class StrategistReport(StrictModel):
+    """Held-out results of a trained strategist.
+
+    Attributes:
+        pairs: Candidate pair names.
+        train: The training payoff table.
+        test: The held-out payoff table.
+        outcomes: Per held-out variant: chosen and best pair with scores.
+        strategist_score: Mean score of the strategist's choices over the held-out variants.
+        oracle_score: Mean of the best score per held-out variant.
+        fixed_scores: Mean held-out score of always choosing each pair.
+        ratio: ``strategist_score / oracle_score`` (the target is >= 0.95).
+        best_fixed: The fixed pair with the best held-out mean; ``best_fixed_ratio`` its ratio to the oracle.
+        train_fit: The policy fit's statistics on the training variants (loss, accuracy, regret).
+        test_accuracy: Share of held-out variants where the strategist picked a best pair.
+        seed: The root seed.
+        settings: The training config.
+    """
+
+    pairs: list[str]
+    train: PayoffTable
+    test: PayoffTable
+    outcomes: list[VariantOutcome]
+    strategist_score: float
+    oracle_score: float
+    fixed_scores: dict[str, float]
+    ratio: float
+    best_fixed: str
+    best_fixed_ratio: float
+    train_fit: dict[str, float]
+    test_accuracy: float
+    seed: int
+    settings: dict[str, Any] = Field(default_factory=dict)
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The report as JSON."""
+        return json.dumps(self.model_dump(mode="json"), indent=indent)
+
+    def to_markdown(self, digits: int = 2) -> str:
+        """Summary and per-variant tables in markdown."""
+        f = f"{{:.{digits}f}}"
+        lines = [
+            "### Strategist on held-out variants",
+            "",
+            f"{len(self.train.variants)} training variants, {len(self.test.variants)} held-out, "
+            f"{len(self.pairs)} candidate pairs, seed {self.seed}. "
+            "Score = mean episode score (higher is better).",
+            "",
+            "| choice | mean score | ratio to best per variant |",
+            "|---|---:|---:|",
+            f"| **strategist** | {f.format(self.strategist_score)} | {f.format(self.ratio)} |",
+            f"| best per variant (oracle) | {f.format(self.oracle_score)} | 1.00 |",
+        ]
+        for name, score in sorted(self.fixed_scores.items(), key=lambda kv: -kv[1]):
+            ratio = score / self.oracle_score if self.oracle_score else math.nan
+            lines.append(f"| fixed {name} | {f.format(score)} | {f.format(ratio)} |")
+        lines += [
+            "",
+            f"Held-out accuracy (a best pair picked): {f.format(self.test_accuracy)}; "
+            f"training fit: accuracy {f.format(self.train_fit.get('accuracy', math.nan))}, "
+            f"regret {f.format(self.train_fit.get('regret', math.nan))}.",
+            "",
+            "| held-out variant | chosen | score | best | best score |",
+            "|---|---|---:|---|---:|",
+        ]
+        for o in self.outcomes:
+            lines.append(
+                f"| {o.variant} | {o.chosen} | {f.format(o.chosen_score)} | {o.best} | "
+                f"{f.format(o.best_score)} |"
+            )
+        return "\n".join(lines) + "\n"
+
+
+def report_on(
+    strategist: MasterPolicyStrategist,
+    train: PayoffTable,
+    test: PayoffTable,
+    train_fit: dict[str, float],
+    seed: int = 0,
+    settings: dict[str, Any] | None = None,
+) -> StrategistReport:
+    """Compare a fitted strategist's held-out choices with every fixed choice and the per-variant best."""
+    if strategist.policy is None:
+        raise ConfigError("the strategist has no master policy: fit it first")
+    S = test.score_array()
+    chosen = strategist.policy.choose(test.feature_array())
+    rows = np.arange(len(S))
+    best = S.argmax(axis=1)
+    strategist_score = float(S[rows, chosen].mean())
+    oracle = float(S[rows, best].mean())
+    fixed = {name: float(S[:, k].mean()) for k, name in enumerate(test.pairs)}
+    best_fixed = max(fixed, key=lambda name: fixed[name])
+    outcomes = [
+        VariantOutcome(
+            variant=test.variants[v],
+            chosen=test.pairs[chosen[v]],
+            chosen_score=float(S[v, chosen[v]]),
+            best=test.pairs[best[v]],
+            best_score=float(S[v, best[v]]),
+        )
+        for v in rows
+    ]
+    return StrategistReport(
+        pairs=list(test.pairs),
+        train=train,
+        test=test,
+        outcomes=outcomes,
+        strategist_score=strategist_score,
+        oracle_score=oracle,
+        fixed_scores=fixed,
+        ratio=strategist_score / oracle if oracle else math.nan,
+        best_fixed=best_fixed,
+        best_fixed_ratio=fixed[best_fixed] / oracle if oracle else math.nan,
+        train_fit=dict(train_fit),
+        test_accuracy=float(np.mean(S[rows, chosen] >= S[rows, best] - 1e-12)),
+        seed=seed,
+        settings=dict(settings or {}),
+    )
+
+
+def train_strategist(
+    train_variants: Sequence[Variant],
+    test_variants: Sequence[Variant],
+    candidates: CandidateSetConfig | None = None,
+    config: StrategistTrainConfig | Mapping[str, Any] | None = None,
+    progress: Callable[[str, str, dict[str, Any]], None] | None = None,
+) -> tuple[MasterPolicyStrategist, StrategistReport]:
+    """Learn a master policy on training variants and report on held-out ones.
+
+    Args:
+        train_variants: Variants the payoff table for fitting is played on.
+        test_variants: Held-out variants (names should not repeat the training ones).
+        candidates: The pairs (default :func:`default_candidates`).
+        config: Episodes, steps, score, policy fitting, seed.
+        progress: Called after each (variant, pair) evaluation.
+
+    Returns:
+        The trained :class:`MasterPolicyStrategist` and its :class:`StrategistReport`.
+
+    Raises:
+        ConfigError: For empty variant lists or candidate sets.
+    """
+    if config is None:
+        config = StrategistTrainConfig()
+    elif isinstance(config, Mapping):
+        config = build(StrategistTrainConfig, dict(config))
+    if not train_variants or not test_variants:
+        raise ConfigError("train_strategist needs at least one training and one held-out variant")
+    candidates = candidates or default_candidates()
+    settings = config.evaluation
+    strategist = MasterPolicyStrategist(
+        candidates=candidates, window=settings.window, near_spawn=settings.near_spawn
+    )
+    train = payoff_table(train_variants, candidates, settings, derive_seed(config.seed, "train"), progress)
+    test = payoff_table(test_variants, candidates, settings, derive_seed(config.seed, "test"), progress)
+    fit = strategist.fit(train, config.policy)
+    report = report_on(strategist, train, test, fit, config.seed, config.model_dump(mode="json"))
+    return strategist, report
