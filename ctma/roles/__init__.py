@@ -1,8 +1,10 @@
 """The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
 
 Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
-(:class:`CrawlerScout`); follower ``"reinforce"`` (:class:`ReinforceFollower`). Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or
-:func:`make_role`.
+(:class:`CrawlerScout`); follower ``"reinforce"`` (:class:`ReinforceFollower`); the leaders of
+:mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
+imported.
+Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`.
 """
 
 from __future__ import annotations

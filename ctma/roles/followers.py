@@ -1,10 +1,10 @@
 """Followers: a team of independent REINFORCE agents trained in the scouts' sims (CTMA step 2).
 
-:class:`ReinforceFollower` trains the paper's team (10 independent CNNs, REINFORCE, a culture) in one or more sims
-at once: every sim of the same map becomes one env of the run (multi-task: static zones and moving-zone
+:class:`ReinforceFollower` trains the paper's team (10 independent CNNs, REINFORCE, a culture) in one or more
+sims at once: every sim of the same map becomes one env of the run (multi-task: static zones and moving-zone
 trajectories side by side), so one update sees every maneuver. Training goes through
-:func:`ctma.experiments.train.train`, so a follower's training is an ordinary run directory (metrics, checkpoints,
-exact resume) inside the pipeline's artifacts.
+:func:`ctma.experiments.train.train`, so a follower's training is an ordinary run directory (metrics,
+checkpoints, exact resume) inside the pipeline's artifacts.
 """
 
 from __future__ import annotations
@@ -65,7 +65,9 @@ class ReinforceFollower(Follower):
         chosen = [s for s in sims if s.kind in cfg.sim_kinds]
         if not chosen:
             kinds = sorted({s.kind for s in sims})
-            raise ConfigError(f"no sim of kinds {cfg.sim_kinds} to train followers in (sims have kinds {kinds})")
+            raise ConfigError(
+                f"no sim of kinds {cfg.sim_kinds} to train followers in (sims have kinds {kinds})"
+            )
         maps = {s.config.map for s in chosen}
         if len(maps) != 1:
             raise ConfigError(f"follower sims must share one map to train together, got {len(maps)} maps")
