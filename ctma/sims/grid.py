@@ -1,7 +1,7 @@
 """ASCII grid maps shared by grid games: parsing, validation and padding.
 
-A map is text, one line per row. Arrays are indexed ``[x, y]``: x is the column (0 at the west edge, growing east)
-and y is the row (0 at the north edge, growing south), as in the Crossing's original implementation.
+A map is text, one line per row. Arrays are indexed ``[x, y]``: x is the column (0 at the west edge, growing
+east) and y is the row (0 at the north edge, growing south), as in the Crossing's original implementation.
 
 Characters:
     ``.``  empty floor
@@ -118,7 +118,9 @@ def parse_map(text: str, name: str = "<string>") -> GridMap:
     width = len(lines[0])
     for y, line in enumerate(lines):
         if len(line) != width:
-            raise MapError(f"map {name}: row {y} has {len(line)} characters, row 0 has {width} (rows must be equal)")
+            raise MapError(
+                f"map {name}: row {y} has {len(line)} characters, row 0 has {width} (rows must be equal)"
+            )
         for x, char in enumerate(line):
             if char not in MAP_CHARS:
                 allowed = ", ".join(f"{c!r} ({what})" for c, what in MAP_CHARS.items())
