@@ -390,7 +390,7 @@ def test_progress_in_a_log_is_plain_lines_and_no_progress_is_silent(tmp_path: Pa
     assert lines[0] == "train tiny: 0/4 episodes, started"
     assert lines[-1].startswith("train tiny: 4/4 episodes in ") and "crossed EMA" in lines[-1]
     assert "\x1b[" not in done.stderr  # no terminal control codes in a log
-    evaluated = ctma("evaluate", str(tmp_path / "run"))
+    evaluated = ctma("evaluate", str(tmp_path / "run"), "--episodes", "2")
     assert evaluated.returncode == 0, evaluated.stderr
     progress = evaluated.stderr.strip().splitlines()
     assert progress[0].startswith("evaluate tiny/run0@4: 0/") and progress[0].endswith(" steps, started")
