@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,3 +57,57 @@ def test_check_mode_exits_nonzero_on_a_stale_block(tmp_path: Path, monkeypatch, 
     assert GEN.main(["--check"]) == 1
     assert "doc.md: demo-table" in capsys.readouterr().out
     assert doc.read_text().count("old") == 1  # --check writes nothing
+
+
+def test_the_numerics_finding_holds_for_the_committed_results() -> None:
+    """docs/reproducing.md's statements about `stable_norm` are true of docs/results/."""
+    from ctma.experiments import paper_numbers
+    from ctma.experiments.results import ReproduceResults, seed_stats
+
+    preset = "baseline_t1.0_300"
+    stable = ReproduceResults.load(GEN.GRID)
+    plain = ReproduceResults.load(GEN.PLAIN_NORM)
+    printed = paper_numbers.PRINTED_CURVES[preset]
+    bands = {}
+    for name, results in (("stable", stable), ("plain", plain)):
+        episodes, band = results.curve_band(preset)
+        assert band.shape[0] >= 3
+        bands[name] = {e: band[:, episodes.index(e)] for e in GEN.NUMERICS_POINTS}
+    for episode in GEN.NUMERICS_POINTS:
+        assert bands["plain"][episode].mean() < bands["stable"][episode].mean()
+    for episode in (400, 600, 800, 1000):
+        assert np.ptp(bands["plain"][episode]) > np.ptp(bands["stable"][episode])
+    for checkpoint in (500, 1000):
+        mean, half = seed_stats(stable.values(preset, checkpoint, "crossed_mean"))
+        assert abs(float(np.mean(plain.values(preset, checkpoint, "crossed_mean"))) - mean) <= half
+    for episode in (400, 600, 800):
+        assert (bands["stable"][episode] < printed[episode]).all()
+        assert (bands["plain"][episode] < printed[episode]).all()
+
+
+def test_the_demo_findings_hold_for_the_committed_report() -> None:
+    """docs/results.md's statements about the demo are true of docs/results/demo/."""
+    import json
+
+    rows = json.loads((GEN.DEMO / "eval.json").read_text())
+    summary = json.loads((GEN.DEMO / "summary.json").read_text())
+    team, base = rows[summary["team"]], rows["temperature baseline"]
+
+    def low(row: dict, key: str) -> float:
+        return row[f"{key}_mean"] - row[f"{key}_ci"]
+
+    def high(row: dict, key: str) -> float:
+        return row[f"{key}_mean"] + row[f"{key}_ci"]
+
+    assert low(team, "crossed") > high(base, "crossed")
+    assert team["apples_per_agent_mean"] < base["apples_per_agent_mean"]
+    learned = next(row for name, row in rows.items() if "learned+" in name)
+    hard_coded = [row for name, row in rows.items() if "T8+" in name or "straight+" in name]
+    best = max(hard_coded, key=lambda row: row["crossed_mean"])
+    assert abs(learned["crossed_mean"] - best["crossed_mean"]) <= max(learned["crossed_ci"], best["crossed_ci"])
+    assert learned["apples_per_agent_mean"] > best["apples_per_agent_mean"]
+    assert summary["held_out_ratio"] >= 0.95
+    led = [row for name, row in rows.items() if name.startswith("fixed:") and "none+" not in name]
+    assert max(row["crossed_mean"] for row in led) > team["crossed_mean"]
+    assert not any(r["crossed_mean"] >= 9.5 and r["apples_per_agent_mean"] > base["apples_per_agent_mean"]
+                   for r in rows.values())

@@ -161,6 +161,8 @@ def curve_rows(metrics: Iterable[Mapping[str, str]], every: int = CURVE_EVERY) -
     """
     by_label: dict[str, list[tuple[int, float, float]]] = {}
     for row in metrics:
+        if not row.get("crossed_ema") or not row.get("apples_per_agent"):
+            continue  # the last line of a metrics file a run is still writing
         by_label.setdefault(row["label"], []).append(
             (int(row["episode"]), float(row["crossed_ema"]), float(row["apples_per_agent"]))
         )
