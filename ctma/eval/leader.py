@@ -4,8 +4,8 @@
 A leader (any object with ``reset(problem, num_envs=, seed=, env_config=)`` and ``zone_array(frame, events)``,
 e.g. a :class:`~ctma.roles.leaders.LeaderBase`) moves each env's target zone; a follower actor moves the team.
 The zone rows a leader returns are int (E, 4) arrays ``(x, y, w, h)``, ``w = 0`` meaning no zone
-(:func:`zone_of_row`). Of the roles it imports only the
-:data:`~ctma.roles.base.Actor` type, so that every leader module can build on it.
+(:func:`zone_of_row`). Of the roles it imports only the :data:`~ctma.roles.base.Actor` type, so that every
+leader module can build on it.
 """
 
 from __future__ import annotations
@@ -288,3 +288,16 @@ def evaluate_leader(
         "crossed": rollout.crossed.tolist(),
         "apples_per_agent": rollout.apples_per_agent.tolist(),
     }
+
+
+__all__ = [
+    "FollowerFactory",
+    "FollowerSource",
+    "LeaderRollout",
+    "LeaderScore",
+    "evaluate_leader",
+    "follower_for",
+    "followers_with_zone",
+    "rollout_leader",
+    "zone_of_row",
+]

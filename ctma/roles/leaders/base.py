@@ -276,7 +276,7 @@ class LeaderBase(Leader):
 
     @classmethod
     def from_state_dict(cls, data: Mapping[str, Any]) -> LeaderBase:
-        """Rebuild a leader from :meth:`state_dict`'s output (any leader class of this module).
+        """Rebuild a leader from :meth:`state_dict`'s output (any class in :data:`LEADER_CLASSES`).
 
         Raises:
             ConfigError: If the format tag or the class is unknown, or the config is invalid.
