@@ -42,9 +42,6 @@ LEADER_CLASSES: dict[str, type[LeaderBase]] = {}
 # ---------------------------------------------------------------------- the map a leader knows
 
 
-# ---------------------------------------------------------------------- the map a leader knows
-
-
 @dataclass(frozen=True)
 class LeaderMap:
     """What a leader knows of the map: its size, its walls and the team's spawn cells.
@@ -98,7 +95,7 @@ class LeaderMap:
         return self.fit_corner((centre[0] - size[0] // 2, centre[1] - size[1] // 2), size)
 
 
-# ---------------------------------------------------------------------- paths
+# ---------------------------------------------------------------------- one episode's perception
 
 
 def _batched_events(perception: Any) -> Any:
@@ -297,7 +294,7 @@ class LeaderBase(Leader):
         return cls(dict(data.get("config", {})))
 
 
-# ---------------------------------------------------------------------- open-loop leaders
+# ---------------------------------------------------------------------- the baseline
 
 
 @register_role("leader", "none", description="no target zone (the baseline)")

@@ -29,6 +29,8 @@ from ctma.sims.crossing.config import CrossingConfig, Zone
 from ctma.sims.paths import Cell
 from ctma.sims.zones import ZONE_SIZE
 
+# ---------------------------------------------------------------------- CEM training
+
 LEARNED_BOUNDS: dict[str, tuple[float, float]] = {
     "advance_fraction": (0.0, 1.0),
     "cells_per_advance": (1.0, 6.0),
