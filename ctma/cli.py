@@ -70,8 +70,9 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, object]]:
 def configure_threads(threads: int | None) -> None:
     """Set torch's intra-op threads: ``--threads``, else ``CTMA_NUM_THREADS``, else 1.
 
-    ctma's networks are tiny and its batches small, so extra intra-op threads mostly add synchronisation; on a
-    busy machine a 2-thread forward was measured 40x slower than a 1-thread one (see docs/performance.md).
+    ctma's networks are tiny and its batches small, so extra intra-op threads mostly add synchronisation: each op
+    waits for every thread, and while another process holds a core it can stall for a scheduler tick (see the
+    "Threads" section of docs/performance.md).
     Parallelism comes from batching many envs and runs instead.
     """
     import os

@@ -12,8 +12,8 @@ import torch
 def _one_torch_thread_per_session() -> Iterator[None]:
     """Run every test on one torch intra-op thread (the CLI's default, see ``ctma.cli.configure_threads``).
 
-    ctma's networks are tiny: with more threads each op waits for all of them, and on a machine whose other
-    cores are busy a 2-thread forward was measured 40x slower than a 1-thread one.
+    ctma's networks are tiny: with more threads each op waits for all of them, and while another process holds
+    a core each op can stall for a scheduler tick.
     """
     before = torch.get_num_threads()
     torch.set_num_threads(1)

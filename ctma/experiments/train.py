@@ -92,7 +92,7 @@ def train(
         resume: Continue the run in ``out`` from its last checkpoint (a finished run is left as it is).
         progress: Show a progress bar with ETA.
         stop_after: Stop after this many episodes in total (as if killed after a checkpoint-free stretch);
-            used by tests and for budgeted sessions.
+            used by tests and by runs on a time budget.
         callbacks: Extra callables called with each episode's per-run metrics.
         device: Where the networks train: ``"auto"``, ``"cpu"``, ``"cuda"`` (see :func:`resolve_device`). Not
             part of the config: a run may resume on another device.

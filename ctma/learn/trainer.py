@@ -14,10 +14,11 @@ the culture and the zone schedule may differ per run.
 Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of run r is initialised from
 ``policy_generator(seed_r, k)`` and actions are sampled from ``numpy_rng(seed_r, "actions")``.
 
-Speed: the update recomputes the log-probabilities in batched chunks after the rollout (measured faster than
-keeping each step's graph). The networks are tiny, so the work is many small ops: prefer
-``torch.set_num_threads(1)`` on a shared machine (with two threads each op waits for both cores), and a
-process that trains for long may call :func:`tune_malloc` once. See ``benchmarks/train_throughput.py``.
+Speed: the update recomputes the log-probabilities in batched chunks after the rollout instead of keeping
+each step's autograd graph alive through the episode. The networks are tiny, so the work is many small ops:
+prefer ``torch.set_num_threads(1)`` (with two threads each op waits for both cores, and stalls while another
+process holds one), and a process that trains for long may call :func:`tune_malloc` once. See
+``benchmarks/train_throughput.py`` and docs/performance.md.
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ import torch
 def _one_torch_thread() -> Iterator[None]:
     """Run each learning test on one intra-op thread (restored afterwards).
 
-    The networks are tiny: with several threads every op waits for all of them, so on a shared machine whose
-    other cores are busy each op can stall for a scheduler tick. One thread keeps the tests fast and steady.
+    The networks are tiny: with several threads every op waits for all of them, so while another process holds
+    a core each op can stall for a scheduler tick. One thread keeps the tests fast and steady.
     """
     before = torch.get_num_threads()
     torch.set_num_threads(1)

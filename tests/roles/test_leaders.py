@@ -380,28 +380,28 @@ def test_single_episode_zone_takes_one_envs_perception() -> None:
 
 @pytest.mark.slow
 def test_cem_on_food_d37_beats_the_paper_trajectories() -> None:
-    """About 15 s: 8 generations x 16 candidates x 2 episodes of 600 steps, then 16 evaluation episodes."""
+    """Slow: 8 generations x 16 candidates x 2 episodes of 600 steps, then 16 evaluation episodes."""
     config = CrossingConfig(episode_length=600)
     cem = CEMConfig(generations=8, population=16, episodes_per_candidate=2, final_episodes=16, seed=0)
     result = train_feedback_leader(
         config, zone_seekers, cem, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
     )
-    assert result.final_score > result.initial_score + 1.0  # measured: 8.13 -> 11.00
+    assert result.final_score > result.initial_score + 1.0  # seed 0 gives 8.13 -> 11.00
     best_paper = max(  # each trajectory at its own evaluation length (900 / 700 / 600 steps)
         evaluate_leader(leader, zone_seekers, config, 16, leader.length, seed=0)["crossed_mean"]
         for leader in (TrajectoryLeader(preset=name) for name in PAPER_TRAJECTORY_NAMES)
     )
-    # measured: 9.94 crossed in 600 steps; the best preset, T4, about 8.6 in 900
+    # seed 0 gives 9.94 crossed in 600 steps; the best preset, T4, about 8.6 in 900
     assert result.final_eval["crossed_mean"] > best_paper
 
 
 @pytest.mark.slow
 def test_drone_leader_learns_with_reinforce_on_food_d37() -> None:
-    """About 2.5 minutes: 40 iterations of 16 episodes of 600 steps."""
+    """Slow: 40 iterations of 16 episodes of 600 steps."""
     config = CrossingConfig(episode_length=600)
     settings = DroneTrainConfig(iterations=40, num_envs=16, final_episodes=16, seed=0)
     result = train_drone_leader(
         config, zone_seekers, settings, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
     )
     first = np.mean([h["score_mean"] for h in result.history[:4]])
-    assert result.final_eval["score_mean"] > first + 2.0  # measured: 4.5 -> 8.9 (crossed 8.3)
+    assert result.final_eval["score_mean"] > first + 2.0  # seed 0 gives 4.5 -> 8.9 (crossed 8.3)

@@ -289,7 +289,7 @@ def test_bad_inputs_raise_clear_errors() -> None:
 
 @pytest.mark.slow
 def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() -> None:
-    """About 3.5 minutes: a CEM leader on food_d37, then 6 pairs x 41 variants x 8 episodes of 600 steps."""
+    """Slow: a CEM leader on food_d37, then 6 pairs x 41 variants x 8 episodes of 600 steps."""
     from ctma.eval.metrics import PAPER_CROSSED_REGION
     from ctma.roles.leaders import CEMConfig, train_feedback_leader
     from ctma.sims.crossing.scripted import ZoneSeekingActor
@@ -307,5 +307,5 @@ def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() ->
     test = [v for v in variant_family(12, seed=2) if v.name not in seen]
     settings = {"evaluation": {"episodes": 8, "steps": 600}, "seed": 0}
     _, report = train_strategist(train, test, default_candidates(cem.config.model_dump()), settings)
-    assert report.ratio >= 0.95  # measured: 10.31 / 10.82 = 0.953
+    assert report.ratio >= 0.95  # these seeds give 10.31 / 10.82 = 0.953
     assert report.strategist_score > max(report.fixed_scores.values())  # best fixed: 8.73 (ratio 0.81)

@@ -10,8 +10,7 @@ scout:
 followers:
   - id: reinforce
     name: zone_follower
-    # lr 3e-3 instead of the paper's 1e-3: at this small budget it follows sooner (measured: crossed EMA 1.6
-    # against 0.8 after 150 episodes of T8 training).
+    # lr 3e-3 instead of the paper's 1e-3: with a budget this small the faster rate learns to follow sooner.
     params: {episodes: 250, t0: 1.5, lr: 0.003, sim_kinds: [follower_trajectory], checkpoint_every: 50}
 leaders:
   - {id: none}
