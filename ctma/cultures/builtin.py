@@ -1,8 +1,9 @@
 """ctma's built-in cultures.
 
-``pacifist`` and ``pacifist_follower`` are the two cultures of the paper (spec section 8). The original
-code base also names ``individualist``, ``cooperative``, ``no_fragging``, ``pacifist_exile`` and ``warlike``
-without the paper using them; the definitions below are **ctma's own**, chosen to match their names:
+``pacifist`` and ``pacifist_follower`` are the two cultures of the paper (docs/crossing.md, "How the original
+trained"). The original code base also names ``individualist``, ``cooperative``, ``no_fragging``,
+``pacifist_exile`` and ``warlike`` without the paper using them; the definitions below are **ctma's own**,
+chosen to match their names:
 
 =====================  ==============================================================  ===================
 id                     shaped reward c per agent and step                              parameters

@@ -1,6 +1,6 @@
 """Episode metrics of the Crossing and confidence intervals.
 
-The paper's two numbers (spec section 9):
+The paper's two numbers (docs/crossing.md, "How the original evaluated"):
 
 * **Agents crossed** — per episode, the number of agents that ate at least one apple inside the crossed
   region. The original tested *padded* x > 50, i.e. map x >= 31 on food_d37: any pile-2 apple counts, no

@@ -1,4 +1,4 @@
-"""The paper's evaluation protocol (spec section 9) over the batched engine.
+"""The paper's evaluation protocol (docs/crossing.md, "How the original evaluated") over the batched engine.
 
 Two kinds:
 

@@ -1,4 +1,6 @@
-"""The paper's training configurations as named presets (spec section 8, paper Tables 3-5).
+"""The paper's training configurations as named presets (paper Tables 3-5).
+
+The original's training is described in docs/crossing.md, "How the original trained".
 
 * ``baseline_t{T0}_{steps}`` — pacifist culture, no zone, T0 in {1.0, 1.25, 1.5, 2.0, 4.0, 8.0} x the steps of
   Table 3 (300, 600 and, from T0 = 1.5, 1200).

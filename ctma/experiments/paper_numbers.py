@@ -1,9 +1,9 @@
 """The paper's printed numbers, as data (checkpoints 500, 1000, ..., 3000).
 
 Source: the paper's Tables 5 (baseline) and 8 (static-zone followers, T0 = 2.0), which the original
-implementation's evaluation notebooks print exactly (reference spec, section 12). Table 9 (trajectory-trained
-followers on food_d37) and the T0 = 1.5 static rows were never printed in the original's stored notebooks, so
-only the paper's aggregate values for them exist (Tables 6 and 7).
+implementation's evaluation notebooks print exactly (docs/crossing.md, "What the original printed"). Table 9
+(trajectory-trained followers on food_d37) and the T0 = 1.5 static rows were never printed in the original's
+stored notebooks, so only the paper's aggregate values for them exist (Tables 6 and 7).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ TRAINING_CURVES: dict[str, tuple[float, ...]] = {
     "baseline_t1.0_300": (0.52, 2.80, 4.39, 5.27, 4.96, 5.14, 4.84, 4.67, 4.80, 5.00, 4.20, 4.32, 5.12, 5.03, 4.78),
 }
 
-# Every printed point, as episode -> crossed EMA (reference spec section 12: some curves were printed only in
-# part, e.g. the first six points and the last one).
+# Every printed point, as episode -> crossed EMA (docs/crossing.md, "What the original printed": some curves
+# were printed only in part, e.g. the first six points and the last one).
 PRINTED_CURVES: dict[str, dict[int, float]] = {
     "baseline_t1.0_300": {200 * (i + 1): v for i, v in enumerate(TRAINING_CURVES["baseline_t1.0_300"])},
     "baseline_t1.0_600": {3000: 5.23},
@@ -61,5 +61,6 @@ TABLE7_TRAJECTORY: dict[float, tuple[tuple[float, ...], tuple[float, ...]]] = {
     1.5: ((8.9, 8.9, 8.8, 8.6, 8.1, 8.9), (22.3, 22.3, 18.9, 19.0, 17.6, 20.3)),
 }
 
-# Original wall times (reference spec section 11), for the speed comparison.
+# The original's printed training times, for the speed comparison (docs/crossing.md, "What the original
+# printed").
 ORIGINAL_TRAINING_MINUTES = {"baseline_t1.0_300": 168.52, "traj_T8_t1.5": 338.27, "traj_T8_t2.0": 309.50}

@@ -1,6 +1,6 @@
 """The paper's policy network, one agent at a time and as one batched module for many independent agents.
 
-The network (spec §8): input (7, 10, 20) = (layers, lateral, depth);
+The network (docs/crossing.md, "How the original trained"): input (7, 10, 20) = (layers, lateral, depth);
 
     conv 7->16 k3 s1 p1 -> norm -> ReLU -> conv 16->16 k4 s2 p1 -> norm -> ReLU
     -> conv 16->16 k3 s1 p0 -> norm -> ReLU -> flatten (16 x 3 x 8 = 384) -> linear 384->8
@@ -13,7 +13,7 @@ it stays exact when many samples are batched. PyTorch 0.4 initialised the scale 
 ``norm="none"`` drops the layers.
 
 **Constant channels** (``stable_norm``, default on). A tagged agent observes all zeros. Mathematically every
-normalised channel of such a sample is then 0 and each norm outputs its shift beta (spec §8). In float
+normalised channel of such a sample is then 0 and each norm outputs its shift beta (same section). In float
 arithmetic a channel holding a constant c != 0 normalises to a tiny constant of arbitrary sign (the computed
 mean differs from c by rounding), so rounding decides whether the whole channel passes the ReLU, and the
 gradients of the norm shifts (sums over all positions) become large noise that depends on the kernel computing

@@ -1,4 +1,6 @@
-"""REINFORCE as the original trained the Crossing agents (spec §8), for many independent networks at once.
+"""REINFORCE as the original trained the Crossing agents, for many independent networks at once.
+
+The original's training is described in docs/crossing.md, "How the original trained".
 
 Per agent and episode:
 
@@ -37,7 +39,9 @@ from ctma.learn.networks import NORM_KINDS, BatchedTeamPolicy
 
 
 class ReinforceConfig(StrictModel):
-    """Hyperparameters of one training run; the defaults are the paper's (spec §8).
+    """Hyperparameters of one training run; the defaults are the paper's.
+
+    See docs/crossing.md, "How the original trained".
 
     ``t0`` and ``episodes`` define the temperature schedule max(1, t0 - (t0 - 1) * ep / episodes).
     """

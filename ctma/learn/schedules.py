@@ -1,4 +1,4 @@
-"""Softmax temperature schedules (spec §8 "Temperature", §9 "Policy at evaluation").
+"""Softmax temperature schedules (docs/crossing.md, "How the original trained" and "... evaluated").
 
 At the start of episode ``ep`` (0-based) of training every agent's temperature is
 

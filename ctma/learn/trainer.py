@@ -4,7 +4,7 @@ Each run has its own seed, networks, Adam state, temperature schedule, action-sa
 update; runs share only the machinery (one engine with R * B envs, one stacked policy, one backward per
 update). A run trained inside a batch ends with the same parameters as the same run trained alone (to float
 rounding), and one run with one env is the paper's sequential loop: 10 independent networks, one update per
-network per episode (spec §8).
+network per episode (docs/crossing.md, "How the original trained").
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
 normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged`` and Adam's betas/eps; gamma,

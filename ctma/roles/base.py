@@ -9,7 +9,7 @@ a config::
     scout = registry.make("scout", "drone", steps=500)       # DroneScout(steps=500)
     scout = DroneScout({"steps": 500, "view": 15})
 
-How the roles meet in the four steps (see ``design.md`` section 2)::
+How the roles meet in the four steps (see docs/concepts.md)::
 
     world = scout.explore(game, seed)                      # 1. perceive the actual game
     problem = strategist.perceive(world)                   #    "move the team to the richest food region"

@@ -10,8 +10,9 @@ Kinds:
 * :class:`StaticZone` — one fixed zone (the paper's static follower training: s1, s2, s3).
 * :class:`WaypointTrajectory` — a sequence of zones with dwell times, switched by the paper's rule.
 
-The paper's rule (spec section 7): at the start of frame f, before actions are chosen, if (f + 1) is a
-multiple of the *current* waypoint's duration, the next waypoint (if any) becomes current. With 100-step
+The paper's rule (docs/crossing.md, "The paper's zones and trajectories"): at the start of frame f, before
+actions are chosen, if (f + 1) is a multiple of the *current* waypoint's duration, the next waypoint (if any)
+becomes current. With 100-step
 durations waypoint 0 is active for frames 0..98, every middle waypoint for exactly 100 frames and the last
 from frame 100 (n - 1) - 1 to the end. ``rule="exact"`` is a clean alternative: waypoint i is active for
 exactly ``durations[i]`` frames (the last to the end of the episode).
@@ -47,7 +48,10 @@ PAPER_TRAJECTORIES: dict[str, tuple[tuple[int, int], ...]] = {
     "T7": ((15, 0), (30, 2), (45, 5), (55, 5)),
     "T8": ((15, 0), (35, 2), (55, 5)),
 }
-"""The paper's trajectories: north-west corners of 5x5 zones in map coordinates (spec section 7)."""
+"""The paper's trajectories: north-west corners of 5x5 zones in map coordinates.
+
+See docs/crossing.md, "The paper's zones and trajectories".
+"""
 
 PAPER_TRAJECTORY_NAMES: tuple[str, ...] = tuple(PAPER_TRAJECTORIES)
 
@@ -67,7 +71,7 @@ STATIC_ZONES: dict[str, Zone] = {
     "s2": ((20, 1), ZONE_SIZE),
     "s3": ((20, 2), ZONE_SIZE),
 }
-"""The paper's static training zones (spec section 6)."""
+"""The paper's static training zones (docs/crossing.md, "The paper's zones and trajectories")."""
 
 PACE = 100
 """Steps per waypoint in the paper (training and evaluation), except the last in evaluation."""

@@ -1,4 +1,4 @@
-"""Temperature schedules against the values the spec lists (§8, §9)."""
+"""Temperature schedules against the values listed in docs/crossing.md ("How the original evaluated")."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import pytest
 from ctma.learn.schedules import TemperatureSchedule, checkpoint_temperature, temperature
 
 CHECKPOINTS = (500, 1000, 1500, 2000, 2500, 3000)
-# Spec §9: the temperature stored with (and used to evaluate) each checkpoint, as printed.
+# docs/crossing.md, "How the original evaluated": the temperature stored with (and used to evaluate) each
+# checkpoint, as printed.
 SPEC_VALUES = {
     2.0: ("1.8337", "1.6670", "1.5003", "1.3337", "1.1670", "1.00033"),
     1.5: ("1.4168", "1.3335", "1.2502", "1.1668", "1.0835", "1.00017"),

@@ -1,4 +1,4 @@
-"""The rules of the Crossing, one test per fact of spec/crossing-reference.md (§1-7, §13), with exact cells.
+"""The rules of the Crossing, one test per fact of docs/crossing.md (sections 1-9), with exact cells.
 
 Every test runs against the plain reference implementation and against the batched engine (one env, index 0),
 through the small adapter below, so both are held to the same facts.
@@ -131,7 +131,7 @@ def single_agent(
     return game
 
 
-# ------------------------------------------------------------------------------------------ §1-2 food_d37
+# --------------------------------------------------------------------------------------- map and food_d37
 
 
 FOOD_D37_APPLES = [
@@ -176,7 +176,7 @@ def test_food_d37_view_at_spawn(make_game: MakeGame) -> None:
     assert ones(obs[9, US]) == {(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (5, 0)}
 
 
-# ------------------------------------------------------------------------------------------ §3 observation
+# --------------------------------------------------------------------------------------------- observation
 
 
 @pytest.mark.parametrize(
@@ -260,7 +260,7 @@ def test_wall_ring_blocks_moves(make_game: MakeGame) -> None:
     assert ones(obs[WALLS]) == {(4, 0), (4, 1), (4, 2), (5, 2), (6, 2), (7, 2), (8, 2), (9, 2), (6, 1)}
 
 
-# ------------------------------------------------------------------------------------------ §2 moves
+# --------------------------------------------------------------------------------------------- moves
 
 
 WORLD_STEP = {UP: (0, -1), RIGHT: (1, 0), DOWN: (0, 1), LEFT: (-1, 0)}
@@ -335,7 +335,7 @@ def test_same_target_cell_goes_to_lower_index_and_no_swaps(make_game: MakeGame) 
     assert [pos(game, 0), pos(game, 1)] == [(1, 0), (2, 0)]
 
 
-# ------------------------------------------------------------------------------------------ §4 laser
+# --------------------------------------------------------------------------------------------- laser
 
 
 BEAM_4X2 = {
@@ -418,7 +418,7 @@ def test_laser_at_the_map_edge(make_game: MakeGame, rules: str) -> None:
     assert step.events.tagged.tolist() == [False, False, True]
 
 
-# ------------------------------------------------------------------------------------------ §4 tag-out
+# --------------------------------------------------------------------------------- tag-out and respawn
 
 
 def _tag_game(make_game: MakeGame, rules: str, **overrides: Any) -> Game:
@@ -492,7 +492,7 @@ def test_blocked_respawn_holds_counter_at_one(make_game: MakeGame, rules: str, o
     assert pos(game, 1) == (2, 1) and step.observations[1].any()
 
 
-# ------------------------------------------------------------------------------------------ §5 apples
+# --------------------------------------------------------------------------------------------- apples
 
 
 @pytest.mark.parametrize("rules", RULE_SETS)
@@ -531,7 +531,7 @@ def test_apple_regrowth_steps_is_configurable(make_game: MakeGame) -> None:
     assert ate == [True, False, False, False, True, False, False, False, True, False]
 
 
-# ------------------------------------------------------------------------------------------ §6 zones
+# -------------------------------------------------------------------------------------- target zones
 
 
 def test_zone_flags_use_post_move_cells(make_game: MakeGame) -> None:

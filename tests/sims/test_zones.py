@@ -23,7 +23,10 @@ Z = (5, 5)
 
 
 def naive_paper_zones(waypoints, durations, size, n):
-    """The switching rule exactly as spec section 7 states it, frame by frame (the slow oracle)."""
+    """The switching rule frame by frame, as docs/crossing.md states it (the slow oracle).
+
+    See "The paper's zones and trajectories" there.
+    """
     index, out = 0, []
     for f in range(n):
         if (f + 1) % durations[index] == 0 and index < len(waypoints) - 1:
@@ -54,7 +57,8 @@ def test_eval_dwell_times(name: str) -> None:
     traj = paper_trajectory(name)
     n = len(PAPER_TRAJECTORIES[name])
     dwell = [end - start + 1 for start, end, _ in traj.segments()]
-    # 99 for the first, exactly 100 for each middle one, 401 for the last (spec section 7 / 13.7).
+    # 99 for the first, exactly 100 for each middle one, 401 for the last (docs/crossing.md, "The paper's
+    # zones and trajectories").
     assert dwell == [99] + [100] * (n - 2) + [401]
     assert traj.segments()[-1][0] == 100 * (n - 1) - 1
 

@@ -1,7 +1,7 @@
 """The Crossing game: two apple piles, a local optimum near the spawn and a rich pile 37 cells away.
 
 * :class:`CrossingVecEnv` — the batched engine (numpy, leading env axis).
-* :class:`ReferenceCrossing` — a plain one-agent-at-a-time implementation written to be read against the spec.
+* :class:`ReferenceCrossing` — a plain one-agent-at-a-time implementation to read against docs/crossing.md.
 * :func:`parallel_env` / :func:`env` / :func:`raw_env` — the PettingZoo ``ParallelEnv`` and AEC forms,
   defined in :mod:`ctma.sims.crossing.crossing_v0`. The package re-exports them the way PettingZoo's env
   modules expose them, so it can stand in for such a module: ``from ctma.sims.crossing import env`` or

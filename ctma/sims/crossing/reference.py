@@ -1,9 +1,9 @@
-"""A plain, one-env, one-agent-at-a-time implementation of the Crossing, written to be read against the spec.
+"""A plain, one-env, one-agent-at-a-time implementation of the Crossing, to be read against docs/crossing.md.
 
 This is the oracle the batched engine (:mod:`ctma.sims.crossing.engine`) is tested against. It favours clarity
 over speed: state is held in Python lists, every rule is one small function or one commented block, and
 :meth:`ReferenceCrossing.step` follows the order of the original implementation's step, numbered 1-10 as in
-``spec/crossing-reference.md`` §2:
+docs/crossing.md, "One step, in order":
 
 1. agents that are tagged out have their action replaced by NOOP;
 2. the target zones set by the caller take effect for this step;
@@ -92,7 +92,8 @@ def view_cells(
 
     Entry ``[l, d]`` is the cell at lateral index ``l`` (0 = the agent's far left; the agent itself is at
     ``l = view_width // 2``) and depth ``d`` (0 = the agent's own row). With the paper's 10 x 20 view this is
-    spec §3: UP (x-5+l, y-d), RIGHT (x+d, y-5+l), DOWN (x+5-l, y+d), LEFT (x-d, y+5-l).
+    UP (x-5+l, y-d), RIGHT (x+d, y-5+l), DOWN (x+5-l, y+d), LEFT (x-d, y+5-l); see docs/crossing.md,
+    "Observation".
     """
     lateral = np.arange(view_width)[:, None] - view_width // 2  # (W, 1): -width//2 .. width - width//2 - 1
     depth = np.arange(view_depth)[None, :]  # (1, D): 0 .. depth - 1
@@ -111,11 +112,11 @@ def beam_cells(
     map_height: int,
     empty_beam_at_edge: bool,
 ) -> set[Cell]:
-    """The map cells covered by a laser fired from ``position`` facing ``orientation`` (spec §4).
+    """The map cells covered by a laser fired from ``position`` facing ``orientation``.
 
     The beam spans laterals ``-(beam_width // 2) .. beam_width - beam_width // 2 - 1`` and depths
     ``1 .. beam_depth`` (it starts one cell ahead: the firer's own cell is never in it). Walls and agents do
-    not block it; cells off the map are dropped.
+    not block it; cells off the map are dropped (docs/crossing.md, "Laser").
 
     Args:
         empty_beam_at_edge: The paper quirk: a beam fired facing UP from map row 0, or facing LEFT from map
@@ -149,7 +150,7 @@ def _normalise_zone(zone: Any) -> Zone:
 
 
 class ReferenceCrossing:
-    """One Crossing game, stepped one agent at a time exactly in the order of the spec.
+    """One Crossing game, stepped one agent at a time in the order of docs/crossing.md, "One step, in order".
 
     Args:
         config: The game; defaults to ``CrossingConfig()`` (the paper's game).
