@@ -30,7 +30,6 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from pydantic import Field
@@ -113,17 +112,14 @@ registry.register(
 class PacifistExplorer(Culture):
     """Pacifist, plus a bonus for each cell an agent stands on for the first time in an episode.
 
-    Unlike the built-in cultures this one has state: the cells each agent has visited. A culture only sees one
-    step's events, so it cannot see an episode start; it counts its calls instead and forgets the visits every
-    ``episode_steps`` calls. The trainer calls the culture once per step, so ``episode_steps`` must equal the
-    training run's steps per episode. Its memory is empty at every episode boundary, where checkpoints are
-    taken, so resuming a run stays exact.
+    Unlike the built-in cultures this one has state: the cells each agent has visited. The training rollout
+    calls :meth:`reset` when it resets the envs for new episodes, and the visits are forgotten there. Its
+    memory is thus empty at every episode boundary, where checkpoints are taken, so a resumed run stays exact.
 
     Args:
         laser_penalty: Reward per laser shot (the pacifist's -1).
         visit_bonus: Reward for standing on a cell not visited before in the episode.
         target_reward: Reward per step inside the target zone (the follower culture's 5; 0 for none).
-        episode_steps: Steps per training episode (when the visit memory is cleared).
     """
 
     name = "pacifist_explorer"
@@ -133,22 +129,17 @@ class PacifistExplorer(Culture):
         laser_penalty: float = -1.0,
         visit_bonus: float = 0.1,
         target_reward: float = 0.0,
-        episode_steps: float = 500,
     ) -> None:
         self.laser_penalty = check_number("laser_penalty", laser_penalty)
         self.visit_bonus = check_number("visit_bonus", visit_bonus)
         self.target_reward = check_number("target_reward", target_reward)
-        steps = check_number("episode_steps", episode_steps)
-        if steps < 1 or steps != int(steps):
-            raise ValueError(f"parameter 'episode_steps' must be a whole number >= 1, got {episode_steps!r}")
-        self.episode_steps = int(steps)
         self._visited: np.ndarray | None = None  # bool (E, N, width, height), grown as agents range further
-        self._calls = 0
+
+    def reset(self) -> None:
+        """Forget every visit: new episodes start (the training rollout calls this after its env reset)."""
+        self._visited = None
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
-        if self._calls % self.episode_steps == 0:
-            self._visited = None  # a new episode
-        self._calls += 1
         num_agents = env_rewards.shape[-1]
         first = self._first_visits(np.asarray(events.position).reshape(-1, num_agents, 2))
         return (
@@ -237,7 +228,6 @@ TINY_OVERRIDES: list[str] = [
     "followers.0.params.episodes=2",
     "followers.0.params.steps=20",
     "followers.0.params.checkpoint_every=1",
-    "followers.0.params.culture.params.episode_steps=20",
     "scout.params.sims.leader_length=100",
     "leaders.3.train={generations: 1, population: 2, episodes_per_candidate: 1, final_episodes: 1,"
     " steps: 50}",
@@ -259,8 +249,7 @@ def load_pipeline_config(path: Path = CONFIG_PATH, overrides: Sequence[str] = ()
     directory's ``config.yaml`` holds the whole game whatever the working directory.
 
     Raises:
-        ConfigError: For an invalid config, or a ``pacifist_explorer`` follower culture whose
-            ``episode_steps`` differ from the follower's ``steps``.
+        ConfigError: For an invalid config.
     """
     data = load_yaml(path)
     for item in overrides:
@@ -269,24 +258,7 @@ def load_pipeline_config(path: Path = CONFIG_PATH, overrides: Sequence[str] = ()
     source = game.get("map")
     if isinstance(source, str) and "\n" not in source and (path.parent / source).is_file():
         game["map"] = (path.parent / source).read_text()
-    config = build(PipelineConfig, data)
-    check_explorer_episodes(config)
-    return config
-
-
-def check_explorer_episodes(config: PipelineConfig) -> None:
-    """Raise unless every follower trained under ``pacifist_explorer`` clears its memory once per episode."""
-    for spec in config.followers:
-        culture: dict[str, Any] = spec.params.get("culture") or {}
-        if culture.get("id") != "pacifist_explorer":
-            continue
-        steps = spec.params.get("steps")
-        episode_steps = (culture.get("params") or {}).get("episode_steps")
-        if steps is None or episode_steps is None or int(steps) != int(episode_steps):
-            raise ConfigError(
-                f"follower {spec.label!r}: pacifist_explorer needs params.culture.params.episode_steps "
-                f"equal to params.steps (got {episode_steps} and {steps})"
-            )
+    return build(PipelineConfig, data)
 
 
 def describe_game() -> str:

@@ -23,9 +23,9 @@ followers:
       steps: 600
       sim_kinds: [follower_trajectory]
       checkpoint_every: 50
-      culture:                  # the new culture, selected by id; episode_steps must equal steps
+      culture:                  # the new culture, selected by id
         id: pacifist_explorer
-        params: {laser_penalty: -1.0, visit_bonus: 0.05, target_reward: 5.0, episode_steps: 600}
+        params: {laser_penalty: -1.0, visit_bonus: 0.05, target_reward: 5.0}
 leaders:
   - {id: none}
   - {id: goal-straight, name: straight, params: {step_cells: 10, dwell: 60, final_dwell: 400}}

@@ -22,9 +22,13 @@ from ctma.config import ConfigError, load_config
 from ctma.cultures import make_culture
 from ctma.experiments.config import TrainConfig
 from ctma.experiments.paper import preset
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.rollout import collect_rollout
 from ctma.pipeline import Pipeline, PipelineConfig
 from ctma.roles.world import Problem
+from ctma.seeding import numpy_rng
 from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.crossing.types import CrossingEvents
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,15 +100,13 @@ def test_the_example_runs_the_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
     assert (steps / "5_evaluate" / "report.md").is_file() and (steps / "5_evaluate" / "team.gif").is_file()
 
 
-def test_the_example_config_validates_and_checks_the_culture(example: ModuleType, tmp_path: Path) -> None:
+def test_the_example_config_validates(example: ModuleType, tmp_path: Path) -> None:
     config = example.load_pipeline_config()
     assert isinstance(config, PipelineConfig)
     assert config.game.map == example.MAP_PATH.read_text()
     assert [s.label for s in config.leaders] == ["none", "straight", "doorway", "learned"]
     Pipeline(config, tmp_path / "run")  # every role id and role param is known
     assert not (tmp_path / "run").exists()
-    with pytest.raises(ConfigError, match="episode_steps equal to params.steps"):
-        example.load_pipeline_config(overrides=["followers.0.params.steps=30"])
 
 
 def test_main_reports_bad_input_in_one_line(example: ModuleType, capsys: pytest.CaptureFixture) -> None:
@@ -132,7 +134,7 @@ def test_the_walled_map_and_its_sim(example: ModuleType) -> None:
 
 
 def test_pacifist_explorer_rewards_first_visits_per_episode(example: ModuleType) -> None:
-    culture = make_culture("pacifist_explorer", visit_bonus=0.5, episode_steps=3)
+    culture = make_culture("pacifist_explorer", visit_bonus=0.5)
     start = [[(0, 0), (1, 0)], [(0, 0), (-1, -1)]]  # env 1's agent 1 is tagged out: no cell
     rewards = np.zeros((2, 2), dtype=np.float32)
     first = culture(events(start, fired=[[1, 0], [0, 0]]), rewards)
@@ -140,17 +142,26 @@ def test_pacifist_explorer_rewards_first_visits_per_episode(example: ModuleType)
     np.testing.assert_array_equal(culture(events(start), rewards), [[0, 0], [0, 0]])  # visited already
     moved = [[(30, 15), (1, 0)], [(0, 0), (2, 3)]]  # beyond the cells seen so far: the memory grows
     np.testing.assert_array_equal(culture(events(moved), rewards), [[0.5, 0], [0, 0.5]])
-    np.testing.assert_array_equal(culture(events(start), rewards), [[0.5, 0.5], [0.5, 0]])  # a new episode
+    np.testing.assert_array_equal(culture(events(start), rewards), [[0, 0], [0, 0]])  # same episode
+    culture.reset()  # new episodes start
+    np.testing.assert_array_equal(culture(events(start), rewards), [[0.5, 0.5], [0.5, 0]])
 
-    single = make_culture("pacifist_explorer", target_reward=5.0, episode_steps=10)
+    single = make_culture("pacifist_explorer", target_reward=5.0)
     out = single(events([(3, 4), (3, 4)], in_zone=[1, 0]), np.zeros(2, dtype=np.float32))
     assert out.dtype == np.float32 and out.shape == (2,)
     np.testing.assert_allclose(out, [5.1, 0.1])
-    for bad in (0, 2.5):
-        with pytest.raises(ConfigError, match="episode_steps"):
-            make_culture("pacifist_explorer", episode_steps=bad)
     with pytest.raises(ConfigError, match="its parameters: laser_penalty, visit_bonus, target_reward"):
         make_culture("pacifist_explorer", bonus=1.0)
+
+
+def test_the_training_rollout_resets_the_explorer_every_episode(example: ModuleType) -> None:
+    """Each rollout starts new episodes: the spawn cells earn the first-visit bonus again in every one."""
+    culture = make_culture("pacifist_explorer", laser_penalty=0.0, visit_bonus=1.0)
+    env = CrossingVecEnv(1, episode_length=3)
+    policy = BatchedTeamPolicy(env.num_agents, seeds=[0])
+    for episode in range(2):
+        rollout = collect_rollout(env, policy, [1.0], [numpy_rng(episode, "actions")], 3, culture=culture)
+        np.testing.assert_array_equal(rollout.culture_rewards[0], np.ones((1, env.num_agents)))
 
 
 def test_doorway_leader_waits_in_front_of_the_opening(example: ModuleType) -> None:
