@@ -76,7 +76,7 @@ def test_pacifist_penalises_each_shot() -> None:
 
 
 def test_pacifist_follower_spec_values() -> None:
-    # Spec section 8: c = -1 * fired + 5 * in_zone.
+    # docs/crossing.md, "How the original trained": c = -1 * fired + 5 * in_zone.
     events = make_events((4,), fired=[True, False, True, False], in_target_zone=[False, True, True, False])
     out = make_culture(CultureConfig(id="pacifist_follower"))(events, np.zeros(4, dtype=np.float32))
     np.testing.assert_array_equal(out, [-1.0, 5.0, 4.0, 0.0])

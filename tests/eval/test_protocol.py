@@ -281,7 +281,8 @@ def _paper_report(label: str, crossed: list[float], apples: list[float]) -> Eval
 
 
 def test_aggregate_reproduces_paper_table6_from_table8() -> None:
-    # Spec section 12, T0 = 2.0, checkpoint 500: the s2 and s3 columns for T1..T8.
+    # The paper's Table 8 (printed by the original: docs/crossing.md, "What the original printed"), T0 = 2.0,
+    # checkpoint 500: the s2 and s3 columns for T1..T8.
     s2 = _paper_report(
         "s2",
         [7.13, 7.53, 7.67, 6.53, 5.97, 7.13, 6.83, 6.90],
