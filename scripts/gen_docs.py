@@ -6,6 +6,7 @@ Usage::
     python scripts/gen_docs.py --check    # exit 1 naming each block that differs from the results
     python scripts/gen_docs.py --import-demo runs/demo      # copy a finished `ctma demo` run's results in
     python scripts/gen_docs.py --import-grid DIR NAME       # copy DIR/reproduce.json to docs/results/NAME.json
+    python benchmarks/train_throughput.py > docs/results/benchmarks/train_throughput.txt   # then regenerate
 
 A generated block sits between ``<!-- begin generated: KEY -->`` and ``<!-- end generated: KEY -->``; its text is
 a pure function of the results files, so a hand edit inside a block, or a results file that changed without the
@@ -27,7 +28,9 @@ RESULTS = ROOT / "docs" / "results"
 GRID = RESULTS / "reproduce.json"
 PLAIN_NORM = RESULTS / "numerics_plain_norm.json"
 DEMO = RESULTS / "demo"
-DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md"]
+BENCHMARKS = RESULTS / "benchmarks"
+DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
+        ROOT / "docs" / "performance.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
 BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
                    re.S)
@@ -106,7 +109,28 @@ def demo_block() -> str:
     ])
 
 
+def benchmark_block(name: str) -> Callable[[], str]:
+    """The lines of one committed benchmark output (``name: figure unit``) as a table, in the order printed."""
+
+    def render() -> str:
+        text = (BENCHMARKS / f"{name}.txt").read_text()
+        header = [line[2:] for line in text.splitlines() if line.startswith("# ")]
+        lines = [f"`python benchmarks/{name}.py`" + (f" ({header[0]})" if header else "") + ":", "",
+                 "| case | figure | unit |", "|---|---:|---|"]
+        for line in text.splitlines():
+            if ": " not in line or line.startswith("#"):
+                continue
+            case, _, value = line.partition(": ")
+            figure, _, unit = value.strip().partition(" ")
+            lines.append(f"| `{case.strip()}` | {figure} | {unit} |")
+        return _lines(lines)
+
+    return render
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "bench-env_throughput": benchmark_block("env_throughput"),
+    "bench-train_throughput": benchmark_block("train_throughput"),
     "demo-table": demo_block,
     "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
     "grid-traj_T8_t1.5": grid_block("traj_T8_t1.5"),

@@ -111,3 +111,50 @@ def test_the_demo_findings_hold_for_the_committed_report() -> None:
     assert max(row["crossed_mean"] for row in led) > team["crossed_mean"]
     assert not any(r["crossed_mean"] >= 9.5 and r["apples_per_agent_mean"] > base["apples_per_agent_mean"]
                    for r in rows.values())
+
+
+def test_the_grid_findings_hold_for_the_committed_results() -> None:
+    """docs/reproducing.md's statements about where the printed runs fall among the seeds are true."""
+    from ctma.experiments import paper_numbers
+    from ctma.experiments.results import ReproduceResults, seed_stats
+
+    results = ReproduceResults.load(GEN.GRID)
+
+    def points_above_every_seed(preset: str) -> tuple[int, int, int]:
+        episodes, band = results.curve_band(preset)
+        printed = paper_numbers.PRINTED_CURVES[preset]
+        shared = [e for e in printed if e in episodes]
+        above = [e for e in shared if (band[:, episodes.index(e)] < printed[e]).all()]
+        one_reaches = [e for e in shared if (band[:, episodes.index(e)] >= printed[e]).sum() == 1]
+        return len(above), len(shared), len(one_reaches)
+
+    base = "baseline_t1.0_300"
+    assert points_above_every_seed(base) == (12, 15, 3)
+    apples, crossed = paper_numbers.BASELINE[base]
+    table5_above = sum(
+        max(results.values(base, c, "crossed_mean")) < crossed[k] for k, c in enumerate(paper_numbers.CHECKPOINTS)
+    )
+    assert table5_above == 5
+    for checkpoint, k in ((2500, 4), (3000, 5)):
+        values = results.values(base, checkpoint, "apples_per_agent_mean")
+        assert sum(v >= apples[k] for v in values) >= 2
+    traj = "traj_T8_t1.5"
+    paper_crossed = paper_numbers.TABLE7_TRAJECTORY[1.5][0]
+    for checkpoint, k in ((500, 0), (1000, 1)):
+        mean, half = seed_stats(results.values(traj, checkpoint, "crossed_mean"))
+        assert abs(mean - paper_crossed[k]) <= half
+    for case in [f"T{i}" for i in range(1, 9)]:
+        assert np.mean(results.values(traj, 1000, "crossed_mean", case)) > 8.5
+    above, shared, _ = points_above_every_seed(traj)
+    assert (above, min(shared, 5)) == (4, 5)
+
+
+def test_the_performance_statements_hold_for_the_committed_benchmark() -> None:
+    """docs/performance.md's goal statements are true of docs/results/benchmarks/train_throughput.txt."""
+    lines = (GEN.BENCHMARKS / "train_throughput.txt").read_text().splitlines()
+    figures = {name: float(value.split()[0]) for name, _, value in (line.partition(": ") for line in lines)
+               if value and not name.startswith("#")}
+    assert figures["eval_traj_T8_8x30_seconds"] <= 120
+    assert figures["train_8runs_agent_steps_per_s"] < 15_000
+    assert figures["ratio_8runs_update_dedup_vs_plain"] > 2
+    assert figures["train_8runs_rollout_seconds_per_episode"] > figures["train_8runs_update_seconds_per_episode"]
