@@ -128,7 +128,51 @@ def benchmark_block(name: str) -> Callable[[], str]:
     return render
 
 
+def _benchmark_figures(name: str) -> dict[str, float]:
+    text = (BENCHMARKS / f"{name}.txt").read_text()
+    return {case.strip(): float(value.split()[0]) for case, _, value in
+            (line.partition(": ") for line in text.splitlines() if not line.startswith("#")) if value}
+
+
+def _duration(seconds: float) -> str:
+    return f"about {seconds / 3600:.1f} h" if seconds >= 5400 else f"about {max(1, round(seconds / 60))} min"
+
+
+def tour_times_block() -> str:
+    """The README tour's table: each command's work at full budget and its time at the benchmarked rates."""
+    from ctma.experiments.paper import PRESETS
+
+    bench = _benchmark_figures("train_throughput")
+    one_run, many_runs = bench["train_1run_agent_steps_per_s"], bench["train_8runs_agent_steps_per_s"]
+    traj = 3000 * PRESETS["traj_T8_t1.5"]["steps"] * 10
+    base = 3000 * PRESETS["baseline_t1.0_300"]["steps"] * 10
+    grid = sum(3000 * p["steps"] * 10 for name, p in PRESETS.items() if name.startswith("baseline_"))
+    evaluation = 6 * bench["eval_traj_T8_8x30_seconds"]
+    demo = json.loads((DEMO / "summary.json").read_text())["seconds"]
+    rows = [
+        ("`ctma render`", "one 600-step episode and its GIF: seconds", "`--steps 100`"),
+        ("`ctma train preset:traj_T8_t1.5`",
+         f"3000 episodes × 500 steps = {traj / 1e6:.0f} M agent-steps: {_duration(traj / one_run)} "
+         f"(a 300-step baseline preset: {base / 1e6:.0f} M, {_duration(base / one_run)})",
+         "`--set episodes=20`"),
+        ("`ctma evaluate RUN --all-checkpoints`",
+         f"6 checkpoints × 8 trajectories × 30 episodes: {_duration(evaluation)}", "`--checkpoint N --episodes 2`"),
+        ("`ctma reproduce --experiments baseline`",
+         f"16 presets × 3000 episodes = {grid / 1e6:.0f} M agent-steps per seed: {_duration(grid / many_runs)} "
+         "with the runs of one shape sharing a process", "`--episodes 20 --checkpoint-every 10 --eval-episodes 5`"),
+        ("`ctma demo`", f"the whole pipeline: {_duration(demo)}",
+         "`--set followers.0.params.episodes=20 --set baseline.episodes=20`"),
+    ]
+    lines = ["| command | full budget | try it small |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    lines += ["", "Times at the training and evaluation rates of the committed benchmark "
+              "([docs/performance.md](docs/performance.md)); the demo's is the sum of its steps' times in its "
+              "committed report."]
+    return _lines(lines)
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "tour-times": tour_times_block,
     "bench-env_throughput": benchmark_block("env_throughput"),
     "bench-train_throughput": benchmark_block("train_throughput"),
     "demo-table": demo_block,
@@ -175,6 +219,7 @@ def import_demo(run_dir: Path) -> None:
         raise SystemExit(f"{evaluate / 'eval.json'} does not exist: run `ctma demo` to the end first")
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     strategist = json.loads(next((run_dir / "steps").glob("4_*/result.json")).read_text())
+    seconds = sum(json.loads(p.read_text()).get("seconds", 0.0) for p in (run_dir / "steps").glob("*/result.json"))
     rows = json.loads((evaluate / "eval.json").read_text())
     team = next(name for name in rows if name.startswith("CTMA team"))
     summary = {
@@ -185,6 +230,7 @@ def import_demo(run_dir: Path) -> None:
         "baseline_episodes": config.get("baseline", {}).get("episodes"),
         "eval_episodes": config.get("evaluation", {}).get("episodes"),
         "eval_steps": config.get("evaluation", {}).get("steps"),
+        "seconds": round(seconds, 1),
     }
     DEMO.mkdir(parents=True, exist_ok=True)
     (DEMO / "eval.json").write_text(json.dumps(rows, indent=2) + "\n")
