@@ -38,8 +38,7 @@ def test_every_generator_has_its_block_in_the_docs() -> None:
 
 def test_a_hand_edited_number_is_caught() -> None:
     text = (ROOT / "README.md").read_text()
-    match = GEN.BLOCK.search(text)
-    assert match is not None
+    match = next(m for m in GEN.BLOCK.finditer(text) if m["key"] == "demo-table")
     body = match["body"]
     digit = re.search(r"\d\.\d\d", body)
     assert digit is not None
