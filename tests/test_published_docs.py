@@ -139,13 +139,12 @@ def test_the_grid_findings_hold_for_the_committed_results() -> None:
         assert sum(v >= apples[k] for v in values) >= 2
     traj = "traj_T8_t1.5"
     paper_crossed = paper_numbers.TABLE7_TRAJECTORY[1.5][0]
-    for checkpoint, k in ((500, 0), (1000, 1)):
+    for checkpoint, k in ((500, 0), (1000, 1), (1500, 2)):
         mean, half = seed_stats(results.values(traj, checkpoint, "crossed_mean"))
         assert abs(mean - paper_crossed[k]) <= half
     for case in [f"T{i}" for i in range(1, 9)]:
         assert np.mean(results.values(traj, 1000, "crossed_mean", case)) > 8.5
-    above, shared, _ = points_above_every_seed(traj)
-    assert (above, min(shared, 5)) == (4, 5)
+    assert points_above_every_seed(traj) == (4, 6, 2)
 
 
 def test_the_performance_statements_hold_for_the_committed_benchmark() -> None:
