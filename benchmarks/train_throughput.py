@@ -4,8 +4,13 @@ Cases (one line each, ``name: <figure> <unit>``):
 
 * ``train_1run_*`` — one run: 1 env, 10 agents, 300-step episodes (the paper's baseline training episode);
 * ``train_8runs_*`` — 8 independent runs sharing one process (8 envs, 80 networks, one batched forward per
-  step), with the default update (each agent's all-zero observation evaluated once, ``learn.dedup_tagged``);
-* ``train_8runs_plain_update_*`` — the same 8 runs with ``learn.dedup_tagged=false`` (every sample evaluated);
+  step), with both exact savings of tagged agents (all-zero observations): the rollout sends only the agents
+  that see something through the networks (``learn.skip_tagged_forward``), the update evaluates each agent's
+  all-zero observation once (``learn.dedup_tagged``);
+* ``train_8runs_full_rollout_*`` — the same 8 runs with ``learn.skip_tagged_forward=false`` (every agent
+  through its network at every step);
+* ``train_8runs_plain_update_*`` — the same 8 runs with ``learn.dedup_tagged=false`` (every sample evaluated
+  in the update);
 * ``reference_*`` — the original's loop: 10 ``PaperPolicy`` modules with batch-1 forwards, one
   ``torch.optim.Adam`` each, 1 env (:class:`ctma.learn.trainer.PaperLoopTrainer`);
 * ``ratio_*`` — agent-steps/s against the reference, episode by episode (the cases are interleaved so that
@@ -86,7 +91,8 @@ def _print(name: str, value: float, unit: str) -> None:
 
 def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
     """The training cases, interleaved episode by episode, and their ratios against the reference."""
-    config = {"t0": 2.0}  # a baseline config; every run follows the paper's hyperparameters
+    # A baseline config (every run follows the paper's hyperparameters) with both exact savings on.
+    config = {"t0": 2.0, "dedup_tagged": True, "skip_tagged_forward": True}
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() and not args.cpu_only else [])
     trainers: dict[str, tuple[MultiRunTrainer, int]] = {}
     for device in devices:
@@ -99,11 +105,13 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
             MultiRunTrainer(list(range(args.runs)), config, steps=steps, culture="pacifist", device=device),
             args.runs,
         )
-        plain = {**config, "dedup_tagged": False}
-        trainers[f"{args.runs}runs_plain_update{suffix}"] = (
-            MultiRunTrainer(list(range(args.runs)), plain, steps=steps, culture="pacifist", device=device),
-            args.runs,
-        )
+        for case, change in (("full_rollout", {"skip_tagged_forward": False}), ("plain_update", {"dedup_tagged": False})):
+            trainers[f"{args.runs}runs_{case}{suffix}"] = (
+                MultiRunTrainer(
+                    list(range(args.runs)), {**config, **change}, steps=steps, culture="pacifist", device=device
+                ),
+                args.runs,
+            )
     reference = PaperLoopTrainer(0, config, steps=steps, culture="pacifist")
     splits = {name: _SplitTimer(trainer) for name, (trainer, _) in trainers.items()}
     for trainer, _ in trainers.values():  # warm-up: first-call costs (kernel selection, allocations)
@@ -160,6 +168,12 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
     many = f"{args.runs}runs"
     update_ratio = med(p / d for p, d in zip(updates[f"{many}_plain_update"], updates[many], strict=True))
     _print(f"ratio_{many}_update_dedup_vs_plain", update_ratio, "x")
+    rollouts = {
+        name: [a - b for a, b in zip(totals[name], updates[name], strict=True)]
+        for name in (many, f"{many}_full_rollout")
+    }
+    rollout_ratio = med(f / s for f, s in zip(rollouts[f"{many}_full_rollout"], rollouts[many], strict=True))
+    _print(f"ratio_{many}_rollout_skip_tagged_vs_full", rollout_ratio, "x")
 
     if args.profile:
         from torch.profiler import ProfilerActivity, profile

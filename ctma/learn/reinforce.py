@@ -72,6 +72,12 @@ class ReinforceConfig(StrictModel):
         "weight its log-probabilities by the summed returns per action: the same gradient (to float "
         "rounding), less work",
     )
+    skip_tagged_forward: bool = Field(
+        False,
+        description="in the rollout, evaluate each network on the all-zero observation once per episode and "
+        "send only the agents that see something through the networks: the same probabilities (to float "
+        "rounding), less work",
+    )
     episode_aggregation: Literal["mean", "sum"] = Field(
         "mean", description="how the loss combines the B episodes of one update (B envs per run)"
     )

@@ -117,16 +117,72 @@ def _to_batch_major(obs: np.ndarray, runs: int) -> torch.Tensor:
 
 @torch.no_grad()
 def action_probs(
-    policy: BatchedTeamPolicy, obs: np.ndarray, temperatures: torch.Tensor, runs: int
+    policy: BatchedTeamPolicy,
+    obs: np.ndarray,
+    temperatures: torch.Tensor,
+    runs: int,
+    zero_logits: ZeroObservationLogits | None = None,
 ) -> np.ndarray:
     """Probabilities (R, B, N, A) of packed env observations (E, N, W, D) under per-member temperatures
-    (M,)."""
+    (M,).
+
+    With ``zero_logits`` only the members that see something in at least one of their B envs go through the
+    networks; the others (tagged in every env) take their network's logits of the all-zero observation from
+    it. The same probabilities as the full forward up to float rounding (the grouped convolution sums in
+    another order when it has fewer groups).
+    """
     e, n = obs.shape[:2]
     b = e // runs
     device = policy.device
-    logits = policy.forward_batch_major(_to_batch_major(obs, runs).to(device))  # (B, M, A)
+    batch = _to_batch_major(obs, runs)
+    if zero_logits is None:
+        logits = policy.forward_batch_major(batch.to(device))  # (B, M, A)
+    else:
+        logits = zero_logits.forward(batch)
     probs = torch.softmax(logits / temperatures.to(device).reshape(1, -1, 1), dim=-1).cpu().numpy()
     return probs.reshape(b, runs, n, -1).transpose(1, 0, 2, 3)
+
+
+class ZeroObservationLogits:
+    """A policy's logits of the all-zero observation (what every tagged agent sees), per network, computed
+    once for the policy's current weights, and the forward that uses them.
+
+    A tagged agent's observation is all zero for its whole tag time (25 steps in the paper's rules), and early
+    in training most agent-steps are tagged: evaluating each network's all-zero input once per rollout and
+    sending only the members that see something through the grouped networks removes most of the rollout's
+    convolutions (exact maths; float rounding may differ in the last bits, see :func:`action_probs`).
+
+    Args:
+        policy: The policy; its weights must not change while this object is used (one rollout).
+    """
+
+    def __init__(self, policy: BatchedTeamPolicy) -> None:
+        self.policy = policy
+        device = policy.device
+        zeros = torch.zeros(1, policy.num_networks, policy.view_width, policy.view_depth, dtype=torch.uint8)
+        networks = torch.arange(policy.num_networks, device=device)
+        with torch.no_grad():
+            self.logits = policy.forward_groups(zeros.to(device), networks)[0]  # (K, A)
+        self.member_networks = torch.tensor(
+            [policy.network_of(m) for m in range(policy.num_members)], dtype=torch.int64, device=device
+        )
+
+    @torch.no_grad()
+    def forward(self, batch: torch.Tensor) -> torch.Tensor:
+        """Logits (B, M, A) of packed batch-major observations (B, M, W, D) on the CPU."""
+        members = batch.shape[1]
+        active = batch.reshape(batch.shape[0], members, -1).any(dim=2).any(dim=0)  # (M,)
+        device = self.policy.device
+        if bool(active.all()):
+            return self.policy.forward_batch_major(batch.to(device))
+        logits = self.logits.index_select(0, self.member_networks)  # (M, A)
+        logits = logits.unsqueeze(0).expand(batch.shape[0], -1, -1).clone()
+        index = active.nonzero().squeeze(1)
+        if len(index):
+            seen = batch.index_select(1, index).to(device)
+            index = index.to(device)
+            logits[:, index] = self.policy.forward_groups(seen, self.member_networks.index_select(0, index))
+        return logits
 
 
 class _ZoneSetter:
@@ -192,6 +248,7 @@ def collect_rollout(
     *,
     team: int = 0,
     crossed_region: Zone = PAPER_CROSSED_REGION,
+    skip_tagged: bool = False,
 ) -> Rollout:
     """Reset ``env`` and play ``steps`` steps in all its envs with one batched policy forward per step.
 
@@ -208,6 +265,8 @@ def collect_rollout(
             that env's zone alone). The zone of frame f is set before step f; frame 0's right after reset.
         team: The team whose target zone the schedules move.
         crossed_region: The region for the crossed metric (the paper's: map x >= 31 on food_d37).
+        skip_tagged: Evaluate each network on the all-zero observation once and send only the members that
+            see something through the networks (:class:`ZeroObservationLogits`).
 
     Returns:
         The :class:`Rollout`.
@@ -231,6 +290,7 @@ def collect_rollout(
     ).to(policy.device)
     zones = _ZoneSetter(env, zone_schedules, team)
     metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
+    zero_logits = ZeroObservationLogits(policy) if skip_tagged else None
 
     obs = env.reset(packed=True)
     _reset_cultures(cultures)
@@ -241,7 +301,7 @@ def collect_rollout(
     for t in range(steps):
         zones.apply(t)
         stored_obs[t] = obs
-        probs = action_probs(policy, obs, member_temps, runs)
+        probs = action_probs(policy, obs, member_temps, runs, zero_logits)
         act = sample_runs(probs, rngs).reshape(num_envs, num_agents)
         actions[t] = act
         result = env.step(act, packed=True)

@@ -55,7 +55,7 @@ STATE_VERSION = 1
 EMA_DECAY = 0.99
 
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
-_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged")
+_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "skip_tagged_forward")
 
 Callback = Callable[[list[dict[str, Any]]], Any]
 
@@ -192,6 +192,7 @@ class MultiRunTrainer:
             culture=self.cultures,
             zone_schedules=self.zone_schedules,
             crossed_region=self.crossed_region,
+            skip_tagged=self.configs[0].skip_tagged_forward,
         )
         norms, losses = self._update(rollout, temps)
         metrics = self._metrics(rollout, temps, norms, losses)

@@ -8,7 +8,13 @@ import pytest
 import torch
 
 from ctma.learn.networks import BatchedTeamPolicy
-from ctma.learn.rollout import PolicyActor, collect_rollout, inverse_cdf_sample
+from ctma.learn.rollout import (
+    PolicyActor,
+    ZeroObservationLogits,
+    action_probs,
+    collect_rollout,
+    inverse_cdf_sample,
+)
 from ctma.seeding import numpy_rng
 from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.zones import StaticZone
@@ -177,3 +183,46 @@ def test_policy_actor() -> None:
         PolicyActor(policy)(obs[:, :5])
     with pytest.raises(ValueError, match="temperature"):
         PolicyActor(policy, 0.0)
+
+
+@pytest.mark.parametrize("share", [False, True], ids=["own-networks", "shared-network"])
+@pytest.mark.parametrize("stable_norm", [True, False], ids=["stable-norm", "plain-norm"])
+def test_skipping_tagged_members_gives_the_full_forward_probabilities(share: bool, stable_norm: bool) -> None:
+    runs, steps = 3, 120
+    env = CrossingVecEnv(runs, episode_length=steps)
+    members = runs * env.num_agents
+    if share:  # one network per run, its agents as extra samples
+        policy = BatchedTeamPolicy(
+            members, seeds=list(range(runs)), members_per_network=env.num_agents, stable_norm=stable_norm
+        )
+    else:
+        policy = BatchedTeamPolicy(members, seeds=list(range(members)), stable_norm=stable_norm)
+    rngs = [numpy_rng(r, "skip") for r in range(runs)]
+    rollout = collect_rollout(env, policy, [1.0] * runs, rngs, steps, skip_tagged=True)
+    tagged = ~rollout.observations.reshape(steps, runs, env.num_agents, -1).any(axis=-1)
+    assert tagged.any() and not tagged.all()  # the random team tags each other: both kinds of member occur
+    temps = torch.ones(policy.num_members)
+    zero_logits = ZeroObservationLogits(policy)
+    for t in range(steps):
+        full = action_probs(policy, rollout.observations[t], temps, runs)
+        skipped = action_probs(policy, rollout.observations[t], temps, runs, zero_logits)
+        np.testing.assert_allclose(skipped, full, rtol=0, atol=2e-6)
+        # A tagged member's probabilities are its network's probabilities of the all-zero observation.
+        alone = torch.softmax(zero_logits.logits, dim=-1).numpy()
+        for r, i in zip(*np.nonzero(tagged[t])):
+            network = policy.network_of(r * env.num_agents + i)
+            np.testing.assert_array_equal(skipped[r, 0, i], alone[network])
+
+
+def test_rollout_with_skipped_tagged_members_matches_the_full_rollout_in_distribution() -> None:
+    """Same seeds, both forwards: the sampled actions agree wherever the probabilities' rounding does not
+    move a uniform across a CDF boundary, i.e. (nearly) everywhere."""
+    steps = 60
+    results = []
+    for skip in (False, True):
+        env = CrossingVecEnv(2, episode_length=steps)
+        policy = BatchedTeamPolicy(2 * env.num_agents, seeds=[3, 4])
+        rngs = [numpy_rng(1, "b"), numpy_rng(2, "b")]
+        results.append(collect_rollout(env, policy, [1.0, 1.0], rngs, steps, skip_tagged=skip))
+    same = (results[0].actions == results[1].actions).mean()
+    assert same > 0.99, same
