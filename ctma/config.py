@@ -7,8 +7,10 @@ numbers both ways: ``episodes: true`` is an error, not 1, and ``tensorboard: 1``
 
 from __future__ import annotations
 
+import copy as copy_module
 import types
 import typing
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
@@ -67,12 +69,14 @@ def _bool_mismatch(annotation: Any, value: Any) -> str | None:
         if not args:
             return None
         item_types = args * len(value) if origin is not tuple or len(args) == 1 else args
-        return next((p for t, v in zip(item_types, value) if (p := _bool_mismatch(t, v)) is not None), None)
+        # Not strict: a tuple of the wrong length is pydantic's to report, with the field's name.
+        pairs = zip(item_types, value, strict=False)
+        return next((p for t, v in pairs if (p := _bool_mismatch(t, v)) is not None), None)
     if origin is dict and isinstance(value, dict):
-        args = get_args(annotation)
-        if len(args) != 2:
+        key_value = get_args(annotation)
+        if len(key_value) != 2:
             return None
-        return next((p for v in value.values() if (p := _bool_mismatch(args[1], v)) is not None), None)
+        return next((p for v in value.values() if (p := _bool_mismatch(key_value[1], v)) is not None), None)
     return None
 
 
@@ -130,13 +134,78 @@ def _item_model(annotation: Any) -> type[BaseModel] | None:
     return models.pop() if len(models) == 1 else None
 
 
-def build(model: type[M], data: dict[str, Any] | None = None, **overrides: Any) -> M:
-    """Validate ``data`` updated by ``overrides`` into ``model``, raising :class:`ConfigError` on bad input."""
+def build(
+    model: type[M],
+    data: Mapping[str, Any] | None = None,
+    *,
+    context: Mapping[str, Any] | None = None,
+    **overrides: Any,
+) -> M:
+    """Validate ``data`` updated by ``overrides`` into ``model``, raising :class:`ConfigError` on bad input.
+
+    Args:
+        model: The config model.
+        data: Its fields (``None``: all defaults).
+        context: Passed to the validators as pydantic's validation context (e.g. ``config_dir``, see
+            :func:`load_config`).
+        **overrides: Fields that replace those of ``data``.
+    """
     merged = {**(data or {}), **overrides}
     try:
-        return model.model_validate(merged)
+        return model.model_validate(merged, context=dict(context) if context is not None else None)
     except ValidationError as error:
         raise ConfigError(format_validation_error(error, model)) from None
+
+
+def coerce(
+    model: type[M],
+    value: M | Mapping[str, Any] | None,
+    *,
+    what: str | None = None,
+    also: Sequence[str] = (),
+    copy: bool = False,
+    **overrides: Any,
+) -> M:
+    """The config ``value`` as a ``model``: what every ``config: X | Mapping | None`` argument goes through.
+
+    ``None`` gives the defaults, a mapping is validated, and an instance of ``model`` is returned as it is
+    (validated anew only when ``overrides`` replace some of its fields, or ``copy`` asks for an own copy).
+
+    Args:
+        model: The config model.
+        value: An instance of ``model``, a mapping of its fields, or ``None``.
+        what: How error messages name the value (default: ``model``'s name).
+        also: Other accepted forms the caller handles before calling, named in the wrong-type error
+            (e.g. ``("a preset name",)``).
+        copy: Return a fresh, validated copy of an instance instead of the instance itself.
+        **overrides: Fields that replace those of ``value``.
+
+    Returns:
+        The validated config.
+
+    Raises:
+        ConfigError: If ``value`` is of another type (naming the accepted forms) or a field is invalid (naming
+            the field and, for an unknown one, the allowed fields).
+
+    Example:
+        >>> coerce(CultureConfig, {"id": "pacifist"})                      # doctest: +SKIP
+        CultureConfig(id='pacifist', params={})
+    """
+    name = what or model.__qualname__
+    if isinstance(value, model):
+        if not overrides and not copy:
+            return value
+        data: Mapping[str, Any] = value.model_dump()
+    elif value is None:
+        data = {}
+    elif isinstance(value, Mapping):
+        data = value
+    elif isinstance(value, BaseModel):
+        raise ConfigError(f"{name} takes a {model.__qualname__}, got {type(value).__name__}")
+    else:
+        forms = ", ".join([f"a {model.__qualname__}", *also])
+        raise ConfigError(f"{name} must be {forms} or a mapping of its fields, got {value!r}")
+    return build(model, data, **overrides)
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
@@ -166,12 +235,48 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load_config(model: type[M], path: str | Path, overrides: list[str] | None = None) -> M:
-    """Load ``model`` from a YAML file, applying ``key.sub=value`` overrides (values parsed as YAML)."""
-    data = load_yaml(path)
-    for item in overrides or []:
+def load_config(
+    model: type[M], source: str | Path | Mapping[str, Any], overrides: Sequence[str] | None = None
+) -> M:
+    """Load a config: the one way ctma reads a YAML config file (``ctma run``, ``ctma train``, the examples).
+
+    Args:
+        model: The config model, e.g. :class:`~ctma.pipeline.PipelineConfig` or
+            :class:`~ctma.experiments.config.TrainConfig`.
+        source: A YAML file holding a mapping, or the mapping itself (e.g. a preset's fields; it is not
+            changed).
+        overrides: ``dotted.key=value`` items applied in order (values parsed as YAML), as ``--set`` gives them.
+
+    Returns:
+        The validated config. When ``source`` is a file, the validators see its folder as the validation
+        context's ``config_dir``: a game's relative ``map`` path, for one, is read relative to the file.
+
+    Raises:
+        ConfigError: For a missing, unreadable or empty file, a malformed override or an invalid field, naming
+            the file, the override or the field.
+
+    Example:
+        >>> config = load_config(PipelineConfig, "team.yaml", ["seed=3"])    # doctest: +SKIP
+    """
+    if isinstance(source, Mapping):
+        data, context = copy_module.deepcopy(dict(source)), None
+    else:
+        data, context = load_yaml(source), {CONFIG_DIR: Path(source).parent}
+    for item in overrides or ():
         apply_override(data, item)
-    return build(model, data)
+    return build(model, data, context=context)
+
+
+CONFIG_DIR = "config_dir"
+"""The validation-context key holding the folder of the config file being loaded (see :func:`load_config`)."""
+
+
+def config_dir(info: ValidationInfo) -> Path | None:
+    """The folder of the config file being validated, or ``None`` outside :func:`load_config` (for validators)."""
+    context = info.context
+    if isinstance(context, Mapping) and isinstance(context.get(CONFIG_DIR), Path):
+        return context[CONFIG_DIR]
+    return None
 
 
 def apply_override(data: dict[str, Any], item: str) -> None:

@@ -19,11 +19,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ctma.sims.crossing.config import Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
 from ctma.sims.crossing.types import CrossingEvents
-
-PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
-"""Map x >= 31 on the 60x20 food_d37 map: the original's "padded x > 50"."""
 
 
 class EpisodeMetrics:

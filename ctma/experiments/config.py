@@ -26,7 +26,7 @@ from ctma.config import StrictModel
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.reinforce import ReinforceConfig
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
 from ctma.sims.zones import ZoneScheduleConfig
 
 
@@ -57,7 +57,7 @@ class TrainConfig(StrictModel):
     learn: ReinforceConfig = Field(default_factory=ReinforceConfig, description="REINFORCE hyperparameters")
     runs: list[RunOverride] | None = Field(None, description="several runs of the same shape in one process")
     checkpoint_every: int = Field(500, ge=1, description="save a checkpoint every N episodes (and at the end)")
-    crossed_region: Zone = Field(((31, 0), (29, 20)), description="region of the crossed metric (map x >= 31)")
+    crossed_region: Zone = Field(PAPER_CROSSED_REGION, description="region of the crossed metric (map x >= 31)")
     tensorboard: bool = Field(False, description="also write TensorBoard event files (needs ctma[tensorboard])")
     evaluation: EvalProtocolConfig | None = Field(
         None, description="the evaluation protocol; default: baseline without a zone, followers with one"

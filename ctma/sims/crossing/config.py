@@ -11,14 +11,17 @@ Each difference is one named flag of :class:`RulesConfig`, so a user can also mi
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Literal
+from typing import Any, ClassVar, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from ctma.config import StrictModel
-from ctma.sims.grid import GridMap, MapError, load_map
+from ctma.config import StrictModel, config_dir
+from ctma.sims.grid import GridMap, MapError, load_map, shipped_maps
 
 Zone = tuple[tuple[int, int], tuple[int, int]]
+
+PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
+"""The paper's crossed region: map x >= 31 on the 60x20 food_d37 map (the original's "padded x > 50")."""
 """A rectangle ((x, y), (w, h)) in map coordinates: (x, y) is the north-west corner, w spans x and h spans y."""
 
 UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
@@ -66,6 +69,9 @@ class CrossingConfig(StrictModel):
     view, a 5x20 beam, 25-step tag-out, 15-step regrowth, the ``paper`` rules and no target zone.
     """
 
+    vec_sim_id: ClassVar[str] = "crossing-vec-v0"
+    """The registry id of the batched engine (:func:`ctma.sims.protocol.make_vec_sim` builds it)."""
+
     map: str = Field("food_d37", description="a shipped map name, a path to an ASCII map file, or the map text")
     num_agents: int = Field(10, ge=1, le=64)
     teams: list[int] | None = Field(None, description="team index per agent (0-based); default: all in team 0")
@@ -85,6 +91,17 @@ class CrossingConfig(StrictModel):
     target_zones: list[Zone | None] | None = Field(
         None, description="initial target zone per team, ((x, y), (w, h)); default: none"
     )
+
+    @field_validator("map", mode="before")
+    @classmethod
+    def _map_file_beside_config(cls, value: Any, info: ValidationInfo) -> Any:
+        # In a config file, a map path is relative to the file, and the map's text is kept: the config (and a
+        # run directory's config.yaml) then holds the whole game wherever it is read, and a map edit shows.
+        folder = config_dir(info)
+        if folder is None or not isinstance(value, str) or "\n" in value or value in shipped_maps():
+            return value
+        path = folder / value
+        return path.read_text(encoding="utf-8") if path.is_file() else value
 
     @field_validator("teams")
     @classmethod

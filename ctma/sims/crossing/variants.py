@@ -47,7 +47,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, build, format_validation_error
 from ctma.seeding import derive_seed, numpy_rng
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
 from ctma.sims.grid import APPLE, EMPTY, WALL, load_map, reachable
 
 VariantKind = Literal["food_d37", "rich_pile", "no_rich_pile", "walled_pile", "barrier"]
@@ -58,7 +58,7 @@ KINDS: tuple[str, ...] = get_args(VariantKind)
 PLACES: tuple[str, ...] = get_args(Place)
 SIDES: tuple[str, ...] = get_args(Side)
 
-FOOD_D37_RICH_REGION: Zone = ((31, 0), (29, 20))
+FOOD_D37_RICH_REGION: Zone = PAPER_CROSSED_REGION
 """The paper's crossed region on food_d37: every cell with map x >= 31."""
 
 SPAWN_ROW_CELLS = 10
