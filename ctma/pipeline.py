@@ -41,7 +41,7 @@ from ctma.io.checkpoint import config_fingerprint
 from ctma.io.files import atomic_write_text, remove_orphans
 from ctma.io.locks import LOCK_NAME, lock_run_dir
 from ctma.io.runs import RunDirError
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
 
 StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]
 STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "evaluate")
@@ -88,7 +88,7 @@ class PipelineConfig(StrictModel):
     name: str = Field("ctma", min_length=1)
     seed: int = Field(0, ge=0)
     game: CrossingConfig = Field(default_factory=CrossingConfig, description="the actual game")
-    crossed_region: Zone = Field(((31, 0), (29, 20)), description="the far region of the crossed metric")
+    crossed_region: Zone = Field(PAPER_CROSSED_REGION, description="the far region of the crossed metric")
     scout: RoleSpec = Field(default_factory=lambda: RoleSpec(id="drone"))
     followers: list[RoleSpec] = Field(
         default_factory=lambda: [RoleSpec(id="reinforce", name="zone_follower")],

@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int,
                         help="groups trained side by side (local default 1; ray default: all its CPUs)")
     parser.add_argument("--device", default="cpu", help="where the networks run: auto, cpu or cuda")
+    parser.add_argument("--gpus-per-task", type=float, default=None,
+                        help="ray: GPUs each group reserves (default 1 with --device cuda, else 0; 0.25 = four "
+                        "groups per GPU)")
     parser.add_argument("--out", default="runs/reproduce", help="output directory (resumable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
@@ -58,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         seeds=list(range(args.seed, args.seed + args.seeds)), overrides=args.overrides,
         episodes=args.episodes, checkpoint_every=args.checkpoint_every, until=args.until,
         eval_episodes=args.eval_episodes, backend=args.backend, jobs=args.jobs, address=args.address,
-        device=args.device, report_only=args.report_only, progress=not args.no_progress,
+        device=args.device, gpus_per_task=args.gpus_per_task, report_only=args.report_only,
+        progress=not args.no_progress,
     )
     print(report.read_text())
     print(f"report: {report}  results: {report.with_name('reproduce.json')}")

@@ -85,6 +85,7 @@ def run_groups(
     max_retries: int = 3,
     shared_dir: str | Path | None = None,
     progress: bool = False,
+    gpus_per_task: float = 0.0,
 ) -> list[T]:
     """Run ``function(**task)`` for every task and return the results in task order.
 
@@ -104,6 +105,10 @@ def run_groups(
         shared_dir: Ray only: a directory every task must see as the driver does (the grid's output). Each
             task first checks it and fails with :class:`SharedDirError` on a node where it is not shared.
         progress: Show a progress bar over finished tasks.
+        gpus_per_task: Ray only: the GPUs each task reserves (``num_gpus`` of the Ray task; a fraction lets
+            several groups share one GPU). Ray then places tasks on GPU nodes only and sets each worker's
+            ``CUDA_VISIBLE_DEVICES`` to the GPU it reserved. The local backends share the machine's GPUs as
+            they are.
 
     Returns:
         ``[function(**task) for task in tasks]``, computed by the chosen backend.
@@ -113,13 +118,17 @@ def run_groups(
         GridError: If some tasks failed; the others have all finished first, and their results are on it.
     """
     _check_arguments(backend, jobs, address, max_retries, shared_dir)
+    if not gpus_per_task >= 0:
+        raise ConfigError(f"gpus_per_task must be >= 0, got {gpus_per_task!r}")
     tasks = [dict(task) for task in tasks]
     if not tasks:
         return []
     names = [_task_name(task, index) for index, task in enumerate(tasks)]
     with _progress_bar(progress, len(tasks)) as advance:
         if backend == "ray":
-            outcomes = _run_ray(function, tasks, names, jobs, address, max_retries, shared_dir, advance)
+            outcomes = _run_ray(
+                function, tasks, names, jobs, address, max_retries, shared_dir, advance, gpus_per_task
+            )
         elif (jobs or 1) == 1:
             outcomes = _run_here(function, tasks, advance)
         else:
@@ -305,6 +314,7 @@ def _run_ray(
     max_retries: int,
     shared_dir: str | Path | None,
     advance: Callable[[], None],
+    gpus_per_task: float = 0.0,
 ) -> list[Outcome]:
     ray = _import_ray()
     started = _connect(ray, address, jobs)
@@ -312,7 +322,9 @@ def _run_ray(
     pending: dict[Any, int] = {}
     try:
         # Worker and node deaths are retried (max_retries); the function's own exceptions are not.
-        remote = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_call_on_ray)
+        remote = ray.remote(
+            num_cpus=1, num_gpus=gpus_per_task, max_retries=max_retries, retry_exceptions=False
+        )(_call_on_ray)
         limit = jobs or len(tasks)
         with _shared_marker(shared_dir) as shared:
             function_ref = ray.put(function)

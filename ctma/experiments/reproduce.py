@@ -262,6 +262,7 @@ def reproduce(
     jobs: int | None = None,
     address: str | None = None,
     device: str = "cpu",
+    gpus_per_task: float | None = None,
     report_only: bool = False,
     progress: bool = True,
 ) -> Path:
@@ -284,7 +285,10 @@ def reproduce(
         backend: ``"local"`` (in-process, or a process pool for ``jobs`` > 1) or ``"ray"``.
         jobs: Groups trained side by side (local default 1; Ray default: all the cluster's CPUs).
         address: A Ray cluster's address (``backend="ray"``; default: a local Ray started for the grid).
-        device: Where the networks run.
+        device: Where the networks run. On Ray, ``cuda`` is checked on the workers (the driver may have no GPU)
+            and each task reserves ``gpus_per_task`` GPUs.
+        gpus_per_task: Ray only: GPUs each group reserves (default 1 with an explicit ``cuda`` device, else 0;
+            a fraction lets groups share a GPU).
         report_only: Train nothing: evaluate the checkpoints the grid has so far and report them (e.g. while
             the grid trains elsewhere).
         progress: Show progress.
@@ -303,9 +307,7 @@ def reproduce(
         raise ConfigError(f"eval_episodes must be >= 2 (for confidence intervals), got {eval_episodes}")
     if until is not None and until < 1:
         raise ConfigError(f"until must be >= 1, got {until}")
-    from ctma.learn.device import resolve_device
-
-    resolve_device(device)  # a bad or missing device fails before anything is written
+    gpus = _gpus_per_task(backend, device, gpus_per_task)  # a bad or missing device fails before anything is written
     names, configs = plan(experiments=experiments, presets=presets, seeds=seeds, overrides=overrides,
                           episodes=episodes, checkpoint_every=checkpoint_every)
     check_existing(configs, out)
@@ -315,7 +317,8 @@ def reproduce(
         for config in configs
     ]
     run_groups(run_group, tasks, backend=backend, jobs=jobs, address=address,  # type: ignore[arg-type]
-               shared_dir=out if backend == "ray" else None, progress=progress and (jobs or 1) > 1)
+               shared_dir=out if backend == "ray" else None, progress=progress and (jobs or 1) > 1,
+               gpus_per_task=gpus)
     shortest = min(c.episodes for c in configs)
     # The original printed its curves every 200 episodes; a small-budget grid still gets ~10 points.
     curve_every = CURVE_EVERY if shortest >= 10 * CURVE_EVERY else max(1, shortest // 10)
@@ -327,3 +330,20 @@ def reproduce(
     report = out / "reproduce.md"
     atomic_write_text(report, grid_markdown(results))
     return report
+
+
+def _gpus_per_task(backend: str, device: str, gpus_per_task: float | None) -> float:
+    """The GPUs each Ray task reserves; checks the device (here, or only its name when Ray's workers run it)."""
+    from ctma.learn.device import check_device_name, resolve_device, wants_cuda
+
+    if gpus_per_task is not None and not gpus_per_task >= 0:
+        raise ConfigError(f"gpus_per_task must be >= 0, got {gpus_per_task!r}")
+    if backend != "ray":
+        if gpus_per_task:
+            raise ConfigError("gpus_per_task is for --backend ray; the local backend uses this machine's GPUs")
+        resolve_device(device)
+        return 0.0
+    check_device_name(device)  # the driver may have no GPU; the workers resolve the device themselves
+    if gpus_per_task is not None:
+        return float(gpus_per_task)
+    return 1.0 if wants_cuda(device) else 0.0

@@ -54,4 +54,26 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
     raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)} (or cuda:N), got {device!r}")
 
 
-__all__ = ["DEVICE_CHOICES", "resolve_device"]
+def check_device_name(device: str) -> str:
+    """Check that ``device`` names a device (``auto``, ``cpu``, ``cuda``, ``cuda:N``) without asking whether
+    this machine has it: for a driver that sends work to other machines (a Ray cluster's GPU nodes).
+
+    Returns:
+        The name, lower-cased and stripped.
+
+    Raises:
+        ConfigError: For anything else (one line saying what is allowed).
+    """
+    name = str(device).strip().lower()
+    index = name.partition(":")[2] if name.startswith("cuda:") else ""
+    if name in DEVICE_CHOICES or (name.startswith("cuda:") and index.isdigit()):
+        return name
+    raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)} (or cuda:N), got {device!r}")
+
+
+def wants_cuda(device: str) -> bool:
+    """Whether a device name asks for a CUDA GPU explicitly (``cuda`` or ``cuda:N``; ``auto`` does not)."""
+    return check_device_name(device).startswith("cuda")
+
+
+__all__ = ["DEVICE_CHOICES", "check_device_name", "resolve_device", "wants_cuda"]

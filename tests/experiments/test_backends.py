@@ -177,8 +177,9 @@ def ray_cluster() -> Iterator[Any]:
     ray = pytest.importorskip("ray", reason="the Ray tests need the ray extra: pip install 'ctma[ray]'")
     # The helpers below live in this test module, which Ray's workers cannot import: ship them by value.
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    # One logical GPU (Ray does not check that it exists): the GPU-reservation test schedules on it.
     ray.init(
-        address="local", num_cpus=2, include_dashboard=False, object_store_memory=200 * 1024**2,
+        address="local", num_cpus=2, num_gpus=1, include_dashboard=False, object_store_memory=200 * 1024**2,
         logging_level="WARNING",
     )
     try:
@@ -289,6 +290,36 @@ def test_ray_does_not_retry_the_functions_own_errors(ray_cluster: Any, tmp_path:
     with pytest.raises(GridError, match="ValueError: bad input is not retried"):
         run_groups(count_then_fail, [{"attempts": str(counter)}], backend="ray", max_retries=3)
     assert counter.read_text() == "x"
+
+
+def reserved_gpus() -> float:
+    import ray
+
+    return float(ray.get_runtime_context().get_assigned_resources().get("GPU", 0.0))
+
+
+def test_ray_tasks_reserve_the_gpus_asked_for(ray_cluster: Any) -> None:
+    assert run_groups(reserved_gpus, [{}, {}], backend="ray", gpus_per_task=0.5) == [0.5, 0.5]
+    assert run_groups(reserved_gpus, [{}], backend="ray") == [0.0]
+
+
+def test_reproduce_reserves_a_gpu_per_group_for_cuda_on_ray_only() -> None:
+    from ctma.experiments.reproduce import _gpus_per_task
+
+    # The driver of a cluster may have no GPU: on Ray only the name is checked, the workers resolve it.
+    assert _gpus_per_task("ray", "cuda", None) == 1.0
+    assert _gpus_per_task("ray", "cuda:1", 0.25) == 0.25
+    assert _gpus_per_task("ray", "auto", None) == 0.0
+    assert _gpus_per_task("local", "cpu", None) == 0.0
+    with pytest.raises(ConfigError, match="device must be one of auto, cpu, cuda"):
+        _gpus_per_task("ray", "gpu", None)
+    with pytest.raises(ConfigError, match="gpus_per_task is for --backend ray"):
+        _gpus_per_task("local", "cpu", 1.0)
+    with pytest.raises(ConfigError, match="gpus_per_task must be >= 0"):
+        _gpus_per_task("ray", "cuda", -1.0)
+    if not torch.cuda.is_available():  # locally a missing GPU is refused before anything is written
+        with pytest.raises(ConfigError, match="no CUDA GPU is available"):
+            _gpus_per_task("local", "cuda", None)
 
 
 def test_a_node_that_does_not_see_the_shared_directory_refuses_the_task(tmp_path: Path) -> None:
