@@ -37,7 +37,7 @@ from pydantic import Field
 import ctma
 from ctma import registry
 from ctma.config import ConfigError, apply_override, build, load_yaml
-from ctma.cultures import Culture, check_number, register_culture
+from ctma.cultures import Culture, CultureParams, register_culture
 from ctma.pipeline import PipelineConfig
 from ctma.roles import register_role
 from ctma.roles.leaders import TrajectoryLeader, TrajectoryLeaderConfig, plan_route, waypoints_every
@@ -116,23 +116,20 @@ class PacifistExplorer(Culture):
     calls :meth:`reset` when it resets the envs for new episodes, and the visits are forgotten there. Its
     memory is thus empty at every episode boundary, where checkpoints are taken, so a resumed run stays exact.
 
-    Args:
-        laser_penalty: Reward per laser shot (the pacifist's -1).
-        visit_bonus: Reward for standing on a cell not visited before in the episode.
-        target_reward: Reward per step inside the target zone (the follower culture's 5; 0 for none).
+    Its parameters are the fields of :class:`PacifistExplorer.Config`.
     """
 
     name = "pacifist_explorer"
 
-    def __init__(
-        self,
-        laser_penalty: float = -1.0,
-        visit_bonus: float = 0.1,
-        target_reward: float = 0.0,
-    ) -> None:
-        self.laser_penalty = check_number("laser_penalty", laser_penalty)
-        self.visit_bonus = check_number("visit_bonus", visit_bonus)
-        self.target_reward = check_number("target_reward", target_reward)
+    class Config(CultureParams):
+        laser_penalty: float = Field(-1.0, description="reward per laser shot (the pacifist's -1)")
+        visit_bonus: float = Field(0.1, description="reward for standing on a cell not visited in the episode")
+        target_reward: float = Field(0.0, description="reward per step in the target zone (the follower's 5)")
+
+    config: Config
+
+    def __init__(self, config: Config | dict[str, float] | None = None, **params: float) -> None:
+        super().__init__(config, **params)
         self._visited: np.ndarray | None = None  # bool (E, N, width, height), grown as agents range further
 
     def reset(self) -> None:
@@ -143,9 +140,9 @@ class PacifistExplorer(Culture):
         num_agents = env_rewards.shape[-1]
         first = self._first_visits(np.asarray(events.position).reshape(-1, num_agents, 2))
         return (
-            self.laser_penalty * events.fired
-            + self.target_reward * events.in_target_zone
-            + self.visit_bonus * first.reshape(env_rewards.shape)
+            self.config.laser_penalty * events.fired
+            + self.config.target_reward * events.in_target_zone
+            + self.config.visit_bonus * first.reshape(env_rewards.shape)
         )
 
     def _first_visits(self, position: np.ndarray) -> np.ndarray:
@@ -192,19 +189,20 @@ class DoorwayLeader(TrajectoryLeader):
 
     Config = DoorwayLeaderConfig
 
-    def _begin(self) -> None:
+    def begin_episodes(self) -> None:
+        """Plan the stop in front of the opening, then the way through it to the goal."""
         cfg = self.config
         assert self.leader_map is not None
         door = find_doorway(self.leader_map.walls)
         if cfg.preset is not None or cfg.waypoints is not None or door is None:
-            super()._begin()
+            super().begin_episodes()
             return
         start = (self.leader_map.fit_corner(cfg.start, cfg.size) if cfg.start
                  else self.leader_map.spawn_corner(cfg.size))
         goal = self.goal_corner()
         wall_x, first_row, last_row = door
         if not min(start[0], goal[0]) < wall_x < max(start[0], goal[0]):
-            super()._begin()  # the wall does not stand between the spawn and the goal
+            super().begin_episodes()  # the wall does not stand between the spawn and the goal
             return
         side = 1 if goal[0] > start[0] else -1
         w, h = cfg.size

@@ -13,22 +13,25 @@ Build one by id::
     culture = make_culture(CultureConfig(id="pacifist_follower", params={"target_reward": 5.0}))
     shaped = culture(step.events, step.rewards)
 
-A new culture is a subclass plus one registration; it can then be selected by id in YAML::
+A new culture is a subclass with a pydantic ``Config`` (its parameters, like a role's) plus one registration;
+it can then be selected by id in YAML::
 
-    from ctma.cultures import Culture, check_number, register_culture
+    from ctma.cultures import Culture, CultureParams, register_culture
 
     class Hungry(Culture):
         \"\"\"A bonus for every apple eaten.\"\"\"
         name = "hungry"
 
-        def __init__(self, apple_bonus: float = 0.5):
-            self.apple_bonus = check_number("apple_bonus", apple_bonus)
+        class Config(CultureParams):
+            apple_bonus: float = 0.5
 
         def reward(self, events, env_rewards):
-            return self.apple_bonus * events.ate
+            return self.config.apple_bonus * events.ate
 
     register_culture("hungry", Hungry)        # = ctma.registry.register("culture", "hungry", Hungry)
     make_culture("hungry", apple_bonus=2.0)
+
+:mod:`ctma.testing` checks a culture the way the built-ins are checked (``check_culture("hungry")``).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from ctma.cultures.base import (
     Culture,
     CultureConfig,
     CultureFn,
+    CultureParams,
     check_number,
     culture_ids,
     make_culture,
@@ -61,6 +65,7 @@ __all__ = [
     "Culture",
     "CultureConfig",
     "CultureFn",
+    "CultureParams",
     "Individualist",
     "NoFragging",
     "Pacifist",

@@ -4,14 +4,13 @@ A culture never changes the environment reward. It returns the *extra* reward ``
 env reward ``r`` (the learner's per-step total is ``r + c``); metrics keep counting ``r`` alone.
 
 Cultures live in the ``"culture"`` namespace of :mod:`ctma.registry` and are built by id with
-:func:`make_culture`. A culture's parameters are its constructor's keyword arguments (numbers), and a culture
-that needs team membership takes a ``teams`` keyword (team index per agent, ``None`` = all in team 0), which
-:func:`make_culture` passes only to the cultures that accept it.
+:func:`make_culture`. Like a role, a culture declares its parameters in a nested pydantic ``Config`` (numbers,
+unknown keys rejected); a culture that needs team membership declares a ``teams`` field (team index per agent,
+``None`` = all in team 0), which :func:`make_culture` fills only for the cultures that declare it.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
@@ -19,17 +18,26 @@ from numbers import Real
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import Field
+from pydantic import ConfigDict, Field
 
 from ctma import registry
-from ctma.config import ConfigError, StrictModel
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.sims.crossing.types import CrossingEvents
 
 NAMESPACE = "culture"
 
 # Keyword arguments that describe the game rather than the culture; make_culture forwards them only to the
-# cultures whose constructor accepts them, so a trainer can pass them without knowing the culture.
+# cultures whose Config declares them, so a trainer can pass them without knowing the culture.
 CONTEXT_PARAMS = ("teams",)
+
+
+class CultureParams(StrictModel):
+    """A culture without parameters; the base of every culture's ``Config``.
+
+    Numbers must be finite: a NaN or infinite reward weight is always a mistake.
+    """
+
+    model_config = ConfigDict(allow_inf_nan=False)
 
 
 @runtime_checkable
@@ -40,24 +48,42 @@ class CultureFn(Protocol):
 
 
 class Culture(ABC):
-    """Base class of the built-in cultures.
+    """Base class of the cultures.
 
-    Subclasses set :attr:`name`, take their parameters as keyword arguments of ``__init__`` and implement
-    :meth:`reward`. Calling the culture checks shapes and returns float32. Cultures should be pure functions of
-    one step's events; one that must remember something within an episode (e.g. cells already visited) defines a
-    ``reset()`` method, which the training rollout calls at the start of every batch of episodes.
+    Subclasses set :attr:`name`, declare their parameters in a nested ``class Config(CultureParams)`` and
+    implement :meth:`reward`, reading the parameters from ``self.config``. Calling the culture checks shapes and
+    returns float32. Cultures should be pure functions of one step's events; one that must remember something
+    within an episode (e.g. cells already visited) defines a ``reset()`` method, which the training rollout
+    calls at the start of every batch of episodes.
+
+    Attributes:
+        name: The culture's name in messages (registered cultures use their id).
+        Config: The pydantic model of the culture's parameters.
+        config: This instance's validated parameters.
+
+    Args:
+        config: A ``Config`` instance or a mapping of its fields (default: all defaults).
+        **params: Fields that replace those of ``config``.
+
+    Raises:
+        ConfigError: On an unknown or invalid parameter, naming it and the allowed ones.
 
     Example:
-        >>> import numpy as np
         >>> class Thrifty(Culture):
         ...     name = "thrifty"
-        ...     def __init__(self, apple_bonus: float = 0.5):
-        ...         self.apple_bonus = check_number("apple_bonus", apple_bonus)
+        ...     class Config(CultureParams):
+        ...         apple_bonus: float = 0.5
         ...     def reward(self, events, env_rewards):
-        ...         return self.apple_bonus * events.ate
+        ...         return self.config.apple_bonus * events.ate
+        >>> Thrifty(apple_bonus=2.0).params()
+        {'apple_bonus': 2.0}
     """
 
     name: ClassVar[str] = "culture"
+    Config: ClassVar[type[CultureParams]] = CultureParams
+
+    def __init__(self, config: CultureParams | Mapping[str, Any] | None = None, **params: Any) -> None:
+        self.config = coerce(type(self).Config, config, what=f"culture {self.name!r}", copy=True, **params)
 
     @abstractmethod
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
@@ -82,9 +108,8 @@ class Culture(ABC):
         return out
 
     def params(self) -> dict[str, Any]:
-        """The culture's constructor parameters and their current values."""
-        names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
-        return {p: getattr(self, p) for p in names if hasattr(self, p)}
+        """The culture's parameters and their values."""
+        return self.config.model_dump()
 
     def __repr__(self) -> str:
         inner = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
@@ -122,7 +147,8 @@ def register_culture(
 
     Args:
         id: The culture id used in configs.
-        entry_point: A :class:`Culture` subclass or any callable whose keyword arguments are the parameters.
+        entry_point: A :class:`Culture` subclass (its ``Config`` declares the parameters), or any callable
+            taking the parameters as keyword arguments and returning a culture.
         description: One line shown in listings; defaults to the first line of the entry point's docstring.
         override: Replace an existing registration instead of raising.
         **defaults: Default parameter values.
@@ -148,7 +174,7 @@ def make_culture(config_or_id: CultureConfig | Mapping[str, Any] | str, **params
     Args:
         config_or_id: A :class:`CultureConfig`, a mapping with its fields, or a culture id.
         **params: Parameter overrides (they win over ``config.params``), plus context keywords such as
-            ``teams`` that are passed only to the cultures that accept them.
+            ``teams`` that are passed only to the cultures whose ``Config`` declares them.
 
     Returns:
         The culture, a callable ``culture(events, env_rewards) -> float32 array``.
@@ -159,30 +185,24 @@ def make_culture(config_or_id: CultureConfig | Mapping[str, Any] | str, **params
     """
     if isinstance(config_or_id, str):
         config = CultureConfig(id=config_or_id)
-    elif isinstance(config_or_id, CultureConfig):
-        config = config_or_id
-    elif isinstance(config_or_id, Mapping):
-        from ctma.config import build
-
-        config = build(CultureConfig, dict(config_or_id))
     else:
-        raise ConfigError(f"culture must be a CultureConfig, a mapping or an id string, got {config_or_id!r}")
+        config = coerce(CultureConfig, config_or_id, what="culture", also=("an id string",))
 
     known = culture_ids()
     if config.id not in known:
         raise ConfigError(f"unknown culture id {config.id!r}; known cultures: {', '.join(known)}")
     spec = registry.spec(NAMESPACE, config.id)
-    accepted, takes_any = _accepted_params(spec.entry_point)
+    declared = _declared_params(spec.entry_point)
 
     merged: dict[str, Any] = {**config.params, **params}
     kwargs: dict[str, Any] = {}
     for key, value in merged.items():
         if key in CONTEXT_PARAMS:
-            if takes_any or key in accepted:
+            if declared is not None and key in declared:
                 kwargs[key] = value
             continue
-        if not takes_any and key not in accepted:
-            allowed = ", ".join(p for p in accepted if p not in CONTEXT_PARAMS) or "none"
+        if declared is not None and key not in declared:
+            allowed = ", ".join(p for p in declared if p not in CONTEXT_PARAMS) or "none"
             raise ConfigError(f"culture {config.id!r} has no parameter {key!r}; its parameters: {allowed}")
         try:
             kwargs[key] = check_number(key, value)
@@ -197,17 +217,12 @@ def make_culture(config_or_id: CultureConfig | Mapping[str, Any] | str, **params
     return culture
 
 
-def _accepted_params(entry_point: Callable[..., Any]) -> tuple[list[str], bool]:
-    """The keyword parameter names of ``entry_point`` and whether it takes ``**kwargs``."""
-    try:
-        signature = inspect.signature(entry_point)
-    except (TypeError, ValueError):
-        return [], True
-    names: list[str] = []
-    takes_any = False
-    for parameter in signature.parameters.values():
-        if parameter.kind is inspect.Parameter.VAR_KEYWORD:
-            takes_any = True
-        elif parameter.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY):
-            names.append(parameter.name)
-    return names, takes_any
+def _declared_params(entry_point: Callable[..., Any]) -> list[str] | None:
+    """The parameter names a :class:`Culture` subclass declares in its ``Config``; ``None`` for a plain factory.
+
+    A plain factory gets the numeric parameters it is given (an unknown one fails as its call does) and no
+    context keywords.
+    """
+    if isinstance(entry_point, type) and issubclass(entry_point, Culture):
+        return list(entry_point.Config.model_fields)
+    return None

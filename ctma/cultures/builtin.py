@@ -27,11 +27,10 @@ team's summed reward is unchanged and every teammate sees the same signal. ``coo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+from pydantic import Field, field_validator
 
-from ctma.cultures.base import Culture, check_number, register_culture
+from ctma.cultures.base import Culture, CultureParams, register_culture
 from ctma.sims.crossing.types import CrossingEvents
 
 
@@ -49,11 +48,13 @@ class Pacifist(Culture):
 
     name = "pacifist"
 
-    def __init__(self, laser_penalty: float = -1.0) -> None:
-        self.laser_penalty = check_number("laser_penalty", laser_penalty)
+    class Config(CultureParams):
+        laser_penalty: float = Field(-1.0, description="reward per laser shot")
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
-        return self.laser_penalty * np.asarray(events.fired, dtype=np.float32)
+        return self.config.laser_penalty * np.asarray(events.fired, dtype=np.float32)
 
 
 class PacifistFollower(Culture):
@@ -61,14 +62,16 @@ class PacifistFollower(Culture):
 
     name = "pacifist_follower"
 
-    def __init__(self, laser_penalty: float = -1.0, target_reward: float = 5.0) -> None:
-        self.laser_penalty = check_number("laser_penalty", laser_penalty)
-        self.target_reward = check_number("target_reward", target_reward)
+    class Config(CultureParams):
+        laser_penalty: float = Field(-1.0, description="reward per laser shot")
+        target_reward: float = Field(5.0, description="reward per step inside the team's target zone")
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
         fired = np.asarray(events.fired, dtype=np.float32)
         in_zone = np.asarray(events.in_target_zone, dtype=np.float32)
-        return self.laser_penalty * fired + self.target_reward * in_zone
+        return self.config.laser_penalty * fired + self.config.target_reward * in_zone
 
 
 class Cooperative(Culture):
@@ -76,27 +79,32 @@ class Cooperative(Culture):
 
     name = "cooperative"
 
-    def __init__(self, share: float = 1.0, teams: Sequence[int] | None = None) -> None:
-        self.share = check_number("share", share)
-        if teams is not None:
-            teams = [int(t) for t in teams]
-            if any(t < 0 for t in teams):
+    class Config(CultureParams):
+        share: float = Field(1.0, description="how far each total moves toward the team mean (1: all the way)")
+        teams: list[int] | None = Field(None, description="team index per agent (None: one team)")
+
+        @field_validator("teams")
+        @classmethod
+        def _team_indices(cls, teams: list[int] | None) -> list[int] | None:
+            if teams is not None and any(t < 0 for t in teams):
                 raise ValueError(f"teams must hold team indices >= 0, got {teams}")
-        self.teams = teams
+            return teams
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
         rewards = env_rewards.astype(np.float32, copy=False)
         num_agents = rewards.shape[-1]
-        if self.teams is None:
+        teams = self.config.teams
+        if teams is None:
             team_mean = np.broadcast_to(rewards.mean(axis=-1, keepdims=True), rewards.shape)
         else:
-            if len(self.teams) != num_agents:
+            if len(teams) != num_agents:
                 raise ValueError(
-                    f"cooperative culture has {len(self.teams)} teams entries, the step has "
-                    f"{num_agents} agents"
+                    f"cooperative culture has {len(teams)} teams entries, the step has {num_agents} agents"
                 )
-            team_mean = _team_mean(rewards, np.asarray(self.teams))
-        return self.share * (team_mean - rewards)
+            team_mean = _team_mean(rewards, np.asarray(teams))
+        return self.config.share * (team_mean - rewards)
 
 
 def _team_mean(values: np.ndarray, teams: np.ndarray) -> np.ndarray:
@@ -113,11 +121,13 @@ class NoFragging(Culture):
 
     name = "no_fragging"
 
-    def __init__(self, us_hit_penalty: float = -1.0) -> None:
-        self.us_hit_penalty = check_number("us_hit_penalty", us_hit_penalty)
+    class Config(CultureParams):
+        us_hit_penalty: float = Field(-1.0, description="reward per teammate tagged")
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
-        return self.us_hit_penalty * np.asarray(events.us_hits, dtype=np.float32)
+        return self.config.us_hit_penalty * np.asarray(events.us_hits, dtype=np.float32)
 
 
 class PacifistExile(Culture):
@@ -125,14 +135,16 @@ class PacifistExile(Culture):
 
     name = "pacifist_exile"
 
-    def __init__(self, laser_penalty: float = -1.0, banned_penalty: float = -1.0) -> None:
-        self.laser_penalty = check_number("laser_penalty", laser_penalty)
-        self.banned_penalty = check_number("banned_penalty", banned_penalty)
+    class Config(CultureParams):
+        laser_penalty: float = Field(-1.0, description="reward per laser shot")
+        banned_penalty: float = Field(-1.0, description="reward per step inside the team's banned zone")
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
         fired = np.asarray(events.fired, dtype=np.float32)
         banned = np.asarray(events.in_banned_zone, dtype=np.float32)
-        return self.laser_penalty * fired + self.banned_penalty * banned
+        return self.config.laser_penalty * fired + self.config.banned_penalty * banned
 
 
 class Warlike(Culture):
@@ -140,14 +152,16 @@ class Warlike(Culture):
 
     name = "warlike"
 
-    def __init__(self, them_hit_reward: float = 1.0, us_hit_penalty: float = -1.0) -> None:
-        self.them_hit_reward = check_number("them_hit_reward", them_hit_reward)
-        self.us_hit_penalty = check_number("us_hit_penalty", us_hit_penalty)
+    class Config(CultureParams):
+        them_hit_reward: float = Field(1.0, description="reward per agent of another team tagged")
+        us_hit_penalty: float = Field(-1.0, description="reward per teammate tagged")
+
+    config: Config
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
         them = np.asarray(events.them_hits, dtype=np.float32)
         us = np.asarray(events.us_hits, dtype=np.float32)
-        return self.them_hit_reward * them + self.us_hit_penalty * us
+        return self.config.them_hit_reward * them + self.config.us_hit_penalty * us
 
 
 BUILTIN_CULTURES: tuple[type[Culture], ...] = (

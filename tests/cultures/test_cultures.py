@@ -10,7 +10,8 @@ from ctma.config import ConfigError
 from ctma.cultures import (
     Culture,
     CultureConfig,
-    check_number,
+    CultureParams,
+    Pacifist,
     culture_ids,
     make_culture,
     register_culture,
@@ -182,7 +183,21 @@ def test_teams_is_passed_only_where_accepted() -> None:
     # A trainer can always pass teams; cultures without teams ignore it.
     culture = make_culture("pacifist", teams=[0, 0])
     assert culture.params() == {"laser_penalty": -1.0}
-    assert make_culture("cooperative", teams=[0, 1]).teams == [0, 1]
+    assert make_culture("cooperative", teams=[0, 1]).config.teams == [0, 1]
+
+
+def test_parameters_are_a_pydantic_config() -> None:
+    # Cultures declare their parameters like roles do; the class validates them when built directly too.
+    assert list(Pacifist.Config.model_fields) == ["laser_penalty"]
+    assert Pacifist(laser_penalty=-2).config.laser_penalty == -2.0
+    assert Pacifist({"laser_penalty": -0.5}).params() == {"laser_penalty": -0.5}
+    for bad in (float("nan"), float("inf"), True, "five"):
+        with pytest.raises(ConfigError, match="laser_penalty"):
+            Pacifist(laser_penalty=bad)
+    with pytest.raises(ConfigError, match="unknown field; allowed fields: laser_penalty"):
+        Pacifist(laser_penalty_=1.0)
+    with pytest.raises(ConfigError, match="teams must hold team indices >= 0"):
+        make_culture("cooperative", teams=[0, -1])
 
 
 def test_culture_from_yaml_mapping() -> None:
@@ -199,11 +214,11 @@ class _Hungry(Culture):
 
     name = "test_hungry"
 
-    def __init__(self, apple_bonus: float = 0.5) -> None:
-        self.apple_bonus = check_number("apple_bonus", apple_bonus)
+    class Config(CultureParams):
+        apple_bonus: float = 0.5
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
-        return self.apple_bonus * events.ate
+        return self.config.apple_bonus * events.ate
 
 
 @pytest.fixture
