@@ -620,6 +620,9 @@ class PaperLoopTrainer:
         env_total = np.zeros(n)
         culture_total = np.zeros(n)
         obs = self.env.reset(packed=True)
+        reset = getattr(self.culture, "reset", None)
+        if callable(reset):  # a stateful culture starts a new episode, as in the batched rollout
+            reset()
         for frame in range(self.steps):
             if self.zone_schedule is not None:
                 self.env.set_target_zone(self.zone_schedule.zone_at(frame))

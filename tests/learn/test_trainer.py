@@ -55,6 +55,33 @@ def test_one_run_is_the_papers_sequential_loop() -> None:
             torch.testing.assert_close(fast.policy.network_state_dict(i)[name], value, atol=1e-5, rtol=1e-5)
 
 
+class FirstStepsPacifist:
+    """A stateful culture: -1 per laser shot, only in the first 5 steps of an episode (needs ``reset``)."""
+
+    def __init__(self) -> None:
+        self.step = 0
+
+    def reset(self) -> None:
+        self.step = 0
+
+    def __call__(self, events, env_rewards):  # type: ignore[no-untyped-def]
+        self.step += 1
+        return -1.0 * events.fired.astype(np.float32) * (self.step <= 5)
+
+
+def test_both_loops_tell_a_stateful_culture_that_an_episode_starts() -> None:
+    config = {"t0": 2.0, "episodes": 10}
+    fast = MultiRunTrainer([3], config, env=SMALL, steps=STEPS, culture=FirstStepsPacifist())
+    slow = PaperLoopTrainer(3, config, env=SMALL, steps=STEPS, culture=FirstStepsPacifist())
+    shaped = []
+    for _ in range(3):
+        mine, ref = fast.train_episode()[0], slow.train_episode()
+        assert mine["culture_reward"] == ref["culture_reward"]
+        shaped.append(ref["culture_reward"])
+    assert fast.cultures.step == slow.culture.step == STEPS  # reset at each episode's start, then STEPS calls
+    assert any(shaped)  # the culture did shape rewards
+
+
 def test_same_seed_same_result_different_seed_different() -> None:
     runs = [MultiRunTrainer([s], {"t0": 1.5}, env=SMALL, steps=STEPS, culture="pacifist") for s in (1, 1, 2)]
     metrics = [[t.train_episode() for _ in range(2)] for t in runs]
