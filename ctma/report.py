@@ -93,20 +93,22 @@ def learning_curves_png(pipeline: Pipeline, path: Path) -> Path:
 
 
 def team_gif(leader: Any, actor: Any, game: CrossingConfig, path: Path, every: int = 2, fps: int = 20) -> Path:
-    """Play one episode of a (leader, follower actor) team on ``game`` and write it as a GIF."""
-    from ctma.sims.crossing.engine import CrossingVecEnv
-    from ctma.sims.crossing.render import render_frame, write_video
+    """Play one episode of a (leader, follower actor) team on ``game`` and write it as a GIF.
 
-    env = CrossingVecEnv(1, config=game)
-    obs = env.reset(packed=True)
-    events = None
+    The leader must have been reset for one env; the episode runs in :func:`ctma.eval.episodes.play_episodes`.
+    """
+    from ctma.eval.episodes import EpisodeStep, play_episodes
+    from ctma.sims.crossing.render import render_frame, write_video
+    from ctma.sims.protocol import make_vec_sim
+
+    env = make_vec_sim(game, 1)
     frames = []
-    for frame in range(game.episode_length):
-        env.set_target_zone(leader.zones(frame, events)[0])
-        step = env.step(np.asarray(actor(obs)), packed=True)
-        obs, events = step.observations, step.events
-        if frame % every == 0:
+
+    def keep(step: EpisodeStep) -> None:
+        if step.frame % every == 0:
             frames.append(render_frame(env))
+
+    play_episodes(env, actor, game.episode_length, zones=leader.zone_array, on_step=keep)
     write_video(frames, path, fps=fps)
     return path
 

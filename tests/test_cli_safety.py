@@ -406,12 +406,12 @@ def test_progress_in_a_log_is_plain_lines_and_no_progress_is_silent(tmp_path: Pa
 def test_render_checks_it_can_write_before_playing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import ctma.sims.crossing.render
+    import ctma.eval.episodes
 
     def never(*args: object, **kwargs: object) -> None:
         raise AssertionError("the episode was played although the output cannot be written")
 
-    monkeypatch.setattr(ctma.sims.crossing.render, "record_episode", never)
+    monkeypatch.setattr(ctma.eval.episodes, "record_episode", never)
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     out = blocker / "crossing.gif"

@@ -46,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Render the episode; bad arguments raise ``ValueError`` with a one-line message."""
-    from ctma.sims.crossing.render import check_video_path, record_episode
+    from ctma.eval.episodes import record_episode
+    from ctma.sims.crossing.render import check_video_path
     from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
     from ctma.sims.zones import StaticZone, paper_trajectory
 

@@ -1,11 +1,11 @@
 """Leader evaluation: one batch of leader episodes (:func:`rollout_leader`), the score of an episode
 (:class:`LeaderScore`) and the crossing metrics with confidence intervals (:func:`evaluate_leader`).
 
-A leader (any object with ``reset(problem, num_envs=, seed=, env_config=)`` and ``zone_array(frame, events)``,
-e.g. a :class:`~ctma.roles.leaders.LeaderBase`) moves each env's target zone; a follower actor moves the team.
-The zone rows a leader returns are int (E, 4) arrays ``(x, y, w, h)``, ``w = 0`` meaning no zone
-(:func:`zone_of_row`). Of the roles it imports only the :data:`~ctma.roles.base.Actor` type, so that every
-leader module can build on it.
+A leader (a :class:`~ctma.roles.base.Leader`: ``reset(problem, num_envs=, seed=, env_config=)`` and
+``zone_array(frame, events)``) moves each env's target zone; a follower actor moves the team; the episodes run
+in the one loop, :func:`ctma.eval.episodes.play_episodes`. The zone rows a leader returns are int (E, 4)
+arrays ``(x, y, w, h)``, ``w = 0`` meaning no zone (:func:`~ctma.sims.protocol.zone_of_row`). This module
+imports nothing of the roles at run time, so that every leader module can build on it.
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import StrictModel, build
+from ctma.eval.episodes import EpisodeStep, play_episodes
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
-from ctma.roles.base import Actor
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.crossing.engine import CrossingVecEnv
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.protocol import Actor, GameConfig, Zone, make_vec_sim, zone_of_row
 
 if TYPE_CHECKING:
-    from ctma.roles.leaders.base import LeaderBase
+    from ctma.roles.base import Leader
     from ctma.roles.world import Problem
 
 FollowerFactory = Callable[[int, int], Actor]
@@ -39,10 +39,9 @@ FollowerSource = Actor | FollowerFactory
 # ---------------------------------------------------------------------- zone rows and what a leader sees
 
 
-def zone_of_row(row: np.ndarray) -> Zone | None:
-    """The zone of one row ``(x, y, w, h)`` of a leader's zone array (``None`` when ``w == 0``)."""
-    x, y, w, h = (int(v) for v in row)
-    return None if w == 0 else ((x, y), (w, h))
+def with_episode_length(config: GameConfig, steps: int) -> Any:
+    """A copy of a game config (a pydantic model) with ``episode_length = steps``, validated again."""
+    return type(config)(**{**config.model_dump(), "episode_length": int(steps)})
 
 
 def followers_with_zone(rects: np.ndarray, events: Any, radius: int | np.ndarray = 0) -> np.ndarray:
@@ -144,7 +143,7 @@ def follower_for(source: FollowerSource, num_envs: int, seed: int) -> Actor:
 
 
 def rollout_leader(
-    leader: LeaderBase,
+    leader: Leader,
     follower: FollowerSource,
     env_config: CrossingConfig,
     num_envs: int,
@@ -169,41 +168,28 @@ def rollout_leader(
         The :class:`LeaderRollout`.
     """
     steps = int(steps or env_config.episode_length)
-    config = CrossingConfig(**{**env_config.model_dump(), "episode_length": steps})
-    env = CrossingVecEnv(num_envs, config=config)
+    config = with_episode_length(env_config, steps)
+    env = make_vec_sim(config, num_envs)
     leader.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=config)
     actor = follower_for(follower, num_envs, derive_seed(seed, "follower"))
-    obs = env.reset(packed=True)
     N = config.num_agents
     region = crossed_region if crossed_region is not None else ((0, 0), (1, 1))
     metrics = EpisodeMetrics(num_envs, N, region)
     first = np.full(num_envs, np.nan)
     majority = np.full(num_envs, np.nan)
     with_zone = np.zeros(num_envs)
-    current = np.full((num_envs, 4), -1, dtype=np.int64)
-    events = None
-    for frame in range(steps):
-        rects = leader.zone_array(frame, events)
-        changed = np.any(rects != current, axis=1)
-        if changed.any():
-            for rect in np.unique(rects[changed], axis=0):
-                envs = np.nonzero(changed & np.all(rects == rect, axis=1))[0]
-                env.set_target_zone(zone_of_row(rect), envs=envs)
-            current = rects.copy()
-        actions = np.asarray(actor(obs))
-        if actions.shape != (num_envs, N):
-            raise ValueError(
-                f"follower actor returned actions of shape {actions.shape}, expected {(num_envs, N)}"
-            )
-        step = env.step(actions, packed=True)
-        events = step.events
-        metrics.update(step.rewards, events)
-        with_zone += followers_with_zone(rects, events, 1) / N
+
+    def watch(step: EpisodeStep) -> None:
+        nonlocal first, majority, with_zone
+        events = step.result.events
+        metrics.update(step.result.rewards, events)
+        with_zone += followers_with_zone(step.zones, events, 1) / N
         if crossed_region is not None:
             crossed = metrics.crossed()
-            first = np.where(np.isnan(first) & (crossed > 0), frame + 1, first)
-            majority = np.where(np.isnan(majority) & (crossed > N / 2), frame + 1, majority)
-        obs = step.observations
+            first = np.where(np.isnan(first) & (crossed > 0), step.frame + 1, first)
+            majority = np.where(np.isnan(majority) & (crossed > N / 2), step.frame + 1, majority)
+
+    play_episodes(env, actor, steps, zones=leader.zone_array, on_step=watch, actor_name="follower actor")
     crossed = metrics.crossed() if crossed_region is not None else np.zeros(num_envs, dtype=np.int64)
     return LeaderRollout(
         crossed=crossed,
@@ -217,7 +203,7 @@ def rollout_leader(
 
 
 def evaluate_leader(
-    leader: LeaderBase,
+    leader: Leader,
     follower_actor: FollowerSource,
     env_config: CrossingConfig | Mapping[str, Any] | None = None,
     episodes: int = 30,
@@ -299,5 +285,6 @@ __all__ = [
     "follower_for",
     "followers_with_zone",
     "rollout_leader",
+    "with_episode_length",
     "zone_of_row",
 ]

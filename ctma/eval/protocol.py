@@ -33,9 +33,11 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel
+from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
 from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.protocol import Actor, make_vec_sim
 from ctma.sims.zones import (
     PAPER_TRAJECTORY_NAMES,
     NoZone,
@@ -46,8 +48,6 @@ from ctma.sims.zones import (
     paper_trajectory,
 )
 
-Actor = Callable[[np.ndarray], np.ndarray]
-"""``actor(packed_obs (B, N, W, D) uint8) -> actions (B, N) int``."""
 ActorFactory = Callable[[str, int], Actor]
 """``factory(case_name, num_envs) -> actor``."""
 EnvFactory = Callable[[int, CrossingConfig], Any]
@@ -454,24 +454,17 @@ def run_case(
     start = time.perf_counter()
     config = CrossingConfig(**{**env_config.model_dump(), "episode_length": steps})
     env = _default_env_factory(episodes, config) if env_factory is None else env_factory(episodes, config)
-    obs = env.reset(seed=seed, packed=True)
     metrics = EpisodeMetrics(episodes, config.num_agents, crossed_region)
-    expected = (episodes, config.num_agents)
-    current: Any = object()  # a sentinel unequal to every zone, so frame 0 always sets one
-    for frame in range(steps):
-        zone = schedule.zone_at(frame)
-        if zone != current:
-            # Zones persist in the engine, so setting one only when it changes is the same as every step.
-            env.set_target_zone(zone, team=zone_team)
-            current = zone
-        actions = np.asarray(actor(obs))
-        if actions.shape != expected:
-            raise ValueError(f"actor returned actions of shape {actions.shape}, expected {expected}")
-        step = env.step(actions, packed=True)
-        metrics.update(step.rewards, step.events)
-        obs = step.observations
+
+    def watch(step: EpisodeStep) -> None:
+        metrics.update(step.result.rewards, step.result.events)
         if on_step is not None:
-            on_step(frame)
+            on_step(step.frame)
+
+    play_episodes(
+        env, actor, steps, zones=schedule_zones(schedule, episodes), zone_team=zone_team, seed=seed,
+        on_step=watch,
+    )
     return CaseResult.from_episodes(
         schedule.name,
         steps,
@@ -485,9 +478,7 @@ def run_case(
 
 
 def _default_env_factory(num_envs: int, config: CrossingConfig) -> Any:
-    from ctma.sims.crossing.engine import CrossingVecEnv
-
-    return CrossingVecEnv(num_envs, config=config)
+    return make_vec_sim(config, num_envs)
 
 
 def _as_protocol(protocol: EvalProtocolConfig | dict[str, Any] | None) -> EvalProtocolConfig:

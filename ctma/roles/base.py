@@ -15,7 +15,7 @@ How the roles meet in the four steps (see docs/concepts.md)::
     problem = strategist.perceive(world)                   #    "move the team to the richest food region"
     sims = scout.build_sims(world, problem)                #    simplified training environments
     follower.train([s for s in sims if s.kind.startswith("follower")], seed=seed)   # 2.
-    leader.train(...) / leader.reset(problem); leader.zone(frame, perception)      # 3.
+    leader.reset(problem, num_envs=E, env_config=game); leader.zone_array(frame, events)  # 3.
     leader_id, follower_id = strategist.choose(problem)    # 4. the master policy picks a pair
 
 Writing a new role: subclass the base, give it a nested ``class Config(StrictModel)``, implement the abstract
@@ -33,14 +33,15 @@ import numpy as np
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, build
 from ctma.roles.world import Problem, SimSpec, WorldModel
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
+from ctma.sims.protocol import Actor, Zone, zone_of_row
 
 ROLE_KINDS: tuple[str, ...] = ("scout", "follower", "leader", "strategist")
 """The registry namespaces of the roles."""
 
-Actor = Callable[[np.ndarray], np.ndarray]
-"""``actor(packed_obs (B, N, W, D) uint8) -> actions (B, N) int``: how policies drive the engine."""
+LEADER_STATE_FORMAT = "ctma.leader/1"
+"""The ``format`` tag of :meth:`Leader.state_dict`."""
 
 GameLike = CrossingConfig | Mapping[str, Any] | CrossingVecEnv
 """What a scout explores: a game config, its fields, or an engine (env 0 is used)."""
@@ -166,30 +167,224 @@ class Follower(Role, ABC):
 
 
 class Leader(Role, ABC):
-    """Moves the team's target zone to bring its followers to the goal (CTMA step 3).
+    """Moves the team's target zone to bring its followers to the goal (CTMA step 3): the leader interface.
 
-    The paper's 8 hard-coded trajectories are the first leaders; learned leaders are trained in the leader sim
-    with the followers frozen.
+    Evaluation, the strategist, leader training and the pipeline call only the public methods here; a leader
+    plays ``num_envs`` episodes side by side::
+
+        leader.reset(problem, num_envs=E, seed=s, env_config=game)  # start E episodes toward problem's goal
+        for frame in range(steps):
+            rows = leader.zone_array(frame, events)  # int (E, 4) (x, y, w, h) before step `frame`; w = 0: none
+            ...                                      # set the zones, step the game, events = step.events
+        data = leader.state_dict()                   # JSON-able artifact; Leader.from_state_dict(data)
+
+    :meth:`zones` and :meth:`zone` give the same zones as ``Zone | None`` values. Calling :meth:`zone_array`
+    before :meth:`reset`, or a closed-loop leader's frames out of order, raises :class:`RuntimeError`.
+
+    Writing a leader: subclass :class:`~ctma.roles.leaders.LeaderBase` (it knows the map and the goal) or this
+    class, and implement the hooks:
+
+    * :meth:`prepare` (optional) — read what the episodes are about (the problem, the game's map).
+    * :meth:`begin_episodes` (optional) — set up the per-env state of ``num_envs`` new episodes.
+    * :meth:`plan_zones` (required) — the zone rows of one frame.
+    * :meth:`from_state` (optional) — rebuild an instance from :meth:`state_dict`'s output, when the config
+      alone does not say everything.
+
+    Attributes:
+        closed_loop: Whether the leader reacts to what it perceives; then :meth:`zone_array` must be called
+            once per frame, in order, from frame 0.
+        num_envs: Episodes played side by side since the last :meth:`reset`.
+        seed: Seed of the leader's own randomness (``None``: none given).
     """
 
     kind = "leader"
+    closed_loop: ClassVar[bool] = False
 
-    @abstractmethod
-    def reset(self, problem: Problem, *, seed: int | None = None) -> None:
-        """Start a new episode towards ``problem.goal`` / ``problem.goal_zone``."""
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.num_envs = 1
+        self.seed: int | None = None
+        self._next_frame = 0
+        self._ready = False
 
-    @abstractmethod
+    # ------------------------------------------------------------------ the interface
+
+    def reset(
+        self,
+        problem: Problem | None = None,
+        *,
+        num_envs: int | None = None,
+        seed: int | None = None,
+        env_config: Any = None,
+    ) -> None:
+        """Start ``num_envs`` episodes.
+
+        Args:
+            problem: The strategist's problem (its goal); ``None`` keeps what :meth:`prepare` learned before.
+            num_envs: Episodes played side by side (default: the previous value, 1 at first).
+            seed: Seed of the leader's own randomness (default: the previous one).
+            env_config: The game config (its map) the leader plans with; ``None`` keeps the previous one.
+
+        Raises:
+            TypeError: If ``problem`` is not a :class:`~ctma.roles.world.Problem` (the env count goes in
+                ``num_envs``).
+            ValueError: If ``num_envs < 1``.
+            ConfigError: If the hooks find the problem unusable (e.g. a goal off the map).
+        """
+        if problem is not None and not isinstance(problem, Problem):
+            raise TypeError(
+                f"{type(self).__name__}.reset() takes a Problem or None, got {problem!r}; "
+                "pass the number of episodes as num_envs="
+            )
+        if num_envs is not None:
+            if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
+                raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+            self.num_envs = int(num_envs)
+        if seed is not None:
+            self.seed = int(seed)
+        self._ready = False
+        self.prepare(problem, env_config)
+        self.begin_episodes()
+        self._next_frame = 0
+        self._ready = True
+
+    def zone_array(self, frame: int, events: Any = None) -> np.ndarray:
+        """Int (E, 4) zones ``(x, y, w, h)`` to set before step ``frame``; a row with ``w = 0`` means no zone.
+
+        Args:
+            frame: The step about to be taken (0 right after :meth:`reset`).
+            events: The previous step's events ((E, N) arrays, e.g. a
+                :class:`~ctma.sims.crossing.types.CrossingEvents`), or (E, N, 2) follower positions; ``None``
+                at frame 0 or when nothing was perceived.
+
+        Raises:
+            RuntimeError: Before :meth:`reset`, or for a closed-loop leader's frame out of order.
+            ValueError: For a negative frame, or when :meth:`plan_zones` returns rows of the wrong shape.
+        """
+        if not self._ready:
+            raise RuntimeError(
+                f"{type(self).__name__}.zone_array() called before reset(): call "
+                "reset(problem, num_envs=..., env_config=...) to start the episodes first"
+            )
+        if frame < 0:
+            raise ValueError(f"frame must be >= 0, got {frame}")
+        if self.closed_loop:
+            if frame != self._next_frame:
+                raise RuntimeError(
+                    f"{type(self).__name__} is closed-loop: call zone_array()/zones() once per frame, in order, "
+                    f"after reset() (expected frame {self._next_frame}, got {frame})"
+                )
+            self._next_frame += 1
+        rows = np.asarray(self.plan_zones(int(frame), events))
+        if rows.shape != (self.num_envs, 4):
+            raise ValueError(
+                f"{type(self).__name__}.plan_zones() returned shape {rows.shape}, expected ({self.num_envs}, 4)"
+            )
+        return rows
+
+    def zones(self, frame: int, events: Any = None) -> list[Zone | None]:
+        """One zone (or ``None``) per env to set before step ``frame``; see :meth:`zone_array`."""
+        return [zone_of_row(row) for row in self.zone_array(frame, events)]
+
     def zone(self, frame: int, perception: Any = None) -> Zone | None:
-        """The target zone to set before step ``frame`` (0-based) is taken.
+        """The zone before step ``frame`` of a single episode (``num_envs == 1``).
 
         Args:
             frame: The step about to be taken.
-            perception: What the leader perceives this step (e.g. follower positions (N, 2) map (x, y));
-                open-loop leaders ignore it.
+            perception: The previous step's events of that episode ((N,) arrays) or follower positions (N, 2).
+
+        Raises:
+            ValueError: If the leader plays more than one episode.
+        """
+        if self.num_envs != 1:
+            raise ValueError(f"zone() serves one episode; this leader plays {self.num_envs}: use zones()")
+        return self.zones(frame, single_env_perception(perception))[0]
+
+    # ------------------------------------------------------------------ hooks
+
+    def prepare(self, problem: Problem | None, env_config: Any) -> None:  # noqa: B027 (optional hook)
+        """Hook: read the problem and the game before episodes begin (called by :meth:`reset`).
+
+        Args:
+            problem: The problem given to :meth:`reset`, or ``None``.
+            env_config: The game config given to :meth:`reset`, or ``None``.
+        """
+
+    def begin_episodes(self) -> None:  # noqa: B027 (optional hook: open-loop leaders keep no state)
+        """Hook: set up the per-env state of :attr:`num_envs` new episodes (called by :meth:`reset`)."""
+
+    @abstractmethod
+    def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """Hook: the zone rows before step ``frame`` (called by :meth:`zone_array`, in order when closed-loop).
+
+        Args:
+            frame: The step about to be taken.
+            events: The previous step's events, batched over envs (see :meth:`zone_array`), or ``None``.
 
         Returns:
-            The zone ((x, y), (w, h)), or ``None`` for no zone.
+            Int (num_envs, 4) rows ``(x, y, w, h)``; ``w = 0`` for no zone.
         """
+
+    # ------------------------------------------------------------------ artifacts
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able parameters: the format tag, the registry id, the class name and the config.
+
+        :meth:`from_state_dict` rebuilds the leader from them through the registry (the id), so a user's
+        leader is restored like a built-in one once its module is imported.
+        """
+        return {
+            "format": LEADER_STATE_FORMAT,
+            "id": self.id,
+            "class": type(self).__name__,
+            "config": self.config.model_dump(mode="json"),
+        }
+
+    @classmethod
+    def from_state_dict(cls, data: Mapping[str, Any]) -> Leader:
+        """Rebuild a leader from :meth:`state_dict`'s output: the class registered under its ``id``.
+
+        Raises:
+            ConfigError: If the format tag is not :data:`LEADER_STATE_FORMAT`, the id is missing or not a
+                registered leader, the registered entry is not a :class:`Leader` class, it is not a ``cls``,
+                or the config is invalid.
+        """
+        if not isinstance(data, Mapping) or data.get("format") != LEADER_STATE_FORMAT:
+            found = data.get("format") if isinstance(data, Mapping) else type(data).__name__
+            raise ConfigError(f"not a leader state: format {found!r}, expected {LEADER_STATE_FORMAT!r}")
+        leader_id = data.get("id")
+        if not leader_id:
+            raise ConfigError(
+                f"the leader state of class {data.get('class')!r} has no registry id: register the class "
+                "with @register_role('leader', id) before saving it"
+            )
+        try:
+            target = registry.spec("leader", str(leader_id)).entry_point
+        except KeyError as error:
+            raise ConfigError(f"{error.args[0]} (import the module that registers it)") from None
+        if not (isinstance(target, type) and issubclass(target, Leader)):
+            raise ConfigError(f"leader id {leader_id!r} is registered to {target!r}, not a Leader class")
+        if not issubclass(target, cls):
+            raise ConfigError(f"the state holds a {target.__name__} ({leader_id!r}), not a {cls.__name__}")
+        return target.from_state(data)
+
+    @classmethod
+    def from_state(cls, data: Mapping[str, Any]) -> Leader:
+        """Hook: an instance of this class from :meth:`state_dict`'s output (default: from its config)."""
+        return cls(dict(data.get("config", {})))
+
+
+def single_env_perception(perception: Any) -> Any:
+    """Add the env axis to one env's perception: events with (N,) arrays, or (N, 2) positions."""
+    if perception is None:
+        return None
+    fields = getattr(perception, "FIELDS", None)
+    if fields is not None:
+        if np.asarray(perception.position).ndim == 3:
+            return perception
+        return type(perception)(**{name: np.asarray(getattr(perception, name))[None] for name in fields})
+    positions = np.asarray(perception)
+    return positions[None] if positions.ndim == 2 else positions
 
 
 class PolicyChoice(NamedTuple):
@@ -276,6 +471,7 @@ __all__ = [
     "Actor",
     "Follower",
     "GameLike",
+    "LEADER_STATE_FORMAT",
     "Leader",
     "PolicyChoice",
     "ROLE_BASES",
@@ -286,4 +482,5 @@ __all__ = [
     "Strategist",
     "make_role",
     "register_role",
+    "single_env_perception",
 ]

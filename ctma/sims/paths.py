@@ -13,6 +13,7 @@ of a barrier instead of into the wall.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -212,6 +213,50 @@ class ZoneMap(Protocol):
 
 
 @dataclass(frozen=True)
+class KnownMap:
+    """A map as a planner knows it: its size, its walls and the team's spawn cells (a :class:`ZoneMap`).
+
+    Attributes:
+        width: Map columns.
+        height: Map rows.
+        walls: Bool ``[x, y]`` wall cells inside the map.
+        spawns: The team's spawn cells (x, y).
+    """
+
+    width: int
+    height: int
+    walls: np.ndarray
+    spawns: tuple[Cell, ...]
+
+    @classmethod
+    def open_field(cls, width: int, height: int, spawns: Sequence[Cell] = ((0, 0),)) -> KnownMap:
+        """A map without walls."""
+        return cls(int(width), int(height), np.zeros((width, height), dtype=bool), tuple(spawns))
+
+    def fit_corner(self, corner: Cell, size: tuple[int, int]) -> Cell:
+        """``corner`` moved the least so that a zone of ``size`` lies on the map."""
+        w, h = size
+        return (min(max(int(corner[0]), 0), self.width - w), min(max(int(corner[1]), 0), self.height - h))
+
+    def check_cell(self, cell: Cell, what: str) -> Cell:
+        """Return ``cell`` as ints, or raise :class:`ConfigError` when it lies off the map."""
+        x, y = int(cell[0]), int(cell[1])
+        if not (0 <= x < self.width and 0 <= y < self.height):
+            raise ConfigError(
+                f"{what} {tuple(cell)} is off the {self.width}x{self.height} map "
+                f"(x 0..{self.width - 1}, y 0..{self.height - 1})"
+            )
+        return x, y
+
+    def spawn_corner(self, size: tuple[int, int]) -> Cell:
+        """The corner of the zone centred on the spawn area (clipped to the map)."""
+        xs = [x for x, _ in self.spawns]
+        ys = [y for _, y in self.spawns]
+        centre = (int(math.floor(np.mean(xs))), int(math.floor(np.mean(ys))))
+        return self.fit_corner((centre[0] - size[0] // 2, centre[1] - size[1] // 2), size)
+
+
+@dataclass(frozen=True)
 class Route:
     """A planned zone route.
 
@@ -240,7 +285,7 @@ def plan_route(
     Args:
         start: First zone corner.
         goal: Last zone corner.
-        leader_map: The map (walls and corner fitting), e.g. a :class:`~ctma.roles.leaders.LeaderMap`.
+        leader_map: The map (walls and corner fitting), e.g. a :class:`KnownMap`.
         size: Zone size (w, h).
         via: Intermediate corners, visited in order.
 
@@ -318,6 +363,7 @@ def shape_via(start: Cell, goal: Cell, shape: PathShape) -> list[Cell]:
 __all__ = [
     "PATH_SHAPES",
     "Cell",
+    "KnownMap",
     "PathShape",
     "Route",
     "Search",

@@ -71,6 +71,7 @@ class SpyEnv:
 
     def __init__(self, num_envs: int, config: CrossingConfig) -> None:
         self.env = CrossingVecEnv(num_envs, config=config)
+        self.num_envs, self.num_agents = num_envs, config.num_agents
         self.zone_calls: list[tuple[int, object]] = []
         self.in_zone = np.zeros((num_envs, config.num_agents), dtype=np.int64)
         self.steps = 0

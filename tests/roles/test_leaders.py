@@ -81,7 +81,7 @@ def events_at(positions: np.ndarray) -> CrossingEvents:
 @pytest.mark.parametrize("name", PAPER_TRAJECTORY_NAMES)
 def test_presets_reproduce_the_paper_zones_at_every_frame(name: str) -> None:
     leader = TrajectoryLeader(preset=name)
-    leader.reset(3)
+    leader.reset(num_envs=3)
     reference = paper_trajectory(name, mode="eval")
     assert leader.length == reference.length
     for frame in range(reference.length):
@@ -90,7 +90,7 @@ def test_presets_reproduce_the_paper_zones_at_every_frame(name: str) -> None:
 
 def test_preset_zones_at_exact_frames() -> None:
     t8 = registry.make("leader", "paper-T8")
-    t8.reset(1)
+    t8.reset(num_envs=1)
     assert [t8.zone(f) for f in (0, 98, 99, 198, 199, 599)] == [
         ((15, 0), Z),
         ((15, 0), Z),
@@ -100,6 +100,7 @@ def test_preset_zones_at_exact_frames() -> None:
         ((55, 5), Z),
     ]
     t1 = TrajectoryLeader(preset="T1")
+    t1.reset(env_config=PAPER)
     assert [t1.zone(f) for f in (0, 99, 199, 299, 399, 498, 499, 899)] == [
         ((10, 3), Z),
         ((20, 5), Z),
@@ -111,6 +112,7 @@ def test_preset_zones_at_exact_frames() -> None:
         ((55, 5), Z),
     ]
     train = TrajectoryLeader(preset="T7", mode="train")
+    train.reset(env_config=PAPER)
     assert train.length == 600 and train.zone(299) == ((55, 5), Z) and train.zone(298) == ((45, 5), Z)
 
 
@@ -135,6 +137,7 @@ def test_goal_from_the_problem_and_explicit_waypoints() -> None:
     leader.reset(Problem(goal=(54, 4), goal_zone=((54, 4), Z), map_size=(60, 20)), env_config=PAPER)
     assert leader.trajectory.waypoints[-1] == (54, 4)
     explicit = TrajectoryLeader(waypoints=[(10, 0), (30, 5)], durations=[20, 30], rule="exact")
+    explicit.reset(env_config=PAPER)
     assert explicit.zone(19) == ((10, 0), Z) and explicit.zone(20) == ((30, 5), Z)
 
 
@@ -171,7 +174,7 @@ def test_feedback_leader_holds_without_followers_and_advances_with_them() -> Non
         cells_per_advance=2,
         near_radius=0,
     )
-    leader.reset(2, env_config=PAPER)
+    leader.reset(num_envs=2, env_config=PAPER)
     path = leader.path()
     zones = leader.zones(0, None)
     assert zones == [(path[0], Z)] * 2
@@ -180,7 +183,7 @@ def test_feedback_leader_holds_without_followers_and_advances_with_them() -> Non
         assert leader.zones(frame, events_at(absent)) == [(path[0], Z)] * 2
     assert leader.zones(50, events_at(absent)) == [(path[2], Z)] * 2  # patience ran out
 
-    leader.reset(2)
+    leader.reset(num_envs=2)
     leader.zones(0, None)
     (x, y), _ = (path[0], Z)
     inside = np.tile(np.array([x + 1, y + 1]), (2, 10, 1))
@@ -211,26 +214,26 @@ def test_feedback_population_plays_one_member_per_block() -> None:
     }
     fast = {**slow, "cells_per_advance": 3}
     leader = FeedbackLeader.population([slow, fast])
-    leader.reset(4, env_config=PAPER)
+    leader.reset(num_envs=4, env_config=PAPER)
     leader.zones(0, None)
     zones = leader.zones(1, events_at(np.full((4, 10, 2), -1)))
     path = leader.path()
     assert zones == [(path[1], Z), (path[1], Z), (path[3], Z), (path[3], Z)]
     with pytest.raises(ValueError, match="multiple of 2"):
-        leader.reset(3)
+        leader.reset(num_envs=3)
 
 
 def test_feedback_leader_must_be_called_frame_by_frame() -> None:
     leader = FeedbackLeader(goal=(54, 4))
-    leader.reset(1)
+    leader.reset(num_envs=1)
     leader.zones(0)
-    with pytest.raises(ValueError, match="closed-loop"):
+    with pytest.raises(RuntimeError, match="closed-loop.*expected frame 1, got 5"):
         leader.zones(5)
 
 
 def test_feedback_leader_lifts_the_zone_after_the_final_dwell() -> None:
     leader = FeedbackLeader(goal=(20, 0), start=(18, 0), start_cells=5, final_dwell=3)
-    leader.reset(1, env_config=PAPER)
+    leader.reset(num_envs=1, env_config=PAPER)
     assert leader.zone(0) == ((20, 0), Z)
     assert [leader.zone(f) for f in (1, 2, 3, 4)] == [((20, 0), Z), ((20, 0), Z), None, None]
 
@@ -259,7 +262,7 @@ def test_cem_config_rejects_unknown_parameters() -> None:
 
 def test_drone_leader_moves_one_cell_per_decision_and_round_trips() -> None:
     leader = DroneLeader(goal=(54, 4), decision_every=5, init_seed=1)
-    leader.reset(3, env_config=PAPER, seed=0)
+    leader.reset(num_envs=3, env_config=PAPER, seed=0)
     previous = [z[0] for z in leader.zones(0)]
     absent = events_at(np.full((3, 10, 2), -1))
     for frame in range(1, 40):
@@ -335,8 +338,8 @@ def test_state_dict_round_trips_through_json(leader: LeaderBase) -> None:
     data = json.loads(json.dumps(leader.state_dict()))
     clone = LeaderBase.from_state_dict(data)
     assert type(clone) is type(leader) and clone.state_dict() == leader.state_dict()
-    leader.reset(2, env_config=PAPER)
-    clone.reset(2, env_config=PAPER)
+    leader.reset(num_envs=2, env_config=PAPER)
+    clone.reset(num_envs=2, env_config=PAPER)
     assert leader.zones(0) == clone.zones(0)
 
 
@@ -355,8 +358,68 @@ def test_bad_inputs_raise_clear_errors() -> None:
         FeedbackLeader(advance_fraction=1.5)
     with pytest.raises(ConfigError, match="not a leader state"):
         LeaderBase.from_state_dict({"format": "something else"})
-    with pytest.raises(ValueError, match="num_envs must be >= 1"):
-        NoLeader().reset(0)
+    with pytest.raises(ValueError, match="num_envs must be an int >= 1"):
+        NoLeader().reset(num_envs=0)
+
+
+# ---------------------------------------------------------------------------------------------- the interface
+
+
+def test_calls_out_of_order_raise_instead_of_resetting() -> None:
+    """Zones before reset() are an error, not a silent episode on the paper's map."""
+    for leader in (TrajectoryLeader(preset="T8"), FeedbackLeader(goal=(54, 4)), NoLeader()):
+        with pytest.raises(RuntimeError, match=r"called before reset\(\)"):
+            leader.zone_array(0)
+        with pytest.raises(RuntimeError, match=r"before reset\(\)"):
+            leader.zone(0)
+    with pytest.raises(RuntimeError, match="call reset"):
+        FeedbackLeader(goal=(54, 4)).path()
+    with pytest.raises(TypeError, match="takes a Problem or None, got 3.*num_envs="):
+        NoLeader().reset(3)  # type: ignore[arg-type]
+
+
+class HoldGoalLeader(LeaderBase):
+    """A user's leader written on the public hooks: the zone sits on the goal, lifted every other frame."""
+
+    def begin_episodes(self) -> None:
+        self.begun = self.num_envs
+
+    def plan_zones(self, frame: int, events: object) -> np.ndarray:
+        (x, y), (w, h) = self.goal_corner(), self.zone_size
+        rows = np.tile(np.array([x, y, w, h], dtype=np.int64), (self.num_envs, 1))
+        return rows if frame % 2 == 0 else np.zeros_like(rows)
+
+
+def test_a_leader_on_the_public_hooks_plays_and_restores_through_the_registry() -> None:
+    registry.register("leader", "test-hold-goal", HoldGoalLeader, override=True)
+    HoldGoalLeader.id = "test-hold-goal"
+    leader = HoldGoalLeader(goal=(54, 4))
+    leader.reset(Problem(goal=(10, 10)), num_envs=3, env_config=PAPER)
+    assert leader.begun == 3
+    assert leader.zones(0) == [((54, 4), Z)] * 3 and leader.zones(1) == [None] * 3
+    rollout = rollout_leader(leader, zone_seekers, PAPER, num_envs=2, steps=20)
+    assert rollout.with_zone.shape == (2,)
+    data = json.loads(json.dumps(leader.state_dict()))
+    assert data["id"] == "test-hold-goal"
+    clone = LeaderBase.from_state_dict(data)
+    assert type(clone) is HoldGoalLeader and clone.config == leader.config
+    with pytest.raises(ConfigError, match="holds a HoldGoalLeader.*not a FeedbackLeader"):
+        FeedbackLeader.from_state_dict(data)
+    with pytest.raises(ConfigError, match="unknown leader id 'no-such-leader'.*import the module"):
+        LeaderBase.from_state_dict({**data, "id": "no-such-leader"})
+    with pytest.raises(ConfigError, match="has no registry id.*register_role"):
+        LeaderBase.from_state_dict({**data, "id": ""})
+
+
+def test_plan_zones_of_the_wrong_shape_is_an_error() -> None:
+    class Broken(LeaderBase):
+        def plan_zones(self, frame: int, events: object) -> np.ndarray:
+            return np.zeros((1, 4), dtype=np.int64)
+
+    leader = Broken()
+    leader.reset(num_envs=2, env_config=PAPER)
+    with pytest.raises(ValueError, match=r"plan_zones\(\) returned shape \(1, 4\), expected \(2, 4\)"):
+        leader.zone_array(0)
 
 
 def test_leader_score_weights() -> None:
@@ -373,7 +436,7 @@ def test_single_episode_zone_takes_one_envs_perception() -> None:
     (x, y), _ = start
     assert leader.zone(1, np.full((10, 2), -1)) == start  # positions (N, 2): nobody there
     assert leader.zone(2, np.tile([x, y], (10, 1))) != start  # everyone in the zone: it advances
-    leader.reset(2)
+    leader.reset(num_envs=2)
     with pytest.raises(ValueError, match="use zones"):
         leader.zone(0)
 

@@ -31,10 +31,10 @@ from ctma.sims.crossing.render import (
     ZONE,
     cell_slices,
     frame_shape,
-    record_episode,
     render_frame,
     write_video,
 )
+from ctma.eval.episodes import record_episode
 from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
 from ctma.sims.zones import paper_trajectory
 

@@ -4,8 +4,9 @@ In the Crossing the leader is a drone hovering over the team's 5x5 target zone: 
 before every step, and its followers (any :data:`~ctma.roles.base.Actor`) were trained to gather inside it.
 One room per concern:
 
-* :mod:`~ctma.roles.leaders.base` — the batched interface (:class:`LeaderBase`, :class:`LeaderConfig`),
-  the map a leader knows (:class:`LeaderMap`), the artifact format, and :class:`NoLeader` (``"none"``, the
+* :mod:`~ctma.roles.leaders.base` — :class:`LeaderBase`, the grid leader every built-in one derives from
+  (it implements the :class:`~ctma.roles.base.Leader` interface's ``prepare`` hook: the goal and the map),
+  :class:`LeaderConfig`, the map a leader knows (:class:`LeaderMap`), and :class:`NoLeader` (``"none"``, the
   baseline).
 * :mod:`~ctma.roles.leaders.trajectory` — :class:`TrajectoryLeader` (``"trajectory"``, ``"paper-T1"``
   .. ``"paper-T8"``, ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``): open
@@ -34,8 +35,8 @@ from ctma.eval.leader import (
     followers_with_zone,
     rollout_leader,
 )
+from ctma.roles.base import Leader
 from ctma.roles.leaders.base import (
-    LEADER_CLASSES,
     STATE_FORMAT,
     LeaderBase,
     LeaderConfig,
@@ -64,10 +65,6 @@ from ctma.sims.paths import (
     waypoints_every,
 )
 
-LEADER_CLASSES.update(
-    {cls.__name__: cls for cls in (NoLeader, TrajectoryLeader, FeedbackLeader, DroneLeader)}
-)
-
 __all__ = [
     "CEMConfig",
     "CEMResult",
@@ -81,7 +78,7 @@ __all__ = [
     "FeedbackLeaderConfig",
     "FollowerFactory",
     "FollowerSource",
-    "LEADER_CLASSES",
+    "Leader",
     "LeaderBase",
     "LeaderConfig",
     "LeaderMap",

@@ -1,21 +1,26 @@
-"""The batched leader interface: what a leader knows of the map, its config, :class:`LeaderBase` and the
-artifact format (:data:`STATE_FORMAT`), and the baseline :class:`NoLeader`.
+"""The grid leader: what a leader knows of the map (:class:`LeaderMap`), the fields every built-in leader
+shares (:class:`LeaderConfig`), :class:`LeaderBase` and the baseline :class:`NoLeader`.
 
-Interface (every leader, batched over envs)::
+The interface every leader has is :class:`~ctma.roles.base.Leader`'s (``reset``, ``zone_array``, ``zones``,
+``zone``, ``state_dict`` / ``from_state_dict``). :class:`LeaderBase` implements its :meth:`~LeaderBase.prepare`
+hook for games on a grid: from the problem and the game config it learns the goal, the map's size and walls
+and the team's spawn cells. A leader built on it implements :meth:`~ctma.roles.base.Leader.plan_zones` and,
+when it keeps per-episode state, :meth:`~ctma.roles.base.Leader.begin_episodes`::
 
-    leader.reset(problem, num_envs=E, env_config=config)   # goal: the problem's; walls, spawn: the config's
-    rects = leader.zone_array(frame, events)  # before step `frame`: int (E, 4) (x, y, w, h); w = 0: none
-    zones = leader.zones(frame, events)       # the same as one Zone | None per env
-    leader.state_dict() / LeaderBase.from_state_dict(data)  # JSON-able parameters for artifacts
+    @register_role("leader", "hold-goal")
+    class HoldGoal(LeaderBase):
+        def plan_zones(self, frame, events):
+            (x, y), (w, h) = self.goal_corner(), self.zone_size
+            return np.tile([x, y, w, h], (self.num_envs, 1))
 
-``reset(E)`` (an int) only restarts E episodes toward the goal already known. The leader is assumed to know
-the map (the paper's leader "has a map of the game space"); without one it plans on an open field.
+The leader is assumed to know the map (the paper's leader "has a map of the game space"); without one it
+plans on an open field of the problem's size.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -23,93 +28,31 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel
-from ctma.eval.leader import zone_of_row
-from ctma.roles.base import Leader, register_role
+from ctma.roles.base import LEADER_STATE_FORMAT, Leader, register_role
 from ctma.roles.world import Problem
-from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.crossing.types import CrossingEvents
-from ctma.sims.paths import Cell
+from ctma.sims.paths import Cell, KnownMap
+from ctma.sims.protocol import GameConfig
 from ctma.sims.zones import ZONE_SIZE
 
-STATE_FORMAT = "ctma.leader/1"
-"""The ``format`` tag of :meth:`LeaderBase.state_dict`."""
-
-LEADER_CLASSES: dict[str, type[LeaderBase]] = {}
-"""Leader classes :meth:`LeaderBase.from_state_dict` can rebuild, by class name (filled by
-:mod:`ctma.roles.leaders` with the built-in leaders)."""
+STATE_FORMAT = LEADER_STATE_FORMAT
+"""The ``format`` tag of :meth:`~ctma.roles.base.Leader.state_dict` (:data:`ctma.roles.base.LEADER_STATE_FORMAT`)."""
 
 
 # ---------------------------------------------------------------------- the map a leader knows
 
 
-@dataclass(frozen=True)
-class LeaderMap:
-    """What a leader knows of the map: its size, its walls and the team's spawn cells.
-
-    Attributes:
-        width: Map columns.
-        height: Map rows.
-        walls: Bool ``[x, y]`` wall cells inside the map.
-        spawns: The team's spawn cells (x, y).
-    """
-
-    width: int
-    height: int
-    walls: np.ndarray
-    spawns: tuple[Cell, ...]
+class LeaderMap(KnownMap):
+    """What a leader knows of the map: its size, its walls and the team's spawn cells
+    (a :class:`~ctma.sims.paths.KnownMap` read from a game config)."""
 
     @classmethod
-    def from_config(cls, config: CrossingConfig, team: int = 0) -> LeaderMap:
+    def from_config(cls, config: GameConfig, team: int = 0) -> LeaderMap:
         """The map of a game config; the spawns are those of ``team``'s agents."""
         grid = config.grid
         spawns = tuple(s for s, t in zip(config.spawns, config.team_of, strict=True) if t == team) or tuple(
             config.spawns
         )
         return cls(grid.width, grid.height, grid.walls.copy(), tuple((int(x), int(y)) for x, y in spawns))
-
-    @classmethod
-    def open_field(cls, width: int, height: int, spawns: Sequence[Cell] = ((0, 0),)) -> LeaderMap:
-        """A map without walls."""
-        return cls(int(width), int(height), np.zeros((width, height), dtype=bool), tuple(spawns))
-
-    def fit_corner(self, corner: Cell, size: tuple[int, int]) -> Cell:
-        """``corner`` moved the least so that a zone of ``size`` lies on the map."""
-        w, h = size
-        return (min(max(int(corner[0]), 0), self.width - w), min(max(int(corner[1]), 0), self.height - h))
-
-    def check_cell(self, cell: Cell, what: str) -> Cell:
-        """Return ``cell`` as ints, or raise :class:`ConfigError` when it lies off the map."""
-        x, y = int(cell[0]), int(cell[1])
-        if not (0 <= x < self.width and 0 <= y < self.height):
-            raise ConfigError(
-                f"{what} {tuple(cell)} is off the {self.width}x{self.height} map "
-                f"(x 0..{self.width - 1}, y 0..{self.height - 1})"
-            )
-        return x, y
-
-    def spawn_corner(self, size: tuple[int, int]) -> Cell:
-        """The corner of the zone centred on the spawn area (clipped to the map)."""
-        xs = [x for x, _ in self.spawns]
-        ys = [y for _, y in self.spawns]
-        centre = (int(math.floor(np.mean(xs))), int(math.floor(np.mean(ys))))
-        return self.fit_corner((centre[0] - size[0] // 2, centre[1] - size[1] // 2), size)
-
-
-# ---------------------------------------------------------------------- one episode's perception
-
-
-def _batched_events(perception: Any) -> Any:
-    """Add the env axis to one env's perception (events with (N,) arrays, or (N, 2) positions)."""
-    if perception is None:
-        return None
-    if isinstance(perception, CrossingEvents):
-        if np.asarray(perception.position).ndim == 3:
-            return perception
-        return CrossingEvents(
-            **{name: np.asarray(getattr(perception, name))[None] for name in CrossingEvents.FIELDS}
-        )
-    positions = np.asarray(perception)
-    return positions[None] if positions.ndim == 2 else positions
 
 
 # ---------------------------------------------------------------------- base
@@ -132,166 +75,71 @@ class LeaderConfig(StrictModel):
 
 
 class LeaderBase(Leader):
-    """A leader batched over envs: :meth:`reset` for E episodes, then :meth:`zones` once per frame.
+    """A leader on a grid game: :meth:`prepare` learns the goal and the map; subclasses plan the zones.
 
-    Subclasses implement :meth:`_begin` (start E episodes) and :meth:`zone_array` (the zones of one frame).
+    Implement :meth:`~ctma.roles.base.Leader.plan_zones` (and :meth:`~ctma.roles.base.Leader.begin_episodes`
+    for per-episode state); read :attr:`leader_map`, :attr:`goal` / :meth:`goal_corner` and :attr:`zone_size`
+    there.
+
+    Attributes:
+        leader_map: The map the leader plans with (``None`` before the first :meth:`reset`).
+        goal: The goal corner (``None`` while no goal is known).
     """
 
     Config: ClassVar[type[StrictModel]] = LeaderConfig
-    closed_loop: ClassVar[bool] = False
-    """Whether the leader reacts to what it perceives (then :meth:`zones` must be called frame by frame)."""
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
-        self.num_envs = 1
         self.leader_map: LeaderMap | None = None
         self.goal: Cell | None = None
-        self.seed: int | None = None
-        self._next_frame = 0
-        self._ready = False
 
-    # ---------------------------------------------------------------------- episodes
+    def prepare(self, problem: Problem | None, env_config: Any) -> None:
+        """Learn the map and the goal.
 
-    def reset(
-        self,
-        problem: Problem | int | None = None,
-        *,
-        num_envs: int | None = None,
-        seed: int | None = None,
-        env_config: CrossingConfig | None = None,
-    ) -> None:
-        """Start ``num_envs`` episodes.
-
-        Args:
-            problem: The strategist's problem (its ``goal_zone`` corner, else ``goal``, becomes the goal
-                unless the config fixes one), or an int: the number of envs (the goal stays the one already
-                known).
-            num_envs: Episodes played side by side (default: the previous value, 1 at first).
-            seed: Seed of the leader's own randomness (if any).
-            env_config: The game: map size, walls and spawn cells the leader plans with (default: the previous
-                one; at first the problem's map size as an open field, else the paper's map).
+        The map is ``env_config``'s (a :class:`~ctma.sims.protocol.GameConfig`); without one, the previous map;
+        at first, an open field of ``problem.map_size``, else the paper's map. The goal is the config's
+        ``goal``, else the problem's ``goal_zone`` corner, else its ``goal``, else the previous one.
 
         Raises:
-            ConfigError: If the goal is off the map, or a goal-directed leader has no goal.
+            ConfigError: If the goal is off the map.
         """
-        if isinstance(problem, (int, np.integer)) and not isinstance(problem, bool):
-            num_envs, problem = int(problem), None
-        if num_envs is not None:
-            if num_envs < 1:
-                raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-            self.num_envs = int(num_envs)
-        if seed is not None:
-            self.seed = int(seed)
         if env_config is not None:
             self.leader_map = LeaderMap.from_config(env_config)
         elif self.leader_map is None:
-            size = problem.map_size if isinstance(problem, Problem) else None
-            self.leader_map = (
-                LeaderMap.open_field(*size) if size is not None else LeaderMap.from_config(CrossingConfig())
-            )
+            size = problem.map_size if problem is not None else None
+            if size is not None:
+                self.leader_map = LeaderMap.open_field(*size)
+            else:
+                from ctma.sims.crossing.config import CrossingConfig
+
+                self.leader_map = LeaderMap.from_config(CrossingConfig())
         goal = self.config.goal  # type: ignore[attr-defined]
-        if goal is None and isinstance(problem, Problem):
+        if goal is None and problem is not None:
             goal = problem.goal_zone[0] if problem.goal_zone is not None else problem.goal
         if goal is not None:
             self.goal = self.leader_map.check_cell(goal, "goal")
         elif self.goal is not None:
             self.goal = self.leader_map.check_cell(self.goal, "goal")
-        self._begin()
-        self._next_frame = 0
-        self._ready = True
-
-    def _begin(self) -> None:  # noqa: B027 (open-loop leaders keep no per-episode state)
-        """Start the episodes (per-env state)."""
 
     def goal_corner(self) -> Cell:
-        """The goal as a zone corner that fits the map."""
+        """The goal as a zone corner that fits the map.
+
+        Raises:
+            ConfigError: If no goal is known.
+            RuntimeError: Before :meth:`reset`.
+        """
+        if self.leader_map is None:
+            raise RuntimeError(f"{type(self).__name__} knows no map yet: call reset() first")
         if self.goal is None:
             raise ConfigError(
                 f"{type(self).__name__} has no goal: set config.goal or pass a Problem with a goal to reset()"
             )
-        assert self.leader_map is not None
         return self.leader_map.fit_corner(self.goal, self.zone_size)
 
     @property
     def zone_size(self) -> tuple[int, int]:
         """The zone size (w, h)."""
         return tuple(self.config.size)  # type: ignore[attr-defined,return-value]
-
-    # ---------------------------------------------------------------------- zones
-
-    def zone_array(self, frame: int, events: Any = None) -> np.ndarray:
-        """Int (E, 4) zones (x, y, w, h) to set before step ``frame``; a row with w = 0 means no zone.
-
-        Args:
-            frame: The step about to be taken (0 right after reset).
-            events: The previous step's :class:`CrossingEvents` ((E, N) arrays), ``None`` at frame 0 (or when
-                nothing was perceived).
-        """
-        if not self._ready:
-            self.reset()
-        if self.closed_loop:
-            if frame != self._next_frame:
-                raise ValueError(
-                    f"{type(self).__name__} is closed-loop: call zones() once per frame, in order, "
-                    "after reset() "
-                    f"(expected frame {self._next_frame}, got {frame})"
-                )
-            self._next_frame += 1
-        if frame < 0:
-            raise ValueError(f"frame must be >= 0, got {frame}")
-        rects = self._zone_array(int(frame), events)
-        return rects
-
-    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
-        raise NotImplementedError
-
-    def zones(self, frame: int, events: Any = None) -> list[Zone | None]:
-        """One zone (or ``None``) per env to set before step ``frame``; see :meth:`zone_array`."""
-        return [zone_of_row(row) for row in self.zone_array(frame, events)]
-
-    def zone(self, frame: int, perception: Any = None) -> Zone | None:
-        """The zone before step ``frame`` of a single episode (``num_envs == 1``).
-
-        Args:
-            frame: The step about to be taken.
-            perception: The previous step's events of that episode ((N,) arrays) or follower positions (N, 2).
-        """
-        if self._ready and self.num_envs != 1:
-            raise ValueError(f"zone() serves one episode; this leader plays {self.num_envs}: use zones()")
-        return self.zones(frame, _batched_events(perception))[0]
-
-    # ---------------------------------------------------------------------- artifacts
-
-    def state_dict(self) -> dict[str, Any]:
-        """JSON-able parameters: the class, the registry id and the config."""
-        return {
-            "format": STATE_FORMAT,
-            "class": type(self).__name__,
-            "id": self.id,
-            "config": self.config.model_dump(mode="json"),
-        }
-
-    @classmethod
-    def from_state_dict(cls, data: Mapping[str, Any]) -> LeaderBase:
-        """Rebuild a leader from :meth:`state_dict`'s output (any class in :data:`LEADER_CLASSES`).
-
-        Raises:
-            ConfigError: If the format tag or the class is unknown, or the config is invalid.
-        """
-        if not isinstance(data, Mapping) or data.get("format") != STATE_FORMAT:
-            found = data.get("format") if isinstance(data, Mapping) else type(data).__name__
-            raise ConfigError(f"not a leader state: format {found!r}, expected {STATE_FORMAT!r}")
-        name = data.get("class")
-        target = LEADER_CLASSES.get(str(name))
-        if target is None:
-            raise ConfigError(f"unknown leader class {name!r}; known: {', '.join(sorted(LEADER_CLASSES))}")
-        if cls is not LeaderBase and not issubclass(target, cls):
-            raise ConfigError(f"state holds a {name}, not a {cls.__name__}")
-        return target._from_state(data)
-
-    @classmethod
-    def _from_state(cls, data: Mapping[str, Any]) -> LeaderBase:
-        return cls(dict(data.get("config", {})))
 
 
 # ---------------------------------------------------------------------- the baseline
@@ -301,5 +149,6 @@ class LeaderBase(Leader):
 class NoLeader(LeaderBase):
     """No target zone at any frame: the followers are on their own (the baseline)."""
 
-    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
+    def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """All rows zero: no zone in any env."""
         return np.zeros((self.num_envs, 4), dtype=np.int64)

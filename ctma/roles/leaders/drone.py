@@ -86,7 +86,8 @@ class DroneLeader(LeaderBase):
         self.record: list[tuple[torch.Tensor, torch.Tensor]] | None = None
         """When a list, every decision's (features, actions) is appended (used by training)."""
 
-    def _begin(self) -> None:
+    def begin_episodes(self) -> None:
+        """Put every env's zone on the start corner; seed the action sampling from :attr:`seed`."""
         assert self.leader_map is not None
         size = self.zone_size
         self.goal_corner()  # fail early without a goal
@@ -114,7 +115,8 @@ class DroneLeader(LeaderBase):
             fraction = count / np.asarray(getattr(events, "position", events)).shape[1]
         return torch.tensor(np.column_stack([delta, fraction]), dtype=torch.float32)
 
-    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
+    def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """Every ``decision_every`` frames the network moves each env's zone one cell (or keeps it)."""
         if frame > 0 and frame % self.config.decision_every == 0:
             features = self.features(events)
             with torch.no_grad():
@@ -134,6 +136,7 @@ class DroneLeader(LeaderBase):
         return self._rects()
 
     def state_dict(self) -> dict[str, Any]:
+        """The base state with the network's current weights in the config."""
         data = super().state_dict()
         data["config"]["weights"] = {k: v.tolist() for k, v in self.net.state_dict().items()}
         return data

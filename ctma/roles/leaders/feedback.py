@@ -130,7 +130,8 @@ class FeedbackLeader(LeaderBase):
         )
         return plan_path(start, goal, self.leader_map, size, via=[via])
 
-    def _begin(self) -> None:
+    def begin_episodes(self) -> None:
+        """Plan each member's path and start every env at its ``start_cells``."""
         if self.num_envs % len(self.members):
             raise ValueError(
                 f"a population of {len(self.members)} leaders needs a multiple of {len(self.members)} envs, "
@@ -175,7 +176,8 @@ class FeedbackLeader(LeaderBase):
         rects[lifted] = _NO_ZONE
         return rects
 
-    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
+    def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """Advance each env's zone along its path when enough followers are with it (or patience ran out)."""
         state = self._state
         assert state is not None
         if frame == 0:
@@ -204,19 +206,25 @@ class FeedbackLeader(LeaderBase):
         return np.full(self.num_envs, -1) if self._state is None else self._state.arrival.copy()
 
     def path(self, member: int = 0) -> list[Cell]:
-        """The path (zone corners) of a member, planned on the map known at the last :meth:`reset`."""
+        """The path (zone corners) of a member, planned on the map known at the last :meth:`reset`.
+
+        Raises:
+            RuntimeError: Before :meth:`reset`.
+        """
         if self.leader_map is None:
-            self.reset()
+            raise RuntimeError(f"{type(self).__name__}.path() needs the map: call reset(...) first")
         return self._member_path(self.members[member])
 
     def state_dict(self) -> dict[str, Any]:
+        """The base state, plus every member's config for a population."""
         data = super().state_dict()
         if len(self.members) > 1:
             data["members"] = [m.model_dump(mode="json") for m in self.members]
         return data
 
     @classmethod
-    def _from_state(cls, data: Mapping[str, Any]) -> LeaderBase:
+    def from_state(cls, data: Mapping[str, Any]) -> FeedbackLeader:
+        """A leader, or a population when the state lists ``members``."""
         if "members" in data:
             return cls.population(list(data["members"]))
         return cls(dict(data.get("config", {})))

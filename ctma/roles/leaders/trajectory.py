@@ -83,10 +83,11 @@ class TrajectoryLeader(LeaderBase):
     """An open-loop leader: the zone follows a :class:`~ctma.sims.zones.WaypointTrajectory` in every env.
 
     Examples:
-        >>> TrajectoryLeader(preset="T8").zones(199)                       # doctest: +SKIP
-        [((55, 5), (5, 5))]
+        >>> leader = TrajectoryLeader(preset="T8")
+        >>> leader.reset(num_envs=2, env_config=CrossingConfig()); leader.zones(199)   # doctest: +SKIP
+        [((55, 5), (5, 5)), ((55, 5), (5, 5))]
         >>> leader = TrajectoryLeader(shape="east_then_south", goal=(54, 4))
-        >>> leader.reset(env_config=CrossingConfig()); leader.trajectory.waypoints[-1]
+        >>> leader.reset(env_config=CrossingConfig()); leader.trajectory.waypoints[-1]  # doctest: +SKIP
         (54, 4)
     """
 
@@ -111,7 +112,8 @@ class TrajectoryLeader(LeaderBase):
             rule=cfg.rule,
         )
 
-    def _begin(self) -> None:
+    def begin_episodes(self) -> None:
+        """Build the trajectory: the fixed one (checked against the map), or a route to the goal."""
         assert self.leader_map is not None
         cfg = self.config
         if cfg.preset is not None or cfg.waypoints is not None:
@@ -142,7 +144,8 @@ class TrajectoryLeader(LeaderBase):
         """The episode length the trajectory implies (known after :meth:`reset` for goal-directed ones)."""
         return None if self.trajectory is None else self.trajectory.length
 
-    def _zone_array(self, frame: int, events: Any) -> np.ndarray:
+    def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """The trajectory's zone at ``frame``, the same in every env."""
         assert self.trajectory is not None
         (x, y), (w, h) = self.trajectory.zone_at(frame)  # type: ignore[misc]
         return np.tile(np.array([x, y, w, h], dtype=np.int64), (self.num_envs, 1))

@@ -16,7 +16,6 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError
-from ctma.roles.leaders.base import LeaderMap
 from ctma.roles.world import DEFAULT_WINDOW, Cell, Problem, WorldModel, favourability, goal, goal_zone
 from ctma.sims.crossing.config import (
     CrossingConfig,
@@ -24,7 +23,7 @@ from ctma.sims.crossing.config import (
 )
 from ctma.sims.crossing.variants import Variant
 from ctma.sims.grid import GridMap, load_map
-from ctma.sims.paths import line_cells, plan_path
+from ctma.sims.paths import KnownMap, line_cells, plan_path
 
 # ---------------------------------------------------------------------- perception
 
@@ -157,7 +156,7 @@ def perceive(
     width, height = terrain.size
     fav = favourability(terrain.food, window)
     target = goal(fav)
-    leader_map = LeaderMap(width, height, terrain.walls, terrain.spawn)
+    leader_map = KnownMap(width, height, terrain.walls, terrain.spawn)
     zone_size = goal_zone((0, 0), (width, height), window)[1]
     cells = float(zone_size[0] * zone_size[1])
     start = leader_map.spawn_corner(zone_size)

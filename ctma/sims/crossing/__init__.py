@@ -8,7 +8,8 @@
   ``pettingzoo.test.max_cycles_test(ctma.sims.crossing)``.
 
 Registered ids: ``"crossing-v0"`` (PettingZoo ParallelEnv), ``"crossing-aec-v0"`` (PettingZoo AEC env) and
-``"crossing-vec-v0"`` (batched engine).
+``"crossing-vec-v0"`` (batched engine); :class:`CrossingConfig` is the ``"game"`` registered for
+``"crossing-vec-v0"`` (see :mod:`ctma.sims.protocol`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 from ctma import registry
 from ctma.sims.crossing.config import CrossingConfig, RulesConfig, Zone
 from ctma.sims.crossing.types import CrossingEvents, CrossingStep
+from ctma.sims.protocol import register_game_config
 
 _LAZY = {
     "CrossingVecEnv": "ctma.sims.crossing.engine",
@@ -61,6 +63,7 @@ registry.register(
 )
 registry.register("sim", "crossing-aec-v0", _make_aec_env, description="the Crossing (PettingZoo AEC env)")
 registry.register("sim", "crossing-vec-v0", _make_vec_env, description="the Crossing (batched numpy engine)")
+register_game_config(CrossingConfig, description="the Crossing")
 
 __all__ = [
     "CrossingConfig",

@@ -15,7 +15,8 @@ Only the public state of :class:`~ctma.sims.crossing.engine.CrossingVecEnv` is r
 state after a step (not the paper's stale observations).
 
 :func:`render_text` draws the same state as text (the PettingZoo env's ``ansi`` mode) and :class:`HumanWindow`
-shows frames in a matplotlib window (its ``human`` mode).
+shows frames in a matplotlib window (its ``human`` mode). Playing and recording an episode is
+:func:`ctma.eval.episodes.record_episode` (the one episode loop, with these frames).
 """
 
 from __future__ import annotations
@@ -24,13 +25,12 @@ import importlib.util
 import os
 import tempfile
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
 
 FLOOR = (22, 22, 26)
@@ -45,9 +45,6 @@ TEAM_COLOURS = ((50, 110, 255), (230, 60, 60), (240, 160, 30), (200, 70, 200), (
 """Agent colour of each team (cycled for more teams). Team 0 is blue, as in the paper's figures."""
 
 VIDEO_EXTENSIONS = (".gif", ".mp4")
-
-Actor = Callable[[np.ndarray], np.ndarray]
-
 
 def cell_slices(x: int, y: int, cell_size: int = 8) -> tuple[slice, slice]:
     """The (rows, columns) pixel slices of map cell (x, y) in a frame; x = -1 or y = -1 is the wall ring."""
@@ -373,66 +370,3 @@ def _write_mp4(stack: np.ndarray, path: str, fps: float) -> None:
     with imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, macro_block_size=2) as writer:
         for frame in stack:
             writer.append_data(frame)
-
-
-def record_episode(
-    actor: Actor,
-    config: CrossingConfig | None = None,
-    schedule: Any = None,
-    steps: int | None = None,
-    path: str | os.PathLike[str] | None = None,
-    every: int = 1,
-    *,
-    fps: float = 15,
-    cell_size: int = 8,
-    team: int = 0,
-) -> list[np.ndarray]:
-    """Play one episode with ``actor`` and return (and optionally write) its frames.
-
-    Args:
-        actor: ``actor(packed_obs (1, N, W, D) uint8) -> actions (1, N)``. If it has a ``reset()`` method,
-            it is called after the env's reset.
-        config: The game (default: the paper's).
-        schedule: A zone schedule (``zone_at(frame)``, ``length``; see :mod:`ctma.sims.zones`) moving
-            ``team``'s zone: ``zone_at(f)`` is set before step f, as in the paper's loops. ``None`` keeps the
-            config's zones.
-        steps: Steps to play; default the schedule's length, else the config's ``episode_length``.
-        path: If given, the frames are written there with :func:`write_video`.
-        every: Keep every ``every``-th frame (the reset frame and the last frame are always kept).
-        fps: Frames per second of the written video.
-        cell_size: Pixels per cell.
-        team: The team whose zone the schedule moves.
-
-    Returns:
-        The frames: the reset state, then the state after every ``every``-th step.
-
-    Raises:
-        ValueError: For non-positive ``steps`` or ``every``, a bad ``path``, or actions of the wrong shape.
-    """
-    config = config if config is not None else CrossingConfig()
-    if steps is None:
-        steps = getattr(schedule, "length", None) or config.episode_length
-    if steps < 1 or every < 1:
-        raise ValueError(f"steps and every must be >= 1, got steps={steps}, every={every}")
-    if path is not None:
-        check_video_path(path)  # fail before playing, not after
-    vec = CrossingVecEnv(1, config=config)
-    packed = vec.reset(packed=True)
-    reset = getattr(actor, "reset", None)
-    if callable(reset):
-        reset()
-    if schedule is not None:
-        # After the reset, as the paper's loops do; the first frame then shows the first zone.
-        vec.set_target_zone(schedule.zone_at(0), team=team)
-    frames = [render_frame(vec, 0, cell_size)]
-    for frame_index in range(steps):
-        if schedule is not None:
-            vec.set_target_zone(schedule.zone_at(frame_index), team=team)
-        actions = np.asarray(actor(packed))
-        packed = vec.step(actions, packed=True).observations
-        done = frame_index + 1
-        if done % every == 0 or done == steps:
-            frames.append(render_frame(vec, 0, cell_size))
-    if path is not None:
-        write_video(frames, path, fps=fps)
-    return frames

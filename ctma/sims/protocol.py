@@ -1,0 +1,253 @@
+"""The sim protocol: what roles, learners, cultures and evaluation see of a game.
+
+Everything above :mod:`ctma.sims` (the roles, :mod:`ctma.learn`, :mod:`ctma.cultures`, :mod:`ctma.eval`, the
+pipeline) talks to a game through the types of this module, never through one game's classes:
+
+* :class:`VecSim` — a batched game: ``E`` envs of ``N`` agents stepped together. ``reset`` and ``step`` return
+  observations ``(E, N, ...)``; a step gives rewards ``(E, N)``, the step's *events* and whether the episode
+  ended. Each team has a *target zone*, the leader's signal to its followers: ``set_target_zone``.
+* :class:`SimStep` and :class:`SimEvents` — a step's result and the per-agent events every game reports
+  (``ate`` and ``position``, the ones the metrics and the leaders' perception read). A game adds its own event
+  fields; a culture written for that game reads them.
+* :class:`GameConfig` — a game's config: the registry id of its batched sim (:attr:`GameConfig.vec_sim_id`),
+  its map (``grid``: walls and food, arrays ``[x, y]``), agents, teams and spawn cells.
+* :func:`make_vec_sim` — builds a config's batched sim through :mod:`ctma.registry`, so that code above the
+  sims never names a game's engine class.
+* :data:`Actor` — how a policy drives a sim: ``actor(observations) -> actions (E, N) int``.
+* Zone rows: an int ``(x, y, w, h)`` row per env (``w = 0``: no zone) is how leaders hand out zones
+  (:func:`zone_of_row`, :func:`row_of_zone`).
+
+The Crossing (:mod:`ctma.sims.crossing`, ``"crossing-vec-v0"``) is one implementation; examples/second_game.py
+is another, with its own rules, observations and events.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+from ctma import registry
+
+Cell = tuple[int, int]
+"""A map cell ``(x, y)``: x the column (0 west), y the row (0 north)."""
+Zone = tuple[tuple[int, int], tuple[int, int]]
+"""A zone ``((x, y), (w, h))``: its north-west corner and size, in map coordinates."""
+
+Actor = Callable[[np.ndarray], np.ndarray]
+"""``actor(observations (E, N, ...)) -> actions (E, N) int``: how a policy drives a batched sim."""
+
+
+@runtime_checkable
+class SimEvents(Protocol):
+    """The per-agent events of one step that every game reports (arrays ``(E, N)``, positions ``(E, N, 2)``).
+
+    Attributes:
+        ate: Bool: the agent collected food this step (the metrics count these).
+        position: Int map ``(x, y)`` of the agent this step, ``(-1, -1)`` while it is out of play.
+    """
+
+    ate: np.ndarray
+    position: np.ndarray
+
+
+@runtime_checkable
+class SimStep(Protocol):
+    """What one step of a batched sim returns.
+
+    Attributes:
+        observations: The next observations ``(E, N, ...)``.
+        rewards: Float ``(E, N)`` env rewards (a culture adds its own terms on top).
+        events: The step's :class:`SimEvents` (and the game's own fields).
+        truncated: Whether this step reached the episode length.
+    """
+
+    observations: np.ndarray
+    rewards: np.ndarray
+    events: Any
+    truncated: bool
+
+
+class MapLike(Protocol):
+    """A game's map as the roles see it: its size, walls and food, arrays indexed ``[x, y]``."""
+
+    width: int
+    height: int
+    walls: np.ndarray
+    apples: np.ndarray
+
+
+@runtime_checkable
+class GameConfig(Protocol):
+    """What the layers above the sims read of a game's config.
+
+    Attributes:
+        vec_sim_id: The ``"sim"`` registry id of the game's batched sim (built by :func:`make_vec_sim`).
+        grid: The map.
+        num_agents: Agents per env.
+        num_teams: Teams per env.
+        team_of: The team of each agent.
+        spawns: The spawn cell of each agent.
+        episode_length: Steps per episode.
+    """
+
+    vec_sim_id: ClassVar[str]
+    num_agents: int
+    num_teams: int
+    team_of: Sequence[int]
+    spawns: Sequence[Cell]
+    episode_length: int
+
+    @property
+    def grid(self) -> MapLike: ...
+
+    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Any: ...
+
+
+@runtime_checkable
+class VecSim(Protocol):
+    """A batched game: ``num_envs`` envs of ``num_agents`` agents stepped together.
+
+    Attributes:
+        config: The game's config (a :class:`GameConfig`).
+        num_envs: E.
+        num_agents: N.
+        num_teams: Teams per env.
+        width: Map columns.
+        height: Map rows.
+    """
+
+    config: Any
+    num_envs: int
+    num_agents: int
+    num_teams: int
+    width: int
+    height: int
+
+    def reset(self, seed: int | None = None, packed: bool = False) -> np.ndarray:
+        """Start a new episode in every env; return the first observations ``(E, N, ...)``."""
+        ...
+
+    def step(self, actions: np.ndarray, packed: bool = False) -> SimStep:
+        """Take one step with int actions ``(E, N)``."""
+        ...
+
+    def set_target_zone(
+        self, zone: Zone | None, team: int = 0, envs: int | Sequence[int] | None = None
+    ) -> None:
+        """Set (or clear) a team's target zone in some envs (``None``: all); it takes effect at the next step."""
+        ...
+
+    def target_zone(self, env_index: int = 0, team: int = 0) -> Zone | None:
+        """The target zone set for ``team`` in env ``env_index``."""
+        ...
+
+
+def make_vec_sim(config: GameConfig, num_envs: int) -> VecSim:
+    """The batched sim of ``config``, built through the registry under ``config.vec_sim_id``.
+
+    Args:
+        config: A game config (e.g. a :class:`~ctma.sims.crossing.config.CrossingConfig`).
+        num_envs: Envs stepped together.
+
+    Raises:
+        TypeError: If ``config`` names no batched sim (it has no ``vec_sim_id``).
+        KeyError: If the id is not registered (listing the registered sims).
+    """
+    sim_id = getattr(config, "vec_sim_id", None)
+    if not isinstance(sim_id, str):
+        raise TypeError(
+            f"{type(config).__name__} is not a game config: it names no batched sim (a `vec_sim_id` class "
+            "attribute holding a registered 'sim' id)"
+        )
+    return registry.make("sim", sim_id, num_envs=int(num_envs), config=config)
+
+
+# ---------------------------------------------------------------------- game configs in other configs
+
+GAME_NAMESPACE = "game"
+"""The registry namespace of game config classes, by the id of their batched sim."""
+SIM_KEY = "sim"
+"""The key naming a game's batched sim in a game config mapping (absent: the Crossing)."""
+DEFAULT_SIM = "crossing-vec-v0"
+
+
+def register_game_config(config_class: type, *, description: str = "", override: bool = False) -> type:
+    """Register a game config class under its ``vec_sim_id``, so configs that hold a game can name it.
+
+    A pipeline, training or sim config holding a game (:data:`ctma.sims.games.AnyGameConfig`) reads ``{sim: ID, ...}`` as
+    the game config class registered under ``ID``; without a ``sim`` key, as a Crossing config.
+
+    Raises:
+        TypeError: If the class has no ``vec_sim_id`` string.
+    """
+    sim_id = getattr(config_class, "vec_sim_id", None)
+    if not isinstance(sim_id, str):
+        raise TypeError(f"{config_class!r} has no `vec_sim_id` class attribute naming its batched sim")
+    registry.register(GAME_NAMESPACE, sim_id, config_class, description=description, override=override)
+    return config_class
+
+
+def game_config_class(sim_id: str) -> type:
+    """The game config class registered for batched sim ``sim_id``.
+
+    Raises:
+        KeyError: Listing the registered games.
+    """
+    return registry.spec(GAME_NAMESPACE, sim_id).entry_point  # type: ignore[return-value]
+
+
+def as_game_config(value: Any) -> Any:
+    """A game config from an instance (kept) or a mapping (``sim`` picks the class; default the Crossing).
+
+    Raises:
+        ValueError: For a mapping naming an unknown ``sim``, or a value that is neither (pydantic reports it
+            at the field).
+    """
+    if hasattr(value, "vec_sim_id") and not isinstance(value, type):
+        return value
+    if isinstance(value, Mapping):
+        fields = dict(value)
+        sim_id = str(fields.pop(SIM_KEY, DEFAULT_SIM))
+        try:
+            config_class = game_config_class(sim_id)
+        except KeyError as error:
+            raise ValueError(str(error.args[0])) from None
+        return config_class.model_validate(fields)  # type: ignore[attr-defined]
+    raise ValueError(f"a game config must be a mapping of its fields, got {type(value).__name__}")
+
+
+# ---------------------------------------------------------------------- zone rows
+
+
+def zone_of_row(row: np.ndarray) -> Zone | None:
+    """The zone of one row ``(x, y, w, h)`` of a leader's zone array (``None`` when ``w == 0``)."""
+    x, y, w, h = (int(v) for v in row)
+    return None if w == 0 else ((x, y), (w, h))
+
+
+def row_of_zone(zone: Zone | None) -> np.ndarray:
+    """The int row ``(x, y, w, h)`` of a zone (all zeros for ``None``)."""
+    if zone is None:
+        return np.zeros(4, dtype=np.int64)
+    (x, y), (w, h) = zone
+    return np.array([x, y, w, h], dtype=np.int64)
+
+
+__all__ = [
+    "Actor",
+    "Cell",
+    "GameConfig",
+    "MapLike",
+    "SimEvents",
+    "SimStep",
+    "VecSim",
+    "Zone",
+    "as_game_config",
+    "game_config_class",
+    "make_vec_sim",
+    "register_game_config",
+    "row_of_zone",
+    "zone_of_row",
+]
