@@ -17,6 +17,7 @@ from ctma.cultures import (
     register_culture,
 )
 from ctma.sims.crossing.types import CrossingEvents
+from ctma.testing import ConformanceError, check_culture
 
 BUILTIN_IDS = [
     "individualist",
@@ -44,21 +45,6 @@ def make_events(shape: tuple[int, ...], **fields: np.ndarray) -> CrossingEvents:
     }
     base.update({k: np.asarray(v) for k, v in fields.items()})
     return CrossingEvents(**base)
-
-
-def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> CrossingEvents:
-    return make_events(
-        shape,
-        ate=rng.random(shape) < 0.3,
-        fired=rng.random(shape) < 0.3,
-        tagged=rng.random(shape) < 0.1,
-        in_target_zone=rng.random(shape) < 0.5,
-        in_banned_zone=rng.random(shape) < 0.2,
-        us_hits=rng.integers(0, 3, shape),
-        them_hits=rng.integers(0, 3, shape),
-        position=rng.integers(-1, 20, (*shape, 2)),
-        orientation=rng.integers(0, 4, shape),
-    )
 
 
 def test_builtins_are_registered() -> None:
@@ -266,26 +252,60 @@ def test_wrong_shape_result_is_an_error() -> None:
 
 
 @pytest.mark.parametrize("culture_id", culture_ids())
-@pytest.mark.parametrize("shape", [(5, 4), (4,)])
-def test_culture_conformance(culture_id: str, shape: tuple[int, ...]) -> None:
-    """Every registered culture: float32, the env rewards' shape, pure (same output, inputs untouched)."""
-    rng = np.random.default_rng(0)
-    culture = make_culture(culture_id, teams=[0, 1, 0, 1])
-    events = random_events(rng, shape)
-    rewards = rng.integers(0, 2, shape).astype(np.float32)
-    before = {k: getattr(events, k).copy() for k in CrossingEvents.FIELDS}
-    rewards_before = rewards.copy()
-    first = culture(events, rewards)
-    second = culture(events, rewards)
-    assert isinstance(first, np.ndarray) and first.dtype == np.float32 and first.shape == shape
-    np.testing.assert_array_equal(first, second)
-    np.testing.assert_array_equal(rewards, rewards_before)
-    for key, value in before.items():
-        np.testing.assert_array_equal(getattr(events, key), value)
-    if len(shape) == 2:
-        # Each env's row is computed independently of the others.
-        single = make_events(shape[1:], **{k: getattr(events, k)[1] for k in CrossingEvents.FIELDS})
-        np.testing.assert_array_equal(culture(single, rewards[1]), first[1])
+def test_culture_conformance(culture_id: str) -> None:
+    """Every registered culture: float32, the env rewards' shape, pure, one env at a time (ctma.testing)."""
+    check_culture(culture_id)
+
+
+class _Impure(Culture):
+    """Counts its calls into the reward: the same step twice gives two results."""
+
+    name = "test_impure"
+
+    def __init__(self, config: CultureParams | None = None, **params: float) -> None:
+        super().__init__(config, **params)
+        self.calls = 0
+
+    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        return np.full(env_rewards.shape, float(self.calls))
+
+
+class _Resettable(_Impure):
+    """The same count, forgotten by reset(): the training rollout's contract for a stateful culture."""
+
+    name = "test_resettable"
+
+    def reset(self) -> None:
+        self.calls = 0
+
+
+class _Crosstalk(Culture):
+    """Env e's reward depends on env 0: wrong, each env's row must be its own."""
+
+    name = "test_crosstalk"
+
+    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        fired = np.asarray(events.fired, dtype=np.float32)
+        return fired + fired.reshape(-1, fired.shape[-1])[0]
+
+
+@pytest.fixture
+def registered_cultures():
+    ids = {"test_impure": _Impure, "test_resettable": _Resettable, "test_crosstalk": _Crosstalk}
+    for culture_id, cls in ids.items():
+        register_culture(culture_id, cls, override=True)
+    yield
+    for culture_id in ids:
+        registry._REGISTRY["culture"].pop(culture_id, None)
+
+
+def test_the_culture_check_catches_impure_and_crosstalking_cultures(registered_cultures: None) -> None:
+    with pytest.raises(ConformanceError, match="'test_impure' .* gave two results for the same step"):
+        check_culture("test_impure")
+    check_culture("test_resettable")  # state forgotten by reset() is allowed
+    with pytest.raises(ConformanceError, match="'test_crosstalk' .*env 1 alone gives another result"):
+        check_culture("test_crosstalk")
 
 
 def test_extending_docs_example_runs() -> None:
