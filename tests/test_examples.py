@@ -30,6 +30,7 @@ from ctma.seeding import numpy_rng
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.crossing.types import CrossingEvents
+from ctma.testing import check_culture, check_role, check_sim
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -127,10 +128,8 @@ def test_the_walled_map_and_its_sim(example: ModuleType) -> None:
         example.load_walled_map(ROOT / "ctma" / "sims" / "crossing" / "maps" / "food_d37.txt")
     env = ctma.make(example.SIM_ID, max_cycles=5)
     assert env.config.grid.to_text() == grid.to_text() and env.max_cycles == 5
-    # The shared sim conformance checks, on the example's sim.
-    conformance = load_module(ROOT / "tests" / "sims" / "test_sim_conformance.py", "_sim_conformance")
-    conformance.test_every_sim_plays_by_a_known_interface(example.SIM_ID)
-    conformance.test_every_sim_rejects_an_unknown_keyword(example.SIM_ID)
+    # The sim conformance check ctma ships for plugin authors, on the example's sim.
+    check_sim(example.SIM_ID)
 
 
 def test_pacifist_explorer_rewards_first_visits_per_episode(example: ModuleType) -> None:
@@ -152,6 +151,8 @@ def test_pacifist_explorer_rewards_first_visits_per_episode(example: ModuleType)
     np.testing.assert_allclose(out, [5.1, 0.1])
     with pytest.raises(ConfigError, match="its parameters: laser_penalty, visit_bonus, target_reward"):
         make_culture("pacifist_explorer", bonus=1.0)
+    # The culture conformance check ctma ships: a stateful culture passes when reset() forgets its state.
+    check_culture("pacifist_explorer")
 
 
 def test_the_training_rollout_resets_the_explorer_every_episode(example: ModuleType) -> None:
@@ -185,12 +186,8 @@ def test_doorway_leader_waits_in_front_of_the_opening(example: ModuleType) -> No
     straight.reset(FOOD_D37_PROBLEM, env_config=CrossingConfig())
     assert plain.trajectory.waypoints == straight.trajectory.waypoints
 
-    # The shared role conformance checks, on the example's leader: registering it is all it takes.
-    conformance = load_module(ROOT / "tests" / "roles" / "test_conformance.py", "_role_conformance")
-    conformance.test_every_role_builds_from_its_defaults("leader", "doorway")
-    conformance.test_every_role_config_rejects_unknown_keys("leader", "doorway")
-    conformance.test_every_leader_gives_zones_inside_the_map("doorway")
-    conformance.test_every_batched_leader_plays_several_envs("doorway")
+    # The role conformance check ctma ships for plugin authors, on the example's leader.
+    check_role("leader", "doorway")
 
 
 # ------------------------------------------------------------------------------------------ YAML examples
