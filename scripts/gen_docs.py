@@ -29,8 +29,9 @@ GRID = RESULTS / "reproduce.json"
 PLAIN_NORM = RESULTS / "numerics_plain_norm.json"
 DEMO = RESULTS / "demo"
 BENCHMARKS = RESULTS / "benchmarks"
+CEILING = RESULTS / "ceiling.json"
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
-        ROOT / "docs" / "performance.md"]
+        ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
 BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
                    re.S)
@@ -171,7 +172,18 @@ def tour_times_block() -> str:
     return _lines(lines)
 
 
+def ceiling_block() -> str:
+    """The ceiling page's bounds and scripted teams, from docs/results/ceiling.json (``python scripts/ceiling.py``
+    recomputes that file)."""
+    import json
+
+    from ctma.eval.ceiling_report import ceiling_table
+
+    return ceiling_table(json.loads(CEILING.read_text()))
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "ceiling": ceiling_block,
     "tour-times": tour_times_block,
     "bench-env_throughput": benchmark_block("env_throughput"),
     "bench-train_throughput": benchmark_block("train_throughput"),
