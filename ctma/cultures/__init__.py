@@ -37,7 +37,6 @@ it can then be selected by id in YAML::
 from __future__ import annotations
 
 from ctma.cultures.base import (
-    NAMESPACE,
     Culture,
     CultureConfig,
     CultureFn,
@@ -48,7 +47,6 @@ from ctma.cultures.base import (
     register_culture,
 )
 from ctma.cultures.builtin import (
-    BUILTIN_CULTURES,
     Cooperative,
     Individualist,
     NoFragging,
@@ -59,8 +57,6 @@ from ctma.cultures.builtin import (
 )
 
 __all__ = [
-    "BUILTIN_CULTURES",
-    "NAMESPACE",
     "Cooperative",
     "Culture",
     "CultureConfig",

@@ -6,22 +6,24 @@
 * :func:`collect_rollout`, :class:`Rollout`, :class:`PolicyActor` — batched episodes and evaluation actors.
 * :class:`MultiRunTrainer` — R independent runs sharing one process and each step's batched forward;
   :class:`PaperLoopTrainer` — the original's per-agent loop, the oracle for tests and benchmarks.
+
+The modules' building blocks (parameter initialisation, per-network gradient clipping, the sampler, the malloc
+tuning of :mod:`ctma.learn.trainer`) are imported from their modules.
 """
 
 from __future__ import annotations
 
-from ctma.learn.networks import BatchedTeamPolicy, PaperPolicy, init_parameters, policy_generator
+from ctma.learn.networks import BatchedTeamPolicy, PaperPolicy
 from ctma.learn.reinforce import (
     ReinforceConfig,
     StackedAdam,
-    clip_grad_norms_,
     discounted_returns,
     normalize_returns,
     policy_gradient_step,
 )
-from ctma.learn.rollout import PolicyActor, Rollout, collect_rollout, inverse_cdf_sample
+from ctma.learn.rollout import PolicyActor, Rollout, collect_rollout
 from ctma.learn.schedules import TemperatureSchedule, checkpoint_temperature, temperature
-from ctma.learn.trainer import MultiRunTrainer, PaperLoopTrainer, tune_malloc
+from ctma.learn.trainer import MultiRunTrainer, PaperLoopTrainer
 
 __all__ = [
     "BatchedTeamPolicy",
@@ -34,14 +36,9 @@ __all__ = [
     "StackedAdam",
     "TemperatureSchedule",
     "checkpoint_temperature",
-    "clip_grad_norms_",
     "collect_rollout",
     "discounted_returns",
-    "init_parameters",
-    "inverse_cdf_sample",
     "normalize_returns",
     "policy_gradient_step",
-    "policy_generator",
     "temperature",
-    "tune_malloc",
 ]

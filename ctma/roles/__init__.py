@@ -4,7 +4,8 @@ Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneS
 (:class:`CrawlerScout`); follower ``"reinforce"`` (:class:`ReinforceFollower`); the leaders of
 :mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
 imported.
-Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`.
+Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The scouts'
+sensors (``read_window``, ``decode_observation``, ``Perception``) are in :mod:`ctma.roles.scouts`.
 """
 
 from __future__ import annotations
@@ -24,17 +25,7 @@ from ctma.roles.base import (
     register_role,
 )
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
-from ctma.roles.scouts import (
-    CrawlerScout,
-    CrossingScout,
-    DroneScout,
-    Perception,
-    SimBuildConfig,
-    build_sim_specs,
-    decode_observation,
-    read_window,
-    view_cells,
-)
+from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
 from ctma.roles.world import (
     Cell,
     Problem,
@@ -60,7 +51,6 @@ __all__ = [
     "Follower",
     "GameLike",
     "Leader",
-    "Perception",
     "PolicyChoice",
     "Problem",
     "Role",
@@ -71,7 +61,6 @@ __all__ = [
     "Strategist",
     "WorldModel",
     "build_sim_specs",
-    "decode_observation",
     "define_problem",
     "favourability",
     "goal",
@@ -79,7 +68,5 @@ __all__ = [
     "make_role",
     "open_field",
     "perceived_map",
-    "read_window",
     "register_role",
-    "view_cells",
 ]

@@ -18,6 +18,9 @@ call them from your own tests once the module that registers your plugin is impo
     def test_my_culture():
         check_culture("hungry")
 
+:func:`crafted_payoffs` makes payoff tables whose best pair follows a known rule, to test a master policy's
+fitting without playing an episode.
+
 To check everything registered (ctma's built-ins included), parametrise over :func:`role_ids`,
 ``ctma.registry.ids("sim")`` and ``ctma.registry.ids("culture")``, as ctma's own test suite does.
 """
@@ -38,6 +41,7 @@ from ctma.testing.roles import (
     role_ids,
 )
 from ctma.testing.sims import check_sim
+from ctma.testing.strategist import crafted_payoffs
 
 __all__ = [
     "FOOD_D37_PROBLEM",
@@ -51,6 +55,7 @@ __all__ = [
     "check_scout",
     "check_sim",
     "check_strategist",
+    "crafted_payoffs",
     "random_events",
     "role_ids",
 ]

@@ -23,7 +23,6 @@ from ctma.roles.strategist import (
     PayoffTable,
     PerceivedProblem,
     StrategistReport,
-    crafted_payoffs,
     default_candidates,
     payoff_table,
     perceive,
@@ -34,6 +33,7 @@ from ctma.roles.world import Problem, WorldModel, favourability, goal
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import FOOD, WALL
 from ctma.sims.crossing.variants import VariantSpec, make_variant
+from ctma.testing import crafted_payoffs
 
 PAPER = CrossingConfig()
 

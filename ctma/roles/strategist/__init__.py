@@ -37,9 +37,6 @@ from ctma.roles.strategist.candidates import (
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Terrain, perceive, terrain_of
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
-
-# A test helper, importable from here but kept out of __all__.
-from ctma.roles.strategist.payoffs import crafted_payoffs as crafted_payoffs
 from ctma.roles.strategist.strategists import FixedStrategist, MasterPolicyStrategist, StrategistConfig
 from ctma.roles.strategist.training import (
     StrategistReport,

@@ -22,7 +22,7 @@ from ctma.roles.strategist.candidates import (
 )
 from ctma.roles.strategist.features import perceive
 from ctma.roles.world import DEFAULT_WINDOW
-from ctma.seeding import derive_seed, numpy_rng
+from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import (
     CrossingConfig,
 )
@@ -140,20 +140,3 @@ def payoff_table(
         apples_per_agent=apples,
         features=features,
     )
-
-
-def crafted_payoffs(
-    features: np.ndarray,
-    rule: Callable[[np.ndarray], int],
-    num_pairs: int,
-    seed: int = 0,
-    noise: float = 0.05,
-) -> np.ndarray:
-    """A synthetic payoff table for tests and demos: pair ``rule(x)`` scores 1, the others less (noisy)."""
-    rng = numpy_rng(seed, "crafted-payoffs")
-    scores = rng.uniform(0.2, 0.8, size=(len(features), num_pairs)) + rng.normal(
-        0, noise, (len(features), num_pairs)
-    )
-    for v, x in enumerate(features):
-        scores[v, rule(x)] = 1.0
-    return scores
