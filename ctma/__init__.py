@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from ctma import plugins as _plugins  # noqa: F401  (declares the built-in plugins to the registry)
 from ctma import registry
 
 __version__ = "0.1.0"

@@ -242,7 +242,7 @@ def load_config(
 
     Args:
         model: The config model, e.g. :class:`~ctma.pipeline.PipelineConfig` or
-            :class:`~ctma.experiments.config.TrainConfig`.
+            :class:`~ctma.training.config.TrainConfig`.
         source: A YAML file holding a mapping, or the mapping itself (e.g. a preset's fields; it is not
             changed).
         overrides: ``dotted.key=value`` items applied in order (values parsed as YAML), as ``--set`` gives them.

@@ -99,26 +99,38 @@ def namespaces() -> list[str]:
     return sorted(ns for ns, table in _REGISTRY.items() if table)
 
 
-_BUILTINS_LOADED = False
+PLUGIN_GROUP = "ctma.plugins"
+"""The entry-point group of installed plugin packages: each entry names a module whose import registers it."""
+
+_PLUGIN_MODULES: list[str] = []
+_LOADED: set[str] = set()
+
+
+def add_plugin_modules(*modules: str) -> None:
+    """Declare modules whose import registers entries; they are imported on the first lookup, not now.
+
+    The registry sits at the bottom of the library and names no module above it: the top-level package
+    (:mod:`ctma.plugins`) declares ctma's own sims, cultures and roles this way, and an installed package
+    declares its plugins as entry points of the group :data:`PLUGIN_GROUP`::
+
+        [project.entry-points."ctma.plugins"]
+        my_game = "my_package.game"
+    """
+    for module in modules:
+        if module not in _PLUGIN_MODULES:
+            _PLUGIN_MODULES.append(module)
 
 
 def _ensure_builtins() -> None:
-    """Import the modules that register ctma's built-in plugins (once, lazily, to avoid import cycles)."""
-    global _BUILTINS_LOADED
-    if _BUILTINS_LOADED:
-        return
-    _BUILTINS_LOADED = True
+    """Import the declared plugin modules and the installed entry points not imported yet (lazily, on the
+    first lookup, so that importing the registry never imports the layers above it)."""
     import importlib
 
-    for module in _BUILTIN_MODULES:
+    pending = [m for m in _PLUGIN_MODULES if m not in _LOADED]
+    if not _LOADED:
+        from importlib.metadata import entry_points
+
+        pending += [e.value for e in entry_points(group=PLUGIN_GROUP) if e.value not in _PLUGIN_MODULES]
+    for module in pending:
+        _LOADED.add(module)
         importlib.import_module(module)
-
-
-# Modules whose import registers built-in entries. Plugin modules add themselves here.
-_BUILTIN_MODULES: list[str] = [
-    "ctma.sims.crossing",
-    "ctma.cultures",
-    "ctma.roles",
-    "ctma.roles.leaders",
-    "ctma.roles.strategist",
-]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -11,7 +12,8 @@ import numpy as np
 from ctma.sims.crossing.config import CrossingConfig
 
 if TYPE_CHECKING:
-    from ctma.pipeline import Pipeline
+    from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
 
 
 def _pm(mean: float | None, half: float | None, digits: int = 2) -> str:
@@ -84,14 +86,6 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
     return path
 
 
-def learning_curves_png(pipeline: Pipeline, path: Path) -> Path:
-    """The learning curves of every follower candidate and of the temperature baseline."""
-    runs = {f"follower {spec.label} (sims)": pipeline.step_dir("followers") / spec.label
-            for spec in pipeline.config.followers}
-    runs["temperature baseline (actual game)"] = pipeline.step_dir("evaluate") / "baseline"
-    return plot_learning_curves(runs, path)
-
-
 def team_gif(leader: Any, actor: Any, game: CrossingConfig, path: Path, every: int = 2, fps: int = 20) -> Path:
     """Play one episode of a (leader, follower actor) team on ``game`` and write it as a GIF.
 
@@ -113,27 +107,47 @@ def team_gif(leader: Any, actor: Any, game: CrossingConfig, path: Path, every: i
     return path
 
 
-def pipeline_report(
-    pipeline: Pipeline,
-    rows: dict[str, dict[str, Any]],
-    team_label: str,
-    results: dict[str, dict[str, Any]],
-    curves: Path | None,
-    gif: Path | None,
-) -> str:
+@dataclass(frozen=True)
+class PipelineReport:
+    """What the report of a pipeline run shows.
+
+    Attributes:
+        config: The pipeline config.
+        rows: The evaluation rows on the actual game, by team label.
+        team: The label of the strategist's team (highlighted).
+        scout: Step 1's result.
+        leaders: Step 3's result.
+        strategist: Step 4's result.
+        curves: The learning-curve picture (shown when given).
+        gif: The picture of the team playing (shown when given).
+    """
+
+    config: PipelineConfig
+    rows: dict[str, dict[str, Any]]
+    team: str
+    scout: ScoutResult
+    leaders: LeadersResult
+    strategist: StrategistResult
+    curves: Path | None = None
+    gif: Path | None = None
+
+
+def pipeline_report(data: PipelineReport) -> str:
     """The markdown report of a pipeline run."""
-    config = pipeline.config
-    scout, leaders, strategist = results.get("scout", {}), results.get("leaders", {}), results.get("strategist", {})
+    config, scout, leaders, strategist = data.config, data.scout, data.leaders, data.strategist
+    curves, gif = data.curves, data.gif
+    goal = list(scout.goal) if scout.goal is not None else None
+    rules = getattr(config.game, "rules", config.game.vec_sim_id)  # a game without rule sets: its sim's id
     lines = [
         f"# CTMA pipeline report: {config.name}",
         "",
         f"Actual game: map `{config.game.map if chr(10) not in config.game.map else '<inline>'}`, rules "
-        f"`{config.game.rules if isinstance(config.game.rules, str) else 'custom'}`, seed {config.seed}. "
+        f"`{rules if isinstance(rules, str) else 'custom'}`, seed {config.seed}. "
         f"Crossed = ate an apple in region {config.crossed_region}.",
         "",
         "## The team against the temperature baseline (same evaluation episodes)",
         "",
-        results_table(rows, highlight=team_label),
+        results_table(data.rows, highlight=data.team),
         "",
         f"Means with 95% t confidence intervals over episodes. The temperature baseline is the paper's pacifist "
         f"team trained in the actual game for {config.baseline.episodes} episodes of {config.baseline.steps} "
@@ -141,35 +155,39 @@ def pipeline_report(
         "",
         "## Step 1: scouts",
         "",
-        f"Scout `{config.scout.label}` saw {scout.get('apples_seen')} apples and {scout.get('cells_known')} cells; "
-        f"the strategist's goal is {scout.get('goal')} ({scout.get('food_in_goal')} apples in its 5×5 window). "
-        f"Sims: {', '.join(s['name'] for s in scout.get('sims', []))}.",
+        f"Scout `{config.scout.label}` saw {scout.apples_seen} apples and {scout.cells_known} cells; "
+        f"the strategist's goal is {goal} ({scout.food_in_goal} apples in its 5×5 window). "
+        f"Sims: {', '.join(s.name for s in scout.sims)}.",
         "",
         "## Step 3: leaders in the leader sim (followers frozen)",
         "",
     ]
-    leader_rows = {name: {**row, "episodes": row["episodes"], "steps": row["steps"]}
-                   for name, row in leaders.get("leaders", {}).items()}
+    leader_rows = {name: row.model_dump() for name, row in leaders.leaders.items()}
     if leader_rows:
         lines += [results_table(leader_rows), ""]
-        for name, row in leaders.get("leaders", {}).items():
-            if "training" in row:
-                t = row["training"]
+        for name, row in leaders.leaders.items():
+            if row.training is not None:
+                t = row.training
                 lines.append(
-                    f"Leader `{name}` learned by CEM over {t['generations']} generations: score "
-                    f"{t['initial_score']:.2f} (initial population) → {t['final_score']:.2f}."
+                    f"Leader `{name}` learned by {t.method} over {t.generations} generations: score "
+                    f"{t.initial_score:.2f} (initial population) → {t.final_score:.2f}."
                 )
         lines.append("")
-    choice = strategist.get("choice", {})
-    lines += [
-        "## Step 4: the strategist",
-        "",
-        f"On the actual game the master policy picks leader `{choice.get('leader')}` with followers "
-        f"`{choice.get('follower')}`. On held-out variants its choice reaches "
-        f"{_ratio(strategist.get('held_out_ratio'))} of the best per-variant choice "
-        "(details: `steps/4_strategist/strategist.md`).",
-        "",
-    ]
+    choice = strategist.choice
+    lines += ["## Step 4: the strategist", ""]
+    if strategist.trained:
+        lines.append(
+            f"On the actual game the master policy picks leader `{choice.leader}` with followers "
+            f"`{choice.follower}`. On held-out variants its choice reaches "
+            f"{_ratio(strategist.held_out_ratio)} of the best per-variant choice "
+            "(details: `steps/4_strategist/strategist.md`)."
+        )
+    else:
+        lines.append(
+            f"On the actual game the strategist `{config.strategist.label}` picks leader `{choice.leader}` "
+            f"with followers `{choice.follower}` (it does not learn)."
+        )
+    lines.append("")
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
     if gif is not None:

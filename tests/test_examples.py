@@ -20,7 +20,7 @@ import ctma
 from ctma import registry
 from ctma.config import ConfigError, load_config
 from ctma.cultures import make_culture
-from ctma.experiments.config import TrainConfig
+from ctma.training.config import TrainConfig
 from ctma.experiments.paper import preset
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import collect_rollout
@@ -245,3 +245,130 @@ def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) 
         capture_output=True, text=True, timeout=120, cwd=tmp_path,
     )
     assert missing.returncode == 2 and "plugin file 'nope_plugin.py' does not exist" in missing.stderr
+
+
+# ------------------------------------------------------------------------------------------ the second game
+
+SECOND = EXAMPLES / "second_game.py"
+
+
+@pytest.fixture
+def gathering(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
+    """examples/second_game.py, imported into copies of the registry's tables (its plugins vanish after)."""
+    registry.namespaces()
+    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    spec = importlib.util.spec_from_file_location("second_game", SECOND)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_gathering_is_a_sim_of_the_protocol_with_its_own_rules(gathering: ModuleType) -> None:
+    from ctma.sims.protocol import VecSim, make_vec_sim
+
+    field = "\n".join(["......", "..G...", "......", "##....", "......"]) + "\n"
+    config = gathering.GatheringConfig(map=field, num_agents=2, spawn_points=[(0, 0), (5, 0)], quorum=2,
+                                       regrowth=3, view=5, episode_length=20)
+    sim = make_vec_sim(config, 2)
+    assert isinstance(sim, gathering.GatheringVecEnv) and isinstance(sim, VecSim)
+    obs = sim.reset(packed=True)
+    assert obs.shape == (2, 2, 5, 5) and obs.dtype == np.uint8
+    # The window is north-up and centred on the agent: beyond the map's edge reads as wall.
+    assert (obs[0, 0, :2, :] & gathering.BLOCK).all() and (obs[0, 0, :, :2] & gathering.BLOCK).all()
+    assert obs[0, 0, 2, 2] & gathering.AGENT and obs[0, 0, 4, 3] & gathering.GEM  # itself; the gem at (2, 1)
+
+    def play(moves: list[tuple[int, int]]) -> list:
+        return [sim.step(np.array([list(m)] * 2)) for m in moves]
+
+    south, east, west, stay = 2, 1, 3, 4
+    # Agent 0 alone beside the gem: a heavy gem is not collected by one.
+    (step,) = play([(east, stay)])
+    assert step.rewards.sum() == 0 and not step.events.ate.any()
+    # Agent 1 walks west until it stands within one cell of the gem too: both collect it, +1 each.
+    steps = play([(stay, west), (stay, west)])
+    assert steps[0].rewards.sum() == 0
+    assert steps[1].rewards.tolist() == [[1.0, 1.0]] * 2 and steps[1].events.helpers.tolist() == [[2, 2]] * 2
+    assert steps[1].events.ate.all() and not steps[1].events.fired.any()
+    # It is gone for `regrowth` steps, then collected again by the pair still standing there.
+    later = play([(stay, stay)] * 3)
+    assert [s.rewards.sum() for s in later] == [0.0, 0.0, 4.0]
+    # Walls block: agent 0 at (1, 0) walks south twice; (1, 3) is a wall, it stops at (1, 2).
+    play([(south, stay)] * 3)
+    assert sim.positions[0, 0].tolist() == [1, 2]
+    sim.set_target_zone(((0, 0), (2, 2)), envs=[1])
+    step = sim.step(np.full((2, 2), stay))
+    assert sim.target_zone(0) is None and sim.target_zone(1) == ((0, 0), (2, 2))
+    assert step.events.in_target_zone.tolist() == [[False, False], [False, False]]
+    assert step.truncated is False and step.observations.shape == (2, 2, 7, 5, 5)
+    with pytest.raises(ValueError, match="does not lie on the 6x5 map"):
+        sim.set_target_zone(((5, 0), (2, 2)))
+
+
+def test_gathering_configs_name_their_game_and_read_back(gathering: ModuleType) -> None:
+    from ctma.pipeline import PipelineConfig
+    from ctma.roles.world import SimSpec
+
+    config = gathering.load_pipeline_config()
+    assert isinstance(config.game, gathering.GatheringConfig)
+    assert config.game.map == (EXAMPLES / "maps" / "gathering.txt").read_text()
+    dumped = config.model_dump(mode="json")
+    assert dumped["game"]["sim"] == "gathering-vec-v0"
+    assert PipelineConfig.model_validate(dumped) == config
+    # A Crossing config dumps exactly as before games could be chosen: no `sim` key.
+    assert "sim" not in PipelineConfig().model_dump(mode="json")["game"]
+    spec = SimSpec(kind="leader", name="l", config=config.game, episode_length=config.game.episode_length)
+    assert isinstance(SimSpec.model_validate_json(spec.model_dump_json()).config, gathering.GatheringConfig)
+    with pytest.raises(ConfigError, match="unknown game id 'no-such-game'"):
+        load_config(PipelineConfig, {"game": {"sim": "no-such-game"}})
+
+
+def test_the_walker_scout_perceives_the_gathering_map(gathering: ModuleType) -> None:
+    game = gathering.load_pipeline_config().game
+    world = gathering.WalkerScout().explore(game, seed=0)
+    assert world.extent() == (game.grid.width, game.grid.height)
+    assert sorted(world.apples()) == sorted(map(tuple, np.argwhere(game.grid.apples).tolist()))
+    strategist = registry.make("strategist", "practice")
+    problem = strategist.perceive(world)
+    (x, y), (w, h) = problem.goal_zone
+    assert x <= 16 and x + w >= 19 and y <= 3 and y + h >= 6  # the 5x5 window over the 3x3 rich pile
+    sims = gathering.WalkerScout().build_sims(world, problem)
+    assert [s.kind for s in sims] == ["follower_static", "follower_trajectory", "leader"]
+    assert all(isinstance(s.config, gathering.GatheringConfig) for s in sims)
+    assert sims[2].config.grid.walls.tolist() == game.grid.walls.tolist()
+
+
+def test_rally_leader_waits_for_a_quorum(gathering: ModuleType) -> None:
+    from ctma.roles.leaders import LeaderBase
+
+    game = gathering.load_pipeline_config().game
+    leader = registry.make("leader", "rally", quorum=1.0, max_wait=5)
+    leader.reset(Problem(goal=(15, 3)), num_envs=2, env_config=game)
+    start = leader.zones(0)
+    far = np.full((2, 4, 2), -1)
+    assert [leader.zones(f, far) for f in range(1, 5)] == [start] * 4  # nobody with it: it waits
+    moved = leader.zones(5, far)  # patience ran out
+    assert moved != start
+    assert type(LeaderBase.from_state_dict(leader.state_dict())) is gathering.RallyLeader
+
+
+def test_the_same_pipeline_runs_the_second_game_end_to_end(gathering: ModuleType, tmp_path: Path) -> None:
+    from ctma.pipeline import Pipeline
+
+    config = gathering.load_pipeline_config(overrides=gathering.TINY_OVERRIDES)
+    results = Pipeline(config, tmp_path / "run").run()
+    assert list(results) == ["scout", "followers", "leaders", "strategist", "evaluate"]
+    steps = tmp_path / "run" / "steps"
+    sims = json.loads((steps / "1_scout" / "sims.json").read_text())
+    assert {s["config"]["sim"] for s in sims} == {"gathering-vec-v0"}
+    leaders = json.loads((steps / "3_leaders" / "leaders.json").read_text())
+    assert [c["id"] for c in leaders] == ["none", "goal-straight", "rally"]
+    rows = json.loads((steps / "5_evaluate" / "eval.json").read_text())
+    assert "temperature baseline" in rows and any(name.startswith("CTMA team (") for name in rows)
+    assert all(0.0 <= row["apples_per_agent_mean"] for row in rows.values())
+    report = (steps / "5_evaluate" / "report.md").read_text()
+    assert "rules `gathering-vec-v0`" in report
+    # Run again: every step is found finished (the game's config reads back to the same fingerprint).
+    assert Pipeline(config, tmp_path / "run").run() == results

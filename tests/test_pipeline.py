@@ -1,4 +1,5 @@
-"""The CTMA pipeline end to end at a tiny budget: artifacts, resume, bad configs and ``ctma run``.
+"""The CTMA pipeline end to end at a tiny budget: artifacts, resume, moving run directories, bad configs,
+user-defined trainable roles and ``ctma run``.
 
 Every run here is the shipped demo config with :data:`TINY` overrides, so a full pipeline takes seconds.
 """
@@ -19,6 +20,7 @@ from ctma.commands.demo import demo_config_path
 from ctma.config import ConfigError, build, load_config
 from ctma.io.runs import RunDirError
 from ctma.pipeline import STEP_ORDER, Pipeline, PipelineConfig
+from ctma.pipeline.results import StepResult
 
 TINY: list[str] = [
     "followers.0.params.episodes=2",
@@ -54,8 +56,8 @@ class Recorder:
     def on_step_start(self, name: str) -> None:
         self.started.append(name)
 
-    def on_step_end(self, name: str, result: dict[str, Any]) -> None:
-        assert "seconds" in result
+    def on_step_end(self, name: str, result: StepResult) -> None:
+        assert isinstance(result, StepResult) and result.seconds >= 0
         self.ended.append(name)
 
     def on_message(self, text: str) -> None:
@@ -68,7 +70,7 @@ class EndsOnly:
     def __init__(self) -> None:
         self.ended: list[str] = []
 
-    def on_step_end(self, name: str, result: dict[str, Any]) -> None:
+    def on_step_end(self, name: str, result: StepResult) -> None:
         self.ended.append(name)
 
 
@@ -77,15 +79,11 @@ def tree(path: Path) -> dict[str, bytes]:
     return {str(p.relative_to(path)): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
 
 
-def normalised(value: Any, run_dir: Path) -> Any:
-    """A result without its timings, with the run directory written as ``<RUN>``."""
-    if isinstance(value, dict):
-        return {k: normalised(v, run_dir) for k, v in value.items() if k != "seconds"}
-    if isinstance(value, list):
-        return [normalised(v, run_dir) for v in value]
-    if isinstance(value, str):
-        return value.replace(str(run_dir), "<RUN>")
-    return value
+def untimed(path: Path) -> dict[str, Any]:
+    """A stored step result without its timing."""
+    result = json.loads(path.read_text())
+    result.pop("seconds")
+    return result
 
 
 @pytest.fixture(scope="module")
@@ -113,40 +111,53 @@ def test_a_tiny_run_writes_consistent_artifacts(straight_run: tuple[Path, dict, 
 
     # Step 1: the drone sees the whole of food_d37 and the strategist's goal is the rich pile's (54, 4).
     scout = results["scout"]
-    assert scout["goal"] == [54, 4] and scout["food_in_goal"] == 13
+    assert scout.goal == (54, 4) and scout.food_in_goal == 13
     assert json.loads((pipeline.step_dir("scout") / "problem.json").read_text())["goal"] == [54, 4]
     sims = json.loads((pipeline.step_dir("scout") / "sims.json").read_text())
-    assert [s["name"] for s in sims] == [s["name"] for s in scout["sims"]] and sims[-1]["kind"] == "leader"
+    assert [s["name"] for s in sims] == [s.name for s in scout.sims] and sims[-1]["kind"] == "leader"
 
-    # Step 2: a training run directory per follower candidate, at the configured budget.
-    follower = results["followers"]["followers"]["zone_follower"]
+    # Step 2: a training run directory per follower candidate, at the configured budget; the stored result
+    # names it relative to the run directory.
+    follower = results["followers"].followers["zone_follower"]
     assert follower["episodes"] == 2
     assert Path(follower["run_dir"]) == pipeline.step_dir("followers") / "zone_follower"
     assert (Path(follower["run_dir"]) / "run.json").is_file()
+    stored = json.loads((pipeline.step_dir("followers") / "result.json").read_text())
+    assert stored["followers"]["zone_follower"]["run_dir"] == "steps/2_followers/zone_follower"
 
-    # Step 3: every leader candidate is scored; the learned one stores its CEM-learned parameters.
+    # Step 3: every leader candidate is scored; the learned one stores its registry id and learned parameters.
     leaders = json.loads((pipeline.step_dir("leaders") / "leaders.json").read_text())
     assert [c["name"] for c in leaders] == [s.label for s in tiny_config().leaders]
-    assert set(results["leaders"]["leaders"]) == {c["name"] for c in leaders}
-    assert results["leaders"]["leaders"]["learned"]["training"]["generations"] == 1
+    assert [c["id"] for c in leaders] == [s.id for s in tiny_config().leaders]
+    assert set(results["leaders"].leaders) == {c["name"] for c in leaders}
+    training = results["leaders"].leaders["learned"].training
+    assert training is not None and training.generations == 1 and training.method == "CEM"
+    assert all(results["leaders"].leaders[c["name"]].training is None for c in leaders[:-1])
     assert "advance_fraction" in leaders[-1]["params"]
 
-    # Step 4: the strategist's choice is one of its candidate pairs, and it is the team evaluated in step 5.
-    choice = results["strategist"]["choice"]
-    assert results["evaluate"]["team"] == f"CTMA team ({choice['leader']}+{choice['follower']})"
+    # Step 4: the strategist's choice is one of its candidate pairs, and it is the team evaluated in step 5;
+    # its artifact names the followers' run directories relative to the run directory.
+    choice = results["strategist"].choice
+    assert results["strategist"].trained
+    assert results["evaluate"].team == f"CTMA team ({choice.leader}+{choice.follower})"
     assert (pipeline.step_dir("strategist") / "strategist.md").is_file()
+    strategist = json.loads((pipeline.step_dir("strategist") / "strategist.json").read_text())
+    assert strategist["id"] == "master-policy"
+    trained = [f for f in strategist["config"]["candidates"]["followers"] if f["id"] == "reinforce"]
+    assert [f["params"]["run_dir"] for f in trained] == ["steps/2_followers/zone_follower"]
+    assert str(path) not in "".join(p.read_text() for p in path.rglob("*.json"))
 
     # Step 5: the evaluation rows, the report and its pictures.
     out = pipeline.step_dir("evaluate")
     rows = json.loads((out / "eval.json").read_text())
-    team = results["evaluate"]["team"]
+    team = results["evaluate"].team
     assert "temperature baseline" in rows and team in rows
     for row in rows.values():
         assert 0.0 <= row["crossed_mean"] <= 10.0 and row["apples_per_agent_mean"] >= 0.0
         assert (row["episodes"], row["steps"]) == (2, 100)
-    assert results["evaluate"]["team_crossed"] == rows[team]["crossed_mean"]
-    assert results["evaluate"]["baseline_crossed"] == rows["temperature baseline"]["crossed_mean"]
-    assert Path(results["evaluate"]["report"]) == out / "report.md"
+    assert results["evaluate"].team_crossed == rows[team]["crossed_mean"]
+    assert results["evaluate"].baseline_crossed == rows["temperature baseline"]["crossed_mean"]
+    assert Path(results["evaluate"].report) == out / "report.md"
 
     report = (out / "report.md").read_text()
     assert "| temperature baseline |" in report and f"| **{team}** |" in report
@@ -160,34 +171,40 @@ def test_a_tiny_run_writes_consistent_artifacts(straight_run: tuple[Path, dict, 
 # ------------------------------------------------------------------------------------------ resume
 
 
-def test_a_stopped_run_resumes_to_the_same_results(
+def test_a_stopped_and_moved_run_resumes_to_the_same_results_and_evaluates_after_another_move(
     straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
 ) -> None:
-    straight, _, _, _ = straight_run
-    path = tmp_path / "resumed"
-    first = Pipeline(tiny_config(), path).run(stop_after="followers")
-    assert list(first) == ["scout", "followers"]
-    assert not (path / "steps" / "3_leaders").exists()
+    import shutil
 
+    straight, _, _, _ = straight_run
+    first = Pipeline(tiny_config(), tmp_path / "first").run(stop_after="followers")
+    assert list(first) == ["scout", "followers"]
+    assert not (tmp_path / "first" / "steps" / "3_leaders").exists()
+
+    # Moved after step 2: steps 3 to 5 use the followers trained in the old place, found in the new one.
+    path = Path(shutil.move(tmp_path / "first", tmp_path / "moved"))
     recorder = Recorder()
     Pipeline(tiny_config(), path, callbacks=[recorder]).run()
     assert recorder.started == ["leaders", "strategist", "evaluate"]  # finished steps are not run again
 
     for name in STEP_ORDER:
         step = f"{STEP_ORDER.index(name) + 1}_{name}"
-        ours = json.loads((path / "steps" / step / "result.json").read_text())
-        theirs = json.loads((straight / "steps" / step / "result.json").read_text())
-        assert normalised(ours, path) == normalised(theirs, straight), name
-    for artifact in ("3_leaders/leaders.json", "4_strategist/strategist.json", "5_evaluate/eval.json"):
-        ours = json.loads((path / "steps" / artifact).read_text())
-        theirs = json.loads((straight / "steps" / artifact).read_text())
-        assert normalised(ours, path) == normalised(theirs, straight), artifact
-    report = "5_evaluate/report.md"
-    assert (path / "steps" / report).read_text() == (straight / "steps" / report).read_text()
+        assert untimed(path / "steps" / step / "result.json") == untimed(straight / "steps" / step / "result.json")
+    for artifact in ("3_leaders/leaders.json", "4_strategist/strategist.json", "5_evaluate/eval.json",
+                     "5_evaluate/report.md"):
+        assert (path / "steps" / artifact).read_bytes() == (straight / "steps" / artifact).read_bytes(), artifact
 
     again = Recorder()
     Pipeline(tiny_config(), path, callbacks=[again]).run()
     assert again.started == []  # a finished run has nothing left to do
+
+    # Moved again, a changed evaluation reruns step 5 there: the stored strategist plays its trained followers.
+    path = Path(shutil.move(path, tmp_path / "moved_again"))
+    recorder = Recorder()
+    results = Pipeline(tiny_config("evaluation.gif_every=25"), path, callbacks=[recorder]).run()
+    assert recorder.started == ["evaluate"]
+    assert (path / "steps/5_evaluate/eval.json").read_bytes() == (straight / "steps/5_evaluate/eval.json").read_bytes()
+    assert Path(results["evaluate"].report) == path / "steps" / "5_evaluate" / "report.md"
 
 
 # ------------------------------------------------------------------------------------------ bad configs
@@ -297,6 +314,33 @@ def test_ctma_run_applies_overrides_and_stops_after_a_step(
     assert pipeline.is_finished("followers") and not pipeline.is_finished("leaders")
 
 
+def test_ctma_run_stores_the_maps_text_so_an_edited_map_is_a_changed_config(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    from ctma.sims.grid import load_map
+
+    game_map = tmp_path / "my_map.txt"
+    game_map.write_text(load_map("food_d37").to_text())
+    config = yaml.safe_load(demo_config_path().read_text())
+    config["game"]["map"] = "my_map.txt"  # beside the YAML file
+    (tmp_path / "pipeline.yaml").write_text(yaml.safe_dump(config))
+    out = tmp_path / "run"
+    args = ["run", str(tmp_path / "pipeline.yaml"), "--out", str(out), "--no-progress", "--stop-after", "scout",
+            *[arg for item in TINY for arg in ("--set", item)]]
+    assert main(args) == 0
+    stored = (out / "config.yaml").read_text()
+    assert yaml.safe_load(stored)["game"]["map"] == game_map.read_text() and str(tmp_path) not in stored
+
+    # The same map text from a path of another name is the same config; an edited map is another game.
+    moved = tmp_path / "elsewhere.txt"
+    moved.write_text(game_map.read_text())
+    assert main([*args, "--set", f"game.map={moved}"]) == 0
+    assert "step scout: already finished" in capsys.readouterr().out
+    game_map.write_text(game_map.read_text().replace("O", ".", 1))
+    assert main(args) == 2
+    assert "holds a pipeline run of another config" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("override", "message", "one_line"),
     [("scout.id=submarine", "unknown scout id 'submarine'; registered scouts: crawler, drone", True),
@@ -318,17 +362,31 @@ def test_ctma_run_reports_a_bad_config_in_one_line(
 # ------------------------------------------------------------------------------------------ fail safe
 
 
-@pytest.mark.parametrize(
-    ("override", "message"),
-    [("strategist.train.held_out=[food_d37, nope]", "strategist.train: unknown variant 'nope'; named variants:"),
-     ("strategist.train.variants=[south_east, eats]", "unknown variant 'eats'"),
-     ("strategist.train.scripted_followers=[walker]", "unknown follower id 'walker'"),
-     ("strategist.train.pairs=[[nobody, zone_follower]]", "unknown leader 'nobody'"),
-     ("strategist.train.evaluation={episods: 1}", "episods: unknown field"),
-     ("leaders.3.train.generatons=2", "leader 'learned' train: invalid CEMConfig"),
-     ("leaders.3.train.follower=ghost", "train.follower 'ghost' is not a follower candidate"),
-     ("leaders.1.train={}", "the pipeline trains only 'feedback' leaders (got 'goal-straight')")],
-)
+BAD_TRAINING: list[tuple[str, str]] = [
+    ("strategist.train.held_ot=[food_d37]", "strategist.train.held_ot: unknown field; allowed fields: evaluation, "
+     "held_out, pairs, policy, scripted_followers, seed, variant_seed, variants"),
+    ("strategist.train.held_out=[food_d37, nope]", "strategist.train.held_out: unknown variant 'nope'; named variants:"),
+    ("strategist.train.variants=[south_east, eats]", "strategist.train.variants: unknown variant 'eats'"),
+    ("strategist.train.scripted_followers=[walker]",
+     "strategist.train.scripted_followers: unknown scripted followers ['walker']; known: zone-seeking, food-seeking"),
+    ("strategist.train.pairs=[[nobody, zone_follower]]",
+     "strategist.train: pair (nobody, zone_follower): unknown leader 'nobody'"),
+    ("strategist.train.evaluation={episods: 1}", "strategist.train.evaluation.episods: unknown field; allowed fields:"),
+    ("strategist.train.evaluation.game={rulez: clean}", "strategist.train.evaluation.game: rulez: unknown field; allowed"),
+    ("strategist.train.evaluation.game={view_width: 0}", "strategist.train.evaluation.game: view_width: Input should be"),
+    ("leaders.3.train.generatons=2", "leaders.3.train.generatons: unknown field; allowed fields: bounds, "),
+    ("leaders.3.train.population=1", "leaders.3.train.population: Input should be greater than or equal to 2"),
+    ("leaders.3.train.follower=ghost", "leaders.3.train.follower: 'ghost' is not a follower candidate; candidates: "
+     "zone_follower"),
+    ("leaders.1.train={}", "leaders.1.train: leader 'straight' ('goal-straight') does not learn; trainable leaders: "
+     "feedback"),
+    ("strategist.id=fixed", "strategist.train: strategist 'fixed' does not learn; trainable strategists: "
+     "master-policy"),
+]
+"""Bad ``train`` sections (``ctma run --set`` syntax) and the one line that names each."""
+
+
+@pytest.mark.parametrize(("override", "message"), BAD_TRAINING)
 def test_bad_training_settings_fail_before_step_1(
     override: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
@@ -337,8 +395,24 @@ def test_bad_training_settings_fail_before_step_1(
     assert main(["run", str(demo_config_path()), "--out", str(out), *overrides, "--no-progress"]) == 2
     captured = capsys.readouterr()
     assert captured.err.startswith("ctma run: error: ") and message in captured.err
+    assert len(captured.err.strip().splitlines()) == 1
     assert "Traceback" not in captured.err and "step scout" not in captured.out
     assert not out.exists()
+
+
+@pytest.mark.parametrize(("override", "message"), BAD_TRAINING[:2] + BAD_TRAINING[8:9])
+def test_bad_training_settings_fail_when_the_pipeline_is_built(override: str, message: str, tmp_path: Path) -> None:
+    config = tiny_config(override)  # the config itself is fine: the train sections belong to the roles
+    with pytest.raises(ConfigError) as error:
+        Pipeline(config, tmp_path / "run")
+    assert message in str(error.value) and "\n" not in str(error.value)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_scouts_sim_game_typo_fails_before_step_1(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"scout 'drone'.*\n.*sims.game: rulez: unknown field; allowed fields: .*rules"):
+        Pipeline(tiny_config("scout.params.sims.game={rulez: clean}"), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
 
 
 def test_an_unknown_role_id_hints_at_plugins(tmp_path: Path) -> None:
@@ -497,3 +571,120 @@ def test_a_second_pipeline_on_one_directory_is_refused(
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()
+
+
+# ------------------------------------------------------------------------------------------ roles of one's own
+
+
+@pytest.fixture
+def own_roles(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A trainable leader and a trainable strategist of a user's own, registered like any plugin (into copies
+    of the registry's tables, so that they vanish after the test)."""
+    from pydantic import Field
+
+    from ctma.eval.leader import evaluate_leader
+    from ctma.roles import register_role
+    from ctma.roles.leaders import TrajectoryLeader
+    from ctma.roles.strategist import CandidateSetConfig, FixedStrategist
+    from ctma.roles.trainable import (
+        LeaderLesson,
+        LeaderTrainConfig,
+        LeaderTraining,
+        LearnedLeader,
+        LearnedStrategist,
+        StrategistLesson,
+        StrategistSummary,
+    )
+    from ctma.config import StrictModel
+
+    registry.namespaces()
+    for namespace in ("leader", "strategist"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY[namespace]))
+
+    class DwellSearch(LeaderTrainConfig):
+        dwells: list[int] = Field([20, 80], min_length=1, description="the dwell times to try")
+
+    @register_role("leader", "dwell-search")
+    class DwellSearchLeader(TrajectoryLeader):
+        """A goal-straight trajectory whose dwell time is chosen by trying each in the leader sim."""
+
+        TrainConfig = DwellSearch
+
+        def learn(self, lesson: LeaderLesson, settings: DwellSearch) -> LearnedLeader:
+            scores = []
+            for done, dwell in enumerate(settings.dwells, start=1):
+                leader = DwellSearchLeader(self.config, dwell=dwell)
+                result = evaluate_leader(leader, lesson.followers, lesson.sim.config, 1, 50, lesson.sim.goal_zone,
+                                         lesson.seed, problem=lesson.problem)
+                scores.append(result["score_mean"])
+                if lesson.progress is not None:
+                    lesson.progress(done, len(settings.dwells), "dwells", f"dwell {dwell}")
+            best = max(range(len(scores)), key=scores.__getitem__)
+            params = {**self.config.model_dump(mode="json", exclude={"goal"}), "dwell": settings.dwells[best]}
+            return LearnedLeader(params=params, training=LeaderTraining(
+                method="grid search", initial_score=scores[0], final_score=scores[best], generations=len(scores),
+                history=[{"dwell": d, "score": s} for d, s in zip(settings.dwells, scores, strict=True)],
+            ))
+
+    class Prefer(StrictModel):
+        leader: str = Field(..., description="the leader candidate to pick")
+
+    @register_role("strategist", "prefer")
+    class PreferStrategist(FixedStrategist):
+        """Learns nothing but whom to prefer: always the named leader with the first follower candidate."""
+
+        TrainConfig = Prefer
+
+        def learn(self, lesson: StrategistLesson, settings: Prefer) -> LearnedStrategist:
+            candidates = CandidateSetConfig(leaders=list(lesson.leaders), followers=list(lesson.followers))
+            chosen = PreferStrategist(candidates=candidates, fixed_pair=(settings.leader, lesson.followers[0].name))
+            return LearnedStrategist(strategist=chosen, summary=StrategistSummary(),
+                                     report_json="{}", report_markdown=f"prefers {settings.leader}")
+
+
+def test_a_users_trainable_leader_and_strategist_are_trained_and_restored_like_built_ins(
+    own_roles: None, tmp_path: Path
+) -> None:
+    config = tiny_config(
+        "leaders=[{id: none}, {id: dwell-search, name: searched, params: {step_cells: 10, final_dwell: 400},"
+        " train: {dwells: [20, 80]}}]",
+        "strategist={id: prefer, train: {leader: searched}}",
+    )
+    with pytest.raises(ConfigError, match=r"^leaders.1.train.dwell: unknown field; allowed fields: dwells, follower$"):
+        Pipeline(tiny_config(*config_overrides("dwell")), tmp_path / "bad")
+
+    path = tmp_path / "run"
+    progress: list[tuple[str, int, int, str]] = []
+
+    class Progress:
+        def on_progress(self, task: str, done: int, total: int, unit: str, status: str) -> None:
+            progress.append((task, done, total, unit))
+
+    results = Pipeline(config, path, callbacks=[Progress()]).run()
+    # Step 3 trained it through its own learn(): its result and artifact hold what it learned.
+    searched = results["leaders"].leaders["searched"]
+    assert searched.training is not None and searched.training.method == "grid search"
+    assert [h["dwell"] for h in searched.training.history] == [20, 80]
+    assert ("leader searched", 2, 2, "dwells") in progress
+    stored = json.loads((path / "steps" / "3_leaders" / "leaders.json").read_text())
+    learned = next(c for c in stored if c["name"] == "searched")
+    best = max(searched.training.history, key=lambda h: h["score"])["dwell"]
+    assert learned["id"] == "dwell-search" and learned["params"]["dwell"] == best
+    # Step 4 trained the configured strategist (not a master policy) and stored it by its registry id ...
+    strategist = json.loads((path / "steps" / "4_strategist" / "strategist.json").read_text())
+    assert strategist["id"] == "prefer"
+    assert results["strategist"].trained and results["strategist"].choice.leader == "searched"
+    assert (path / "steps" / "4_strategist" / "strategist.md").read_text() == "prefers searched\n"
+    # ... and step 5 restored both through the registry: the team played is the learned leader's.
+    candidate = next(c for c in strategist["config"]["candidates"]["leaders"] if c["name"] == "searched")
+    assert candidate == learned
+    rows = json.loads((path / "steps" / "5_evaluate" / "eval.json").read_text())
+    assert results["evaluate"].team == "CTMA team (searched+zone_follower)" and results["evaluate"].team in rows
+
+
+def config_overrides(typo: str) -> list[str]:
+    """The own-roles config with a typo in the leader's train section."""
+    return [
+        "leaders=[{id: none}, {id: dwell-search, name: searched, train: {" + typo + ": [20]}}]",
+        "strategist={id: prefer, train: {leader: searched}}",
+    ]

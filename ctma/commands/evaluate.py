@@ -51,7 +51,7 @@ def evaluate_with_progress(
     device: str = "cpu",
 ) -> None:
     """Evaluate checkpoints of a run, one progress bar per evaluated run, and print each report."""
-    from ctma.experiments.train import evaluate_checkpoint
+    from ctma.training.run import evaluate_checkpoint
     from ctma.progress import ProgressDisplay
 
     if not checkpoints:

@@ -67,11 +67,11 @@ class ConsoleProgress:
         count = f" ({self._started}/{self.steps} to run)" if self.steps else ""
         self._say(f"step {name}: started{count}")
 
-    def on_step_end(self, name: str, result: dict[str, Any]) -> None:
+    def on_step_end(self, name: str, result: Any) -> None:
         for task in list(self._tasks):
             self.display.finish(task)
         self._tasks.clear()
-        self._say(f"step {name}: finished in {result.get('seconds', 0):.1f}s")
+        self._say(f"step {name}: finished in {result.seconds:.1f}s")
 
     def on_message(self, text: str) -> None:
         self._say(f"  {text}")
@@ -104,17 +104,22 @@ def run_pipeline(
     if "evaluate" in results:
         evaluation = results["evaluate"]
         print(
-            f"{evaluation['team']}: {evaluation['team_crossed']:.2f} crossed, "
-            f"{evaluation['team_apples_per_agent']:.2f} apples per agent; temperature baseline: "
-            f"{evaluation['baseline_crossed']:.2f} crossed, {evaluation['baseline_apples_per_agent']:.2f} apples "
+            f"{evaluation.team}: {evaluation.team_crossed:.2f} crossed, "
+            f"{evaluation.team_apples_per_agent:.2f} apples per agent; temperature baseline: "
+            f"{evaluation.baseline_crossed:.2f} crossed, {evaluation.baseline_apples_per_agent:.2f} apples "
             "per agent"
         )
-        print(f"report: {evaluation['report']}")
+        print(f"report: {evaluation.report}")
     return results
 
 
 def load_pipeline_config(path: str, overrides: list[str]) -> Any:
-    """A PipelineConfig from YAML; a relative ``game.map`` path is taken relative to the YAML file."""
+    """A PipelineConfig from YAML with ``key=value`` overrides.
+
+    A ``game.map`` that names a map file (relative to the YAML file, or to the working directory when given
+    with ``--set``) is read into the config as map text: the run directory's ``config.yaml`` then holds the
+    whole game, and an edit of the map file is a changed config (its fingerprint changes), not a silent one.
+    """
     from ctma.config import apply_override, build, load_yaml
     from ctma.pipeline import PipelineConfig
 
@@ -122,11 +127,27 @@ def load_pipeline_config(path: str, overrides: list[str]) -> Any:
     game = data.get("game")
     if isinstance(game, dict) and isinstance(game.get("map"), str) and "\n" not in game["map"]:
         beside = Path(path).parent / game["map"]
-        if not Path(game["map"]).is_absolute() and beside.is_file():
-            game["map"] = str(beside.resolve())
+        if not Path(game["map"]).is_absolute() and beside.is_file() and not _shipped_map(game["map"]):
+            game["map"] = str(beside)
     for item in overrides:
         apply_override(data, item)
+    game = data.get("game")
+    if isinstance(game, dict) and isinstance(game.get("map"), str):
+        game["map"] = map_text(game["map"])
     return build(PipelineConfig, data)
+
+
+def _shipped_map(name: str) -> bool:
+    from ctma.sims.grid import shipped_maps
+
+    return name in shipped_maps()
+
+
+def map_text(source: str) -> str:
+    """``source`` itself when it is a shipped map's name or map text, else the text of the map file it names."""
+    if "\n" in source or _shipped_map(source) or not Path(source).is_file():
+        return source  # a shipped map, map text, or no file: CrossingConfig names what is wrong
+    return Path(source).read_text()
 
 
 def run(args: argparse.Namespace) -> int:

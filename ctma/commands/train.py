@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - TrainConfig, imported lazily
     """A TrainConfig from a YAML path or ``preset:NAME``, with ``key=value`` overrides."""
     from ctma.config import apply_override, build, load_yaml
-    from ctma.experiments.config import TrainConfig
+    from ctma.training.config import TrainConfig
     from ctma.experiments.paper import preset_dict
 
     if source.startswith("preset:"):
@@ -42,7 +42,7 @@ def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - Trai
 
 
 def run(args: argparse.Namespace) -> int:
-    from ctma.experiments.train import train
+    from ctma.training.run import train
 
     if args.resume:
         if args.overrides:
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _finished_notice(path: Path) -> str | None:
     """What to tell the user when a run asked to resume has nothing left to train (else None)."""
-    from ctma.experiments.train import load_run_config
+    from ctma.training.run import load_run_config
     from ctma.io.runs import RunDir, RunDirError
 
     try:
@@ -92,7 +92,7 @@ def resume_hint(args: argparse.Namespace) -> tuple[str, str] | None:
 
 def run_dir_hint(path: Path | None) -> tuple[str, str] | None:
     """(``stopped after episode N of M (last checkpoint: K)``, ``ctma train --resume PATH``), or None."""
-    from ctma.experiments.train import load_run_config
+    from ctma.training.run import load_run_config
     from ctma.io.runs import RunDir, RunDirError
 
     if path is None or not (path / "run.json").is_file():

@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -27,6 +27,20 @@ from ctma.sims.protocol import Actor, SimStep, VecSim, zone_of_row
 ZoneSource = Callable[[int, Any], np.ndarray]
 """``zones(frame, events) -> int (E, 4)`` zone rows ``(x, y, w, h)`` (``w = 0``: none) to set before step
 ``frame``; ``events`` are the previous step's (``None`` at frame 0)."""
+
+
+class ZoneLeader(Protocol):
+    """What evaluation needs of a leader (a :class:`~ctma.roles.base.Leader` has it; this layer sits below the
+    roles and names none of them)."""
+
+    def reset(self, problem: Any = None, *, num_envs: int | None = None, seed: int | None = None,
+              env_config: Any = None) -> None:
+        """Start ``num_envs`` episodes toward ``problem``'s goal on the game ``env_config``."""
+        ...
+
+    def zone_array(self, frame: int, events: Any = None) -> np.ndarray:
+        """Int (E, 4) zone rows before step ``frame``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -120,6 +134,7 @@ def play_episodes(
     expected = (sim.num_envs, sim.num_agents)
     set_zones = _ZoneSetter(sim, zone_team)
     rows = None
+    events: Any = None  # the previous step's (none before step 0)
     if zones is not None:
         rows = zones(0, None)
         set_zones(rows)
@@ -127,7 +142,7 @@ def play_episodes(
         on_reset(sim)
     for frame in range(steps):
         if zones is not None and frame > 0:
-            rows = zones(frame, result.events)
+            rows = zones(frame, events)
             set_zones(rows)
         actions = np.asarray(actor(observations))
         if actions.shape != expected:
@@ -135,7 +150,7 @@ def play_episodes(
         result = sim.step(actions, packed=packed)
         if on_step is not None:
             on_step(EpisodeStep(frame, rows, result))
-        observations = result.observations
+        observations, events = result.observations, result.events
 
 
 def record_episode(
@@ -211,6 +226,7 @@ def record_episode(
 
 __all__ = [
     "EpisodeStep",
+    "ZoneLeader",
     "ZoneSource",
     "play_episodes",
     "record_episode",

@@ -14,21 +14,17 @@ import inspect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from pydantic import Field
 
 from ctma.config import StrictModel, build
-from ctma.eval.episodes import EpisodeStep, play_episodes
+from ctma.eval.episodes import EpisodeStep, ZoneLeader, play_episodes
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
 from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import Actor, GameConfig, Zone, make_vec_sim, zone_of_row
-
-if TYPE_CHECKING:
-    from ctma.roles.base import Leader
-    from ctma.roles.world import Problem
 
 FollowerFactory = Callable[[int, int], Actor]
 """``factory(num_envs, seed) -> actor``: a fresh follower actor for one batch of episodes."""
@@ -143,14 +139,14 @@ def follower_for(source: FollowerSource, num_envs: int, seed: int) -> Actor:
 
 
 def rollout_leader(
-    leader: Leader,
+    leader: ZoneLeader,
     follower: FollowerSource,
     env_config: CrossingConfig,
     num_envs: int,
     steps: int | None = None,
     crossed_region: Zone | None = PAPER_CROSSED_REGION,
     seed: int = 0,
-    problem: Problem | None = None,
+    problem: Any = None,
 ) -> LeaderRollout:
     """Play ``num_envs`` episodes of ``steps`` steps in one batch: the leader moves each env's zone.
 
@@ -203,7 +199,7 @@ def rollout_leader(
 
 
 def evaluate_leader(
-    leader: Leader,
+    leader: ZoneLeader,
     follower_actor: FollowerSource,
     env_config: CrossingConfig | Mapping[str, Any] | None = None,
     episodes: int = 30,
@@ -211,7 +207,7 @@ def evaluate_leader(
     crossed_region: Zone | None = PAPER_CROSSED_REGION,
     seed: int = 0,
     *,
-    problem: Problem | None = None,
+    problem: Any = None,
     score: LeaderScore | None = None,
     confidence: float = 0.95,
 ) -> dict[str, Any]:

@@ -401,7 +401,7 @@ def evaluate(
     case_steps = [protocol.steps or schedule.length or BASELINE_STEPS for schedule in schedules]
     total_steps = sum(case_steps)
     results = []
-    for index, (schedule, steps) in enumerate(zip(schedules, case_steps)):
+    for index, (schedule, steps) in enumerate(zip(schedules, case_steps, strict=True)):
         on_step = None
         if on_progress is not None:
             offset = sum(case_steps[:index])

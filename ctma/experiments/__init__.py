@@ -1,1 +1,2 @@
-"""Experiments: training configs, the training loop with run directories, the paper's presets and reports."""
+"""Experiments: the paper's presets and printed numbers, grids of presets x seeds, their results and tables
+(training runs themselves are :mod:`ctma.training`)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from ctma.config import ConfigError, build
-from ctma.experiments.config import TrainConfig
+from ctma.training.config import TrainConfig
 
 BASELINE_GRID: dict[float, tuple[int, ...]] = {
     1.0: (300, 600),

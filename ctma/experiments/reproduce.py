@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ctma.config import ConfigError, build
-from ctma.experiments.config import TrainConfig
+from ctma.training.config import TrainConfig
 from ctma.experiments.paper import BASELINE_GRID, FOLLOWER_T0, PRESETS, STATIC_ZONES, TRAJECTORY_STEPS
 from ctma.io.files import atomic_write_text
 
@@ -178,7 +178,7 @@ def run_group(
     Returns:
         ``{run label: {checkpoint episode: path of its evaluation report (JSON)}}``.
     """
-    from ctma.experiments.train import eval_report_paths, evaluate_checkpoint, train
+    from ctma.training.run import eval_report_paths, evaluate_checkpoint, train
     from ctma.io.runs import RunDir
 
     run_dir = Path(out) / config.name
@@ -210,7 +210,7 @@ def check_existing(configs: Sequence[TrainConfig], out: Path) -> None:
     Raises:
         ConfigError: Naming the directory and what to do.
     """
-    from ctma.experiments.train import fingerprint, load_run_config
+    from ctma.training.run import fingerprint, load_run_config
     from ctma.io.runs import RunDir
 
     for config in configs:

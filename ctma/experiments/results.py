@@ -202,7 +202,7 @@ def collect(
         curve_every: Sample the training curves after every this many episodes (the original printed 200).
     """
     from ctma import __version__
-    from ctma.experiments.train import eval_report_paths, load_run_config
+    from ctma.training.run import eval_report_paths, load_run_config
     from ctma.io.runs import RunDir
 
     runs: list[RunRow] = []

@@ -23,7 +23,7 @@ import shutil
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from ctma.io.files import atomic_write_text, remove_orphans
 
@@ -38,9 +38,15 @@ class RunDirError(ValueError):
 
 @dataclass
 class RunDir:
-    """A run directory on disk (see the module docstring for its layout)."""
+    """A run directory on disk (see the module docstring for its layout).
+
+    Attributes:
+        marker_name: The marker file that makes a directory a run directory (a subclass for another kind of
+            run, such as :class:`ctma.pipeline.RunLayout`, names its own).
+    """
 
     path: Path
+    marker_name: ClassVar[str] = MARKER
 
     @classmethod
     def check_new(cls, path: str | Path) -> None:
@@ -91,16 +97,29 @@ class RunDir:
             RunDirError: If ``path`` is not a ctma run directory (or is one of another kind).
         """
         path = Path(path)
-        marker = path / MARKER
-        if not marker.is_file():
-            raise RunDirError(f"{str(path)!r} is not a ctma run directory (no {MARKER})")
-        try:
-            info = json.loads(marker.read_text())
-        except json.JSONDecodeError:
-            raise RunDirError(f"{str(marker)!r} is corrupt") from None
+        info = cls(path).read_marker()
+        if info is None:
+            raise RunDirError(f"{str(path)!r} is not a ctma run directory (no {cls.marker_name})")
         if kind is not None and info.get("kind") != kind:
             raise RunDirError(f"{str(path)!r} is a {info.get('kind')!r} run, expected a {kind!r} run")
         return cls(path)
+
+    def read_marker(self) -> dict[str, Any] | None:
+        """The marker's contents, or ``None`` when there is no marker.
+
+        Raises:
+            RunDirError: If the marker is not a JSON object.
+        """
+        marker = self.path / self.marker_name
+        if not marker.is_file():
+            return None
+        try:
+            info = json.loads(marker.read_text())
+        except json.JSONDecodeError:
+            info = None
+        if not isinstance(info, dict):
+            raise RunDirError(f"{str(marker)!r} is corrupt")
+        return info
 
     def lock(self) -> AbstractContextManager[Path]:
         """The directory's exclusive lock (see :mod:`ctma.io.locks`): ``with run.lock(): ...``."""
@@ -115,7 +134,7 @@ class RunDir:
     @property
     def info(self) -> dict[str, Any]:
         """The marker's contents (version, kind, fingerprint)."""
-        return json.loads((self.path / MARKER).read_text())
+        return json.loads((self.path / self.marker_name).read_text())
 
     @property
     def config_yaml(self) -> str:

@@ -49,6 +49,7 @@ from ctma.learn.rollout import CultureCallable, PolicyActor, Rollout, ZoneSchedu
 from ctma.learn.schedules import TemperatureSchedule
 from ctma.seeding import numpy_rng
 from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.protocol import make_vec_sim
 
 STATE_FORMAT = "ctma.learn.MultiRunTrainer"
 STATE_VERSION = 1
@@ -411,26 +412,25 @@ class MultiRunTrainer:
 
 
 def make_env(env: Any, num_envs: int, steps: int) -> Any:
-    """The engine a trainer steps: built from a config (``episode_length = steps``) or checked if given.
+    """The sim a trainer steps: built from a game config (``episode_length = steps``) or checked if given.
 
     Args:
-        env: A :class:`CrossingConfig`, a mapping of its fields, None (the paper's game) or an engine.
+        env: A game config (a :class:`CrossingConfig` or any :class:`~ctma.sims.protocol.GameConfig`), a
+            mapping of CrossingConfig fields, None (the paper's game) or a batched sim.
         num_envs: The number of envs the trainer needs.
         steps: Steps per episode.
 
     Raises:
-        ValueError: If a given engine does not have ``num_envs`` envs.
+        ValueError: If a given sim does not have ``num_envs`` envs.
     """
-    if env is None or isinstance(env, (CrossingConfig, Mapping)):
-        from ctma.sims.crossing.engine import CrossingVecEnv
-
+    if env is None or isinstance(env, Mapping) or isinstance(getattr(env, "vec_sim_id", None), str):
         if env is None:
             config = CrossingConfig(episode_length=steps)
-        elif isinstance(env, CrossingConfig):
-            config = CrossingConfig(**{**env.model_dump(), "episode_length": steps})
-        else:
+        elif isinstance(env, Mapping):
             config = build(CrossingConfig, dict(env), episode_length=steps)
-        return CrossingVecEnv(num_envs, config=config)
+        else:
+            config = type(env)(**{**env.model_dump(), "episode_length": steps})
+        return make_vec_sim(config, num_envs)
     if int(env.num_envs) != num_envs:
         raise ValueError(f"the env has {env.num_envs} envs, expected runs * envs_per_run = {num_envs}")
     return env

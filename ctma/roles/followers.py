@@ -3,7 +3,7 @@
 :class:`ReinforceFollower` trains the paper's team (10 independent CNNs, REINFORCE, a culture) in one or more
 sims at once: every sim of the same map becomes one env of the run (multi-task: static zones and moving-zone
 trajectories side by side), so one update sees every maneuver. Training goes through
-:func:`ctma.experiments.train.train`, so a follower's training is an ordinary run directory (metrics,
+:func:`ctma.training.run.train`, so a follower's training is an ordinary run directory (metrics,
 checkpoints, exact resume) inside the pipeline's artifacts.
 """
 
@@ -54,12 +54,12 @@ class ReinforceFollower(Follower):
         self.device: Any = "cpu"  # where actors run; set by train() and load()
 
     def train_config(self, sims: Sequence[SimSpec], seed: int = 0, name: str = "followers") -> Any:
-        """The :class:`~ctma.experiments.config.TrainConfig` that trains this team in ``sims``.
+        """The :class:`~ctma.training.config.TrainConfig` that trains this team in ``sims``.
 
         Raises:
             ConfigError: If no sim has one of the configured kinds, or the sims are on different maps.
         """
-        from ctma.experiments.config import TrainConfig
+        from ctma.training.config import TrainConfig
 
         cfg = self.config
         chosen = [s for s in sims if s.kind in cfg.sim_kinds]
@@ -81,7 +81,7 @@ class ReinforceFollower(Follower):
                 "episodes": cfg.episodes,
                 "steps": steps,
                 "envs_per_run": len(chosen) * cfg.repeats,
-                "env": env.model_dump(),
+                "env": env,  # the config itself: any registered game (a dump would read back as a Crossing)
                 "culture": cfg.culture.model_dump(),
                 "zones": [s.zones.model_dump() for s in chosen],
                 "learn": {"t0": cfg.t0, "lr": cfg.lr},
@@ -107,7 +107,7 @@ class ReinforceFollower(Follower):
         Returns:
             A summary: episodes, the final crossed EMA and apples per agent, the run directory.
         """
-        from ctma.experiments.train import train
+        from ctma.training.run import train
 
         if options:
             raise ConfigError(f"unknown follower training options: {sorted(options)}")
@@ -144,7 +144,7 @@ class ReinforceFollower(Follower):
             temperature: Sampling temperature (default: the configured ``eval_temperature``).
             checkpoint: Which checkpoint (default: the latest).
         """
-        from ctma.experiments.train import load_trainer
+        from ctma.training.run import load_trainer
         from ctma.io.runs import RunDir
 
         if options:

@@ -7,7 +7,7 @@
 * :func:`favourability` and :func:`goal` — the original strategist's food map: known food summed over the 5x5
   window whose north-west corner is each cell, and its argmax.
 * :class:`Problem` and :func:`define_problem` — "move the team to the richest food region".
-* :class:`SimSpec` — one simplified training environment (a :class:`CrossingConfig`, a zone schedule, a goal).
+* :class:`SimSpec` — one simplified training environment (a game config, a zone schedule, a goal).
 
 How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for
 each, the observation layers' bits (``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`).
@@ -34,9 +34,11 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel
-from ctma.sims.crossing.config import CrossingConfig, Zone, check_zone
+from ctma.sims.crossing.config import Zone, check_zone
 from ctma.sims.crossing.engine import FOOD, RIVER, WALL
+from ctma.sims.games import AnyGameConfig
 from ctma.sims.paths import flood
+from ctma.sims.protocol import make_vec_sim
 from ctma.sims.zones import ZoneScheduleConfig, make_schedule
 
 FORMAT = "ctma.world_model/1"
@@ -518,7 +520,9 @@ class SimSpec(StrictModel):
             (followers learn to follow a moving zone) or ``"leader"`` (a leader learns to move the zone; the
             schedule is ``none`` and the goal says where to go).
         name: A label, unique within one scout's output.
-        config: The game of the sim (its map built only from what was perceived).
+        config: The game of the sim (its map built only from what was perceived): a
+            :class:`~ctma.sims.crossing.config.CrossingConfig`, or any registered game's config
+            (:data:`~ctma.sims.games.AnyGameConfig`).
         zones: The target-zone schedule (see :mod:`ctma.sims.zones`).
         episode_length: Steps per episode (equal to ``config.episode_length``).
         goal: The problem's goal cell, or ``None``.
@@ -528,7 +532,7 @@ class SimSpec(StrictModel):
 
     kind: SimKind
     name: str
-    config: CrossingConfig
+    config: AnyGameConfig
     zones: ZoneScheduleConfig = Field(default_factory=ZoneScheduleConfig)
     episode_length: int = Field(..., ge=1)
     goal: tuple[int, int] | None = None
@@ -562,10 +566,14 @@ class SimSpec(StrictModel):
         return make_schedule(self.zones, map_size=(grid.width, grid.height))
 
     def make_env(self, num_envs: int = 1, **overrides: Any) -> Any:
-        """A :class:`~ctma.sims.crossing.engine.CrossingVecEnv` of this sim, with its first zone set."""
-        from ctma.sims.crossing.engine import CrossingVecEnv
+        """The batched sim of this spec (:func:`~ctma.sims.protocol.make_vec_sim`), with its first zone set.
 
-        env = CrossingVecEnv(num_envs, config=self.config, **overrides)
+        Args:
+            num_envs: Envs stepped together.
+            **overrides: Config fields that replace the spec's (e.g. ``episode_length``).
+        """
+        config = type(self.config)(**{**self.config.model_dump(), **overrides}) if overrides else self.config
+        env = make_vec_sim(config, num_envs)
         env.set_target_zone(self.schedule().zone_at(0))
         return env
 

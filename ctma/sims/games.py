@@ -12,19 +12,19 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Annotated, Any
 
-from pydantic import PlainSerializer, SerializationInfo, WrapValidator
+from pydantic import PlainSerializer, SerializationInfo, ValidationInfo, WrapValidator
 
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, as_game_config
 
 
-def _validate_game(value: Any, crossing: Callable[[Any], CrossingConfig]) -> Any:
+def _validate_game(value: Any, crossing: Callable[[Any], CrossingConfig], info: ValidationInfo) -> Any:
     """The Crossing through its own validation (its errors name its fields); other games by their ``sim``."""
     if isinstance(value, CrossingConfig):
         return value
     if isinstance(value, Mapping) and str(value.get(SIM_KEY, DEFAULT_SIM)) == DEFAULT_SIM:
         return crossing({k: v for k, v in value.items() if k != SIM_KEY})
-    return as_game_config(value)
+    return as_game_config(value, info.context)
 
 
 def _dump_game(value: Any, info: SerializationInfo) -> dict[str, Any]:

@@ -176,8 +176,9 @@ DEFAULT_SIM = "crossing-vec-v0"
 def register_game_config(config_class: type, *, description: str = "", override: bool = False) -> type:
     """Register a game config class under its ``vec_sim_id``, so configs that hold a game can name it.
 
-    A pipeline, training or sim config holding a game (:data:`ctma.sims.games.AnyGameConfig`) reads ``{sim: ID, ...}`` as
-    the game config class registered under ``ID``; without a ``sim`` key, as a Crossing config.
+    A pipeline, training or sim config holding a game (:data:`ctma.sims.games.AnyGameConfig`) reads
+    ``{sim: ID, ...}`` as the game config class registered under ``ID``; without a ``sim`` key, as a Crossing
+    config.
 
     Raises:
         TypeError: If the class has no ``vec_sim_id`` string.
@@ -198,8 +199,12 @@ def game_config_class(sim_id: str) -> type:
     return registry.spec(GAME_NAMESPACE, sim_id).entry_point  # type: ignore[return-value]
 
 
-def as_game_config(value: Any) -> Any:
+def as_game_config(value: Any, context: Any = None) -> Any:
     """A game config from an instance (kept) or a mapping (``sim`` picks the class; default the Crossing).
+
+    Args:
+        value: The config or its fields.
+        context: The pydantic validation context handed on to the class (e.g. the config file's folder).
 
     Raises:
         ValueError: For a mapping naming an unknown ``sim``, or a value that is neither (pydantic reports it
@@ -214,7 +219,7 @@ def as_game_config(value: Any) -> Any:
             config_class = game_config_class(sim_id)
         except KeyError as error:
             raise ValueError(str(error.args[0])) from None
-        return config_class.model_validate(fields)  # type: ignore[attr-defined]
+        return config_class.model_validate(fields, context=context)  # type: ignore[attr-defined]
     raise ValueError(f"a game config must be a mapping of its fields, got {type(value).__name__}")
 
 

@@ -27,6 +27,7 @@ from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
+from ctma.sims.games import AnyGameConfig
 from ctma.sims.zones import ZoneScheduleConfig
 
 
@@ -48,7 +49,9 @@ class TrainConfig(StrictModel):
     episodes: int = Field(3000, ge=1, le=10_000_000, description="episodes to train")
     steps: int = Field(300, ge=1, le=1_000_000, description="steps per episode")
     envs_per_run: int = Field(1, ge=1, le=4096, description="episodes per update per run (1 = the paper)")
-    env: CrossingConfig = Field(default_factory=CrossingConfig, description="the training game")
+    env: AnyGameConfig = Field(
+        default_factory=CrossingConfig, description="the training game (the Crossing, or {sim: ID, ...})"
+    )
     culture: CultureConfig = Field(default_factory=CultureConfig, description="team reward shaping")
     zones: ZoneScheduleConfig | list[ZoneScheduleConfig] = Field(
         default_factory=ZoneScheduleConfig,

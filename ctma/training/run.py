@@ -19,7 +19,6 @@ import torch
 from ctma.config import ConfigError, build, dump_yaml
 from ctma.cultures import make_culture
 from ctma.eval.protocol import EvalReport, evaluate
-from ctma.experiments.config import TrainConfig
 from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
 from ctma.io.locks import lock_run_dir
 from ctma.io.runs import MetricsLog, RunDir
@@ -27,6 +26,7 @@ from ctma.learn.device import resolve_device
 from ctma.learn.trainer import MultiRunTrainer
 from ctma.seeding import derive_seed
 from ctma.sims.zones import make_schedule
+from ctma.training.config import TrainConfig
 
 RUN_KIND = "train"
 CHECKPOINT_KIND = "trainer"

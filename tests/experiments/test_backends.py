@@ -18,7 +18,7 @@ import torch
 from ctma.config import ConfigError, build
 from ctma.eval.protocol import EvalReport
 from ctma.experiments.backends import GridError, run_groups
-from ctma.experiments.config import TrainConfig
+from ctma.training.config import TrainConfig
 from ctma.experiments.paper import PRESETS
 from ctma.experiments.reproduce import run_group
 from ctma.io.checkpoint import load_checkpoint
@@ -200,7 +200,7 @@ def train_group_stalling_once(attempts: str, stall: str | None, **task: Any) -> 
     first = not any(directory.glob(f"{name}.*"))
     (directory / f"{name}.{os.getpid()}").write_text("")
     if name == stall and first:
-        import ctma.experiments.train as train_module
+        import ctma.training.run as train_module
 
         build = train_module.build_trainer
 

@@ -10,8 +10,8 @@ import pytest
 
 from ctma.config import build
 from ctma.eval.metrics import mean_ci
-from ctma.experiments.config import TrainConfig
-from ctma.experiments.train import evaluate_checkpoint, train
+from ctma.training.config import TrainConfig
+from ctma.training.run import evaluate_checkpoint, train
 
 EPISODES = 300
 SEEDS = (1, 2, 3)

@@ -14,9 +14,9 @@ import torch
 
 from ctma.cli import main
 from ctma.config import ConfigError, build
-from ctma.experiments.config import TrainConfig
+from ctma.training.config import TrainConfig
 from ctma.experiments.paper import preset
-from ctma.experiments.train import evaluate_checkpoint, train
+from ctma.training.run import evaluate_checkpoint, train
 from ctma.io.checkpoint import CheckpointError, load_checkpoint
 from ctma.io.runs import RunDir, RunDirError
 

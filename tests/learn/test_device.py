@@ -13,8 +13,8 @@ import torch
 
 from ctma.cli import main
 from ctma.config import ConfigError, build
-from ctma.experiments.config import TrainConfig
-from ctma.experiments.train import evaluate_checkpoint, load_trainer, resolve_device, train
+from ctma.training.config import TrainConfig
+from ctma.training.run import evaluate_checkpoint, load_trainer, resolve_device, train
 from ctma.io.runs import RunDir
 from ctma.learn.trainer import MultiRunTrainer
 

@@ -19,6 +19,8 @@ from ctma.config import ConfigError, StrictModel, build
 from ctma.eval.leader import followers_with_zone
 from ctma.roles.base import register_role
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig
+from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
+from ctma.roles.trainable import LeaderLesson, LearnedLeader
 from ctma.sims.paths import Cell, plan_path
 
 _NO_ZONE = np.zeros(4, dtype=np.int64)  # a zone row (x, y, w, h) with w = 0 means "no zone"
@@ -85,6 +87,14 @@ class FeedbackLeader(LeaderBase):
 
     Config = FeedbackLeaderConfig
     closed_loop = True
+    TrainConfig = FeedbackTrainConfig  # trainable (ctma.roles.trainable): the pipeline's step 3 calls learn()
+
+    def learn(self, lesson: LeaderLesson, settings: FeedbackTrainConfig) -> LearnedLeader:
+        """Learn this leader's parameters in ``lesson.sim`` by the cross-entropy method
+        (:func:`~ctma.roles.leaders.training.learn_feedback_leader`)."""
+        from ctma.roles.leaders.training import learn_feedback_leader  # the loop imports this module
+
+        return learn_feedback_leader(lesson, settings)
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)

@@ -26,6 +26,7 @@ from ctma.sims.crossing.config import (
     CrossingConfig,
 )
 from ctma.sims.crossing.engine import FOOD, RIVER, WALL, CrossingVecEnv
+from ctma.sims.protocol import make_vec_sim
 
 TERRAIN_BITS = FOOD | WALL | RIVER
 """The observation bits a scout records (agents and zones are not part of the world)."""
@@ -168,9 +169,9 @@ class CrossingScout(Scout):
         if isinstance(game, CrossingVecEnv):
             env = game
         elif isinstance(game, CrossingConfig):
-            env = CrossingVecEnv(1, config=game)
+            env = make_vec_sim(game, 1)
         elif isinstance(game, Mapping):
-            env = CrossingVecEnv(1, config=build(CrossingConfig, dict(game)))
+            env = make_vec_sim(build(CrossingConfig, dict(game)), 1)
         else:
             raise ConfigError(
                 f"a scout explores a CrossingConfig, its fields or a CrossingVecEnv, got {game!r}"

@@ -19,9 +19,7 @@ from ctma.roles.world import (
     open_field,
     perceived_map,
 )
-from ctma.sims.crossing.config import (
-    CrossingConfig,
-)
+from ctma.sims.crossing.config import CrossingConfig, check_config_fields
 from ctma.sims.zones import ZoneScheduleConfig
 
 
@@ -70,7 +68,7 @@ class SimBuildConfig(StrictModel):
         owned = sorted({"map", "num_agents", "spawn_points", "episode_length", "target_zones"} & set(game))
         if owned:
             raise ValueError(f"game may not set {owned}: the sim builder sets them from the world model")
-        return game
+        return check_config_fields(game)
 
 
 def build_sim_specs(

@@ -18,6 +18,7 @@ from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
+from ctma.roles.refs import RoleRef
 from ctma.sims.crossing.config import (
     FORWARD,
     NOOP,
@@ -126,12 +127,22 @@ def register_scripted_follower(name: str, factory: ScriptedFollowerFactory, over
 # ---------------------------------------------------------------------- candidate sets
 
 
-class LeaderCandidate(StrictModel):
-    """A leader policy the strategist may pick: a name, a registry ``"leader"`` id and its parameters."""
+class _Candidate(RoleRef):
+    """A candidate always has a name (default: its id)."""
 
-    name: str = Field(..., min_length=1)
-    id: str = Field(..., description="a registered leader id, e.g. none, goal-straight, feedback, paper-T8")
-    params: dict[str, Any] = Field(default_factory=dict, description="config fields of the leader")
+    name: str = Field(..., min_length=1, description="its name among the candidates (default: the id)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _named(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and data.get("name") is None and "id" in data:
+            return {**data, "name": data["id"]}
+        return data
+
+
+class LeaderCandidate(_Candidate):
+    """A leader policy the strategist may pick: a registry ``"leader"`` id (e.g. none, goal-straight, feedback,
+    paper-T8), a name and its parameters."""
 
     @field_validator("id")
     @classmethod
@@ -142,12 +153,9 @@ class LeaderCandidate(StrictModel):
         return leader_id
 
 
-class FollowerCandidate(StrictModel):
-    """A follower policy the strategist may pick: a scripted follower or a registry ``"follower"`` role."""
-
-    name: str = Field(..., min_length=1)
-    id: str = Field(..., description="a scripted follower (zone-seeking, food-seeking) or a follower role id")
-    params: dict[str, Any] = Field(default_factory=dict)
+class FollowerCandidate(_Candidate):
+    """A follower policy the strategist may pick: a scripted follower (zone-seeking, food-seeking) or a
+    registry ``"follower"`` role, a name and its parameters."""
 
     @field_validator("id")
     @classmethod

@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel
 from ctma.eval.leader import LeaderScore, evaluate_leader
@@ -23,9 +23,7 @@ from ctma.roles.strategist.candidates import (
 from ctma.roles.strategist.features import perceive
 from ctma.roles.world import DEFAULT_WINDOW
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import (
-    CrossingConfig,
-)
+from ctma.sims.crossing.config import CrossingConfig, check_config_fields
 from ctma.sims.crossing.variants import Variant
 
 # ---------------------------------------------------------------------- payoffs
@@ -68,6 +66,14 @@ class EvaluationSettings(StrictModel):
     game: dict[str, Any] = Field(default_factory=dict, description="other CrossingConfig fields (e.g. rules)")
     window: tuple[int, int] = DEFAULT_WINDOW
     near_spawn: int = Field(12, ge=0)
+
+    @field_validator("game")
+    @classmethod
+    def _game_fields(cls, game: dict[str, Any]) -> dict[str, Any]:
+        owned = sorted({"map", "episode_length"} & set(game))
+        if owned:
+            raise ValueError(f"game may not set {owned}: each variant has its map, and `steps` is the length")
+        return check_config_fields(game)
 
 
 def payoff_table(

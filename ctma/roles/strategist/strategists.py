@@ -24,6 +24,8 @@ from ctma.roles.strategist.candidates import (
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, PerceptionSource, perceive
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import PayoffTable
+from ctma.roles.strategist.training import MasterPolicyTrainConfig, learn_master_policy
+from ctma.roles.trainable import LearnedStrategist, StrategistLesson
 from ctma.roles.world import DEFAULT_WINDOW, Problem
 from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import (
@@ -85,8 +87,11 @@ class _CandidateStrategist(Strategist):
 class MasterPolicyStrategist(_CandidateStrategist):
     """Picks the pair its trained :class:`MasterPolicy` rates best for the perceived problem.
 
-    Untrained, it picks the first candidate pair. Train it with :func:`train_strategist` (or :meth:`fit`).
+    Untrained, it picks the first candidate pair. Train it with :func:`train_strategist` (or :meth:`fit`); in a
+    pipeline, step 4 trains it through :meth:`learn` (it is :class:`~ctma.roles.trainable.Trainable`).
     """
+
+    TrainConfig = MasterPolicyTrainConfig
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
@@ -110,6 +115,15 @@ class MasterPolicyStrategist(_CandidateStrategist):
         stats = self.policy.fit(table.feature_array(), table.score_array())
         self.config = self.config.model_copy(update={"policy": self.policy.to_dict()})
         return stats
+
+    def learn(self, lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> LearnedStrategist:
+        """A master policy over the lesson's candidates, fitted on game variants and reported on held-out ones
+        (see :func:`~ctma.roles.strategist.training.learn_master_policy`)."""
+        return learn_master_policy(lesson, settings)
+
+    def check_lesson(self, lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> None:
+        """Raise :class:`ConfigError` if ``settings`` name pairs the lesson's candidates do not have."""
+        settings.candidates(lesson)
 
     def choose(self, problem: Problem) -> PolicyChoice:
         """The pair for ``problem`` (a :class:`PerceivedProblem`; a plain Problem's features count as 0)."""

@@ -8,18 +8,26 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, build
-from ctma.roles.strategist.candidates import CandidateSetConfig, default_candidates
+from ctma.roles.strategist.candidates import (
+    SCRIPTED_FOLLOWERS,
+    CandidateSetConfig,
+    FollowerCandidate,
+    default_candidates,
+)
 from ctma.roles.strategist.master_policy import MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
-from ctma.roles.strategist.strategists import MasterPolicyStrategist
+from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.variants import Variant
+from ctma.sims.crossing.variants import Variant, VariantSpec, variant_family
+
+if TYPE_CHECKING:
+    from ctma.roles.strategist.strategists import MasterPolicyStrategist
 
 # ---------------------------------------------------------------------- training and report
 
@@ -190,6 +198,8 @@ def train_strategist(
         config = build(StrategistTrainConfig, dict(config))
     if not train_variants or not test_variants:
         raise ConfigError("train_strategist needs at least one training and one held-out variant")
+    from ctma.roles.strategist.strategists import MasterPolicyStrategist
+
     candidates = candidates or default_candidates()
     settings = config.evaluation
     strategist = MasterPolicyStrategist(
@@ -200,3 +210,99 @@ def train_strategist(
     fit = strategist.fit(train, config.policy)
     report = report_on(strategist, train, test, fit, config.seed, config.model_dump(mode="json"))
     return strategist, report
+
+
+# ---------------------------------------------------------------------- the pipeline's step 4
+
+HELD_OUT_VARIANTS: tuple[str, ...] = ("food_d37", "south_east", "north_east", "no_rich", "walled_east")
+"""The held-out variants a master-policy strategist is reported on unless ``train.held_out`` names others."""
+
+VariantChoice = int | list[str | VariantSpec]
+"""A variant family: a count of variants drawn from the seed, or named presets and specs."""
+
+
+class MasterPolicyTrainConfig(StrictModel):
+    """A master-policy strategist's ``train:`` section in a pipeline (its ``TrainConfig``).
+
+    The candidate pairs are the pipeline's leaders and followers (trained ones as trained), plus
+    ``scripted_followers``; ``pairs`` picks some of them (default: every leader with every follower).
+    """
+
+    variants: VariantChoice = Field(8, description="training variants: a count (drawn) or names")
+    held_out: VariantChoice = Field(
+        default_factory=lambda: list(HELD_OUT_VARIANTS), description="the held-out variants it is reported on"
+    )
+    variant_seed: int | None = Field(None, description="seed of drawn variants (default: the pipeline's)")
+    scripted_followers: list[str] = Field(
+        default_factory=list, description=f"scripted followers to add ({', '.join(SCRIPTED_FOLLOWERS)})"
+    )
+    pairs: list[tuple[str, str]] | None = Field(None, description="(leader, follower) name pairs to play")
+    evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
+    policy: MasterPolicyConfig = Field(default_factory=MasterPolicyConfig)
+    seed: int | None = Field(None, description="root seed of every game (default: derived from the pipeline)")
+
+    @field_validator("variants", "held_out")
+    @classmethod
+    def _known_variants(cls, family: VariantChoice) -> VariantChoice:
+        variant_family(family)  # unknown names and bad counts fail here, naming the known ones
+        return family
+
+    @field_validator("scripted_followers")
+    @classmethod
+    def _known_followers(cls, names: list[str]) -> list[str]:
+        unknown = [name for name in names if name not in SCRIPTED_FOLLOWERS]
+        if unknown:
+            raise ValueError(f"unknown scripted followers {unknown}; known: {', '.join(SCRIPTED_FOLLOWERS)}")
+        return names
+
+    def candidates(self, lesson: StrategistLesson) -> CandidateSetConfig:
+        """The candidate set: the lesson's leaders and followers, the scripted followers and the pairs.
+
+        Raises:
+            ConfigError: If a pair names no candidate (naming the known ones).
+        """
+        scripted = [FollowerCandidate(name=name, id=name) for name in self.scripted_followers]
+        try:
+            return CandidateSetConfig(
+                leaders=list(lesson.leaders), followers=[*lesson.followers, *scripted], pairs=self.pairs
+            )
+        except ValidationError as error:
+            problems = (e["msg"].removeprefix("Value error, ") for e in error.errors())
+            raise ConfigError("; ".join(problems)) from None
+
+
+def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> LearnedStrategist:
+    """:meth:`MasterPolicyStrategist.learn <ctma.roles.strategist.strategists.MasterPolicyStrategist.learn>`:
+    play every candidate pair on the training and held-out variants, fit the master policy, report."""
+    candidates = settings.candidates(lesson)
+    variant_seed = lesson.root_seed if settings.variant_seed is None else settings.variant_seed
+    train_variants = variant_family(settings.variants, seed=variant_seed)
+    test_variants = variant_family(settings.held_out, seed=derive_seed(variant_seed, "held-out"))
+    pairs = len(candidates.pair_list())
+    if lesson.message is not None:
+        lesson.message(
+            f"strategist: {pairs} pairs x {len(train_variants)} training + {len(test_variants)} held-out "
+            "variants"
+        )
+    games = (len(train_variants) + len(test_variants)) * pairs
+    played = iter(range(1, games + 1))
+
+    def on_game(variant: str, pair: str, result: dict[str, Any]) -> None:
+        if lesson.progress is not None:
+            lesson.progress(next(played), games, "variant x pair games", f"{variant}: {pair}")
+
+    config = StrategistTrainConfig(
+        evaluation=settings.evaluation, policy=settings.policy,
+        seed=lesson.seed if settings.seed is None else settings.seed,
+    )
+    strategist, report = train_strategist(train_variants, test_variants, candidates, config, on_game)
+    return LearnedStrategist(
+        strategist=strategist,
+        summary=StrategistSummary(
+            held_out_ratio=report.ratio,
+            best_fixed=report.best_fixed,
+            best_fixed_ratio=report.best_fixed_ratio,
+        ),
+        report_json=report.to_json(),
+        report_markdown=report.to_markdown(),
+    )

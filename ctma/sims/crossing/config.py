@@ -13,7 +13,7 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import Any, ClassVar, Literal
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from ctma.config import StrictModel, config_dir
 from ctma.sims.grid import GridMap, MapError, load_map, shipped_maps
@@ -189,3 +189,26 @@ def check_zone(zone: Zone, width: int, height: int, what: str = "zone") -> None:
             f"{what} {zone!r} is outside the {width}x{height} map (cells x..x+w-1 must lie in 0..{width - 1}, "
             f"y..y+h-1 in 0..{height - 1})"
         )
+
+
+def check_config_fields(fields: dict[str, Any]) -> dict[str, Any]:
+    """Check fields a config section passes on to :class:`CrossingConfig` (e.g. ``rules``, view sizes).
+
+    Each key must be a CrossingConfig field and each value valid for it; checks that need the whole game (the
+    map against the spawn points) are left to the config built from them.
+
+    Raises:
+        ValueError: Naming the first bad key and what is allowed.
+    """
+    unknown = sorted(set(fields) - set(CrossingConfig.model_fields))
+    if unknown:
+        allowed = ", ".join(sorted(CrossingConfig.model_fields))
+        raise ValueError(f"{unknown[0]}: unknown field; allowed fields: {allowed}")
+    try:
+        CrossingConfig.model_validate(fields)
+    except ValidationError as error:
+        for item in error.errors():
+            if item["loc"] and item["loc"][0] in fields:
+                where = ".".join(str(p) for p in item["loc"])
+                raise ValueError(f"{where}: {item['msg'].removeprefix('Value error, ')}") from None
+    return fields

@@ -1,0 +1,112 @@
+"""The pipeline's config: which role plays each part (by registry id), how learned roles train, and the
+baseline and evaluation the team is compared with.
+
+Role ``params`` and ``train`` sections are validated against the chosen role's own ``Config`` and
+``TrainConfig`` when a :class:`~ctma.pipeline.Pipeline` is built (:mod:`ctma.pipeline.plan`): the role is
+only known once the registry is.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, field_validator
+
+from ctma.config import StrictModel
+from ctma.roles.refs import RoleRef
+from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.games import AnyGameConfig
+
+StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]
+STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "evaluate")
+
+
+class RoleSpec(RoleRef):
+    """A role chosen by registry id, with its parameters (the role's own Config fields) and, for a role the
+    pipeline trains, its training settings."""
+
+    train: dict[str, Any] | None = Field(
+        None, description="how the pipeline trains it: the fields of the role's TrainConfig (trainable roles)"
+    )
+
+
+class BaselineConfig(StrictModel):
+    """The temperature baseline the team is compared with: the paper's pacifist team in the actual game."""
+
+    episodes: int = Field(300, ge=1)
+    steps: int = Field(300, ge=1)
+    t0: float = Field(1.0, ge=1.0, le=1000.0)
+    lr: float = Field(
+        1e-3, gt=0.0, le=1.0, description="Adam learning rate (give it the followers' for a fair match)"
+    )
+
+
+class PipelineEvaluationConfig(StrictModel):
+    """The final evaluation on the actual game (the paper's baseline protocol: 30 episodes x 500 steps)."""
+
+    episodes: int = Field(30, ge=2, le=10_000)
+    steps: int = Field(500, ge=1)
+    gif: bool = Field(True, description="write a GIF of the team's first evaluation episode")
+    gif_every: int = Field(2, ge=1, description="render every n-th step into the GIF")
+
+
+class PipelineConfig(StrictModel):
+    """Everything one pipeline run does; every role is chosen by id and configured here."""
+
+    name: str = Field("ctma", min_length=1)
+    seed: int = Field(0, ge=0)
+    game: AnyGameConfig = Field(
+        default_factory=CrossingConfig, description="the actual game (the Crossing; {sim: ID, ...} for another)"
+    )
+    crossed_region: Zone = Field(((31, 0), (29, 20)), description="the far region of the crossed metric")
+    scout: RoleSpec = Field(default_factory=lambda: RoleSpec(id="drone"))
+    followers: list[RoleSpec] = Field(
+        default_factory=lambda: [RoleSpec(id="reinforce", name="zone_follower")],
+        description="follower candidates, each trained in the scouts' sims",
+    )
+    leaders: list[RoleSpec] = Field(
+        default_factory=lambda: [
+            RoleSpec(id="none"),
+            RoleSpec(
+                id="goal-straight",
+                name="straight",
+                params={"step_cells": 10, "dwell": 60, "final_dwell": 400},
+            ),
+            RoleSpec(id="feedback", name="learned", train={}),
+        ],
+        description="leader candidates (those with a `train` section learn in the leader sim)",
+    )
+    strategist: RoleSpec = Field(default_factory=lambda: RoleSpec(id="master-policy", train={}))
+    leader_eval_episodes: int = Field(
+        8, ge=1, le=10_000, description="episodes scoring each leader in the sim"
+    )
+    baseline: BaselineConfig = Field(default_factory=BaselineConfig)
+    evaluation: PipelineEvaluationConfig = Field(default_factory=PipelineEvaluationConfig)
+    steps: list[StepName] = Field(list(STEP_ORDER), description="the steps to run, in order")
+
+    @field_validator("steps")
+    @classmethod
+    def _steps_in_order(cls, steps: list[str]) -> list[str]:
+        if not steps:
+            raise ValueError(f"steps must name at least one step of {list(STEP_ORDER)}")
+        positions = [STEP_ORDER.index(s) for s in steps]
+        if positions != sorted(positions) or len(set(positions)) != len(positions):
+            raise ValueError(
+                f"steps must be in the pipeline's order {list(STEP_ORDER)} without repeats, got {steps}"
+            )
+        return steps
+
+    @field_validator("followers", "leaders")
+    @classmethod
+    def _unique_labels(cls, specs: list[RoleSpec]) -> list[RoleSpec]:
+        if not specs:
+            raise ValueError("at least one candidate is needed")
+        labels = [s.label for s in specs]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"candidate names must be unique, got {labels} (give each a `name`)")
+        return specs
+
+    def identity(self) -> dict[str, Any]:
+        """The config as JSON without ``steps``: which steps run does not change what a step computes, so a
+        run may be resumed with more steps."""
+        return self.model_dump(mode="json", exclude={"steps"})

@@ -1,0 +1,156 @@
+"""The whole pipeline config checked before step 1: role ids, role params and every ``train:`` section.
+
+:func:`make_plan` builds every role once (that validates its params), validates each ``train`` section into
+the role's own ``TrainConfig`` (:mod:`ctma.roles.trainable`) and the temperature baseline into a training
+config, so that a typo costs nothing: found in step 3 or 4 it would cost the steps before it. Errors are one
+line naming the key (``leaders.3.train.generatons: unknown field; allowed fields: ...``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ctma import registry
+from ctma.config import ConfigError, StrictModel
+from ctma.pipeline.config import PipelineConfig, RoleSpec
+from ctma.roles.trainable import LeaderTrainConfig, StrategistLesson, is_trainable, train_settings
+from ctma.seeding import derive_seed
+
+
+@dataclass(frozen=True)
+class TrainingPlan:
+    """The validated training settings of a pipeline config.
+
+    Attributes:
+        leaders: The ``TrainConfig`` of each leader candidate that learns in step 3, by candidate name.
+        strategist: The strategist's ``TrainConfig`` (``None``: the strategist does not learn).
+        baseline: The temperature baseline's :class:`~ctma.training.config.TrainConfig`.
+    """
+
+    leaders: dict[str, LeaderTrainConfig]
+    strategist: StrictModel | None
+    baseline: Any
+
+
+def make_plan(config: PipelineConfig) -> TrainingPlan:
+    """Check ``config`` as a whole and return its training settings.
+
+    Raises:
+        ConfigError: Naming the role or key and what is allowed.
+    """
+    check_roles(config)
+    leaders = {
+        spec.label: leader_settings(config, index, spec)
+        for index, spec in enumerate(config.leaders)
+        if spec.train is not None
+    }
+    strategist = strategist_settings(config)
+    from ctma.training.run import check_config
+
+    baseline = baseline_train_config(config)
+    check_config(baseline)
+    return TrainingPlan(leaders=leaders, strategist=strategist, baseline=baseline)
+
+
+def role_class(kind: str, spec: RoleSpec) -> type:
+    """The class registered for ``spec.id``."""
+    return registry.spec(kind, spec.id).entry_point  # type: ignore[no-any-return]
+
+
+def check_roles(config: PipelineConfig) -> None:
+    """Fail early on unknown role ids and invalid role params."""
+    from ctma.roles.base import make_role
+
+    checks = [("scout", config.scout), ("strategist", config.strategist)]
+    checks += [("follower", spec) for spec in config.followers]
+    checks += [("leader", spec) for spec in config.leaders]
+    for kind, spec in checks:
+        if spec.id not in registry.ids(kind):
+            raise ConfigError(
+                f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))} "
+                f"(a {kind} "
+                "of your own? load the module that registers it: ctma --plugin MODULE_OR_FILE run ...)"
+            )
+        try:
+            make_role(kind, spec.id, spec.params)
+        except ConfigError as error:
+            raise ConfigError(f"{kind} {spec.label!r}: {error}") from None
+
+
+def trainable_ids(kind: str) -> list[str]:
+    """The registered ids of ``kind`` whose classes are trainable."""
+    return [id for id in registry.ids(kind) if is_trainable(registry.spec(kind, id).entry_point)]
+
+
+def leader_settings(config: PipelineConfig, index: int, spec: RoleSpec) -> LeaderTrainConfig:
+    """The validated ``train`` section of leader candidate ``index``."""
+    where = f"leaders.{index}.train"
+    cls = role_class("leader", spec)
+    if not is_trainable(cls):
+        raise ConfigError(
+            f"{where}: leader {spec.label!r} ({spec.id!r}) does not learn; trainable leaders: "
+            f"{', '.join(trainable_ids('leader'))} (or leave out its train section)"
+        )
+    settings = train_settings(cls, spec.train, where)
+    if not isinstance(settings, LeaderTrainConfig):
+        raise ConfigError(
+            f"{where}: {cls.__name__}.TrainConfig must derive from ctma.roles.trainable.LeaderTrainConfig"
+        )
+    followers = [f.label for f in config.followers]
+    if settings.follower is not None and settings.follower not in followers:
+        raise ConfigError(
+            f"{where}.follower: {settings.follower!r} is not a follower candidate; "
+            f"candidates: {', '.join(followers)}"
+        )
+    return settings
+
+
+def strategist_settings(config: PipelineConfig) -> StrictModel | None:
+    """The validated ``train`` section of the strategist (``None`` when it does not learn)."""
+    spec = config.strategist
+    cls = role_class("strategist", spec)
+    if not is_trainable(cls):
+        if spec.train is not None:
+            raise ConfigError(
+                f"strategist.train: strategist {spec.id!r} does not learn; trainable strategists: "
+                f"{', '.join(trainable_ids('strategist'))} (or leave out its train section)"
+            )
+        return None
+    settings = train_settings(cls, spec.train, "strategist.train")
+    check = getattr(cls, "check_lesson", None)
+    if check is not None:
+        try:
+            check(cls(spec.params), planned_lesson(config), settings)
+        except ConfigError as error:
+            raise ConfigError(f"strategist.train: {error}") from None
+    return settings
+
+
+def planned_lesson(config: PipelineConfig) -> StrategistLesson:
+    """The strategist's lesson as the config plans it (candidates as configured, not yet trained)."""
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+
+    return StrategistLesson(
+        leaders=[LeaderCandidate(name=s.label, id=s.id, params=s.params) for s in config.leaders],
+        followers=[FollowerCandidate(name=s.label, id=s.id, params=s.params) for s in config.followers],
+        seed=derive_seed(config.seed, "strategist"),
+        root_seed=config.seed,
+    )
+
+
+def baseline_train_config(config: PipelineConfig) -> Any:
+    """The training config of the temperature baseline (the paper's pacifist team in the actual game)."""
+    from ctma.training.config import TrainConfig
+
+    return TrainConfig(
+        name="temperature_baseline",
+        seed=derive_seed(config.seed, "baseline"),
+        episodes=config.baseline.episodes,
+        steps=config.baseline.steps,
+        env=config.game,
+        culture={"id": "pacifist"},
+        zones={"kind": "none"},
+        learn={"t0": config.baseline.t0, "lr": config.baseline.lr},
+        checkpoint_every=config.baseline.episodes,
+    )

@@ -1,0 +1,455 @@
+"""The pipeline's five steps. Each takes a :class:`StepContext` and returns its typed result.
+
+A step reads the config, the training plan, the results of the steps before it and their artifacts (through
+the run layout), writes its own artifacts and returns its :mod:`~ctma.pipeline.results` model;
+:data:`STEPS` lists them in order with what each needs and which config sections it reads.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from ctma.config import ConfigError
+from ctma.io.files import atomic_write_text
+from ctma.pipeline.config import PipelineConfig
+from ctma.pipeline.layout import RunLayout
+from ctma.pipeline.plan import TrainingPlan
+from ctma.pipeline.results import (
+    Choice,
+    EvaluateResult,
+    FollowersResult,
+    LeaderScoreRow,
+    LeadersResult,
+    ScoutResult,
+    SimSummary,
+    StepResult,
+    StrategistResult,
+)
+from ctma.roles.base import make_role
+from ctma.roles.world import Problem, SimSpec, WorldModel
+from ctma.seeding import derive_seed
+
+R = TypeVar("R", bound=StepResult)
+
+
+class Messages:
+    """Where steps send news and progress (the pipeline forwards both to its callbacks)."""
+
+    def __init__(
+        self,
+        message: Callable[[str], None] = lambda text: None,
+        progress: Callable[[str, int, int, str, str], None] = lambda *args: None,
+    ) -> None:
+        self.message = message
+        self.progress = progress
+
+    def task(self, name: str) -> Callable[[int, int, str, str], None]:
+        """``progress(done, total, unit, status)`` of one task (a :data:`ctma.roles.trainable.Progress`)."""
+        return lambda done, total, unit, status: self.progress(name, done, total, unit, status)
+
+
+@dataclass
+class StepContext:
+    """What a step sees.
+
+    Attributes:
+        config: The pipeline config.
+        plan: Its validated training settings.
+        layout: The run directory (every artifact path).
+        messages: Where news and progress go.
+        device: Where networks train and act (``torch.device``).
+        results: The results of the steps finished so far, by step name.
+    """
+
+    config: PipelineConfig
+    plan: TrainingPlan
+    layout: RunLayout
+    messages: Messages
+    device: Any
+    results: dict[str, StepResult] = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int:
+        """The pipeline's root seed."""
+        return self.config.seed
+
+    def result(self, name: str, model: type[R]) -> R:
+        """The result of finished step ``name``."""
+        result = self.results[name]
+        if not isinstance(result, model):
+            raise TypeError(f"step {name!r} returned a {type(result).__name__}, not a {model.__name__}")
+        return result
+
+    def device_options(self) -> dict[str, Any]:
+        """``{"device": ...}`` for a role's train/load off the CPU, else nothing (so that roles without a
+        device option keep working on the CPU)."""
+        return {} if self.device.type == "cpu" else {"device": self.device}
+
+
+# ---------------------------------------------------------------------------------------------- step 1
+
+
+def scout_step(context: StepContext) -> ScoutResult:
+    """Scouts explore the actual game; the strategist defines the problem; the scout builds the sims."""
+    config, layout = context.config, context.layout
+    scout = make_role("scout", config.scout.id, config.scout.params)
+    strategist = make_role("strategist", config.strategist.id, config.strategist.params)
+    context.messages.message(f"scout {config.scout.label}: exploring the actual game")
+    world = scout.explore(config.game, seed=derive_seed(config.seed, "scout"))  # type: ignore[attr-defined]
+    problem = strategist.perceive(world)  # type: ignore[attr-defined]
+    sims = scout.build_sims(world, problem)  # type: ignore[attr-defined]
+    world.save(layout.world_model)
+    atomic_write_text(layout.problem, problem.model_dump_json(indent=2) + "\n")
+    layout.write_json(layout.sims, [s.model_dump(mode="json") for s in sims])
+    return ScoutResult(
+        goal=problem.goal,
+        goal_zone=problem.goal_zone,
+        food_in_goal=problem.food_in_goal,
+        apples_seen=len(world.apples()),
+        cells_known=len(world.known_cells()),
+        sims=[SimSummary(name=s.name, kind=s.kind, episode_length=s.episode_length) for s in sims],
+    )
+
+
+def load_world(layout: RunLayout) -> WorldModel:
+    return WorldModel.load(layout.world_model)
+
+
+def load_sims(layout: RunLayout) -> list[SimSpec]:
+    return [SimSpec.model_validate(item) for item in layout.read_json(layout.sims)]
+
+
+def perceived_problem(context: StepContext) -> Problem:
+    """The strategist's problem for the actual game, perceived from the scouts' world model."""
+    spec = context.config.strategist
+    strategist = make_role("strategist", spec.id, spec.params)
+    return strategist.perceive(load_world(context.layout))  # type: ignore[attr-defined,no-any-return]
+
+
+# ---------------------------------------------------------------------------------------------- step 2
+
+
+def followers_step(context: StepContext) -> FollowersResult:
+    """Every follower candidate trains in the scouts' sims (each is a training run directory)."""
+    config, layout = context.config, context.layout
+    sims = load_sims(layout)
+    summaries = {}
+    for spec in config.followers:
+        follower = make_role("follower", spec.id, spec.params)
+        run_dir = layout.follower_run(spec.label)
+        resume = (run_dir / "run.json").is_file()
+        context.messages.message(
+            f"follower {spec.label}: {'resuming' if resume else 'training'} in the scouts' sims"
+        )
+        summaries[spec.label] = dict(
+            follower.train(  # type: ignore[attr-defined]
+                sims,
+                seed=derive_seed(config.seed, "followers", spec.label),
+                run_dir=run_dir,
+                resume=resume,
+                callbacks=[episode_progress(context, f"follower {spec.label}", follower.config.episodes)],
+                **context.device_options(),
+            )
+        )
+    return FollowersResult(followers=summaries)
+
+
+def follower_factory(context: StepContext, label: str) -> Callable[[int, int], Any]:
+    """``factory(num_envs, seed) -> actor`` of trained follower candidate ``label`` (a fresh seeded actor)."""
+    spec = next(s for s in context.config.followers if s.label == label)
+    run_dir = context.layout.follower_run(label)
+    if not (run_dir / "run.json").is_file():
+        raise ConfigError(f"follower {label!r} has no trained run in {str(run_dir)!r}")
+    follower = make_role("follower", spec.id, spec.params)
+    follower.load(run_dir, **context.device_options())  # type: ignore[attr-defined]
+
+    def factory(num_envs: int, seed: int) -> Any:
+        return follower.actor(seed=seed)  # type: ignore[attr-defined]
+
+    return factory
+
+
+def episode_progress(
+    context: StepContext, task: str, episodes: int
+) -> Callable[[list[dict[str, Any]]], None]:
+    """A training callback that reports episodes done (and run 0's crossed EMA) as the pipeline's progress."""
+
+    def report(metrics: list[dict[str, Any]]) -> None:
+        first = metrics[0]
+        context.messages.progress(
+            task, int(first["episode"]) + 1, episodes, "episodes", f"crossed EMA {first['crossed_ema']:.2f}"
+        )
+
+    return report
+
+
+# ---------------------------------------------------------------------------------------------- step 3
+
+
+def leaders_step(context: StepContext) -> LeadersResult:
+    """Leaders with a ``train`` section learn in the leader sim with the followers frozen; every leader is
+    scored there."""
+    from ctma.eval.leader import evaluate_leader
+    from ctma.roles.trainable import LeaderLesson
+
+    config, layout = context.config, context.layout
+    leader_sims = [s for s in load_sims(layout) if s.kind == "leader"]
+    if not leader_sims:
+        raise ConfigError("the scout built no leader sim; leaders need one to train and be scored in")
+    sim = leader_sims[0]
+    problem = perceived_problem(context)
+    default_follower = config.followers[0].label
+    candidates, scores = [], {}
+    for spec in config.leaders:
+        params, training = dict(spec.params), None
+        settings = context.plan.leaders.get(spec.label)
+        follower_label = (settings.follower if settings is not None else None) or default_follower
+        factory = follower_factory(context, follower_label)
+        leader = make_role("leader", spec.id, params)
+        if settings is not None:
+            context.messages.message(
+                f"leader {spec.label}: learning with the {follower_label!r} followers frozen"
+            )
+            lesson = LeaderLesson(
+                sim=sim,
+                followers=factory,
+                problem=problem,
+                seed=derive_seed(config.seed, "leaders", spec.label),
+                progress=context.messages.task(f"leader {spec.label}"),
+                message=context.messages.message,
+            )
+            learned = leader.learn(lesson, settings)  # type: ignore[attr-defined]
+            params, training = learned.params, learned.training
+            leader = make_role("leader", spec.id, params)
+        score = evaluate_leader(
+            leader,
+            factory,
+            sim.config,
+            config.leader_eval_episodes,
+            sim.episode_length,
+            sim.goal_zone,
+            derive_seed(config.seed, "leader-eval", spec.label),
+            problem=problem,
+        )
+        row = {k: v for k, v in score.items() if k not in ("crossed", "apples_per_agent")}
+        scores[spec.label] = LeaderScoreRow(**row, training=training)
+        candidates.append({"name": spec.label, "id": spec.id, "params": params})
+    layout.write_json(layout.leaders, candidates)
+    return LeadersResult(sim=sim.name, follower=default_follower, leaders=scores)
+
+
+# ---------------------------------------------------------------------------------------------- step 4
+
+
+def strategist_step(context: StepContext) -> StrategistResult:
+    """The configured strategist learns (when it is trainable) to choose among the pipeline's leader and
+    follower candidates, then picks the actual game's pair."""
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+    from ctma.roles.trainable import StrategistLesson
+
+    config, layout = context.config, context.layout
+    spec = config.strategist
+    strategist = make_role("strategist", spec.id, spec.params)
+    result: dict[str, Any] = {"trained": False}
+    settings = context.plan.strategist
+    if settings is not None:
+        lesson = StrategistLesson(
+            leaders=[LeaderCandidate(**c) for c in layout.read_json(layout.leaders)],
+            followers=[
+                FollowerCandidate(
+                    name=f.label, id=f.id, params={**f.params, "run_dir": str(layout.follower_run(f.label))}
+                )
+                for f in config.followers
+            ],
+            seed=derive_seed(config.seed, "strategist"),
+            root_seed=config.seed,
+            progress=context.messages.task("strategist"),
+            message=context.messages.message,
+        )
+        learned = strategist.learn(lesson, settings)  # type: ignore[attr-defined]
+        strategist = learned.strategist
+        atomic_write_text(layout.strategist_report_json, learned.report_json + "\n")
+        atomic_write_text(layout.strategist_report, learned.report_markdown + "\n")
+        result.update(learned.summary.model_dump(), trained=True, report=str(layout.strategist_report))
+    layout.write_json(
+        layout.strategist, {"id": strategist.id, "config": strategist.config.model_dump(mode="json")}
+    )
+    choice = strategist.choose(strategist.perceive(load_world(layout)))  # type: ignore[attr-defined]
+    return StrategistResult(choice=Choice(leader=choice.leader_id, follower=choice.follower_id), **result)
+
+
+def load_strategist(layout: RunLayout) -> Any:
+    """The strategist stored by step 4, rebuilt through the registry (its paths joined to ``layout``)."""
+    data = layout.read_json(layout.strategist)
+    return make_role("strategist", data["id"], data["config"])
+
+
+# ---------------------------------------------------------------------------------------------- step 5
+
+
+def evaluate_step(context: StepContext) -> EvaluateResult:
+    """Train the temperature baseline in the actual game, then evaluate it and the teams on one set of
+    episodes."""
+    from ctma.eval.leader import evaluate_leader
+    from ctma.io.runs import RunDir
+    from ctma.report import PipelineReport, pipeline_report, plot_learning_curves, team_gif
+    from ctma.roles.leaders import NoLeader
+    from ctma.roles.strategist import pair_name
+    from ctma.training.run import load_trainer, train
+
+    config, layout, messages = context.config, context.layout, context.messages
+    evaluation = config.evaluation
+    game = config.game.model_copy(update={"episode_length": evaluation.steps})
+    region = config.crossed_region
+
+    baseline_config = context.plan.baseline
+    resume = (layout.baseline_run / "run.json").is_file()
+    messages.message(
+        f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game"
+    )
+    train(
+        None if resume else baseline_config,
+        layout.baseline_run,
+        resume=resume,
+        progress=False,
+        device=context.device,
+        callbacks=[episode_progress(context, "temperature baseline", baseline_config.episodes)],
+    )
+    _, baseline_trainer, _ = load_trainer(RunDir.open(layout.baseline_run), device=context.device)
+
+    def baseline_factory(num_envs: int, seed: int) -> Any:
+        return baseline_trainer.actor(0, seed=seed)
+
+    eval_seed = derive_seed(config.seed, "evaluate")
+    rows: dict[str, dict[str, Any]] = {}
+    messages.message(
+        f"evaluating on the actual game: {evaluation.episodes} episodes x {evaluation.steps} steps"
+    )
+    strategist = load_strategist(layout)
+    teams = 1 + len(strategist.pairs())
+    messages.progress("evaluate", 0, teams, "teams", "temperature baseline")
+    rows["temperature baseline"] = _strip(
+        evaluate_leader(
+            NoLeader(), baseline_factory, game, evaluation.episodes, evaluation.steps, region, eval_seed
+        )
+    )
+    problem = strategist.perceive(load_world(layout))
+    choice = strategist.choose(problem)
+    team_label = f"CTMA team ({pair_name(choice)})"
+    for done, pair in enumerate(strategist.pairs(), start=1):
+        messages.progress("evaluate", done, teams, "teams", pair_name(pair))
+        leader, actor = strategist.team(pair, problem, game, evaluation.episodes, eval_seed)
+        label = team_label if pair == choice else f"fixed: {pair_name(pair)}"
+        rows[label] = _strip(
+            evaluate_leader(
+                leader, actor, game, evaluation.episodes, evaluation.steps, region, eval_seed, problem=problem
+            )
+        )
+    messages.progress("evaluate", teams, teams, "teams", "")
+    atomic_write_text(layout.evaluation, json.dumps(rows, indent=2) + "\n")
+
+    runs = {f"follower {spec.label} (sims)": layout.follower_run(spec.label) for spec in config.followers}
+    runs["temperature baseline (actual game)"] = layout.baseline_run
+    curves = plot_learning_curves(runs, layout.curves)
+    gif = None
+    if evaluation.gif:
+        leader, actor = strategist.team(choice, problem, game, 1, eval_seed)
+        gif = team_gif(leader, actor, game, layout.team_gif, every=evaluation.gif_every)
+    report = pipeline_report(
+        PipelineReport(
+            config=config,
+            rows=rows,
+            team=team_label,
+            scout=context.result("scout", ScoutResult),
+            leaders=context.result("leaders", LeadersResult),
+            strategist=context.result("strategist", StrategistResult),
+            curves=curves,
+            gif=gif,
+        )
+    )
+    atomic_write_text(layout.report, report)
+    team, base = rows[team_label], rows["temperature baseline"]
+    return EvaluateResult(
+        team=team_label,
+        team_crossed=team["crossed_mean"],
+        team_apples_per_agent=team["apples_per_agent_mean"],
+        baseline_crossed=base["crossed_mean"],
+        baseline_apples_per_agent=base["apples_per_agent_mean"],
+        report=str(layout.report),
+    )
+
+
+def _strip(result: dict[str, Any]) -> dict[str, Any]:
+    keep = (
+        "crossed_mean",
+        "crossed_ci",
+        "apples_per_agent_mean",
+        "apples_per_agent_ci",
+        "first_crossing_mean",
+        "majority_crossing_mean",
+        "episodes",
+        "steps",
+    )
+    return {k: result[k] for k in keep}
+
+
+# ---------------------------------------------------------------------------------------------- the steps
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the pipeline.
+
+    Attributes:
+        name: Its name (its directory is ``steps/<n>_<name>``).
+        run: The step itself.
+        result: The model of its result.
+        needs: The steps whose artifacts it reads.
+        reads: The config sections it reads itself (of :meth:`PipelineConfig.identity`); its fingerprint
+            chains them with the step before it's.
+    """
+
+    name: str
+    run: Callable[[StepContext], StepResult]
+    result: type[StepResult]
+    needs: tuple[str, ...]
+    reads: Callable[[dict[str, Any]], dict[str, Any]]
+
+
+def _scout_reads(config: dict[str, Any]) -> dict[str, Any]:
+    # The scout step also asks the strategist to perceive the problem (not to train).
+    strategist = config["strategist"]
+    return {k: config[k] for k in ("seed", "game", "scout")} | {
+        "perceive": {"id": strategist["id"], "params": strategist["params"]}
+    }
+
+
+STEPS: tuple[Step, ...] = (
+    Step("scout", scout_step, ScoutResult, (), _scout_reads),
+    Step("followers", followers_step, FollowersResult, ("scout",), lambda c: {"followers": c["followers"]}),
+    Step(
+        "leaders",
+        leaders_step,
+        LeadersResult,
+        ("scout", "followers"),
+        lambda c: {k: c[k] for k in ("leaders", "leader_eval_episodes")},
+    ),
+    Step(
+        "strategist",
+        strategist_step,
+        StrategistResult,
+        ("scout", "followers", "leaders"),
+        lambda c: {"strategist": c["strategist"]},
+    ),
+    Step(
+        "evaluate",
+        evaluate_step,
+        EvaluateResult,
+        ("scout", "followers", "leaders", "strategist"),
+        lambda c: {k: c[k] for k in ("name", "baseline", "evaluation", "crossed_region")},
+    ),
+)
+"""The steps, in order."""

@@ -1,0 +1,49 @@
+"""The Trainable protocol: which roles the pipeline trains, and how their ``train:`` sections are checked."""
+
+from __future__ import annotations
+
+import pytest
+
+from ctma import registry
+from ctma.config import ConfigError
+from ctma.roles.leaders import CEMConfig, FeedbackLeader, NoLeader, TrajectoryLeader
+from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
+from ctma.roles.strategist import FixedStrategist, MasterPolicyStrategist
+from ctma.roles.strategist.training import HELD_OUT_VARIANTS, MasterPolicyTrainConfig
+from ctma.roles.trainable import LeaderTrainConfig, Trainable, is_trainable, train_settings
+
+
+def test_the_built_in_learners_are_trainable_and_the_others_are_not() -> None:
+    assert is_trainable(FeedbackLeader) and is_trainable(MasterPolicyStrategist)
+    assert not any(map(is_trainable, (NoLeader, TrajectoryLeader, FixedStrategist)))
+    assert isinstance(FeedbackLeader(), Trainable) and not isinstance(NoLeader(), Trainable)
+    trainable = [id for id in registry.ids("leader") if is_trainable(registry.spec("leader", id).entry_point)]
+    assert trainable == ["feedback"]
+    assert issubclass(FeedbackLeader.TrainConfig, LeaderTrainConfig)
+
+
+def test_a_train_section_is_validated_into_the_roles_train_config_in_one_line() -> None:
+    settings = train_settings(FeedbackLeader, {"generations": 2, "follower": "team"}, "leaders.3.train")
+    assert isinstance(settings, FeedbackTrainConfig) and settings.generations == 2 and settings.follower == "team"
+    with pytest.raises(ConfigError) as error:
+        train_settings(FeedbackLeader, {"generatons": 2, "population": 1}, "leaders.3.train")
+    message = str(error.value)
+    assert "\n" not in message
+    problems = message.split("; leaders.3.train.")
+    assert "leaders.3.train.population: Input should be greater than or equal to 2" in problems
+    assert any(p.startswith("generatons: unknown field; allowed fields: bounds, ") for p in problems)
+    with pytest.raises(ConfigError, match=r"^leaders.1.train: TrajectoryLeader is not trainable"):
+        train_settings(TrajectoryLeader, {}, "leaders.1.train")
+
+
+def test_the_feedback_search_is_seeded_by_the_lesson_unless_the_section_sets_a_seed() -> None:
+    assert FeedbackTrainConfig(generations=3).search(seed=7) == CEMConfig(generations=3, seed=7)
+    assert FeedbackTrainConfig(seed=5).search(seed=7).seed == 5
+
+
+def test_the_master_policy_train_config_names_its_held_out_variants_and_checks_names() -> None:
+    assert MasterPolicyTrainConfig().held_out == list(HELD_OUT_VARIANTS)
+    with pytest.raises(ConfigError, match=r"^strategist.train.held_out: unknown variant 'nope'"):
+        train_settings(MasterPolicyStrategist, {"held_out": ["food_d37", "nope"]}, "strategist.train")
+    with pytest.raises(ConfigError, match=r"scripted_followers: unknown scripted followers \['walker'\]"):
+        train_settings(MasterPolicyStrategist, {"scripted_followers": ["walker"]}, "strategist.train")
