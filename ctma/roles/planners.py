@@ -13,13 +13,15 @@ Each step, for every env:
    and stays. Everybody else serves pile 2. All ten agents eat at pile 2 at least once (they all cross)
    and pile 1 is never left unattended. The keeper also leaves when it has just enough time left to cross.
 2. **Assignment.** Each apple cell is *due* at the step it is edible again. Cells are taken in order of due
-   step; each gets the free agent of its pile that can be there with the least lateness (ties: the
-   nearer, then the lower index). A cell on which another agent stands belongs to that agent. An agent that
-   must still eat at pile 2 chooses first.
+   step, then north to south; each gets the free agent of its pile that can be there with the least
+   lateness (ties: the nearer, then the lower index). A cell on which another agent stands belongs to that
+   agent. At pile 2, an agent that must still eat there chooses first; agents still more than a regrowth
+   period from their pile keep the cell they chose (re-matching them every step makes them zig-zag).
 3. **Moves**, simulated in the engine's index order so that no move is wasted on a cell that will be taken:
-   a step that shortens the breadth-first distance to the agent's cell, preferring a cell with an edible
-   apple, then one from which an edible apple still lies on a shortest route; around agents that block
-   the way, a search that treats them as walls. An agent on its cell waits there (it eats when it regrows).
+   a step that shortens the breadth-first distance to the agent's cell, heading for the nearest edible
+   apple on its shortest routes when it is the nearest agent passing it, and keeping off the other pile's
+   apples otherwise; around agents that block the way, a search that treats them as walls. An agent on its
+   cell waits there (it eats when the apple regrows).
 
 The game and the planner have no randomness, so every episode of a batch is the same episode; the planner
 computes each distinct state once per step.
@@ -261,7 +263,7 @@ class HarvestPlanner:
                     targets[j] = min(options)[1]
                     taken.add(targets[j])
         # 2. Agents at their pile (within a regrowth period of it) serve its apples in order of due step.
-        for a in sorted(apples, key=lambda a: (int(due[a]), a)):
+        for a in sorted(apples, key=lambda a: (int(due[a]), int(geo.cells[a][1]), a)):
             if a not in taken:
                 give(a, present)
         # 3. Agents on their way keep the apple they chose while it stays free and uneaten (re-matching every
@@ -273,7 +275,7 @@ class HarvestPlanner:
                 if int(due[a]) == max(chosen_due, now) and arrival(j, a) < UNREACHABLE:
                     targets[j] = a
                     taken.add(a)
-        for a in sorted(apples, key=lambda a: (int(due[a]), a)):
+        for a in sorted(apples, key=lambda a: (int(due[a]), int(geo.cells[a][1]), a)):
             if a not in taken:
                 give(a, away)
         memory.targets = tuple(-1 if a is None else a for a in targets)
@@ -294,22 +296,29 @@ class HarvestPlanner:
         geo = self.geometry
         width, height = self.config.grid.width, self.config.grid.height
         occupied = {cell_of[j] for j in range(self.num_agents) if alive[j]}
-        # Each edible apple is worth a detour-free visit only to the agent nearest to it (ties: lower index)
-        # among those serving its pile (any agent if none does): the others would find it eaten, and crowding
-        # onto one route costs steps in the index-order moves.
+        goals = [self._goal(cell_of[j], targets[j], int(duty[j])) if alive[j] else None
+                 for j in range(self.num_agents)]
+        # An edible apple on an agent's shortest route is worth the visit only to the nearest such agent (ties:
+        # lower index): the others would find it eaten, and crowding onto one route costs steps in the
+        # index-order moves.
         claimed: dict[int, list[tuple[int, int]]] = {}
-        live = [j for j in range(self.num_agents) if alive[j]]
         for a in range(len(geo.cells)):
-            serving = [j for j in live if duty[j] == self.pile[a]] or live
-            if due[a] <= now and serving:
-                nearest = min(serving, key=lambda j: (int(geo.from_cell[a][cell_of[j]]), j))
+            if due[a] > now:
+                continue
+            passing = [
+                j for j, g in enumerate(goals)
+                if g is not None and int(geo.from_cell[a][cell_of[j]]) + int(geo.from_cell[g][geo.cells[a]])
+                == int(geo.from_cell[g][cell_of[j]])
+            ]
+            if passing:
+                nearest = min(passing, key=lambda j: (int(geo.from_cell[a][cell_of[j]]), j))
                 claimed.setdefault(nearest, []).append(geo.cells[a])
         actions = np.full(self.num_agents, NOOP, dtype=np.int64)
         for j in range(self.num_agents):
             if not alive[j]:
                 continue
             here = cell_of[j]
-            goal = self._goal(here, targets[j], int(duty[j]))
+            goal = goals[j]
             if goal is None or geo.cells[goal] == here:
                 continue
             field = geo.from_cell[goal]

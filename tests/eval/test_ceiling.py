@@ -199,8 +199,25 @@ def test_planners_approach_but_never_exceed_their_plans_bound(plan: str, bound_p
     case = report.cases[0]
     bound = ceiling(plan=bound_plan).per_agent  # type: ignore[arg-type]
     assert max(case.apples_per_agent) <= bound <= ceiling(plan="free").per_agent
-    assert min(case.apples_per_agent) >= 0.99 * bound
+    assert min(case.apples_per_agent) == bound  # on food_d37 both planners reach their bounds exactly
     assert case.crossed == [10, 10]  # the relay's keeper and returner both eat at pile 2 too
+
+
+@pytest.mark.parametrize(
+    "fields, steps",
+    [({"rules": "clean"}, 500), ({}, 300), ({"apple_regrowth_steps": 7}, 500), ({"num_agents": 4}, 500)],
+    ids=["clean", "300_steps", "regrowth_7", "4_agents"],
+)
+def test_planners_stay_near_their_bounds_in_other_settings(fields: dict, steps: int) -> None:
+    config = CrossingConfig(**fields)
+    for plan, bound_plan in (("straight", "straight"), ("relay", "all_cross")):
+        planner = HarvestPlanner(config, plan=plan)  # type: ignore[arg-type]
+        case = evaluate(planner.actor_factory, config, EvalProtocolConfig.baseline(episodes=1, steps=steps),
+                        env_factory=planner.env_factory, factory=True).cases[0]
+        eaten = case.apples_per_agent_mean * config.num_agents
+        bound = ceiling(config, bound_plan, steps).total  # type: ignore[arg-type]
+        assert 0.99 * bound <= eaten <= bound, (plan, eaten, bound)
+        assert case.crossed_mean == config.num_agents
 
 
 def test_relay_planner_on_a_tiny_two_pile_map() -> None:
@@ -263,3 +280,13 @@ def test_a_hand_edited_figure_in_the_page_is_caught() -> None:
 
 def test_the_committed_bounds_are_what_the_code_derives() -> None:
     assert _committed()["bounds"] == json.loads(json.dumps(build_bounds()))
+
+
+def test_the_committed_planner_figures_are_what_the_planners_eat() -> None:
+    # The game and the planners have no randomness: one episode gives the 30-episode means.
+    from ctma.eval.ceiling_report import evaluate_planner
+
+    for plan, committed in _committed()["planners"].items():
+        run = evaluate_planner(plan, episodes=1, seed=committed["seed"])
+        assert run["apples_per_agent_mean"] == committed["apples_per_agent_mean"]
+        assert run["crossed_mean"] == committed["crossed_mean"]
