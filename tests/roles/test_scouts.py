@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ctma import registry
-from ctma.config import ConfigError, StrictModel
+from ctma.config import ConfigError, StrictModel, build
 from ctma.roles.base import (
     ROLE_KINDS,
     Follower,
@@ -409,8 +409,8 @@ def test_sim_build_options() -> None:
     assert sims[0].zones.zone == ((55, 0), (5, 5))
     assert sims[1].zones.waypoints == [(15, 0), (54, 4)] and sims[1].episode_length == 400
     assert sims[0].config.grid.apples.sum() == 16 and sims[0].config.rules == "clean"
-    with pytest.raises(ConfigError, match="rules"):
-        build_sim_specs(world, config=SimBuildConfig(game={"rules": "sloppy"}))
+    with pytest.raises(ConfigError, match=r"game: rules: Input should be 'paper' or 'clean'"):
+        build(SimBuildConfig, {"game": {"rules": "sloppy"}})  # checked with the config, before any sim is built
 
 
 def test_no_food_means_no_trajectories() -> None:

@@ -209,6 +209,7 @@ def check_config_fields(fields: dict[str, Any]) -> dict[str, Any]:
     except ValidationError as error:
         for item in error.errors():
             if item["loc"] and item["loc"][0] in fields:
-                where = ".".join(str(p) for p in item["loc"])
+                # A union's member names (``literal['paper','clean']``) are left out of the place named.
+                where = ".".join(str(p) for p in item["loc"] if isinstance(p, int) or str(p).isidentifier())
                 raise ValueError(f"{where}: {item['msg'].removeprefix('Value error, ')}") from None
     return fields
