@@ -20,7 +20,6 @@ import ctma
 from ctma import registry
 from ctma.config import ConfigError, load_config
 from ctma.cultures import make_culture
-from ctma.training.config import TrainConfig
 from ctma.experiments.paper import preset
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import collect_rollout
@@ -31,6 +30,7 @@ from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.crossing.types import CrossingEvents
 from ctma.testing import check_culture, check_role, check_sim
+from ctma.training.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
