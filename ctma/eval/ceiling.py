@@ -180,13 +180,17 @@ def plan_windows(
         ``windows[j][a]``: inclusive intervals of steps in 0..steps-1 for agent j and apple a (x-major order).
 
     Raises:
-        ValueError: For an unknown plan or ``steps < 1``.
+        ValueError: For an unknown plan, ``steps < 1``, or a plan other than ``free`` on a map without
+            apples in ``crossed_region``.
     """
     if plan not in PLANS:
         raise ValueError(f"unknown plan {plan!r}; allowed: {', '.join(PLANS)}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     geo = geometry if geometry is not None else Geometry.of(config, crossed_region)
+    if plan != "free" and not geo.far.any():
+        raise ValueError(f"plan {plan!r} sends agents to pile 2, but no apple lies in the crossed region "
+                         f"{crossed_region}; use plan 'free' or pass the region of the far pile")
     last = steps - 1
     out_steps = tag_out_duration(config)
     far_index = np.nonzero(geo.far)[0]

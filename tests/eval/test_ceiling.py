@@ -173,6 +173,8 @@ def test_plan_windows_follow_the_plans() -> None:
         plan_windows(config, "teleport", 500)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="steps"):
         ceiling(plan="free", steps=0)
+    with pytest.raises(ValueError, match="no apple lies in the crossed region"):
+        ceiling(_tiny(".O\n", [(0, 0)]), "straight", steps=10)
 
 
 def test_bounds_grow_with_the_episode_and_shrink_with_the_plan() -> None:
@@ -205,8 +207,8 @@ def test_planners_approach_but_never_exceed_their_plans_bound(plan: str, bound_p
 
 @pytest.mark.parametrize(
     "fields, steps",
-    [({"rules": "clean"}, 500), ({}, 300), ({"apple_regrowth_steps": 7}, 500), ({"num_agents": 4}, 500)],
-    ids=["clean", "300_steps", "regrowth_7", "4_agents"],
+    [({"rules": "clean"}, 500), ({}, 300), ({}, 600), ({"apple_regrowth_steps": 7}, 500), ({"num_agents": 4}, 500)],
+    ids=["clean", "300_steps", "600_steps", "regrowth_7", "4_agents"],
 )
 def test_planners_stay_near_their_bounds_in_other_settings(fields: dict, steps: int) -> None:
     config = CrossingConfig(**fields)
