@@ -101,7 +101,7 @@ class GatheringConfig(StrictModel):
 
     vec_sim_id: ClassVar[str] = SIM_ID
 
-    map: str = Field(..., description="the map text: '#' wall, 'G' gem, '.' floor")
+    map: str = Field(..., description="the map text ('#' wall, 'G' gem, '.' floor), or a file beside the YAML")
     num_agents: int = Field(4, ge=1, le=32)
     spawn_points: list[tuple[int, int]] | None = Field(None, description="default: agent i at (i, 0)")
     view: int = Field(9, ge=5, le=31, description="side of the square view window (odd)")
@@ -489,6 +489,7 @@ class RallyLeader(LeaderBase):
     closed_loop = True
 
     def begin_episodes(self) -> None:
+        """Plan the path from the spawn to the goal; every env's zone starts on the spawn."""
         assert self.leader_map is not None
         size = self.zone_size
         start = self.leader_map.spawn_corner(size)
@@ -502,6 +503,7 @@ class RallyLeader(LeaderBase):
         return np.concatenate([corners, sizes], axis=1)
 
     def plan_zones(self, frame: int, events: Any) -> np.ndarray:
+        """Advance the envs whose zone has a quorum with it (or waited ``max_wait`` steps) by one cell."""
         if events is not None:
             with_zone = followers_with_zone(self._rows(), events, self.config.near_radius)
             team = np.asarray(getattr(events, "position", events)).shape[1]  # events, or positions (E, N, 2)

@@ -221,7 +221,7 @@ def test_every_extending_code_block_is_an_example_excerpt_or_is_run() -> None:
     sources = [p.read_text() for p in sorted(EXAMPLES.rglob("*")) if p.suffix in (".py", ".yaml", ".txt")]
     for language, body in blocks:
         if language == "bash":
-            assert body.strip().splitlines() == [TINY_COMMAND], body
+            assert body.strip().splitlines() in ([TINY_COMMAND], [SECOND_TINY_COMMAND]), body
         else:
             assert any(body in source for source in sources), f"not an excerpt of examples/:\n{body}"
 
@@ -250,6 +250,8 @@ def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) 
 # ------------------------------------------------------------------------------------------ the second game
 
 SECOND = EXAMPLES / "second_game.py"
+SECOND_TINY_COMMAND = "python examples/second_game.py --tiny"
+"""The command docs/extending.md shows for the second game (the end-to-end test below runs it)."""
 
 
 @pytest.fixture
@@ -357,18 +359,29 @@ def test_rally_leader_waits_for_a_quorum(gathering: ModuleType) -> None:
 def test_the_same_pipeline_runs_the_second_game_end_to_end(gathering: ModuleType, tmp_path: Path) -> None:
     from ctma.pipeline import Pipeline
 
-    config = gathering.load_pipeline_config(overrides=gathering.TINY_OVERRIDES)
-    results = Pipeline(config, tmp_path / "run").run()
-    assert list(results) == ["scout", "followers", "leaders", "strategist", "evaluate"]
-    steps = tmp_path / "run" / "steps"
+    out = tmp_path / "gathering"
+    env = {**os.environ, "CTMA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    command = [sys.executable, *SECOND_TINY_COMMAND.split()[1:], "--out", str(out)]
+    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    steps = out / "steps"
     sims = json.loads((steps / "1_scout" / "sims.json").read_text())
     assert {s["config"]["sim"] for s in sims} == {"gathering-vec-v0"}
     leaders = json.loads((steps / "3_leaders" / "leaders.json").read_text())
     assert [c["id"] for c in leaders] == ["none", "goal-straight", "rally"]
     rows = json.loads((steps / "5_evaluate" / "eval.json").read_text())
     assert "temperature baseline" in rows and any(name.startswith("CTMA team (") for name in rows)
-    assert all(0.0 <= row["apples_per_agent_mean"] for row in rows.values())
-    report = (steps / "5_evaluate" / "report.md").read_text()
-    assert "rules `gathering-vec-v0`" in report
-    # Run again: every step is found finished (the game's config reads back to the same fingerprint).
-    assert Pipeline(config, tmp_path / "run").run() == results
+    assert all(row["apples_per_agent_mean"] >= 0.0 and row["episodes"] == 2 for row in rows.values())
+    assert "rules `gathering-vec-v0`" in (steps / "5_evaluate" / "report.md").read_text()
+
+    class Started:
+        names: list[str] = []
+
+        def on_step_start(self, name: str) -> None:
+            self.names.append(name)
+
+    # The same config in this process finds every step finished: the game reads back to the same fingerprint.
+    config = gathering.load_pipeline_config(overrides=gathering.TINY_OVERRIDES)
+    watcher = Started()
+    results = Pipeline(config, out, callbacks=[watcher]).run()
+    assert list(results) == ["scout", "followers", "leaders", "strategist", "evaluate"] and watcher.names == []

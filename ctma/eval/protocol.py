@@ -452,7 +452,7 @@ def run_case(
     ``on_step(frame)`` is called after each step (progress reporting).
     """
     start = time.perf_counter()
-    config = CrossingConfig(**{**env_config.model_dump(), "episode_length": steps})
+    config = type(env_config)(**{**env_config.model_dump(), "episode_length": steps})  # any game config
     env = _default_env_factory(episodes, config) if env_factory is None else env_factory(episodes, config)
     metrics = EpisodeMetrics(episodes, config.num_agents, crossed_region)
 
@@ -494,6 +494,8 @@ def _as_protocol(protocol: EvalProtocolConfig | dict[str, Any] | None) -> EvalPr
 
 
 def _as_env_config(config: CrossingConfig | dict[str, Any] | None) -> CrossingConfig:
+    if isinstance(getattr(config, "vec_sim_id", None), str):  # any game's config passes as it is
+        return config  # type: ignore[return-value]
     if config is None:
         return CrossingConfig()
     if isinstance(config, CrossingConfig):
