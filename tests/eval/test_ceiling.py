@@ -121,6 +121,45 @@ def test_first_eats_compete_for_one_agent_and_the_bound_sees_it() -> None:
     assert _play(config, plan, 17) == 3
 
 
+def _exact_optimum(config: CrossingConfig, steps: int) -> int:
+    """The most apples one agent can eat, by exhaustive search over the engine's states.
+
+    One agent cannot tag itself and rotations only rename its moves, so its four moves and NOOP (facing UP, a
+    move action is a world direction) reach every state: the search is exact.
+    """
+    import copy
+
+    env = CrossingVecEnv(1, config=config)
+    env.reset()
+    layer = {b"": (env, 0)}
+    for _ in range(steps):
+        following: dict[bytes, tuple[CrossingVecEnv, int]] = {}
+        for state, eaten in layer.values():
+            for action in (0, 1, 2, 3, NOOP):
+                child = copy.deepcopy(state)
+                ate = int(child.step(np.array([[action]])).events.ate.sum())
+                key = child.positions.tobytes() + child.apple_values.tobytes()
+                if key not in following or following[key][1] < eaten + ate:
+                    following[key] = (child, eaten + ate)
+        layer = following
+    return max(eaten for _, eaten in layer.values())
+
+
+@pytest.mark.parametrize(
+    "text, spawn, steps, regrowth",
+    [(".O.OO\n", (0, 0), 14, 3), ("O..\n.O.\n..O\n", (2, 0), 12, 4)],
+    ids=["row", "diagonal"],
+)
+def test_the_bound_is_at_least_the_exact_optimum_of_one_agent(
+    text: str, spawn: tuple[int, int], steps: int, regrowth: int
+) -> None:
+    config = _tiny(text, [spawn], apple_regrowth_steps=regrowth)
+    optimum = _exact_optimum(config, steps)
+    bound = ceiling(config, "free", steps)
+    assert bound.total >= optimum
+    assert bound.simple_total >= bound.total
+
+
 def test_capacity_binds_when_apples_regrow_every_step() -> None:
     # Regrowth 0 (period 1): per cell 5 + 5 + 4 apples in 5 steps, but one agent eats at most 5.
     config = _tiny("OOO\n", [(0, 0)], apple_regrowth_steps=0)
