@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from ctma.config import StrictModel, build
+from ctma.config import StrictModel, coerce
 from ctma.eval.episodes import EpisodeStep, ZoneLeader, play_episodes
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
 from ctma.seeding import derive_seed
@@ -233,9 +233,7 @@ def evaluate_leader(
         ``with_zone_mean``, ``episodes``, ``steps``, and the per-episode lists ``crossed`` and
         ``apples_per_agent``. Intervals are half-widths (``None`` for a single episode).
     """
-    if isinstance(env_config, Mapping):
-        env_config = build(CrossingConfig, dict(env_config))
-    env_config = env_config or CrossingConfig()
+    env_config = coerce(CrossingConfig, env_config, what="env_config")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     rollout = rollout_leader(

@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from ctma.config import ConfigError, StrictModel
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
 from ctma.seeding import derive_seed
@@ -482,29 +482,13 @@ def _default_env_factory(num_envs: int, config: CrossingConfig) -> Any:
 
 
 def _as_protocol(protocol: EvalProtocolConfig | dict[str, Any] | None) -> EvalProtocolConfig:
-    if protocol is None:
-        return EvalProtocolConfig()
-    if isinstance(protocol, EvalProtocolConfig):
-        return protocol
-    if isinstance(protocol, dict):
-        from ctma.config import build
-
-        return build(EvalProtocolConfig, protocol)
-    raise ConfigError(f"protocol must be an EvalProtocolConfig or a mapping, got {protocol!r}")
+    return coerce(EvalProtocolConfig, protocol, what="protocol")
 
 
 def _as_env_config(config: CrossingConfig | dict[str, Any] | None) -> CrossingConfig:
     if isinstance(getattr(config, "vec_sim_id", None), str):  # any game's config passes as it is
         return config  # type: ignore[return-value]
-    if config is None:
-        return CrossingConfig()
-    if isinstance(config, CrossingConfig):
-        return config
-    if isinstance(config, dict):
-        from ctma.config import build
-
-        return build(CrossingConfig, config)
-    raise ConfigError(f"env_config must be a CrossingConfig or a mapping, got {config!r}")
+    return coerce(CrossingConfig, config, what="env_config")
 
 
 def _looks_like_factory(obj: Callable[..., Any]) -> bool:

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from ctma.config import build
+from ctma.config import build, coerce
 from ctma.eval.metrics import PAPER_CROSSED_REGION
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.reinforce import (
@@ -424,12 +424,8 @@ def make_env(env: Any, num_envs: int, steps: int) -> Any:
         ValueError: If a given sim does not have ``num_envs`` envs.
     """
     if env is None or isinstance(env, Mapping) or isinstance(getattr(env, "vec_sim_id", None), str):
-        if env is None:
-            config = CrossingConfig(episode_length=steps)
-        elif isinstance(env, Mapping):
-            config = build(CrossingConfig, dict(env), episode_length=steps)
-        else:
-            config = type(env)(**{**env.model_dump(), "episode_length": steps})
+        model = CrossingConfig if env is None or isinstance(env, Mapping) else type(env)
+        config = coerce(model, env, episode_length=steps)
         return make_vec_sim(config, num_envs)
     if int(env.num_envs) != num_envs:
         raise ValueError(f"the env has {env.num_envs} envs, expected runs * envs_per_run = {num_envs}")
@@ -500,13 +496,7 @@ def _unstringify(value: Any) -> Any:
 
 def _per_run_configs(config: Any, runs: int) -> list[ReinforceConfig]:
     def one(c: Any) -> ReinforceConfig:
-        if c is None:
-            return ReinforceConfig()
-        if isinstance(c, ReinforceConfig):
-            return c
-        if isinstance(c, Mapping):
-            return build(ReinforceConfig, dict(c))
-        raise TypeError(f"config must be a ReinforceConfig or a mapping, got {type(c).__name__}")
+        return coerce(ReinforceConfig, c, what="config")
 
     if config is None or isinstance(config, (ReinforceConfig, Mapping)):
         configs = [one(config)] * runs

@@ -31,7 +31,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 import numpy as np
 
 from ctma import registry
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.roles.world import Problem, SimSpec, WorldModel
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
@@ -75,22 +75,7 @@ class Role:
     Config: ClassVar[type[StrictModel]] = RoleConfig
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
-        model = type(self).Config
-        if config is None:
-            data: dict[str, Any] = {}
-        elif isinstance(config, StrictModel):
-            if not isinstance(config, model):
-                raise ConfigError(
-                    f"{type(self).__name__} takes a {model.__qualname__}, got {type(config).__name__}"
-                )
-            data = config.model_dump()
-        elif isinstance(config, Mapping):
-            data = dict(config)
-        else:
-            raise ConfigError(
-                f"{type(self).__name__} config must be a {model.__qualname__} or a mapping, got {config!r}"
-            )
-        self.config = build(model, data, **overrides)
+        self.config = coerce(type(self).Config, config, what=type(self).__name__, copy=True, **overrides)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(id={self.id!r}, config={self.config!r})"

@@ -32,7 +32,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.sims.crossing.config import Zone, check_zone
 
 ZONE_SIZE = (5, 5)
@@ -448,16 +448,10 @@ def make_schedule(
     Raises:
         ConfigError: For an invalid config, an unknown name (listing the allowed ones) or a zone off the map.
     """
-    if config is None:
-        config = ZoneScheduleConfig()
-    elif isinstance(config, str):
+    if isinstance(config, str):
         config = _from_shorthand(config)
-    elif isinstance(config, dict):
-        config = build(ZoneScheduleConfig, config)
-    elif not isinstance(config, ZoneScheduleConfig):
-        raise ConfigError(
-            f"a zone schedule config must be a ZoneScheduleConfig, mapping or string, got {config!r}"
-        )
+    else:
+        config = coerce(ZoneScheduleConfig, config, what="a zone schedule config", also=("a shorthand string",))
 
     schedule: ZoneSchedule
     if config.kind == "none":

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.leader import followers_with_zone
 from ctma.roles.base import register_role
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig
@@ -110,8 +110,7 @@ class FeedbackLeader(LeaderBase):
         if len(members) == 0:
             raise ConfigError("a population needs at least one member")
         configs = [
-            m if isinstance(m, FeedbackLeaderConfig) else build(FeedbackLeaderConfig, dict(m))
-            for m in members
+            coerce(FeedbackLeaderConfig, m, what="a population member") for m in members
         ]
         leader = cls(configs[0])
         leader.members = configs

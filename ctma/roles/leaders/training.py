@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from pydantic import Field
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, build, coerce
 from ctma.eval.leader import FollowerSource, LeaderScore, evaluate_leader, rollout_leader
 from ctma.learn.cem import CEMGeneration, cross_entropy_search
 from ctma.roles.leaders.base import LeaderMap
@@ -86,10 +86,8 @@ def _leader_sim(
     if isinstance(sim, SimSpec):
         config = sim.config
         goal = goal if goal is not None else (sim.goal_zone[0] if sim.goal_zone is not None else sim.goal)
-    elif isinstance(sim, CrossingConfig):
-        config = sim
-    elif isinstance(sim, Mapping):
-        config = build(CrossingConfig, dict(sim))
+    elif isinstance(sim, (CrossingConfig, Mapping)):
+        config = coerce(CrossingConfig, sim, what="a leader sim")
     else:
         raise ConfigError(
             f"a leader sim must be a SimSpec, a CrossingConfig or a mapping, got {type(sim).__name__}"
@@ -134,10 +132,7 @@ def train_feedback_leader(
     Returns:
         The :class:`CEMResult`; the same inputs and seed give the same result.
     """
-    if config is None:
-        config = CEMConfig()
-    elif isinstance(config, Mapping):
-        config = build(CEMConfig, dict(config))
+    config = coerce(CEMConfig, config, what="the leader's search config")
     env_config, corner, region = _leader_sim(sim, goal, crossed_region)
     steps = config.steps or env_config.episode_length
     names = list(config.bounds)
@@ -307,10 +302,7 @@ def train_drone_leader(
         crossed_region: Where eating counts as crossing (default: the goal zone).
         callback: Called with each iteration's history entry.
     """
-    if config is None:
-        config = DroneTrainConfig()
-    elif isinstance(config, Mapping):
-        config = build(DroneTrainConfig, dict(config))
+    config = coerce(DroneTrainConfig, config, what="the drone leader's training config")
     env_config, corner, region = _leader_sim(sim, goal, crossed_region)
     steps = config.steps or env_config.episode_length
     leader = DroneLeader(

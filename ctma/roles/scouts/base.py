@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ctma.config import ConfigError, build
+from ctma.config import ConfigError, coerce
 from ctma.roles.base import GameLike, Scout
 from ctma.roles.scouts.sims import build_sim_specs
 from ctma.roles.world import (
@@ -168,10 +168,8 @@ class CrossingScout(Scout):
         """The engine to explore (env 0 of a given one, else a new one-env engine), freshly reset."""
         if isinstance(game, CrossingVecEnv):
             env = game
-        elif isinstance(game, CrossingConfig):
-            env = make_vec_sim(game, 1)
-        elif isinstance(game, Mapping):
-            env = make_vec_sim(build(CrossingConfig, dict(game)), 1)
+        elif isinstance(game, (CrossingConfig, Mapping)):
+            env = make_vec_sim(coerce(CrossingConfig, game, what="a scout's game"), 1)
         else:
             raise ConfigError(
                 f"a scout explores a CrossingConfig, its fields or a CrossingVecEnv, got {game!r}"

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, coerce
 from ctma.roles.strategist.candidates import (
     SCRIPTED_FOLLOWERS,
     CandidateSetConfig,
@@ -192,10 +192,7 @@ def train_strategist(
     Raises:
         ConfigError: For empty variant lists or candidate sets.
     """
-    if config is None:
-        config = StrategistTrainConfig()
-    elif isinstance(config, Mapping):
-        config = build(StrategistTrainConfig, dict(config))
+    config = coerce(StrategistTrainConfig, config, what="the strategist's training config")
     if not train_variants or not test_variants:
         raise ConfigError("train_strategist needs at least one training and one held-out variant")
     from ctma.roles.strategist.strategists import MasterPolicyStrategist

@@ -45,7 +45,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
-from ctma.config import ConfigError, StrictModel, build, format_validation_error
+from ctma.config import ConfigError, StrictModel, coerce, format_validation_error
 from ctma.seeding import derive_seed, numpy_rng
 from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
 from ctma.sims.grid import APPLE, EMPTY, WALL, load_map, reachable
@@ -312,13 +312,11 @@ def make_variant(spec: VariantSpec | str | dict[str, Any]) -> Variant:
         if spec not in NAMED_VARIANTS:
             raise VariantError(f"unknown variant {spec!r}; named variants: {', '.join(NAMED_VARIANTS)}")
         name, spec = spec, NAMED_VARIANTS[spec]
-    elif isinstance(spec, dict):
+    else:
         try:
-            spec = build(VariantSpec, spec)
+            spec = coerce(VariantSpec, spec, what="a variant spec", also=("a preset name",))
         except ConfigError as error:
             raise VariantError(str(error)) from None
-    elif not isinstance(spec, VariantSpec):
-        raise VariantError(f"a variant spec must be a VariantSpec, a preset name or a mapping, got {spec!r}")
 
     if spec.kind == "food_d37":
         _params(spec)  # rejects parameters: food_d37 takes none
