@@ -106,7 +106,6 @@ class HarvestPlanner:
         self.num_agents = self.config.num_agents
         self.regrowth = self.config.apple_regrowth_steps
         self.pile = np.where(geo.far, FAR, NEAR)
-        self.cells = np.array(geo.cells, dtype=np.int64).reshape(-1, 2)
         self.cell_index = {cell: a for a, cell in enumerate(geo.cells)}
         self.walls = self.config.grid.walls
         spawn_to_far = [int(geo.to_far[s]) for s in self.config.spawns]
@@ -124,13 +123,24 @@ class HarvestPlanner:
             if self.keeper == self.returner:
                 raise ValueError("keeper and returner must be different agents")
         self.env: Any = None
+        self.episode_length = self.config.episode_length
         self._memory: list[_Memory] = []
 
     # ------------------------------------------------------------------ wiring into the protocol
 
     def bind(self, env: Any) -> Any:
-        """Watch ``env`` (a :class:`~ctma.sims.crossing.engine.CrossingVecEnv`); returns it."""
+        """Watch ``env`` (a :class:`~ctma.sims.crossing.engine.CrossingVecEnv`); returns it.
+
+        Raises:
+            ValueError: If the env plays another map, team size, spawns or regrowth than the planner's config.
+        """
+        theirs, mine = env.config, self.config
+        for name in ("map", "num_agents", "spawns", "apple_regrowth_steps"):
+            if getattr(theirs, name) != getattr(mine, name):
+                raise ValueError(f"the env's {name} ({getattr(theirs, name)!r}) differs from the planner's "
+                                 f"({getattr(mine, name)!r}); build the planner with the env's config")
         self.env = env
+        self.episode_length = theirs.episode_length
         self._memory = [_Memory() for _ in range(env.num_envs)]
         return env
 
@@ -207,7 +217,7 @@ class HarvestPlanner:
         if memory.returner_crossed and returner_home:
             memory.keeper_relieved = True
         if alive[keeper] and not memory.keeper_crossed:
-            left = self.config.episode_length - 1 - now
+            left = self.episode_length - 1 - now
             if int(self.geometry.to_far[cell_of[keeper]]) + _KEEP_MARGIN >= left:
                 memory.keeper_relieved = True  # no time to wait for the returner any longer
         duty[keeper] = FAR if memory.keeper_relieved else NEAR

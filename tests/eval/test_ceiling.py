@@ -286,6 +286,8 @@ def test_planner_rejects_bad_input() -> None:
         HarvestPlanner(_tiny(".O\n", [(0, 0)]))
     with pytest.raises(ValueError, match="different agents"):
         HarvestPlanner(keeper=3, returner=3)
+    with pytest.raises(ValueError, match="num_agents"):
+        HarvestPlanner().env_factory(1, CrossingConfig(num_agents=4))
     with pytest.raises(RuntimeError, match="env_factory"):
         HarvestPlanner()(np.zeros((1, 10, 10, 20), dtype=np.uint8))
 
