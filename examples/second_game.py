@@ -48,9 +48,10 @@ from ctma.roles.leaders import LeaderBase, LeaderConfig
 from ctma.roles.strategist import FixedStrategist
 from ctma.roles.strategist.candidates import CandidateSetConfig
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
+from ctma.roles.world import Cell as Known
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem, open_field, perceived_map
 from ctma.sims.crossing.engine import FOOD, WALL
-from ctma.sims.paths import breadth_first, plan_path
+from ctma.sims.paths import KnownMap, breadth_first, plan_path
 from ctma.sims.protocol import Zone, make_vec_sim, register_game_config
 from ctma.sims.zones import ZoneScheduleConfig
 
@@ -339,8 +340,8 @@ class WalkerScoutConfig(StrictModel):
 class WalkerScout(Scout):
     """Walks agent 0 to the nearest cell next to the unknown, again and again, seeing its view window.
 
-    It perceives only through agent 0's observations (bits: gem, wall) and its own position; the map's edge
-    reads as wall, so the world model learns the map's size from the ring around it.
+    It perceives only through agent 0's observations (bits: gem, wall) and its own position. Beyond the map's
+    edge reads as wall, so it never walks off the map; the world model's extent is the walkable area it found.
     """
 
     Config = WalkerScoutConfig
@@ -375,7 +376,6 @@ class WalkerScout(Scout):
     @staticmethod
     def _next_move(world: WorldModel, here: tuple[int, int]) -> int | None:
         """The first move on a shortest known-floor path to a cell with an unknown neighbour."""
-        from ctma.roles.world import Cell as Known
 
         def state(cell: tuple[int, int]) -> Known:
             return world.state_at(*cell)
@@ -406,7 +406,7 @@ class WalkerScout(Scout):
         def game(text: str, length: int) -> GatheringConfig:
             return GatheringConfig(map=text, num_agents=len(spawns), spawn_points=spawns, episode_length=length)
 
-        path = plan_path(start, goal, _OpenMap(width, height), (5, 5))
+        path = plan_path(start, goal, KnownMap.open_field(width, height), (5, 5))
         waypoints = list(dict.fromkeys(path[:: self.config.step_cells] + [goal]))
         hold = max(1, self.config.follower_length // (2 * len(waypoints)))
         durations = [hold] * (len(waypoints) - 1) + [self.config.follower_length]
@@ -424,21 +424,6 @@ class WalkerScout(Scout):
                     episode_length=l_len, goal=problem.goal, goal_zone=problem.goal_zone,
                     description="the perceived map"),
         ]
-
-
-@dataclass(frozen=True)
-class _OpenMap:
-    """A wall-less map of a size (what :func:`~ctma.sims.paths.plan_path` needs)."""
-
-    width: int
-    height: int
-
-    @property
-    def walls(self) -> np.ndarray:
-        return np.zeros((self.width, self.height), dtype=bool)
-
-    def fit_corner(self, corner: tuple[int, int], size: tuple[int, int]) -> tuple[int, int]:
-        return (min(max(corner[0], 0), self.width - size[0]), min(max(corner[1], 0), self.height - size[1]))
 
 
 class GatheringFollowerConfig(ReinforceFollowerConfig):

@@ -209,12 +209,12 @@ def record_episode(
         reset = getattr(actor, "reset", None)
         if callable(reset):
             reset()
-        frames.append(render_frame(sim, 0, cell_size))  # the first frame shows the first zone
+        frames.append(render_frame(sim, 0, cell_size))  # type: ignore[arg-type]  # shows the first zone
 
     def on_step(step: EpisodeStep) -> None:
         done = step.frame + 1
         if done % every == 0 or done == steps:
-            frames.append(render_frame(sim, 0, cell_size))
+            frames.append(render_frame(sim, 0, cell_size))  # type: ignore[arg-type]
 
     sim = make_vec_sim(config, 1)
     source = schedule_zones(schedule, 1) if schedule is not None else zones

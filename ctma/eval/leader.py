@@ -14,7 +14,7 @@ import inspect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pydantic import Field
@@ -35,7 +35,7 @@ FollowerSource = Actor | FollowerFactory
 # ---------------------------------------------------------------------- zone rows and what a leader sees
 
 
-def with_episode_length(config: GameConfig, steps: int) -> Any:
+def with_episode_length(config: Any, steps: int) -> Any:
     """A copy of a game config (a pydantic model) with ``episode_length = steps``, validated again."""
     return type(config)(**{**config.model_dump(), "episode_length": int(steps)})
 
@@ -131,7 +131,8 @@ def _is_factory(source: Any) -> bool:
 def follower_for(source: FollowerSource, num_envs: int, seed: int) -> Actor:
     """The follower actor for one batch: ``source(num_envs, seed)`` for a factory, else the actor (reset)."""
     if _is_factory(source):
-        return source(num_envs, seed)  # type: ignore[call-arg]
+        factory = cast(FollowerFactory, source)
+        return factory(num_envs, seed)
     reset = getattr(source, "reset", None)
     if callable(reset):
         reset()
@@ -141,7 +142,7 @@ def follower_for(source: FollowerSource, num_envs: int, seed: int) -> Actor:
 def rollout_leader(
     leader: ZoneLeader,
     follower: FollowerSource,
-    env_config: CrossingConfig,
+    env_config: GameConfig,
     num_envs: int,
     steps: int | None = None,
     crossed_region: Zone | None = PAPER_CROSSED_REGION,
@@ -179,6 +180,7 @@ def rollout_leader(
         nonlocal first, majority, with_zone
         events = step.result.events
         metrics.update(step.result.rewards, events)
+        assert step.zones is not None  # the leader set them
         with_zone += followers_with_zone(step.zones, events, 1) / N
         if crossed_region is not None:
             crossed = metrics.crossed()
@@ -201,7 +203,7 @@ def rollout_leader(
 def evaluate_leader(
     leader: ZoneLeader,
     follower_actor: FollowerSource,
-    env_config: CrossingConfig | Mapping[str, Any] | None = None,
+    env_config: GameConfig | Mapping[str, Any] | None = None,
     episodes: int = 30,
     steps: int | None = None,
     crossed_region: Zone | None = PAPER_CROSSED_REGION,
@@ -233,11 +235,15 @@ def evaluate_leader(
         ``with_zone_mean``, ``episodes``, ``steps``, and the per-episode lists ``crossed`` and
         ``apples_per_agent``. Intervals are half-widths (``None`` for a single episode).
     """
-    env_config = coerce(CrossingConfig, env_config, what="env_config")
+    game: GameConfig = (
+        env_config  # type: ignore[assignment]  # a game config passes as it is
+        if isinstance(getattr(env_config, "vec_sim_id", None), str)
+        else coerce(CrossingConfig, cast(Any, env_config), what="env_config")
+    )
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     rollout = rollout_leader(
-        leader, follower_actor, env_config, episodes, steps, crossed_region, seed, problem
+        leader, follower_actor, game, episodes, steps, crossed_region, seed, problem
     )
     scores = (score or LeaderScore()).per_env(rollout)
 

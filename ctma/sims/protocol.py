@@ -72,10 +72,21 @@ class SimStep(Protocol):
 class MapLike(Protocol):
     """A game's map as the roles see it: its size, walls and food, arrays indexed ``[x, y]``."""
 
-    width: int
-    height: int
-    walls: np.ndarray
-    apples: np.ndarray
+    @property
+    def width(self) -> int: ...
+
+    @property
+    def height(self) -> int: ...
+
+    @property
+    def walls(self) -> np.ndarray:
+        """Bool ``[x, y]``: wall cells."""
+        ...
+
+    @property
+    def apples(self) -> np.ndarray:
+        """Bool ``[x, y]``: cells that start with food."""
+        ...
 
 
 @runtime_checkable
@@ -93,16 +104,24 @@ class GameConfig(Protocol):
     """
 
     vec_sim_id: ClassVar[str]
-    num_agents: int
-    num_teams: int
-    team_of: Sequence[int]
-    spawns: Sequence[Cell]
-    episode_length: int
 
     @property
     def grid(self) -> MapLike: ...
 
-    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False) -> Any: ...
+    @property
+    def num_agents(self) -> int: ...
+
+    @property
+    def num_teams(self) -> int: ...
+
+    @property
+    def team_of(self) -> Sequence[int]: ...
+
+    @property
+    def spawns(self) -> Sequence[Cell]: ...
+
+    @property
+    def episode_length(self) -> int: ...
 
 
 @runtime_checkable
@@ -134,7 +153,7 @@ class VecSim(Protocol):
         ...
 
     def set_target_zone(
-        self, zone: Zone | None, team: int = 0, envs: int | Sequence[int] | None = None
+        self, zone: Zone | None, team: int = 0, envs: int | Sequence[int] | np.ndarray | None = None
     ) -> None:
         """Set (or clear) a team's target zone in some envs (``None``: all); it takes effect at the next step."""
         ...

@@ -19,9 +19,7 @@ plans on an open field of the problem's size.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -90,7 +88,7 @@ class LeaderBase(Leader):
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
-        self.leader_map: LeaderMap | None = None
+        self.leader_map: KnownMap | None = None
         self.goal: Cell | None = None
 
     def prepare(self, problem: Problem | None, env_config: Any) -> None:
@@ -113,6 +111,7 @@ class LeaderBase(Leader):
                 from ctma.sims.crossing.config import CrossingConfig
 
                 self.leader_map = LeaderMap.from_config(CrossingConfig())
+        assert self.leader_map is not None
         goal = self.config.goal  # type: ignore[attr-defined]
         if goal is None and problem is not None:
             goal = problem.goal_zone[0] if problem.goal_zone is not None else problem.goal
@@ -139,7 +138,7 @@ class LeaderBase(Leader):
     @property
     def zone_size(self) -> tuple[int, int]:
         """The zone size (w, h)."""
-        return tuple(self.config.size)  # type: ignore[attr-defined,return-value]
+        return tuple(self.config.size)  # type: ignore[attr-defined]
 
 
 # ---------------------------------------------------------------------- the baseline
