@@ -331,3 +331,30 @@ def yaml_problem(error: yaml.YAMLError) -> str:
 def dump_yaml(model: BaseModel) -> str:
     """Serialise a config model to YAML (JSON-compatible values, stable key order)."""
     return yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False)
+
+
+def field_like(model: type[BaseModel], name: str, default: Any, description: str | None = None) -> Any:
+    """A field declared as ``model.name`` is (its type's constraints), with another default: a section that
+    passes a value on to ``model`` declares it once, where ``model`` does.
+
+    Example:
+        >>> class Baseline(StrictModel):                                        # doctest: +SKIP
+        ...     episodes: int = field_like(TrainConfig, "episodes", 300)
+    """
+    from pydantic.fields import FieldInfo
+
+    field = model.model_fields[name]
+    return FieldInfo.merge_field_infos(field, default=default, description=description or field.description)
+
+
+def check_like(model: type[BaseModel], name: str, value: Any) -> Any:
+    """Validate ``value`` by ``model``'s rules for field ``name`` (its validators included); return it as given.
+
+    Raises:
+        ValueError: With ``model``'s message (for use in a field validator).
+    """
+    try:
+        model.__pydantic_validator__.validate_assignment(model.model_construct(), name, value)
+    except ValidationError as error:
+        raise ValueError(error.errors()[0]["msg"].removeprefix("Value error, ")) from None
+    return value

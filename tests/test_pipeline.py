@@ -409,6 +409,19 @@ def test_bad_training_settings_fail_when_the_pipeline_is_built(override: str, me
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("baseline.t0=0.5", r"baseline.t0: t0 must be in \[1, 1000\], got 0.5"),
+     ("baseline.episodes=20000000", r"baseline.episodes: Input should be less than or equal to 10000000"),
+     ("followers.0.params.lr=2", r"follower 'zone_follower'.*\n.*lr: lr must be in \(0, 1\], got 2"),
+     ("followers.0.params.steps=2000000", r"follower 'zone_follower'.*\n.*steps: Input should be less than or equal")],
+)
+def test_training_fields_are_checked_by_the_training_configs_rules(override: str, message: str, tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=message):
+        Pipeline(tiny_config(override), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_scouts_sim_game_typo_fails_before_step_1(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"scout 'drone'.*\n.*sims.game: rulez: unknown field; allowed fields: .*rules"):
         Pipeline(tiny_config("scout.params.sims.game={rulez: clean}"), tmp_path / "run")

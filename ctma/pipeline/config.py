@@ -10,12 +10,14 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
-from ctma.config import StrictModel
+from ctma.config import StrictModel, check_like, field_like
+from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
 from ctma.sims.crossing.config import CrossingConfig, Zone
 from ctma.sims.games import AnyGameConfig
+from ctma.training.config import TrainConfig
 
 StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]
 STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "evaluate")
@@ -31,14 +33,20 @@ class RoleSpec(RoleRef):
 
 
 class BaselineConfig(StrictModel):
-    """The temperature baseline the team is compared with: the paper's pacifist team in the actual game."""
+    """The temperature baseline the team is compared with: the paper's pacifist team in the actual game.
 
-    episodes: int = Field(300, ge=1)
-    steps: int = Field(300, ge=1)
-    t0: float = Field(1.0, ge=1.0, le=1000.0)
-    lr: float = Field(
-        1e-3, gt=0.0, le=1.0, description="Adam learning rate (give it the followers' for a fair match)"
-    )
+    Each field is declared (and checked) as the training config it goes to declares it.
+    """
+
+    episodes: int = field_like(TrainConfig, "episodes", 300)
+    steps: int = field_like(TrainConfig, "steps", 300)
+    t0: float = field_like(ReinforceConfig, "t0", 1.0)
+    lr: float = field_like(ReinforceConfig, "lr", 1e-3, "Adam learning rate (give it the followers' for a fair match)")
+
+    @field_validator("t0", "lr")
+    @classmethod
+    def _reinforce_rules(cls, value: float, info: ValidationInfo) -> float:
+        return check_like(ReinforceConfig, str(info.field_name), value)  # type: ignore[no-any-return]
 
 
 class PipelineEvaluationConfig(StrictModel):

@@ -13,20 +13,24 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, ValidationInfo, field_validator
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, StrictModel, build, check_like, field_like
 from ctma.cultures import CultureConfig
+from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.base import Actor, Follower, register_role
 from ctma.roles.world import SimSpec
+from ctma.training.config import TrainConfig
 
 
 class ReinforceFollowerConfig(StrictModel):
-    """How a follower team is trained."""
+    """How a follower team is trained (the fields its training config takes are declared, and checked, as
+    :class:`~ctma.training.config.TrainConfig` and :class:`~ctma.learn.reinforce.ReinforceConfig` declare
+    them)."""
 
-    episodes: int = Field(300, ge=1, description="training episodes (updates)")
-    t0: float = Field(1.5, ge=1.0, le=1000.0, description="starting softmax temperature")
-    lr: float = Field(1e-3, gt=0.0, le=1.0, description="Adam learning rate")
+    episodes: int = field_like(TrainConfig, "episodes", 300, "training episodes (updates)")
+    t0: float = field_like(ReinforceConfig, "t0", 1.5, "starting softmax temperature")
+    lr: float = field_like(ReinforceConfig, "lr", 1e-3, "Adam learning rate")
     repeats: int = Field(1, ge=1, le=64, description="envs per sim in each update")
     culture: CultureConfig = Field(
         default_factory=lambda: CultureConfig(id="pacifist_follower"), description="the follower culture"
@@ -35,11 +39,21 @@ class ReinforceFollowerConfig(StrictModel):
         ["follower_trajectory"], description="which of the scouts' sims to train in"
     )
     steps: int | None = Field(None, ge=1, description="steps per episode (default: the longest sim's)")
-    checkpoint_every: int = Field(100, ge=1, description="checkpoint every N episodes")
+    checkpoint_every: int = field_like(TrainConfig, "checkpoint_every", 100, "checkpoint every N episodes")
     eval_temperature: Literal["final"] | float = Field(
         "final", description="sampling temperature of the actor: the last training temperature, or a value"
     )
     run_dir: str | None = Field(None, description="a trained team's run directory to act from (no training)")
+
+    @field_validator("t0", "lr")
+    @classmethod
+    def _reinforce_rules(cls, value: float, info: ValidationInfo) -> float:
+        return check_like(ReinforceConfig, str(info.field_name), value)  # type: ignore[no-any-return]
+
+    @field_validator("steps")
+    @classmethod
+    def _train_rules(cls, steps: int | None) -> int | None:
+        return steps if steps is None else check_like(TrainConfig, "steps", steps)  # type: ignore[no-any-return]
 
 
 @register_role("follower", "reinforce")
@@ -144,8 +158,8 @@ class ReinforceFollower(Follower):
             temperature: Sampling temperature (default: the configured ``eval_temperature``).
             checkpoint: Which checkpoint (default: the latest).
         """
-        from ctma.training.run import load_trainer
         from ctma.io.runs import RunDir
+        from ctma.training.run import load_trainer
 
         if options:
             raise ConfigError(f"unknown follower actor options: {sorted(options)}")
