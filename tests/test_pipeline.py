@@ -341,6 +341,15 @@ def test_ctma_run_stores_the_maps_text_so_an_edited_map_is_a_changed_config(
     assert "holds a pipeline run of another config" in capsys.readouterr().err
 
 
+def test_ctma_evaluate_on_a_pipeline_run_names_its_training_runs(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = tmp_path / "run"
+    Pipeline(tiny_config("steps=[scout, followers]"), path).run()
+    assert main(["evaluate", str(path), "--no-progress"]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(f"ctma evaluate: error: {str(path)!r} is a pipeline run directory; evaluate one of ")
+    assert error.strip().endswith(f"its training runs: {path / 'steps' / '2_followers' / 'zone_follower'}")
+
+
 @pytest.mark.parametrize(
     ("override", "message", "one_line"),
     [("scout.id=submarine", "unknown scout id 'submarine'; registered scouts: crawler, drone", True),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 NAME = "evaluate"
@@ -23,8 +24,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ctma.io.runs import RunDir
+    from ctma.io.runs import RunDir, RunDirError
+    from ctma.pipeline import RunLayout
 
+    if RunLayout(Path(args.run_dir)).read_marker() is not None:
+        trained = sorted(p.parent for p in Path(args.run_dir).glob("steps/*/*/run.json"))
+        raise RunDirError(
+            f"{args.run_dir!r} is a pipeline run directory; evaluate one of its training runs: "
+            + ", ".join(str(p) for p in trained)
+        )
     run_dir = RunDir.open(args.run_dir, kind="train")
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
@@ -51,8 +59,8 @@ def evaluate_with_progress(
     device: str = "cpu",
 ) -> None:
     """Evaluate checkpoints of a run, one progress bar per evaluated run, and print each report."""
-    from ctma.training.run import evaluate_checkpoint
     from ctma.progress import ProgressDisplay
+    from ctma.training.run import evaluate_checkpoint
 
     if not checkpoints:
         raise ValueError(f"run {str(run_dir.path)!r} has no checkpoint yet")

@@ -162,18 +162,20 @@ def resume_hint(args: argparse.Namespace) -> tuple[str | None, str] | None:
     """Which steps an interrupted pipeline finished, and the command that resumes it: the same command line
     (a pipeline run directory resumes from its last finished step; see :mod:`ctma.cli`)."""
     from ctma.cli import command_line
+    from ctma.pipeline import RunLayout
 
     out = getattr(args, "run_dir", None)
-    if out is None or not (out / "pipeline.json").is_file():
+    if out is None or not (out / RunLayout.marker_name).is_file():
         return None
     return pipeline_progress(out), command_line(args)
 
 
 def pipeline_progress(out: Path) -> str:
     """``steps finished in OUT: scout, followers (next: leaders)``, read from the run directory."""
-    from ctma.pipeline import STEP_ORDER
+    from ctma.pipeline import STEP_ORDER, RunLayout
 
-    finished = [n for i, n in enumerate(STEP_ORDER, 1) if (out / "steps" / f"{i}_{n}" / "result.json").is_file()]
+    layout = RunLayout(out)
+    finished = [name for name in STEP_ORDER if layout.result_path(name).is_file()]
     following = next((n for n in STEP_ORDER if n not in finished), None)
     done = ", ".join(finished) if finished else "none"
     return f"steps finished in {str(out)!r}: {done}" + (f" (stopped in: {following})" if following else "")
