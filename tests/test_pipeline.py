@@ -374,15 +374,18 @@ def test_ctma_run_reports_a_bad_config_in_one_line(
 BAD_TRAINING: list[tuple[str, str]] = [
     ("strategist.train.held_ot=[food_d37]", "strategist.train.held_ot: unknown field; allowed fields: evaluation, "
      "held_out, pairs, policy, scripted_followers, seed, variant_seed, variants"),
-    ("strategist.train.held_out=[food_d37, nope]", "strategist.train.held_out: unknown variant 'nope'; named variants:"),
+    ("strategist.train.held_out=[food_d37, nope]",
+     "strategist.train.held_out: unknown variant 'nope'; named variants:"),
     ("strategist.train.variants=[south_east, eats]", "strategist.train.variants: unknown variant 'eats'"),
     ("strategist.train.scripted_followers=[walker]",
      "strategist.train.scripted_followers: unknown scripted followers ['walker']; known: zone-seeking, food-seeking"),
     ("strategist.train.pairs=[[nobody, zone_follower]]",
      "strategist.train: pair (nobody, zone_follower): unknown leader 'nobody'"),
     ("strategist.train.evaluation={episods: 1}", "strategist.train.evaluation.episods: unknown field; allowed fields:"),
-    ("strategist.train.evaluation.game={rulez: clean}", "strategist.train.evaluation.game: rulez: unknown field; allowed"),
-    ("strategist.train.evaluation.game={view_width: 0}", "strategist.train.evaluation.game: view_width: Input should be"),
+    ("strategist.train.evaluation.game={rulez: clean}",
+     "strategist.train.evaluation.game: rulez: unknown field; allowed"),
+    ("strategist.train.evaluation.game={view_width: 0}",
+     "strategist.train.evaluation.game: view_width: Input should be"),
     ("leaders.3.train.generatons=2", "leaders.3.train.generatons: unknown field; allowed fields: bounds, "),
     ("leaders.3.train.population=1", "leaders.3.train.population: Input should be greater than or equal to 2"),
     ("leaders.3.train.follower=ghost", "leaders.3.train.follower: 'ghost' is not a follower candidate; candidates: "
@@ -432,7 +435,8 @@ def test_training_fields_are_checked_by_the_training_configs_rules(override: str
 
 
 def test_a_scouts_sim_game_typo_fails_before_step_1(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r"scout 'drone'.*\n.*sims.game: rulez: unknown field; allowed fields: .*rules"):
+    message = r"scout 'drone'.*\n.*sims.game: rulez: unknown field; allowed fields: .*rules"
+    with pytest.raises(ConfigError, match=message):
         Pipeline(tiny_config("scout.params.sims.game={rulez: clean}"), tmp_path / "run")
     assert not (tmp_path / "run").exists()
 
@@ -604,6 +608,7 @@ def own_roles(monkeypatch: pytest.MonkeyPatch) -> None:
     of the registry's tables, so that they vanish after the test)."""
     from pydantic import Field
 
+    from ctma.config import StrictModel
     from ctma.eval.leader import evaluate_leader
     from ctma.roles import register_role
     from ctma.roles.leaders import TrajectoryLeader
@@ -617,7 +622,6 @@ def own_roles(monkeypatch: pytest.MonkeyPatch) -> None:
         StrategistLesson,
         StrategistSummary,
     )
-    from ctma.config import StrictModel
 
     registry.namespaces()
     for namespace in ("leader", "strategist"):
