@@ -33,9 +33,7 @@ import numpy as np
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.roles.world import Problem, SimSpec, WorldModel
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.protocol import Actor, Zone, zone_of_row
+from ctma.sims.protocol import Actor, GameConfig, VecSim, Zone, zone_of_row
 
 ROLE_KINDS: tuple[str, ...] = ("scout", "follower", "leader", "strategist")
 """The registry namespaces of the roles."""
@@ -43,8 +41,8 @@ ROLE_KINDS: tuple[str, ...] = ("scout", "follower", "leader", "strategist")
 LEADER_STATE_FORMAT = "ctma.leader/1"
 """The ``format`` tag of :meth:`Leader.state_dict`."""
 
-GameLike = CrossingConfig | Mapping[str, Any] | CrossingVecEnv
-"""What a scout explores: a game config, its fields, or an engine (env 0 is used)."""
+GameLike = GameConfig | Mapping[str, Any] | VecSim
+"""What a scout explores: a game config (the Crossing's: its fields too), or a batched sim (env 0 is used)."""
 
 R = TypeVar("R", bound="type[Role]")
 
@@ -100,8 +98,8 @@ class Scout(Role, ABC):
         it never reads the map as a whole.
 
         Args:
-            game: The actual game: a :class:`CrossingConfig`, its fields, or a ``CrossingVecEnv`` (env 0 is
-                reset and used).
+            game: The actual game: a game config (for the Crossing: a ``CrossingConfig`` or its fields), or a
+                batched sim such as a ``CrossingVecEnv`` (env 0 is reset and used).
             seed: Seed of the scout's own randomness (tie-breaking); the same seed gives the same world model.
             observer: Called with every perception as it is recorded (for instrumentation and tests).
 
