@@ -26,19 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - TrainConfig, imported lazily
     """A TrainConfig from a YAML path or ``preset:NAME``, with ``key=value`` overrides."""
-    from ctma.config import apply_override, build, load_yaml
-    from ctma.training.config import TrainConfig
+    from ctma.config import load_config
     from ctma.experiments.paper import preset_dict
+    from ctma.training.config import TrainConfig
 
     if source.startswith("preset:"):
-        import copy
-
-        data = copy.deepcopy(preset_dict(source.split(":", 1)[1]))
-    else:
-        data = load_yaml(source)
-    for item in overrides:
-        apply_override(data, item)
-    return build(TrainConfig, data)
+        return load_config(TrainConfig, preset_dict(source.split(":", 1)[1]), overrides)
+    return load_config(TrainConfig, source, overrides)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _finished_notice(path: Path) -> str | None:
     """What to tell the user when a run asked to resume has nothing left to train (else None)."""
-    from ctma.training.run import load_run_config
     from ctma.io.runs import RunDir, RunDirError
+    from ctma.training.run import load_run_config
 
     try:
         run = RunDir.open(path, kind="train")
@@ -92,8 +86,8 @@ def resume_hint(args: argparse.Namespace) -> tuple[str, str] | None:
 
 def run_dir_hint(path: Path | None) -> tuple[str, str] | None:
     """(``stopped after episode N of M (last checkpoint: K)``, ``ctma train --resume PATH``), or None."""
-    from ctma.training.run import load_run_config
     from ctma.io.runs import RunDir, RunDirError
+    from ctma.training.run import load_run_config
 
     if path is None or not (path / "run.json").is_file():
         return None

@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 
-from ctma.config import ConfigError, build, dump_yaml
+from ctma.config import ConfigError, build, dump_yaml, load_config, load_yaml
 from ctma.cultures import make_culture
 from ctma.eval.protocol import EvalReport, evaluate
 from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
@@ -215,10 +215,8 @@ def _open_run(
 
 
 def load_run_config(run: RunDir) -> TrainConfig:
-    """The config stored in a run directory."""
-    import yaml
-
-    return build(TrainConfig, yaml.safe_load(run.config_yaml) or {})
+    """The config stored in a run directory, read back as it was written (no path in it is resolved again)."""
+    return load_config(TrainConfig, load_yaml(run.path / "config.yaml"))
 
 
 def load_trainer(

@@ -11,6 +11,7 @@ Each difference is one named flag of :class:`RulesConfig`, so a user can also mi
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
@@ -95,13 +96,14 @@ class CrossingConfig(StrictModel):
     @field_validator("map", mode="before")
     @classmethod
     def _map_file_beside_config(cls, value: Any, info: ValidationInfo) -> Any:
-        # In a config file, a map path is relative to the file, and the map's text is kept: the config (and a
-        # run directory's config.yaml) then holds the whole game wherever it is read, and a map edit shows.
+        # In a config file, a map path is relative to the file (else to the working directory, as a --set value
+        # is), and the map's text is kept: the config (and a run directory's config.yaml) then holds the whole
+        # game wherever it is read, and an edit of the map file is a changed config.
         folder = config_dir(info)
         if folder is None or not isinstance(value, str) or "\n" in value or value in shipped_maps():
             return value
-        path = folder / value
-        return path.read_text(encoding="utf-8") if path.is_file() else value
+        path = next((p for p in (folder / value, Path(value)) if p.is_file()), None)
+        return path.read_text(encoding="utf-8") if path is not None else value
 
     @field_validator("teams")
     @classmethod
