@@ -36,7 +36,7 @@ from pydantic import Field
 
 import ctma
 from ctma import registry
-from ctma.config import ConfigError, apply_override, build, load_yaml
+from ctma.config import ConfigError, load_config
 from ctma.cultures import Culture, CultureParams, register_culture
 from ctma.pipeline import PipelineConfig
 from ctma.roles import register_role
@@ -243,20 +243,13 @@ TINY_OVERRIDES: list[str] = [
 def load_pipeline_config(path: Path = CONFIG_PATH, overrides: Sequence[str] = ()) -> PipelineConfig:
     """The pipeline config of a YAML file, with ``key=value`` overrides.
 
-    A relative ``game.map`` path is read relative to the YAML file and inlined as map text, so the run
-    directory's ``config.yaml`` holds the whole game whatever the working directory.
+    ``load_config`` reads a relative ``game.map`` path relative to the YAML file and keeps the map's text, so
+    the run directory's ``config.yaml`` holds the whole game whatever the working directory.
 
     Raises:
         ConfigError: For an invalid config.
     """
-    data = load_yaml(path)
-    for item in overrides:
-        apply_override(data, item)
-    game = data.get("game") or {}
-    source = game.get("map")
-    if isinstance(source, str) and "\n" not in source and (path.parent / source).is_file():
-        game["map"] = (path.parent / source).read_text()
-    return build(PipelineConfig, data)
+    return load_config(PipelineConfig, path, overrides)
 
 
 def describe_game() -> str:
