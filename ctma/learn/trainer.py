@@ -56,7 +56,9 @@ STATE_VERSION = 1
 EMA_DECAY = 0.99
 
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
-_SHARED_FIELDS = ("norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "skip_tagged_forward")
+_SHARED_FIELDS = (
+    "norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "skip_tagged_forward"
+)
 
 Callback = Callable[[list[dict[str, Any]]], Any]
 

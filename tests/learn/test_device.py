@@ -13,10 +13,10 @@ import torch
 
 from ctma.cli import main
 from ctma.config import ConfigError, build
-from ctma.training.config import TrainConfig
-from ctma.training.run import evaluate_checkpoint, load_trainer, resolve_device, train
 from ctma.io.runs import RunDir
 from ctma.learn.trainer import MultiRunTrainer
+from ctma.training.config import TrainConfig
+from ctma.training.run import evaluate_checkpoint, load_trainer, resolve_device, train
 
 HAS_CUDA = torch.cuda.is_available()
 needs_cuda = pytest.mark.skipif(not HAS_CUDA, reason="no CUDA GPU visible to torch")

@@ -209,7 +209,7 @@ def test_skipping_tagged_members_gives_the_full_forward_probabilities(share: boo
         np.testing.assert_allclose(skipped, full, rtol=0, atol=2e-6)
         # A tagged member's probabilities are its network's probabilities of the all-zero observation.
         alone = torch.softmax(zero_logits.logits, dim=-1).numpy()
-        for r, i in zip(*np.nonzero(tagged[t])):
+        for r, i in zip(*np.nonzero(tagged[t]), strict=True):
             network = policy.network_of(r * env.num_agents + i)
             np.testing.assert_array_equal(skipped[r, 0, i], alone[network])
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from ctma.cli import main
+from ctma.eval.episodes import record_episode
 from ctma.sims.crossing import parallel_env, render
 from ctma.sims.crossing.config import (
     FORWARD,
@@ -34,7 +35,6 @@ from ctma.sims.crossing.render import (
     render_frame,
     write_video,
 )
-from ctma.eval.episodes import record_episode
 from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
 from ctma.sims.zones import paper_trajectory
 

@@ -392,9 +392,8 @@ class CrossingVecEnv:
 
     def _inside_team_zone(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         zone = self._zones[:, self._team]  # (E, N, 4): each agent's team zone
-        return (
-            (x >= zone[..., 0]) & (x < zone[..., 0] + zone[..., 2]) & (y >= zone[..., 1]) & (y < zone[..., 1] + zone[..., 3])
-        )
+        inside_x = (x >= zone[..., 0]) & (x < zone[..., 0] + zone[..., 2])
+        return inside_x & (y >= zone[..., 1]) & (y < zone[..., 1] + zone[..., 3])
 
     def _beam_hits(self, x: np.ndarray, y: np.ndarray, beam_on: np.ndarray, alive: np.ndarray) -> np.ndarray:
         """Bool (E, firer, target): target stands in firer's beam (both from post-move cells)."""
