@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Final, Literal
 
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
@@ -20,12 +20,15 @@ from ctma.config import StrictModel, config_dir
 from ctma.sims.grid import GridMap, MapError, load_map, shipped_maps
 
 Zone = tuple[tuple[int, int], tuple[int, int]]
+"""A rectangle ((x, y), (w, h)) in map coordinates: (x, y) is the north-west corner, w spans x and h spans y."""
 
 PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
 """The paper's crossed region: map x >= 31 on the 60x20 food_d37 map (the original's "padded x > 50")."""
-"""A rectangle ((x, y), (w, h)) in map coordinates: (x, y) is the north-west corner, w spans x and h spans y."""
 
-UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
+UP: Final = 0
+RIGHT: Final = 1
+DOWN: Final = 2
+LEFT: Final = 3
 ORIENTATION_NAMES = ("UP", "RIGHT", "DOWN", "LEFT")
 ACTION_NAMES = ("FORWARD", "RIGHT", "BACKWARD", "LEFT", "ROTATE_RIGHT", "ROTATE_LEFT", "LASER", "NOOP")
 FORWARD, STEP_RIGHT, BACKWARD, STEP_LEFT, ROTATE_RIGHT, ROTATE_LEFT, LASER, NOOP = range(8)

@@ -150,8 +150,8 @@ class CrossingVecEnv:
         move = np.zeros((4, NUM_ACTIONS), dtype=np.int64)
         for o in range(4):
             for a in range(4):
-                dx, dy = _DIRECTION_STEPS[(a + o) % 4]
-                move[o, a] = dx * Y + dy
+                step_x, step_y = _DIRECTION_STEPS[(a + o) % 4]
+                move[o, a] = step_x * Y + step_y
         self._move_flat = move
         self._beam_lat = (-beam_side, config.beam_width - beam_side - 1)
         self._grid_base = (np.arange(self.num_envs)[:, None] * self.num_teams + self._team[None, :]) * self._cells
