@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
 from ctma import registry
-from ctma.config import ConfigError, StrictModel, build, config_dir, load_config
+from ctma.config import ConfigError, StrictModel, build, coerce, config_dir, load_config
 from ctma.cultures import Culture, CultureConfig, CultureParams, register_culture
 from ctma.eval.leader import LeaderScore, evaluate_leader, followers_with_zone
 from ctma.roles import Scout, register_role
@@ -348,7 +348,7 @@ class WalkerScout(Scout):
 
     def explore(self, game: Any, seed: int | None = None, *, observer: Any = None) -> WorldModel:
         """Explore ``game`` (a :class:`GatheringConfig` or its fields) for ``steps`` steps."""
-        config = game if isinstance(game, GatheringConfig) else build(GatheringConfig, dict(game))
+        config = coerce(GatheringConfig, game, what="the walker scout's game")
         sim = make_vec_sim(config, 1)
         obs = sim.reset(packed=True)
         world = WorldModel(config.spawns, source=self.id)
