@@ -385,3 +385,10 @@ def test_the_same_pipeline_runs_the_second_game_end_to_end(gathering: ModuleType
     watcher = Started()
     results = Pipeline(config, out, callbacks=[watcher]).run()
     assert list(results) == ["scout", "followers", "leaders", "strategist", "evaluate"] and watcher.names == []
+
+
+def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: ModuleType) -> None:
+    from ctma.testing import check_role
+
+    check_role("leader", "rally")  # a leader written on the public hooks leads on the Crossing too
+    check_role("strategist", "practice")
