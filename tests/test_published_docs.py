@@ -139,12 +139,18 @@ def test_the_grid_findings_hold_for_the_committed_results() -> None:
         assert sum(v >= apples[k] for v in values) >= 2
     traj = "traj_T8_t1.5"
     paper_crossed = paper_numbers.TABLE7_TRAJECTORY[1.5][0]
-    for checkpoint, k in ((500, 0), (1000, 1), (1500, 2)):
+    paper_apples = paper_numbers.TABLE7_TRAJECTORY[1.5][1]
+    apples_outside = []
+    for k, checkpoint in enumerate(paper_numbers.CHECKPOINTS):
         mean, half = seed_stats(results.values(traj, checkpoint, "crossed_mean"))
-        assert abs(mean - paper_crossed[k]) <= half
+        assert abs(mean - paper_crossed[k]) <= half, checkpoint
+        mean, half = seed_stats(results.values(traj, checkpoint, "apples_per_agent_mean"))
+        if abs(mean - paper_apples[k]) > half:
+            apples_outside.append((checkpoint, "above" if mean > paper_apples[k] else "below"))
+    assert apples_outside == [(2500, "above")]
     for case in [f"T{i}" for i in range(1, 9)]:
         assert np.mean(results.values(traj, 1000, "crossed_mean", case)) > 8.5
-    assert points_above_every_seed(traj) == (4, 6, 2)
+    assert points_above_every_seed(traj) == (5, 7, 2)
 
 
 def test_the_performance_statements_hold_for_the_committed_benchmark() -> None:
