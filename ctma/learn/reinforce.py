@@ -73,7 +73,7 @@ class ReinforceConfig(StrictModel):
         "rounding), less work",
     )
     skip_tagged_forward: bool = Field(
-        False,
+        True,
         description="in the rollout, evaluate each network on the all-zero observation once per episode and "
         "send only the agents that see something through the networks: the same probabilities (to float "
         "rounding), less work",
