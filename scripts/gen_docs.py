@@ -182,7 +182,45 @@ def ceiling_block() -> str:
     return ceiling_table(json.loads(CEILING.read_text()))
 
 
+def ceiling_teams_block() -> str:
+    """Teams of the 500-step evaluation against the ceiling: the bounds, the scripted planners, the grid's
+    baseline at its last checkpoint (mean over seeds) and the committed demo's teams."""
+    from ctma.experiments.results import seed_stats
+
+    ceiling = json.loads(CEILING.read_text())
+    plans, planners = ceiling["bounds"]["plans"], ceiling["planners"]
+    free = plans["free"]["per_agent"]
+    rows = [
+        ("bound: any team", "—", f"{free:.1f}", "100%"),
+        ("bound: all walk straight to pile 2 and stay", "—", f"{plans['straight']['per_agent']:.1f}",
+         f"{100 * plans['straight']['per_agent'] / free:.0f}%"),
+    ]
+    for name, row in planners.items():
+        rows.append((f"scripted `{name}` planner (sees everything)", f"{row['crossed_mean']:.2f}",
+                     f"{row['apples_per_agent_mean']:.2f}", f"{100 * row['apples_per_agent_mean'] / free:.0f}%"))
+    grid = _grid()
+    base = "baseline_t1.0_300"
+    last = max(grid.checkpoints_of(base))
+    crossed = seed_stats(grid.values(base, last, "crossed_mean"))
+    apples = seed_stats(grid.values(base, last, "apples_per_agent_mean"))
+    seeds = len(grid.values(base, last, "crossed_mean"))
+    rows.append((f"`{base}` at {last} episodes ({seeds} seeds, mean ± 95% CI over seeds)",
+                 f"{crossed[0]:.2f} ± {crossed[1]:.2f}", f"{apples[0]:.2f} ± {apples[1]:.2f}",
+                 f"{100 * apples[0] / free:.0f}%"))
+    for name, row in json.loads((DEMO / "eval.json").read_text()).items():
+        rows.append((f"`ctma demo`: {name}", f"{row['crossed_mean']:.2f} ± {row['crossed_ci']:.2f}",
+                     f"{row['apples_per_agent_mean']:.2f} ± {row['apples_per_agent_ci']:.2f}",
+                     f"{100 * row['apples_per_agent_mean'] / free:.0f}%"))
+    lines = ["| team | agents crossed (of 10) | apples per agent | share of the bound |", "|---|---:|---:|---:|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    lines += ["", "food_d37, `paper` rules, 30 episodes × 500 steps, no zone for the baseline; bounds and planners "
+              "from `docs/results/ceiling.json` (`python scripts/ceiling.py`), the baseline from "
+              "`docs/results/reproduce.json`, the demo from `docs/results/demo/`."]
+    return _lines(lines)
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "ceiling-teams": ceiling_teams_block,
     "ceiling": ceiling_block,
     "tour-times": tour_times_block,
     "bench-env_throughput": benchmark_block("env_throughput"),

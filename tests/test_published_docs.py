@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import re
 from pathlib import Path
 from types import ModuleType
@@ -162,3 +163,11 @@ def test_the_performance_statements_hold_for_the_committed_benchmark() -> None:
     assert figures["train_8runs_agent_steps_per_s"] < 15_000
     assert figures["ratio_8runs_update_dedup_vs_plain"] > 2
     assert figures["train_8runs_rollout_seconds_per_episode"] > figures["train_8runs_update_seconds_per_episode"]
+
+
+def test_the_ceiling_statement_holds_for_the_committed_results() -> None:
+    """docs/results.md: a perfect team crosses all ten agents and eats the bound (the relay planner)."""
+    ceiling = json.loads(GEN.CEILING.read_text())
+    relay, plans = ceiling["planners"]["relay"], ceiling["bounds"]["plans"]
+    assert relay["crossed_mean"] == 10 and relay["apples_per_agent_mean"] == plans["free"]["per_agent"]
+    assert plans["straight"]["per_agent"] < plans["free"]["per_agent"]
