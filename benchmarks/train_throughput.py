@@ -105,7 +105,8 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
             MultiRunTrainer(list(range(args.runs)), config, steps=steps, culture="pacifist", device=device),
             args.runs,
         )
-        for case, change in (("full_rollout", {"skip_tagged_forward": False}), ("plain_update", {"dedup_tagged": False})):
+        variants = (("full_rollout", {"skip_tagged_forward": False}), ("plain_update", {"dedup_tagged": False}))
+        for case, change in variants:
             trainers[f"{args.runs}runs_{case}{suffix}"] = (
                 MultiRunTrainer(
                     list(range(args.runs)), {**config, **change}, steps=steps, culture="pacifist", device=device

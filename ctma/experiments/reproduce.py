@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ctma.config import ConfigError, build
-from ctma.training.config import TrainConfig
 from ctma.experiments.paper import BASELINE_GRID, FOLLOWER_T0, PRESETS, STATIC_ZONES, TRAJECTORY_STEPS
 from ctma.io.files import atomic_write_text
+from ctma.training.config import TrainConfig
 
 EXPERIMENTS = ("baseline", "static", "trajectory")
 
@@ -178,8 +178,8 @@ def run_group(
     Returns:
         ``{run label: {checkpoint episode: path of its evaluation report (JSON)}}``.
     """
-    from ctma.training.run import eval_report_paths, evaluate_checkpoint, train
     from ctma.io.runs import RunDir
+    from ctma.training.run import eval_report_paths, evaluate_checkpoint, train
 
     run_dir = Path(out) / config.name
     target = config.episodes if until is None else min(until, config.episodes)
@@ -210,8 +210,8 @@ def check_existing(configs: Sequence[TrainConfig], out: Path) -> None:
     Raises:
         ConfigError: Naming the directory and what to do.
     """
-    from ctma.training.run import fingerprint, load_run_config
     from ctma.io.runs import RunDir
+    from ctma.training.run import fingerprint, load_run_config
 
     for config in configs:
         run_dir = out / config.name
@@ -311,8 +311,9 @@ def reproduce(
     names, configs = plan(experiments=experiments, presets=presets, seeds=seeds, overrides=overrides,
                           episodes=episodes, checkpoint_every=checkpoint_every)
     check_existing(configs, out)
+    in_place = progress and (jobs or 1) == 1 and backend == "local"  # per-run bars only in this process
     tasks = [
-        {"config": config, "out": str(out), "eval_episodes": eval_episodes, "progress": progress and (jobs or 1) == 1 and backend == "local",
+        {"config": config, "out": str(out), "eval_episodes": eval_episodes, "progress": in_place,
          "until": until, "device": device, "train_runs": not report_only}
         for config in configs
     ]

@@ -202,8 +202,8 @@ def collect(
         curve_every: Sample the training curves after every this many episodes (the original printed 200).
     """
     from ctma import __version__
-    from ctma.training.run import eval_report_paths, load_run_config
     from ctma.io.runs import RunDir
+    from ctma.training.run import eval_report_paths, load_run_config
 
     runs: list[RunRow] = []
     curves: list[CurveRow] = []

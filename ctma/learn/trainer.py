@@ -7,9 +7,9 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (docs/crossing.md, "How the original trained").
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged``, ``skip_tagged_forward`` and Adam's betas/eps; gamma,
-lr, max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes), episode_aggregation,
-the culture and the zone schedule may differ per run.
+normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged``, ``skip_tagged_forward`` and Adam's
+betas/eps; gamma, lr, max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes),
+episode_aggregation, the culture and the zone schedule may differ per run.
 
 Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of run r is initialised from
 ``policy_generator(seed_r, k)`` and actions are sampled from ``numpy_rng(seed_r, "actions")``.

@@ -18,11 +18,11 @@ import torch
 from ctma.config import ConfigError, build
 from ctma.eval.protocol import EvalReport
 from ctma.experiments.backends import GridError, run_groups
-from ctma.training.config import TrainConfig
 from ctma.experiments.paper import PRESETS
 from ctma.experiments.reproduce import run_group
 from ctma.io.checkpoint import load_checkpoint
 from ctma.io.runs import RunDir
+from ctma.training.config import TrainConfig
 
 SEEDS = (11, 12)
 EPISODES = 6

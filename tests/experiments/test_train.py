@@ -14,11 +14,11 @@ import torch
 
 from ctma.cli import main
 from ctma.config import ConfigError, build
-from ctma.training.config import TrainConfig
 from ctma.experiments.paper import preset
-from ctma.training.run import evaluate_checkpoint, train
 from ctma.io.checkpoint import CheckpointError, load_checkpoint
 from ctma.io.runs import RunDir, RunDirError
+from ctma.training.config import TrainConfig
+from ctma.training.run import evaluate_checkpoint, train
 
 TINY = {
     "name": "tiny",
