@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-from ctma.config import ConfigError, build, dump_yaml
+from ctma.config import ConfigError, coerce, dump_yaml
 from ctma.io.checkpoint import config_fingerprint
 from ctma.io.files import remove_orphans
 from ctma.io.locks import lock_run_dir
@@ -67,7 +67,7 @@ class Pipeline:
     ) -> None:
         from ctma.learn.device import resolve_device
 
-        self.config = config if isinstance(config, PipelineConfig) else build(PipelineConfig, config)
+        self.config = coerce(PipelineConfig, config, what="the pipeline config")
         self.layout = RunLayout(Path(run_dir))
         self.callbacks = list(callbacks)
         self.device = resolve_device(device)
