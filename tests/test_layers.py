@@ -18,7 +18,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("learn",),  # networks, REINFORCE, the batched trainer, the CEM optimiser
     ("training",),  # a training config trained into a run directory
     ("roles",),  # scouts, followers, leaders, strategists
-    ("pipeline", "report", "experiments"),  # the four CTMA steps; the paper's grids and tables
+    ("pipeline", "report", "experiments", "teams"),  # the CTMA steps; the paper's grids; teams to evaluate
     ("commands", "cli", "plugins", "testing", "__init__"),  # the command line, the built-ins, plugin tools
 )
 """ctma's sub-packages and top-level modules, bottom layer first."""

@@ -1,22 +1,25 @@
-"""``ctma evaluate RUN_DIR [--checkpoint N] [--run K] [--episodes E] [--temperature T]``."""
+"""``ctma evaluate RUN_DIR [--checkpoint N] [--run K] [--episodes E] [--temperature T]``, and the team form
+``ctma evaluate TEAM [--seed S] [--episodes N] [--json FILE]`` (:mod:`ctma.teams.command`)."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 NAME = "evaluate"
-HELP = "evaluate a run's checkpoint with the paper's protocol (writes RUN_DIR/eval/*.json and *.md)"
+HELP = "evaluate a run's checkpoint (writes RUN_DIR/eval/*), or a team: pretrained:NAME, a pipeline run, --json"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run_dir", help="a run directory written by `ctma train`")
+    parser.add_argument("run_dir", metavar="TEAM", help="a `ctma train` run directory, a pipeline run directory, "
+                        "a team directory or a shipped team pretrained:NAME (docs/teams.md)")
     parser.add_argument("--checkpoint", type=int, help="episode count of the checkpoint (default: the latest)")
     parser.add_argument("--all-checkpoints", action="store_true", help="evaluate every checkpoint")
     parser.add_argument("--run", type=int, action="append", help="which run of a multi-run config (default all)")
     parser.add_argument("--episodes", type=int, help="episodes per case (default: the protocol's, 30)")
     parser.add_argument("--temperature", type=float, help="sampling temperature (default: the checkpoint's)")
+    parser.add_argument("--seed", type=int, help="team form: the evaluation seed (default: the team's own)")
+    parser.add_argument("--json", metavar="FILE", help="team form: write crossed_mean, apples_per_agent_mean, CIs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     from ctma.commands.run import add_device_argument
 
@@ -24,15 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ctma.io.runs import RunDir, RunDirError
-    from ctma.pipeline import RunLayout
+    from ctma.io.runs import RunDir
+    from ctma.teams.command import evaluate_team_command, is_team_evaluation
 
-    if RunLayout(Path(args.run_dir)).read_marker() is not None:
-        trained = sorted(p.parent for p in Path(args.run_dir).glob("steps/*/*/run.json"))
-        raise RunDirError(
-            f"{args.run_dir!r} is a pipeline run directory; evaluate one of its training runs: "
-            + ", ".join(str(p) for p in trained)
-        )
+    if is_team_evaluation(args):
+        return evaluate_team_command(args)
     run_dir = RunDir.open(args.run_dir, kind="train")
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")

@@ -1,0 +1,210 @@
+"""TEAM arguments: a training run directory, a pipeline run directory or a shipped team ``pretrained:NAME``.
+
+:func:`load_team` turns one into a :class:`~ctma.teams.teams.Team`; :func:`team_from_train_run` builds the
+:class:`~ctma.teams.spec.TeamSpec` of one run's checkpoint (what :mod:`ctma.teams.export` writes out).
+Shipped teams are package data under ``ctma/pretrained/NAME/``, read through :mod:`importlib.resources`.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from importlib.resources.abc import Traversable
+from pathlib import Path
+from typing import Any
+
+from ctma.config import ConfigError
+from ctma.eval.protocol import EvalProtocolConfig
+from ctma.teams.spec import (
+    SPEC_FILE,
+    Budget,
+    EvaluationSpec,
+    Provenance,
+    TeamSpec,
+    networks_spec,
+    read_team_dir,
+    sha256_hex,
+    tensor_file_bytes,
+)
+from ctma.teams.teams import NetworkTeam, PipelineTeam, Team
+
+PRETRAINED_PREFIX = "pretrained:"
+
+
+def pretrained_root() -> Traversable:
+    """The folder of the shipped teams (package data ``ctma/pretrained``)."""
+    return resources.files("ctma") / "pretrained"
+
+
+def shipped_team_names() -> list[str]:
+    """The names of the shipped teams (``pretrained:NAME``), sorted."""
+    root = pretrained_root()
+    if not root.is_dir():
+        return []
+    return sorted(item.name for item in root.iterdir() if item.is_dir() and (item / SPEC_FILE).is_file())
+
+
+def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
+    """The shipped team ``name``, its tensors checked against the SHA-256 in its ``team.json``.
+
+    Raises:
+        ConfigError: For a name that is not shipped (listing the shipped ones) or a changed tensor file.
+    """
+    names = shipped_team_names()
+    if name not in names:
+        shipped = ", ".join(f"{PRETRAINED_PREFIX}{n}" for n in names) or "none"
+        raise ConfigError(f"no shipped team {PRETRAINED_PREFIX}{name}; shipped teams: {shipped}")
+    source = f"{PRETRAINED_PREFIX}{name}"
+    spec, policy = read_team_dir(pretrained_root() / name, source)
+    return NetworkTeam(spec, policy, source, "pretrained", device=device)
+
+
+def load_team(
+    argument: str | Path, *, run: int | None = None, checkpoint: int | None = None, device: Any = "cpu"
+) -> Team:
+    """The team a TEAM argument names.
+
+    Args:
+        argument: ``pretrained:NAME``, a team directory (``team.json`` and its networks, as
+            ``scripts/export_team.py`` writes it), a ``ctma train`` run directory or a pipeline run directory.
+        run: A training run directory's run (needed when its config has several).
+        checkpoint: A training run directory's checkpoint episode (default: the latest).
+        device: Where the networks act.
+
+    Raises:
+        ConfigError / RunDirError: For a name that is not shipped, a path that is no run directory, a pipeline
+            whose strategist has not chosen a team yet, or a run or checkpoint the directory does not have.
+    """
+    text = str(argument)
+    is_pretrained = text.startswith(PRETRAINED_PREFIX)
+    if (run is not None or checkpoint is not None) and (is_pretrained or _is_pipeline(Path(text))):
+        raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
+    if is_pretrained:
+        return load_pretrained(text[len(PRETRAINED_PREFIX) :], device=device)
+    path = Path(text)
+    if (path / SPEC_FILE).is_file():
+        if run is not None or checkpoint is not None:
+            raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
+        spec, policy = read_team_dir(path, str(path))
+        return NetworkTeam(spec, policy, str(path), "directory", device=device)
+    if _is_pipeline(path):
+        return pipeline_team(path, device=device)
+    return team_from_train_run(path, run=run, checkpoint=checkpoint, device=device)
+
+
+def _is_pipeline(path: Path) -> bool:
+    from ctma.pipeline import RunLayout
+
+    return RunLayout(path).read_marker() is not None
+
+
+def pipeline_team(path: Path, device: Any = "cpu") -> PipelineTeam:
+    """The team a pipeline run's strategist chose.
+
+    Raises:
+        RunDirError: If its strategist step (step 4) has not finished, naming the training runs it has.
+    """
+    from ctma.io.runs import RunDirError
+    from ctma.pipeline import RunLayout
+
+    layout = RunLayout(path)
+    if not layout.result_path("strategist").is_file():
+        trained = sorted(p.parent for p in path.glob("steps/*/*/run.json"))
+        raise RunDirError(
+            f"{str(path)!r} is a pipeline run directory; evaluate one of its teams once step 4 (strategist) "
+            "has finished, or one of its training runs: " + (", ".join(str(p) for p in trained) or "none yet")
+        )
+    return PipelineTeam(path, device=device)
+
+
+def team_from_train_run(
+    path: str | Path,
+    *,
+    run: int | None = None,
+    checkpoint: int | None = None,
+    name: str | None = None,
+    device: Any = "cpu",
+) -> NetworkTeam:
+    """One run's checkpoint of a ``ctma train`` run directory as a team, evaluated as ``ctma train``'s
+    evaluation of that checkpoint is (the run's protocol, temperature and seeds).
+
+    Args:
+        path: The run directory.
+        run: Which run of the config (default: its only one).
+        checkpoint: The checkpoint's episode count (default: the latest).
+        name: The team's name (default: the run's label).
+        device: Where the networks act.
+
+    Raises:
+        ConfigError / RunDirError: For a path that is no run directory, a run index out of range (or none given
+            for a config of several runs), or a checkpoint the run does not have.
+    """
+    from ctma.io.runs import RunDir
+    from ctma.training.run import load_run_config, load_trainer
+
+    run_dir = RunDir.open(path, kind="train")
+    config = load_run_config(run_dir)
+    labels = config.run_labels()
+    if run is None and config.num_runs > 1:
+        raise ConfigError(
+            f"{str(path)!r} holds {config.num_runs} runs ({', '.join(labels)}); choose one with --run K "
+            f"(0..{config.num_runs - 1})"
+        )
+    index = 0 if run is None else int(run)
+    if not 0 <= index < config.num_runs:
+        raise ConfigError(
+            f"run {index} does not exist in {str(path)!r}: its config has {config.num_runs} run(s), indices "
+            f"0..{config.num_runs - 1} ({', '.join(labels)})"
+        )
+    config, trainer, episode = load_trainer(run_dir, checkpoint)
+    policy = trainer.policy_for_run(index)
+    temperature = (
+        trainer.last_temperature(index) if config.eval_temperature == "checkpoint" else float(config.eval_temperature)
+    )
+    zones = config.run_zone_schedules()
+    seed = config.run_seeds()[index]
+    from ctma import __version__
+
+    spec = TeamSpec(
+        name=name or labels[index],
+        description=(
+            f"run {labels[index]} of {config.name} (seed {seed}, {config.culture.id} culture, "
+            f"T0 = {config.run_learn_configs()[index].t0:g}) after {episode} of {config.episodes} training "
+            f"episodes x {config.steps} steps"
+        ),
+        num_agents=trainer.num_agents,
+        temperature=temperature,
+        networks=networks_spec(policy, sha256_hex(tensor_file_bytes(policy))),
+        culture=config.culture,
+        zones=[zones[index]] if zones else config.zone_schedules(),
+        leader=None,
+        game=config.env,
+        evaluation=EvaluationSpec(
+            kind="protocol",
+            protocol=EvalProtocolConfig.model_validate(config.evaluation_protocol().model_dump()),
+            seed_rule="train-checkpoint",
+            seed=seed,
+            checkpoint=episode,
+        ),
+        provenance=Provenance(
+            source="train",
+            preset=config.name,
+            run_label=labels[index],
+            seed=seed,
+            checkpoint_episode=episode,
+            budget=Budget(episodes=config.episodes, steps=config.steps),
+            config_fingerprint=str(run_dir.info["fingerprint"]),
+            ctma_version=__version__,
+        ),
+    )
+    return NetworkTeam(spec, policy, str(path), "train", device=device)
+
+
+__all__ = [
+    "PRETRAINED_PREFIX",
+    "load_pretrained",
+    "load_team",
+    "pipeline_team",
+    "pretrained_root",
+    "shipped_team_names",
+    "team_from_train_run",
+]

@@ -1,0 +1,261 @@
+"""What a shipped team is on disk: ``team.json`` (:class:`TeamSpec`) beside ``networks.safetensors``.
+
+A team directory holds only what acting and evaluating need: the followers' networks (one stacked tensor per
+parameter of the paper's network, its leading axis the networks; no optimizer state), the sampling
+temperature, the leader (a registry id and its config, or none), the game, the evaluation and its seed rule,
+and where the networks came from. The SHA-256 of ``networks.safetensors`` is recorded in ``team.json`` and
+checked whenever the team is read (:func:`read_team_dir`), so a changed tensor file is refused, not evaluated.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+from pydantic import Field, model_validator
+from safetensors import SafetensorError
+from safetensors.torch import load as safetensors_load
+from safetensors.torch import save as safetensors_save
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.cultures import CultureConfig
+from ctma.eval.protocol import EvalProtocolConfig
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.roles.refs import RoleRef
+from ctma.sims.games import AnyGameConfig
+from ctma.sims.zones import ZoneScheduleConfig
+
+FORMAT = "ctma-team-v1"
+SPEC_FILE = "team.json"
+NETWORKS_FILE = "networks.safetensors"
+
+SeedRule = Literal["train-checkpoint", "pipeline"]
+"""How the evaluation seed S seeds a team's actors.
+
+* ``train-checkpoint`` (``ctma train``'s evaluation of a checkpoint, as the grids evaluate): case ``c`` of the
+  protocol gets the actor seed ``derive_seed(derive_seed(S, "eval", checkpoint), c)``; S is the training
+  run's seed by default, so the default evaluation is the one the grid published.
+* ``pipeline`` (the pipeline's evaluate step): ``E = derive_seed(S, "evaluate")`` seeds the episodes, the
+  leader with ``derive_seed(E, "leader")`` and the followers with ``derive_seed(E, "follower")``; S is the
+  pipeline's seed by default.
+"""
+
+SEED_RULE_TEXT: dict[str, str] = {
+    "train-checkpoint": 'case c acts with seed derive_seed(derive_seed(S, "eval", checkpoint), c)',
+    "pipeline": 'E = derive_seed(S, "evaluate"); leader derive_seed(E, "leader"), followers derive_seed(E, "follower")',
+}
+
+
+class NetworksSpec(StrictModel):
+    """The followers' networks: how to rebuild the policy from ``networks.safetensors``."""
+
+    file: str = Field(NETWORKS_FILE, description="the tensor file, beside team.json")
+    sha256: str = Field(..., min_length=64, max_length=64, description="SHA-256 of the tensor file's bytes")
+    num_networks: int = Field(..., ge=1)
+    members_per_network: int = Field(1, ge=1, description="agents per network (1: one network per agent)")
+    norm: Literal["instance", "none"] = "instance"
+    stable_norm: bool = True
+    skip_empty_layers: bool = True
+    view_width: int = Field(10, ge=1)
+    view_depth: int = Field(20, ge=1)
+
+
+class EvaluationSpec(StrictModel):
+    """The team's evaluation: the protocol, whether a leader moves the zone, and the seed rule."""
+
+    kind: Literal["protocol", "leader"] = Field(
+        ..., description="protocol: the protocol moves the zone (none for a baseline); leader: the team's leader"
+    )
+    protocol: EvalProtocolConfig = Field(
+        ..., description="episodes, steps, crossed region and confidence (and, for kind protocol, the cases)"
+    )
+    seed_rule: SeedRule
+    seed: int = Field(..., ge=0, description="the default evaluation seed S (the team's own evaluation)")
+    checkpoint: int | None = Field(None, ge=1, description="train-checkpoint: the checkpoint's episode count")
+    seed_rule_text: str = Field("", description="the seed rule in words (filled in from seed_rule)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _rule_in_words(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("seed_rule") in SEED_RULE_TEXT:
+            return {**data, "seed_rule_text": SEED_RULE_TEXT[data["seed_rule"]]}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> EvaluationSpec:
+        expected = {"protocol": "train-checkpoint", "leader": "pipeline"}[self.kind]
+        if self.seed_rule != expected:
+            raise ValueError(
+                f"an evaluation of kind {self.kind!r} takes seed_rule {expected!r}, got {self.seed_rule!r}"
+            )
+        if self.kind == "protocol" and self.checkpoint is None:
+            raise ValueError("seed_rule 'train-checkpoint' needs the checkpoint's episode count")
+        return self
+
+
+class Budget(StrictModel):
+    """The training budget of the followers' networks."""
+
+    episodes: int = Field(..., ge=1)
+    steps: int = Field(..., ge=1, description="steps per training episode")
+
+
+class Provenance(StrictModel):
+    """Where the networks came from."""
+
+    source: Literal["train", "pipeline"] = Field(..., description="a ctma train run, or a pipeline run")
+    preset: str = Field(..., description="the training config's name (the paper preset for a grid run)")
+    run_label: str = Field(..., description="the run of the config the networks are")
+    seed: int = Field(..., ge=0, description="the run's training seed")
+    checkpoint_episode: int = Field(..., ge=1)
+    budget: Budget
+    config_fingerprint: str = Field(..., description="the training config's fingerprint (run.json)")
+    ctma_version: str = Field(..., description="the ctma version that exported the team")
+
+
+class TeamSpec(StrictModel):
+    """``team.json``: everything evaluating a shipped team needs, and its provenance."""
+
+    format: Literal["ctma-team-v1"] = FORMAT
+    name: str = Field(..., min_length=1)
+    description: str = ""
+    num_agents: int = Field(..., ge=1)
+    temperature: float = Field(..., gt=0, description="the followers' sampling temperature")
+    networks: NetworksSpec
+    culture: CultureConfig = Field(..., description="the culture the followers trained under")
+    zones: list[ZoneScheduleConfig] = Field(..., description="the zone schedules the followers trained with")
+    leader: RoleRef | None = Field(None, description="the leader that moves the zone (None: no zone)")
+    problem: dict[str, Any] | None = Field(None, description="kind leader: the problem the leader is reset with")
+    game: AnyGameConfig = Field(..., description="the game the team is evaluated in")
+    evaluation: EvaluationSpec
+    provenance: Provenance
+
+    @model_validator(mode="after")
+    def _leader_matches(self) -> TeamSpec:
+        if (self.leader is not None) != (self.evaluation.kind == "leader"):
+            raise ValueError("a team with a leader is evaluated with kind 'leader', one without with 'protocol'")
+        return self
+
+
+# ---------------------------------------------------------------------- networks <-> tensors
+
+
+def policy_tensors(policy: BatchedTeamPolicy) -> dict[str, torch.Tensor]:
+    """The stacked parameters of ``policy`` (leading axis: its networks), as CPU tensors for the file."""
+    return {name: p.detach().cpu().contiguous().clone() for name, p in policy.stacked_parameters()}
+
+
+def networks_spec(policy: BatchedTeamPolicy, sha256: str) -> NetworksSpec:
+    """The :class:`NetworksSpec` that rebuilds ``policy`` from its tensor file (of digest ``sha256``)."""
+    return NetworksSpec(
+        sha256=sha256,
+        num_networks=policy.num_networks,
+        members_per_network=policy.members_per_network,
+        norm=policy.norm_kind,
+        stable_norm=policy.stable_norm,
+        skip_empty_layers=policy.skip_empty_layers,
+        view_width=policy.view_width,
+        view_depth=policy.view_depth,
+    )
+
+
+def tensor_file_bytes(policy: BatchedTeamPolicy) -> bytes:
+    """The bytes of ``networks.safetensors`` for ``policy`` (the same policy gives the same bytes)."""
+    return bytes(safetensors_save(policy_tensors(policy), metadata={"format": FORMAT}))
+
+
+def policy_from_tensors(tensors: dict[str, torch.Tensor], spec: NetworksSpec) -> BatchedTeamPolicy:
+    """The policy a tensor file holds, rebuilt as :class:`NetworksSpec` describes it.
+
+    Raises:
+        ConfigError: If the tensors do not have the networks' shapes.
+    """
+    states = []
+    for k in range(spec.num_networks):
+        try:
+            states.append({name: tensor[k] for name, tensor in tensors.items()})
+        except IndexError:
+            raise ConfigError(f"the tensor file holds fewer than {spec.num_networks} networks") from None
+    try:
+        return BatchedTeamPolicy.from_network_states(
+            states,
+            members_per_network=spec.members_per_network,
+            stable_norm=spec.stable_norm,
+            skip_empty_layers=spec.skip_empty_layers,
+            view_width=spec.view_width,
+            view_depth=spec.view_depth,
+        )
+    except ValueError as error:
+        raise ConfigError(f"the tensor file does not hold the team's networks: {error}") from None
+
+
+# ---------------------------------------------------------------------- team directories
+
+
+def sha256_hex(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def team_json_text(spec: TeamSpec) -> str:
+    """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes)."""
+    return json.dumps(spec.model_dump(mode="json"), indent=2) + "\n"
+
+
+def read_team_dir(path: Path | Any, where: str) -> tuple[TeamSpec, BatchedTeamPolicy]:
+    """Read a team directory (a path or an ``importlib.resources`` traversable): its spec and policy.
+
+    Args:
+        path: The directory holding ``team.json`` and the tensor file.
+        where: How errors name the team (e.g. ``"pretrained:baseline"``).
+
+    Raises:
+        ConfigError: If ``team.json`` is missing or invalid, or the tensor file is missing, corrupt or does not
+            match the SHA-256 recorded in ``team.json``.
+    """
+    spec_file = path / SPEC_FILE
+    if not spec_file.is_file():
+        raise ConfigError(f"team {where}: no {SPEC_FILE} in {str(path)!r}")
+    try:
+        data = json.loads(spec_file.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise ConfigError(f"team {where}: {SPEC_FILE} is not JSON ({error})") from None
+    spec = build(TeamSpec, data)
+    tensor_file = path / spec.networks.file
+    if not tensor_file.is_file():
+        raise ConfigError(f"team {where}: its tensor file {spec.networks.file!r} is missing")
+    payload = tensor_file.read_bytes()
+    digest = sha256_hex(payload)
+    if digest != spec.networks.sha256:
+        raise ConfigError(
+            f"team {where}: {spec.networks.file} does not match the SHA-256 in {SPEC_FILE} "
+            f"(it is {digest[:12]}..., expected {spec.networks.sha256[:12]}...): the file was changed or is corrupt"
+        )
+    try:
+        tensors = safetensors_load(payload)
+    except SafetensorError as error:
+        raise ConfigError(f"team {where}: {spec.networks.file} is not a safetensors file ({error})") from None
+    return spec, policy_from_tensors(tensors, spec.networks)
+
+
+__all__ = [
+    "Budget",
+    "EvaluationSpec",
+    "FORMAT",
+    "NETWORKS_FILE",
+    "NetworksSpec",
+    "Provenance",
+    "SEED_RULE_TEXT",
+    "SPEC_FILE",
+    "SeedRule",
+    "TeamSpec",
+    "networks_spec",
+    "policy_from_tensors",
+    "policy_tensors",
+    "read_team_dir",
+    "sha256_hex",
+    "team_json_text",
+    "tensor_file_bytes",
+]

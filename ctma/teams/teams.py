@@ -1,0 +1,359 @@
+"""Teams that can be evaluated: networks with their spec (:class:`NetworkTeam`, a training run's checkpoint or
+a shipped team) and the team a pipeline's strategist chose (:class:`PipelineTeam`), and their evaluation
+(:class:`TeamEvaluation`).
+
+Each team evaluates the way its source published it, so the default evaluation of a team reproduces its own
+numbers: a training run's checkpoint as ``ctma train``'s evaluation does (the grid's rows), a pipeline's team
+as the pipeline's evaluate step does (its ``eval.json`` row).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel, build
+from ctma.eval.leader import evaluate_leader
+from ctma.eval.protocol import EvalProtocolConfig, EvalReport, aggregate, evaluate
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.rollout import PolicyActor
+from ctma.seeding import derive_seed
+from ctma.teams.spec import SEED_RULE_TEXT, TeamSpec
+
+TeamKind = Literal["pretrained", "directory", "train", "pipeline"]
+Progress = Callable[[int, int], None]
+"""``on_progress(steps_done, steps_total)``."""
+
+
+class CaseScore(StrictModel):
+    """One case of an evaluation (the baseline's one case, or one zone trajectory)."""
+
+    case: str
+    crossed_mean: float
+    crossed_ci: float | None
+    apples_per_agent_mean: float
+    apples_per_agent_ci: float | None
+    crossed: list[int] = Field(description="agents crossed, per episode")
+    apples_per_agent: list[float] = Field(description="apples per agent, per episode")
+
+
+class TeamEvaluation(StrictModel):
+    """The paper's two numbers for a team, with their confidence intervals (half-widths over episodes).
+
+    With several cases (a follower protocol's trajectories) the means are the mean of the case means, as the
+    paper's tables average, and the intervals are ``None``.
+    """
+
+    team: str = Field(..., description="the TEAM evaluated (pretrained:NAME or a run directory)")
+    kind: TeamKind
+    label: str = Field(..., description="what the team is (e.g. the run and checkpoint)")
+    seed: int = Field(..., description="the evaluation seed S")
+    seed_rule: str = Field(..., description="how S seeds the actors")
+    episodes: int
+    steps: int
+    protocol: dict[str, Any] = Field(..., description="the evaluation: its kind, game and settings")
+    confidence: float
+    crossed_mean: float
+    crossed_ci: float | None
+    apples_per_agent_mean: float
+    apples_per_agent_ci: float | None
+    cases: list[CaseScore]
+    ctma_version: str
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        """The evaluation as JSON; written atomically to ``path`` when one is given."""
+        text = self.model_dump_json(indent=2) + "\n"
+        if path is not None:
+            from ctma.io.files import atomic_write_text
+
+            atomic_write_text(path, text)
+        return text
+
+    def to_markdown(self) -> str:
+        """A one-row markdown table (plus the cases when there are several)."""
+        level = int(round(100 * self.confidence))
+        lines = [
+            f"### {self.team}: {self.label}",
+            "",
+            f"{self.protocol['description']}; seed {self.seed} ({self.seed_rule})",
+            "",
+            f"| case | episodes | steps | agents crossed (± {level}% CI) | apples per agent (± {level}% CI) |",
+            "|---|---:|---:|---:|---:|",
+        ]
+        for case in self.cases:
+            lines.append(
+                f"| {case.case} | {self.episodes} | {self.steps} | {_pm(case.crossed_mean, case.crossed_ci)} "
+                f"| {_pm(case.apples_per_agent_mean, case.apples_per_agent_ci)} |"
+            )
+        if len(self.cases) > 1:
+            lines.append(f"| mean of cases | | | {self.crossed_mean:.2f} | {self.apples_per_agent_mean:.2f} |")
+        return "\n".join(lines) + "\n"
+
+
+class Team(ABC):
+    """A team to evaluate.
+
+    Attributes:
+        source: The TEAM argument it was loaded from.
+        kind: ``pretrained``, ``directory`` (an exported team directory), ``train`` or ``pipeline``.
+        label: What the team is, in words.
+    """
+
+    source: str
+    kind: TeamKind
+    label: str
+
+    @property
+    @abstractmethod
+    def default_seed(self) -> int:
+        """The seed of the team's own evaluation."""
+
+    @abstractmethod
+    def evaluate(
+        self, seed: int | None = None, episodes: int | None = None, on_progress: Progress | None = None
+    ) -> TeamEvaluation:
+        """Run the team's evaluation.
+
+        Args:
+            seed: The evaluation seed S (default :attr:`default_seed`: the team's own published evaluation).
+            episodes: Episodes per case (default: the evaluation's, 30 for the paper's).
+            on_progress: Called with the steps done and in total, where the evaluation reports them.
+        """
+
+
+class NetworkTeam(Team):
+    """Follower networks with their :class:`TeamSpec`: a training run's checkpoint, or a shipped team.
+
+    Args:
+        spec: The spec (for a training run, made from the run; for a shipped team, its ``team.json``).
+        policy: The followers' networks.
+        source: The TEAM argument.
+        kind: ``train``, ``pretrained`` or ``directory``.
+        device: Where the networks act.
+    """
+
+    def __init__(
+        self, spec: TeamSpec, policy: BatchedTeamPolicy, source: str, kind: TeamKind, device: Any = "cpu"
+    ) -> None:
+        if policy.num_members != spec.num_agents:
+            raise ConfigError(f"team {source}: {policy.num_members} networks' members for {spec.num_agents} agents")
+        self.spec = spec
+        self.policy = policy.to(device)
+        self.source = source
+        self.kind = kind
+        p = spec.provenance
+        self.label = f"{p.preset}/{p.run_label}@{p.checkpoint_episode}" + (
+            f" led by {spec.leader.label}" if spec.leader is not None else ""
+        )
+
+    @property
+    def default_seed(self) -> int:
+        return self.spec.evaluation.seed
+
+    def actor(self, seed: int) -> PolicyActor:
+        """A sampling actor of the networks at the team's temperature."""
+        return PolicyActor(self.policy, self.spec.temperature, seed)
+
+    def evaluate(
+        self, seed: int | None = None, episodes: int | None = None, on_progress: Progress | None = None
+    ) -> TeamEvaluation:
+        evaluation = self.spec.evaluation
+        seed = self.default_seed if seed is None else int(seed)
+        protocol = _with_episodes(evaluation.protocol, episodes)
+        if evaluation.kind == "protocol":
+            base = derive_seed(seed, "eval", evaluation.checkpoint or 0)
+
+            def factory(case: str, num_envs: int) -> PolicyActor:
+                return self.actor(derive_seed(base, case))
+
+            report = evaluate(
+                factory, self.spec.game, protocol, factory=True, label=self.label, on_progress=on_progress
+            )
+            return _from_report(self, report, seed, _describe(protocol, self.spec.game, None))
+        from ctma.roles.strategist import LeaderCandidate, make_candidate_leader
+        from ctma.roles.world import Problem
+
+        assert self.spec.leader is not None  # checked when the team was loaded
+        leader = make_candidate_leader(LeaderCandidate(**self.spec.leader.model_dump()))
+        problem = Problem.model_validate(self.spec.problem) if self.spec.problem is not None else None
+        steps = protocol.steps or 500
+        game = self.spec.game.model_copy(update={"episode_length": steps})
+        result = evaluate_leader(
+            leader,
+            lambda num_envs, actor_seed: self.actor(actor_seed),
+            game,
+            protocol.episodes,
+            steps,
+            protocol.crossed_region,
+            derive_seed(seed, "evaluate"),
+            problem=problem,
+            confidence=protocol.confidence,
+        )
+        return _from_leader_result(self, result, seed, protocol, _describe(protocol, game, self.spec.leader.label))
+
+
+class PipelineTeam(Team):
+    """The team a pipeline run's strategist chose, evaluated as the pipeline's evaluate step evaluates it.
+
+    Args:
+        path: The pipeline run directory (its strategist step finished).
+        device: Where the followers' networks act.
+    """
+
+    def __init__(self, path: str | Path, device: Any = "cpu") -> None:
+        from ctma.config import load_config, load_yaml
+        from ctma.pipeline import PipelineConfig, RunLayout
+        from ctma.pipeline.steps import load_strategist, load_world
+        from ctma.roles.strategist import pair_name
+
+        self.layout = RunLayout(Path(path))
+        self.config = load_config(PipelineConfig, load_yaml(self.layout.path / "config.yaml"))
+        self.strategist = load_strategist(self.layout)
+        self.problem = self.strategist.perceive(load_world(self.layout))
+        self.choice = self.strategist.choose(self.problem)
+        self.device = device
+        self.source = str(path)
+        self.kind = "pipeline"
+        self.label = f"CTMA team ({pair_name(self.choice)}) of pipeline {self.config.name!r}"
+
+    @property
+    def default_seed(self) -> int:
+        return int(self.config.seed)
+
+    def evaluate(
+        self, seed: int | None = None, episodes: int | None = None, on_progress: Progress | None = None
+    ) -> TeamEvaluation:
+        seed = self.default_seed if seed is None else int(seed)
+        settings = self.config.evaluation
+        episodes = settings.episodes if episodes is None else int(episodes)
+        if episodes < 1:
+            raise ConfigError(f"episodes must be >= 1, got {episodes}")
+        game = self.config.game.model_copy(update={"episode_length": settings.steps})
+        eval_seed = derive_seed(seed, "evaluate")
+        # The pipeline's evaluate step: the strategist builds its chosen team, one batch of leader episodes.
+        leader, actor = self.strategist.team(self.choice, self.problem, game, episodes, eval_seed)
+        result = evaluate_leader(
+            leader, actor, game, episodes, settings.steps, self.config.crossed_region, eval_seed,
+            problem=self.problem,
+        )
+        protocol = EvalProtocolConfig(
+            kind="baseline", episodes=episodes, steps=settings.steps, crossed_region=self.config.crossed_region
+        )
+        return _from_leader_result(
+            self, result, seed, protocol, _describe(protocol, game, f"the strategist's choice {self.choice.leader_id}")
+        )
+
+
+# ---------------------------------------------------------------------- results
+
+
+def _with_episodes(protocol: EvalProtocolConfig, episodes: int | None) -> EvalProtocolConfig:
+    if episodes is None:
+        return protocol
+    if episodes < 1:
+        raise ConfigError(f"episodes must be >= 1, got {episodes}")
+    return build(EvalProtocolConfig, {**protocol.model_dump(), "episodes": int(episodes)})
+
+
+def _describe(protocol: EvalProtocolConfig, game: Any, leader: str | None) -> dict[str, Any]:
+    """The evaluation in words and fields, for the JSON."""
+    map_name = getattr(game, "map", None)
+    map_text = map_name if isinstance(map_name, str) and "\n" not in map_name else "a custom map"
+    rules = getattr(game, "rules", None)
+    if leader is not None:
+        zone = f"the team's leader ({leader}) moving the zone"
+    elif protocol.kind == "baseline":
+        zone = "no zone"
+    else:
+        zone = "the zone moved along the protocol's trajectories"
+    steps = protocol.steps or 500
+    description = f"{protocol.episodes} episodes x {steps} steps on {map_text}"
+    description += f", {rules!r} rules" if rules is not None else ""
+    return {
+        "description": f"{description}, {zone}",
+        "kind": "leader" if leader is not None else protocol.kind,
+        "game": game.model_dump(mode="json"),
+        "settings": protocol.model_dump(mode="json"),
+    }
+
+
+def _version() -> str:
+    from ctma import __version__
+
+    return __version__
+
+
+def _from_report(team: Team, report: EvalReport, seed: int, protocol: dict[str, Any]) -> TeamEvaluation:
+    cases = [
+        CaseScore(
+            case=c.case,
+            crossed_mean=c.crossed_mean,
+            crossed_ci=c.crossed_ci,
+            apples_per_agent_mean=c.apples_per_agent_mean,
+            apples_per_agent_ci=c.apples_per_agent_ci,
+            crossed=c.crossed,
+            apples_per_agent=c.apples_per_agent,
+        )
+        for c in report.cases
+    ]
+    row = aggregate([report])
+    one = cases[0] if len(cases) == 1 else None
+    return TeamEvaluation(
+        team=team.source,
+        kind=team.kind,
+        label=team.label,
+        seed=seed,
+        seed_rule=SEED_RULE_TEXT["train-checkpoint"],
+        episodes=report.cases[0].episodes,
+        steps=report.cases[0].steps,
+        protocol=protocol,
+        confidence=report.protocol.confidence,
+        crossed_mean=row.crossed,
+        crossed_ci=one.crossed_ci if one else None,
+        apples_per_agent_mean=row.apples_per_agent,
+        apples_per_agent_ci=one.apples_per_agent_ci if one else None,
+        cases=cases,
+        ctma_version=_version(),
+    )
+
+
+def _from_leader_result(
+    team: Team, result: dict[str, Any], seed: int, protocol: EvalProtocolConfig, description: dict[str, Any]
+) -> TeamEvaluation:
+    case = CaseScore(
+        case="leader",
+        crossed_mean=result["crossed_mean"],
+        crossed_ci=result["crossed_ci"],
+        apples_per_agent_mean=result["apples_per_agent_mean"],
+        apples_per_agent_ci=result["apples_per_agent_ci"],
+        crossed=[int(v) for v in result["crossed"]],
+        apples_per_agent=[float(v) for v in result["apples_per_agent"]],
+    )
+    return TeamEvaluation(
+        team=team.source,
+        kind=team.kind,
+        label=team.label,
+        seed=seed,
+        seed_rule=SEED_RULE_TEXT["pipeline"],
+        episodes=int(result["episodes"]),
+        steps=int(result["steps"]),
+        protocol=description,
+        confidence=protocol.confidence,
+        crossed_mean=case.crossed_mean,
+        crossed_ci=case.crossed_ci,
+        apples_per_agent_mean=case.apples_per_agent_mean,
+        apples_per_agent_ci=case.apples_per_agent_ci,
+        cases=[case],
+        ctma_version=_version(),
+    )
+
+
+def _pm(mean: float, half: float | None) -> str:
+    return f"{mean:.2f}" if half is None else f"{mean:.2f} ± {half:.2f}"
+
+
+__all__ = ["CaseScore", "NetworkTeam", "PipelineTeam", "Team", "TeamEvaluation", "TeamKind"]
