@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ctma.cli import main
 from test_pipeline import TINY  # the tiny-budget overrides of the demo config
+
+from ctma.cli import main
 
 
 def _demo(out: Path) -> tuple[str, dict]:
