@@ -189,7 +189,8 @@ def test_export_refuses_bad_input_in_one_line_and_writes_nothing(
 
 
 def test_a_pipeline_run_evaluates_its_strategists_team_as_its_evaluate_step_did(tmp_path: Path) -> None:
-    config = load_config(PipelineConfig, demo_config_path(), [*TINY, "evaluation.gif=false"])
+    pairs = "strategist.train.pairs=[[straight, zone_follower], [T8, zone_follower]]"  # trained followers only
+    config = load_config(PipelineConfig, demo_config_path(), [*TINY, pairs, "evaluation.gif=false"])
     path = tmp_path / "pipeline"
     results = Pipeline(config, path).run()
     team = evaluate_json(tmp_path, str(path))
@@ -199,3 +200,11 @@ def test_a_pipeline_run_evaluates_its_strategists_team_as_its_evaluate_step_did(
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps"):
         assert team[key] == row[key]
     assert "the team's leader" in team["protocol"]["description"]
+    # Exported (its trained followers' networks and its leader), the team evaluates to the same numbers.
+    done = export(str(path), "--name", "tiny-ctma", "--out", str(tmp_path / "teams"))
+    assert done.returncode == 0, done.stderr
+    spec = json.loads((tmp_path / "teams" / "tiny-ctma" / "team.json").read_text())
+    assert spec["leader"]["name"] == results["strategist"].choice.leader and spec["provenance"]["source"] == "pipeline"
+    exported = evaluate_json(tmp_path, str(tmp_path / "teams" / "tiny-ctma"), name="exported.json")
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps", "seed"):
+        assert exported[key] == team[key]

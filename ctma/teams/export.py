@@ -1,7 +1,8 @@
 """Write a team directory (``team.json`` and ``networks.safetensors``) atomically and deterministically.
 
-:func:`export_team` takes one run's checkpoint of a ``ctma train`` run directory; the same run, checkpoint and
-name always give byte-identical files (no timestamps, fixed key order, the tensors in a fixed order). The new
+:func:`export_team` takes one run's checkpoint of a ``ctma train`` run directory, or a pipeline run's chosen
+team (:func:`~ctma.teams.loading.team_from_pipeline_run`); the same run, checkpoint and name always give
+byte-identical files (no timestamps, fixed key order, the tensors in a fixed order). The new
 directory is written beside the target under a temporary name and moved into place in one rename, so a
 reader sees the old team or the new one, never half of one.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from ctma.config import ConfigError
 from ctma.io.files import atomic_write_bytes, atomic_write_text
-from ctma.teams.loading import team_from_train_run
+from ctma.teams.loading import is_pipeline_run, team_from_pipeline_run, team_from_train_run
 from ctma.teams.spec import NETWORKS_FILE, SPEC_FILE, TeamSpec, sha256_hex, team_json_text, tensor_file_bytes
 from ctma.teams.teams import NetworkTeam
 
@@ -49,10 +50,11 @@ def export_team(
     checkpoint: int | None = None,
     out: str | Path | None = None,
 ) -> Path:
-    """Export one run's checkpoint of a training run directory as the team ``name``.
+    """Export one run's checkpoint of a training run directory, or the team a pipeline run's strategist chose
+    (its trained followers' networks and its leader), as the team ``name``.
 
     Args:
-        run_dir: The ``ctma train`` run directory (only read).
+        run_dir: The ``ctma train`` or pipeline run directory (only read).
         name: The team's name (its folder, and ``pretrained:NAME`` once shipped).
         run: Which run of the config (needed when it has several).
         checkpoint: The checkpoint's episode count (default: the latest).
@@ -65,7 +67,12 @@ def export_team(
         ConfigError / RunDirError: For a bad name, run or checkpoint (nothing is written).
     """
     check_name(name)
-    team = team_from_train_run(run_dir, run=run, checkpoint=checkpoint, name=name)
+    if is_pipeline_run(Path(run_dir)):
+        if run is not None or checkpoint is not None:
+            raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
+        team = team_from_pipeline_run(run_dir, name=name)
+    else:
+        team = team_from_train_run(run_dir, run=run, checkpoint=checkpoint, name=name)
     return write_team_dir(team, Path(out) if out is not None else package_pretrained_dir())
 
 

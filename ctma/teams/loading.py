@@ -76,7 +76,7 @@ def load_team(
     """
     text = str(argument)
     is_pretrained = text.startswith(PRETRAINED_PREFIX)
-    if (run is not None or checkpoint is not None) and (is_pretrained or _is_pipeline(Path(text))):
+    if (run is not None or checkpoint is not None) and (is_pretrained or is_pipeline_run(Path(text))):
         raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
     if is_pretrained:
         return load_pretrained(text[len(PRETRAINED_PREFIX) :], device=device)
@@ -86,12 +86,13 @@ def load_team(
             raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
         spec, policy = read_team_dir(path, str(path))
         return NetworkTeam(spec, policy, str(path), "directory", device=device)
-    if _is_pipeline(path):
+    if is_pipeline_run(path):
         return pipeline_team(path, device=device)
     return team_from_train_run(path, run=run, checkpoint=checkpoint, device=device)
 
 
-def _is_pipeline(path: Path) -> bool:
+def is_pipeline_run(path: Path) -> bool:
+    """Whether ``path`` is a pipeline run directory (it has the pipeline's marker)."""
     from ctma.pipeline import RunLayout
 
     return RunLayout(path).read_marker() is not None
@@ -199,12 +200,69 @@ def team_from_train_run(
     return NetworkTeam(spec, policy, str(path), "train", device=device)
 
 
+def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device: Any = "cpu") -> NetworkTeam:
+    """The team a pipeline run's strategist chose, as networks with a leader: evaluated as the pipeline's
+    evaluate step evaluates it (its game, episodes and steps, the ``pipeline`` seed rule), so the default
+    evaluation of the team equals the pipeline's ``eval.json`` row.
+
+    Args:
+        path: The pipeline run directory (its strategist step finished).
+        name: The team's name (default: the pipeline's name).
+        device: Where the networks act.
+
+    Raises:
+        ConfigError / RunDirError: If the strategist has not chosen yet, or chose a follower that has no trained
+            networks (a scripted follower).
+    """
+    from ctma.eval.protocol import EvalProtocolConfig
+    from ctma.roles.refs import RoleRef
+    from ctma.roles.world import Problem
+
+    team = pipeline_team(Path(path), device=device)
+    candidates = team.strategist.config.candidates
+    follower = candidates.follower(team.choice.follower_id)
+    run_dir = follower.params.get("run_dir")
+    if follower.id != "reinforce" or not run_dir:
+        raise ConfigError(
+            f"the strategist of {str(path)!r} chose the follower {follower.name!r} ({follower.id}), which has no "
+            "trained networks to export; only a trained follower team (reinforce) can be"
+        )
+    networks = team_from_train_run(run_dir, run=0, device=device)
+    temperature = follower.params.get("eval_temperature", "final")
+    leader = candidates.leader(team.choice.leader_id)
+    settings = team.config.evaluation
+    problem = Problem.model_validate(team.problem.model_dump(include=set(Problem.model_fields)))
+    spec = TeamSpec.model_validate(
+        {
+            **networks.spec.model_dump(),
+            "name": name or team.config.name,
+            "description": f"{team.label}; its followers: {networks.spec.description}",
+            "temperature": networks.spec.temperature if temperature == "final" else float(temperature),
+            "leader": RoleRef(id=leader.id, name=leader.name, params=leader.params).model_dump(),
+            "problem": problem.model_dump(mode="json"),
+            "game": team.config.game.model_copy(update={"episode_length": settings.steps}),
+            "evaluation": EvaluationSpec(
+                kind="leader",
+                protocol=EvalProtocolConfig(
+                    episodes=settings.episodes, steps=settings.steps, crossed_region=team.config.crossed_region
+                ),
+                seed_rule="pipeline",
+                seed=team.default_seed,
+            ).model_dump(),
+            "provenance": {**networks.spec.provenance.model_dump(), "source": "pipeline"},
+        }
+    )
+    return NetworkTeam(spec, networks.policy, str(path), "pipeline", device=device)
+
+
 __all__ = [
     "PRETRAINED_PREFIX",
     "load_pretrained",
     "load_team",
+    "is_pipeline_run",
     "pipeline_team",
     "pretrained_root",
     "shipped_team_names",
+    "team_from_pipeline_run",
     "team_from_train_run",
 ]
