@@ -391,7 +391,7 @@ BAD_TRAINING: list[tuple[str, str]] = [
     ("leaders.3.train.follower=ghost", "leaders.3.train.follower: 'ghost' is not a follower candidate; candidates: "
      "zone_follower"),
     ("leaders.1.train={}", "leaders.1.train: leader 'straight' ('goal-straight') does not learn; trainable leaders: "
-     "feedback"),
+     "drone, feedback"),
     ("strategist.id=fixed", "strategist.train: strategist 'fixed' does not learn; trainable strategists: "
      "master-policy"),
 ]
@@ -706,6 +706,61 @@ def test_a_users_trainable_leader_and_strategist_are_trained_and_restored_like_b
     assert candidate == learned
     rows = json.loads((path / "steps" / "5_evaluate" / "eval.json").read_text())
     assert results["evaluate"].team == "CTMA team (searched+zone_follower)" and results["evaluate"].team in rows
+
+
+def test_a_drone_leader_with_a_train_section_learns_in_step_3_and_is_restored_through_the_registry(
+    tmp_path: Path,
+) -> None:
+    import numpy as np
+    import torch
+
+    from ctma.roles import make_role
+    from ctma.roles.leaders import DroneLeader, DroneNet, LeaderBase
+    from ctma.roles.world import Problem
+    from ctma.sims.crossing import CrossingEvents
+
+    config = tiny_config(
+        "leaders.3={id: drone, name: flown, params: {hidden: 8, near_radius: 2},"
+        " train: {iterations: 2, num_envs: 2, steps: 30, final_episodes: 1}}",
+        "strategist.train.pairs=[[none, zone_follower], [flown, zone_follower]]",
+    )
+    path = tmp_path / "run"
+    progress: list[tuple[str, int, int, str]] = []
+
+    class Progress:
+        def on_progress(self, task: str, done: int, total: int, unit: str, status: str) -> None:
+            progress.append((task, done, total, unit))
+
+    results = Pipeline(config, path, callbacks=[Progress()]).run(stop_after="leaders")
+    flown = results["leaders"].leaders["flown"]
+    assert flown.training is not None and flown.training.method == "REINFORCE"
+    assert [h["iteration"] for h in flown.training.history] == [0, 1] and flown.training.generations == 2
+    assert ("leader flown", 2, 2, "iterations") in progress
+    stored = next(c for c in json.loads((path / "steps" / "3_leaders" / "leaders.json").read_text())
+                  if c["name"] == "flown")
+    params = stored["params"]
+    # It trained the configured network (its other fields kept) away from the weights it started from.
+    assert stored["id"] == "drone" and params["hidden"] == 8 and params["near_radius"] == 2
+    assert not params["greedy"] and "goal" not in params
+    untrained = DroneNet(8, params["init_seed"]).state_dict()
+    assert len(params["weights"]["body.0.weight"]) == 8
+    assert any(not torch.equal(torch.tensor(params["weights"][k]), v) for k, v in untrained.items())
+    # Restored through the registry (as step 5 does), and again from its state: the same zones, frame by frame.
+    leader = make_role("leader", "drone", params)
+    clone = LeaderBase.from_state_dict(json.loads(json.dumps(leader.state_dict())))
+    assert isinstance(leader, DroneLeader) and isinstance(clone, DroneLeader)
+    game = config.game
+    rng = np.random.default_rng(0)
+    for played in (leader, clone):
+        played.reset(Problem(goal=(54, 4)), num_envs=3, env_config=game, seed=4)
+    assert leader.leader_map is not None
+    size = [leader.leader_map.width, leader.leader_map.height]
+    for frame in range(40):  # followers strewn at random: the drone sees some of them with its zone
+        positions = rng.integers(0, size, size=(3, game.num_agents, 2))
+        false, zeros = np.zeros((3, game.num_agents), bool), np.zeros((3, game.num_agents), np.int64)
+        events = None if frame == 0 else CrossingEvents(false, false, false, false, false, zeros, zeros,
+                                                         positions, zeros)
+        np.testing.assert_array_equal(leader.zone_array(frame, events), clone.zone_array(frame, events))
 
 
 def config_overrides(typo: str) -> list[str]:

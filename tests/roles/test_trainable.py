@@ -6,20 +6,23 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError
-from ctma.roles.leaders import CEMConfig, FeedbackLeader, NoLeader, TrajectoryLeader
+from ctma.roles.leaders import CEMConfig, DroneLeader, DroneTrainConfig, FeedbackLeader, NoLeader, TrajectoryLeader
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
+from ctma.roles.leaders.drone import DroneLeaderTrainConfig
 from ctma.roles.strategist import FixedStrategist, MasterPolicyStrategist
 from ctma.roles.strategist.training import HELD_OUT_VARIANTS, MasterPolicyTrainConfig
 from ctma.roles.trainable import LeaderTrainConfig, Trainable, is_trainable, train_settings
 
 
 def test_the_built_in_learners_are_trainable_and_the_others_are_not() -> None:
-    assert is_trainable(FeedbackLeader) and is_trainable(MasterPolicyStrategist)
+    assert all(map(is_trainable, (FeedbackLeader, DroneLeader, MasterPolicyStrategist)))
     assert not any(map(is_trainable, (NoLeader, TrajectoryLeader, FixedStrategist)))
     assert isinstance(FeedbackLeader(), Trainable) and not isinstance(NoLeader(), Trainable)
+    assert isinstance(DroneLeader(), Trainable)
     trainable = [id for id in registry.ids("leader") if is_trainable(registry.spec("leader", id).entry_point)]
-    assert trainable == ["feedback"]
+    assert trainable == ["drone", "feedback"]
     assert issubclass(FeedbackLeader.TrainConfig, LeaderTrainConfig)
+    assert issubclass(DroneLeader.TrainConfig, LeaderTrainConfig)
 
 
 def test_a_train_section_is_validated_into_the_roles_train_config_in_one_line() -> None:
@@ -39,6 +42,18 @@ def test_a_train_section_is_validated_into_the_roles_train_config_in_one_line() 
 def test_the_feedback_search_is_seeded_by_the_lesson_unless_the_section_sets_a_seed() -> None:
     assert FeedbackTrainConfig(generations=3).search(seed=7) == CEMConfig(generations=3, seed=7)
     assert FeedbackTrainConfig(seed=5).search(seed=7).seed == 5
+
+
+def test_the_drone_training_trains_the_leaders_own_network_seeded_by_the_lesson_unless_set() -> None:
+    leader = DroneLeader(hidden=8, decision_every=3, temperature=0.5).config
+    settings = train_settings(DroneLeader, {"iterations": 2, "follower": "team"}, "leaders.2.train")
+    assert isinstance(settings, DroneLeaderTrainConfig) and settings.follower == "team"
+    expected = DroneTrainConfig(iterations=2, hidden=8, decision_every=3, temperature=0.5, seed=7)
+    assert settings.reinforce(seed=7, leader=leader) == expected
+    own = DroneLeaderTrainConfig(hidden=16, seed=5).reinforce(seed=7, leader=leader)
+    assert (own.hidden, own.decision_every, own.seed) == (16, 3, 5)
+    with pytest.raises(ConfigError, match=r"^leaders.2.train.hidden: Input should be greater than or equal to 1$"):
+        train_settings(DroneLeader, {"hidden": 0}, "leaders.2.train")
 
 
 def test_the_master_policy_train_config_names_its_held_out_variants_and_checks_names() -> None:

@@ -1,6 +1,7 @@
 """The drone leader (``"drone"``): a small MLP (:class:`DroneNet`) over the normalised delta to the goal and
 the fraction of followers with the zone picks N/E/S/W/stay every few steps (trained by
-:func:`~ctma.roles.leaders.training.train_drone_leader`).
+:func:`~ctma.roles.leaders.training.train_drone_leader`, and by the pipeline's step 3 through
+:meth:`DroneLeader.learn` when its entry has a ``train:`` section, a :class:`DroneLeaderTrainConfig`).
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ import torch
 from pydantic import Field
 
 from ctma.config import StrictModel
-from ctma.eval.leader import followers_with_zone
+from ctma.eval.leader import LeaderScore, followers_with_zone
 from ctma.roles.base import register_role
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig
+from ctma.roles.trainable import LeaderLesson, LeaderTrainConfig, LearnedLeader
 from ctma.seeding import torch_generator
 
 DRONE_MOVES = np.array([(0, -1), (1, 0), (0, 1), (-1, 0), (0, 0)], dtype=np.int64)
@@ -35,6 +37,61 @@ class DroneLeaderConfig(LeaderConfig):
     temperature: float = Field(1.0, gt=0.0, description="softmax temperature")
     greedy: bool = Field(False, description="take the most probable action instead of sampling")
     weights: dict[str, list[Any]] | None = Field(None, description="trained MLP parameters (nested lists)")
+
+
+class DroneTrainConfig(StrictModel):
+    """REINFORCE for the :class:`DroneLeader` in a leader sim.
+
+    Each iteration plays ``num_envs`` episodes in one batch; each episode's return is its :class:`LeaderScore`
+    plus ``progress_reward`` times the goal progress made while at least ``progress_fraction`` of the team was
+    with the zone (dense shaping: move toward the goal, but only with the team). The advantage is the return
+    minus the batch mean, over the batch std; the loss is the summed -log pi(a) * advantage minus an entropy
+    bonus.
+    """
+
+    iterations: int = Field(30, ge=1, le=100_000)
+    num_envs: int = Field(16, ge=2, le=4096)
+    steps: int | None = Field(None, ge=1, description="steps per episode (default: the sim's)")
+    lr: float = Field(1e-2, gt=0.0)
+    entropy_coef: float = Field(0.01, ge=0.0)
+    progress_reward: float = Field(0.1, ge=0.0, description="per cell of goal progress made with the team")
+    progress_fraction: float = Field(0.5, ge=0.0, le=1.0)
+    hidden: int = Field(32, ge=1, le=1024)
+    decision_every: int = Field(5, ge=1)
+    temperature: float = Field(1.0, gt=0.0)
+    final_episodes: int = Field(8, ge=1)
+    score: LeaderScore = Field(default_factory=LeaderScore)
+    seed: int = 0
+
+
+NETWORK_FIELDS = ("hidden", "decision_every", "temperature")
+"""The fields a drone leader's config and its training config share: the network and how often it acts."""
+
+
+class DroneLeaderTrainConfig(LeaderTrainConfig, DroneTrainConfig):
+    """A ``drone`` leader's ``train:`` section: REINFORCE (:class:`DroneTrainConfig`), and which followers stay
+    frozen. The network trained is the leader's own: ``hidden``, ``decision_every`` and ``temperature`` default
+    to its config's."""
+
+    hidden: int | None = Field(None, ge=1, le=1024, description="hidden units (default: the leader's)")  # type: ignore[assignment]
+    decision_every: int | None = Field(  # type: ignore[assignment]
+        None, ge=1, description="steps between the drone's moves (default: the leader's)"
+    )
+    temperature: float | None = Field(  # type: ignore[assignment]
+        None, gt=0.0, description="softmax temperature (default: the leader's)"
+    )
+    seed: int | None = Field(  # type: ignore[assignment]
+        None, description="root seed of the training (default: derived from the pipeline's seed and the leader)"
+    )
+
+    def reinforce(self, seed: int, leader: DroneLeaderConfig) -> DroneTrainConfig:
+        """The :class:`DroneTrainConfig` of this section for ``leader``, seeded with ``seed`` unless the section
+        sets one."""
+        fields = self.model_dump(exclude={"follower", "seed", *NETWORK_FIELDS}, exclude_unset=True)
+        network = {n: getattr(leader, n) if getattr(self, n) is None else getattr(self, n) for n in NETWORK_FIELDS}
+        return DroneTrainConfig.model_validate(
+            {**fields, **network, "seed": seed if self.seed is None else self.seed}
+        )
 
 
 class DroneNet(torch.nn.Module):
@@ -68,11 +125,19 @@ class DroneLeader(LeaderBase):
     """The original's drone-leader idea: an MLP moves the zone one cell N/E/S/W or keeps it, every few steps.
 
     Inputs per env: the normalised delta from the zone to the goal ((gx - x) / width, (gy - y) / height) and
-    the fraction of the team in or near the zone. Train it with :func:`train_drone_leader`.
+    the fraction of the team in or near the zone. Train it with :func:`train_drone_leader` (or :meth:`learn`).
     """
 
     Config = DroneLeaderConfig
     closed_loop = True
+    TrainConfig = DroneLeaderTrainConfig  # trainable (ctma.roles.trainable): the pipeline's step 3 calls learn()
+
+    def learn(self, lesson: LeaderLesson, settings: DroneLeaderTrainConfig) -> LearnedLeader:
+        """Train this leader's network in ``lesson.sim`` by REINFORCE, starting from its config
+        (:func:`~ctma.roles.leaders.training.learn_drone_leader`)."""
+        from ctma.roles.leaders.training import learn_drone_leader  # the loop imports this module
+
+        return learn_drone_leader(self, lesson, settings)
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)

@@ -4,6 +4,9 @@
   :class:`~ctma.roles.leaders.feedback.FeedbackLeader` parameters; one generation is one batched rollout, one
   env per candidate and repeat.
 * :func:`train_drone_leader`: REINFORCE for the :class:`~ctma.roles.leaders.drone.DroneLeader`'s network.
+
+:func:`learn_feedback_leader` and :func:`learn_drone_leader` are the two leaders' ``learn(lesson, settings)``
+(:mod:`ctma.roles.trainable`): what the pipeline's step 3 calls.
 """
 
 from __future__ import annotations
@@ -15,14 +18,19 @@ from typing import Any
 
 import numpy as np
 import torch
-from pydantic import Field
 
-from ctma.config import ConfigError, StrictModel, build, coerce
-from ctma.eval.leader import FollowerSource, LeaderScore, evaluate_leader, rollout_leader
+from ctma.config import ConfigError, build, coerce
+from ctma.eval.leader import FollowerSource, evaluate_leader, rollout_leader
 from ctma.learn.cem import CEMGeneration, cross_entropy_search
 from ctma.roles.leaders.base import LeaderMap
 from ctma.roles.leaders.cem_settings import CEMConfig, FeedbackTrainConfig
-from ctma.roles.leaders.drone import DroneLeader, DroneLeaderConfig
+from ctma.roles.leaders.drone import (
+    NETWORK_FIELDS,
+    DroneLeader,
+    DroneLeaderConfig,
+    DroneLeaderTrainConfig,
+    DroneTrainConfig,
+)
 from ctma.roles.leaders.feedback import FeedbackLeader, FeedbackLeaderConfig
 from ctma.roles.trainable import LeaderLesson, LeaderTraining, LearnedLeader
 from ctma.roles.world import SimSpec
@@ -245,31 +253,6 @@ def learn_feedback_leader(lesson: LeaderLesson, settings: FeedbackTrainConfig) -
 # ---------------------------------------------------------------------- REINFORCE training
 
 
-class DroneTrainConfig(StrictModel):
-    """REINFORCE for the :class:`DroneLeader` in a leader sim.
-
-    Each iteration plays ``num_envs`` episodes in one batch; each episode's return is its :class:`LeaderScore`
-    plus ``progress_reward`` times the goal progress made while at least ``progress_fraction`` of the team was
-    with the zone (dense shaping: move toward the goal, but only with the team). The advantage is the return
-    minus the batch mean, over the batch std; the loss is the summed -log pi(a) * advantage minus an entropy
-    bonus.
-    """
-
-    iterations: int = Field(30, ge=1, le=100_000)
-    num_envs: int = Field(16, ge=2, le=4096)
-    steps: int | None = Field(None, ge=1, description="steps per episode (default: the sim's)")
-    lr: float = Field(1e-2, gt=0.0)
-    entropy_coef: float = Field(0.01, ge=0.0)
-    progress_reward: float = Field(0.1, ge=0.0, description="per cell of goal progress made with the team")
-    progress_fraction: float = Field(0.5, ge=0.0, le=1.0)
-    hidden: int = Field(32, ge=1, le=1024)
-    decision_every: int = Field(5, ge=1)
-    temperature: float = Field(1.0, gt=0.0)
-    final_episodes: int = Field(8, ge=1)
-    score: LeaderScore = Field(default_factory=LeaderScore)
-    seed: int = 0
-
-
 @dataclass
 class DroneTrainResult:
     """What :func:`train_drone_leader` learned: the leader's config (with weights) and the score history."""
@@ -291,6 +274,7 @@ def train_drone_leader(
     goal: Cell | None = None,
     crossed_region: Zone | None = None,
     callback: Callable[[dict[str, Any]], None] | None = None,
+    leader: DroneLeaderConfig | Mapping[str, Any] | None = None,
 ) -> DroneTrainResult:
     """Train a :class:`DroneLeader` with REINFORCE in a leader sim with the followers frozen.
 
@@ -301,24 +285,34 @@ def train_drone_leader(
         goal: Goal corner (default: the sim's goal zone).
         crossed_region: Where eating counts as crossing (default: the goal zone).
         callback: Called with each iteration's history entry.
+        leader: The leader to start from (default: a fresh one): its other fields (start, size, perception
+            radius, greedy) are kept in the result, its weights (if any) are where training starts; its goal
+            is the sim's and its network fields are ``config``'s. It samples its actions while it learns.
+
+    Raises:
+        ConfigError: If the leader's weights do not fit ``config.hidden``.
     """
     config = coerce(DroneTrainConfig, config, what="the drone leader's training config")
     env_config, corner, region = _leader_sim(sim, goal, crossed_region)
     steps = config.steps or env_config.episode_length
-    leader = DroneLeader(
-        goal=corner,
-        hidden=config.hidden,
-        decision_every=config.decision_every,
-        temperature=config.temperature,
-        init_seed=derive_seed(config.seed, "drone", "init"),
-    )
-    optimizer = torch.optim.Adam(leader.net.parameters(), lr=config.lr)
+    base = {} if leader is None else coerce(DroneLeaderConfig, leader, what="the drone leader").model_dump()
+    network = {name: getattr(config, name) for name in NETWORK_FIELDS}
+    try:
+        learner = DroneLeader(
+            {**base, "goal": corner, **network, "greedy": False},
+            init_seed=derive_seed(config.seed, "drone", "init"),
+        )
+    except RuntimeError as error:  # load_state_dict: weights of another shape
+        raise ConfigError(
+            f"the drone leader's weights do not fit hidden={config.hidden}: {str(error).splitlines()[0]}"
+        ) from None
+    optimizer = torch.optim.Adam(learner.net.parameters(), lr=config.lr)
     history: list[dict[str, Any]] = []
     E = config.num_envs
     for iteration in range(config.iterations):
-        leader.record = []
+        learner.record = []
         rollout = rollout_leader(
-            leader,
+            learner,
             follower,
             env_config,
             E,
@@ -327,15 +321,15 @@ def train_drone_leader(
             seed=derive_seed(config.seed, "drone", "iteration", iteration),
         )
         returns = torch.tensor(config.score.per_env(rollout), dtype=torch.float32)
-        records, leader.record = leader.record, None
+        records, learner.record = learner.record, None
         features = torch.stack([f for f, _ in records])  # (T, E, 3)
         actions = torch.stack([a for _, a in records])  # (T, E)
         if config.progress_reward > 0:
             returns = returns + config.progress_reward * _progress_with_team(
-                features, config.progress_fraction, leader
+                features, config.progress_fraction, learner
             )
         advantage = (returns - returns.mean()) / (returns.std() + 1e-8)
-        logits = leader.net(features) / config.temperature
+        logits = learner.net(features) / config.temperature
         log_probs = torch.log_softmax(logits, dim=-1)
         chosen = log_probs.gather(-1, actions[..., None])[..., 0]  # (T, E)
         entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
@@ -352,8 +346,8 @@ def train_drone_leader(
         history.append(entry)
         if callback is not None:
             callback(entry)
-    weights = {k: v.tolist() for k, v in leader.net.state_dict().items()}
-    trained = build(DroneLeaderConfig, {**leader.config.model_dump(), "weights": weights})
+    weights = {k: v.tolist() for k, v in learner.net.state_dict().items()}
+    trained = build(DroneLeaderConfig, {**learner.config.model_dump(), **_kept_greedy(base), "weights": weights})
     final_eval = evaluate_leader(
         DroneLeader(trained),
         follower,
@@ -365,6 +359,38 @@ def train_drone_leader(
         score=config.score,
     )
     return DroneTrainResult(config=trained, history=history, final_eval=final_eval)
+
+
+def _kept_greedy(base: Mapping[str, Any]) -> dict[str, Any]:
+    """The starting leader's ``greedy`` choice (it learns sampling; it plays as its config says)."""
+    return {"greedy": base["greedy"]} if "greedy" in base else {}
+
+
+def learn_drone_leader(
+    leader: DroneLeader, lesson: LeaderLesson, settings: DroneLeaderTrainConfig
+) -> LearnedLeader:
+    """:meth:`DroneLeader.learn <ctma.roles.leaders.drone.DroneLeader.learn>`: REINFORCE in the lesson's sim with
+    its frozen followers, starting from ``leader``'s config, seeded with the lesson's seed unless ``settings``
+    sets one."""
+    config = settings.reinforce(lesson.seed, leader.config)  # type: ignore[arg-type]
+
+    def on_iteration(entry: dict[str, Any]) -> None:
+        if lesson.progress is not None:
+            lesson.progress(int(entry["iteration"]) + 1, config.iterations, "iterations",
+                            f"score {entry['score_mean']:.2f}")
+
+    trained = train_drone_leader(lesson.sim, lesson.followers, config, callback=on_iteration,
+                                 leader=leader.config)  # type: ignore[arg-type]
+    return LearnedLeader(
+        params={k: v for k, v in trained.config.model_dump(mode="json").items() if k != "goal"},
+        training=LeaderTraining(
+            method="REINFORCE",
+            initial_score=trained.history[0]["score_mean"],
+            final_score=float(trained.final_eval["score_mean"]),
+            generations=len(trained.history),
+            history=[{k: h[k] for k in ("iteration", "score_mean", "crossed_mean")} for h in trained.history],
+        ),
+    )
 
 
 def _progress_with_team(features: torch.Tensor, fraction: float, leader: DroneLeader) -> torch.Tensor:
