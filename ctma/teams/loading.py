@@ -8,7 +8,6 @@ Shipped teams are package data under ``ctma/pretrained/NAME/``, read through :mo
 from __future__ import annotations
 
 from importlib import resources
-from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +29,9 @@ from ctma.teams.teams import NetworkTeam, PipelineTeam, Team
 PRETRAINED_PREFIX = "pretrained:"
 
 
-def pretrained_root() -> Traversable:
-    """The folder of the shipped teams (package data ``ctma/pretrained``)."""
+def pretrained_root() -> Any:
+    """The folder of the shipped teams (package data ``ctma/pretrained``), an ``importlib.resources``
+    traversable."""
     return resources.files("ctma") / "pretrained"
 
 

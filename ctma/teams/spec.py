@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 import torch
 from pydantic import Field, model_validator
@@ -28,7 +28,7 @@ from ctma.roles.refs import RoleRef
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.zones import ZoneScheduleConfig
 
-FORMAT = "ctma-team-v1"
+FORMAT: Final = "ctma-team-v1"
 SPEC_FILE = "team.json"
 NETWORKS_FILE = "networks.safetensors"
 
