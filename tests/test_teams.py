@@ -208,3 +208,16 @@ def test_a_pipeline_run_evaluates_its_strategists_team_as_its_evaluate_step_did(
     exported = evaluate_json(tmp_path, str(tmp_path / "teams" / "tiny-ctma"), name="exported.json")
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps", "seed"):
         assert exported[key] == team[key]
+
+
+def test_one_episode_of_the_shipped_team_draws_as_a_gif(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from ctma.report import team_gif
+    from ctma.teams import load_team
+
+    leader, actor, game = load_team("pretrained:baseline").one_episode()
+    assert game.episode_length == 500 and game.map == "food_d37"
+    gif = team_gif(leader, actor, game.model_copy(update={"episode_length": 30}), tmp_path / "team.gif", every=10)
+    with Image.open(gif) as image:
+        assert image.n_frames == 3

@@ -158,6 +158,33 @@ class NetworkTeam(Team):
         """A sampling actor of the networks at the team's temperature."""
         return PolicyActor(self.policy, self.spec.temperature, seed)
 
+    def make_leader(self) -> Any:
+        """A fresh instance of the team's leader (``NoLeader`` for a team without one); reset it before use."""
+        from ctma.roles.leaders import NoLeader
+        from ctma.roles.strategist import LeaderCandidate, make_candidate_leader
+
+        if self.spec.leader is None:
+            return NoLeader()
+        return make_candidate_leader(LeaderCandidate(**self.spec.leader.model_dump()))
+
+    def one_episode(self, seed: int | None = None) -> tuple[Any, PolicyActor, Any]:
+        """The leader (reset for one env), the follower actor and the game of one evaluation episode, seeded
+        by the team's rule: ``ctma.report.team_gif(*team.one_episode(), path)`` draws the team."""
+        from ctma.roles.world import Problem
+
+        evaluation = self.spec.evaluation
+        seed = self.default_seed if seed is None else int(seed)
+        game = self.spec.game.model_copy(update={"episode_length": evaluation.protocol.steps or 500})
+        leader = self.make_leader()
+        if evaluation.kind == "protocol":
+            base = derive_seed(seed, "eval", evaluation.checkpoint or 0)
+            leader.reset(None, num_envs=1, seed=base, env_config=game)
+            return leader, self.actor(derive_seed(base, "baseline")), game
+        eval_seed = derive_seed(seed, "evaluate")
+        problem = Problem.model_validate(self.spec.problem) if self.spec.problem is not None else None
+        leader.reset(problem, num_envs=1, seed=derive_seed(eval_seed, "leader"), env_config=game)
+        return leader, self.actor(derive_seed(eval_seed, "follower")), game
+
     def evaluate(
         self, seed: int | None = None, episodes: int | None = None, on_progress: Progress | None = None
     ) -> TeamEvaluation:
@@ -174,11 +201,10 @@ class NetworkTeam(Team):
                 factory, self.spec.game, protocol, factory=True, label=self.label, on_progress=on_progress
             )
             return _from_report(self, report, seed, _describe(protocol, self.spec.game, None))
-        from ctma.roles.strategist import LeaderCandidate, make_candidate_leader
         from ctma.roles.world import Problem
 
-        assert self.spec.leader is not None  # checked when the team was loaded
-        leader = make_candidate_leader(LeaderCandidate(**self.spec.leader.model_dump()))
+        assert self.spec.leader is not None  # a spec of kind leader has one
+        leader = self.make_leader()
         problem = Problem.model_validate(self.spec.problem) if self.spec.problem is not None else None
         steps = protocol.steps or 500
         game = self.spec.game.model_copy(update={"episode_length": steps})
