@@ -114,40 +114,16 @@ def run_pipeline(
 
 
 def load_pipeline_config(path: str, overrides: list[str]) -> Any:
-    """A PipelineConfig from YAML with ``key=value`` overrides.
+    """A PipelineConfig from YAML with ``key=value`` overrides (:func:`ctma.config.load_config`).
 
-    A ``game.map`` that names a map file (relative to the YAML file, or to the working directory when given
-    with ``--set``) is read into the config as map text: the run directory's ``config.yaml`` then holds the
-    whole game, and an edit of the map file is a changed config (its fingerprint changes), not a silent one.
+    A ``game.map`` that names a map file (relative to the YAML file, else to the working directory) is read into
+    the config as map text: the run directory's ``config.yaml`` then holds the whole game, and an edit of the map
+    file is a changed config (its fingerprint changes), not a silent one.
     """
-    from ctma.config import apply_override, build, load_yaml
+    from ctma.config import load_config
     from ctma.pipeline import PipelineConfig
 
-    data = load_yaml(path)
-    game = data.get("game")
-    if isinstance(game, dict) and isinstance(game.get("map"), str) and "\n" not in game["map"]:
-        beside = Path(path).parent / game["map"]
-        if not Path(game["map"]).is_absolute() and beside.is_file() and not _shipped_map(game["map"]):
-            game["map"] = str(beside)
-    for item in overrides:
-        apply_override(data, item)
-    game = data.get("game")
-    if isinstance(game, dict) and isinstance(game.get("map"), str):
-        game["map"] = map_text(game["map"])
-    return build(PipelineConfig, data)
-
-
-def _shipped_map(name: str) -> bool:
-    from ctma.sims.grid import shipped_maps
-
-    return name in shipped_maps()
-
-
-def map_text(source: str) -> str:
-    """``source`` itself when it is a shipped map's name or map text, else the text of the map file it names."""
-    if "\n" in source or _shipped_map(source) or not Path(source).is_file():
-        return source  # a shipped map, map text, or no file: CrossingConfig names what is wrong
-    return Path(source).read_text()
+    return load_config(PipelineConfig, path, overrides)
 
 
 def run(args: argparse.Namespace) -> int:
