@@ -33,6 +33,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
+from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
 from ctma.seeding import derive_seed
@@ -66,11 +67,9 @@ class EvalProtocolConfig(StrictModel):
     """
 
     kind: Literal["baseline", "followers"] = Field("baseline", description="baseline (no zone) or followers")
-    episodes: int = Field(PAPER_EPISODES, ge=1, le=100_000, description="episodes per case, run as one batch")
-    steps: int | None = Field(
-        None,
-        ge=1,
-        description="steps per episode; default 500 (baseline) or the schedule's length (else 500)",
+    episodes: int = budget_field("episodes", PAPER_EPISODES, "episodes per case, run as one batch")
+    steps: int | None = budget_field(
+        "steps", None, "steps per episode; default 500 (baseline) or the schedule's length (else 500)"
     )
     trajectories: list[str] | None = Field(
         None, description="followers: the paper trajectories to run (default all of T1..T8)"

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import Field, ValidationInfo, field_validator
 
 from ctma.config import StrictModel, check_like, field_like
+from ctma.eval.budget import budget_field
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
 from ctma.sims.crossing.config import CrossingConfig, Zone
@@ -52,8 +53,8 @@ class BaselineConfig(StrictModel):
 class PipelineEvaluationConfig(StrictModel):
     """The final evaluation on the actual game (the paper's baseline protocol: 30 episodes x 500 steps)."""
 
-    episodes: int = Field(30, ge=2, le=10_000)
-    steps: int = Field(500, ge=1)
+    episodes: int = budget_field("episodes", 30, "episodes of the team and of the baseline", at_least=2, at_most=10_000)
+    steps: int = budget_field("steps", 500)
     gif: bool = Field(True, description="write a GIF of the team's first evaluation episode")
     gif_every: int = Field(2, ge=1, description="render every n-th step into the GIF")
 

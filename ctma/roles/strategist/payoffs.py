@@ -11,6 +11,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel
+from ctma.eval.budget import budget_field
 from ctma.eval.leader import LeaderScore, evaluate_leader
 from ctma.roles.base import Actor
 from ctma.roles.strategist.candidates import (
@@ -60,8 +61,8 @@ class PayoffTable(StrictModel):
 class EvaluationSettings(StrictModel):
     """How each pair is played on each variant."""
 
-    episodes: int = Field(8, ge=1, le=10_000, description="episodes per (variant, pair), one batch")
-    steps: int = Field(600, ge=1, description="steps per episode")
+    episodes: int = budget_field("episodes", 8, "episodes per (variant, pair), one batch", at_most=10_000)
+    steps: int = budget_field("steps", 600)
     score: LeaderScore = Field(default_factory=LeaderScore)
     game: dict[str, Any] = Field(default_factory=dict, description="other CrossingConfig fields (e.g. rules)")
     window: tuple[int, int] = DEFAULT_WINDOW
