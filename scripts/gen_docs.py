@@ -177,7 +177,7 @@ def ceiling_block() -> str:
     recomputes that file)."""
     import json
 
-    from ctma.eval.ceiling_report import ceiling_table
+    from ctma.experiments.ceiling_report import ceiling_table
 
     return ceiling_table(json.loads(CEILING.read_text()))
 

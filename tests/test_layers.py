@@ -23,10 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 """ctma's sub-packages and top-level modules, bottom layer first."""
 
-KNOWN: dict[str, str] = {
-    "ctma.eval.ceiling_report -> ctma.roles.planners": "a report generator: it belongs above the roles",
-    "ctma.eval.ceiling_report -> ctma.experiments.paper_numbers": "a report generator: it belongs above the roles",
-}
+KNOWN: dict[str, str] = {}
 """Imports that still point up, each with the reason it must move (remove an entry once it is fixed)."""
 
 

@@ -129,7 +129,7 @@ class HarvestPlanner:
     # ------------------------------------------------------------------ wiring into the protocol
 
     def bind(self, env: Any) -> Any:
-        """Watch ``env`` (a :class:`~ctma.sims.crossing.engine.CrossingVecEnv`); returns it.
+        """Watch ``env`` (the Crossing's batched sim, :class:`~ctma.sims.crossing.engine.CrossingVecEnv`); returns it.
 
         Raises:
             ValueError: If the env plays another map, team size, spawns or regrowth than the planner's config.
@@ -145,10 +145,11 @@ class HarvestPlanner:
         return env
 
     def env_factory(self, num_envs: int, config: CrossingConfig) -> Any:
-        """``env_factory(num_envs, config)`` for :func:`ctma.eval.protocol.evaluate`: the engine, bound."""
-        from ctma.sims.crossing.engine import CrossingVecEnv
+        """``env_factory(num_envs, config)`` for :func:`ctma.eval.protocol.evaluate`: the config's batched sim
+        (:func:`~ctma.sims.protocol.make_vec_sim`), bound."""
+        from ctma.sims.protocol import make_vec_sim
 
-        return self.bind(CrossingVecEnv(num_envs, config=config))
+        return self.bind(make_vec_sim(config, num_envs))
 
     def actor_factory(self, case: str, num_envs: int) -> HarvestPlanner:
         """``factory(case, num_envs)`` for :func:`ctma.eval.protocol.evaluate`: the planner itself."""

@@ -2,8 +2,8 @@
 
 :func:`check_role` runs :func:`check_role_config` and the behaviour check of the role's kind:
 
-* scouts (:func:`check_scout`) explore a small walled game, and every sim they build runs as a
-  ``CrossingVecEnv`` with its zone schedule;
+* scouts (:func:`check_scout`) explore a small walled game (or the game given), and every sim they build runs
+  (built through :func:`~ctma.sims.protocol.make_vec_sim`) with its zone schedule;
 * followers (:func:`check_follower`) train one tiny episode in a scout's sims into a run directory, and their
   actor (after ``train``, after ``load`` and when built with ``run_dir``) returns valid actions;
 * leaders (:func:`check_leader`), reset with a :class:`~ctma.roles.world.Problem` on food_d37, give zones
@@ -28,8 +28,8 @@ from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import ROLE_BASES, ROLE_KINDS, Follower, Leader, PolicyChoice, Role, Scout, Strategist, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem
 from ctma.sims.crossing.config import NUM_ACTIONS, CrossingConfig, Zone, check_zone
-from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.crossing.types import CrossingEvents
+from ctma.sims.protocol import make_vec_sim
 from ctma.sims.zones import make_schedule
 from ctma.testing.base import ConformanceError, require
 
@@ -73,6 +73,7 @@ def check_role(
     *,
     params: Mapping[str, Any] | None = None,
     workdir: str | Path | None = None,
+    game: Any = None,
 ) -> None:
     """Check the role registered under ``kind``/``role_id``: its config, then the behaviour of its kind.
 
@@ -81,16 +82,20 @@ def check_role(
         role_id: The registered id.
         params: Config fields the role needs beyond its defaults (for a role that documents required ones).
         workdir: Where a follower writes its tiny training run (default: a temporary folder, removed after).
+        game: The game a scout explores (a game config; default :data:`SMALL_GAME`, a Crossing): a scout
+            written for another game is checked on one of its own.
 
     Raises:
         ConformanceError: Naming the role and what it got wrong.
-        ValueError: For an unknown kind.
+        ValueError: For an unknown kind, or a ``game`` for a kind other than scouts.
     """
     if kind not in ROLE_BASES:
         raise ValueError(f"unknown role kind {kind!r}; allowed: {', '.join(ROLE_KINDS)}")
+    if game is not None and kind != "scout":
+        raise ValueError(f"game= is for scouts (the game they explore), not for a {kind}")
     check_role_config(kind, role_id, params=params)
     if kind == "scout":
-        check_scout(role_id, params=params)
+        check_scout(role_id, params=params, game=game)
     elif kind == "follower":
         check_follower(role_id, params=params, workdir=workdir)
     elif kind == "leader":
@@ -123,11 +128,12 @@ def check_role_config(kind: str, role_id: str, *, params: Mapping[str, Any] | No
         require(allowed in message, f"{what}: the error does not list the {allowed}: {message}")
 
 
-def check_scout(role_id: str, *, params: Mapping[str, Any] | None = None) -> None:
-    """The scout explores :data:`SMALL_GAME` and builds sims (a leader sim among them) that run."""
+def check_scout(role_id: str, *, params: Mapping[str, Any] | None = None, game: Any = None) -> None:
+    """The scout explores ``game`` (default :data:`SMALL_GAME`) and builds sims (a leader sim among them) of the
+    world model's size that run with their zone schedules."""
     what = f"scout {role_id!r}"
     scout = _expect(Scout, _build("scout", role_id, params), what)
-    world = scout.explore(SMALL_GAME, seed=0)
+    world = scout.explore(SMALL_GAME if game is None else game, seed=0)
     require(isinstance(world, WorldModel) and world.known_cells(), f"{what} perceived nothing")
     sims = scout.build_sims(world, define_problem(world))
     require(sims and all(isinstance(s, SimSpec) for s in sims), f"{what} built no SimSpec list")
@@ -139,7 +145,7 @@ def check_scout(role_id: str, *, params: Mapping[str, Any] | None = None) -> Non
             f"{what}: the {spec.kind} sim is {grid.width}x{grid.height}, the world model {world.extent()}",
         )
         schedule = make_schedule(spec.zones, (grid.width, grid.height))
-        env = CrossingVecEnv(2, config=spec.config)
+        env = make_vec_sim(spec.config, 2)
         obs = env.reset(packed=True)
         require(obs.shape[:2] == (2, spec.config.num_agents), f"{what}: the {spec.kind} sim's observations")
         for frame in range(3):
@@ -173,7 +179,7 @@ def _check_follower_in(role_id: str, params: Mapping[str, Any] | None, workdir: 
     require(run_dir.is_dir(), f"{what}: train() wrote no run directory at {run_dir}")
 
     game = next(s for s in sims if s.kind == "leader").config
-    obs = CrossingVecEnv(2, config=game).reset(packed=True)
+    obs = make_vec_sim(game, 2).reset(packed=True)
     _require_actions(follower.actor(seed=0)(obs), (2, game.num_agents), f"{what} after train()")
     # The pipeline reloads a trained follower with load(run_dir), and the strategist builds one with run_dir.
     again = _build("follower", role_id, tiny)
@@ -208,7 +214,7 @@ def _leader_zones(leader: Leader, with_events: bool, seed: int) -> list[Zone | N
     """The zones of one food_d37 episode of ``LEADER_FRAMES`` frames, the followers acting at random."""
     game = CrossingConfig()
     leader.reset(FOOD_D37_PROBLEM, seed=seed)
-    env = CrossingVecEnv(1, config=game)
+    env = make_vec_sim(game, 1)
     env.reset()
     rng = np.random.default_rng(seed)
     perception, zones = None, []
@@ -229,7 +235,7 @@ def _check_batched_leader(leader: Leader, what: str) -> None:
         return
     game = CrossingConfig()
     leader.reset(FOOD_D37_PROBLEM, num_envs=3, seed=0, env_config=game)
-    env = CrossingVecEnv(3, config=game)
+    env = make_vec_sim(game, 3)
     env.reset()
     events = None
     for frame in range(20):

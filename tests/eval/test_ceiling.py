@@ -22,7 +22,7 @@ from ctma.eval.ceiling import (
     regrowth_period,
     tag_out_duration,
 )
-from ctma.eval.ceiling_report import build_bounds, ceiling_table
+from ctma.experiments.ceiling_report import build_bounds, ceiling_table
 from ctma.eval.protocol import EvalProtocolConfig, evaluate
 from ctma.roles.planners import HarvestPlanner
 from ctma.sims.crossing.config import LASER, NOOP, STEP_LEFT, STEP_RIGHT, CrossingConfig
@@ -327,7 +327,7 @@ def test_the_committed_bounds_are_what_the_code_derives() -> None:
 
 def test_the_committed_planner_figures_are_what_the_planners_eat() -> None:
     # The game and the planners have no randomness: one episode gives the 30-episode means.
-    from ctma.eval.ceiling_report import evaluate_planner
+    from ctma.experiments.ceiling_report import evaluate_planner
 
     for plan, committed in _committed()["planners"].items():
         run = evaluate_planner(plan, episodes=1, seed=committed["seed"])

@@ -12,9 +12,11 @@ from pathlib import Path
 import pytest
 
 from ctma import registry
+from ctma.config import ConfigError
 from ctma.roles.base import Leader, register_role
 from ctma.roles.leaders import TrajectoryLeader
 from ctma.testing import (
+    SMALL_GAME,
     ConformanceError,
     check_follower,
     check_leader,
@@ -109,3 +111,27 @@ def test_the_config_check_catches_a_loose_config(loose_config_leader: str) -> No
 def test_check_role_names_an_unknown_kind() -> None:
     with pytest.raises(ValueError, match="unknown role kind 'scuot'; allowed: scout, follower, leader, strategist"):
         check_role("scuot", "drone")
+
+
+def test_check_role_takes_a_game_for_scouts_only() -> None:
+    with pytest.raises(ValueError, match="game= is for scouts .*not for a leader"):
+        check_role("leader", "none", game=SMALL_GAME)
+
+
+def test_a_scout_of_another_game_passes_the_scout_check_on_its_own_game(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+    import sys
+
+    registry.namespaces()
+    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    path = Path(__file__).resolve().parents[2] / "examples" / "second_game.py"
+    spec = importlib.util.spec_from_file_location("second_game", path)
+    assert spec is not None and spec.loader is not None
+    gathering = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "second_game", gathering)  # its dataclasses look their module up
+    spec.loader.exec_module(gathering)
+    game = gathering.load_pipeline_config().game
+    check_role("scout", "walker", game=game)  # explores the Gathering and builds Gathering sims that run
+    with pytest.raises(ConfigError, match="the walker scout's game takes a GatheringConfig, got CrossingConfig"):
+        check_role("scout", "walker")  # the default game is a Crossing, which it does not explore
