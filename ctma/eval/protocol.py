@@ -27,7 +27,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -408,10 +408,11 @@ def evaluate(
             def on_step(frame: int, offset: int = offset) -> None:
                 on_progress(offset + frame + 1, total_steps)
 
+        # Both are callables: `factory` (or the signature) says which one was given.
         if is_factory:
-            actor = actor_or_factory(schedule.name, protocol.episodes)  # type: ignore[call-arg]
+            actor = cast(ActorFactory, actor_or_factory)(schedule.name, protocol.episodes)
         else:
-            actor = actor_or_factory  # type: ignore[assignment]
+            actor = cast(Actor, actor_or_factory)
         result = run_case(
             actor,
             env_config,

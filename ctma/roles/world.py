@@ -98,7 +98,9 @@ class WorldModel:
         ys = [y for _, y in self.spawn]
         self.origin = (min(xs) - 1, min(ys) - 1)
         shape = (max(xs) - min(xs) + 3, max(ys) - min(ys) + 3)
-        self._layers = {name: np.full(shape, fill, dtype=dtype) for name, (dtype, fill) in _LAYERS.items()}
+        self._layers: dict[str, np.ndarray] = {
+            name: np.full(shape, fill, dtype=dtype) for name, (dtype, fill) in _LAYERS.items()
+        }
 
     # ---------------------------------------------------------------------------------------------- recording
 
@@ -165,7 +167,7 @@ class WorldModel:
         new_w = max(ox + width, hi_x + 1 + (_GROW_MARGIN if hi_x >= ox + width else 0)) - new_ox
         new_h = max(oy + height, hi_y + 1 + (_GROW_MARGIN if hi_y >= oy + height else 0)) - new_oy
         for name, (dtype, fill) in _LAYERS.items():
-            grown = np.full((new_w, new_h), fill, dtype=dtype)
+            grown: np.ndarray = np.full((new_w, new_h), fill, dtype=dtype)
             grown[ox - new_ox : ox - new_ox + width, oy - new_oy : oy - new_oy + height] = self._layers[name]
             self._layers[name] = grown
         self.origin = (new_ox, new_oy)
@@ -181,7 +183,7 @@ class WorldModel:
         if name not in _LAYERS:
             raise KeyError(f"unknown world-model layer {name!r}; layers: {', '.join(_LAYERS)}")
         dtype, fill = _LAYERS[name]
-        out = np.full((width, height), fill, dtype=dtype)
+        out: np.ndarray = np.full((width, height), fill, dtype=dtype)
         source = self._layers[name]
         ox, oy = self.origin
         sx0, sy0 = max(x0, ox), max(y0, oy)
@@ -334,7 +336,7 @@ class WorldModel:
         if missing:
             raise ConfigError(f"world model is missing layers {missing}")
         for name, (dtype, _) in _LAYERS.items():
-            array = np.asarray(layers[name], dtype=dtype)
+            array: np.ndarray = np.asarray(layers[name], dtype=dtype)
             if array.shape != shape:
                 raise ConfigError(f"world model layer {name!r} has shape {array.shape}, expected {shape}")
             model._layers[name] = array
