@@ -22,8 +22,8 @@ from ctma.eval.ceiling import (
     regrowth_period,
     tag_out_duration,
 )
-from ctma.experiments.ceiling_report import build_bounds, ceiling_table
 from ctma.eval.protocol import EvalProtocolConfig, evaluate
+from ctma.experiments.ceiling_report import build_bounds, ceiling_table
 from ctma.roles.planners import HarvestPlanner
 from ctma.sims.crossing.config import LASER, NOOP, STEP_LEFT, STEP_RIGHT, CrossingConfig
 from ctma.sims.crossing.engine import CrossingVecEnv
