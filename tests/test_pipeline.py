@@ -378,7 +378,7 @@ BAD_TRAINING: list[tuple[str, str]] = [
      "strategist.train.held_out: unknown variant 'nope'; named variants:"),
     ("strategist.train.variants=[south_east, eats]", "strategist.train.variants: unknown variant 'eats'"),
     ("strategist.train.scripted_followers=[walker]",
-     "strategist.train.scripted_followers: unknown scripted followers ['walker']; known: zone-seeking, food-seeking"),
+     "strategist.train.scripted_followers: unknown scripted followers ['walker']; known: food-seeking, zone-seeking"),
     ("strategist.train.pairs=[[nobody, zone_follower]]",
      "strategist.train: pair (nobody, zone_follower): unknown leader 'nobody'"),
     ("strategist.train.evaluation={episods: 1}", "strategist.train.evaluation.episods: unknown field; allowed fields:"),

@@ -26,6 +26,7 @@ from ctma.roles.base import (
 )
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
+from ctma.roles.scripted import FoodSeekingFollower, ScriptedFollower, ZoneSeekingFollower
 from ctma.roles.world import (
     Cell,
     Problem,
@@ -41,7 +42,10 @@ from ctma.roles.world import (
 
 __all__ = [
     "ROLE_KINDS",
+    "FoodSeekingFollower",
     "ReinforceFollower",
+    "ScriptedFollower",
+    "ZoneSeekingFollower",
     "ReinforceFollowerConfig",
     "Actor",
     "Cell",

@@ -172,6 +172,11 @@ def _check_follower_in(role_id: str, params: Mapping[str, Any] | None, workdir: 
     tiny = {**{k: v for k, v in TINY_BUDGET.items() if k in fields}, **(params or {})}
     follower = _expect(Follower, _build("follower", role_id, tiny), what)
     sims = food_d37_sims()
+    from ctma.roles.scripted import ScriptedFollower
+
+    if isinstance(follower, ScriptedFollower):
+        _check_scripted_follower(follower, sims, what)
+        return
     run_dir = workdir / "run"
     # The pipeline's call: train(sims, seed=..., run_dir=..., resume=...).
     summary = follower.train(sims, seed=0, run_dir=run_dir, resume=False)
@@ -189,6 +194,19 @@ def _check_follower_in(role_id: str, params: Mapping[str, Any] | None, workdir: 
     _require_actions(load(run_dir).actor(seed=0)(obs), (2, game.num_agents), f"{what} after load()")
     from_params = _expect(Follower, _build("follower", role_id, tiny, run_dir=str(run_dir)), what)
     _require_actions(from_params.actor(seed=1)(obs), (2, game.num_agents), f"{what} built with run_dir")
+
+
+def _check_scripted_follower(follower: Any, sims: Any, what: str) -> None:
+    """A scripted follower trains nothing (and says so) and acts the same for the same seed."""
+    summary = follower.train(sims, seed=0)
+    require(isinstance(summary, dict) and summary.get("trained") is False,
+            f"{what}: a scripted follower's train() must return a dict with trained=False, got {summary!r}")
+    game = next(s for s in sims if s.kind == "leader").config
+    obs = make_vec_sim(game, 2).reset(packed=True)
+    first = follower.actor(config=game, seed=3)(obs)
+    _require_actions(first, (2, game.num_agents), what)
+    again = follower.actor(config=game, seed=3)(obs)
+    require(bool((first == again).all()), f"{what}: the same seed gave other actions")
 
 
 def check_leader(role_id: str, *, params: Mapping[str, Any] | None = None) -> None:

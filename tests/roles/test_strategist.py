@@ -309,3 +309,30 @@ def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() ->
     _, report = train_strategist(train, test, default_candidates(cem.config.model_dump()), settings)
     assert report.ratio >= 0.95  # these seeds give 10.31 / 10.82 = 0.953
     assert report.strategist_score > max(report.fixed_scores.values())  # best fixed: 8.73 (ratio 0.81)
+
+
+def test_scripted_followers_are_follower_roles_named_by_registry_id() -> None:
+    from ctma import registry
+    from ctma.roles import make_role
+    from ctma.roles.scripted import ScriptedFollower, scripted_follower_ids
+    from ctma.roles.strategist import FollowerCandidate, make_candidate_follower
+    from ctma.sims.crossing import CrossingConfig
+    from ctma.sims.crossing.engine import CrossingVecEnv
+    from ctma.sims.crossing.scripted import ZoneSeekingActor
+
+    assert {"zone-seeking", "food-seeking"} <= set(scripted_follower_ids()) <= set(registry.ids("follower"))
+    assert "reinforce" not in scripted_follower_ids()
+    config = CrossingConfig()
+    obs = CrossingVecEnv(3, config=config).reset(seed=5, packed=True)
+    role = make_role("follower", "food-seeking", {"turn": 0.5})
+    assert isinstance(role, ScriptedFollower) and role.train([], seed=0)["trained"] is False
+    expected = FoodSeekingActor(config, seed=2, turn=0.5)(obs)
+    np.testing.assert_array_equal(role.actor(config=config, seed=2)(obs), expected)
+    candidate = FollowerCandidate(id="zone-seeking", params={"explore": 0.0})
+    np.testing.assert_array_equal(
+        make_candidate_follower(candidate, config, seed=4)(obs), ZoneSeekingActor(config, seed=4, explore=0.0)(obs)
+    )
+    with pytest.raises(ValueError, match="unknown follower id 'hand-written'; registered follower ids: .*food-seeking"):
+        FollowerCandidate(id="hand-written")
+    with pytest.raises(ConfigError, match="turn"):
+        make_role("follower", "food-seeking", {"turn": 2.0})

@@ -5,8 +5,7 @@ One room per concern:
 * :mod:`~ctma.roles.strategist.features` — :func:`perceive`: the favourability goal and the features
   (:data:`FEATURE_NAMES`) a master policy needs to tell problems apart.
 * :mod:`~ctma.roles.strategist.candidates` — the candidate (leader, follower) pairs
-  (:class:`CandidateSetConfig`) and the scripted followers they can name (:data:`SCRIPTED_FOLLOWERS`,
-  :class:`FoodSeekingActor`).
+  (:class:`CandidateSetConfig`; followers are registry roles, scripted ones in :mod:`ctma.roles.scripted`).
 * :mod:`~ctma.roles.strategist.payoffs` — :func:`payoff_table`: every candidate pair on every variant.
 * :mod:`~ctma.roles.strategist.master_policy` — :class:`MasterPolicy`, a softmax-linear policy over the
   features fitted to a payoff table.
@@ -23,7 +22,6 @@ the best choice per variant.
 from __future__ import annotations
 
 from ctma.roles.strategist.candidates import (
-    SCRIPTED_FOLLOWERS,
     CandidateSetConfig,
     FollowerCandidate,
     FoodSeekingActor,
@@ -32,7 +30,6 @@ from ctma.roles.strategist.candidates import (
     make_candidate_follower,
     make_candidate_leader,
     pair_name,
-    register_scripted_follower,
 )
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Terrain, perceive, terrain_of
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
@@ -48,7 +45,6 @@ from ctma.roles.strategist.training import (
 
 __all__ = [
     "FEATURE_NAMES",
-    "SCRIPTED_FOLLOWERS",
     "CandidateSetConfig",
     "EvaluationSettings",
     "FixedStrategist",
@@ -71,7 +67,6 @@ __all__ = [
     "pair_name",
     "payoff_table",
     "perceive",
-    "register_scripted_follower",
     "report_on",
     "terrain_of",
     "train_strategist",

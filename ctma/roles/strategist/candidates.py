@@ -1,17 +1,16 @@
-"""The candidate (leader, follower) pairs a strategist chooses from, and the scripted followers they can name.
+"""The candidate (leader, follower) pairs a strategist chooses from.
 
-:class:`CandidateSetConfig` names leader candidates (registry ids with parameters) and follower candidates (a
-scripted actor of :data:`SCRIPTED_FOLLOWERS` — ``"zone-seeking"``, which walks to the zone it sees, and
-``"food-seeking"`` (:class:`FoodSeekingActor`), a baseline-like actor that ignores zones and stays near the
-food it sees — or any follower role in the registry) and the pairs played.
+:class:`CandidateSetConfig` names leader candidates and follower candidates by registry id with parameters,
+and the pairs played. Followers are roles like any other: learned ones (``"reinforce"``) and scripted ones
+(``"zone-seeking"``, which walks to the zone it sees, and ``"food-seeking"``, a baseline-like actor that
+ignores zones and stays near the food it sees; :mod:`ctma.roles.scripted`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma import registry
@@ -19,109 +18,10 @@ from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.refs import RoleRef
-from ctma.sims.crossing.config import (
-    FORWARD,
-    NOOP,
-    ROTATE_LEFT,
-    ROTATE_RIGHT,
-    STEP_LEFT,
-    STEP_RIGHT,
-    CrossingConfig,
-)
-from ctma.sims.crossing.engine import FOOD, US, WALL
-from ctma.sims.crossing.scripted import ZoneSeekingActor
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 
 # ---------------------------------------------------------------------- candidate followers
-
-
-class FoodSeekingActor:
-    """A baseline-like follower that ignores zones: it walks to the nearest food it sees, else wanders.
-
-    Per agent, from its own packed observation: out of play (all-zero view) NOOP; food in view (its own cell
-    excluded: that apple is being eaten) — aim at the nearest (Manhattan in the view, ties at random): rotate
-        to
-    face it when it is level, step forward when it is at least as far ahead as aside (sideways round a
-    teammate or wall ahead), else step sideways; no food in view — rotate with probability ``turn`` (either
-    way), else step forward (rotate when blocked). It never fires. Like the paper's baseline it tends to stay
-    by the first food it finds, the local optimum.
-
-    Args:
-        config: The game (view size); default the paper's.
-        seed: Seed of its random choices.
-        turn: Probability of a random rotation while wandering.
-    """
-
-    follows_zone = False
-
-    def __init__(self, config: CrossingConfig | None = None, seed: int = 0, turn: float = 0.25) -> None:
-        config = config if config is not None else CrossingConfig()
-        if not 0.0 <= turn <= 1.0:
-            raise ValueError(f"turn must lie in [0, 1], got {turn}")
-        self.turn = turn
-        self.view_shape = (config.view_width, config.view_depth)
-        self.left = config.view_width // 2
-        self._rng = np.random.default_rng(seed)
-        lateral = np.arange(config.view_width)[:, None] - self.left
-        depth = np.arange(config.view_depth)[None, :]
-        distance = (np.abs(lateral) + depth).astype(np.float64)
-        distance[self.left, 0] = np.inf  # its own cell
-        self._distance = distance.ravel()
-        self._lateral = np.broadcast_to(lateral, self.view_shape).ravel()
-        self._depth = np.broadcast_to(depth, self.view_shape).ravel()
-
-    def reset(self) -> None:
-        """Nothing to forget (it keeps no per-episode state); the random stream goes on."""
-
-    def __call__(self, packed: np.ndarray) -> np.ndarray:
-        """Actions (B, N) int64 for packed observations (B, N, W, D)."""
-        packed = np.asarray(packed, dtype=np.uint8)
-        if packed.ndim != 4 or packed.shape[2:] != self.view_shape:
-            raise ValueError(
-                f"expected packed observations (B, N, {self.view_shape[0]}, {self.view_shape[1]}), "
-                f"got {packed.shape}"
-            )
-        batch = packed.shape[:2]
-        flat = packed.reshape(*batch, -1)
-        own = self.left * self.view_shape[1]
-        out = (flat[..., own] & US) == 0
-        if self.view_shape[1] > 1:
-            blocked = (flat[..., own + 1] & (US | WALL)) != 0
-        else:
-            blocked = np.ones(batch, dtype=bool)
-        score = np.where((flat & FOOD) != 0, self._distance + self._rng.random(flat.shape) * 0.5, np.inf)
-        target = score.argmin(axis=-1)
-        sees_food = np.isfinite(score.min(axis=-1))
-        lateral, depth = self._lateral[target], self._depth[target]
-        coin = self._rng.random(batch) < 0.5
-        side = np.where(
-            lateral > 0, STEP_RIGHT, np.where(lateral < 0, STEP_LEFT, np.where(coin, STEP_RIGHT, STEP_LEFT))
-        )
-        seek = np.where(
-            depth == 0,
-            np.where(lateral > 0, ROTATE_RIGHT, ROTATE_LEFT),
-            np.where(depth >= np.abs(lateral), np.where(blocked, side, FORWARD), side),
-        )
-        turn = np.where(coin, ROTATE_RIGHT, ROTATE_LEFT)
-        wander = np.where(blocked | (self._rng.random(batch) < self.turn), turn, FORWARD)
-        actions = np.where(sees_food, seek, wander)
-        return np.where(out, NOOP, actions).astype(np.int64)
-
-
-ScriptedFollowerFactory = Callable[..., Actor]
-"""``factory(config: CrossingConfig, seed: int, **params) -> actor``."""
-
-SCRIPTED_FOLLOWERS: dict[str, ScriptedFollowerFactory] = {
-    "zone-seeking": lambda config, seed, **params: ZoneSeekingActor(config, seed=seed, **params),
-    "food-seeking": lambda config, seed, **params: FoodSeekingActor(config, seed=seed, **params),
-}
-"""Scripted follower actors a candidate set can name (add one with :func:`register_scripted_follower`)."""
-
-
-def register_scripted_follower(name: str, factory: ScriptedFollowerFactory, override: bool = False) -> None:
-    """Make ``factory(config, seed, **params) -> actor`` available to candidate sets under ``name``."""
-    if name in SCRIPTED_FOLLOWERS and not override:
-        raise ValueError(f"scripted follower {name!r} exists; pass override=True to replace it")
-    SCRIPTED_FOLLOWERS[name] = factory
 
 
 # ---------------------------------------------------------------------- candidate sets
@@ -154,15 +54,15 @@ class LeaderCandidate(_Candidate):
 
 
 class FollowerCandidate(_Candidate):
-    """A follower policy the strategist may pick: a scripted follower (zone-seeking, food-seeking) or a
-    registry ``"follower"`` role, a name and its parameters."""
+    """A follower policy the strategist may pick: a registry ``"follower"`` role (scripted, e.g. zone-seeking
+    and food-seeking, or learned), a name and its parameters."""
 
     @field_validator("id")
     @classmethod
     def _known(cls, follower_id: str) -> str:
-        if follower_id not in SCRIPTED_FOLLOWERS and follower_id not in registry.ids("follower"):
-            known = sorted(SCRIPTED_FOLLOWERS) + registry.ids("follower")
-            raise ValueError(f"unknown follower id {follower_id!r}; known: {', '.join(known)}")
+        known = registry.ids("follower")
+        if follower_id not in known:
+            raise ValueError(f"unknown follower id {follower_id!r}; registered follower ids: {', '.join(known)}")
         return follower_id
 
 
@@ -270,7 +170,9 @@ def make_candidate_leader(candidate: LeaderCandidate) -> LeaderBase:
 
 def make_candidate_follower(candidate: FollowerCandidate, config: CrossingConfig, seed: int) -> Actor:
     """The actor of ``candidate`` for the game ``config``, seeded with ``seed``."""
-    if candidate.id in SCRIPTED_FOLLOWERS:
-        return SCRIPTED_FOLLOWERS[candidate.id](config, seed, **candidate.params)
+    from ctma.roles.scripted import ScriptedFollower
+
     role = make_role("follower", candidate.id, candidate.params)
+    if isinstance(role, ScriptedFollower):  # written for a game: it needs the game's view size
+        return role.actor(config=config, seed=seed)
     return role.actor(seed=seed)  # type: ignore[attr-defined]

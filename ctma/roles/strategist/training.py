@@ -15,7 +15,6 @@ from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.roles.strategist.candidates import (
-    SCRIPTED_FOLLOWERS,
     CandidateSetConfig,
     FollowerCandidate,
     default_candidates,
@@ -231,7 +230,7 @@ class MasterPolicyTrainConfig(StrictModel):
     )
     variant_seed: int | None = Field(None, description="seed of drawn variants (default: the pipeline's)")
     scripted_followers: list[str] = Field(
-        default_factory=list, description=f"scripted followers to add ({', '.join(SCRIPTED_FOLLOWERS)})"
+        default_factory=list, description="scripted follower ids to add (e.g. zone-seeking, food-seeking)"
     )
     pairs: list[tuple[str, str]] | None = Field(None, description="(leader, follower) name pairs to play")
     evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
@@ -247,9 +246,12 @@ class MasterPolicyTrainConfig(StrictModel):
     @field_validator("scripted_followers")
     @classmethod
     def _known_followers(cls, names: list[str]) -> list[str]:
-        unknown = [name for name in names if name not in SCRIPTED_FOLLOWERS]
+        from ctma.roles.scripted import scripted_follower_ids
+
+        known = scripted_follower_ids()
+        unknown = [name for name in names if name not in known]
         if unknown:
-            raise ValueError(f"unknown scripted followers {unknown}; known: {', '.join(SCRIPTED_FOLLOWERS)}")
+            raise ValueError(f"unknown scripted followers {unknown}; known: {', '.join(known)}")
         return names
 
     def candidates(self, lesson: StrategistLesson) -> CandidateSetConfig:

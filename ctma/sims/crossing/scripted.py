@@ -4,9 +4,10 @@ An actor maps packed observations ``(B, N, view_width, view_depth)`` uint8 (bit 
 ``(B, N)``; see ``docs/architecture.md``.
 
 * :class:`ZoneSeekingActor` — walks to the target-zone cells it sees and waits there; otherwise heads east.
+* :class:`FoodSeekingActor` — ignores zones: walks to the nearest food it sees, else wanders.
 * :class:`RandomActor` — uniform random actions.
 
-Both are deterministic given their seed and the observations they receive.
+All are deterministic given their seed and the observations they receive.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from ctma.sims.crossing.config import (
     STEP_RIGHT,
     CrossingConfig,
 )
-from ctma.sims.crossing.engine import TARGET, US, WALL
+from ctma.sims.crossing.engine import FOOD, TARGET, US, WALL
 
 _MOVES = np.array([FORWARD, STEP_RIGHT, BACKWARD, STEP_LEFT, ROTATE_RIGHT, ROTATE_LEFT])
 
@@ -155,4 +156,77 @@ class RandomActor:
         return self._rng.integers(0, self.num_actions, size=np.shape(packed)[:2], dtype=np.int64)
 
 
-__all__ = ["RandomActor", "ZoneSeekingActor"]
+class FoodSeekingActor:
+    """A baseline-like follower that ignores zones: it walks to the nearest food it sees, else wanders.
+
+    Per agent, from its own packed observation: out of play (all-zero view) NOOP; food in view (its own cell
+    excluded: that apple is being eaten) — aim at the nearest (Manhattan in the view, ties at random): rotate
+        to
+    face it when it is level, step forward when it is at least as far ahead as aside (sideways round a
+    teammate or wall ahead), else step sideways; no food in view — rotate with probability ``turn`` (either
+    way), else step forward (rotate when blocked). It never fires. Like the paper's baseline it tends to stay
+    by the first food it finds, the local optimum.
+
+    Args:
+        config: The game (view size); default the paper's.
+        seed: Seed of its random choices.
+        turn: Probability of a random rotation while wandering.
+    """
+
+    follows_zone = False
+
+    def __init__(self, config: CrossingConfig | None = None, seed: int = 0, turn: float = 0.25) -> None:
+        config = config if config is not None else CrossingConfig()
+        if not 0.0 <= turn <= 1.0:
+            raise ValueError(f"turn must lie in [0, 1], got {turn}")
+        self.turn = turn
+        self.view_shape = (config.view_width, config.view_depth)
+        self.left = config.view_width // 2
+        self._rng = np.random.default_rng(seed)
+        lateral = np.arange(config.view_width)[:, None] - self.left
+        depth = np.arange(config.view_depth)[None, :]
+        distance = (np.abs(lateral) + depth).astype(np.float64)
+        distance[self.left, 0] = np.inf  # its own cell
+        self._distance = distance.ravel()
+        self._lateral = np.broadcast_to(lateral, self.view_shape).ravel()
+        self._depth = np.broadcast_to(depth, self.view_shape).ravel()
+
+    def reset(self) -> None:
+        """Nothing to forget (it keeps no per-episode state); the random stream goes on."""
+
+    def __call__(self, packed: np.ndarray) -> np.ndarray:
+        """Actions (B, N) int64 for packed observations (B, N, W, D)."""
+        packed = np.asarray(packed, dtype=np.uint8)
+        if packed.ndim != 4 or packed.shape[2:] != self.view_shape:
+            raise ValueError(
+                f"expected packed observations (B, N, {self.view_shape[0]}, {self.view_shape[1]}), "
+                f"got {packed.shape}"
+            )
+        batch = packed.shape[:2]
+        flat = packed.reshape(*batch, -1)
+        own = self.left * self.view_shape[1]
+        out = (flat[..., own] & US) == 0
+        if self.view_shape[1] > 1:
+            blocked = (flat[..., own + 1] & (US | WALL)) != 0
+        else:
+            blocked = np.ones(batch, dtype=bool)
+        score = np.where((flat & FOOD) != 0, self._distance + self._rng.random(flat.shape) * 0.5, np.inf)
+        target = score.argmin(axis=-1)
+        sees_food = np.isfinite(score.min(axis=-1))
+        lateral, depth = self._lateral[target], self._depth[target]
+        coin = self._rng.random(batch) < 0.5
+        side = np.where(
+            lateral > 0, STEP_RIGHT, np.where(lateral < 0, STEP_LEFT, np.where(coin, STEP_RIGHT, STEP_LEFT))
+        )
+        seek = np.where(
+            depth == 0,
+            np.where(lateral > 0, ROTATE_RIGHT, ROTATE_LEFT),
+            np.where(depth >= np.abs(lateral), np.where(blocked, side, FORWARD), side),
+        )
+        turn = np.where(coin, ROTATE_RIGHT, ROTATE_LEFT)
+        wander = np.where(blocked | (self._rng.random(batch) < self.turn), turn, FORWARD)
+        actions = np.where(sees_food, seek, wander)
+        return np.where(out, NOOP, actions).astype(np.int64)
+
+
+__all__ = ["FoodSeekingActor", "RandomActor", "ZoneSeekingActor"]

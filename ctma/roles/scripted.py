@@ -1,0 +1,97 @@
+"""Scripted followers: hand-written actors registered as follower roles, so that a strategist, a pipeline or a
+user names them by registry id like the learned ones.
+
+* ``"zone-seeking"`` (:class:`ZoneSeekingFollower`): walks to the target zone it sees and waits there.
+* ``"food-seeking"`` (:class:`FoodSeekingFollower`): ignores zones, walks to the nearest food it sees (the
+  local optimum of the paper's baseline, written by hand).
+
+A scripted follower learns nothing: :meth:`ScriptedFollower.train` returns at once and says so. Write another
+by subclassing :class:`ScriptedFollower` with a ``Config`` and :meth:`~ScriptedFollower.make_actor`, and
+registering it with :func:`~ctma.roles.base.register_role` (kind ``"follower"``).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from pydantic import Field
+
+from ctma.config import StrictModel
+from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.world import SimSpec
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.scripted import FoodSeekingActor, ZoneSeekingActor
+
+
+class ScriptedFollower(Follower):
+    """A follower whose policy is written by hand: no training, an actor for any game config it can read."""
+
+    def train(self, sims: Sequence[SimSpec], *, seed: int = 0, **options: Any) -> Mapping[str, Any]:
+        """Nothing to learn: returns ``{"trained": False}`` (the pipeline records that)."""
+        return {"trained": False, "scripted": self.id}
+
+    def actor(self, *, config: CrossingConfig | None = None, seed: int = 0, **options: Any) -> Actor:
+        """The actor for the game ``config`` (its view size; default the paper's), seeded with ``seed``.
+
+        Raises:
+            TypeError: For options the scripted actor does not take.
+        """
+        if options:
+            raise TypeError(f"follower {self.id!r} takes only config and seed, got {sorted(options)}")
+        return self.make_actor(config if config is not None else CrossingConfig(), seed)
+
+    @abstractmethod
+    def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
+        """Build the scripted actor for ``config`` with this role's parameters."""
+
+
+class ZoneSeekingConfig(StrictModel):
+    """Parameters of the zone-seeking follower."""
+
+    explore: float = Field(0.05, ge=0.0, le=1.0, description="probability of a random move or rotation")
+
+
+@register_role("follower", "zone-seeking")
+class ZoneSeekingFollower(ScriptedFollower):
+    """Walks to the target zone it sees and waits there; otherwise heads east (scripted)."""
+
+    Config = ZoneSeekingConfig
+
+    def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
+        return ZoneSeekingActor(config, seed=seed, explore=self.config.explore)  # type: ignore[attr-defined]
+
+
+class FoodSeekingConfig(StrictModel):
+    """Parameters of the food-seeking follower."""
+
+    turn: float = Field(0.25, ge=0.0, le=1.0, description="probability of a random rotation while wandering")
+
+
+@register_role("follower", "food-seeking")
+class FoodSeekingFollower(ScriptedFollower):
+    """Ignores zones: walks to the nearest food it sees, else wanders (scripted)."""
+
+    Config = FoodSeekingConfig
+
+    def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
+        return FoodSeekingActor(config, seed=seed, turn=self.config.turn)  # type: ignore[attr-defined]
+
+
+def scripted_follower_ids() -> list[str]:
+    """The registered follower ids whose role is scripted (needs no training)."""
+    from ctma import registry
+
+    def scripted(entry: Any) -> bool:
+        return isinstance(entry, type) and issubclass(entry, ScriptedFollower)
+
+    return [i for i in registry.ids("follower") if scripted(registry.spec("follower", i).entry_point)]
+
+
+__all__ = [
+    "FoodSeekingFollower",
+    "ScriptedFollower",
+    "ZoneSeekingFollower",
+    "scripted_follower_ids",
+]
