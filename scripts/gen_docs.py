@@ -201,9 +201,9 @@ def ceiling_teams_block() -> str:
     grid = _grid()
     base = "baseline_t1.0_300"
     last = max(grid.checkpoints_of(base))
-    crossed = seed_stats(grid.values(base, last, "crossed_mean"))
-    apples = seed_stats(grid.values(base, last, "apples_per_agent_mean"))
-    seeds = len(grid.values(base, last, "crossed_mean"))
+    crossed_seeds = grid.values(base, last, "crossed_mean")
+    crossed, apples = seed_stats(crossed_seeds), seed_stats(grid.values(base, last, "apples_per_agent_mean"))
+    seeds = len(crossed_seeds)
     rows.append((f"`{base}` at {last} episodes ({seeds} seeds, mean ± 95% CI over seeds)",
                  f"{crossed[0]:.2f} ± {crossed[1]:.2f}", f"{apples[0]:.2f} ± {apples[1]:.2f}",
                  f"{100 * apples[0] / free:.0f}%"))

@@ -26,35 +26,24 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
         ConfigError: For an unknown name, or a CUDA device when no CUDA GPU is available (one line saying
             what is allowed).
     """
-    if device is None:
-        device = "auto"
-    if isinstance(device, torch.device):
-        name = str(device)
-    elif isinstance(device, str):
-        name = device.strip().lower()
-    else:
-        raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)}, got {device!r}")
+    name = check_device_name("auto" if device is None else device)
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name == "cpu":
         return torch.device("cpu")
-    if name == "cuda" or name.startswith("cuda:"):
-        index = name.partition(":")[2]
-        if index and not index.isdigit():
-            raise ConfigError(f"device {device!r}: the CUDA index must be a number, e.g. cuda:0")
-        if not torch.cuda.is_available():
-            raise ConfigError(
-                f"device {device!r} asked for, but no CUDA GPU is available to torch {torch.__version__}; "
-                "use --device cpu (or auto)"
-            )
-        count = torch.cuda.device_count()
-        if index and int(index) >= count:
-            raise ConfigError(f"device {device!r}: only {count} CUDA device(s), cuda:0..cuda:{count - 1}")
-        return torch.device(name)
-    raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)} (or cuda:N), got {device!r}")
+    if not torch.cuda.is_available():
+        raise ConfigError(
+            f"device {device!r} asked for, but no CUDA GPU is available to torch {torch.__version__}; "
+            "use --device cpu (or auto)"
+        )
+    index = name.partition(":")[2]
+    count = torch.cuda.device_count()
+    if index and int(index) >= count:
+        raise ConfigError(f"device {device!r}: only {count} CUDA device(s), cuda:0..cuda:{count - 1}")
+    return torch.device(name)
 
 
-def check_device_name(device: str) -> str:
+def check_device_name(device: str | torch.device) -> str:
     """Check that ``device`` names a device (``auto``, ``cpu``, ``cuda``, ``cuda:N``) without asking whether
     this machine has it: for a driver that sends work to other machines (a Ray cluster's GPU nodes).
 
@@ -64,9 +53,17 @@ def check_device_name(device: str) -> str:
     Raises:
         ConfigError: For anything else (one line saying what is allowed).
     """
-    name = str(device).strip().lower()
-    index = name.partition(":")[2] if name.startswith("cuda:") else ""
-    if name in DEVICE_CHOICES or (name.startswith("cuda:") and index.isdigit()):
+    if isinstance(device, torch.device):
+        name = str(device)
+    elif isinstance(device, str):
+        name = device.strip().lower()
+    else:
+        raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)}, got {device!r}")
+    if name in DEVICE_CHOICES:
+        return name
+    if name.startswith("cuda:"):
+        if not name.partition(":")[2].isdigit():
+            raise ConfigError(f"device {device!r}: the CUDA index must be a number, e.g. cuda:0")
         return name
     raise ConfigError(f"device must be one of {', '.join(DEVICE_CHOICES)} (or cuda:N), got {device!r}")
 

@@ -166,6 +166,7 @@ class ZeroObservationLogits:
         self.member_networks = torch.tensor(
             [policy.network_of(m) for m in range(policy.num_members)], dtype=torch.int64, device=device
         )
+        self.member_logits = self.logits.index_select(0, self.member_networks)  # (M, A): each member's network
 
     @torch.no_grad()
     def forward(self, batch: torch.Tensor) -> torch.Tensor:
@@ -175,8 +176,7 @@ class ZeroObservationLogits:
         device = self.policy.device
         if bool(active.all()):
             return self.policy.forward_batch_major(batch.to(device))
-        logits = self.logits.index_select(0, self.member_networks)  # (M, A)
-        logits = logits.unsqueeze(0).expand(batch.shape[0], -1, -1).clone()
+        logits = self.member_logits.unsqueeze(0).expand(batch.shape[0], -1, -1).clone()
         index = active.nonzero().squeeze(1)
         if len(index):
             seen = batch.index_select(1, index).to(device)
@@ -293,7 +293,7 @@ def collect_rollout(
     zero_logits = ZeroObservationLogits(policy) if skip_tagged else None
 
     obs = env.reset(packed=True)
-    _reset_cultures(cultures)
+    reset_cultures(cultures)
     stored_obs = np.empty((steps, *obs.shape), dtype=np.uint8)
     actions = np.empty((steps, num_envs, num_agents), dtype=np.int64)
     env_rewards = np.empty((steps, num_envs, num_agents), dtype=np.float32)
@@ -321,7 +321,7 @@ def collect_rollout(
     )
 
 
-def _reset_cultures(cultures: Any) -> None:
+def reset_cultures(cultures: Any) -> None:
     """Tell stateful cultures (those with a ``reset()``) that new episodes start; pure ones need nothing."""
     for culture in cultures if isinstance(cultures, list) else [cultures]:
         reset = getattr(culture, "reset", None)

@@ -45,7 +45,14 @@ from ctma.learn.reinforce import (
     normalize_returns,
     policy_gradient_step,
 )
-from ctma.learn.rollout import CultureCallable, PolicyActor, Rollout, ZoneScheduleLike, collect_rollout
+from ctma.learn.rollout import (
+    CultureCallable,
+    PolicyActor,
+    Rollout,
+    ZoneScheduleLike,
+    collect_rollout,
+    reset_cultures,
+)
 from ctma.learn.schedules import TemperatureSchedule
 from ctma.seeding import numpy_rng
 from ctma.sims.crossing.config import CrossingConfig, Zone
@@ -612,9 +619,7 @@ class PaperLoopTrainer:
         env_total = np.zeros(n)
         culture_total = np.zeros(n)
         obs = self.env.reset(packed=True)
-        reset = getattr(self.culture, "reset", None)
-        if callable(reset):  # a stateful culture starts a new episode, as in the batched rollout
-            reset()
+        reset_cultures(self.culture)  # a stateful culture starts a new episode, as in the batched rollout
         for frame in range(self.steps):
             if self.zone_schedule is not None:
                 self.env.set_target_zone(self.zone_schedule.zone_at(frame))

@@ -6,15 +6,14 @@ user names them by registry id like the learned ones.
   local optimum of the paper's baseline, written by hand).
 
 A scripted follower learns nothing: :meth:`ScriptedFollower.train` returns at once and says so. Write another
-by subclassing :class:`ScriptedFollower` with a ``Config`` and :meth:`~ScriptedFollower.make_actor`, and
+by subclassing :class:`ScriptedFollower` with a ``Config`` and an ``actor_class``, and
 registering it with :func:`~ctma.roles.base.register_role` (kind ``"follower"``).
 """
 
 from __future__ import annotations
 
-from abc import abstractmethod
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ClassVar
 
 from pydantic import Field
 
@@ -26,7 +25,14 @@ from ctma.sims.crossing.scripted import FoodSeekingActor, ZoneSeekingActor
 
 
 class ScriptedFollower(Follower):
-    """A follower whose policy is written by hand: no training, an actor for any game config it can read."""
+    """A follower whose policy is written by hand: no training, an actor for any game config it can read.
+
+    Attributes:
+        actor_class: The actor, built as ``actor_class(config, seed=seed, **params)`` (or override
+            :meth:`make_actor`).
+    """
+
+    actor_class: ClassVar[Callable[..., Actor]]
 
     def train(self, sims: Sequence[SimSpec], *, seed: int = 0, **options: Any) -> Mapping[str, Any]:
         """Nothing to learn: returns ``{"trained": False}`` (the pipeline records that)."""
@@ -42,9 +48,10 @@ class ScriptedFollower(Follower):
             raise TypeError(f"follower {self.id!r} takes only config and seed, got {sorted(options)}")
         return self.make_actor(config if config is not None else CrossingConfig(), seed)
 
-    @abstractmethod
     def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
-        """Build the scripted actor for ``config`` with this role's parameters."""
+        """Build the scripted actor for ``config`` with this role's parameters (by default
+        ``actor_class(config, seed=seed, **params)``)."""
+        return self.actor_class(config, seed=seed, **self.config.model_dump())
 
 
 class ZoneSeekingConfig(StrictModel):
@@ -58,9 +65,7 @@ class ZoneSeekingFollower(ScriptedFollower):
     """Walks to the target zone it sees and waits there; otherwise heads east (scripted)."""
 
     Config = ZoneSeekingConfig
-
-    def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
-        return ZoneSeekingActor(config, seed=seed, explore=self.config.explore)  # type: ignore[attr-defined]
+    actor_class = ZoneSeekingActor
 
 
 class FoodSeekingConfig(StrictModel):
@@ -74,9 +79,7 @@ class FoodSeekingFollower(ScriptedFollower):
     """Ignores zones: walks to the nearest food it sees, else wanders (scripted)."""
 
     Config = FoodSeekingConfig
-
-    def make_actor(self, config: CrossingConfig, seed: int) -> Actor:
-        return FoodSeekingActor(config, seed=seed, turn=self.config.turn)  # type: ignore[attr-defined]
+    actor_class = FoodSeekingActor
 
 
 def scripted_follower_ids() -> list[str]:

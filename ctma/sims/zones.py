@@ -38,6 +38,17 @@ from ctma.sims.crossing.config import Zone, check_zone
 ZONE_SIZE = (5, 5)
 """The size (w, h) of every zone in the paper."""
 
+
+def check_zone_size(size: tuple[int, int]) -> tuple[int, int]:
+    """``size`` (w, h) if both are >= 1 (a field validator for every config with a zone size).
+
+    Raises:
+        ValueError: Naming the size given.
+    """
+    if size[0] < 1 or size[1] < 1:
+        raise ValueError(f"size must be >= 1 in both dimensions, got {size}")
+    return size
+
 PAPER_TRAJECTORIES: dict[str, tuple[tuple[int, int], ...]] = {
     "T1": ((10, 3), (20, 5), (30, 5), (40, 5), (50, 5), (55, 5)),
     "T2": ((10, 0), (20, 0), (30, 0), (40, 3), (50, 5), (55, 5)),
@@ -387,12 +398,7 @@ class ZoneScheduleConfig(StrictModel):
             raise ValueError(f"durations must be >= 1, got {durations}")
         return durations
 
-    @field_validator("size")
-    @classmethod
-    def _positive_size(cls, size: tuple[int, int]) -> tuple[int, int]:
-        if size[0] < 1 or size[1] < 1:
-            raise ValueError(f"size must be >= 1 in both dimensions, got {size}")
-        return size
+    _positive_size = field_validator("size")(check_zone_size)
 
     @model_validator(mode="after")
     def _consistent(self) -> ZoneScheduleConfig:

@@ -30,7 +30,7 @@ from ctma.roles.base import LEADER_STATE_FORMAT, Leader, register_role
 from ctma.roles.world import Problem
 from ctma.sims.paths import Cell, KnownMap
 from ctma.sims.protocol import GameConfig
-from ctma.sims.zones import ZONE_SIZE
+from ctma.sims.zones import ZONE_SIZE, check_zone_size
 
 STATE_FORMAT = LEADER_STATE_FORMAT
 """The ``format`` tag of :meth:`~ctma.roles.base.Leader.state_dict` (:data:`ctma.roles.base.LEADER_STATE_FORMAT`)."""
@@ -64,12 +64,7 @@ class LeaderConfig(StrictModel):
     )
     size: tuple[int, int] = Field(ZONE_SIZE, description="zone size (w, h)")
 
-    @field_validator("size")
-    @classmethod
-    def _positive_size(cls, size: tuple[int, int]) -> tuple[int, int]:
-        if size[0] < 1 or size[1] < 1:
-            raise ValueError(f"size must be >= 1 in both dimensions, got {size}")
-        return size
+    _positive_size = field_validator("size")(check_zone_size)
 
 
 class LeaderBase(Leader):

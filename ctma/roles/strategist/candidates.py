@@ -9,7 +9,7 @@ ignores zones and stays near the food it sees; :mod:`ctma.roles.scripted`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import Field, field_validator, model_validator
 
@@ -28,7 +28,9 @@ from ctma.sims.crossing.scripted import FoodSeekingActor  # noqa: F401 - its doc
 
 
 class _Candidate(RoleRef):
-    """A candidate always has a name (default: its id)."""
+    """A candidate always has a name (default: its id) and a registered id of its ``kind``."""
+
+    kind: ClassVar[str] = ""
 
     name: str = Field(..., min_length=1, description="its name among the candidates (default: the id)")
 
@@ -39,31 +41,27 @@ class _Candidate(RoleRef):
             return {**data, "name": data["id"]}
         return data
 
+    @field_validator("id")
+    @classmethod
+    def _registered(cls, role_id: str) -> str:
+        known = registry.ids(cls.kind)
+        if role_id not in known:
+            raise ValueError(f"unknown {cls.kind} id {role_id!r}; registered {cls.kind} ids: {', '.join(known)}")
+        return role_id
+
 
 class LeaderCandidate(_Candidate):
     """A leader policy the strategist may pick: a registry ``"leader"`` id (e.g. none, goal-straight, feedback,
     paper-T8), a name and its parameters."""
 
-    @field_validator("id")
-    @classmethod
-    def _registered(cls, leader_id: str) -> str:
-        known = registry.ids("leader")
-        if leader_id not in known:
-            raise ValueError(f"unknown leader id {leader_id!r}; registered leader ids: {', '.join(known)}")
-        return leader_id
+    kind: ClassVar[str] = "leader"
 
 
 class FollowerCandidate(_Candidate):
     """A follower policy the strategist may pick: a registry ``"follower"`` role (scripted, e.g. zone-seeking
     and food-seeking, or learned), a name and its parameters."""
 
-    @field_validator("id")
-    @classmethod
-    def _known(cls, follower_id: str) -> str:
-        known = registry.ids("follower")
-        if follower_id not in known:
-            raise ValueError(f"unknown follower id {follower_id!r}; registered follower ids: {', '.join(known)}")
-        return follower_id
+    kind: ClassVar[str] = "follower"
 
 
 class CandidateSetConfig(StrictModel):
