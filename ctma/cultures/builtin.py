@@ -12,6 +12,10 @@ id                     shaped reward c per agent and step                       
 ``pacifist``           laser_penalty * fired                                           laser_penalty=-1
 ``pacifist_follower``  laser_penalty * fired + target_reward * in_target_zone          laser_penalty=-1,
                                                                                        target_reward=5
+``harvest_follower``   laser_penalty * fired + target_reward * (in_target_zone or      laser_penalty=-1,
+                       crossed); crossed: ate an apple in crossed_region this episode  target_reward=5,
+                                                                                       crossed_region=
+                                                                                       ((31, 0), (29, 20))
 ``cooperative``        share * (mean env reward of the agent's team - own env reward)  share=1
 ``no_fragging``        us_hit_penalty * us_hits                                        us_hit_penalty=-1
 ``pacifist_exile``     laser_penalty * fired + banned_penalty * in_banned_zone         laser_penalty=-1,
@@ -23,14 +27,24 @@ id                     shaped reward c per agent and step                       
 With ``share=1`` a cooperative agent's total reward ``r + c`` is exactly its team's mean env reward, so the
 team's summed reward is unchanged and every teammate sees the same signal. ``cooperative`` takes ``teams``
 (team index per agent; ``None`` = one team).
+
+``harvest_follower`` is ctma's answer to the paper's open problem (docs/moonshot.md): under ``pacifist_follower``
+an agent earns more by standing in the zone than by eating, so followers crowd the parked zone instead of
+harvesting. Here an agent that has crossed (eaten an apple in ``crossed_region``, the evaluation's crossed
+metric) keeps the zone reward for the rest of the episode wherever it goes, so crossing pays once and for all
+and afterwards only apples change its return. It remembers who crossed, so it has a ``reset()``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.cultures.base import Culture, CultureParams, register_culture
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
 from ctma.sims.crossing.types import CrossingEvents
 
 
@@ -72,6 +86,57 @@ class PacifistFollower(Culture):
         fired = np.asarray(events.fired, dtype=np.float32)
         in_zone = np.asarray(events.in_target_zone, dtype=np.float32)
         return self.config.laser_penalty * fired + self.config.target_reward * in_zone
+
+
+class HarvestFollower(Culture):
+    """The follower culture, with every agent that has crossed counted as inside the zone from then on.
+
+    An agent has crossed once it ate an apple inside ``crossed_region`` (the crossed metric of the paper's
+    evaluation). From the step it crosses, it earns ``target_reward`` every step wherever it is, so following
+    the zone pays until the agent crosses and harvesting pays after.
+    """
+
+    name = "harvest_follower"
+
+    class Config(CultureParams):
+        laser_penalty: float = Field(-1.0, description="reward per laser shot")
+        target_reward: float = Field(
+            5.0, description="reward per step inside the team's target zone, and every step once crossed"
+        )
+        crossed_region: Zone = Field(
+            PAPER_CROSSED_REGION, description="((x, y), (w, h)): eating an apple here is crossing"
+        )
+
+        @field_validator("crossed_region")
+        @classmethod
+        def _region_not_empty(cls, region: Zone) -> Zone:
+            (_, _), (w, h) = region
+            if w < 1 or h < 1:
+                raise ValueError(f"crossed_region {region} must have width and height >= 1")
+            return region
+
+    config: Config
+
+    def __init__(self, config: CultureParams | Mapping[str, Any] | None = None, **params: Any) -> None:
+        super().__init__(config, **params)
+        self._crossed: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget who crossed: new episodes start."""
+        self._crossed = None
+
+    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+        (x0, y0), (w, h) = self.config.crossed_region
+        position = np.asarray(events.position)
+        x, y = position[..., 0], position[..., 1]
+        in_region = (x >= x0) & (x < x0 + w) & (y >= y0) & (y < y0 + h)
+        crossed_now = np.asarray(events.ate, dtype=bool) & in_region
+        if self._crossed is None or self._crossed.shape != crossed_now.shape:
+            self._crossed = np.zeros(crossed_now.shape, dtype=bool)
+        self._crossed |= crossed_now
+        in_zone = np.asarray(events.in_target_zone, dtype=bool)
+        fired = np.asarray(events.fired, dtype=np.float32)
+        return self.config.laser_penalty * fired + self.config.target_reward * (in_zone | self._crossed)
 
 
 class Cooperative(Culture):
@@ -168,6 +233,7 @@ BUILTIN_CULTURES: tuple[type[Culture], ...] = (
     Individualist,
     Pacifist,
     PacifistFollower,
+    HarvestFollower,
     Cooperative,
     NoFragging,
     PacifistExile,

@@ -35,7 +35,7 @@ class ReinforceFollowerConfig(StrictModel):
     culture: CultureConfig = Field(
         default_factory=lambda: CultureConfig(id="pacifist_follower"), description="the follower culture"
     )
-    sim_kinds: list[Literal["follower_static", "follower_trajectory", "leader"]] = Field(
+    sim_kinds: list[Literal["follower_static", "follower_trajectory", "follower_harvest", "leader"]] = Field(
         ["follower_trajectory"], description="which of the scouts' sims to train in"
     )
     steps: int | None = Field(None, ge=1, description="steps per episode (default: the longest sim's)")

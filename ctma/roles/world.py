@@ -511,7 +511,7 @@ def define_problem(world_model: WorldModel, window: tuple[int, int] = DEFAULT_WI
 
 # -------------------------------------------------------------------------------------------------- sim specs
 
-SimKind = Literal["follower_static", "follower_trajectory", "leader"]
+SimKind = Literal["follower_static", "follower_trajectory", "follower_harvest", "leader"]
 
 
 class SimSpec(StrictModel):
@@ -519,8 +519,9 @@ class SimSpec(StrictModel):
 
     Attributes:
         kind: ``"follower_static"`` (followers learn to gather in a fixed zone), ``"follower_trajectory"``
-            (followers learn to follow a moving zone) or ``"leader"`` (a leader learns to move the zone; the
-            schedule is ``none`` and the goal says where to go).
+            (followers learn to follow a moving zone), ``"follower_harvest"`` (on the perceived map, the zone
+            moves to the goal and parks there: followers learn to follow, cross and harvest) or ``"leader"``
+            (a leader learns to move the zone; the schedule is ``none`` and the goal says where to go).
         name: A label, unique within one scout's output.
         config: The game of the sim (its map built only from what was perceived): a
             :class:`~ctma.sims.crossing.config.CrossingConfig`, or any registered game's config
@@ -558,8 +559,8 @@ class SimSpec(StrictModel):
             raise ValueError("a leader sim's zone schedule must be 'none': the leader moves the zone")
         if self.kind == "follower_static" and self.zones.kind != "static":
             raise ValueError("a follower_static sim needs a 'static' zone schedule")
-        if self.kind == "follower_trajectory" and self.zones.kind != "trajectory":
-            raise ValueError("a follower_trajectory sim needs a 'trajectory' zone schedule")
+        if self.kind in ("follower_trajectory", "follower_harvest") and self.zones.kind != "trajectory":
+            raise ValueError(f"a {self.kind} sim needs a 'trajectory' zone schedule")
         return self
 
     def schedule(self) -> Any:

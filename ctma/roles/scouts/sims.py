@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from ctma.config import StrictModel, build
 from ctma.roles.world import (
@@ -50,17 +50,32 @@ class SimBuildConfig(StrictModel):
     follower_food: Literal["none", "seen"] = Field(
         "none", description="apples in follower sims: none or those seen"
     )
+    harvest_waypoints: list[int] = Field(
+        [], description="waypoint counts of the harvest sims (perceived map, zone parked on the goal); none: []"
+    )
+    harvest_pace: int = Field(40, ge=1, description="harvest sims: steps per waypoint before the goal")
+    harvest_length: int = Field(500, ge=1, description="episode length of the harvest sims")
     leader_length: int = Field(500, ge=1, description="episode length of the leader sim")
     game: dict[str, Any] = Field(
         default_factory=dict, description="other CrossingConfig fields for every sim (e.g. rules, view sizes)"
     )
 
-    @field_validator("trajectory_waypoints")
+    @field_validator("trajectory_waypoints", "harvest_waypoints")
     @classmethod
     def _positive_counts(cls, counts: list[int]) -> list[int]:
         if any(n < 1 for n in counts):
             raise ValueError(f"waypoint counts must be >= 1, got {counts}")
         return counts
+
+    @model_validator(mode="after")
+    def _harvest_parks(self) -> SimBuildConfig:
+        for count in self.harvest_waypoints:
+            if self.harvest_pace * (count - 1) >= self.harvest_length:
+                raise ValueError(
+                    f"a harvest sim of {count} waypoints at {self.harvest_pace} steps each reaches the goal "
+                    f"after harvest_length {self.harvest_length}: give fewer waypoints or a shorter pace"
+                )
+        return self
 
     @field_validator("game")
     @classmethod
@@ -81,6 +96,10 @@ def build_sim_specs(
     * ``follower_trajectory`` — the same field with a zone moving in a straight line of waypoints from
       :attr:`SimBuildConfig.trajectory_start` to the goal zone, one sim per waypoint count (none without a
       goal).
+    * ``follower_harvest`` — the perceived map with a zone moving straight from
+      :attr:`SimBuildConfig.trajectory_start` to the goal zone, :attr:`SimBuildConfig.harvest_pace` steps per
+      waypoint, then parked on the goal until the episode ends (one sim per :attr:`SimBuildConfig.harvest_waypoints`
+      count; none by default): followers learn to cross the real obstacles and to harvest where the zone parks.
     * ``leader`` — the perceived map (walls and apples where seen, unknown cells as floor), no zone schedule
       and the problem's goal.
 
@@ -171,6 +190,9 @@ def build_sim_specs(
                 )
             )
 
+        for count in config.harvest_waypoints:
+            specs.append(_harvest_sim(config, count, start, end, zone_size, problem, world_model, game))
+
     specs.append(
         SimSpec(
             kind="leader",
@@ -185,6 +207,42 @@ def build_sim_specs(
         )
     )
     return specs
+
+
+def _harvest_sim(
+    config: SimBuildConfig,
+    count: int,
+    start: tuple[int, int],
+    end: tuple[int, int],
+    zone_size: tuple[int, int],
+    problem: Problem,
+    world_model: WorldModel,
+    game: Any,
+) -> SimSpec:
+    """The ``follower_harvest`` sim of ``count`` waypoints: perceived map, zone parked on the goal."""
+    waypoints = _straight_waypoints(start, end, count)
+    length = config.harvest_length
+    parked = length - config.harvest_pace * (count - 1)
+    extent = world_model.extent()
+    return SimSpec(
+        kind="follower_harvest",
+        name=f"follower_harvest_{count}",
+        config=game(perceived_map(world_model, *extent), length),
+        zones=ZoneScheduleConfig(
+            kind="trajectory",
+            name=f"harvest_{count}",
+            waypoints=waypoints,
+            durations=[config.harvest_pace] * (count - 1) + [parked],
+            size=zone_size,
+            rule="exact",
+            length=length,
+        ),
+        episode_length=length,
+        goal=problem.goal,
+        goal_zone=problem.goal_zone,
+        description=f"perceived map, {count} waypoints from {start} to the goal zone at {end} "
+        f"({config.harvest_pace} steps each), parked there",
+    )
 
 
 def _straight_waypoints(start: tuple[int, int], end: tuple[int, int], count: int) -> list[tuple[int, int]]:

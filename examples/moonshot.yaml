@@ -1,0 +1,40 @@
+# The moonshot team (docs/moonshot.md): followers that cross and then harvest, trained by the pipeline at
+# half the paper's follower budget (1500 episodes of 500 steps), one pipeline run per seed:
+#
+#   ctma run examples/moonshot.yaml --set seed=0 --out runs/moonshot/s0
+#
+# The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile in 2 x 40 steps
+# and parked there); the followers' culture counts an agent that has crossed as inside the zone from then on,
+# so crossing pays once and eating pays after.
+name: moonshot
+seed: 0
+game: {map: food_d37, rules: paper}
+scout:
+  id: drone
+  params: {sims: {follower_food: seen, trajectory_waypoints: [3], harvest_waypoints: [3], harvest_pace: 40}}
+followers:
+  - id: reinforce
+    name: harvester
+    params:
+      episodes: 1500
+      t0: 1.5
+      lr: 0.003
+      sim_kinds: [follower_harvest]
+      culture: {id: harvest_follower}
+      checkpoint_every: 250
+leaders:
+  - {id: none}
+  - {id: paper-T8, name: T8}
+  - {id: trajectory, name: park, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [40, 40, 420], rule: exact}}
+  - {id: trajectory, name: park_slow, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [80, 80, 340], rule: exact}}
+leader_eval_episodes: 4
+strategist:
+  id: master-policy
+  train:
+    variants: 6
+    held_out: [food_d37, south_east, no_rich]
+    scripted_followers: [food-seeking]
+    pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking]]
+    evaluation: {episodes: 2, steps: 500}
+baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
+evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}
