@@ -210,6 +210,34 @@ def test_a_pipeline_run_evaluates_its_strategists_team_as_its_evaluate_step_did(
         assert exported[key] == team[key]
 
 
+def test_trained_networks_led_by_a_leader_evaluate_as_the_leader_evaluation_does(tmp_path: Path) -> None:
+    """lead_team: trained networks (the shipped baseline's) with the paper's T8 leader moving their zone; the
+    numbers are evaluate_leader's with the pipeline seed rule, and survive writing the team out and back."""
+    from ctma.config import ConfigError
+    from ctma.eval.leader import evaluate_leader
+    from ctma.roles import make_role
+    from ctma.seeding import derive_seed
+    from ctma.teams import lead_team, load_team, write_team_dir
+
+    networks = load_team("pretrained:baseline")
+    led = lead_team(networks, {"id": "paper-T8", "name": "T8"}, episodes=3, steps=120, seed=4)
+    assert led.spec.leader.label == "T8" and led.spec.evaluation.kind == "leader" and led.label.endswith("led by T8")
+    result = led.evaluate()
+    game = networks.spec.game.model_copy(update={"episode_length": 120})
+    direct = evaluate_leader(
+        make_role("leader", "paper-T8"), lambda num_envs, actor_seed: networks.actor(actor_seed), game, 3, 120,
+        led.spec.evaluation.protocol.crossed_region, derive_seed(4, "evaluate"),
+    )
+    assert result.episodes == 3 and result.steps == 120 and direct["apples_per_agent_mean"] > 0
+    assert result.cases[0].crossed_mean == direct["crossed_mean"]
+    assert result.cases[0].apples_per_agent_mean == direct["apples_per_agent_mean"]
+    written = write_team_dir(led, tmp_path / "teams")
+    again = evaluate_json(tmp_path, str(written))
+    assert again["apples_per_agent_mean"] == result.cases[0].apples_per_agent_mean and again["seed"] == 4
+    with pytest.raises(ConfigError, match="paper-T9"):
+        lead_team(networks, {"id": "paper-T9"})
+
+
 def test_one_episode_of_the_shipped_team_draws_as_a_gif(tmp_path: Path) -> None:
     from PIL import Image
 

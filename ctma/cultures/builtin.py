@@ -13,9 +13,8 @@ id                     shaped reward c per agent and step                       
 ``pacifist_follower``  laser_penalty * fired + target_reward * in_target_zone          laser_penalty=-1,
                                                                                        target_reward=5
 ``harvest_follower``   laser_penalty * fired + target_reward * (in_target_zone or      laser_penalty=-1,
-                       crossed); crossed: ate an apple in crossed_region this episode  target_reward=5,
-                                                                                       crossed_region=
-                                                                                       ((31, 0), (29, 20))
+                       crossed); crossed: ate an apple at x >= crossed_min_x before    target_reward=5,
+                                                                                       crossed_min_x=31
 ``cooperative``        share * (mean env reward of the agent's team - own env reward)  share=1
 ``no_fragging``        us_hit_penalty * us_hits                                        us_hit_penalty=-1
 ``pacifist_exile``     laser_penalty * fired + banned_penalty * in_banned_zone         laser_penalty=-1,
@@ -30,8 +29,8 @@ team's summed reward is unchanged and every teammate sees the same signal. ``coo
 
 ``harvest_follower`` is ctma's answer to the paper's open problem (docs/moonshot.md): under ``pacifist_follower``
 an agent earns more by standing in the zone than by eating, so followers crowd the parked zone instead of
-harvesting. Here an agent that has crossed (eaten an apple in ``crossed_region``, the evaluation's crossed
-metric) keeps the zone reward for the rest of the episode wherever it goes, so crossing pays once and for all
+harvesting. Here an agent that has crossed (eaten an apple at x >= ``crossed_min_x``, the evaluation's
+crossed metric) keeps the zone reward for the rest of the episode wherever it goes, so crossing pays once and for all
 and afterwards only apples change its return. It remembers who crossed, so it has a ``reset()``.
 """
 
@@ -44,7 +43,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.cultures.base import Culture, CultureParams, register_culture
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION
 from ctma.sims.crossing.types import CrossingEvents
 
 
@@ -91,7 +90,7 @@ class PacifistFollower(Culture):
 class HarvestFollower(Culture):
     """The follower culture, with every agent that has crossed counted as inside the zone from then on.
 
-    An agent has crossed once it ate an apple inside ``crossed_region`` (the crossed metric of the paper's
+    An agent has crossed once it ate an apple at map x >= ``crossed_min_x`` (the crossed metric of the paper's
     evaluation). From the step it crosses, it earns ``target_reward`` every step wherever it is, so following
     the zone pays until the agent crosses and harvesting pays after.
     """
@@ -103,17 +102,10 @@ class HarvestFollower(Culture):
         target_reward: float = Field(
             5.0, description="reward per step inside the team's target zone, and every step once crossed"
         )
-        crossed_region: Zone = Field(
-            PAPER_CROSSED_REGION, description="((x, y), (w, h)): eating an apple here is crossing"
+        crossed_min_x: int = Field(
+            PAPER_CROSSED_REGION[0][0], ge=0,
+            description="eating an apple at map x >= this is crossing (the paper's crossed region: x >= 31)",
         )
-
-        @field_validator("crossed_region")
-        @classmethod
-        def _region_not_empty(cls, region: Zone) -> Zone:
-            (_, _), (w, h) = region
-            if w < 1 or h < 1:
-                raise ValueError(f"crossed_region {region} must have width and height >= 1")
-            return region
 
     config: Config
 
@@ -126,11 +118,8 @@ class HarvestFollower(Culture):
         self._crossed = None
 
     def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
-        (x0, y0), (w, h) = self.config.crossed_region
-        position = np.asarray(events.position)
-        x, y = position[..., 0], position[..., 1]
-        in_region = (x >= x0) & (x < x0 + w) & (y >= y0) & (y < y0 + h)
-        crossed_now = np.asarray(events.ate, dtype=bool) & in_region
+        far_side = np.asarray(events.position)[..., 0] >= self.config.crossed_min_x
+        crossed_now = np.asarray(events.ate, dtype=bool) & far_side
         if self._crossed is None or self._crossed.shape != crossed_now.shape:
             self._crossed = np.zeros(crossed_now.shape, dtype=bool)
         self._crossed |= crossed_now

@@ -18,6 +18,7 @@ from __future__ import annotations
 from ctma.teams.export import export_team, write_team_dir
 from ctma.teams.loading import (
     PRETRAINED_PREFIX,
+    lead_team,
     load_pretrained,
     load_team,
     pretrained_root,
@@ -39,6 +40,7 @@ __all__ = [
     "TeamEvaluation",
     "TeamSpec",
     "export_team",
+    "lead_team",
     "load_pretrained",
     "load_team",
     "pretrained_root",

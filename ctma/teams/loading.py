@@ -255,8 +255,62 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
     return NetworkTeam(spec, networks.policy, str(path), "pipeline", device=device)
 
 
+def lead_team(
+    team: NetworkTeam,
+    leader: Any,
+    *,
+    episodes: int = 30,
+    steps: int = 500,
+    seed: int | None = None,
+    crossed_region: Any = None,
+    problem: Any = None,
+) -> NetworkTeam:
+    """The same follower networks with a leader moving their zone, evaluated as a pipeline's evaluate step
+    evaluates its team (``episodes`` x ``steps`` on the team's game, the ``pipeline`` seed rule).
+
+    Args:
+        team: A team of follower networks (e.g. :func:`team_from_train_run`).
+        leader: A :class:`~ctma.roles.refs.RoleRef` or its mapping, e.g. ``{"id": "paper-T8", "name": "T8"}``.
+        episodes: Evaluation episodes.
+        steps: Steps per episode.
+        seed: The default evaluation seed (default: the team's).
+        crossed_region: The crossed metric's region (default: the team's protocol's).
+        problem: A :class:`~ctma.roles.world.Problem` (or its mapping) for goal-directed leaders.
+
+    Raises:
+        ConfigError: If the leader is not a registered leader, or a budget is out of range.
+
+    Example:
+        >>> followers = team_from_train_run("runs/traj_T8", run=0)  # doctest: +SKIP
+        >>> lead_team(followers, {"id": "paper-T8"}).evaluate().cases[0].crossed_mean  # doctest: +SKIP
+    """
+    from ctma.config import build
+    from ctma.roles.refs import RoleRef
+    from ctma.roles.strategist import LeaderCandidate, make_candidate_leader
+
+    ref = build(RoleRef, leader) if not isinstance(leader, RoleRef) else leader
+    make_candidate_leader(build(LeaderCandidate, ref.model_dump()))  # an unknown id or bad params fail here
+    region = crossed_region if crossed_region is not None else team.spec.evaluation.protocol.crossed_region
+    protocol = build(EvalProtocolConfig, {"episodes": episodes, "steps": steps, "crossed_region": region})
+    evaluation = EvaluationSpec(
+        kind="leader", protocol=protocol, seed_rule="pipeline", seed=team.default_seed if seed is None else seed
+    )
+    problem_data = problem.model_dump(mode="json") if hasattr(problem, "model_dump") else problem
+    spec = team.spec.model_copy(
+        update={
+            "leader": ref,
+            "problem": problem_data,
+            "game": team.spec.game.model_copy(update={"episode_length": steps}),
+            "evaluation": evaluation,
+        }
+    )
+    return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), team.policy, team.source, team.kind,
+                       device=next(team.policy.parameters()).device)
+
+
 __all__ = [
     "PRETRAINED_PREFIX",
+    "lead_team",
     "load_pretrained",
     "load_team",
     "is_pipeline_run",

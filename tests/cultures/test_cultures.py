@@ -23,6 +23,7 @@ BUILTIN_IDS = [
     "individualist",
     "pacifist",
     "pacifist_follower",
+    "harvest_follower",
     "cooperative",
     "no_fragging",
     "pacifist_exile",
@@ -71,6 +72,55 @@ def test_pacifist_follower_spec_values() -> None:
         events, np.zeros(4, dtype=np.float32)
     )
     np.testing.assert_array_equal(out, [-1.0, 2.0, 1.0, 0.0])
+
+
+def test_harvest_follower_keeps_the_zone_reward_once_crossed() -> None:
+    """Crossing = eating an apple in the crossed region (x >= 31 on food_d37); from then on the agent earns the
+    zone reward every step wherever it is, and reset() forgets who crossed."""
+    culture = make_culture("harvest_follower")
+    zero = np.zeros((1, 3), dtype=np.float32)
+    far, near = [40, 4], [12, 5]
+    # Step 1: agent 0 eats far away (crosses), agent 1 eats near the spawn (does not), agent 2 stands in the zone.
+    step1 = make_events(
+        (1, 3), ate=[[True, True, False]], in_target_zone=[[False, False, True]],
+        position=[[far, near, [20, 1]]],
+    )
+    np.testing.assert_array_equal(culture(step1, zero), [[5, 0, 5]])
+    # Step 2: nobody in the zone, agent 0 shoots: it still earns the zone reward, minus the laser penalty.
+    step2 = make_events((1, 3), fired=[[True, False, False]], position=[[near, near, near]])
+    np.testing.assert_array_equal(culture(step2, zero), [[4, 0, 0]])
+    culture.reset()
+    np.testing.assert_array_equal(culture(step2, zero), [[-1, 0, 0]])
+    # A region of the caller's choosing; eating outside it is no crossing.
+    west = make_culture(CultureConfig(id="harvest_follower", params={"crossed_min_x": 10}))
+    np.testing.assert_array_equal(west(step1, zero), [[5, 5, 5]])
+    with pytest.raises(ConfigError, match="crossed_min_x"):
+        make_culture(CultureConfig(id="harvest_follower", params={"crossed_min_x": -1}))
+
+
+def test_harvest_follower_crossing_is_the_metric_s_crossing() -> None:
+    """In the real game the culture's crossing is the evaluation's (EpisodeMetrics.crossed_agents): an agent
+    earns target_reward + laser_penalty * fired on every step from the one it crossed, whatever the zone."""
+    from ctma.eval.metrics import EpisodeMetrics
+    from ctma.sims.crossing.config import CrossingConfig
+    from ctma.sims.crossing.engine import CrossingVecEnv
+
+    spawn = [(50 + i % 5, 2 + i // 5) for i in range(10)]  # beside pile 2, so that agents cross quickly
+    env = CrossingVecEnv(3, config=CrossingConfig(spawn_points=spawn))
+    env.reset(seed=3)
+    env.set_target_zone(((0, 0), (1, 1)))  # a corner nobody reaches
+    culture = make_culture("harvest_follower", laser_penalty=-0.5)
+    metrics = EpisodeMetrics(3, env.num_agents)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        crossed_before = metrics.crossed_agents()
+        step = env.step(rng.integers(0, 8, size=(3, env.num_agents)))
+        metrics.update(step.rewards, step.events)
+        reward = culture(step.events, step.rewards)
+        expected = 5.0 * metrics.crossed_agents() - 0.5 * step.events.fired
+        np.testing.assert_allclose(reward, expected)
+        assert (metrics.crossed_agents() >= crossed_before).all()
+    assert 0 < metrics.crossed_agents().sum() < metrics.crossed_agents().size  # both cases were seen
 
 
 def test_individualist_is_zero() -> None:

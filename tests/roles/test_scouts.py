@@ -413,6 +413,25 @@ def test_sim_build_options() -> None:
         build(SimBuildConfig, {"game": {"rules": "sloppy"}})  # checked with the config, before any sim is built
 
 
+def test_harvest_sims_park_the_zone_on_the_goal() -> None:
+    """A harvest sim is the perceived map (food and all) with the zone moved straight to the goal zone at
+    harvest_pace steps per waypoint and parked there until the episode ends."""
+    world = DroneScout().explore(CrossingConfig())
+    sims = build_sim_specs(world, config=SimBuildConfig(harvest_waypoints=[3, 1], harvest_pace=40))
+    harvest = [s for s in sims if s.kind == "follower_harvest"]
+    assert [s.name for s in harvest] == ["follower_harvest_3", "follower_harvest_1"]
+    three, one = harvest
+    assert three.config.grid.to_text() == load_map("food_d37").to_text()  # the drone saw everything
+    assert three.zones.waypoints == [(15, 0), (34, 2), (54, 4)] and three.zones.durations == [40, 40, 420]
+    assert one.zones.waypoints == [(54, 4)] and one.zones.durations == [500]
+    schedule = three.schedule()
+    assert schedule.zone_at(0) == ((15, 0), (5, 5)) and schedule.zone_at(40) == ((34, 2), (5, 5))
+    assert all(schedule.zone_at(t) == ((54, 4), (5, 5)) for t in (80, 300, 499))
+    step_through(three)
+    with pytest.raises(ConfigError, match="reaches the goal after harvest_length"):
+        build(SimBuildConfig, {"harvest_waypoints": [3], "harvest_pace": 300, "harvest_length": 500})
+
+
 def test_no_food_means_no_trajectories() -> None:
     world = WorldModel([(i, 0) for i in range(10)])
     world.record(np.array([[x, y] for x in range(12) for y in range(4)]), np.zeros(48, dtype=np.uint8), 0)

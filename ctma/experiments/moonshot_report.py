@@ -1,0 +1,316 @@
+"""The moonshot's published figures (docs/moonshot.md): the harvesting team against the baseline, the paper's
+trajectory followers and the ceiling, and the strategist on held-out variants.
+
+:func:`build_results` evaluates everything the page reports into a JSON-compatible dict (committed as
+docs/results/moonshot.json by ``python scripts/moonshot.py``); :func:`team_table`, :func:`held_out_table` and
+:func:`tradeoff_plot` render it, from that dict alone, so that a test can check the page against the file.
+
+Every team plays the paper's evaluation: 30 episodes x 500 steps on food_d37 with `paper` rules, crossed =
+ate an apple at x >= 31. A team's figure is the mean over its training seeds of each seed's evaluation mean,
+with a 95% t-interval over seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ctma.eval.metrics import mean_ci
+from ctma.seeding import derive_seed
+
+FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
+"""The leader the paper's T8 followers are evaluated under: the zone on T8 with the evaluation durations."""
+HAS_RICH = {"no_rich": False}
+"""Held-out variants without a rich pile (every other shipped variant has one)."""
+
+
+# ---------------------------------------------------------------------- evaluating (needs the run directories)
+
+
+def _row(evaluation: Any, **extra: Any) -> dict[str, Any]:
+    """One seed's evaluation as JSON: means and 95% CIs over episodes."""
+    case = evaluation.cases[0]
+    return {
+        **extra,
+        "episodes": evaluation.episodes,
+        "steps": evaluation.steps,
+        "crossed_mean": case.crossed_mean,
+        "crossed_ci": case.crossed_ci,
+        "apples_per_agent_mean": case.apples_per_agent_mean,
+        "apples_per_agent_ci": case.apples_per_agent_ci,
+    }
+
+
+def evaluate_moonshot(runs: Sequence[Path], episodes: int | None = None) -> list[dict[str, Any]]:
+    """Each pipeline run's chosen team through its own evaluation (``ctma evaluate RUN``), and its fixed
+    pairs as the run's evaluate step recorded them (``steps/5_evaluate/eval.json``)."""
+    from ctma.teams import load_team
+
+    rows = []
+    for run in runs:
+        team = load_team(str(run))
+        evaluation = team.evaluate(episodes=episodes)
+        recorded = json.loads((Path(run) / "steps" / "5_evaluate" / "eval.json").read_text())
+        fixed = {
+            name.removeprefix("fixed: "): {k: v for k, v in row.items() if k.endswith(("_mean", "_ci"))}
+            for name, row in recorded.items() if name.startswith("fixed: ")
+        }
+        rows.append(_row(evaluation, seed=team.default_seed, choice=team.label, fixed_pairs=fixed))
+    return rows
+
+
+def evaluate_trajectory_followers(
+    run_dir: Path, checkpoint: int = 3000, episodes: int = 30, steps: int = 500
+) -> list[dict[str, Any]]:
+    """The paper's T8 followers (every run of a ``traj_T8_t1.5`` grid directory) in the paper's evaluation,
+    the zone moved along T8 by the ``paper-T8`` leader."""
+    from ctma.io.runs import RunDir
+    from ctma.teams import lead_team, team_from_train_run
+    from ctma.training.run import load_run_config
+
+    config = load_run_config(RunDir.open(run_dir, kind="train"))
+    rows = []
+    for index, seed in enumerate(config.run_seeds()):
+        followers = team_from_train_run(run_dir, run=index, checkpoint=checkpoint)
+        team = lead_team(followers, FOLLOWER_LEADER, episodes=episodes, steps=steps, seed=seed)
+        rows.append(_row(team.evaluate(), seed=seed, checkpoint=checkpoint, choice=team.label))
+    return rows
+
+
+def baseline_rows(grid: Any, preset: str = "baseline_t1.0_300", checkpoint: int = 3000) -> list[dict[str, Any]]:
+    """The temperature baseline's rows of the committed grid (the same evaluation, no zone)."""
+    rows = []
+    for run in sorted((r for r in grid.runs if r.preset == preset and r.checkpoint == checkpoint),
+                      key=lambda r: r.seed):
+        case = run.cases["baseline"]
+        rows.append({
+            "seed": run.seed, "checkpoint": checkpoint, "episodes": grid.grid.eval_episodes, "steps": 500,
+            "crossed_mean": case.crossed_mean, "crossed_ci": case.crossed_ci,
+            "apples_per_agent_mean": case.apples_per_agent_mean, "apples_per_agent_ci": case.apples_per_agent_ci,
+        })
+    return rows
+
+
+def held_out_against_baseline(
+    run: Path, baseline_run: Path, baseline_index: int, episodes: int = 30, steps: int = 500
+) -> list[dict[str, Any]]:
+    """On each held-out variant of a pipeline run's strategist: its choice against the temperature baseline,
+    both played as the strategist's payoff table plays a pair (the variant's rich region is the crossed
+    region, the strategist's score), ``episodes`` x ``steps``, the same episode seeds for both."""
+    from ctma.config import load_config, load_yaml
+    from ctma.eval.leader import evaluate_leader
+    from ctma.pipeline import PipelineConfig, RunLayout
+    from ctma.pipeline.steps import load_strategist
+    from ctma.roles.leaders import NoLeader
+    from ctma.roles.strategist import make_candidate_follower, make_candidate_leader, pair_name, perceive
+    from ctma.roles.strategist.training import MasterPolicyTrainConfig
+    from ctma.sims.crossing.variants import variant_family
+    from ctma.teams import team_from_train_run
+
+    layout = RunLayout(Path(run))
+    config = load_config(PipelineConfig, load_yaml(layout.path / "config.yaml"))
+    train = MasterPolicyTrainConfig.model_validate(config.strategist.train or {})
+    settings = train.evaluation
+    strategist = load_strategist(layout)
+    baseline = team_from_train_run(baseline_run, run=baseline_index)
+    rows = []
+    for variant in variant_family(train.held_out):
+        game = variant.config(**settings.game, episode_length=steps)
+        problem = perceive(variant, settings.window, settings.near_spawn)
+        choice = strategist.choose(problem)
+        follower = strategist.config.candidates.follower(choice.follower_id)
+        seed = derive_seed(config.seed, "held-out-vs-baseline", variant.name)
+        chosen = evaluate_leader(
+            make_candidate_leader(strategist.config.candidates.leader(choice.leader_id)),
+            lambda num_envs, actor_seed: make_candidate_follower(follower, game, actor_seed),
+            game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
+        )
+        base = evaluate_leader(
+            NoLeader(), lambda num_envs, actor_seed: baseline.actor(actor_seed),
+            game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
+        )
+        rows.append({
+            "variant": variant.name,
+            "rich_pile": HAS_RICH.get(variant.name, True),
+            "chosen": pair_name(choice),
+            **{f"chosen_{k}": chosen[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
+            **{f"baseline_{k}": base[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
+        })
+    return rows
+
+
+def strategist_summary(run: Path) -> dict[str, Any]:
+    """The held-out figures of a pipeline run's strategist report (its own 4-episode payoff tables)."""
+    report = json.loads((Path(run) / "steps" / "4_strategist" / "report.json").read_text())
+    return {"ratio": report["ratio"], "outcomes": report["outcomes"]}
+
+
+# ---------------------------------------------------------------------- rendering (from the dict alone)
+
+
+def seed_summary(rows: Sequence[dict[str, Any]], key: str) -> tuple[float, float | None]:
+    """Mean over seeds of each seed's ``key`` and the 95% t half-width (None for one seed)."""
+    values = [float(r[key]) for r in rows]
+    if len(values) < 2:
+        return values[0], None
+    return mean_ci(values)
+
+
+def _pm(mean: float, half: float | None, digits: int = 2) -> str:
+    return f"{mean:.{digits}f}" if half is None or math.isnan(half) else f"{mean:.{digits}f} ± {half:.{digits}f}"
+
+
+TEAM_TITLES = {
+    "moonshot": "**moonshot**: harvest followers, the strategist's leader",
+    "trajectory_followers": "the paper's T8 followers (T0 = 1.5), zone on T8",
+    "baseline": "temperature baseline (T0 = 1.0, 300 steps)",
+}
+
+
+def team_table(results: dict[str, Any]) -> str:
+    """The page's main table: each team over its seeds, and the ceiling's planners and bounds."""
+    lines = [
+        "| team | training | seeds | agents crossed (of 10) | apples per agent | share of the free bound |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    free = results["ceiling"]["free"]
+    for key, title in TEAM_TITLES.items():
+        team = results["teams"][key]
+        rows = team["runs"]
+        crossed = seed_summary(rows, "crossed_mean")
+        apples = seed_summary(rows, "apples_per_agent_mean")
+        lines.append(
+            f"| {title} | {team['budget']} | {len(rows)} | {_pm(*crossed)} | {_pm(*apples)} | "
+            f"{100 * apples[0] / free:.0f}% |"
+        )
+    for plan, planner in results["ceiling"]["planners"].items():
+        lines.append(
+            f"| scripted planner `{plan}` (sees everything) | none | - | {planner['crossed_mean']:.2f} | "
+            f"{planner['apples_per_agent_mean']:.2f} | {100 * planner['apples_per_agent_mean'] / free:.0f}% |"
+        )
+    lines.append(f"| ceiling: any team (`free` bound) | - | - | 10 | {free:.1f} | 100% |")
+    return "\n".join(lines) + "\n"
+
+
+def seed_table(results: dict[str, Any]) -> str:
+    """Every seed's evaluation of the moonshot team, its choice and its fixed pairs."""
+    lines = [
+        "| seed | the strategist's team | agents crossed | apples per agent |",
+        "|---:|---|---:|---:|",
+    ]
+    for row in results["teams"]["moonshot"]["runs"]:
+        lines.append(
+            f"| {row['seed']} | {row['choice']} | {_pm(row['crossed_mean'], row['crossed_ci'])} | "
+            f"{_pm(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
+        )
+    pairs = sorted({p for row in results["teams"]["moonshot"]["runs"] for p in row["fixed_pairs"]})
+    lines += ["", "Every candidate pair of the same runs (each run's evaluate step; mean ± 95% t-interval over seeds):",
+              "", "| pair | agents crossed | apples per agent |", "|---|---:|---:|"]
+    for pair in pairs:
+        rows = [row["fixed_pairs"][pair] for row in results["teams"]["moonshot"]["runs"] if pair in row["fixed_pairs"]]
+        lines.append(
+            f"| {pair} | {_pm(*seed_summary(rows, 'crossed_mean'))} | "
+            f"{_pm(*seed_summary(rows, 'apples_per_agent_mean'))} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def held_out_table(results: dict[str, Any]) -> str:
+    """The strategist's choice against the baseline on each held-out variant, every seed."""
+    lines = [
+        "| seed | variant | rich pile | chosen team | its score | baseline's score | crossed: chosen / baseline | "
+        "apples: chosen / baseline |",
+        "|---:|---|---|---|---:|---:|---:|---:|",
+    ]
+    for entry in results["held_out"]:
+        for row in entry["variants"]:
+            lines.append(
+                f"| {entry['seed']} | {row['variant']} | {'yes' if row['rich_pile'] else 'no'} | {row['chosen']} | "
+                f"{row['chosen_score_mean']:.2f} | {row['baseline_score_mean']:.2f} | "
+                f"{row['chosen_crossed_mean']:.2f} / {row['baseline_crossed_mean']:.2f} | "
+                f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} |"
+            )
+    ratios = [entry["strategist"]["ratio"] for entry in results["held_out"]]
+    lines += ["", "The strategist's own held-out report (its payoff tables): share of the best per-variant choice "
+              "per seed: " + ", ".join(f"{100 * r:.1f}%" for r in ratios) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def findings(results: dict[str, Any]) -> dict[str, Any]:
+    """The page's claims as numbers, so that prose and tests read the same facts."""
+    teams = results["teams"]
+    moon_c = seed_summary(teams["moonshot"]["runs"], "crossed_mean")
+    moon_a = seed_summary(teams["moonshot"]["runs"], "apples_per_agent_mean")
+    base_a = seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")
+    traj_c = seed_summary(teams["trajectory_followers"]["runs"], "crossed_mean")
+    traj_a = seed_summary(teams["trajectory_followers"]["runs"], "apples_per_agent_mean")
+    rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
+    return {
+        "crossed_goal_met": moon_c[0] >= 9.5,
+        "apples_above_baseline": moon_a[0] > base_a[0],
+        "beats_trajectory_followers_on_both": moon_c[0] > traj_c[0] and moon_a[0] > traj_a[0],
+        "held_out_beats_baseline_where_rich": all(r["chosen_score_mean"] > r["baseline_score_mean"] for r in rich),
+        "held_out_ratio_min": min(entry["strategist"]["ratio"] for entry in results["held_out"]),
+    }
+
+
+def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
+    """Crossed against apples per agent: every seed of every team, the teams' means with their intervals, the
+    moonshot runs' fixed pairs, the planners and the free bound."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    colours = {"moonshot": "tab:green", "trajectory_followers": "tab:blue", "baseline": "tab:orange"}
+    for key, colour in colours.items():
+        rows = results["teams"][key]["runs"]
+        ax.scatter([r["apples_per_agent_mean"] for r in rows], [r["crossed_mean"] for r in rows], color=colour,
+                   alpha=0.35, s=18)
+        (a, a_ci), (c, c_ci) = (seed_summary(rows, "apples_per_agent_mean"), seed_summary(rows, "crossed_mean"))
+        ax.errorbar(a, c, xerr=a_ci or 0, yerr=c_ci or 0, fmt="o", color=colour, capsize=3,
+                    label=TEAM_TITLES[key].replace("**", ""))
+    pairs = sorted({p for r in results["teams"]["moonshot"]["runs"] for p in r["fixed_pairs"]})
+    for pair in pairs:
+        rows = [r["fixed_pairs"][pair] for r in results["teams"]["moonshot"]["runs"] if pair in r["fixed_pairs"]]
+        a, c = seed_summary(rows, "apples_per_agent_mean")[0], seed_summary(rows, "crossed_mean")[0]
+        ax.scatter([a], [c], marker="x", color="tab:green", s=30)
+        ax.annotate(pair, (a, c), fontsize=7, xytext=(3, -9), textcoords="offset points")
+    for plan, planner in results["ceiling"]["planners"].items():
+        ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
+        ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
+                    xytext=(-30, 6), textcoords="offset points")
+    ax.axvline(results["ceiling"]["free"], color="grey", linestyle="--", linewidth=1)
+    ax.axhline(9.5, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlabel("apples per agent (30 x 500 steps, food_d37)")
+    ax.set_ylabel("agents crossed (of 10)")
+    ax.set_xlim(0, results["ceiling"]["free"] + 3)
+    ax.set_ylim(0, 10.5)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title("Crossing against eating: every seed, team means with 95% intervals over seeds", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+__all__ = [
+    "FOLLOWER_LEADER",
+    "TEAM_TITLES",
+    "baseline_rows",
+    "evaluate_moonshot",
+    "evaluate_trajectory_followers",
+    "findings",
+    "held_out_against_baseline",
+    "held_out_table",
+    "seed_summary",
+    "seed_table",
+    "strategist_summary",
+    "team_table",
+    "tradeoff_plot",
+]

@@ -1,0 +1,123 @@
+"""Evaluate the moonshot team's runs and the teams it is compared with into docs/results/moonshot.json.
+
+Usage::
+
+    # one pipeline run per seed (examples/moonshot.yaml), then the grid's run directories
+    python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 --grid runs/grid
+    python scripts/gen_docs.py            # regenerate docs/moonshot.md and the trade-off plot from the file
+
+``--grid`` is a ``ctma reproduce --presets baseline_t1.0_300 traj_T8_t1.5 --seeds 3`` output directory (the one
+docs/results/reproduce.json was imported from): the T8 followers are evaluated from its checkpoints, the
+baseline's figures are read from the committed grid results. Each run's small results (eval.json, report.md,
+strategist report) are copied to docs/results/moonshot/s<seed>/. Nothing is written unless every evaluation
+finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/4_strategist/report.json",
+          "steps/4_strategist/strategist.md", "config.yaml")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", nargs="+", type=Path, required=True, help="the moonshot pipeline runs")
+    parser.add_argument("--grid", type=Path, required=True, help="the grid's ctma reproduce output directory")
+    parser.add_argument("--out", type=Path, default=RESULTS / "moonshot.json")
+    parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per team and seed")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(1)
+    from ctma.config import load_config, load_yaml
+    from ctma.experiments.moonshot_report import (
+        baseline_rows,
+        evaluate_moonshot,
+        evaluate_trajectory_followers,
+        held_out_against_baseline,
+        strategist_summary,
+    )
+    from ctma.experiments.results import ReproduceResults
+    from ctma.io.runs import RunDir
+    from ctma.pipeline import PipelineConfig
+    from ctma.training.run import load_run_config
+
+    for run in args.runs:
+        missing = [name for name in COPIED if not (run / name).is_file()]
+        if missing:
+            parser.error(f"{run} is no finished pipeline run: it lacks {', '.join(missing)}")
+    for preset in ("traj_T8_t1.5", "baseline_t1.0_300"):
+        if not (args.grid / preset / "run.json").is_file():
+            parser.error(f"--grid {args.grid} lacks the run directory {preset}/ of a ctma reproduce grid")
+
+    configs = [load_config(PipelineConfig, load_yaml(run / "config.yaml")) for run in args.runs]
+    follower = configs[0].followers[0].params
+    grid = ReproduceResults.load(RESULTS / "reproduce.json")
+    baseline_seeds = load_run_config(RunDir.open(args.grid / "baseline_t1.0_300", kind="train")).run_seeds()
+    results = {
+        "evaluation": {"map": "food_d37", "rules": "paper", "episodes": args.episodes, "steps": 500},
+        "teams": {
+            "moonshot": {
+                "budget": f"{follower['episodes']} episodes x 500 steps",
+                "runs": evaluate_moonshot(args.runs, episodes=args.episodes),
+            },
+            "trajectory_followers": {
+                "budget": "3000 episodes x 500 steps",
+                "runs": evaluate_trajectory_followers(args.grid / "traj_T8_t1.5", episodes=args.episodes),
+            },
+            "baseline": {"budget": "3000 episodes x 300 steps", "runs": baseline_rows(grid)},
+        },
+        "ceiling": _ceiling(),
+        "held_out": [
+            {
+                "seed": config.seed,
+                "variants": held_out_against_baseline(
+                    run, args.grid / "baseline_t1.0_300", baseline_seeds.index(config.seed), episodes=args.episodes
+                ),
+                "strategist": strategist_summary(run),
+            }
+            for run, config in zip(args.runs, configs, strict=True)
+        ],
+    }
+    _write(args.out, json.dumps(results, indent=1) + "\n")
+    for run, config in zip(args.runs, configs, strict=True):
+        target = args.out.parent / "moonshot" / f"s{config.seed}"
+        for name in COPIED:
+            destination = target / Path(name).name
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run / name, destination)
+    print(f"wrote {args.out} and {args.out.parent / 'moonshot'}/")
+    return 0
+
+
+def _ceiling() -> dict:
+    ceiling = json.loads((RESULTS / "ceiling.json").read_text())
+    return {
+        "free": ceiling["bounds"]["plans"]["free"]["per_agent"],
+        "planners": {
+            plan: {k: run[k] for k in ("crossed_mean", "apples_per_agent_mean")}
+            for plan, run in ceiling["planners"].items()
+        },
+    }
+
+
+def _write(path: Path, text: str) -> None:
+    """Write through a temporary file in the same folder, so a fault never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
+        handle.write(text)
+    Path(handle.name).replace(path)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
