@@ -1,24 +1,25 @@
 # The moonshot team (docs/moonshot.md): followers that cross and then harvest, trained by the pipeline at
-# half the paper's follower budget (1500 episodes of 500 steps), one pipeline run per seed:
+# a third of the paper's follower budget (1000 episodes of 500 steps), one pipeline run per seed:
 #
 #   ctma run examples/moonshot.yaml --set seed=0 --out runs/moonshot/s0
 #
-# The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile in 2 x 40 steps
-# and parked there); the followers' culture counts an agent that has crossed as inside the zone from then on,
-# so crossing pays once and eating pays after.
+# The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile at the paper's
+# training pace, 100 steps per waypoint, and parked there); the followers learn as the paper's T8 followers do
+# (T0 = 1.5, lr 1e-3), but their culture counts an agent that has crossed as inside the zone from then on, so
+# crossing pays once and eating pays after.
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}
 scout:
   id: drone
-  params: {sims: {follower_food: seen, trajectory_waypoints: [3], harvest_waypoints: [3], harvest_pace: 40}}
+  params: {sims: {follower_food: seen, trajectory_waypoints: [3], harvest_waypoints: [3], harvest_pace: 100}}
 followers:
   - id: reinforce
     name: harvester
     params:
-      episodes: 1500
+      episodes: 1000
       t0: 1.5
-      lr: 0.003
+      lr: 0.001
       sim_kinds: [follower_harvest]
       culture: {id: harvest_follower}
       checkpoint_every: 250
@@ -26,7 +27,7 @@ leaders:
   - {id: none}
   - {id: paper-T8, name: T8}
   - {id: trajectory, name: park, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [40, 40, 420], rule: exact}}
-  - {id: trajectory, name: park_slow, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [80, 80, 340], rule: exact}}
+  - {id: trajectory, name: park_slow, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [100, 100, 300], rule: exact}}
 leader_eval_episodes: 4
 strategist:
   id: master-policy
