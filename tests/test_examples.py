@@ -392,3 +392,18 @@ def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: 
 
     check_role("leader", "rally")  # a leader written on the public hooks leads on the Crossing too
     check_role("strategist", "practice")
+
+
+def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: Path) -> None:
+    """examples/moonshot.yaml: the drone's harvest sim (zone parked on the goal at the paper's pace) and the
+    harvest_follower culture reach the followers' training config; a tiny budget runs through step 2."""
+    tiny = ["followers.0.params.episodes=1", "followers.0.params.steps=30", "followers.0.params.checkpoint_every=1"]
+    config = load_config(PipelineConfig, EXAMPLES / "moonshot.yaml", tiny)
+    results = Pipeline(config, tmp_path / "moon").run(stop_after="followers")
+    assert [(s.name, s.episode_length) for s in results["scout"].sims if s.kind == "follower_harvest"] == [
+        ("follower_harvest_3", 500)
+    ]
+    train = yaml.safe_load(next((tmp_path / "moon" / "steps" / "2_followers").rglob("config.yaml")).read_text())
+    assert train["culture"]["id"] == "harvest_follower" and train["zones"][0]["name"] == "harvest_3"
+    assert train["zones"][0]["durations"] == [100, 100, 300] and train["zones"][0]["waypoints"][-1] == [54, 4]
+    assert train["learn"]["lr"] == 0.001 and train["learn"]["t0"] == 1.5

@@ -134,8 +134,32 @@ def test_a_changed_tensor_file_is_refused(tmp_path: Path, capsys: pytest.Capture
 def test_an_unknown_shipped_name_lists_the_shipped_teams(capsys: pytest.CaptureFixture) -> None:
     assert main(["evaluate", "pretrained:moonshot-typo", "--no-progress"]) == 2
     assert one_error_line(capsys) == (
-        "ctma evaluate: error: no shipped team pretrained:moonshot-typo; shipped teams: pretrained:baseline"
+        "ctma evaluate: error: no shipped team pretrained:moonshot-typo; shipped teams: pretrained:baseline, "
+        "pretrained:moonshot"
     )
+
+
+def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tmp_path: Path) -> None:
+    result = evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3")
+    assert KEYS <= set(result) and result["kind"] == "pretrained" and result["episodes"] == 3
+    assert "the team's leader" in result["protocol"]["description"] and result["protocol"]["game"]["map"] == "food_d37"
+    assert result["crossed_ci"] is not None and result["crossed_mean"] > 5  # a trained, led team crosses
+    assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
+    spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
+    assert spec["provenance"]["source"] == "pipeline" and spec["culture"]["id"] == "harvest_follower"
+    budget = spec["provenance"]["budget"]
+    assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
+    assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
+
+
+def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:
+    """pretrained:moonshot is seed 0's pipeline team: its evaluation equals that row of docs/results/moonshot.json."""
+    committed = json.loads((ROOT / "docs" / "results" / "moonshot.json").read_text())
+    row = next(r for r in committed["teams"]["moonshot"]["runs"] if r["seed"] == 0)
+    result = evaluate_json(tmp_path, "pretrained:moonshot")
+    assert result["episodes"] == row["episodes"] == 30
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci"):
+        assert result[key] == row[key]
 
 
 # ------------------------------------------------------------------------------------------ run directories

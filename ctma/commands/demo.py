@@ -32,8 +32,39 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(PipelineConfig, demo_config_path(), args.overrides)
     args.run_dir = Path(args.out)
-    run_pipeline(config, args.run_dir, device=args.device, progress=not args.no_progress)
+    results = run_pipeline(config, args.run_dir, device=args.device, progress=not args.no_progress)
+    if "evaluate" in results:
+        show_shipped_teams(args.run_dir, config)
     return 0
+
+
+def show_shipped_teams(run_dir: Path, config: object) -> Path:
+    """Evaluate the shipped teams (moonshot and baseline) beside the pipeline's team, print the table and write
+    it with a GIF of the moonshot team to ``run_dir/shipped/``."""
+    import json
+
+    from ctma.io.files import atomic_write_text
+    from ctma.teams.showcase import shipped_table, show_shipped
+
+    settings = config.evaluation  # type: ignore[attr-defined]
+    out = run_dir / "shipped"
+    print(f"evaluating the shipped teams: {settings.episodes} episodes x 500 steps each")
+    rows = show_shipped(out, episodes=settings.episodes, gif=settings.gif, gif_every=settings.gif_every)
+    pipeline_rows = json.loads((run_dir / "steps" / "5_evaluate" / "eval.json").read_text())
+    lines = ["## The shipped teams beside this run", "", shipped_table(rows), "",
+             "This run, at the demo's small budget (its report: `steps/5_evaluate/report.md`):", "",
+             "| team | agents crossed (of 10) | apples per agent |", "|---|---:|---:|"]
+    for name, row in pipeline_rows.items():
+        if not name.startswith("fixed: "):
+            lines.append(f"| {name} | {row['crossed_mean']:.2f} ± {row['crossed_ci']:.2f} | "
+                         f"{row['apples_per_agent_mean']:.2f} ± {row['apples_per_agent_ci']:.2f} |")
+    if settings.gif:
+        lines += ["", "![the shipped moonshot team](shipped.gif)"]
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(out / "shipped.md", text)
+    print(text)
+    print(f"shipped teams: {out / 'shipped.md'}")
+    return out
 
 
 def resume_hint(args: argparse.Namespace) -> tuple[str | None, str] | None:

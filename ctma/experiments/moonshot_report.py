@@ -125,7 +125,9 @@ def held_out_against_baseline(
         seed = derive_seed(config.seed, "held-out-vs-baseline", variant.name)
         chosen = evaluate_leader(
             make_candidate_leader(strategist.config.candidates.leader(choice.leader_id)),
-            lambda num_envs, actor_seed: make_candidate_follower(follower, game, actor_seed),
+            lambda num_envs, actor_seed, follower=follower, game=game: make_candidate_follower(
+                follower, game, actor_seed
+            ),
             game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
         )
         base = evaluate_leader(
@@ -257,6 +259,36 @@ def findings(results: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def findings_text(results: dict[str, Any]) -> str:
+    """The page's verdicts, in words generated from the numbers (so no sentence can go stale)."""
+    teams = results["teams"]
+
+    def pair(key: str) -> tuple[tuple[float, float | None], tuple[float, float | None]]:
+        rows = teams[key]["runs"]
+        return seed_summary(rows, "crossed_mean"), seed_summary(rows, "apples_per_agent_mean")
+
+    (mc, ma), (bc, ba), (tc, ta) = pair("moonshot"), pair("baseline"), pair("trajectory_followers")
+    facts = findings(results)
+    rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
+    won = sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich)
+    lines = [
+        f"* **Crossing**: the moonshot team crosses {_pm(*mc)} of 10 agents (goal ≥ 9.5: "
+        f"{'met' if facts['crossed_goal_met'] else 'not met'}); the paper's T8 followers {_pm(*tc)}, the baseline "
+        f"{_pm(*bc)}.",
+        f"* **Eating**: {_pm(*ma)} apples per agent against the same-budget baseline's {_pm(*ba)} "
+        f"({'more' if facts['apples_above_baseline'] else 'fewer'}) and the T8 followers' {_pm(*ta)}.",
+        "* **Against the paper's T8 followers**: "
+        + ("better on both." if facts["beats_trajectory_followers_on_both"] else
+           f"crossing {'higher' if mc[0] > tc[0] else 'not higher'}, "
+           f"apples {'higher' if ma[0] > ta[0] else 'not higher'}."),
+        f"* **Held-out variants**: where a rich pile exists, the strategist's choice scores above the baseline in "
+        f"{won} of {len(rich)} (variant, seed) cells; the strategist's own held-out report reaches at least "
+        f"{100 * facts['held_out_ratio_min']:.1f}% of the best per-variant choice (goal ≥ 95%: "
+        f"{'met' if facts['held_out_ratio_min'] >= 0.95 else 'not met'}).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     """Crossed against apples per agent: every seed of every team, the teams' means with their intervals, the
     moonshot runs' fixed pairs, the planners and the free bound."""
@@ -306,6 +338,7 @@ __all__ = [
     "evaluate_moonshot",
     "evaluate_trajectory_followers",
     "findings",
+    "findings_text",
     "held_out_against_baseline",
     "held_out_table",
     "seed_summary",

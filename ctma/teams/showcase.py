@@ -1,0 +1,78 @@
+"""The shipped teams, evaluated and drawn: what ``ctma demo`` shows after its small-budget pipeline.
+
+:func:`show_shipped` runs each shipped team's own evaluation (``ctma evaluate pretrained:NAME``), writes each
+evaluation as JSON and a GIF of the first team's episode, and returns the rows; :func:`shipped_table` renders
+rows as the markdown table the demo prints and docs/moonshot.md publishes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+SHOWCASE = ("moonshot", "baseline")
+"""The shipped teams the demo shows, in order (the first one is drawn)."""
+
+
+def _pm(mean: float, half: float | None) -> str:
+    return f"{mean:.2f}" if half is None else f"{mean:.2f} ± {half:.2f}"
+
+
+def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
+    """A markdown table of shipped teams' evaluations (``TeamEvaluation`` JSON dicts by team name)."""
+    lines = [
+        "| shipped team | what it is | evaluation | agents crossed (of 10) | apples per agent |",
+        "|---|---|---|---:|---:|",
+    ]
+    for name, row in rows.items():
+        lines.append(
+            f"| `pretrained:{name}` | {row['label']} | {row['episodes']} × {row['steps']}, seed {row['seed']} | "
+            f"{_pm(row['crossed_mean'], row['crossed_ci'])} | "
+            f"{_pm(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
+        )
+    return "\n".join(lines)
+
+
+def show_shipped(
+    out: Path, names: Sequence[str] = SHOWCASE, *, episodes: int | None = None, gif: bool = True, gif_every: int = 3
+) -> dict[str, dict[str, Any]]:
+    """Evaluate shipped teams (each with its own evaluation; ``episodes`` overrides the count) into
+    ``out/NAME.json``, and draw the first one's first episode as ``out/shipped.gif``.
+
+    Args:
+        out: The folder to write into (created).
+        names: Shipped team names (``pretrained:NAME``).
+        episodes: Episodes per evaluation (default: each team's own, 30).
+        gif: Whether to draw the GIF.
+        gif_every: Render every n-th step into the GIF.
+
+    Returns:
+        The evaluations as JSON dicts, by name.
+
+    Raises:
+        ConfigError: For a name that is no shipped team (listing the shipped ones).
+    """
+    import json
+
+    from ctma.teams.loading import PRETRAINED_PREFIX, load_team
+
+    teams = {name: load_team(PRETRAINED_PREFIX + name) for name in names}  # every name checked before any work
+    out.mkdir(parents=True, exist_ok=True)
+    rows: dict[str, dict[str, Any]] = {}
+    for name, team in teams.items():
+        evaluation = team.evaluate(episodes=episodes)
+        evaluation.to_json(out / f"{name}.json")
+        rows[name] = json.loads(evaluation.to_json())
+    if gif and names:
+        from ctma.report import team_gif
+        from ctma.teams.teams import NetworkTeam
+
+        first = teams[names[0]]
+        assert isinstance(first, NetworkTeam)  # a shipped team is networks with their spec
+        leader, actor, game = first.one_episode()
+        team_gif(leader, actor, game, out / "shipped.gif", every=gif_every)
+    return rows
+
+
+__all__ = ["SHOWCASE", "shipped_table", "show_shipped"]
