@@ -31,13 +31,13 @@ leaders:
 leader_eval_episodes: 4
 strategist:
   id: master-policy
-  # Trained on 8 drawn variants, reported on the default held-out ones (the paper's map, the rich pile in the
+  # Trained on 16 drawn variants (8 episodes per variant and pair), reported on the default held-out ones (the paper's map, the rich pile in the
   # south-east or north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's
   # evaluation measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
   train:
-    variants: 8
+    variants: 16
     scripted_followers: [food-seeking]
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking]]
-    evaluation: {episodes: 4, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
+    evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}
