@@ -31,8 +31,8 @@ leaders:
 leader_eval_episodes: 4
 strategist:
   id: master-policy
-  # Trained on 16 drawn variants (8 episodes per variant and pair), reported on the default held-out ones (the paper's map, the rich pile in the
-  # south-east or north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's
+  # Trained on 16 drawn variants (8 episodes per variant and pair), reported on the default held-out ones (the
+  # paper's map, the rich pile in the south-east or north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's
   # evaluation measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
   train:
     variants: 16

@@ -30,8 +30,10 @@ PLAIN_NORM = RESULTS / "numerics_plain_norm.json"
 DEMO = RESULTS / "demo"
 BENCHMARKS = RESULTS / "benchmarks"
 CEILING = RESULTS / "ceiling.json"
+MOONSHOT = RESULTS / "moonshot.json"
+SHIPPED = RESULTS / "moonshot" / "shipped"
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
-        ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md"]
+        ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
 BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
                    re.S)
@@ -219,7 +221,34 @@ def ceiling_teams_block() -> str:
     return _lines(lines)
 
 
+def moonshot_block(table: str) -> Callable[[], str]:
+    """One table of docs/moonshot.md, from docs/results/moonshot.json (``python scripts/moonshot.py``)."""
+
+    def render() -> str:
+        from ctma.experiments import moonshot_report
+
+        return str(getattr(moonshot_report, table)(json.loads(MOONSHOT.read_text())))
+
+    return render
+
+
+def shipped_block() -> str:
+    """The shipped teams' own evaluations (``ctma evaluate pretrained:NAME --json``), committed beside the
+    moonshot results, as `ctma demo` prints them."""
+    from ctma.teams.showcase import shipped_table
+
+    rows = {path.stem: json.loads(path.read_text()) for path in sorted(SHIPPED.glob("*.json"))}
+    return _lines([shipped_table(rows), "", "`ctma evaluate pretrained:NAME --json FILE` writes each row "
+                   "(30 episodes × 500 steps on food_d37, `paper` rules, each team's own seed); `ctma demo` "
+                   "prints the same table after its pipeline."])
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "moonshot-teams": moonshot_block("team_table"),
+    "moonshot-seeds": moonshot_block("seed_table"),
+    "moonshot-held-out": moonshot_block("held_out_table"),
+    "moonshot-findings": moonshot_block("findings_text"),
+    "shipped-teams": shipped_block,
     "ceiling-teams": ceiling_teams_block,
     "ceiling": ceiling_block,
     "tour-times": tour_times_block,
@@ -254,10 +283,12 @@ def regenerate(text: str, blocks: dict[str, Callable[[], str]] = BLOCKS) -> tupl
 
 def plots() -> list[Path]:
     """The seed-band plots of the grid's presets, written beside the results."""
+    from ctma.experiments.moonshot_report import tradeoff_plot
     from ctma.experiments.tables import band_plot
 
     results = _grid()
-    return [band_plot(results, preset, RESULTS / f"curves_{preset}.png") for preset in results.presets()]
+    written = [band_plot(results, preset, RESULTS / f"curves_{preset}.png") for preset in results.presets()]
+    return [*written, tradeoff_plot(json.loads(MOONSHOT.read_text()), RESULTS / "moonshot_tradeoff.png")]
 
 
 def import_demo(run_dir: Path) -> None:

@@ -173,3 +173,40 @@ def test_the_ceiling_statement_holds_for_the_committed_results() -> None:
     relay, plans = ceiling["planners"]["relay"], ceiling["bounds"]["plans"]
     assert relay["crossed_mean"] == 10 and relay["apples_per_agent_mean"] == plans["free"]["per_agent"]
     assert plans["straight"]["per_agent"] < plans["free"]["per_agent"]
+
+
+def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
+    """Each statement of docs/moonshot.md's "What limits it", checked against docs/results/moonshot.json."""
+    from ctma.experiments.moonshot_report import seed_summary
+
+    results = json.loads((ROOT / "docs" / "results" / "moonshot.json").read_text())
+    page = (ROOT / "docs" / "moonshot.md").read_text()
+    teams = results["teams"]
+    runs = teams["moonshot"]["runs"]
+    trajectory = teams["trajectory_followers"]["runs"]
+    park = [run["fixed_pairs"]["park+harvester"] for run in runs]
+    learned = [row for run in runs for pair, row in run["fixed_pairs"].items() if pair.endswith("+harvester")]
+    # The learned followers move the trade-off: more apples than T8 in every seed, crossing intervals overlap.
+    assert min(r["apples_per_agent_mean"] for r in park) > max(r["apples_per_agent_mean"] for r in trajectory)
+    (park_c, park_h), (traj_c, traj_h) = seed_summary(park, "crossed_mean"), seed_summary(trajectory, "crossed_mean")
+    assert abs(park_c - traj_c) <= park_h + traj_h
+    assert max(r["crossed_mean"] for r in learned) < 9.5
+    # The regrowth caps the apples: the straight bound, learned pairs under two thirds of it, the baseline
+    # above nine tenths of it with fewer than half its agents across.
+    ceiling = json.loads((ROOT / "docs" / "results" / "ceiling.json").read_text())
+    straight = ceiling["bounds"]["plans"]["straight"]["per_agent"]
+    assert f"`straight` bound, {straight:.1f} apples per agent" in page
+    assert max(r["apples_per_agent_mean"] for r in learned) < 2 / 3 * straight
+    assert seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0] > 0.9 * straight
+    assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
+    # The strategist picks the harvest team on the paper's map in one seed of three; below 95% held out in each.
+    on_the_map = [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == "food_d37"]
+    assert len(runs) == 3 and sum("harvester" in row["chosen"] for row in on_the_map) == 1
+    assert sum("harvester" in run["choice"] for run in runs) == 1
+    assert all(entry["strategist"]["ratio"] < 0.95 for entry in results["held_out"])
+    # Where crossing does not pay the baseline stays ahead: no rich pile in every seed, walled off in two of three.
+    def baseline_ahead(variant: str) -> int:
+        rows = [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]
+        return sum(row["baseline_score_mean"] > row["chosen_score_mean"] for row in rows)
+
+    assert baseline_ahead("no_rich") == 3 and baseline_ahead("walled_east") == 2

@@ -44,9 +44,18 @@ def _row(evaluation: Any, **extra: Any) -> dict[str, Any]:
     }
 
 
+def pair_of_row(row_name: str) -> str:
+    """The (leader+follower) pair of a pipeline eval.json row: ``fixed: P`` or the chosen ``CTMA team (P)``."""
+    if row_name.startswith("fixed: "):
+        return row_name.removeprefix("fixed: ")
+    if row_name.startswith("CTMA team (") and row_name.endswith(")"):
+        return row_name.removeprefix("CTMA team (").removesuffix(")")
+    return ""  # the temperature baseline
+
+
 def evaluate_moonshot(runs: Sequence[Path], episodes: int | None = None) -> list[dict[str, Any]]:
-    """Each pipeline run's chosen team through its own evaluation (``ctma evaluate RUN``), and its fixed
-    pairs as the run's evaluate step recorded them (``steps/5_evaluate/eval.json``)."""
+    """Each pipeline run's chosen team through its own evaluation (``ctma evaluate RUN``), and every candidate
+    pair (the chosen one too) as the run's evaluate step recorded it (``steps/5_evaluate/eval.json``)."""
     from ctma.teams import load_team
 
     rows = []
@@ -55,8 +64,8 @@ def evaluate_moonshot(runs: Sequence[Path], episodes: int | None = None) -> list
         evaluation = team.evaluate(episodes=episodes)
         recorded = json.loads((Path(run) / "steps" / "5_evaluate" / "eval.json").read_text())
         fixed = {
-            name.removeprefix("fixed: "): {k: v for k, v in row.items() if k.endswith(("_mean", "_ci"))}
-            for name, row in recorded.items() if name.startswith("fixed: ")
+            pair_of_row(name): {k: v for k, v in row.items() if k.endswith(("_mean", "_ci"))}
+            for name, row in recorded.items() if pair_of_row(name)
         }
         rows.append(_row(evaluation, seed=team.default_seed, choice=team.label, fixed_pairs=fixed))
     return rows
@@ -307,11 +316,12 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.errorbar(a, c, xerr=a_ci or 0, yerr=c_ci or 0, fmt="o", color=colour, capsize=3,
                     label=TEAM_TITLES[key].replace("**", ""))
     pairs = sorted({p for r in results["teams"]["moonshot"]["runs"] for p in r["fixed_pairs"]})
-    for pair in pairs:
+    for index, pair in enumerate(pairs):
         rows = [r["fixed_pairs"][pair] for r in results["teams"]["moonshot"]["runs"] if pair in r["fixed_pairs"]]
         a, c = seed_summary(rows, "apples_per_agent_mean")[0], seed_summary(rows, "crossed_mean")[0]
         ax.scatter([a], [c], marker="x", color="tab:green", s=30)
-        ax.annotate(pair, (a, c), fontsize=7, xytext=(3, -9), textcoords="offset points")
+        # Pairs sit close together: alternate the labels above and below their marks.
+        ax.annotate(pair, (a, c), fontsize=7, xytext=(4, 5 if index % 2 else -10), textcoords="offset points")
     for plan, planner in results["ceiling"]["planners"].items():
         ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
         ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
@@ -323,7 +333,8 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     ax.set_xlim(0, results["ceiling"]["free"] + 3)
     ax.set_ylim(0, 10.5)
     ax.legend(fontsize=7, loc="lower left")
-    ax.set_title("Crossing against eating: every seed, team means with 95% intervals over seeds", fontsize=9)
+    ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds, "
+                 "the moonshot runs' pairs (x)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -341,6 +352,7 @@ __all__ = [
     "findings_text",
     "held_out_against_baseline",
     "held_out_table",
+    "pair_of_row",
     "seed_summary",
     "seed_table",
     "strategist_summary",

@@ -12,6 +12,7 @@ from ctma.experiments.moonshot_report import (
     findings,
     findings_text,
     held_out_table,
+    pair_of_row,
     seed_summary,
     seed_table,
     team_table,
@@ -92,3 +93,8 @@ def test_the_tradeoff_plot_is_written(tmp_path: Path) -> None:
     path = tradeoff_plot(_results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0)), tmp_path / "plot.png")
     with Image.open(path) as image:
         assert image.size[0] > 400 and image.size[1] > 300
+
+
+def test_every_pair_of_a_pipeline_evaluation_is_found_the_chosen_one_too() -> None:
+    names = ["temperature baseline", "CTMA team (park+harvester)", "fixed: none+food-seeking"]
+    assert [pair_of_row(n) for n in names] == ["", "park+harvester", "none+food-seeking"]
