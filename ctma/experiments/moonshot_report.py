@@ -23,6 +23,8 @@ from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
 """The leader the paper's T8 followers are evaluated under: the zone on T8 with the evaluation durations."""
+SCORE_WEIGHTS = {"crossed": 1.0, "apples_per_agent": 0.25}
+"""The strategist's score in examples/moonshot.yaml: agents crossed + 0.25 x apples per agent."""
 HAS_RICH = {"no_rich": False}
 """Held-out variants without a rich pile (every other shipped variant has one)."""
 
@@ -175,7 +177,7 @@ def _pm(mean: float, half: float | None, digits: int = 2) -> str:
 
 
 TEAM_TITLES = {
-    "moonshot": "**moonshot**: harvest followers, the strategist's leader",
+    "moonshot": "**moonshot**: each run's strategist's team",
     "trajectory_followers": "the paper's T8 followers (T0 = 1.5), zone on T8",
     "baseline": "temperature baseline (T0 = 1.0, 300 steps)",
 }
@@ -188,15 +190,19 @@ def team_table(results: dict[str, Any]) -> str:
         "|---|---|---:|---:|---:|---:|",
     ]
     free = results["ceiling"]["free"]
-    for key, title in TEAM_TITLES.items():
-        team = results["teams"][key]
-        rows = team["runs"]
+
+    def row(title: str, budget: str, rows: Sequence[dict[str, Any]]) -> str:
         crossed = seed_summary(rows, "crossed_mean")
         apples = seed_summary(rows, "apples_per_agent_mean")
-        lines.append(
-            f"| {title} | {team['budget']} | {len(rows)} | {_pm(*crossed)} | {_pm(*apples)} | "
-            f"{100 * apples[0] / free:.0f}% |"
-        )
+        return (f"| {title} | {budget} | {len(rows)} | {_pm(*crossed)} | {_pm(*apples)} | "
+                f"{100 * apples[0] / free:.0f}% |")
+
+    for key, title in TEAM_TITLES.items():
+        team = results["teams"][key]
+        lines.append(row(title, team["budget"], team["runs"]))
+        if key == "moonshot":
+            pair, rows = best_pair(results)
+            lines.append(row(f"the same runs' best pair by the strategist's score: `{pair}`", team["budget"], rows))
     for plan, planner in results["ceiling"]["planners"].items():
         lines.append(
             f"| scripted planner `{plan}` (sees everything) | none | - | {planner['crossed_mean']:.2f} | "
@@ -204,6 +210,22 @@ def team_table(results: dict[str, Any]) -> str:
         )
     lines.append(f"| ceiling: any team (`free` bound) | - | - | 10 | {free:.1f} | 100% |")
     return "\n".join(lines) + "\n"
+
+
+def best_pair(results: dict[str, Any]) -> tuple[str, list[dict[str, Any]]]:
+    """The candidate pair of the moonshot runs with the highest mean strategist score (:data:`SCORE_WEIGHTS`)
+    over the seeds that evaluated it, and its rows."""
+    runs = results["teams"]["moonshot"]["runs"]
+    pairs = sorted({p for run in runs for p in run["fixed_pairs"]})
+
+    def rows_of(pair: str) -> list[dict[str, Any]]:
+        return [run["fixed_pairs"][pair] for run in runs if pair in run["fixed_pairs"]]
+
+    def score(pair: str) -> float:
+        return sum(SCORE_WEIGHTS[k] * seed_summary(rows_of(pair), f"{k}_mean")[0] for k in SCORE_WEIGHTS)
+
+    best = max(pairs, key=score)
+    return best, rows_of(best)
 
 
 def seed_table(results: dict[str, Any]) -> str:
@@ -345,7 +367,9 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
 __all__ = [
     "FOLLOWER_LEADER",
     "TEAM_TITLES",
+    "SCORE_WEIGHTS",
     "baseline_rows",
+    "best_pair",
     "evaluate_moonshot",
     "evaluate_trajectory_followers",
     "findings",

@@ -9,6 +9,8 @@ import pytest
 
 from ctma.eval.metrics import mean_ci
 from ctma.experiments.moonshot_report import (
+    SCORE_WEIGHTS,
+    best_pair,
     findings,
     findings_text,
     held_out_table,
@@ -57,6 +59,7 @@ def test_a_team_is_the_mean_over_seeds_with_a_t_interval_over_seeds() -> None:
     table = team_table(results)
     assert f"| 3 | 9.70 ± {mean_ci([9.6, 9.7, 9.8])[1]:.2f} | 38.00 ± {half:.2f} | 83% |" in table
     assert "| scripted planner `relay` (sees everything) | none | - | 10.00 | 46.00 | 100% |" in table
+    assert "best pair by the strategist's score: `park+harvester` | 1500 episodes x 500 steps | 3 | 9.00" in table
 
 
 def test_the_verdicts_follow_the_numbers() -> None:
@@ -98,3 +101,17 @@ def test_the_tradeoff_plot_is_written(tmp_path: Path) -> None:
 def test_every_pair_of_a_pipeline_evaluation_is_found_the_chosen_one_too() -> None:
     names = ["temperature baseline", "CTMA team (park+harvester)", "fixed: none+food-seeking"]
     assert [pair_of_row(n) for n in names] == ["", "park+harvester", "none+food-seeking"]
+
+
+def test_the_best_pair_is_the_highest_strategist_score_and_the_weights_are_the_config_s() -> None:
+    import yaml
+
+    results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
+    for run in results["teams"]["moonshot"]["runs"]:
+        run["fixed_pairs"]["none+food-seeking"] = {"crossed_mean": 4.0, "apples_per_agent_mean": 24.0}
+        run["fixed_pairs"]["T8+harvester"] = {"crossed_mean": 9.8, "apples_per_agent_mean": 14.0}
+    # 9 + 0.25 * 30 = 16.5 beats 9.8 + 3.5 = 13.3 and 4 + 6 = 10.
+    assert best_pair(results)[0] == "park+harvester" and len(best_pair(results)[1]) == 3
+    config = yaml.safe_load((Path(__file__).resolve().parents[2] / "examples" / "moonshot.yaml").read_text())
+    score = config["strategist"]["train"]["evaluation"]["score"]
+    assert {k: score[k] for k in SCORE_WEIGHTS} == SCORE_WEIGHTS and score["speed"] == 0.0
