@@ -9,17 +9,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ctma.eval.metrics import plus_minus
 from ctma.sims.crossing.config import CrossingConfig
 
 if TYPE_CHECKING:
     from ctma.pipeline.config import PipelineConfig
     from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
-
-
-def _pm(mean: float | None, half: float | None, digits: int = 2) -> str:
-    if mean is None:
-        return "—"
-    return f"{mean:.{digits}f}" if half is None else f"{mean:.{digits}f} ± {half:.{digits}f}"
 
 
 def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None) -> str:
@@ -32,8 +27,8 @@ def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None)
         label = f"**{name}**" if name == highlight else name
         first = row.get("first_crossing_mean")
         lines.append(
-            f"| {label} | {_pm(row['crossed_mean'], row['crossed_ci'])} | "
-            f"{_pm(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} | "
+            f"| {label} | {plus_minus(row['crossed_mean'], row['crossed_ci'])} | "
+            f"{plus_minus(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} | "
             f"{'—' if first is None else f'{first:.0f}'} | {row['episodes']} × {row['steps']} |"
         )
     return "\n".join(lines)

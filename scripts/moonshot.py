@@ -19,7 +19,6 @@ import argparse
 import json
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         strategist_summary,
     )
     from ctma.experiments.results import ReproduceResults
+    from ctma.io.files import atomic_write_text
     from ctma.io.runs import RunDir
     from ctma.pipeline import PipelineConfig
     from ctma.training.run import load_run_config
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             for run, config in zip(args.runs, configs, strict=True)
         ],
     }
-    _write(args.out, json.dumps(results, indent=1) + "\n")
+    atomic_write_text(args.out, json.dumps(results, indent=1) + "\n")
     for run, config in zip(args.runs, configs, strict=True):
         target = args.out.parent / "moonshot" / f"s{config.seed}"
         for name in COPIED:
@@ -109,14 +109,6 @@ def _ceiling() -> dict:
             for plan, run in ceiling["planners"].items()
         },
     }
-
-
-def _write(path: Path, text: str) -> None:
-    """Write through a temporary file in the same folder, so a fault never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
-        handle.write(text)
-    Path(handle.name).replace(path)
 
 
 if __name__ == "__main__":

@@ -44,6 +44,7 @@ def show_shipped_teams(run_dir: Path, config: object) -> Path:
     import json
 
     from ctma.io.files import atomic_write_text
+    from ctma.report import results_table
     from ctma.teams.showcase import shipped_table, show_shipped
 
     settings = config.evaluation  # type: ignore[attr-defined]
@@ -51,13 +52,10 @@ def show_shipped_teams(run_dir: Path, config: object) -> Path:
     print(f"evaluating the shipped teams: {settings.episodes} episodes x 500 steps each")
     rows = show_shipped(out, episodes=settings.episodes, gif=settings.gif, gif_every=settings.gif_every)
     pipeline_rows = json.loads((run_dir / "steps" / "5_evaluate" / "eval.json").read_text())
+    own = {name: row for name, row in pipeline_rows.items() if not name.startswith("fixed: ")}
     lines = ["## The shipped teams beside this run", "", shipped_table(rows), "",
              "This run, at the demo's small budget (its report: `steps/5_evaluate/report.md`):", "",
-             "| team | agents crossed (of 10) | apples per agent |", "|---|---:|---:|"]
-    for name, row in pipeline_rows.items():
-        if not name.startswith("fixed: "):
-            lines.append(f"| {name} | {row['crossed_mean']:.2f} ± {row['crossed_ci']:.2f} | "
-                         f"{row['apples_per_agent_mean']:.2f} ± {row['apples_per_agent_ci']:.2f} |")
+             results_table(own)]
     if settings.gif:
         lines += ["", "![the shipped moonshot team](shipped.gif)"]
     text = "\n".join(lines) + "\n"

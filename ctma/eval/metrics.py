@@ -114,6 +114,16 @@ class EpisodeMetrics:
         return self._env_reward.sum(axis=-1) / self.num_agents
 
 
+def plus_minus(mean: float | None, half: float | None, digits: int = 2) -> str:
+    """``"mean ± half"`` for tables: just the mean when there is no interval (``None`` or ``nan``, e.g. one
+    sample), ``"—"`` when there is no mean."""
+    if mean is None:
+        return "—"
+    if half is None or math.isnan(half):
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} ± {half:.{digits}f}"
+
+
 def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float]:
     """The mean and the half-width of its two-sided t confidence interval.
 

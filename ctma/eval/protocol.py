@@ -35,7 +35,7 @@ from pydantic import Field, field_validator, model_validator
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
+from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci, plus_minus
 from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import CrossingConfig, Zone
 from ctma.sims.protocol import Actor, make_vec_sim
@@ -258,8 +258,8 @@ class EvalReport(StrictModel):
             "|---|---:|---:|---:|---:|",
         ]
         for c in self.cases:
-            crossed = _pm(c.crossed_mean, c.crossed_ci, digits)
-            apples = _pm(c.apples_per_agent_mean, c.apples_per_agent_ci, digits)
+            crossed = plus_minus(c.crossed_mean, c.crossed_ci, digits)
+            apples = plus_minus(c.apples_per_agent_mean, c.apples_per_agent_ci, digits)
             lines.append(f"| {c.case} | {c.episodes} | {c.steps} | {crossed} | {apples} |")
         if len(self.cases) > 1:
             row = aggregate([self])
@@ -508,10 +508,6 @@ def _looks_like_factory(obj: Callable[..., Any]) -> bool:
 
 def _finite_or_none(value: float) -> float | None:
     return None if math.isnan(value) else float(value)
-
-
-def _pm(mean: float, half: float | None, digits: int) -> str:
-    return f"{mean:.{digits}f}" if half is None else f"{mean:.{digits}f} ± {half:.{digits}f}"
 
 
 __all__ = [

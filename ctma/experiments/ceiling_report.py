@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from ctma.eval.ceiling import PLANS, CeilingBound, ceiling
+from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import BASELINE_STEPS, PAPER_EPISODES, EvalProtocolConfig, evaluate
 from ctma.experiments.paper_numbers import BASELINE, CHECKPOINTS, TABLE7_TRAJECTORY
 from ctma.roles.planners import PLANNER_PLANS, HarvestPlanner
@@ -112,10 +113,6 @@ def build_results(episodes: int = PAPER_EPISODES, seed: int = 0) -> dict[str, An
     }
 
 
-def _pm(mean: float, half: float | None, digits: int = 2) -> str:
-    return f"{mean:.{digits}f}" if half is None else f"{mean:.{digits}f} ± {half:.{digits}f}"
-
-
 def ceiling_table(results: dict[str, Any]) -> str:
     """The generated block of docs/ceiling.md, from :func:`build_results`' dict (or the committed JSON)."""
     game = results["game"]
@@ -145,9 +142,10 @@ def ceiling_table(results: dict[str, Any]) -> str:
         bound = plans[run["bound_plan"]]["per_agent"]
         share = run["apples_per_agent_mean"] / bound if bound else float("nan")
         lines.append(
-            f"| `{plan}` ({run['episodes']} x {run['steps']}) | {_pm(run['crossed_mean'], run['crossed_ci'])} | "
-            f"{_pm(run['apples_per_agent_mean'], run['apples_per_agent_ci'])} | {bound:.1f} (`{run['bound_plan']}`) | "
-            f"{100 * share:.1f}% |"
+            f"| `{plan}` ({run['episodes']} x {run['steps']}) | "
+            f"{plus_minus(run['crossed_mean'], run['crossed_ci'])} | "
+            f"{plus_minus(run['apples_per_agent_mean'], run['apples_per_agent_ci'])} | "
+            f"{bound:.1f} (`{run['bound_plan']}`) | {100 * share:.1f}% |"
         )
     paper = results["paper"]
     checkpoints = paper["checkpoints"]

@@ -13,12 +13,14 @@ with a 95% t-interval over seeds.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ctma.eval.metrics import mean_ci
+import numpy as np
+
+from ctma.eval.metrics import plus_minus
+from ctma.experiments.results import seed_stats
 from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
@@ -164,16 +166,9 @@ def strategist_summary(run: Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------- rendering (from the dict alone)
 
 
-def seed_summary(rows: Sequence[dict[str, Any]], key: str) -> tuple[float, float | None]:
-    """Mean over seeds of each seed's ``key`` and the 95% t half-width (None for one seed)."""
-    values = [float(r[key]) for r in rows]
-    if len(values) < 2:
-        return values[0], None
-    return mean_ci(values)
-
-
-def _pm(mean: float, half: float | None, digits: int = 2) -> str:
-    return f"{mean:.{digits}f}" if half is None or math.isnan(half) else f"{mean:.{digits}f} ± {half:.{digits}f}"
+def seed_summary(rows: Sequence[dict[str, Any]], key: str) -> tuple[float, float]:
+    """Mean over seeds of each seed's ``key`` and the 95% t half-width (``nan`` for one seed)."""
+    return seed_stats([float(r[key]) for r in rows])
 
 
 TEAM_TITLES = {
@@ -194,7 +189,7 @@ def team_table(results: dict[str, Any]) -> str:
     def row(title: str, budget: str, rows: Sequence[dict[str, Any]]) -> str:
         crossed = seed_summary(rows, "crossed_mean")
         apples = seed_summary(rows, "apples_per_agent_mean")
-        return (f"| {title} | {budget} | {len(rows)} | {_pm(*crossed)} | {_pm(*apples)} | "
+        return (f"| {title} | {budget} | {len(rows)} | {plus_minus(*crossed)} | {plus_minus(*apples)} | "
                 f"{100 * apples[0] / free:.0f}% |")
 
     for key, title in TEAM_TITLES.items():
@@ -236,8 +231,8 @@ def seed_table(results: dict[str, Any]) -> str:
     ]
     for row in results["teams"]["moonshot"]["runs"]:
         lines.append(
-            f"| {row['seed']} | {row['choice']} | {_pm(row['crossed_mean'], row['crossed_ci'])} | "
-            f"{_pm(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
+            f"| {row['seed']} | {row['choice']} | {plus_minus(row['crossed_mean'], row['crossed_ci'])} | "
+            f"{plus_minus(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
         )
     pairs = sorted({p for row in results["teams"]["moonshot"]["runs"] for p in row["fixed_pairs"]})
     lines += ["", "Every candidate pair of the same runs (each run's evaluate step; mean ± 95% t-interval over seeds):",
@@ -245,8 +240,8 @@ def seed_table(results: dict[str, Any]) -> str:
     for pair in pairs:
         rows = [row["fixed_pairs"][pair] for row in results["teams"]["moonshot"]["runs"] if pair in row["fixed_pairs"]]
         lines.append(
-            f"| {pair} | {_pm(*seed_summary(rows, 'crossed_mean'))} | "
-            f"{_pm(*seed_summary(rows, 'apples_per_agent_mean'))} |"
+            f"| {pair} | {plus_minus(*seed_summary(rows, 'crossed_mean'))} | "
+            f"{plus_minus(*seed_summary(rows, 'apples_per_agent_mean'))} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -303,11 +298,11 @@ def findings_text(results: dict[str, Any]) -> str:
     rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
     won = sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich)
     lines = [
-        f"* **Crossing**: the moonshot team crosses {_pm(*mc)} of 10 agents (goal ≥ 9.5: "
-        f"{'met' if facts['crossed_goal_met'] else 'not met'}); the paper's T8 followers {_pm(*tc)}, the baseline "
-        f"{_pm(*bc)}.",
-        f"* **Eating**: {_pm(*ma)} apples per agent against the same-budget baseline's {_pm(*ba)} "
-        f"({'more' if facts['apples_above_baseline'] else 'fewer'}) and the T8 followers' {_pm(*ta)}.",
+        f"* **Crossing**: the moonshot team crosses {plus_minus(*mc)} of 10 agents (goal ≥ 9.5: "
+        f"{'met' if facts['crossed_goal_met'] else 'not met'}); the paper's T8 followers {plus_minus(*tc)}, "
+        f"the baseline {plus_minus(*bc)}.",
+        f"* **Eating**: {plus_minus(*ma)} apples per agent against the same-budget baseline's {plus_minus(*ba)} "
+        f"({'more' if facts['apples_above_baseline'] else 'fewer'}) and the T8 followers' {plus_minus(*ta)}.",
         "* **Against the paper's T8 followers**: "
         + ("better on both." if facts["beats_trajectory_followers_on_both"] else
            f"crossing {'higher' if mc[0] > tc[0] else 'not higher'}, "
@@ -335,7 +330,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.scatter([r["apples_per_agent_mean"] for r in rows], [r["crossed_mean"] for r in rows], color=colour,
                    alpha=0.35, s=18)
         (a, a_ci), (c, c_ci) = (seed_summary(rows, "apples_per_agent_mean"), seed_summary(rows, "crossed_mean"))
-        ax.errorbar(a, c, xerr=a_ci or 0, yerr=c_ci or 0, fmt="o", color=colour, capsize=3,
+        ax.errorbar(a, c, xerr=np.nan_to_num(a_ci), yerr=np.nan_to_num(c_ci), fmt="o", color=colour, capsize=3,
                     label=TEAM_TITLES[key].replace("**", ""))
     pairs = sorted({p for r in results["teams"]["moonshot"]["runs"] for p in r["fixed_pairs"]})
     for index, pair in enumerate(pairs):

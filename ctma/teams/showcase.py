@@ -11,12 +11,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ctma.eval.metrics import plus_minus
+
 SHOWCASE = ("moonshot", "baseline")
 """The shipped teams the demo shows, in order (the first one is drawn)."""
-
-
-def _pm(mean: float, half: float | None) -> str:
-    return f"{mean:.2f}" if half is None else f"{mean:.2f} ± {half:.2f}"
 
 
 def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
@@ -28,8 +26,8 @@ def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
     for name, row in rows.items():
         lines.append(
             f"| `pretrained:{name}` | {row['label']} | {row['episodes']} × {row['steps']}, seed {row['seed']} | "
-            f"{_pm(row['crossed_mean'], row['crossed_ci'])} | "
-            f"{_pm(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
+            f"{plus_minus(row['crossed_mean'], row['crossed_ci'])} | "
+            f"{plus_minus(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
         )
     return "\n".join(lines)
 

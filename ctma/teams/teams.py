@@ -18,6 +18,7 @@ from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel, build
 from ctma.eval.leader import evaluate_leader
+from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import EvalProtocolConfig, EvalReport, aggregate, evaluate
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
@@ -86,8 +87,8 @@ class TeamEvaluation(StrictModel):
         ]
         for case in self.cases:
             lines.append(
-                f"| {case.case} | {self.episodes} | {self.steps} | {_pm(case.crossed_mean, case.crossed_ci)} "
-                f"| {_pm(case.apples_per_agent_mean, case.apples_per_agent_ci)} |"
+                f"| {case.case} | {self.episodes} | {self.steps} | {plus_minus(case.crossed_mean, case.crossed_ci)} "
+                f"| {plus_minus(case.apples_per_agent_mean, case.apples_per_agent_ci)} |"
             )
         if len(self.cases) > 1:
             lines.append(f"| mean of cases | | | {self.crossed_mean:.2f} | {self.apples_per_agent_mean:.2f} |")
@@ -376,10 +377,6 @@ def _from_leader_result(
         cases=[case],
         ctma_version=_version(),
     )
-
-
-def _pm(mean: float, half: float | None) -> str:
-    return f"{mean:.2f}" if half is None else f"{mean:.2f} ± {half:.2f}"
 
 
 __all__ = ["CaseScore", "NetworkTeam", "PipelineTeam", "Team", "TeamEvaluation", "TeamKind"]

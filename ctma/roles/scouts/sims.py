@@ -12,6 +12,7 @@ from ctma.config import StrictModel, build
 from ctma.roles.world import (
     DEFAULT_WINDOW,
     Problem,
+    SimKind,
     SimSpec,
     WorldModel,
     define_problem,
@@ -139,6 +140,16 @@ def build_sim_specs(
     def zone_at(offset: tuple[int, int]) -> tuple[int, int]:
         return goal_zone((corner[0] + offset[0], corner[1] + offset[1]), extent, config.zone_size)[0]
 
+    def sim(kind: SimKind, name: str, map_text: str, zones: ZoneScheduleConfig, description: str) -> SimSpec:
+        """A sim of the problem: its game on ``map_text``, as long as its zone schedule."""
+        length = zones.length
+        assert length is not None  # every schedule built here sets its length
+        return SimSpec(
+            kind=kind, name=name, config=game(map_text, length), zones=zones, episode_length=length,
+            goal=problem.goal, goal_zone=problem.goal_zone, description=description,
+        )
+
+    seen_map = perceived_map(world_model, *extent)
     specs: list[SimSpec] = []
     zone_size = goal_zone((0, 0), extent, config.zone_size)[1]  # shrunk on a field smaller than a zone
     static_seen: list[tuple[int, int]] = []
@@ -148,101 +159,45 @@ def build_sim_specs(
             continue  # two offsets clamped onto the same zone on a small field
         static_seen.append(where)
         label = f"static_{len(static_seen)}"  # not "s1": that names the paper's preset zone
-        specs.append(
-            SimSpec(
-                kind="follower_static",
-                name=f"follower_{label}",
-                config=game(field_map, config.static_length),
-                zones=ZoneScheduleConfig(
-                    kind="static", name=label, zone=(where, zone_size), length=config.static_length
-                ),
-                episode_length=config.static_length,
-                goal=problem.goal,
-                goal_zone=problem.goal_zone,
-                description=f"open {extent[0]}x{extent[1]} field, static zone at {where}",
-            )
-        )
+        zones = ZoneScheduleConfig(kind="static", name=label, zone=(where, zone_size), length=config.static_length)
+        specs.append(sim("follower_static", f"follower_{label}", field_map, zones,
+                         f"open {extent[0]}x{extent[1]} field, static zone at {where}"))
 
     if problem.goal_zone is not None:
         start = zone_at(config.trajectory_start)
         end = goal_zone(problem.goal_zone[0], extent, config.zone_size)[0]
         for count in config.trajectory_waypoints:
-            waypoints = _straight_waypoints(start, end, count)
-            length = config.waypoint_duration * (count - 1) + config.last_stop
-            specs.append(
-                SimSpec(
-                    kind="follower_trajectory",
-                    name=f"follower_trajectory_{count}",
-                    config=game(field_map, length),
-                    zones=ZoneScheduleConfig(
-                        kind="trajectory",
-                        name=f"to_goal_{count}",
-                        waypoints=waypoints,
-                        durations=[config.waypoint_duration] * count,
-                        size=zone_size,
-                        mode="train",
-                        length=length,
-                    ),
-                    episode_length=length,
-                    goal=problem.goal,
-                    goal_zone=problem.goal_zone,
-                    description=f"open field, {count} waypoints from {start} to the goal zone at {end}",
-                )
+            zones = ZoneScheduleConfig(
+                kind="trajectory",
+                name=f"to_goal_{count}",
+                waypoints=_straight_waypoints(start, end, count),
+                durations=[config.waypoint_duration] * count,
+                size=zone_size,
+                mode="train",
+                length=config.waypoint_duration * (count - 1) + config.last_stop,
             )
-
+            specs.append(sim("follower_trajectory", f"follower_trajectory_{count}", field_map, zones,
+                             f"open field, {count} waypoints from {start} to the goal zone at {end}"))
         for count in config.harvest_waypoints:
-            specs.append(_harvest_sim(config, count, start, end, zone_size, problem, world_model, game))
+            parked = config.harvest_length - config.harvest_pace * (count - 1)
+            zones = ZoneScheduleConfig(
+                kind="trajectory",
+                name=f"harvest_{count}",
+                waypoints=_straight_waypoints(start, end, count),
+                durations=[config.harvest_pace] * (count - 1) + [parked],
+                size=zone_size,
+                rule="exact",
+                length=config.harvest_length,
+            )
+            specs.append(sim("follower_harvest", f"follower_harvest_{count}", seen_map, zones,
+                             f"perceived map, {count} waypoints from {start} to the goal zone at {end} "
+                             f"({config.harvest_pace} steps each), parked there"))
 
-    specs.append(
-        SimSpec(
-            kind="leader",
-            name="leader",
-            config=game(perceived_map(world_model, *extent), config.leader_length),
-            zones=ZoneScheduleConfig(kind="none", length=config.leader_length),
-            episode_length=config.leader_length,
-            goal=problem.goal,
-            goal_zone=problem.goal_zone,
-            description=f"perceived {extent[0]}x{extent[1]} map: {len(world_model.apples())} apples seen, "
-            f"unknown cells as floor",
-        )
-    )
+    zones = ZoneScheduleConfig(kind="none", length=config.leader_length)
+    specs.append(sim("leader", "leader", seen_map, zones,
+                     f"perceived {extent[0]}x{extent[1]} map: {len(world_model.apples())} apples seen, "
+                     "unknown cells as floor"))
     return specs
-
-
-def _harvest_sim(
-    config: SimBuildConfig,
-    count: int,
-    start: tuple[int, int],
-    end: tuple[int, int],
-    zone_size: tuple[int, int],
-    problem: Problem,
-    world_model: WorldModel,
-    game: Any,
-) -> SimSpec:
-    """The ``follower_harvest`` sim of ``count`` waypoints: perceived map, zone parked on the goal."""
-    waypoints = _straight_waypoints(start, end, count)
-    length = config.harvest_length
-    parked = length - config.harvest_pace * (count - 1)
-    extent = world_model.extent()
-    return SimSpec(
-        kind="follower_harvest",
-        name=f"follower_harvest_{count}",
-        config=game(perceived_map(world_model, *extent), length),
-        zones=ZoneScheduleConfig(
-            kind="trajectory",
-            name=f"harvest_{count}",
-            waypoints=waypoints,
-            durations=[config.harvest_pace] * (count - 1) + [parked],
-            size=zone_size,
-            rule="exact",
-            length=length,
-        ),
-        episode_length=length,
-        goal=problem.goal,
-        goal_zone=problem.goal_zone,
-        description=f"perceived map, {count} waypoints from {start} to the goal zone at {end} "
-        f"({config.harvest_pace} steps each), parked there",
-    )
 
 
 def _straight_waypoints(start: tuple[int, int], end: tuple[int, int], count: int) -> list[tuple[int, int]]:
