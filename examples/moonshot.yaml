@@ -1,12 +1,15 @@
-# The moonshot team (docs/moonshot.md): followers that cross and then harvest, trained by the pipeline at
-# a third of the paper's follower budget (1000 episodes of 500 steps), one pipeline run per seed:
+# The moonshot team (docs/moonshot.md): followers that cross and then harvest, a team that eats at home, and
+# split teams of both, trained by the pipeline within the paper's follower budget, one pipeline run per seed:
 #
 #   ctma run examples/moonshot.yaml --set seed=0 --out runs/moonshot/s0
 #
 # The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile at the paper's
-# training pace, 100 steps per waypoint, and parked there); the followers learn as the paper's T8 followers do
+# training pace, 100 steps per waypoint, and parked there); the harvesters learn as the paper's T8 followers do
 # (T0 = 1.5, lr 1e-3), but their culture counts an agent that has crossed as inside the zone from then on, so
-# crossing pays once and eating pays after.
+# crossing pays once and eating pays after. The eaters learn as the paper's temperature baseline does (no zone,
+# T0 = 1.0, lr 1e-3, 300-step episodes) in the scouts' leader sim (the perceived map). The strategist may also
+# pick split teams: some agents act with the eaters' networks and stay to eat at home, the rest with the
+# harvesters' and follow the zone across.
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}
@@ -23,6 +26,16 @@ followers:
       sim_kinds: [follower_harvest]
       culture: {id: harvest_follower}
       checkpoint_every: 250
+  - id: reinforce
+    name: eater
+    params:
+      episodes: 2000
+      t0: 1.0
+      lr: 0.001
+      sim_kinds: [leader]
+      culture: {id: pacifist}
+      steps: 300
+      checkpoint_every: 250
 leaders:
   - {id: none}
   - {id: paper-T8, name: T8}
@@ -32,12 +45,18 @@ leader_eval_episodes: 4
 strategist:
   id: master-policy
   # Trained on 16 drawn variants (8 episodes per variant and pair), reported on the default held-out ones (the
-  # paper's map, the rich pile in the south-east or north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's
-  # evaluation measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
+  # paper's map, the rich pile in the south-east or north-east, no rich pile, the rich pile walled off). A pair's
+  # score weighs what the issue's evaluation measures: agents crossed + 0.25 x apples per agent (36 apples weigh
+  # about as much as 10 crossed).
   train:
     variants: 16
     scripted_followers: [food-seeking]
-    pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking]]
+    # Split teams: agents 0-1 (or 0-4) act with the eaters' networks, the others with the harvesters'.
+    split_followers:
+      - {name: mixed2, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
+      - {name: mixed5, parts: {eater: [0, 1, 2, 3, 4], harvester: [5, 6, 7, 8, 9]}}
+    pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
+            [none, eater], [park, mixed2], [park, mixed5]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

@@ -397,13 +397,25 @@ def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: 
 def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: Path) -> None:
     """examples/moonshot.yaml: the drone's harvest sim (zone parked on the goal at the paper's pace) and the
     harvest_follower culture reach the followers' training config; a tiny budget runs through step 2."""
-    tiny = ["followers.0.params.episodes=1", "followers.0.params.steps=30", "followers.0.params.checkpoint_every=1"]
+    tiny = [f"followers.{i}.params.{key}" for i in (0, 1) for key in ("episodes=1", "steps=30", "checkpoint_every=1")]
     config = load_config(PipelineConfig, EXAMPLES / "moonshot.yaml", tiny)
     results = Pipeline(config, tmp_path / "moon").run(stop_after="followers")
     assert [(s.name, s.episode_length) for s in results["scout"].sims if s.kind == "follower_harvest"] == [
         ("follower_harvest_3", 500)
     ]
-    train = yaml.safe_load(next((tmp_path / "moon" / "steps" / "2_followers").rglob("config.yaml")).read_text())
+    runs = tmp_path / "moon" / "steps" / "2_followers"
+    train = yaml.safe_load((runs / "harvester" / "config.yaml").read_text())
     assert train["culture"]["id"] == "harvest_follower" and train["zones"][0]["name"] == "harvest_3"
     assert train["zones"][0]["durations"] == [100, 100, 300] and train["zones"][0]["waypoints"][-1] == [54, 4]
     assert train["learn"]["lr"] == 0.001 and train["learn"]["t0"] == 1.5
+    # The eaters learn as the temperature baseline does: no zone, the pacifist culture, the perceived map.
+    eater = yaml.safe_load((runs / "eater" / "config.yaml").read_text())
+    assert eater["culture"]["id"] == "pacifist" and [z["kind"] for z in eater["zones"]] == ["none"]
+    assert eater["learn"]["t0"] == 1.0 and eater["env"]["map"] == train["env"]["map"]
+    # The split candidates take the trained followers' run directories; every agent is in one part.
+    from ctma.roles.strategist.training import MasterPolicyTrainConfig
+
+    settings = MasterPolicyTrainConfig.model_validate(config.strategist.train)
+    for split in settings.split_followers:
+        assert sorted(a for agents in split.parts.values() for a in agents) == list(range(10))
+        assert set(split.parts) == {"eater", "harvester"}

@@ -1,7 +1,8 @@
 """The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
 
 Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
-(:class:`CrawlerScout`); follower ``"reinforce"`` (:class:`ReinforceFollower`); the leaders of
+(:class:`CrawlerScout`); followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"split"``
+(:class:`SplitFollower`, agents acting with the networks of several trained teams); the leaders of
 :mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
 imported.
 Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The scouts'
@@ -27,6 +28,7 @@ from ctma.roles.base import (
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
 from ctma.roles.scripted import FoodSeekingFollower, ScriptedFollower, ZoneSeekingFollower
+from ctma.roles.split import SplitFollower, SplitFollowerConfig, SplitPart
 from ctma.roles.world import (
     Cell,
     Problem,
@@ -45,6 +47,9 @@ __all__ = [
     "FoodSeekingFollower",
     "ReinforceFollower",
     "ScriptedFollower",
+    "SplitFollower",
+    "SplitFollowerConfig",
+    "SplitPart",
     "ZoneSeekingFollower",
     "ReinforceFollowerConfig",
     "Actor",

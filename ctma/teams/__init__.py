@@ -25,7 +25,7 @@ from ctma.teams.loading import (
     shipped_team_names,
     team_from_train_run,
 )
-from ctma.teams.spec import EvaluationSpec, NetworksSpec, Provenance, TeamSpec
+from ctma.teams.spec import EvaluationSpec, NetworksSpec, Provenance, TeamPart, TeamSpec
 from ctma.teams.teams import CaseScore, NetworkTeam, PipelineTeam, Team, TeamEvaluation
 
 __all__ = [
@@ -38,6 +38,7 @@ __all__ = [
     "Provenance",
     "Team",
     "TeamEvaluation",
+    "TeamPart",
     "TeamSpec",
     "export_team",
     "lead_team",

@@ -18,6 +18,7 @@ from ctma.teams.spec import (
     Budget,
     EvaluationSpec,
     Provenance,
+    TeamPart,
     TeamSpec,
     networks_spec,
     read_team_dir,
@@ -221,14 +222,19 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
     team = pipeline_team(Path(path), device=device)
     candidates = team.strategist.config.candidates
     follower = candidates.follower(team.choice.follower_id)
-    run_dir = follower.params.get("run_dir")
-    if follower.id != "reinforce" or not run_dir:
-        raise ConfigError(
-            f"the strategist of {str(path)!r} chose the follower {follower.name!r} ({follower.id}), which has no "
-            "trained networks to export; only a trained follower team (reinforce) can be"
-        )
-    networks = team_from_train_run(run_dir, run=0, device=device)
-    temperature = follower.params.get("eval_temperature", "final")
+    if follower.id == "split":
+        networks = _split_networks(follower.params, device)
+        temperature: Any = float(follower.params.get("temperature", 1.0))
+    else:
+        run_dir = follower.params.get("run_dir")
+        if follower.id != "reinforce" or not run_dir:
+            raise ConfigError(
+                f"the strategist of {str(path)!r} chose the follower {follower.name!r} ({follower.id}), which has "
+                "no trained networks to export; only trained follower teams (reinforce, or split between them) "
+                "can be"
+            )
+        networks = team_from_train_run(run_dir, run=0, device=device)
+        temperature = follower.params.get("eval_temperature", "final")
     leader = candidates.leader(team.choice.leader_id)
     settings = team.config.evaluation
     problem = Problem.model_validate(team.problem.model_dump(include=set(Problem.model_fields)))
@@ -253,6 +259,32 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
         }
     )
     return NetworkTeam(spec, networks.policy, str(path), "pipeline", device=device)
+
+
+def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
+    """A split follower team (:class:`~ctma.roles.split.SplitFollower` params) as networks: the combined policy,
+    each part's provenance, the first part's culture and zones at the top level."""
+    from ctma.roles.split import SplitFollowerConfig, split_policy
+
+    config = SplitFollowerConfig.model_validate(params)
+    teams = [team_from_train_run(part.run_dir, run=0, checkpoint=part.checkpoint) for part in config.parts]
+    policy = split_policy(list(config.parts))
+    parts = [
+        TeamPart(agents=part.agents, culture=t.spec.culture, zones=t.spec.zones, provenance=t.spec.provenance)
+        for part, t in zip(config.parts, teams, strict=True)
+    ]
+    shares = "; ".join(f"agents {p.agents}: {t.spec.description}" for p, t in zip(config.parts, teams, strict=True))
+    spec = teams[0].spec.model_copy(
+        update={
+            "name": "split",
+            "description": f"a split team ({shares})",
+            "num_agents": config.num_agents,
+            "temperature": config.temperature,
+            "networks": networks_spec(policy, sha256_hex(tensor_file_bytes(policy))),
+            "parts": parts,
+        }
+    )
+    return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), policy, teams[0].source, "train", device=device)
 
 
 def lead_team(

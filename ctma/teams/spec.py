@@ -116,6 +116,15 @@ class Provenance(StrictModel):
     ctma_version: str = Field(..., description="the ctma version that exported the team")
 
 
+class TeamPart(StrictModel):
+    """One trained team's share of a split team (:class:`~ctma.roles.split.SplitFollower`)."""
+
+    agents: list[int] = Field(..., min_length=1, description="the agents acting with this team's networks")
+    culture: CultureConfig = Field(..., description="the culture this team trained under")
+    zones: list[ZoneScheduleConfig] = Field(..., description="the zone schedules this team trained with")
+    provenance: Provenance
+
+
 class TeamSpec(StrictModel):
     """``team.json``: everything evaluating a shipped team needs, and its provenance."""
 
@@ -132,6 +141,19 @@ class TeamSpec(StrictModel):
     game: AnyGameConfig = Field(..., description="the game the team is evaluated in")
     evaluation: EvaluationSpec
     provenance: Provenance
+    parts: list[TeamPart] = Field(
+        default_factory=list,
+        description="a split team: which agents act with which trained team's networks (the top-level "
+        "culture, zones and provenance are the first part's); empty for one trained team",
+    )
+
+    @model_validator(mode="after")
+    def _parts_cover_the_team(self) -> TeamSpec:
+        if self.parts:
+            agents = sorted(a for part in self.parts for a in part.agents)
+            if agents != list(range(self.num_agents)):
+                raise ValueError(f"the parts' agents must be 0..{self.num_agents - 1} once each, got {agents}")
+        return self
 
     @model_validator(mode="after")
     def _leader_matches(self) -> TeamSpec:
@@ -250,6 +272,7 @@ __all__ = [
     "SEED_RULE_TEXT",
     "SPEC_FILE",
     "SeedRule",
+    "TeamPart",
     "TeamSpec",
     "networks_spec",
     "policy_from_tensors",

@@ -27,8 +27,12 @@ from ctma.testing import (
     role_ids,
 )
 
+ASSEMBLED = {("follower", "split")}
+"""Roles built from other trained roles (a split team needs trained teams' run directories): they have no
+defaults to build from and do not train, so tests/roles/test_split.py runs these checks with trained parts."""
 
-@pytest.mark.parametrize(("kind", "role_id"), role_ids())
+
+@pytest.mark.parametrize(("kind", "role_id"), [r for r in role_ids() if r not in ASSEMBLED])
 def test_every_role_builds_and_has_a_strict_config(kind: str, role_id: str) -> None:
     check_role_config(kind, role_id)
 
@@ -38,7 +42,7 @@ def test_every_scout_builds_sims_that_run(scout_id: str) -> None:
     check_scout(scout_id)
 
 
-@pytest.mark.parametrize("follower_id", registry.ids("follower"))
+@pytest.mark.parametrize("follower_id", [f for f in registry.ids("follower") if ("follower", f) not in ASSEMBLED])
 def test_every_follower_trains_a_tiny_episode_and_acts(follower_id: str, tmp_path: Path) -> None:
     check_follower(follower_id, workdir=tmp_path)
 

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
+from ctma.roles.split import SplitFollowerConfig
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
     FollowerCandidate,
@@ -217,11 +218,49 @@ VariantChoice = int | list[str | VariantSpec]
 """A variant family: a count of variants drawn from the seed, or named presets and specs."""
 
 
+class SplitCandidate(StrictModel):
+    """A split follower team built from the pipeline's trained followers
+    (:class:`~ctma.roles.split.SplitFollower`): which agents act with which trained team's networks."""
+
+    name: str = Field(..., min_length=1, description="its name among the candidates")
+    parts: dict[str, list[int]] = Field(
+        ..., min_length=1, description="trained follower name -> the agents acting with its networks"
+    )
+    temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
+
+    def follower_candidate(self, trained: Sequence[FollowerCandidate]) -> FollowerCandidate:
+        """The candidate, its parts' run directories taken from the trained followers.
+
+        Raises:
+            ConfigError: If a part names no trained follower (naming the trained ones), or the agents do not
+                cover the team once each.
+        """
+        # A planned lesson (the config checked before anything trains) has no run directories yet.
+        runs = {f.name: f.params.get("run_dir") or f"(the run of {f.name})" for f in trained if f.id == "reinforce"}
+        unknown = [name for name in self.parts if name not in runs]
+        if unknown:
+            raise ConfigError(
+                f"split follower {self.name!r}: {unknown} are not trained followers of this pipeline; "
+                f"trained: {sorted(runs)}"
+            )
+        params = {
+            "parts": [{"run_dir": runs[name], "agents": agents} for name, agents in self.parts.items()],
+            "temperature": self.temperature,
+        }
+        try:
+            SplitFollowerConfig.model_validate(params)
+        except ValidationError as error:
+            problems = "; ".join(e["msg"].removeprefix("Value error, ") for e in error.errors())
+            raise ConfigError(f"split follower {self.name!r}: {problems}") from None
+        return FollowerCandidate(name=self.name, id="split", params=params)
+
+
 class MasterPolicyTrainConfig(StrictModel):
     """A master-policy strategist's ``train:`` section in a pipeline (its ``TrainConfig``).
 
     The candidate pairs are the pipeline's leaders and followers (trained ones as trained), plus
-    ``scripted_followers``; ``pairs`` picks some of them (default: every leader with every follower).
+    ``scripted_followers`` and ``split_followers`` (teams split between trained followers' networks); ``pairs``
+    picks some of them (default: every leader with every follower).
     """
 
     variants: VariantChoice = Field(8, description="training variants: a count (drawn) or names")
@@ -231,6 +270,10 @@ class MasterPolicyTrainConfig(StrictModel):
     variant_seed: int | None = Field(None, description="seed of drawn variants (default: the pipeline's)")
     scripted_followers: list[str] = Field(
         default_factory=list, description="scripted follower ids to add (e.g. zone-seeking, food-seeking)"
+    )
+    split_followers: list[SplitCandidate] = Field(
+        default_factory=list,
+        description="split teams to add: agents acting with the networks of the trained followers named",
     )
     pairs: list[tuple[str, str]] | None = Field(None, description="(leader, follower) name pairs to play")
     evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
@@ -261,9 +304,10 @@ class MasterPolicyTrainConfig(StrictModel):
             ConfigError: If a pair names no candidate (naming the known ones).
         """
         scripted = [FollowerCandidate(name=name, id=name) for name in self.scripted_followers]
+        split = [candidate.follower_candidate(lesson.followers) for candidate in self.split_followers]
         try:
             return CandidateSetConfig(
-                leaders=list(lesson.leaders), followers=[*lesson.followers, *scripted], pairs=self.pairs
+                leaders=list(lesson.leaders), followers=[*lesson.followers, *scripted, *split], pairs=self.pairs
             )
         except ValidationError as error:
             problems = (e["msg"].removeprefix("Value error, ") for e in error.errors())

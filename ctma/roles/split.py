@@ -1,0 +1,147 @@
+"""A cross-functional follower team: some agents act with one trained team's networks, the rest with another's.
+
+:class:`SplitFollower` (registry id ``"split"``) builds one team of N agents from the networks of trained follower
+teams (:class:`~ctma.roles.followers.ReinforceFollower` run directories): agent i acts with network i of the part
+that lists i. Nothing is trained; the parts were. A team split this way can hold agents that stay at home and
+eat (a team trained without a zone) beside agents that follow the leader's zone across (a zone-following team):
+the division of labour one zone for the whole team cannot express (docs/moonshot.md).
+
+Example (a pipeline strategist's ``train:`` section builds such candidates from its trained followers)::
+
+    split_followers:
+      - {name: split, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field, field_validator, model_validator
+
+from ctma.config import ConfigError, StrictModel
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.rollout import PolicyActor
+from ctma.roles.base import Actor, Follower, register_role
+
+
+class SplitPart(StrictModel):
+    """One trained team's share of a split team: its run directory and the agents that act with its networks."""
+
+    run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
+    agents: list[int] = Field(..., min_length=1, description="the agents (indices) acting with its networks")
+    checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
+
+    @field_validator("agents")
+    @classmethod
+    def _distinct(cls, agents: list[int]) -> list[int]:
+        if any(a < 0 for a in agents) or len(set(agents)) != len(agents):
+            raise ValueError(f"agents must be distinct indices >= 0, got {agents}")
+        return agents
+
+
+class SplitFollowerConfig(StrictModel):
+    """The parts of a split team and the temperature every agent samples at."""
+
+    parts: list[SplitPart] = Field(..., min_length=1, description="the trained teams and their agents")
+    temperature: float = Field(
+        1.0, gt=0, description="sampling temperature of every agent (annealed teams end at 1, the paper's)"
+    )
+
+    @model_validator(mode="after")
+    def _agents_cover_the_team(self) -> SplitFollowerConfig:
+        agents = sorted(a for part in self.parts for a in part.agents)
+        if agents != list(range(len(agents))):
+            raise ValueError(
+                f"the parts' agents must be 0..N-1, each in exactly one part; got {agents}"
+            )
+        return self
+
+    @property
+    def num_agents(self) -> int:
+        """N, the team's size."""
+        return sum(len(part.agents) for part in self.parts)
+
+    def part_of_agent(self) -> list[int]:
+        """For each agent, the index of the part it acts with."""
+        owner = [0] * self.num_agents
+        for index, part in enumerate(self.parts):
+            for agent in part.agents:
+                owner[agent] = index
+        return owner
+
+
+def split_policy(parts: list[SplitPart], device: Any = "cpu") -> BatchedTeamPolicy:
+    """One policy whose member i is network i of the part that lists agent i (exact copies of the weights).
+
+    Raises:
+        ConfigError: If a part's run is not a trained team of the split team's size, or the parts' networks
+            differ in shape or normalisation.
+    """
+    from ctma.io.runs import RunDir
+    from ctma.training.run import load_trainer
+
+    config = SplitFollowerConfig(parts=parts)
+    policies = []
+    for part in parts:
+        _, trainer, _ = load_trainer(RunDir.open(part.run_dir), part.checkpoint)
+        policy = trainer.policy_for_run(0)
+        if policy.num_members != config.num_agents:
+            raise ConfigError(
+                f"split part {part.run_dir!r} is a team of {policy.num_members} agents; the split team has "
+                f"{config.num_agents} (its parts' agents)"
+            )
+        policies.append(policy)
+    settings = {(p.norm_kind, p.stable_norm, p.view_width, p.view_depth, p.in_layers) for p in policies}
+    if len(settings) != 1:
+        raise ConfigError(f"split parts must share one network shape and normalisation, got {sorted(settings)}")
+    owner = config.part_of_agent()
+    states = [policies[owner[agent]].member_state_dict(agent) for agent in range(config.num_agents)]
+    first = policies[0]
+    combined = BatchedTeamPolicy.from_network_states(
+        states,
+        in_layers=first.in_layers,
+        num_actions=first.num_actions,
+        view_width=first.view_width,
+        view_depth=first.view_depth,
+        stable_norm=first.stable_norm,
+    )
+    return combined.to(device)
+
+
+@register_role("follower", "split", description="agents acting with the networks of several trained teams")
+class SplitFollower(Follower):
+    """A follower team assembled from trained teams' networks (see the module doc); it does not train."""
+
+    Config = SplitFollowerConfig
+    config: SplitFollowerConfig
+
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.device: Any = "cpu"
+
+    def train(self, *args: Any, **kwargs: Any) -> dict[str, Any]:
+        """A split team is assembled from trained teams; train its parts instead."""
+        raise ConfigError(
+            "a split follower team does not train: train its parts (reinforce followers) and name them in "
+            "the strategist's split_followers"
+        )
+
+    def load(self, run_dir: str | Path | None = None, device: Any = "cpu") -> SplitFollower:
+        """Act on ``device`` (the parts' run directories are in the config)."""
+        self.device = device
+        return self
+
+    def policy(self) -> BatchedTeamPolicy:
+        """The combined networks (member i = agent i)."""
+        return split_policy(list(self.config.parts), self.device)
+
+    def actor(self, *, seed: int = 0, **options: Any) -> Actor:
+        """A sampling actor of the split team (one stream for the whole team, seeded ``seed``)."""
+        if options:
+            raise ConfigError(f"unknown follower actor options: {sorted(options)}")
+        return PolicyActor(self.policy(), self.config.temperature, seed)
+
+
+__all__ = ["SplitFollower", "SplitFollowerConfig", "SplitPart", "split_policy"]
