@@ -34,6 +34,9 @@ Usage::
     python benchmarks/train_throughput.py            # a few minutes on 2 cores
     python benchmarks/train_throughput.py --quick    # 100-step episodes, 2 repetitions, 5 eval episodes
     python benchmarks/train_throughput.py --profile  # also print where the time goes
+
+Like the ``ctma`` command line, the benchmark first lets the heap keep freed memory
+(:func:`ctma.learn.trainer.tune_malloc`); ``--no-tune-malloc`` keeps glibc's defaults.
 """
 
 from __future__ import annotations
@@ -252,7 +255,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cpu-only", action="store_true", help="no GPU cases even when a GPU is present")
     parser.add_argument("--profile", action="store_true", help="print a torch.profiler op table per case")
     parser.add_argument(
-        "--tune-malloc", action="store_true", help="call ctma.learn.trainer.tune_malloc() first"
+        "--no-tune-malloc",
+        dest="tune_malloc",
+        action="store_false",
+        help="keep glibc's malloc defaults (the ctma command line calls ctma.learn.trainer.tune_malloc())",
     )
     args = parser.parse_args(argv)
     steps = args.steps or (100 if args.quick else 300)

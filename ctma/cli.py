@@ -85,6 +85,16 @@ def configure_threads(threads: int | None) -> None:
     torch.set_num_threads(value)
 
 
+def configure_malloc() -> None:
+    """Let the process's heap keep freed memory (:func:`ctma.learn.trainer.tune_malloc`): the update's
+    tensors of a few MB then reuse it instead of faulting in fresh pages every chunk (about a tenth of an
+    8-run episode's CPU time, ``benchmarks/train_throughput.py``). The command line owns its process, so it
+    opts in; the library never does on its own. No effect off glibc."""
+    from ctma.learn.trainer import tune_malloc
+
+    tune_malloc()
+
+
 def load_plugin(name: str) -> None:
     """Import a plugin: a module name (``my_pkg.roles``) or a path to a ``.py`` file."""
     import importlib.util
@@ -125,6 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     module = modules[args.command]
     try:
         configure_threads(args.threads)
+        configure_malloc()
         for plugin in args.plugin:
             load_plugin(plugin)
         return int(module.run(args) or 0)  # type: ignore[attr-defined]

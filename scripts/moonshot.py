@@ -61,14 +61,18 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--grid {args.grid} lacks the run directory {preset}/ of a ctma reproduce grid")
 
     configs = [load_config(PipelineConfig, load_yaml(run / "config.yaml")) for run in args.runs]
-    follower = configs[0].followers[0].params
+    # Every trained follower team of the runs (the split teams are assembled from them, trained nothing).
+    budget = "; ".join(
+        f"{f.label} {f.params['episodes']} episodes x {f.params.get('steps') or 500} steps"
+        for f in configs[0].followers
+    )
     grid = ReproduceResults.load(RESULTS / "reproduce.json")
     baseline_seeds = load_run_config(RunDir.open(args.grid / "baseline_t1.0_300", kind="train")).run_seeds()
     results = {
         "evaluation": {"map": "food_d37", "rules": "paper", "episodes": args.episodes, "steps": 500},
         "teams": {
             "moonshot": {
-                "budget": f"{follower['episodes']} episodes x 500 steps",
+                "budget": budget,
                 "runs": evaluate_moonshot(args.runs, episodes=args.episodes),
             },
             "trajectory_followers": {

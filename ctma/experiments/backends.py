@@ -194,10 +194,14 @@ def _one_torch_thread() -> Iterator[None]:
 
 
 def _init_worker() -> None:
-    """Process-pool and Ray worker set-up: one torch thread for the whole life of the worker."""
+    """Process-pool and Ray worker set-up: one torch thread for the whole life of the worker, and a heap that
+    keeps freed memory (:func:`ctma.learn.trainer.tune_malloc`; the worker process is ctma's own)."""
     import torch
 
+    from ctma.learn.trainer import tune_malloc
+
     torch.set_num_threads(1)
+    tune_malloc()
 
 
 def _call(function: Callable[..., T], task: dict[str, Any]) -> T:

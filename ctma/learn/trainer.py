@@ -448,7 +448,8 @@ def tune_malloc(mmap_threshold: int = 32 * 2**20, trim_threshold: int = 2**30) -
     served by fresh ``mmap`` pages or a re-grown heap, so every chunk pays page faults (up to a third of the
     update's time in our measurements, seen as system time). Raising the mmap and trim thresholds lets the
     heap reuse that memory; the cost is that the process keeps its peak heap size. Call it once at the start
-    of a training process (the benchmark's ``--tune-malloc``); a library never calls it on its own.
+    of a training process: the ``ctma`` command line and its process-pool and Ray workers do; the library
+    never calls it on its own (the benchmark does unless ``--no-tune-malloc``).
 
     Returns:
         True if both settings were applied (Linux with glibc), False otherwise.
