@@ -41,6 +41,9 @@ leaders:
   - {id: paper-T8, name: T8}
   - {id: trajectory, name: park, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [40, 40, 420], rule: exact}}
   - {id: trajectory, name: park_slow, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [100, 100, 300], rule: exact}}
+  # Goal-directed: a route to the goal the strategist perceives (around walls), a waypoint every 20 cells held 40
+  # steps, then parked on the goal; on the paper's map it is `park`'s schedule, elsewhere it finds the rich pile.
+  - {id: trajectory, name: goal_park, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact}}
 leader_eval_episodes: 4
 strategist:
   id: master-policy
@@ -56,7 +59,8 @@ strategist:
       - {name: mixed2, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
       - {name: mixed5, parts: {eater: [0, 1, 2, 3, 4], harvester: [5, 6, 7, 8, 9]}}
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
-            [none, eater], [park, mixed2], [park, mixed5]]
+            [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
+            [goal_park, mixed5]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}
