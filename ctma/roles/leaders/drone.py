@@ -107,8 +107,9 @@ class DroneNet(torch.nn.Module):
             torch.nn.Linear(3, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, 5)
         )
         generator = torch_generator(seed, "drone-net")
+        layers: tuple[torch.nn.Linear, ...] = (self.body[0], self.body[2])  # type: ignore[assignment]
         with torch.no_grad():
-            for layer in (self.body[0], self.body[2]):
+            for layer in layers:
                 bound = 1.0 / math.sqrt(layer.in_features)
                 for tensor in (layer.weight, layer.bias):
                     tensor.copy_((torch.rand(tensor.shape, generator=generator) * 2 - 1) * bound)
@@ -129,6 +130,7 @@ class DroneLeader(LeaderBase):
     """
 
     Config = DroneLeaderConfig
+    config: DroneLeaderConfig
     closed_loop = True
     TrainConfig = DroneLeaderTrainConfig  # trainable (ctma.roles.trainable): the pipeline's step 3 calls learn()
 
