@@ -176,34 +176,57 @@ def test_the_ceiling_statement_holds_for_the_committed_results() -> None:
 
 
 def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
-    """Each statement of docs/moonshot.md's "What limits it", checked against docs/results/moonshot.json."""
+    """Each statement of docs/moonshot.md's "What limits it", checked against docs/results/moonshot.json and the
+    strategist reports copied beside it."""
     from ctma.experiments.moonshot_report import seed_summary
 
     results = json.loads((ROOT / "docs" / "results" / "moonshot.json").read_text())
     page = (ROOT / "docs" / "moonshot.md").read_text()
     teams = results["teams"]
     runs = teams["moonshot"]["runs"]
+    assert len(runs) == 3
     trajectory = teams["trajectory_followers"]["runs"]
-    park = [run["fixed_pairs"]["park+harvester"] for run in runs]
-    learned = [row for run in runs for pair, row in run["fixed_pairs"].items() if pair.endswith("+harvester")]
+    baseline = {row["seed"]: row for row in teams["baseline"]["runs"]}
+
+    def pair(name: str) -> list[dict]:
+        return [run["fixed_pairs"][name] for run in runs]
+
+    park = pair("park+harvester")
+    harvesters = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+harvester")]
     # The learned followers move the trade-off: more apples than T8 in every seed, crossing intervals overlap.
     assert min(r["apples_per_agent_mean"] for r in park) > max(r["apples_per_agent_mean"] for r in trajectory)
     (park_c, park_h), (traj_c, traj_h) = seed_summary(park, "crossed_mean"), seed_summary(trajectory, "crossed_mean")
     assert abs(park_c - traj_c) <= park_h + traj_h
-    assert max(r["crossed_mean"] for r in learned) < 9.5
-    # The regrowth caps the apples: the straight bound, learned pairs under two thirds of it, the baseline
-    # above nine tenths of it with fewer than half its agents across.
+    # Split teams buy apples with crossers: mixed5 under park eats more and crosses fewer in every seed; mixed2
+    # under goal_park is the only learned pair at >= 9.5 crossed, in one seed, with more apples than that seed's
+    # harvester pairs and fewer than the baseline.
+    for mixed, alone in zip(pair("park+mixed5"), park, strict=True):
+        assert mixed["apples_per_agent_mean"] > alone["apples_per_agent_mean"]
+        assert mixed["crossed_mean"] < alone["crossed_mean"]
+    at_goal = [(run["seed"], name, row) for run in runs for name, row in run["fixed_pairs"].items()
+               if row["crossed_mean"] >= 9.5 and "food-seeking" not in name]
+    assert [(seed, name) for seed, name, _ in at_goal] == [(0, "goal_park+mixed2")]
+    seed0 = next(run for run in runs if run["seed"] == 0)["fixed_pairs"]
+    best_harvesters = max(row["apples_per_agent_mean"] for name, row in seed0.items() if name.endswith("+harvester"))
+    assert best_harvesters < at_goal[0][2]["apples_per_agent_mean"] < baseline[0]["apples_per_agent_mean"]
+    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it in every seed, the
+    # baseline above nine tenths of it with fewer than half its agents across.
     ceiling = json.loads((ROOT / "docs" / "results" / "ceiling.json").read_text())
     straight = ceiling["bounds"]["plans"]["straight"]["per_agent"]
     assert f"`straight` bound, {straight:.1f} apples per agent" in page
-    assert max(r["apples_per_agent_mean"] for r in learned) < 2 / 3 * straight
+    assert max(r["apples_per_agent_mean"] for r in harvesters) < 2 / 3 * straight
     assert seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0] > 0.9 * straight
     assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
-    # The strategist picks the harvest team on the paper's map in one seed of three; below 95% held out in each.
-    on_the_map = [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == "food_d37"]
-    assert len(runs) == 3 and sum("harvester" in row["chosen"] for row in on_the_map) == 1
-    assert sum("harvester" in run["choice"] for run in runs) == 1
+    # The master policy fits its training variants but not the held-out ones: a best pair on at most two of five,
+    # below 95% in every seed, below the best fixed pair in two seeds; above the baseline in most rich cells.
+    reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())
+               for run in runs]
+    assert all(r["train_fit"]["accuracy"] >= 0.8 and r["test_accuracy"] <= 2 / 5 for r in reports)
     assert all(entry["strategist"]["ratio"] < 0.95 for entry in results["held_out"])
+    assert sum(r["ratio"] < r["best_fixed_ratio"] for r in reports) == 2
+    rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
+    assert sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich) > len(rich) / 2
+
     # Where crossing does not pay the baseline stays ahead: no rich pile in every seed, walled off in two of three.
     def baseline_ahead(variant: str) -> int:
         rows = [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]

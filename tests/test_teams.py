@@ -146,10 +146,15 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
     assert result["crossed_ci"] is not None and result["crossed_mean"] > 5  # a trained, led team crosses
     assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
     spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
-    assert spec["provenance"]["source"] == "pipeline" and spec["culture"]["id"] == "harvest_follower"
-    budget = spec["provenance"]["budget"]
-    assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
+    assert spec["provenance"]["source"] == "pipeline"
+    # A split team: two agents with the eaters' networks, eight with the harvesters', each part in its budget.
+    parts = {part["culture"]["id"]: part for part in spec["parts"]}
+    assert parts["pacifist"]["agents"] == [0, 1] and parts["harvest_follower"]["agents"] == list(range(2, 10))
+    for part in spec["parts"]:
+        budget = part["provenance"]["budget"]
+        assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
+    assert spec["leader"]["name"] == "goal_park"
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

@@ -337,8 +337,10 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         rows = [r["fixed_pairs"][pair] for r in results["teams"]["moonshot"]["runs"] if pair in r["fixed_pairs"]]
         a, c = seed_summary(rows, "apples_per_agent_mean")[0], seed_summary(rows, "crossed_mean")[0]
         ax.scatter([a], [c], marker="x", color="tab:green", s=30)
-        # Pairs sit close together: alternate the labels above and below their marks.
-        ax.annotate(pair, (a, c), fontsize=7, xytext=(4, 5 if index % 2 else -10), textcoords="offset points")
+        # Pairs sit close together: cycle the labels around their marks.
+        offset = ((4, 5), (4, -10), (-8, 7), (-8, -12))[index % 4]
+        ax.annotate(pair, (a, c), fontsize=6, xytext=offset, textcoords="offset points",
+                    ha="left" if offset[0] > 0 else "right")
     for plan, planner in results["ceiling"]["planners"].items():
         ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
         ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
@@ -350,8 +352,8 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     ax.set_xlim(0, results["ceiling"]["free"] + 3)
     ax.set_ylim(0, 10.5)
     ax.legend(fontsize=7, loc="lower left")
-    ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds, "
-                 "the moonshot runs' pairs (x)", fontsize=9)
+    ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds,\n"
+                 "the moonshot runs' candidate pairs (x, means over seeds)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

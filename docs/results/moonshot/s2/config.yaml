@@ -46,6 +46,19 @@ followers:
       id: harvest_follower
     checkpoint_every: 250
   train: null
+- id: reinforce
+  name: eater
+  params:
+    episodes: 2000
+    t0: 1.0
+    lr: 0.001
+    sim_kinds:
+    - leader
+    culture:
+      id: pacifist
+    steps: 300
+    checkpoint_every: 250
+  train: null
 leaders:
 - id: none
   name: null
@@ -87,6 +100,14 @@ leaders:
     - 300
     rule: exact
   train: null
+- id: trajectory
+  name: goal_park
+  params:
+    step_cells: 20
+    dwell: 40
+    final_dwell: 420
+    rule: exact
+  train: null
 strategist:
   id: master-policy
   name: null
@@ -95,6 +116,35 @@ strategist:
     variants: 16
     scripted_followers:
     - food-seeking
+    split_followers:
+    - name: mixed2
+      parts:
+        eater:
+        - 0
+        - 1
+        harvester:
+        - 2
+        - 3
+        - 4
+        - 5
+        - 6
+        - 7
+        - 8
+        - 9
+    - name: mixed5
+      parts:
+        eater:
+        - 0
+        - 1
+        - 2
+        - 3
+        - 4
+        harvester:
+        - 5
+        - 6
+        - 7
+        - 8
+        - 9
     pairs:
     - - none
       - harvester
@@ -106,6 +156,18 @@ strategist:
       - harvester
     - - none
       - food-seeking
+    - - none
+      - eater
+    - - park
+      - mixed2
+    - - park
+      - mixed5
+    - - goal_park
+      - harvester
+    - - goal_park
+      - mixed2
+    - - goal_park
+      - mixed5
     evaluation:
       episodes: 8
       steps: 500
