@@ -11,6 +11,8 @@ Cases (one line each, ``name: <figure> <unit>``):
   through its network at every step);
 * ``train_8runs_plain_update_*`` — the same 8 runs with ``learn.dedup_tagged=false`` (every sample evaluated
   in the update);
+* ``train_8runs_unique_views_*`` — the same 8 runs with ``learn.dedup_observations=true`` (every repeated view
+  of an agent evaluated once in the update, not only the all-zero one; off by default);
 * ``reference_*`` — the original's loop: 10 ``PaperPolicy`` modules with batch-1 forwards, one
   ``torch.optim.Adam`` each, 1 env (:class:`ctma.learn.trainer.PaperLoopTrainer`);
 * ``ratio_*`` — agent-steps/s against the reference, episode by episode (the cases are interleaved so that
@@ -108,7 +110,11 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
             MultiRunTrainer(list(range(args.runs)), config, steps=steps, culture="pacifist", device=device),
             args.runs,
         )
-        variants = (("full_rollout", {"skip_tagged_forward": False}), ("plain_update", {"dedup_tagged": False}))
+        variants = (
+            ("full_rollout", {"skip_tagged_forward": False}),
+            ("plain_update", {"dedup_tagged": False}),
+            ("unique_views", {"dedup_observations": True}),
+        )
         for case, change in variants:
             trainers[f"{args.runs}runs_{case}{suffix}"] = (
                 MultiRunTrainer(
@@ -172,6 +178,8 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
     many = f"{args.runs}runs"
     update_ratio = med(p / d for p, d in zip(updates[f"{many}_plain_update"], updates[many], strict=True))
     _print(f"ratio_{many}_update_dedup_vs_plain", update_ratio, "x")
+    unique_ratio = med(d / u for d, u in zip(updates[many], updates[f"{many}_unique_views"], strict=True))
+    _print(f"ratio_{many}_update_unique_views_vs_dedup", unique_ratio, "x")
     rollouts = {
         name: [a - b for a, b in zip(totals[name], updates[name], strict=True)]
         for name in (many, f"{many}_full_rollout")

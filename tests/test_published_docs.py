@@ -160,11 +160,13 @@ def test_the_performance_statements_hold_for_the_committed_benchmark() -> None:
     figures = {name: float(value.split()[0]) for name, _, value in (line.partition(": ") for line in lines)
                if value and not name.startswith("#")}
     assert figures["eval_traj_T8_8x30_seconds"] <= 120
+    assert figures["train_8runs_unique_views_agent_steps_per_s"] >= 15_000
     assert figures["train_8runs_agent_steps_per_s"] < 15_000
     assert figures["ratio_8runs_update_dedup_vs_plain"] > 2
+    assert figures["ratio_8runs_update_unique_views_vs_dedup"] > 1
     assert figures["ratio_8runs_rollout_skip_tagged_vs_full"] > 1
     rollout, update = (figures[f"train_8runs_{part}_seconds_per_episode"] for part in ("rollout", "update"))
-    assert abs(rollout / update - 1) < 0.1
+    assert rollout > update
 
 
 def test_the_ceiling_statement_holds_for_the_committed_results() -> None:

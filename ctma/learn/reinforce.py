@@ -31,7 +31,7 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 from torch import Tensor
 
 from ctma.config import StrictModel
@@ -72,6 +72,13 @@ class ReinforceConfig(StrictModel):
         "weight its log-probabilities by the summed returns per action: the same gradient (to float "
         "rounding), less work",
     )
+    dedup_observations: bool = Field(
+        False,
+        description="with dedup_tagged: evaluate every repeated observation of an agent once in the update (not "
+        "only the all-zero one), weighting its log-probabilities by the summed returns per action: the same "
+        "gradient in exact arithmetic, less work, other float rounding than the default (off: the committed "
+        "results' bits)",
+    )
     skip_tagged_forward: bool = Field(
         True,
         description="in the rollout, evaluate each network on the all-zero observation once per episode and "
@@ -81,6 +88,12 @@ class ReinforceConfig(StrictModel):
     episode_aggregation: Literal["mean", "sum"] = Field(
         "mean", description="how the loss combines the B episodes of one update (B envs per run)"
     )
+
+    @model_validator(mode="after")
+    def _dedup_observations_needs_dedup_tagged(self) -> ReinforceConfig:
+        if self.dedup_observations and not self.dedup_tagged:
+            raise ValueError("dedup_observations needs dedup_tagged (it extends its packed update)")
+        return self
 
     @field_validator("gamma")
     @classmethod
@@ -372,16 +385,8 @@ def pack_samples(
     step = torch.cat([sample_s, torch.full_like(zero_m, -1)])  # -1: the member's zero item
     order = torch.argsort(member // members_per_network, stable=True)
     member, step = member[order], step[order]
-    network = member // members_per_network
     num_networks = members // members_per_network
-    counts = torch.bincount(network, minlength=num_networks)
-    columns = (counts + length - 1) // length
-    first_item = torch.cumsum(counts, 0) - counts
-    first_column = torch.cumsum(columns, 0) - columns
-    rank = torch.arange(len(member)) - first_item[network]
-    column = first_column[network] + rank // length
-    slot = rank % length
-    total = int(columns.sum())
+    column, slot, total, networks = _column_layout(member // members_per_network, num_networks, length)
 
     obs = torch.zeros((length, total, *observations.shape[2:]), dtype=observations.dtype)
     dtype = weights.dtype
@@ -394,8 +399,69 @@ def pack_samples(
     zero = ~is_sample
     coef[slot[zero], column[zero]] = zero_weights[member[zero]].to(dtype)
     temps[slot, column] = temperatures.to(dtype)[member]
-    networks = torch.repeat_interleave(torch.arange(num_networks), columns)
     return PackedSamples(obs, coef, temps, networks, int(len(member)))
+
+
+def _column_layout(network: Tensor, num_networks: int, length: int) -> tuple[Tensor, Tensor, int, Tensor]:
+    """Items sorted by network -> (column, slot) of each item, the number of columns and each column's network:
+    a network's items fill ``ceil(count / length)`` consecutive columns of ``length`` slots."""
+    counts = torch.bincount(network, minlength=num_networks)
+    columns = (counts + length - 1) // length
+    first_item = torch.cumsum(counts, 0) - counts
+    first_column = torch.cumsum(columns, 0) - columns
+    rank = torch.arange(len(network)) - first_item[network]
+    column = first_column[network] + rank // length
+    slot = rank % length
+    networks = torch.repeat_interleave(torch.arange(num_networks), columns)
+    return column, slot, int(columns.sum()), networks
+
+
+def pack_unique_samples(
+    observations: Tensor,
+    actions: Tensor,
+    weights: Tensor,
+    temperatures: Tensor,
+    members_per_network: int,
+    num_actions: int,
+    length: int = 32,
+) -> PackedSamples:
+    """Collapse every repeated observation of a member into one item (:func:`pack_samples` collapses only the
+    all-zero one) and lay the items out by network.
+
+    ``sum_t w_t * log pi(a_t | s_t)`` over a member's samples equals ``sum_s sum_a W_{s,a} * log pi(a | s)`` over
+    its distinct observations s, with ``W_{s,a}`` the summed weights of its samples that saw s and took a: the
+    loss and its gradient are the plain samples' in exact arithmetic (the float summation order differs). Early
+    in training an agent often sees the same view again (standing still, facing a wall, tagged); those samples
+    are evaluated once. Items are ordered by (network, member, observation bytes): deterministic.
+
+    Args: as :func:`pack_samples` (observations packed uint8 or float; equal observations are equal bytes).
+    """
+    samples, members = actions.shape
+    flat = observations.reshape(samples, members, -1).transpose(0, 1).contiguous()  # (M, S, F): member-major
+    rows = flat.reshape(members * samples, -1).view(torch.uint8).numpy()
+    keyed = np.empty((len(rows), rows.shape[1] + 4), dtype=np.uint8)
+    keyed[:, :4] = np.repeat(np.arange(members, dtype=">u4"), samples).view(np.uint8).reshape(-1, 4)
+    keyed[:, 4:] = rows  # the member's index first (big-endian: byte order sorts as the number does)
+    keys = keyed.view(np.dtype((np.void, keyed.shape[1]))).ravel()
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    item_of_sample = torch.from_numpy(inverse.reshape(-1).astype(np.int64))  # row m * S + s -> its item
+    first_row = torch.from_numpy(first.astype(np.int64))
+    member = first_row // samples  # items are sorted by member, then by observation bytes
+    step = first_row % samples
+    # Per item, the summed weight per action of its samples (accumulated in float64).
+    taken = actions.t().reshape(-1)
+    item_weights = torch.zeros(len(first) * num_actions, dtype=torch.float64)
+    item_weights.scatter_add_(0, item_of_sample * num_actions + taken, weights.t().reshape(-1).to(torch.float64))
+    num_networks = members // members_per_network
+    column, slot, total, networks = _column_layout(member // members_per_network, num_networks, length)
+    dtype = weights.dtype
+    obs = torch.zeros((length, total, *observations.shape[2:]), dtype=observations.dtype)
+    obs[slot, column] = observations[step, member]
+    coef = torch.zeros((length, total, num_actions), dtype=dtype)
+    coef[slot, column] = item_weights.reshape(-1, num_actions).to(dtype)
+    temps = torch.ones((length, total), dtype=dtype)
+    temps[slot, column] = temperatures.to(dtype)[member]
+    return PackedSamples(obs, coef, temps, networks, int(len(first)))
 
 
 def policy_gradient_step(
@@ -409,6 +475,7 @@ def policy_gradient_step(
     chunk_samples: int = 512,
     *,
     dedup_tagged: bool = False,
+    dedup_observations: bool = False,
     column_length: int = 32,
 ) -> tuple[Tensor, Tensor]:
     """One REINFORCE update of every network: loss = sum over samples of -log pi_T(a|s) * weight.
@@ -429,6 +496,8 @@ def policy_gradient_step(
         max_grad_norm: Per-network clip (a scalar, one per network, or None).
         chunk_samples: Samples (over all members) per forward/backward chunk; bounds memory.
         dedup_tagged: Evaluate each member's all-zero observation once (see above).
+        dedup_observations: With ``dedup_tagged``, evaluate every repeated observation of a member once
+            (:func:`pack_unique_samples`): the same maths, other float rounding.
         column_length: With ``dedup_tagged``, items per column of the packed layout (:func:`pack_samples`).
 
     Returns:
@@ -447,7 +516,8 @@ def policy_gradient_step(
         )
     if dedup_tagged:
         temps = torch.as_tensor(temperatures, dtype=dtype).cpu().expand(members)
-        packed = pack_samples(
+        pack = pack_unique_samples if dedup_observations else pack_samples
+        packed = pack(
             obs.cpu(),
             acts.cpu(),
             w.cpu(),
@@ -517,5 +587,6 @@ __all__ = [
     "make_optimizer",
     "normalize_returns",
     "pack_samples",
+    "pack_unique_samples",
     "policy_gradient_step",
 ]

@@ -7,9 +7,9 @@ rounding), and one run with one env is the paper's sequential loop: 10 independe
 network per episode (docs/crossing.md, "How the original trained").
 
 Runs may be grid configs of the same shape: they share the number of agents, steps, envs per run, the env, the
-normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged``, ``skip_tagged_forward`` and Adam's
-betas/eps; gamma, lr, max_grad_norm, return_eps, normalize_returns, the temperature schedule (t0, episodes),
-episode_aggregation, the culture and the zone schedule may differ per run.
+normalisation (``norm``, ``stable_norm``), parameter sharing, ``dedup_tagged``, ``dedup_observations``,
+``skip_tagged_forward`` and Adam's betas/eps; gamma, lr, max_grad_norm, return_eps, normalize_returns, the
+temperature schedule (t0, episodes), episode_aggregation, the culture and the zone schedule may differ per run.
 
 Random streams (all from :mod:`ctma.seeding` with the run's seed): network k of run r is initialised from
 ``policy_generator(seed_r, k)`` and actions are sampled from ``numpy_rng(seed_r, "actions")``.
@@ -64,7 +64,8 @@ EMA_DECAY = 0.99
 
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
 _SHARED_FIELDS = (
-    "norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "skip_tagged_forward"
+    "norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "dedup_observations",
+    "skip_tagged_forward",
 )
 
 Callback = Callable[[list[dict[str, Any]]], Any]
@@ -264,6 +265,7 @@ class MultiRunTrainer:
             self._max_grad_norms(),
             chunk_samples=self.update_chunk_samples,
             dedup_tagged=self.configs[0].dedup_tagged,
+            dedup_observations=self.configs[0].dedup_observations,
         )
 
     def _metrics(

@@ -20,6 +20,7 @@ from ctma.learn.reinforce import (
     make_optimizer,
     normalize_returns,
     pack_samples,
+    pack_unique_samples,
     policy_gradient_step,
 )
 
@@ -187,7 +188,8 @@ def _samples(
 
 
 def _one_update(
-    dedup: bool, stable_norm: bool, dtype: torch.dtype, members_per_network: int, tagged: int
+    dedup: bool, stable_norm: bool, dtype: torch.dtype, members_per_network: int, tagged: int,
+    unique: bool = False, repeats: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor], list[torch.Tensor]]:
     members, samples = 6, 40
     policy = BatchedTeamPolicy(
@@ -195,6 +197,9 @@ def _one_update(
     ).to(dtype)
     optimizer = make_optimizer(policy, lr=1e-3)
     obs, actions, weights = _samples(samples, members, tagged, seed=5)
+    if repeats:  # every member sees step 0's view again at steps 10..19 and step 1's at 20..24 (not all zero)
+        obs[10:20] = obs[0]
+        obs[20:25] = obs[1]
     temps = torch.tensor([1.0, 1.0, 1.0, 2.5, 2.5, 2.5])  # two runs of three agents
     norms, losses = policy_gradient_step(
         policy,
@@ -206,6 +211,7 @@ def _one_update(
         8000.0,
         chunk_samples=50,
         dedup_tagged=dedup,
+        dedup_observations=unique,
         column_length=7,
     )
     params = [p.detach().clone() for _, p in policy.stacked_parameters()]
@@ -269,3 +275,69 @@ def test_pack_samples_collapses_zero_observations_by_hand() -> None:
     assert packed.weights[0, 0, 0] == 0.5 and packed.weights[1, 0, 3] == -1.0  # observed steps, in order
     assert packed.temperatures[:, 2:].eq(2.0).logical_or(packed.weights[:, 2:].abs().sum(-1) == 0).all()
     assert packed.weights[:, 2:].sum() == 15.0
+
+
+# ------------------------------------------------------------------------ repeated observations evaluated once
+@pytest.mark.parametrize("stable_norm", [True, False])
+@pytest.mark.parametrize("members_per_network", [1, 3])
+def test_repeated_observations_once_equals_the_plain_update(stable_norm: bool, members_per_network: int) -> None:
+    """``dedup_observations``: every repeated view evaluated once gives the plain update (float64: the maths)."""
+    plain = _one_update(False, stable_norm, torch.float64, members_per_network, 5, repeats=True)
+    unique = _one_update(True, stable_norm, torch.float64, members_per_network, 5, unique=True, repeats=True)
+    torch.testing.assert_close(unique[0], plain[0], rtol=1e-9, atol=1e-9)  # gradient norms
+    torch.testing.assert_close(unique[1], plain[1], rtol=1e-9, atol=1e-9)  # losses
+    for g_unique, g_plain in zip(unique[2], plain[2], strict=True):
+        torch.testing.assert_close(g_unique, g_plain, rtol=1e-7, atol=1e-7)
+    names = [name for name, _ in BatchedTeamPolicy(1).stacked_parameters()]
+    for name, p_unique, p_plain in zip(names, unique[3], plain[3], strict=True):
+        if not stable_norm and name.startswith("conv") and name.endswith(".bias"):
+            assert (p_unique - p_plain).abs().max() <= 2e-3  # rounding noise through Adam (see above)
+            continue
+        torch.testing.assert_close(p_unique, p_plain, rtol=1e-9, atol=1e-9, msg=name)
+    assert plain[0].min() > 0
+
+
+def test_pack_unique_samples_collapses_every_repeated_view_by_hand() -> None:
+    # 2 members, 5 steps. Member 0 sees view A at steps 0, 2 (actions 1, 1), zeros at 1, 3 (actions 2, 5) and
+    # view B at 4; member 1 sees view A at every step (action 3): it shares A's bytes but not member 0's item.
+    a, b = torch.full((10, 20), 3, dtype=torch.uint8), torch.full((10, 20), 9, dtype=torch.uint8)
+    obs = torch.zeros(5, 2, 10, 20, dtype=torch.uint8)
+    obs[[0, 2], 0], obs[4, 0], obs[:, 1] = a, b, a
+    actions = torch.tensor([[1, 3], [2, 3], [1, 3], [5, 3], [0, 3]])
+    weights = torch.tensor([[0.5, 1.0], [1.0, 2.0], [-1.0, 3.0], [0.25, 4.0], [2.0, 5.0]])
+    packed = pack_unique_samples(obs, actions, weights, torch.tensor([1.0, 2.0]), 1, 8, length=4)
+    assert packed.items == 3 + 1  # member 0: zeros, A, B; member 1: A
+    assert packed.networks.tolist() == [0, 1]
+    items = {bytes(packed.observations[j, 0].flatten().tolist()): packed.weights[j, 0].tolist() for j in range(3)}
+    assert items[bytes(200)] == [0, 0, 1.0, 0, 0, 0.25, 0, 0]
+    assert items[bytes([3] * 200)] == [0, -0.5, 0, 0, 0, 0, 0, 0]  # 0.5 - 1.0 on action 1
+    assert items[bytes([9] * 200)] == [2.0, 0, 0, 0, 0, 0, 0, 0]
+    assert packed.weights[0, 1].tolist() == [0, 0, 0, 15.0, 0, 0, 0, 0] and packed.temperatures[0, 1] == 2.0
+    assert packed.weights[3:, :].abs().sum() == 0 and packed.weights[:, 1][1:].abs().sum() == 0  # padding
+    # The same samples through pack_samples: the same total weight per member and action.
+    plain = pack_samples(obs, actions, weights, torch.tensor([1.0, 2.0]), 1, 8, length=4)
+    for packs in (packed, plain):
+        assert packs.weights[:, packs.networks == 0].sum(dim=(0, 1)).tolist() == [2.0, -0.5, 1.0, 0, 0, 0.25, 0, 0]
+
+
+def test_dedup_observations_needs_dedup_tagged() -> None:
+    with pytest.raises(ConfigError, match="dedup_observations needs dedup_tagged"):
+        build(ReinforceConfig, {"dedup_tagged": False, "dedup_observations": True})
+    assert build(ReinforceConfig, {"dedup_observations": True}).dedup_observations
+
+
+def test_a_trainer_with_dedup_observations_agrees_with_the_default_to_rounding() -> None:
+    """One 8-run training episode (real rollouts: views repeat) with and without dedup_observations."""
+    from ctma.learn.trainer import MultiRunTrainer
+
+    trainers = [
+        MultiRunTrainer([0, 1], {"t0": 2.0, "dedup_observations": unique}, steps=60, culture="pacifist")
+        for unique in (False, True)
+    ]
+    metrics = [trainer.train_episode() for trainer in trainers]
+    assert [m["crossed"] for m in metrics[0]] == [m["crossed"] for m in metrics[1]]  # the same rollout
+    for (_, p_default), (_, p_unique) in zip(*(t.policy.stacked_parameters() for t in trainers), strict=True):
+        torch.testing.assert_close(p_unique, p_default, rtol=1e-4, atol=1e-6)
+    obs = trainers[1].last_rollout.observations.reshape(60, 20, -1)
+    repeats = sum(60 - len({row.tobytes() for row in obs[:, m]}) for m in range(20))
+    assert repeats > 60  # the saving applies: agents see views again
