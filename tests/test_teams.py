@@ -155,6 +155,7 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
         assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
     assert spec["leader"]["name"] == "goal_park"
+    assert result["label"].startswith("split: 2 agents of ") and "+ 8 agents of " in result["label"]
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

@@ -146,10 +146,7 @@ class NetworkTeam(Team):
         self.policy = policy.to(device)
         self.source = source
         self.kind = kind
-        p = spec.provenance
-        self.label = f"{p.preset}/{p.run_label}@{p.checkpoint_episode}" + (
-            f" led by {spec.leader.label}" if spec.leader is not None else ""
-        )
+        self.label = _networks_label(spec) + (f" led by {spec.leader.label}" if spec.leader is not None else "")
 
     @property
     def default_seed(self) -> int:
@@ -276,6 +273,18 @@ class PipelineTeam(Team):
 
 
 # ---------------------------------------------------------------------- results
+
+
+def _networks_label(spec: TeamSpec) -> str:
+    """Where the networks came from: ``preset/run@checkpoint``, or each part of a split team with its agents."""
+
+    def source(p: Any) -> str:
+        return f"{p.preset}/{p.run_label}@{p.checkpoint_episode}"
+
+    if not spec.parts:
+        return source(spec.provenance)
+    shares = [f"{len(part.agents)} agents of {source(part.provenance)} ({part.culture.id})" for part in spec.parts]
+    return "split: " + " + ".join(shares)
 
 
 def _with_episodes(protocol: EvalProtocolConfig, episodes: int | None) -> EvalProtocolConfig:
