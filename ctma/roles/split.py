@@ -41,6 +41,15 @@ class SplitPart(StrictModel):
         return agents
 
 
+def check_agents_cover(parts: list[list[int]], num_agents: int) -> None:
+    """Raise ValueError unless the parts' agents are 0..num_agents-1, each in exactly one part."""
+    agents = sorted(a for agents in parts for a in agents)
+    if agents != list(range(num_agents)):
+        raise ValueError(
+            f"the parts' agents must be 0..N-1, each in exactly one part (N = {num_agents}); got {agents}"
+        )
+
+
 class SplitFollowerConfig(StrictModel):
     """The parts of a split team and the temperature every agent samples at."""
 
@@ -51,11 +60,7 @@ class SplitFollowerConfig(StrictModel):
 
     @model_validator(mode="after")
     def _agents_cover_the_team(self) -> SplitFollowerConfig:
-        agents = sorted(a for part in self.parts for a in part.agents)
-        if agents != list(range(len(agents))):
-            raise ValueError(
-                f"the parts' agents must be 0..N-1, each in exactly one part; got {agents}"
-            )
+        check_agents_cover([part.agents for part in self.parts], self.num_agents)
         return self
 
     @property
@@ -73,33 +78,43 @@ class SplitFollowerConfig(StrictModel):
 
 
 def split_policy(parts: list[SplitPart], device: Any = "cpu") -> BatchedTeamPolicy:
-    """One policy whose member i is network i of the part that lists agent i (exact copies of the weights).
+    """One policy whose member i is network i of the part that lists agent i, each part read from its run.
 
     Raises:
-        ConfigError: If a part's run is not a trained team of the split team's size, or the parts' networks
-            differ in shape or normalisation.
+        ConfigError: As :func:`combine_parts`.
     """
     from ctma.io.runs import RunDir
     from ctma.training.run import load_trainer
 
-    config = SplitFollowerConfig(parts=parts)
     policies = []
     for part in parts:
         _, trainer, _ = load_trainer(RunDir.open(part.run_dir), part.checkpoint)
-        policy = trainer.policy_for_run(0)
+        policies.append(trainer.policy_for_run(0))
+    return combine_parts(parts, policies).to(device)
+
+
+def combine_parts(parts: list[SplitPart], policies: list[BatchedTeamPolicy]) -> BatchedTeamPolicy:
+    """The split team's policy from each part's trained team (``policies[k]`` is part k's): member i is network
+    i of the part that lists agent i (exact copies of the weights).
+
+    Raises:
+        ConfigError: If a part's team is not of the split team's size, or the parts' networks differ in shape or
+            normalisation.
+    """
+    config = SplitFollowerConfig(parts=parts)
+    for part, policy in zip(parts, policies, strict=True):
         if policy.num_members != config.num_agents:
             raise ConfigError(
                 f"split part {part.run_dir!r} is a team of {policy.num_members} agents; the split team has "
                 f"{config.num_agents} (its parts' agents)"
             )
-        policies.append(policy)
     settings = {(p.norm_kind, p.stable_norm, p.view_width, p.view_depth, p.in_layers) for p in policies}
     if len(settings) != 1:
         raise ConfigError(f"split parts must share one network shape and normalisation, got {sorted(settings)}")
     owner = config.part_of_agent()
     states = [policies[owner[agent]].member_state_dict(agent) for agent in range(config.num_agents)]
     first = policies[0]
-    combined = BatchedTeamPolicy.from_network_states(
+    return BatchedTeamPolicy.from_network_states(
         states,
         in_layers=first.in_layers,
         num_actions=first.num_actions,
@@ -107,7 +122,6 @@ def split_policy(parts: list[SplitPart], device: Any = "cpu") -> BatchedTeamPoli
         view_depth=first.view_depth,
         stable_norm=first.stable_norm,
     )
-    return combined.to(device)
 
 
 @register_role("follower", "split", description="agents acting with the networks of several trained teams")
@@ -144,4 +158,4 @@ class SplitFollower(Follower):
         return PolicyActor(self.policy(), self.config.temperature, seed)
 
 
-__all__ = ["SplitFollower", "SplitFollowerConfig", "SplitPart", "split_policy"]
+__all__ = ["SplitFollower", "SplitFollowerConfig", "SplitPart", "check_agents_cover", "combine_parts", "split_policy"]

@@ -264,11 +264,11 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
 def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
     """A split follower team (:class:`~ctma.roles.split.SplitFollower` params) as networks: the combined policy,
     each part's provenance, the first part's culture and zones at the top level."""
-    from ctma.roles.split import SplitFollowerConfig, split_policy
+    from ctma.roles.split import SplitFollowerConfig, combine_parts
 
     config = SplitFollowerConfig.model_validate(params)
     teams = [team_from_train_run(part.run_dir, run=0, checkpoint=part.checkpoint) for part in config.parts]
-    policy = split_policy(list(config.parts))
+    policy = combine_parts(list(config.parts), [team.policy for team in teams])
     parts = [
         TeamPart(agents=part.agents, culture=t.spec.culture, zones=t.spec.zones, provenance=t.spec.provenance)
         for part, t in zip(config.parts, teams, strict=True)

@@ -150,9 +150,9 @@ class TeamSpec(StrictModel):
     @model_validator(mode="after")
     def _parts_cover_the_team(self) -> TeamSpec:
         if self.parts:
-            agents = sorted(a for part in self.parts for a in part.agents)
-            if agents != list(range(self.num_agents)):
-                raise ValueError(f"the parts' agents must be 0..{self.num_agents - 1} once each, got {agents}")
+            from ctma.roles.split import check_agents_cover
+
+            check_agents_cover([part.agents for part in self.parts], self.num_agents)
         return self
 
     @model_validator(mode="after")
