@@ -58,9 +58,13 @@ strategist:
     split_followers:
       - {name: mixed2, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
       - {name: mixed5, parts: {eater: [0, 1, 2, 3, 4], harvester: [5, 6, 7, 8, 9]}}
+    # A handoff team: each agent follows the zone with its harvester network until it eats inside the zone,
+    # then harvests with its eater network (which sees no zone, as in its training).
+    handoff_followers:
+      - {name: handoff, first: harvester, then: eater}
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
             [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
-            [goal_park, mixed5]]
+            [goal_park, mixed5], [park, handoff], [goal_park, handoff]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

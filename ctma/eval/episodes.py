@@ -8,6 +8,7 @@ they differ only in where the zones come from and in what they watch. One step o
     set the rows that changed         # zones persist in a sim, so setting only changes is the same as always
     actions = actor(observations)     # (E, N) int, checked
     step = sim.step(actions)          # -> on_step(EpisodeStep(frame, rows, step))
+    actor.after_step(step.events)     # only if the actor has it (an actor with per-agent state)
 
 Zone sources: :func:`schedule_zones` (one schedule, the same zone in every env) and a leader's
 ``zone_array`` (any :class:`~ctma.roles.base.Leader`). The loop knows only :mod:`ctma.sims.protocol`.
@@ -115,7 +116,9 @@ def play_episodes(
 
     Args:
         sim: The batched sim (reset here).
-        actor: ``actor(observations) -> actions (E, N) int``.
+        actor: ``actor(observations) -> actions (E, N) int``. If it has an ``after_step(events)`` method, that
+            is called with every step's events before ``on_step`` (how an actor keeps per-agent state, e.g.
+            :class:`~ctma.roles.handoff.HandoffActor`).
         steps: Steps per episode.
         zones: Where ``zone_team``'s zones come from (:data:`ZoneSource`); ``None`` leaves the sim's zones.
         zone_team: The team whose target zone moves.
@@ -140,6 +143,7 @@ def play_episodes(
         set_zones(rows)
     if on_reset is not None:
         on_reset(sim)
+    after_step = getattr(actor, "after_step", None)
     for frame in range(steps):
         if zones is not None and frame > 0:
             rows = zones(frame, events)
@@ -148,6 +152,8 @@ def play_episodes(
         if actions.shape != expected:
             raise ValueError(f"{actor_name} returned actions of shape {actions.shape}, expected {expected}")
         result = sim.step(actions, packed=packed)
+        if after_step is not None:
+            after_step(result.events)
         if on_step is not None:
             on_step(EpisodeStep(frame, rows, result))
         observations, events = result.observations, result.events

@@ -2,7 +2,8 @@
 
 Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
 (:class:`CrawlerScout`); followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"split"``
-(:class:`SplitFollower`, agents acting with the networks of several trained teams); the leaders of
+(:class:`SplitFollower`, agents acting with the networks of several trained teams) and ``"handoff"``
+(:class:`HandoffFollower`, agents that follow the zone with one trained team, then eat with another); the leaders of
 :mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
 imported.
 Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The scouts'
@@ -26,6 +27,7 @@ from ctma.roles.base import (
     register_role,
 )
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
+from ctma.roles.handoff import HandoffActor, HandoffFollower, HandoffFollowerConfig, HandoffStage
 from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
 from ctma.roles.scripted import FoodSeekingFollower, ScriptedFollower, ZoneSeekingFollower
 from ctma.roles.split import SplitFollower, SplitFollowerConfig, SplitPart
@@ -45,6 +47,10 @@ from ctma.roles.world import (
 __all__ = [
     "ROLE_KINDS",
     "FoodSeekingFollower",
+    "HandoffActor",
+    "HandoffFollower",
+    "HandoffFollowerConfig",
+    "HandoffStage",
     "ReinforceFollower",
     "ScriptedFollower",
     "SplitFollower",

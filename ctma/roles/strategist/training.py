@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
+from ctma.roles.handoff import HandoffFollowerConfig
 from ctma.roles.split import SplitFollowerConfig
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
@@ -235,8 +236,7 @@ class SplitCandidate(StrictModel):
             ConfigError: If a part names no trained follower (naming the trained ones), or the agents do not
                 cover the team once each.
         """
-        # A planned lesson (the config checked before anything trains) has no run directories yet.
-        runs = {f.name: f.params.get("run_dir") or f"(the run of {f.name})" for f in trained if f.id == "reinforce"}
+        runs = _trained_runs(trained)
         unknown = [name for name in self.parts if name not in runs]
         if unknown:
             raise ConfigError(
@@ -255,11 +255,53 @@ class SplitCandidate(StrictModel):
         return FollowerCandidate(name=self.name, id="split", params=params)
 
 
+def _trained_runs(trained: Sequence[FollowerCandidate]) -> dict[str, str]:
+    """Trained follower name -> its run directory (a planned lesson, checked before anything trains, has none
+    yet: a placeholder)."""
+    return {f.name: f.params.get("run_dir") or f"(the run of {f.name})" for f in trained if f.id == "reinforce"}
+
+
+class HandoffCandidate(StrictModel):
+    """A handoff follower team built from two of the pipeline's trained followers
+    (:class:`~ctma.roles.handoff.HandoffFollower`): each agent follows the zone with ``first``'s network until
+    it has eaten inside the zone, then acts with ``then``'s."""
+
+    name: str = Field(..., min_length=1, description="its name among the candidates")
+    first: str = Field(..., min_length=1, description="the trained follower acting until an agent eats in the zone")
+    then: str = Field(..., min_length=1, description="the trained follower acting afterwards")
+    then_sees_zone: bool = Field(False, description="whether `then`'s networks see the target zone")
+    temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
+
+    def follower_candidate(self, trained: Sequence[FollowerCandidate]) -> FollowerCandidate:
+        """The candidate, its two teams' run directories taken from the trained followers.
+
+        Raises:
+            ConfigError: If ``first`` or ``then`` names no trained follower (naming the trained ones).
+        """
+        runs = _trained_runs(trained)
+        unknown = [name for name in (self.first, self.then) if name not in runs]
+        if unknown:
+            raise ConfigError(
+                f"handoff follower {self.name!r}: {unknown} are not trained followers of this pipeline; "
+                f"trained: {sorted(runs)}"
+            )
+        params = HandoffFollowerConfig.model_validate(
+            {
+                "first": {"run_dir": runs[self.first]},
+                "then": {"run_dir": runs[self.then]},
+                "then_sees_zone": self.then_sees_zone,
+                "temperature": self.temperature,
+            }
+        ).model_dump(mode="json", exclude_defaults=True)
+        return FollowerCandidate(name=self.name, id="handoff", params=params)
+
+
 class MasterPolicyTrainConfig(StrictModel):
     """A master-policy strategist's ``train:`` section in a pipeline (its ``TrainConfig``).
 
     The candidate pairs are the pipeline's leaders and followers (trained ones as trained), plus
-    ``scripted_followers`` and ``split_followers`` (teams split between trained followers' networks); ``pairs``
+    ``scripted_followers``, ``split_followers`` (teams split between trained followers' networks) and
+    ``handoff_followers`` (teams handing over from one trained follower's networks to another's); ``pairs``
     picks some of them (default: every leader with every follower).
     """
 
@@ -274,6 +316,11 @@ class MasterPolicyTrainConfig(StrictModel):
     split_followers: list[SplitCandidate] = Field(
         default_factory=list,
         description="split teams to add: agents acting with the networks of the trained followers named",
+    )
+    handoff_followers: list[HandoffCandidate] = Field(
+        default_factory=list,
+        description="handoff teams to add: agents that follow the zone with one trained follower, then eat "
+        "with another",
     )
     pairs: list[tuple[str, str]] | None = Field(None, description="(leader, follower) name pairs to play")
     evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
@@ -305,9 +352,12 @@ class MasterPolicyTrainConfig(StrictModel):
         """
         scripted = [FollowerCandidate(name=name, id=name) for name in self.scripted_followers]
         split = [candidate.follower_candidate(lesson.followers) for candidate in self.split_followers]
+        handoff = [candidate.follower_candidate(lesson.followers) for candidate in self.handoff_followers]
         try:
             return CandidateSetConfig(
-                leaders=list(lesson.leaders), followers=[*lesson.followers, *scripted, *split], pairs=self.pairs
+                leaders=list(lesson.leaders),
+                followers=[*lesson.followers, *scripted, *split, *handoff],
+                pairs=self.pairs,
             )
         except ValidationError as error:
             problems = (e["msg"].removeprefix("Value error, ") for e in error.errors())

@@ -1,0 +1,189 @@
+"""A follower team in two phases: every agent follows the zone with one trained team's network until it has
+eaten inside the zone, then eats with another's.
+
+:class:`HandoffFollower` (registry id ``"handoff"``) joins two trained follower teams
+(:class:`~ctma.roles.followers.ReinforceFollower` run directories) of the same size in time rather than by agent
+(:class:`~ctma.roles.split.SplitFollower` splits by agent): agent i acts with network i of the ``first`` team
+until the first step at which it eats an apple while standing in its team's target zone, and with network i of
+the ``then`` team from the next step on. A team trained to follow the zone (``first``) carries each agent to the
+rich pile the leader parked the zone on; a team trained to eat without a zone (``then``) harvests there.
+Nothing is trained; the two teams were. By default the ``then`` networks see no zone (the target-zone layer of
+their observations is cleared): they trained without one, and the zone the leader keeps on the pile is not what
+they learned to read.
+
+The switch uses only what the agent itself perceives: whether it stands in the zone (the target-zone layer of
+its own cell) and whether it ate (its apple reward); the actor reads both from each step's events
+(:meth:`HandoffActor.after_step`, called by :func:`ctma.eval.episodes.play_episodes`).
+
+Example (a pipeline strategist's ``train:`` section builds such candidates from its trained followers)::
+
+    handoff_followers:
+      - {name: handoff, first: harvester, then: eater}
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from ctma.config import ConfigError, StrictModel
+from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.rollout import action_probs, inverse_cdf_sample
+from ctma.roles.base import Actor, Follower, register_role
+from ctma.sims.crossing.engine import TARGET
+
+
+class HandoffStage(StrictModel):
+    """One phase of a handoff team: the trained team whose networks the agents act with."""
+
+    run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
+    checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
+
+
+class HandoffFollowerConfig(StrictModel):
+    """The two phases of a handoff team and the temperature every agent samples at."""
+
+    first: HandoffStage = Field(..., description="the team each agent acts with until it has eaten in the zone")
+    then: HandoffStage = Field(..., description="the team each agent acts with afterwards")
+    then_sees_zone: bool = Field(
+        False, description="whether the `then` networks see the target zone (default: cleared from their views)"
+    )
+    temperature: float = Field(
+        1.0, gt=0, description="sampling temperature of every agent (annealed teams end at 1, the paper's)"
+    )
+
+
+class HandoffActor:
+    """Samples each agent's action from its ``first`` network until it has eaten inside the target zone, then
+    from its ``then`` network: ``actor(packed_obs (E, N, W, D)) -> actions (E, N)``.
+
+    Call :meth:`after_step` with every step's events (:func:`~ctma.eval.episodes.play_episodes` does) and
+    :meth:`reset` between batches of episodes. One numpy stream samples every agent, one uniform per agent and
+    step, by inverse CDF, as :class:`~ctma.learn.rollout.PolicyActor` does.
+
+    Args:
+        first: The networks before the handoff (N members).
+        then: The networks after it (N members, the same shape of observations).
+        temperature: Softmax temperature of both.
+        seed: Seed of the sampling stream (``ctma.seeding.numpy_rng(seed, "actor")``), or a Generator.
+        then_sees_zone: Whether the ``then`` networks see the target-zone layer.
+
+    Raises:
+        ConfigError: If the two teams differ in size or in their views.
+    """
+
+    def __init__(
+        self,
+        first: BatchedTeamPolicy,
+        then: BatchedTeamPolicy,
+        temperature: float = 1.0,
+        seed: int | np.random.Generator = 0,
+        *,
+        then_sees_zone: bool = False,
+    ) -> None:
+        from ctma.seeding import numpy_rng
+
+        if first.num_members != then.num_members:
+            raise ConfigError(
+                f"handoff teams must be of one size: first has {first.num_members} agents, then {then.num_members}"
+            )
+        if (first.view_width, first.view_depth) != (then.view_width, then.view_depth):
+            raise ConfigError(
+                f"handoff teams must see one view: first {first.view_width}x{first.view_depth}, "
+                f"then {then.view_width}x{then.view_depth}"
+            )
+        if not temperature > 0:
+            raise ValueError(f"temperature must be > 0, got {temperature!r}")
+        self.first, self.then = first, then
+        self.temperature = float(temperature)
+        self.then_sees_zone = bool(then_sees_zone)
+        self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
+        self._temps = torch.full((first.num_members,), self.temperature, dtype=torch.float32, device=first.device)
+        self.handed_off: np.ndarray | None = None  # bool (E, N), allocated at the first call
+
+    def reset(self) -> None:
+        """Start new episodes: every agent acts with its ``first`` network again."""
+        self.handed_off = None
+
+    def probs(self, packed_obs: np.ndarray) -> np.ndarray:
+        """Action probabilities (E, N, A): each agent's current network's."""
+        obs = np.asarray(packed_obs)
+        members = self.first.num_members
+        if obs.dtype != np.uint8 or obs.ndim != 4 or obs.shape[1] != members:
+            raise ValueError(f"packed_obs must be uint8 (E, {members}, W, D), got {obs.dtype} {obs.shape}")
+        if self.handed_off is None or self.handed_off.shape != obs.shape[:2]:
+            self.handed_off = np.zeros(obs.shape[:2], dtype=bool)
+        before = action_probs(self.first, obs, self._temps, 1)[0]
+        if not self.handed_off.any():
+            return before
+        then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
+        after = action_probs(self.then, then_obs, self._temps, 1)[0]
+        return np.where(self.handed_off[..., None], after, before)
+
+    def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
+        probs = self.probs(packed_obs)
+        return inverse_cdf_sample(probs, self.rng.random(probs.shape[:-1]))
+
+    def after_step(self, events: Any) -> None:
+        """Hand off every agent that ate an apple while standing in its target zone this step."""
+        if self.handed_off is None:
+            return
+        ate = np.asarray(events.ate, dtype=bool)
+        in_zone = np.asarray(events.in_target_zone, dtype=bool)
+        if ate.shape != self.handed_off.shape:
+            raise ValueError(f"events of shape {ate.shape} for an actor of {self.handed_off.shape} agents")
+        self.handed_off |= ate & in_zone
+
+
+def stage_policy(stage: HandoffStage, device: Any = "cpu") -> BatchedTeamPolicy:
+    """The trained team of one stage, read from its run (the run's first run of the batch)."""
+    from ctma.io.runs import RunDir
+    from ctma.training.run import load_trainer
+
+    _, trainer, _ = load_trainer(RunDir.open(stage.run_dir), stage.checkpoint)
+    return trainer.policy_for_run(0).to(device)
+
+
+@register_role("follower", "handoff", description="agents that follow the zone with one team, then eat with another")
+class HandoffFollower(Follower):
+    """A follower team joined in time from two trained teams (see the module doc); it does not train."""
+
+    Config = HandoffFollowerConfig
+    config: HandoffFollowerConfig
+
+    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
+        super().__init__(config, **overrides)
+        self.device: Any = "cpu"
+
+    def train(self, *args: Any, **kwargs: Any) -> dict[str, Any]:
+        """A handoff team is assembled from trained teams; train those instead."""
+        raise ConfigError(
+            "a handoff follower team does not train: train its two teams (reinforce followers) and name them in "
+            "the strategist's handoff_followers"
+        )
+
+    def load(self, run_dir: str | Path | None = None, device: Any = "cpu") -> HandoffFollower:
+        """Act on ``device`` (the two teams' run directories are in the config)."""
+        self.device = device
+        return self
+
+    def policies(self) -> tuple[BatchedTeamPolicy, BatchedTeamPolicy]:
+        """The ``first`` and ``then`` teams' networks."""
+        return stage_policy(self.config.first, self.device), stage_policy(self.config.then, self.device)
+
+    def actor(self, *, seed: int = 0, **options: Any) -> Actor:
+        """A sampling :class:`HandoffActor` of the two teams (one stream for the whole team, seeded ``seed``)."""
+        if options:
+            raise ConfigError(f"unknown follower actor options: {sorted(options)}")
+        first, then = self.policies()
+        return HandoffActor(
+            first, then, self.config.temperature, seed, then_sees_zone=self.config.then_sees_zone
+        )
+
+
+__all__ = ["HandoffActor", "HandoffFollower", "HandoffFollowerConfig", "HandoffStage", "stage_policy"]
