@@ -46,11 +46,13 @@ leaders:
   - {id: trajectory, name: goal_park, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact}}
 leader_eval_episodes: 4
 strategist:
-  id: master-policy
-  # Trained on 16 drawn variants (8 episodes per variant and pair), reported on the default held-out ones (the
-  # paper's map, the rich pile in the south-east or north-east, no rich pile, the rich pile walled off). A pair's
-  # score weighs what the issue's evaluation measures: agents crossed + 0.25 x apples per agent (36 apples weigh
-  # about as much as 10 crossed).
+  id: rehearsal
+  # Before it chooses, it plays every candidate pair in the game of the map it perceives (8 episodes each, as
+  # the payoff tables are played) and takes the best; its master policy, trained on 16 drawn variants (8
+  # episodes per variant and pair), is the fallback without a perceived map and is reported beside it. Both
+  # are reported on the default held-out variants (the paper's map, the rich pile in the south-east or
+  # north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's evaluation
+  # measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
   train:
     variants: 16
     scripted_followers: [food-seeking]

@@ -82,6 +82,9 @@ def write_team_dir(team: NetworkTeam, root: Path) -> Path:
     payload = tensor_file_bytes(team.policy.cpu())
     if sha256_hex(payload) != spec.networks.sha256:
         raise ConfigError(f"team {spec.name}: its networks differ from the SHA-256 its spec records")
+    then_payload = tensor_file_bytes(team.then_policy.cpu()) if team.then_policy is not None else None
+    if spec.handoff is not None and (then_payload is None or sha256_hex(then_payload) != spec.handoff.networks.sha256):
+        raise ConfigError(f"team {spec.name}: its second networks differ from the SHA-256 its spec records")
     target = root / spec.name
     staging = root / f".{spec.name}.tmp-{os.getpid()}"
     old = root / f".{spec.name}.old-{os.getpid()}"
@@ -89,6 +92,8 @@ def write_team_dir(team: NetworkTeam, root: Path) -> Path:
     try:
         staging.mkdir(parents=True)
         atomic_write_bytes(staging / NETWORKS_FILE, payload)
+        if spec.handoff is not None and then_payload is not None:
+            atomic_write_bytes(staging / spec.handoff.networks.file, then_payload)
         atomic_write_text(staging / SPEC_FILE, team_json_text(spec))
         if target.exists():
             os.replace(target, old)

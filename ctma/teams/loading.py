@@ -15,12 +15,15 @@ from ctma.config import ConfigError
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.teams.spec import (
     SPEC_FILE,
+    THEN_NETWORKS_FILE,
     Budget,
     EvaluationSpec,
+    HandoffNetworks,
     Provenance,
     TeamPart,
     TeamSpec,
     networks_spec,
+    read_networks,
     read_team_dir,
     sha256_hex,
     tensor_file_bytes,
@@ -55,8 +58,14 @@ def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
         shipped = ", ".join(f"{PRETRAINED_PREFIX}{n}" for n in names) or "none"
         raise ConfigError(f"no shipped team {PRETRAINED_PREFIX}{name}; shipped teams: {shipped}")
     source = f"{PRETRAINED_PREFIX}{name}"
-    spec, policy = read_team_dir(pretrained_root() / name, source)
-    return NetworkTeam(spec, policy, source, "pretrained", device=device)
+    return _read_network_team(pretrained_root() / name, source, "pretrained", device)
+
+
+def _read_network_team(path: Any, source: str, kind: Any, device: Any) -> NetworkTeam:
+    """A team directory's team: its spec, its networks and (a handoff team) its second networks."""
+    spec, policy = read_team_dir(path, source)
+    then = read_networks(path, spec.handoff.networks, source) if spec.handoff is not None else None
+    return NetworkTeam(spec, policy, source, kind, device=device, then_policy=then)
 
 
 def load_team(
@@ -85,8 +94,7 @@ def load_team(
     if (path / SPEC_FILE).is_file():
         if run is not None or checkpoint is not None:
             raise ConfigError("--run and --checkpoint choose among a training run directory's networks only")
-        spec, policy = read_team_dir(path, str(path))
-        return NetworkTeam(spec, policy, str(path), "directory", device=device)
+        return _read_network_team(path, str(path), "directory", device)
     if is_pipeline_run(path):
         return pipeline_team(path, device=device)
     return team_from_train_run(path, run=run, checkpoint=checkpoint, device=device)
@@ -225,13 +233,16 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
     if follower.id == "split":
         networks = _split_networks(follower.params, device)
         temperature: Any = float(follower.params.get("temperature", 1.0))
+    elif follower.id == "handoff":
+        networks = _handoff_networks(follower.params, device)
+        temperature = float(follower.params.get("temperature", 1.0))
     else:
         run_dir = follower.params.get("run_dir")
         if follower.id != "reinforce" or not run_dir:
             raise ConfigError(
                 f"the strategist of {str(path)!r} chose the follower {follower.name!r} ({follower.id}), which has "
-                "no trained networks to export; only trained follower teams (reinforce, or split between them) "
-                "can be"
+                "no trained networks to export; only trained follower teams (reinforce, or split or handed off "
+                "between them) can be"
             )
         networks = team_from_train_run(run_dir, run=0, device=device)
         temperature = follower.params.get("eval_temperature", "final")
@@ -258,7 +269,9 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
             "provenance": {**networks.spec.provenance.model_dump(), "source": "pipeline"},
         }
     )
-    return NetworkTeam(spec, networks.policy, str(path), "pipeline", device=device)
+    return NetworkTeam(
+        spec, networks.policy, str(path), "pipeline", device=device, then_policy=networks.then_policy
+    )
 
 
 def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
@@ -285,6 +298,40 @@ def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
         }
     )
     return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), policy, teams[0].source, "train", device=device)
+
+
+def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
+    """A handoff follower team (:class:`~ctma.roles.handoff.HandoffFollower` params) as networks: the first
+    team's spec at the top level, the second team's networks, culture, zones and provenance in ``handoff``."""
+    from ctma.roles.handoff import HandoffFollowerConfig
+
+    config = HandoffFollowerConfig.model_validate(params)
+    first = team_from_train_run(config.first.run_dir, run=0, checkpoint=config.first.checkpoint)
+    then = team_from_train_run(config.then.run_dir, run=0, checkpoint=config.then.checkpoint)
+    if then.policy.num_members != first.policy.num_members:
+        raise ConfigError(
+            f"handoff teams must be of one size: first has {first.policy.num_members} agents, "
+            f"then {then.policy.num_members}"
+        )
+    handoff = HandoffNetworks(
+        networks=networks_spec(then.policy, sha256_hex(tensor_file_bytes(then.policy)), THEN_NETWORKS_FILE),
+        then_sees_zone=config.then_sees_zone,
+        culture=then.spec.culture,
+        zones=then.spec.zones,
+        provenance=then.spec.provenance,
+    )
+    spec = first.spec.model_copy(
+        update={
+            "name": "handoff",
+            "description": f"a handoff team ({first.spec.description}, then {then.spec.description})",
+            "temperature": config.temperature,
+            "handoff": handoff,
+        }
+    )
+    return NetworkTeam(
+        TeamSpec.model_validate(spec.model_dump()), first.policy, first.source, "train", device=device,
+        then_policy=then.policy,
+    )
 
 
 def lead_team(
@@ -337,7 +384,7 @@ def lead_team(
         }
     )
     return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), team.policy, team.source, team.kind,
-                       device=next(team.policy.parameters()).device)
+                       device=next(team.policy.parameters()).device, then_policy=team.then_policy)
 
 
 __all__ = [

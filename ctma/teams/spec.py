@@ -31,6 +31,7 @@ from ctma.sims.zones import ZoneScheduleConfig
 FORMAT: Final = "ctma-team-v1"
 SPEC_FILE = "team.json"
 NETWORKS_FILE = "networks.safetensors"
+THEN_NETWORKS_FILE = "then.safetensors"
 
 SeedRule = Literal["train-checkpoint", "pipeline"]
 """How the evaluation seed S seeds a team's actors.
@@ -125,6 +126,18 @@ class TeamPart(StrictModel):
     provenance: Provenance
 
 
+class HandoffNetworks(StrictModel):
+    """A handoff team's second networks (:class:`~ctma.roles.handoff.HandoffFollower`): what each agent acts with
+    once it has eaten inside the zone (the top-level networks, culture, zones and provenance are the first
+    team's)."""
+
+    networks: NetworksSpec = Field(..., description="the second team's tensor file (then.safetensors)")
+    then_sees_zone: bool = Field(False, description="whether these networks see the target zone")
+    culture: CultureConfig = Field(..., description="the culture the second team trained under")
+    zones: list[ZoneScheduleConfig] = Field(..., description="the zone schedules the second team trained with")
+    provenance: Provenance
+
+
 class TeamSpec(StrictModel):
     """``team.json``: everything evaluating a shipped team needs, and its provenance."""
 
@@ -146,9 +159,14 @@ class TeamSpec(StrictModel):
         description="a split team: which agents act with which trained team's networks (the top-level "
         "culture, zones and provenance are the first part's); empty for one trained team",
     )
+    handoff: HandoffNetworks | None = Field(
+        None, description="a handoff team: the networks each agent acts with after eating inside the zone"
+    )
 
     @model_validator(mode="after")
     def _parts_cover_the_team(self) -> TeamSpec:
+        if self.parts and self.handoff is not None:
+            raise ValueError("a team is split by agent (parts) or handed off in time (handoff), not both")
         if self.parts:
             from ctma.roles.split import check_agents_cover
 
@@ -170,9 +188,10 @@ def policy_tensors(policy: BatchedTeamPolicy) -> dict[str, torch.Tensor]:
     return {name: p.detach().cpu().contiguous().clone() for name, p in policy.stacked_parameters()}
 
 
-def networks_spec(policy: BatchedTeamPolicy, sha256: str) -> NetworksSpec:
-    """The :class:`NetworksSpec` that rebuilds ``policy`` from its tensor file (of digest ``sha256``)."""
+def networks_spec(policy: BatchedTeamPolicy, sha256: str, file: str = NETWORKS_FILE) -> NetworksSpec:
+    """The :class:`NetworksSpec` that rebuilds ``policy`` from its tensor file ``file`` (of digest ``sha256``)."""
     return NetworksSpec(
+        file=file,
         sha256=sha256,
         num_networks=policy.num_networks,
         members_per_network=policy.members_per_network,
@@ -222,8 +241,10 @@ def sha256_hex(data: bytes) -> str:
 
 
 def team_json_text(spec: TeamSpec) -> str:
-    """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes)."""
-    return json.dumps(spec.model_dump(mode="json"), indent=2) + "\n"
+    """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes; a team without
+    a handoff has no ``handoff`` key)."""
+    data = spec.model_dump(mode="json", exclude={"handoff"} if spec.handoff is None else None)
+    return json.dumps(data, indent=2) + "\n"
 
 
 def read_team_dir(path: Path | Any, where: str) -> tuple[TeamSpec, BatchedTeamPolicy]:
@@ -245,28 +266,39 @@ def read_team_dir(path: Path | Any, where: str) -> tuple[TeamSpec, BatchedTeamPo
     except json.JSONDecodeError as error:
         raise ConfigError(f"team {where}: {SPEC_FILE} is not JSON ({error})") from None
     spec = build(TeamSpec, data)
-    tensor_file = path / spec.networks.file
+    return spec, read_networks(path, spec.networks, where)
+
+
+def read_networks(path: Path | Any, networks: NetworksSpec, where: str) -> BatchedTeamPolicy:
+    """The policy of one tensor file of a team directory, checked against the SHA-256 its spec records.
+
+    Raises:
+        ConfigError: If the file is missing, corrupt or does not match the SHA-256.
+    """
+    tensor_file = path / networks.file
     if not tensor_file.is_file():
-        raise ConfigError(f"team {where}: its tensor file {spec.networks.file!r} is missing")
+        raise ConfigError(f"team {where}: its tensor file {networks.file!r} is missing")
     payload = tensor_file.read_bytes()
     digest = sha256_hex(payload)
-    if digest != spec.networks.sha256:
+    if digest != networks.sha256:
         raise ConfigError(
-            f"team {where}: {spec.networks.file} does not match the SHA-256 in {SPEC_FILE} "
-            f"(it is {digest[:12]}..., expected {spec.networks.sha256[:12]}...): the file was changed or is corrupt"
+            f"team {where}: {networks.file} does not match the SHA-256 in {SPEC_FILE} "
+            f"(it is {digest[:12]}..., expected {networks.sha256[:12]}...): the file was changed or is corrupt"
         )
     try:
         tensors = safetensors_load(payload)
     except SafetensorError as error:
-        raise ConfigError(f"team {where}: {spec.networks.file} is not a safetensors file ({error})") from None
-    return spec, policy_from_tensors(tensors, spec.networks)
+        raise ConfigError(f"team {where}: {networks.file} is not a safetensors file ({error})") from None
+    return policy_from_tensors(tensors, networks)
 
 
 __all__ = [
     "Budget",
     "EvaluationSpec",
     "FORMAT",
+    "HandoffNetworks",
     "NETWORKS_FILE",
+    "THEN_NETWORKS_FILE",
     "NetworksSpec",
     "Provenance",
     "SEED_RULE_TEXT",
@@ -277,6 +309,7 @@ __all__ = [
     "networks_spec",
     "policy_from_tensors",
     "policy_tensors",
+    "read_networks",
     "read_team_dir",
     "sha256_hex",
     "team_json_text",

@@ -22,6 +22,7 @@ from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import EvalProtocolConfig, EvalReport, aggregate, evaluate
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
+from ctma.roles.handoff import HandoffActor
 from ctma.seeding import derive_seed
 from ctma.teams.spec import SEED_RULE_TEXT, TeamSpec
 
@@ -131,19 +132,29 @@ class NetworkTeam(Team):
 
     Args:
         spec: The spec (for a training run, made from the run; for a shipped team, its ``team.json``).
-        policy: The followers' networks.
+        policy: The followers' networks (a handoff team's first networks).
         source: The TEAM argument.
         kind: ``train``, ``pretrained`` or ``directory``.
         device: Where the networks act.
+        then_policy: A handoff team's second networks (``spec.handoff`` describes them); ``None`` otherwise.
     """
 
     def __init__(
-        self, spec: TeamSpec, policy: BatchedTeamPolicy, source: str, kind: TeamKind, device: Any = "cpu"
+        self,
+        spec: TeamSpec,
+        policy: BatchedTeamPolicy,
+        source: str,
+        kind: TeamKind,
+        device: Any = "cpu",
+        then_policy: BatchedTeamPolicy | None = None,
     ) -> None:
         if policy.num_members != spec.num_agents:
             raise ConfigError(f"team {source}: {policy.num_members} networks' members for {spec.num_agents} agents")
+        if (then_policy is None) != (spec.handoff is None):
+            raise ConfigError(f"team {source}: a handoff team needs its second networks, and only it has them")
         self.spec = spec
         self.policy = policy.to(device)
+        self.then_policy = then_policy.to(device) if then_policy is not None else None
         self.source = source
         self.kind = kind
         self.label = _networks_label(spec) + (f" led by {spec.leader.label}" if spec.leader is not None else "")
@@ -152,8 +163,18 @@ class NetworkTeam(Team):
     def default_seed(self) -> int:
         return self.spec.evaluation.seed
 
-    def actor(self, seed: int) -> PolicyActor:
-        """A sampling actor of the networks at the team's temperature."""
+    def actor(self, seed: int) -> PolicyActor | HandoffActor:
+        """A sampling actor of the networks at the team's temperature (a handoff team's: a
+        :class:`~ctma.roles.handoff.HandoffActor`)."""
+        if self.then_policy is not None:
+            assert self.spec.handoff is not None  # checked in __init__
+            return HandoffActor(
+                self.policy,
+                self.then_policy,
+                self.spec.temperature,
+                seed,
+                then_sees_zone=self.spec.handoff.then_sees_zone,
+            )
         return PolicyActor(self.policy, self.spec.temperature, seed)
 
     def make_leader(self) -> Any:
@@ -165,7 +186,7 @@ class NetworkTeam(Team):
             return NoLeader()
         return make_candidate_leader(LeaderCandidate(**self.spec.leader.model_dump()))
 
-    def one_episode(self, seed: int | None = None) -> tuple[Any, PolicyActor, Any]:
+    def one_episode(self, seed: int | None = None) -> tuple[Any, PolicyActor | HandoffActor, Any]:
         """The leader (reset for one env), the follower actor and the game of one evaluation episode, seeded
         by the team's rule: ``ctma.report.team_gif(*team.one_episode(), path)`` draws the team."""
         from ctma.roles.world import Problem
@@ -276,10 +297,17 @@ class PipelineTeam(Team):
 
 
 def _networks_label(spec: TeamSpec) -> str:
-    """Where the networks came from: ``preset/run@checkpoint``, or each part of a split team with its agents."""
+    """Where the networks came from: ``preset/run@checkpoint``, each part of a split team with its agents, or
+    both teams of a handoff team."""
 
     def source(p: Any) -> str:
         return f"{p.preset}/{p.run_label}@{p.checkpoint_episode}"
+
+    if spec.handoff is not None:
+        return (
+            f"handoff: {source(spec.provenance)} ({spec.culture.id}) until eating in the zone, then "
+            f"{source(spec.handoff.provenance)} ({spec.handoff.culture.id})"
+        )
 
     if not spec.parts:
         return source(spec.provenance)

@@ -12,6 +12,8 @@ One room per concern:
 * :mod:`~ctma.roles.strategist.strategists` — the registered strategists ``"master-policy"``
   (:class:`MasterPolicyStrategist`) and ``"fixed"`` (:class:`FixedStrategist`).
 * :mod:`~ctma.roles.strategist.training` — :func:`train_strategist` and its :class:`StrategistReport`.
+* :mod:`~ctma.roles.strategist.rehearsal` — ``"rehearsal"`` (:class:`RehearsalStrategist`): every candidate
+  pair played in a sim of the perceived map before it chooses.
 
 The master policy is learned on a family of game variants (:mod:`ctma.sims.crossing.variants`) where no fixed
 pair is right everywhere: every candidate pair plays every training variant, the policy is fitted to that
@@ -34,6 +36,7 @@ from ctma.roles.strategist.candidates import (
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Terrain, perceive, terrain_of
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
+from ctma.roles.strategist.rehearsal import RehearsalStrategist, perceived_variant, rehearse
 from ctma.roles.strategist.strategists import FixedStrategist, MasterPolicyStrategist, StrategistConfig
 from ctma.roles.strategist.training import (
     StrategistReport,
@@ -56,6 +59,7 @@ __all__ = [
     "MasterPolicyStrategist",
     "PayoffTable",
     "PerceivedProblem",
+    "RehearsalStrategist",
     "StrategistConfig",
     "StrategistReport",
     "StrategistTrainConfig",
@@ -67,6 +71,8 @@ __all__ = [
     "pair_name",
     "payoff_table",
     "perceive",
+    "perceived_variant",
+    "rehearse",
     "report_on",
     "terrain_of",
     "train_strategist",

@@ -16,7 +16,16 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError
-from ctma.roles.world import DEFAULT_WINDOW, Cell, Problem, WorldModel, favourability, goal, goal_zone
+from ctma.roles.world import (
+    DEFAULT_WINDOW,
+    Cell,
+    Problem,
+    WorldModel,
+    favourability,
+    goal,
+    goal_zone,
+    perceived_map,
+)
 from ctma.sims.crossing.config import (
     CrossingConfig,
     Zone,
@@ -60,11 +69,14 @@ class PerceivedProblem(Problem):
         features: :data:`FEATURE_NAMES` to values.
         spawn: The team's spawn cells.
         source: What was perceived (a variant's name, ``"world_model"``, a map name).
+        map_text: The perceived map as map text (walls, apples and rivers where seen): the game a strategist
+            can rehearse the candidate pairs in (:class:`~ctma.roles.strategist.rehearsal.RehearsalStrategist`).
     """
 
     features: dict[str, float] = Field(default_factory=dict)
     spawn: list[tuple[int, int]] = Field(default_factory=list)
     source: str = ""
+    map_text: str = ""
 
     def feature_vector(self) -> np.ndarray:
         """Float (F,) in :data:`FEATURE_NAMES` order (missing features are 0)."""
@@ -79,6 +91,7 @@ class Terrain:
     walls: np.ndarray
     spawn: tuple[tuple[int, int], ...]
     source: str = ""
+    map_text: str = ""
 
     @property
     def size(self) -> tuple[int, int]:
@@ -104,11 +117,16 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
         width, height = source.extent()
         food = source.food_map(width, height)
         walls = source.layer("state", 0, 0, width, height) == Cell.WALL
-        return Terrain(food, walls, tuple(spawn or source.spawn), source.source or "world_model")
+        text = perceived_map(source, width, height)
+        return Terrain(food, walls, tuple(spawn or source.spawn), source.source or "world_model", text)
     if isinstance(source, Variant):
         config = source.config()
         return Terrain(
-            config.grid.apples.copy(), config.grid.walls.copy(), tuple(spawn or config.spawns), source.name
+            config.grid.apples.copy(),
+            config.grid.walls.copy(),
+            tuple(spawn or config.spawns),
+            source.name,
+            config.grid.to_text(),
         )
     if isinstance(source, CrossingConfig):
         return Terrain(
@@ -116,6 +134,7 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
             source.grid.walls.copy(),
             tuple(spawn or source.spawns),
             source.grid.name,
+            source.grid.to_text(),
         )
     if isinstance(source, GridMap):
         grid = source
@@ -130,7 +149,9 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
             "or map"
         )
     default_spawn = [(i, 0) for i in range(min(10, grid.width))]
-    return Terrain(grid.apples.copy(), grid.walls.copy(), tuple(spawn or default_spawn), grid.name)
+    return Terrain(
+        grid.apples.copy(), grid.walls.copy(), tuple(spawn or default_spawn), grid.name, grid.to_text()
+    )
 
 
 def perceive(
@@ -169,6 +190,7 @@ def perceive(
             features=features,
             spawn=list(terrain.spawn),
             source=terrain.source,
+            map_text=terrain.map_text,
         )
     zone = goal_zone(target, (width, height), window)
     corner = zone[0]
@@ -201,6 +223,7 @@ def perceive(
         features=features,
         spawn=list(terrain.spawn),
         source=terrain.source,
+        map_text=terrain.map_text,
     )
 
 

@@ -68,6 +68,9 @@ class StrategistReport(StrictModel):
         test_accuracy: Share of held-out variants where the strategist picked a best pair.
         seed: The root seed.
         settings: The training config.
+        chooser: How the strategist chose on the held-out variants (``master policy``, or ``rehearsal``: each
+            pair played in a sim of the perceived map first).
+        master_policy_ratio: A rehearsing strategist's report: its master policy's ratio on the same variants.
     """
 
     pairs: list[str]
@@ -84,6 +87,8 @@ class StrategistReport(StrictModel):
     test_accuracy: float
     seed: int
     settings: dict[str, Any] = Field(default_factory=dict)
+    chooser: str = "master policy"
+    master_policy_ratio: float | None = None
 
     def to_json(self, indent: int | None = 2) -> str:
         """The report as JSON."""
@@ -99,6 +104,15 @@ class StrategistReport(StrictModel):
             f"{len(self.pairs)} candidate pairs, seed {self.seed}. "
             "Score = mean episode score (higher is better).",
             "",
+            *(
+                [
+                    f"The strategist chooses by {self.chooser}; its master policy alone reaches "
+                    f"{f.format(self.master_policy_ratio)} of the best per variant.",
+                    "",
+                ]
+                if self.master_policy_ratio is not None
+                else []
+            ),
             "| choice | mean score | ratio to best per variant |",
             "|---|---:|---:|",
             f"| **strategist** | {f.format(self.strategist_score)} | {f.format(self.ratio)} |",
@@ -135,8 +149,25 @@ def report_on(
     """Compare a fitted strategist's held-out choices with every fixed choice and the per-variant best."""
     if strategist.policy is None:
         raise ConfigError("the strategist has no master policy: fit it first")
-    S = test.score_array()
     chosen = strategist.policy.choose(test.feature_array())
+    return report_choices(np.asarray(chosen), train, test, train_fit, seed, settings)
+
+
+def report_choices(
+    chosen: np.ndarray,
+    train: PayoffTable,
+    test: PayoffTable,
+    train_fit: dict[str, float],
+    seed: int = 0,
+    settings: dict[str, Any] | None = None,
+    chooser: str = "master policy",
+) -> StrategistReport:
+    """The report of held-out choices ``chosen`` (a pair index per held-out variant) against every fixed
+    choice and the per-variant best of the held-out table."""
+    S = test.score_array()
+    chosen = np.asarray(chosen, dtype=np.int64)
+    if chosen.shape != (len(S),):
+        raise ValueError(f"chosen must hold one pair index per held-out variant ({len(S)}), got {chosen.shape}")
     rows = np.arange(len(S))
     best = S.argmax(axis=1)
     strategist_score = float(S[rows, chosen].mean())
@@ -168,6 +199,7 @@ def report_on(
         test_accuracy=float(np.mean(S[rows, chosen] >= S[rows, best] - 1e-12)),
         seed=seed,
         settings=dict(settings or {}),
+        chooser=chooser,
     )
 
 
@@ -367,10 +399,17 @@ class MasterPolicyTrainConfig(StrictModel):
 def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> LearnedStrategist:
     """:meth:`MasterPolicyStrategist.learn <ctma.roles.strategist.strategists.MasterPolicyStrategist.learn>`:
     play every candidate pair on the training and held-out variants, fit the master policy, report."""
+    return learned_strategist(*fit_master_policy(lesson, settings))
+
+
+def fit_master_policy(
+    lesson: StrategistLesson, settings: MasterPolicyTrainConfig
+) -> tuple[MasterPolicyStrategist, StrategistReport]:
+    """The fitted master-policy strategist of a pipeline's lesson and its held-out report."""
     candidates = settings.candidates(lesson)
     variant_seed = lesson.root_seed if settings.variant_seed is None else settings.variant_seed
     train_variants = variant_family(settings.variants, seed=variant_seed)
-    test_variants = variant_family(settings.held_out, seed=derive_seed(variant_seed, "held-out"))
+    test_variants = held_out_variants(lesson, settings)
     pairs = len(candidates.pair_list())
     if lesson.message is not None:
         lesson.message(
@@ -388,7 +427,17 @@ def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainCon
         evaluation=settings.evaluation, policy=settings.policy,
         seed=lesson.seed if settings.seed is None else settings.seed,
     )
-    strategist, report = train_strategist(train_variants, test_variants, candidates, config, on_game)
+    return train_strategist(train_variants, test_variants, candidates, config, on_game)
+
+
+def held_out_variants(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> list[Variant]:
+    """The held-out variants of ``settings`` (drawn ones from the lesson's seed), as the training used them."""
+    variant_seed = lesson.root_seed if settings.variant_seed is None else settings.variant_seed
+    return variant_family(settings.held_out, seed=derive_seed(variant_seed, "held-out"))
+
+
+def learned_strategist(strategist: Any, report: StrategistReport) -> LearnedStrategist:
+    """What a pipeline's step 4 keeps of a trained strategist: the role, the summary and its report."""
     return LearnedStrategist(
         strategist=strategist,
         summary=StrategistSummary(
