@@ -419,3 +419,6 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
     for split in settings.split_followers:
         assert sorted(a for agents in split.parts.values() for a in agents) == list(range(10))
         assert set(split.parts) == {"eater", "harvester"}
+    # The handoff team follows with the harvesters and eats with the eaters; a rehearsal strategist chooses.
+    assert [(h.first, h.then, h.then_sees_zone) for h in settings.handoff_followers] == [("harvester", "eater", False)]
+    assert config.strategist.id == "rehearsal"

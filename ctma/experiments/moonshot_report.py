@@ -119,15 +119,14 @@ def held_out_against_baseline(
     from ctma.pipeline.steps import load_strategist
     from ctma.roles.leaders import NoLeader
     from ctma.roles.strategist import make_candidate_follower, make_candidate_leader, pair_name, perceive
-    from ctma.roles.strategist.training import MasterPolicyTrainConfig
     from ctma.sims.crossing.variants import variant_family
     from ctma.teams import team_from_train_run
 
     layout = RunLayout(Path(run))
     config = load_config(PipelineConfig, load_yaml(layout.path / "config.yaml"))
-    train = MasterPolicyTrainConfig.model_validate(config.strategist.train or {})
-    settings = train.evaluation
     strategist = load_strategist(layout)
+    train = type(strategist).TrainConfig.model_validate(config.strategist.train or {})
+    settings = train.evaluation
     baseline = team_from_train_run(baseline_run, run=baseline_index)
     rows = []
     for variant in variant_family(train.held_out):
@@ -160,7 +159,15 @@ def held_out_against_baseline(
 def strategist_summary(run: Path) -> dict[str, Any]:
     """The held-out figures of a pipeline run's strategist report (its own 4-episode payoff tables)."""
     report = json.loads((Path(run) / "steps" / "4_strategist" / "report.json").read_text())
-    return {"ratio": report["ratio"], "outcomes": report["outcomes"]}
+    return {
+        "ratio": report["ratio"],
+        "outcomes": report["outcomes"],
+        "chooser": report.get("chooser", "master policy"),
+        "master_policy_ratio": report.get("master_policy_ratio"),
+        "best_fixed": report["best_fixed"],
+        "best_fixed_ratio": report["best_fixed_ratio"],
+        "test_accuracy": report["test_accuracy"],
+    }
 
 
 # ---------------------------------------------------------------------- rendering (from the dict alone)
@@ -261,9 +268,15 @@ def held_out_table(results: dict[str, Any]) -> str:
                 f"{row['chosen_crossed_mean']:.2f} / {row['baseline_crossed_mean']:.2f} | "
                 f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} |"
             )
-    ratios = [entry["strategist"]["ratio"] for entry in results["held_out"]]
-    lines += ["", "The strategist's own held-out report (its payoff tables): share of the best per-variant choice "
-              "per seed: " + ", ".join(f"{100 * r:.1f}%" for r in ratios) + "."]
+    summaries = [entry["strategist"] for entry in results["held_out"]]
+    ratios = ", ".join(f"{100 * s['ratio']:.1f}%" for s in summaries)
+    choosers = sorted({s.get("chooser", "master policy") for s in summaries})
+    lines += ["", f"The strategist's own held-out report (its payoff tables; it chooses by {' and '.join(choosers)}): "
+              f"share of the best per-variant choice per seed: {ratios}."]
+    masters = [s.get("master_policy_ratio") for s in summaries]
+    if all(m is not None for m in masters):
+        lines[-1] += " Its master policy alone, on the same tables: " + ", ".join(
+            f"{100 * m:.1f}%" for m in masters if m is not None) + "."
     return "\n".join(lines) + "\n"
 
 

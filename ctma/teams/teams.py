@@ -213,7 +213,7 @@ class NetworkTeam(Team):
         if evaluation.kind == "protocol":
             base = derive_seed(seed, "eval", evaluation.checkpoint or 0)
 
-            def factory(case: str, num_envs: int) -> PolicyActor:
+            def factory(case: str, num_envs: int) -> PolicyActor | HandoffActor:
                 return self.actor(derive_seed(base, case))
 
             report = evaluate(
