@@ -211,27 +211,59 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     seed0 = next(run for run in runs if run["seed"] == 0)["fixed_pairs"]
     best_harvesters = max(row["apples_per_agent_mean"] for name, row in seed0.items() if name.endswith("+harvester"))
     assert best_harvesters < at_goal[0][2]["apples_per_agent_mean"] < baseline[0]["apples_per_agent_mean"]
-    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it in every seed, the
-    # baseline above nine tenths of it with fewer than half its agents across.
+    # Handoff teams buy apples without losing crossers: under park and goal_park, more apples than the harvesters
+    # alone in every seed (4.5 to 6.5 more), crossing equal within the episodes' intervals; chosen in two seeds.
+    for run in runs:
+        for leader in ("park", "goal_park"):
+            handoff, alone = run["fixed_pairs"][f"{leader}+handoff"], run["fixed_pairs"][f"{leader}+harvester"]
+            assert 4.5 <= handoff["apples_per_agent_mean"] - alone["apples_per_agent_mean"] <= 6.5
+            assert abs(handoff["crossed_mean"] - alone["crossed_mean"]) <= handoff["crossed_ci"] + alone["crossed_ci"]
+    assert sum(run["choice"].endswith("+handoff) of pipeline 'moonshot'") for run in runs) == 2
+    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it and handoff teams under
+    # three quarters in every seed, the baseline above nine tenths of it with fewer than half its agents across.
     ceiling = json.loads((ROOT / "docs" / "results" / "ceiling.json").read_text())
     straight = ceiling["bounds"]["plans"]["straight"]["per_agent"]
     assert f"`straight` bound, {straight:.1f} apples per agent" in page
     assert max(r["apples_per_agent_mean"] for r in harvesters) < 2 / 3 * straight
+    handoffs = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+handoff")]
+    assert max(r["apples_per_agent_mean"] for r in handoffs) < 3 / 4 * straight
     assert seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0] > 0.9 * straight
     assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
-    # The master policy fits its training variants but not the held-out ones: a best pair on at most two of five,
-    # below 95% in every seed, below the best fixed pair in two seeds; above the baseline in most rich cells.
+    # The eaters trained 2000 episodes, the baseline 3000.
+    assert "eater 2000 episodes x 300 steps" in teams["moonshot"]["budget"]
+    assert teams["baseline"]["budget"].startswith("3000 episodes")
+    # The rehearsal generalises: >= 95% of the best per-variant choice in every seed, above the best fixed pair's
+    # share; the master policy alone fits its training variants (accuracy >= 0.8) but stays below 95% in two seeds;
+    # a rehearsal is 13 pairs x 8 episodes x 500 steps.
     reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())
                for run in runs]
-    assert all(r["train_fit"]["accuracy"] >= 0.8 and r["test_accuracy"] <= 2 / 5 for r in reports)
-    assert all(entry["strategist"]["ratio"] < 0.95 for entry in results["held_out"])
-    assert sum(r["ratio"] < r["best_fixed_ratio"] for r in reports) == 2
+    assert all(r["chooser"] == "rehearsal" and r["ratio"] >= 0.95 and r["ratio"] > r["best_fixed_ratio"]
+               for r in reports)
+    assert all(r["train_fit"]["accuracy"] >= 0.8 for r in reports)
+    assert sum(r["master_policy_ratio"] < 0.95 for r in reports) == 2
+    assert all(len(r["pairs"]) == 13 for r in reports)
+    assert all(r["settings"]["evaluation"]["episodes"] == 8 and r["settings"]["evaluation"]["steps"] == 500
+               for r in reports)
     rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
     assert sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich) > len(rich) / 2
 
-    # Where crossing does not pay the baseline stays ahead: no rich pile in every seed, walled off in two of three.
-    def baseline_ahead(variant: str) -> int:
-        rows = [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]
-        return sum(row["baseline_score_mean"] > row["chosen_score_mean"] for row in rows)
+    # Where crossing does not pay the baseline stays ahead or level: with no rich pile a zone-ignoring choice, the
+    # baseline above it in two seeds; walled off, a zone-ignoring choice in every seed, the baseline above it in two
+    # seeds (seed 2 by less than 0.1, seed 0 by more than 2, where the eaters are that seed's best candidate and eat
+    # fewer apples than its baseline).
+    def cells(variant: str) -> list[dict]:
+        return [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]
 
-    assert baseline_ahead("no_rich") == 3 and baseline_ahead("walled_east") == 2
+    def baseline_ahead(variant: str) -> int:
+        return sum(row["baseline_score_mean"] > row["chosen_score_mean"] for row in cells(variant))
+
+    assert all(row["chosen"].startswith("none+") for row in cells("no_rich") + cells("walled_east"))
+    assert baseline_ahead("no_rich") == 2 and baseline_ahead("walled_east") == 2
+    walled = {entry["seed"]: row for entry in results["held_out"] for row in entry["variants"]
+              if row["variant"] == "walled_east"}
+    assert 0 < walled[2]["baseline_score_mean"] - walled[2]["chosen_score_mean"] < 0.1
+    assert walled[0]["baseline_score_mean"] - walled[0]["chosen_score_mean"] > 2
+    seed0 = reports[[run["seed"] for run in runs].index(0)]  # a report's own seed is its derived root seed
+    outcome = next(o for o in seed0["outcomes"] if o["variant"] == "walled_east")
+    assert outcome["best"] == walled[0]["chosen"] == "none+eater"
+    assert walled[0]["chosen_apples_per_agent_mean"] < walled[0]["baseline_apples_per_agent_mean"]

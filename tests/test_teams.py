@@ -97,6 +97,20 @@ def test_the_shipped_baseline_reproduces_the_committed_grid_row(tmp_path: Path) 
     assert result["crossed_ci"] == row["cases"]["baseline"]["crossed_ci"]
 
 
+@pytest.mark.parametrize("name", ["baseline", "moonshot"])
+def test_docs_teams_table_names_each_shipped_tensor_files_digest(name: str) -> None:
+    """docs/teams.md's table of shipped teams states the SHA-256 of every tensor file the team's team.json records
+    (and the files have those digests)."""
+    folder = resources.files("ctma") / "pretrained" / name
+    spec = json.loads((folder / "team.json").read_text())
+    networks = [spec["networks"]] + ([spec["handoff"]["networks"]] if spec.get("handoff") else [])
+    row = next(line for line in (ROOT / "docs" / "teams.md").read_text().splitlines()
+               if line.startswith(f"| `pretrained:{name}` |"))
+    for entry in networks:
+        assert hashlib.sha256((folder / entry["file"]).read_bytes()).hexdigest() == entry["sha256"]
+        assert f"`{entry['sha256']}`" in row
+
+
 def test_the_shipped_team_is_package_data_with_its_provenance() -> None:
     folder = resources.files("ctma") / "pretrained" / "baseline"
     spec = json.loads((folder / "team.json").read_text())
@@ -147,15 +161,18 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
     assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
     spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
     assert spec["provenance"]["source"] == "pipeline"
-    # A split team: two agents with the eaters' networks, eight with the harvesters', each part in its budget.
-    parts = {part["culture"]["id"]: part for part in spec["parts"]}
-    assert parts["pacifist"]["agents"] == [0, 1] and parts["harvest_follower"]["agents"] == list(range(2, 10))
-    for part in spec["parts"]:
-        budget = part["provenance"]["budget"]
+    # A handoff team: each agent follows with the harvesters' network, then eats with the eaters', each team
+    # within the paper's follower budget.
+    assert spec["culture"]["id"] == "harvest_follower" and spec["handoff"]["culture"]["id"] == "pacifist"
+    assert spec["parts"] == [] and not spec["handoff"]["then_sees_zone"]
+    for provenance in (spec["provenance"], spec["handoff"]["provenance"]):
+        budget = provenance["budget"]
         assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
     assert spec["leader"]["name"] == "goal_park"
-    assert result["label"].startswith("split: 2 agents of ") and "+ 8 agents of " in result["label"]
+    assert result["label"].startswith("handoff: ") and "(harvest_follower) until eating in the zone, then " in (
+        result["label"]
+    )
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

@@ -109,7 +109,7 @@ leaders:
     rule: exact
   train: null
 strategist:
-  id: master-policy
+  id: rehearsal
   name: null
   params: {}
   train:
@@ -145,6 +145,10 @@ strategist:
         - 7
         - 8
         - 9
+    handoff_followers:
+    - name: handoff
+      first: harvester
+      then: eater
     pairs:
     - - none
       - harvester
@@ -168,6 +172,10 @@ strategist:
       - mixed2
     - - goal_park
       - mixed5
+    - - park
+      - handoff
+    - - goal_park
+      - handoff
     evaluation:
       episodes: 8
       steps: 500
