@@ -23,8 +23,6 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,7 +32,8 @@ from pydantic import Field
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import action_probs, inverse_cdf_sample
-from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.assembled import AssembledFollower
+from ctma.roles.base import Actor, register_role
 from ctma.sims.crossing.engine import TARGET
 
 
@@ -150,27 +149,13 @@ def stage_policy(stage: HandoffStage, device: Any = "cpu") -> BatchedTeamPolicy:
 
 
 @register_role("follower", "handoff", description="agents that follow the zone with one team, then eat with another")
-class HandoffFollower(Follower):
+class HandoffFollower(AssembledFollower):
     """A follower team joined in time from two trained teams (see the module doc); it does not train."""
 
     Config = HandoffFollowerConfig
     config: HandoffFollowerConfig
 
-    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
-        super().__init__(config, **overrides)
-        self.device: Any = "cpu"
-
-    def train(self, *args: Any, **kwargs: Any) -> dict[str, Any]:
-        """A handoff team is assembled from trained teams; train those instead."""
-        raise ConfigError(
-            "a handoff follower team does not train: train its two teams (reinforce followers) and name them in "
-            "the strategist's handoff_followers"
-        )
-
-    def load(self, run_dir: str | Path | None = None, device: Any = "cpu") -> HandoffFollower:
-        """Act on ``device`` (the two teams' run directories are in the config)."""
-        self.device = device
-        return self
+    train_instead = "its two teams (reinforce followers) and name them in the strategist's handoff_followers"
 
     def policies(self) -> tuple[BatchedTeamPolicy, BatchedTeamPolicy]:
         """The ``first`` and ``then`` teams' networks."""

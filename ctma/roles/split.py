@@ -14,8 +14,6 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from pydantic import Field, field_validator, model_validator
@@ -23,7 +21,8 @@ from pydantic import Field, field_validator, model_validator
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
-from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.assembled import AssembledFollower
+from ctma.roles.base import Actor, register_role
 
 
 class SplitPart(StrictModel):
@@ -125,27 +124,13 @@ def combine_parts(parts: list[SplitPart], policies: list[BatchedTeamPolicy]) -> 
 
 
 @register_role("follower", "split", description="agents acting with the networks of several trained teams")
-class SplitFollower(Follower):
+class SplitFollower(AssembledFollower):
     """A follower team assembled from trained teams' networks (see the module doc); it does not train."""
 
     Config = SplitFollowerConfig
     config: SplitFollowerConfig
 
-    def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
-        super().__init__(config, **overrides)
-        self.device: Any = "cpu"
-
-    def train(self, *args: Any, **kwargs: Any) -> dict[str, Any]:
-        """A split team is assembled from trained teams; train its parts instead."""
-        raise ConfigError(
-            "a split follower team does not train: train its parts (reinforce followers) and name them in "
-            "the strategist's split_followers"
-        )
-
-    def load(self, run_dir: str | Path | None = None, device: Any = "cpu") -> SplitFollower:
-        """Act on ``device`` (the parts' run directories are in the config)."""
-        self.device = device
-        return self
+    train_instead = "its parts (reinforce followers) and name them in the strategist's split_followers"
 
     def policy(self) -> BatchedTeamPolicy:
         """The combined networks (member i = agent i)."""

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_split import team_policy, train_tiny
+from test_split import team_policy, tiny_two_follower_pipeline, train_tiny
 
 from ctma.config import ConfigError
 from ctma.eval.episodes import play_episodes
@@ -160,7 +160,7 @@ def test_teams_of_different_sizes_are_refused(two_teams: tuple[Path, Path]) -> N
 
 
 def test_a_handoff_team_does_not_train(two_teams: tuple[Path, Path]) -> None:
-    with pytest.raises(ConfigError, match="does not train"):
+    with pytest.raises(ConfigError, match="a handoff follower team does not train: train its two teams"):
         make_role("follower", "handoff", handoff_params(*two_teams)).train([])
 
 
@@ -182,24 +182,14 @@ def test_a_handoff_candidate_takes_its_teams_from_the_trained_followers(two_team
 def test_a_pipeline_strategist_choosing_a_handoff_team_exports_it_and_it_evaluates_as_the_pipeline_did(
     tmp_path: Path,
 ) -> None:
-    from test_pipeline import TINY
     from test_teams import evaluate_json, export
 
-    from ctma.commands.demo import demo_config_path
-    from ctma.config import load_config
-    from ctma.pipeline import Pipeline, PipelineConfig
+    from ctma.pipeline import Pipeline
     from ctma.teams import load_team
 
-    tiny = "episodes: 2, steps: 20, checkpoint_every: 1"
-    followers = (
-        f"followers=[{{id: reinforce, name: zone_follower, params: {{{tiny}, t0: 1.5}}}}, "
-        f"{{id: reinforce, name: eater, params: {{{tiny}, t0: 1.0, sim_kinds: [leader], culture: {{id: pacifist}}}}}}]"
-    )
-    handoff = "strategist.train.handoff_followers=[{name: handoff, first: zone_follower, then: eater}]"
-    config = load_config(
-        PipelineConfig,
-        demo_config_path(),
-        [*TINY, followers, handoff, "strategist.train.pairs=[[straight, handoff]]", "evaluation.gif=false"],
+    config = tiny_two_follower_pipeline(
+        "strategist.train.handoff_followers=[{name: handoff, first: zone_follower, then: eater}]",
+        "strategist.train.pairs=[[straight, handoff]]",
     )
     path = tmp_path / "pipeline"
     results = Pipeline(config, path).run()

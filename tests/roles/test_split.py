@@ -44,6 +44,22 @@ def two_teams(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return train_tiny(path, 5), train_tiny(path, 9)
 
 
+def tiny_two_follower_pipeline(*overrides: str):  # type: ignore[no-untyped-def]
+    """The demo pipeline at the tiny budget with two trained follower teams: `zone_follower` (the demo's) and
+    `eater` (no zone, pacifist, trained in the leader sim), and more ``key=value`` overrides."""
+    from test_pipeline import TINY
+
+    from ctma.commands.demo import demo_config_path
+    from ctma.pipeline import PipelineConfig
+
+    tiny = "episodes: 2, steps: 20, checkpoint_every: 1"
+    followers = (
+        f"followers=[{{id: reinforce, name: zone_follower, params: {{{tiny}, t0: 1.5}}}}, "
+        f"{{id: reinforce, name: eater, params: {{{tiny}, t0: 1.0, sim_kinds: [leader], culture: {{id: pacifist}}}}}}]"
+    )
+    return load_config(PipelineConfig, demo_config_path(), [*TINY, followers, *overrides, "evaluation.gif=false"])
+
+
 def team_policy(run_dir: Path):  # type: ignore[no-untyped-def]
     _, trainer, _ = load_trainer(RunDir.open(run_dir), None)
     return trainer.policy_for_run(0)
@@ -105,7 +121,7 @@ def test_a_part_of_another_team_size_is_refused(two_teams: tuple[Path, Path]) ->
 
 
 def test_a_split_team_does_not_train(two_teams: tuple[Path, Path]) -> None:
-    with pytest.raises(ConfigError, match="does not train"):
+    with pytest.raises(ConfigError, match="a split follower team does not train: train its parts"):
         make_role("follower", "split", split_params(*two_teams, [0])).train([])
 
 
@@ -132,26 +148,15 @@ def test_a_split_candidate_takes_its_parts_from_the_trained_followers(two_teams:
 def test_a_pipeline_strategist_choosing_a_split_team_exports_it_and_it_evaluates_as_the_pipeline_did(
     tmp_path: Path,
 ) -> None:
-    from test_pipeline import TINY
     from test_teams import evaluate_json, export
 
-    from ctma.commands.demo import demo_config_path
-    from ctma.pipeline import Pipeline, PipelineConfig
+    from ctma.pipeline import Pipeline
 
-    tiny = "episodes: 2, steps: 20, checkpoint_every: 1"
-    followers = (
-        f"followers=[{{id: reinforce, name: zone_follower, params: {{{tiny}, t0: 1.5}}}}, "
-        f"{{id: reinforce, name: eater, params: {{{tiny}, t0: 1.0, sim_kinds: [leader], culture: {{id: pacifist}}}}}}]"
-    )
     split = (
         "strategist.train.split_followers="
         "[{name: split, parts: {eater: [0, 1], zone_follower: [2, 3, 4, 5, 6, 7, 8, 9]}}]"
     )
-    config = load_config(
-        PipelineConfig,
-        demo_config_path(),
-        [*TINY, followers, split, "strategist.train.pairs=[[straight, split]]", "evaluation.gif=false"],
-    )
+    config = tiny_two_follower_pipeline(split, "strategist.train.pairs=[[straight, split]]")
     path = tmp_path / "pipeline"
     results = Pipeline(config, path).run()
     assert (results["strategist"].choice.leader, results["strategist"].choice.follower) == ("straight", "split")
