@@ -6,8 +6,8 @@ builds the game of the perceived map (:func:`perceived_variant`: the map text th
 the crossed region when the goal lies away from the spawn's food), plays every candidate pair there
 (:func:`~ctma.roles.strategist.payoffs.payoff_table`, ``rehearsal.episodes`` episodes each) and picks the best
 score. It is what the scouts' sims are for, applied to the choice itself: the choice is as good as the
-perception and costs one payoff row per decision (on food_d37 with 13 pairs and 8 episodes of 500 steps, about
-a minute on one core). Without a perceived map (a plain :class:`~ctma.roles.world.Problem`) it falls back on
+perception and costs one payoff row per decision (every pair, ``rehearsal.episodes`` episodes of
+``rehearsal.steps`` steps). Without a perceived map (a plain :class:`~ctma.roles.world.Problem`) it falls back on
 its master policy, which it trains as the master-policy strategist does; its report gives both held-out ratios.
 
 Example (a pipeline's strategist section)::
