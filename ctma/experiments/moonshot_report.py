@@ -336,7 +336,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5))
+    fig, ax = plt.subplots(figsize=(9.5, 5))
     colours = {"moonshot": "tab:green", "trajectory_followers": "tab:blue", "baseline": "tab:orange"}
     for key, colour in colours.items():
         rows = results["teams"][key]["runs"]
@@ -346,14 +346,15 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.errorbar(a, c, xerr=np.nan_to_num(a_ci), yerr=np.nan_to_num(c_ci), fmt="o", color=colour, capsize=3,
                     label=TEAM_TITLES[key].replace("**", ""))
     pairs = sorted({p for r in results["teams"]["moonshot"]["runs"] for p in r["fixed_pairs"]})
-    for index, pair in enumerate(pairs):
+    key = []
+    for number, pair in enumerate(pairs, start=1):
         rows = [r["fixed_pairs"][pair] for r in results["teams"]["moonshot"]["runs"] if pair in r["fixed_pairs"]]
         a, c = seed_summary(rows, "apples_per_agent_mean")[0], seed_summary(rows, "crossed_mean")[0]
         ax.scatter([a], [c], marker="x", color="tab:green", s=30)
-        # Pairs sit close together: cycle the labels around their marks.
-        offset = ((4, 5), (4, -10), (-8, 7), (-8, -12))[index % 4]
-        ax.annotate(pair, (a, c), fontsize=6, xytext=offset, textcoords="offset points",
-                    ha="left" if offset[0] > 0 else "right")
+        # Pairs sit close together: a number by each mark, the names in a key beside the axes.
+        ax.annotate(str(number), (a, c), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        key.append(f"{number:>2}  {pair}")
+    fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(key), fontsize=7, va="center", family="monospace")
     for plan, planner in results["ceiling"]["planners"].items():
         ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
         ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
@@ -367,7 +368,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds,\n"
                  "the moonshot runs' candidate pairs (x, means over seeds)", fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 0.79, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
