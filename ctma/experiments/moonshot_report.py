@@ -346,15 +346,15 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.errorbar(a, c, xerr=np.nan_to_num(a_ci), yerr=np.nan_to_num(c_ci), fmt="o", color=colour, capsize=3,
                     label=TEAM_TITLES[key].replace("**", ""))
     pairs = sorted({p for r in results["teams"]["moonshot"]["runs"] for p in r["fixed_pairs"]})
-    key = []
+    pair_key: list[str] = []
     for number, pair in enumerate(pairs, start=1):
         rows = [r["fixed_pairs"][pair] for r in results["teams"]["moonshot"]["runs"] if pair in r["fixed_pairs"]]
         a, c = seed_summary(rows, "apples_per_agent_mean")[0], seed_summary(rows, "crossed_mean")[0]
         ax.scatter([a], [c], marker="x", color="tab:green", s=30)
         # Pairs sit close together: a number by each mark, the names in a key beside the axes.
         ax.annotate(str(number), (a, c), fontsize=6, xytext=(3, 3), textcoords="offset points")
-        key.append(f"{number:>2}  {pair}")
-    fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(key), fontsize=7, va="center", family="monospace")
+        pair_key.append(f"{number:>2}  {pair}")
+    fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(pair_key), fontsize=7, va="center", family="monospace")
     for plan, planner in results["ceiling"]["planners"].items():
         ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
         ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
