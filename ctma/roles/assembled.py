@@ -7,10 +7,29 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+from pydantic import Field
+
 from ctma.config import ConfigError, StrictModel
+from ctma.learn.networks import BatchedTeamPolicy
 from ctma.roles.base import Follower
 
 A = TypeVar("A", bound="AssembledFollower")
+
+
+class TrainedRun(StrictModel):
+    """A trained follower team an assembled team takes networks from: its run directory and checkpoint."""
+
+    run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
+    checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
+
+
+def trained_policy(run: TrainedRun, device: Any = "cpu") -> BatchedTeamPolicy:
+    """The networks of a trained team, read from its run (the run's first run of the batch)."""
+    from ctma.io.runs import RunDir
+    from ctma.training.run import load_trainer
+
+    _, trainer, _ = load_trainer(RunDir.open(run.run_dir), run.checkpoint)
+    return trainer.policy_for_run(0).to(device)
 
 
 class AssembledFollower(Follower):
@@ -37,4 +56,4 @@ class AssembledFollower(Follower):
         return self
 
 
-__all__ = ["AssembledFollower"]
+__all__ = ["AssembledFollower", "TrainedRun", "trained_policy"]

@@ -32,16 +32,13 @@ from pydantic import Field
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import action_probs, inverse_cdf_sample
-from ctma.roles.assembled import AssembledFollower
+from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
 from ctma.roles.base import Actor, register_role
 from ctma.sims.crossing.engine import TARGET
 
 
-class HandoffStage(StrictModel):
+class HandoffStage(TrainedRun):
     """One phase of a handoff team: the trained team whose networks the agents act with."""
-
-    run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
-    checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
 
 
 class HandoffFollowerConfig(StrictModel):
@@ -117,11 +114,14 @@ class HandoffActor:
             raise ValueError(f"packed_obs must be uint8 (E, {members}, W, D), got {obs.dtype} {obs.shape}")
         if self.handed_off is None or self.handed_off.shape != obs.shape[:2]:
             self.handed_off = np.zeros(obs.shape[:2], dtype=bool)
-        before = action_probs(self.first, obs, self._temps, 1)[0]
+        # Only the networks some agent acts with go through a forward pass.
         if not self.handed_off.any():
-            return before
+            return action_probs(self.first, obs, self._temps, 1)[0]
         then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
         after = action_probs(self.then, then_obs, self._temps, 1)[0]
+        if self.handed_off.all():
+            return after
+        before = action_probs(self.first, obs, self._temps, 1)[0]
         return np.where(self.handed_off[..., None], after, before)
 
     def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
@@ -139,15 +139,6 @@ class HandoffActor:
         self.handed_off |= ate & in_zone
 
 
-def stage_policy(stage: HandoffStage, device: Any = "cpu") -> BatchedTeamPolicy:
-    """The trained team of one stage, read from its run (the run's first run of the batch)."""
-    from ctma.io.runs import RunDir
-    from ctma.training.run import load_trainer
-
-    _, trainer, _ = load_trainer(RunDir.open(stage.run_dir), stage.checkpoint)
-    return trainer.policy_for_run(0).to(device)
-
-
 @register_role("follower", "handoff", description="agents that follow the zone with one team, then eat with another")
 class HandoffFollower(AssembledFollower):
     """A follower team joined in time from two trained teams (see the module doc); it does not train."""
@@ -159,7 +150,7 @@ class HandoffFollower(AssembledFollower):
 
     def policies(self) -> tuple[BatchedTeamPolicy, BatchedTeamPolicy]:
         """The ``first`` and ``then`` teams' networks."""
-        return stage_policy(self.config.first, self.device), stage_policy(self.config.then, self.device)
+        return trained_policy(self.config.first, self.device), trained_policy(self.config.then, self.device)
 
     def actor(self, *, seed: int = 0, **options: Any) -> Actor:
         """A sampling :class:`HandoffActor` of the two teams (one stream for the whole team, seeded ``seed``)."""
@@ -171,4 +162,4 @@ class HandoffFollower(AssembledFollower):
         )
 
 
-__all__ = ["HandoffActor", "HandoffFollower", "HandoffFollowerConfig", "HandoffStage", "stage_policy"]
+__all__ = ["HandoffActor", "HandoffFollower", "HandoffFollowerConfig", "HandoffStage"]

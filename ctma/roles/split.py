@@ -21,16 +21,14 @@ from pydantic import Field, field_validator, model_validator
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
-from ctma.roles.assembled import AssembledFollower
+from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
 from ctma.roles.base import Actor, register_role
 
 
-class SplitPart(StrictModel):
+class SplitPart(TrainedRun):
     """One trained team's share of a split team: its run directory and the agents that act with its networks."""
 
-    run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
     agents: list[int] = Field(..., min_length=1, description="the agents (indices) acting with its networks")
-    checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
 
     @field_validator("agents")
     @classmethod
@@ -82,14 +80,7 @@ def split_policy(parts: list[SplitPart], device: Any = "cpu") -> BatchedTeamPoli
     Raises:
         ConfigError: As :func:`combine_parts`.
     """
-    from ctma.io.runs import RunDir
-    from ctma.training.run import load_trainer
-
-    policies = []
-    for part in parts:
-        _, trainer, _ = load_trainer(RunDir.open(part.run_dir), part.checkpoint)
-        policies.append(trainer.policy_for_run(0))
-    return combine_parts(parts, policies).to(device)
+    return combine_parts(parts, [trained_policy(part) for part in parts]).to(device)
 
 
 def combine_parts(parts: list[SplitPart], policies: list[BatchedTeamPolicy]) -> BatchedTeamPolicy:

@@ -17,7 +17,7 @@ from pathlib import Path
 from ctma.config import ConfigError
 from ctma.io.files import atomic_write_bytes, atomic_write_text
 from ctma.teams.loading import is_pipeline_run, team_from_pipeline_run, team_from_train_run
-from ctma.teams.spec import NETWORKS_FILE, SPEC_FILE, TeamSpec, sha256_hex, team_json_text, tensor_file_bytes
+from ctma.teams.spec import SPEC_FILE, TeamSpec, sha256_hex, team_json_text, tensor_file_bytes
 from ctma.teams.teams import NetworkTeam
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
@@ -79,21 +79,24 @@ def export_team(
 def write_team_dir(team: NetworkTeam, root: Path) -> Path:
     """Write ``team`` as ``root/<its name>/`` atomically (replacing a team of that name)."""
     spec: TeamSpec = team.spec
-    payload = tensor_file_bytes(team.policy.cpu())
-    if sha256_hex(payload) != spec.networks.sha256:
-        raise ConfigError(f"team {spec.name}: its networks differ from the SHA-256 its spec records")
-    then_payload = tensor_file_bytes(team.then_policy.cpu()) if team.then_policy is not None else None
-    if spec.handoff is not None and (then_payload is None or sha256_hex(then_payload) != spec.handoff.networks.sha256):
-        raise ConfigError(f"team {spec.name}: its second networks differ from the SHA-256 its spec records")
+    # Every tensor file with its bytes, checked against the digest the spec records (NetworkTeam guarantees a
+    # handoff spec has its second networks).
+    files = [(spec.networks, team.policy)]
+    if spec.handoff is not None and team.then_policy is not None:
+        files.append((spec.handoff.networks, team.then_policy))
+    payloads = {}
+    for networks, policy in files:
+        payloads[networks.file] = tensor_file_bytes(policy.cpu())
+        if sha256_hex(payloads[networks.file]) != networks.sha256:
+            raise ConfigError(f"team {spec.name}: its {networks.file} differs from the SHA-256 its spec records")
     target = root / spec.name
     staging = root / f".{spec.name}.tmp-{os.getpid()}"
     old = root / f".{spec.name}.old-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     try:
         staging.mkdir(parents=True)
-        atomic_write_bytes(staging / NETWORKS_FILE, payload)
-        if spec.handoff is not None and then_payload is not None:
-            atomic_write_bytes(staging / spec.handoff.networks.file, then_payload)
+        for file, payload in payloads.items():
+            atomic_write_bytes(staging / file, payload)
         atomic_write_text(staging / SPEC_FILE, team_json_text(spec))
         if target.exists():
             os.replace(target, old)

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_split import team_policy, tiny_two_follower_pipeline, train_tiny
+from test_split import run_and_export, team_policy, tiny_two_follower_pipeline, train_tiny
 
 from ctma.config import ConfigError
 from ctma.eval.episodes import play_episodes
@@ -182,22 +182,15 @@ def test_a_handoff_candidate_takes_its_teams_from_the_trained_followers(two_team
 def test_a_pipeline_strategist_choosing_a_handoff_team_exports_it_and_it_evaluates_as_the_pipeline_did(
     tmp_path: Path,
 ) -> None:
-    from test_teams import evaluate_json, export
+    from test_teams import evaluate_json
 
-    from ctma.pipeline import Pipeline
     from ctma.teams import load_team
 
     config = tiny_two_follower_pipeline(
         "strategist.train.handoff_followers=[{name: handoff, first: zone_follower, then: eater}]",
         "strategist.train.pairs=[[straight, handoff]]",
     )
-    path = tmp_path / "pipeline"
-    results = Pipeline(config, path).run()
-    assert (results["strategist"].choice.leader, results["strategist"].choice.follower) == ("straight", "handoff")
-    row = json.loads((path / "steps" / "5_evaluate" / "eval.json").read_text())[results["evaluate"].team]
-    done = export(str(path), "--name", "tiny-handoff", "--out", str(tmp_path / "teams"))
-    assert done.returncode == 0, done.stderr
-    team_dir = tmp_path / "teams" / "tiny-handoff"
+    row, team_dir = run_and_export(config, tmp_path, ("straight", "handoff"), "tiny-handoff")
     spec = json.loads((team_dir / "team.json").read_text())
     assert spec["culture"]["id"] == "pacifist_follower" and spec["handoff"]["culture"]["id"] == "pacifist"
     assert spec["handoff"]["networks"]["file"] == "then.safetensors" and not spec["handoff"]["then_sees_zone"]

@@ -60,6 +60,22 @@ def tiny_two_follower_pipeline(*overrides: str):  # type: ignore[no-untyped-def]
     return load_config(PipelineConfig, demo_config_path(), [*TINY, followers, *overrides, "evaluation.gif=false"])
 
 
+def run_and_export(config, tmp_path: Path, pair: tuple[str, str], name: str) -> tuple[dict, Path]:  # type: ignore[no-untyped-def]
+    """Run a tiny pipeline whose strategist must choose ``pair``, export its team as ``name``: the evaluate step's
+    row of the chosen team and the exported team directory."""
+    from test_teams import export
+
+    from ctma.pipeline import Pipeline
+
+    path = tmp_path / "pipeline"
+    results = Pipeline(config, path).run()
+    assert (results["strategist"].choice.leader, results["strategist"].choice.follower) == pair
+    row = json.loads((path / "steps" / "5_evaluate" / "eval.json").read_text())[results["evaluate"].team]
+    done = export(str(path), "--name", name, "--out", str(tmp_path / "teams"))
+    assert done.returncode == 0, done.stderr
+    return row, tmp_path / "teams" / name
+
+
 def team_policy(run_dir: Path):  # type: ignore[no-untyped-def]
     _, trainer, _ = load_trainer(RunDir.open(run_dir), None)
     return trainer.policy_for_run(0)
@@ -148,25 +164,19 @@ def test_a_split_candidate_takes_its_parts_from_the_trained_followers(two_teams:
 def test_a_pipeline_strategist_choosing_a_split_team_exports_it_and_it_evaluates_as_the_pipeline_did(
     tmp_path: Path,
 ) -> None:
-    from test_teams import evaluate_json, export
+    from test_teams import evaluate_json
 
-    from ctma.pipeline import Pipeline
 
     split = (
         "strategist.train.split_followers="
         "[{name: split, parts: {eater: [0, 1], zone_follower: [2, 3, 4, 5, 6, 7, 8, 9]}}]"
     )
     config = tiny_two_follower_pipeline(split, "strategist.train.pairs=[[straight, split]]")
-    path = tmp_path / "pipeline"
-    results = Pipeline(config, path).run()
-    assert (results["strategist"].choice.leader, results["strategist"].choice.follower) == ("straight", "split")
-    row = json.loads((path / "steps" / "5_evaluate" / "eval.json").read_text())[results["evaluate"].team]
-    done = export(str(path), "--name", "tiny-split", "--out", str(tmp_path / "teams"))
-    assert done.returncode == 0, done.stderr
-    spec = json.loads((tmp_path / "teams" / "tiny-split" / "team.json").read_text())
+    row, team_dir = run_and_export(config, tmp_path, ("straight", "split"), "tiny-split")
+    spec = json.loads((team_dir / "team.json").read_text())
     assert [part["agents"] for part in spec["parts"]] == [[0, 1], [2, 3, 4, 5, 6, 7, 8, 9]]
     assert [part["culture"]["id"] for part in spec["parts"]] == ["pacifist", "pacifist_follower"]
     assert spec["leader"]["name"] == "straight" and spec["temperature"] == 1.0
-    exported = evaluate_json(tmp_path, str(tmp_path / "teams" / "tiny-split"), name="exported.json")
+    exported = evaluate_json(tmp_path, str(team_dir), name="exported.json")
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps"):
         assert exported[key] == row[key]

@@ -407,8 +407,7 @@ def fit_master_policy(
 ) -> tuple[MasterPolicyStrategist, StrategistReport]:
     """The fitted master-policy strategist of a pipeline's lesson and its held-out report."""
     candidates = settings.candidates(lesson)
-    variant_seed = lesson.root_seed if settings.variant_seed is None else settings.variant_seed
-    train_variants = variant_family(settings.variants, seed=variant_seed)
+    train_variants = variant_family(settings.variants, seed=_variant_seed(lesson, settings))
     test_variants = held_out_variants(lesson, settings)
     pairs = len(candidates.pair_list())
     if lesson.message is not None:
@@ -432,8 +431,12 @@ def fit_master_policy(
 
 def held_out_variants(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> list[Variant]:
     """The held-out variants of ``settings`` (drawn ones from the lesson's seed), as the training used them."""
-    variant_seed = lesson.root_seed if settings.variant_seed is None else settings.variant_seed
-    return variant_family(settings.held_out, seed=derive_seed(variant_seed, "held-out"))
+    return variant_family(settings.held_out, seed=derive_seed(_variant_seed(lesson, settings), "held-out"))
+
+
+def _variant_seed(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> int:
+    """The seed drawn variants come from: ``settings.variant_seed``, else the pipeline's root seed."""
+    return lesson.root_seed if settings.variant_seed is None else settings.variant_seed
 
 
 def learned_strategist(strategist: Any, report: StrategistReport) -> LearnedStrategist:
