@@ -17,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a config value, e.g. --set episodes=200 --set learn.t0=1.5")
     parser.add_argument("--out", help="the run directory (default: runs/<name>)")
     parser.add_argument("--resume", metavar="RUN_DIR", help="continue a run from its last checkpoint")
+    parser.add_argument("--episodes", type=int, metavar="N",
+                        help="with --resume: train the run on to N episodes in all (only a run whose first "
+                             "episodes do not depend on the budget, t0 = 1, extends)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--evaluate", action="store_true", help="evaluate every checkpoint when training ends")
     from ctma.commands.run import add_device_argument
@@ -43,11 +46,16 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError("--set cannot change a run being resumed; resume uses the run's own config")
         config = load_train_config(args.config, []) if args.config else None
         args.run_dir = Path(args.resume)
-        finished = _finished_notice(args.run_dir)
+        if args.episodes is not None:
+            config = _extended(config, args.run_dir, args.episodes)
+        finished = _finished_notice(args.run_dir) if args.episodes is None else None
         run_dir = train(config, args.run_dir, resume=True, progress=not args.no_progress, device=args.device)
         if finished:
             print(finished, file=sys.stderr)
     else:
+        if args.episodes is not None:
+            raise ValueError("--episodes extends a run being resumed (with --resume); set a new run's "
+                             "budget with --set episodes=N")
         if not args.config:
             raise ValueError("give a CONFIG (a YAML file or preset:NAME), or --resume RUN_DIR")
         config = load_train_config(args.config, args.overrides)
@@ -61,6 +69,20 @@ def run(args: argparse.Namespace) -> int:
             run_dir, list(run_dir.checkpoints()), None, progress=not args.no_progress, device=args.device
         )
     return 0
+
+
+def _extended(config, path: Path, episodes: int):  # noqa: ANN001, ANN202 - TrainConfig, imported lazily
+    """The run's own config (or ``config``) with a budget of ``episodes``."""
+    from ctma.io.runs import RunDir
+    from ctma.training.extend import extended_config
+    from ctma.training.run import load_run_config
+
+    if config is not None:
+        raise ValueError("give either a CONFIG or --episodes with --resume, not both")
+    own = load_run_config(RunDir.open(path, kind="train"))
+    if episodes < 1 or episodes < own.episodes:
+        raise ValueError(f"--episodes {episodes} must be at least the run's {own.episodes} episodes")
+    return extended_config(own, episodes) if episodes > own.episodes else own
 
 
 def _finished_notice(path: Path) -> str | None:

@@ -19,14 +19,20 @@ import torch
 from ctma.config import ConfigError, build, dump_yaml, load_config, load_yaml
 from ctma.cultures import make_culture
 from ctma.eval.protocol import EvalReport, evaluate
-from ctma.io.checkpoint import config_fingerprint, load_checkpoint, save_checkpoint
+from ctma.io.checkpoint import CheckpointError, config_fingerprint, load_checkpoint, save_checkpoint
 from ctma.io.locks import lock_run_dir
-from ctma.io.runs import MetricsLog, RunDir
+from ctma.io.runs import MetricsLog, RunDir, RunDirError
 from ctma.learn.device import resolve_device
 from ctma.learn.trainer import MultiRunTrainer
 from ctma.seeding import derive_seed
 from ctma.sims.zones import make_schedule
 from ctma.training.config import TrainConfig
+from ctma.training.extend import (
+    checkpoint_fingerprints,
+    extend_run,
+    extension_blocker,
+    finish_interrupted_extension,
+)
 
 RUN_KIND = "train"
 CHECKPOINT_KIND = "trainer"
@@ -200,18 +206,58 @@ def _open_run(
         return run, config, 0, None
     run = RunDir.open(out, kind=RUN_KIND)
     run.remove_orphans()
+    finish_interrupted_extension(run)
     own = load_run_config(run)
-    if config is not None and fingerprint(config) != fingerprint(own):
-        raise ConfigError(
-            f"the config given differs from the run's own config in {str(out)!r}; resume without a config "
-            "(or with the same one)"
-        )
     latest = run.latest_checkpoint()
+    if config is not None and fingerprint(config) != fingerprint(own):
+        why = extension_blocker(own, config, latest[0] if latest else 0)
+        if why is not None:
+            raise ConfigError(
+                f"the config given differs from the run's own config in {str(out)!r} and cannot extend it: "
+                f"{why}; resume without a config (or with the same one)"
+            )
+        extend_run(run, own, config)
+        own = config
     if latest is None:
         return run, own, 0, None
     episode, path = latest
-    state, _ = load_checkpoint(path, kind=CHECKPOINT_KIND, fingerprint=run.info["fingerprint"])
-    return run, own, episode, state["trainer"]
+    return run, own, episode, _load_state(run, path, own)
+
+
+def can_continue(config: TrainConfig, out: str | Path) -> bool:
+    """Whether ``train(config, out, resume=True)`` continues the run in ``out``: a run of the same config, or
+    one that ``config`` extends exactly to a larger budget (:mod:`ctma.training.extend`)."""
+    try:
+        run = RunDir.open(out, kind=RUN_KIND)
+        own = load_run_config(run)
+    except (RunDirError, ConfigError):
+        return False
+    if fingerprint(config) == fingerprint(own):
+        return True
+    latest = run.latest_checkpoint()
+    return extension_blocker(own, config, latest[0] if latest else 0) is None
+
+
+def _load_state(run: RunDir, path: Path, config: TrainConfig) -> dict[str, Any]:
+    """The trainer state of checkpoint ``path`` for the run's current ``config``, checked against the configs
+    the run has had."""
+    state, header = load_checkpoint(path, kind=CHECKPOINT_KIND)
+    if header["fingerprint"] not in checkpoint_fingerprints(run):
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} comes from another configuration (fingerprint {header['fingerprint']}, "
+            f"this run's is {run.info['fingerprint']}); resume with the run's own config"
+        )
+    trainer_state = dict(state["trainer"])
+    if header["fingerprint"] != run.info["fingerprint"]:
+        # Saved before the run was extended: its schedule length was the old budget's, which the extension
+        # check found to make no difference to the episodes trained so far.
+        meta = dict(trainer_state["meta"])
+        now = config.run_learn_configs()
+        meta["configs"] = [
+            {**saved, "episodes": mine.episodes} for saved, mine in zip(meta["configs"], now, strict=True)
+        ]
+        trainer_state["meta"] = meta
+    return trainer_state
 
 
 def load_run_config(run: RunDir) -> TrainConfig:
@@ -235,10 +281,9 @@ def load_trainer(
     episode = checkpoint if checkpoint is not None else max(checkpoints)
     if episode not in checkpoints:
         raise ConfigError(f"run {str(run.path)!r} has no checkpoint {episode}; it has {sorted(checkpoints)}")
-    # The fingerprint recorded at creation: later ctma versions may add config fields with defaults.
-    state, _ = load_checkpoint(checkpoints[episode], kind=CHECKPOINT_KIND, fingerprint=run.info["fingerprint"])
+    # The fingerprints recorded in the marker: later ctma versions may add config fields with defaults.
     trainer = build_trainer(config, device=device)
-    trainer.load_state_dict(state["trainer"])
+    trainer.load_state_dict(_load_state(run, checkpoints[episode], config))
     return config, trainer, episode
 
 
