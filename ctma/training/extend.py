@@ -25,7 +25,7 @@ import numpy as np
 from ctma.config import dump_yaml, load_config, load_yaml
 from ctma.io.checkpoint import config_fingerprint
 from ctma.io.files import atomic_write_text
-from ctma.io.runs import RunDir, RunDirError
+from ctma.io.runs import RunDir
 from ctma.training.config import TrainConfig
 
 EXTENDED_FROM = "extended_from"
@@ -85,26 +85,17 @@ def extend_run(run: RunDir, own: TrainConfig, new: TrainConfig) -> None:
 
 
 def finish_interrupted_extension(run: RunDir) -> None:
-    """If ``run`` was killed between the two writes of :func:`extend_run`, write its extended config (the
-    caller holds the lock).
-
-    Raises:
-        RunDirError: If the config matches neither the marker nor the extension it records.
-    """
-    info = run.info
-    config = load_config(TrainConfig, load_yaml(run.path / "config.yaml"))
-    current = config_fingerprint(config)
-    if current == info["fingerprint"]:
+    """If ``run`` was killed between the two writes of :func:`extend_run` (the marker records an extension
+    its config does not have yet), write its extended config; the caller holds the lock."""
+    history = run.info.get(EXTENDED_FROM, [])
+    if not history:
         return
-    history = info.get(EXTENDED_FROM, [])
-    if history and history[-1]["fingerprint"] == current:
-        extended = extended_config(config, int(history[-1]["extended_to"]))
-        if config_fingerprint(extended) == info["fingerprint"]:
-            atomic_write_text(run.path / "config.yaml", dump_yaml(extended))
-            return
-    raise RunDirError(
-        f"{str(run.path)!r}: config.yaml does not match the run's fingerprint (edited by hand?); restore it"
-    )
+    last = history[-1]
+    config = load_config(TrainConfig, load_yaml(run.path / "config.yaml"))
+    # Compared by budget, not by fingerprint: a marker's fingerprint is the one computed when it was written,
+    # and later ctma versions may add config fields with defaults.
+    if config.episodes == int(last["episodes"]) != int(last["extended_to"]):
+        atomic_write_text(run.path / "config.yaml", dump_yaml(extended_config(config, int(last["extended_to"]))))
 
 
 def _json(info: dict[str, Any]) -> str:

@@ -11,7 +11,7 @@ import torch
 from ctma.cli import main
 from ctma.config import ConfigError, build
 from ctma.io.checkpoint import load_checkpoint
-from ctma.io.runs import RunDir, RunDirError
+from ctma.io.runs import RunDir
 from ctma.training import extend as extend_module
 from ctma.training.config import TrainConfig
 from ctma.training.extend import extended_config, extension_blocker
@@ -137,7 +137,21 @@ def test_a_kill_between_the_marker_and_the_config_is_completed_on_resume(
     assert load_run_config(short).episodes == 4  # the old config is still there
     train(None, short.path, resume=True, progress=False)
     _assert_same_run(fresh, RunDir.open(short.path))
-    # A config edited by hand matches neither: refused, naming it.
-    (short.path / "config.yaml").write_text((short.path / "config.yaml").read_text().replace("seed: 5", "seed: 7"))
-    with pytest.raises(RunDirError, match="does not match the run's fingerprint"):
-        train(None, short.path, resume=True, progress=False)
+
+
+def test_a_run_recorded_by_an_older_version_extends(tmp_path: Path) -> None:
+    # Its marker and checkpoints carry the fingerprint computed when they were written, which a later ctma
+    # (new config fields with defaults) computes differently: the extension must not depend on them agreeing.
+    from ctma.io.checkpoint import save_checkpoint
+
+    fresh = train(flat(episodes=6), tmp_path / "fresh", progress=False)
+    short = train(flat(), tmp_path / "short", progress=False)
+    info = short.info
+    info["fingerprint"] = "0123456789abcdef"
+    (short.path / "run.json").write_text(json.dumps(info))
+    for path in short.checkpoints().values():
+        state, header = load_checkpoint(path)
+        save_checkpoint(path, state, kind=header["kind"], fingerprint="0123456789abcdef")
+    extended = train(flat(episodes=6), short.path, resume=True, progress=False)
+    _assert_same_run(fresh, extended)
+    assert extended.info["extended_from"][0]["fingerprint"] == "0123456789abcdef"
