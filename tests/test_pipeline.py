@@ -769,3 +769,56 @@ def config_overrides(typo: str) -> list[str]:
         "leaders=[{id: none}, {id: dwell-search, name: searched, train: {" + typo + ": [20]}}]",
         "strategist={id: prefer, train: {leader: searched}}",
     ]
+
+
+# ------------------------------------------------------------------------------------------ changed followers
+
+TWO_FOLLOWERS = (
+    "followers=[{id: reinforce, name: zone_follower, params: {episodes: 2, steps: 20, t0: 1.5, lr: 0.003,"
+    " sim_kinds: [follower_trajectory], checkpoint_every: 1}},"
+    " {id: reinforce, name: eater, params: {episodes: EATER, steps: 20, t0: 1.0, sim_kinds: [leader],"
+    " culture: {id: pacifist}, checkpoint_every: 1}}]"
+)
+
+
+def two_followers(eater_episodes: int, *extra: str) -> PipelineConfig:
+    """The tiny demo config with a second follower team that samples at t0 = 1 (extendable)."""
+    return tiny_config(TWO_FOLLOWERS.replace("EATER", str(eater_episodes)), *extra)
+
+
+def _followers_summary(path: Path) -> dict[str, Any]:
+    summary = untimed(path / "steps" / "2_followers" / "result.json")
+    for follower in summary["followers"].values():
+        follower.pop("run_dir")
+    return summary
+
+
+def test_a_grown_budget_extends_that_follower_and_keeps_the_others(tmp_path: Path) -> None:
+    from ctma.io.runs import RunDir
+    from tests.experiments.test_extend import _assert_same_run
+
+    first = tmp_path / "first"
+    Pipeline(two_followers(2), first).run(stop_after="followers")
+    zone_before = tree(first / "steps" / "2_followers" / "zone_follower")
+    recorder = Recorder()
+    Pipeline(two_followers(4), first, callbacks=[recorder]).run(stop_after="followers")
+    assert recorder.started == ["followers"]
+    assert any("zone_follower continues" in m for m in recorder.messages)
+    assert any("eater continues" in m for m in recorder.messages)
+    assert tree(first / "steps" / "2_followers" / "zone_follower") == zone_before  # untouched
+    # The extended eaters are the eaters a fresh pipeline of the larger budget trains.
+    fresh = tmp_path / "fresh"
+    Pipeline(two_followers(4), fresh).run(stop_after="followers")
+    _assert_same_run(RunDir.open(fresh / "steps/2_followers/eater"), RunDir.open(first / "steps/2_followers/eater"))
+    assert _followers_summary(first) == _followers_summary(fresh)
+    # Another change (the zone followers' learning rate) trains that team again and keeps the eaters.
+    eater_before = tree(first / "steps" / "2_followers" / "eater")
+    changed = "followers.0.params.lr=0.001"
+    again = Recorder()
+    Pipeline(two_followers(4, changed), first, callbacks=[again]).run(stop_after="followers")
+    assert not any("zone_follower continues" in m for m in again.messages)
+    assert tree(first / "steps" / "2_followers" / "eater") == eater_before
+    retrained = tmp_path / "retrained"
+    Pipeline(two_followers(4, changed), retrained).run(stop_after="followers")
+    zone = "steps/2_followers/zone_follower"
+    _assert_same_run(RunDir.open(retrained / zone), RunDir.open(first / zone))

@@ -215,7 +215,10 @@ class Pipeline:
         return config_fingerprint(self.config.identity())
 
     def _drop_stale_steps(self) -> None:
-        """Remove the artifacts of steps made by another config (the first changed step and all after it)."""
+        """Remove the artifacts of steps made by another config (the first changed step and all after it),
+        except those a step can continue (:attr:`Step.reusable`, e.g. follower runs whose config is unchanged)."""
+        from ctma.pipeline.steps import STEPS
+
         stale = [n for n in STEP_ORDER if self.step_dir(n).is_dir() and not self._step_is_current(n)]
         if stale:
             kept = ", ".join(n for n in STEP_ORDER if n not in stale and self.is_finished(n)) or "none"
@@ -224,8 +227,28 @@ class Pipeline:
                 f"(steps {kept} "
                 "are kept)"
             )
-        for name in stale:
-            shutil.rmtree(self.step_dir(name))
+        for step in STEPS:
+            if step.name in stale:
+                self._drop_step(step, stale)
+
+    def _drop_step(self, step: Any, stale: list[str]) -> None:
+        """Remove one stale step's artifacts but what it can continue (only when the steps it reads are
+        current: their artifacts are what it continues from)."""
+        directory = self.step_dir(step.name)
+        reusable = [] if step.reusable is None or set(step.needs) & set(stale) else step.reusable(
+            self.config, self.layout
+        )
+        for path in reusable:
+            self.message(f"step {step.name}: {path.name} continues from its run in {str(path)!r}")
+        if not reusable:
+            shutil.rmtree(directory)
+            return
+        for child in directory.iterdir():  # the step's marker and result first: the step stays unfinished
+            if child.is_file():
+                child.unlink()
+        for child in directory.iterdir():
+            if child not in reusable:
+                shutil.rmtree(child)
 
     def _check_dependencies(self) -> None:
         """Raise, naming them, if a configured step needs steps that neither ran here nor are configured."""

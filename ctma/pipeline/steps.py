@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 
 from ctma.config import ConfigError
@@ -155,6 +156,22 @@ def followers_step(context: StepContext) -> FollowersResult:
             )
         )
     return FollowersResult(followers=summaries)
+
+
+def reusable_follower_runs(config: PipelineConfig, layout: RunLayout) -> list[Path]:
+    """The follower runs of a changed followers step that their followers continue (:meth:`Follower.continues`:
+    the same config, or a budget they extend exactly); the pipeline keeps them and trains only the others."""
+    sims = load_sims(layout)
+    kept = []
+    for spec in config.followers:
+        run_dir = layout.follower_run(spec.label)
+        if not (run_dir / "run.json").is_file():
+            continue
+        follower = make_role("follower", spec.id, spec.params)
+        seed = derive_seed(config.seed, "followers", spec.label)
+        if follower.continues(sims, seed=seed, run_dir=run_dir):  # type: ignore[attr-defined]
+            kept.append(run_dir)
+    return kept
 
 
 def follower_factory(context: StepContext, label: str) -> Callable[[int, int], Any]:
@@ -410,6 +427,8 @@ class Step:
         needs: The steps whose artifacts it reads.
         reads: The config sections it reads itself (of :meth:`PipelineConfig.identity`); its fingerprint
             chains them with the step before it's.
+        reusable: When its config changed, the artifacts it can continue (kept; everything else of the step
+            is removed). ``None``: the whole step runs again.
     """
 
     name: str
@@ -417,6 +436,7 @@ class Step:
     result: type[StepResult]
     needs: tuple[str, ...]
     reads: Callable[[dict[str, Any]], dict[str, Any]]
+    reusable: Callable[[PipelineConfig, RunLayout], list[Path]] | None = None
 
 
 def _scout_reads(config: dict[str, Any]) -> dict[str, Any]:
@@ -429,7 +449,14 @@ def _scout_reads(config: dict[str, Any]) -> dict[str, Any]:
 
 STEPS: tuple[Step, ...] = (
     Step("scout", scout_step, ScoutResult, (), _scout_reads),
-    Step("followers", followers_step, FollowersResult, ("scout",), lambda c: {"followers": c["followers"]}),
+    Step(
+        "followers",
+        followers_step,
+        FollowersResult,
+        ("scout",),
+        lambda c: {"followers": c["followers"]},
+        reusable_follower_runs,
+    ),
     Step(
         "leaders",
         leaders_step,

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
@@ -139,6 +140,15 @@ class Follower(Role, ABC):
         Returns:
             A summary of the training (metric names to values) for the run's artifacts.
         """
+
+    def continues(self, sims: Sequence[SimSpec], *, seed: int, run_dir: str | Path) -> bool:
+        """Whether :meth:`train` with ``resume=True`` would continue the run in ``run_dir`` as this follower's
+        training in ``sims`` (a run of the same config, or one it extends exactly), so that a pipeline whose
+        follower configs changed keeps it instead of training it again.
+
+        The default, ``False``, trains a follower again whenever its pipeline step's config changed.
+        """
+        return False
 
     @abstractmethod
     def actor(self, **options: Any) -> Actor:

@@ -103,6 +103,13 @@ class ReinforceFollower(Follower):
             },
         )
 
+    def continues(self, sims: Sequence[SimSpec], *, seed: int, run_dir: str | Path) -> bool:
+        """Whether the run in ``run_dir`` is this team's training in ``sims`` (the same config) or one this
+        config extends exactly to a larger budget (:mod:`ctma.training.extend`: the eaters at t0 = 1)."""
+        from ctma.training.run import can_continue
+
+        return can_continue(self.train_config(sims, seed), run_dir)
+
     def train(
         self,
         sims: Sequence[SimSpec],
@@ -128,10 +135,9 @@ class ReinforceFollower(Follower):
         if run_dir is None:
             raise ConfigError("ReinforceFollower.train needs a run_dir for its checkpoints")
         config = self.train_config(sims, seed)
-        run = train(
-            None if resume else config, run_dir, resume=resume, progress=progress, callbacks=callbacks,
-            device=device,
-        )
+        # Resumed with its config: the same run continues, a grown budget extends it exactly, anything else is
+        # refused (ctma.training.run.train).
+        run = train(config, run_dir, resume=resume, progress=progress, callbacks=callbacks, device=device)
         self.run_dir = run.path
         self.device = device
         rows = run.read_metrics()
