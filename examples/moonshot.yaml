@@ -7,9 +7,11 @@
 # training pace, 100 steps per waypoint, and parked there); the harvesters learn as the paper's T8 followers do
 # (T0 = 1.5, lr 1e-3), but their culture counts an agent that has crossed as inside the zone from then on, so
 # crossing pays once and eating pays after. The eaters learn as the paper's temperature baseline does (no zone,
-# T0 = 1.0, lr 1e-3, 300-step episodes) in the scouts' leader sim (the perceived map). The strategist may also
-# pick split teams: some agents act with the eaters' networks and stay to eat at home, the rest with the
-# harvesters' and follow the zone across.
+# T0 = 1.0, lr 1e-3, 300-step episodes, the baseline's 3000 episodes) in the scouts' leader sim (the perceived
+# map). The strategist may also pick split teams (some agents act with the eaters' networks and stay to eat at
+# home, the rest with the harvesters' and follow the zone across), handoff teams (the harvesters' networks until
+# an agent eats in the zone, the eaters' afterwards) and a late call (the eaters' first, the harvesters' for
+# those not yet across from step 300).
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}
@@ -29,7 +31,7 @@ followers:
   - id: reinforce
     name: eater
     params:
-      episodes: 2000
+      episodes: 3000
       t0: 1.0
       lr: 0.001
       sim_kinds: [leader]
@@ -44,6 +46,9 @@ leaders:
   # Goal-directed: a route to the goal the strategist perceives (around walls), a waypoint every 20 cells held 40
   # steps, then parked on the goal; on the paper's map it is `park`'s schedule, elsewhere it finds the rich pile.
   - {id: trajectory, name: goal_park, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact}}
+  # A late call: the zone waits on the goal until step 300, then leads from the spawn along goal_park's route.
+  - {id: trajectory, name: goal_call, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
+                                               hold_goal_until: 300}}
 leader_eval_episodes: 4
 strategist:
   id: rehearsal
@@ -64,9 +69,13 @@ strategist:
     # then harvests with its eater network (which sees no zone, as in its training).
     handoff_followers:
       - {name: handoff, first: harvester, then: eater}
+      # A late call: every agent eats with its eater network until step 300; from then on those that have not
+      # eaten in the zone (parked on the rich pile) follow it with their harvester network, and eat again once
+      # they have.
+      - {name: late_handoff, first: harvester, then: eater, follow_from: 300}
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
             [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
-            [goal_park, mixed5], [park, handoff], [goal_park, handoff]]
+            [goal_park, mixed5], [park, handoff], [goal_park, handoff], [goal_call, late_handoff]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

@@ -420,5 +420,13 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
         assert sorted(a for agents in split.parts.values() for a in agents) == list(range(10))
         assert set(split.parts) == {"eater", "harvester"}
     # The handoff team follows with the harvesters and eats with the eaters; a rehearsal strategist chooses.
-    assert [(h.first, h.then, h.then_sees_zone) for h in settings.handoff_followers] == [("harvester", "eater", False)]
+    assert [(h.first, h.then, h.then_sees_zone, h.follow_from) for h in settings.handoff_followers] == [
+        ("harvester", "eater", False, 0), ("harvester", "eater", False, 300)
+    ]
     assert config.strategist.id == "rehearsal"
+    # The late call's leader waits on the goal until the late handoff's agents are called.
+    call = next(leader for leader in config.leaders if leader.name == "goal_call")
+    assert call.params["hold_goal_until"] == 300
+    assert ("goal_call", "late_handoff") in settings.pairs
+    # The eaters train the temperature baseline's full budget (an extendable run: t0 = 1).
+    assert next(f for f in config.followers if f.name == "eater").params["episodes"] == 3000

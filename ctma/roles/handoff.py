@@ -49,6 +49,12 @@ class HandoffFollowerConfig(StrictModel):
     then_sees_zone: bool = Field(
         False, description="whether the `then` networks see the target zone (default: cleared from their views)"
     )
+    follow_from: int = Field(
+        0,
+        ge=0,
+        description="the step from which the agents that have not eaten in the zone follow it; before it every "
+        "agent acts with its `then` network (0: all follow from the start)",
+    )
     temperature: float = Field(
         1.0, gt=0, description="sampling temperature of every agent (annealed teams end at 1, the paper's)"
     )
@@ -68,6 +74,9 @@ class HandoffActor:
         temperature: Softmax temperature of both.
         seed: Seed of the sampling stream (``ctma.seeding.numpy_rng(seed, "actor")``), or a Generator.
         then_sees_zone: Whether the ``then`` networks see the target-zone layer.
+        follow_from: The step (0-based, counted by :meth:`after_step` since :meth:`reset`) from which the
+            agents that have not yet eaten in the zone act with ``first``; before it every agent acts with
+            ``then``, and eating in the zone counts all along.
 
     Raises:
         ConfigError: If the two teams differ in size or in their views.
@@ -81,6 +90,7 @@ class HandoffActor:
         seed: int | np.random.Generator = 0,
         *,
         then_sees_zone: bool = False,
+        follow_from: int = 0,
     ) -> None:
         from ctma.seeding import numpy_rng
 
@@ -98,13 +108,18 @@ class HandoffActor:
         self.first, self.then = first, then
         self.temperature = float(temperature)
         self.then_sees_zone = bool(then_sees_zone)
+        if follow_from < 0:
+            raise ValueError(f"follow_from must be >= 0, got {follow_from!r}")
+        self.follow_from = int(follow_from)
+        self.step = 0  # steps played since the last reset
         self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
         self._temps = torch.full((first.num_members,), self.temperature, dtype=torch.float32, device=first.device)
         self.handed_off: np.ndarray | None = None  # bool (E, N), allocated at the first call
 
     def reset(self) -> None:
-        """Start new episodes: every agent acts with its ``first`` network again."""
+        """Start new episodes: no agent has eaten in the zone, the step count is 0."""
         self.handed_off = None
+        self.step = 0
 
     def probs(self, packed_obs: np.ndarray) -> np.ndarray:
         """Action probabilities (E, N, A): each agent's current network's."""
@@ -114,15 +129,16 @@ class HandoffActor:
             raise ValueError(f"packed_obs must be uint8 (E, {members}, W, D), got {obs.dtype} {obs.shape}")
         if self.handed_off is None or self.handed_off.shape != obs.shape[:2]:
             self.handed_off = np.zeros(obs.shape[:2], dtype=bool)
-        # Only the networks some agent acts with go through a forward pass.
-        if not self.handed_off.any():
+        # Before follow_from every agent eats with `then`; only the networks some agent acts with run.
+        with_then = self.handed_off | (self.step < self.follow_from)
+        if not with_then.any():
             return action_probs(self.first, obs, self._temps, 1)[0]
         then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
         after = action_probs(self.then, then_obs, self._temps, 1)[0]
-        if self.handed_off.all():
+        if with_then.all():
             return after
         before = action_probs(self.first, obs, self._temps, 1)[0]
-        return np.where(self.handed_off[..., None], after, before)
+        return np.where(with_then[..., None], after, before)
 
     def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
         probs = self.probs(packed_obs)
@@ -130,6 +146,7 @@ class HandoffActor:
 
     def after_step(self, events: Any) -> None:
         """Hand off every agent that ate an apple while standing in its target zone this step."""
+        self.step += 1
         if self.handed_off is None:
             return
         ate = np.asarray(events.ate, dtype=bool)
@@ -158,7 +175,12 @@ class HandoffFollower(AssembledFollower):
             raise ConfigError(f"unknown follower actor options: {sorted(options)}")
         first, then = self.policies()
         return HandoffActor(
-            first, then, self.config.temperature, seed, then_sees_zone=self.config.then_sees_zone
+            first,
+            then,
+            self.config.temperature,
+            seed,
+            then_sees_zone=self.config.then_sees_zone,
+            follow_from=self.config.follow_from,
         )
 
 

@@ -133,6 +133,9 @@ class HandoffNetworks(StrictModel):
 
     networks: NetworksSpec = Field(..., description="the second team's tensor file (then.safetensors)")
     then_sees_zone: bool = Field(False, description="whether these networks see the target zone")
+    follow_from: int = Field(
+        0, ge=0, description="the step from which agents that have not eaten in the zone follow it (before: these)"
+    )
     culture: CultureConfig = Field(..., description="the culture the second team trained under")
     zones: list[ZoneScheduleConfig] = Field(..., description="the zone schedules the second team trained with")
     provenance: Provenance

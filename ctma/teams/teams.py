@@ -174,6 +174,7 @@ class NetworkTeam(Team):
                 self.spec.temperature,
                 seed,
                 then_sees_zone=self.spec.handoff.then_sees_zone,
+                follow_from=self.spec.handoff.follow_from,
             )
         return PolicyActor(self.policy, self.spec.temperature, seed)
 

@@ -85,6 +85,31 @@ def test_an_agent_hands_off_only_after_eating_inside_the_zone(two_teams: tuple[P
     np.testing.assert_allclose(actor.probs(obs), probs_first, rtol=1e-5, atol=1e-7)
 
 
+def test_with_follow_from_every_agent_eats_first_and_those_not_yet_in_the_zone_follow_from_then_on(
+    two_teams: tuple[Path, Path],
+) -> None:
+    first, then = two_teams
+    actor = make_role("follower", "handoff", handoff_params(first, then, follow_from=2)).actor(seed=1)
+    obs = observations_after(CrossingVecEnv(2, zone_game()), 3)
+    probs_first = PolicyActor(team_policy(first), 1.0).probs(obs)
+    probs_then_blind = PolicyActor(team_policy(then), 1.0).probs(obs & np.uint8(0xFF & ~TARGET))
+    nothing = np.zeros((2, 10), bool)
+    # Steps 0 and 1: everyone acts with `then`, and eating in the zone counts already.
+    np.testing.assert_allclose(actor.probs(obs), probs_then_blind, rtol=1e-5, atol=1e-7)
+    ate = nothing.copy()
+    ate[1, 4] = True
+    actor.after_step(events(ate, ate))  # agent 4 of env 1 eats in the zone at step 0
+    np.testing.assert_allclose(actor.probs(obs), probs_then_blind, rtol=1e-5, atol=1e-7)
+    actor.after_step(events(nothing, nothing))
+    # Step 2: the call. Those that ate in the zone stay with `then`, the others follow with `first`.
+    expected = np.where(ate[..., None], probs_then_blind, probs_first)
+    np.testing.assert_allclose(actor.probs(obs), expected, rtol=1e-5, atol=1e-7)
+    actor.reset()  # new episodes: the step count starts again
+    np.testing.assert_allclose(actor.probs(obs), probs_then_blind, rtol=1e-5, atol=1e-7)
+    with pytest.raises(ConfigError, match="follow_from"):
+        make_role("follower", "handoff", handoff_params(first, then, follow_from=-1))
+
+
 def test_then_sees_the_zone_when_asked(two_teams: tuple[Path, Path]) -> None:
     first, then = two_teams
     actor = make_role("follower", "handoff", handoff_params(first, then, then_sees_zone=True)).actor(seed=0)

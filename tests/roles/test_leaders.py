@@ -132,6 +132,21 @@ def test_goal_directed_trajectories_end_on_the_goal(shape: str, goal: tuple[int,
     assert traj.durations == tuple([50] * (len(traj.waypoints) - 1) + [200])
 
 
+def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> None:
+    plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
+    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
+                            hold_goal_until=300)
+    plain.reset(env_config=PAPER)
+    call.reset(env_config=PAPER)
+    assert call.trajectory.waypoints == ((54, 4), *plain.trajectory.waypoints)
+    assert call.trajectory.durations == (300, *plain.trajectory.durations)
+    assert call.zone(0) == call.zone(299) == ((54, 4), Z)  # parked on the goal until the call
+    assert call.zone(300) == plain.zone(0)  # then the plain route from its start, at its pace
+    assert call.zone(300 + 40) == plain.zone(40)
+    with pytest.raises((ConfigError, ValueError), match="hold_goal_until goes with a goal-directed trajectory"):
+        TrajectoryLeader(preset="T8", hold_goal_until=100)
+
+
 def test_goal_from_the_problem_and_explicit_waypoints() -> None:
     leader = registry.make("leader", "goal-straight")
     leader.reset(Problem(goal=(54, 4), goal_zone=((54, 4), Z), map_size=(60, 20)), env_config=PAPER)

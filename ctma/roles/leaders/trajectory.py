@@ -27,7 +27,8 @@ class TrajectoryLeaderConfig(LeaderConfig):
 
     Exactly one source: ``preset`` (``"T1"`` .. ``"T8"``), ``waypoints`` (with ``durations``), or neither —
     then the trajectory is goal-directed: a waypoint every ``step_cells`` cells along a ``shape`` path
-    (bending through ``via``) from ``start`` to the goal, each held ``dwell`` steps, the goal ``final_dwell``.
+    (bending through ``via``) from ``start`` to the goal, each held ``dwell`` steps, the goal ``final_dwell``;
+    with ``hold_goal_until`` the zone first waits on the goal until that step.
     """
 
     preset: str | None = Field(None, description="a paper trajectory, T1..T8")
@@ -46,6 +47,12 @@ class TrajectoryLeaderConfig(LeaderConfig):
     step_cells: int = Field(10, ge=1, description="goal-directed: cells between waypoints")
     dwell: int = Field(100, ge=1, description="goal-directed: steps at each waypoint but the last")
     final_dwell: int = Field(400, ge=1, description="goal-directed: steps at the goal")
+    hold_goal_until: int | None = Field(
+        None,
+        ge=1,
+        description="goal-directed: park the zone on the goal from the start until this step, then lead from "
+        "the start along the route (a late call to cross)",
+    )
     rule: SwitchRule = Field("paper", description="waypoint switching rule (see ctma.sims.zones)")
     length: int | None = Field(None, ge=1, description="episode length override")
     name: str | None = Field(None, description="a label for reports")
@@ -73,6 +80,8 @@ class TrajectoryLeaderConfig(LeaderConfig):
                 raise ValueError("explicit waypoints need one duration each")
         elif self.durations is not None:
             raise ValueError("durations go with explicit waypoints")
+        if self.hold_goal_until is not None and (self.preset is not None or self.waypoints is not None):
+            raise ValueError("hold_goal_until goes with a goal-directed trajectory (no preset, no waypoints)")
         return self
 
 
@@ -130,6 +139,8 @@ class TrajectoryLeader(LeaderBase):
         route = plan_route(start, goal, self.leader_map, cfg.size, via=via)
         points = waypoints_every(route.path, cfg.step_cells, route.bends)
         durations = [cfg.dwell] * (len(points) - 1) + [cfg.final_dwell]
+        if cfg.hold_goal_until is not None:
+            points, durations = [goal, *points], [cfg.hold_goal_until, *durations]
         self.trajectory = WaypointTrajectory(
             points,
             durations,

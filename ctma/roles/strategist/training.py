@@ -302,6 +302,9 @@ class HandoffCandidate(StrictModel):
     first: str = Field(..., min_length=1, description="the trained follower acting until an agent eats in the zone")
     then: str = Field(..., min_length=1, description="the trained follower acting afterwards")
     then_sees_zone: bool = Field(False, description="whether `then`'s networks see the target zone")
+    follow_from: int = Field(
+        0, ge=0, description="the step from which agents that have not eaten in the zone follow it (before: `then`)"
+    )
     temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
 
     def follower_candidate(self, trained: Sequence[FollowerCandidate]) -> FollowerCandidate:
@@ -322,6 +325,7 @@ class HandoffCandidate(StrictModel):
                 "first": {"run_dir": runs[self.first]},
                 "then": {"run_dir": runs[self.then]},
                 "then_sees_zone": self.then_sees_zone,
+                "follow_from": self.follow_from,
                 "temperature": self.temperature,
             }
         ).model_dump(mode="json", exclude_defaults=True)
