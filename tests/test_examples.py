@@ -429,4 +429,5 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
     assert call.params["hold_goal_until"] == 300
     assert ("goal_call", "late_handoff") in settings.pairs
     # The eaters train the temperature baseline's full budget (an extendable run: t0 = 1).
-    assert next(f for f in config.followers if f.name == "eater").params["episodes"] == 3000
+    full = load_config(PipelineConfig, EXAMPLES / "moonshot.yaml")
+    assert next(f for f in full.followers if f.name == "eater").params["episodes"] == 3000
