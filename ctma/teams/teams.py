@@ -305,10 +305,14 @@ def _networks_label(spec: TeamSpec) -> str:
         return f"{p.preset}/{p.run_label}@{p.checkpoint_episode}"
 
     if spec.handoff is not None:
-        return (
-            f"handoff: {source(spec.provenance)} ({spec.culture.id}) until eating in the zone, then "
-            f"{source(spec.handoff.provenance)} ({spec.handoff.culture.id})"
-        )
+        first = f"{source(spec.provenance)} ({spec.culture.id})"
+        then = f"{source(spec.handoff.provenance)} ({spec.handoff.culture.id})"
+        if spec.handoff.follow_from:
+            return (
+                f"late call: {then} until step {spec.handoff.follow_from}, then {first} for the agents not yet "
+                f"in the zone until eating in it, then {then} again"
+            )
+        return f"handoff: {first} until eating in the zone, then {then}"
 
     if not spec.parts:
         return source(spec.provenance)
