@@ -29,7 +29,7 @@ from ctma.pipeline.results import (
     StepResult,
     StrategistResult,
 )
-from ctma.roles.base import make_role
+from ctma.roles.base import PolicyChoice, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel
 from ctma.seeding import derive_seed
 
@@ -354,7 +354,9 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
         )
     )
     problem = strategist.perceive(load_world(layout))
-    choice = strategist.choose(problem)
+    # Step 4's choice, not a second decision: a rehearsing strategist would play its rehearsal again.
+    stored = context.results["strategist"].choice  # type: ignore[attr-defined]
+    choice = PolicyChoice(stored.leader, stored.follower)
     team_label = f"CTMA team ({pair_name(choice)})"
     for done, pair in enumerate(strategist.pairs(), start=1):
         messages.progress("evaluate", done, teams, "teams", pair_name(pair))
