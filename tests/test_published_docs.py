@@ -212,58 +212,74 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     best_harvesters = max(row["apples_per_agent_mean"] for name, row in seed0.items() if name.endswith("+harvester"))
     assert best_harvesters < at_goal[0][2]["apples_per_agent_mean"] < baseline[0]["apples_per_agent_mean"]
     # Handoff teams buy apples without losing crossers: under park and goal_park, more apples than the harvesters
-    # alone in every seed (4.5 to 6.5 more), crossing equal within the episodes' intervals; chosen in two seeds.
+    # alone in every seed (3.8 to 8.1 more), crossing equal within the episodes' intervals.
     for run in runs:
         for leader in ("park", "goal_park"):
             handoff, alone = run["fixed_pairs"][f"{leader}+handoff"], run["fixed_pairs"][f"{leader}+harvester"]
-            assert 4.5 <= handoff["apples_per_agent_mean"] - alone["apples_per_agent_mean"] <= 6.5
+            assert 3.8 <= handoff["apples_per_agent_mean"] - alone["apples_per_agent_mean"] <= 8.1
             assert abs(handoff["crossed_mean"] - alone["crossed_mean"]) <= handoff["crossed_ci"] + alone["crossed_ci"]
-    assert sum(run["choice"].endswith("+handoff) of pipeline 'moonshot'") for run in runs) == 2
-    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it and handoff teams under
-    # three quarters in every seed, the baseline above nine tenths of it with fewer than half its agents across.
+    # The late call: the strategist's team in every seed, more apples than every pair carrying more than half the
+    # team across (5.0 to 8.6 more than the best handoff team), 87% to 92% of the straight bound; fewer crossers
+    # than the handoff teams in two seeds.
     ceiling = json.loads((ROOT / "docs" / "results" / "ceiling.json").read_text())
     straight = ceiling["bounds"]["plans"]["straight"]["per_agent"]
+    assert all(run["choice"] == "CTMA team (goal_call+late_handoff) of pipeline 'moonshot'" for run in runs)
+    fewer = 0
+    for run in runs:
+        late = run["fixed_pairs"]["goal_call+late_handoff"]
+        crossers = [row for name, row in run["fixed_pairs"].items() if name != "goal_call+late_handoff"
+                    and row["crossed_mean"] > 5]
+        assert late["apples_per_agent_mean"] > max(row["apples_per_agent_mean"] for row in crossers)
+        handoffs_here = [run["fixed_pairs"][f"{leader}+handoff"] for leader in ("park", "goal_park")]
+        gain = late["apples_per_agent_mean"] - max(row["apples_per_agent_mean"] for row in handoffs_here)
+        assert 5.0 <= round(gain, 1) <= 8.6
+        assert 0.87 <= round(late["apples_per_agent_mean"] / straight, 2) <= 0.92
+        fewer += late["crossed_mean"] < min(row["crossed_mean"] for row in handoffs_here)
+    assert fewer == 2
+    assert "the harvest sim starts every episode there" in page
+    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it and handoff teams under
+    # four fifths in every seed, the baseline above nine tenths of it with fewer than half its agents across; the
+    # eaters alone, trained with the baseline's budget, within 2.5 apples of their seed's baseline.
     assert f"`straight` bound, {straight:.1f} apples per agent" in page
     assert max(r["apples_per_agent_mean"] for r in harvesters) < 2 / 3 * straight
-    handoffs = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+handoff")]
-    assert max(r["apples_per_agent_mean"] for r in handoffs) < 3 / 4 * straight
+    handoffs = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+handoff")
+                and not name.endswith("late_handoff")]
+    assert max(r["apples_per_agent_mean"] for r in handoffs) < 4 / 5 * straight
     assert seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0] > 0.9 * straight
     assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
-    # The eaters trained 2000 episodes, the baseline 3000.
-    assert "eater 2000 episodes x 300 steps" in teams["moonshot"]["budget"]
+    assert "eater 3000 episodes x 300 steps" in teams["moonshot"]["budget"]
     assert teams["baseline"]["budget"].startswith("3000 episodes")
-    # The rehearsal generalises: >= 95% of the best per-variant choice in every seed, above the best fixed pair's
-    # share; the master policy alone fits its training variants (accuracy >= 0.8) but stays below 95% in two seeds;
-    # a rehearsal is 13 pairs x 8 episodes x 500 steps.
+    for run in runs:
+        eaters = run["fixed_pairs"]["none+eater"]["apples_per_agent_mean"]
+        assert abs(eaters - baseline[run["seed"]]["apples_per_agent_mean"]) < 2.5
+    # The rehearsal generalises: >= 95% of the best per-variant choice in every seed; the best fixed pair (the late
+    # call in every seed) within one point of it or below; the master policy alone fits its training variants
+    # (accuracy >= 0.9) but stays below 95% in every seed; a rehearsal is 14 pairs x 8 episodes x 500 steps.
     reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())
                for run in runs]
-    assert all(r["chooser"] == "rehearsal" and r["ratio"] >= 0.95 and r["ratio"] > r["best_fixed_ratio"]
+    assert all(r["chooser"] == "rehearsal" and r["ratio"] >= 0.95 for r in reports)
+    assert all(r["best_fixed"] == "goal_call+late_handoff" and r["best_fixed_ratio"] - r["ratio"] < 0.01
                for r in reports)
-    assert all(r["train_fit"]["accuracy"] >= 0.8 for r in reports)
-    assert sum(r["master_policy_ratio"] < 0.95 for r in reports) == 2
-    assert all(len(r["pairs"]) == 13 for r in reports)
+    assert all(r["train_fit"]["accuracy"] >= 0.9 for r in reports)
+    assert all(r["master_policy_ratio"] < 0.95 for r in reports)
+    assert all(len(r["pairs"]) == 14 for r in reports)
     assert all(r["settings"]["evaluation"]["episodes"] == 8 and r["settings"]["evaluation"]["steps"] == 500
                for r in reports)
     rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
     assert sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich) > len(rich) / 2
 
-    # Where crossing does not pay the baseline stays ahead or level: with no rich pile a zone-ignoring choice, the
-    # baseline above it in two seeds; walled off, a zone-ignoring choice in every seed, the baseline above it in two
-    # seeds (seed 2 by less than 0.1, seed 0 by more than 2, where the eaters are that seed's best candidate and eat
-    # fewer apples than its baseline).
+    # Where crossing does not pay the baseline stays ahead or level: with no rich pile above the choice in two seeds
+    # (by less than 0.1); walled off, the choice ahead in two seeds, and in seed 0 the rehearsal picks the late call
+    # where the eaters are its payoff table's best, the baseline ahead by less than 1.
     def cells(variant: str) -> list[dict]:
         return [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]
 
-    def baseline_ahead(variant: str) -> int:
-        return sum(row["baseline_score_mean"] > row["chosen_score_mean"] for row in cells(variant))
-
-    assert all(row["chosen"].startswith("none+") for row in cells("no_rich") + cells("walled_east"))
-    assert baseline_ahead("no_rich") == 2 and baseline_ahead("walled_east") == 2
+    no_rich = [row["baseline_score_mean"] - row["chosen_score_mean"] for row in cells("no_rich")]
+    assert sorted(margin > 0 for margin in no_rich) == [False, True, True] and max(no_rich) < 0.1
     walled = {entry["seed"]: row for entry in results["held_out"] for row in entry["variants"]
               if row["variant"] == "walled_east"}
-    assert 0 < walled[2]["baseline_score_mean"] - walled[2]["chosen_score_mean"] < 0.1
-    assert walled[0]["baseline_score_mean"] - walled[0]["chosen_score_mean"] > 2
+    assert [s for s, row in sorted(walled.items()) if row["baseline_score_mean"] > row["chosen_score_mean"]] == [0]
+    assert 0 < walled[0]["baseline_score_mean"] - walled[0]["chosen_score_mean"] < 1
     seed0 = reports[[run["seed"] for run in runs].index(0)]  # a report's own seed is its derived root seed
     outcome = next(o for o in seed0["outcomes"] if o["variant"] == "walled_east")
-    assert outcome["best"] == walled[0]["chosen"] == "none+eater"
-    assert walled[0]["chosen_apples_per_agent_mean"] < walled[0]["baseline_apples_per_agent_mean"]
+    assert outcome["best"] == "none+eater" and walled[0]["chosen"] == "goal_call+late_handoff"

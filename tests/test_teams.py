@@ -161,18 +161,17 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
     assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
     spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
     assert spec["provenance"]["source"] == "pipeline"
-    # A handoff team: each agent follows with the harvesters' network, then eats with the eaters', each team
-    # within the paper's follower budget.
+    # A late call: every agent eats with the eaters' network until step 300, then those not yet in the zone follow
+    # it with the harvesters' until they eat in it; each team within the paper's follower budget.
     assert spec["culture"]["id"] == "harvest_follower" and spec["handoff"]["culture"]["id"] == "pacifist"
     assert spec["parts"] == [] and not spec["handoff"]["then_sees_zone"]
+    assert spec["handoff"]["follow_from"] == 300 == spec["leader"]["params"]["hold_goal_until"]
     for provenance in (spec["provenance"], spec["handoff"]["provenance"]):
         budget = provenance["budget"]
         assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
-    assert spec["leader"]["name"] == "goal_park"
-    assert result["label"].startswith("handoff: ") and "(harvest_follower) until eating in the zone, then " in (
-        result["label"]
-    )
+    assert spec["leader"]["name"] == "goal_call"
+    assert result["label"].startswith("late call: ") and "(pacifist) until step 300, then " in result["label"]
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

@@ -324,7 +324,12 @@ def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
     spec = first.spec.model_copy(
         update={
             "name": "handoff",
-            "description": f"a handoff team ({first.spec.description}, then {then.spec.description})",
+            "description": (
+                f"a late-call team ({then.spec.description} until step {config.follow_from}, then for the agents "
+                f"not yet in the zone {first.spec.description} until they eat in it)"
+                if config.follow_from
+                else f"a handoff team ({first.spec.description}, then {then.spec.description})"
+            ),
             "temperature": config.temperature,
             "handoff": handoff,
         }

@@ -49,7 +49,7 @@ followers:
 - id: reinforce
   name: eater
   params:
-    episodes: 2000
+    episodes: 3000
     t0: 1.0
     lr: 0.001
     sim_kinds:
@@ -108,6 +108,15 @@ leaders:
     final_dwell: 420
     rule: exact
   train: null
+- id: trajectory
+  name: goal_call
+  params:
+    step_cells: 20
+    dwell: 40
+    final_dwell: 420
+    rule: exact
+    hold_goal_until: 300
+  train: null
 strategist:
   id: rehearsal
   name: null
@@ -149,6 +158,10 @@ strategist:
     - name: handoff
       first: harvester
       then: eater
+    - name: late_handoff
+      first: harvester
+      then: eater
+      follow_from: 300
     pairs:
     - - none
       - harvester
@@ -176,6 +189,8 @@ strategist:
       - handoff
     - - goal_park
       - handoff
+    - - goal_call
+      - late_handoff
     evaluation:
       episodes: 8
       steps: 500
