@@ -822,3 +822,17 @@ def test_a_grown_budget_extends_that_follower_and_keeps_the_others(tmp_path: Pat
     Pipeline(two_followers(4, changed), retrained).run(stop_after="followers")
     zone = "steps/2_followers/zone_follower"
     _assert_same_run(RunDir.open(retrained / zone), RunDir.open(first / zone))
+
+
+def test_a_followers_training_progress_needs_no_episodes_field() -> None:
+    # A user's follower whose config has no `episodes` trains without a progress bar instead of failing.
+    from types import SimpleNamespace
+
+    from ctma.pipeline.steps import _follower_progress
+
+    seen: list[tuple] = []
+    context = SimpleNamespace(messages=SimpleNamespace(progress=lambda *args: seen.append(args)))
+    counted = _follower_progress(context, "eater", SimpleNamespace(config=SimpleNamespace(episodes=5)))
+    assert _follower_progress(context, "own", SimpleNamespace(config=SimpleNamespace())) == []
+    counted[0]([{"episode": 1, "crossed_ema": 0.5}])
+    assert seen == [("follower eater", 2, 5, "episodes", "crossed EMA 0.50")]

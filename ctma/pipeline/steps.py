@@ -11,7 +11,7 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 from ctma.config import ConfigError
 from ctma.io.files import atomic_write_text
@@ -32,6 +32,9 @@ from ctma.pipeline.results import (
 from ctma.roles.base import PolicyChoice, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel
 from ctma.seeding import derive_seed
+
+if TYPE_CHECKING:
+    from ctma.eval.episodes import ZoneLeader
 
 R = TypeVar("R", bound=StepResult)
 
@@ -127,7 +130,7 @@ def perceived_problem(context: StepContext) -> Problem:
     """The strategist's problem for the actual game, perceived from the scouts' world model."""
     spec = context.config.strategist
     strategist = make_role("strategist", spec.id, spec.params)
-    return strategist.perceive(load_world(context.layout))  # type: ignore[attr-defined,no-any-return]
+    return strategist.perceive(load_world(context.layout))  # type: ignore[attr-defined]
 
 
 # ---------------------------------------------------------------------------------------------- step 2
@@ -151,7 +154,7 @@ def followers_step(context: StepContext) -> FollowersResult:
                 seed=derive_seed(config.seed, "followers", spec.label),
                 run_dir=run_dir,
                 resume=resume,
-                callbacks=[episode_progress(context, f"follower {spec.label}", follower.config.episodes)],
+                callbacks=_follower_progress(context, spec.label, follower),
                 **context.device_options(),
             )
         )
@@ -172,6 +175,12 @@ def reusable_follower_runs(config: PipelineConfig, layout: RunLayout) -> list[Pa
         if follower.continues(sims, seed=seed, run_dir=run_dir):  # type: ignore[attr-defined]
             kept.append(run_dir)
     return kept
+
+
+def _follower_progress(context: StepContext, label: str, follower: Any) -> list[Callable[..., None]]:
+    """The progress callback of a follower's training, when its config says how many episodes it trains."""
+    episodes = getattr(follower.config, "episodes", None)
+    return [episode_progress(context, f"follower {label}", episodes)] if isinstance(episodes, int) else []
 
 
 def follower_factory(context: StepContext, label: str) -> Callable[[int, int], Any]:
@@ -242,7 +251,7 @@ def leaders_step(context: StepContext) -> LeadersResult:
             params, training = learned.params, learned.training
             leader = make_role("leader", spec.id, params)
         score = evaluate_leader(
-            leader,
+            cast("ZoneLeader", leader),  # a leader role (duck-typed ones too: the registry does not check)
             factory,
             sim.config,
             config.leader_eval_episodes,
