@@ -80,7 +80,7 @@ def _extended(config, path: Path, episodes: int):  # noqa: ANN001, ANN202 - Trai
     if config is not None:
         raise ValueError("give either a CONFIG or --episodes with --resume, not both")
     own = load_run_config(RunDir.open(path, kind="train"))
-    if episodes < 1 or episodes < own.episodes:
+    if episodes < own.episodes:
         raise ValueError(f"--episodes {episodes} must be at least the run's {own.episodes} episodes")
     return extended_config(own, episodes) if episodes > own.episodes else own
 

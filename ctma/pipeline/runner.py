@@ -13,7 +13,7 @@ import shutil
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from ctma.config import ConfigError, coerce, dump_yaml
 from ctma.io.checkpoint import config_fingerprint
@@ -24,6 +24,9 @@ from ctma.pipeline.config import STEP_ORDER, PipelineConfig
 from ctma.pipeline.layout import RunLayout
 from ctma.pipeline.plan import make_plan
 from ctma.pipeline.results import StepResult
+
+if TYPE_CHECKING:  # steps import the runner's neighbours; the runner imports them lazily
+    from ctma.pipeline.steps import Step
 
 
 class PipelineCallback(Protocol):
@@ -231,7 +234,7 @@ class Pipeline:
             if step.name in stale:
                 self._drop_step(step, stale)
 
-    def _drop_step(self, step: Any, stale: list[str]) -> None:
+    def _drop_step(self, step: Step, stale: list[str]) -> None:
         """Remove one stale step's artifacts but what it can continue (only when the steps it reads are
         current: their artifacts are what it continues from)."""
         directory = self.step_dir(step.name)

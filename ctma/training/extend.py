@@ -20,12 +20,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
-import numpy as np
-
 from ctma.config import dump_yaml, load_config, load_yaml
 from ctma.io.checkpoint import config_fingerprint
 from ctma.io.files import atomic_write_text
 from ctma.io.runs import RunDir
+from ctma.learn.schedules import temperature
 from ctma.training.config import TrainConfig
 
 EXTENDED_FROM = "extended_from"
@@ -54,11 +53,11 @@ def extension_blocker(own: TrainConfig, new: TrainConfig, done: int) -> str | No
         return "the configs differ in more than `episodes` (only the budget may grow)"
     if new.episodes <= own.episodes:
         return f"the budget {new.episodes} is not larger than the run's {own.episodes} episodes"
-    steps = np.arange(done, dtype=np.float64)
     for label, before, after in zip(own.run_labels(), own.run_learn_configs(), new.run_learn_configs(), strict=True):
-        old_t = np.maximum(1.0, before.t0 - (before.t0 - 1.0) * steps / before.episodes)
-        new_t = np.maximum(1.0, after.t0 - (after.t0 - 1.0) * steps / after.episodes)
-        if not np.array_equal(old_t, new_t):
+        if any(
+            temperature(ep, before.t0, before.episodes) != temperature(ep, after.t0, after.episodes)
+            for ep in range(done)
+        ):
             return (
                 f"run {label!r} anneals its temperature over the budget (t0 = {before.t0}): its first {done} "
                 "episodes would have sampled at other temperatures (only runs at t0 = 1 extend)"

@@ -208,9 +208,8 @@ def _open_run(
     run.remove_orphans()
     finish_interrupted_extension(run)
     own = load_run_config(run)
-    latest = run.latest_checkpoint()
     if config is not None and fingerprint(config) != fingerprint(own):
-        why = extension_blocker(own, config, latest[0] if latest else 0)
+        why = extension_blocker(own, config, _episodes_trained(run))
         if why is not None:
             raise ConfigError(
                 f"the config given differs from the run's own config in {str(out)!r} and cannot extend it: "
@@ -218,6 +217,7 @@ def _open_run(
             )
         extend_run(run, own, config)
         own = config
+    latest = run.latest_checkpoint()
     if latest is None:
         return run, own, 0, None
     episode, path = latest
@@ -232,10 +232,13 @@ def can_continue(config: TrainConfig, out: str | Path) -> bool:
         own = load_run_config(run)
     except (RunDirError, ConfigError):
         return False
-    if fingerprint(config) == fingerprint(own):
-        return True
+    return fingerprint(config) == fingerprint(own) or extension_blocker(own, config, _episodes_trained(run)) is None
+
+
+def _episodes_trained(run: RunDir) -> int:
+    """The episodes a run has trained, as far as it can resume: its latest checkpoint's."""
     latest = run.latest_checkpoint()
-    return extension_blocker(own, config, latest[0] if latest else 0) is None
+    return latest[0] if latest else 0
 
 
 def _load_state(run: RunDir, path: Path, config: TrainConfig) -> dict[str, Any]:

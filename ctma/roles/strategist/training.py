@@ -320,14 +320,9 @@ class HandoffCandidate(StrictModel):
                 f"handoff follower {self.name!r}: {unknown} are not trained followers of this pipeline; "
                 f"trained: {sorted(runs)}"
             )
+        settings = self.model_dump(exclude={"name", "first", "then"})  # the team's own fields, as they are
         params = HandoffFollowerConfig.model_validate(
-            {
-                "first": {"run_dir": runs[self.first]},
-                "then": {"run_dir": runs[self.then]},
-                "then_sees_zone": self.then_sees_zone,
-                "follow_from": self.follow_from,
-                "temperature": self.temperature,
-            }
+            {"first": {"run_dir": runs[self.first]}, "then": {"run_dir": runs[self.then]}, **settings}
         ).model_dump(mode="json", exclude_defaults=True)
         return FollowerCandidate(name=self.name, id="handoff", params=params)
 
