@@ -247,6 +247,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "moonshot-teams": moonshot_block("team_table"),
     "moonshot-seeds": moonshot_block("seed_table"),
     "moonshot-held-out": moonshot_block("held_out_table"),
+    "moonshot-curves": moonshot_block("curve_table"),
     "moonshot-findings": moonshot_block("findings_text"),
     "shipped-teams": shipped_block,
     "ceiling-teams": ceiling_teams_block,

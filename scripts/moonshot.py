@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         evaluate_trajectory_followers,
         held_out_against_baseline,
         strategist_summary,
+        tradeoff_sweeps,
     )
     from ctma.experiments.results import ReproduceResults
     from ctma.io.files import atomic_write_text
@@ -82,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             "baseline": {"budget": "3000 episodes x 300 steps", "runs": baseline_rows(grid)},
         },
         "ceiling": _ceiling(),
+        "tradeoff_curves": tradeoff_sweeps(args.runs, episodes=args.episodes),
         "held_out": [
             {
                 "seed": config.seed,

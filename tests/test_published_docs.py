@@ -283,3 +283,40 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     seed0 = reports[[run["seed"] for run in runs].index(0)]  # a report's own seed is its derived root seed
     outcome = next(o for o in seed0["outcomes"] if o["variant"] == "walled_east")
     assert outcome["best"] == "none+eater" and walled[0]["chosen"] == "goal_call+late_handoff"
+    # On the baseline's episodes no candidate of seed 0 beats the baseline walled off, the best being the late
+    # call; its eaters score below its baseline there; the runs' followers trained on food_d37, which has no walls.
+    from ctma.experiments.moonshot_report import held_out_losses
+
+    assert [(loss["seed"], loss["variant"], loss["candidates_above_baseline"], loss["best"])
+            for loss in held_out_losses(results)] == [(0, "walled_east", 0, "goal_call+late_handoff")]
+    assert walled[0]["scores"]["none+eater"] < walled[0]["baseline_score_mean"]
+    assert "#" not in (ROOT / "ctma" / "sims" / "crossing" / "maps" / "food_d37.txt").read_text()
+    import yaml
+
+    for run in runs:
+        copied = ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "config.yaml"
+        config = yaml.safe_load(copied.read_text())
+        assert config["game"]["map"] == "food_d37"
+
+    # Neither curve reaches both goals: the late call's apples rise with every later call while crossing falls
+    # from the first call step to the last; every point of both curves eats less than the eaters alone and the
+    # baseline; every split point is matched or beaten on both numbers by a late-call point.
+    from ctma.experiments.moonshot_report import findings, point_summary
+
+    curves = results["tradeoff_curves"]
+    late, split = curves["late_call"]["points"], curves["home_eaters"]["points"]
+
+    def means(point: dict) -> tuple[float, float]:
+        return point_summary(point, "crossed_mean")[0], point_summary(point, "apples_per_agent_mean")[0]
+
+    assert [p["value"] for p in late] == sorted(p["value"] for p in late)
+    late_apples = [means(p)[1] for p in late]
+    assert late_apples == sorted(late_apples) and len(set(late_apples)) == len(late_apples)
+    assert means(late[0])[0] > means(late[-1])[0]
+    eaters = seed_summary(pair("none+eater"), "apples_per_agent_mean")[0]
+    base_apples = seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0]
+    assert max(means(p)[1] for p in late + split) < min(eaters, base_apples)
+    for point in split:
+        crossed, apples = means(point)
+        assert any(means(q)[0] >= crossed and means(q)[1] >= apples for q in late), point["value"]
+    assert findings(results)["curve_points_meeting_both_goals"] == []

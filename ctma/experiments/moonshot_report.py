@@ -13,14 +13,16 @@ with a 95% t-interval over seeds.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
 from ctma.experiments.results import seed_stats
+from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
 from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
@@ -112,7 +114,8 @@ def held_out_against_baseline(
 ) -> list[dict[str, Any]]:
     """On each held-out variant of a pipeline run's strategist: its choice against the temperature baseline,
     both played as the strategist's payoff table plays a pair (the variant's rich region is the crossed
-    region, the strategist's score), ``episodes`` x ``steps``, the same episode seeds for both."""
+    region, the strategist's score), ``episodes`` x ``steps``, the same episode seeds for both; and every other
+    candidate pair on the same episodes (``scores``, ``best``): whether any candidate beat the baseline there."""
     from ctma.config import load_config, load_yaml
     from ctma.eval.leader import evaluate_leader
     from ctma.pipeline import PipelineConfig, RunLayout
@@ -133,15 +136,19 @@ def held_out_against_baseline(
         game = variant.config(**settings.game, episode_length=steps)
         problem = perceive(variant, settings.window, settings.near_spawn)
         choice = strategist.choose(problem)
-        follower = strategist.config.candidates.follower(choice.follower_id)
         seed = derive_seed(config.seed, "held-out-vs-baseline", variant.name)
-        chosen = evaluate_leader(
-            make_candidate_leader(strategist.config.candidates.leader(choice.leader_id)),
-            lambda num_envs, actor_seed, follower=follower, game=game: make_candidate_follower(
-                follower, game, actor_seed
-            ),
-            game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
-        )
+        played = {}
+        for pair in strategist.pairs():  # every candidate on the same episodes: was a better choice there?
+            follower = strategist.config.candidates.follower(pair.follower_id)
+            played[pair_name(pair)] = evaluate_leader(
+                make_candidate_leader(strategist.config.candidates.leader(pair.leader_id)),
+                lambda num_envs, actor_seed, follower=follower, game=game: make_candidate_follower(
+                    follower, game, actor_seed
+                ),
+                game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
+            )
+        chosen = played[pair_name(choice)]
+        best = max(played, key=lambda name: played[name]["score_mean"])
         base = evaluate_leader(
             NoLeader(), lambda num_envs, actor_seed: baseline.actor(actor_seed),
             game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
@@ -152,8 +159,144 @@ def held_out_against_baseline(
             "chosen": pair_name(choice),
             **{f"chosen_{k}": chosen[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
             **{f"baseline_{k}": base[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
+            "best": best,
+            "best_score_mean": played[best]["score_mean"],
+            "scores": {name: result["score_mean"] for name, result in played.items()},
         })
     return rows
+
+
+CALL_STEPS = (100, 150, 200, 250, 300, 350, 400)
+"""The late call's sweep: the step at which the zone leaves the goal and the agents not yet in it follow."""
+HOME_EATERS = (0, 1, 2, 3, 5, 7, 10)
+"""The split team's sweep: how many agents (0..k-1) act with the eaters' networks and stay home."""
+SWEEPS = {
+    "late_call": ("goal_call", "late_handoff", "step of the call", CALL_STEPS),
+    "home_eaters": ("goal_park", "mixed2", "agents eating at home", HOME_EATERS),
+}
+"""Each trade-off curve: the pipeline's (leader, follower) candidates it varies, what it varies, its values."""
+
+
+def late_call_pair(leader: LeaderCandidate, follower: FollowerCandidate, step: int) -> tuple[LeaderCandidate,
+                                                                                                 FollowerCandidate]:
+    """A late call (a ``hold_goal_until`` leader, a ``follow_from`` handoff team) moved to ``step``."""
+    return (leader.model_copy(update={"params": {**leader.params, "hold_goal_until": step}}),
+            follower.model_copy(update={"params": {**follower.params, "follow_from": step}}))
+
+
+def home_eaters_pair(leader: LeaderCandidate, follower: FollowerCandidate, count: int) -> tuple[
+        LeaderCandidate, FollowerCandidate]:
+    """A split team of two parts with agents 0..count-1 in its first part (the part of agent 0: the eaters in
+    examples/moonshot.yaml) and the rest in the second; a part left without agents is dropped."""
+    parts = follower.params["parts"]
+    if len(parts) != 2 or 0 not in parts[0]["agents"]:
+        raise ConfigError(f"follower {follower.name!r} is no two-part split team whose first part holds agent 0")
+    agents = [list(range(count)), list(range(count, 10))]
+    split = [{**part, "agents": share} for part, share in zip(parts, agents, strict=True) if share]
+    return leader, follower.model_copy(update={"params": {**follower.params, "parts": split}})
+
+
+SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair}
+
+
+def _evaluate_in_run(run: Path, pairs: Sequence[tuple[LeaderCandidate, FollowerCandidate]],
+                     episodes: int | None = None) -> list[dict[str, Any]]:
+    """Each (leader, follower) pair in a pipeline run's evaluate step: its game, crossed region and episode
+    seeds, so that a pair of the run's own candidates reproduces its row of ``steps/5_evaluate/eval.json``."""
+    from ctma.eval.leader import evaluate_leader
+    from ctma.pipeline import RunLayout
+    from ctma.pipeline.steps import load_strategist, load_world
+    from ctma.roles.strategist import candidate_team
+
+    layout = RunLayout(Path(run))
+    config = _pipeline_config(layout.path)
+    evaluation = config.evaluation
+    episodes = episodes or evaluation.episodes
+    game = config.game.model_copy(update={"episode_length": evaluation.steps})
+    seed = derive_seed(config.seed, "evaluate")
+    strategist = load_strategist(layout)
+    problem = strategist.perceive(load_world(layout))
+    rows = []
+    for leader, follower in pairs:
+        made, actor = candidate_team(leader, follower, problem, game, episodes, seed)
+        result = evaluate_leader(made, actor, game, episodes, evaluation.steps, config.crossed_region, seed,
+                                 problem=problem)
+        rows.append({"seed": config.seed, **{k: result[k] for k in _SUMMARY_KEYS}})
+    return rows
+
+
+def _pipeline_config(run: Path) -> Any:
+    from ctma.config import load_config, load_yaml
+    from ctma.pipeline import PipelineConfig
+
+    return load_config(PipelineConfig, load_yaml(Path(run) / "config.yaml"))
+
+
+_SUMMARY_KEYS = ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci")
+
+
+def tradeoff_sweeps(
+    runs: Sequence[Path],
+    episodes: int | None = None,
+    sweeps: Mapping[str, tuple[str, str, str, Sequence[int]]] = SWEEPS,
+) -> dict[str, Any]:
+    """The trade-off curves: for each pipeline run, its candidates varied along each curve and played as its
+    evaluate step plays a pair. A point whose pair is one of the run's own candidate pairs names it
+    (``pair``), and must equal that pair's recorded row.
+
+    Args:
+        runs: Finished pipeline run directories.
+        episodes: Episodes per point (default: the runs' evaluate step's).
+        sweeps: Curve name (a key of :data:`SWEEP_PAIRS`) -> (leader candidate, follower candidate, what is
+            varied, its values); default :data:`SWEEPS`.
+
+    Raises:
+        ConfigError: If a run lacks a candidate a curve varies, or a point that is one of the run's own pairs
+            does not reproduce the run's recorded evaluation of it.
+    """
+    from ctma.pipeline import RunLayout
+    from ctma.pipeline.steps import load_strategist
+
+    curves: dict[str, Any] = {}
+    for name, (leader_name, follower_name, parameter, values) in sweeps.items():
+        points: list[dict[str, Any]] = [{"value": value, "runs": [], "pair": None} for value in values]
+        for run in runs:
+            layout = RunLayout(Path(run))
+            candidates = load_strategist(layout).config.candidates
+            try:
+                leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
+            except KeyError as error:
+                raise ConfigError(f"{run}: the {name} curve varies {leader_name}+{follower_name}: {error}") from None
+            pairs = [SWEEP_PAIRS[name](leader, follower, value) for value in values]
+            rows = _evaluate_in_run(run, pairs, episodes)
+            recorded = json.loads(layout.evaluation.read_text())
+            for point, pair, row in zip(points, pairs, rows, strict=True):
+                own = _own_pair(candidates, pair)
+                if own is not None and episodes in (None, _pipeline_config(run).evaluation.episodes):
+                    _check_reproduces(run, own, row, recorded)
+                    point["pair"] = own
+                point["runs"].append(row)
+        curves[name] = {"pair": f"{leader_name}+{follower_name}", "parameter": parameter, "points": points}
+    return curves
+
+
+def _own_pair(candidates: Any, pair: tuple[LeaderCandidate, FollowerCandidate]) -> str | None:
+    """The name of the run's own candidate pair with exactly these leader and follower settings, if any."""
+    leader, follower = pair
+    for choice in candidates.pair_list():
+        own_leader, own_follower = candidates.leader(choice.leader_id), candidates.follower(choice.follower_id)
+        if (own_leader.id, own_leader.params, own_follower.id, own_follower.params) == (
+                leader.id, leader.params, follower.id, follower.params):
+            return f"{choice.leader_id}+{choice.follower_id}"
+    return None
+
+
+def _check_reproduces(run: Path, pair: str, row: dict[str, Any], recorded: dict[str, Any]) -> None:
+    name = next(n for n in recorded if pair_of_row(n) == pair)
+    differs = [k for k in _SUMMARY_KEYS if recorded[name][k] != row[k]]
+    if differs:
+        raise ConfigError(f"{run}: the curve's point {pair} does not reproduce the run's evaluation of it "
+                          f"({', '.join(differs)} differ): was the run's code or checkpoint changed?")
 
 
 def strategist_summary(run: Path) -> dict[str, Any]:
@@ -257,8 +400,8 @@ def held_out_table(results: dict[str, Any]) -> str:
     """The strategist's choice against the baseline on each held-out variant, every seed."""
     lines = [
         "| seed | variant | rich pile | chosen team | its score | baseline's score | crossed: chosen / baseline | "
-        "apples: chosen / baseline |",
-        "|---:|---|---|---|---:|---:|---:|---:|",
+        "apples: chosen / baseline | best candidate there (score) |",
+        "|---:|---|---|---|---:|---:|---:|---:|---|",
     ]
     for entry in results["held_out"]:
         for row in entry["variants"]:
@@ -266,7 +409,8 @@ def held_out_table(results: dict[str, Any]) -> str:
                 f"| {entry['seed']} | {row['variant']} | {'yes' if row['rich_pile'] else 'no'} | {row['chosen']} | "
                 f"{row['chosen_score_mean']:.2f} | {row['baseline_score_mean']:.2f} | "
                 f"{row['chosen_crossed_mean']:.2f} / {row['baseline_crossed_mean']:.2f} | "
-                f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} |"
+                f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} | "
+                f"{row['best']} ({row['best_score_mean']:.2f}) |"
             )
     summaries = [entry["strategist"] for entry in results["held_out"]]
     ratios = ", ".join(f"{100 * s['ratio']:.1f}%" for s in summaries)
@@ -295,7 +439,58 @@ def findings(results: dict[str, Any]) -> dict[str, Any]:
         "beats_trajectory_followers_on_both": moon_c[0] > traj_c[0] and moon_a[0] > traj_a[0],
         "held_out_beats_baseline_where_rich": all(r["chosen_score_mean"] > r["baseline_score_mean"] for r in rich),
         "held_out_ratio_min": min(entry["strategist"]["ratio"] for entry in results["held_out"]),
+        "curve_points_meeting_both_goals": [
+            (name, point["value"]) for name, point in curve_points(results)
+            if point_summary(point, "crossed_mean")[0] >= 9.5
+            and point_summary(point, "apples_per_agent_mean")[0] > base_a[0]
+        ],
     }
+
+
+def held_out_losses(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """The held-out cells with a rich pile where the choice does not score above the baseline: seed, variant,
+    the choice's, the baseline's and the best candidate's score, and how many candidates beat the baseline."""
+    return [
+        {"seed": entry["seed"], "variant": row["variant"], "chosen": row["chosen_score_mean"],
+         "baseline": row["baseline_score_mean"], "best": row["best"], "best_score": row["best_score_mean"],
+         "candidates_above_baseline": sum(score > row["baseline_score_mean"] for score in row["scores"].values())}
+        for entry in results["held_out"] for row in entry["variants"]
+        if row["rich_pile"] and row["chosen_score_mean"] <= row["baseline_score_mean"]
+    ]
+
+
+def curve_points(results: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """Every (curve name, point) of the trade-off curves (none in results made before they were added)."""
+    return [(name, point) for name, curve in results.get("tradeoff_curves", {}).items() for point in curve["points"]]
+
+
+def point_summary(point: dict[str, Any], key: str) -> tuple[float, float]:
+    """A curve point's mean over seeds of ``key`` and its 95% t half-width."""
+    return seed_summary(point["runs"], key)
+
+
+CURVE_TITLES = {
+    "late_call": "late call (`goal_call+late_handoff`), by the step of the call",
+    "home_eaters": "split team under `goal_park`, by the agents (0..k-1) that eat at home with the eaters' networks",
+}
+
+
+def curve_table(results: dict[str, Any]) -> str:
+    """The trade-off curves: each point's agents crossed and apples per agent over the seeds."""
+    base_a = seed_summary(results["teams"]["baseline"]["runs"], "apples_per_agent_mean")[0]
+    lines = []
+    for name, curve in results.get("tradeoff_curves", {}).items():
+        lines += [f"**{CURVE_TITLES.get(name, name)}**", "",
+                  f"| {curve['parameter']} | the pipeline's own pair | seeds | agents crossed | apples per agent | "
+                  "≥ 9.5 crossed and more apples than the baseline |",
+                  "|---:|---|---:|---:|---:|---|"]
+        for point in curve["points"]:
+            crossed, apples = point_summary(point, "crossed_mean"), point_summary(point, "apples_per_agent_mean")
+            both = crossed[0] >= 9.5 and apples[0] > base_a
+            lines.append(f"| {point['value']} | {point['pair'] or '-'} | {len(point['runs'])} | "
+                         f"{plus_minus(*crossed)} | {plus_minus(*apples)} | {'yes' if both else 'no'} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def findings_text(results: dict[str, Any]) -> str:
@@ -325,6 +520,29 @@ def findings_text(results: dict[str, Any]) -> str:
         f"{100 * facts['held_out_ratio_min']:.1f}% of the best per-variant choice (goal ≥ 95%: "
         f"{'met' if facts['held_out_ratio_min'] >= 0.95 else 'not met'}).",
     ]
+    for loss in held_out_losses(results):
+        lines.append(
+            f"* **Held-out, seed {loss['seed']}, {loss['variant']}**: the choice scores {loss['chosen']:.2f} against "
+            f"the baseline's {loss['baseline']:.2f}; "
+            + (f"no candidate pair of that run scores above the baseline there (the best, {loss['best']}, "
+               f"{loss['best_score']:.2f})." if loss["candidates_above_baseline"] == 0 else
+               f"{loss['candidates_above_baseline']} candidate pair(s) of that run score above the baseline there "
+               f"(the best, {loss['best']}, {loss['best_score']:.2f}).")
+        )
+    for name, curve in results.get("tradeoff_curves", {}).items():
+        points = curve["points"]
+        most = max(points, key=lambda point: point_summary(point, "crossed_mean")[0])
+        lines.append(
+            f"* **Trade-off curve, {CURVE_TITLES.get(name, name).split(',')[0]}** ({curve['parameter']} "
+            f"{points[0]['value']} to {points[-1]['value']}): it crosses most at {most['value']}, "
+            f"{plus_minus(*point_summary(most, 'crossed_mean'))} agents with "
+            f"{plus_minus(*point_summary(most, 'apples_per_agent_mean'))} apples per agent; "
+            + ("no point crosses ≥ 9.5 with more apples than the baseline." if not any(
+                curve_name == name for curve_name, _ in facts["curve_points_meeting_both_goals"]) else
+               "points crossing ≥ 9.5 with more apples than the baseline: " + ", ".join(
+                   str(value) for curve_name, value in facts["curve_points_meeting_both_goals"] if curve_name == name)
+               + ".")
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -355,6 +573,16 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.annotate(str(number), (a, c), fontsize=6, xytext=(3, 3), textcoords="offset points")
         pair_key.append(f"{number:>2}  {pair}")
     fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(pair_key), fontsize=7, va="center", family="monospace")
+    for (name, curve), colour in zip(results.get("tradeoff_curves", {}).items(), ("tab:purple", "tab:brown"),
+                                     strict=False):
+        apples = [point_summary(point, "apples_per_agent_mean")[0] for point in curve["points"]]
+        crossed = [point_summary(point, "crossed_mean")[0] for point in curve["points"]]
+        ax.plot(apples, crossed, "-", marker=".", color=colour, linewidth=1,
+                label=f"curve: {CURVE_TITLES.get(name, name).split(',')[0].replace('`', '')} "
+                      f"({curve['parameter']} {curve['points'][0]['value']}..{curve['points'][-1]['value']})")
+        for point, a, c in zip(curve["points"], apples, crossed, strict=True):
+            ax.annotate(str(point["value"]), (a, c), fontsize=5, color=colour, xytext=(2, -7),
+                        textcoords="offset points")
     for plan, planner in results["ceiling"]["planners"].items():
         ax.scatter([planner["apples_per_agent_mean"]], [planner["crossed_mean"]], marker="*", s=120, color="black")
         ax.annotate(f"planner {plan}", (planner["apples_per_agent_mean"], planner["crossed_mean"]), fontsize=8,
@@ -367,7 +595,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     ax.set_ylim(0, 10.5)
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds,\n"
-                 "the moonshot runs' candidate pairs (x, means over seeds)", fontsize=9)
+                 "the moonshot runs' candidate pairs (x) and trade-off curves (lines), means over seeds", fontsize=9)
     fig.tight_layout(rect=(0, 0, 0.79, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -376,16 +604,26 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
 
 
 __all__ = [
+    "CALL_STEPS",
+    "CURVE_TITLES",
     "FOLLOWER_LEADER",
+    "HOME_EATERS",
+    "SWEEPS",
     "TEAM_TITLES",
     "SCORE_WEIGHTS",
     "baseline_rows",
     "best_pair",
+    "curve_points",
+    "curve_table",
     "evaluate_moonshot",
     "evaluate_trajectory_followers",
     "findings",
     "findings_text",
     "held_out_against_baseline",
+    "held_out_losses",
+    "home_eaters_pair",
+    "late_call_pair",
+    "point_summary",
     "held_out_table",
     "pair_of_row",
     "seed_summary",
@@ -393,4 +631,5 @@ __all__ = [
     "strategist_summary",
     "team_table",
     "tradeoff_plot",
+    "tradeoff_sweeps",
 ]

@@ -11,9 +11,13 @@ from ctma.eval.metrics import mean_ci
 from ctma.experiments.moonshot_report import (
     SCORE_WEIGHTS,
     best_pair,
+    curve_table,
     findings,
     findings_text,
+    held_out_losses,
     held_out_table,
+    home_eaters_pair,
+    late_call_pair,
     pair_of_row,
     seed_summary,
     seed_table,
@@ -32,10 +36,18 @@ def _results(moon_crossed: tuple[float, ...], moon_apples: tuple[float, ...]) ->
                                 "apples_per_agent_ci": 1.0}}
     held = [{"variant": "south_east", "rich_pile": True, "chosen": "park+harvester", "chosen_score_mean": 15.0,
              "chosen_crossed_mean": 9.0, "chosen_apples_per_agent_mean": 24.0, "baseline_score_mean": 11.0,
-             "baseline_crossed_mean": 2.0, "baseline_apples_per_agent_mean": 36.0},
+             "baseline_crossed_mean": 2.0, "baseline_apples_per_agent_mean": 36.0,
+             "best": "park+harvester", "best_score_mean": 15.0,
+             "scores": {"park+harvester": 15.0, "none+food-seeking": 9.0}},
             {"variant": "no_rich", "rich_pile": False, "chosen": "none+food-seeking", "chosen_score_mean": 2.0,
              "chosen_crossed_mean": 0.0, "chosen_apples_per_agent_mean": 8.0, "baseline_score_mean": 2.5,
-             "baseline_crossed_mean": 0.0, "baseline_apples_per_agent_mean": 10.0}]
+             "baseline_crossed_mean": 0.0, "baseline_apples_per_agent_mean": 10.0,
+             "best": "none+food-seeking", "best_score_mean": 2.0,
+             "scores": {"park+harvester": 1.5, "none+food-seeking": 2.0}}]
+    curve = {"pair": "goal_call+late_handoff", "parameter": "step of the call", "points": [
+        {"value": 100, "pair": None, "runs": [_run(s, c, 30.0) for s, c in enumerate((9.4, 9.6, 9.8))]},
+        {"value": 300, "pair": "goal_call+late_handoff",
+         "runs": [_run(s, 8.0, a) for s, a in enumerate((33.0, 34.0, 35.0))]}]}
     return {
         "teams": {
             "moonshot": {"budget": "1500 episodes x 500 steps", "runs": [
@@ -49,6 +61,7 @@ def _results(moon_crossed: tuple[float, ...], moon_apples: tuple[float, ...]) ->
         },
         "ceiling": {"free": 46.0, "planners": {"relay": {"crossed_mean": 10.0, "apples_per_agent_mean": 46.0}}},
         "held_out": [{"seed": 0, "variants": held, "strategist": {"ratio": 0.97, "outcomes": []}}],
+        "tradeoff_curves": {"late_call": curve},
     }
 
 
@@ -66,7 +79,7 @@ def test_the_verdicts_follow_the_numbers() -> None:
     met = findings(_results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0)))
     assert met == {"crossed_goal_met": True, "apples_above_baseline": True,
                    "beats_trajectory_followers_on_both": True, "held_out_beats_baseline_where_rich": True,
-                   "held_out_ratio_min": 0.97}
+                   "held_out_ratio_min": 0.97, "curve_points_meeting_both_goals": []}
     short = _results((9.0, 9.2, 9.4), (20.0, 21.0, 22.0))
     verdict = findings(short)
     assert not verdict["crossed_goal_met"] and not verdict["apples_above_baseline"]
@@ -86,7 +99,8 @@ def test_seed_and_held_out_tables_list_every_row() -> None:
     assert seeds.count("CTMA team (park+harvester) seed") == 3
     assert "| park+harvester | 9.00 ± 0.00 | 30.00 ± 0.00 |" in seeds
     held = held_out_table(results)
-    assert "| 0 | south_east | yes | park+harvester | 15.00 | 11.00 | 9.00 / 2.00 | 24.00 / 36.00 |" in held
+    assert ("| 0 | south_east | yes | park+harvester | 15.00 | 11.00 | 9.00 / 2.00 | 24.00 / 36.00 | "
+            "park+harvester (15.00) |") in held
     assert "| 0 | no_rich | no |" in held and "97.0%" in held
 
 
@@ -115,3 +129,137 @@ def test_the_best_pair_is_the_highest_strategist_score_and_the_weights_are_the_c
     config = yaml.safe_load((Path(__file__).resolve().parents[2] / "examples" / "moonshot.yaml").read_text())
     score = config["strategist"]["train"]["evaluation"]["score"]
     assert {k: score[k] for k in SCORE_WEIGHTS} == SCORE_WEIGHTS and score["speed"] == 0.0
+
+
+def test_a_held_out_loss_says_whether_any_candidate_beat_the_baseline_there() -> None:
+    results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
+    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results)
+    cell = results["held_out"][0]["variants"][0]
+    cell.update(chosen_score_mean=10.0, scores={"park+harvester": 10.0, "none+food-seeking": 9.0},
+                best="park+harvester", best_score_mean=10.0)
+    assert held_out_losses(results) == [{"seed": 0, "variant": "south_east", "chosen": 10.0, "baseline": 11.0,
+                                         "best": "park+harvester", "best_score": 10.0, "candidates_above_baseline": 0}]
+    assert "no candidate pair of that run scores above the baseline there (the best, park+harvester, 10.00)" in (
+        findings_text(results))
+    cell["scores"]["none+food-seeking"] = 12.0  # a better candidate existed: the choice missed it
+    assert held_out_losses(results)[0]["candidates_above_baseline"] == 1
+    assert "1 candidate pair(s) of that run score above the baseline there" in findings_text(results)
+
+
+def test_a_curve_point_meets_both_goals_only_with_9_5_crossed_and_more_apples_than_the_baseline() -> None:
+    results = _results((9.0, 9.2, 9.4), (20.0, 21.0, 22.0))
+    # The baseline eats 36.03 on average: the call at 100 crosses 9.6 but eats 30, the call at 300 crosses 8.
+    assert findings(results)["curve_points_meeting_both_goals"] == []
+    table = curve_table(results)
+    assert "**late call (`goal_call+late_handoff`), by the step of the call**" in table
+    assert f"| 100 | - | 3 | 9.60 ± {mean_ci([9.4, 9.6, 9.8])[1]:.2f} | 30.00 ± 0.00 | no |" in table
+    assert "| 300 | goal_call+late_handoff | 3 | 8.00 ± 0.00 |" in table
+    text = findings_text(results)
+    assert "it crosses most at 100, 9.60" in text and "no point crosses ≥ 9.5 with more apples" in text
+    results["tradeoff_curves"]["late_call"]["points"][0]["runs"] = [_run(s, 9.6, 37.0) for s in range(3)]
+    assert findings(results)["curve_points_meeting_both_goals"] == [("late_call", 100)]
+    assert "| 100 | - | 3 | 9.60 ± 0.00 | 37.00 ± 0.00 | yes |" in curve_table(results)
+    assert "points crossing ≥ 9.5 with more apples than the baseline: 100." in findings_text(results)
+
+
+def test_results_made_before_the_curves_render_without_them() -> None:
+    results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
+    del results["tradeoff_curves"]
+    assert curve_table(results) == "" and "Trade-off curve" not in findings_text(results)
+
+
+def test_a_late_call_moves_leader_and_followers_together_and_a_split_moves_its_agents() -> None:
+    from ctma.config import ConfigError
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+
+    leader = LeaderCandidate(id="trajectory", name="goal_call", params={"step_cells": 20, "hold_goal_until": 300})
+    follower = FollowerCandidate(id="handoff", name="late_handoff",
+                                 params={"first": {"run_dir": "h"}, "then": {"run_dir": "e"}, "follow_from": 300})
+    moved_leader, moved_follower = late_call_pair(leader, follower, 150)
+    assert moved_leader.params == {"step_cells": 20, "hold_goal_until": 150}
+    assert moved_follower.params["follow_from"] == 150 and moved_follower.params["first"] == {"run_dir": "h"}
+    assert leader.params["hold_goal_until"] == 300  # the run's own candidates are left as they were
+    split = FollowerCandidate(id="split", name="mixed2", params={"temperature": 1.0, "parts": [
+        {"run_dir": "e", "agents": [0, 1]}, {"run_dir": "h", "agents": list(range(2, 10))}]})
+    assert home_eaters_pair(leader, split, 3)[1].params["parts"] == [
+        {"run_dir": "e", "agents": [0, 1, 2]}, {"run_dir": "h", "agents": list(range(3, 10))}]
+    assert home_eaters_pair(leader, split, 0)[1].params["parts"] == [{"run_dir": "h", "agents": list(range(10))}]
+    assert home_eaters_pair(leader, split, 10)[1].params["parts"] == [{"run_dir": "e", "agents": list(range(10))}]
+    with pytest.raises(ConfigError, match="no two-part split team whose first part holds agent 0"):
+        home_eaters_pair(leader, follower.model_copy(update={"params": {"parts": []}}), 2)
+
+
+@pytest.fixture(scope="module")
+def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny finished pipeline whose candidates are a late call (call at step 30) and a two-part split team."""
+    from test_pipeline import TINY
+
+    from ctma.commands.demo import demo_config_path
+    from ctma.config import load_config
+    from ctma.pipeline import Pipeline, PipelineConfig
+
+    tiny = "episodes: 2, steps: 20, checkpoint_every: 1"
+    overrides = [
+        *TINY,
+        f"followers=[{{id: reinforce, name: harvester, params: {{{tiny}, t0: 1.5}}}}, "
+        f"{{id: reinforce, name: eater, params: {{{tiny}, t0: 1.0, sim_kinds: [leader], culture: {{id: pacifist}}}}}}]",
+        "leaders=[{id: none}, {id: trajectory, name: goal_park, params: {step_cells: 20, dwell: 10, final_dwell: 60}},"
+        " {id: trajectory, name: goal_call,"
+        " params: {step_cells: 20, dwell: 10, final_dwell: 60, hold_goal_until: 30}}]",
+        "strategist.train.split_followers=[{name: mixed2,"
+        " parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}]",
+        "strategist.train.handoff_followers=[{name: late_handoff, first: harvester, then: eater, follow_from: 30}]",
+        "strategist.train.pairs=[[goal_call, late_handoff], [goal_park, mixed2], [none, eater]]",
+        "game={map: variant_near_spawn, rules: paper}",  # food by the spawn: untrained agents eat some
+        "evaluation={episodes: 3, steps: 300, gif: false}",
+    ]
+    path = tmp_path_factory.mktemp("curves") / "pipeline"
+    Pipeline(load_config(PipelineConfig, demo_config_path(), overrides), path).run()
+    return path
+
+
+SMALL_SWEEPS = {"late_call": ("goal_call", "late_handoff", "step of the call", (10, 30)),
+                "home_eaters": ("goal_park", "mixed2", "agents eating at home", (0, 2, 10))}
+
+
+def test_a_curve_point_that_is_a_pipeline_pair_reproduces_its_evaluation(late_call_run: Path) -> None:
+    import json
+
+    from ctma.experiments.moonshot_report import tradeoff_sweeps
+
+    curves = tradeoff_sweeps([late_call_run], sweeps=SMALL_SWEEPS)
+    recorded = json.loads((late_call_run / "steps" / "5_evaluate" / "eval.json").read_text())
+    rows = {pair_of_row(name): row for name, row in recorded.items()}
+    late, home = curves["late_call"]["points"], curves["home_eaters"]["points"]
+    assert [p["pair"] for p in late] == [None, "goal_call+late_handoff"]
+    assert [p["pair"] for p in home] == [None, "goal_park+mixed2", None]
+    for point in (late[1], home[1]):
+        run = point["runs"][0]
+        assert run["apples_per_agent_mean"] > 0  # episodes that tell teams apart
+        assert run["seed"] == 0 and {k: run[k] for k in run if k != "seed"} == {
+            k: rows[point["pair"]][k] for k in ("crossed_mean", "crossed_ci", "apples_per_agent_mean",
+                                                "apples_per_agent_ci")}
+    # Fewer episodes than the run's evaluation: nothing to compare against, no pair named.
+    assert [p["pair"] for p in tradeoff_sweeps([late_call_run], episodes=1, sweeps=SMALL_SWEEPS)["late_call"]
+            ["points"]] == [None, None]
+
+
+def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_run: Path, tmp_path: Path) -> None:
+    import json
+    import shutil
+
+    from ctma.config import ConfigError
+    from ctma.experiments.moonshot_report import tradeoff_sweeps
+
+    changed = tmp_path / "changed"
+    shutil.copytree(late_call_run, changed)
+    evaluation = changed / "steps" / "5_evaluate" / "eval.json"
+    rows = json.loads(evaluation.read_text())
+    name = next(n for n in rows if pair_of_row(n) == "goal_park+mixed2")
+    rows[name]["apples_per_agent_mean"] += 1.0
+    evaluation.write_text(json.dumps(rows))
+    with pytest.raises(ConfigError, match="goal_park\\+mixed2 does not reproduce the run's evaluation of it "
+                                          "\\(apples_per_agent_mean differ\\)"):
+        tradeoff_sweeps([changed], sweeps=SMALL_SWEEPS)
+    with pytest.raises(ConfigError, match="the late_call curve varies goal_call\\+absent"):
+        tradeoff_sweeps([late_call_run], sweeps={"late_call": ("goal_call", "absent", "step", (10,))})

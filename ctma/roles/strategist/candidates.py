@@ -18,6 +18,8 @@ from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.refs import RoleRef
+from ctma.roles.world import Problem
+from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 
@@ -174,3 +176,18 @@ def make_candidate_follower(candidate: FollowerCandidate, config: CrossingConfig
     if isinstance(role, ScriptedFollower):  # written for a game: it needs the game's view size
         return role.actor(config=config, seed=seed)
     return role.actor(seed=seed)  # type: ignore[attr-defined]
+
+
+def candidate_team(
+    leader: LeaderCandidate,
+    follower: FollowerCandidate,
+    problem: Problem,
+    env_config: CrossingConfig,
+    num_envs: int = 1,
+    seed: int = 0,
+) -> tuple[LeaderBase, Actor]:
+    """A pair's leader (reset toward ``problem``'s goal for ``num_envs`` episodes) and follower actor, each
+    seeded from ``seed`` as every evaluation of a pair seeds them (a strategist's team, a payoff cell's)."""
+    made = make_candidate_leader(leader)
+    made.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=env_config)
+    return made, make_candidate_follower(follower, env_config, derive_seed(seed, "follower"))

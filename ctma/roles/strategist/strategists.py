@@ -16,9 +16,8 @@ from ctma.roles.base import Actor, PolicyChoice, Strategist, register_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
+    candidate_team,
     default_candidates,
-    make_candidate_follower,
-    make_candidate_leader,
     pair_name,
 )
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, PerceptionSource, perceive
@@ -27,7 +26,6 @@ from ctma.roles.strategist.payoffs import PayoffTable
 from ctma.roles.strategist.training import MasterPolicyTrainConfig, learn_master_policy
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson
 from ctma.roles.world import DEFAULT_WINDOW, Problem
-from ctma.seeding import derive_seed
 from ctma.sims.crossing.config import (
     CrossingConfig,
 )
@@ -51,8 +49,9 @@ class _CandidateStrategist(Strategist):
     """Shared perception and team building of the strategists here."""
 
     Config = StrategistConfig
+    config: StrategistConfig
 
-    def perceive(self, world_model: PerceptionSource) -> PerceivedProblem:  # type: ignore[override]
+    def perceive(self, world_model: PerceptionSource) -> PerceivedProblem:
         """The problem perceived from a world model (or variant, game config, map): see :func:`perceive`."""
         return perceive(world_model, self.config.window, self.config.near_spawn)
 
@@ -75,12 +74,10 @@ class _CandidateStrategist(Strategist):
             ConfigError: If the goal is off the game's map.
         """
         candidates = self.config.candidates
-        leader = make_candidate_leader(candidates.leader(choice.leader_id))
-        leader.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=env_config)
-        actor = make_candidate_follower(
-            candidates.follower(choice.follower_id), env_config, derive_seed(seed, "follower")
+        return candidate_team(
+            candidates.leader(choice.leader_id), candidates.follower(choice.follower_id), problem, env_config,
+            num_envs, seed,
         )
-        return leader, actor
 
 
 @register_role("strategist", "master-policy", description="a learned master policy over perceived features")
