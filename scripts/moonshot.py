@@ -8,9 +8,9 @@ Usage::
 
 ``--grid`` is a ``ctma reproduce --presets baseline_t1.0_300 traj_T8_t1.5 --seeds 3`` output directory (the one
 docs/results/reproduce.json was imported from): the T8 followers are evaluated from its checkpoints, the
-baseline's figures are read from the committed grid results. Each run's small results (eval.json, report.md,
-strategist report) are copied to docs/results/moonshot/s<seed>/. Nothing is written unless every evaluation
-finished.
+baseline's figures are read from the committed grid results. Each run's small results (eval.json, report.md with
+its learning curves and team GIF, strategist report) are copied to docs/results/moonshot/s<seed>/. Nothing is
+written unless every evaluation finished.
 """
 
 from __future__ import annotations
@@ -23,8 +23,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/4_strategist/report.json",
-          "steps/4_strategist/strategist.md", "config.yaml")
+COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/5_evaluate/curves.png",
+          "steps/5_evaluate/team.gif", "steps/4_strategist/report.json", "steps/4_strategist/strategist.md",
+          "config.yaml")
+"""Each run's small results, copied beside the page (report.md shows curves.png and team.gif)."""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -320,3 +320,17 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
         crossed, apples = means(point)
         assert any(means(q)[0] >= crossed and means(q)[1] >= apples for q in late), point["value"]
     assert findings(results)["curve_points_meeting_both_goals"] == []
+
+
+def test_the_copied_moonshot_reports_show_images_that_are_committed_beside_them() -> None:
+    """docs/results/moonshot/s<seed>/report.md (a run's report, copied by scripts/moonshot.py) links its learning
+    curves and team GIF; both are copied with it."""
+    import re
+
+    reports = sorted((ROOT / "docs" / "results" / "moonshot").glob("s*/report.md"))
+    assert len(reports) == 3
+    for report in reports:
+        linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text())
+        assert sorted(linked) == ["curves.png", "team.gif"], report
+        for name in linked:
+            assert (report.parent / name).stat().st_size > 1000, report.parent / name
