@@ -410,8 +410,13 @@ def held_out_table(results: dict[str, Any]) -> str:
                 f"{row['chosen_score_mean']:.2f} | {row['baseline_score_mean']:.2f} | "
                 f"{row['chosen_crossed_mean']:.2f} / {row['baseline_crossed_mean']:.2f} | "
                 f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} | "
-                f"{row['best']} ({row['best_score_mean']:.2f}) |"
+                + (f"{row['best']} ({row['best_score_mean']:.2f}) |" if "best_score_mean" in row else "- |")
             )
+    evaluated = held_out_evaluation_ratios(results)
+    if evaluated:
+        lines += ["", "Played as above, on the baseline's episodes, the choice scores "
+                  + ", ".join(f"{100 * r:.1f}%" for r in evaluated)
+                  + " of the best candidate pair per variant (mean score over the variants, per seed)."]
     summaries = [entry["strategist"] for entry in results["held_out"]]
     ratios = ", ".join(f"{100 * s['ratio']:.1f}%" for s in summaries)
     choosers = sorted({s.get("chooser", "master policy") for s in summaries})
@@ -447,9 +452,25 @@ def findings(results: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def held_out_evaluation_ratios(results: dict[str, Any]) -> list[float]:
+    """Per seed, the choice's mean score over the held-out variants over the best candidate's per variant, on the
+    evaluation's episodes (the strategist report's ratio, measured on them); empty for results without
+    every candidate's scores."""
+    ratios = []
+    for entry in results["held_out"]:
+        rows = entry["variants"]
+        if not all("best_score_mean" in row for row in rows):
+            return []
+        ratios.append(sum(r["chosen_score_mean"] for r in rows) / sum(r["best_score_mean"] for r in rows))
+    return ratios
+
+
 def held_out_losses(results: dict[str, Any]) -> list[dict[str, Any]]:
     """The held-out cells with a rich pile where the choice does not score above the baseline: seed, variant,
-    the choice's, the baseline's and the best candidate's score, and how many candidates beat the baseline."""
+    the choice's, the baseline's and the best candidate's score, and how many candidates beat the baseline
+    (none listed for results made before every candidate was played there)."""
+    if not all("scores" in row for entry in results["held_out"] for row in entry["variants"]):
+        return []
     return [
         {"seed": entry["seed"], "variant": row["variant"], "chosen": row["chosen_score_mean"],
          "baseline": row["baseline_score_mean"], "best": row["best"], "best_score": row["best_score_mean"],
@@ -620,6 +641,7 @@ __all__ = [
     "findings",
     "findings_text",
     "held_out_against_baseline",
+    "held_out_evaluation_ratios",
     "held_out_losses",
     "home_eaters_pair",
     "late_call_pair",

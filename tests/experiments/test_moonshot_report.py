@@ -263,3 +263,24 @@ def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_
         tradeoff_sweeps([changed], sweeps=SMALL_SWEEPS)
     with pytest.raises(ConfigError, match="the late_call curve varies goal_call\\+absent"):
         tradeoff_sweeps([late_call_run], sweeps={"late_call": ("goal_call", "absent", "step", (10,))})
+
+
+def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evaluation_episodes() -> None:
+    from ctma.experiments.moonshot_report import held_out_evaluation_ratios
+
+    results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
+    assert held_out_evaluation_ratios(results) == [1.0]
+    cell = results["held_out"][0]["variants"][1]  # no_rich: chosen 2.0, now a better candidate at 3.0
+    cell.update(best="park+harvester", best_score_mean=3.0)
+    assert held_out_evaluation_ratios(results) == [pytest.approx(17.0 / 18.0)]
+    assert "the choice scores 94.4% of the best candidate pair per variant" in held_out_table(results)
+    row = "| 0 | no_rich | no | none+food-seeking | 2.00 | 2.50 | 0.00 / 0.00 | 8.00 / 10.00 | park+harvester (3.00) |"
+    assert row in held_out_table(results)
+    del cell["best_score_mean"]  # results made before every candidate was played: no such line
+    assert held_out_evaluation_ratios(results) == [] and "of the best candidate pair" not in held_out_table(results)
+    assert "| 8.00 / 10.00 | - |" in held_out_table(results)
+    for row in results["held_out"][0]["variants"]:
+        del row["scores"]
+    row = results["held_out"][0]["variants"][0]
+    row["chosen_score_mean"] = 10.0  # a loss, but without every candidate's scores nothing is said of them
+    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results)
