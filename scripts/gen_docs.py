@@ -221,13 +221,15 @@ def ceiling_teams_block() -> str:
     return _lines(lines)
 
 
-def moonshot_block(table: str) -> Callable[[], str]:
-    """One table of docs/moonshot.md, from docs/results/moonshot.json (``python scripts/moonshot.py``)."""
+def moonshot_block(table: str, module: str = "moonshot_report") -> Callable[[], str]:
+    """One table of docs/moonshot.md (``ctma.experiments.<module>.<table>``), from docs/results/moonshot.json
+    (``python scripts/moonshot.py``)."""
 
     def render() -> str:
-        from ctma.experiments import moonshot_report
+        import importlib
 
-        return str(getattr(moonshot_report, table)(json.loads(MOONSHOT.read_text())))
+        renderer = getattr(importlib.import_module(f"ctma.experiments.{module}"), table)
+        return str(renderer(json.loads(MOONSHOT.read_text())))
 
     return render
 
@@ -247,7 +249,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "moonshot-teams": moonshot_block("team_table"),
     "moonshot-seeds": moonshot_block("seed_table"),
     "moonshot-held-out": moonshot_block("held_out_table"),
-    "moonshot-curves": moonshot_block("curve_table"),
+    "moonshot-curves": moonshot_block("curve_table", "tradeoff_curves"),
     "moonshot-findings": moonshot_block("findings_text"),
     "shipped-teams": shipped_block,
     "ceiling-teams": ceiling_teams_block,

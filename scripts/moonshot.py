@@ -47,9 +47,9 @@ def main(argv: list[str] | None = None) -> int:
         evaluate_trajectory_followers,
         held_out_against_baseline,
         strategist_summary,
-        tradeoff_sweeps,
     )
     from ctma.experiments.results import ReproduceResults
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
     from ctma.io.files import atomic_write_text
     from ctma.io.runs import RunDir
     from ctma.pipeline import PipelineConfig

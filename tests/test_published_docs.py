@@ -301,7 +301,8 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     # Neither curve reaches both goals: the late call's apples rise with every later call while crossing falls
     # from the first call step to the last; every point of both curves eats less than the eaters alone and the
     # baseline; every split point is matched or beaten on both numbers by a late-call point.
-    from ctma.experiments.moonshot_report import findings, point_summary
+    from ctma.experiments.moonshot_report import findings
+    from ctma.experiments.tradeoff_curves import point_summary
 
     curves = results["tradeoff_curves"]
     late, split = curves["late_call"]["points"], curves["home_eaters"]["points"]

@@ -1,9 +1,11 @@
 """The moonshot's published figures (docs/moonshot.md): the harvesting team against the baseline, the paper's
 trajectory followers and the ceiling, and the strategist on held-out variants.
 
-:func:`build_results` evaluates everything the page reports into a JSON-compatible dict (committed as
-docs/results/moonshot.json by ``python scripts/moonshot.py``); :func:`team_table`, :func:`held_out_table` and
-:func:`tradeoff_plot` render it, from that dict alone, so that a test can check the page against the file.
+The evaluating functions (:func:`evaluate_moonshot`, :func:`held_out_against_baseline`, ...) need the run
+directories; ``python scripts/moonshot.py`` commits what they return, with the trade-off curves of
+:mod:`ctma.experiments.tradeoff_curves`, as docs/results/moonshot.json. :func:`team_table`,
+:func:`held_out_table`, :func:`findings_text` and :func:`tradeoff_plot` render it from that dict alone, so that a
+test can check the page against the file.
 
 Every team plays the paper's evaluation: 30 episodes x 500 steps on food_d37 with `paper` rules, crossed =
 ate an apple at x >= 31. A team's figure is the mean over its training seeds of each seed's evaluation mean,
@@ -13,16 +15,15 @@ with a 95% t-interval over seeds.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
 from ctma.experiments.results import seed_stats
-from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
+from ctma.experiments.tradeoff_curves import CURVE_TITLES, curve_points, pair_of_row, point_summary
 from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
@@ -48,15 +49,6 @@ def _row(evaluation: Any, **extra: Any) -> dict[str, Any]:
         "apples_per_agent_mean": case.apples_per_agent_mean,
         "apples_per_agent_ci": case.apples_per_agent_ci,
     }
-
-
-def pair_of_row(row_name: str) -> str:
-    """The (leader+follower) pair of a pipeline eval.json row: ``fixed: P`` or the chosen ``CTMA team (P)``."""
-    if row_name.startswith("fixed: "):
-        return row_name.removeprefix("fixed: ")
-    if row_name.startswith("CTMA team (") and row_name.endswith(")"):
-        return row_name.removeprefix("CTMA team (").removesuffix(")")
-    return ""  # the temperature baseline
 
 
 def evaluate_moonshot(runs: Sequence[Path], episodes: int | None = None) -> list[dict[str, Any]]:
@@ -164,139 +156,6 @@ def held_out_against_baseline(
             "scores": {name: result["score_mean"] for name, result in played.items()},
         })
     return rows
-
-
-CALL_STEPS = (100, 150, 200, 250, 300, 350, 400)
-"""The late call's sweep: the step at which the zone leaves the goal and the agents not yet in it follow."""
-HOME_EATERS = (0, 1, 2, 3, 5, 7, 10)
-"""The split team's sweep: how many agents (0..k-1) act with the eaters' networks and stay home."""
-SWEEPS = {
-    "late_call": ("goal_call", "late_handoff", "step of the call", CALL_STEPS),
-    "home_eaters": ("goal_park", "mixed2", "agents eating at home", HOME_EATERS),
-}
-"""Each trade-off curve: the pipeline's (leader, follower) candidates it varies, what it varies, its values."""
-
-
-def late_call_pair(leader: LeaderCandidate, follower: FollowerCandidate, step: int) -> tuple[LeaderCandidate,
-                                                                                                 FollowerCandidate]:
-    """A late call (a ``hold_goal_until`` leader, a ``follow_from`` handoff team) moved to ``step``."""
-    return (leader.model_copy(update={"params": {**leader.params, "hold_goal_until": step}}),
-            follower.model_copy(update={"params": {**follower.params, "follow_from": step}}))
-
-
-def home_eaters_pair(leader: LeaderCandidate, follower: FollowerCandidate, count: int) -> tuple[
-        LeaderCandidate, FollowerCandidate]:
-    """A split team of two parts with agents 0..count-1 in its first part (the part of agent 0: the eaters in
-    examples/moonshot.yaml) and the rest in the second; a part left without agents is dropped."""
-    parts = follower.params["parts"]
-    if len(parts) != 2 or 0 not in parts[0]["agents"]:
-        raise ConfigError(f"follower {follower.name!r} is no two-part split team whose first part holds agent 0")
-    agents = [list(range(count)), list(range(count, 10))]
-    split = [{**part, "agents": share} for part, share in zip(parts, agents, strict=True) if share]
-    return leader, follower.model_copy(update={"params": {**follower.params, "parts": split}})
-
-
-SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair}
-
-
-def _evaluate_in_run(run: Path, pairs: Sequence[tuple[LeaderCandidate, FollowerCandidate]],
-                     episodes: int | None = None) -> list[dict[str, Any]]:
-    """Each (leader, follower) pair in a pipeline run's evaluate step: its game, crossed region and episode
-    seeds, so that a pair of the run's own candidates reproduces its row of ``steps/5_evaluate/eval.json``."""
-    from ctma.eval.leader import evaluate_leader
-    from ctma.pipeline import RunLayout
-    from ctma.pipeline.steps import load_strategist, load_world
-    from ctma.roles.strategist import candidate_team
-
-    layout = RunLayout(Path(run))
-    config = _pipeline_config(layout.path)
-    evaluation = config.evaluation
-    episodes = episodes or evaluation.episodes
-    game = config.game.model_copy(update={"episode_length": evaluation.steps})
-    seed = derive_seed(config.seed, "evaluate")
-    strategist = load_strategist(layout)
-    problem = strategist.perceive(load_world(layout))
-    rows = []
-    for leader, follower in pairs:
-        made, actor = candidate_team(leader, follower, problem, game, episodes, seed)
-        result = evaluate_leader(made, actor, game, episodes, evaluation.steps, config.crossed_region, seed,
-                                 problem=problem)
-        rows.append({"seed": config.seed, **{k: result[k] for k in _SUMMARY_KEYS}})
-    return rows
-
-
-def _pipeline_config(run: Path) -> Any:
-    from ctma.config import load_config, load_yaml
-    from ctma.pipeline import PipelineConfig
-
-    return load_config(PipelineConfig, load_yaml(Path(run) / "config.yaml"))
-
-
-_SUMMARY_KEYS = ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci")
-
-
-def tradeoff_sweeps(
-    runs: Sequence[Path],
-    episodes: int | None = None,
-    sweeps: Mapping[str, tuple[str, str, str, Sequence[int]]] = SWEEPS,
-) -> dict[str, Any]:
-    """The trade-off curves: for each pipeline run, its candidates varied along each curve and played as its
-    evaluate step plays a pair. A point whose pair is one of the run's own candidate pairs names it
-    (``pair``), and must equal that pair's recorded row.
-
-    Args:
-        runs: Finished pipeline run directories.
-        episodes: Episodes per point (default: the runs' evaluate step's).
-        sweeps: Curve name (a key of :data:`SWEEP_PAIRS`) -> (leader candidate, follower candidate, what is
-            varied, its values); default :data:`SWEEPS`.
-
-    Raises:
-        ConfigError: If a run lacks a candidate a curve varies, or a point that is one of the run's own pairs
-            does not reproduce the run's recorded evaluation of it.
-    """
-    from ctma.pipeline import RunLayout
-    from ctma.pipeline.steps import load_strategist
-
-    curves: dict[str, Any] = {}
-    for name, (leader_name, follower_name, parameter, values) in sweeps.items():
-        points: list[dict[str, Any]] = [{"value": value, "runs": [], "pair": None} for value in values]
-        for run in runs:
-            layout = RunLayout(Path(run))
-            candidates = load_strategist(layout).config.candidates
-            try:
-                leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
-            except KeyError as error:
-                raise ConfigError(f"{run}: the {name} curve varies {leader_name}+{follower_name}: {error}") from None
-            pairs = [SWEEP_PAIRS[name](leader, follower, value) for value in values]
-            rows = _evaluate_in_run(run, pairs, episodes)
-            recorded = json.loads(layout.evaluation.read_text())
-            for point, pair, row in zip(points, pairs, rows, strict=True):
-                own = _own_pair(candidates, pair)
-                if own is not None and episodes in (None, _pipeline_config(run).evaluation.episodes):
-                    _check_reproduces(run, own, row, recorded)
-                    point["pair"] = own
-                point["runs"].append(row)
-        curves[name] = {"pair": f"{leader_name}+{follower_name}", "parameter": parameter, "points": points}
-    return curves
-
-
-def _own_pair(candidates: Any, pair: tuple[LeaderCandidate, FollowerCandidate]) -> str | None:
-    """The name of the run's own candidate pair with exactly these leader and follower settings, if any."""
-    leader, follower = pair
-    for choice in candidates.pair_list():
-        own_leader, own_follower = candidates.leader(choice.leader_id), candidates.follower(choice.follower_id)
-        if (own_leader.id, own_leader.params, own_follower.id, own_follower.params) == (
-                leader.id, leader.params, follower.id, follower.params):
-            return f"{choice.leader_id}+{choice.follower_id}"
-    return None
-
-
-def _check_reproduces(run: Path, pair: str, row: dict[str, Any], recorded: dict[str, Any]) -> None:
-    name = next(n for n in recorded if pair_of_row(n) == pair)
-    differs = [k for k in _SUMMARY_KEYS if recorded[name][k] != row[k]]
-    if differs:
-        raise ConfigError(f"{run}: the curve's point {pair} does not reproduce the run's evaluation of it "
-                          f"({', '.join(differs)} differ): was the run's code or checkpoint changed?")
 
 
 def strategist_summary(run: Path) -> dict[str, Any]:
@@ -480,40 +339,6 @@ def held_out_losses(results: dict[str, Any]) -> list[dict[str, Any]]:
     ]
 
 
-def curve_points(results: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    """Every (curve name, point) of the trade-off curves (none in results made before they were added)."""
-    return [(name, point) for name, curve in results.get("tradeoff_curves", {}).items() for point in curve["points"]]
-
-
-def point_summary(point: dict[str, Any], key: str) -> tuple[float, float]:
-    """A curve point's mean over seeds of ``key`` and its 95% t half-width."""
-    return seed_summary(point["runs"], key)
-
-
-CURVE_TITLES = {
-    "late_call": "late call (`goal_call+late_handoff`), by the step of the call",
-    "home_eaters": "split team under `goal_park`, by the agents (0..k-1) that eat at home with the eaters' networks",
-}
-
-
-def curve_table(results: dict[str, Any]) -> str:
-    """The trade-off curves: each point's agents crossed and apples per agent over the seeds."""
-    base_a = seed_summary(results["teams"]["baseline"]["runs"], "apples_per_agent_mean")[0]
-    lines = []
-    for name, curve in results.get("tradeoff_curves", {}).items():
-        lines += [f"**{CURVE_TITLES.get(name, name)}**", "",
-                  f"| {curve['parameter']} | the pipeline's own pair | seeds | agents crossed | apples per agent | "
-                  "≥ 9.5 crossed and more apples than the baseline |",
-                  "|---:|---|---:|---:|---:|---|"]
-        for point in curve["points"]:
-            crossed, apples = point_summary(point, "crossed_mean"), point_summary(point, "apples_per_agent_mean")
-            both = crossed[0] >= 9.5 and apples[0] > base_a
-            lines.append(f"| {point['value']} | {point['pair'] or '-'} | {len(point['runs'])} | "
-                         f"{plus_minus(*crossed)} | {plus_minus(*apples)} | {'yes' if both else 'no'} |")
-        lines.append("")
-    return "\n".join(lines)
-
-
 def findings_text(results: dict[str, Any]) -> str:
     """The page's verdicts, in words generated from the numbers (so no sentence can go stale)."""
     teams = results["teams"]
@@ -625,17 +450,11 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
 
 
 __all__ = [
-    "CALL_STEPS",
-    "CURVE_TITLES",
     "FOLLOWER_LEADER",
-    "HOME_EATERS",
-    "SWEEPS",
     "TEAM_TITLES",
     "SCORE_WEIGHTS",
     "baseline_rows",
     "best_pair",
-    "curve_points",
-    "curve_table",
     "evaluate_moonshot",
     "evaluate_trajectory_followers",
     "findings",
@@ -643,15 +462,10 @@ __all__ = [
     "held_out_against_baseline",
     "held_out_evaluation_ratios",
     "held_out_losses",
-    "home_eaters_pair",
-    "late_call_pair",
-    "point_summary",
     "held_out_table",
-    "pair_of_row",
     "seed_summary",
     "seed_table",
     "strategist_summary",
     "team_table",
     "tradeoff_plot",
-    "tradeoff_sweeps",
 ]

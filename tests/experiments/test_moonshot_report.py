@@ -11,19 +11,17 @@ from ctma.eval.metrics import mean_ci
 from ctma.experiments.moonshot_report import (
     SCORE_WEIGHTS,
     best_pair,
-    curve_table,
     findings,
     findings_text,
     held_out_losses,
     held_out_table,
-    home_eaters_pair,
-    late_call_pair,
     pair_of_row,
     seed_summary,
     seed_table,
     team_table,
     tradeoff_plot,
 )
+from ctma.experiments.tradeoff_curves import curve_table, home_eaters_pair, late_call_pair
 
 
 def _run(seed: int, crossed: float, apples: float, **extra: object) -> dict:
@@ -225,7 +223,7 @@ SMALL_SWEEPS = {"late_call": ("goal_call", "late_handoff", "step of the call", (
 def test_a_curve_point_that_is_a_pipeline_pair_reproduces_its_evaluation(late_call_run: Path) -> None:
     import json
 
-    from ctma.experiments.moonshot_report import tradeoff_sweeps
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
 
     curves = tradeoff_sweeps([late_call_run], sweeps=SMALL_SWEEPS)
     recorded = json.loads((late_call_run / "steps" / "5_evaluate" / "eval.json").read_text())
@@ -249,7 +247,7 @@ def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_
     import shutil
 
     from ctma.config import ConfigError
-    from ctma.experiments.moonshot_report import tradeoff_sweeps
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
 
     changed = tmp_path / "changed"
     shutil.copytree(late_call_run, changed)
