@@ -457,7 +457,9 @@ def _copy(source: Path, target: Path) -> Path:
     ("override", "rerun"),
     [("strategist.train.policy={iterations: 60}", ["strategist", "evaluate"]),
      ("evaluation.gif_every=25", ["evaluate"]),
-     ("leader_eval_episodes=2", ["leaders", "strategist", "evaluate"])],
+     ("leader_eval_episodes=2", ["leaders", "strategist", "evaluate"]),
+     # Another strategist that perceives alike: the scouts' sims, followers and leaders are kept.
+     ("strategist.id=rehearsal", ["strategist", "evaluate"])],
 )
 def test_a_changed_step_config_reruns_that_step_and_later_ones_only(
     override: str, rerun: list[str], straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
@@ -478,6 +480,38 @@ def test_a_changed_step_config_reruns_that_step_and_later_ones_only(
     Pipeline(tiny_config(override), path, callbacks=[again]).run()
     assert again.started == []
     assert sum("already finished" in m for m in again.messages) == len(STEP_ORDER)
+
+
+def test_a_strategist_that_perceives_otherwise_makes_another_run(
+    straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
+) -> None:
+    straight, _, _, _ = straight_run
+    path = _copy(straight, tmp_path / "run")
+    before = tree(path)
+    with pytest.raises(RunDirError, match="holds a pipeline run of another config"):
+        Pipeline(tiny_config("strategist.params={near_spawn: 5}"), path).run()
+    assert tree(path) == before
+
+
+def test_a_run_fingerprinted_by_the_strategist_s_config_goes_on_and_is_refingerprinted(
+    straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
+) -> None:
+    # Run directories made before Strategist.perception recorded the scout step's strategist as id and params.
+    straight, _, _, _ = straight_run
+    path = _copy(straight, tmp_path / "run")
+    pipeline = Pipeline(tiny_config(), path)
+    legacy, current = pipeline.step_fingerprints(legacy=True), pipeline.step_fingerprints()
+    assert all(legacy[name] != current[name] for name in STEP_ORDER)
+    for name in STEP_ORDER:
+        pipeline.layout.write_step_fingerprint(name, legacy[name])
+    recorder = Recorder()
+    Pipeline(tiny_config(), path, callbacks=[recorder]).run()
+    assert recorder.started == []
+    assert {name: pipeline.layout.step_fingerprint(name) for name in STEP_ORDER} == current
+    # Once rewritten, a strategist that perceives alike keeps steps 1-3 as in a run made today.
+    swapped = Recorder()
+    Pipeline(tiny_config("strategist.id=rehearsal"), path, callbacks=[swapped]).run()
+    assert swapped.started == ["strategist", "evaluate"]
 
 
 def test_a_fixed_typo_in_step_4_keeps_steps_1_to_3(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -112,14 +112,16 @@ class Pipeline:
         """Whether step ``name`` has finished for this config (its result is stored, made by this config)."""
         return self.layout.result_path(name).is_file() and self._step_is_current(name)
 
-    def step_fingerprints(self) -> dict[str, str]:
-        """Each step's fingerprint: the config sections it reads, chained with the step before it."""
-        from ctma.pipeline.steps import STEPS
+    def step_fingerprints(self, legacy: bool = False) -> dict[str, str]:
+        """Each step's fingerprint: the config sections it reads, chained with the step before it (``legacy``:
+        as run directories made by an earlier ctma recorded them, :data:`~ctma.pipeline.steps.LEGACY_READS`)."""
+        from ctma.pipeline.steps import LEGACY_READS, STEPS
 
         identity = self.config.identity()
         fingerprints, previous = {}, ""
         for step in STEPS:
-            previous = config_fingerprint({"after": previous, "inputs": step.reads(identity)})
+            reads = LEGACY_READS.get(step.name, step.reads) if legacy else step.reads
+            previous = config_fingerprint({"after": previous, "inputs": reads(identity)})
             fingerprints[step.name] = previous
         return fingerprints
 
@@ -198,7 +200,7 @@ class Pipeline:
         if self.step_dir("scout").is_dir() and not self._step_is_current("scout"):
             raise RunDirError(
                 f"{str(self.path)!r} holds a pipeline run of another config (its first step was made with "
-                "another seed, game, scout or strategist); choose a new directory"
+                "another seed, game, scout or strategist perception); choose a new directory"
             )
         return True
 
@@ -206,7 +208,8 @@ class Pipeline:
         """Whether the artifacts in step ``name``'s directory were made by this config."""
         recorded = self.layout.step_fingerprint(name)
         if recorded is not None:
-            return recorded == self.step_fingerprints()[name]
+            # A fingerprint an earlier ctma recorded for this config stands too (rewritten on opening the run).
+            return recorded in (self.step_fingerprints()[name], self.step_fingerprints(legacy=True)[name])
         # A run directory from before per-step fingerprints: its steps are current if the whole config is.
         try:
             info = self.layout.read_marker() or {}
@@ -272,11 +275,15 @@ class Pipeline:
     def _open_run_dir(self) -> None:
         """Write the marker and the config (again when the config changed; finished steps are then kept by
         their fingerprints, so the marker no longer stands for the whole config)."""
+        current, legacy = self.step_fingerprints(), self.step_fingerprints(legacy=True)
         for name in STEP_ORDER:
-            # Steps of a directory from before per-step fingerprints get theirs while the old marker is here.
-            if self.step_dir(name).is_dir() and self.layout.step_fingerprint(name) is None:
-                if self._step_is_current(name):
-                    self.layout.write_step_fingerprint(name, self.step_fingerprints()[name])
+            if not self.step_dir(name).is_dir():
+                continue
+            recorded = self.layout.step_fingerprint(name)
+            # Steps of a directory from before per-step fingerprints get theirs while the old marker is here;
+            # steps fingerprinted as an earlier ctma did get today's.
+            if (recorded is None and self._step_is_current(name)) or (recorded == legacy[name] != current[name]):
+                self.layout.write_step_fingerprint(name, current[name])
         self.layout.write_marker(self._fingerprint(), dump_yaml(self.config))
 
     def _emit(self, method: str, *args: Any) -> None:

@@ -451,11 +451,26 @@ class Step:
 
 
 def _scout_reads(config: dict[str, Any]) -> dict[str, Any]:
-    # The scout step also asks the strategist to perceive the problem (not to train).
+    # The scout step also asks the strategist to perceive the problem (not to train): what perceiving depends on
+    # (Strategist.perception) is its input, so another strategist that perceives alike keeps every later step's
+    # inputs, and the followers trained in the sims are kept.
+    strategist = make_role("strategist", config["strategist"]["id"], config["strategist"]["params"])
+    return {k: config[k] for k in ("seed", "game", "scout")} | {
+        "perceive": strategist.perception()  # type: ignore[attr-defined]
+    }
+
+
+def _scout_reads_by_strategist_config(config: dict[str, Any]) -> dict[str, Any]:
+    # How run directories made before Strategist.perception fingerprinted the scout step: the strategist's id
+    # and params. The runner accepts such fingerprints and rewrites them (Pipeline._open_run_dir).
     strategist = config["strategist"]
     return {k: config[k] for k in ("seed", "game", "scout")} | {
         "perceive": {"id": strategist["id"], "params": strategist["params"]}
     }
+
+
+LEGACY_READS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {"scout": _scout_reads_by_strategist_config}
+"""Steps whose fingerprint once read other config sections (older run directories), by step name."""
 
 
 STEPS: tuple[Step, ...] = (

@@ -401,6 +401,12 @@ class Strategist(Role, ABC):
     def choose(self, problem: Problem) -> PolicyChoice:
         """The (leader id, follower id) the master policy picks for ``problem``."""
 
+    def perception(self) -> dict[str, Any]:
+        """What :meth:`perceive` depends on, as JSON: a pipeline keeps the scouts' sims (and the followers
+        trained in them) for another strategist that perceives alike. By default the strategist's id and whole
+        config; override it to name only what perceiving reads."""
+        return {"strategist": type(self).id, "config": self.config.model_dump(mode="json")}
+
 
 ROLE_BASES: dict[str, type[Role]] = {
     "scout": Scout,

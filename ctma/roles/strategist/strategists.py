@@ -55,6 +55,11 @@ class _CandidateStrategist(Strategist):
         """The problem perceived from a world model (or variant, game config, map): see :func:`perceive`."""
         return perceive(world_model, self.config.window, self.config.near_spawn)
 
+    def perception(self) -> dict[str, Any]:
+        """The favourability perception's settings: every strategist here perceives alike with the same ones."""
+        return {"perceive": "favourability", "window": list(self.config.window),
+                "near_spawn": self.config.near_spawn}
+
     def pairs(self) -> list[PolicyChoice]:
         """The candidate pairs."""
         return self.config.candidates.pair_list()
