@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from ctma.eval.metrics import plus_minus
-from ctma.experiments.results import seed_stats
-from ctma.experiments.tradeoff_curves import CURVE_TITLES, curve_points, pair_of_row, point_summary
+from ctma.experiments.results import seed_summary
+from ctma.experiments.tradeoff_curves import curve_label, curve_points, pair_of_row, point_summary
 from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
@@ -173,11 +173,6 @@ def strategist_summary(run: Path) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- rendering (from the dict alone)
-
-
-def seed_summary(rows: Sequence[dict[str, Any]], key: str) -> tuple[float, float]:
-    """Mean over seeds of each seed's ``key`` and the 95% t half-width (``nan`` for one seed)."""
-    return seed_stats([float(r[key]) for r in rows])
 
 
 TEAM_TITLES = {
@@ -379,7 +374,7 @@ def findings_text(results: dict[str, Any]) -> str:
         points = curve["points"]
         most = max(points, key=lambda point: point_summary(point, "crossed_mean")[0])
         lines.append(
-            f"* **Trade-off curve, {CURVE_TITLES.get(name, name).split(',')[0]}** ({curve['parameter']} "
+            f"* **Trade-off curve, {curve_label(name)}** ({curve['parameter']} "
             f"{points[0]['value']} to {points[-1]['value']}): it crosses most at {most['value']}, "
             f"{plus_minus(*point_summary(most, 'crossed_mean'))} agents with "
             f"{plus_minus(*point_summary(most, 'apples_per_agent_mean'))} apples per agent; "
@@ -424,7 +419,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         apples = [point_summary(point, "apples_per_agent_mean")[0] for point in curve["points"]]
         crossed = [point_summary(point, "crossed_mean")[0] for point in curve["points"]]
         ax.plot(apples, crossed, "-", marker=".", color=colour, linewidth=1,
-                label=f"curve: {CURVE_TITLES.get(name, name).split(',')[0].replace('`', '')} "
+                label=f"curve: {curve_label(name).replace('`', '')} "
                       f"({curve['parameter']} {curve['points'][0]['value']}..{curve['points'][-1]['value']})")
         for point, a, c in zip(curve["points"], apples, crossed, strict=True):
             ax.annotate(str(point["value"]), (a, c), fontsize=5, color=colour, xytext=(2, -7),

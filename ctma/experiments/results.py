@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pydantic import Field
@@ -121,6 +122,11 @@ class ReproduceResults(StrictModel):
 def seed_stats(values: Sequence[float]) -> tuple[float, float]:
     """Mean and 95% t-interval half-width over seeds (``nan`` half-width for one seed)."""
     return mean_ci(values) if len(values) else (math.nan, math.nan)
+
+
+def seed_summary(rows: Sequence[Mapping[str, Any]], key: str) -> tuple[float, float]:
+    """Mean over seeds of each seed's ``key`` and the 95% t half-width (``nan`` for one seed)."""
+    return seed_stats([float(row[key]) for row in rows])
 
 
 def split_label(label: str) -> tuple[str, int]:

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
-from ctma.experiments.results import seed_stats
+from ctma.experiments.results import seed_summary
 from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
-from ctma.seeding import derive_seed
 
 CALL_STEPS = (100, 150, 200, 250, 300, 350, 400)
 """The late call's sweep: the step at which the zone leaves the goal and the agents not yet in it follow."""
@@ -53,37 +53,46 @@ SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair}
 """How each curve varies its pair: ``(leader, follower, value) -> (leader, follower)``."""
 
 
-def _evaluate_in_run(run: Path, pairs: Sequence[tuple[LeaderCandidate, FollowerCandidate]],
-                     episodes: int | None = None) -> list[dict[str, Any]]:
-    """Each (leader, follower) pair in a pipeline run's evaluate step: its game, crossed region and episode
-    seeds, so that a pair of the run's own candidates reproduces its row of ``steps/5_evaluate/eval.json``."""
-    from ctma.eval.leader import evaluate_leader
-    from ctma.pipeline import RunLayout
-    from ctma.pipeline.steps import load_strategist, load_world
-    from ctma.roles.strategist import candidate_team
+@dataclass(frozen=True)
+class _RunEvaluation:
+    """A finished pipeline run's evaluate step, as a curve replays it: its game, episodes, seed, problem, crossed
+    region, candidates and recorded rows (loaded once per run)."""
 
-    layout = RunLayout(Path(run))
-    config = _pipeline_config(layout.path)
-    evaluation = config.evaluation
-    episodes = episodes or evaluation.episodes
-    game = config.game.model_copy(update={"episode_length": evaluation.steps})
-    seed = derive_seed(config.seed, "evaluate")
-    strategist = load_strategist(layout)
-    problem = strategist.perceive(load_world(layout))
-    rows = []
-    for leader, follower in pairs:
-        made, actor = candidate_team(leader, follower, problem, game, episodes, seed)
-        result = evaluate_leader(made, actor, game, episodes, evaluation.steps, config.crossed_region, seed,
-                                 problem=problem)
-        rows.append({"seed": config.seed, **{k: result[k] for k in _SUMMARY_KEYS}})
-    return rows
+    path: Path
+    config: Any
+    strategist: Any
+    problem: Any
+    recorded: dict[str, Any]
 
+    @classmethod
+    def load(cls, run: Path) -> _RunEvaluation:
+        from ctma.config import load_config, load_yaml
+        from ctma.pipeline import PipelineConfig, RunLayout
+        from ctma.pipeline.steps import load_strategist, load_world
 
-def _pipeline_config(run: Path) -> Any:
-    from ctma.config import load_config, load_yaml
-    from ctma.pipeline import PipelineConfig
+        layout = RunLayout(Path(run))
+        strategist = load_strategist(layout)
+        return cls(
+            path=layout.path,
+            config=load_config(PipelineConfig, load_yaml(layout.path / "config.yaml")),
+            strategist=strategist,
+            problem=strategist.perceive(load_world(layout)),
+            recorded=json.loads(layout.evaluation.read_text()),
+        )
 
-    return load_config(PipelineConfig, load_yaml(Path(run) / "config.yaml"))
+    def play(self, pair: tuple[LeaderCandidate, FollowerCandidate], episodes: int | None) -> dict[str, Any]:
+        """One pair on the evaluate step's episodes (``episodes`` of them, default the step's own)."""
+        from ctma.eval.leader import evaluate_leader
+        from ctma.pipeline.steps import evaluation_game, evaluation_seed
+        from ctma.roles.strategist import candidate_team
+
+        config = self.config
+        episodes = episodes or config.evaluation.episodes
+        game, seed = evaluation_game(config), evaluation_seed(config)
+        leader, actor = candidate_team(*pair, self.problem, game, episodes, seed)
+        result = evaluate_leader(leader, actor, game, episodes, config.evaluation.steps, config.crossed_region,
+                                 seed, problem=self.problem)
+        return {"seed": config.seed, **{k: result[k] for k in _SUMMARY_KEYS}}
 
 
 _SUMMARY_KEYS = ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci")
@@ -108,29 +117,28 @@ def tradeoff_sweeps(
         ConfigError: If a run lacks a candidate a curve varies, or a point that is one of the run's own pairs
             does not reproduce the run's recorded evaluation of it.
     """
-    from ctma.pipeline import RunLayout
-    from ctma.pipeline.steps import load_strategist
-
-    curves: dict[str, Any] = {}
-    for name, (leader_name, follower_name, parameter, values) in sweeps.items():
-        points: list[dict[str, Any]] = [{"value": value, "runs": [], "pair": None} for value in values]
-        for run in runs:
-            layout = RunLayout(Path(run))
-            candidates = load_strategist(layout).config.candidates
+    curves: dict[str, Any] = {
+        name: {"pair": f"{leader}+{follower}", "parameter": parameter,
+               "points": [{"value": value, "runs": [], "pair": None} for value in values]}
+        for name, (leader, follower, parameter, values) in sweeps.items()
+    }
+    for run in runs:
+        evaluation = _RunEvaluation.load(run)
+        candidates = evaluation.strategist.config.candidates
+        comparable = episodes in (None, evaluation.config.evaluation.episodes)
+        for name, (leader_name, follower_name, _, values) in sweeps.items():
             try:
                 leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
             except KeyError as error:
                 raise ConfigError(f"{run}: the {name} curve varies {leader_name}+{follower_name}: {error}") from None
-            pairs = [SWEEP_PAIRS[name](leader, follower, value) for value in values]
-            rows = _evaluate_in_run(run, pairs, episodes)
-            recorded = json.loads(layout.evaluation.read_text())
-            for point, pair, row in zip(points, pairs, rows, strict=True):
+            for point, value in zip(curves[name]["points"], values, strict=True):
+                pair = SWEEP_PAIRS[name](leader, follower, value)
+                row = evaluation.play(pair, episodes)
                 own = _own_pair(candidates, pair)
-                if own is not None and episodes in (None, _pipeline_config(run).evaluation.episodes):
-                    _check_reproduces(run, own, row, recorded)
+                if own is not None and comparable:
+                    _check_reproduces(run, own, row, evaluation.recorded)
                     point["pair"] = own
                 point["runs"].append(row)
-        curves[name] = {"pair": f"{leader_name}+{follower_name}", "parameter": parameter, "points": points}
     return curves
 
 
@@ -169,7 +177,8 @@ def curve_points(results: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
 
 def point_summary(point: dict[str, Any], key: str) -> tuple[float, float]:
     """A curve point's mean over seeds of ``key`` and its 95% t half-width."""
-    return seed_stats([float(run[key]) for run in point["runs"]])
+    return seed_summary(point["runs"], key)
+
 
 
 CURVE_TITLES = {
@@ -178,9 +187,14 @@ CURVE_TITLES = {
 }
 
 
+def curve_label(name: str) -> str:
+    """A curve's short name: its title up to the comma (``name`` for a curve without one)."""
+    return CURVE_TITLES.get(name, name).split(",")[0]
+
+
 def curve_table(results: dict[str, Any]) -> str:
     """The trade-off curves: each point's agents crossed and apples per agent over the seeds."""
-    base_a = seed_stats([float(r["apples_per_agent_mean"]) for r in results["teams"]["baseline"]["runs"]])[0]
+    base_a = seed_summary(results["teams"]["baseline"]["runs"], "apples_per_agent_mean")[0]
     lines = []
     for name, curve in results.get("tradeoff_curves", {}).items():
         lines += [f"**{CURVE_TITLES.get(name, name)}**", "",
@@ -202,6 +216,7 @@ __all__ = [
     "HOME_EATERS",
     "SWEEPS",
     "SWEEP_PAIRS",
+    "curve_label",
     "curve_points",
     "curve_table",
     "home_eaters_pair",

@@ -75,6 +75,7 @@ class Pipeline:
         self.callbacks = list(callbacks)
         self.device = resolve_device(device)
         self.plan = make_plan(self.config)
+        self._fingerprints: dict[bool, dict[str, str]] = {}  # by `legacy`: the config is fixed, so are they
 
     @property
     def path(self) -> Path:
@@ -117,13 +118,15 @@ class Pipeline:
         as run directories made by an earlier ctma recorded them, :data:`~ctma.pipeline.steps.LEGACY_READS`)."""
         from ctma.pipeline.steps import LEGACY_READS, STEPS
 
-        identity = self.config.identity()
-        fingerprints, previous = {}, ""
-        for step in STEPS:
-            reads = LEGACY_READS.get(step.name, step.reads) if legacy else step.reads
-            previous = config_fingerprint({"after": previous, "inputs": reads(identity)})
-            fingerprints[step.name] = previous
-        return fingerprints
+        if legacy not in self._fingerprints:
+            identity = self.config.identity()
+            fingerprints, previous = {}, ""
+            for step in STEPS:
+                reads = LEGACY_READS.get(step.name, step.reads) if legacy else step.reads
+                previous = config_fingerprint({"after": previous, "inputs": reads(identity)})
+                fingerprints[step.name] = previous
+            self._fingerprints[legacy] = fingerprints
+        return dict(self._fingerprints[legacy])
 
     def result(self, name: str) -> StepResult:
         """The stored result of a finished step (its model, e.g. :class:`~ctma.pipeline.results.ScoutResult`).

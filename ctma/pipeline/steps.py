@@ -316,6 +316,16 @@ def load_strategist(layout: RunLayout) -> Any:
 # ---------------------------------------------------------------------------------------------- step 5
 
 
+def evaluation_game(config: PipelineConfig) -> Any:
+    """The actual game as the evaluate step plays it: ``evaluation.steps`` steps per episode."""
+    return config.game.model_copy(update={"episode_length": config.evaluation.steps})
+
+
+def evaluation_seed(config: PipelineConfig) -> int:
+    """The root seed of the evaluate step's episodes (every team plays the same ones)."""
+    return derive_seed(config.seed, "evaluate")
+
+
 def evaluate_step(context: StepContext) -> EvaluateResult:
     """Train the temperature baseline in the actual game, then evaluate it and the teams on one set of
     episodes."""
@@ -328,7 +338,7 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
 
     config, layout, messages = context.config, context.layout, context.messages
     evaluation = config.evaluation
-    game = config.game.model_copy(update={"episode_length": evaluation.steps})
+    game = evaluation_game(config)
     region = config.crossed_region
 
     baseline_config = context.plan.baseline
@@ -349,7 +359,7 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
     def baseline_factory(num_envs: int, seed: int) -> Any:
         return baseline_trainer.actor(0, seed=seed)
 
-    eval_seed = derive_seed(config.seed, "evaluate")
+    eval_seed = evaluation_seed(config)
     rows: dict[str, dict[str, Any]] = {}
     messages.message(
         f"evaluating on the actual game: {evaluation.episodes} episodes x {evaluation.steps} steps"
