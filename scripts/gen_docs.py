@@ -31,6 +31,7 @@ DEMO = RESULTS / "demo"
 BENCHMARKS = RESULTS / "benchmarks"
 CEILING = RESULTS / "ceiling.json"
 MOONSHOT = RESULTS / "moonshot.json"
+KEEPERS = RESULTS / "moonshot_keepers.json"
 SHIPPED = RESULTS / "moonshot" / "shipped"
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
         ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
@@ -234,6 +235,48 @@ def moonshot_block(table: str, module: str = "moonshot_report") -> Callable[[], 
     return render
 
 
+def keepers_block() -> str:
+    """The keepers' trade-off curve (docs/results/moonshot_keepers.json, ``python scripts/moonshot_keepers.py``)
+    against the same-budget baseline of docs/results/moonshot.json, and what it shows."""
+    from ctma.eval.metrics import plus_minus
+    from ctma.experiments.results import seed_summary
+    from ctma.experiments.tradeoff_curves import keepers_table, keepers_verdicts
+
+    keepers, moonshot = json.loads(KEEPERS.read_text()), json.loads(MOONSHOT.read_text())
+    baseline = seed_summary(moonshot["teams"]["baseline"]["runs"], "apples_per_agent_mean")
+    verdicts = keepers_verdicts(keepers)
+    seeds = ", ".join(str(run["seed"]) for run in keepers["runs"])
+    evaluation = keepers["evaluation"]
+    return _lines([
+        keepers_table(keepers, baseline[0]),
+        "",
+        f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
+        f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; mean over "
+        f"seeds ± 95% t-interval; the baseline's {plus_minus(*baseline)} apples per agent from "
+        "docs/results/moonshot.json.",
+        "",
+        f"It eats most with the keepers held until {verdicts['most_apples_at']}: {verdicts['crossed']:.2f} agents "
+        f"crossed and {verdicts['apples']:.2f} apples per agent, against {verdicts['eaters_crossed']:.2f} and "
+        f"{verdicts['eaters_apples']:.2f} for the same runs' eaters alone ("
+        + ("more crossed, as many apples or more" if verdicts["beats_eaters_on_both"] else
+           "not better on both") + ").",
+        "",
+        "The same late call in these runs and in the runs behind the tables above (same config and seeds, other "
+        "networks): " + "; ".join(_retrained_late_call(keepers, moonshot)) + ".",
+    ])
+
+
+def _retrained_late_call(keepers: dict, moonshot: dict) -> list[str]:
+    """Per seed, the late call's figures in the keepers' runs against those in docs/results/moonshot.json."""
+    pair = "goal_call+late_handoff"
+    committed = {run["seed"]: run["fixed_pairs"][pair] for run in moonshot["teams"]["moonshot"]["runs"]}
+    return [
+        f"seed {row['seed']}: {row['crossed_mean']:.2f} crossed / {row['apples_per_agent_mean']:.2f} apples against "
+        f"{committed[row['seed']]['crossed_mean']:.2f} / {committed[row['seed']]['apples_per_agent_mean']:.2f}"
+        for row in keepers["references"][pair] if row["seed"] in committed
+    ]
+
+
 def shipped_block() -> str:
     """The shipped teams' own evaluations (``ctma evaluate pretrained:NAME --json``), committed beside the
     moonshot results, as `ctma demo` prints them."""
@@ -251,6 +294,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "moonshot-held-out": moonshot_block("held_out_table"),
     "moonshot-curves": moonshot_block("curve_table", "tradeoff_curves"),
     "moonshot-findings": moonshot_block("findings_text"),
+    "moonshot-keepers": keepers_block,
     "shipped-teams": shipped_block,
     "ceiling-teams": ceiling_teams_block,
     "ceiling": ceiling_block,

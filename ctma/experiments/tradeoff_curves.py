@@ -1,5 +1,6 @@
 """Trade-off curves of a pipeline's candidate designs: one candidate pair varied along a setting (the late call's
-step, a split team's agents at home), each point played in every run's evaluate step as it plays a pair.
+step, a split team's agents at home, the step at which a late call's keepers of the home pile follow), each point
+played in every run's evaluate step as it plays a pair.
 
 :func:`tradeoff_sweeps` evaluates the curves (it needs the pipeline run directories; ``scripts/moonshot.py``
 commits them in docs/results/moonshot.json); :func:`curve_table` and :func:`curve_points` read them back from
@@ -23,6 +24,14 @@ CALL_STEPS = (100, 150, 200, 250, 300, 350, 400)
 """The late call's sweep: the step at which the zone leaves the goal and the agents not yet in it follow."""
 HOME_EATERS = (0, 1, 2, 3, 5, 7, 10)
 """The split team's sweep: how many agents (0..k-1) act with the eaters' networks and stay home."""
+KEEPERS_FIRST_CALL = 150
+"""The keepers' curve: the step at which the zone first leads and the agents not eating at home follow."""
+KEEPERS_RECALL_DWELL = 20
+"""The keepers' curve: steps per waypoint of the zone's second lead (the keepers have little time left)."""
+KEEPER_STEPS = (150, 250, 300, 350, 400, 450, 500)
+"""The keepers' curve: the step of the second call, at which the keepers follow (150: at the first call, like
+every other agent; 500, the episode's end: never)."""
+KEEPERS_SWEEP = ("goal_call", "late_handoff", "step the keepers follow", KEEPER_STEPS)
 SWEEPS = {
     "late_call": ("goal_call", "late_handoff", "step of the call", CALL_STEPS),
     "home_eaters": ("goal_park", "mixed2", "agents eating at home", HOME_EATERS),
@@ -49,18 +58,32 @@ def home_eaters_pair(leader: LeaderCandidate, follower: FollowerCandidate, count
     return leader, follower.model_copy(update={"params": {**follower.params, "parts": split}})
 
 
-SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair}
+def home_keepers_pair(leader: LeaderCandidate, follower: FollowerCandidate, step: int) -> tuple[
+        LeaderCandidate, FollowerCandidate]:
+    """A late call at :data:`KEEPERS_FIRST_CALL` that keeps the agents eating at home (those that ate outside the
+    zone in the last ``keeper_window`` steps) until ``step``, when the zone leads along the route once more
+    (:data:`KEEPERS_RECALL_DWELL` steps per waypoint); at the first call's step it is the plain late call."""
+    leader, follower = late_call_pair(leader, follower, KEEPERS_FIRST_CALL)
+    if step == KEEPERS_FIRST_CALL:
+        return leader, follower
+    return (leader.model_copy(update={"params": {**leader.params, "recall_at": step,
+                                                 "recall_dwell": KEEPERS_RECALL_DWELL}}),
+            follower.model_copy(update={"params": {**follower.params, "keepers_until": step}}))
+
+
+SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair, "home_keepers": home_keepers_pair}
 """How each curve varies its pair: ``(leader, follower, value) -> (leader, follower)``."""
 
 
 @dataclass(frozen=True)
 class _RunEvaluation:
-    """A finished pipeline run's evaluate step, as a curve replays it: its game, episodes, seed, problem, crossed
-    region, candidates and recorded rows (loaded once per run)."""
+    """A pipeline run's evaluate step, as a curve replays it: its game, episodes, seed, problem, crossed region,
+    candidates and recorded rows (loaded once per run). A run whose leaders step (3) has finished will do: its
+    candidates are built as its strategist step builds them, and it has no recorded rows before step 5."""
 
     path: Path
     config: Any
-    strategist: Any
+    candidates: Any
     problem: Any
     recorded: dict[str, Any]
 
@@ -68,16 +91,19 @@ class _RunEvaluation:
     def load(cls, run: Path) -> _RunEvaluation:
         from ctma.config import load_config, load_yaml
         from ctma.pipeline import PipelineConfig, RunLayout
-        from ctma.pipeline.steps import load_strategist, load_world
+        from ctma.pipeline.steps import load_strategist, load_world, run_candidates
+        from ctma.roles import make_role
 
         layout = RunLayout(Path(run))
-        strategist = load_strategist(layout)
+        config = load_config(PipelineConfig, load_yaml(layout.path / "config.yaml"))
+        strategist: Any = (load_strategist(layout) if layout.strategist.is_file()
+                           else make_role("strategist", config.strategist.id, config.strategist.params))
         return cls(
             path=layout.path,
-            config=load_config(PipelineConfig, load_yaml(layout.path / "config.yaml")),
-            strategist=strategist,
+            config=config,
+            candidates=run_candidates(config, layout),
             problem=strategist.perceive(load_world(layout)),
-            recorded=json.loads(layout.evaluation.read_text()),
+            recorded=json.loads(layout.evaluation.read_text()) if layout.evaluation.is_file() else {},
         )
 
     def play(self, pair: tuple[LeaderCandidate, FollowerCandidate], episodes: int | None) -> dict[str, Any]:
@@ -105,7 +131,8 @@ def tradeoff_sweeps(
 ) -> dict[str, Any]:
     """The trade-off curves: for each pipeline run, its candidates varied along each curve and played as its
     evaluate step plays a pair. A point whose pair is one of the run's own candidate pairs names it
-    (``pair``), and must equal that pair's recorded row.
+    (``pair``), and must equal that pair's recorded row where the run has one (its evaluate step finished, and
+    the point played on as many episodes).
 
     Args:
         runs: Finished pipeline run directories.
@@ -124,8 +151,8 @@ def tradeoff_sweeps(
     }
     for run in runs:
         evaluation = _RunEvaluation.load(run)
-        candidates = evaluation.strategist.config.candidates
-        comparable = episodes in (None, evaluation.config.evaluation.episodes)
+        candidates = evaluation.candidates
+        comparable = bool(evaluation.recorded) and episodes in (None, evaluation.config.evaluation.episodes)
         for name, (leader_name, follower_name, _, values) in sweeps.items():
             try:
                 leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
@@ -137,9 +164,89 @@ def tradeoff_sweeps(
                 own = _own_pair(candidates, pair)
                 if own is not None and comparable:
                     _check_reproduces(run, own, row, evaluation.recorded)
+                if own is not None and (comparable or not evaluation.recorded):
                     point["pair"] = own
                 point["runs"].append(row)
     return curves
+
+
+KEEPERS_SWEEPS = {"home_keepers": KEEPERS_SWEEP}
+"""The keepers' curve alone (docs/results/moonshot_keepers.json, ``scripts/moonshot_keepers.py``)."""
+KEEPERS_REFERENCES = ("goal_call+late_handoff", "none+eater")
+"""The pairs of the same runs the keepers' curve is set against: the late call it starts from, the eaters alone."""
+
+
+def play_pairs(runs: Sequence[Path], pairs: Sequence[str], episodes: int | None = None) -> dict[str, list[dict]]:
+    """Candidate pairs (``leader+follower`` names) of each run played as its evaluate step plays them:
+    ``{pair: [row per run]}``.
+
+    Raises:
+        ConfigError: If a run has no such candidate.
+    """
+    rows: dict[str, list[dict]] = {pair: [] for pair in pairs}
+    for run in runs:
+        evaluation = _RunEvaluation.load(run)
+        for pair in pairs:
+            leader_name, _, follower_name = pair.partition("+")
+            try:
+                chosen = evaluation.candidates.leader(leader_name), evaluation.candidates.follower(follower_name)
+            except KeyError as error:
+                raise ConfigError(f"{run}: no candidate pair {pair}: {error}") from None
+            rows[pair].append(evaluation.play(chosen, episodes))
+    return rows
+
+
+def keepers_results(runs: Sequence[Path], episodes: int | None = None) -> dict[str, Any]:
+    """The keepers' curve of pipeline runs beside the same runs' :data:`KEEPERS_REFERENCES`, with what the runs
+    trained (each follower's seed and budget), for docs/results/moonshot_keepers.json."""
+    from ctma.config import load_config, load_yaml
+    from ctma.pipeline import PipelineConfig
+
+    configs = [load_config(PipelineConfig, load_yaml(Path(run) / "config.yaml")) for run in runs]
+    first = configs[0]
+    return {
+        "evaluation": {"map": first.game.map, "rules": first.game.rules,
+                       "episodes": episodes or first.evaluation.episodes, "steps": first.evaluation.steps},
+        "runs": [{"seed": c.seed, "followers": {f.label: {k: f.params.get(k) for k in ("episodes", "steps")}
+                                               for f in c.followers}} for c in configs],
+        "curve": tradeoff_sweeps(runs, episodes, KEEPERS_SWEEPS)["home_keepers"],
+        "references": play_pairs(runs, KEEPERS_REFERENCES, episodes),
+    }
+
+
+def keepers_table(keepers: dict[str, Any], baseline_apples: float) -> str:
+    """The keepers' curve and its references (means over seeds ± 95% t-intervals), each row judged against both
+    goals (``baseline_apples``: the same-budget temperature baseline's apples per agent)."""
+    lines = ["| team | seeds | agents crossed | apples per agent | ≥ 9.5 crossed and more apples than the baseline |",
+             "|---|---:|---:|---:|---|"]
+
+    def row(label: str, rows: list[dict[str, Any]]) -> str:
+        crossed, apples = seed_summary(rows, "crossed_mean"), seed_summary(rows, "apples_per_agent_mean")
+        both = crossed[0] >= 9.5 and apples[0] > baseline_apples
+        return (f"| {label} | {len(rows)} | {plus_minus(*crossed)} | {plus_minus(*apples)} | "
+                f"{'yes' if both else 'no'} |")
+
+    for point in keepers["curve"]["points"]:
+        step = point["value"]
+        what = ("everyone not yet across follows at the call" if step == KEEPERS_FIRST_CALL else
+                "keepers never follow" if step >= keepers["evaluation"]["steps"] else f"keepers follow at step {step}")
+        lines.append(row(f"keepers' curve, {step}: {what}", point["runs"]))
+    for pair, rows in keepers["references"].items():
+        lines.append(row(f"the same runs' `{pair}`", rows))
+    return "\n".join(lines)
+
+
+def keepers_verdicts(keepers: dict[str, Any]) -> dict[str, Any]:
+    """What the page says of the keepers' curve, as numbers: the point eating most, and whether it crosses more
+    and eats at least as much as the same runs' eaters alone."""
+    best = max(keepers["curve"]["points"], key=lambda point: point_summary(point, "apples_per_agent_mean")[0])
+    eaters = keepers["references"]["none+eater"]
+    crossed, apples = point_summary(best, "crossed_mean")[0], point_summary(best, "apples_per_agent_mean")[0]
+    eaters_crossed = seed_summary(eaters, "crossed_mean")[0]
+    eaters_apples = seed_summary(eaters, "apples_per_agent_mean")[0]
+    return {"most_apples_at": best["value"], "crossed": crossed, "apples": apples, "eaters_crossed": eaters_crossed,
+            "eaters_apples": eaters_apples,
+            "beats_eaters_on_both": crossed > eaters_crossed and apples >= eaters_apples}
 
 
 def _own_pair(candidates: Any, pair: tuple[LeaderCandidate, FollowerCandidate]) -> str | None:
@@ -180,10 +287,11 @@ def point_summary(point: dict[str, Any], key: str) -> tuple[float, float]:
     return seed_summary(point["runs"], key)
 
 
-
 CURVE_TITLES = {
     "late_call": "late call (`goal_call+late_handoff`), by the step of the call",
     "home_eaters": "split team under `goal_park`, by the agents (0..k-1) that eat at home with the eaters' networks",
+    "home_keepers": f"late call that keeps the home pile's keepers (`goal_call+late_handoff`, the others called at "
+                    f"step {KEEPERS_FIRST_CALL}), by the step at which the keepers follow",
 }
 
 
@@ -214,14 +322,24 @@ __all__ = [
     "CALL_STEPS",
     "CURVE_TITLES",
     "HOME_EATERS",
+    "KEEPERS_FIRST_CALL",
+    "KEEPERS_RECALL_DWELL",
+    "KEEPERS_REFERENCES",
+    "KEEPERS_SWEEPS",
+    "KEEPER_STEPS",
     "SWEEPS",
     "SWEEP_PAIRS",
     "curve_label",
     "curve_points",
     "curve_table",
     "home_eaters_pair",
+    "home_keepers_pair",
+    "keepers_results",
+    "keepers_table",
+    "keepers_verdicts",
     "late_call_pair",
     "pair_of_row",
+    "play_pairs",
     "point_summary",
     "tradeoff_sweeps",
 ]

@@ -17,7 +17,7 @@ from ctma.config import ConfigError
 from ctma.io.files import atomic_write_text
 from ctma.pipeline.config import PipelineConfig
 from ctma.pipeline.layout import RunLayout
-from ctma.pipeline.plan import TrainingPlan
+from ctma.pipeline.plan import TrainingPlan, make_plan
 from ctma.pipeline.results import (
     Choice,
     EvaluateResult,
@@ -30,6 +30,7 @@ from ctma.pipeline.results import (
     StrategistResult,
 )
 from ctma.roles.base import PolicyChoice, make_role
+from ctma.roles.trainable import Progress, StrategistLesson
 from ctma.roles.world import Problem, SimSpec, WorldModel
 from ctma.seeding import derive_seed
 
@@ -273,27 +274,14 @@ def leaders_step(context: StepContext) -> LeadersResult:
 def strategist_step(context: StepContext) -> StrategistResult:
     """The configured strategist learns (when it is trainable) to choose among the pipeline's leader and
     follower candidates, then picks the actual game's pair."""
-    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
-    from ctma.roles.trainable import StrategistLesson
-
     config, layout = context.config, context.layout
     spec = config.strategist
     strategist = make_role("strategist", spec.id, spec.params)
     result: dict[str, Any] = {"trained": False}
     settings = context.plan.strategist
     if settings is not None:
-        lesson = StrategistLesson(
-            leaders=[LeaderCandidate(**c) for c in layout.read_json(layout.leaders)],
-            followers=[
-                FollowerCandidate(
-                    name=f.label, id=f.id, params={**f.params, "run_dir": str(layout.follower_run(f.label))}
-                )
-                for f in config.followers
-            ],
-            seed=derive_seed(config.seed, "strategist"),
-            root_seed=config.seed,
-            progress=context.messages.task("strategist"),
-            message=context.messages.message,
+        lesson = strategist_lesson(
+            config, layout, progress=context.messages.task("strategist"), message=context.messages.message
         )
         learned = strategist.learn(lesson, settings)  # type: ignore[attr-defined]
         strategist = learned.strategist
@@ -305,6 +293,48 @@ def strategist_step(context: StepContext) -> StrategistResult:
     )
     choice = strategist.choose(strategist.perceive(load_world(layout)))  # type: ignore[attr-defined]
     return StrategistResult(choice=Choice(leader=choice.leader_id, follower=choice.follower_id), **result)
+
+
+def strategist_lesson(
+    config: PipelineConfig,
+    layout: RunLayout,
+    progress: Progress | None = None,
+    message: Callable[[str], None] | None = None,
+) -> StrategistLesson:
+    """What step 4's strategist learns from: step 3's leader candidates and step 2's trained followers (their
+    run directories in ``params``), with the strategist's seeds."""
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+
+    return StrategistLesson(
+        leaders=[LeaderCandidate(**c) for c in layout.read_json(layout.leaders)],
+        followers=[
+            FollowerCandidate(name=f.label, id=f.id, params={**f.params, "run_dir": str(layout.follower_run(f.label))})
+            for f in config.followers
+        ],
+        seed=derive_seed(config.seed, "strategist"),
+        root_seed=config.seed,
+        progress=progress,
+        message=message,
+    )
+
+
+def run_candidates(config: PipelineConfig, layout: RunLayout) -> Any:
+    """A run's candidate set (:class:`~ctma.roles.strategist.CandidateSetConfig`) as its strategist has or will
+    have it: the stored strategist's once step 4 finished, else built from steps 1-3 as step 4 builds it (only a
+    strategist with a ``train`` section has one).
+
+    Raises:
+        ConfigError: If step 4 has not finished and the strategist does not learn, or step 3 has not finished.
+    """
+    if layout.strategist.is_file():
+        return load_strategist(layout).config.candidates
+    settings = make_plan(config).strategist
+    if settings is None or not hasattr(settings, "candidates"):
+        raise ConfigError(f"{layout.path}: no strategist step yet, and strategist {config.strategist.id!r} builds "
+                          f"no candidates from a train section")
+    if not layout.leaders.is_file():
+        raise ConfigError(f"{layout.path}: the leaders step (3) has not finished: no leader candidates yet")
+    return settings.candidates(strategist_lesson(config, layout))
 
 
 def load_strategist(layout: RunLayout) -> Any:

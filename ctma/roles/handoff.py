@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
@@ -55,9 +55,27 @@ class HandoffFollowerConfig(StrictModel):
         description="the step from which the agents that have not eaten in the zone follow it; before it every "
         "agent acts with its `then` network (0: all follow from the start)",
     )
+    keepers_until: int | None = Field(
+        None,
+        ge=0,
+        description="with follow_from: an agent that ate outside the zone in the last keeper_window steps (it "
+        "keeps a pile at home) goes on eating with its `then` network until this step, when it follows too "
+        "(none: keepers follow at follow_from with the others)",
+    )
+    keeper_window: int = Field(
+        32, ge=1, description="steps since an agent last ate outside the zone within which it counts as a keeper"
+    )
     temperature: float = Field(
         1.0, gt=0, description="sampling temperature of every agent (annealed teams end at 1, the paper's)"
     )
+
+    @model_validator(mode="after")
+    def _keepers_after_the_call(self) -> HandoffFollowerConfig:
+        if self.keepers_until is not None and self.keepers_until < self.follow_from:
+            raise ValueError(
+                f"keepers_until ({self.keepers_until}) must not come before follow_from ({self.follow_from})"
+            )
+        return self
 
 
 class HandoffActor:
@@ -77,6 +95,10 @@ class HandoffActor:
         follow_from: The step (0-based, counted by :meth:`after_step` since :meth:`reset`) from which the
             agents that have not yet eaten in the zone act with ``first``; before it every agent acts with
             ``then``, and eating in the zone counts all along.
+        keepers_until: From ``follow_from`` until this step, an agent that ate outside the zone within the
+            last ``keeper_window`` steps (a keeper of a pile at home) still acts with ``then``; ``None``: no
+            agent is kept.
+        keeper_window: Steps since an agent's last apple outside the zone within which it is a keeper.
 
     Raises:
         ConfigError: If the two teams differ in size or in their views.
@@ -91,6 +113,8 @@ class HandoffActor:
         *,
         then_sees_zone: bool = False,
         follow_from: int = 0,
+        keepers_until: int | None = None,
+        keeper_window: int = 32,
     ) -> None:
         from ctma.seeding import numpy_rng
 
@@ -111,15 +135,29 @@ class HandoffActor:
         if follow_from < 0:
             raise ValueError(f"follow_from must be >= 0, got {follow_from!r}")
         self.follow_from = int(follow_from)
+        if keepers_until is not None and keepers_until < follow_from:
+            raise ValueError(f"keepers_until must be >= follow_from ({follow_from}), got {keepers_until!r}")
+        if keeper_window < 1:
+            raise ValueError(f"keeper_window must be >= 1, got {keeper_window!r}")
+        self.keepers_until = None if keepers_until is None else int(keepers_until)
+        self.keeper_window = int(keeper_window)
         self.step = 0  # steps played since the last reset
         self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
         self._temps = torch.full((first.num_members,), self.temperature, dtype=torch.float32, device=first.device)
         self.handed_off: np.ndarray | None = None  # bool (E, N), allocated at the first call
+        self.last_ate_outside: np.ndarray | None = None  # int (E, N): step of each agent's last apple outside
 
     def reset(self) -> None:
         """Start new episodes: no agent has eaten in the zone, the step count is 0."""
         self.handed_off = None
+        self.last_ate_outside = None
         self.step = 0
+
+    def _keepers(self) -> np.ndarray | bool:
+        """Which agents are kept at home this step (``False`` for all outside the keepers' window of time)."""
+        if self.keepers_until is None or self.step >= self.keepers_until or self.last_ate_outside is None:
+            return False
+        return (self.step - self.last_ate_outside) <= self.keeper_window
 
     def probs(self, packed_obs: np.ndarray) -> np.ndarray:
         """Action probabilities (E, N, A): each agent's current network's."""
@@ -129,8 +167,10 @@ class HandoffActor:
             raise ValueError(f"packed_obs must be uint8 (E, {members}, W, D), got {obs.dtype} {obs.shape}")
         if self.handed_off is None or self.handed_off.shape != obs.shape[:2]:
             self.handed_off = np.zeros(obs.shape[:2], dtype=bool)
-        # Before follow_from every agent eats with `then`; only the networks some agent acts with run.
-        with_then = self.handed_off | (self.step < self.follow_from)
+            self.last_ate_outside = np.full(obs.shape[:2], -(self.keeper_window + 1), dtype=np.int64)
+        # Before follow_from every agent eats with `then`, keepers until keepers_until; only the networks some
+        # agent acts with run.
+        with_then = self.handed_off | (self.step < self.follow_from) | self._keepers()
         if not with_then.any():
             return action_probs(self.first, obs, self._temps, 1)[0]
         then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
@@ -145,7 +185,9 @@ class HandoffActor:
         return inverse_cdf_sample(probs, self.rng.random(probs.shape[:-1]))
 
     def after_step(self, events: Any) -> None:
-        """Hand off every agent that ate an apple while standing in its target zone this step."""
+        """Hand off every agent that ate an apple while standing in its target zone this step (and note when
+        each agent last ate outside it, for the keepers)."""
+        played = self.step
         self.step += 1
         if self.handed_off is None:
             return
@@ -154,6 +196,8 @@ class HandoffActor:
         if ate.shape != self.handed_off.shape:
             raise ValueError(f"events of shape {ate.shape} for an actor of {self.handed_off.shape} agents")
         self.handed_off |= ate & in_zone
+        assert self.last_ate_outside is not None  # allocated with handed_off
+        self.last_ate_outside[ate & ~in_zone] = played
 
 
 @register_role("follower", "handoff", description="agents that follow the zone with one team, then eat with another")
@@ -181,6 +225,8 @@ class HandoffFollower(AssembledFollower):
             seed,
             then_sees_zone=self.config.then_sees_zone,
             follow_from=self.config.follow_from,
+            keepers_until=self.config.keepers_until,
+            keeper_window=self.config.keeper_window,
         )
 
 

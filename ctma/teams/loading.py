@@ -317,6 +317,8 @@ def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
         networks=networks_spec(then.policy, sha256_hex(tensor_file_bytes(then.policy)), THEN_NETWORKS_FILE),
         then_sees_zone=config.then_sees_zone,
         follow_from=config.follow_from,
+        keepers_until=config.keepers_until,
+        keeper_window=config.keeper_window,
         culture=then.spec.culture,
         zones=then.spec.zones,
         provenance=then.spec.provenance,

@@ -136,6 +136,12 @@ class HandoffNetworks(StrictModel):
     follow_from: int = Field(
         0, ge=0, description="the step from which agents that have not eaten in the zone follow it (before: these)"
     )
+    keepers_until: int | None = Field(
+        None,
+        ge=0,
+        description="agents that ate outside the zone lately act with these until this step (none: no keepers)",
+    )
+    keeper_window: int = Field(32, ge=1, description="steps since an agent last ate outside the zone, for a keeper")
     culture: CultureConfig = Field(..., description="the culture the second team trained under")
     zones: list[ZoneScheduleConfig] = Field(..., description="the zone schedules the second team trained with")
     provenance: Provenance

@@ -175,6 +175,8 @@ class NetworkTeam(Team):
                 seed,
                 then_sees_zone=self.spec.handoff.then_sees_zone,
                 follow_from=self.spec.handoff.follow_from,
+                keepers_until=self.spec.handoff.keepers_until,
+                keeper_window=self.spec.handoff.keeper_window,
             )
         return PolicyActor(self.policy, self.spec.temperature, seed)
 
@@ -311,6 +313,9 @@ def _networks_label(spec: TeamSpec) -> str:
             return (
                 f"late call: {then} until step {spec.handoff.follow_from}, then {first} for the agents not yet "
                 f"in the zone until eating in it, then {then} again"
+                + (f"; agents that ate outside the zone in the last {spec.handoff.keeper_window} steps keep "
+                   f"eating with {then} until step {spec.handoff.keepers_until}"
+                   if spec.handoff.keepers_until is not None else "")
             )
         return f"handoff: {first} until eating in the zone, then {then}"
 

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from ctma.config import ConfigError
 from ctma.eval.metrics import mean_ci
+from ctma.experiments import tradeoff_curves
 from ctma.experiments.moonshot_report import (
     SCORE_WEIGHTS,
     best_pair,
@@ -21,7 +23,7 @@ from ctma.experiments.moonshot_report import (
     team_table,
     tradeoff_plot,
 )
-from ctma.experiments.tradeoff_curves import curve_table, home_eaters_pair, late_call_pair
+from ctma.experiments.tradeoff_curves import curve_table, home_eaters_pair, home_keepers_pair, late_call_pair
 
 
 def _run(seed: int, crossed: float, apples: float, **extra: object) -> dict:
@@ -187,6 +189,20 @@ def test_a_late_call_moves_leader_and_followers_together_and_a_split_moves_its_a
         home_eaters_pair(leader, follower.model_copy(update={"params": {"parts": []}}), 2)
 
 
+def test_the_keepers_curve_is_a_late_call_at_150_that_keeps_the_home_pile_s_keepers_until_its_step() -> None:
+    from ctma.experiments.tradeoff_curves import KEEPERS_FIRST_CALL, KEEPERS_RECALL_DWELL
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+
+    leader = LeaderCandidate(id="trajectory", name="goal_call", params={"step_cells": 20, "hold_goal_until": 300})
+    follower = FollowerCandidate(id="handoff", name="late_handoff",
+                                 params={"first": {"run_dir": "h"}, "then": {"run_dir": "e"}, "follow_from": 300})
+    assert home_keepers_pair(leader, follower, KEEPERS_FIRST_CALL) == late_call_pair(leader, follower, 150)
+    kept_leader, kept_follower = home_keepers_pair(leader, follower, 400)
+    assert kept_leader.params == {"step_cells": 20, "hold_goal_until": 150, "recall_at": 400,
+                                  "recall_dwell": KEEPERS_RECALL_DWELL}
+    assert kept_follower.params == {**follower.params, "follow_from": 150, "keepers_until": 400}
+
+
 @pytest.fixture(scope="module")
 def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A tiny finished pipeline whose candidates are a late call (call at step 30) and a two-part split team."""
@@ -240,6 +256,106 @@ def test_a_curve_point_that_is_a_pipeline_pair_reproduces_its_evaluation(late_ca
     # Fewer episodes than the run's evaluation: nothing to compare against, no pair named.
     assert [p["pair"] for p in tradeoff_sweeps([late_call_run], episodes=1, sweeps=SMALL_SWEEPS)["late_call"]
             ["points"]] == [None, None]
+
+
+def test_the_keepers_curve_plays_its_first_point_as_the_late_call_and_keeps_keepers_at_the_others(
+    late_call_run: Path,
+) -> None:
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+
+    curves = tradeoff_sweeps([late_call_run], sweeps={
+        "late_call": ("goal_call", "late_handoff", "step of the call", (150,)),
+        "home_keepers": ("goal_call", "late_handoff", "step the keepers follow", (150, 300))})
+    (late,), (first, kept) = curves["late_call"]["points"], curves["home_keepers"]["points"]
+    assert first["runs"] == late["runs"]  # at the first call's step, the keepers follow with everyone
+    assert first["pair"] is None and kept["pair"] is None and kept["runs"][0]["seed"] == 0
+    # The point at 300 plays a team that keeps the keepers and a zone that leads twice (their behaviour:
+    # tests/roles/test_handoff.py, tests/roles/test_leaders.py).
+    from ctma.pipeline.steps import evaluation_game
+    from ctma.roles.strategist import candidate_team
+    from ctma.roles.strategist.candidates import LeaderCandidate
+
+    run = tradeoff_curves._RunEvaluation.load(late_call_run)
+    candidates = run.candidates
+    pair = home_keepers_pair(candidates.leader("goal_call"), candidates.follower("late_handoff"), 300)
+    leader, actor = candidate_team(*pair, run.problem, evaluation_game(run.config), 1, 0)
+    assert (actor.follow_from, actor.keepers_until) == (150, 300)
+    once, _ = candidate_team(LeaderCandidate(**{**pair[0].model_dump(), "params": {
+        k: v for k, v in pair[0].params.items() if k not in ("recall_at", "recall_dwell")}}), pair[1], run.problem,
+        evaluation_game(run.config), 1, 0)
+    route = once.trajectory.waypoints[1:]
+    assert leader.trajectory.waypoints == (*once.trajectory.waypoints, *route)
+
+
+def test_a_run_stopped_after_its_leaders_step_plays_the_curves_as_the_finished_run_does(
+    late_call_run: Path, tmp_path: Path
+) -> None:
+    import json
+    import shutil
+
+    from ctma.config import load_config, load_yaml
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+    from ctma.pipeline import PipelineConfig, RunLayout
+    from ctma.pipeline.steps import load_strategist, run_candidates
+
+    early = tmp_path / "early"
+    shutil.copytree(late_call_run, early)
+    for step in ("4_strategist", "5_evaluate"):
+        shutil.rmtree(early / "steps" / step)
+    config = load_config(PipelineConfig, load_yaml(early / "config.yaml"))
+    stored = load_strategist(RunLayout(late_call_run)).config.candidates
+    built = run_candidates(config, RunLayout(early))
+    # The strategist step's candidates, each trained follower's run directory the copy's own.
+    assert json.dumps(built.model_dump()).replace(str(early), str(late_call_run)) == json.dumps(stored.model_dump())
+    sweeps = {"late_call": SMALL_SWEEPS["late_call"]}
+    finished, stopped = tradeoff_sweeps([late_call_run], sweeps=sweeps), tradeoff_sweeps([early], sweeps=sweeps)
+    assert stopped == finished  # same rows; the own pair named (unchecked: no recorded evaluation yet)
+    shutil.rmtree(early / "steps" / "3_leaders")
+    with pytest.raises(ConfigError, match="the leaders step"):
+        run_candidates(config, RunLayout(early))
+
+
+def test_the_keepers_results_set_the_curve_beside_the_same_runs_late_call_and_eaters(late_call_run: Path) -> None:
+    import json
+
+    from ctma.experiments.tradeoff_curves import KEEPER_STEPS, keepers_results, keepers_table, keepers_verdicts
+
+    keepers = keepers_results([late_call_run])
+    assert [p["value"] for p in keepers["curve"]["points"]] == list(KEEPER_STEPS)
+    assert keepers["runs"] == [{"seed": 0, "followers": {"harvester": {"episodes": 2, "steps": 20},
+                                                         "eater": {"episodes": 2, "steps": 20}}}]
+    recorded = json.loads((late_call_run / "steps" / "5_evaluate" / "eval.json").read_text())
+    rows = {pair_of_row(name): row for name, row in recorded.items()}
+    for pair, (row,) in keepers["references"].items():  # the references are the run's own evaluated rows
+        assert {k: row[k] for k in row if k != "seed"} == {
+            k: rows[pair][k] for k in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci")}
+    table = keepers_table(keepers, baseline_apples=0.0)
+    assert table.count("\n") == 2 + len(KEEPER_STEPS) + 1
+    assert "| keepers' curve, 150: everyone not yet across follows at the call | 1 |" in table
+    assert "keepers' curve, 350: keepers never follow" in table  # the run's episodes have 300 steps
+    assert "| the same runs' `none+eater` | 1 |" in table
+    verdicts = keepers_verdicts(keepers)
+    assert verdicts["apples"] == max(p["runs"][0]["apples_per_agent_mean"] for p in keepers["curve"]["points"])
+
+
+def test_the_keepers_table_judges_each_row_against_both_goals() -> None:
+    from ctma.experiments.tradeoff_curves import keepers_table, keepers_verdicts
+
+    def rows(crossed: float, apples: float) -> list[dict]:
+        return [{"seed": s, "crossed_mean": crossed + d, "apples_per_agent_mean": apples + d}
+                for s, d in enumerate((-0.1, 0.0, 0.1))]
+
+    keepers = {"evaluation": {"steps": 500},
+               "curve": {"points": [{"value": 150, "runs": rows(9.6, 37.0)}, {"value": 500, "runs": rows(6.0, 38.0)}]},
+               "references": {"goal_call+late_handoff": rows(9.0, 30.0), "none+eater": rows(4.0, 37.5)}}
+    lines = keepers_table(keepers, baseline_apples=36.5).splitlines()
+    assert lines[2].startswith("| keepers' curve, 150: everyone") and lines[2].endswith("| yes |")
+    assert lines[3].startswith("| keepers' curve, 500: keepers never follow") and lines[3].endswith("| no |")
+    assert keepers_table(keepers, baseline_apples=37.5).splitlines()[2].endswith("| no |")
+    verdicts = keepers_verdicts(keepers)
+    assert verdicts["most_apples_at"] == 500 and verdicts["beats_eaters_on_both"]
+    keepers["references"]["none+eater"] = rows(4.0, 38.5)
+    assert not keepers_verdicts(keepers)["beats_eaters_on_both"]
 
 
 def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_run: Path, tmp_path: Path) -> None:

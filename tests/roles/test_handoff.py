@@ -110,6 +110,56 @@ def test_with_follow_from_every_agent_eats_first_and_those_not_yet_in_the_zone_f
         make_role("follower", "handoff", handoff_params(first, then, follow_from=-1))
 
 
+def test_keepers_of_a_home_pile_eat_on_until_keepers_until_while_the_idle_follow_at_the_call(
+    two_teams: tuple[Path, Path],
+) -> None:
+    first, then = two_teams
+    params = handoff_params(first, then, follow_from=2, keepers_until=5, keeper_window=2)
+    actor = make_role("follower", "handoff", params).actor(seed=1)
+    obs = observations_after(CrossingVecEnv(2, zone_game()), 3)
+    probs_first = PolicyActor(team_policy(first), 1.0).probs(obs)
+    probs_then_blind = PolicyActor(team_policy(then), 1.0).probs(obs & np.uint8(0xFF & ~TARGET))
+    nothing = np.zeros((2, 10), bool)
+    outside = nothing.copy()
+    outside[0, 3] = True  # agent 3 of env 0 eats outside the zone at step 0: a keeper for 2 steps after it
+
+    def expect(with_then: np.ndarray) -> None:
+        np.testing.assert_allclose(actor.probs(obs), np.where(with_then[..., None], probs_then_blind, probs_first),
+                                   rtol=1e-5, atol=1e-7)
+
+    expect(~nothing)  # step 0: before the call everyone eats with `then`
+    actor.after_step(events(outside, nothing))
+    actor.after_step(events(nothing, nothing))
+    expect(outside)  # step 2, the call: the keeper (last apple at step 0, 2 steps ago) stays, the idle follow
+    actor.after_step(events(nothing, nothing))
+    expect(nothing)  # step 3: 3 steps since its apple, no keeper any more: it follows too
+    actor.after_step(events(outside, nothing))  # it eats outside the zone again at step 3 (e.g. passing home)
+    expect(outside)  # step 4: a keeper again
+    actor.after_step(events(nothing, nothing))
+    expect(nothing)  # step 5 = keepers_until: every agent not yet in the zone follows, keepers too
+    actor.reset()
+    expect(~nothing)
+    with pytest.raises(ConfigError, match="keepers_until"):
+        make_role("follower", "handoff", handoff_params(first, then, follow_from=5, keepers_until=4))
+    with pytest.raises(ConfigError, match="keeper_window"):
+        make_role("follower", "handoff", handoff_params(first, then, follow_from=5, keeper_window=0))
+
+
+def test_without_keepers_until_the_late_call_plays_as_before(two_teams: tuple[Path, Path]) -> None:
+    first, then = two_teams
+    env = CrossingVecEnv(3, orchard())
+
+    def play(**keepers: int) -> np.ndarray:
+        actor = make_role("follower", "handoff", handoff_params(first, then, follow_from=20, **keepers)).actor(seed=4)
+        eaten = []
+        play_episodes(env, actor, 60, seed=2, on_step=lambda step: eaten.append(step.result.events.ate.copy()))
+        return np.stack(eaten)
+
+    # keepers_until at follow_from keeps nobody: the same episodes as the plain late call, step by step.
+    np.testing.assert_array_equal(play(), play(keepers_until=20))
+    assert not np.array_equal(play(), play(keepers_until=60))  # keepers held to the end play otherwise
+
+
 def test_then_sees_the_zone_when_asked(two_teams: tuple[Path, Path]) -> None:
     first, then = two_teams
     actor = make_role("follower", "handoff", handoff_params(first, then, then_sees_zone=True)).actor(seed=0)

@@ -147,6 +147,37 @@ def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> N
         TrajectoryLeader(preset="T8", hold_goal_until=100)
 
 
+def test_a_recall_leads_along_the_route_again_for_the_keepers() -> None:
+    plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
+    recall = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
+                              hold_goal_until=150, recall_at=350, recall_dwell=20)
+    plain.reset(env_config=PAPER)
+    recall.reset(env_config=PAPER)
+    route = plain.trajectory.waypoints
+    lead = 40 * (len(route) - 1)  # the first lead's steps before it parks on the goal
+    assert recall.trajectory.waypoints == ((54, 4), *route, *route)
+    assert recall.zone(149) == ((54, 4), Z) and recall.zone(150) == plain.zone(0)  # the first call
+    assert recall.zone(150 + lead) == recall.zone(349) == ((54, 4), Z)  # back on the goal, waiting
+    assert recall.zone(350) == plain.zone(0) and recall.zone(350 + 20) == plain.zone(40)  # the recall, faster
+    assert recall.zone(350 + 20 * (len(route) - 1)) == ((54, 4), Z)
+    once = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
+                            hold_goal_until=150, recall_at=150)
+    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
+                            hold_goal_until=150)
+    once.reset(env_config=PAPER)
+    call.reset(env_config=PAPER)
+    assert once.trajectory.waypoints == call.trajectory.waypoints  # a recall at the call is one call
+    assert once.trajectory.durations == call.trajectory.durations
+    early = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, rule="exact", hold_goal_until=150,
+                             recall_at=150 + lead)
+    with pytest.raises(ConfigError, match=f"recall_at {150 + lead} comes before the first lead reaches the goal"):
+        early.reset(env_config=PAPER)
+    with pytest.raises((ConfigError, ValueError), match="recall_at goes with hold_goal_until"):
+        TrajectoryLeader(goal=(54, 4), recall_at=300)
+    with pytest.raises((ConfigError, ValueError), match="must not come before hold_goal_until"):
+        TrajectoryLeader(goal=(54, 4), hold_goal_until=300, recall_at=200)
+
+
 def test_goal_from_the_problem_and_explicit_waypoints() -> None:
     leader = registry.make("leader", "goal-straight")
     leader.reset(Problem(goal=(54, 4), goal_zone=((54, 4), Z), map_size=(60, 20)), env_config=PAPER)

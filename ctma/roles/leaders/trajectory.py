@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma import registry
-from ctma.config import StrictModel
+from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import register_role
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig
 from ctma.sims.paths import PATH_SHAPES, PathShape, plan_route, shape_via, waypoints_every
@@ -28,7 +28,9 @@ class TrajectoryLeaderConfig(LeaderConfig):
     Exactly one source: ``preset`` (``"T1"`` .. ``"T8"``), ``waypoints`` (with ``durations``), or neither —
     then the trajectory is goal-directed: a waypoint every ``step_cells`` cells along a ``shape`` path
     (bending through ``via``) from ``start`` to the goal, each held ``dwell`` steps, the goal ``final_dwell``;
-    with ``hold_goal_until`` the zone first waits on the goal until that step.
+    with ``hold_goal_until`` the zone first waits on the goal until that step, and with ``recall_at`` it leads
+    along the route once more from that step (a second call, for the agents a handoff team kept at home),
+    ``recall_dwell`` steps per waypoint.
     """
 
     preset: str | None = Field(None, description="a paper trajectory, T1..T8")
@@ -52,6 +54,15 @@ class TrajectoryLeaderConfig(LeaderConfig):
         ge=1,
         description="goal-directed: park the zone on the goal from the start until this step, then lead from "
         "the start along the route (a late call to cross)",
+    )
+    recall_at: int | None = Field(
+        None,
+        ge=1,
+        description="goal-directed, with hold_goal_until: back on the goal after the first lead, the zone leads "
+        "from the start along the route again from this step (a second call)",
+    )
+    recall_dwell: int | None = Field(
+        None, ge=1, description="goal-directed: steps at each waypoint of the second lead (default: dwell)"
     )
     rule: SwitchRule = Field("paper", description="waypoint switching rule (see ctma.sims.zones)")
     length: int | None = Field(None, ge=1, description="episode length override")
@@ -82,6 +93,11 @@ class TrajectoryLeaderConfig(LeaderConfig):
             raise ValueError("durations go with explicit waypoints")
         if self.hold_goal_until is not None and (self.preset is not None or self.waypoints is not None):
             raise ValueError("hold_goal_until goes with a goal-directed trajectory (no preset, no waypoints)")
+        if self.recall_at is not None and self.hold_goal_until is None:
+            raise ValueError("recall_at goes with hold_goal_until (a second call after the first)")
+        if self.recall_at is not None and self.hold_goal_until is not None and self.recall_at < self.hold_goal_until:
+            raise ValueError(f"recall_at ({self.recall_at}) must not come before hold_goal_until "
+                             f"({self.hold_goal_until})")
         return self
 
 
@@ -139,6 +155,8 @@ class TrajectoryLeader(LeaderBase):
         route = plan_route(start, goal, self.leader_map, cfg.size, via=via)
         points = waypoints_every(route.path, cfg.step_cells, route.bends)
         durations = [cfg.dwell] * (len(points) - 1) + [cfg.final_dwell]
+        if cfg.recall_at is not None and cfg.recall_at != cfg.hold_goal_until:
+            points, durations = self._with_recall(points, durations)
         if cfg.hold_goal_until is not None:
             points, durations = [goal, *points], [cfg.hold_goal_until, *durations]
         self.trajectory = WaypointTrajectory(
@@ -149,6 +167,24 @@ class TrajectoryLeader(LeaderBase):
             length=cfg.length,
             rule=cfg.rule,
         )
+
+    def _with_recall(
+        self, points: list[tuple[int, int]], durations: list[int]
+    ) -> tuple[list[tuple[int, int]], list[int]]:
+        """The route led twice: the first lead, the goal held until ``recall_at``, the route again at
+        ``recall_dwell`` per waypoint, the goal for ``final_dwell``. A recall at the first call is one call."""
+        cfg = self.config
+        assert cfg.recall_at is not None and cfg.hold_goal_until is not None  # checked by the config
+        first_lead = sum(durations[:-1])
+        wait = cfg.recall_at - cfg.hold_goal_until - first_lead
+        if wait < 1:
+            raise ConfigError(
+                f"leader {cfg.name or 'trajectory'}: recall_at {cfg.recall_at} comes before the first lead reaches "
+                f"the goal (step {cfg.hold_goal_until + first_lead}); allowed: recall_at == hold_goal_until (one "
+                f"call) or > {cfg.hold_goal_until + first_lead}"
+            )
+        again = [cfg.recall_dwell or cfg.dwell] * (len(points) - 1)
+        return [*points, *points], [*durations[:-1], wait, *again, cfg.final_dwell]
 
     @property
     def length(self) -> int | None:

@@ -305,6 +305,13 @@ class HandoffCandidate(StrictModel):
     follow_from: int = Field(
         0, ge=0, description="the step from which agents that have not eaten in the zone follow it (before: `then`)"
     )
+    keepers_until: int | None = Field(
+        None,
+        ge=0,
+        description="with follow_from: agents that ate outside the zone in the last keeper_window steps keep "
+        "eating with `then` until this step (none: they follow at follow_from)",
+    )
+    keeper_window: int = Field(32, ge=1, description="steps since an agent last ate outside the zone, for a keeper")
     temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
 
     def follower_candidate(self, trained: Sequence[FollowerCandidate]) -> FollowerCandidate:
