@@ -268,7 +268,9 @@ def keepers_block() -> str:
 
 def _retrained_late_call(keepers: dict, moonshot: dict) -> list[str]:
     """Per seed, the late call's figures in the keepers' runs against those in docs/results/moonshot.json."""
-    pair = "goal_call+late_handoff"
+    from ctma.experiments.tradeoff_curves import KEEPERS_REFERENCES
+
+    pair = KEEPERS_REFERENCES[0]  # the late call the keepers' curve starts from
     committed = {run["seed"]: run["fixed_pairs"][pair] for run in moonshot["teams"]["moonshot"]["runs"]}
     return [
         f"seed {row['seed']}: {row['crossed_mean']:.2f} crossed / {row['apples_per_agent_mean']:.2f} apples against "

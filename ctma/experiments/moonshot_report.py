@@ -414,7 +414,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         ax.annotate(str(number), (a, c), fontsize=6, xytext=(3, 3), textcoords="offset points")
         pair_key.append(f"{number:>2}  {pair}")
     fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(pair_key), fontsize=7, va="center", family="monospace")
-    for (name, curve), colour in zip(results.get("tradeoff_curves", {}).items(), ("tab:purple", "tab:brown", "tab:red"),
+    for (name, curve), colour in zip(results.get("tradeoff_curves", {}).items(), ("tab:purple", "tab:brown"),
                                      strict=False):
         apples = [point_summary(point, "apples_per_agent_mean")[0] for point in curve["points"]]
         crossed = [point_summary(point, "crossed_mean")[0] for point in curve["points"]]

@@ -144,30 +144,40 @@ def tradeoff_sweeps(
         ConfigError: If a run lacks a candidate a curve varies, or a point that is one of the run's own pairs
             does not reproduce the run's recorded evaluation of it.
     """
-    curves: dict[str, Any] = {
+    curves = _empty_curves(sweeps)
+    for run in runs:
+        _sweep_run(_RunEvaluation.load(run), episodes, sweeps, curves)
+    return curves
+
+
+def _empty_curves(sweeps: Mapping[str, tuple[str, str, str, Sequence[int]]]) -> dict[str, Any]:
+    """Each curve of ``sweeps`` with its points and no run played yet."""
+    return {
         name: {"pair": f"{leader}+{follower}", "parameter": parameter,
                "points": [{"value": value, "runs": [], "pair": None} for value in values]}
         for name, (leader, follower, parameter, values) in sweeps.items()
     }
-    for run in runs:
-        evaluation = _RunEvaluation.load(run)
-        candidates = evaluation.candidates
-        comparable = bool(evaluation.recorded) and episodes in (None, evaluation.config.evaluation.episodes)
-        for name, (leader_name, follower_name, _, values) in sweeps.items():
-            try:
-                leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
-            except KeyError as error:
-                raise ConfigError(f"{run}: the {name} curve varies {leader_name}+{follower_name}: {error}") from None
-            for point, value in zip(curves[name]["points"], values, strict=True):
-                pair = SWEEP_PAIRS[name](leader, follower, value)
-                row = evaluation.play(pair, episodes)
-                own = _own_pair(candidates, pair)
-                if own is not None and comparable:
-                    _check_reproduces(run, own, row, evaluation.recorded)
-                if own is not None and (comparable or not evaluation.recorded):
-                    point["pair"] = own
-                point["runs"].append(row)
-    return curves
+
+
+def _sweep_run(evaluation: _RunEvaluation, episodes: int | None,
+               sweeps: Mapping[str, tuple[str, str, str, Sequence[int]]], curves: dict[str, Any]) -> None:
+    """One run's points of every curve, appended to ``curves`` (see :func:`tradeoff_sweeps`)."""
+    run, candidates = evaluation.path, evaluation.candidates
+    comparable = bool(evaluation.recorded) and episodes in (None, evaluation.config.evaluation.episodes)
+    for name, (leader_name, follower_name, _, values) in sweeps.items():
+        try:
+            leader, follower = candidates.leader(leader_name), candidates.follower(follower_name)
+        except KeyError as error:
+            raise ConfigError(f"{run}: the {name} curve varies {leader_name}+{follower_name}: {error}") from None
+        for point, value in zip(curves[name]["points"], values, strict=True):
+            pair = SWEEP_PAIRS[name](leader, follower, value)
+            row = evaluation.play(pair, episodes)
+            own = _own_pair(candidates, pair)
+            if own is not None and comparable:
+                _check_reproduces(run, own, row, evaluation.recorded)
+            if own is not None and (comparable or not evaluation.recorded):
+                point["pair"] = own
+            point["runs"].append(row)
 
 
 KEEPERS_SWEEPS = {"home_keepers": KEEPERS_SWEEP}
@@ -185,32 +195,39 @@ def play_pairs(runs: Sequence[Path], pairs: Sequence[str], episodes: int | None 
     """
     rows: dict[str, list[dict]] = {pair: [] for pair in pairs}
     for run in runs:
-        evaluation = _RunEvaluation.load(run)
-        for pair in pairs:
-            leader_name, _, follower_name = pair.partition("+")
-            try:
-                chosen = evaluation.candidates.leader(leader_name), evaluation.candidates.follower(follower_name)
-            except KeyError as error:
-                raise ConfigError(f"{run}: no candidate pair {pair}: {error}") from None
-            rows[pair].append(evaluation.play(chosen, episodes))
+        _play_run(_RunEvaluation.load(run), pairs, episodes, rows)
     return rows
+
+
+def _play_run(evaluation: _RunEvaluation, pairs: Sequence[str], episodes: int | None,
+              rows: dict[str, list[dict]]) -> None:
+    """One run's row of each named pair, appended to ``rows`` (see :func:`play_pairs`)."""
+    for pair in pairs:
+        leader_name, _, follower_name = pair.partition("+")
+        try:
+            chosen = evaluation.candidates.leader(leader_name), evaluation.candidates.follower(follower_name)
+        except KeyError as error:
+            raise ConfigError(f"{evaluation.path}: no candidate pair {pair}: {error}") from None
+        rows[pair].append(evaluation.play(chosen, episodes))
 
 
 def keepers_results(runs: Sequence[Path], episodes: int | None = None) -> dict[str, Any]:
     """The keepers' curve of pipeline runs beside the same runs' :data:`KEEPERS_REFERENCES`, with what the runs
     trained (each follower's seed and budget), for docs/results/moonshot_keepers.json."""
-    from ctma.config import load_config, load_yaml
-    from ctma.pipeline import PipelineConfig
-
-    configs = [load_config(PipelineConfig, load_yaml(Path(run) / "config.yaml")) for run in runs]
-    first = configs[0]
+    evaluations = [_RunEvaluation.load(run) for run in runs]  # each run loaded once for curve and references
+    curves = _empty_curves(KEEPERS_SWEEPS)
+    references: dict[str, list[dict]] = {pair: [] for pair in KEEPERS_REFERENCES}
+    for evaluation in evaluations:
+        _sweep_run(evaluation, episodes, KEEPERS_SWEEPS, curves)
+        _play_run(evaluation, KEEPERS_REFERENCES, episodes, references)
+    first = evaluations[0].config
     return {
         "evaluation": {"map": first.game.map, "rules": first.game.rules,
                        "episodes": episodes or first.evaluation.episodes, "steps": first.evaluation.steps},
-        "runs": [{"seed": c.seed, "followers": {f.label: {k: f.params.get(k) for k in ("episodes", "steps")}
-                                               for f in c.followers}} for c in configs],
-        "curve": tradeoff_sweeps(runs, episodes, KEEPERS_SWEEPS)["home_keepers"],
-        "references": play_pairs(runs, KEEPERS_REFERENCES, episodes),
+        "runs": [{"seed": e.config.seed, "followers": {f.label: {k: f.params.get(k) for k in ("episodes", "steps")}
+                                                      for f in e.config.followers}} for e in evaluations],
+        "curve": curves["home_keepers"],
+        "references": references,
     }
 
 
@@ -290,8 +307,6 @@ def point_summary(point: dict[str, Any], key: str) -> tuple[float, float]:
 CURVE_TITLES = {
     "late_call": "late call (`goal_call+late_handoff`), by the step of the call",
     "home_eaters": "split team under `goal_park`, by the agents (0..k-1) that eat at home with the eaters' networks",
-    "home_keepers": f"late call that keeps the home pile's keepers (`goal_call+late_handoff`, the others called at "
-                    f"step {KEEPERS_FIRST_CALL}), by the step at which the keepers follow",
 }
 
 
