@@ -49,6 +49,12 @@ leaders:
   # A late call: the zone waits on the goal until step 300, then leads from the spawn along goal_park's route.
   - {id: trajectory, name: goal_call, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
                                                hold_goal_until: 300}}
+  # Calls for the keepers: the zone waits on the goal until step 150, leads along goal_park's route, and from
+  # step 350 (or 400) leads once more, 20 steps per waypoint, for the agents that kept the home pile.
+  - {id: trajectory, name: goal_keepers350, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
+                                                     hold_goal_until: 150, recall_at: 350, recall_dwell: 20}}
+  - {id: trajectory, name: goal_keepers400, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
+                                                     hold_goal_until: 150, recall_at: 400, recall_dwell: 20}}
 leader_eval_episodes: 4
 strategist:
   id: rehearsal
@@ -73,9 +79,19 @@ strategist:
       # eaten in the zone (parked on the rich pile) follow it with their harvester network, and eat again once
       # they have.
       - {name: late_handoff, first: harvester, then: eater, follow_from: 300}
+      # Late calls that keep the home pile's keepers, played by each phase's best members: from step 150 the
+      # agents not eating at home follow the zone, the keepers (agents that ate outside the zone in the last 32
+      # steps) eat on until step 350 (or 400) and then follow; every follower acts with the clone of the
+      # harvester member whose clones cross most, and once it has eaten in the zone with the clone of the eater
+      # member whose clones harvest most (trials of 8 episodes per member in the harvesters' sim).
+      - {name: keepers_clones350, first: harvester, then: eater, follow_from: 150, keepers_until: 350,
+         clone_best: true}
+      - {name: keepers_clones400, first: harvester, then: eater, follow_from: 150, keepers_until: 400,
+         clone_best: true}
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
             [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
-            [goal_park, mixed5], [park, handoff], [goal_park, handoff], [goal_call, late_handoff]]
+            [goal_park, mixed5], [park, handoff], [goal_park, handoff], [goal_call, late_handoff],
+            [goal_keepers350, keepers_clones350], [goal_keepers400, keepers_clones400]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

@@ -8,9 +8,15 @@ Usage::
 
 ``--grid`` is a ``ctma reproduce --presets baseline_t1.0_300 traj_T8_t1.5 --seeds 3`` output directory (the one
 docs/results/reproduce.json was imported from): the T8 followers are evaluated from its checkpoints, the
-baseline's figures are read from the committed grid results. Each run's small results (eval.json, report.md with
+baseline's figures are read from the committed grid results. Without that directory, ``--grid-rows FILE`` takes
+the grid's teams from an earlier results file made with ``--grid`` (its T8 and baseline rows, and the baseline's
+rows on the held-out variants): evaluating the same networks on the same episode seeds gives the same figures,
+so only the runs are played again. Each run's small results (eval.json, report.md with
 its learning curves and team GIF, strategist report) are copied to docs/results/moonshot/s<seed>/. Nothing is
 written unless every evaluation finished.
+
+    python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 \
+        --grid-rows docs/results/moonshot.json
 """
 
 from __future__ import annotations
@@ -32,7 +38,10 @@ COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/5_e
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", nargs="+", type=Path, required=True, help="the moonshot pipeline runs")
-    parser.add_argument("--grid", type=Path, required=True, help="the grid's ctma reproduce output directory")
+    grid_source = parser.add_mutually_exclusive_group(required=True)
+    grid_source.add_argument("--grid", type=Path, help="the grid's ctma reproduce output directory")
+    grid_source.add_argument("--grid-rows", type=Path,
+                             help="an earlier results file made with --grid: its grid teams' rows are reused")
     parser.add_argument("--out", type=Path, default=RESULTS / "moonshot.json")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per team and seed")
     args = parser.parse_args(argv)
@@ -59,18 +68,34 @@ def main(argv: list[str] | None = None) -> int:
         missing = [name for name in COPIED if not (run / name).is_file()]
         if missing:
             parser.error(f"{run} is no finished pipeline run: it lacks {', '.join(missing)}")
-    for preset in ("traj_T8_t1.5", "baseline_t1.0_300"):
+    for preset in ("traj_T8_t1.5", "baseline_t1.0_300") if args.grid is not None else ():
         if not (args.grid / preset / "run.json").is_file():
             parser.error(f"--grid {args.grid} lacks the run directory {preset}/ of a ctma reproduce grid")
 
     configs = [load_config(PipelineConfig, load_yaml(run / "config.yaml")) for run in args.runs]
+    recorded = _recorded_grid(parser, args, [config.seed for config in configs])
     # Every trained follower team of the runs (the split teams are assembled from them, trained nothing).
     budget = "; ".join(
         f"{f.label} {f.params['episodes']} episodes x {f.params.get('steps') or 500} steps"
         for f in configs[0].followers
     )
-    grid = ReproduceResults.load(RESULTS / "reproduce.json")
-    baseline_seeds = load_run_config(RunDir.open(args.grid / "baseline_t1.0_300", kind="train")).run_seeds()
+    if recorded is None:
+        grid = ReproduceResults.load(RESULTS / "reproduce.json")
+        baseline_seeds = load_run_config(RunDir.open(args.grid / "baseline_t1.0_300", kind="train")).run_seeds()
+        trajectory = evaluate_trajectory_followers(args.grid / "traj_T8_t1.5", episodes=args.episodes)
+        baseline = baseline_rows(grid)
+    else:
+        trajectory = recorded["teams"]["trajectory_followers"]["runs"]
+        baseline = recorded["teams"]["baseline"]["runs"]
+    held_out_baselines = {row["seed"]: row["variants"] for row in recorded["held_out"]} if recorded else {}
+
+    def held_out(run: Path, seed: int) -> list[dict]:
+        if recorded is not None:
+            return held_out_against_baseline(run, None, None, episodes=args.episodes,
+                                             recorded_baseline=held_out_baselines[seed])
+        return held_out_against_baseline(run, args.grid / "baseline_t1.0_300", baseline_seeds.index(seed),
+                                         episodes=args.episodes)
+
     results = {
         "evaluation": {"map": "food_d37", "rules": "paper", "episodes": args.episodes, "steps": 500},
         "teams": {
@@ -78,20 +103,15 @@ def main(argv: list[str] | None = None) -> int:
                 "budget": budget,
                 "runs": evaluate_moonshot(args.runs, episodes=args.episodes),
             },
-            "trajectory_followers": {
-                "budget": "3000 episodes x 500 steps",
-                "runs": evaluate_trajectory_followers(args.grid / "traj_T8_t1.5", episodes=args.episodes),
-            },
-            "baseline": {"budget": "3000 episodes x 300 steps", "runs": baseline_rows(grid)},
+            "trajectory_followers": {"budget": "3000 episodes x 500 steps", "runs": trajectory},
+            "baseline": {"budget": "3000 episodes x 300 steps", "runs": baseline},
         },
         "ceiling": _ceiling(),
         "tradeoff_curves": tradeoff_sweeps(args.runs, episodes=args.episodes),
         "held_out": [
             {
                 "seed": config.seed,
-                "variants": held_out_against_baseline(
-                    run, args.grid / "baseline_t1.0_300", baseline_seeds.index(config.seed), episodes=args.episodes
-                ),
+                "variants": held_out(run, config.seed),
                 "strategist": strategist_summary(run),
             }
             for run, config in zip(args.runs, configs, strict=True)
@@ -106,6 +126,24 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copyfile(run / name, destination)
     print(f"wrote {args.out} and {args.out.parent / 'moonshot'}/")
     return 0
+
+
+def _recorded_grid(parser: argparse.ArgumentParser, args: argparse.Namespace, seeds: list[int]) -> dict | None:
+    """The results file of ``--grid-rows`` (None with ``--grid``), checked to hold the grid's rows of every run's
+    seed at this evaluation's episodes."""
+    if args.grid_rows is None:
+        return None
+    if not args.grid_rows.is_file():
+        parser.error(f"--grid-rows {args.grid_rows} is no file")
+    recorded = json.loads(args.grid_rows.read_text())
+    if recorded.get("evaluation", {}).get("episodes") != args.episodes:
+        parser.error(f"--grid-rows {args.grid_rows} was evaluated on {recorded.get('evaluation', {}).get('episodes')} "
+                     f"episodes, not --episodes {args.episodes}")
+    held = {row["seed"] for row in recorded.get("held_out", [])}
+    missing = [seed for seed in seeds if seed not in held]
+    if missing:
+        parser.error(f"--grid-rows {args.grid_rows} has no held-out baseline rows of seeds {missing}")
+    return recorded
 
 
 def _ceiling() -> dict:

@@ -421,8 +421,18 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
         assert set(split.parts) == {"eater", "harvester"}
     # The handoff team follows with the harvesters and eats with the eaters; a rehearsal strategist chooses.
     assert [(h.first, h.then, h.then_sees_zone, h.follow_from) for h in settings.handoff_followers] == [
-        ("harvester", "eater", False, 0), ("harvester", "eater", False, 300)
+        ("harvester", "eater", False, 0), ("harvester", "eater", False, 300), ("harvester", "eater", False, 150),
+        ("harvester", "eater", False, 150),
     ]
+    # The keepers' late calls play each phase with its best members' clones, the keepers following at 350 or
+    # 400, called by leaders that lead a second time then.
+    keepers = {h.name: h for h in settings.handoff_followers if h.clone_best}
+    assert {name: h.keepers_until for name, h in keepers.items()} == {"keepers_clones350": 350,
+                                                                      "keepers_clones400": 400}
+    for step in (350, 400):
+        recall = next(leader for leader in config.leaders if leader.name == f"goal_keepers{step}")
+        assert (recall.params["hold_goal_until"], recall.params["recall_at"]) == (150, step)
+        assert (f"goal_keepers{step}", f"keepers_clones{step}") in settings.pairs
     assert config.strategist.id == "rehearsal"
     # The late call's leader waits on the goal until the late handoff's agents are called.
     call = next(leader for leader in config.leaders if leader.name == "goal_call")

@@ -30,6 +30,8 @@ FollowerFactory = Callable[[int, int], Actor]
 """``factory(num_envs, seed) -> actor``: a fresh follower actor for one batch of episodes."""
 FollowerSource = Actor | FollowerFactory
 """An actor (its ``reset()`` is called, when it has one, before each batch) or a :data:`FollowerFactory`."""
+StepHook = Callable[[Any, EpisodeStep], None]
+"""``on_step(sim, step)``: watches a rollout's sim after each step (what the leader's metrics do not measure)."""
 
 
 # ---------------------------------------------------------------------- zone rows and what a leader sees
@@ -148,6 +150,7 @@ def rollout_leader(
     crossed_region: Zone | None = PAPER_CROSSED_REGION,
     seed: int = 0,
     problem: Any = None,
+    on_step: StepHook | None = None,
 ) -> LeaderRollout:
     """Play ``num_envs`` episodes of ``steps`` steps in one batch: the leader moves each env's zone.
 
@@ -160,6 +163,8 @@ def rollout_leader(
         crossed_region: Eating inside it counts as crossing; ``None``: nobody can cross (no rich region).
         seed: Seeds the follower factory and the leader's own randomness.
         problem: Handed to the leader's reset (its goal), if given.
+        on_step: Called after every step with the sim and the step (e.g.
+            :meth:`ctma.eval.harvest.HarvestMetrics.observe`).
 
     Returns:
         The :class:`LeaderRollout`.
@@ -186,6 +191,8 @@ def rollout_leader(
             crossed = metrics.crossed()
             first = np.where(np.isnan(first) & (crossed > 0), step.frame + 1, first)
             majority = np.where(np.isnan(majority) & (crossed > N / 2), step.frame + 1, majority)
+        if on_step is not None:
+            on_step(env, step)
 
     play_episodes(env, actor, steps, zones=leader.zone_array, on_step=watch, actor_name="follower actor")
     crossed = metrics.crossed() if crossed_region is not None else np.zeros(num_envs, dtype=np.int64)
@@ -212,6 +219,7 @@ def evaluate_leader(
     problem: Any = None,
     score: LeaderScore | None = None,
     confidence: float = 0.95,
+    on_step: StepHook | None = None,
 ) -> dict[str, Any]:
     """Evaluate a leader with a follower actor: all episodes as one batch.
 
@@ -227,6 +235,7 @@ def evaluate_leader(
         problem: The problem handed to the leader's reset.
         score: How to score an episode (default :class:`LeaderScore`).
         confidence: Level of the t confidence intervals.
+        on_step: Called after every step with the sim and the step (:func:`rollout_leader`).
 
     Returns:
         ``crossed_mean``, ``crossed_ci``, ``apples_per_agent_mean``, ``apples_per_agent_ci``, ``score_mean``,
@@ -243,7 +252,7 @@ def evaluate_leader(
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     rollout = rollout_leader(
-        leader, follower_actor, game, episodes, steps, crossed_region, seed, problem
+        leader, follower_actor, game, episodes, steps, crossed_region, seed, problem, on_step
     )
     scores = (score or LeaderScore()).per_env(rollout)
 
@@ -281,6 +290,7 @@ __all__ = [
     "FollowerSource",
     "LeaderRollout",
     "LeaderScore",
+    "StepHook",
     "evaluate_leader",
     "follower_for",
     "followers_with_zone",

@@ -15,12 +15,13 @@ with a 95% t-interval over seeds.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
 from ctma.experiments.results import seed_summary
 from ctma.experiments.tradeoff_curves import curve_label, curve_points, pair_of_row, point_summary
@@ -102,12 +103,21 @@ def baseline_rows(grid: Any, preset: str = "baseline_t1.0_300", checkpoint: int 
 
 
 def held_out_against_baseline(
-    run: Path, baseline_run: Path, baseline_index: int, episodes: int = 30, steps: int = 500
+    run: Path, baseline_run: Path | None, baseline_index: int | None, episodes: int = 30, steps: int = 500,
+    recorded_baseline: Sequence[Mapping[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """On each held-out variant of a pipeline run's strategist: its choice against the temperature baseline,
     both played as the strategist's payoff table plays a pair (the variant's rich region is the crossed
     region, the strategist's score), ``episodes`` x ``steps``, the same episode seeds for both; and every other
-    candidate pair on the same episodes (``scores``, ``best``): whether any candidate beat the baseline there."""
+    candidate pair on the same episodes (``scores``, ``best``): whether any candidate beat the baseline there.
+
+    The episode seeds come from the run's seed and the variant alone, so the baseline's rows of an earlier
+    results file of the same seed (``recorded_baseline``: its ``held_out`` variants) are what playing the
+    baseline run again gives; with them no baseline run is needed.
+
+    Raises:
+        ConfigError: If ``recorded_baseline`` lacks a held-out variant of the run's strategist.
+    """
     from ctma.config import load_config, load_yaml
     from ctma.eval.leader import evaluate_leader
     from ctma.pipeline import PipelineConfig, RunLayout
@@ -122,7 +132,11 @@ def held_out_against_baseline(
     strategist = load_strategist(layout)
     train = type(strategist).TrainConfig.model_validate(config.strategist.train or {})
     settings = train.evaluation
-    baseline = team_from_train_run(baseline_run, run=baseline_index)
+    recorded = {row["variant"]: row for row in recorded_baseline} if recorded_baseline is not None else None
+    baseline = (team_from_train_run(baseline_run, run=baseline_index)
+                if recorded is None and baseline_run is not None else None)
+    if recorded is None and baseline is None:
+        raise ConfigError("held-out rows need the baseline's run or its recorded rows")
     rows = []
     for variant in variant_family(train.held_out):
         game = variant.config(**settings.game, episode_length=steps)
@@ -141,10 +155,18 @@ def held_out_against_baseline(
             )
         chosen = played[pair_name(choice)]
         best = max(played, key=lambda name: played[name]["score_mean"])
-        base = evaluate_leader(
-            NoLeader(), lambda num_envs, actor_seed: baseline.actor(actor_seed),
-            game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
-        )
+        if recorded is not None:
+            if variant.name not in recorded:
+                raise ConfigError(f"the recorded baseline has no held-out row of variant {variant.name!r}; it has "
+                                  f"{sorted(recorded)}")
+            base = {k: recorded[variant.name][f"baseline_{k}"]
+                    for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")}
+        else:
+            assert baseline is not None
+            base = evaluate_leader(
+                NoLeader(), lambda num_envs, actor_seed: baseline.actor(actor_seed),
+                game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
+            )
         rows.append({
             "variant": variant.name,
             "rich_pile": HAS_RICH.get(variant.name, True),

@@ -106,8 +106,10 @@ class _RunEvaluation:
             recorded=json.loads(layout.evaluation.read_text()) if layout.evaluation.is_file() else {},
         )
 
-    def play(self, pair: tuple[LeaderCandidate, FollowerCandidate], episodes: int | None) -> dict[str, Any]:
-        """One pair on the evaluate step's episodes (``episodes`` of them, default the step's own)."""
+    def play(self, pair: tuple[LeaderCandidate, FollowerCandidate], episodes: int | None,
+             on_step: Any = None) -> dict[str, Any]:
+        """One pair on the evaluate step's episodes (``episodes`` of them, default the step's own); ``on_step``
+        watches every step (:func:`ctma.eval.leader.evaluate_leader`'s hook)."""
         from ctma.eval.leader import evaluate_leader
         from ctma.pipeline.steps import evaluation_game, evaluation_seed
         from ctma.roles.strategist import candidate_team
@@ -117,7 +119,7 @@ class _RunEvaluation:
         game, seed = evaluation_game(config), evaluation_seed(config)
         leader, actor = candidate_team(*pair, self.problem, game, episodes, seed)
         result = evaluate_leader(leader, actor, game, episodes, config.evaluation.steps, config.crossed_region,
-                                 seed, problem=self.problem)
+                                 seed, problem=self.problem, on_step=on_step)
         return {"seed": config.seed, **{k: result[k] for k in _SUMMARY_KEYS}}
 
 

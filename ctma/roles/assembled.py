@@ -3,7 +3,7 @@ what they share. They train nothing: their config names the trained run director
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -21,15 +21,43 @@ class TrainedRun(StrictModel):
 
     run_dir: str = Field(..., min_length=1, description="the trained follower team's run directory")
     checkpoint: int | None = Field(None, ge=1, description="which checkpoint (default: the latest)")
+    members: list[int] | None = Field(
+        None,
+        description="which of the team's networks each agent acts with (agent i: members[i]; a member named "
+        "for every agent makes a team of its clones); default: agent i acts with network i",
+    )
 
 
 def trained_policy(run: TrainedRun, device: Any = "cpu") -> BatchedTeamPolicy:
-    """The networks of a trained team, read from its run (the run's first run of the batch)."""
+    """The networks of a trained team, read from its run (the run's first run of the batch), each agent's
+    network chosen by ``run.members``.
+
+    Raises:
+        ConfigError: If ``members`` does not name one of the team's networks for each of its agents.
+    """
     from ctma.io.runs import RunDir
     from ctma.training.run import load_trainer
 
     _, trainer, _ = load_trainer(RunDir.open(run.run_dir), run.checkpoint)
-    return trainer.policy_for_run(0).to(device)
+    policy = trainer.policy_for_run(0)
+    if run.members is not None:
+        policy = with_members(policy, run.members, what=run.run_dir)
+    return policy.to(device)
+
+
+def with_members(policy: BatchedTeamPolicy, members: Sequence[int], what: str = "the team") -> BatchedTeamPolicy:
+    """A policy whose agent i acts with ``policy``'s member ``members[i]`` (one network per agent).
+
+    Raises:
+        ConfigError: If ``members`` does not name one member of ``policy`` per agent.
+    """
+    count = policy.num_members
+    if len(members) != count or any(not 0 <= m < count for m in members):
+        raise ConfigError(
+            f"members of {what} must name one of its networks 0..{count - 1} for each of its {count} agents, "
+            f"got {list(members)}"
+        )
+    return policy.select_networks([policy.network_of(m) for m in members], members_per_network=1)
 
 
 class AssembledFollower(Follower):
@@ -56,4 +84,4 @@ class AssembledFollower(Follower):
         return self
 
 
-__all__ = ["AssembledFollower", "TrainedRun", "trained_policy"]
+__all__ = ["AssembledFollower", "TrainedRun", "trained_policy", "with_members"]

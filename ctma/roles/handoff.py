@@ -46,6 +46,11 @@ class HandoffFollowerConfig(StrictModel):
 
     first: HandoffStage = Field(..., description="the team each agent acts with until it has eaten in the zone")
     then: HandoffStage = Field(..., description="the team each agent acts with afterwards")
+    after_handoff: HandoffStage | None = Field(
+        None,
+        description="the team each agent acts with once it has eaten in the zone (e.g. `then` with members: a "
+        "team of its best harvester's clones); default: `then`, each agent its own network",
+    )
     then_sees_zone: bool = Field(
         False, description="whether the `then` networks see the target zone (default: cleared from their views)"
     )
@@ -99,6 +104,8 @@ class HandoffActor:
             last ``keeper_window`` steps (a keeper of a pile at home) still acts with ``then``; ``None``: no
             agent is kept.
         keeper_window: Steps since an agent's last apple outside the zone within which it is a keeper.
+        after: The networks an agent acts with once it has eaten in the zone (``None``: ``then``'s); agents
+            not yet handed off (before ``follow_from``, keepers) act with ``then``.
 
     Raises:
         ConfigError: If the two teams differ in size or in their views.
@@ -115,21 +122,24 @@ class HandoffActor:
         follow_from: int = 0,
         keepers_until: int | None = None,
         keeper_window: int = 32,
+        after: BatchedTeamPolicy | None = None,
     ) -> None:
         from ctma.seeding import numpy_rng
 
-        if first.num_members != then.num_members:
-            raise ConfigError(
-                f"handoff teams must be of one size: first has {first.num_members} agents, then {then.num_members}"
-            )
-        if (first.view_width, first.view_depth) != (then.view_width, then.view_depth):
-            raise ConfigError(
-                f"handoff teams must see one view: first {first.view_width}x{first.view_depth}, "
-                f"then {then.view_width}x{then.view_depth}"
-            )
+        for name, team in (("then", then), ("after", after)):
+            if team is None:
+                continue
+            if first.num_members != team.num_members:
+                raise ConfigError(f"handoff teams must be of one size: first has {first.num_members} agents, "
+                                  f"{name} {team.num_members}")
+            if (first.view_width, first.view_depth) != (team.view_width, team.view_depth):
+                raise ConfigError(
+                    f"handoff teams must see one view: first {first.view_width}x{first.view_depth}, "
+                    f"{name} {team.view_width}x{team.view_depth}"
+                )
         if not temperature > 0:
             raise ValueError(f"temperature must be > 0, got {temperature!r}")
-        self.first, self.then = first, then
+        self.first, self.then, self.after = first, then, after
         self.temperature = float(temperature)
         self.then_sees_zone = bool(then_sees_zone)
         if follow_from < 0:
@@ -174,11 +184,23 @@ class HandoffActor:
         if not with_then.any():
             return action_probs(self.first, obs, self._temps, 1)[0]
         then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
-        after = action_probs(self.then, then_obs, self._temps, 1)[0]
+        eating = self._eating_probs(then_obs, with_then)
         if with_then.all():
-            return after
+            return eating
         before = action_probs(self.first, obs, self._temps, 1)[0]
-        return np.where(with_then[..., None], after, before)
+        return np.where(with_then[..., None], eating, before)
+
+    def _eating_probs(self, then_obs: np.ndarray, with_then: np.ndarray) -> np.ndarray:
+        """The probabilities of the agents acting with ``then``: ``after``'s for those handed off."""
+        assert self.handed_off is not None  # allocated by probs
+        after_handoff = self.handed_off & with_then
+        if self.after is None or not after_handoff.any():
+            return action_probs(self.then, then_obs, self._temps, 1)[0]
+        after = action_probs(self.after, then_obs, self._temps, 1)[0]
+        if after_handoff.all():
+            return after
+        home = action_probs(self.then, then_obs, self._temps, 1)[0]
+        return np.where(after_handoff[..., None], after, home)
 
     def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
         probs = self.probs(packed_obs)
@@ -213,6 +235,11 @@ class HandoffFollower(AssembledFollower):
         """The ``first`` and ``then`` teams' networks."""
         return trained_policy(self.config.first, self.device), trained_policy(self.config.then, self.device)
 
+    def after_policy(self) -> BatchedTeamPolicy | None:
+        """The ``after_handoff`` team's networks (``None``: the agents go on with ``then``'s)."""
+        after = self.config.after_handoff
+        return None if after is None else trained_policy(after, self.device)
+
     def actor(self, *, seed: int = 0, **options: Any) -> Actor:
         """A sampling :class:`HandoffActor` of the two teams (one stream for the whole team, seeded ``seed``)."""
         if options:
@@ -227,6 +254,7 @@ class HandoffFollower(AssembledFollower):
             follow_from=self.config.follow_from,
             keepers_until=self.config.keepers_until,
             keeper_window=self.config.keeper_window,
+            after=self.after_policy(),
         )
 
 

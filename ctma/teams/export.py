@@ -84,6 +84,8 @@ def write_team_dir(team: NetworkTeam, root: Path) -> Path:
     files = [(spec.networks, team.policy)]
     if spec.handoff is not None and team.then_policy is not None:
         files.append((spec.handoff.networks, team.then_policy))
+    if spec.handoff is not None and spec.handoff.after_networks is not None and team.after_policy is not None:
+        files.append((spec.handoff.after_networks, team.after_policy))
     payloads = {}
     for networks, policy in files:
         payloads[networks.file] = tensor_file_bytes(policy.cpu())

@@ -13,7 +13,9 @@ from typing import Any
 
 from ctma.config import ConfigError
 from ctma.eval.protocol import EvalProtocolConfig
+from ctma.learn.networks import BatchedTeamPolicy
 from ctma.teams.spec import (
+    AFTER_NETWORKS_FILE,
     SPEC_FILE,
     THEN_NETWORKS_FILE,
     Budget,
@@ -64,8 +66,11 @@ def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
 def _read_network_team(path: Any, source: str, kind: Any, device: Any) -> NetworkTeam:
     """A team directory's team: its spec, its networks and (a handoff team) its second networks."""
     spec, policy = read_team_dir(path, source)
-    then = read_networks(path, spec.handoff.networks, source) if spec.handoff is not None else None
-    return NetworkTeam(spec, policy, source, kind, device=device, then_policy=then)
+    handoff = spec.handoff
+    then = read_networks(path, handoff.networks, source) if handoff is not None else None
+    after = (read_networks(path, handoff.after_networks, source)
+             if handoff is not None and handoff.after_networks is not None else None)
+    return NetworkTeam(spec, policy, source, kind, device=device, then_policy=then, after_policy=after)
 
 
 def load_team(
@@ -270,7 +275,8 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
         }
     )
     return NetworkTeam(
-        spec, networks.policy, str(path), "pipeline", device=device, then_policy=networks.then_policy
+        spec, networks.policy, str(path), "pipeline", device=device, then_policy=networks.then_policy,
+        after_policy=networks.after_policy,
     )
 
 
@@ -313,8 +319,16 @@ def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
             f"handoff teams must be of one size: first has {first.policy.num_members} agents, "
             f"then {then.policy.num_members}"
         )
+    # Members chosen from a team are exported as the networks the agents act with (clones included).
+    first_policy, then_policy = _chosen_members(first.policy, config.first), _chosen_members(then.policy, config.then)
+    after_policy = None
+    if config.after_handoff is not None:
+        after = team_from_train_run(config.after_handoff.run_dir, run=0, checkpoint=config.after_handoff.checkpoint)
+        after_policy = _chosen_members(after.policy, config.after_handoff)
     handoff = HandoffNetworks(
-        networks=networks_spec(then.policy, sha256_hex(tensor_file_bytes(then.policy)), THEN_NETWORKS_FILE),
+        networks=networks_spec(then_policy, sha256_hex(tensor_file_bytes(then_policy)), THEN_NETWORKS_FILE),
+        after_networks=None if after_policy is None else networks_spec(
+            after_policy, sha256_hex(tensor_file_bytes(after_policy)), AFTER_NETWORKS_FILE),
         then_sees_zone=config.then_sees_zone,
         follow_from=config.follow_from,
         keepers_until=config.keepers_until,
@@ -331,15 +345,35 @@ def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
                 f"not yet in the zone {first.spec.description} until they eat in it)"
                 if config.follow_from
                 else f"a handoff team ({first.spec.description}, then {then.spec.description})"
-            ),
+            ) + _members_text(config),
             "temperature": config.temperature,
+            "networks": networks_spec(first_policy, sha256_hex(tensor_file_bytes(first_policy))),
             "handoff": handoff,
         }
     )
     return NetworkTeam(
-        TeamSpec.model_validate(spec.model_dump()), first.policy, first.source, "train", device=device,
-        then_policy=then.policy,
+        TeamSpec.model_validate(spec.model_dump()), first_policy, first.source, "train", device=device,
+        then_policy=then_policy, after_policy=after_policy,
     )
+
+
+def _chosen_members(policy: BatchedTeamPolicy, run: Any) -> BatchedTeamPolicy:
+    """``policy`` with the members ``run`` (a :class:`~ctma.roles.assembled.TrainedRun`) chooses, if any."""
+    from ctma.roles.assembled import with_members
+
+    return policy if run.members is None else with_members(policy, run.members, what=run.run_dir)
+
+
+def _members_text(config: Any) -> str:
+    """What a handoff team's chosen members are, for its description ("" when every agent acts as itself)."""
+    parts = []
+    for what, run in (("follows", config.first), ("eats at home", config.then),
+                      ("eats once handed off", config.after_handoff)):
+        if run is not None and run.members is not None:
+            chosen = sorted(set(run.members))
+            parts.append(f"{what} as member{'s' if len(chosen) > 1 else ''} {', '.join(map(str, chosen))} of "
+                         f"{Path(run.run_dir).name}")
+    return f"; every agent {'; '.join(parts)}" if parts else ""
 
 
 def lead_team(
@@ -392,7 +426,8 @@ def lead_team(
         }
     )
     return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), team.policy, team.source, team.kind,
-                       device=next(team.policy.parameters()).device, then_policy=team.then_policy)
+                       device=next(team.policy.parameters()).device, then_policy=team.then_policy,
+                       after_policy=team.after_policy)
 
 
 __all__ = [

@@ -32,6 +32,7 @@ FORMAT: Final = "ctma-team-v1"
 SPEC_FILE = "team.json"
 NETWORKS_FILE = "networks.safetensors"
 THEN_NETWORKS_FILE = "then.safetensors"
+AFTER_NETWORKS_FILE = "after.safetensors"
 
 SeedRule = Literal["train-checkpoint", "pipeline"]
 """How the evaluation seed S seeds a team's actors.
@@ -132,6 +133,11 @@ class HandoffNetworks(StrictModel):
     team's)."""
 
     networks: NetworksSpec = Field(..., description="the second team's tensor file (then.safetensors)")
+    after_networks: NetworksSpec | None = Field(
+        None,
+        description="the networks each agent acts with once it has eaten inside the zone (after.safetensors, "
+        "e.g. the clones of the second team's best harvester); none: the second team's",
+    )
     then_sees_zone: bool = Field(False, description="whether these networks see the target zone")
     follow_from: int = Field(
         0, ge=0, description="the step from which agents that have not eaten in the zone follow it (before: these)"
@@ -252,7 +258,11 @@ def sha256_hex(data: bytes) -> str:
 def team_json_text(spec: TeamSpec) -> str:
     """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes; a team without
     a handoff has no ``handoff`` key)."""
-    data = spec.model_dump(mode="json", exclude={"handoff"} if spec.handoff is None else None)
+    exclude: Any = (
+        {"handoff"} if spec.handoff is None
+        else {"handoff": {"after_networks"}} if spec.handoff.after_networks is None else None
+    )  # keys a team without them never had, so that its bytes stay as they were
+    data = spec.model_dump(mode="json", exclude=exclude)
     return json.dumps(data, indent=2) + "\n"
 
 
@@ -302,6 +312,7 @@ def read_networks(path: Path | Any, networks: NetworksSpec, where: str) -> Batch
 
 
 __all__ = [
+    "AFTER_NETWORKS_FILE",
     "Budget",
     "EvaluationSpec",
     "FORMAT",

@@ -137,6 +137,8 @@ class NetworkTeam(Team):
         kind: ``train``, ``pretrained`` or ``directory``.
         device: Where the networks act.
         then_policy: A handoff team's second networks (``spec.handoff`` describes them); ``None`` otherwise.
+        after_policy: A handoff team's networks after the handoff (``spec.handoff.after_networks``), if it has
+            its own.
     """
 
     def __init__(
@@ -147,14 +149,18 @@ class NetworkTeam(Team):
         kind: TeamKind,
         device: Any = "cpu",
         then_policy: BatchedTeamPolicy | None = None,
+        after_policy: BatchedTeamPolicy | None = None,
     ) -> None:
         if policy.num_members != spec.num_agents:
             raise ConfigError(f"team {source}: {policy.num_members} networks' members for {spec.num_agents} agents")
         if (then_policy is None) != (spec.handoff is None):
             raise ConfigError(f"team {source}: a handoff team needs its second networks, and only it has them")
+        if (after_policy is None) != (spec.handoff is None or spec.handoff.after_networks is None):
+            raise ConfigError(f"team {source}: networks after the handoff go with a spec that names them")
         self.spec = spec
         self.policy = policy.to(device)
         self.then_policy = then_policy.to(device) if then_policy is not None else None
+        self.after_policy = after_policy.to(device) if after_policy is not None else None
         self.source = source
         self.kind = kind
         self.label = _networks_label(spec) + (f" led by {spec.leader.label}" if spec.leader is not None else "")
@@ -177,6 +183,7 @@ class NetworkTeam(Team):
                 follow_from=self.spec.handoff.follow_from,
                 keepers_until=self.spec.handoff.keepers_until,
                 keeper_window=self.spec.handoff.keeper_window,
+                after=self.after_policy,
             )
         return PolicyActor(self.policy, self.spec.temperature, seed)
 

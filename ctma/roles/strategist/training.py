@@ -293,6 +293,23 @@ def _trained_runs(trained: Sequence[FollowerCandidate]) -> dict[str, str]:
     return {f.name: f.params.get("run_dir") or f"(the run of {f.name})" for f in trained if f.id == "reinforce"}
 
 
+_MEMBER_TRIALS: dict[tuple[str, str, int, int, float], tuple[list[float], list[float]]] = {}
+"""The member trials of the handoff candidates that clone their best members, by (first run, then run, episodes,
+seed, temperature): deterministic, so played once per process."""
+
+
+def _member_trials(first_dir: str, then_dir: str, episodes: int, seed: int,
+                   temperature: float) -> tuple[list[float], list[float]]:
+    """The follow scores of ``first``'s members, then the harvest scores of ``then``'s behind the best follower's
+    clones (:mod:`ctma.roles.members`)."""
+    from ctma.roles.assembled import TrainedRun
+    from ctma.roles.members import best_member, follow_scores, harvest_scores
+
+    follow = follow_scores(TrainedRun(run_dir=first_dir), episodes, seed, temperature)
+    leading = TrainedRun(run_dir=first_dir, members=[best_member(follow)] * len(follow))
+    return follow, harvest_scores(leading, TrainedRun(run_dir=then_dir), episodes, seed, temperature)
+
+
 class HandoffCandidate(StrictModel):
     """A handoff follower team built from two of the pipeline's trained followers
     (:class:`~ctma.roles.handoff.HandoffFollower`): each agent follows the zone with ``first``'s network until
@@ -313,9 +330,18 @@ class HandoffCandidate(StrictModel):
     )
     keeper_window: int = Field(32, ge=1, description="steps since an agent last ate outside the zone, for a keeper")
     temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
+    clone_best: bool = Field(
+        False,
+        description="every agent follows with the clone of `first`'s member whose clones cross most, and once "
+        "handed off eats with the clone of `then`'s member whose clones harvest most, both measured in trials in "
+        "`first`'s training sim (ctma.roles.members); agents not handed off act with their own `then` networks",
+    )
+    member_trials: int = Field(8, ge=1, description="with clone_best: episodes of each member's trial")
 
-    def follower_candidate(self, trained: Sequence[FollowerCandidate]) -> FollowerCandidate:
-        """The candidate, its two teams' run directories taken from the trained followers.
+    def follower_candidate(self, trained: Sequence[FollowerCandidate], seed: int = 0,
+                           message: Callable[[str], None] | None = None) -> FollowerCandidate:
+        """The candidate, its two teams' run directories taken from the trained followers (with
+        ``clone_best``, its members chosen by trials seeded from ``seed``, each choice told to ``message``).
 
         Raises:
             ConfigError: If ``first`` or ``then`` names no trained follower (naming the trained ones).
@@ -327,11 +353,35 @@ class HandoffCandidate(StrictModel):
                 f"handoff follower {self.name!r}: {unknown} are not trained followers of this pipeline; "
                 f"trained: {sorted(runs)}"
             )
-        settings = self.model_dump(exclude={"name", "first", "then"})  # the team's own fields, as they are
+        settings = self.model_dump(exclude={"name", "first", "then", "clone_best", "member_trials"})
+        first, then = {"run_dir": runs[self.first]}, {"run_dir": runs[self.then]}
+        trained_runs = {f.name for f in trained if f.params.get("run_dir")}
+        after = None
+        if self.clone_best and {self.first, self.then} <= trained_runs:  # a planned lesson has no networks yet
+            first, after = self._best_members(first, then, seed, message)
         params = HandoffFollowerConfig.model_validate(
-            {"first": {"run_dir": runs[self.first]}, "then": {"run_dir": runs[self.then]}, **settings}
+            {"first": first, "then": then, "after_handoff": after, **settings}
         ).model_dump(mode="json", exclude_defaults=True)
         return FollowerCandidate(name=self.name, id="handoff", params=params)
+
+    def _best_members(self, first: dict[str, Any], then: dict[str, Any], seed: int,
+                      message: Callable[[str], None] | None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``first`` following with its best follower's clones, and the ``after_handoff`` team of ``then``'s best
+        harvester's clones (:mod:`ctma.roles.members`)."""
+        from ctma.roles.members import best_member
+
+        trial_seed = derive_seed(seed, "members", self.first, self.then)
+        key = (first["run_dir"], then["run_dir"], self.member_trials, trial_seed, self.temperature)
+        if key not in _MEMBER_TRIALS:  # a lesson is checked, then learnt from: the trials run once
+            _MEMBER_TRIALS[key] = _member_trials(*key)
+        follow, harvest = _MEMBER_TRIALS[key]
+        leading, harvesting, size = best_member(follow), best_member(harvest), len(follow)
+        first = {**first, "members": [leading] * size}
+        if message is not None:
+            message(f"{self.name}: every agent follows as {self.first} member {leading} ({follow[leading]:.2f} of "
+                    f"{size} crossed in its clones' trial) and harvests as {self.then} member {harvesting} "
+                    f"({harvest[harvesting]:.2f} apples per agent)")
+        return first, {**then, "members": [harvesting] * size}
 
 
 class MasterPolicyTrainConfig(StrictModel):
@@ -390,7 +440,8 @@ class MasterPolicyTrainConfig(StrictModel):
         """
         scripted = [FollowerCandidate(name=name, id=name) for name in self.scripted_followers]
         split = [candidate.follower_candidate(lesson.followers) for candidate in self.split_followers]
-        handoff = [candidate.follower_candidate(lesson.followers) for candidate in self.handoff_followers]
+        handoff = [candidate.follower_candidate(lesson.followers, lesson.seed, lesson.message)
+                   for candidate in self.handoff_followers]
         try:
             return CandidateSetConfig(
                 leaders=list(lesson.leaders),
