@@ -32,6 +32,7 @@ BENCHMARKS = RESULTS / "benchmarks"
 CEILING = RESULTS / "ceiling.json"
 MOONSHOT = RESULTS / "moonshot.json"
 KEEPERS = RESULTS / "moonshot_keepers.json"
+HARVEST = RESULTS / "moonshot_harvest.json"
 SHIPPED = RESULTS / "moonshot" / "shipped"
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
         ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
@@ -261,22 +262,53 @@ def keepers_block() -> str:
         + ("more crossed, as many apples or more" if verdicts["beats_eaters_on_both"] else
            "not better on both") + ").",
         "",
-        "The same late call in these runs and in the runs behind the tables above (same config and seeds, other "
-        "networks): " + "; ".join(_retrained_late_call(keepers, moonshot)) + ".",
+        _same_runs_text(keepers, moonshot),
     ])
 
 
-def _retrained_late_call(keepers: dict, moonshot: dict) -> list[str]:
-    """Per seed, the late call's figures in the keepers' runs against those in docs/results/moonshot.json."""
+def _same_runs_text(keepers: dict, moonshot: dict) -> str:
+    """Whether the keepers' runs are those behind docs/results/moonshot.json: their late call's figures, seed by
+    seed, against the committed ones."""
     from ctma.experiments.tradeoff_curves import KEEPERS_REFERENCES
 
     pair = KEEPERS_REFERENCES[0]  # the late call the keepers' curve starts from
     committed = {run["seed"]: run["fixed_pairs"][pair] for run in moonshot["teams"]["moonshot"]["runs"]}
-    return [
-        f"seed {row['seed']}: {row['crossed_mean']:.2f} crossed / {row['apples_per_agent_mean']:.2f} apples against "
-        f"{committed[row['seed']]['crossed_mean']:.2f} / {committed[row['seed']]['apples_per_agent_mean']:.2f}"
-        for row in keepers["references"][pair] if row["seed"] in committed
-    ]
+    keys = ("crossed_mean", "apples_per_agent_mean")
+    rows = [row for row in keepers["references"][pair] if row["seed"] in committed]
+    if len(rows) == len(committed) and all(all(row[k] == committed[row["seed"]][k] for k in keys) for row in rows):
+        return ("These are the runs behind the tables above: their late call's figures here equal those of "
+                "docs/results/moonshot.json in every seed.")
+    return ("The same late call in these runs and in the runs behind the tables above (same config and seeds, other "
+            "networks): " + "; ".join(
+                f"seed {row['seed']}: {row['crossed_mean']:.2f} crossed / {row['apples_per_agent_mean']:.2f} apples "
+                f"against {committed[row['seed']]['crossed_mean']:.2f} / "
+                f"{committed[row['seed']]['apples_per_agent_mean']:.2f}" for row in rows) + ".")
+
+
+def harvest_block() -> str:
+    """Each moonshot team's harvest of each pile (docs/results/moonshot_harvest.json, ``python
+    scripts/moonshot_harvest.py``), and what it shows."""
+    from ctma.experiments.harvest_report import harvest_table, harvest_verdicts
+
+    harvest = json.loads(HARVEST.read_text())
+    verdicts = harvest_verdicts(harvest)
+    seeds = ", ".join(str(run["seed"]) for run in harvest["runs"])
+    evaluation = harvest["evaluation"]
+    return _lines([
+        harvest_table(harvest),
+        "",
+        f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
+        f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; per episode, "
+        "mean over seeds ± 95% t-interval; the piles' bounds from `ctma.eval.ceiling` (`free` plan).",
+        "",
+        f"The eaters alone harvest {100 * verdicts['eaters_home_share']:.0f}% of pile 1's bound and "
+        f"{100 * verdicts['eaters_across_share']:.0f}% of pile 2's, with {verdicts['eaters_agents_across']:.1f} "
+        f"agents there leaving {verdicts['eaters_ripe_standing']:.1f} ripe apples standing per step; the rest of "
+        f"pile 2's bound is {verdicts['missing_across_per_agent']:.1f} apples per agent. Pile 2's best harvest "
+        f"here, {100 * verdicts['best_across_share']:.0f}% of its bound with "
+        f"{verdicts['best_ripe_standing']:.1f} ripe apples standing per step, is that of "
+        f"{verdicts['best_across_team']}.",
+    ])
 
 
 def shipped_block() -> str:
@@ -297,6 +329,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "moonshot-curves": moonshot_block("curve_table", "tradeoff_curves"),
     "moonshot-findings": moonshot_block("findings_text"),
     "moonshot-keepers": keepers_block,
+    "moonshot-harvest": harvest_block,
     "shipped-teams": shipped_block,
     "ceiling-teams": ceiling_teams_block,
     "ceiling": ceiling_block,

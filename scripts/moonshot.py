@@ -25,6 +25,7 @@ import argparse
 import json
 import shutil
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,21 +45,17 @@ def main(argv: list[str] | None = None) -> int:
                              help="an earlier results file made with --grid: its grid teams' rows are reused")
     parser.add_argument("--out", type=Path, default=RESULTS / "moonshot.json")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per team and seed")
+    parser.add_argument("--jobs", type=int, default=1, help="runs evaluated side by side, one process each")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
 
     import torch
 
     torch.set_num_threads(1)
     from ctma.config import load_config, load_yaml
-    from ctma.experiments.moonshot_report import (
-        baseline_rows,
-        evaluate_moonshot,
-        evaluate_trajectory_followers,
-        held_out_against_baseline,
-        strategist_summary,
-    )
+    from ctma.experiments.moonshot_report import baseline_rows, evaluate_trajectory_followers, strategist_summary
     from ctma.experiments.results import ReproduceResults
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
     from ctma.io.files import atomic_write_text
     from ctma.io.runs import RunDir
     from ctma.pipeline import PipelineConfig
@@ -88,33 +85,36 @@ def main(argv: list[str] | None = None) -> int:
         trajectory = recorded["teams"]["trajectory_followers"]["runs"]
         baseline = recorded["teams"]["baseline"]["runs"]
     held_out_baselines = {row["seed"]: row["variants"] for row in recorded["held_out"]} if recorded else {}
-
-    def held_out(run: Path, seed: int) -> list[dict]:
-        if recorded is not None:
-            return held_out_against_baseline(run, None, None, episodes=args.episodes,
-                                             recorded_baseline=held_out_baselines[seed])
-        return held_out_against_baseline(run, args.grid / "baseline_t1.0_300", baseline_seeds.index(seed),
-                                         episodes=args.episodes)
+    tasks = [
+        (run, args.episodes, None if recorded else args.grid / "baseline_t1.0_300",
+         None if recorded else baseline_seeds.index(config.seed), held_out_baselines.get(config.seed))
+        for run, config in zip(args.runs, configs, strict=True)
+    ]
+    if args.jobs == 1:
+        parts = [_run_results(*task) for task in tasks]
+    else:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            parts = list(pool.map(_run_results, *zip(*tasks, strict=True)))
 
     results = {
         "evaluation": {"map": "food_d37", "rules": "paper", "episodes": args.episodes, "steps": 500},
         "teams": {
             "moonshot": {
                 "budget": budget,
-                "runs": evaluate_moonshot(args.runs, episodes=args.episodes),
+                "runs": [part["moonshot"] for part in parts],
             },
             "trajectory_followers": {"budget": "3000 episodes x 500 steps", "runs": trajectory},
             "baseline": {"budget": "3000 episodes x 300 steps", "runs": baseline},
         },
         "ceiling": _ceiling(),
-        "tradeoff_curves": tradeoff_sweeps(args.runs, episodes=args.episodes),
+        "tradeoff_curves": _merged_curves([part["curves"] for part in parts]),
         "held_out": [
             {
                 "seed": config.seed,
-                "variants": held_out(run, config.seed),
+                "variants": part["held_out"],
                 "strategist": strategist_summary(run),
             }
-            for run, config in zip(args.runs, configs, strict=True)
+            for run, config, part in zip(args.runs, configs, parts, strict=True)
         ],
     }
     atomic_write_text(args.out, json.dumps(results, indent=1) + "\n")
@@ -126,6 +126,35 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copyfile(run / name, destination)
     print(f"wrote {args.out} and {args.out.parent / 'moonshot'}/")
     return 0
+
+
+def _run_results(run: Path, episodes: int, baseline_run: Path | None, baseline_index: int | None,
+                 recorded_baseline: list[dict] | None) -> dict:
+    """One run's part of the results (a process of its own with ``--jobs``): its team, its trade-off curves and
+    its held-out rows."""
+    import torch
+
+    torch.set_num_threads(1)
+    from ctma.experiments.moonshot_report import evaluate_moonshot, held_out_against_baseline
+    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+
+    return {
+        "moonshot": evaluate_moonshot([run], episodes=episodes)[0],
+        "curves": tradeoff_sweeps([run], episodes=episodes),
+        "held_out": held_out_against_baseline(run, baseline_run, baseline_index, episodes=episodes,
+                                              recorded_baseline=recorded_baseline),
+    }
+
+
+def _merged_curves(per_run: list[dict]) -> dict:
+    """The runs' trade-off curves as one: each point's rows in the runs' order, named where a run names it."""
+    merged = json.loads(json.dumps(per_run[0]))
+    for curves in per_run[1:]:
+        for name, curve in curves.items():
+            for point, other in zip(merged[name]["points"], curve["points"], strict=True):
+                point["runs"] += other["runs"]
+                point["pair"] = point["pair"] or other["pair"]
+    return merged
 
 
 def _recorded_grid(parser: argparse.ArgumentParser, args: argparse.Namespace, seeds: list[int]) -> dict | None:

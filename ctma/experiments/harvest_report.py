@@ -101,8 +101,20 @@ def harvest_results(runs: Sequence[Path], episodes: int | None = None,
     }
 
 
-def _summary(rows: list[dict[str, Any]], key: str) -> tuple[float, float]:
-    return seed_summary([row for row in rows if row[key] is not None], key)
+def _summary(rows: list[dict[str, Any]], key: str) -> tuple[Any, Any]:
+    """Mean over seeds ± 95% t half-width of ``key``, over the seeds that have it ((None, None) if none)."""
+    present = [row for row in rows if row[key] is not None]
+    return seed_summary(present, key) if present else (None, None)
+
+
+def _ratio(eaten: float | None, bound: int) -> float | None:
+    """The share of a pile's bound eaten (None without a bound: a map without apples there)."""
+    return None if eaten is None or bound <= 0 else eaten / bound
+
+
+def _share(eaten: float | None, bound: int) -> str:
+    share = _ratio(eaten, bound)
+    return "—" if share is None else f"{100 * share:.0f}%"
 
 
 def harvest_table(results: dict[str, Any]) -> str:
@@ -118,25 +130,29 @@ def harvest_table(results: dict[str, Any]) -> str:
             f"| {label} | {len(rows)} | {plus_minus(*_summary(rows, 'crossed_mean'))} | "
             f"{plus_minus(*_summary(rows, 'apples_per_agent_mean'))} | "
             f"{plus_minus(*_summary(rows, 'apples_home'), 1)} | "
-            f"{plus_minus(*across_mean, 1)} | {100 * across_mean[0] / across:.0f}% | "
+            f"{plus_minus(*across_mean, 1)} | {_share(across_mean[0], across)} | "
             f"{plus_minus(*_summary(rows, 'ripe_across'))} | {plus_minus(*_summary(rows, 'agents_across'))} |")
     return "\n".join(lines)
 
 
-def harvest_verdicts(results: dict[str, Any]) -> dict[str, float]:
+def harvest_verdicts(results: dict[str, Any]) -> dict[str, Any]:
     """What the page says of the harvest, as numbers: the eaters' harvest of each pile, the pile-2 apples they
-    leave standing, and the apples per agent a full pile-2 harvest would add to them."""
+    leave standing, the apples per agent a full pile-2 harvest would add to them, and the team harvesting pile 2
+    most."""
     eaters = results["teams"]["eaters alone (`none+eater`)"]
     home, across = results["bounds"]["home"], results["bounds"]["across"]
     eaten_across = _summary(eaters, "apples_across")[0]
     eaten_home = _summary(eaters, "apples_home")[0]
-    best_across = max(_summary(rows, "apples_across")[0] for rows in results["teams"].values())
+    best_team = max(results["teams"], key=lambda label: _summary(results["teams"][label], "apples_across")[0])
+    best_across = _summary(results["teams"][best_team], "apples_across")[0]
     return {
-        "eaters_home_share": eaten_home / home,
-        "eaters_across_share": eaten_across / across,
+        "best_across_team": best_team,
+        "best_ripe_standing": _summary(results["teams"][best_team], "ripe_across")[0],
+        "eaters_home_share": _ratio(eaten_home, home),
+        "eaters_across_share": _ratio(eaten_across, across),
         "eaters_ripe_standing": _summary(eaters, "ripe_across")[0],
         "eaters_agents_across": _summary(eaters, "agents_across")[0],
-        "best_across_share": best_across / across,
+        "best_across_share": _ratio(best_across, across),
         "missing_across_per_agent": (across - eaten_across) / results["bounds"]["agents"],
     }
 

@@ -316,6 +316,8 @@ def _networks_label(spec: TeamSpec) -> str:
     if spec.handoff is not None:
         first = f"{source(spec.provenance)} ({spec.culture.id})"
         then = f"{source(spec.handoff.provenance)} ({spec.handoff.culture.id})"
+        after = ("; once they have eaten in the zone the agents act with the networks of "
+                 f"{spec.handoff.after_networks.file}" if spec.handoff.after_networks is not None else "")
         if spec.handoff.follow_from:
             return (
                 f"late call: {then} until step {spec.handoff.follow_from}, then {first} for the agents not yet "
@@ -323,8 +325,8 @@ def _networks_label(spec: TeamSpec) -> str:
                 + (f"; agents that ate outside the zone in the last {spec.handoff.keeper_window} steps keep "
                    f"eating with {then} until step {spec.handoff.keepers_until}"
                    if spec.handoff.keepers_until is not None else "")
-            )
-        return f"handoff: {first} until eating in the zone, then {then}"
+            ) + after
+        return f"handoff: {first} until eating in the zone, then {then}" + after
 
     if not spec.parts:
         return source(spec.provenance)

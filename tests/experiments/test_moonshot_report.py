@@ -25,6 +25,8 @@ from ctma.experiments.moonshot_report import (
 )
 from ctma.experiments.tradeoff_curves import curve_table, home_eaters_pair, home_keepers_pair, late_call_pair
 
+ROOT = Path(__file__).resolve().parents[2]
+
 
 def _run(seed: int, crossed: float, apples: float, **extra: object) -> dict:
     return {"seed": seed, "episodes": 30, "steps": 500, "crossed_mean": crossed, "crossed_ci": 0.1,
@@ -225,7 +227,7 @@ def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "strategist.train.handoff_followers=[{name: late_handoff, first: harvester, then: eater, follow_from: 30}]",
         "strategist.train.pairs=[[goal_call, late_handoff], [goal_park, mixed2], [none, eater]]",
         "game={map: variant_near_spawn, rules: paper}",  # food by the spawn: untrained agents eat some
-        "evaluation={episodes: 3, steps: 300, gif: false}",
+        "evaluation={episodes: 3, steps: 300, gif: true, gif_every: 30}",  # finished, as scripts/moonshot.py wants
     ]
     path = tmp_path_factory.mktemp("curves") / "pipeline"
     Pipeline(load_config(PipelineConfig, demo_config_path(), overrides), path).run()
@@ -398,3 +400,87 @@ def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evalu
     row = results["held_out"][0]["variants"][0]
     row["chosen_score_mean"] = 10.0  # a loss, but without every candidate's scores nothing is said of them
     assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results)
+
+
+def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_run: Path) -> None:
+    import json
+
+    from ctma.eval.ceiling import ceiling
+    from ctma.experiments.harvest_report import HARVEST_TEAMS, harvest_results, harvest_table, harvest_verdicts
+    from ctma.sims.crossing import CrossingConfig
+
+    eaters = "eaters alone (`none+eater`)"
+    teams = {eaters: HARVEST_TEAMS[eaters], "late call at 300 (`goal_call+late_handoff`)":
+             HARVEST_TEAMS["late call at 300 (`goal_call+late_handoff`)"]}
+    results = harvest_results([late_call_run], teams=teams)
+    recorded = {pair_of_row(name): row for name, row in
+                json.loads((late_call_run / "steps" / "5_evaluate" / "eval.json").read_text()).items()}
+    for label, pair in ((eaters, "none+eater"), ("late call at 300 (`goal_call+late_handoff`)",
+                                                 "goal_call+late_handoff")):
+        (row,) = results["teams"][label]
+        # Watching the harvest changes nothing of the play: the run's own evaluation of the pair, exactly.
+        assert {k: row[k] for k in ("crossed_mean", "apples_per_agent_mean")} == {
+            k: recorded[pair][k] for k in ("crossed_mean", "apples_per_agent_mean")}
+        # Apples at home and across are the team's apples, split.
+        assert abs(row["apples_home"] + row["apples_across"] - 10 * row["apples_per_agent_mean"]) < 1e-9
+        assert (row["apples_across"] > 0) == (row["crossed_mean"] > 0)
+    bound = ceiling(CrossingConfig(map="variant_near_spawn", episode_length=300), "free")
+    assert results["bounds"] == {"home": bound.near_total, "across": bound.far_total, "agents": 10}
+    table = harvest_table(results)
+    assert table.count("\n") == 3 and f"bound {bound.far_total}" in table
+    verdicts = harvest_verdicts(results)
+    assert verdicts["eaters_home_share"] == results["teams"][eaters][0]["apples_home"] / bound.near_total
+    assert bound.far_total == 0 and verdicts["eaters_across_share"] is None  # no apples across on this map
+    assert "| — |" in table
+
+
+def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_side_by_side(
+    late_call_run: Path, tmp_path: Path
+) -> None:
+    """scripts/moonshot.py --grid-rows: the grid's teams and the baseline's held-out rows come from the file;
+    runs evaluated in processes side by side (--jobs) give what one process gives, run by run."""
+    import importlib.util
+    import json
+
+    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
+    from ctma.sims.crossing.variants import variant_family
+
+    spec = importlib.util.spec_from_file_location("moonshot_script", ROOT / "scripts" / "moonshot.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
+                 "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
+    variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
+                 "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
+    recorded = tmp_path / "recorded.json"
+    recorded.write_text(json.dumps({
+        "evaluation": {"episodes": 1},
+        "teams": {"trajectory_followers": {"runs": [grid_rows]}, "baseline": {"runs": [grid_rows]}},
+        "held_out": [{"seed": 0, "variants": variants}],
+    }))
+    one, two = tmp_path / "one" / "m.json", tmp_path / "two" / "m.json"
+    assert script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "1",
+                        "--out", str(one)]) == 0
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "moonshot.py"), "--runs", str(late_call_run),
+                           str(late_call_run), "--grid-rows", str(recorded), "--episodes", "1", "--jobs", "2",
+                           "--out", str(two)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    single, double = json.loads(one.read_text()), json.loads(two.read_text())
+    assert single["teams"]["baseline"]["runs"] == single["teams"]["trajectory_followers"]["runs"] == [grid_rows]
+    held = single["held_out"][0]["variants"]
+    assert held and {row["variant"] for row in held} <= {row["variant"] for row in variants}
+    assert all(row["baseline_score_mean"] == 1.5 for row in held)
+    assert double["teams"]["moonshot"]["runs"] == 2 * single["teams"]["moonshot"]["runs"]
+    assert double["held_out"] == 2 * single["held_out"]
+    for name, curve in single["tradeoff_curves"].items():
+        for point, doubled in zip(curve["points"], double["tradeoff_curves"][name]["points"], strict=True):
+            assert doubled["runs"] == 2 * point["runs"] and doubled["pair"] == point["pair"]
+    assert (tmp_path / "one" / "moonshot" / "s0" / "eval.json").is_file()
+    with pytest.raises(SystemExit):
+        script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "3",
+                     "--out", str(tmp_path / "x.json")])  # the file was evaluated on 1 episode
+    assert not (tmp_path / "x.json").exists()
