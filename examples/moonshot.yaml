@@ -10,8 +10,9 @@
 # T0 = 1.0, lr 1e-3, 300-step episodes, the baseline's 3000 episodes) in the scouts' leader sim (the perceived
 # map). The strategist may also pick split teams (some agents act with the eaters' networks and stay to eat at
 # home, the rest with the harvesters' and follow the zone across), handoff teams (the harvesters' networks until
-# an agent eats in the zone, the eaters' afterwards) and a late call (the eaters' first, the harvesters' for
-# those not yet across from step 300).
+# an agent eats in the zone, the eaters' afterwards), a late call (the eaters' first, the harvesters' for
+# those not yet across from step 300) and keepers' late calls played by each phase's best member's clones (the
+# keepers of the home pile follow at a second call).
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}

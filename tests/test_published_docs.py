@@ -178,11 +178,13 @@ def test_the_ceiling_statement_holds_for_the_committed_results() -> None:
 
 
 def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
-    """Each statement of docs/moonshot.md's "What limits it", checked against docs/results/moonshot.json and the
-    strategist reports copied beside it."""
-    from ctma.experiments.moonshot_report import seed_summary
+    """Each statement of docs/moonshot.md's "What it shows, and what limits it", checked against
+    docs/results/moonshot.json, the keepers' and harvest results and the strategist reports copied beside them."""
+    from ctma.experiments.moonshot_report import findings, seed_summary
 
     results = json.loads((ROOT / "docs" / "results" / "moonshot.json").read_text())
+    keepers = json.loads((ROOT / "docs" / "results" / "moonshot_keepers.json").read_text())
+    harvest = json.loads((ROOT / "docs" / "results" / "moonshot_harvest.json").read_text())
     page = (ROOT / "docs" / "moonshot.md").read_text()
     teams = results["teams"]
     runs = teams["moonshot"]["runs"]
@@ -193,134 +195,89 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     def pair(name: str) -> list[dict]:
         return [run["fixed_pairs"][name] for run in runs]
 
-    park = pair("park+harvester")
-    harvesters = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+harvester")]
+    # Both goals by the means over seeds: >= 9.5 crossed in every seed; more apples than the same seed's baseline in
+    # two seeds, fewer in seed 0, whose baseline eats most; the baseline's interval several times the team's.
+    facts = findings(results)
+    assert facts["crossed_goal_met"] and facts["apples_above_baseline"]
+    assert all(run["crossed_mean"] >= 9.5 for run in runs)
+    below = [run["seed"] for run in runs
+             if run["apples_per_agent_mean"] <= baseline[run["seed"]]["apples_per_agent_mean"]]
+    assert below == [0] and max(baseline, key=lambda s: baseline[s]["apples_per_agent_mean"]) == 0
+    team_half = seed_summary(runs, "apples_per_agent_mean")[1]
+    base_mean, base_half = seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")
+    assert base_half > 3 * team_half
+    assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
+    # The best members' clones add crossers and apples: each keepers' late call with the clones against the keepers'
+    # curve (each agent's own networks) at the same step, seed by seed.
+    curve = {point["value"]: {row["seed"]: row for row in point["runs"]} for point in keepers["curve"]["points"]}
+    for step in (350, 400):
+        for run in runs:
+            clones, own = run["fixed_pairs"][f"goal_keepers{step}+keepers_clones{step}"], curve[step][run["seed"]]
+            assert clones["crossed_mean"] > own["crossed_mean"], (step, run["seed"])
+            assert clones["apples_per_agent_mean"] > own["apples_per_agent_mean"], (step, run["seed"])
+    # Pile 2: the clones harvest more of it than any team of own networks and leave fewer ripe apples standing; ten
+    # agents across with their own networks harvest less of it than the eaters alone, with more agents there.
+    from ctma.experiments.harvest_report import team_summary as harvest_mean
+
+    rows = harvest["teams"]
+    cloned = [label for label in rows if "clones" in label]
+    own_teams = [label for label in rows if label not in cloned]
+    assert len(cloned) == 2 and len(own_teams) == 6
+    assert min(harvest_mean(rows[c], "apples_across")[0] for c in cloned) > max(
+        harvest_mean(rows[o], "apples_across")[0] for o in own_teams)
+    assert max(harvest_mean(rows[c], "ripe_across")[0] for c in cloned) < min(
+        harvest_mean(rows[o], "ripe_across")[0] for o in own_teams)
+    everyone, eaters = rows["everyone across, then eaters (`goal_park+handoff`)"], rows["eaters alone (`none+eater`)"]
+    assert harvest_mean(everyone, "agents_across")[0] > harvest_mean(eaters, "agents_across")[0]
+    assert harvest_mean(everyone, "apples_across")[0] < harvest_mean(eaters, "apples_across")[0]
     # The learned followers move the trade-off: more apples than T8 in every seed, crossing intervals overlap.
+    park = pair("park+harvester")
     assert min(r["apples_per_agent_mean"] for r in park) > max(r["apples_per_agent_mean"] for r in trajectory)
     (park_c, park_h), (traj_c, traj_h) = seed_summary(park, "crossed_mean"), seed_summary(trajectory, "crossed_mean")
     assert abs(park_c - traj_c) <= park_h + traj_h
-    # Split teams buy apples with crossers: mixed5 under park eats more and crosses fewer in every seed; mixed2
-    # under goal_park is the only learned pair at >= 9.5 crossed, in one seed, with more apples than that seed's
-    # harvester pairs and fewer than the baseline.
+    # Split teams buy apples with crossers: mixed5 under park eats more and crosses fewer in every seed.
     for mixed, alone in zip(pair("park+mixed5"), park, strict=True):
         assert mixed["apples_per_agent_mean"] > alone["apples_per_agent_mean"]
         assert mixed["crossed_mean"] < alone["crossed_mean"]
-    at_goal = [(run["seed"], name, row) for run in runs for name, row in run["fixed_pairs"].items()
-               if row["crossed_mean"] >= 9.5 and "food-seeking" not in name]
-    assert [(seed, name) for seed, name, _ in at_goal] == [(0, "goal_park+mixed2")]
-    seed0 = next(run for run in runs if run["seed"] == 0)["fixed_pairs"]
-    best_harvesters = max(row["apples_per_agent_mean"] for name, row in seed0.items() if name.endswith("+harvester"))
-    assert best_harvesters < at_goal[0][2]["apples_per_agent_mean"] < baseline[0]["apples_per_agent_mean"]
-    # Handoff teams buy apples without losing crossers: under park and goal_park, more apples than the harvesters
-    # alone in every seed (3.8 to 8.1 more), crossing equal within the episodes' intervals.
+    # Handoff teams: more apples than the harvesters alone in every seed (6.1 to 7.1 more), at least as many crossers
+    # within the episodes' intervals.
     for run in runs:
         for leader in ("park", "goal_park"):
             handoff, alone = run["fixed_pairs"][f"{leader}+handoff"], run["fixed_pairs"][f"{leader}+harvester"]
-            assert 3.8 <= handoff["apples_per_agent_mean"] - alone["apples_per_agent_mean"] <= 8.1
-            assert abs(handoff["crossed_mean"] - alone["crossed_mean"]) <= handoff["crossed_ci"] + alone["crossed_ci"]
-    # The late call: the strategist's team in every seed, more apples than every pair carrying more than half the
-    # team across (5.0 to 8.6 more than the best handoff team), 87% to 92% of the straight bound; fewer crossers
-    # than the handoff teams in two seeds.
+            assert 6.1 <= round(handoff["apples_per_agent_mean"] - alone["apples_per_agent_mean"], 1) <= 7.1
+            assert handoff["crossed_mean"] >= alone["crossed_mean"] - handoff["crossed_ci"] - alone["crossed_ci"]
+    # The plain late call: fewer apples than the eaters alone in every seed, under three quarters of their pile-1
+    # apples; its agents follow with networks that learned from the spawn only.
+    for late, alone in zip(pair("goal_call+late_handoff"), pair("none+eater"), strict=True):
+        assert late["apples_per_agent_mean"] < alone["apples_per_agent_mean"]
+    late_home = rows["late call at 300 (`goal_call+late_handoff`)"]
+    assert all(late["apples_home"] < 0.75 * alone["apples_home"] for late, alone in zip(late_home, eaters, strict=True))
+    assert "the harvest sim starts every episode there" in page
+    # The regrowth caps the apples: the straight bound; the team eats about that much, about two ripe pile-2 apples
+    # standing per step.
     ceiling = json.loads((ROOT / "docs" / "results" / "ceiling.json").read_text())
     straight = ceiling["bounds"]["plans"]["straight"]["per_agent"]
-    assert all(run["choice"] == "CTMA team (goal_call+late_handoff) of pipeline 'moonshot'" for run in runs)
-    fewer = 0
-    for run in runs:
-        late = run["fixed_pairs"]["goal_call+late_handoff"]
-        crossers = [row for name, row in run["fixed_pairs"].items() if name != "goal_call+late_handoff"
-                    and row["crossed_mean"] > 5]
-        assert late["apples_per_agent_mean"] > max(row["apples_per_agent_mean"] for row in crossers)
-        handoffs_here = [run["fixed_pairs"][f"{leader}+handoff"] for leader in ("park", "goal_park")]
-        gain = late["apples_per_agent_mean"] - max(row["apples_per_agent_mean"] for row in handoffs_here)
-        assert 5.0 <= round(gain, 1) <= 8.6
-        assert 0.87 <= round(late["apples_per_agent_mean"] / straight, 2) <= 0.92
-        fewer += late["crossed_mean"] < min(row["crossed_mean"] for row in handoffs_here)
-    assert fewer == 2
-    assert "the harvest sim starts every episode there" in page
-    # The regrowth caps the apples: the straight bound, harvesters under two thirds of it and handoff teams under
-    # four fifths in every seed, the baseline above nine tenths of it with fewer than half its agents across; the
-    # eaters alone, trained with the baseline's budget, within 2.5 apples of their seed's baseline.
     assert f"`straight` bound, {straight:.1f} apples per agent" in page
-    assert max(r["apples_per_agent_mean"] for r in harvesters) < 2 / 3 * straight
-    handoffs = [row for run in runs for name, row in run["fixed_pairs"].items() if name.endswith("+handoff")
-                and not name.endswith("late_handoff")]
-    assert max(r["apples_per_agent_mean"] for r in handoffs) < 4 / 5 * straight
-    assert seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0] > 0.9 * straight
-    assert seed_summary(teams["baseline"]["runs"], "crossed_mean")[0] < 5
+    assert abs(seed_summary(runs, "apples_per_agent_mean")[0] - straight) < 1
+    assert all(1.5 < harvest_mean(rows[c], "ripe_across")[0] < 2.5 for c in cloned)
     assert "eater 3000 episodes x 300 steps" in teams["moonshot"]["budget"]
     assert teams["baseline"]["budget"].startswith("3000 episodes")
-    for run in runs:
-        eaters = run["fixed_pairs"]["none+eater"]["apples_per_agent_mean"]
-        assert abs(eaters - baseline[run["seed"]]["apples_per_agent_mean"]) < 2.5
-    # The rehearsal generalises: >= 95% of the best per-variant choice in every seed; the best fixed pair (the late
-    # call in every seed) within one point of it or below; the master policy alone fits its training variants
-    # (accuracy >= 0.9) but stays below 95% in every seed; a rehearsal is 14 pairs x 8 episodes x 500 steps.
+    # The rehearsal generalises: >= 95% of the best per-variant choice in every seed, at least the best fixed pair's
+    # share; a rehearsal is 16 pairs x 8 episodes x 500 steps.
     reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())
                for run in runs]
     assert all(r["chooser"] == "rehearsal" and r["ratio"] >= 0.95 for r in reports)
-    assert all(r["best_fixed"] == "goal_call+late_handoff" and r["best_fixed_ratio"] - r["ratio"] < 0.01
-               for r in reports)
-    assert all(r["train_fit"]["accuracy"] >= 0.9 for r in reports)
-    assert all(r["master_policy_ratio"] < 0.95 for r in reports)
-    assert all(len(r["pairs"]) == 14 for r in reports)
+    assert all(r["ratio"] >= r["best_fixed_ratio"] for r in reports)
+    assert all(len(r["pairs"]) == 16 for r in reports)
     assert all(r["settings"]["evaluation"]["episodes"] == 8 and r["settings"]["evaluation"]["steps"] == 500
                for r in reports)
-    rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
-    assert sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich) > len(rich) / 2
-
-    # Where crossing does not pay the baseline stays ahead or level: with no rich pile above the choice in two seeds
-    # (by less than 0.1); walled off, the choice ahead in two seeds, and in seed 0 the rehearsal picks the late call
-    # where the eaters are its payoff table's best, the baseline ahead by less than 1.
-    def cells(variant: str) -> list[dict]:
-        return [row for entry in results["held_out"] for row in entry["variants"] if row["variant"] == variant]
-
-    no_rich = [row["baseline_score_mean"] - row["chosen_score_mean"] for row in cells("no_rich")]
-    assert sorted(margin > 0 for margin in no_rich) == [False, True, True] and max(no_rich) < 0.1
-    walled = {entry["seed"]: row for entry in results["held_out"] for row in entry["variants"]
-              if row["variant"] == "walled_east"}
-    assert [s for s, row in sorted(walled.items()) if row["baseline_score_mean"] > row["chosen_score_mean"]] == [0]
-    assert 0 < walled[0]["baseline_score_mean"] - walled[0]["chosen_score_mean"] < 1
-    seed0 = reports[[run["seed"] for run in runs].index(0)]  # a report's own seed is its derived root seed
-    outcome = next(o for o in seed0["outcomes"] if o["variant"] == "walled_east")
-    assert outcome["best"] == "none+eater" and walled[0]["chosen"] == "goal_call+late_handoff"
-    # On the baseline's episodes no candidate of seed 0 beats the baseline walled off, the best being the late
-    # call; its eaters score below its baseline there; the runs' followers trained on food_d37, which has no walls.
-    from ctma.experiments.moonshot_report import held_out_losses
-
-    assert [(loss["seed"], loss["variant"], loss["candidates_above_baseline"], loss["best"])
-            for loss in held_out_losses(results)] == [(0, "walled_east", 0, "goal_call+late_handoff")]
-    assert walled[0]["scores"]["none+eater"] < walled[0]["baseline_score_mean"]
-    assert "#" not in (ROOT / "ctma" / "sims" / "crossing" / "maps" / "food_d37.txt").read_text()
     import yaml
 
     for run in runs:
         copied = ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "config.yaml"
-        config = yaml.safe_load(copied.read_text())
-        assert config["game"]["map"] == "food_d37"
-
-    # Neither curve reaches both goals: the late call's apples rise with every later call while crossing falls
-    # from the first call step to the last; every point of both curves eats less than the eaters alone and the
-    # baseline; every split point is matched or beaten on both numbers by a late-call point.
-    from ctma.experiments.moonshot_report import findings
-    from ctma.experiments.tradeoff_curves import point_summary
-
-    curves = results["tradeoff_curves"]
-    late, split = curves["late_call"]["points"], curves["home_eaters"]["points"]
-
-    def means(point: dict) -> tuple[float, float]:
-        return point_summary(point, "crossed_mean")[0], point_summary(point, "apples_per_agent_mean")[0]
-
-    assert [p["value"] for p in late] == sorted(p["value"] for p in late)
-    late_apples = [means(p)[1] for p in late]
-    assert late_apples == sorted(late_apples) and len(set(late_apples)) == len(late_apples)
-    assert means(late[0])[0] > means(late[-1])[0]
-    eaters = seed_summary(pair("none+eater"), "apples_per_agent_mean")[0]
-    base_apples = seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")[0]
-    assert max(means(p)[1] for p in late + split) < min(eaters, base_apples)
-    for point in split:
-        crossed, apples = means(point)
-        assert any(means(q)[0] >= crossed and means(q)[1] >= apples for q in late), point["value"]
-    assert findings(results)["curve_points_meeting_both_goals"] == []
+        assert yaml.safe_load(copied.read_text())["game"]["map"] == "food_d37"
+    # The shipped team is seed 0's, the seed whose team crosses fewest.
+    assert min(runs, key=lambda run: run["crossed_mean"])["seed"] == 0 and "crosses fewest agents" in page
 
 
 def test_the_copied_moonshot_reports_show_images_that_are_committed_beside_them() -> None:

@@ -103,7 +103,8 @@ def test_docs_teams_table_names_each_shipped_tensor_files_digest(name: str) -> N
     (and the files have those digests)."""
     folder = resources.files("ctma") / "pretrained" / name
     spec = json.loads((folder / "team.json").read_text())
-    networks = [spec["networks"]] + ([spec["handoff"]["networks"]] if spec.get("handoff") else [])
+    handoff = spec.get("handoff") or {}
+    networks = [spec["networks"]] + [handoff[key] for key in ("networks", "after_networks") if handoff.get(key)]
     row = next(line for line in (ROOT / "docs" / "teams.md").read_text().splitlines()
                if line.startswith(f"| `pretrained:{name}` |"))
     for entry in networks:
@@ -161,17 +162,22 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
     assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
     spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
     assert spec["provenance"]["source"] == "pipeline"
-    # A late call: every agent eats with the eaters' network until step 300, then those not yet in the zone follow
-    # it with the harvesters' until they eat in it; each team within the paper's follower budget.
+    # A keepers' late call: every agent eats with the eaters' network until step 150, then those not yet in the
+    # zone and not keeping the home pile follow it as the best harvester member's clones until they eat in it, the
+    # keepers from step 400 on; once in the zone they eat as the best eater member's clones (after.safetensors);
+    # each team within the paper's follower budget.
     assert spec["culture"]["id"] == "harvest_follower" and spec["handoff"]["culture"]["id"] == "pacifist"
     assert spec["parts"] == [] and not spec["handoff"]["then_sees_zone"]
-    assert spec["handoff"]["follow_from"] == 300 == spec["leader"]["params"]["hold_goal_until"]
+    assert spec["handoff"]["follow_from"] == 150 == spec["leader"]["params"]["hold_goal_until"]
+    assert spec["handoff"]["keepers_until"] == 400 == spec["leader"]["params"]["recall_at"]
+    assert spec["handoff"]["after_networks"]["file"] == "after.safetensors"
+    assert "every agent follows as member" in spec["description"]
     for provenance in (spec["provenance"], spec["handoff"]["provenance"]):
         budget = provenance["budget"]
         assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
-    assert spec["leader"]["name"] == "goal_call"
-    assert result["label"].startswith("late call: ") and "(pacifist) until step 300, then " in result["label"]
+    assert spec["leader"]["name"] == "goal_keepers400"
+    assert result["label"].startswith("late call: ") and "(pacifist) until step 150, then " in result["label"]
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

@@ -101,7 +101,7 @@ def harvest_results(runs: Sequence[Path], episodes: int | None = None,
     }
 
 
-def _summary(rows: list[dict[str, Any]], key: str) -> tuple[Any, Any]:
+def team_summary(rows: list[dict[str, Any]], key: str) -> tuple[Any, Any]:
     """Mean over seeds ± 95% t half-width of ``key``, over the seeds that have it ((None, None) if none)."""
     present = [row for row in rows if row[key] is not None]
     return seed_summary(present, key) if present else (None, None)
@@ -125,13 +125,13 @@ def harvest_table(results: dict[str, Any]) -> str:
              "pile 2 per step |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for label, rows in results["teams"].items():
-        across_mean = _summary(rows, "apples_across")
+        across_mean = team_summary(rows, "apples_across")
         lines.append(
-            f"| {label} | {len(rows)} | {plus_minus(*_summary(rows, 'crossed_mean'))} | "
-            f"{plus_minus(*_summary(rows, 'apples_per_agent_mean'))} | "
-            f"{plus_minus(*_summary(rows, 'apples_home'), 1)} | "
+            f"| {label} | {len(rows)} | {plus_minus(*team_summary(rows, 'crossed_mean'))} | "
+            f"{plus_minus(*team_summary(rows, 'apples_per_agent_mean'))} | "
+            f"{plus_minus(*team_summary(rows, 'apples_home'), 1)} | "
             f"{plus_minus(*across_mean, 1)} | {_share(across_mean[0], across)} | "
-            f"{plus_minus(*_summary(rows, 'ripe_across'))} | {plus_minus(*_summary(rows, 'agents_across'))} |")
+            f"{plus_minus(*team_summary(rows, 'ripe_across'))} | {plus_minus(*team_summary(rows, 'agents_across'))} |")
     return "\n".join(lines)
 
 
@@ -141,20 +141,20 @@ def harvest_verdicts(results: dict[str, Any]) -> dict[str, Any]:
     most."""
     eaters = results["teams"]["eaters alone (`none+eater`)"]
     home, across = results["bounds"]["home"], results["bounds"]["across"]
-    eaten_across = _summary(eaters, "apples_across")[0]
-    eaten_home = _summary(eaters, "apples_home")[0]
-    best_team = max(results["teams"], key=lambda label: _summary(results["teams"][label], "apples_across")[0])
-    best_across = _summary(results["teams"][best_team], "apples_across")[0]
+    eaten_across = team_summary(eaters, "apples_across")[0]
+    eaten_home = team_summary(eaters, "apples_home")[0]
+    best_team = max(results["teams"], key=lambda label: team_summary(results["teams"][label], "apples_across")[0])
+    best_across = team_summary(results["teams"][best_team], "apples_across")[0]
     return {
         "best_across_team": best_team,
-        "best_ripe_standing": _summary(results["teams"][best_team], "ripe_across")[0],
+        "best_ripe_standing": team_summary(results["teams"][best_team], "ripe_across")[0],
         "eaters_home_share": _ratio(eaten_home, home),
         "eaters_across_share": _ratio(eaten_across, across),
-        "eaters_ripe_standing": _summary(eaters, "ripe_across")[0],
-        "eaters_agents_across": _summary(eaters, "agents_across")[0],
+        "eaters_ripe_standing": team_summary(eaters, "ripe_across")[0],
+        "eaters_agents_across": team_summary(eaters, "agents_across")[0],
         "best_across_share": _ratio(best_across, across),
         "missing_across_per_agent": (across - eaten_across) / results["bounds"]["agents"],
     }
 
 
-__all__ = ["HARVEST_TEAMS", "TeamBuilder", "harvest_results", "harvest_table", "harvest_verdicts"]
+__all__ = ["HARVEST_TEAMS", "TeamBuilder", "harvest_results", "harvest_table", "harvest_verdicts", "team_summary"]

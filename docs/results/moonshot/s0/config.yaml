@@ -117,6 +117,28 @@ leaders:
     rule: exact
     hold_goal_until: 300
   train: null
+- id: trajectory
+  name: goal_keepers350
+  params:
+    step_cells: 20
+    dwell: 40
+    final_dwell: 420
+    rule: exact
+    hold_goal_until: 150
+    recall_at: 350
+    recall_dwell: 20
+  train: null
+- id: trajectory
+  name: goal_keepers400
+  params:
+    step_cells: 20
+    dwell: 40
+    final_dwell: 420
+    rule: exact
+    hold_goal_until: 150
+    recall_at: 400
+    recall_dwell: 20
+  train: null
 strategist:
   id: rehearsal
   name: null
@@ -162,6 +184,18 @@ strategist:
       first: harvester
       then: eater
       follow_from: 300
+    - name: keepers_clones350
+      first: harvester
+      then: eater
+      follow_from: 150
+      keepers_until: 350
+      clone_best: true
+    - name: keepers_clones400
+      first: harvester
+      then: eater
+      follow_from: 150
+      keepers_until: 400
+      clone_best: true
     pairs:
     - - none
       - harvester
@@ -191,6 +225,10 @@ strategist:
       - handoff
     - - goal_call
       - late_handoff
+    - - goal_keepers350
+      - keepers_clones350
+    - - goal_keepers400
+      - keepers_clones400
     evaluation:
       episodes: 8
       steps: 500
