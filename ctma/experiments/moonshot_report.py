@@ -417,7 +417,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(9.5, 5))
+    fig, ax = plt.subplots(figsize=(10.5, 5))
     colours = {"moonshot": "tab:green", "trajectory_followers": "tab:blue", "baseline": "tab:orange"}
     for key, colour in colours.items():
         rows = results["teams"][key]["runs"]
@@ -435,7 +435,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
         # Pairs sit close together: a number by each mark, the names in a key beside the axes.
         ax.annotate(str(number), (a, c), fontsize=6, xytext=(3, 3), textcoords="offset points")
         pair_key.append(f"{number:>2}  {pair}")
-    fig.text(0.80, 0.5, "candidate pairs (x)\n" + "\n".join(pair_key), fontsize=7, va="center", family="monospace")
+    fig.text(0.735, 0.5, "candidate pairs (x)\n" + "\n".join(pair_key), fontsize=7, va="center", family="monospace")
     for (name, curve), colour in zip(results.get("tradeoff_curves", {}).items(), ("tab:purple", "tab:brown"),
                                      strict=False):
         apples = [point_summary(point, "apples_per_agent_mean")[0] for point in curve["points"]]
@@ -459,7 +459,7 @@ def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
     ax.legend(fontsize=7, loc="lower left")
     ax.set_title("Crossing against eating: every seed (dots), team means with 95% intervals over seeds,\n"
                  "the moonshot runs' candidate pairs (x) and trade-off curves (lines), means over seeds", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 0.79, 1))
+    fig.tight_layout(rect=(0, 0, 0.725, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
