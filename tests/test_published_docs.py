@@ -276,6 +276,7 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     for run in runs:
         copied = ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "config.yaml"
         assert yaml.safe_load(copied.read_text())["game"]["map"] == "food_d37"
+    assert "tuned on the episodes\nthat score them" in page  # the caveat on the keepers' call steps stands
     # The shipped team is seed 0's, the seed whose team crosses fewest.
     assert min(runs, key=lambda run: run["crossed_mean"])["seed"] == 0 and "crosses fewest agents" in page
 
