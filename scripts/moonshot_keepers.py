@@ -15,8 +15,6 @@ written unless every evaluation finished.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -25,31 +23,10 @@ OUT = ROOT / "docs" / "results" / "moonshot_keepers.json"
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", nargs="+", type=Path, required=True, help="the moonshot pipeline runs")
-    parser.add_argument("--out", type=Path, default=OUT)
-    parser.add_argument("--episodes", type=int, default=None, help="episodes per point (default: the runs')")
-    args = parser.parse_args(argv)
-    for run in args.runs:
-        if not (run / "config.yaml").is_file():
-            parser.error(f"{run} is no pipeline run directory (no config.yaml)")
-    if args.episodes is not None and args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
-
-    import torch
-
-    torch.set_num_threads(1)
-    from ctma.config import ConfigError
+    from ctma.experiments.run_results import write_run_results
     from ctma.experiments.tradeoff_curves import keepers_results
-    from ctma.io.files import atomic_write_text
 
-    try:
-        results = keepers_results(args.runs, episodes=args.episodes)
-    except ConfigError as error:
-        parser.error(str(error))
-    atomic_write_text(args.out, json.dumps(results, indent=1) + "\n")
-    print(f"wrote {args.out}")
-    return 0
+    return write_run_results(argv, __doc__.splitlines()[0], OUT, keepers_results, "episodes per point")
 
 
 if __name__ == "__main__":

@@ -29,17 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from ctma.eval.metrics import in_region
 from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
 
 HARVEST_KEYS = ("apples_home", "apples_across", "ripe_across", "agents_across")
 """The per-episode figures of :meth:`HarvestMetrics.summary`."""
-
-
-def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
-    """Bool array of the cells (``(..., 2)`` map x, y) inside ``region`` ((x, y), (w, h))."""
-    (rx, ry), (rw, rh) = region
-    x, y = xy[..., 0], xy[..., 1]
-    return (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
 
 
 class HarvestMetrics:

@@ -23,6 +23,13 @@ from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
 from ctma.sims.crossing.types import CrossingEvents
 
 
+def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
+    """Bool array of the cells (``(..., 2)`` map x, y) inside ``region`` ((x, y), (w, h))."""
+    (rx, ry), (rw, rh) = region
+    x, y = xy[..., 0], xy[..., 1]
+    return (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
+
+
 class EpisodeMetrics:
     """Accumulates one episode per env from each step's env rewards and events.
 
@@ -71,9 +78,7 @@ class EpisodeMetrics:
         rewards = self._shaped(np.asarray(rewards), shape, "rewards")
         ate = self._shaped(np.asarray(events.ate, dtype=bool), shape, "events.ate")
         position = self._shaped(np.asarray(events.position), (*shape, 2), "events.position")
-        (rx, ry), (rw, rh) = self.crossed_region
-        px, py = position[..., 0], position[..., 1]
-        inside = (px >= rx) & (px < rx + rw) & (py >= ry) & (py < ry + rh)
+        inside = in_region(position, self.crossed_region)
         self._crossed |= ate & inside
         self._apples += ate
         self._env_reward += rewards

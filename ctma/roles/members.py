@@ -119,9 +119,9 @@ def harvest_scores(first: TrainedRun, then: TrainedRun, episodes: int = 8, seed:
     """Per member of ``then``: the apples per agent of the handoff team (``first`` as given, ``then`` for the
     agents not handed off) whose agents act with that member's clones once handed off, in ``first``'s training
     game."""
-    eating = trained_policy(then.model_copy(update={"members": None}))
-    return harvest_scores_of(trained_policy(first), trained_policy(then), eating, training_game(first), episodes,
-                             seed, temperature)
+    eating = trained_policy(then.model_copy(update={"members": None}))  # every member, each as itself
+    home = eating if then.members is None else with_members(eating, then.members, what=then.run_dir)
+    return harvest_scores_of(trained_policy(first), home, eating, training_game(first), episodes, seed, temperature)
 
 
 def best_member(scores: Sequence[float]) -> int:
