@@ -11,8 +11,8 @@
 # map). The strategist may also pick split teams (some agents act with the eaters' networks and stay to eat at
 # home, the rest with the harvesters' and follow the zone across), handoff teams (the harvesters' networks until
 # an agent eats in the zone, the eaters' afterwards), a late call (the eaters' first, the harvesters' for
-# those not yet across from step 300) and keepers' late calls played by each phase's best member's clones (the
-# keepers of the home pile follow at a second call).
+# those not yet across from step 300), keepers' late calls played by each phase's best member's clones (the
+# keepers of the home pile follow at a second call) and a team of the best eater's clones.
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}
@@ -89,10 +89,14 @@ strategist:
          clone_best: true}
       - {name: keepers_clones400, first: harvester, then: eater, follow_from: 150, keepers_until: 400,
          clone_best: true}
+    # A team of the best eater's clones: every agent acts with the eater member whose clone team eats most in
+    # the eaters' own sim (trials of 8 episodes per member); it sees no zone, so it plays without a leader.
+    clone_followers:
+      - {name: eater_clones, of: eater}
     pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
             [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
             [goal_park, mixed5], [park, handoff], [goal_park, handoff], [goal_call, late_handoff],
-            [goal_keepers350, keepers_clones350], [goal_keepers400, keepers_clones400]]
+            [goal_keepers350, keepers_clones350], [goal_keepers400, keepers_clones400], [none, eater_clones]]
     evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

@@ -313,6 +313,7 @@ def strategist_lesson(
         ],
         seed=derive_seed(config.seed, "strategist"),
         root_seed=config.seed,
+        num_agents=config.game.num_agents,
         progress=progress,
         message=message,
     )

@@ -11,6 +11,9 @@ with the clone of the best harvester (``after_handoff``). Which member is best i
 * :func:`follow_scores` — each member's clone team (every agent acting with that member's network) plays the
   ``first`` team's own training game and zone schedule (the scouts' harvest sim in a pipeline); its score is
   the mean number of agents that ate in the crossed region (the crossed metric).
+* :func:`clone_scores` — the same trial for any metric (``crossed`` or ``apples_per_agent``), e.g. which of
+  the eaters' members makes a whole team of eaters harvest most (a clone team of its own,
+  :class:`~ctma.roles.strategist.training.CloneCandidate`).
 * :func:`harvest_scores` — the handoff team (following with ``first``, agents that have not crossed acting with
   ``then``) whose agents, once handed off, act with member k's clones; the same game; its score is the apples
   per agent.
@@ -24,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -83,16 +86,36 @@ def clones(policy: BatchedTeamPolicy, member: int) -> BatchedTeamPolicy:
     return with_members(policy, [member] * policy.num_members)
 
 
-def follow_scores_of(policy: BatchedTeamPolicy, game: TrialGame, episodes: int = 8, seed: int = 0,
-                     temperature: float = 1.0) -> list[float]:
-    """Per member of ``policy``: the mean agents crossed by its clone team in ``game``."""
+CloneMetric = Literal["crossed", "apples_per_agent"]
+"""What a clone trial scores: agents that ate in the crossed region, or apples per agent (episode means)."""
+
+_TRIAL_KEYS: dict[str, str] = {"crossed": "crossed", "apples_per_agent": "apples"}
+
+
+def clone_scores_of(policy: BatchedTeamPolicy, game: TrialGame, metric: CloneMetric = "crossed", episodes: int = 8,
+                    seed: int = 0, temperature: float = 1.0) -> list[float]:
+    """Per member of ``policy``: the mean ``metric`` of its clone team in ``game`` (every member on the same
+    episode seeds).
+
+    Raises:
+        ValueError: If ``metric`` is no clone metric (naming the known ones).
+    """
     from ctma.seeding import derive_seed
 
+    if metric not in _TRIAL_KEYS:
+        raise ValueError(f"unknown clone metric {metric!r}; known: {', '.join(_TRIAL_KEYS)}")
     scores = []
     for member in range(policy.num_members):
         actor = PolicyActor(clones(policy, member), temperature, derive_seed(seed, "actor"))
-        scores.append(float(play_trial(game, actor, episodes, derive_seed(seed, "episodes"))["crossed"].mean()))
+        played = play_trial(game, actor, episodes, derive_seed(seed, "episodes"))
+        scores.append(float(played[_TRIAL_KEYS[metric]].mean()))
     return scores
+
+
+def follow_scores_of(policy: BatchedTeamPolicy, game: TrialGame, episodes: int = 8, seed: int = 0,
+                     temperature: float = 1.0) -> list[float]:
+    """Per member of ``policy``: the mean agents crossed by its clone team in ``game``."""
+    return clone_scores_of(policy, game, "crossed", episodes, seed, temperature)
 
 
 def harvest_scores_of(following: BatchedTeamPolicy, home: BatchedTeamPolicy, eating: BatchedTeamPolicy,
@@ -108,10 +131,17 @@ def harvest_scores_of(following: BatchedTeamPolicy, home: BatchedTeamPolicy, eat
     return scores
 
 
+def clone_scores(run: TrainedRun, metric: CloneMetric = "crossed", episodes: int = 8, seed: int = 0,
+                 temperature: float = 1.0) -> list[float]:
+    """Per member of ``run``: the mean ``metric`` of its clone team in ``run``'s own training game (every member
+    of the team, whatever ``run.members`` chooses)."""
+    policy = trained_policy(run.model_copy(update={"members": None}))
+    return clone_scores_of(policy, training_game(run), metric, episodes, seed, temperature)
+
+
 def follow_scores(first: TrainedRun, episodes: int = 8, seed: int = 0, temperature: float = 1.0) -> list[float]:
     """Per member of ``first``: the mean agents crossed by its clone team in ``first``'s training game."""
-    policy = trained_policy(first.model_copy(update={"members": None}))
-    return follow_scores_of(policy, training_game(first), episodes, seed, temperature)
+    return clone_scores(first, "crossed", episodes, seed, temperature)
 
 
 def harvest_scores(first: TrainedRun, then: TrainedRun, episodes: int = 8, seed: int = 0,
@@ -136,8 +166,11 @@ def best_member(scores: Sequence[float]) -> int:
 
 
 __all__ = [
+    "CloneMetric",
     "TrialGame",
     "best_member",
+    "clone_scores",
+    "clone_scores_of",
     "clones",
     "follow_scores",
     "follow_scores_of",

@@ -115,6 +115,7 @@ class StrategistLesson:
         root_seed: The pipeline's own seed (e.g. for game variants drawn alike for every strategist).
         progress: Report progress (games played of all) here.
         message: Report a line of news here.
+        num_agents: The size of the game's team (the followers' teams are of this size).
     """
 
     leaders: Sequence[LeaderCandidate]
@@ -123,6 +124,7 @@ class StrategistLesson:
     root_seed: int
     progress: Progress | None = None
     message: Callable[[str], None] | None = None
+    num_agents: int = 10
 
 
 class StrategistSummary(StrictModel):

@@ -287,12 +287,15 @@ def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
 
     config = SplitFollowerConfig.model_validate(params)
     teams = [team_from_train_run(part.run_dir, run=0, checkpoint=part.checkpoint) for part in config.parts]
-    policy = combine_parts(list(config.parts), [team.policy for team in teams])
+    # A part's chosen members (clones included) are exported as the networks its agents act with.
+    policy = combine_parts(list(config.parts), [_chosen_members(t.policy, p) for p, t in zip(config.parts, teams,
+                                                                                              strict=True)])
     parts = [
         TeamPart(agents=part.agents, culture=t.spec.culture, zones=t.spec.zones, provenance=t.spec.provenance)
         for part, t in zip(config.parts, teams, strict=True)
     ]
-    shares = "; ".join(f"agents {p.agents}: {t.spec.description}" for p, t in zip(config.parts, teams, strict=True))
+    shares = "; ".join(f"agents {p.agents}: {t.spec.description}{_part_members_text(p)}"
+                       for p, t in zip(config.parts, teams, strict=True))
     spec = teams[0].spec.model_copy(
         update={
             "name": "split",
@@ -362,6 +365,15 @@ def _chosen_members(policy: BatchedTeamPolicy, run: Any) -> BatchedTeamPolicy:
     from ctma.roles.assembled import with_members
 
     return policy if run.members is None else with_members(policy, run.members, what=run.run_dir)
+
+
+def _part_members_text(part: Any) -> str:
+    """Which members a split part's agents act as ("" when each acts as itself)."""
+    if part.members is None:
+        return ""
+    chosen = sorted(set(part.members))
+    plural = "s" if len(chosen) > 1 else ""
+    return f", acting as member{plural} {', '.join(map(str, chosen))} of {Path(part.run_dir).name}"
 
 
 def _members_text(config: Any) -> str:

@@ -20,6 +20,8 @@ from ctma.roles.assembled import TrainedRun, trained_policy, with_members
 from ctma.roles.members import (
     TrialGame,
     best_member,
+    clone_scores,
+    clone_scores_of,
     clones,
     follow_scores,
     follow_scores_of,
@@ -27,7 +29,8 @@ from ctma.roles.members import (
     training_game,
 )
 from ctma.roles.strategist import FollowerCandidate
-from ctma.roles.strategist.training import HandoffCandidate
+from ctma.roles.strategist.training import CloneCandidate, HandoffCandidate
+from ctma.seeding import derive_seed
 from ctma.sims.crossing import CrossingConfig, CrossingVecEnv
 from ctma.sims.crossing.config import NOOP, STEP_RIGHT
 from ctma.sims.crossing.engine import TARGET
@@ -107,6 +110,20 @@ def test_the_follow_trial_finds_the_member_whose_clones_cross(two_teams: tuple[P
     assert follow_scores_of(policy, east_orchard(), episodes=2, seed=1) == scores  # seeded: reproducible
 
 
+def test_a_clone_trial_scores_the_metric_it_is_asked_for(two_teams: tuple[Path, Path]) -> None:
+    policy = team_policy(two_teams[0])
+    for member in range(10):
+        fixed_action(policy, member, NOOP)
+    fixed_action(policy, 3, STEP_RIGHT)  # member 3's clones walk east over the apples of both halves
+    apples = clone_scores_of(policy, east_orchard(), "apples_per_agent", episodes=2, seed=1)
+    standing = {a for k, a in enumerate(apples) if k != 3}  # they eat what they spawn on, no more
+    assert best_member(apples) == 3 and len(standing) == 1 and apples[3] > standing.pop()
+    crossed = clone_scores_of(policy, east_orchard(), "crossed", episodes=2, seed=1)
+    assert crossed == follow_scores_of(policy, east_orchard(), episodes=2, seed=1) and crossed[3] >= 3
+    with pytest.raises(ValueError, match="unknown clone metric 'speed'; known: crossed, apples_per_agent"):
+        clone_scores_of(policy, east_orchard(), "speed")  # type: ignore[arg-type]
+
+
 def test_the_harvest_trial_scores_the_members_acting_after_the_handoff(two_teams: tuple[Path, Path]) -> None:
     # Everyone follows east (the zone's side) and eats in the zone there; then each member's clones eat on.
     following = team_policy(two_teams[0])
@@ -181,6 +198,61 @@ def test_a_clone_best_candidate_chooses_its_members_by_trials(two_teams: tuple[P
     # A planned lesson (no networks yet) plans the candidate without trials.
     planned = [FollowerCandidate(name=f.name, id="reinforce", params={}) for f in trained]
     assert "members" not in candidate.follower_candidate(planned).params["first"]
+
+
+def test_a_clone_candidate_is_a_team_of_the_best_members_clones(two_teams: tuple[Path, Path]) -> None:
+    a, b = two_teams
+    trained = [
+        FollowerCandidate(name="eater", id="reinforce", params={"run_dir": str(a)}),
+        FollowerCandidate(name="harvester", id="reinforce", params={"run_dir": str(b)}),
+    ]
+    told: list[str] = []
+    candidate = CloneCandidate(name="eater_clones", of="eater", trials=2)
+    made = candidate.follower_candidate(trained, seed=7, message=told.append)
+    scores = clone_scores(TrainedRun(run_dir=str(a)), "apples_per_agent", 2, derive_seed(7, "clones", "eater"))
+    best = best_member(scores)
+    assert made.id == "split"
+    assert made.params["parts"] == [{"run_dir": str(a), "agents": list(range(10)), "members": [best] * 10}]
+    assert told == [f"eater_clones: every agent acts as eater member {best} ({scores[best]:.2f} apples per agent "
+                    "in its clones' trial)"]
+    assert candidate.follower_candidate(trained, seed=7).params == made.params  # deterministic
+    # The follower it describes acts, agent for agent, as the chosen member's clones.
+    role = make_role("follower", "split", made.params)
+    obs = observations()
+    np.testing.assert_array_equal(PolicyActor(role.policy(), 1.0).probs(obs),
+                                  PolicyActor(clones(team_policy(a), best), 1.0).probs(obs))
+    # A planned lesson (no networks yet) plans a team of the game's size without trials; bad names are refused.
+    planned = [FollowerCandidate(name=f.name, id="reinforce", params={}) for f in trained]
+    assert candidate.follower_candidate(planned, num_agents=4).params["parts"] == [
+        {"run_dir": "(the run of eater)", "agents": [0, 1, 2, 3]}]
+    with pytest.raises(ConfigError, match=r"clone follower 'x': 'cook' is not a trained follower of this pipeline; "
+                                          r"trained: \['eater', 'harvester'\]"):
+        CloneCandidate(name="x", of="cook").follower_candidate(trained)
+
+
+def test_a_pipeline_choosing_a_team_of_clones_exports_it_and_it_evaluates_as_the_pipeline_did(
+        tmp_path: Path) -> None:
+    from test_teams import evaluate_json
+
+    from ctma.teams import load_team
+
+    config = tiny_two_follower_pipeline(
+        "strategist.train.clone_followers=[{name: eaters, of: eater, trials: 2}]",
+        "strategist.train.pairs=[[straight, eaters]]",
+    )
+    row, team_dir = run_and_export(config, tmp_path, ("straight", "eaters"), "tiny-eater-clones")
+    spec = json.loads((team_dir / "team.json").read_text())
+    assert ", acting as member " in spec["description"]
+    member = int(spec["description"].split(", acting as member ")[1].split()[0])
+    team = load_team(str(team_dir))
+    exported = team.policy  # type: ignore[attr-defined]
+    reference = exported.member_state_dict(0)
+    assert all(torch.equal(exported.member_state_dict(a)[k], reference[k]) for a in range(10) for k in reference)
+    eater = team_policy(tmp_path / "pipeline" / "steps" / "2_followers" / "eater")
+    assert all(torch.equal(reference[k], eater.member_state_dict(member)[k]) for k in reference)
+    evaluated = evaluate_json(tmp_path, str(team_dir), name="exported.json")
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps"):
+        assert evaluated[key] == row[key]
 
 
 def test_a_pipeline_choosing_a_clone_team_exports_it_and_it_evaluates_as_the_pipeline_did(tmp_path: Path) -> None:

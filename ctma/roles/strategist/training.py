@@ -15,6 +15,7 @@ from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.roles.handoff import HandoffFollowerConfig
+from ctma.roles.members import CloneMetric
 from ctma.roles.split import SplitFollowerConfig
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
@@ -384,13 +385,76 @@ class HandoffCandidate(StrictModel):
         return first, {**then, "members": [harvesting] * size}
 
 
+_CLONE_TRIALS: dict[tuple[str, str, int, int, float], list[float]] = {}
+"""The member trials of the clone candidates, by (run, metric, episodes, seed, temperature): played once per
+process."""
+
+
+class CloneCandidate(StrictModel):
+    """A team of one trained follower's best member's clones: every agent acts with the network of the member of
+    ``of`` whose clone team scores most ``by`` in ``of``'s own training sim (trials of ``trials`` episodes,
+    :func:`ctma.roles.members.clone_scores`), built as a one-part split team (:class:`~ctma.roles.split.SplitFollower`).
+
+    A team trains one network per agent, and its members learn different trades: in examples/moonshot.yaml's
+    eaters some members harvest the rich pile all episode while others stay home; a team of the best
+    harvester's clones takes that trade to every agent.
+    """
+
+    name: str = Field(..., min_length=1, description="its name among the candidates")
+    of: str = Field(..., min_length=1, description="the trained follower whose best member is cloned")
+    by: CloneMetric = Field("apples_per_agent", description="what the members' clone trials score")
+    trials: int = Field(8, ge=1, description="episodes of each member's trial")
+    temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
+
+    def follower_candidate(self, trained: Sequence[FollowerCandidate], seed: int = 0, num_agents: int = 10,
+                           message: Callable[[str], None] | None = None) -> FollowerCandidate:
+        """The candidate: ``of``'s run directory and, once it has trained, its best member (trials seeded from
+        ``seed``, the choice told to ``message``); a planned lesson, with no networks yet, gets a team of
+        ``num_agents`` agents acting as themselves.
+
+        Raises:
+            ConfigError: If ``of`` names no trained follower (naming the trained ones).
+        """
+        runs = _trained_runs(trained)
+        if self.of not in runs:
+            raise ConfigError(
+                f"clone follower {self.name!r}: {self.of!r} is not a trained follower of this pipeline; "
+                f"trained: {sorted(runs)}"
+            )
+        part: dict[str, Any] = {"run_dir": runs[self.of], "agents": list(range(num_agents))}
+        if self.of in {f.name for f in trained if f.params.get("run_dir")}:  # a planned lesson has no networks
+            from ctma.roles.members import best_member
+
+            key = (runs[self.of], self.by, self.trials, derive_seed(seed, "clones", self.of), self.temperature)
+            if key not in _CLONE_TRIALS:  # a lesson is checked, then learnt from: the trials run once
+                _CLONE_TRIALS[key] = _clone_trials(*key)
+            scores = _CLONE_TRIALS[key]
+            best = best_member(scores)
+            part = {**part, "agents": list(range(len(scores))), "members": [best] * len(scores)}
+            if message is not None:
+                message(f"{self.name}: every agent acts as {self.of} member {best} ({scores[best]:.2f} "
+                        f"{self.by.replace('_', ' ')} in its clones' trial)")
+        params = {"parts": [part], "temperature": self.temperature}
+        SplitFollowerConfig.model_validate(params)
+        return FollowerCandidate(name=self.name, id="split", params=params)
+
+
+def _clone_trials(run_dir: str, metric: CloneMetric, episodes: int, seed: int, temperature: float) -> list[float]:
+    """Each member's clone-team score in its team's training sim (:func:`ctma.roles.members.clone_scores`)."""
+    from ctma.roles.assembled import TrainedRun
+    from ctma.roles.members import clone_scores
+
+    return clone_scores(TrainedRun(run_dir=run_dir), metric, episodes, seed, temperature)
+
+
 class MasterPolicyTrainConfig(StrictModel):
     """A master-policy strategist's ``train:`` section in a pipeline (its ``TrainConfig``).
 
     The candidate pairs are the pipeline's leaders and followers (trained ones as trained), plus
-    ``scripted_followers``, ``split_followers`` (teams split between trained followers' networks) and
-    ``handoff_followers`` (teams handing over from one trained follower's networks to another's); ``pairs``
-    picks some of them (default: every leader with every follower).
+    ``scripted_followers``, ``split_followers`` (teams split between trained followers' networks),
+    ``handoff_followers`` (teams handing over from one trained follower's networks to another's) and
+    ``clone_followers`` (teams of a trained follower's best member's clones); ``pairs`` picks some of them
+    (default: every leader with every follower).
     """
 
     variants: VariantChoice = Field(8, description="training variants: a count (drawn) or names")
@@ -409,6 +473,10 @@ class MasterPolicyTrainConfig(StrictModel):
         default_factory=list,
         description="handoff teams to add: agents that follow the zone with one trained follower, then eat "
         "with another",
+    )
+    clone_followers: list[CloneCandidate] = Field(
+        default_factory=list,
+        description="clone teams to add: every agent acting with the network of a trained follower's best member",
     )
     pairs: list[tuple[str, str]] | None = Field(None, description="(leader, follower) name pairs to play")
     evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
@@ -442,10 +510,12 @@ class MasterPolicyTrainConfig(StrictModel):
         split = [candidate.follower_candidate(lesson.followers) for candidate in self.split_followers]
         handoff = [candidate.follower_candidate(lesson.followers, lesson.seed, lesson.message)
                    for candidate in self.handoff_followers]
+        cloned = [candidate.follower_candidate(lesson.followers, lesson.seed, lesson.num_agents, lesson.message)
+                  for candidate in self.clone_followers]
         try:
             return CandidateSetConfig(
                 leaders=list(lesson.leaders),
-                followers=[*lesson.followers, *scripted, *split, *handoff],
+                followers=[*lesson.followers, *scripted, *split, *handoff, *cloned],
                 pairs=self.pairs,
             )
         except ValidationError as error:
