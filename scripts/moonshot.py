@@ -17,6 +17,13 @@ written unless every evaluation finished.
 
     python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 \
         --grid-rows docs/results/moonshot.json
+
+``--reuse FILE`` goes further, for runs that retrained the same networks (the pipeline is deterministic, so a
+run of the same seed and follower configs does) and changed only their candidates: besides the grid's rows it
+takes each run's trade-off curves and every candidate's held-out score from FILE, and plays only the candidates
+FILE lacks (and the choice, where it was not FILE's). It first checks that the networks are the same: each
+run's evaluate-step rows (eval.json) must equal, bit for bit, the rows of the same teams in the eval.json copied
+beside FILE (``moonshot/s<seed>/eval.json``), else it refuses, naming the row that differs.
 """
 
 from __future__ import annotations
@@ -43,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     grid_source.add_argument("--grid", type=Path, help="the grid's ctma reproduce output directory")
     grid_source.add_argument("--grid-rows", type=Path,
                              help="an earlier results file made with --grid: its grid teams' rows are reused")
+    grid_source.add_argument("--reuse", type=Path,
+                             help="an earlier results file of the same networks: its grid rows, trade-off curves "
+                             "and candidates' held-out scores are reused")
     parser.add_argument("--out", type=Path, default=RESULTS / "moonshot.json")
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per team and seed")
     parser.add_argument("--jobs", type=int, default=1, help="runs evaluated side by side, one process each")
@@ -71,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
 
     configs = [load_config(PipelineConfig, load_yaml(run / "config.yaml")) for run in args.runs]
     recorded = _recorded_grid(parser, args, [config.seed for config in configs])
+    if args.reuse is not None:
+        for run, config in zip(args.runs, configs, strict=True):
+            _check_same_networks(parser, run, args.reuse.parent / "moonshot" / f"s{config.seed}" / "eval.json")
     # Every trained follower team of the runs (the split teams are assembled from them, trained nothing).
     budget = "; ".join(
         f"{f.label} {f.params['episodes']} episodes x {f.params.get('steps') or 500} steps"
@@ -87,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     held_out_baselines = {row["seed"]: row["variants"] for row in recorded["held_out"]} if recorded else {}
     tasks = [
         (run, args.episodes, None if recorded else args.grid / "baseline_t1.0_300",
-         None if recorded else baseline_seeds.index(config.seed), held_out_baselines.get(config.seed))
+         None if recorded else baseline_seeds.index(config.seed), held_out_baselines.get(config.seed),
+         args.reuse is not None)
         for run, config in zip(args.runs, configs, strict=True)
     ]
     if args.jobs == 1:
@@ -96,6 +110,10 @@ def main(argv: list[str] | None = None) -> int:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             parts = list(pool.map(_run_results, *zip(*tasks, strict=True)))
 
+    if args.reuse is not None:
+        assert recorded is not None
+        for part, config in zip(parts, configs, strict=True):
+            part["curves"] = _recorded_curves(parser, recorded, config.seed)
     results = {
         "evaluation": {"map": "food_d37", "rules": "paper", "episodes": args.episodes, "steps": 500},
         "teams": {
@@ -129,9 +147,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run_results(run: Path, episodes: int, baseline_run: Path | None, baseline_index: int | None,
-                 recorded_baseline: list[dict] | None) -> dict:
-    """One run's part of the results (a process of its own with ``--jobs``): its team, its trade-off curves and
-    its held-out rows."""
+                 recorded_baseline: list[dict] | None, reuse: bool = False) -> dict:
+    """One run's part of the results (a process of its own with ``--jobs``): its team, its trade-off curves
+    (none with ``reuse``: they are the recorded ones) and its held-out rows."""
     import torch
 
     torch.set_num_threads(1)
@@ -140,10 +158,39 @@ def _run_results(run: Path, episodes: int, baseline_run: Path | None, baseline_i
 
     return {
         "moonshot": evaluate_moonshot([run], episodes=episodes)[0],
-        "curves": tradeoff_sweeps([run], episodes=episodes),
+        "curves": None if reuse else tradeoff_sweeps([run], episodes=episodes),
         "held_out": held_out_against_baseline(run, baseline_run, baseline_index, episodes=episodes,
-                                              recorded_baseline=recorded_baseline),
+                                              recorded_baseline=recorded_baseline, reuse_candidates=reuse),
     }
+
+
+def _check_same_networks(parser: argparse.ArgumentParser, run: Path, recorded_eval: Path) -> None:
+    """Refuse (naming the row) unless ``run``'s evaluate-step rows equal the recorded rows of the same teams."""
+    if not recorded_eval.is_file():
+        parser.error(f"--reuse needs the earlier evaluation {recorded_eval} beside its results file")
+    now = json.loads((run / "steps" / "5_evaluate" / "eval.json").read_text())
+    before = json.loads(recorded_eval.read_text())
+    shared = [name for name in now if name in before]
+    if not shared:
+        parser.error(f"{run}: no team of its evaluation is in {recorded_eval}; nothing shows the networks are the same")
+    for name in shared:
+        if now[name] != before[name]:
+            parser.error(f"{run}: its evaluation of {name!r} differs from {recorded_eval}: not the same networks, "
+                         "so nothing can be reused")
+
+
+def _recorded_curves(parser: argparse.ArgumentParser, recorded: dict, seed: int) -> dict:
+    """The trade-off curves of one seed's run from an earlier results file (each point's row of that seed)."""
+    curves = json.loads(json.dumps(recorded.get("tradeoff_curves", {})))
+    for name, curve in curves.items():
+        for point in curve["points"]:
+            rows = [row for row in point["runs"] if row.get("seed") == seed]
+            if len(rows) != 1:
+                parser.error(f"--reuse: the {name} curve's point {point.get('value')} has no row of seed {seed}")
+            point["runs"] = rows
+    if not curves:
+        parser.error("--reuse: the results file has no trade-off curves")
+    return curves
 
 
 def _merged_curves(per_run: list[dict]) -> dict:
@@ -158,20 +205,21 @@ def _merged_curves(per_run: list[dict]) -> dict:
 
 
 def _recorded_grid(parser: argparse.ArgumentParser, args: argparse.Namespace, seeds: list[int]) -> dict | None:
-    """The results file of ``--grid-rows`` (None with ``--grid``), checked to hold the grid's rows of every run's
-    seed at this evaluation's episodes."""
-    if args.grid_rows is None:
+    """The results file of ``--grid-rows`` or ``--reuse`` (None with ``--grid``), checked to hold the grid's rows
+    of every run's seed at this evaluation's episodes."""
+    path, option = (args.grid_rows, "--grid-rows") if args.grid_rows is not None else (args.reuse, "--reuse")
+    if path is None:
         return None
-    if not args.grid_rows.is_file():
-        parser.error(f"--grid-rows {args.grid_rows} is no file")
-    recorded = json.loads(args.grid_rows.read_text())
+    if not path.is_file():
+        parser.error(f"{option} {path} is no file")
+    recorded = json.loads(path.read_text())
     if recorded.get("evaluation", {}).get("episodes") != args.episodes:
-        parser.error(f"--grid-rows {args.grid_rows} was evaluated on {recorded.get('evaluation', {}).get('episodes')} "
+        parser.error(f"{option} {path} was evaluated on {recorded.get('evaluation', {}).get('episodes')} "
                      f"episodes, not --episodes {args.episodes}")
     held = {row["seed"] for row in recorded.get("held_out", [])}
     missing = [seed for seed in seeds if seed not in held]
     if missing:
-        parser.error(f"--grid-rows {args.grid_rows} has no held-out baseline rows of seeds {missing}")
+        parser.error(f"{option} {path} has no held-out baseline rows of seeds {missing}")
     return recorded
 
 

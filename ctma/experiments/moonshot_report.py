@@ -104,7 +104,7 @@ def baseline_rows(grid: Any, preset: str = "baseline_t1.0_300", checkpoint: int 
 
 def held_out_against_baseline(
     run: Path, baseline_run: Path | None, baseline_index: int | None, episodes: int = 30, steps: int = 500,
-    recorded_baseline: Sequence[Mapping[str, Any]] | None = None,
+    recorded_baseline: Sequence[Mapping[str, Any]] | None = None, reuse_candidates: bool = False,
 ) -> list[dict[str, Any]]:
     """On each held-out variant of a pipeline run's strategist: its choice against the temperature baseline,
     both played as the strategist's payoff table plays a pair (the variant's rich region is the crossed
@@ -113,10 +113,13 @@ def held_out_against_baseline(
 
     The episode seeds come from the run's seed and the variant alone, so the baseline's rows of an earlier
     results file of the same seed (``recorded_baseline``: its ``held_out`` variants) are what playing the
-    baseline run again gives; with them no baseline run is needed.
+    baseline run again gives; with them no baseline run is needed. With ``reuse_candidates`` those rows come from
+    the same networks too (the caller has checked it), so each candidate's score is taken from them where they
+    have it, and the choice's figures where it was their choice as well; only the other candidates are played.
 
     Raises:
-        ConfigError: If ``recorded_baseline`` lacks a held-out variant of the run's strategist.
+        ConfigError: If ``recorded_baseline`` lacks a held-out variant of the run's strategist, or
+            ``reuse_candidates`` is asked for without it.
     """
     from ctma.config import load_config, load_yaml
     from ctma.eval.leader import evaluate_leader
@@ -137,14 +140,23 @@ def held_out_against_baseline(
                 if recorded is None and baseline_run is not None else None)
     if recorded is None and baseline is None:
         raise ConfigError("held-out rows need the baseline's run or its recorded rows")
+    if reuse_candidates and recorded is None:
+        raise ConfigError("reusing the candidates' held-out scores needs the recorded rows")
     rows = []
     for variant in variant_family(train.held_out):
         game = variant.config(**settings.game, episode_length=steps)
         problem = perceive(variant, settings.window, settings.near_spawn)
         choice = strategist.choose(problem)
         seed = derive_seed(config.seed, "held-out-vs-baseline", variant.name)
-        played = {}
+        if recorded is not None and variant.name not in recorded:
+            raise ConfigError(f"the recorded baseline has no held-out row of variant {variant.name!r}; it has "
+                              f"{sorted(recorded)}")
+        names = [pair_name(pair) for pair in strategist.pairs()]
+        known = _recorded_scores(recorded[variant.name], pair_name(choice)) if reuse_candidates and recorded else {}
+        played = {name: result for name, result in known.items() if name in names}
         for pair in strategist.pairs():  # every candidate on the same episodes: was a better choice there?
+            if pair_name(pair) in played:
+                continue
             follower = strategist.config.candidates.follower(pair.follower_id)
             played[pair_name(pair)] = evaluate_leader(
                 make_candidate_leader(strategist.config.candidates.leader(pair.leader_id)),
@@ -154,11 +166,8 @@ def held_out_against_baseline(
                 game, episodes, steps, variant.rich_region, seed, problem=problem, score=settings.score,
             )
         chosen = played[pair_name(choice)]
-        best = max(played, key=lambda name: played[name]["score_mean"])
+        best = max(names, key=lambda name: played[name]["score_mean"])
         if recorded is not None:
-            if variant.name not in recorded:
-                raise ConfigError(f"the recorded baseline has no held-out row of variant {variant.name!r}; it has "
-                                  f"{sorted(recorded)}")
             base = {k: recorded[variant.name][f"baseline_{k}"]
                     for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")}
         else:
@@ -175,9 +184,19 @@ def held_out_against_baseline(
             **{f"baseline_{k}": base[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
             "best": best,
             "best_score_mean": played[best]["score_mean"],
-            "scores": {name: result["score_mean"] for name, result in played.items()},
+            "scores": {name: played[name]["score_mean"] for name in names},
         })
     return rows
+
+
+def _recorded_scores(row: Mapping[str, Any], choice: str) -> dict[str, dict[str, float]]:
+    """A recorded held-out row's candidate results, as :func:`evaluate_leader` results: every candidate's score,
+    and for ``choice`` its crossed and apples too where the row holds them (it was the row's choice), else
+    nothing of ``choice`` (it is played)."""
+    known = {name: {"score_mean": score} for name, score in row.get("scores", {}).items() if name != choice}
+    if row.get("chosen") == choice:
+        known[choice] = {k: row[f"chosen_{k}"] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")}
+    return known
 
 
 def strategist_summary(run: Path) -> dict[str, Any]:

@@ -484,3 +484,67 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
         script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "3",
                      "--out", str(tmp_path / "x.json")])  # the file was evaluated on 1 episode
     assert not (tmp_path / "x.json").exists()
+
+
+def test_the_moonshot_script_reuses_an_earlier_file_of_the_same_networks_and_plays_only_what_it_lacks(
+    late_call_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """scripts/moonshot.py --reuse: the curves and the candidates' held-out scores come from the earlier file of
+    the same networks; a candidate it lacks is played (the same figure as before); an evaluation that differs
+    from the one beside the file is refused, naming the team, and nothing is written."""
+    import importlib.util
+    import json
+
+    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
+    from ctma.sims.crossing.variants import variant_family
+
+    spec = importlib.util.spec_from_file_location("moonshot_script_reuse", ROOT / "scripts" / "moonshot.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
+                 "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
+    variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
+                 "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
+    seed_file = tmp_path / "seed.json"
+    seed_file.write_text(json.dumps({
+        "evaluation": {"episodes": 1},
+        "teams": {"trajectory_followers": {"runs": [grid_rows]}, "baseline": {"runs": [grid_rows]}},
+        "held_out": [{"seed": 0, "variants": variants}],
+    }))
+    first = tmp_path / "first" / "m.json"
+    assert script.main(["--runs", str(late_call_run), "--grid-rows", str(seed_file), "--episodes", "1",
+                        "--out", str(first)]) == 0
+    earlier = json.loads(first.read_text())
+    # Doctor the earlier file: a mark on one candidate's score (reused, so it stays) and another candidate
+    # removed (played again, so its figure comes back), the curves marked too.
+    row = earlier["held_out"][0]["variants"][0]
+    order = list(row["scores"])
+    others = [name for name in row["scores"] if name != row["chosen"]]
+    marked, dropped = others[0], others[-1]
+    assert marked != dropped
+    truth = row["scores"][dropped]
+    row["scores"][marked] = 123.0
+    del row["scores"][dropped]
+    earlier["tradeoff_curves"]["late_call"]["points"][0]["runs"][0]["crossed_mean"] = -1.0
+    first.write_text(json.dumps(earlier))
+    again = tmp_path / "again.json"
+    assert script.main(["--runs", str(late_call_run), "--reuse", str(first), "--episodes", "1",
+                        "--out", str(again)]) == 0
+    reused = json.loads(again.read_text())
+    new_row = reused["held_out"][0]["variants"][0]
+    assert new_row["scores"][marked] == 123.0 and new_row["scores"][dropped] == truth
+    assert list(new_row["scores"]) == order  # every candidate, in the strategist's order
+    assert reused["tradeoff_curves"]["late_call"]["points"][0]["runs"][0]["crossed_mean"] == -1.0
+    assert reused["teams"]["baseline"]["runs"] == [grid_rows]
+    # Other networks: the evaluation beside the file differs, so nothing is reused or written.
+    beside = first.parent / "moonshot" / "s0" / "eval.json"
+    evaluation = json.loads(beside.read_text())
+    team = next(iter(evaluation))
+    evaluation[team]["crossed_mean"] += 0.5
+    beside.write_text(json.dumps(evaluation))
+    with pytest.raises(SystemExit):
+        script.main(["--runs", str(late_call_run), "--reuse", str(first), "--episodes", "1",
+                     "--out", str(tmp_path / "refused.json")])
+    assert f"its evaluation of {team!r} differs from {beside}: not the same networks" in capsys.readouterr().err
+    assert not (tmp_path / "refused.json").exists()
