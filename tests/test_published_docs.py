@@ -263,12 +263,12 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     assert "eater 3000 episodes x 300 steps" in teams["moonshot"]["budget"]
     assert teams["baseline"]["budget"].startswith("3000 episodes")
     # The rehearsal generalises: >= 95% of the best per-variant choice in every seed, at least the best fixed pair's
-    # share; a rehearsal is 16 pairs x 8 episodes x 500 steps.
+    # share; a rehearsal is 17 pairs x 8 episodes x 500 steps.
     reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())
                for run in runs]
     assert all(r["chooser"] == "rehearsal" and r["ratio"] >= 0.95 for r in reports)
     assert all(r["ratio"] >= r["best_fixed_ratio"] for r in reports)
-    assert all(len(r["pairs"]) == 16 for r in reports)
+    assert all(len(r["pairs"]) == 17 for r in reports)
     assert all(r["settings"]["evaluation"]["episodes"] == 8 and r["settings"]["evaluation"]["steps"] == 500
                for r in reports)
     import yaml
@@ -277,6 +277,7 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
         copied = ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "config.yaml"
         assert yaml.safe_load(copied.read_text())["game"]["map"] == "food_d37"
     assert "tuned on the episodes\nthat score them" in page  # the caveat on the keepers' call steps stands
+    assert "held-out `walled_east` episodes" in page  # and on the eater clones, added after a prototype there
     # The shipped team is seed 0's, the seed whose team crosses fewest.
     assert min(runs, key=lambda run: run["crossed_mean"])["seed"] == 0 and "crosses fewest agents" in page
 
