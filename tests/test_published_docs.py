@@ -262,6 +262,20 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     assert all(1.5 < harvest_mean(rows[c], "ripe_across")[0] < 2.5 for c in cloned)
     assert "eater 3000 episodes x 300 steps" in teams["moonshot"]["budget"]
     assert teams["baseline"]["budget"].startswith("3000 episodes")
+    # The best eater's clones: >= 9 crossed on food_d37 in every seed without a zone, the eaters' own networks <= 6,
+    # fewer apples than the strategist's team; on walled_east above the baseline in every seed, the best candidate
+    # and chosen in seeds 0 and 1, a keepers' call better and chosen in seed 2.
+    for run in runs:
+        cloned, own = run["fixed_pairs"]["none+eater_clones"], run["fixed_pairs"]["none+eater"]
+        assert cloned["crossed_mean"] >= 9 and own["crossed_mean"] <= 6
+        assert cloned["apples_per_agent_mean"] < run["apples_per_agent_mean"]
+    for entry in results["held_out"]:
+        (walled,) = [row for row in entry["variants"] if row["variant"] == "walled_east"]
+        assert walled["scores"]["none+eater_clones"] > walled["baseline_score_mean"]
+        assert walled["chosen"] == walled["best"]
+        assert (walled["best"] == "none+eater_clones") == (entry["seed"] in (0, 1)), entry["seed"]
+        assert entry["seed"] in (0, 1) or walled["best"].startswith("goal_keepers")
+    assert "the rich pile behind a wall with a one-cell opening" in page
     # The rehearsal generalises: >= 95% of the best per-variant choice in every seed, at least the best fixed pair's
     # share; a rehearsal is 17 pairs x 8 episodes x 500 steps.
     reports = [json.loads((ROOT / "docs" / "results" / "moonshot" / f"s{run['seed']}" / "report.json").read_text())

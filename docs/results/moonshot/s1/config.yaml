@@ -196,6 +196,9 @@ strategist:
       follow_from: 150
       keepers_until: 400
       clone_best: true
+    clone_followers:
+    - name: eater_clones
+      of: eater
     pairs:
     - - none
       - harvester
@@ -229,6 +232,8 @@ strategist:
       - keepers_clones350
     - - goal_keepers400
       - keepers_clones400
+    - - none
+      - eater_clones
     evaluation:
       episodes: 8
       steps: 500
