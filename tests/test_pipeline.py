@@ -372,8 +372,9 @@ def test_ctma_run_reports_a_bad_config_in_one_line(
 
 
 BAD_TRAINING: list[tuple[str, str]] = [
-    ("strategist.train.held_ot=[food_d37]", "strategist.train.held_ot: unknown field; allowed fields: clone_followers, "
-     "evaluation, handoff_followers, held_out, pairs, policy, scripted_followers, seed, split_followers, variant_seed, variants"),
+    ("strategist.train.held_ot=[food_d37]", "strategist.train.held_ot: unknown field; allowed fields: "
+     "clone_followers, evaluation, handoff_followers, held_out, pairs, policy, scripted_followers, seed, "
+     "split_followers, variant_seed, variants"),
     ("strategist.train.held_out=[food_d37, nope]",
      "strategist.train.held_out: unknown variant 'nope'; named variants:"),
     ("strategist.train.variants=[south_east, eats]", "strategist.train.variants: unknown variant 'eats'"),
