@@ -439,26 +439,11 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
 ) -> None:
     """scripts/moonshot.py --grid-rows: the grid's teams and the baseline's held-out rows come from the file;
     runs evaluated in processes side by side (--jobs) give what one process gives, run by run."""
-    import importlib.util
     import json
 
-    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
-    from ctma.sims.crossing.variants import variant_family
 
-    spec = importlib.util.spec_from_file_location("moonshot_script", ROOT / "scripts" / "moonshot.py")
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
-                 "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
-    variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
-                 "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
-    recorded = tmp_path / "recorded.json"
-    recorded.write_text(json.dumps({
-        "evaluation": {"episodes": 1},
-        "teams": {"trajectory_followers": {"runs": [grid_rows]}, "baseline": {"runs": [grid_rows]}},
-        "held_out": [{"seed": 0, "variants": variants}],
-    }))
+    script = _moonshot_script("moonshot_script")
+    recorded, grid_rows, variants = _recorded_grid_file(tmp_path / "recorded.json")
     one, two = tmp_path / "one" / "m.json", tmp_path / "two" / "m.json"
     assert script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "1",
                         "--out", str(one)]) == 0
@@ -492,26 +477,11 @@ def test_the_moonshot_script_reuses_an_earlier_file_of_the_same_networks_and_pla
     """scripts/moonshot.py --reuse: the curves and the candidates' held-out scores come from the earlier file of
     the same networks; a candidate it lacks is played (the same figure as before); an evaluation that differs
     from the one beside the file is refused, naming the team, and nothing is written."""
-    import importlib.util
     import json
 
-    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
-    from ctma.sims.crossing.variants import variant_family
 
-    spec = importlib.util.spec_from_file_location("moonshot_script_reuse", ROOT / "scripts" / "moonshot.py")
-    assert spec is not None and spec.loader is not None
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
-                 "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
-    variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
-                 "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
-    seed_file = tmp_path / "seed.json"
-    seed_file.write_text(json.dumps({
-        "evaluation": {"episodes": 1},
-        "teams": {"trajectory_followers": {"runs": [grid_rows]}, "baseline": {"runs": [grid_rows]}},
-        "held_out": [{"seed": 0, "variants": variants}],
-    }))
+    script = _moonshot_script("moonshot_script_reuse")
+    seed_file, grid_rows, _ = _recorded_grid_file(tmp_path / "seed.json")
     first = tmp_path / "first" / "m.json"
     assert script.main(["--runs", str(late_call_run), "--grid-rows", str(seed_file), "--episodes", "1",
                         "--out", str(first)]) == 0
@@ -548,3 +518,34 @@ def test_the_moonshot_script_reuses_an_earlier_file_of_the_same_networks_and_pla
                      "--out", str(tmp_path / "refused.json")])
     assert f"its evaluation of {team!r} differs from {beside}: not the same networks" in capsys.readouterr().err
     assert not (tmp_path / "refused.json").exists()
+
+
+def _moonshot_script(name: str):  # type: ignore[no-untyped-def]
+    """scripts/moonshot.py, imported as module ``name``."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / "moonshot.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script
+
+
+def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
+    """A results file with only the grid's rows (1 episode, seed 0) and the baseline's held-out rows: the file, the
+    grid row and the held-out rows."""
+    import json
+
+    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
+    from ctma.sims.crossing.variants import variant_family
+
+    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
+                 "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
+    variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
+                 "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
+    path.write_text(json.dumps({
+        "evaluation": {"episodes": 1},
+        "teams": {"trajectory_followers": {"runs": [grid_rows]}, "baseline": {"runs": [grid_rows]}},
+        "held_out": [{"seed": 0, "variants": variants}],
+    }))
+    return path, grid_rows, variants
