@@ -4,6 +4,9 @@ Usage::
 
     python scripts/gen_docs.py            # rewrite the generated blocks (and the band plots)
     python scripts/gen_docs.py --check    # exit 1 naming each block that differs from the results
+    python scripts/gen_docs.py --demo     # run the full `ctma demo` afresh, import its results, rewrite the docs
+    python scripts/gen_docs.py --check-demo            # run the full `ctma demo` afresh; exit 1 with a diff
+    python scripts/gen_docs.py --check-demo runs/demo  # the same for a finished demo run
     python scripts/gen_docs.py --import-demo runs/demo      # copy a finished `ctma demo` run's results in
     python scripts/gen_docs.py --import-grid DIR NAME       # copy DIR/reproduce.json to docs/results/NAME.json
     python benchmarks/train_throughput.py > docs/results/benchmarks/train_throughput.txt   # then regenerate
@@ -11,6 +14,20 @@ Usage::
 A generated block sits between ``<!-- begin generated: KEY -->`` and ``<!-- end generated: KEY -->``; its text is
 a pure function of the results files, so a hand edit inside a block, or a results file that changed without the
 docs, is caught by ``--check`` (and by tests/test_published_docs.py).
+
+The demo's published numbers (docs/results/demo/: report.md, eval.json, summary.json) are what ``ctma demo``
+prints on the machine class the project is checked on (2-core x86-64 CPU, one torch thread, the pinned torch),
+and ``.ci/run`` enforces it: ``--check-demo`` runs the full demo (about 6 to 9 minutes on 2 cores) into a fresh
+temporary directory and fails, printing a unified diff of each file, when its report, its evaluation rows or its
+summary (all but the seconds it took) differ from the committed ones. A change of the code that changes what
+the demo trains (a default of ctma.learn, say) therefore needs its results regenerated in the same commit, in
+one command::
+
+    python scripts/gen_docs.py --demo
+
+which runs the full demo into a fresh temporary directory (never a stale run directory, whose finished steps
+the pipeline would keep), imports it (``--import-demo``) and rewrites every generated block and plot; commit
+docs/results/demo/ and the docs it changed.
 """
 
 from __future__ import annotations
@@ -373,21 +390,18 @@ def plots() -> list[Path]:
     return [*written, tradeoff_plot(json.loads(MOONSHOT.read_text()), RESULTS / "moonshot_tradeoff.png")]
 
 
-def import_demo(run_dir: Path) -> None:
-    """Copy a finished `ctma demo` run's evaluation rows, summary and report into docs/results/demo/."""
+def demo_summary(run_dir: Path) -> dict:
+    """The summary of a finished `ctma demo` run that docs/results/demo/summary.json holds: its seed, the team the
+    strategist chose, its held-out ratio, the budgets, and the seconds its steps took."""
     import yaml
 
-    evaluate = run_dir / "steps" / "5_evaluate"
-    if not (evaluate / "eval.json").is_file():
-        raise SystemExit(f"{evaluate / 'eval.json'} does not exist: run `ctma demo` to the end first")
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     strategist = json.loads(next((run_dir / "steps").glob("4_*/result.json")).read_text())
     seconds = sum(json.loads(p.read_text()).get("seconds", 0.0) for p in (run_dir / "steps").glob("*/result.json"))
-    rows = json.loads((evaluate / "eval.json").read_text())
-    team = next(name for name in rows if name.startswith("CTMA team"))
-    summary = {
+    rows = json.loads((run_dir / "steps" / "5_evaluate" / "eval.json").read_text())
+    return {
         "seed": config.get("seed", 0),
-        "team": team,
+        "team": next(name for name in rows if name.startswith("CTMA team")),
         "held_out_ratio": strategist.get("held_out_ratio"),
         "follower_episodes": config["followers"][0].get("params", {}).get("episodes"),
         "baseline_episodes": config.get("baseline", {}).get("episodes"),
@@ -395,18 +409,125 @@ def import_demo(run_dir: Path) -> None:
         "eval_steps": config.get("evaluation", {}).get("steps"),
         "seconds": round(seconds, 1),
     }
+
+
+DEMO_TIMING = ("seconds",)
+"""The summary's fields that depend on the machine's speed, not on what the demo computes: never compared."""
+
+
+def _finished_demo(run_dir: Path) -> Path:
+    evaluate = run_dir / "steps" / "5_evaluate"
+    if not (evaluate / "eval.json").is_file():
+        raise SystemExit(f"{evaluate / 'eval.json'} does not exist: run `ctma demo` to the end first")
+    return evaluate
+
+
+def demo_files(run_dir: Path) -> dict[str, str]:
+    """What a finished `ctma demo` run publishes, as the text of each file of docs/results/demo/."""
+    evaluate = _finished_demo(run_dir)
+    rows = json.loads((evaluate / "eval.json").read_text())
+    return {
+        "report.md": (evaluate / "report.md").read_text(),
+        "eval.json": json.dumps(rows, indent=2) + "\n",
+        "summary.json": json.dumps(demo_summary(run_dir), indent=2) + "\n",
+    }
+
+
+def import_demo(run_dir: Path) -> None:
+    """Copy a finished `ctma demo` run's evaluation rows, summary and report into docs/results/demo/."""
+    files = demo_files(run_dir)
     DEMO.mkdir(parents=True, exist_ok=True)
-    (DEMO / "eval.json").write_text(json.dumps(rows, indent=2) + "\n")
-    (DEMO / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    shutil.copyfile(evaluate / "report.md", DEMO / "report.md")
+    for name, text in files.items():
+        (DEMO / name).write_text(text)
+
+
+def _comparable(name: str, text: str) -> str:
+    """A demo file's text with the machine-dependent fields left out (the summary's timings)."""
+    if name != "summary.json":
+        return text
+    summary = {k: v for k, v in json.loads(text).items() if k not in DEMO_TIMING}
+    return json.dumps(summary, indent=2) + "\n"
+
+
+def demo_differences(run_dir: Path) -> list[str]:
+    """The unified diff of each file of docs/results/demo/ that a finished `ctma demo` run does not reproduce
+    (committed against the run's; the summary without its timings); empty when the run reproduces them all."""
+    import difflib
+
+    diffs = []
+    for name, text in demo_files(run_dir).items():
+        path = DEMO / name
+        committed = _comparable(name, path.read_text()) if path.is_file() else ""
+        produced = _comparable(name, text)
+        if committed != produced:
+            diffs.append("".join(difflib.unified_diff(
+                committed.splitlines(keepends=True), produced.splitlines(keepends=True),
+                fromfile=f"committed {path.relative_to(ROOT)}", tofile=f"this run's {name}")))
+    return diffs
+
+
+def check_demo(run_dir: Path) -> int:
+    """Print whether a finished `ctma demo` run reproduces docs/results/demo/ (a diff per file if not); 0 if it
+    does, else 1."""
+    diffs = demo_differences(run_dir)
+    if not diffs:
+        print(f"`ctma demo` reproduces docs/results/demo/ ({', '.join(demo_files(run_dir))})")
+        return 0
+    print("`ctma demo` no longer prints the committed docs/results/demo/: if the change is meant, regenerate it "
+          "with `python scripts/gen_docs.py --demo` and commit it.\n")
+    print("\n".join(diffs))
+    return 1
+
+
+def run_demo(run_dir: Path) -> Path:
+    """Run the full `ctma demo` (the shipped config, no overrides) into ``run_dir``, which must not exist.
+
+    Raises:
+        SystemExit: If ``run_dir`` exists (its finished steps would be kept, not recomputed), or the demo fails.
+    """
+    from ctma.cli import main as ctma
+
+    if run_dir.exists():
+        raise SystemExit(f"{run_dir} exists: the demo is checked and regenerated in a fresh directory")
+    if ctma(["demo", "--out", str(run_dir), "--no-progress"]) != 0:
+        raise SystemExit("`ctma demo` failed")
+    return run_dir
+
+
+def _imported(run_dir: Path) -> int:
+    import_demo(run_dir)
+    return 0
+
+
+def _with_fresh_demo(action: Callable[[Path], int]) -> int:
+    """``action`` on a full `ctma demo` run made in a temporary directory, removed afterwards."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="ctma-demo-") as tmp:
+        return action(run_demo(Path(tmp) / "demo"))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="only check; exit 1 if a block is stale")
+    parser.add_argument("--demo", action="store_true",
+                        help="run the full `ctma demo` in a fresh directory, import it and regenerate the docs")
+    parser.add_argument("--check-demo", nargs="?", const="", metavar="RUN_DIR",
+                        help="exit 1 with a diff unless a full `ctma demo` (run afresh, or RUN_DIR) reproduces "
+                        "docs/results/demo/")
     parser.add_argument("--import-demo", type=Path, metavar="RUN_DIR")
     parser.add_argument("--import-grid", nargs=2, metavar=("DIR", "NAME"))
     args = parser.parse_args(argv)
+    if args.check_demo is not None:
+        if args.check or args.demo or args.import_demo or args.import_grid:
+            parser.error("--check-demo runs alone")
+        return check_demo(Path(args.check_demo)) if args.check_demo else _with_fresh_demo(check_demo)
+    if args.demo and args.import_demo:
+        parser.error("--demo makes its own run: give --demo or --import-demo, not both")
+    if args.demo and args.check:
+        parser.error("--demo rewrites the docs; check them with --check afterwards")
+    if args.demo:
+        _with_fresh_demo(_imported)
     if args.import_demo:
         import_demo(args.import_demo)
     if args.import_grid:
