@@ -20,7 +20,7 @@ def _trainer(max_grad_norm: float | None) -> MultiRunTrainer:
 
 
 def test_per_layer_norms_recombine_to_each_networks_norm_before_the_clip() -> None:
-    trainer = _trainer(max_grad_norm=1.0)  # far below the first update's norms: the clip acts on every network with a gradient
+    trainer = _trainer(max_grad_norm=1.0)  # below the first update's norms: the clip acts where a gradient is
     metrics = trainer.train_episode()
     norms = torch.tensor([g for m in metrics for g in m["grad_norm"]], dtype=torch.float64)
     groups = [range(k, k + 1) for k in range(len(norms))]
