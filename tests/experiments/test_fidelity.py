@@ -1,0 +1,86 @@
+"""examples/fidelity: the original's per-agent training maths as the differential's oracle, and its summary.
+
+The oracle must be the original's maths and nothing else: its networks are laid out and initialised like the
+original's, one update equals ctma's per-agent reference loop with plain norms (PaperLoopTrainer,
+stable_norm=false) except in the conv biases in front of a norm (their true gradient is 0; the computed one is
+rounding noise whose sign depends on the kernel, so Adam moves them by about lr either way), and the summary's
+intervals behave as the protocol says.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from ctma.learn.networks import PaperPolicy, parameter_shapes
+from ctma.learn.trainer import PaperLoopTrainer
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples" / "fidelity"))
+
+from original_maths import OriginalMathsTrainer, OriginalPolicy  # noqa: E402
+from summarize import crossed_ema, difference_ci, seed_summary  # noqa: E402
+
+CONV_BIASES = {"conv1.bias", "conv2.bias", "conv3.bias"}
+
+
+def test_the_original_layout_draws_the_same_network_as_paper_policy() -> None:
+    obs = (torch.rand(2, 7, 10, 20, generator=torch.Generator().manual_seed(1)) < 0.1).float()
+    for network in (0, 7):
+        original = OriginalPolicy(3, network)
+        reference = PaperPolicy(3, network, stable_norm=False)
+        expected = torch.softmax(reference(obs), dim=-1)
+        for i in range(len(obs)):  # the original always forwarded one observation (train-mode BatchNorm)
+            assert torch.allclose(original(obs[i : i + 1], 1.0), expected[i : i + 1], atol=1e-6)
+        assert float(original.parameter("norm2.weight").detach().min()) >= 0.0  # PyTorch 0.4's U(0, 1) scale
+
+
+def test_one_update_of_the_original_maths_is_ctmas_reference_loop_with_plain_norms() -> None:
+    steps, lr = 60, 1e-3
+    original = OriginalMathsTrainer(5, steps=steps, lr=lr)
+    row = original.train_episode()
+    reference = PaperLoopTrainer(5, {"stable_norm": False, "lr": lr}, env={"rules": "paper"}, steps=steps,
+                                 culture="pacifist")
+    metrics = reference.train_episode()
+    assert row["crossed"] == metrics["crossed"] and row["apples_per_agent"] == metrics["apples_per_agent"]
+    assert row["grad_norm"] == pytest.approx(float(np.mean(metrics["grad_norm"])), rel=1e-4)
+    for name in parameter_shapes():
+        ours = torch.stack([p.parameter(name).detach() for p in original.policies])
+        theirs = torch.stack([dict(p.named_parameters())[name].detach() for p in reference.policies])
+        gap = float((ours - theirs).abs().max())
+        assert gap <= (2 * lr + 1e-6 if name in CONV_BIASES else 1e-6), name
+
+
+def test_the_original_log_probability_is_the_log_of_clamped_probabilities() -> None:
+    """Categorical(probs) clamps to [eps, 1 - eps]: a near-certain action's log-prob has no gradient, where
+    log_softmax's is (1 - p) -- at most float32's eps per step, so the clamp cannot move a run."""
+    logits = torch.tensor([30.0, 0.0, 0.0], requires_grad=True)
+    probs = torch.softmax(logits, dim=-1)
+    log_prob = torch.distributions.Categorical(probs).log_prob(torch.tensor(0))
+    log_prob.backward()
+    eps = torch.finfo(torch.float32).eps
+    assert float(log_prob) == pytest.approx(float(np.log1p(-eps)))
+    assert logits.grad is not None and float(logits.grad.abs().max()) == 0.0
+    exact = torch.autograd.grad(torch.log_softmax(logits, dim=-1)[0], logits)[0]
+    assert 0.0 < float(exact.abs().max()) <= eps
+
+
+def test_crossed_ema_starts_at_the_first_episode_and_decays_by_0_99() -> None:
+    ema = crossed_ema([2.0, 0.0, 10.0])
+    assert ema[0] == 2.0 and ema[1] == pytest.approx(1.98) and ema[2] == pytest.approx(0.99 * 1.98 + 0.1)
+    rows = [{"episode": float(i), "crossed": float(i >= 3), "apples_per_agent": 1.0} for i in range(200)]
+    summary = seed_summary(rows)
+    assert summary["first_crossing_episode"] == 4 and summary["crossed_ema"]["200"] == pytest.approx(
+        float(crossed_ema([r["crossed"] for r in rows])[-1])
+    )
+
+
+def test_difference_interval_excludes_zero_only_for_separated_seeds() -> None:
+    high, low = [5.0, 5.1, 4.9, 5.05, 4.95], [3.0, 3.1, 2.9, 3.05, 2.95]
+    apart = difference_ci(high, low)
+    assert apart["low"] > 0 and apart["low"] <= 2.0 <= apart["high"]
+    overlapping = difference_ci([1.0, 3.0, 2.0, 4.0, 0.0], [2.0, 1.0, 3.0, 0.5, 3.5])
+    assert overlapping["low"] < 0 < overlapping["high"]
