@@ -1,0 +1,146 @@
+"""The differential's tables and verdicts, rendered from docs/results/fidelity/differential.json.
+
+``scripts/gen_docs.py`` writes :func:`differential_block` into docs/reproducing.md (block
+``fidelity-differential``); ``tests/experiments/test_fidelity.py`` checks that the page holds what the file
+gives.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "fidelity" / "differential.json"
+SIDE_NAMES = {
+    "original": "the original's maths (per agent)",
+    "ctma": "ctma, `stable_norm` (default)",
+    "ctma_plain_norm": "ctma, `stable_norm=false`",
+}
+#: The criterion of issue 23 for "indistinguishable": the interval of the difference holds 0 and |difference|
+#: is at most this many crossers.
+CROSSED_TOLERANCE = 0.5
+#: Learning-dynamics rows of the window table: (diagnostic, label, format).
+DYNAMICS = (
+    ("grad_norm", "gradient norm (mean over agents)", "{:.0f}"),
+    ("clipped", "share of agents the 8000 clip acted on", "{:.3f}"),
+    ("grad_norm.norm1.bias", "gradient norm, norm1 shift", "{:.0f}"),
+    ("grad_norm.head.weight", "gradient norm, head weights", "{:.1f}"),
+    ("adam_v.norm1.bias", "Adam second moment, norm1 shift", "{:.3g}"),
+    ("adam_v.head.weight", "Adam second moment, head weights", "{:.3g}"),
+    ("abs.norm1.bias", "mean abs, norm1 shift", "{:.4f}"),
+    ("abs.conv1.bias", "mean abs, conv1 bias", "{:.4f}"),
+    ("tagged_fraction", "tagged agent-steps", "{:.3f}"),
+    ("laser_fraction", "laser among the others", "{:.3f}"),
+)
+
+
+def load(path: Path = RESULTS) -> dict[str, Any]:
+    """The committed results file."""
+    return json.loads(path.read_text())
+
+
+def _mean(values: list[float]) -> float:
+    return sum(values) / len(values) if values else float("nan")
+
+
+def _side_values(data: dict[str, Any], side: str, *path: str) -> list[float]:
+    out = []
+    for summary in data["sides"].get(side, {}).values():
+        node: Any = summary
+        for key in path:
+            node = node.get(key) if isinstance(node, dict) else None
+        if isinstance(node, (int, float)):
+            out.append(float(node))
+    return out
+
+
+def _sides(data: dict[str, Any]) -> list[str]:
+    return [s for s in SIDE_NAMES if s in data["sides"]]
+
+
+def _ci(item: dict[str, Any] | None, digits: int = 2) -> str:
+    if not item:
+        return "-"
+    return f"{item['difference']:+.{digits}f} [{item['low']:+.{digits}f}, {item['high']:+.{digits}f}]"
+
+
+def outcome_table(data: dict[str, Any]) -> str:
+    """Crossed EMA at each checkpoint, apples and the first crossing: per side (mean, seed values) and the
+    differences with their intervals."""
+    sides = _sides(data)
+    pairs = list(data["comparisons"])
+    head = ["measure", *(f"{SIDE_NAMES[s]} ({len(data['sides'][s])} seeds)" for s in sides), *pairs]
+    rows = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+    measures = [(("crossed_ema", c), f"crossed EMA at {c}") for c in ("200", "400", "600", "800", "1000")]
+    measures += [(("apples_last_100",), "apples per agent, last 100 episodes"),
+                 (("first_crossing_episode",), "episode of the first crossing")]
+    for path, label in measures:
+        cells = [label]
+        for side in sides:
+            values = _side_values(data, side, *path)
+            cells.append(f"{_mean(values):.2f} ({', '.join(f'{v:.2f}' for v in values)})" if values else "-")
+        for pair in pairs:
+            cells.append(_ci(data["comparisons"][pair].get("/".join(path))))
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def dynamics_table(data: dict[str, Any]) -> str:
+    """Each learning-dynamics diagnostic per window of episodes: the sides' means over seeds."""
+    sides = _sides(data)
+    head = ["diagnostic", "episodes", *(SIDE_NAMES[s] for s in sides)]
+    rows = ["| " + " | ".join(head) + " |", "|---|---|" + "---:|" * len(sides)]
+    for key, label, fmt in DYNAMICS:
+        for window in data["windows"]:
+            values = [_side_values(data, s, "windows", window, key) for s in sides]
+            if not any(values):
+                continue
+            start, stop = (int(x) for x in window.split("-"))
+            span = f"{start + 1}" if stop - start == 1 else f"{start + 1}–{stop}"
+            cells = [label, span, *((fmt.format(_mean(v)) if v else "-") for v in values)]
+            rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def verdicts(data: dict[str, Any]) -> list[str]:
+    """One sentence per compared pair: indistinguishable at 600, 800 and 1000 episodes or not, by the
+    criterion (interval holds 0, |difference| <= :data:`CROSSED_TOLERANCE`)."""
+    out = []
+    for pair, items in data["comparisons"].items():
+        checks = [items.get(f"crossed_ema/{c}") for c in ("600", "800", "1000")]
+        if not all(checks):
+            out.append(f"`{pair}`: not every checkpoint has both sides yet.")
+            continue
+        held = [c["low"] <= 0.0 <= c["high"] and abs(c["difference"]) <= CROSSED_TOLERANCE for c in checks]
+        words = ", ".join(f"{c['difference']:+.2f}" for c in checks)
+        if all(held):
+            verdict = "indistinguishable at 600, 800 and 1000 episodes"
+        else:
+            failed = [e for e, ok in zip(("600", "800", "1000"), held, strict=True) if not ok]
+            verdict = f"not shown indistinguishable (fails at {', '.join(failed)} episodes)"
+        out.append(f"`{pair}`: crossed-EMA differences {words}; {verdict} "
+                   f"(95 % bootstrap interval holds 0 and |difference| ≤ {CROSSED_TOLERANCE}).")
+    return out
+
+
+def differential_block(data: dict[str, Any] | None = None) -> str:
+    """The generated block of docs/reproducing.md."""
+    data = load() if data is None else data
+    parts = [
+        outcome_table(data),
+        "",
+        "Differences are first side minus second, with 95 % percentile-bootstrap intervals over seeds "
+        f"({data['bootstrap']['resamples']} resamples, seed {data['bootstrap']['seed']}).",
+        "",
+        *(f"* {v}" for v in verdicts(data)),
+        "",
+        "Learning dynamics, means over seeds of each window's mean over episodes:",
+        "",
+        dynamics_table(data),
+    ]
+    return "\n".join(parts)
+
+
+if __name__ == "__main__":
+    print(differential_block())
