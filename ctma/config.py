@@ -10,15 +10,23 @@ from __future__ import annotations
 import copy as copy_module
 import types
 import typing
+import unicodedata
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, ValidationError, ValidationInfo, field_validator
 
 M = TypeVar("M", bound=BaseModel)
+
+MAX_NAME_CHARS = 64
+"""The longest safe name, in characters (see :func:`check_safe_name`)."""
+MAX_NAME_BYTES = 128
+"""The longest safe name, in bytes of UTF-8 (file systems allow 255 for a whole file name)."""
+MAX_YAML_DEPTH = 64
+"""The deepest nesting of mappings and lists a YAML config may have (ctma's own configs need under 10)."""
 
 
 class ConfigError(ValueError):
@@ -208,8 +216,108 @@ def coerce(
     return build(model, data, **overrides)
 
 
+def check_safe_name(name: Any, what: str = "name") -> str:
+    """``name`` if it can name a file or directory of ctma's (a role, run, team or tensor file), else raise.
+
+    The one safe-name rule: a string of 1 to :data:`MAX_NAME_CHARS` characters (at most :data:`MAX_NAME_BYTES`
+    bytes of UTF-8) with no path separator (``/``, ``\\``), no control or other invisible format character
+    (newlines, tabs, NUL), no leading or trailing white space, and not starting with ``.`` (so neither ``.``,
+    ``..`` nor a hidden file). A name that passes stays one entry inside the directory it is joined to.
+
+    Raises:
+        ValueError: Naming ``what``, the value and what is allowed.
+    """
+    rule = (
+        f"use 1-{MAX_NAME_CHARS} characters without '/', '\\', control characters or surrounding spaces, "
+        "not starting with '.'"
+    )
+    if not isinstance(name, str):
+        raise ValueError(f"{what} must be a string, got {name!r}")
+    problem = _name_problem(name)
+    if problem is not None:
+        shown = name if len(name) <= 80 else name[:40] + "..." + name[-20:]
+        raise ValueError(f"{what} {shown!r} is not a safe name ({problem}); {rule}")
+    return name
+
+
+def _name_problem(name: str) -> str | None:
+    """What breaks the safe-name rule in ``name`` (None when nothing does)."""
+    if not name:
+        return "it is empty"
+    if len(name) > MAX_NAME_CHARS or len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        return f"it has {len(name)} characters"
+    if "/" in name or "\\" in name:
+        return "it holds a path separator"
+    if any(unicodedata.category(c).startswith("C") for c in name):
+        return "it holds a control character"
+    if name != name.strip():
+        return "it starts or ends with white space"
+    if name.startswith("."):
+        return "it starts with '.'"
+    return None
+
+
+SafeName = Annotated[str, AfterValidator(check_safe_name)]
+"""A config field that names a file or directory: validated by :func:`check_safe_name`."""
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses duplicate keys (naming both lines) and nesting deeper than
+    :data:`MAX_YAML_DEPTH` (before Python's recursion limit is near)."""
+
+    _depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                mark = self.peek_event().start_mark
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"nested deeper than {MAX_YAML_DEPTH} levels", mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, Any] = {}
+            # The keys as written (before merging ``<<: *anchor``, whose keys a written one may override).
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:
+                    continue  # an unhashable key: the base class reports it
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None, None,
+                        f"duplicate key {key!r} (first on line {first.start_mark.line + 1}, again on line "
+                        f"{key_node.start_mark.line + 1}; give each key once)",
+                        key_node.start_mark,
+                    )
+                seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML text safely (no Python tags), refusing duplicate keys and too deep nesting.
+
+    Raises:
+        yaml.YAMLError: For invalid YAML, a duplicate key (naming both lines) or nesting deeper than
+            :data:`MAX_YAML_DEPTH`.
+    """
+    loader = _StrictLoader(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping from ``path``.
+    """Read a YAML mapping from ``path`` (:func:`parse_yaml`'s rules: no duplicate keys, bounded nesting).
 
     Raises:
         ConfigError: If the file is missing, is not valid YAML, or does not hold a mapping.
@@ -218,8 +326,7 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")
     try:
-        with path.open(encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
+        data = parse_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as error:
         raise ConfigError(f"config file {str(path)!r} is not valid YAML: {yaml_problem(error)}") from None
     except UnicodeDecodeError as error:
@@ -291,7 +398,7 @@ def apply_override(data: dict[str, Any], item: str) -> None:
     if not key:
         raise ConfigError(f"override {item!r} has an empty key")
     try:
-        value = yaml.safe_load(raw) if raw else None
+        value = parse_yaml(raw) if raw else None
     except yaml.YAMLError as error:
         raise ConfigError(f"override {item!r}: the value is not valid YAML: {yaml_problem(error)}") from None
     node: Any = data

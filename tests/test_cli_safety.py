@@ -116,14 +116,22 @@ def test_checkpoints_written_before_the_digest_still_load(tmp_path: Path) -> Non
 
 
 def test_the_digest_covers_names_and_shapes_not_only_bytes(tmp_path: Path) -> None:
-    from ctma.io.checkpoint import tensor_digest
+    from ctma.io.checkpoint import checkpoint_digest, tensor_digest
 
     a = torch.arange(6.0)
     assert tensor_digest({"a": a}) != tensor_digest({"b": a})
     assert tensor_digest({"a": a}) != tensor_digest({"a": a.reshape(2, 3)})
     assert tensor_digest({"a": a}) == tensor_digest({"a": a.clone()})
     save_checkpoint(tmp_path / "c.safetensors", {"a": a, "n": 3}, kind="k")
-    assert load_checkpoint(tmp_path / "c.safetensors")[1]["sha256"] == tensor_digest({"a": a})
+    from safetensors import safe_open
+
+    with safe_open(str(tmp_path / "c.safetensors"), "pt") as handle:
+        header = json.loads(handle.metadata()["ctma"])
+    assert load_checkpoint(tmp_path / "c.safetensors")[1]["sha256"] == header["sha256"]
+    # The digest covers the tensors and every header value (the state's JSON leaves, kind, file name).
+    assert header["sha256"] == checkpoint_digest({"a": a}, header)
+    assert checkpoint_digest({"a": a}, {**header, "state": {**header["state"], "n": 4}}) != header["sha256"]
+    assert checkpoint_digest({"a": a}, {**header, "file": "d.safetensors"}) != header["sha256"]
 
 
 # ------------------------------------------------------------------------------------------ configs
@@ -332,12 +340,10 @@ def test_a_second_writer_is_refused_and_a_killed_holder_releases_the_lock(
 
 
 def test_two_resumes_at_once_one_is_refused(finished_run: Path, tmp_path: Path) -> None:
-    run = copy_run(finished_run, tmp_path / "run")
-    config = yaml.safe_load((run / "config.yaml").read_text())
-    config["episodes"] = 2000  # a long way to go, so the first resume is still running
-    (run / "config.yaml").write_text(yaml.safe_dump(config))
-    first = subprocess.Popen([sys.executable, "-m", "ctma.cli", "train", "--resume", str(run), "--no-progress"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    run = tmp_path / "run"
+    config = write_config(tmp_path / "long.yaml", episodes=2000)  # a long way to go: the first is still running
+    first = subprocess.Popen([sys.executable, "-m", "ctma.cli", "train", str(config), "--out", str(run),
+                              "--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 300
         while time.time() < deadline and not (run / "checkpoints" / "ep000006.safetensors").exists():

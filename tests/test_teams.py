@@ -177,7 +177,10 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
         assert budget["episodes"] <= 3000 and budget["steps"] <= 600  # at most the paper's follower budget
     assert spec["evaluation"] == {**spec["evaluation"], "kind": "leader", "seed_rule": "pipeline"}
     assert spec["leader"]["name"] == "goal_keepers400"
-    assert result["label"].startswith("late call: ") and "(pacifist) until step 150, then " in result["label"]
+    # One short line: the trained teams by name in the order they act, and the leader (issue: readable label).
+    assert result["label"] == ("late call: followers/run0@3000 (pacifist) → followers/run0@1000 (harvest_follower) "
+                               "→ after.safetensors led by goal_keepers400")
+    assert len(result["label"]) < 140 and "\n" not in result["label"]
 
 
 def test_the_shipped_moonshot_team_reproduces_its_committed_row(tmp_path: Path) -> None:

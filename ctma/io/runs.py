@@ -11,6 +11,11 @@ Layout::
       tensorboard/          optional event files
 
 Every file is written atomically, so a run killed at any moment leaves a directory that can be resumed.
+
+Opening a run directory (:meth:`RunDir.open`) checks that it can be trusted: its ``config.yaml`` must have the
+config fingerprint ``run.json`` recorded when the run was made (an edited config is refused, with the command
+that starts a new run from it), and none of its files or folders may be a symbolic link to somewhere outside the
+directory (ctma reads and writes a run's files only inside it).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import csv
 import io
 import json
 import re
+import shlex
 import shutil
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
@@ -26,6 +32,10 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from ctma.io.files import atomic_write_text, remove_orphans
+
+CONFIG_FILE = "config.yaml"
+_EXTENDED_FROM = "extended_from"  # ctma.training.extend.EXTENDED_FROM: the fingerprints a run had before
+_TOP_ENTRIES = (CONFIG_FILE, "metrics.csv", "checkpoints", "eval", "tensorboard")
 
 MARKER = "run.json"
 _LOCK_NAME = ".ctma.lock"  # ctma.io.locks.LOCK_NAME (not imported: that module imports this one)
@@ -47,6 +57,8 @@ class RunDir:
 
     path: Path
     marker_name: ClassVar[str] = MARKER
+    new_run_command: ClassVar[str] = "ctma train"
+    """The command that starts a new run from a config file (named when an edited config.yaml is refused)."""
 
     @classmethod
     def check_new(cls, path: str | Path) -> None:
@@ -102,7 +114,91 @@ class RunDir:
             raise RunDirError(f"{str(path)!r} is not a ctma run directory (no {cls.marker_name})")
         if kind is not None and info.get("kind") != kind:
             raise RunDirError(f"{str(path)!r} is a {info.get('kind')!r} run, expected a {kind!r} run")
-        return cls(path)
+        run = cls(path)
+        run.check_contained(run.own_paths())
+        run.check_config_file()
+        return run
+
+    # ------------------------------------------------------------------ what makes a directory trustworthy
+
+    def own_paths(self) -> list[Path]:
+        """The files and folders of the run that ctma reads or writes (checked by :meth:`check_contained`)."""
+        paths = [self.path / self.marker_name, *(self.path / name for name in _TOP_ENTRIES)]
+        if self.checkpoint_dir.is_dir() and not self.checkpoint_dir.is_symlink():
+            paths += sorted(self.checkpoint_dir.iterdir())
+        return paths
+
+    def check_contained(self, paths: list[Path]) -> None:
+        """Raise unless each of ``paths`` that exists lies inside the run directory once every symbolic link is
+        followed (a link inside the directory is fine; one out of it is refused).
+
+        Raises:
+            RunDirError: Naming the first path that leads out of the directory.
+        """
+        root = self.path.resolve()
+        for path in paths:
+            if (path.exists() or path.is_symlink()) and not path.resolve().is_relative_to(root):
+                raise RunDirError(
+                    f"{str(path)!r} is a symbolic link out of the run directory {str(self.path)!r} (to "
+                    f"{str(path.resolve())!r}); ctma reads and writes a run's files only inside it: replace the "
+                    "link with the files themselves"
+                )
+
+    def config_identity(self, data: dict[str, Any]) -> dict[str, Any]:
+        """The part of the stored config its recorded fingerprint covers (all of it, for a training run)."""
+        return data
+
+    def recorded_fingerprints(self, info: dict[str, Any]) -> set[str]:
+        """The fingerprints the stored config may have: the run's and (a run that was extended, and killed
+        before its config was rewritten) those it had before."""
+        earlier = info.get(_EXTENDED_FROM, [])
+        return {str(info.get("fingerprint"))} | {
+            str(e.get("fingerprint")) for e in earlier if isinstance(earlier, list) and isinstance(e, dict)
+        }
+
+    def stored_config_fingerprint(self) -> str | None:
+        """The fingerprint of ``config.yaml`` as it is on disk (``None`` when there is none).
+
+        Raises:
+            RunDirError: If it is not valid YAML, not a mapping, or holds a duplicate key.
+        """
+        from ctma.config import ConfigError, load_yaml
+        from ctma.io.checkpoint import config_fingerprint
+
+        path = self.path / CONFIG_FILE
+        if not path.is_file():
+            return None
+        try:
+            data = load_yaml(path)
+        except ConfigError as error:
+            raise RunDirError(f"{error}; {self._restart_hint()}") from None
+        return config_fingerprint(self.config_identity(data))
+
+    def check_config_file(self, also: str | None = None) -> None:
+        """Raise unless ``config.yaml`` is the config the run was made with: its fingerprint must be one
+        ``run.json`` records (or ``also``: a fingerprint the caller is about to record).
+
+        Raises:
+            RunDirError: For an edited (or missing) ``config.yaml``, saying how to start a new run from it.
+        """
+        info = self.read_marker() or {}
+        found = self.stored_config_fingerprint()
+        if found is None:
+            raise RunDirError(
+                f"{str(self.path)!r} has no {CONFIG_FILE} (the config it was made with); it cannot be read or "
+                "resumed: start a new run"
+            )
+        if found not in self.recorded_fingerprints(info) and found != also:
+            raise RunDirError(
+                f"{str(self.path / CONFIG_FILE)!r} was edited after the run was made (its fingerprint is {found}, "
+                f"the run's is {info.get('fingerprint')}); a run keeps the config it was made with, so "
+                f"{self._restart_hint()}"
+            )
+
+    def _restart_hint(self) -> str:
+        config = self.path / CONFIG_FILE
+        command = f"{self.new_run_command} {shlex.quote(str(config))} --out NEW_DIR"
+        return f"to use the edited config, start a new run from it: {command}"
 
     def read_marker(self) -> dict[str, Any] | None:
         """The marker's contents, or ``None`` when there is no marker.

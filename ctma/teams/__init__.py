@@ -25,7 +25,7 @@ from ctma.teams.loading import (
     shipped_team_names,
     team_from_train_run,
 )
-from ctma.teams.spec import EvaluationSpec, NetworksSpec, Provenance, TeamPart, TeamSpec
+from ctma.teams.spec import EvaluationSpec, NetworksSpec, Provenance, TeamPart, TeamSpec, upgrade_team_dir
 from ctma.teams.teams import CaseScore, NetworkTeam, PipelineTeam, Team, TeamEvaluation
 
 __all__ = [
@@ -47,5 +47,6 @@ __all__ = [
     "pretrained_root",
     "shipped_team_names",
     "team_from_train_run",
+    "upgrade_team_dir",
     "write_team_dir",
 ]

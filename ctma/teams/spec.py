@@ -3,8 +3,13 @@
 A team directory holds only what acting and evaluating need: the followers' networks (one stacked tensor per
 parameter of the paper's network, its leading axis the networks; no optimizer state), the sampling
 temperature, the leader (a registry id and its config, or none), the game, the evaluation and its seed rule,
-and where the networks came from. The SHA-256 of ``networks.safetensors`` is recorded in ``team.json`` and
-checked whenever the team is read (:func:`read_team_dir`), so a changed tensor file is refused, not evaluated.
+and where the networks came from. The SHA-256 of ``networks.safetensors`` is recorded in ``team.json``, and
+``team.json``'s own ``sha256`` covers every other value in it (the temperature, the leader, the game, the seed
+rule, the tensor files' names and digests), so a changed tensor file or an edited value is refused when the team
+is read (:func:`read_team_dir`), not evaluated under the same name. Tensor file names follow the safe-name rule
+(:func:`ctma.config.check_safe_name`) and are read only from inside the team directory, never through a
+symbolic link out of it. A ``team.json`` of the earlier format ``ctma-team-v1`` (no digest of its own) is
+refused with how to re-export it.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load as safetensors_load
 from safetensors.torch import save as safetensors_save
 
-from ctma.config import ConfigError, StrictModel, build
+from ctma.config import ConfigError, SafeName, StrictModel, build
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.networks import BatchedTeamPolicy
@@ -28,7 +33,10 @@ from ctma.roles.refs import RoleRef
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.zones import ZoneScheduleConfig
 
-FORMAT: Final = "ctma-team-v1"
+FORMAT: Final = "ctma-team-v2"
+LEGACY_FORMATS: Final = ("ctma-team-v1",)
+TENSOR_FILE_FORMAT: Final = "ctma-team-v1"
+"""The format recorded in the tensor files' own metadata (unchanged since v1, so their bytes and digests are)."""
 SPEC_FILE = "team.json"
 NETWORKS_FILE = "networks.safetensors"
 THEN_NETWORKS_FILE = "then.safetensors"
@@ -54,7 +62,7 @@ SEED_RULE_TEXT: dict[str, str] = {
 class NetworksSpec(StrictModel):
     """The followers' networks: how to rebuild the policy from ``networks.safetensors``."""
 
-    file: str = Field(NETWORKS_FILE, description="the tensor file, beside team.json")
+    file: SafeName = Field(NETWORKS_FILE, description="the tensor file, beside team.json (a safe name)")
     sha256: str = Field(..., min_length=64, max_length=64, description="SHA-256 of the tensor file's bytes")
     num_networks: int = Field(..., ge=1)
     members_per_network: int = Field(1, ge=1, description="agents per network (1: one network per agent)")
@@ -156,8 +164,8 @@ class HandoffNetworks(StrictModel):
 class TeamSpec(StrictModel):
     """``team.json``: everything evaluating a shipped team needs, and its provenance."""
 
-    format: Literal["ctma-team-v1"] = FORMAT
-    name: str = Field(..., min_length=1)
+    format: Literal["ctma-team-v2"] = FORMAT
+    name: SafeName = Field(..., description="the team's name (its folder: a safe name)")
     description: str = ""
     num_agents: int = Field(..., ge=1)
     temperature: float = Field(..., gt=0, description="the followers' sampling temperature")
@@ -186,6 +194,16 @@ class TeamSpec(StrictModel):
             from ctma.roles.split import check_agents_cover
 
             check_agents_cover([part.agents for part in self.parts], self.num_agents)
+        return self
+
+    @model_validator(mode="after")
+    def _region_on_the_map(self) -> TeamSpec:
+        from ctma.sims.crossing.config import check_zone
+
+        grid = getattr(self.game, "grid", None)
+        if grid is not None:
+            check_zone(self.evaluation.protocol.crossed_region, grid.width, grid.height,
+                       what="evaluation.protocol.crossed_region")
         return self
 
     @model_validator(mode="after")
@@ -220,7 +238,7 @@ def networks_spec(policy: BatchedTeamPolicy, sha256: str, file: str = NETWORKS_F
 
 def tensor_file_bytes(policy: BatchedTeamPolicy) -> bytes:
     """The bytes of ``networks.safetensors`` for ``policy`` (the same policy gives the same bytes)."""
-    return bytes(safetensors_save(policy_tensors(policy), metadata={"format": FORMAT}))
+    return bytes(safetensors_save(policy_tensors(policy), metadata={"format": TENSOR_FILE_FORMAT}))
 
 
 def policy_from_tensors(tensors: dict[str, torch.Tensor], spec: NetworksSpec) -> BatchedTeamPolicy:
@@ -255,14 +273,22 @@ def sha256_hex(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def spec_digest(data: dict[str, Any]) -> str:
+    """SHA-256 (hex) of a ``team.json`` mapping without its own ``sha256``, as canonical JSON (sorted keys, no
+    spaces): what ``team.json``'s ``sha256`` records."""
+    entries = {key: value for key, value in data.items() if key != "sha256"}
+    return sha256_hex(json.dumps(entries, sort_keys=True, separators=(",", ":")).encode("utf-8"))
+
+
 def team_json_text(spec: TeamSpec) -> str:
     """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes; a team without
-    a handoff has no ``handoff`` key)."""
+    a handoff has no ``handoff`` key), ending in the ``sha256`` of everything before it."""
     exclude: Any = (
         {"handoff"} if spec.handoff is None
         else {"handoff": {"after_networks"}} if spec.handoff.after_networks is None else None
     )  # keys a team without them never had, so that its bytes stay as they were
     data = spec.model_dump(mode="json", exclude=exclude)
+    data["sha256"] = spec_digest(data)
     return json.dumps(data, indent=2) + "\n"
 
 
@@ -274,18 +300,86 @@ def read_team_dir(path: Path | Any, where: str) -> tuple[TeamSpec, BatchedTeamPo
         where: How errors name the team (e.g. ``"pretrained:baseline"``).
 
     Raises:
-        ConfigError: If ``team.json`` is missing or invalid, or the tensor file is missing, corrupt or does not
-            match the SHA-256 recorded in ``team.json``.
+        ConfigError: If ``team.json`` is missing, invalid, of the earlier format or edited (it does not match
+            its own ``sha256``), or the tensor file is missing, outside the directory, corrupt or does not match
+            the SHA-256 recorded in ``team.json``.
     """
     spec_file = path / SPEC_FILE
     if not spec_file.is_file():
         raise ConfigError(f"team {where}: no {SPEC_FILE} in {str(path)!r}")
+    _check_inside(path, spec_file, where)
     try:
         data = json.loads(spec_file.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"team {where}: {SPEC_FILE} is not JSON ({error})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"team {where}: {SPEC_FILE} must hold a JSON object")
+    if data.get("format") in LEGACY_FORMATS:
+        raise ConfigError(
+            f"team {where}: {SPEC_FILE} is of the earlier format {data['format']!r}, whose values no digest "
+            "covers; export the team again from its run directory (scripts/export_team.py RUN_DIR --name NAME), "
+            "or, if you trust its values, rewrite it in the current format with ctma.teams.upgrade_team_dir(PATH)"
+        )
+    recorded = data.pop("sha256", None)
+    if recorded != spec_digest(data):
+        raise ConfigError(
+            f"team {where}: {SPEC_FILE} does not match its own sha256 (a value in it was edited after the team "
+            "was exported); restore it, or export the team again from its run directory"
+        )
     spec = build(TeamSpec, data)
     return spec, read_networks(path, spec.networks, where)
+
+
+def upgrade_team_dir(path: str | Path) -> Path:
+    """Rewrite a team directory's ``team.json`` of an earlier format (``ctma-team-v1``) in the current one, its
+    own ``sha256`` added (its tensor files are checked against the digests it records, and left as they are).
+
+    Only for a team whose values you trust: the digest then vouches for them as they are.
+
+    Returns:
+        The ``team.json`` written.
+
+    Raises:
+        ConfigError: If it is not an earlier format's valid team, or a tensor file does not match.
+    """
+    from ctma.io.files import atomic_write_text
+
+    path = Path(path)
+    spec_file = path / SPEC_FILE
+    _check_inside(path, spec_file, str(path))
+    try:
+        data = json.loads(spec_file.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError(f"team {str(path)!r}: cannot read {SPEC_FILE} ({error})") from None
+    if not isinstance(data, dict) or data.get("format") not in LEGACY_FORMATS:
+        raise ConfigError(f"team {str(path)!r}: {SPEC_FILE} is not of an earlier format {list(LEGACY_FORMATS)}")
+    spec = build(TeamSpec, {**data, "format": FORMAT})
+    for networks in _tensor_files(spec):
+        read_networks(path, networks, str(path))
+    atomic_write_text(spec_file, team_json_text(spec))
+    return spec_file
+
+
+def _tensor_files(spec: TeamSpec) -> list[NetworksSpec]:
+    """Every tensor file a spec names."""
+    files = [spec.networks]
+    if spec.handoff is not None:
+        files.append(spec.handoff.networks)
+        if spec.handoff.after_networks is not None:
+            files.append(spec.handoff.after_networks)
+    return files
+
+
+def _check_inside(directory: Path | Any, file: Path | Any, where: str) -> None:
+    """Raise unless ``file`` lies inside ``directory`` once symbolic links are followed (for a traversable
+    that is not a path, such as a file inside a zip, there are no links to follow)."""
+    if not isinstance(directory, Path) or not isinstance(file, Path):
+        return
+    if not file.resolve().is_relative_to(directory.resolve()):
+        raise ConfigError(
+            f"team {where}: {file.name} is a symbolic link out of the team directory {str(directory)!r}; a "
+            "team's files are read only from inside it"
+        )
 
 
 def read_networks(path: Path | Any, networks: NetworksSpec, where: str) -> BatchedTeamPolicy:
@@ -294,9 +388,10 @@ def read_networks(path: Path | Any, networks: NetworksSpec, where: str) -> Batch
     Raises:
         ConfigError: If the file is missing, corrupt or does not match the SHA-256.
     """
-    tensor_file = path / networks.file
+    tensor_file = path / networks.file  # a safe name (NetworksSpec): one entry of the directory
     if not tensor_file.is_file():
         raise ConfigError(f"team {where}: its tensor file {networks.file!r} is missing")
+    _check_inside(path, tensor_file, where)
     payload = tensor_file.read_bytes()
     digest = sha256_hex(payload)
     if digest != networks.sha256:
@@ -317,6 +412,7 @@ __all__ = [
     "EvaluationSpec",
     "FORMAT",
     "HandoffNetworks",
+    "LEGACY_FORMATS",
     "NETWORKS_FILE",
     "THEN_NETWORKS_FILE",
     "NetworksSpec",
@@ -332,6 +428,8 @@ __all__ = [
     "read_networks",
     "read_team_dir",
     "sha256_hex",
+    "spec_digest",
     "team_json_text",
     "tensor_file_bytes",
+    "upgrade_team_dir",
 ]

@@ -307,30 +307,24 @@ class PipelineTeam(Team):
 
 
 def _networks_label(spec: TeamSpec) -> str:
-    """Where the networks came from: ``preset/run@checkpoint``, each part of a split team with its agents, or
-    both teams of a handoff team."""
+    """The team's networks in one short line, each trained team by name (``preset/run@checkpoint`` and its
+    culture), in the order they act; how they hand over is in ``team.json`` (its ``description`` and
+    ``handoff``)."""
 
-    def source(p: Any) -> str:
-        return f"{p.preset}/{p.run_label}@{p.checkpoint_episode}"
+    def source(p: Any, culture: str) -> str:
+        return f"{p.preset}/{p.run_label}@{p.checkpoint_episode} ({culture})"
 
     if spec.handoff is not None:
-        first = f"{source(spec.provenance)} ({spec.culture.id})"
-        then = f"{source(spec.handoff.provenance)} ({spec.handoff.culture.id})"
-        after = ("; once they have eaten in the zone the agents act with the networks of "
-                 f"{spec.handoff.after_networks.file}" if spec.handoff.after_networks is not None else "")
-        if spec.handoff.follow_from:
-            return (
-                f"late call: {then} until step {spec.handoff.follow_from}, then {first} for the agents not yet "
-                f"in the zone until eating in it, then {then} again"
-                + (f"; agents that ate outside the zone in the last {spec.handoff.keeper_window} steps keep "
-                   f"eating with {then} until step {spec.handoff.keepers_until}"
-                   if spec.handoff.keepers_until is not None else "")
-            ) + after
-        return f"handoff: {first} until eating in the zone, then {then}" + after
-
+        first = source(spec.provenance, spec.culture.id)
+        then = source(spec.handoff.provenance, spec.handoff.culture.id)
+        names = [then, first] if spec.handoff.follow_from else [first, then]
+        if spec.handoff.after_networks is not None:
+            names.append(spec.handoff.after_networks.file)
+        kind = "late call" if spec.handoff.follow_from else "handoff"
+        return f"{kind}: " + " → ".join(names)
     if not spec.parts:
-        return source(spec.provenance)
-    shares = [f"{len(part.agents)} agents of {source(part.provenance)} ({part.culture.id})" for part in spec.parts]
+        return f"{spec.provenance.preset}/{spec.provenance.run_label}@{spec.provenance.checkpoint_episode}"
+    shares = [f"{len(part.agents)} agents of {source(part.provenance, part.culture.id)}" for part in spec.parts]
     return "split: " + " + ".join(shares)
 
 
