@@ -216,13 +216,17 @@ def coerce(
     return build(model, data, **overrides)
 
 
-def check_safe_name(name: Any, what: str = "name") -> str:
+def check_safe_name(name: Any, what: str | None = None) -> str:
     """``name`` if it can name a file or directory of ctma's (a role, run, team or tensor file), else raise.
 
     The one safe-name rule: a string of 1 to :data:`MAX_NAME_CHARS` characters (at most :data:`MAX_NAME_BYTES`
     bytes of UTF-8) with no path separator (``/``, ``\\``), no control or other invisible format character
     (newlines, tabs, NUL), no leading or trailing white space, and not starting with ``.`` (so neither ``.``,
     ``..`` nor a hidden file). A name that passes stays one entry inside the directory it is joined to.
+
+    Args:
+        name: The name to check.
+        what: How the message names it (e.g. ``"team name"``); a config field's error already names its key.
 
     Raises:
         ValueError: Naming ``what``, the value and what is allowed.
@@ -232,11 +236,11 @@ def check_safe_name(name: Any, what: str = "name") -> str:
         "not starting with '.'"
     )
     if not isinstance(name, str):
-        raise ValueError(f"{what} must be a string, got {name!r}")
+        raise ValueError(f"{what or 'a name'} must be a string, got {name!r}")
     problem = _name_problem(name)
     if problem is not None:
         shown = name if len(name) <= 80 else name[:40] + "..." + name[-20:]
-        raise ValueError(f"{what} {shown!r} is not a safe name ({problem}); {rule}")
+        raise ValueError(f"{what + ' ' if what else ''}{shown!r} is not a safe name ({problem}); {rule}")
     return name
 
 

@@ -80,9 +80,11 @@ def tree(path: Path) -> dict[str, bytes]:
 
 
 def untimed(path: Path) -> dict[str, Any]:
-    """A stored step result without its timing."""
+    """A stored step result without its timing and its artifacts' digests (the training runs' metrics.csv
+    holds wall-clock seconds, and an extended run's earlier checkpoints their earlier fingerprint)."""
     result = json.loads(path.read_text())
     result.pop("seconds")
+    assert result.pop("artifacts")  # every step names the files it wrote
     return result
 
 

@@ -75,20 +75,50 @@ def run(args: argparse.Namespace) -> int:
         schedule = paper_trajectory(f"T{k}", mode=args.durations)
         label = f"trajectory T{k} ({args.durations} durations)"
     steps = args.steps or schedule.length or config.episode_length
+    check_frame_memory(steps, args.every, config.grid.width, config.grid.height, args.cell_size)
 
     if args.actor == "scripted":
         actor = ZoneSeekingActor(config, seed=args.seed)
     else:
         actor = RandomActor(seed=args.seed)
     start = time.perf_counter()
-    frames = record_episode(
-        actor, config, schedule=schedule, steps=steps, path=out, every=args.every, fps=args.fps,
-        cell_size=args.cell_size,
-    )
+    existed = out.exists()
+    try:
+        frames = record_episode(
+            actor, config, schedule=schedule, steps=steps, path=out, every=args.every, fps=args.fps,
+            cell_size=args.cell_size,
+        )
+    except OSError as error:
+        if not existed:
+            out.unlink(missing_ok=True)  # no half-written video left behind
+        if error.filename is None:  # the video writer's error names no file: name the one being written
+            raise OSError(error.errno, error.strerror, str(out)) from error
+        raise
     seconds = time.perf_counter() - start
     print(f"wrote {out}: {len(frames)} frames of {steps} steps, {label}, {args.rules} rules, "
           f"{args.actor} actor, {seconds:.1f} s")
     return 0
+
+
+MAX_FRAME_BYTES = 2 << 30
+"""The most memory the frames of one video may take (2 GiB): they are held until the video is written."""
+
+
+def check_frame_memory(steps: int, every: int, width: int, height: int, cell_size: int) -> None:
+    """Refuse a video whose frames would not fit in :data:`MAX_FRAME_BYTES`, before any is drawn.
+
+    Raises:
+        ValueError: Naming the options and the largest ``--steps`` that fits.
+    """
+    frame = (width * cell_size) * (height * cell_size) * 3
+    frames = steps // every + 1
+    if frames * frame > MAX_FRAME_BYTES:
+        most = max((MAX_FRAME_BYTES // frame - 1) * every, 1)
+        raise ValueError(
+            f"--steps {steps} with --every {every} and --cell-size {cell_size} needs {frames} frames of "
+            f"{frame / 2**20:.1f} MiB ({frames * frame / 2**30:.1f} GiB, over the {MAX_FRAME_BYTES >> 30} GiB "
+            f"allowed); use --steps {most} or fewer, a larger --every or a smaller --cell-size"
+        )
 
 
 def check_writable(path: Path) -> None:

@@ -1,4 +1,4 @@
-"""``ctma run CONFIG.yaml [--out RUN_DIR] [--stop-after STEP]``: run (or resume) the CTMA pipeline."""
+"""``ctma run CONFIG.yaml [--out RUN_DIR] [--stop-after STEP] [--rerun STEP]``: run (or resume) the CTMA pipeline."""
 
 from __future__ import annotations
 
@@ -19,6 +19,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", help="the run directory (default: runs/<name>)")
     parser.add_argument("--stop-after", choices=["scout", "followers", "leaders", "strategist", "evaluate"],
                         help="stop once this step is finished")
+    parser.add_argument("--rerun", choices=["scout", "followers", "leaders", "strategist", "evaluate"],
+                        metavar="STEP",
+                        help="run this finished step and those after it again (a missing or damaged artifact "
+                             "reruns its step by itself)")
     add_progress_argument(parser)
     add_device_argument(parser)
 
@@ -90,15 +94,21 @@ class ConsoleProgress:
 
 
 def run_pipeline(
-    config: Any, out: Path, stop_after: str | None = None, device: str = "cpu", progress: bool = True
+    config: Any,
+    out: Path,
+    stop_after: str | None = None,
+    device: str = "cpu",
+    progress: bool = True,
+    rerun: str | None = None,
 ) -> dict[str, Any]:
-    """Run a pipeline config into ``out`` with console progress; print where the report is."""
+    """Run a pipeline config into ``out`` with console progress (``rerun``: that step and those after it again);
+    print where the report is."""
     from ctma.pipeline import Pipeline
 
     console = ConsoleProgress(progress=progress, steps=len(config.steps))
     pipeline = Pipeline(config, out, callbacks=[console], device=device)
     try:
-        results = pipeline.run(stop_after=stop_after)
+        results = pipeline.run(stop_after=stop_after, rerun=rerun)
     finally:
         console.close()
     if "evaluate" in results:
@@ -130,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
     config = load_pipeline_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.name
     args.run_dir = out
-    run_pipeline(config, out, args.stop_after, device=args.device, progress=not args.no_progress)
+    run_pipeline(config, out, args.stop_after, device=args.device, progress=not args.no_progress,
+                 rerun=getattr(args, "rerun", None))
     return 0
 
 

@@ -34,8 +34,28 @@ def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - Trai
     from ctma.training.config import TrainConfig
 
     if source.startswith("preset:"):
-        return load_config(TrainConfig, preset_dict(source.split(":", 1)[1]), overrides)
-    return load_config(TrainConfig, source, overrides)
+        config = load_config(TrainConfig, preset_dict(source.split(":", 1)[1]), overrides)
+    else:
+        config = load_config(TrainConfig, source, overrides)
+    check_bounds(config)
+    return config
+
+
+def check_bounds(config) -> None:  # noqa: ANN001 - TrainConfig, imported lazily
+    """What the training config itself does not bound: its crossed region on the game's map.
+
+    Raises:
+        ConfigError: Naming the key and what is allowed.
+    """
+    from ctma.config import ConfigError
+    from ctma.sims.crossing.config import check_zone
+
+    grid = getattr(config.env, "grid", None)
+    if grid is not None:
+        try:
+            check_zone(config.crossed_region, grid.width, grid.height, what="crossed_region")
+        except ValueError as error:
+            raise ConfigError(str(error)) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,6 +79,10 @@ def run(args: argparse.Namespace) -> int:
         if not args.config:
             raise ValueError("give a CONFIG (a YAML file or preset:NAME), or --resume RUN_DIR")
         config = load_train_config(args.config, args.overrides)
+        if not args.out:
+            from ctma.config import check_safe_name
+
+            check_safe_name(config.name, "the config's name (the run directory runs/NAME without --out)")
         args.run_dir = Path(args.out) if args.out else Path("runs") / config.name
         run_dir = train(config, args.run_dir, progress=not args.no_progress, device=args.device)
     print(f"run directory: {run_dir.path}")

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, ValidationInfo, field_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from ctma.config import StrictModel, check_like, field_like
+from ctma.config import SafeName, StrictModel, check_like, field_like
 from ctma.eval.budget import budget_field
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.sims.crossing.config import CrossingConfig, Zone, check_zone
 from ctma.sims.games import AnyGameConfig
 from ctma.training.config import TrainConfig
 
@@ -26,7 +26,10 @@ STEP_ORDER: tuple[str, ...] = ("scout", "followers", "leaders", "strategist", "e
 
 class RoleSpec(RoleRef):
     """A role chosen by registry id, with its parameters (the role's own Config fields) and, for a role the
-    pipeline trains, its training settings."""
+    pipeline trains, its training settings. Its name (or, without one, its id) names its files in the run
+    directory, so it follows the safe-name rule (:func:`ctma.config.check_safe_name`)."""
+
+    name: SafeName | None = Field(None, description="a name for it among the candidates (default: the id)")
 
     train: dict[str, Any] | None = Field(
         None, description="how the pipeline trains it: the fields of the role's TrainConfig (trainable roles)"
@@ -54,7 +57,7 @@ class PipelineEvaluationConfig(StrictModel):
     """The final evaluation on the actual game (the paper's baseline protocol: 30 episodes x 500 steps)."""
 
     episodes: int = budget_field("episodes", 30, "episodes of the team and of the baseline", at_least=2, at_most=10_000)
-    steps: int = budget_field("steps", 500)
+    steps: int = budget_field("steps", 500, at_most=1_000_000)
     gif: bool = Field(True, description="write a GIF of the team's first evaluation episode")
     gif_every: int = Field(2, ge=1, description="render every n-th step into the GIF")
 
@@ -62,7 +65,7 @@ class PipelineEvaluationConfig(StrictModel):
 class PipelineConfig(StrictModel):
     """Everything one pipeline run does; every role is chosen by id and configured here."""
 
-    name: str = Field("ctma", min_length=1)
+    name: SafeName = Field("ctma", description="the run's name (runs/NAME by default: a safe name)")
     seed: int = Field(0, ge=0)
     game: AnyGameConfig = Field(
         default_factory=CrossingConfig, description="the actual game (the Crossing; {sim: ID, ...} for another)"
@@ -114,6 +117,13 @@ class PipelineConfig(StrictModel):
         if len(set(labels)) != len(labels):
             raise ValueError(f"candidate names must be unique, got {labels} (give each a `name`)")
         return specs
+
+    @model_validator(mode="after")
+    def _region_on_the_map(self) -> PipelineConfig:
+        grid = getattr(self.game, "grid", None)  # a game of another sim without a grid map is its own to check
+        if grid is not None:
+            check_zone(self.crossed_region, grid.width, grid.height, what="crossed_region")
+        return self
 
     def identity(self) -> dict[str, Any]:
         """The config as JSON without ``steps``: which steps run does not change what a step computes, so a

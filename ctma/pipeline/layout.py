@@ -12,6 +12,11 @@ Run directory::
       steps/4_strategist/    strategist.json, report.json, strategist.md, result.json
       steps/5_evaluate/      baseline/ (training run), eval.json, report.md, curves.png, team.gif, result.json
 
+Every file a step wrote is named, with its SHA-256, in the step's ``result.json`` (``artifacts``; the files of a
+training run inside a step, not its ``eval/`` or ``tensorboard/``, which ``ctma evaluate`` rewrites), so a missing,
+changed or replaced artifact is found (:meth:`RunLayout.damaged_artifact`) and its step runs again instead of
+passing as finished.
+
 Artifacts can move: every path an artifact or result holds is stored relative to the run directory
 (:meth:`RunLayout.stored`) and joined to wherever the directory is when it is read back
 (:meth:`RunLayout.restored`). Paths live under keys named ``run_dir`` (a role parameter naming a training
@@ -20,6 +25,7 @@ run, such as :class:`~ctma.roles.followers.ReinforceFollower`'s) or ``report``.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -29,8 +35,9 @@ from typing import Any, ClassVar, TypeVar
 from pydantic import BaseModel
 
 from ctma.config import ConfigError
-from ctma.io.files import atomic_write_text
+from ctma.io.files import atomic_write_text, is_orphan
 from ctma.io.locks import LOCK_NAME
+from ctma.io.runs import MARKER as TRAIN_MARKER
 from ctma.io.runs import RunDir, RunDirError
 from ctma.pipeline.config import STEP_ORDER
 
@@ -40,6 +47,8 @@ PATH_KEYS: frozenset[str] = frozenset({"run_dir", "report"})
 """Keys whose string values are paths: stored relative to the run directory."""
 
 R = TypeVar("R", bound=BaseModel)
+_STEP_OWN_FILES = ("result.json", STEP_MARKER)
+_REWRITTEN_IN_TRAINING_RUNS = ("eval", "tensorboard")  # ``ctma evaluate`` and TensorBoard write there later
 
 
 @dataclass
@@ -47,6 +56,19 @@ class RunLayout(RunDir):
     """A pipeline run directory: its marker, step directories, artifacts and results."""
 
     marker_name: ClassVar[str] = "pipeline.json"
+    new_run_command: ClassVar[str] = "ctma run"
+
+    def config_identity(self, data: dict[str, Any]) -> dict[str, Any]:
+        """What the marker's fingerprint covers: the config without ``steps`` (see ``PipelineConfig.identity``)."""
+        return {key: value for key, value in data.items() if key != "steps"}
+
+    def recorded_fingerprints(self, info: dict[str, Any]) -> set[str]:
+        return {str(info.get("fingerprint"))}
+
+    def own_paths(self) -> list[Path]:
+        """The marker, the config, ``steps/`` and every step directory (checked to stay inside the run)."""
+        paths = [self.path / self.marker_name, self.path / "config.yaml", self.path / "steps"]
+        return paths + [self.step_dir(name) for name in STEP_ORDER]
 
     # ------------------------------------------------------------------ steps
 
@@ -74,6 +96,72 @@ class RunLayout(RunDir):
         text = json.dumps(self.stored(result.model_dump(mode="json")), indent=2) + "\n"
         atomic_write_text(self.result_path(name), text)
         return text
+
+    # ------------------------------------------------------------------ the artifacts of a step
+
+    def artifact_manifest(self, name: str) -> dict[str, str]:
+        """Every artifact file of step ``name`` (relative to its directory, POSIX) with its SHA-256: what the
+        step's ``result.json`` records when it finishes."""
+        directory = self.step_dir(name)
+        return {path.relative_to(directory).as_posix(): _file_sha256(path) for path in self._artifact_files(name)}
+
+    def _artifact_files(self, name: str) -> list[Path]:
+        directory = self.step_dir(name)
+        found: list[Path] = []
+        for root, dirs, files in os.walk(directory):
+            here = Path(root)
+            if (here / TRAIN_MARKER).is_file():
+                dirs[:] = [d for d in dirs if d not in _REWRITTEN_IN_TRAINING_RUNS]
+            dirs.sort()
+            for file in sorted(files):
+                path = here / file
+                if here == directory and file in _STEP_OWN_FILES:
+                    continue
+                if file == LOCK_NAME or is_orphan(path):
+                    continue
+                found.append(path)
+        return found
+
+    def check_artifacts(self, names: tuple[str, ...] = STEP_ORDER) -> None:
+        """Raise unless every finished step of ``names`` has its artifacts as its result records them (for a
+        reader, such as ``ctma evaluate``; ``ctma run`` reruns a damaged step instead).
+
+        Raises:
+            RunDirError: Naming the step, the artifact and the command that reruns it.
+        """
+        import shlex
+
+        for name in names:
+            path = self.result_path(name)
+            if not path.is_file():
+                continue
+            try:
+                manifest = json.loads(path.read_text()).get("artifacts")
+            except (json.JSONDecodeError, AttributeError):
+                manifest = {"result.json": ""}  # an unreadable result: damaged as a whole
+            problem = self.damaged_artifact(name, manifest) if isinstance(manifest, dict) else None
+            if problem is not None:
+                config = shlex.quote(str(self.path / "config.yaml"))
+                raise RunDirError(
+                    f"{str(self.path)!r}: step {name}: {problem}; `ctma run {config} --out "
+                    f"{shlex.quote(str(self.path))}` runs it again"
+                )
+
+    def damaged_artifact(self, name: str, manifest: dict[str, str]) -> str | None:
+        """What is wrong with step ``name``'s artifacts against the ``manifest`` its result recorded (``None``:
+        every file is there, inside the run directory, with its recorded SHA-256)."""
+        directory = self.step_dir(name)
+        root = self.path.resolve()
+        for relative, digest in manifest.items():
+            path = directory / relative
+            shown = f"{(path.relative_to(self.path)).as_posix()}"
+            if not path.resolve().is_relative_to(root):
+                return f"its artifact {shown} is a symbolic link out of the run directory"
+            if not path.is_file():
+                return f"its artifact {shown} is missing"
+            if _file_sha256(path) != digest:
+                return f"its artifact {shown} was changed or replaced since the step wrote it"
+        return None
 
     def step_fingerprint(self, name: str) -> str | None:
         """The config fingerprint step ``name``'s artifacts were made with (``None``: none recorded)."""
@@ -184,7 +272,10 @@ class RunLayout(RunDir):
             ConfigError: If it is missing (naming the step to run again).
         """
         if not path.is_file():
-            raise ConfigError(f"artifact {str(path)!r} is missing; run its step again")
+            raise ConfigError(
+                f"artifact {str(path)!r} is missing; `ctma run` with the run's config reruns its step "
+                "(or name it: --rerun STEP)"
+            )
         return self.restored(json.loads(path.read_text()))
 
     # ------------------------------------------------------------------ paths that move with the directory
@@ -206,8 +297,26 @@ class RunLayout(RunDir):
         return absolute.relative_to(root).as_posix()
 
     def _absolute(self, text: str) -> str:
+        """A stored path joined to this directory: a relative one must stay inside it (an absolute one is a
+        path the config named, such as a user's own trained run, and is checked where it is opened)."""
         path = Path(text)
-        return text if path.is_absolute() else str(self.path / path)
+        if path.is_absolute():
+            return text
+        joined = self.path / path
+        if not Path(os.path.abspath(joined)).is_relative_to(Path(os.path.abspath(self.path))):
+            raise ConfigError(
+                f"a path stored in {str(self.path)!r} leads out of the run directory ({text!r}); an artifact "
+                "was edited: `ctma run` with the run's config reruns its step (or --rerun STEP)"
+            )
+        return str(joined)
+
+
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _map_paths(value: Any, change: Any) -> Any:

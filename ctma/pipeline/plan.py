@@ -117,6 +117,7 @@ def strategist_settings(config: PipelineConfig) -> StrictModel | None:
                 f"{', '.join(trainable_ids('strategist'))} (or leave out its train section)"
             )
         return None
+    _check_variant_counts(spec.train)
     settings = train_settings(cls, spec.train, "strategist.train")
     check = getattr(cls, "check_lesson", None)
     if check is not None:
@@ -125,6 +126,22 @@ def strategist_settings(config: PipelineConfig) -> StrictModel | None:
         except ConfigError as error:
             raise ConfigError(f"strategist.train: {error}") from None
     return settings
+
+
+MAX_VARIANTS = 256
+"""The most variants a strategist may draw by count (each is a generated map its payoff table plays)."""
+
+
+def _check_variant_counts(train: dict[str, Any] | None) -> None:
+    """Refuse a variant count outside 1..MAX_VARIANTS before the variants are drawn (drawing 100000 maps to
+    validate them would take minutes)."""
+    for key in ("variants", "held_out"):
+        value = (train or {}).get(key)
+        if isinstance(value, int) and not isinstance(value, bool) and not 1 <= value <= MAX_VARIANTS:
+            raise ConfigError(
+                f"strategist.train.{key}: a count of variants must be 1..{MAX_VARIANTS}, got {value} (or name "
+                "the variants in a list)"
+            )
 
 
 def planned_lesson(config: PipelineConfig) -> StrategistLesson:

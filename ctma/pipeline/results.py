@@ -20,6 +20,11 @@ class StepResult(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     seconds: float = Field(0.0, description="how long the step took (wall clock)")
+    artifacts: dict[str, str] | None = Field(
+        None,
+        description="every file the step wrote (relative to its directory) with its SHA-256, checked whenever the "
+        "run is opened (None: a result written before artifacts were recorded)",
+    )
 
 
 class SimSummary(BaseModel):

@@ -3,7 +3,10 @@
 Every step records the fingerprint of the config it depends on (its own sections and, through the step before
 it, everything upstream) in ``step.json``. Run again with a changed config, the pipeline keeps the steps whose
 fingerprint still matches and runs the first changed step and those after it again; a run directory whose
-first step was made by another config is refused. The whole config, every role id, training setting and
+first step was made by another config is refused. Every finished step's ``result.json`` names the files it
+wrote with their SHA-256: a missing, changed or replaced one makes the pipeline say so and run that step and
+those after it again (``rerun`` asks for that by name). A run directory whose ``config.yaml`` was edited, or
+that links out of itself, is refused. The whole config, every role id, training setting and
 variant name included, is checked before anything is written, and the run directory is locked while in use.
 """
 
@@ -84,11 +87,13 @@ class Pipeline:
 
     # ------------------------------------------------------------------ public API
 
-    def run(self, stop_after: str | None = None) -> dict[str, StepResult]:
+    def run(self, stop_after: str | None = None, rerun: str | None = None) -> dict[str, StepResult]:
         """Run the configured steps, skipping those already finished; return every step's result.
 
         Args:
             stop_after: Stop once this step is finished (the rest can run later: the pipeline resumes).
+            rerun: Run this step and those after it again even though they finished (their artifacts are
+                removed first).
 
         Raises:
             ConfigError: If a step needs an artifact of a step that has not run (naming both).
@@ -99,11 +104,14 @@ class Pipeline:
             raise ConfigError(
                 f"stop_after={stop_after!r} is not one of the configured steps {self.config.steps}"
             )
+        if rerun is not None and rerun not in self.config.steps:
+            raise ConfigError(f"rerun={rerun!r} is not one of the configured steps {self.config.steps}")
         # The checks come before anything is written, so a bad request leaves no directory (or lock) behind.
         self._check_run_dir()
-        self._check_dependencies()
+        if rerun is None:
+            self._check_dependencies()
         with lock_run_dir(self.path):
-            return self._run_locked(stop_after)
+            return self._run_locked(stop_after, rerun)
 
     def step_dir(self, name: str) -> Path:
         """The artifact directory of step ``name``."""
@@ -149,7 +157,7 @@ class Pipeline:
 
     # ------------------------------------------------------------------ internals
 
-    def _run_locked(self, stop_after: str | None) -> dict[str, StepResult]:
+    def _run_locked(self, stop_after: str | None, rerun: str | None = None) -> dict[str, StepResult]:
         """:meth:`run` once the run directory is checked and locked."""
         from ctma.pipeline.steps import STEPS, Messages, StepContext
 
@@ -157,6 +165,8 @@ class Pipeline:
         self._open_run_dir()
         remove_orphans(self.path, skip=("run.json", self.layout.marker_name))  # nested runs clean their own
         self._drop_stale_steps()
+        self._drop_damaged_steps(rerun)
+        self._check_dependencies()
         fingerprints = self.step_fingerprints()
         context = StepContext(
             config=self.config,
@@ -186,6 +196,7 @@ class Pipeline:
             self.layout.write_step_fingerprint(name, fingerprints[name])
             result = step.run(context)
             result.seconds = round(time.perf_counter() - began, 2)
+            result.artifacts = self.layout.artifact_manifest(name)
             self.layout.write_result(name, result)
             # Later steps and callbacks see exactly what a resumed run reads back.
             result = self.result(name)
@@ -200,6 +211,9 @@ class Pipeline:
         anything else (nothing is written)."""
         if not self.layout.check_usable():
             return False
+        self.layout.check_contained(self.layout.own_paths())
+        # This config's own fingerprint stands too: a run killed while writing config.yaml and the marker.
+        self.layout.check_config_file(also=self._fingerprint())
         if self.step_dir("scout").is_dir() and not self._step_is_current("scout"):
             raise RunDirError(
                 f"{str(self.path)!r} holds a pipeline run of another config (its first step was made with "
@@ -239,6 +253,36 @@ class Pipeline:
         for step in STEPS:
             if step.name in stale:
                 self._drop_step(step, stale)
+
+    def _drop_damaged_steps(self, rerun: str | None) -> None:
+        """Remove the first finished step whose artifacts are missing, changed or replaced (or ``rerun``) and
+        every step after it, saying so, so that they run again; record the artifacts of steps finished before
+        results named them (a run directory of an earlier ctma: upgraded as it is)."""
+        first: str | None = rerun
+        if rerun is not None:
+            self.message(f"step {rerun}: running it again as asked (and the steps after it)")
+        for name in STEP_ORDER:
+            if first is not None:
+                break
+            if not self.is_finished(name):
+                continue
+            result = self.result(name)
+            if result.artifacts is None:
+                result.artifacts = self.layout.artifact_manifest(name)
+                self.layout.write_result(name, result)
+                continue
+            problem = self.layout.damaged_artifact(name, result.artifacts)
+            if problem is not None:
+                self.message(f"step {name}: {problem}; running step {name} again (and the steps after it)")
+                first = name
+        if first is None:
+            return
+        for name in STEP_ORDER[STEP_ORDER.index(first):]:
+            directory = self.step_dir(name)
+            if directory.is_symlink():
+                directory.unlink()
+            elif directory.is_dir():
+                shutil.rmtree(directory)
 
     def _drop_step(self, step: Step, stale: list[str]) -> None:
         """Remove one stale step's artifacts but what it can continue (only when the steps it reads are

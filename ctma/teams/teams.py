@@ -266,6 +266,10 @@ class PipelineTeam(Team):
         from ctma.roles.strategist import pair_name
 
         self.layout = RunLayout(Path(path))
+        # What the team is read from must be what the pipeline wrote: its config, its steps' artifacts.
+        self.layout.check_contained(self.layout.own_paths())
+        self.layout.check_config_file()
+        self.layout.check_artifacts(("scout", "followers", "leaders", "strategist"))
         self.config = load_config(PipelineConfig, load_yaml(self.layout.path / "config.yaml"))
         self.strategist = load_strategist(self.layout)
         self.problem = self.strategist.perceive(load_world(self.layout))
