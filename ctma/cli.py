@@ -225,8 +225,8 @@ def _report(error: Exception, module: Any, args: argparse.Namespace, config_erro
               f"the failed ones (tracebacks: {log})", file=sys.stderr)
         return 1
     if isinstance(error, (config_error, ValueError, KeyError, FileNotFoundError, FileExistsError)):
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        print(f"ctma {args.command}: error: {message}", file=sys.stderr)
+        message = str(error.args[0] if isinstance(error, KeyError) and error.args else error)
+        print(f"ctma {args.command}: error: {_one_line(message)}", file=sys.stderr)
         return 2
     if isinstance(error, OSError):
         return _report_os_error(error, module, args)
@@ -290,6 +290,14 @@ def _plugin_frame(tb: TracebackType | None) -> FrameType | None:
 
 def _is_plugin_file(file: str) -> bool:
     return any(file == known or (known.endswith(os.sep) and file.startswith(known)) for known in _plugin_files)
+
+
+def _one_line(message: str) -> str:
+    """A message of several lines (a config error lists one problem a line) as one: ``head: a; b``."""
+    head, *rest = message.strip().splitlines() or [""]
+    if not rest:
+        return head
+    return f"{head.rstrip(':')}: " + "; ".join(line.strip() for line in rest if line.strip())
 
 
 def _first_line(error: BaseException) -> str:

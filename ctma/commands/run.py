@@ -154,7 +154,21 @@ def resume_hint(args: argparse.Namespace) -> tuple[str | None, str] | None:
     out = getattr(args, "run_dir", None)
     if out is None or not (out / RunLayout.marker_name).is_file():
         return None
-    return pipeline_progress(out), command_line(args)
+    return pipeline_progress(out), command_line(_without_rerun(args))
+
+
+def _without_rerun(args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` without ``--rerun STEP``: resuming continues the steps it reran, it does not rerun them again."""
+    argv, kept = list(getattr(args, "argv", [])), []
+    while argv:
+        item = argv.pop(0)
+        if item == "--rerun":
+            if argv:
+                argv.pop(0)
+            continue
+        if not item.startswith("--rerun="):
+            kept.append(item)
+    return argparse.Namespace(**{**vars(args), "argv": kept})
 
 
 def pipeline_progress(out: Path) -> str:

@@ -263,7 +263,14 @@ def _connect(ray: Any, address: str | None, jobs: int | None) -> bool:
     if ray.is_initialized():
         return False
     if address is not None:
-        ray.init(address=address, logging_level=logging.WARNING)
+        try:
+            ray.init(address=address, logging_level=logging.WARNING)
+        except Exception as error:  # noqa: BLE001 - Ray raises ConnectionError, RuntimeError or its own
+            raise ConfigError(
+                f"cannot reach the Ray cluster at {address!r} ({_one_line(error)}); give the address of its head "
+                "node (HOST:PORT, or 'auto' on one of its nodes), start one with `ray start --head`, or drop "
+                "--address for a local Ray"
+            ) from None
         return False
     ray.init(
         address="local",  # a new local instance even when RAY_ADDRESS points elsewhere
