@@ -221,7 +221,7 @@ def _report(error: Exception, module: Any, args: argparse.Namespace, config_erro
         log = _write_traceback(error, args, extra=error.failures.values())
         name, first = next(iter(error.failures.items()))
         print(f"ctma {args.command}: error: {len(error.failures)} of {len(error.results)} tasks failed (first: "
-              f"{name}: {_first_line(first)}); the others finished, and running the same command again resumes "
+              f"{name}: {type(first).__name__}: {_first_line(first)}); the others finished, and running the same command again resumes "
               f"the failed ones (tracebacks: {log})", file=sys.stderr)
         return 1
     if isinstance(error, (config_error, ValueError, KeyError, FileNotFoundError, FileExistsError)):

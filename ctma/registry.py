@@ -58,8 +58,12 @@ def register(
         The stored :class:`Spec`.
 
     Raises:
-        ValueError: If the id is already registered and ``override`` is false.
+        ValueError: If the id is already registered and ``override`` is false, or is not a safe name
+            (:func:`ctma.config.check_safe_name`: a role's id names its files when it has no ``name``).
     """
+    from ctma.config import check_safe_name
+
+    check_safe_name(id, f"{namespace} id")
     table = _REGISTRY.setdefault(namespace, {})
     if id in table and not override:
         raise ValueError(f"{namespace} id {id!r} is already registered; pass override=True to replace it")

@@ -253,16 +253,34 @@ def test_a_full_disk_during_a_checkpoint_loses_nothing_and_says_how_to_resume(
         assert torch.equal(resumed["trainer"]["tensors"][key], tensor), key
 
 
-def test_other_os_errors_keep_their_traceback(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # An errno that is not the user's to fix (here: an I/O error) is not turned into a quiet one-liner.
+def test_other_os_errors_are_one_line_with_the_traceback_in_the_runs_log(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # An errno that is not the user's to fix (here: an I/O error) names the file, keeps its traceback in the run's
+    # log file and says how to resume.
     import ctma.io.files
 
-    def fsync(fd: int) -> None:
-        raise OSError(errno.EIO, os.strerror(errno.EIO))
+    real_fsync = os.fsync
 
+    def fsync(fd: int) -> None:
+        if "ep000004" in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.EIO, os.strerror(errno.EIO))
+        real_fsync(fd)
+
+    if not Path("/proc/self/fd").is_dir():
+        pytest.skip("needs /proc to tell which file a descriptor writes")
     monkeypatch.setattr(ctma.io.files.os, "fsync", fsync)
-    with pytest.raises(OSError, match="Input/output error"):
-        main(["train", str(write_config(tmp_path / "c.yaml")), "--out", str(tmp_path / "run"), "--no-progress"])
+    out = tmp_path / "run"
+    assert main(["train", str(write_config(tmp_path / "c.yaml")), "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    checkpoint = out / "checkpoints" / "ep000004.safetensors"
+    assert len(err) == 2 and "Traceback" not in "".join(err)
+    assert err[0] == (f"ctma train: error: the operating system failed on {str(checkpoint)!r}: Input/output error "
+                      f"[Errno 5] (the traceback: {out / 'ctma-error.log'})")
+    assert err[1].endswith(f"fix that, then resume with: ctma train --resume {out}")
+    assert "OSError: [Errno 5] Input/output error" in (out / "ctma-error.log").read_text()
+    monkeypatch.undo()
+    assert main(["train", "--resume", str(out), "--no-progress"]) == 0
 
 
 def test_evaluate_a_run_index_out_of_range(finished_run: Path, capsys: pytest.CaptureFixture[str]) -> None:
