@@ -221,8 +221,8 @@ def _report(error: Exception, module: Any, args: argparse.Namespace, config_erro
         log = _write_traceback(error, args, extra=error.failures.values())
         name, first = next(iter(error.failures.items()))
         print(f"ctma {args.command}: error: {len(error.failures)} of {len(error.results)} tasks failed (first: "
-              f"{name}: {type(first).__name__}: {_first_line(first)}); the others finished, and running the same command again resumes "
-              f"the failed ones (tracebacks: {log})", file=sys.stderr)
+              f"{name}: {type(first).__name__}: {_first_line(first)}); the others finished, and running the same "
+              f"command again resumes the failed ones (tracebacks: {log})", file=sys.stderr)
         return 1
     if isinstance(error, (config_error, ValueError, KeyError, FileNotFoundError, FileExistsError)):
         message = str(error.args[0] if isinstance(error, KeyError) and error.args else error)
@@ -307,13 +307,19 @@ def _first_line(error: BaseException) -> str:
 
 def _write_traceback(error: BaseException, args: argparse.Namespace, extra: Any = ()) -> str:
     """Write the full traceback (and those of ``extra`` exceptions) to ``ctma-error.log`` in the command's run
-    directory, else in the temporary directory; return where (or why it could not be written)."""
+    directory, else to ``ctma-error-PID.log`` in the temporary directory; return where (or why it could not be
+    written)."""
     text = "".join(traceback.format_exception(error))
     for other in extra:
         text += "\n" + "".join(traceback.format_exception(other))
     run_dir = getattr(args, "run_dir", None) or getattr(args, "out", None)
-    folder = Path(run_dir) if run_dir is not None and Path(run_dir).is_dir() else Path(tempfile.gettempdir())
-    path = folder / ("ctma-error.log" if folder != Path(tempfile.gettempdir()) else f"ctma-error-{os.getpid()}.log")
+    # Only into a run directory that exists as one (its marker written): a log must not make a directory that
+    # a command was about to start a run in look taken.
+    markers = ("run.json", "pipeline.json")
+    if run_dir is not None and any((Path(run_dir) / marker).is_file() for marker in markers):
+        path = Path(run_dir) / "ctma-error.log"
+    else:
+        path = Path(tempfile.gettempdir()) / f"ctma-error-{os.getpid()}.log"
     try:
         path.write_text(text)
     except OSError as failure:

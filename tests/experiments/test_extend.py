@@ -142,16 +142,24 @@ def test_a_kill_between_the_marker_and_the_config_is_completed_on_resume(
 def test_a_run_recorded_by_an_older_version_extends(tmp_path: Path) -> None:
     # Its marker and checkpoints carry the fingerprint computed when they were written, which a later ctma
     # (new config fields with defaults) computes differently: the extension must not depend on them agreeing.
-    from ctma.io.checkpoint import save_checkpoint
+    import yaml
+
+    from ctma.io.checkpoint import config_fingerprint, save_checkpoint
 
     fresh = train(flat(episodes=6), tmp_path / "fresh", progress=False)
     short = train(flat(), tmp_path / "short", progress=False)
+    # As an older ctma wrote it: its config.yaml without a field added since (with its default), and the
+    # fingerprint of that config in the marker and the checkpoints.
+    stored = yaml.safe_load((short.path / "config.yaml").read_text())
+    stored.pop("tensorboard")
+    (short.path / "config.yaml").write_text(yaml.safe_dump(stored, sort_keys=False))
+    older = config_fingerprint(stored)
     info = short.info
-    info["fingerprint"] = "0123456789abcdef"
+    info["fingerprint"] = older
     (short.path / "run.json").write_text(json.dumps(info))
     for path in short.checkpoints().values():
         state, header = load_checkpoint(path)
-        save_checkpoint(path, state, kind=header["kind"], fingerprint="0123456789abcdef")
+        save_checkpoint(path, state, kind=header["kind"], fingerprint=older)
     extended = train(flat(episodes=6), short.path, resume=True, progress=False)
     _assert_same_run(fresh, extended)
-    assert extended.info["extended_from"][0]["fingerprint"] == "0123456789abcdef"
+    assert extended.info["extended_from"][0]["fingerprint"] == older
