@@ -50,6 +50,7 @@ CEILING = RESULTS / "ceiling.json"
 MOONSHOT = RESULTS / "moonshot.json"
 KEEPERS = RESULTS / "moonshot_keepers.json"
 HARVEST = RESULTS / "moonshot_harvest.json"
+CLONED = RESULTS / "moonshot_cloned_baseline.json"
 SHIPPED = RESULTS / "moonshot" / "shipped"
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
         ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
@@ -253,6 +254,63 @@ def moonshot_block(table: str, module: str = "moonshot_report") -> Callable[[], 
     return render
 
 
+def _moonshot_configs() -> dict[int, dict]:
+    """The moonshot runs' configs, copied beside the results by scripts/moonshot.py, by seed."""
+    import yaml
+
+    results = json.loads(MOONSHOT.read_text())
+    return {run["seed"]: yaml.safe_load((RESULTS / "moonshot" / f"s{run['seed']}" / "config.yaml").read_text())
+            for run in results["teams"]["moonshot"]["runs"]}
+
+
+def findings_block() -> str:
+    """The moonshot's verdicts (``moonshot_report.findings_text``), from docs/results/moonshot.json and the
+    shipped pair's comparison with the cloned baseline (docs/results/moonshot_cloned_baseline.json)."""
+    from ctma.experiments.moonshot_report import findings_text
+
+    return findings_text(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
+
+
+def matched_block() -> str:
+    """Every team beside what it was given (env-steps), over seeds, and the moonshot paired with each baseline
+    (``ctma.experiments.comparisons``)."""
+    from ctma.experiments.comparisons import committed_rows, compute_text, matched_table, rows_of
+
+    results, cloned = json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text())
+    rows = committed_rows(results)
+    notes = ("Mean and IQM over training seeds, 95% percentile intervals of a stratified bootstrap over seeds "
+             "(`ctma.eval.stats`: scipy.stats.bootstrap, 10,000 resamples, seeded)")
+    if {len(rows_of(rows, team)) for team in ("moonshot", "baseline", "trajectory_followers")} == {3}:
+        notes += "; with 3 seeds the interval of a mean runs from the lowest seed to the highest"
+    notes += "."
+    if not rows_of(rows, "compute_matched_baseline"):
+        notes += (" The compute-matched baseline is not trained yet: it is the temperature baseline trained for "
+                  "the moonshot's env-steps per seed.")
+    return _lines([matched_table(results, cloned), notes, "", compute_text(results, _moonshot_configs())])
+
+
+def paired_block() -> str:
+    """The moonshot paired with each baseline over training seeds (``ctma.experiments.comparisons``)."""
+    from ctma.experiments.comparisons import paired_table
+
+    return _lines([
+        paired_table(json.loads(MOONSHOT.read_text())),
+        "Each moonshot seed against the baseline's seed of the same number (different training runs, each "
+        "evaluated 30 × 500 steps on its own episodes): the mean of the differences with its bootstrap "
+        "interval, and P(improvement), the share of (moonshot seed, baseline seed) pairs where the moonshot's "
+        "figure is higher (ties half). A claim says \"more\" or \"fewer\" only where the difference's interval "
+        "excludes zero.",
+    ])
+
+
+def shipped_pair_block() -> str:
+    """The shipped pair and the cloned baseline on the same episodes (docs/results/moonshot_cloned_baseline.json,
+    ``python scripts/moonshot_cloned_baseline.py``)."""
+    from ctma.experiments.comparisons import shipped_table
+
+    return shipped_table(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
+
+
 def keepers_block() -> str:
     """The keepers' trade-off curve (docs/results/moonshot_keepers.json, ``python scripts/moonshot_keepers.py``)
     against the same-budget baseline of docs/results/moonshot.json, and what it shows."""
@@ -266,7 +324,7 @@ def keepers_block() -> str:
     seeds = ", ".join(str(run["seed"]) for run in keepers["runs"])
     evaluation = keepers["evaluation"]
     return _lines([
-        keepers_table(keepers, baseline[0]),
+        keepers_table(keepers, moonshot["teams"]["baseline"]["runs"]),
         "",
         f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
         f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; mean over "
@@ -344,7 +402,10 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "moonshot-seeds": moonshot_block("seed_table"),
     "moonshot-held-out": moonshot_block("held_out_table"),
     "moonshot-curves": moonshot_block("curve_table", "tradeoff_curves"),
-    "moonshot-findings": moonshot_block("findings_text"),
+    "moonshot-findings": findings_block,
+    "moonshot-matched": matched_block,
+    "moonshot-paired": paired_block,
+    "moonshot-shipped-pair": shipped_pair_block,
     "moonshot-keepers": keepers_block,
     "moonshot-harvest": harvest_block,
     "shipped-teams": shipped_block,

@@ -18,6 +18,13 @@ written unless every evaluation finished.
     python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 \
         --grid-rows docs/results/moonshot.json
 
+``--per-seed FILE`` plays nothing: it adds to a results file made by an earlier version of this script its
+``per_seed`` rows (``ctma.experiments.comparisons.per_seed_rows``: ``{team, seed, crossed_mean,
+apples_per_agent_mean, env_steps}`` of the moonshot, the baseline and the T8 followers, the moonshot's env-steps
+counted from the run configs copied beside it), which every new results file carries::
+
+    python scripts/moonshot.py --per-seed docs/results/moonshot.json
+
 ``--reuse FILE`` goes further, for runs that retrained the same networks (the pipeline is deterministic, so a
 run of the same seed and follower configs does) and changed only their candidates: besides the grid's rows it
 takes each run's trade-off curves and every candidate's held-out score from FILE, and plays only the candidates
@@ -45,8 +52,10 @@ COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/5_e
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", nargs="+", type=Path, required=True, help="the moonshot pipeline runs")
-    grid_source = parser.add_mutually_exclusive_group(required=True)
+    parser.add_argument("--per-seed", type=Path, metavar="FILE",
+                        help="only add the per_seed rows to the results file FILE (nothing is played)")
+    parser.add_argument("--runs", nargs="+", type=Path, help="the moonshot pipeline runs")
+    grid_source = parser.add_mutually_exclusive_group()
     grid_source.add_argument("--grid", type=Path, help="the grid's ctma reproduce output directory")
     grid_source.add_argument("--grid-rows", type=Path,
                              help="an earlier results file made with --grid: its grid teams' rows are reused")
@@ -57,6 +66,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=30, help="evaluation episodes per team and seed")
     parser.add_argument("--jobs", type=int, default=1, help="runs evaluated side by side, one process each")
     args = parser.parse_args(argv)
+    if args.per_seed is not None:
+        if args.runs or args.grid or args.grid_rows or args.reuse:
+            parser.error("--per-seed reads its results file alone: give no --runs, --grid, --grid-rows or --reuse")
+        return _add_per_seed(parser, args.per_seed)
+    if not args.runs:
+        parser.error("--runs is required (or --per-seed FILE)")
+    if args.grid is None and args.grid_rows is None and args.reuse is None:
+        parser.error("one of --grid, --grid-rows or --reuse is required")
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
 
@@ -64,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     from ctma.config import load_config, load_yaml
+    from ctma.experiments.comparisons import per_seed_rows
     from ctma.experiments.moonshot_report import baseline_rows, evaluate_trajectory_followers, strategist_summary
     from ctma.experiments.results import ReproduceResults
     from ctma.io.files import atomic_write_text
@@ -135,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
             for run, config, part in zip(args.runs, configs, parts, strict=True)
         ],
     }
+    results["per_seed"] = per_seed_rows(results, {config.seed: load_yaml(run / "config.yaml")
+                                                  for run, config in zip(args.runs, configs, strict=True)})
     atomic_write_text(args.out, json.dumps(results, indent=1) + "\n")
     for run, config in zip(args.runs, configs, strict=True):
         target = args.out.parent / "moonshot" / f"s{config.seed}"
@@ -143,6 +163,26 @@ def main(argv: list[str] | None = None) -> int:
             destination.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(run / name, destination)
     print(f"wrote {args.out} and {args.out.parent / 'moonshot'}/")
+    return 0
+
+
+def _add_per_seed(parser: argparse.ArgumentParser, path: Path) -> int:
+    """Add the per-seed rows to the results file ``path`` (its moonshot runs' configs copied beside it)."""
+    from ctma.config import load_yaml
+    from ctma.experiments.comparisons import per_seed_rows
+    from ctma.io.files import atomic_write_text
+
+    if not path.is_file():
+        parser.error(f"--per-seed {path} is no file")
+    results = json.loads(path.read_text())
+    seeds = [run["seed"] for run in results["teams"]["moonshot"]["runs"]]
+    copies = {seed: path.parent / "moonshot" / f"s{seed}" / "config.yaml" for seed in seeds}
+    missing = [str(copy) for copy in copies.values() if not copy.is_file()]
+    if missing:
+        parser.error(f"--per-seed needs the runs' configs copied beside {path}; missing: {', '.join(missing)}")
+    results["per_seed"] = per_seed_rows(results, {seed: load_yaml(copy) for seed, copy in copies.items()})
+    atomic_write_text(path, json.dumps(results, indent=1) + "\n")
+    print(f"added {len(results['per_seed'])} per-seed rows to {path}")
     return 0
 
 

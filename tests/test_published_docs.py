@@ -195,10 +195,11 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     def pair(name: str) -> list[dict]:
         return [run["fixed_pairs"][name] for run in runs]
 
-    # Both goals by the means over seeds: >= 9.5 crossed in every seed; more apples than the same seed's baseline in
-    # two seeds, fewer in seed 0, whose baseline eats most; the baseline's interval several times the team's.
+    # The crossing goal in every seed; more apples than the same seed's baseline in two seeds, fewer in seed 0,
+    # whose baseline eats most, so the paired difference is not resolved; the baseline's interval several times
+    # the team's.
     facts = findings(results)
-    assert facts["crossed_goal_met"] and facts["apples_above_baseline"]
+    assert facts["crossed_goal_met"] and facts["apples_against_baseline"] == "not resolved"
     assert all(run["crossed_mean"] >= 9.5 for run in runs)
     below = [run["seed"] for run in runs
              if run["apples_per_agent_mean"] <= baseline[run["seed"]]["apples_per_agent_mean"]]
@@ -294,6 +295,80 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     assert "held-out `walled_east` episodes" in page  # and on the eater clones, added after a prototype there
     # The shipped team is seed 0's, the seed whose team crosses fewest.
     assert min(runs, key=lambda run: run["crossed_mean"])["seed"] == 0 and "crosses fewest agents" in page
+
+
+def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committed_rows() -> None:
+    """docs/results/moonshot.json's per-seed rows are its teams' rows with their env-steps; every comparison word
+    of the generated findings is the one the paired 95% bootstrap interval allows, recomputed here from the rows;
+    the goal is not stated as met unless every baseline's interval says "more"."""
+    from ctma.eval.stats import paired_comparison
+    from ctma.experiments.comparisons import NOT_YET_MEASURED, pipeline_env_steps, team_env_steps
+
+    results = json.loads(GEN.MOONSHOT.read_text())
+    teams = results["teams"]
+    per_seed = results["per_seed"]
+    for team in ("moonshot", "baseline", "trajectory_followers"):
+        rows = sorted((row for row in per_seed if row["team"] == team), key=lambda row: row["seed"])
+        runs = sorted(teams[team]["runs"], key=lambda run: run["seed"])
+        assert [(r["seed"], r["crossed_mean"], r["apples_per_agent_mean"]) for r in rows] == [
+            (r["seed"], r["crossed_mean"], r["apples_per_agent_mean"]) for r in runs]
+    configs = GEN._moonshot_configs()
+    steps = {row["seed"]: row["env_steps"] for row in per_seed if row["team"] == "moonshot"}
+    assert steps == {seed: team_env_steps(pipeline_env_steps(config)) for seed, config in configs.items()}
+    assert {row["env_steps"] for row in per_seed if row["team"] == "baseline"} == {3000 * 300}
+    assert not any(row["team"] == "compute_matched_baseline" for row in per_seed)
+
+    def word(team: str, key: str) -> str:
+        mine = {run["seed"]: run[key] for run in teams["moonshot"]["runs"]}
+        theirs = {run["seed"]: run[key] for run in teams[team]["runs"]}
+        seeds = sorted(mine)
+        d = paired_comparison([mine[s] for s in seeds], [theirs[s] for s in seeds]).difference
+        return "more" if d.low > 0 else "fewer" if d.high < 0 else "not resolved"
+
+    readme, page = (ROOT / "README.md").read_text(), (ROOT / "docs" / "moonshot.md").read_text()
+    findings = next(m["body"] for m in GEN.BLOCK.finditer(page) if m["key"] == "moonshot-findings")
+    assert findings in readme
+    assert f"Paired over seeds it crosses {word('baseline', 'crossed_mean')} than the baseline (" in findings
+    apples = word("baseline", "apples_per_agent_mean")
+    assert apples == "not resolved" and "P(improvement) 0.67: not resolved." in findings
+    assert (f"it crosses {word('trajectory_followers', 'crossed_mean')} (" in findings
+            and f"and eats {word('trajectory_followers', 'apples_per_agent_mean')} (" in findings)
+    assert "apples per agent than every baseline, the paired 95% CI above zero): not met." in findings
+    assert f"compute-matched baseline: {NOT_YET_MEASURED}" in findings
+    assert "the same-budget baseline's" in findings and "(more)" not in readme + page
+    matched = next(m["body"] for m in GEN.BLOCK.finditer(page) if m["key"] == "moonshot-matched")
+    assert f"| 0 | {NOT_YET_MEASURED} |" in matched
+
+
+def test_the_cloned_baseline_is_the_shipped_baseline_s_best_member_played_on_the_moonshot_s_episodes() -> None:
+    """docs/results/moonshot_cloned_baseline.json: the cloned member is the trial's best; the moonshot's rows at
+    evaluation seed 0 are `ctma evaluate pretrained:moonshot`'s (the committed shipped row), so every team was
+    played on its episodes; the page's words follow the episode-by-episode intervals."""
+    from ctma.eval.stats import paired_comparison
+
+    cloned = json.loads(GEN.CLONED.read_text())
+    info = cloned["cloned_baseline"]
+    scores = info["member_scores"]
+    assert len(scores) == 10 and info["best_member"] == scores.index(max(scores))
+    shipped = json.loads((GEN.SHIPPED / "moonshot.json").read_text())
+    (own,) = [run for run in cloned["teams"]["moonshot"]["runs"] if run["seed"] == shipped["seed"]]
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci"):
+        assert own[key] == shipped[key], key
+    assert own["episodes"] == shipped["episodes"] and len(own["apples_per_agent"]) == shipped["episodes"]
+    page = (ROOT / "docs" / "moonshot.md").read_text()
+    for team, label in (("baseline", "`pretrained:baseline`"), ("cloned_baseline", "cloned baseline: ")):
+        strata, mine, theirs = [], [], []
+        for a, b in zip(cloned["teams"]["moonshot"]["runs"], cloned["teams"][team]["runs"], strict=True):
+            assert a["seed"] == b["seed"]
+            mine += a["apples_per_agent"]
+            theirs += b["apples_per_agent"]
+            strata += [a["seed"]] * len(a["apples_per_agent"])
+        d = paired_comparison(mine, theirs, strata).difference
+        words = "more" if d.low > 0 else "fewer" if d.high < 0 else "difference not resolved"
+        (line,) = [line for line in page.splitlines() if line.startswith(f"| {label}") and "the claim" not in line
+                   and "crosses" in line]
+        assert line.endswith(f"apples: {words} |"), line
+        assert f"{d.value:+.2f} [{d.low:+.2f}, {d.high:+.2f}]" in line
 
 
 def test_the_copied_moonshot_reports_show_images_that_are_committed_beside_them() -> None:

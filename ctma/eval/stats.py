@@ -31,6 +31,8 @@ CONFIDENCE = 0.95
 """The level of every published interval."""
 RESAMPLES = 10_000
 """Bootstrap resamples per interval."""
+BATCH = 250
+"""Resamples handed to a statistic at once (a pairwise statistic over many episodes holds batch x n x n values)."""
 IQM_CUT = 0.25
 """The IQM drops this share of the samples at each end (the middle half remains)."""
 
@@ -160,7 +162,7 @@ def _interval(statistic: Statistic, groups: list[np.ndarray], confidence: float,
 
     result = scipy_stats.bootstrap(
         varying, pooled, n_resamples=resamples, confidence_level=confidence, method="percentile",
-        vectorized=True, axis=-1, rng=np.random.default_rng(seed),
+        vectorized=True, axis=-1, rng=np.random.default_rng(seed), batch=BATCH,
     )
     low, high = float(result.confidence_interval.low), float(result.confidence_interval.high)
     if math.isnan(low) or math.isnan(high):  # scipy gives nan when every resample is equal: the point

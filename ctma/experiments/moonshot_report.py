@@ -213,6 +213,94 @@ def strategist_summary(run: Path) -> dict[str, Any]:
     }
 
 
+SHIPPED_EVALUATION_SEEDS = (0, 777, 2027)
+"""The evaluation seeds the shipped pair and the cloned baseline are played at (seed 0 is the shipped teams' own)."""
+CLONE_TRIAL_METRIC = "apples_per_agent"
+"""The cloned baseline's member selection: the best eater's clones of examples/moonshot.yaml (``eater_clones``, a
+:class:`~ctma.roles.strategist.training.CloneCandidate` with its defaults: each member's clone team scored by
+its apples per agent in 8 episodes of the team's own training game)."""
+CLONE_TRIALS = 8
+
+
+def shipped_baseline_trial_game(baseline: Any) -> Any:
+    """The game the shipped baseline trained in, for its members' clone trials: its game and zone schedule
+    (none), its crossed region, and its training episodes' steps (``team.json``'s provenance)."""
+    from ctma.roles.members import TrialGame
+    from ctma.sims.zones import make_schedule
+
+    spec = baseline.spec
+    (zones,) = spec.zones
+    steps = int(spec.provenance.budget.steps)
+    return TrialGame(spec.game.model_copy(update={"episode_length": steps}), make_schedule(zones),
+                     spec.evaluation.protocol.crossed_region, steps)
+
+
+def cloned_baseline(baseline: Any, trial_seed: int, metric: str = CLONE_TRIAL_METRIC,
+                    trials: int = CLONE_TRIALS) -> tuple[Any, list[float], int]:
+    """The member selection of the moonshot's clone candidates applied to a baseline's networks, nothing
+    trained: each member's clone team plays ``trials`` episodes of the baseline's training game (seeded by
+    ``trial_seed``, never an evaluation seed) scored by ``metric``; every agent then acts with the best member's
+    network. Returns the cloned team, every member's score and the best member."""
+    from ctma.roles.members import best_member, clone_scores_of, clones
+    from ctma.teams.teams import NetworkTeam
+
+    scores = clone_scores_of(baseline.policy, shipped_baseline_trial_game(baseline), metric,  # type: ignore[arg-type]
+                             trials, trial_seed, baseline.spec.temperature)
+    best = best_member(scores)
+    team = NetworkTeam(baseline.spec, clones(baseline.policy, best), f"{baseline.source}, member {best}'s clones",
+                       baseline.kind)
+    return team, scores, best
+
+
+def _episodes_of(team: Any, leader: Any, game: Any, problem: Any, episodes: int, steps: int, region: Any,
+                 seed: int) -> dict[str, Any]:
+    """One team on the episodes of evaluation seed ``seed`` (as ``ctma evaluate`` plays a led team): its means
+    and 95% t-intervals and every episode's figures."""
+    from ctma.eval.leader import evaluate_leader
+
+    result = evaluate_leader(leader, lambda num_envs, actor_seed: team.actor(actor_seed), game, episodes, steps,
+                             region, derive_seed(seed, "evaluate"), problem=problem)
+    return {
+        "seed": seed, "episodes": episodes, "steps": steps,
+        **{key: result[key] for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean",
+                                        "apples_per_agent_ci")},
+        "crossed": [float(v) for v in result["crossed"]],
+        "apples_per_agent": [float(v) for v in result["apples_per_agent"]],
+    }
+
+
+def shipped_comparison(seeds: Sequence[int] = SHIPPED_EVALUATION_SEEDS, episodes: int = 30,
+                       trial_seed: int | None = None, trials: int = CLONE_TRIALS) -> dict[str, Any]:
+    """``pretrained:moonshot``, ``pretrained:baseline`` and the cloned baseline (:func:`cloned_baseline` of the
+    shipped baseline) on the same episodes: per evaluation seed, each team played on ``pretrained:moonshot``'s
+    evaluation episodes of that seed (its game, 500 steps, its crossed region; the baselines without a zone),
+    with every episode's figures, so that the teams can be compared episode by episode."""
+    from ctma.roles.leaders import NoLeader
+    from ctma.roles.world import Problem
+    from ctma.teams import load_team
+
+    moonshot, baseline = load_team("pretrained:moonshot"), load_team("pretrained:baseline")
+    trial_seed = derive_seed(baseline.default_seed, "clones", "baseline") if trial_seed is None else trial_seed
+    cloned, scores, best = cloned_baseline(baseline, trial_seed, trials=trials)
+    spec = moonshot.spec  # type: ignore[attr-defined]
+    steps = spec.evaluation.protocol.steps or 500
+    game = spec.game.model_copy(update={"episode_length": steps})
+    region = spec.evaluation.protocol.crossed_region
+    problem = Problem.model_validate(spec.problem) if spec.problem is not None else None
+    teams = {"moonshot": (moonshot, moonshot.make_leader, problem),  # type: ignore[attr-defined]
+             "baseline": (baseline, NoLeader, None), "cloned_baseline": (cloned, NoLeader, None)}
+    return {
+        "evaluation": {"map": "food_d37", "rules": "paper", "episodes": episodes, "steps": steps,
+                       "seeds": list(seeds)},
+        "cloned_baseline": {"of": "pretrained:baseline", "metric": CLONE_TRIAL_METRIC, "trials": trials,
+                            "trial_steps": shipped_baseline_trial_game(baseline).steps, "trial_seed": trial_seed,
+                            "member_scores": scores, "best_member": best},
+        "teams": {name: {"source": team.source, "runs": [
+            _episodes_of(team, make_leader(), game, team_problem, episodes, steps, region, seed) for seed in seeds]}
+            for name, (team, make_leader, team_problem) in teams.items()},
+    }
+
+
 # ---------------------------------------------------------------------- rendering (from the dict alone)
 
 
@@ -224,31 +312,39 @@ TEAM_TITLES = {
 
 
 def team_table(results: dict[str, Any]) -> str:
-    """The page's main table: each team over its seeds, and the ceiling's planners and bounds."""
+    """The page's main table: each team over its seeds (mean with its 95% stratified-bootstrap interval over
+    seeds, :mod:`ctma.eval.stats`) beside the env-steps it was given, and the ceiling's planners and bounds."""
+    from ctma.eval.stats import seed_statistics
+    from ctma.experiments.comparisons import committed_rows, rows_of
+
     lines = [
-        "| team | training | seeds | agents crossed (of 10) | apples per agent | share of the free bound |",
-        "|---|---|---:|---:|---:|---:|",
+        "| team | training | env-steps per seed | seeds | agents crossed: mean [95% CI] | apples per agent: mean "
+        "[95% CI] | share of the free bound |",
+        "|---|---|---:|---:|---:|---:|---:|",
     ]
     free = results["ceiling"]["free"]
+    per_seed = committed_rows(results)
 
-    def row(title: str, budget: str, rows: Sequence[dict[str, Any]]) -> str:
-        crossed = seed_summary(rows, "crossed_mean")
-        apples = seed_summary(rows, "apples_per_agent_mean")
-        return (f"| {title} | {budget} | {len(rows)} | {plus_minus(*crossed)} | {plus_minus(*apples)} | "
-                f"{100 * apples[0] / free:.0f}% |")
+    def row(title: str, budget: str, steps: str, rows: Sequence[dict[str, Any]]) -> str:
+        crossed = seed_statistics([r["crossed_mean"] for r in rows]).mean
+        apples = seed_statistics([r["apples_per_agent_mean"] for r in rows]).mean
+        return (f"| {title} | {budget} | {steps} | {len(rows)} | {crossed.text()} | {apples.text()} | "
+                f"{100 * apples.value / free:.0f}% |")
 
     for key, title in TEAM_TITLES.items():
         team = results["teams"][key]
-        lines.append(row(title, team["budget"], team["runs"]))
+        steps = " / ".join(f"{s:,}" for s in sorted({r["env_steps"] for r in rows_of(per_seed, key)}))
+        lines.append(row(title, team["budget"], steps, team["runs"]))
         if key == "moonshot":
             pair, rows = best_pair(results)
-            lines.append(row(f"the same runs' best pair by the strategist's score: `{pair}`", team["budget"], rows))
+            lines.append(row(f"the same runs' best pair by the strategist's score: `{pair}`", team["budget"],
+                             steps, rows))
     for plan, planner in results["ceiling"]["planners"].items():
         lines.append(
-            f"| scripted planner `{plan}` (sees everything) | none | - | {planner['crossed_mean']:.2f} | "
+            f"| scripted planner `{plan}` (sees everything) | none | - | - | {planner['crossed_mean']:.2f} | "
             f"{planner['apples_per_agent_mean']:.2f} | {100 * planner['apples_per_agent_mean'] / free:.0f}% |"
         )
-    lines.append(f"| ceiling: any team (`free` bound) | - | - | 10 | {free:.1f} | 100% |")
+    lines.append(f"| ceiling: any team (`free` bound) | - | - | - | 10 | {free:.1f} | 100% |")
     return "\n".join(lines) + "\n"
 
 
@@ -325,24 +421,31 @@ def held_out_table(results: dict[str, Any]) -> str:
 
 
 def findings(results: dict[str, Any]) -> dict[str, Any]:
-    """The page's claims as numbers, so that prose and tests read the same facts."""
+    """The page's claims as numbers and words, so that prose and tests read the same facts: the comparisons
+    with the baseline and the T8 followers are paired over training seeds (:mod:`ctma.experiments.comparisons`),
+    and a word is ``more``/``fewer`` only where the paired 95% interval excludes zero."""
+    from ctma.eval.stats import compared_word
+    from ctma.experiments.comparisons import committed_rows, meets_goal_against_baseline, paired_over_seeds
+
     teams = results["teams"]
+    rows = committed_rows(results)
     moon_c = seed_summary(teams["moonshot"]["runs"], "crossed_mean")
-    moon_a = seed_summary(teams["moonshot"]["runs"], "apples_per_agent_mean")
-    base_a = seed_summary(teams["baseline"]["runs"], "apples_per_agent_mean")
-    traj_c = seed_summary(teams["trajectory_followers"]["runs"], "crossed_mean")
-    traj_a = seed_summary(teams["trajectory_followers"]["runs"], "apples_per_agent_mean")
+
+    def word(team: str, key: str) -> str:
+        return compared_word(paired_over_seeds(rows, "moonshot", team, key), "more", "fewer", "not resolved")
+
     rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
     return {
         "crossed_goal_met": moon_c[0] >= 9.5,
-        "apples_above_baseline": moon_a[0] > base_a[0],
-        "beats_trajectory_followers_on_both": moon_c[0] > traj_c[0] and moon_a[0] > traj_a[0],
+        "crossed_against_baseline": word("baseline", "crossed_mean"),
+        "apples_against_baseline": word("baseline", "apples_per_agent_mean"),
+        "crossed_against_trajectory_followers": word("trajectory_followers", "crossed_mean"),
+        "apples_against_trajectory_followers": word("trajectory_followers", "apples_per_agent_mean"),
         "held_out_beats_baseline_where_rich": all(r["chosen_score_mean"] > r["baseline_score_mean"] for r in rich),
         "held_out_ratio_min": min(entry["strategist"]["ratio"] for entry in results["held_out"]),
         "curve_points_meeting_both_goals": [
             (name, point["value"]) for name, point in curve_points(results)
-            if point_summary(point, "crossed_mean")[0] >= 9.5
-            and point_summary(point, "apples_per_agent_mean")[0] > base_a[0]
+            if meets_goal_against_baseline(point["runs"], teams["baseline"]["runs"])
         ],
     }
 
@@ -375,28 +478,47 @@ def held_out_losses(results: dict[str, Any]) -> list[dict[str, Any]]:
     ]
 
 
-def findings_text(results: dict[str, Any]) -> str:
-    """The page's verdicts, in words generated from the numbers (so no sentence can go stale)."""
-    teams = results["teams"]
+def findings_text(results: dict[str, Any], cloned: dict[str, Any]) -> str:
+    """The page's verdicts, in words generated from the numbers (so no sentence can go stale): each comparison
+    from its paired interval over training seeds, the goal against every baseline (``cloned``: the shipped
+    pair's comparison with the cloned baseline, docs/results/moonshot_cloned_baseline.json)."""
+    from ctma.experiments.comparisons import TEAM_LABELS, committed_rows, goal_verdict, paired_over_seeds
 
-    def pair(key: str) -> tuple[tuple[float, float | None], tuple[float, float | None]]:
-        rows = teams[key]["runs"]
-        return seed_summary(rows, "crossed_mean"), seed_summary(rows, "apples_per_agent_mean")
+    rows = committed_rows(results)
 
-    (mc, ma), (bc, ba), (tc, ta) = pair("moonshot"), pair("baseline"), pair("trajectory_followers")
+    def stats(team: str, key: str) -> str:
+        from ctma.eval.stats import seed_statistics
+
+        return seed_statistics([r[key] for r in rows if r["team"] == team]).mean.text()
+
+    def paired(team: str, key: str) -> str:
+        comparison = paired_over_seeds(rows, "moonshot", team, key)
+        d, p = comparison.difference, comparison.probability_of_improvement
+        return f"{d.value:+.2f} [{d.low:+.2f}, {d.high:+.2f}], P(improvement) {p.value:.2f}"
+
     facts = findings(results)
+    goal = goal_verdict(results, cloned)
     rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
     won = sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich)
+    against = "; ".join(f"{TEAM_LABELS[team].split(':')[0]}: {word}" for team, word in goal["apples"].items())
     lines = [
-        f"* **Crossing**: the moonshot team crosses {plus_minus(*mc)} of 10 agents (goal ≥ 9.5: "
-        f"{'met' if facts['crossed_goal_met'] else 'not met'}); the paper's T8 followers {plus_minus(*tc)}, "
-        f"the baseline {plus_minus(*bc)}.",
-        f"* **Eating**: {plus_minus(*ma)} apples per agent against the same-budget baseline's {plus_minus(*ba)} "
-        f"({'more' if facts['apples_above_baseline'] else 'fewer'}) and the T8 followers' {plus_minus(*ta)}.",
-        "* **Against the paper's T8 followers**: "
-        + ("better on both." if facts["beats_trajectory_followers_on_both"] else
-           f"crossing {'higher' if mc[0] > tc[0] else 'not higher'}, "
-           f"apples {'higher' if ma[0] > ta[0] else 'not higher'}."),
+        f"* **Crossing**: the moonshot team crosses {stats('moonshot', 'crossed_mean')} of 10 agents (mean [95% "
+        f"bootstrap CI over seeds]; goal ≥ 9.5: {'met' if facts['crossed_goal_met'] else 'not met'}); the paper's "
+        f"T8 followers {stats('trajectory_followers', 'crossed_mean')}, the baseline "
+        f"{stats('baseline', 'crossed_mean')}. Paired over seeds it crosses {facts['crossed_against_baseline']} "
+        f"than the baseline ({paired('baseline', 'crossed_mean')}).",
+        f"* **Eating**: {stats('moonshot', 'apples_per_agent_mean')} apples per agent against the same-budget "
+        f"baseline's {stats('baseline', 'apples_per_agent_mean')}: paired over seeds "
+        f"{paired('baseline', 'apples_per_agent_mean')}: {facts['apples_against_baseline']}.",
+        f"* **The goal** (≥ 9.5 crossed and more apples per agent than every baseline, the paired 95% CI above "
+        f"zero): {'met' if goal['met'] else 'not met'}. Apples against each baseline: {against}. On the shipped "
+        f"pair (one training seed), episode by episode, `pretrained:moonshot` eats "
+        f"{_shipped_words(goal['shipped']['baseline'], '`pretrained:baseline`')} and "
+        f"{_shipped_words(goal['shipped']['cloned_baseline'], 'the cloned baseline')}.",
+        f"* **Against the paper's T8 followers**: paired over seeds it crosses "
+        f"{facts['crossed_against_trajectory_followers']} ({paired('trajectory_followers', 'crossed_mean')}) "
+        f"and eats {facts['apples_against_trajectory_followers']} "
+        f"({paired('trajectory_followers', 'apples_per_agent_mean')}).",
         f"* **Held-out variants**: where a rich pile exists, the strategist's choice scores above the baseline in "
         f"{won} of {len(rich)} (variant, seed) cells; the strategist's own held-out report reaches at least "
         f"{100 * facts['held_out_ratio_min']:.1f}% of the best per-variant choice (goal ≥ 95%: "
@@ -419,13 +541,24 @@ def findings_text(results: dict[str, Any]) -> str:
             f"{points[0]['value']} to {points[-1]['value']}): it crosses most at {most['value']}, "
             f"{plus_minus(*point_summary(most, 'crossed_mean'))} agents with "
             f"{plus_minus(*point_summary(most, 'apples_per_agent_mean'))} apples per agent; "
-            + ("no point crosses ≥ 9.5 with more apples than the baseline." if not any(
+            + ("no point crosses ≥ 9.5 with more apples than the same seeds' baseline (paired CI above 0)." if not any(
                 curve_name == name for curve_name, _ in facts["curve_points_meeting_both_goals"]) else
-               "points crossing ≥ 9.5 with more apples than the baseline: " + ", ".join(
+               "points crossing ≥ 9.5 with more apples than the same seeds' baseline (paired CI above 0): " + ", ".join(
                    str(value) for curve_name, value in facts["curve_points_meeting_both_goals"] if curve_name == name)
                + ".")
         )
     return "\n".join(lines) + "\n"
+
+
+def _shipped_words(comparison: Any, baseline: str) -> str:
+    """How the shipped moonshot team's apples compare with ``baseline``'s, in the words its interval allows."""
+    from ctma.eval.stats import compared_word
+
+    d = comparison.difference
+    word = compared_word(comparison, f"more apples per agent than {baseline}",
+                         f"fewer apples per agent than {baseline}",
+                         f"apples per agent against {baseline} with the difference not resolved")
+    return f"{word} ({d.value:+.2f} [{d.low:+.2f}, {d.high:+.2f}])"
 
 
 def tradeoff_plot(results: dict[str, Any], path: Path) -> Path:
@@ -490,6 +623,10 @@ __all__ = [
     "TEAM_TITLES",
     "SCORE_WEIGHTS",
     "baseline_rows",
+    "cloned_baseline",
+    "CLONE_TRIALS",
+    "CLONE_TRIAL_METRIC",
+    "SHIPPED_EVALUATION_SEEDS",
     "best_pair",
     "evaluate_moonshot",
     "evaluate_trajectory_followers",
@@ -501,6 +638,8 @@ __all__ = [
     "held_out_table",
     "seed_summary",
     "seed_table",
+    "shipped_baseline_trial_game",
+    "shipped_comparison",
     "strategist_summary",
     "team_table",
     "tradeoff_plot",

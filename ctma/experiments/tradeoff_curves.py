@@ -17,6 +17,7 @@ from typing import Any
 
 from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
+from ctma.experiments.comparisons import meets_goal_against_baseline
 from ctma.experiments.results import seed_summary
 from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
 
@@ -233,15 +234,19 @@ def keepers_results(runs: Sequence[Path], episodes: int | None = None) -> dict[s
     }
 
 
-def keepers_table(keepers: dict[str, Any], baseline_apples: float) -> str:
+GOAL_COLUMN = "≥ 9.5 crossed and more apples than the same seeds' baseline (paired 95% CI above 0)"
+"""The column judging a row against the moonshot goal
+(:func:`ctma.experiments.comparisons.meets_goal_against_baseline`)."""
+
+
+def keepers_table(keepers: dict[str, Any], baseline: Sequence[Mapping[str, Any]]) -> str:
     """The keepers' curve and its references (means over seeds ± 95% t-intervals), each row judged against both
-    goals (``baseline_apples``: the same-budget temperature baseline's apples per agent)."""
-    lines = ["| team | seeds | agents crossed | apples per agent | ≥ 9.5 crossed and more apples than the baseline |",
-             "|---|---:|---:|---:|---|"]
+    goals (``baseline``: the same-budget temperature baseline's rows per seed, paired with the row's seeds)."""
+    lines = [f"| team | seeds | agents crossed | apples per agent | {GOAL_COLUMN} |", "|---|---:|---:|---:|---|"]
 
     def row(label: str, rows: list[dict[str, Any]]) -> str:
         crossed, apples = seed_summary(rows, "crossed_mean"), seed_summary(rows, "apples_per_agent_mean")
-        both = crossed[0] >= 9.5 and apples[0] > baseline_apples
+        both = meets_goal_against_baseline(rows, baseline)
         return (f"| {label} | {len(rows)} | {plus_minus(*crossed)} | {plus_minus(*apples)} | "
                 f"{'yes' if both else 'no'} |")
 
@@ -319,16 +324,16 @@ def curve_label(name: str) -> str:
 
 def curve_table(results: dict[str, Any]) -> str:
     """The trade-off curves: each point's agents crossed and apples per agent over the seeds."""
-    base_a = seed_summary(results["teams"]["baseline"]["runs"], "apples_per_agent_mean")[0]
+    baseline = results["teams"]["baseline"]["runs"]
     lines = []
     for name, curve in results.get("tradeoff_curves", {}).items():
         lines += [f"**{CURVE_TITLES.get(name, name)}**", "",
                   f"| {curve['parameter']} | the pipeline's own pair | seeds | agents crossed | apples per agent | "
-                  "≥ 9.5 crossed and more apples than the baseline |",
+                  f"{GOAL_COLUMN} |",
                   "|---:|---|---:|---:|---:|---|"]
         for point in curve["points"]:
             crossed, apples = point_summary(point, "crossed_mean"), point_summary(point, "apples_per_agent_mean")
-            both = crossed[0] >= 9.5 and apples[0] > base_a
+            both = meets_goal_against_baseline(point["runs"], baseline)
             lines.append(f"| {point['value']} | {point['pair'] or '-'} | {len(point['runs'])} | "
                          f"{plus_minus(*crossed)} | {plus_minus(*apples)} | {'yes' if both else 'no'} |")
         lines.append("")
@@ -338,6 +343,7 @@ def curve_table(results: dict[str, Any]) -> str:
 __all__ = [
     "CALL_STEPS",
     "CURVE_TITLES",
+    "GOAL_COLUMN",
     "HOME_EATERS",
     "KEEPERS_FIRST_CALL",
     "KEEPERS_RECALL_DWELL",

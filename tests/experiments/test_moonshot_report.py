@@ -50,7 +50,7 @@ def _results(moon_crossed: tuple[float, ...], moon_apples: tuple[float, ...]) ->
         {"value": 100, "pair": None, "runs": [_run(s, c, 30.0) for s, c in enumerate((9.4, 9.6, 9.8))]},
         {"value": 300, "pair": "goal_call+late_handoff",
          "runs": [_run(s, 8.0, a) for s, a in enumerate((33.0, 34.0, 35.0))]}]}
-    return {
+    results = {
         "teams": {
             "moonshot": {"budget": "1500 episodes x 500 steps", "runs": [
                 _run(s, c, a, choice=f"CTMA team (park+harvester) seed {s}", fixed_pairs=fixed)
@@ -65,34 +65,76 @@ def _results(moon_crossed: tuple[float, ...], moon_apples: tuple[float, ...]) ->
         "held_out": [{"seed": 0, "variants": held, "strategist": {"ratio": 0.97, "outcomes": []}}],
         "tradeoff_curves": {"late_call": curve},
     }
+    env_steps = {"moonshot": 1_588_000, "baseline": 900_000, "trajectory_followers": 1_500_000}
+    results["per_seed"] = [
+        {"team": team, "seed": run["seed"], "crossed_mean": run["crossed_mean"],
+         "apples_per_agent_mean": run["apples_per_agent_mean"], "env_steps": steps}
+        for team, steps in env_steps.items() for run in results["teams"][team]["runs"]]
+    return results
 
 
-def test_a_team_is_the_mean_over_seeds_with_a_t_interval_over_seeds() -> None:
+def _cloned(moonshot_apples: float = 37.0, cloned_apples: float = 33.0) -> dict:
+    """A shipped-pair comparison: two evaluation seeds of 3 episodes, the same episodes for every team."""
+
+    def runs(crossed: float, apples: float) -> list[dict]:
+        return [{"seed": seed, "crossed": [crossed + d for d in (-0.1, 0.0, 0.1)],
+                 "apples_per_agent": [apples + d + level for d in (-1.0, 0.0, 1.0)]}
+                for seed, level in ((0, 0.0), (777, 2.0))]
+
+    return {"evaluation": {"map": "food_d37", "rules": "paper", "episodes": 3, "steps": 500, "seeds": [0, 777]},
+            "cloned_baseline": {"member_scores": [1.0] * 10, "best_member": 3, "trials": 8, "trial_steps": 300},
+            "teams": {"moonshot": {"runs": runs(9.6, moonshot_apples)}, "baseline": {"runs": runs(4.0, 39.0)},
+                      "cloned_baseline": {"runs": runs(9.9, cloned_apples)}}}
+
+
+def test_a_team_is_the_mean_over_seeds_with_a_bootstrap_interval_over_seeds() -> None:
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
     mean, half = seed_summary(results["teams"]["moonshot"]["runs"], "apples_per_agent_mean")
     assert (mean, half) == pytest.approx(mean_ci([37.0, 38.0, 39.0]))
     table = team_table(results)
-    assert f"| 3 | 9.70 ± {mean_ci([9.6, 9.7, 9.8])[1]:.2f} | 38.00 ± {half:.2f} | 83% |" in table
-    assert "| scripted planner `relay` (sees everything) | none | - | 10.00 | 46.00 | 100% |" in table
-    assert "best pair by the strategist's score: `park+harvester` | 1500 episodes x 500 steps | 3 | 9.00" in table
+    # With 3 seeds the 95% bootstrap interval of the mean runs from the lowest seed to the highest.
+    assert "| 1,588,000 | 3 | 9.70 [9.60, 9.80] | 38.00 [37.00, 39.00] | 83% |" in table
+    assert "| temperature baseline (T0 = 1.0, 300 steps) | 3000 episodes x 300 steps | 900,000 | 3 |" in table
+    assert "| scripted planner `relay` (sees everything) | none | - | - | 10.00 | 46.00 | 100% |" in table
+    assert ("best pair by the strategist's score: `park+harvester` | 1500 episodes x 500 steps | 1,588,000 | 3 | "
+            "9.00") in table
 
 
-def test_the_verdicts_follow_the_numbers() -> None:
-    met = findings(_results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0)))
-    assert met == {"crossed_goal_met": True, "apples_above_baseline": True,
-                   "beats_trajectory_followers_on_both": True, "held_out_beats_baseline_where_rich": True,
-                   "held_out_ratio_min": 0.97, "curve_points_meeting_both_goals": []}
+def test_the_verdicts_follow_the_paired_intervals() -> None:
+    # Apples -1.9, +2.4, +5.4 against the same seeds' baseline: a higher mean, the difference not resolved.
+    mixed = findings(_results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0)))
+    assert mixed == {"crossed_goal_met": True, "crossed_against_baseline": "more",
+                     "apples_against_baseline": "not resolved", "crossed_against_trajectory_followers": "more",
+                     "apples_against_trajectory_followers": "more", "held_out_beats_baseline_where_rich": True,
+                     "held_out_ratio_min": 0.97, "curve_points_meeting_both_goals": []}
+    assert findings(_results((9.6, 9.7, 9.8), (40.0, 38.0, 39.0)))["apples_against_baseline"] == "more"
     short = _results((9.0, 9.2, 9.4), (20.0, 21.0, 22.0))
     verdict = findings(short)
-    assert not verdict["crossed_goal_met"] and not verdict["apples_above_baseline"]
-    assert verdict["beats_trajectory_followers_on_both"]  # 9.2 > 8.53 and 21 > 13.1
-    text = findings_text(short)
-    assert "(goal ≥ 9.5: not met)" in text and "(fewer)" in text and "better on both." in text
+    assert not verdict["crossed_goal_met"] and verdict["apples_against_baseline"] == "fewer"
+    # 9.0 / 9.2 / 9.4 against T8's 8.5 / 8.1 / 9.0: every seed crosses more.
+    assert verdict["crossed_against_trajectory_followers"] == "more"
+    text = findings_text(short, _cloned())
+    assert "of 10 agents (mean [95% bootstrap CI over seeds]; goal ≥ 9.5: not met)" in text
+    assert "apples per agent against the same-budget baseline's 36.03 [33.60, 38.90]: paired over seeds " in text
+    assert "P(improvement) 0.00: fewer." in text and "it crosses more than the baseline (+5.77 [" in text
     assert "scores above the baseline in 1 of 1 (variant, seed) cells" in text and "97.0%" in text
     worse = copy.deepcopy(short)
     worse["held_out"][0]["variants"][0]["chosen_score_mean"] = 10.0  # below the baseline's 11
     assert not findings(worse)["held_out_beats_baseline_where_rich"]
-    assert "in 0 of 1 (variant, seed) cells" in findings_text(worse)
+    assert "in 0 of 1 (variant, seed) cells" in findings_text(worse, _cloned())
+
+
+def test_the_goal_is_met_only_with_more_apples_than_every_baseline() -> None:
+    results = _results((9.6, 9.7, 9.8), (40.0, 41.0, 42.0))  # more than the plain baseline in every seed
+    text = findings_text(results, _cloned())
+    assert ("* **The goal** (≥ 9.5 crossed and more apples per agent than every baseline, the paired 95% CI above "
+            "zero): not met. Apples against each baseline: temperature baseline (T0 = 1.0, 300 steps): more; "
+            "cloned baseline: not measured over training seeds; compute-matched baseline: not yet measured.") in text
+    # The shipped pair: 37 against the shipped baseline's 39 and the cloned baseline's 33 in every episode; then
+    # against a cloned baseline of 39 too.
+    assert ("`pretrained:moonshot` eats fewer apples per agent than `pretrained:baseline` (-2.00 [-2.00, -2.00]) "
+            "and more apples per agent than the cloned baseline (+4.00 [+4.00, +4.00])") in text
+    assert "and fewer apples per agent than the cloned baseline (-2.00" in findings_text(results, _cloned(37.0, 39.0))
 
 
 def test_seed_and_held_out_tables_list_every_row() -> None:
@@ -135,39 +177,45 @@ def test_the_best_pair_is_the_highest_strategist_score_and_the_weights_are_the_c
 
 def test_a_held_out_loss_says_whether_any_candidate_beat_the_baseline_there() -> None:
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
-    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results)
+    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results, _cloned())
     cell = results["held_out"][0]["variants"][0]
     cell.update(chosen_score_mean=10.0, scores={"park+harvester": 10.0, "none+food-seeking": 9.0},
                 best="park+harvester", best_score_mean=10.0)
     assert held_out_losses(results) == [{"seed": 0, "variant": "south_east", "chosen": 10.0, "baseline": 11.0,
                                          "best": "park+harvester", "best_score": 10.0, "candidates_above_baseline": 0}]
     assert "no candidate pair of that run scores above the baseline there (the best, park+harvester, 10.00)" in (
-        findings_text(results))
+        findings_text(results, _cloned()))
     cell["scores"]["none+food-seeking"] = 12.0  # a better candidate existed: the choice missed it
     assert held_out_losses(results)[0]["candidates_above_baseline"] == 1
-    assert "1 candidate pair(s) of that run score above the baseline there" in findings_text(results)
+    assert "1 candidate pair(s) of that run score above the baseline there" in findings_text(results, _cloned())
 
 
-def test_a_curve_point_meets_both_goals_only_with_9_5_crossed_and_more_apples_than_the_baseline() -> None:
+def test_a_curve_point_meets_both_goals_only_with_9_5_crossed_and_more_apples_than_the_same_seeds_baseline() -> None:
     results = _results((9.0, 9.2, 9.4), (20.0, 21.0, 22.0))
-    # The baseline eats 36.03 on average: the call at 100 crosses 9.6 but eats 30, the call at 300 crosses 8.
+    # The baseline eats 38.9 / 35.6 / 33.6: the call at 100 crosses 9.6 but eats 30, the call at 300 crosses 8.
     assert findings(results)["curve_points_meeting_both_goals"] == []
     table = curve_table(results)
     assert "**late call (`goal_call+late_handoff`), by the step of the call**" in table
+    assert "more apples than the same seeds' baseline (paired 95% CI above 0) |" in table
     assert f"| 100 | - | 3 | 9.60 ± {mean_ci([9.4, 9.6, 9.8])[1]:.2f} | 30.00 ± 0.00 | no |" in table
     assert "| 300 | goal_call+late_handoff | 3 | 8.00 ± 0.00 |" in table
-    text = findings_text(results)
+    text = findings_text(results, _cloned())
     assert "it crosses most at 100, 9.60" in text and "no point crosses ≥ 9.5 with more apples" in text
+    # 37 per seed: a mean above the baseline's 36.03, but below seed 0's 38.9: not resolved, so not met.
     results["tradeoff_curves"]["late_call"]["points"][0]["runs"] = [_run(s, 9.6, 37.0) for s in range(3)]
+    assert findings(results)["curve_points_meeting_both_goals"] == []
+    assert "| 100 | - | 3 | 9.60 ± 0.00 | 37.00 ± 0.00 | no |" in curve_table(results)
+    results["tradeoff_curves"]["late_call"]["points"][0]["runs"] = [_run(s, 9.6, 40.0) for s in range(3)]
     assert findings(results)["curve_points_meeting_both_goals"] == [("late_call", 100)]
-    assert "| 100 | - | 3 | 9.60 ± 0.00 | 37.00 ± 0.00 | yes |" in curve_table(results)
-    assert "points crossing ≥ 9.5 with more apples than the baseline: 100." in findings_text(results)
+    assert "| 100 | - | 3 | 9.60 ± 0.00 | 40.00 ± 0.00 | yes |" in curve_table(results)
+    assert ("points crossing ≥ 9.5 with more apples than the same seeds' baseline (paired CI above 0): 100."
+            in findings_text(results, _cloned()))
 
 
 def test_results_made_before_the_curves_render_without_them() -> None:
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
     del results["tradeoff_curves"]
-    assert curve_table(results) == "" and "Trade-off curve" not in findings_text(results)
+    assert curve_table(results) == "" and "Trade-off curve" not in findings_text(results, _cloned())
 
 
 def test_a_late_call_moves_leader_and_followers_together_and_a_split_moves_its_agents() -> None:
@@ -331,7 +379,7 @@ def test_the_keepers_results_set_the_curve_beside_the_same_runs_late_call_and_ea
     for pair, (row,) in keepers["references"].items():  # the references are the run's own evaluated rows
         assert {k: row[k] for k in row if k != "seed"} == {
             k: rows[pair][k] for k in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci")}
-    table = keepers_table(keepers, baseline_apples=0.0)
+    table = keepers_table(keepers, [])
     assert table.count("\n") == 2 + len(KEEPER_STEPS) + 1
     assert "| keepers' curve, 150: everyone not yet across follows at the call | 1 |" in table
     assert "keepers' curve, 350: keepers never follow" in table  # the run's episodes have 300 steps
@@ -350,10 +398,16 @@ def test_the_keepers_table_judges_each_row_against_both_goals() -> None:
     keepers = {"evaluation": {"steps": 500},
                "curve": {"points": [{"value": 150, "runs": rows(9.6, 37.0)}, {"value": 500, "runs": rows(6.0, 38.0)}]},
                "references": {"goal_call+late_handoff": rows(9.0, 30.0), "none+eater": rows(4.0, 37.5)}}
-    lines = keepers_table(keepers, baseline_apples=36.5).splitlines()
+    def baseline(apples: float) -> list[dict]:
+        return [{"seed": s, "apples_per_agent_mean": apples} for s in range(3)]
+
+    lines = keepers_table(keepers, baseline(36.5)).splitlines()
     assert lines[2].startswith("| keepers' curve, 150: everyone") and lines[2].endswith("| yes |")
     assert lines[3].startswith("| keepers' curve, 500: keepers never follow") and lines[3].endswith("| no |")
-    assert keepers_table(keepers, baseline_apples=37.5).splitlines()[2].endswith("| no |")
+    assert keepers_table(keepers, baseline(37.5)).splitlines()[2].endswith("| no |")
+    # A higher mean is not enough: seed 0's baseline eats more than the curve's seed 0.
+    uneven = [{"seed": 0, "apples_per_agent_mean": 37.0}, *baseline(30.0)[1:]]
+    assert keepers_table(keepers, uneven).splitlines()[2].endswith("| no |")
     verdicts = keepers_verdicts(keepers)
     assert verdicts["most_apples_at"] == 500 and verdicts["beats_eaters_on_both"]
     keepers["references"]["none+eater"] = rows(4.0, 38.5)
@@ -399,7 +453,7 @@ def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evalu
         del row["scores"]
     row = results["held_out"][0]["variants"][0]
     row["chosen_score_mean"] = 10.0  # a loss, but without every candidate's scores nothing is said of them
-    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results)
+    assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results, _cloned())
 
 
 def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_run: Path) -> None:
@@ -465,6 +519,21 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
         for point, doubled in zip(curve["points"], double["tradeoff_curves"][name]["points"], strict=True):
             assert doubled["runs"] == 2 * point["runs"] and doubled["pair"] == point["pair"]
     assert (tmp_path / "one" / "moonshot" / "s0" / "eval.json").is_file()
+    # Every row of the file per seed, with its env-steps: the run's as its config counts them, the grid's teams at
+    # 3000 episodes of their presets' steps.
+    from ctma.config import load_yaml
+    from ctma.experiments.comparisons import pipeline_env_steps, team_env_steps
+
+    per_seed = {row["team"]: row for row in single["per_seed"]}
+    assert sorted(per_seed) == ["baseline", "moonshot", "trajectory_followers"]
+    assert per_seed["baseline"]["env_steps"] == 3000 * 300
+    assert per_seed["trajectory_followers"]["env_steps"] == 3000 * 500
+    moon = single["teams"]["moonshot"]["runs"][0]
+    assert {k: per_seed["moonshot"][k] for k in ("seed", "crossed_mean", "apples_per_agent_mean")} == {
+        k: moon[k] for k in ("seed", "crossed_mean", "apples_per_agent_mean")}
+    parts = pipeline_env_steps(load_yaml(late_call_run / "config.yaml"))
+    assert parts["followers"] == 2 * 2 * 20 and parts["rehearsal"] == 0  # a master policy does not rehearse
+    assert per_seed["moonshot"]["env_steps"] == team_env_steps(parts) == sum(parts.values())
     with pytest.raises(SystemExit):
         script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "3",
                      "--out", str(tmp_path / "x.json")])  # the file was evaluated on 1 episode
@@ -539,7 +608,7 @@ def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
     from ctma.roles.strategist.training import HELD_OUT_VARIANTS
     from ctma.sims.crossing.variants import variant_family
 
-    grid_rows = {"seed": 0, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
+    grid_rows = {"seed": 0, "checkpoint": 3000, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
                  "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}
     variants = [{"variant": v.name, "baseline_score_mean": 1.5, "baseline_crossed_mean": 0.5,
                  "baseline_apples_per_agent_mean": 4.0} for v in variant_family(list(HELD_OUT_VARIANTS))]
