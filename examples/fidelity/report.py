@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "fidelity" / "differential.json"
+FIRST_UPDATES = RESULTS.with_name("first_updates.json")
 SIDE_NAMES = {
     "original": "the original's maths (per agent)",
     "ctma": "ctma, `stable_norm` (default)",
@@ -140,6 +141,43 @@ def differential_block(data: dict[str, Any] | None = None) -> str:
         dynamics_table(data),
     ]
     return "\n".join(parts)
+
+
+def _window_mean(data: dict[str, Any], side: str, window: str, key: str) -> float:
+    return _mean(_side_values(data, side, "windows", window, key))
+
+
+def first_updates_findings(data: dict[str, Any]) -> list[str]:
+    """Generated sentences on the first updates: the first update's gradient norm per side, and the norm1
+    shift's Adam second moment over updates 2-10 relative to the original's maths."""
+    sides = _sides(data)
+    first = ", ".join(f"{SIDE_NAMES[s]} {_window_mean(data, s, '0-1', 'grad_norm'):.0f}" for s in sides)
+    out = [f"First update, gradient norm before the clip (mean over agents and seeds): {first}."]
+    if "original" in sides:
+        base = _window_mean(data, "original", "1-10", "adam_v.norm1.bias")
+        ratios = ", ".join(
+            f"{SIDE_NAMES[s]} {_window_mean(data, s, '1-10', 'adam_v.norm1.bias') / base:.2f}×"
+            for s in sides if s != "original"
+        )
+        out.append(f"Updates 2–10, Adam's second moment of the norm1 shift relative to the original's maths: {ratios}.")
+    crossed = [v for s in sides for v in _side_values(data, s, "windows", "0-1", "crossed")]
+    crossing = sum(v > 0 for v in crossed)
+    out.append(f"No seed of any side crossed anyone in its first episode ({len(crossed)} first episodes)."
+               if crossing == 0 else f"{crossing} of {len(crossed)} first episodes crossed at least one agent.")
+    return out
+
+
+def first_updates_block(data: dict[str, Any] | None = None) -> str:
+    """The generated block of the first updates (docs/reproducing.md)."""
+    data = load(FIRST_UPDATES) if data is None else data
+    seeds = ", ".join(f"{SIDE_NAMES[s]}: {len(data['sides'][s])}" for s in _sides(data))
+    return "\n".join([
+        f"Seeds per side: {seeds}. Means over seeds of each window's mean over updates:",
+        "",
+        dynamics_table(data),
+        "",
+        *(f"* {line}" for line in first_updates_findings(data)),
+    ])
 
 
 if __name__ == "__main__":

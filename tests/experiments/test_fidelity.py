@@ -84,3 +84,41 @@ def test_difference_interval_excludes_zero_only_for_separated_seeds() -> None:
     assert apart["low"] > 0 and apart["low"] <= 2.0 <= apart["high"]
     overlapping = difference_ci([1.0, 3.0, 2.0, 4.0, 0.0], [2.0, 1.0, 3.0, 0.5, 3.5])
     assert overlapping["low"] < 0 < overlapping["high"]
+
+
+FIRST_UPDATES = Path(__file__).resolve().parents[2] / "docs" / "results" / "fidelity" / "first_updates.json"
+REPRODUCING = Path(__file__).resolve().parents[2] / "docs" / "reproducing.md"
+
+
+def _window(data: dict, side: str, window: str, key: str) -> float:
+    values = [s["windows"][window][key] for s in data["sides"][side].values()]
+    return float(np.mean(values))
+
+
+def test_the_published_first_update_statements_hold_for_the_committed_results() -> None:
+    """docs/reproducing.md, "The candidates, one by one": what its words say of the first updates."""
+    import json
+
+    data = json.loads(FIRST_UPDATES.read_text())
+    assert all(len(data["sides"][s]) >= 5 for s in ("original", "ctma", "ctma_plain_norm"))
+    exact = _window(data, "ctma", "0-1", "grad_norm")
+    for noisy in ("original", "ctma_plain_norm"):  # "far larger there than with stable_norm"
+        assert _window(data, noisy, "0-1", "grad_norm") > 10 * exact
+        assert _window(data, noisy, "0-1", "clipped") > 0.0  # "the clip acts on some agents' first update"
+    assert _window(data, "ctma", "0-1", "clipped") == 0.0
+    # "the norm1 shift's Adam second moment stays several times larger" (than with stable_norm) ...
+    original_v = _window(data, "original", "1-10", "adam_v.norm1.bias")
+    assert _window(data, "ctma", "1-10", "adam_v.norm1.bias") < 0.5 * original_v
+    assert 0.5 < _window(data, "ctma_plain_norm", "1-10", "adam_v.norm1.bias") / original_v < 2.0
+    # ... "the gradient norms of updates 2-10 agree across the sides"
+    later = [_window(data, s, "1-10", "grad_norm") for s in ("original", "ctma", "ctma_plain_norm")]
+    assert max(later) < 1.5 * min(later)
+
+
+def test_the_published_first_updates_block_is_what_the_results_file_gives() -> None:
+    from report import first_updates_block
+
+    text = REPRODUCING.read_text()
+    begin, end = "<!-- begin generated: fidelity-first-updates -->\n", "<!-- end generated: fidelity-first-updates -->"
+    assert begin in text and end in text
+    assert text.split(begin, 1)[1].split(end, 1)[0].strip() == first_updates_block().strip()
