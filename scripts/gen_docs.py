@@ -132,6 +132,70 @@ def demo_block() -> str:
     ])
 
 
+def _apart(team: dict, other: dict, key: str) -> str:
+    """``more``/``fewer`` where two rows' 95% t-intervals over episodes do not overlap, else ``not resolved``."""
+    low, high = team[f"{key}_mean"] - team[f"{key}_ci"], team[f"{key}_mean"] + team[f"{key}_ci"]
+    other_low, other_high = other[f"{key}_mean"] - other[f"{key}_ci"], other[f"{key}_mean"] + other[f"{key}_ci"]
+    return "more" if low > other_high else "fewer" if high < other_low else "not resolved"
+
+
+def _figures(row: dict) -> str:
+    return (f"{row['crossed_mean']:.2f} ± {row['crossed_ci']:.2f} crossed, {row['apples_per_agent_mean']:.2f} ± "
+            f"{row['apples_per_agent_ci']:.2f} apples per agent")
+
+
+def demo_findings() -> dict:
+    """What the committed demo report shows, as the words its intervals allow (one training seed: the intervals
+    are over the evaluation episodes, and a word is given only where two rows' intervals do not overlap)."""
+    rows = json.loads((DEMO / "eval.json").read_text())
+    summary = json.loads((DEMO / "summary.json").read_text())
+    team, base = rows[summary["team"]], rows["temperature baseline"]
+    learned_name = next(name for name in rows if "learned+" in name)
+    hard_coded = {name: row for name, row in rows.items() if "T8+" in name or "straight+" in name}
+    best_name = max(hard_coded, key=lambda name: hard_coded[name]["crossed_mean"])
+    most_name = max(rows, key=lambda name: rows[name]["crossed_mean"])
+    return {
+        "team": summary["team"], "crossed_vs_baseline": _apart(team, base, "crossed"),
+        "apples_vs_baseline": _apart(team, base, "apples_per_agent"),
+        "learned": learned_name, "best_hard_coded": best_name,
+        "learned_crossed": _apart(rows[learned_name], hard_coded[best_name], "crossed"),
+        "learned_apples": _apart(rows[learned_name], hard_coded[best_name], "apples_per_agent"),
+        "held_out_ratio": summary["held_out_ratio"], "crosses_most": most_name,
+        "both_goals": [name for name, row in rows.items()
+                       if row["crossed_mean"] >= 9.5 and _apart(row, base, "apples_per_agent") == "more"],
+    }
+
+
+def demo_findings_block() -> str:
+    """docs/results.md's statements about the demo, worded from the committed report (:func:`demo_findings`)."""
+    rows = json.loads((DEMO / "eval.json").read_text())
+    facts = demo_findings()
+    ratio = facts["held_out_ratio"]
+    goal = ("no team crosses ≥ 9.5 agents with more apples per agent than the baseline" if not facts["both_goals"]
+            else "crossing ≥ 9.5 agents with more apples per agent than the baseline: "
+            + ", ".join(facts["both_goals"]))
+    pick = ("its pick is also the team that crosses most on the actual game" if facts["crosses_most"] == facts["team"]
+            else f"its pick is not the team that crosses most on the actual game ({facts['crosses_most']}: "
+            f"{rows[facts['crosses_most']]['crossed_mean']:.2f} crossed)")
+    return _lines([
+        f"* **The team against the baseline.** The strategist's team, {facts['team']} ({_figures(rows[facts['team']])}"
+        f"), against the temperature baseline of the same budget ({_figures(rows['temperature baseline'])}): "
+        f"crossing {facts['crossed_vs_baseline']}, apples per agent {facts['apples_vs_baseline']}.",
+        f"* **Leaders.** The learned leader's team, {facts['learned']} ({_figures(rows[facts['learned']])}), against "
+        f"the hard-coded trajectory that crosses most, {facts['best_hard_coded']} "
+        f"({_figures(rows[facts['best_hard_coded']])}): crossing {facts['learned_crossed']}, apples per agent "
+        f"{facts['learned_apples']}.",
+        "* **The strategist.** On its held-out variants its choice reaches "
+        + ("—" if ratio is None else f"{100 * ratio:.1f}%") + " of the best per-variant choice (goal ≥ 95%: "
+        + ("met" if ratio is not None and ratio >= 0.95 else "not met") + f"); on food_d37 itself {pick}.",
+        f"* **The moonshot goal at the demo's budget:** {goal}.",
+        "",
+        "One training seed: each ± is a 95% t-interval over the 30 evaluation episodes, and a comparison says "
+        "\"more\" or \"fewer\" only where the two intervals do not overlap (\"not resolved\" otherwise); it shows "
+        "what the pipeline does at this budget, not how reliably over training seeds.",
+    ])
+
+
 def benchmark_block(name: str) -> Callable[[], str]:
     """The lines of one committed benchmark output (``name: figure unit``) as a table, in the order printed."""
 
@@ -415,6 +479,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "bench-env_throughput": benchmark_block("env_throughput"),
     "bench-train_throughput": benchmark_block("train_throughput"),
     "demo-table": demo_block,
+    "demo-findings": demo_findings_block,
     "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
     "grid-traj_T8_t1.5": grid_block("traj_T8_t1.5"),
     "numerics-baseline_t1.0_300": numerics_block("baseline_t1.0_300"),

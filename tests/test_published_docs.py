@@ -86,31 +86,36 @@ def test_the_numerics_finding_holds_for_the_committed_results() -> None:
 
 
 def test_the_demo_findings_hold_for_the_committed_report() -> None:
-    """docs/results.md's statements about the demo are true of docs/results/demo/."""
-    import json
-
+    """docs/results.md's statements about the demo are worded from docs/results/demo/: a comparison says "more"
+    or "fewer" only where the two rows' 95% intervals over episodes do not overlap."""
     rows = json.loads((GEN.DEMO / "eval.json").read_text())
     summary = json.loads((GEN.DEMO / "summary.json").read_text())
+    page = (ROOT / "docs" / "results.md").read_text()
+    block = next(m["body"] for m in GEN.BLOCK.finditer(page) if m["key"] == "demo-findings")
+
+    def word(a: dict, b: dict, key: str) -> str:
+        if a[f"{key}_mean"] - a[f"{key}_ci"] > b[f"{key}_mean"] + b[f"{key}_ci"]:
+            return "more"
+        if a[f"{key}_mean"] + a[f"{key}_ci"] < b[f"{key}_mean"] - b[f"{key}_ci"]:
+            return "fewer"
+        return "not resolved"
+
     team, base = rows[summary["team"]], rows["temperature baseline"]
-
-    def low(row: dict, key: str) -> float:
-        return row[f"{key}_mean"] - row[f"{key}_ci"]
-
-    def high(row: dict, key: str) -> float:
-        return row[f"{key}_mean"] + row[f"{key}_ci"]
-
-    assert low(team, "crossed") > high(base, "crossed")
-    assert team["apples_per_agent_mean"] < base["apples_per_agent_mean"]
-    learned = next(row for name, row in rows.items() if "learned+" in name)
-    hard_coded = [row for name, row in rows.items() if "T8+" in name or "straight+" in name]
-    best = max(hard_coded, key=lambda row: row["crossed_mean"])
-    assert abs(learned["crossed_mean"] - best["crossed_mean"]) <= max(learned["crossed_ci"], best["crossed_ci"])
-    assert learned["apples_per_agent_mean"] > best["apples_per_agent_mean"]
-    assert summary["held_out_ratio"] >= 0.95
-    led = [row for name, row in rows.items() if name.startswith("fixed:") and "none+" not in name]
-    assert max(row["crossed_mean"] for row in led) > team["crossed_mean"]
-    assert not any(r["crossed_mean"] >= 9.5 and r["apples_per_agent_mean"] > base["apples_per_agent_mean"]
-                   for r in rows.values())
+    assert (f"crossing {word(team, base, 'crossed')}, apples per agent {word(team, base, 'apples_per_agent')}."
+            in block.splitlines()[0])
+    learned = next(name for name in rows if "learned+" in name)
+    best = max((name for name in rows if "T8+" in name or "straight+" in name), key=lambda n: rows[n]["crossed_mean"])
+    leaders = block.splitlines()[1]
+    assert f"{learned} (" in leaders and f"crosses most, {best} (" in leaders
+    assert leaders.endswith(f"crossing {word(rows[learned], rows[best], 'crossed')}, apples per agent "
+                            f"{word(rows[learned], rows[best], 'apples_per_agent')}.")
+    ratio = summary["held_out_ratio"]
+    assert f"reaches {100 * ratio:.1f}% of the best per-variant choice (goal ≥ 95%: " \
+           f"{'met' if ratio >= 0.95 else 'not met'})" in block
+    most = max(rows, key=lambda name: rows[name]["crossed_mean"])
+    assert ("its pick is also the team that crosses most" in block) == (most == summary["team"])
+    both = [n for n, r in rows.items() if r["crossed_mean"] >= 9.5 and word(r, base, "apples_per_agent") == "more"]
+    assert ("no team crosses ≥ 9.5 agents with more apples per agent than the baseline" in block) == (not both)
 
 
 def test_the_grid_findings_hold_for_the_committed_results() -> None:
