@@ -272,7 +272,8 @@ def test_a_pipeline_strategist_choosing_a_handoff_team_exports_it_and_it_evaluat
     assert spec["leader"]["name"] == "straight" and spec["parts"] == []
     team = load_team(str(team_dir))
     assert isinstance(team.actor(0), HandoffActor)
-    assert "handoff:" in team.label and "until eating in the zone, then" in team.label
+    # One short line: the two trained teams by name in the order they act, and the leader.
+    assert team.label == "handoff: followers/run0@2 (pacifist_follower) → followers/run0@2 (pacifist) led by straight"
     exported = evaluate_json(tmp_path, str(team_dir), name="exported.json")
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci", "steps"):
         assert exported[key] == row[key]
