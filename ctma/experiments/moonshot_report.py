@@ -8,8 +8,11 @@ directories; ``python scripts/moonshot.py`` commits what they return, with the t
 test can check the page against the file.
 
 Every team plays the paper's evaluation: 30 episodes x 500 steps on food_d37 with `paper` rules, crossed =
-ate an apple at x >= 31. A team's figure is the mean over its training seeds of each seed's evaluation mean,
-with a 95% t-interval over seeds.
+ate an apple at x >= 31. A team's figure is the mean over its training seeds of each seed's evaluation mean: in
+:func:`team_table` with its 95% bootstrap interval over seeds (:mod:`ctma.eval.stats`), in the tables of
+candidate pairs with a 95% t-interval over seeds. The words of the verdicts come from the paired comparisons of
+:mod:`ctma.experiments.comparisons`; :func:`shipped_comparison` plays the shipped pair and the cloned baseline on
+the same episodes for them.
 """
 
 from __future__ import annotations
