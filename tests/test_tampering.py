@@ -155,6 +155,23 @@ def test_a_checkpoint_copied_over_another_is_refused_by_evaluate_and_by_resume(
     assert main(["evaluate", str(run), "--checkpoint", "2", "--episodes", "2", "--no-progress"]) == 0
 
 
+def test_a_checkpoint_of_another_run_copied_in_is_refused(
+    train_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = tmp_path / "other"
+    assert main(["train", str(write_train_config(tmp_path / "other.yaml", seed=4)), "--out", str(other),
+                 "--no-progress"]) == 0
+    run = copy(train_run, tmp_path / "run")
+    shutil.copy(other / "checkpoints" / "ep000004.safetensors", run / "checkpoints" / "ep000004.safetensors")
+    before = tree(run)
+    for command in (["evaluate", str(run)], ["train", "--resume", str(run)]):
+        assert main([*command, "--no-progress"]) == 2
+        assert "comes from another configuration" in one_line(capsys.readouterr().err, command[0])
+    assert tree(run) == before
+    shutil.copy(train_run / "checkpoints" / "ep000004.safetensors", run / "checkpoints" / "ep000004.safetensors")
+    assert main(["evaluate", str(run), "--episodes", "2", "--no-progress"]) == 0
+
+
 def test_an_edited_config_yaml_is_refused_and_the_named_command_starts_a_new_run(
     train_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -570,6 +587,9 @@ def test_a_plugins_own_exception_is_reported_as_the_plugins_with_its_location(
     line = one_line(capsys.readouterr().err, "presets")
     assert line.startswith("ctma presets: error in a plugin: KeyError: 'missing' (")
     assert f"{plugin.resolve()}, line 5, in configure" in line
+    log = Path(re.search(r"the traceback: ([^)]+)\)", line).group(1))  # type: ignore[union-attr]
+    assert "KeyError: 'missing'" in log.read_text()
+    log.unlink()
     # A plugin that is fine loads, and the command runs.
     plugin.write_text("SETTINGS = {'missing': 1}\n")
     assert main(["--plugin", str(plugin), "presets"]) == 0
