@@ -354,6 +354,23 @@ def test_a_deleted_artifact_reruns_its_step_and_the_steps_after_it(
         assert (run / "steps" / artifact).read_bytes() == (finished / "steps" / artifact).read_bytes(), artifact
 
 
+def test_an_edited_digit_in_a_follower_checkpoint_of_a_pipeline_reruns_the_followers(
+    pipeline_runs: tuple[Path, Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config, finished, _ = pipeline_runs
+    run = copy(finished, tmp_path / "run")
+    checkpoint = sorted((run / "steps" / "2_followers" / "zone_follower" / "checkpoints").iterdir())[-1]
+    edit_one_digit(checkpoint, b"rng_states")
+    assert main(["evaluate", str(run), "--no-progress"]) == 2
+    assert "step followers: its artifact steps/2_followers/zone_follower/checkpoints/" in one_line(
+        capsys.readouterr().err, "evaluate")
+    assert main(["run", str(config), "--out", str(run), "--no-progress"]) == 0
+    assert re.findall(r"step (\w+): started", capsys.readouterr().out) == [
+        "followers", "leaders", "strategist", "evaluate"]
+    for artifact in ("4_strategist/strategist.json", "5_evaluate/eval.json", "5_evaluate/report.md"):
+        assert (run / "steps" / artifact).read_bytes() == (finished / "steps" / artifact).read_bytes(), artifact
+
+
 def test_another_runs_strategist_copied_or_linked_in_is_refused_and_run_again(
     pipeline_runs: tuple[Path, Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
