@@ -610,3 +610,21 @@ def test_a_plugins_own_exception_is_reported_as_the_plugins_with_its_location(
     # A plugin that is fine loads, and the command runs.
     plugin.write_text("SETTINGS = {'missing': 1}\n")
     assert main(["--plugin", str(plugin), "presets"]) == 0
+
+
+def test_a_plugins_exception_while_ctma_calls_it_is_the_plugins_too(tmp_path: Path) -> None:
+    plugin = tmp_path / "my_culture.py"
+    plugin.write_text(
+        "from ctma import registry\n\n\ndef broken(**params):\n    return {}['weights']\n\n\n"
+        "registry.register('culture', 'broken', broken)\n"
+    )
+    config = write_train_config(tmp_path / "tiny.yaml")
+    run = tmp_path / "run"
+    result = ctma("--plugin", str(plugin), "train", str(config), "--set", "culture.id=broken", "--out", str(run),
+                  "--no-progress")
+    assert result.returncode == 1
+    line = one_line(result.stderr, "train")
+    assert line.startswith("ctma train: error in a plugin: KeyError: 'weights' (")
+    assert f"{plugin.resolve()}, line 5, in broken" in line and not run.exists()
+    Path(re.search(r"the traceback: ([^)]+)\)", line).group(1)).unlink()  # type: ignore[union-attr]
+    assert ctma("--plugin", str(plugin), "train", str(config), "--out", str(run), "--no-progress").returncode == 0
