@@ -506,6 +506,31 @@ def test_a_full_disk_while_writing_the_gif_names_the_file_and_leaves_none(
     assert main(["render", "--steps", "20", "--out", str(out)]) == 0 and out.stat().st_size > 0
 
 
+def test_a_full_disk_while_a_pipeline_writes_its_gif_names_it_and_the_run_resumes(
+    pipeline_runs: tuple[Path, Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import ctma.sims.crossing.render as render
+
+    def full(*args: object, **kwargs: object) -> None:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    config, finished, _ = pipeline_runs
+    run = copy(finished, tmp_path / "run")
+    monkeypatch.setattr(render, "_write_gif", full)
+    assert main(["run", str(config), "--out", str(run), "--rerun", "evaluate", "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    gif = run / "steps" / "5_evaluate" / "team.gif"
+    assert len(err) == 2 and "Traceback" not in "".join(err)
+    assert err[0] == f"ctma run: error: cannot write {str(gif)!r}: no space left on the device [Errno 28]"
+    assert "free some space, then resume with: ctma run" in err[1] and "--rerun" not in err[1]
+    assert not (run / "steps" / "5_evaluate" / "result.json").exists() and not gif.exists()
+    monkeypatch.undo()
+    assert main(["run", str(config), "--out", str(run), "--no-progress"]) == 0
+    evaluation = "steps/5_evaluate/eval.json"
+    assert (run / evaluation).read_bytes() == (finished / evaluation).read_bytes() and gif.stat().st_size > 0
+
+
 def test_the_file_size_limit_names_the_file_and_the_resume_command(
     train_run: Path, tmp_path: Path
 ) -> None:

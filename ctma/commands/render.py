@@ -47,6 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Render the episode; bad arguments raise ``ValueError`` with a one-line message."""
     from ctma.eval.episodes import record_episode
+    from ctma.io.files import naming_the_file
     from ctma.sims.crossing.render import check_video_path
     from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
     from ctma.sims.zones import StaticZone, paper_trajectory
@@ -84,15 +85,14 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     existed = out.exists()
     try:
-        frames = record_episode(
-            actor, config, schedule=schedule, steps=steps, path=out, every=args.every, fps=args.fps,
-            cell_size=args.cell_size,
-        )
-    except OSError as error:
+        with naming_the_file(out):  # the video writer's error names no file: name the one being written
+            frames = record_episode(
+                actor, config, schedule=schedule, steps=steps, path=out, every=args.every, fps=args.fps,
+                cell_size=args.cell_size,
+            )
+    except OSError:
         if not existed:
             out.unlink(missing_ok=True)  # no half-written video left behind
-        if error.filename is None:  # the video writer's error names no file: name the one being written
-            raise OSError(error.errno, error.strerror, str(out)) from error
         raise
     seconds = time.perf_counter() - start
     print(f"wrote {out}: {len(frames)} frames of {steps} steps, {label}, {args.rules} rules, "

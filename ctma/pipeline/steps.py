@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 from ctma.config import ConfigError
-from ctma.io.files import atomic_write_text
+from ctma.io.files import atomic_write_text, naming_the_file
 from ctma.pipeline.config import PipelineConfig
 from ctma.pipeline.layout import RunLayout
 from ctma.pipeline.plan import TrainingPlan, make_plan
@@ -422,11 +422,13 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
 
     runs = {f"follower {spec.label} (sims)": layout.follower_run(spec.label) for spec in config.followers}
     runs["temperature baseline (actual game)"] = layout.baseline_run
-    curves = plot_learning_curves(runs, layout.curves)
+    with naming_the_file(layout.curves):
+        curves = plot_learning_curves(runs, layout.curves)
     gif = None
     if evaluation.gif:
         leader, actor = strategist.team(choice, problem, game, 1, eval_seed)
-        gif = team_gif(leader, actor, game, layout.team_gif, every=evaluation.gif_every)
+        with naming_the_file(layout.team_gif):
+            gif = team_gif(leader, actor, game, layout.team_gif, every=evaluation.gif_every)
     report = pipeline_report(
         PipelineReport(
             config=config,
