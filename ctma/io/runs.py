@@ -35,10 +35,10 @@ from ctma.io.files import atomic_write_text, remove_orphans
 
 CONFIG_FILE = "config.yaml"
 _EXTENDED_FROM = "extended_from"  # ctma.training.extend.EXTENDED_FROM: the fingerprints a run had before
-_TOP_ENTRIES = (CONFIG_FILE, "metrics.csv", "checkpoints", "eval", "tensorboard")
 
 MARKER = "run.json"
 _LOCK_NAME = ".ctma.lock"  # ctma.io.locks.LOCK_NAME (not imported: that module imports this one)
+_TOP_ENTRIES = (CONFIG_FILE, "metrics.csv", "checkpoints", "eval", "tensorboard", _LOCK_NAME)
 _CHECKPOINT_RE = re.compile(r"^ep(\d{6,})\.safetensors$")
 
 

@@ -67,7 +67,7 @@ class RunLayout(RunDir):
 
     def own_paths(self) -> list[Path]:
         """The marker, the config, ``steps/`` and every step directory (checked to stay inside the run)."""
-        paths = [self.path / self.marker_name, self.path / "config.yaml", self.path / "steps"]
+        paths = [self.path / self.marker_name, self.path / "config.yaml", self.path / LOCK_NAME, self.path / "steps"]
         return paths + [self.step_dir(name) for name in STEP_ORDER]
 
     # ------------------------------------------------------------------ steps
