@@ -17,7 +17,7 @@ docs, is caught by ``--check`` (and by tests/test_published_docs.py).
 
 The demo's published numbers (docs/results/demo/: report.md, eval.json, summary.json) are what ``ctma demo``
 prints on the machine class the project is checked on (2-core x86-64 CPU, one torch thread, the pinned torch),
-and ``.ci/run`` enforces it: ``--check-demo`` runs the full demo (about 6 to 9 minutes on 2 cores) into a fresh
+and ``.ci/run`` enforces it: ``--check-demo`` runs the full demo (10 to 25 minutes on 2 cores, by the load) into a fresh
 temporary directory and fails, printing a unified diff of each file, when its report, its evaluation rows or its
 summary (all but the seconds it took) differ from the committed ones. A change of the code that changes what
 the demo trains (a default of ctma.learn, say) therefore needs its results regenerated in the same commit, in
@@ -462,6 +462,7 @@ def shipped_block() -> str:
 
 
 BLOCKS: dict[str, Callable[[], str]] = {
+    "fidelity-differential": fidelity_block("differential_block"),
     "moonshot-teams": moonshot_block("team_table"),
     "moonshot-seeds": moonshot_block("seed_table"),
     "moonshot-held-out": moonshot_block("held_out_table"),
