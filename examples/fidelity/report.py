@@ -73,14 +73,20 @@ def outcome_table(data: dict[str, Any]) -> str:
     pairs = list(data["comparisons"])
     head = ["measure", *(f"{SIDE_NAMES[s]} ({len(data['sides'][s])} seeds)" for s in sides), *pairs]
     rows = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+    trained = [_side_values(data, s, "episodes") for s in sides]
+    rows.append("| " + " | ".join(["episodes trained (per seed)", *(
+        f"{int(min(t))}" + ("" if min(t) == max(t) else f"–{int(max(t))}") for t in trained
+    ), *("" for _ in pairs)]) + " |")
     measures = [(("crossed_ema", c), f"crossed EMA at {c}") for c in ("200", "400", "600", "800", "1000")]
-    measures += [(("apples_last_100",), "apples per agent, last 100 episodes"),
+    measures += [(("apples_last_100",), "apples per agent, the last 100 episodes trained"),
                  (("first_crossing_episode",), "episode of the first crossing")]
     for path, label in measures:
         cells = [label]
         for side in sides:
             values = _side_values(data, side, *path)
-            cells.append(f"{_mean(values):.2f} ({', '.join(f'{v:.2f}' for v in values)})" if values else "-")
+            missing = len(data["sides"][side]) - len(values)
+            text = f"{_mean(values):.2f} ({', '.join(f'{v:.2f}' for v in values)})" if values else "-"
+            cells.append(text + (f"; {missing} seeds none yet" if values and missing else ""))
         for pair in pairs:
             cells.append(_ci(data["comparisons"][pair].get("/".join(path))))
         rows.append("| " + " | ".join(cells) + " |")

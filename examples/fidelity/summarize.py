@@ -111,7 +111,10 @@ def _values(summaries: dict[int, dict[str, Any]], path: tuple[str, ...]) -> list
 
 
 def summarize(runs: dict[str, dict[int, list[dict[str, float]]]]) -> dict[str, Any]:
-    """The results file's content."""
+    """The results file's content, every seed cut to the episodes all of them have reached (so that the sides
+    are compared on the same episodes)."""
+    common = min(len(rows) for seeds in runs.values() for rows in seeds.values())
+    runs = {side: {seed: rows[:common] for seed, rows in seeds.items()} for side, seeds in runs.items()}
     sides = {side: {seed: seed_summary(rows) for seed, rows in sorted(seeds.items())} for side, seeds in runs.items()}
     headline = [("crossed_ema", str(c)) for c in CHECKPOINTS] + [("apples_last_100",), ("first_crossing_episode",)]
     comparisons: dict[str, Any] = {}

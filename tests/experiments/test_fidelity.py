@@ -122,3 +122,24 @@ def test_the_published_first_updates_block_is_what_the_results_file_gives() -> N
     begin, end = "<!-- begin generated: fidelity-first-updates -->\n", "<!-- end generated: fidelity-first-updates -->"
     assert begin in text and end in text
     assert text.split(begin, 1)[1].split(end, 1)[0].strip() == first_updates_block().strip()
+
+
+def test_the_published_differential_block_is_what_the_results_file_gives() -> None:
+    from report import differential_block
+
+    text = REPRODUCING.read_text()
+    begin, end = "<!-- begin generated: fidelity-differential -->\n", "<!-- end generated: fidelity-differential -->"
+    assert text.split(begin, 1)[1].split(end, 1)[0].strip() == differential_block().strip()
+
+
+def test_sides_are_compared_on_the_episodes_every_seed_has_reached() -> None:
+    from summarize import summarize
+
+    def rows(n: int, crossed: float) -> list[dict[str, float]]:
+        return [{"episode": float(i), "crossed": crossed, "apples_per_agent": crossed} for i in range(n)]
+
+    data = summarize({"ctma": {1: rows(300, 1.0), 2: rows(300, 1.0)},
+                      "ctma_plain_norm": {1: rows(250, 2.0), 2: rows(260, 2.0)}})
+    assert {s["episodes"] for side in data["sides"].values() for s in side.values()} == {250}
+    assert data["comparisons"]["ctma_plain_norm - ctma"]["apples_last_100"]["difference"] == pytest.approx(1.0)
+    assert "crossed_ema/200" in data["comparisons"]["ctma_plain_norm - ctma"]
