@@ -461,7 +461,21 @@ def shipped_block() -> str:
                    "prints the same table after its pipeline."])
 
 
+def fidelity_block(name: str) -> Callable[[], str]:
+    """A block of the learning-dynamics differential (examples/fidelity/report.py), from
+    docs/results/fidelity/."""
+
+    def render() -> str:
+        sys.path.insert(0, str(ROOT / "examples" / "fidelity"))
+        import report  # examples/fidelity/report.py
+
+        return str(getattr(report, name)()).rstrip("\n") + "\n"
+
+    return render
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "fidelity-first-updates": fidelity_block("first_updates_block"),
     "fidelity-differential": fidelity_block("differential_block"),
     "moonshot-teams": moonshot_block("team_table"),
     "moonshot-seeds": moonshot_block("seed_table"),

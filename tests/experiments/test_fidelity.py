@@ -62,7 +62,7 @@ def test_the_original_log_probability_is_the_log_of_clamped_probabilities() -> N
     log_prob = torch.distributions.Categorical(probs).log_prob(torch.tensor(0))
     log_prob.backward()
     eps = torch.finfo(torch.float32).eps
-    assert float(log_prob) == pytest.approx(float(np.log1p(-eps)))
+    assert float(log_prob.detach()) == pytest.approx(float(np.log1p(-eps)))
     assert logits.grad is not None and float(logits.grad.abs().max()) == 0.0
     exact = torch.autograd.grad(torch.log_softmax(logits, dim=-1)[0], logits)[0]
     assert 0.0 < float(exact.abs().max()) <= eps
