@@ -341,6 +341,15 @@ def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committ
     assert "apples per agent than every baseline, the paired 95% CI above zero): not met." in findings
     assert f"compute-matched baseline: {NOT_YET_MEASURED}" in findings
     assert "the same-budget baseline's" in findings and "(more)" not in readme + page
+    cells: dict[str, list[tuple[float, float]]] = {}
+    for entry in results["held_out"]:
+        for row in entry["variants"]:
+            if row["rich_pile"]:
+                cells.setdefault(row["variant"], []).append((row["chosen_score_mean"], row["baseline_score_mean"]))
+    higher = [v for v, pairs in cells.items()
+              if paired_comparison([c for c, _ in pairs], [b for _, b in pairs]).difference.low > 0]
+    assert (f"its score is higher (the interval above zero) on {len(higher)} of {len(cells)} such variants"
+            in findings)
     matched = next(m["body"] for m in GEN.BLOCK.finditer(page) if m["key"] == "moonshot-matched")
     assert f"| 0 | {NOT_YET_MEASURED} |" in matched
 

@@ -453,6 +453,30 @@ def findings(results: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def held_out_paired(results: dict[str, Any]) -> dict[str, str]:
+    """Per held-out variant with a rich pile: the choice's score against the baseline's, paired over the seeds
+    (the same episodes in each seed), in the word the paired 95% interval allows."""
+    from ctma.eval.stats import compared_word, paired_comparison
+
+    cells: dict[str, list[tuple[float, float]]] = {}
+    for entry in results["held_out"]:
+        for row in entry["variants"]:
+            if row["rich_pile"]:
+                cells.setdefault(row["variant"], []).append((row["chosen_score_mean"], row["baseline_score_mean"]))
+    return {variant: compared_word(paired_comparison([c for c, _ in pairs], [b for _, b in pairs]), "higher",
+                                   "lower", "not resolved")
+            for variant, pairs in cells.items()}
+
+
+def held_out_paired_text(results: dict[str, Any]) -> str:
+    """:func:`held_out_paired` in words."""
+    words = held_out_paired(results)
+    higher = [variant for variant, word in words.items() if word == "higher"]
+    seeds = len(results["held_out"])
+    return (f"paired over the {seeds} seeds, its score is higher (the interval above zero) on {len(higher)} of "
+            f"{len(words)} such variants" + (f" ({', '.join(higher)})" if higher else ""))
+
+
 def held_out_evaluation_ratios(results: dict[str, Any]) -> list[float]:
     """Per seed, the choice's mean score over the held-out variants over the best candidate's per variant, on the
     evaluation's episodes (the strategist report's ratio, measured on them); empty for results without
@@ -523,7 +547,8 @@ def findings_text(results: dict[str, Any], cloned: dict[str, Any]) -> str:
         f"and eats {facts['apples_against_trajectory_followers']} "
         f"({paired('trajectory_followers', 'apples_per_agent_mean')}).",
         f"* **Held-out variants**: where a rich pile exists, the strategist's choice scores above the baseline in "
-        f"{won} of {len(rich)} (variant, seed) cells; the strategist's own held-out report reaches at least "
+        f"{won} of {len(rich)} (variant, seed) cells; {held_out_paired_text(results)}; the strategist's own "
+        "held-out report reaches at least "
         f"{100 * facts['held_out_ratio_min']:.1f}% of the best per-variant choice (goal ≥ 95%: "
         f"{'met' if facts['held_out_ratio_min'] >= 0.95 else 'not met'}).",
     ]
@@ -638,6 +663,8 @@ __all__ = [
     "held_out_against_baseline",
     "held_out_evaluation_ratios",
     "held_out_losses",
+    "held_out_paired",
+    "held_out_paired_text",
     "held_out_table",
     "seed_summary",
     "seed_table",

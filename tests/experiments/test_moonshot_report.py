@@ -137,6 +137,23 @@ def test_the_goal_is_met_only_with_more_apples_than_every_baseline() -> None:
     assert "and fewer apples per agent than the cloned baseline (-2.00" in findings_text(results, _cloned(37.0, 39.0))
 
 
+def test_a_held_out_variant_is_higher_only_where_its_seeds_pair_above_zero() -> None:
+    from ctma.experiments.moonshot_report import held_out_paired, held_out_paired_text
+
+    results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
+    assert held_out_paired(results) == {"south_east": "not resolved"}  # one seed: no interval
+    entry = results["held_out"][0]
+    results["held_out"] = [copy.deepcopy(entry) for _ in range(3)]
+    for seed, (chosen, base) in enumerate([(15.0, 11.0), (14.0, 12.0), (16.0, 11.5)]):
+        results["held_out"][seed]["seed"] = seed
+        results["held_out"][seed]["variants"][0].update(chosen_score_mean=chosen, baseline_score_mean=base)
+    assert held_out_paired(results) == {"south_east": "higher"}
+    assert held_out_paired_text(results) == ("paired over the 3 seeds, its score is higher (the interval above "
+                                             "zero) on 1 of 1 such variants (south_east)")
+    results["held_out"][1]["variants"][0]["chosen_score_mean"] = 11.0  # below the baseline's 12 in seed 1
+    assert held_out_paired(results) == {"south_east": "not resolved"}
+
+
 def test_seed_and_held_out_tables_list_every_row() -> None:
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
     seeds = seed_table(results)
