@@ -635,3 +635,53 @@ def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
         "held_out": [{"seed": 0, "variants": variants}],
     }))
     return path, grid_rows, variants
+
+
+def test_the_cloned_baseline_is_one_member_s_clones_played_on_the_shipped_moonshot_s_episodes(tmp_path: Path,
+                                                                                              capsys) -> None:
+    """shipped_comparison (scripts/moonshot_cloned_baseline.py): every agent of the cloned baseline acts with the
+    network of the member whose clones ate most in the trials, and every team plays pretrained:moonshot's
+    evaluation episodes: its rows are `ctma evaluate pretrained:moonshot`'s."""
+    import json
+
+    import torch
+
+    from ctma.cli import main
+    from ctma.experiments.moonshot_report import cloned_baseline, shipped_comparison
+    from ctma.teams import load_team
+
+    baseline = load_team("pretrained:baseline")
+    cloned, scores, best = cloned_baseline(baseline, trial_seed=5, trials=1)
+    assert len(scores) == 10 and best == scores.index(max(scores))
+    for name, tensor in cloned.policy.state_dict().items():  # one network per agent, each the best member's
+        original = baseline.policy.state_dict()[name]
+        assert all(torch.equal(tensor[i], original[best]) for i in range(tensor.shape[0])), name
+
+    results = shipped_comparison(seeds=(0,), episodes=2, trial_seed=5, trials=1)
+    assert results["cloned_baseline"]["member_scores"] == scores and results["cloned_baseline"]["best_member"] == best
+    assert results["cloned_baseline"]["trial_steps"] == 300  # the baseline's training episodes
+    out = tmp_path / "moonshot.json"
+    assert main(["evaluate", "pretrained:moonshot", "--episodes", "2", "--json", str(out), "--no-progress"]) == 0
+    capsys.readouterr()
+    alone = json.loads(out.read_text())
+    (own,) = results["teams"]["moonshot"]["runs"]
+    for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci"):
+        assert own[key] == alone[key], key
+    for team in ("baseline", "cloned_baseline"):
+        (run,) = results["teams"][team]["runs"]
+        assert run["seed"] == 0 and len(run["crossed"]) == len(run["apples_per_agent"]) == 2
+        assert run["apples_per_agent_mean"] == pytest.approx(sum(run["apples_per_agent"]) / 2)
+
+
+def test_the_cloned_baseline_script_refuses_bad_arguments_before_playing(tmp_path: Path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("cloned_script", ROOT / "scripts" / "moonshot_cloned_baseline.py")
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    out = tmp_path / "cloned.json"
+    for argv in (["--episodes", "1"], ["--seeds", "0", "0"]):
+        with pytest.raises(SystemExit):
+            script.main([*argv, "--out", str(out)])
+    assert not out.exists()
