@@ -22,11 +22,11 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from ctma.config import StrictModel
+from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.reinforce import ReinforceConfig
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone
+from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone, check_zone
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.zones import ZoneScheduleConfig
 
@@ -44,7 +44,7 @@ class RunOverride(StrictModel):
 class TrainConfig(StrictModel):
     """Everything that defines a training run directory (see the module docstring)."""
 
-    name: str = Field("train", min_length=1, description="the experiment's name")
+    name: SafeName = Field("train", description="the experiment's name (runs/NAME by default: a safe name)")
     seed: int = Field(0, ge=0, description="root seed; run i defaults to seed + i")
     episodes: int = Field(3000, ge=1, le=10_000_000, description="episodes to train")
     steps: int = Field(300, ge=1, le=1_000_000, description="steps per episode")
@@ -85,6 +85,9 @@ class TrainConfig(StrictModel):
         labels = [r.label for r in self.runs or [] if r.label is not None]
         if len(set(labels)) != len(labels):
             raise ValueError(f"run labels must be unique, got {labels}")
+        grid = getattr(self.env, "grid", None)  # a game without a grid map checks its own region
+        if grid is not None:
+            check_zone(self.crossed_region, grid.width, grid.height, what="crossed_region")
         return self
 
     @property

@@ -172,3 +172,19 @@ def test_tensorboard_event_files(tmp_path: Path) -> None:
     run = train(tiny(episodes=2, tensorboard=True), tmp_path / "tb", progress=False)
     events = list((run.path / "tensorboard").glob("events.out.tfevents.*"))
     assert events and events[0].stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [({"name": "../escaped"}, "name"), ({"name": "a/b"}, "name"),
+     ({"crossed_region": [[100, 100], [5, 5]]}, "crossed_region"),
+     ({"crossed_region": [[-1, 0], [5, 5]]}, "crossed_region")],
+)
+def test_a_train_config_built_in_python_refuses_unsafe_names_and_off_map_regions(override: dict, named: str) -> None:
+    """The bounds hold for every caller of TrainConfig (the Python API, presets, grids), not only `ctma train`."""
+    from ctma.config import ConfigError, build
+    from ctma.training.config import TrainConfig
+
+    with pytest.raises(ConfigError, match=named):
+        build(TrainConfig, {"name": "ok", **override})
+    assert build(TrainConfig, {"name": "ok"}).crossed_region == ((31, 0), (29, 20))
