@@ -474,7 +474,26 @@ def fidelity_block(name: str) -> Callable[[], str]:
     return render
 
 
+def placement_block(preset: str) -> Callable[[], str]:
+    """Each printed point of ``preset``'s curve among the grid's seeds (and the original code's own runs)."""
+
+    def render() -> str:
+        from ctma.experiments.placement import curve_placements, placement_table, placement_verdict
+
+        placements = curve_placements(_grid(), preset)
+        original = json.loads((RESULTS / "fidelity" / "original_code.json").read_text())
+        others = {
+            f"the original's code, {run['label']}": dict(zip(run["episodes"], run["crossed_ema"], strict=True))
+            for run in original["runs"] if original["preset"] == preset
+        }
+        return _lines([placement_table(placements, others), "", placement_verdict(placements)])
+
+    return render
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "placement-baseline_t1.0_300": placement_block("baseline_t1.0_300"),
+    "placement-traj_T8_t1.5": placement_block("traj_T8_t1.5"),
     "fidelity-first-updates": fidelity_block("first_updates_block"),
     "fidelity-differential": fidelity_block("differential_block"),
     "moonshot-teams": moonshot_block("team_table"),
