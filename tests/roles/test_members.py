@@ -1,6 +1,7 @@
 """Choosing a trained team's members (``ctma.roles.members``): clone teams, the trials that score each member in
 a game, a handoff team acting with chosen members once handed off, and the pipeline candidate that clones its
-best members (``HandoffCandidate.clone_best``), exported and evaluated as the pipeline played it."""
+best members (``HandoffCandidate.clone_best``, its trials played by ``member_trials`` in the strategist's training
+step, never by a config method), exported and evaluated as the pipeline played it."""
 
 from __future__ import annotations
 
@@ -29,7 +30,15 @@ from ctma.roles.members import (
     training_game,
 )
 from ctma.roles.strategist import FollowerCandidate
-from ctma.roles.strategist.training import CloneCandidate, HandoffCandidate
+from ctma.roles.strategist.training import (
+    CloneCandidate,
+    CloneTrials,
+    HandoffCandidate,
+    HandoffTrials,
+    MasterPolicyTrainConfig,
+    member_trials,
+)
+from ctma.roles.trainable import StrategistLesson
 from ctma.seeding import derive_seed
 from ctma.sims.crossing import CrossingConfig, CrossingVecEnv
 from ctma.sims.crossing.config import NOOP, STEP_RIGHT
@@ -184,19 +193,28 @@ def test_a_clone_best_candidate_chooses_its_members_by_trials(two_teams: tuple[P
     told: list[str] = []
     candidate = HandoffCandidate(name="k", first="harvester", then="eater", follow_from=5, clone_best=True,
                                  member_trials=2)
-    made = candidate.follower_candidate(trained, seed=7, message=told.append)
+    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0)
+    settings = MasterPolicyTrainConfig(handoff_followers=[candidate])
+    # Building the candidate plays nothing: without trials every agent acts as itself.
+    assert "members" not in candidate.follower_candidate(trained).params["first"]
+    cache: dict = {}
+    trials = member_trials(settings, lesson, cache)
+    assert isinstance(trials["k"], HandoffTrials) and len(cache) == 1
+    assert member_trials(settings, lesson, cache) == trials  # a caller's cache plays each trial once
+    made = candidate.follower_candidate(trained, trials["k"], message=told.append)
     follow = made.params["first"]["members"]
     harvest = made.params["after_handoff"]["members"]
     assert len(set(follow)) == len(set(harvest)) == 1 and len(follow) == len(harvest) == 10
     assert made.params["then"] == {"run_dir": str(a)}  # the agents not handed off act as themselves
     assert made.params["after_handoff"]["run_dir"] == str(a)
     assert len(told) == 1 and f"harvester member {follow[0]}" in told[0] and f"eater member {harvest[0]}" in told[0]
-    assert candidate.follower_candidate(trained, seed=7).params == made.params  # deterministic
+    assert candidate.follower_candidate(trained, member_trials(settings, lesson)["k"]).params == made.params
     # The follower it describes is a handoff team acting with those members.
     role = make_role("follower", "handoff", made.params)
     assert role.after_policy() is not None
-    # A planned lesson (no networks yet) plans the candidate without trials.
+    # A planned lesson (no networks yet) has no trials to play.
     planned = [FollowerCandidate(name=f.name, id="reinforce", params={}) for f in trained]
+    assert member_trials(settings, StrategistLesson(leaders=[], followers=planned, seed=7, root_seed=0)) == {}
     assert "members" not in candidate.follower_candidate(planned).params["first"]
 
 
@@ -208,14 +226,17 @@ def test_a_clone_candidate_is_a_team_of_the_best_members_clones(two_teams: tuple
     ]
     told: list[str] = []
     candidate = CloneCandidate(name="eater_clones", of="eater", trials=2)
-    made = candidate.follower_candidate(trained, seed=7, message=told.append)
+    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0)
+    trials = member_trials(MasterPolicyTrainConfig(clone_followers=[candidate]), lesson)
+    assert isinstance(trials["eater_clones"], CloneTrials)
+    made = candidate.follower_candidate(trained, trials=trials["eater_clones"], message=told.append)
     scores = clone_scores(TrainedRun(run_dir=str(a)), "apples_per_agent", 2, derive_seed(7, "clones", "eater"))
     best = best_member(scores)
     assert made.id == "split"
     assert made.params["parts"] == [{"run_dir": str(a), "agents": list(range(10)), "members": [best] * 10}]
     assert told == [f"eater_clones: every agent acts as eater member {best} ({scores[best]:.2f} apples per agent "
                     "in its clones' trial)"]
-    assert candidate.follower_candidate(trained, seed=7).params == made.params  # deterministic
+    assert candidate.follower_candidate(trained, trials=CloneTrials(scores)).params == made.params
     # The follower it describes acts, agent for agent, as the chosen member's clones.
     role = make_role("follower", "split", made.params)
     obs = observations()

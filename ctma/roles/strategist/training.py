@@ -8,7 +8,8 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
@@ -294,21 +295,35 @@ def _trained_runs(trained: Sequence[FollowerCandidate]) -> dict[str, str]:
     return {f.name: f.params.get("run_dir") or f"(the run of {f.name})" for f in trained if f.id == "reinforce"}
 
 
-_MEMBER_TRIALS: dict[tuple[str, str, int, int, float], tuple[list[float], list[float]]] = {}
-"""The member trials of the handoff candidates that clone their best members, by (first run, then run, episodes,
-seed, temperature): deterministic, so played once per process."""
+@dataclass(frozen=True)
+class HandoffTrials:
+    """A ``clone_best`` handoff candidate's member trials (:func:`member_trials`).
+
+    Attributes:
+        follow: Per member of ``first``: the agents its clone team carries across.
+        harvest: Per member of ``then``: the apples per agent once handed off to its clones, behind the best
+            follower's clones.
+    """
+
+    follow: list[float]
+    harvest: list[float]
 
 
-def _member_trials(first_dir: str, then_dir: str, episodes: int, seed: int,
-                   temperature: float) -> tuple[list[float], list[float]]:
-    """The follow scores of ``first``'s members, then the harvest scores of ``then``'s behind the best follower's
-    clones (:mod:`ctma.roles.members`)."""
-    from ctma.roles.assembled import TrainedRun
-    from ctma.roles.members import best_member, follow_scores, harvest_scores
+@dataclass(frozen=True)
+class CloneTrials:
+    """A clone candidate's member trials (:func:`member_trials`): per member, its clone team's score."""
 
-    follow = follow_scores(TrainedRun(run_dir=first_dir), episodes, seed, temperature)
-    leading = TrainedRun(run_dir=first_dir, members=[best_member(follow)] * len(follow))
-    return follow, harvest_scores(leading, TrainedRun(run_dir=then_dir), episodes, seed, temperature)
+    scores: list[float]
+
+
+_Trials = TypeVar("_Trials", HandoffTrials, CloneTrials)
+
+MemberTrials = dict[str, HandoffTrials | CloneTrials]
+"""Member trials by candidate name (:func:`member_trials`), handed to :meth:`MasterPolicyTrainConfig.candidates`."""
+
+TrialCache = dict[tuple[Any, ...], HandoffTrials | CloneTrials]
+"""Trials already played, by what they depend on (a candidate's ``trial_key``): a caller that builds candidates
+more than once keeps one and passes it to :func:`member_trials`, so each trial plays once."""
 
 
 class HandoffCandidate(StrictModel):
@@ -339,10 +354,12 @@ class HandoffCandidate(StrictModel):
     )
     member_trials: int = Field(8, ge=1, description="with clone_best: episodes of each member's trial")
 
-    def follower_candidate(self, trained: Sequence[FollowerCandidate], seed: int = 0,
+    def follower_candidate(self, trained: Sequence[FollowerCandidate], trials: HandoffTrials | None = None,
                            message: Callable[[str], None] | None = None) -> FollowerCandidate:
-        """The candidate, its two teams' run directories taken from the trained followers (with
-        ``clone_best``, its members chosen by trials seeded from ``seed``, each choice told to ``message``).
+        """The candidate, its two teams' run directories taken from the trained followers; with ``clone_best``
+        and ``trials`` (what :func:`member_trials` played), its members chosen by them, each choice told to
+        ``message``. Plays nothing: without ``trials`` (a lesson being checked, or planned before its followers
+        trained) every agent acts as itself.
 
         Raises:
             ConfigError: If ``first`` or ``then`` names no trained follower (naming the trained ones).
@@ -356,26 +373,27 @@ class HandoffCandidate(StrictModel):
             )
         settings = self.model_dump(exclude={"name", "first", "then", "clone_best", "member_trials"})
         first, then = {"run_dir": runs[self.first]}, {"run_dir": runs[self.then]}
-        trained_runs = {f.name for f in trained if f.params.get("run_dir")}
         after = None
-        if self.clone_best and {self.first, self.then} <= trained_runs:  # a planned lesson has no networks yet
-            first, after = self._best_members(first, then, seed, message)
+        if self.clone_best and trials is not None:
+            first, after = self._best_members(first, then, trials, message)
         params = HandoffFollowerConfig.model_validate(
             {"first": first, "then": then, "after_handoff": after, **settings}
         ).model_dump(mode="json", exclude_defaults=True)
         return FollowerCandidate(name=self.name, id="handoff", params=params)
 
-    def _best_members(self, first: dict[str, Any], then: dict[str, Any], seed: int,
+    def trial_key(self, runs: Mapping[str, str], seed: int) -> tuple[str, str, int, int, float]:
+        """What its member trials depend on: (first run, then run, episodes, trial seed, temperature); the trial
+        seed is derived from the strategist's ``seed``, never the evaluation's."""
+        trial_seed = derive_seed(seed, "members", self.first, self.then)
+        return runs[self.first], runs[self.then], self.member_trials, trial_seed, self.temperature
+
+    def _best_members(self, first: dict[str, Any], then: dict[str, Any], trials: HandoffTrials,
                       message: Callable[[str], None] | None) -> tuple[dict[str, Any], dict[str, Any]]:
         """``first`` following with its best follower's clones, and the ``after_handoff`` team of ``then``'s best
         harvester's clones (:mod:`ctma.roles.members`)."""
         from ctma.roles.members import best_member
 
-        trial_seed = derive_seed(seed, "members", self.first, self.then)
-        key = (first["run_dir"], then["run_dir"], self.member_trials, trial_seed, self.temperature)
-        if key not in _MEMBER_TRIALS:  # a lesson is checked, then learnt from: the trials run once
-            _MEMBER_TRIALS[key] = _member_trials(*key)
-        follow, harvest = _MEMBER_TRIALS[key]
+        follow, harvest = trials.follow, trials.harvest
         leading, harvesting, size = best_member(follow), best_member(harvest), len(follow)
         first = {**first, "members": [leading] * size}
         if message is not None:
@@ -383,11 +401,6 @@ class HandoffCandidate(StrictModel):
                     f"{size} crossed in its clones' trial) and harvests as {self.then} member {harvesting} "
                     f"({harvest[harvesting]:.2f} apples per agent)")
         return first, {**then, "members": [harvesting] * size}
-
-
-_CLONE_TRIALS: dict[tuple[str, str, int, int, float], list[float]] = {}
-"""The member trials of the clone candidates, by (run, metric, episodes, seed, temperature): played once per
-process."""
 
 
 class CloneCandidate(StrictModel):
@@ -406,11 +419,12 @@ class CloneCandidate(StrictModel):
     trials: int = Field(8, ge=1, description="episodes of each member's trial")
     temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
 
-    def follower_candidate(self, trained: Sequence[FollowerCandidate], seed: int = 0, num_agents: int = 10,
+    def follower_candidate(self, trained: Sequence[FollowerCandidate], num_agents: int = 10,
+                           trials: CloneTrials | None = None,
                            message: Callable[[str], None] | None = None) -> FollowerCandidate:
-        """The candidate: ``of``'s run directory and, once it has trained, its best member (trials seeded from
-        ``seed``, the choice told to ``message``); a planned lesson, with no networks yet, gets a team of
-        ``num_agents`` agents acting as themselves.
+        """The candidate: ``of``'s run directory and, with ``trials`` (what :func:`member_trials` played), its best
+        member (the choice told to ``message``). Plays nothing: without ``trials`` (a lesson being checked, or
+        planned before its followers trained) a team of ``num_agents`` agents acting as themselves.
 
         Raises:
             ConfigError: If ``of`` names no trained follower (naming the trained ones).
@@ -422,13 +436,10 @@ class CloneCandidate(StrictModel):
                 f"trained: {sorted(runs)}"
             )
         part: dict[str, Any] = {"run_dir": runs[self.of], "agents": list(range(num_agents))}
-        if self.of in {f.name for f in trained if f.params.get("run_dir")}:  # a planned lesson has no networks
+        if trials is not None:
             from ctma.roles.members import best_member
 
-            key = (runs[self.of], self.by, self.trials, derive_seed(seed, "clones", self.of), self.temperature)
-            if key not in _CLONE_TRIALS:  # a lesson is checked, then learnt from: the trials run once
-                _CLONE_TRIALS[key] = _clone_trials(*key)
-            scores = _CLONE_TRIALS[key]
+            scores = trials.scores
             best = best_member(scores)
             part = {**part, "agents": list(range(len(scores))), "members": [best] * len(scores)}
             if message is not None:
@@ -438,13 +449,10 @@ class CloneCandidate(StrictModel):
         SplitFollowerConfig.model_validate(params)
         return FollowerCandidate(name=self.name, id="split", params=params)
 
-
-def _clone_trials(run_dir: str, metric: CloneMetric, episodes: int, seed: int, temperature: float) -> list[float]:
-    """Each member's clone-team score in its team's training sim (:func:`ctma.roles.members.clone_scores`)."""
-    from ctma.roles.assembled import TrainedRun
-    from ctma.roles.members import clone_scores
-
-    return clone_scores(TrainedRun(run_dir=run_dir), metric, episodes, seed, temperature)
+    def trial_key(self, runs: Mapping[str, str], seed: int) -> tuple[str, CloneMetric, int, int, float]:
+        """What its member trials depend on: (run, metric, episodes, trial seed, temperature); the trial seed is
+        derived from the strategist's ``seed``, never the evaluation's."""
+        return runs[self.of], self.by, self.trials, derive_seed(seed, "clones", self.of), self.temperature
 
 
 class MasterPolicyTrainConfig(StrictModel):
@@ -500,17 +508,22 @@ class MasterPolicyTrainConfig(StrictModel):
             raise ValueError(f"unknown scripted followers {unknown}; known: {', '.join(known)}")
         return names
 
-    def candidates(self, lesson: StrategistLesson) -> CandidateSetConfig:
-        """The candidate set: the lesson's leaders and followers, the scripted followers and the pairs.
+    def candidates(self, lesson: StrategistLesson, trials: MemberTrials | None = None) -> CandidateSetConfig:
+        """The candidate set: the lesson's leaders and followers, the scripted followers and the pairs; the
+        candidates that choose members by trials take them from ``trials`` (:func:`member_trials`; without,
+        every agent acts as itself). Plays nothing.
 
         Raises:
             ConfigError: If a pair names no candidate (naming the known ones).
         """
+        trials = trials or {}
         scripted = [FollowerCandidate(name=name, id=name) for name in self.scripted_followers]
         split = [candidate.follower_candidate(lesson.followers) for candidate in self.split_followers]
-        handoff = [candidate.follower_candidate(lesson.followers, lesson.seed, lesson.message)
+        handoff = [candidate.follower_candidate(lesson.followers, _trials_of(trials, candidate.name, HandoffTrials),
+                                                lesson.message)
                    for candidate in self.handoff_followers]
-        cloned = [candidate.follower_candidate(lesson.followers, lesson.seed, lesson.num_agents, lesson.message)
+        cloned = [candidate.follower_candidate(lesson.followers, lesson.num_agents,
+                                               _trials_of(trials, candidate.name, CloneTrials), lesson.message)
                   for candidate in self.clone_followers]
         try:
             return CandidateSetConfig(
@@ -523,6 +536,67 @@ class MasterPolicyTrainConfig(StrictModel):
             raise ConfigError("; ".join(problems)) from None
 
 
+def member_trials(settings: MasterPolicyTrainConfig, lesson: StrategistLesson,
+                  cache: TrialCache | None = None) -> MemberTrials:
+    """Play the member trials of ``settings``' candidates that choose members by trials (``clone_best`` handoff
+    teams, clone teams) in their followers' own training sims (:mod:`ctma.roles.members`), on seeds derived from
+    the lesson's (the strategist's) seed.
+
+    The strategist's training step calls this once, before it builds its candidates; checking a lesson plays
+    nothing. A candidate whose followers have not trained yet (a planned lesson) has no trials.
+
+    Args:
+        settings: The strategist's ``train:`` section.
+        lesson: The strategist's lesson (its trained followers and seed).
+        cache: Trials already played, kept by the caller (filled with the new ones); default: none kept.
+
+    Returns:
+        The trials by candidate name.
+    """
+    cache = {} if cache is None else cache
+    runs = _trained_runs(lesson.followers)
+    trained = {f.name for f in lesson.followers if f.params.get("run_dir")}
+    played: MemberTrials = {}
+    for handoff in settings.handoff_followers:
+        if handoff.clone_best and {handoff.first, handoff.then} <= trained:
+            key = handoff.trial_key(runs, lesson.seed)
+            if key not in cache:
+                cache[key] = _handoff_trials(*key)
+            played[handoff.name] = cache[key]
+    for clone in settings.clone_followers:
+        if clone.of in trained:
+            key = clone.trial_key(runs, lesson.seed)
+            if key not in cache:
+                cache[key] = _clone_trials(*key)
+            played[clone.name] = cache[key]
+    return played
+
+
+def _handoff_trials(first_dir: str, then_dir: str, episodes: int, seed: int, temperature: float) -> HandoffTrials:
+    """The follow scores of ``first``'s members, then the harvest scores of ``then``'s behind the best follower's
+    clones (:mod:`ctma.roles.members`)."""
+    from ctma.roles.assembled import TrainedRun
+    from ctma.roles.members import best_member, follow_scores, harvest_scores
+
+    follow = follow_scores(TrainedRun(run_dir=first_dir), episodes, seed, temperature)
+    leading = TrainedRun(run_dir=first_dir, members=[best_member(follow)] * len(follow))
+    return HandoffTrials(follow, harvest_scores(leading, TrainedRun(run_dir=then_dir), episodes, seed, temperature))
+
+
+def _clone_trials(run_dir: str, metric: CloneMetric, episodes: int, seed: int, temperature: float) -> CloneTrials:
+    """Each member's clone-team score in its team's training sim (:func:`ctma.roles.members.clone_scores`)."""
+    from ctma.roles.assembled import TrainedRun
+    from ctma.roles.members import clone_scores
+
+    return CloneTrials(clone_scores(TrainedRun(run_dir=run_dir), metric, episodes, seed, temperature))
+
+
+def _trials_of(trials: MemberTrials, name: str, kind: type[_Trials]) -> _Trials | None:
+    """Candidate ``name``'s trials of ``kind`` (none if it has none, or trials of another kind)."""
+    found = trials.get(name)
+    return found if isinstance(found, kind) else None
+
+
 def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> LearnedStrategist:
     """:meth:`MasterPolicyStrategist.learn <ctma.roles.strategist.strategists.MasterPolicyStrategist.learn>`:
     play every candidate pair on the training and held-out variants, fit the master policy, report."""
@@ -532,8 +606,9 @@ def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainCon
 def fit_master_policy(
     lesson: StrategistLesson, settings: MasterPolicyTrainConfig
 ) -> tuple[MasterPolicyStrategist, StrategistReport]:
-    """The fitted master-policy strategist of a pipeline's lesson and its held-out report."""
-    candidates = settings.candidates(lesson)
+    """The fitted master-policy strategist of a pipeline's lesson and its held-out report: the candidates'
+    member trials (:func:`member_trials`) played first, once."""
+    candidates = settings.candidates(lesson, member_trials(settings, lesson))
     train_variants = variant_family(settings.variants, seed=_variant_seed(lesson, settings))
     test_variants = held_out_variants(lesson, settings)
     pairs = len(candidates.pair_list())
