@@ -1,21 +1,26 @@
-"""Conformance of a culture: float32 rewards of the env rewards' shape, one env at a time, inputs untouched."""
+"""Conformance of a culture, fed the steps of the game it is for: float32 rewards of the env rewards' shape,
+one env at a time, the same for the same step, inputs untouched."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ctma.cultures import CultureFn, make_culture
-from ctma.sims.crossing.types import CrossingEvents
-from ctma.testing.base import require, require_equal
+from ctma.testing.base import copy_events, env_row, event_fields, plugin_call, require, require_equal
+from ctma.testing.games import default_game, random_steps
 
 
-def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> CrossingEvents:
-    """Events of one step with every field drawn at random, for (E, N) or (N,) ``shape``.
+def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> Any:
+    """Crossing events (:class:`~ctma.sims.crossing.types.CrossingEvents`) of one step with every field drawn
+    at random, for (E, N) or (N,) ``shape``; for tests of the Crossing's own cultures.
 
     Positions include ``(-1, -1)`` (tagged out) and cells off a small map, as real steps can.
     """
+    from ctma.sims.crossing.types import CrossingEvents
+
     return CrossingEvents(
         ate=rng.random(shape) < 0.3,
         fired=rng.random(shape) < 0.3,
@@ -32,51 +37,83 @@ def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> CrossingE
 def check_culture(
     culture_id: str,
     *,
-    teams: Sequence[int] = (0, 1, 0, 1),
+    teams: Sequence[int] | None = None,
     num_envs: int = 5,
     seed: int = 0,
+    game: Any = None,
+    params: Mapping[str, float] | None = None,
+    steps: int = 30,
 ) -> None:
-    """Check the culture registered under ``culture_id``, built with its defaults.
+    """Check the culture registered under ``culture_id`` on the steps of ``game``.
 
-    For batched ((E, N)) and single-env ((N,)) steps of random events: the result is a float32 array of the
-    env rewards' shape; the same step gives the same result (after ``reset()``, for a culture that has one);
-    neither the events nor the env rewards are changed; and each env's row is what that env alone gives.
+    The culture is built with ``make_culture(culture_id, **params, teams=...)`` and fed the events and env
+    rewards of ``steps`` steps of ``num_envs`` envs of ``game`` played with random actions: the events of the
+    game under test, whatever fields they declare. At every step, for the batched step ((E, N)) and for one
+    env's ((N,)): the result is a float32 array of the env rewards' shape; the same step gives the same result
+    (after ``reset()``, for a culture that has one); neither the events nor the env rewards are changed; and
+    an env's row is what that env alone gives.
 
     Args:
         culture_id: A registered culture id.
-        teams: Team index per agent, passed as the ``teams`` context (its length is the number of agents).
-        num_envs: Envs of the batched step.
-        seed: Seed of the random events.
+        teams: Team index per agent, passed as the ``teams`` context (default: the game's ``team_of``).
+        num_envs: Envs of the batched step (at least 2).
+        seed: Seed of the game's reset and of the random actions.
+        game: The game config whose steps feed the culture (default: :func:`~ctma.testing.games.default_game`,
+            the Crossing on food_d37); pass your game's config for a culture written for it.
+        params: Culture parameters beyond its defaults.
+        steps: Steps played (fewer when the episode ends first).
 
     Raises:
-        ConformanceError: Naming the culture and what it got wrong.
+        ConformanceError: Naming the culture and what it got wrong, the game's own failures included.
+        ValueError: For ``num_envs < 2`` or ``teams`` of another length than the game's agents.
     """
-    rng = np.random.default_rng(seed)
-    culture = make_culture(culture_id, teams=list(teams))
-    for shape in ((num_envs, len(teams)), (len(teams),)):
-        events = random_events(rng, shape)
-        rewards = rng.integers(0, 2, shape).astype(np.float32)
-        events_before = {name: getattr(events, name).copy() for name in CrossingEvents.FIELDS}
-        rewards_before = rewards.copy()
-        first = _shaped(culture, events, rewards)
-        second = _shaped(culture, events, rewards)
-        what = f"culture {culture_id!r} on a step of shape {shape}"
-        require(isinstance(first, np.ndarray), f"{what} returned a {type(first).__name__}, not an array")
-        require(first.dtype == np.float32, f"{what} returned dtype {first.dtype}, expected float32")
-        require(first.shape == shape, f"{what} returned shape {first.shape}, expected {shape}")
-        require_equal(first, second, f"{what} gave two results for the same step (a stateful culture needs reset())")
-        require_equal(rewards, rewards_before, f"{what} changed the env rewards it was given")
-        for name, value in events_before.items():
-            require_equal(getattr(events, name), value, f"{what} changed events.{name}")
-        if len(shape) == 2:
-            row = CrossingEvents(**{name: getattr(events, name)[1] for name in CrossingEvents.FIELDS})
-            require_equal(_shaped(culture, row, rewards[1]), first[1], f"{what}: env 1 alone gives another result")
+    game = default_game() if game is None else game
+    if num_envs < 2:
+        raise ValueError(f"check_culture needs num_envs >= 2 (an env's row is compared with the batch), got {num_envs}")
+    agents = int(game.num_agents)
+    team_list = list(game.team_of) if teams is None else list(teams)
+    if len(team_list) != agents:
+        raise ValueError(f"teams has {len(team_list)} entries; the game {type(game).__name__} has {agents} agents")
+    named = f"culture {culture_id!r}"
+    with plugin_call(f"{named}: make_culture({culture_id!r})"):
+        culture = make_culture(culture_id, **dict(params or {}), teams=team_list)
+    on = f"on {type(game).__name__}'s steps"
+    played = list(random_steps(game, num_envs, steps, seed, what=f"{named} {on}"))
+    batched = [
+        _check_one(culture, step.events, np.asarray(step.rewards), f"{named} {on}, step {frame} ({num_envs} envs)")
+        for frame, step in enumerate(played)
+    ]
+    # Env by env over every step: the first env whose reward leaks from another is the one named.
+    for env in range(num_envs):
+        for frame, step in enumerate(played):
+            what = f"{named} {on}, step {frame} of env {env} alone"
+            alone = _check_one(culture, env_row(step.events, env), np.asarray(step.rewards)[env], what)
+            require_equal(alone, batched[frame][env], f"{named} {on}, step {frame}: env {env} alone gives another "
+                          "result than its row of the batch (each env's reward must be its own)")
 
 
-def _shaped(culture: CultureFn, events: CrossingEvents, rewards: np.ndarray) -> np.ndarray:
+def _check_one(culture: CultureFn, events: Any, rewards: np.ndarray, what: str) -> np.ndarray:
+    """The culture's result for one step, checked: an array of ``rewards``' shape, float32, the same twice, and
+    the inputs untouched."""
+    events_before, rewards_before = copy_events(events), rewards.copy()
+    first = _shaped(culture, events, rewards, what)
+    require(isinstance(first, np.ndarray), f"{what}: it returned a {type(first).__name__}, not a numpy array")
+    require(first.dtype == np.float32, f"{what}: it returned dtype {first.dtype}, expected float32")
+    require(first.shape == rewards.shape, f"{what}: it returned shape {first.shape}, expected {rewards.shape}")
+    second = _shaped(culture, events, rewards, what)
+    require_equal(first, second, f"{what}: it gave two results for the same step (a culture is a function of one "
+                  "step's events; one that remembers within an episode forgets it in reset())")
+    require_equal(rewards, rewards_before, f"{what}: it changed the env rewards it was given")
+    for name in event_fields(events):
+        require_equal(getattr(events, name), events_before[name], f"{what}: it changed events.{name}")
+    return first
+
+
+def _shaped(culture: CultureFn, events: Any, rewards: np.ndarray, what: str) -> Any:
     """The culture's result for one step, its memory reset first when it keeps one."""
-    reset = getattr(culture, "reset", None)
-    if callable(reset):
-        reset()
-    return culture(events, rewards)
-
+    with plugin_call(what):
+        reset = getattr(culture, "reset", None)
+        if callable(reset):
+            reset()
+        return culture(events, rewards)
+    raise AssertionError("unreachable")  # pragma: no cover

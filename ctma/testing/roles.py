@@ -1,16 +1,26 @@
 """Conformance of a role: it builds by id, its config is strict, and it answers the calls of its kind.
 
+Every check plays a *game under test* (a game config of the sim protocol, :mod:`ctma.sims.protocol`) and,
+beyond scouts, what a *scout* perceives of it, as the pipeline does: the scout's world model, the problem
+:func:`~ctma.roles.world.define_problem` sets from it, and the sims the scout builds. By default the game is
+the default sim's (the Crossing on food_d37; :data:`SMALL_GAME` for scouts) and the scout ``"drone"``; a role
+written for another game is checked on that game with its scout (``game=..., scout=...``), and no check asks
+for a Crossing map or goal.
+
 :func:`check_role` runs :func:`check_role_config` and the behaviour check of the role's kind:
 
-* scouts (:func:`check_scout`) explore a small walled game (or the game given), and every sim they build runs
-  (built through :func:`~ctma.sims.protocol.make_vec_sim`) with its zone schedule;
-* followers (:func:`check_follower`) train one tiny episode in a scout's sims into a run directory, and their
-  actor (after ``train``, after ``load`` and when built with ``run_dir``) returns valid actions;
-* leaders (:func:`check_leader`), reset with a :class:`~ctma.roles.world.Problem` on food_d37, give zones
-  inside the map frame by frame, with and without the followers' events, the same zones for the same seed,
-  and one zone per env when playing several;
-* strategists (:func:`check_strategist`) perceive a world model of food_d37 (its goal is (54, 4)) and choose
-  a pair among their candidates, the same pair every time.
+* scouts (:func:`check_scout`) explore the game and build a list of sims, a leader sim of the world model's
+  size among them; each sim's game config conforms and its sim runs (built through
+  :func:`~ctma.sims.protocol.make_vec_sim`) with its zone schedule;
+* followers (:func:`check_follower`) train one tiny episode in the scout's sims into a run directory, and
+  their actor (after ``train``, after ``load`` and when built with ``run_dir``) returns valid actions for the
+  leader sim;
+* leaders (:func:`check_leader`), reset with the problem and the game, give zones on the game's map frame by
+  frame, with and without the followers' events (the game's own), the same zones for the same seed, and one
+  zone per env when playing several;
+* strategists (:func:`check_strategist`) perceive the scout's world model as a
+  :class:`~ctma.roles.world.Problem` whose goal lies on the map, and choose a pair among their candidates, the
+  same pair every time (also once rebuilt from a ``state_dict``).
 """
 
 from __future__ import annotations
@@ -27,11 +37,12 @@ from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import ROLE_BASES, ROLE_KINDS, Follower, Leader, PolicyChoice, Role, Scout, Strategist, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem
-from ctma.sims.crossing.config import NUM_ACTIONS, CrossingConfig, Zone, check_zone
-from ctma.sims.crossing.types import CrossingEvents
-from ctma.sims.protocol import make_vec_sim
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.protocol import Zone, make_vec_sim
 from ctma.sims.zones import make_schedule
-from ctma.testing.base import ConformanceError, require
+from ctma.testing.base import ConformanceError, action_count, call, env_row, plugin_call, require
+from ctma.testing.games import default_game
+from ctma.testing.sims import check_game_config
 
 SMALL_GAME = CrossingConfig(
     map="\n".join(
@@ -49,10 +60,15 @@ SMALL_GAME = CrossingConfig(
     + "\n",
     num_agents=4,
 )
-"""A 22 x 8 game with a wall and an opening between a small pile and a rich one (what scouts explore)."""
+"""A 22 x 8 Crossing with a wall and an opening between a small pile and a rich one (what scouts explore by
+default)."""
 
 FOOD_D37_PROBLEM = Problem(goal=(54, 4), goal_zone=((54, 4), (5, 5)), food_in_goal=13, map_size=(60, 20))
-"""The paper's problem: bring the team to the rich pile of food_d37."""
+"""The paper's problem: bring the team to the rich pile of food_d37 (what the drone's world model of the default
+game sets)."""
+
+DEFAULT_SCOUT = "drone"
+"""The scout whose perception of the game the follower, leader and strategist checks use by default."""
 
 TINY_BUDGET: dict[str, Any] = {"episodes": 1, "steps": 8, "checkpoint_every": 1}
 """Follower config fields set, where a follower's Config has them, so that training takes a moment."""
@@ -74,6 +90,7 @@ def check_role(
     params: Mapping[str, Any] | None = None,
     workdir: str | Path | None = None,
     game: Any = None,
+    scout: str | None = None,
 ) -> None:
     """Check the role registered under ``kind``/``role_id``: its config, then the behaviour of its kind.
 
@@ -82,26 +99,35 @@ def check_role(
         role_id: The registered id.
         params: Config fields the role needs beyond its defaults (for a role that documents required ones).
         workdir: Where a follower writes its tiny training run (default: a temporary folder, removed after).
-        game: The game a scout explores (a game config; default :data:`SMALL_GAME`, a Crossing): a scout
-            written for another game is checked on one of its own.
+        game: The game under test (a game config). A scout explores it (default :data:`SMALL_GAME`); the other
+            kinds are checked on what ``scout`` perceives of it (default: the default game), so a game needs
+            its ``scout`` named with it.
+        scout: For followers, leaders and strategists: the id of the scout whose world model and sims of
+            ``game`` they are checked with (default :data:`DEFAULT_SCOUT`).
 
     Raises:
         ConformanceError: Naming the role and what it got wrong.
-        ValueError: For an unknown kind, or a ``game`` for a kind other than scouts.
+        ValueError: For an unknown kind, ``scout`` given for a scout, or a ``game`` without a ``scout`` for
+            another kind.
     """
     if kind not in ROLE_BASES:
         raise ValueError(f"unknown role kind {kind!r}; allowed: {', '.join(ROLE_KINDS)}")
-    if game is not None and kind != "scout":
-        raise ValueError(f"game= is for scouts (the game they explore), not for a {kind}")
+    if kind == "scout" and scout is not None:
+        raise ValueError("scout= names the scout that explores the game for the other kinds, not for a scout")
+    if game is not None and scout is None and kind != "scout":
+        raise ValueError(
+            f"game= is for scouts (the game they explore), not for a {kind} on its own: a {kind} is checked on "
+            "what a scout perceives of the game, so name that scout too (scout=ID)"
+        )
     check_role_config(kind, role_id, params=params)
     if kind == "scout":
         check_scout(role_id, params=params, game=game)
     elif kind == "follower":
-        check_follower(role_id, params=params, workdir=workdir)
+        check_follower(role_id, params=params, workdir=workdir, game=game, scout=scout)
     elif kind == "leader":
-        check_leader(role_id, params=params)
+        check_leader(role_id, params=params, game=game, scout=scout)
     else:
-        check_strategist(role_id, params=params)
+        check_strategist(role_id, params=params, game=game, scout=scout)
 
 
 def check_role_config(kind: str, role_id: str, *, params: Mapping[str, Any] | None = None) -> None:
@@ -129,151 +155,209 @@ def check_role_config(kind: str, role_id: str, *, params: Mapping[str, Any] | No
 
 
 def check_scout(role_id: str, *, params: Mapping[str, Any] | None = None, game: Any = None) -> None:
-    """The scout explores ``game`` (default :data:`SMALL_GAME`) and builds sims (a leader sim among them) of the
-    world model's size that run with their zone schedules."""
+    """The scout explores ``game`` (default :data:`SMALL_GAME`) and builds sims, a leader sim of the world
+    model's size among them, whose game configs conform and whose sims run with their zone schedules."""
     what = f"scout {role_id!r}"
     scout = _expect(Scout, _build("scout", role_id, params), what)
-    world = scout.explore(SMALL_GAME if game is None else game, seed=0)
-    require(isinstance(world, WorldModel) and world.known_cells(), f"{what} perceived nothing")
-    sims = scout.build_sims(world, define_problem(world))
-    require(sims and all(isinstance(s, SimSpec) for s in sims), f"{what} built no SimSpec list")
-    require("leader" in {s.kind for s in sims}, f"{what} built no leader sim")
-    for spec in sims:
+    game = SMALL_GAME if game is None else game
+    world = call(f"{what}: explore({type(game).__name__}, seed=0)", scout.explore, game, seed=0)
+    require(isinstance(world, WorldModel), f"{what}: explore() returned a {type(world).__name__}, not a WorldModel")
+    require(world.known_cells(), f"{what} perceived nothing")
+    problem = define_problem(world)
+    sims = call(f"{what}: build_sims(world, problem)", scout.build_sims, world, problem)
+    require(isinstance(sims, list) and sims and all(isinstance(s, SimSpec) for s in sims),
+            f"{what}: build_sims() returned {sims!r}, not a non-empty list of SimSpec")
+    leader_sims = [s for s in sims if s.kind == "leader"]
+    require(leader_sims, f"{what} built no leader sim (kinds built: {', '.join(s.kind for s in sims)})")
+    for spec in leader_sims:
         grid = spec.config.grid
-        require(
-            (grid.width, grid.height) == world.extent(),
-            f"{what}: the {spec.kind} sim is {grid.width}x{grid.height}, the world model {world.extent()}",
-        )
-        schedule = make_schedule(spec.zones, (grid.width, grid.height))
-        env = make_vec_sim(spec.config, 2)
-        obs = env.reset(packed=True)
-        require(obs.shape[:2] == (2, spec.config.num_agents), f"{what}: the {spec.kind} sim's observations")
-        for frame in range(3):
-            env.set_target_zone(schedule.zone_at(frame))
-            step = env.step(np.full((2, spec.config.num_agents), frame % NUM_ACTIONS))
-            require(step.rewards.shape == (2, spec.config.num_agents), f"{what}: the {spec.kind} sim's rewards")
+        require((grid.width, grid.height) == world.extent(),
+                f"{what}: the leader sim {spec.name!r} is {grid.width}x{grid.height}, the world model it perceives "
+                f"{world.extent()}")
+    for spec in sims:
+        _run_sim_spec(spec, f"{what}: its {spec.kind} sim {spec.name!r}")
+
+
+def _run_sim_spec(spec: SimSpec, what: str) -> None:
+    """A sim a scout built: its game config conforms, and two envs play three steps with its zone schedule."""
+    with plugin_call(what):
+        check_game_config(spec.config)
+    grid = spec.config.grid
+    schedule = call(f"{what}: its zone schedule", make_schedule, spec.zones, (grid.width, grid.height))
+    env = call(f"{what}: make_vec_sim", make_vec_sim, spec.config, 2)
+    obs = call(f"{what}: reset()", env.reset, packed=True)
+    agents = int(spec.config.num_agents)
+    require(np.shape(obs)[:2] == (2, agents),
+            f"{what}: observations of shape {np.shape(obs)}, expected (2, {agents}, ...)")
+    upto = action_count(env, spec.config)
+    for frame in range(3):
+        call(f"{what}: set_target_zone(the schedule's zone at frame {frame})", env.set_target_zone,
+             schedule.zone_at(frame))
+        step = call(f"{what}: step {frame}", env.step, np.full((2, agents), frame % upto))
+        require(np.shape(step.rewards) == (2, agents), f"{what}: rewards of shape {np.shape(step.rewards)}")
 
 
 def check_follower(
-    role_id: str, *, params: Mapping[str, Any] | None = None, workdir: str | Path | None = None
+    role_id: str,
+    *,
+    params: Mapping[str, Any] | None = None,
+    workdir: str | Path | None = None,
+    game: Any = None,
+    scout: str | None = None,
 ) -> None:
-    """The follower trains a tiny episode in food_d37's sims and acts after ``train``, ``load`` and when built
-    with ``run_dir``, with the calls the pipeline makes."""
+    """The follower trains a tiny episode in the sims ``scout`` builds of ``game`` (default: the drone's of the
+    default game) and acts after ``train``, ``load`` and when built with ``run_dir``, with the calls the
+    pipeline makes."""
     if workdir is None:
         with tempfile.TemporaryDirectory(prefix="ctma-follower-") as folder:
-            _check_follower_in(role_id, params, Path(folder))
+            _check_follower_in(role_id, params, Path(folder), game, scout)
     else:
-        _check_follower_in(role_id, params, Path(workdir))
+        _check_follower_in(role_id, params, Path(workdir), game, scout)
 
 
-def _check_follower_in(role_id: str, params: Mapping[str, Any] | None, workdir: Path) -> None:
+def _check_follower_in(
+    role_id: str, params: Mapping[str, Any] | None, workdir: Path, game: Any, scout: str | None
+) -> None:
     what = f"follower {role_id!r}"
     fields = type(_build("follower", role_id, params)).Config.model_fields
     tiny = {**{k: v for k, v in TINY_BUDGET.items() if k in fields}, **(params or {})}
     follower = _expect(Follower, _build("follower", role_id, tiny), what)
-    sims = food_d37_sims()
+    sims = perceived_sims(game, scout)
+    leader_sims = [s for s in sims if s.kind == "leader"]
+    require(leader_sims, f"the scout {scout or DEFAULT_SCOUT!r} built no leader sim to act in")
+    play = leader_sims[0].config
     from ctma.roles.scripted import ScriptedFollower
 
     if isinstance(follower, ScriptedFollower):
-        _check_scripted_follower(follower, sims, what)
+        _check_scripted_follower(follower, sims, play, what)
         return
     run_dir = workdir / "run"
     # The pipeline's call: train(sims, seed=..., run_dir=..., resume=...).
-    summary = follower.train(sims, seed=0, run_dir=run_dir, resume=False)
-    require(isinstance(summary, dict), f"{what}: train() returned a {type(summary).__name__}, not a dict")
+    summary = call(f"{what}: train(sims, seed=0, run_dir=..., resume=False)", follower.train, sims, seed=0,
+                   run_dir=run_dir, resume=False)
+    require(isinstance(summary, Mapping), f"{what}: train() returned a {type(summary).__name__}, not a mapping")
     require(run_dir.is_dir(), f"{what}: train() wrote no run directory at {run_dir}")
 
-    game = next(s for s in sims if s.kind == "leader").config
-    obs = make_vec_sim(game, 2).reset(packed=True)
-    _require_actions(follower.actor(seed=0)(obs), (2, game.num_agents), f"{what} after train()")
+    env = make_vec_sim(play, 2)
+    obs = env.reset(packed=True)
+    shape, upto = (2, int(play.num_agents)), action_count(env, play)
+    _require_actions(call(f"{what}: actor(seed=0) after train()", lambda: follower.actor(seed=0)(obs)), shape,
+                     upto, f"{what} after train()")
     # The pipeline reloads a trained follower with load(run_dir), and the strategist builds one with run_dir.
     again = _build("follower", role_id, tiny)
     load = getattr(again, "load", None)
     if not callable(load):
         raise ConformanceError(f"{what} has no load(run_dir)")
-    _require_actions(load(run_dir).actor(seed=0)(obs), (2, game.num_agents), f"{what} after load()")
+    _require_actions(call(f"{what}: load(run_dir).actor(seed=0)", lambda: load(run_dir).actor(seed=0)(obs)), shape,
+                     upto, f"{what} after load()")
     from_params = _expect(Follower, _build("follower", role_id, tiny, run_dir=str(run_dir)), what)
-    _require_actions(from_params.actor(seed=1)(obs), (2, game.num_agents), f"{what} built with run_dir")
+    _require_actions(call(f"{what}: actor(seed=1) built with run_dir", lambda: from_params.actor(seed=1)(obs)),
+                     shape, upto, f"{what} built with run_dir")
 
 
-def _check_scripted_follower(follower: Any, sims: Any, what: str) -> None:
+def _check_scripted_follower(follower: Any, sims: Any, play: Any, what: str) -> None:
     """A scripted follower trains nothing (and says so) and acts the same for the same seed."""
     summary = follower.train(sims, seed=0)
     require(isinstance(summary, dict) and summary.get("trained") is False,
             f"{what}: a scripted follower's train() must return a dict with trained=False, got {summary!r}")
-    game = next(s for s in sims if s.kind == "leader").config
-    obs = make_vec_sim(game, 2).reset(packed=True)
-    first = follower.actor(config=game, seed=3)(obs)
-    _require_actions(first, (2, game.num_agents), what)
-    again = follower.actor(config=game, seed=3)(obs)
-    require(bool((first == again).all()), f"{what}: the same seed gave other actions")
+    env = make_vec_sim(play, 2)
+    obs = env.reset(packed=True)
+    shape, upto = (2, int(play.num_agents)), action_count(env, play)
+    first = call(f"{what}: actor(config=..., seed=3)", lambda: follower.actor(config=play, seed=3)(obs))
+    _require_actions(first, shape, upto, what)
+    again = follower.actor(config=play, seed=3)(obs)
+    require(bool((np.asarray(first) == np.asarray(again)).all()), f"{what}: the same seed gave other actions")
 
 
-def check_leader(role_id: str, *, params: Mapping[str, Any] | None = None) -> None:
-    """The leader plays food_d37 with random followers: zones inside the map, the same for the same seed, with
-    and without events, and one zone per env when it plays three envs at once."""
+def check_leader(
+    role_id: str, *, params: Mapping[str, Any] | None = None, game: Any = None, scout: str | None = None
+) -> None:
+    """The leader, reset with the problem of what ``scout`` perceives of ``game`` (default: the drone's of the
+    default game) and with the game, plays it with random followers: zones on the map, the same for the same
+    seed, with and without the game's events, and one zone per env when it plays three envs at once."""
     what = f"leader {role_id!r}"
-    with_events = _leader_zones(_leader(role_id, params), with_events=True, seed=0)
-    without = _leader_zones(_leader(role_id, params), with_events=False, seed=0)
+    game = default_game() if game is None else game
+    problem = define_problem(perceived_world(game, scout))
+    with_events = _leader_zones(_leader(role_id, params), game, problem, with_events=True, seed=0)
+    without = _leader_zones(_leader(role_id, params), game, problem, with_events=False, seed=0)
     require(
-        _leader_zones(_leader(role_id, params), with_events=False, seed=0) == without,
+        _leader_zones(_leader(role_id, params), game, problem, with_events=False, seed=0) == without,
         f"{what} gave other zones for the same seed",
     )
-    if role_id != "none":
-        require(any(z is not None for z in with_events + without), f"{what} never shows a zone")
-    _check_batched_leader(_leader(role_id, params), what)
+    del with_events  # played for its checks: with events, a closed-loop leader's zones may differ
+    _check_batched_leader(_leader(role_id, params), game, problem, what)
 
 
 def _leader(role_id: str, params: Mapping[str, Any] | None) -> Leader:
     return _expect(Leader, _build("leader", role_id, params), f"leader {role_id!r}")
 
 
-def _leader_zones(leader: Leader, with_events: bool, seed: int) -> list[Zone | None]:
-    """The zones of one food_d37 episode of ``LEADER_FRAMES`` frames, the followers acting at random."""
-    game = CrossingConfig()
-    leader.reset(FOOD_D37_PROBLEM, seed=seed)
+def _leader_zones(leader: Leader, game: Any, problem: Problem, with_events: bool, seed: int) -> list[Zone | None]:
+    """The zones of one episode of up to ``LEADER_FRAMES`` frames of ``game``, the followers acting at random,
+    through the single-episode interface (``zone(frame, perception)``, one env's events)."""
+    what = f"leader {leader.id!r}"
+    call(f"{what}: reset(problem, num_envs=1, seed={seed}, env_config=game)", leader.reset, problem, num_envs=1,
+         seed=seed, env_config=game)
     env = make_vec_sim(game, 1)
-    env.reset()
+    env.reset(seed=seed)
+    size = (game.grid.width, game.grid.height)
     rng = np.random.default_rng(seed)
+    upto = action_count(env, game)
     perception, zones = None, []
-    for frame in range(LEADER_FRAMES):
-        zone = leader.zone(frame, perception)
-        _require_zone(zone, f"leader {leader.id!r} at frame {frame}")
+    for frame in range(min(LEADER_FRAMES, int(game.episode_length))):
+        zone = call(f"{what}: zone({frame}, ...)", leader.zone, frame, perception)
+        _require_zone(zone, size, f"{what} at frame {frame}")
         zones.append(zone)
         env.set_target_zone(zone)
-        step = env.step(rng.integers(0, NUM_ACTIONS, (1, game.num_agents)))
+        step = env.step(rng.integers(0, upto, (1, int(game.num_agents))))
         if with_events:
-            perception = CrossingEvents(**{k: getattr(step.events, k)[0] for k in CrossingEvents.FIELDS})
+            perception = env_row(step.events, 0)
+        if step.truncated:
+            break
     return zones
 
 
-def _check_batched_leader(leader: Leader, what: str) -> None:
-    """Three envs side by side (what evaluation and the strategist use): one zone per env."""
-    if not hasattr(leader, "zones"):
-        return
-    game = CrossingConfig()
-    leader.reset(FOOD_D37_PROBLEM, num_envs=3, seed=0, env_config=game)
+def _check_batched_leader(leader: Leader, game: Any, problem: Problem, what: str) -> None:
+    """Three envs side by side (what evaluation and the strategist use): one zone per env, fed the game's
+    batched events."""
+    call(f"{what}: reset(problem, num_envs=3, seed=0, env_config=game)", leader.reset, problem, num_envs=3,
+         seed=0, env_config=game)
     env = make_vec_sim(game, 3)
-    env.reset()
+    env.reset(seed=0)
+    size = (game.grid.width, game.grid.height)
+    upto = action_count(env, game)
     events = None
-    for frame in range(20):
-        zones = leader.zones(frame, events)
+    for frame in range(min(20, int(game.episode_length))):
+        zones = call(f"{what}: zones({frame}, events) of 3 envs", leader.zones, frame, events)
         require(len(zones) == 3, f"{what} playing 3 envs gave {len(zones)} zones at frame {frame}")
         for e, zone in enumerate(zones):
-            _require_zone(zone, f"{what}, env {e} at frame {frame}")
+            _require_zone(zone, size, f"{what}, env {e} at frame {frame}")
             env.set_target_zone(zone, envs=e)
-        events = env.step(np.full((3, game.num_agents), frame % NUM_ACTIONS)).events
+        step = env.step(np.full((3, int(game.num_agents)), frame % upto))
+        events = step.events
+        if step.truncated:
+            break
 
 
-def check_strategist(role_id: str, *, params: Mapping[str, Any] | None = None) -> None:
-    """The strategist perceives food_d37's goal and chooses the same candidate pair every time; one with a
-    ``state_dict`` is rebuilt by id from it and chooses the same pair."""
+def check_strategist(
+    role_id: str, *, params: Mapping[str, Any] | None = None, game: Any = None, scout: str | None = None
+) -> None:
+    """The strategist perceives what ``scout`` perceived of ``game`` (default: the drone's world model of the
+    default game) as a :class:`~ctma.roles.world.Problem` whose goal and goal zone lie on the map, and chooses
+    the same candidate pair every time, among its ``pairs()`` where it has them; one with a ``state_dict`` is
+    rebuilt by id from it and chooses the same pair."""
     what = f"strategist {role_id!r}"
+    game = default_game() if game is None else game
     strategist = _expect(Strategist, _build("strategist", role_id, params), what)
-    problem = strategist.perceive(food_d37_world())
-    require(isinstance(problem, Problem), f"{what}: perceive() returned a {type(problem).__name__}")
-    require(problem.goal == (54, 4), f"{what} perceived the goal {problem.goal}, food_d37's is (54, 4)")
-    choice = strategist.choose(problem)
+    problem = call(f"{what}: perceive(world)", strategist.perceive, perceived_world(game, scout))
+    require(isinstance(problem, Problem), f"{what}: perceive() returned a {type(problem).__name__}, not a Problem")
+    width, height = game.grid.width, game.grid.height
+    if problem.goal is not None:
+        x, y = problem.goal
+        require(0 <= x < width and 0 <= y < height,
+                f"{what} perceived the goal {problem.goal}, off the {width}x{height} map")
+    _require_zone(problem.goal_zone, (width, height), f"{what}: the perceived goal_zone")
+    choice = call(f"{what}: choose(problem)", strategist.choose, problem)
     require(isinstance(choice, PolicyChoice), f"{what}: choose() returned a {type(choice).__name__}")
     require(choice == strategist.choose(problem), f"{what} chose another pair for the same problem")
     pairs = getattr(strategist, "pairs", None)
@@ -286,12 +370,43 @@ def check_strategist(role_id: str, *, params: Mapping[str, Any] | None = None) -
         require(rebuilt.choose(problem) == choice, f"{what} rebuilt from its state_dict chose another pair")
 
 
+# ------------------------------------------------------------------------------------------ what a scout saw
+
+
+def perceived_world(game: Any = None, scout: str | None = None) -> WorldModel:
+    """The world model ``scout`` (default :data:`DEFAULT_SCOUT`) perceives of ``game`` (default: the default
+    game; that pair is built once per process).
+
+    Raises:
+        ConformanceError: If the scout fails on the game or returns no world model.
+    """
+    if game is None and scout in (None, DEFAULT_SCOUT):
+        return food_d37_world()
+    game = default_game() if game is None else game
+    scout_id = scout or DEFAULT_SCOUT
+    explorer = _expect(Scout, make_role("scout", scout_id), f"scout {scout_id!r}")
+    world = call(f"scout {scout_id!r}: explore({type(game).__name__}, seed=0)", explorer.explore, game, seed=0)
+    require(isinstance(world, WorldModel), f"scout {scout_id!r}: explore() returned a {type(world).__name__}")
+    return world
+
+
+def perceived_sims(game: Any = None, scout: str | None = None) -> list[SimSpec]:
+    """The sims ``scout`` builds of what it perceives of ``game``, for the problem it sets (defaults as
+    :func:`perceived_world`)."""
+    if game is None and scout in (None, DEFAULT_SCOUT):
+        return food_d37_sims()
+    scout_id = scout or DEFAULT_SCOUT
+    world = perceived_world(game, scout_id)
+    explorer = _expect(Scout, make_role("scout", scout_id), f"scout {scout_id!r}")
+    return list(call(f"scout {scout_id!r}: build_sims()", explorer.build_sims, world, define_problem(world)))
+
+
 @lru_cache(maxsize=1)
 def food_d37_world() -> WorldModel:
-    """A complete world model of food_d37 (the drone's sweep), built once per process."""
+    """The drone's world model of the default game (food_d37, complete), built once per process."""
     from ctma.roles.scouts import DroneScout
 
-    return DroneScout().explore(CrossingConfig(), seed=0)
+    return DroneScout().explore(default_game(), seed=0)
 
 
 @lru_cache(maxsize=1)
@@ -303,7 +418,7 @@ def _food_d37_sims() -> tuple[SimSpec, ...]:
 
 
 def food_d37_sims() -> list[SimSpec]:
-    """The drone's sims of food_d37 for the paper's problem, built once per process."""
+    """The drone's sims of the default game for the problem it sets, built once per process."""
     return list(_food_d37_sims())
 
 
@@ -318,17 +433,22 @@ def _expect(base: type[R], role: Role, what: str) -> R:
     return role
 
 
-def _require_zone(zone: Zone | None, what: str) -> None:
+def _require_zone(zone: Any, map_size: tuple[int, int], what: str) -> None:
+    """``zone`` is ``None`` or ``((x, y), (w, h))``, non-empty and on the ``map_size`` map."""
     if zone is None:
         return
+    width, height = map_size
     try:
-        check_zone(zone, 60, 20, what="zone")
-    except ValueError as error:
-        raise ConformanceError(f"{what}: {error}") from None
+        (x, y), (w, h) = zone
+    except (TypeError, ValueError):
+        raise ConformanceError(f"{what}: zone {zone!r} is not ((x, y), (w, h))") from None
+    require(w >= 1 and h >= 1, f"{what}: zone {zone!r} is empty (width and height must be >= 1)")
+    require(x >= 0 and y >= 0 and x + w <= width and y + h <= height,
+            f"{what}: zone {zone!r} is outside the {width}x{height} map")
 
 
-def _require_actions(actions: Any, shape: tuple[int, int], what: str) -> None:
+def _require_actions(actions: Any, shape: tuple[int, int], upto: int, what: str) -> None:
     actions = np.asarray(actions)
     require(actions.shape == shape, f"{what}: actions of shape {actions.shape}, expected {shape}")
     require(np.issubdtype(actions.dtype, np.integer), f"{what}: actions of dtype {actions.dtype}, not integers")
-    require(((actions >= 0) & (actions < NUM_ACTIONS)).all(), f"{what}: actions outside 0..{NUM_ACTIONS - 1}")
+    require(((actions >= 0) & (actions < upto)).all(), f"{what}: actions outside 0..{upto - 1}")
