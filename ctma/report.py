@@ -81,16 +81,22 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
     return path
 
 
-def team_gif(leader: Any, actor: Any, game: CrossingConfig, path: Path, every: int = 2, fps: int = 20) -> Path:
+def team_gif(
+    leader: Any, actor: Any, game: CrossingConfig, path: Path, every: int = 2, fps: int = 20
+) -> Path | None:
     """Play one episode of a (leader, follower actor) team on ``game`` and write it as a GIF.
 
     The leader must have been reset for one env; the episode runs in :func:`ctma.eval.episodes.play_episodes`.
+    A game the Crossing's renderer cannot draw (:func:`gif_skipped`) is not played: nothing is written and the
+    result is ``None`` (the report says why).
     """
     from ctma.eval.episodes import EpisodeStep, play_episodes
     from ctma.sims.crossing.render import render_frame, write_video
     from ctma.sims.protocol import make_vec_sim
 
     env = make_vec_sim(game, 1)
+    if gif_skipped(env) is not None:
+        return None
     frames = []
 
     def keep(step: EpisodeStep) -> None:
@@ -100,6 +106,27 @@ def team_gif(leader: Any, actor: Any, game: CrossingConfig, path: Path, every: i
     play_episodes(env, actor, game.episode_length, zones=leader.zone_array, on_step=keep)
     write_video(frames, path, fps=fps)
     return path
+
+
+def gif_skipped(env: Any) -> str | None:
+    """Why a sim's episodes cannot be drawn (``None``: they can): a game whose state the Crossing's renderer
+    does not find (:func:`ctma.sims.crossing.render.missing_state`)."""
+    from ctma.sims.crossing.render import missing_state
+
+    absent = missing_state(env)
+    if not absent:
+        return None
+    game = getattr(getattr(env, "config", None), "vec_sim_id", type(env).__name__)
+    return f"game `{game}` has no renderer: its sim lacks {', '.join(absent)}, which the Crossing's renderer draws"
+
+
+def game_line(game: Any) -> str:
+    """How the report names the actual game: its map file or ``<inline>`` map, or, for a game without map
+    text, its sim's id."""
+    text = getattr(game, "map", None)
+    if isinstance(text, str) and text:
+        return f"map `{text if chr(10) not in text else '<inline>'}`"
+    return f"game `{getattr(game, 'vec_sim_id', type(game).__name__)}`"
 
 
 @dataclass(frozen=True)
@@ -136,7 +163,7 @@ def pipeline_report(data: PipelineReport) -> str:
     lines = [
         f"# CTMA pipeline report: {config.name}",
         "",
-        f"Actual game: map `{config.game.map if chr(10) not in config.game.map else '<inline>'}`, rules "
+        f"Actual game: {game_line(config.game)}, rules "
         f"`{rules if isinstance(rules, str) else 'custom'}`, seed {config.seed}. "
         f"Crossed = ate an apple in region {config.crossed_region}.",
         "",
@@ -187,6 +214,12 @@ def pipeline_report(data: PipelineReport) -> str:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
     if gif is not None:
         lines += ["## The team crossing", "", f"![team]({gif.name})", ""]
+    elif config.evaluation.gif:
+        from ctma.sims.protocol import make_vec_sim
+
+        reason = gif_skipped(make_vec_sim(config.game, 1))
+        if reason is not None:
+            lines += ["## The team crossing", "", f"No GIF: {reason}.", ""]
     return "\n".join(lines) + "\n"
 
 

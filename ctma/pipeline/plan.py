@@ -1,4 +1,5 @@
-"""The whole pipeline config checked before step 1: role ids, role params and every ``train:`` section.
+"""The whole pipeline config checked before step 1: role ids, role params, what each role needs from the game
+(:mod:`ctma.roles.capabilities`) and every ``train:`` section.
 
 :func:`make_plan` builds every role once (that validates its params), validates each ``train`` section into
 the role's own ``TrainConfig`` (:mod:`ctma.roles.trainable`) and the temperature baseline into a training
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ctma import registry
-from ctma.config import ConfigError, StrictModel
+from ctma.config import ConfigError, StrictModel, build
 from ctma.pipeline.config import PipelineConfig, RoleSpec
 from ctma.roles.trainable import LeaderTrainConfig, StrategistLesson, is_trainable, train_settings
 from ctma.seeding import derive_seed
@@ -59,13 +60,14 @@ def role_class(kind: str, spec: RoleSpec) -> type:
 
 
 def check_roles(config: PipelineConfig) -> None:
-    """Fail early on unknown role ids and invalid role params."""
+    """Fail early on unknown role ids, invalid role params and roles that need what the game lacks."""
     from ctma.roles.base import make_role
+    from ctma.roles.capabilities import check_pairing
 
-    checks = [("scout", config.scout), ("strategist", config.strategist)]
-    checks += [("follower", spec) for spec in config.followers]
-    checks += [("leader", spec) for spec in config.leaders]
-    for kind, spec in checks:
+    checks = [("scout", "scout", config.scout), ("strategist", "strategist", config.strategist)]
+    checks += [("follower", f"followers.{i}", spec) for i, spec in enumerate(config.followers)]
+    checks += [("leader", f"leaders.{i}", spec) for i, spec in enumerate(config.leaders)]
+    for kind, where, spec in checks:
         if spec.id not in registry.ids(kind):
             raise ConfigError(
                 f"unknown {kind} id {spec.id!r}; registered {kind}s: {', '.join(registry.ids(kind))} "
@@ -73,9 +75,10 @@ def check_roles(config: PipelineConfig) -> None:
                 "of your own? load the module that registers it: ctma --plugin MODULE_OR_FILE run ...)"
             )
         try:
-            make_role(kind, spec.id, spec.params)
+            role = make_role(kind, spec.id, spec.params)
         except ConfigError as error:
             raise ConfigError(f"{kind} {spec.label!r}: {error}") from None
+        check_pairing(where, kind, spec.id, spec.label, role, config.game, make_role)
 
 
 def trainable_ids(kind: str) -> list[str]:
@@ -158,10 +161,12 @@ def planned_lesson(config: PipelineConfig) -> StrategistLesson:
 
 
 def baseline_train_config(config: PipelineConfig) -> Any:
-    """The training config of the temperature baseline (the paper's pacifist team in the actual game)."""
+    """The training config of the temperature baseline (the paper's pacifist team in the actual game), its
+    crossed metric counted in the pipeline's ``crossed_region`` (the paper's by default, so the Crossing's
+    baseline is the same run; another game's map need not hold the paper's region)."""
     from ctma.training.config import TrainConfig
 
-    return TrainConfig(
+    return build(TrainConfig, dict(
         name="temperature_baseline",
         seed=derive_seed(config.seed, "baseline"),
         episodes=config.baseline.episodes,
@@ -171,4 +176,5 @@ def baseline_train_config(config: PipelineConfig) -> Any:
         zones={"kind": "none"},
         learn={"t0": config.baseline.t0, "lr": config.baseline.lr},
         checkpoint_every=config.baseline.episodes,
-    )
+        crossed_region=config.crossed_region,
+    ))

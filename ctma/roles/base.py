@@ -59,6 +59,9 @@ class Role:
         id: The registry id, set by :func:`register_role` (empty for unregistered classes).
         kind: The registry namespace of the role kind.
         Config: The pydantic model of the role's parameters; subclasses define their own.
+        requires: The capabilities a game must offer for this role (:mod:`ctma.roles.capabilities`: e.g.
+            ``"grid"``, ``"crossing-observations"``); a pipeline pairing it with a game that lacks one is
+            refused before step 1. Undeclared: it needs nothing beyond the sim protocol.
         config: This instance's validated parameters.
 
     Args:
@@ -72,9 +75,16 @@ class Role:
     id: ClassVar[str] = ""
     kind: ClassVar[str] = ""
     Config: ClassVar[type[StrictModel]] = RoleConfig
+    requires: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         self.config = coerce(type(self).Config, config, what=type(self).__name__, copy=True, **overrides)
+
+    def requirements(self) -> dict[str, str]:
+        """What this role needs from a game: each capability, with the part of the role that needs it (``""``:
+        the role itself). The default is the class's :attr:`requires`; a role whose needs depend on its config
+        (a preset that lies on one map, candidates of its own) overrides this."""
+        return dict.fromkeys(sorted(type(self).requires), "")
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(id={self.id!r}, config={self.config!r})"

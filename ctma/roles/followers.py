@@ -19,6 +19,7 @@ from ctma.config import ConfigError, StrictModel, build, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.capabilities import PAPER_TRAJECTORIES, game_capabilities
 from ctma.roles.world import SimSpec
 from ctma.training.config import TrainConfig
 
@@ -56,9 +57,30 @@ class ReinforceFollowerConfig(StrictModel):
         return steps if steps is None else check_like(TrainConfig, "steps", steps)  # type: ignore[no-any-return]
 
 
+def _own_evaluation(env: Any, sims: Sequence[SimSpec]) -> dict[str, Any]:
+    """How a run in a game without the paper's trajectories is evaluated: the baseline protocol, crossed in the
+    sims' goal zone (else the whole map). Nothing for a game that has them: the paper's protocol, as always.
+
+    The default protocol evaluates a follower run on the paper's trajectories, which lie on the paper's 60x20
+    map only; on another game's map its first waypoint would be refused.
+    """
+    if PAPER_TRAJECTORIES in game_capabilities(env):
+        return {}
+    grid = getattr(env, "grid", None)
+    whole = None if grid is None else ((0, 0), (grid.width, grid.height))
+    region = next((s.goal_zone for s in sims if s.goal_zone is not None), whole)
+    if region is None:  # no map and no goal: the game's own region check decides
+        return {"evaluation": {"kind": "baseline"}}
+    return {"crossed_region": region, "evaluation": {"kind": "baseline", "crossed_region": region}}
+
+
 @register_role("follower", "reinforce")
 class ReinforceFollower(Follower):
-    """The paper's follower team: independent CNN policies trained with REINFORCE under a culture."""
+    """The paper's follower team: independent CNN policies trained with REINFORCE under a culture.
+
+    It needs nothing of a game beyond the sim protocol: in a game without the paper's trajectories its run is
+    evaluated by the baseline protocol in the sims' goal zone.
+    """
 
     Config = ReinforceFollowerConfig
 
@@ -90,6 +112,7 @@ class ReinforceFollower(Follower):
         return build(
             TrainConfig,
             {
+                **_own_evaluation(env, chosen),
                 "name": name,
                 "seed": seed,
                 "episodes": cfg.episodes,

@@ -23,7 +23,7 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -34,6 +34,7 @@ from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import action_probs, inverse_cdf_sample
 from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
 from ctma.roles.base import Actor, register_role
+from ctma.roles.capabilities import CROSSING_OBSERVATIONS
 from ctma.sims.crossing.engine import TARGET
 
 
@@ -228,6 +229,13 @@ class HandoffFollower(AssembledFollower):
 
     Config = HandoffFollowerConfig
     config: HandoffFollowerConfig
+
+    # Hiding the zone from the `then` networks clears the Crossing's target-zone bit of the packed views.
+    requires: ClassVar[frozenset[str]] = frozenset({CROSSING_OBSERVATIONS})
+
+    def requirements(self) -> dict[str, str]:
+        """The Crossing's observations, unless the ``then`` networks see the zone (nothing is masked then)."""
+        return {} if self.config.then_sees_zone else super().requirements()
 
     train_instead = "its two teams (reinforce followers) and name them in the strategist's handoff_followers"
 

@@ -33,6 +33,7 @@ class ScriptedFollower(Follower):
     """
 
     actor_class: ClassVar[Callable[..., Actor]]
+    requires: ClassVar[frozenset[str]] = frozenset({"crossing-observations"})  # the actors read its layers
 
     def train(self, sims: Sequence[SimSpec], *, seed: int = 0, **options: Any) -> Mapping[str, Any]:
         """Nothing to learn: returns ``{"trained": False}`` (the pipeline records that)."""

@@ -27,6 +27,7 @@ from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import LEADER_STATE_FORMAT, Leader, register_role
+from ctma.roles.capabilities import GRID
 from ctma.roles.world import Problem
 from ctma.sims.paths import Cell, KnownMap
 from ctma.sims.protocol import GameConfig
@@ -80,6 +81,7 @@ class LeaderBase(Leader):
     """
 
     Config: ClassVar[type[StrictModel]] = LeaderConfig
+    requires: ClassVar[frozenset[str]] = frozenset({GRID})  # prepare() reads the game's map and spawns
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)

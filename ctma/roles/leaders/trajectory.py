@@ -17,6 +17,7 @@ from pydantic import Field, field_validator, model_validator
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import register_role
+from ctma.roles.capabilities import PAPER_TRAJECTORIES
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig
 from ctma.sims.paths import PATH_SHAPES, PathShape, plan_route, shape_via, waypoints_every
 from ctma.sims.zones import PAPER_TRAJECTORY_NAMES, SwitchRule, WaypointTrajectory, paper_trajectory
@@ -123,6 +124,13 @@ class TrajectoryLeader(LeaderBase):
         self.trajectory: WaypointTrajectory | None = None
         if self.config.preset is not None or self.config.waypoints is not None:
             self.trajectory = self._fixed_trajectory()
+
+    def requirements(self) -> dict[str, str]:
+        """The map; a paper preset also needs the paper's trajectories to lie on it."""
+        needs = super().requirements()
+        if self.config.preset is not None:
+            needs[PAPER_TRAJECTORIES] = f"its preset {self.config.preset}"
+        return needs
 
     def _fixed_trajectory(self) -> WaypointTrajectory:
         cfg = self.config

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from ctma.config import ConfigError, coerce
 from ctma.roles.base import GameLike, Scout
+from ctma.roles.capabilities import CROSSING_OBSERVATIONS, GRID
 from ctma.roles.scouts.sims import build_sim_specs
 from ctma.roles.world import (
     Problem,
@@ -157,7 +159,13 @@ def decode_observation(packed: np.ndarray, x: int, y: int, orientation: int) -> 
 
 
 class CrossingScout(Scout):
-    """A scout of the Crossing: shared game handling and :func:`build_sim_specs`."""
+    """A scout of the Crossing: shared game handling and :func:`build_sim_specs`.
+
+    It needs the game's map and the Crossing's cells and observations (its sensors decode them, its sims are
+    Crossing maps): another game is refused before a pipeline's step 1.
+    """
+
+    requires: ClassVar[frozenset[str]] = frozenset({GRID, CROSSING_OBSERVATIONS})
 
     def build_sims(self, world_model: WorldModel, problem: Problem | None = None) -> list[SimSpec]:
         """Sims from :func:`build_sim_specs` with this scout's ``sims`` config (the defaults without one)."""

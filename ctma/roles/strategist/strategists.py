@@ -6,13 +6,14 @@ like the original).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel
-from ctma.roles.base import Actor, PolicyChoice, Strategist, register_role
+from ctma.roles.base import Actor, PolicyChoice, Strategist, make_role, register_role
+from ctma.roles.capabilities import CROSSING_VARIANTS
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
@@ -24,7 +25,7 @@ from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Perc
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import PayoffTable
 from ctma.roles.strategist.training import MasterPolicyTrainConfig, learn_master_policy
-from ctma.roles.trainable import LearnedStrategist, StrategistLesson
+from ctma.roles.trainable import LearnedStrategist, StrategistLesson, is_trainable
 from ctma.roles.world import DEFAULT_WINDOW, Problem
 from ctma.sims.crossing.config import (
     CrossingConfig,
@@ -60,6 +61,20 @@ class _CandidateStrategist(Strategist):
         return {"perceive": "favourability", "window": list(self.config.window),
                 "near_spawn": self.config.near_spawn}
 
+    def requirements(self) -> dict[str, str]:
+        """Its own needs and, unless it learns (a pipeline then hands it the pipeline's candidates, checked as
+        the pipeline's roles), those of the candidates it chooses among."""
+        needs = super().requirements()
+        if is_trainable(type(self)):
+            return needs
+        candidates = self.config.candidates
+        for kind, items in (("leader", candidates.leaders), ("follower", candidates.followers)):
+            for candidate in items:
+                role = make_role(kind, candidate.id, candidate.params)
+                for capability in role.requirements():
+                    needs.setdefault(capability, f"its candidate {kind} {candidate.name!r}")
+        return needs
+
     def pairs(self) -> list[PolicyChoice]:
         """The candidate pairs."""
         return self.config.candidates.pair_list()
@@ -94,6 +109,7 @@ class MasterPolicyStrategist(_CandidateStrategist):
     """
 
     TrainConfig = MasterPolicyTrainConfig
+    requires: ClassVar[frozenset[str]] = frozenset({CROSSING_VARIANTS})  # it learns on Crossing variants
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)

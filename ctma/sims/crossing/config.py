@@ -75,6 +75,10 @@ class CrossingConfig(StrictModel):
 
     vec_sim_id: ClassVar[str] = "crossing-vec-v0"
     """The registry id of the batched engine (:func:`ctma.sims.protocol.make_vec_sim` builds it)."""
+    capabilities: ClassVar[frozenset[str]] = frozenset(
+        {"crossing-observations", "crossing-variants", "paper-trajectories"}
+    )
+    """What the Crossing offers roles beyond the sim protocol (:mod:`ctma.roles.capabilities`)."""
 
     map: str = Field("food_d37", description="a shipped map name, a path to an ASCII map file, or the map text")
     num_agents: int = Field(10, ge=1, le=64)

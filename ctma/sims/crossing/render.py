@@ -71,8 +71,10 @@ def render_frame(vec_env: CrossingVecEnv, env_index: int = 0, cell_size: int = 8
         uint8 array of shape ``frame_shape(width, height, cell_size)``.
 
     Raises:
-        ValueError: If ``cell_size`` or ``env_index`` is out of range.
+        ValueError: If ``cell_size`` or ``env_index`` is out of range, or the sim is not the Crossing's
+            (:func:`check_drawable`).
     """
+    check_drawable(vec_env)
     if not isinstance(cell_size, (int, np.integer)) or not 1 <= cell_size <= 64:
         raise ValueError(f"cell_size must be an integer in 1..64, got {cell_size!r}")
     if not 0 <= env_index < vec_env.num_envs:
@@ -157,6 +159,42 @@ def _draw_outline(frame: np.ndarray, zone: Any, cell_size: int, colour: Sequence
 
 
 TEXT_FLOOR, TEXT_WALL, TEXT_RIVER, TEXT_APPLE, TEXT_ZONE = ".", "#", "R", "O", "+"
+DRAWN_STATE: tuple[str, ...] = (
+    "config.grid.walls", "config.grid.rivers", "config.team_of", "beam_mask", "apple_cells", "apple_values",
+    "positions", "orientations", "target_zone", "num_teams",
+)
+"""What :func:`render_frame` and :func:`render_text` read of a sim: the Crossing engine's public state."""
+
+
+def missing_state(vec_env: Any) -> list[str]:
+    """The parts of :data:`DRAWN_STATE` a sim lacks (empty for the Crossing's engine): another game's sim,
+    whose state is its own, cannot be drawn as a Crossing."""
+    absent = []
+    for path in DRAWN_STATE:
+        holder = vec_env
+        for name in path.split("."):
+            holder = getattr(holder, name, None)
+            if holder is None:
+                absent.append(path)
+                break
+    return absent
+
+
+def check_drawable(vec_env: Any) -> None:
+    """Raise a one-line :class:`ValueError` naming what a sim lacks for the Crossing's renderer.
+
+    Raises:
+        ValueError: If the sim lacks part of :data:`DRAWN_STATE`.
+    """
+    absent = missing_state(vec_env)
+    if absent:
+        game = getattr(getattr(vec_env, "config", None), "vec_sim_id", type(vec_env).__name__)
+        raise ValueError(
+            f"the Crossing's renderer cannot draw a {game} sim: it lacks {', '.join(absent)} (it draws the "
+            "Crossing's engine state only)"
+        )
+
+
 TEXT_AGENTS = ("^>v<", "NESW")
 """Agent glyphs by orientation (UP, RIGHT, DOWN, LEFT): team 0, then every other team."""
 
@@ -169,8 +207,9 @@ def render_text(vec_env: CrossingVecEnv, env_index: int = 0) -> str:
     team 0, ``N E S W`` for the other teams. A last line lists the agents that are tagged out.
 
     Raises:
-        ValueError: If ``env_index`` is out of range.
+        ValueError: If ``env_index`` is out of range, or the sim is not the Crossing's (:func:`check_drawable`).
     """
+    check_drawable(vec_env)
     if not 0 <= env_index < vec_env.num_envs:
         raise ValueError(f"env_index {env_index} out of range 0..{vec_env.num_envs - 1}")
     width, height = vec_env.width, vec_env.height
