@@ -147,6 +147,10 @@ class GatheringConfig(StrictModel):
         return [(int(x), int(y)) for x, y in spawns]
 
     num_teams: ClassVar[int] = 1
+    observation_layers: ClassVar[int] = 7
+    """The unpacked observation's layers (bits 4..6 stay 0): the learners size their networks by it."""
+    num_actions: ClassVar[int] = 8
+    """Actions 0..3 move, 4..7 stay."""
 
     @property
     def team_of(self) -> list[int]:

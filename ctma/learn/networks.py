@@ -45,13 +45,33 @@ Two forms:
 Layers that are zero in every sample of a batch (e.g. rivers, banned zone, other teams in the paper's games)
 contribute exactly nothing to the first convolution and get exactly zero weight gradients, so the batched
 module skips them; results match the full computation to float rounding.
+
+**Shapes come from the game.** The sizes above are the Crossing's (7 layers, 8 actions, a 10 x 20 view). Every
+size is a parameter (``in_layers``, ``num_actions``, ``view_width``, ``view_depth``): a trainer reads them from
+the game it trains on (:func:`ctma.sims.protocol.game_shapes`), and :func:`check_shapes` refuses bad ones in one
+line. Two choices make the network fit any game:
+
+* **Layers.** Observations come *packed* — an integer per cell, bit k = layer k — or *unpacked*, one channel
+  per layer (``(..., L, W, D)`` of any real dtype, e.g. a game whose layers are not 0/1). ``uint8`` is the fast
+  path for up to 8 layers (the Crossing's engine packs that way, and a rollout stores one byte per cell);
+  more layers pack into ``int16``, ``int32`` or ``int64`` (up to 16, 32 or 64 layers; the unsigned types are
+  read as the signed ones of their size), which keeps a stored rollout ``L / 8`` times smaller than the
+  unpacked layers and unpacks with the same shift-and-mask. A game may hand out either form.
+* **Small views.** The stride-2 ``conv2`` halves each side, and the unpadded ``conv3`` takes two more cells
+  off: a side of fewer than :data:`PAPER_MIN_SIDE` (8) cells would leave fewer than 2 positions (7 leaves 1,
+  and a 1 x 1 channel under a norm carries no information, or fails at batch size one). Along such a side
+  ``conv2`` strides 1 with padding 2 instead (``s -> s + 1 -> s - 1``), so every side of at least
+  :data:`MIN_VIEW_SIDE` (3) cells keeps at least 2 positions after every norm. The kernels, and so the
+  parameter shapes apart from the head and the order of the initial draws, are the paper's for every view;
+  sides of 8 cells or more (the Crossing's 10 x 20) get exactly the paper's network.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping, Sequence
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import torch
@@ -59,34 +79,174 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from ctma.seeding import torch_generator
+from ctma.sims.protocol import game_shapes
 
 NormKind = Literal["instance", "none"]
 NORM_KINDS = ("instance", "none")
 NORM_EPS = 1e-5
 NUM_LAYERS = 7
+"""The paper's (the Crossing's) observation layers: the default of the network classes, not of a game."""
 NUM_ACTIONS = 8
+"""The paper's (the Crossing's) action count."""
 VIEW_WIDTH = 10
+"""The paper's (the Crossing's) view: 10 cells across ..."""
 VIEW_DEPTH = 20
+"""... and 20 deep."""
 HIDDEN = 16
+MIN_VIEW_SIDE = 3
+"""The smallest view side the network takes: every side keeps >= 2 positions after every convolution."""
+MIN_ACTIONS = 2
+"""The fewest actions a policy chooses between (with one there is nothing to learn)."""
+PAPER_MIN_SIDE = 8
+"""The smallest side along which the paper's stride-2 ``conv2`` leaves >= 2 positions after ``conv3``."""
 
-# (name, kernel, stride, padding) of the three convolutions.
-_CONVS = (("conv1", 3, 1, 1), ("conv2", 4, 2, 1), ("conv3", 3, 1, 0))
+# (name, kernel) of the three convolutions; their strides and paddings come from the view (:func:`conv_layers`).
+_KERNELS = (("conv1", 3), ("conv2", 4), ("conv3", 3))
+_PACKED_BITS = {torch.uint8: 8, torch.int16: 16, torch.int32: 32, torch.int64: 64}
+"""The integer dtypes packed observations may have, and the layers each holds (bit k = layer k)."""
+_SIGNED_OF = {torch.uint16: torch.int16, torch.uint32: torch.int32, torch.uint64: torch.int64}
+"""Unsigned packings are read through the signed type of their size: ``(x >> k) & 1`` is the same bit."""
+
+
+@dataclass(frozen=True)
+class ConvLayer:
+    """One convolution of the network: its name, square kernel and per-side (width, depth) stride and padding."""
+
+    name: str
+    kernel: int
+    stride: tuple[int, int]
+    padding: tuple[int, int]
 
 
 def _conv_out(size: int, kernel: int, stride: int, padding: int) -> int:
     return (size + 2 * padding - kernel) // stride + 1
 
 
-def feature_shape(view_width: int = VIEW_WIDTH, view_depth: int = VIEW_DEPTH) -> tuple[int, int]:
-    """Spatial shape after the three convolutions ((3, 8) for the paper's 10 x 20 view)."""
-    w, d = view_width, view_depth
-    for _, k, s, p in _CONVS:
-        w, d = _conv_out(w, k, s, p), _conv_out(d, k, s, p)
-    if w < 1 or d < 1:
+def _conv2_side(side: int) -> tuple[int, int]:
+    """(stride, padding) of ``conv2`` along a side of ``side`` cells: the paper's (2, 1) where it leaves >= 2
+    positions after ``conv3``, else (1, 2) (see "Small views" in the module doc)."""
+    return (2, 1) if side >= PAPER_MIN_SIDE else (1, 2)
+
+
+def conv_layers(view_width: int = VIEW_WIDTH, view_depth: int = VIEW_DEPTH) -> tuple[ConvLayer, ...]:
+    """The three convolutions for a ``view_width`` x ``view_depth`` view (the paper's for sides >= 8).
+
+    Raises:
+        ValueError: If a side is below :data:`MIN_VIEW_SIDE` (one line naming the smallest view taken).
+    """
+    check_view(view_width, view_depth)
+    (sw, pw), (sd, pd) = _conv2_side(view_width), _conv2_side(view_depth)
+    return (
+        ConvLayer("conv1", 3, (1, 1), (1, 1)),
+        ConvLayer("conv2", 4, (sw, sd), (pw, pd)),
+        ConvLayer("conv3", 3, (1, 1), (0, 0)),
+    )
+
+
+def check_view(view_width: int, view_depth: int) -> None:
+    """Raise a one-line ``ValueError`` unless both sides are integers >= :data:`MIN_VIEW_SIDE`."""
+    for name, side in (("view_width", view_width), ("view_depth", view_depth)):
+        if isinstance(side, bool) or not isinstance(side, (int, np.integer)):
+            raise ValueError(f"{name} must be an integer number of cells, got {side!r}")
+    if min(view_width, view_depth) < MIN_VIEW_SIDE:
         raise ValueError(
-            f"a {view_width}x{view_depth} view is too small for the paper's network (needs >= 4x4)"
+            f"a {view_width}x{view_depth} view is too small for the paper's network: it takes views from "
+            f"{MIN_VIEW_SIDE}x{MIN_VIEW_SIDE} up (both view_width and view_depth >= {MIN_VIEW_SIDE})"
         )
+
+
+def check_shapes(in_layers: int, num_actions: int, view_width: int, view_depth: int) -> None:
+    """Raise a one-line ``ValueError`` naming the first size the network cannot take and what it takes.
+
+    The network takes >= 1 observation layer, >= :data:`MIN_ACTIONS` actions and views from
+    :data:`MIN_VIEW_SIDE` x :data:`MIN_VIEW_SIDE` up.
+    """
+    for name, value, low, why in (
+        ("in_layers", in_layers, 1, "the observation layers"),
+        ("num_actions", num_actions, MIN_ACTIONS, "a policy chooses between actions"),
+    ):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low} ({why}), got {value!r}")
+    check_view(view_width, view_depth)
+
+
+def feature_shape(view_width: int = VIEW_WIDTH, view_depth: int = VIEW_DEPTH) -> tuple[int, int]:
+    """Spatial shape after the three convolutions ((3, 8) for the paper's 10 x 20 view; >= 2 x 2 for any view
+    the network takes, see "Small views" in the module doc).
+
+    Raises:
+        ValueError: If a side is below :data:`MIN_VIEW_SIDE`.
+    """
+    w, d = view_width, view_depth
+    for layer in conv_layers(view_width, view_depth):
+        w = _conv_out(w, layer.kernel, layer.stride[0], layer.padding[0])
+        d = _conv_out(d, layer.kernel, layer.stride[1], layer.padding[1])
     return w, d
+
+
+def packed_capacity(dtype: torch.dtype) -> int | None:
+    """The layers a packed observation of ``dtype`` holds (8 for uint8, 16 / 32 / 64 for the wider integers), or
+    None if ``dtype`` is not a packing."""
+    return _PACKED_BITS.get(_SIGNED_OF.get(dtype, dtype))
+
+
+def observations_tensor(obs: np.ndarray | Tensor) -> Tensor:
+    """Observations as a tensor the network reads: unsigned wide packings are viewed as their signed type
+    (torch shifts those), everything else is kept as it is (no copy)."""
+    if isinstance(obs, np.ndarray):
+        if obs.dtype in (np.uint16, np.uint32, np.uint64):
+            obs = obs.view(f"int{obs.dtype.itemsize * 8}")
+        return torch.from_numpy(np.ascontiguousarray(obs))
+    signed = _SIGNED_OF.get(obs.dtype)
+    return obs if signed is None else obs.view(signed)
+
+
+class NetworkSizes(TypedDict):
+    """A network's sizes, as keyword arguments of :class:`PaperPolicy` and :class:`BatchedTeamPolicy`."""
+
+    in_layers: int
+    num_actions: int
+    view_width: int
+    view_depth: int
+
+
+def game_network_sizes(game: Any) -> NetworkSizes:
+    """The network sizes a game declares (``in_layers``, ``num_actions``, ``view_width``, ``view_depth``), as
+    keyword arguments of :class:`PaperPolicy` and :class:`BatchedTeamPolicy`.
+
+    Args:
+        game: A game config or a batched sim (see :func:`ctma.sims.protocol.game_shapes`).
+
+    Raises:
+        ValueError: In one line naming the game, if it declares shapes the protocol or this network does not
+            take (e.g. ``GridConfig: a 2x2 view is too small for the paper's network: it takes views from 3x3
+            up ...``).
+    """
+    shapes = game_shapes(game)
+    sizes = NetworkSizes(
+        in_layers=shapes.observation_layers,
+        num_actions=shapes.num_actions,
+        view_width=shapes.view_width,
+        view_depth=shapes.view_depth,
+    )
+    try:
+        check_shapes(**sizes)
+    except ValueError as error:
+        config = getattr(game, "config", None)
+        raise ValueError(f"{type(game if config is None else config).__name__}: {error}") from None
+    return sizes
+
+
+def unpack_layers(obs: np.ndarray, num_layers: int, packed: bool) -> np.ndarray:
+    """Float32 ``(..., L, W, D)`` layers of observations: packed ``(..., W, D)`` integers (bit k = layer k) are
+    unpacked, unpacked ones are cast. The input of :class:`PaperPolicy`."""
+    array = np.asarray(obs)
+    if not packed:
+        return array.astype(np.float32)
+    if array.dtype.kind == "u" and array.dtype.itemsize > 1:
+        array = array.view(f"int{array.dtype.itemsize * 8}")  # as observations_tensor reads them
+    shifts = np.arange(num_layers, dtype=array.dtype).reshape(num_layers, 1, 1)
+    return ((array[..., None, :, :] >> shifts) & 1).astype(np.float32)
 
 
 def policy_generator(seed: int, network: int = 0) -> torch.Generator:
@@ -109,10 +269,11 @@ def parameter_shapes(
     """Parameter names (``PaperPolicy.state_dict`` keys) and shapes of one network, in initialisation
     order."""
     _check_norm(norm)
+    check_shapes(in_layers, num_actions, view_width, view_depth)
     fw, fd = feature_shape(view_width, view_depth)
     shapes: dict[str, tuple[int, ...]] = {}
     in_ch = in_layers
-    for i, (name, k, _, _) in enumerate(_CONVS, 1):
+    for i, (name, k) in enumerate(_KERNELS, 1):
         shapes[f"{name}.weight"] = (HIDDEN, in_ch, k, k)
         shapes[f"{name}.bias"] = (HIDDEN,)
         if norm == "instance":
@@ -174,7 +335,12 @@ class PaperPolicy(nn.Module):
         generator: Draw the parameters from this generator instead of ``seed``/``network``.
         norm: ``"instance"`` (the original's train-mode BatchNorm on batch 1) or ``"none"``.
         stable_norm: Normalise constant channels to exactly 0 (see the module doc).
-        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
+        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20; a
+            trainer takes a game's from :func:`ctma.sims.protocol.game_shapes`). ``conv2``'s stride and padding
+            follow the view (see "Small views" in the module doc).
+
+    Raises:
+        ValueError: For sizes the network cannot take (:func:`check_shapes`), in one line.
     """
 
     def __init__(
@@ -192,10 +358,12 @@ class PaperPolicy(nn.Module):
     ) -> None:
         super().__init__()
         _check_norm(norm)
+        check_shapes(in_layers, num_actions, view_width, view_depth)
         self.norm_kind = norm
-        self.conv1 = nn.Conv2d(in_layers, HIDDEN, 3, stride=1, padding=1)
-        self.conv2 = nn.Conv2d(HIDDEN, HIDDEN, 4, stride=2, padding=1)
-        self.conv3 = nn.Conv2d(HIDDEN, HIDDEN, 3, stride=1, padding=0)
+        conv1, conv2, conv3 = conv_layers(view_width, view_depth)
+        self.conv1 = nn.Conv2d(in_layers, HIDDEN, conv1.kernel, stride=conv1.stride, padding=conv1.padding)
+        self.conv2 = nn.Conv2d(HIDDEN, HIDDEN, conv2.kernel, stride=conv2.stride, padding=conv2.padding)
+        self.conv3 = nn.Conv2d(HIDDEN, HIDDEN, conv3.kernel, stride=conv3.stride, padding=conv3.padding)
         if norm == "instance":
             # With stable_norm the norm after the unpadded conv3 is shifted (see "Constant channels").
             self.norm1 = nn.InstanceNorm2d(HIDDEN, eps=NORM_EPS, affine=True)
@@ -220,7 +388,7 @@ class PaperPolicy(nn.Module):
         return F.conv2d(x, conv.weight, conv.bias if self.conv_bias else None, conv.stride, conv.padding)
 
     def forward(self, obs: Tensor) -> Tensor:
-        """Logits (B, num_actions) of float observations (B, 7, W, D)."""
+        """Logits (B, num_actions) of float observations (B, in_layers, W, D)."""
         h = torch.relu(self.norm1(self._conv(self.conv1, obs)))
         h = torch.relu(self.norm2(self._conv(self.conv2, h)))
         h = torch.relu(self.norm3(self._conv(self.conv3, h)))
@@ -235,7 +403,11 @@ _SHIFTS = torch.arange(8, dtype=torch.uint8)
 
 
 def active_layers(obs: Tensor | np.ndarray, packed: bool, num_layers: int = NUM_LAYERS) -> list[int]:
-    """Indices of the observation layers that are non-zero somewhere in ``obs`` (at least one index)."""
+    """Indices of the observation layers that are non-zero somewhere in ``obs`` (at least one index).
+
+    Packed observations may be any packing (:func:`packed_capacity`); a signed one's top bit is read as a layer
+    too (Python's ``>>`` of a negative int keeps two's-complement bits).
+    """
     if packed:
         array = obs.numpy() if isinstance(obs, Tensor) else np.asarray(obs)
         bits = int(np.bitwise_or.reduce(array.reshape(-1))) if array.size else 0
@@ -270,10 +442,15 @@ class BatchedTeamPolicy(nn.Module):
         share_parameters: One network for all M members.
         members_per_network: Members per shared network (M must be a multiple); ignored if
             ``share_parameters``.
-        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20).
+        in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20; a
+            trainer takes a game's from :func:`ctma.sims.protocol.game_shapes`). Observations may be packed
+            (uint8 for up to 8 layers, int16 / int32 / int64 beyond) or unpacked (see the module doc).
         skip_empty_layers: Skip observation layers that are zero in the whole batch (exact; see the module
             doc).
         stable_norm: Normalise constant channels to exactly 0 (see the module doc).
+
+    Raises:
+        ValueError: For sizes the network cannot take (:func:`check_shapes`), in one line.
     """
 
     def __init__(
@@ -315,6 +492,7 @@ class BatchedTeamPolicy(nn.Module):
         self.skip_empty_layers = skip_empty_layers
         self.stable_norm = stable_norm
         self._shapes = parameter_shapes(norm, in_layers, num_actions, view_width, view_depth)
+        self._convs = conv_layers(view_width, view_depth)
         self._names = {name: name.replace(".", "_") for name in self._shapes}
         for name, shape in self._shapes.items():
             self.register_parameter(self._names[name], nn.Parameter(torch.zeros(self.num_networks, *shape)))
@@ -428,10 +606,15 @@ class BatchedTeamPolicy(nn.Module):
     def from_network_states(
         cls, states: Sequence[Mapping[str, Tensor]], members_per_network: int = 1, **kwargs: object
     ) -> BatchedTeamPolicy:
-        """A policy whose networks are the given ``PaperPolicy`` state dicts (norm is inferred)."""
+        """A policy whose networks are the given ``PaperPolicy`` state dicts (norm, ``in_layers`` and
+        ``num_actions`` are inferred from them unless given; the view must be given unless it is the paper's)."""
         if not states:
             raise ValueError("states must hold at least one network")
         norm = "instance" if "norm1.weight" in states[0] else "none"
+        first = states[0]
+        if "conv1.weight" in first and "head.weight" in first:  # else the key check below names what is missing
+            kwargs.setdefault("in_layers", int(torch.as_tensor(first["conv1.weight"]).shape[1]))
+            kwargs.setdefault("num_actions", int(torch.as_tensor(first["head.weight"]).shape[0]))
         policy = cls(
             len(states) * members_per_network,
             norm=norm,
@@ -446,7 +629,8 @@ class BatchedTeamPolicy(nn.Module):
     # -------------------------------------------------------------------------------------------------
     # forward
     def forward(self, obs: Tensor) -> Tensor:
-        """Logits (M, B, A) of observations (M, B, 7, W, D) float or (M, B, W, D) packed uint8."""
+        """Logits (M, B, A) of observations (M, B, L, W, D) unpacked or (M, B, W, D) packed (see the module
+        doc)."""
         return self.forward_batch_major(obs.transpose(0, 1)).transpose(0, 1)
 
     def log_probs(self, obs: Tensor, temperature: float | Tensor = 1.0) -> Tensor:
@@ -455,16 +639,12 @@ class BatchedTeamPolicy(nn.Module):
         return torch.log_softmax(logits / _member_column(temperature, logits, member_dim=0), dim=-1)
 
     def forward_batch_major(self, obs: Tensor) -> Tensor:
-        """Logits (B, M, A) of batch-major observations (B, M, 7, W, D) float or (B, M, W, D) packed uint8.
+        """Logits (B, M, A) of batch-major observations (B, M, L, W, D) unpacked or (B, M, W, D) packed.
 
         This is the layout the engine produces (envs first), so rollouts and updates avoid a transpose.
         """
-        packed = obs.dtype == torch.uint8 and obs.dim() == 4
-        if not packed and obs.dim() != 5:
-            raise ValueError(
-                f"observations must be (B, M, {self.in_layers}, W, D) float or (B, M, W, D) uint8, "
-                f"got {tuple(obs.shape)} {obs.dtype}"
-            )
+        obs = observations_tensor(obs)
+        packed = self._check_observations(obs, "M")
         batch, members = obs.shape[:2]
         if members != self.num_members:
             raise ValueError(f"observations have {members} members, the policy has {self.num_members}")
@@ -484,7 +664,7 @@ class BatchedTeamPolicy(nn.Module):
         return logits
 
     def forward_groups(self, obs: Tensor, networks: Tensor) -> Tensor:
-        """Logits (B, G, A) of observations (B, G, 7, W, D) float or (B, G, W, D) packed uint8, where column g
+        """Logits (B, G, A) of observations (B, G, L, W, D) unpacked or (B, G, W, D) packed, where column g
         is evaluated by network ``networks[g]``.
 
         A network may evaluate several columns (its samples spread over them) or none: this is how an update
@@ -496,18 +676,37 @@ class BatchedTeamPolicy(nn.Module):
             obs: The observations, ``B`` samples in each of ``G`` columns.
             networks: int64 (G,), the network index of each column.
         """
-        packed = obs.dtype == torch.uint8 and obs.dim() == 4
-        if not packed and obs.dim() != 5:
-            raise ValueError(
-                f"observations must be (B, G, {self.in_layers}, W, D) float or (B, G, W, D) uint8, "
-                f"got {tuple(obs.shape)} {obs.dtype}"
-            )
+        obs = observations_tensor(obs)
+        packed = self._check_observations(obs, "G")
         networks = torch.as_tensor(networks, dtype=torch.int64)
         if networks.dim() != 1 or len(networks) != obs.shape[1]:
             raise ValueError(f"networks must be (G,) = ({obs.shape[1]},), got {tuple(networks.shape)}")
         if len(networks) and not 0 <= int(networks.min()) <= int(networks.max()) < self.num_networks:
             raise ValueError(f"network indices must be in 0..{self.num_networks - 1}")
         return self._grouped_forward(obs, packed, networks)
+
+    def _check_observations(self, obs: Tensor, column: str) -> bool:
+        """Whether ``obs`` is packed; a one-line ``ValueError`` unless it is a form this policy reads."""
+        layers = self.in_layers
+        expected = (
+            f"observations must be (B, {column}, {layers}, W, D) unpacked or (B, {column}, W, D) packed "
+            f"({'uint8, ' if layers <= 8 else ''}int16, int32 or int64 holding bit k = layer k)"
+        )
+        if obs.dim() == 4:
+            capacity = packed_capacity(obs.dtype)
+            if capacity is None:
+                raise ValueError(f"{expected}, got {tuple(obs.shape)} {obs.dtype}")
+            if capacity < layers:
+                raise ValueError(
+                    f"packed {obs.dtype} observations hold {capacity} layers, the policy takes {layers}: pack "
+                    "them into a wider integer (int16, int32, int64) or pass them unpacked"
+                )
+            return True
+        if obs.dim() != 5:
+            raise ValueError(f"{expected}, got {tuple(obs.shape)} {obs.dtype}")
+        if obs.shape[2] != layers:
+            raise ValueError(f"observations have {obs.shape[2]} layers, the policy takes {layers}")
+        return False
 
     def _grouped_forward(self, obs: Tensor, packed: bool, networks: Tensor | None = None) -> Tensor:
         n, k = obs.shape[:2]
@@ -523,23 +722,29 @@ class BatchedTeamPolicy(nn.Module):
         # Unpack to channels-last (N, W, D, K, C) float, seen as a (N, K*C, W, D) channels-last tensor.
         if packed:
             x = obs.permute(0, 2, 3, 1).contiguous().unsqueeze(-1)
-            x = ((x >> weights["shifts"]) & 1).to(dtype)
+            shifts = weights["shifts"]
+            if shifts is None or obs.dtype != torch.uint8:  # a wider packing shifts in its own dtype
+                shifts = torch.tensor(layers, dtype=obs.dtype, device=obs.device)
+            x = ((x >> shifts) & 1).to(dtype)
         else:
             x = obs if c == self.in_layers else obs[:, :, list(layers)]
             x = x.to(dtype).permute(0, 3, 4, 1, 2).contiguous()
         x = x.view(n, w, d, k * c).permute(0, 3, 1, 2)
-        h = F.conv2d(x, weights["conv1.weight"], weights["conv1.bias"], padding=1, groups=k)
+        conv1 = self._convs[0]
+        h = F.conv2d(
+            x, weights["conv1.weight"], weights["conv1.bias"], conv1.stride, conv1.padding, groups=k
+        )
         h = self._norm_relu(h.contiguous(), weights, 1, shift=False)
-        for i, (name, _, stride, padding) in enumerate(_CONVS[1:], 2):
+        for i, layer in enumerate(self._convs[1:], 2):
             h = F.conv2d(
                 h,
-                weights[f"{name}.weight"],
-                weights[f"{name}.bias"],
-                stride=stride,
-                padding=padding,
+                weights[f"{layer.name}.weight"],
+                weights[f"{layer.name}.bias"],
+                stride=layer.stride,
+                padding=layer.padding,
                 groups=k,
             )
-            h = self._norm_relu(h, weights, i, shift=padding == 0)
+            h = self._norm_relu(h, weights, i, shift=layer.padding == (0, 0))
         features = h.reshape(n, k, -1).transpose(0, 1)  # (K, N, F)
         logits = torch.baddbmm(weights["head.bias"], features, weights["head.weight"])  # (K, N, A)
         return logits.transpose(0, 1)
@@ -570,12 +775,13 @@ class BatchedTeamPolicy(nn.Module):
         # doc).
         conv_bias = not (self.norm_kind == "instance" and self.stable_norm)
         weights: dict[str, Tensor | None] = {
-            "shifts": _SHIFTS[list(layers)].to(w1.device),
+            # The uint8 path's shifts (a wider packing makes its own, in its dtype: see _grouped_forward).
+            "shifts": _SHIFTS[list(layers)].to(w1.device) if max(layers) < 8 else None,
             "conv1.weight": w1.reshape(k * HIDDEN, c, 3, 3),
             "head.weight": stacked("head.weight").transpose(1, 2),
             "head.bias": stacked("head.bias").unsqueeze(1),
         }
-        for name, kernel, _, _ in _CONVS:
+        for name, kernel in _KERNELS:
             if name != "conv1":
                 weights[f"{name}.weight"] = stacked(f"{name}.weight").reshape(
                     k * HIDDEN, HIDDEN, kernel, kernel

@@ -5,10 +5,15 @@ E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's age
 Each step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by
 inverse CDF from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples
 never depend on the other runs in the batch.
+
+Shapes are the game's: a rollout stores the observations as the sim returns them for ``packed=True`` (integers
+``(E, N, W, D)`` with bit k = layer k, or unpacked layers ``(E, N, L, W, D)``; see
+:class:`~ctma.sims.protocol.GameConfig`) and samples among the policy's ``num_actions`` actions.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -17,7 +22,7 @@ import numpy as np
 import torch
 
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
-from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.networks import BatchedTeamPolicy, observations_tensor
 from ctma.sims.crossing.config import Zone
 from ctma.sims.crossing.types import CrossingEvents
 
@@ -35,7 +40,8 @@ class Rollout:
     """One synchronous batch of episodes (T steps in E envs of N agents).
 
     Attributes:
-        observations: uint8 (T, E, N, W, D), packed: the observation each step's action was chosen from.
+        observations: (T, E, N, W, D) packed (uint8 for the Crossing), or (T, E, N, L, W, D) for a sim that
+            hands out unpacked layers: the observation each step's action was chosen from, as the sim gave it.
         actions: int64 (T, E, N), as sampled (the env replaces those of tagged agents by NOOP).
         env_rewards: float32 (T, E, N), the env's rewards (apples, river penalty).
         culture_rewards: float32 (T, E, N), the culture's shaped rewards.
@@ -106,10 +112,10 @@ def sample_runs(probs: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.nd
 
 
 def _to_batch_major(obs: np.ndarray, runs: int) -> torch.Tensor:
-    """(E, N, W, D) env-major (e = r * B + b) -> (B, R * N, W, D) for the policy."""
+    """(E, N, ...) env-major (e = r * B + b) -> (B, R * N, ...) for the policy."""
     e, n = obs.shape[:2]
     b = e // runs
-    x = torch.from_numpy(np.ascontiguousarray(obs))
+    x = observations_tensor(obs)
     if runs == 1:
         return x
     return x.reshape(runs, b, n, *x.shape[2:]).transpose(0, 1).reshape(b, runs * n, *x.shape[2:])
@@ -123,8 +129,8 @@ def action_probs(
     runs: int,
     zero_logits: ZeroObservationLogits | None = None,
 ) -> np.ndarray:
-    """Probabilities (R, B, N, A) of packed env observations (E, N, W, D) under per-member temperatures
-    (M,).
+    """Probabilities (R, B, N, A) of env observations (E, N, W, D) packed or (E, N, L, W, D) under per-member
+    temperatures (M,).
 
     With ``zero_logits`` only the members that see something in at least one of their B envs go through the
     networks; the others (tagged in every env) take their network's logits of the all-zero observation from
@@ -159,7 +165,11 @@ class ZeroObservationLogits:
     def __init__(self, policy: BatchedTeamPolicy) -> None:
         self.policy = policy
         device = policy.device
-        zeros = torch.zeros(1, policy.num_networks, policy.view_width, policy.view_depth, dtype=torch.uint8)
+        view = (policy.view_width, policy.view_depth)
+        if policy.in_layers <= 8:  # packed uint8, the Crossing's form: the logits its rollouts always used
+            zeros = torch.zeros(1, policy.num_networks, *view, dtype=torch.uint8)
+        else:  # no uint8 packing holds the layers; all-zero layers are the same observation
+            zeros = torch.zeros(1, policy.num_networks, policy.in_layers, *view)
         networks = torch.arange(policy.num_networks, device=device)
         with torch.no_grad():
             self.logits = policy.forward_groups(zeros.to(device), networks)[0]  # (K, A)
@@ -170,7 +180,7 @@ class ZeroObservationLogits:
 
     @torch.no_grad()
     def forward(self, batch: torch.Tensor) -> torch.Tensor:
-        """Logits (B, M, A) of packed batch-major observations (B, M, W, D) on the CPU."""
+        """Logits (B, M, A) of batch-major observations (B, M, W, D) packed or (B, M, L, W, D) on the CPU."""
         members = batch.shape[1]
         active = batch.reshape(batch.shape[0], members, -1).any(dim=2).any(dim=0)  # (M,)
         device = self.policy.device
@@ -294,7 +304,7 @@ def collect_rollout(
 
     obs = env.reset(packed=True)
     reset_cultures(cultures)
-    stored_obs = np.empty((steps, *obs.shape), dtype=np.uint8)
+    stored_obs = np.empty((steps, *obs.shape), dtype=obs.dtype)  # as the sim gives them (uint8: the Crossing)
     actions = np.empty((steps, num_envs, num_agents), dtype=np.int64)
     env_rewards = np.empty((steps, num_envs, num_agents), dtype=np.float32)
     culture_rewards = np.zeros((steps, num_envs, num_agents), dtype=np.float32)
@@ -346,7 +356,7 @@ def _per_run_cultures(culture: Any, runs: int) -> list[CultureCallable | None] |
 
 def _apply_cultures(
     cultures: list[CultureCallable | None],
-    events: CrossingEvents,
+    events: Any,
     rewards: np.ndarray,
     out: np.ndarray,
     per_run: int,
@@ -358,12 +368,23 @@ def _apply_cultures(
         if fn is None:
             continue
         sl = slice(r * per_run, (r + 1) * per_run)
-        sub = CrossingEvents(**{name: getattr(events, name)[sl] for name in CrossingEvents.FIELDS})
-        out[sl] = fn(sub, rewards[sl])
+        out[sl] = fn(_events_of_envs(events, sl), rewards[sl])
+
+
+def _events_of_envs(events: Any, envs: slice) -> Any:
+    """The events of some envs: every per-env array field sliced, in the game's own events type (its ``FIELDS``,
+    or a dataclass's fields)."""
+    names = getattr(events, "FIELDS", None)
+    if names is None and dataclasses.is_dataclass(events):
+        names = [f.name for f in dataclasses.fields(events)]
+    if names is None:
+        raise TypeError(f"{type(events).__name__} lists no fields (FIELDS, or a dataclass) to split by run")
+    return type(events)(**{name: getattr(events, name)[envs] for name in names})
 
 
 class PolicyActor:
-    """An evaluation actor: ``actor(packed_obs (B, N, W, D)) -> actions (B, N)`` sampled from a policy.
+    """An evaluation actor: ``actor(obs (B, N, W, D) packed or (B, N, L, W, D)) -> actions (B, N)`` sampled
+    from a policy.
 
     Sampling is stochastic from ``softmax(logits / temperature)`` (the original evaluated that way, at the
     checkpoint's training temperature), by inverse CDF from the actor's own numpy Generator.
@@ -389,11 +410,13 @@ class PolicyActor:
         )
 
     def probs(self, packed_obs: np.ndarray) -> np.ndarray:
-        """Action probabilities (B, N, A)."""
+        """Action probabilities (B, N, A) of observations packed (B, N, W, D) or unpacked (B, N, L, W, D)."""
         obs = np.asarray(packed_obs)
-        if obs.dtype != np.uint8 or obs.ndim != 4 or obs.shape[1] != self.policy.num_members:
+        members = self.policy.num_members
+        if obs.ndim not in (4, 5) or obs.shape[1] != members:
             raise ValueError(
-                f"packed_obs must be uint8 (B, {self.policy.num_members}, W, D), got {obs.dtype} {obs.shape}"
+                f"packed_obs must be observations (B, {members}, W, D) packed or (B, {members}, "
+                f"{self.policy.in_layers}, W, D) unpacked, got {obs.dtype} {obs.shape}"
             )
         return action_probs(self.policy, obs, self._temps, 1)[0]
 

@@ -36,7 +36,7 @@ from torch import Tensor
 
 from ctma.config import build, coerce
 from ctma.eval.metrics import PAPER_CROSSED_REGION
-from ctma.learn.networks import BatchedTeamPolicy
+from ctma.learn.networks import BatchedTeamPolicy, game_network_sizes, observations_tensor, unpack_layers
 from ctma.learn.reinforce import (
     ReinforceConfig,
     StackedAdam,
@@ -56,7 +56,7 @@ from ctma.learn.rollout import (
 from ctma.learn.schedules import TemperatureSchedule
 from ctma.seeding import numpy_rng
 from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.protocol import make_vec_sim
+from ctma.sims.protocol import SIM_KEY, as_game_config, make_vec_sim
 
 STATE_FORMAT = "ctma.learn.MultiRunTrainer"
 STATE_VERSION = 1
@@ -78,9 +78,11 @@ class MultiRunTrainer:
         seeds: One root seed per run (R = len(seeds)).
         config: One :class:`ReinforceConfig` for every run, one per run, or a mapping (validated). Default:
             the paper's hyperparameters with t0 = 1.
-        env: The game: a :class:`CrossingConfig`, a mapping of its fields, None (the paper's game), or an
-            engine instance with R * envs_per_run envs (e.g. a test double). A config is built with
-            ``episode_length = steps``.
+        env: The game: any game config (:class:`~ctma.sims.protocol.GameConfig`, e.g. a
+            :class:`CrossingConfig`), a mapping of its fields (``sim: ID`` picks another game than the
+            Crossing), None (the paper's game), or a batched sim with R * envs_per_run envs (e.g. a test
+            double). A config is built with ``episode_length = steps``. The networks take the game's own
+            shapes (:func:`~ctma.learn.networks.game_network_sizes`: layers, view, actions).
         steps: Steps per episode (T).
         envs_per_run: B, episodes per run per update (1 = the paper).
         culture: ``culture(events, env_rewards) -> (E, N)`` shaped reward, a culture id (``ctma.cultures``),
@@ -144,8 +146,7 @@ class MultiRunTrainer:
             norm=first.norm,
             stable_norm=first.stable_norm,
             members_per_network=members_per_network,
-            view_width=int(self.env.config.view_width) if hasattr(self.env, "config") else 10,
-            view_depth=int(self.env.config.view_depth) if hasattr(self.env, "config") else 20,
+            **game_network_sizes(self.env),
         ).to(device)
         self.device = self.policy.device
         self.optimizer: StackedAdam = make_optimizer(
@@ -244,7 +245,7 @@ class MultiRunTrainer:
             if cfg.episode_aggregation == "mean" and b > 1:
                 weights[:, sl] /= b
         # Batch-major samples (T * B, R * N): sample (t, b), member (r, i).
-        obs = torch.from_numpy(rollout.observations)  # (T, E, N, W, D)
+        obs = observations_tensor(rollout.observations)  # (T, E, N, W, D) packed or (T, E, N, L, W, D)
         obs = (
             obs.reshape(t, runs, b, n, *obs.shape[3:])
             .transpose(1, 2)
@@ -311,7 +312,7 @@ class MultiRunTrainer:
         return self.policy.select_networks(list(self.run_networks(run)))
 
     def actor(self, run: int, temperature: float | None = None, seed: int = 0) -> PolicyActor:
-        """An evaluation actor ``actor(packed_obs (B, N, W, D)) -> (B, N)`` of run ``run``.
+        """An evaluation actor ``actor(obs (B, N, W, D) packed or (B, N, L, W, D)) -> (B, N)`` of run ``run``.
 
         Args:
             run: The run.
@@ -427,13 +428,16 @@ def make_env(env: Any, num_envs: int, steps: int) -> Any:
 
     Args:
         env: A game config (a :class:`CrossingConfig` or any :class:`~ctma.sims.protocol.GameConfig`), a
-            mapping of CrossingConfig fields, None (the paper's game) or a batched sim.
+            mapping of its fields (of CrossingConfig's unless ``sim: ID`` names another game), None (the
+            paper's game) or a batched sim.
         num_envs: The number of envs the trainer needs.
         steps: Steps per episode.
 
     Raises:
         ValueError: If a given sim does not have ``num_envs`` envs.
     """
+    if isinstance(env, Mapping) and SIM_KEY in env:
+        env = as_game_config(env)  # another game's fields, named by their sim's id
     if env is None or isinstance(env, Mapping) or isinstance(getattr(env, "vec_sim_id", None), str):
         model = CrossingConfig if env is None or isinstance(env, Mapping) else type(env)
         config = coerce(model, env, episode_length=steps)
@@ -563,7 +567,8 @@ class PaperLoopTrainer:
         seed: The run's root seed (network i is ``PaperPolicy(seed, i)``).
         config: The run's :class:`ReinforceConfig` (``episode_aggregation`` and ``share_parameters`` unused;
             sharing is not supported here).
-        env: A :class:`CrossingConfig`, a mapping of its fields, None (the paper's game) or a one-env engine.
+        env: A game config, a mapping of its fields, None (the paper's game) or a one-env sim (as
+            :class:`MultiRunTrainer` takes it; the networks take the game's shapes).
         steps: Steps per episode.
         culture: Shaped-reward callable or culture id, or None.
         zone_schedule: A zone schedule, or None.
@@ -590,8 +595,8 @@ class PaperLoopTrainer:
         self.steps = int(steps)
         self.env = make_env(env, 1, self.steps)
         self.num_agents = int(self.env.num_agents)
-        view = getattr(self.env, "config", None)
-        size = {"view_width": view.view_width, "view_depth": view.view_depth} if view is not None else {}
+        size = game_network_sizes(self.env)
+        self.num_layers = size["in_layers"]
         self.policies = [
             PaperPolicy(self.seed, i, norm=self.config.norm, stable_norm=self.config.stable_norm, **size)
             for i in range(self.num_agents)
@@ -612,8 +617,6 @@ class PaperLoopTrainer:
 
     def train_episode(self) -> dict[str, Any]:
         """Play and learn from one episode; return its metrics (the keys of one run of MultiRunTrainer)."""
-        from ctma.sims.crossing.engine import unpack_observations
-
         cfg, n = self.config, self.num_agents
         temp = self.schedule(self.episode)
         metrics = self._metrics_cls(1, n, self.crossed_region)
@@ -626,7 +629,8 @@ class PaperLoopTrainer:
         for frame in range(self.steps):
             if self.zone_schedule is not None:
                 self.env.set_target_zone(self.zone_schedule.zone_at(frame))
-            layers = torch.from_numpy(unpack_observations(obs[0]).astype(np.float32))  # (N, 7, W, D)
+            # (N, L, W, D): the packed (E, N, W, D) integers unpacked, or the sim's unpacked layers.
+            layers = torch.from_numpy(unpack_layers(obs[0], self.num_layers, packed=np.ndim(obs) == 4))
             uniforms = self.rng.random((1, n))[0]
             actions = np.zeros((1, n), dtype=np.int64)
             for i, policy in enumerate(self.policies):

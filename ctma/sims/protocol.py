@@ -10,7 +10,9 @@ pipeline) talks to a game through the types of this module, never through one ga
   (``ate`` and ``position``, the ones the metrics and the leaders' perception read). A game adds its own event
   fields; a culture written for that game reads them.
 * :class:`GameConfig` — a game's config: the registry id of its batched sim (:attr:`GameConfig.vec_sim_id`),
-  its map (``grid``: walls and food, arrays ``[x, y]``), agents, teams and spawn cells.
+  its map (``grid``: walls and food, arrays ``[x, y]``), agents, teams and spawn cells, and the shapes a learner
+  sizes its networks by: ``observation_layers``, ``view_width`` x ``view_depth`` and ``num_actions``
+  (:func:`game_shapes` reads and checks them; each game declares its own, the library has no default).
 * :func:`make_vec_sim` — builds a config's batched sim through :mod:`ctma.registry`, so that code above the
   sims never names a game's engine class.
 * :data:`Actor` — how a policy drives a sim: ``actor(observations) -> actions (E, N) int``.
@@ -24,6 +26,7 @@ is another, with its own rules, observations and events.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
@@ -101,6 +104,12 @@ class GameConfig(Protocol):
         team_of: The team of each agent.
         spawns: The spawn cell of each agent.
         episode_length: Steps per episode.
+        observation_layers: Layers of an agent's observation (L >= 1). A sim's ``packed=True`` observations
+            are ``(E, N, W, D)`` integers with bit k = layer k (uint8 up to 8 layers, int16 / int32 / int64
+            beyond), or the unpacked ``(E, N, L, W, D)`` layers; ``packed=False`` gives the unpacked ones.
+        view_width: Cells across an agent's view (W >= 1; the paper's network takes W >= 3).
+        view_depth: Cells along an agent's view (D >= 1; the paper's network takes D >= 3).
+        num_actions: Actions per agent (A >= 2): a step takes ints ``0..A-1``.
     """
 
     vec_sim_id: ClassVar[str]
@@ -122,6 +131,79 @@ class GameConfig(Protocol):
 
     @property
     def episode_length(self) -> int: ...
+
+    @property
+    def observation_layers(self) -> int: ...
+
+    @property
+    def view_width(self) -> int: ...
+
+    @property
+    def view_depth(self) -> int: ...
+
+    @property
+    def num_actions(self) -> int: ...
+
+
+@dataclass(frozen=True)
+class GameShapes:
+    """The shapes a game declares, as a learner reads them (:func:`game_shapes`).
+
+    Attributes:
+        observation_layers: L, layers per observation cell.
+        view_width: W, cells across an agent's view.
+        view_depth: D, cells along it.
+        num_actions: A, actions per agent.
+        num_agents: N, agents per env.
+        num_teams: Teams per env.
+    """
+
+    observation_layers: int
+    view_width: int
+    view_depth: int
+    num_actions: int
+    num_agents: int
+    num_teams: int
+
+
+# (attribute, the smallest value a game may declare, what it is): the bounds of :func:`game_shapes`.
+_SHAPE_BOUNDS = (
+    ("observation_layers", 1, "layers per observation cell"),
+    ("view_width", 1, "cells across an agent's view"),
+    ("view_depth", 1, "cells along an agent's view"),
+    ("num_actions", 2, "actions per agent: a policy needs a choice"),
+    ("num_agents", 1, "agents per env"),
+    ("num_teams", 1, "teams per env"),
+)
+
+
+def game_shapes(game: Any) -> GameShapes:
+    """The shapes ``game`` declares: a :class:`GameConfig`, or a :class:`VecSim` (its own attributes first, then
+    its ``config``'s), checked.
+
+    This is how :mod:`ctma.learn` sizes its networks, so a game's plugin declares its shapes on its config and
+    overrides nothing in the learner.
+
+    Raises:
+        ValueError: In one line naming the game, the attribute and what is allowed, if one is missing, not an
+            integer or out of bounds (0 layers, a negative view, 1 action...).
+    """
+    config = getattr(game, "config", None)
+    sources = [game] if config is None else [game, config]
+    name = type(config if config is not None else game).__name__
+    values: dict[str, int] = {}
+    for attribute, low, what in _SHAPE_BOUNDS:
+        source = next((s for s in sources if hasattr(s, attribute)), None)
+        if source is None:
+            raise ValueError(
+                f"{name} does not declare {attribute} ({what}): a game config declares observation_layers, "
+                "view_width, view_depth and num_actions (see ctma.sims.protocol.GameConfig)"
+            )
+        value = getattr(source, attribute)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} declares {attribute} = {value!r}: it must be an integer >= {low} ({what})")
+        values[attribute] = int(value)
+    return GameShapes(**values)
 
 
 @runtime_checkable
@@ -145,7 +227,8 @@ class VecSim(Protocol):
     height: int
 
     def reset(self, seed: int | None = None, packed: bool = False) -> np.ndarray:
-        """Start a new episode in every env; return the first observations ``(E, N, ...)``."""
+        """Start a new episode in every env; return the first observations ``(E, N, ...)`` (for ``packed``, as
+        :class:`GameConfig` says: bits of one integer per cell, or the unpacked layers)."""
         ...
 
     def step(self, actions: np.ndarray, packed: bool = False) -> SimStep:
@@ -263,6 +346,7 @@ __all__ = [
     "Actor",
     "Cell",
     "GameConfig",
+    "GameShapes",
     "MapLike",
     "SimEvents",
     "SimStep",
@@ -270,6 +354,7 @@ __all__ = [
     "Zone",
     "as_game_config",
     "game_config_class",
+    "game_shapes",
     "make_vec_sim",
     "register_game_config",
     "row_of_zone",

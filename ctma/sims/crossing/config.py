@@ -75,6 +75,11 @@ class CrossingConfig(StrictModel):
 
     vec_sim_id: ClassVar[str] = "crossing-vec-v0"
     """The registry id of the batched engine (:func:`ctma.sims.protocol.make_vec_sim` builds it)."""
+    observation_layers: ClassVar[int] = NUM_LAYERS
+    """The Crossing's 7 observation layers (:data:`LAYER_NAMES`), packed as bits of a uint8 per cell."""
+    num_actions: ClassVar[int] = NUM_ACTIONS
+    """The Crossing's 8 actions (:data:`ACTION_NAMES`). With ``view_width`` x ``view_depth`` these are the shapes
+    the learners read (:func:`ctma.sims.protocol.game_shapes`)."""
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"crossing-observations", "crossing-variants", "paper-trajectories"}
     )
