@@ -1,22 +1,30 @@
-"""Conformance checks for plugin authors: test your roles, sims and cultures the way ctma tests its own.
+"""Conformance checks for plugin authors: test your game, roles and cultures the way ctma tests its own.
 
-Each check builds the plugin by its registry id and drives it with the calls the pipeline, the learners and
-evaluation make; it returns ``None`` when the plugin conforms and raises :class:`ConformanceError` (an
-``AssertionError``, so pytest reports a failure) naming what is wrong otherwise. The checks need no pytest;
-call them from your own tests once the module that registers your plugin is imported::
+Each check drives the plugin with the calls the pipeline, the learners and evaluation make, and asks what the
+documented protocols say (:mod:`ctma.sims.protocol`, :mod:`ctma.cultures.base`, :mod:`ctma.roles.base`) and
+nothing more; it returns ``None`` when the plugin conforms and raises :class:`ConformanceError` (an
+``AssertionError``, so pytest reports a failure) naming the plugin and what is wrong otherwise. The checks
+need no pytest; call them from your own tests once the module that registers your plugin is imported. A
+plugin of another game is checked on that game: pass its config as ``game=`` (and, for followers, leaders and
+strategists, the scout that explores it as ``scout=``)::
 
     # tests/test_my_plugin.py
-    import my_plugin  # registers the "my-scout" scout, the "my-game-v0" sim and the "hungry" culture
+    import my_plugin  # registers the "my-game-vec-v0" sim and its config, "my-scout", "hungry", "my-leader"
     from ctma.testing import check_culture, check_role, check_sim
 
-    def test_my_scout(tmp_path):
-        check_role("scout", "my-scout")
+    GAME = my_plugin.MyGameConfig(map=...)
 
     def test_my_game():
-        check_sim("my-game-v0")
+        check_sim("my-game-vec-v0", game=GAME)
 
     def test_my_culture():
-        check_culture("hungry")
+        check_culture("hungry", game=GAME)
+
+    def test_my_roles():
+        check_role("scout", "my-scout", game=GAME)
+        check_role("leader", "my-leader", game=GAME, scout="my-scout")
+
+Without ``game=`` the checks play the default game (the Crossing on food_d37; :data:`SMALL_GAME` for scouts).
 
 :func:`crafted_payoffs` makes payoff tables whose best pair follows a known rule, to test a master policy's
 fitting without playing an episode.
@@ -29,6 +37,7 @@ from __future__ import annotations
 
 from ctma.testing.base import ConformanceError
 from ctma.testing.cultures import check_culture, random_events
+from ctma.testing.games import default_game
 from ctma.testing.roles import (
     FOOD_D37_PROBLEM,
     SMALL_GAME,
@@ -40,7 +49,7 @@ from ctma.testing.roles import (
     check_strategist,
     role_ids,
 )
-from ctma.testing.sims import check_sim
+from ctma.testing.sims import check_events, check_game_config, check_sim, check_vec_sim
 from ctma.testing.strategist import crafted_payoffs
 
 __all__ = [
@@ -48,14 +57,18 @@ __all__ = [
     "SMALL_GAME",
     "ConformanceError",
     "check_culture",
+    "check_events",
     "check_follower",
+    "check_game_config",
     "check_leader",
     "check_role",
     "check_role_config",
     "check_scout",
     "check_sim",
     "check_strategist",
+    "check_vec_sim",
     "crafted_payoffs",
+    "default_game",
     "random_events",
     "role_ids",
 ]
