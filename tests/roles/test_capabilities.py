@@ -138,11 +138,6 @@ class TilesVecEnv:
         return self._zones[env_index]
 
 
-registry.register("sim", SIM_ID, TilesVecEnv, description="test tiles", override=True)
-register_game_config(TilesConfig, description="test tiles", override=True)
-
-
-@register_role("scout", "test-tiles-scout", override=True)
 class TilesScout(Scout):
     """Knows the tiles' spawn and nothing else (a scout that needs nothing of a game)."""
 
@@ -153,7 +148,6 @@ class TilesScout(Scout):
         return []
 
 
-@register_role("leader", "test-terrain-leader", override=True)
 class TerrainLeader(LeaderBase):
     """A plugin leader that reads the tiles' own terrain: it declares it."""
 
@@ -161,6 +155,18 @@ class TerrainLeader(LeaderBase):
 
     def plan_zones(self, frame: int, events: Any) -> np.ndarray:
         return np.zeros((self.num_envs, 4), dtype=np.int64)
+
+
+@pytest.fixture(autouse=True)
+def _the_test_plugins(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The game and its roles, registered through the public plugin API for each test only (the conformance
+    tests of every registered role and sim never see them)."""
+    for namespace in ("sim", "game", "scout", "leader"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    registry.register("sim", SIM_ID, TilesVecEnv, description="test tiles")
+    register_game_config(TilesConfig, description="test tiles")
+    register_role("scout", "test-tiles-scout")(TilesScout)
+    register_role("leader", "test-terrain-leader")(TerrainLeader)
 
 
 GAME_FREE_STRATEGIST = {
