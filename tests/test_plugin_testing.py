@@ -6,18 +6,26 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
-PLUGIN_TESTS = "examples/test_extend_custom_game.py"
 
 
-def test_a_plugins_own_pytest_run_of_the_conformance_checks() -> None:
-    """examples/test_extend_custom_game.py, run by pytest like a plugin's tests, passes all three checks."""
+@pytest.mark.parametrize(
+    ("plugin_tests", "passed"),
+    [
+        ("examples/test_extend_custom_game.py", 3),  # a new Crossing map: the checks' default game
+        ("examples/test_second_game.py", 3),  # a game that is not a Crossing map, checked on itself
+    ],
+)
+def test_a_plugins_own_pytest_run_of_the_conformance_checks(plugin_tests: str, passed: int) -> None:
+    """The example's plugin tests, run by pytest like a plugin's tests, pass every check."""
     result = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-o", "addopts=", "-p", "no:cacheprovider", PLUGIN_TESTS],
+        [sys.executable, "-m", "pytest", "-q", "-o", "addopts=", "-p", "no:cacheprovider", plugin_tests],
         cwd=ROOT,
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "3 passed" in result.stdout
+    assert f"{passed} passed" in result.stdout
