@@ -278,13 +278,11 @@ def check_leader(
     what = f"leader {role_id!r}"
     game = default_game() if game is None else game
     problem = define_problem(perceived_world(game, scout))
-    with_events = _leader_zones(_leader(role_id, params), game, problem, with_events=True, seed=0)
-    without = _leader_zones(_leader(role_id, params), game, problem, with_events=False, seed=0)
-    require(
-        _leader_zones(_leader(role_id, params), game, problem, with_events=False, seed=0) == without,
-        f"{what} gave other zones for the same seed",
-    )
-    del with_events  # played for its checks: with events, a closed-loop leader's zones may differ
+    for with_events in (False, True):  # the game and the followers' random actions are seeded: same events
+        zones = _leader_zones(_leader(role_id, params), game, problem, with_events=with_events, seed=0)
+        again = _leader_zones(_leader(role_id, params), game, problem, with_events=with_events, seed=0)
+        fed = "fed the same events" if with_events else "without events"
+        require(zones == again, f"{what} gave other zones for the same seed ({fed})")
     _check_batched_leader(_leader(role_id, params), game, problem, what)
 
 
