@@ -39,6 +39,7 @@ import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -52,6 +53,9 @@ KEEPERS = RESULTS / "moonshot_keepers.json"
 HARVEST = RESULTS / "moonshot_harvest.json"
 CLONED = RESULTS / "moonshot_cloned_baseline.json"
 SHIPPED = RESULTS / "moonshot" / "shipped"
+MOONSHOT_CODE = ROOT / "examples" / "moonshot"
+"""The moonshot's experiment code (reports, trade-off curves, comparisons): one result's, kept outside the
+installed package and imported from here by path (:func:`moonshot_code`)."""
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
         ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
@@ -305,21 +309,29 @@ def ceiling_teams_block() -> str:
     return _lines(lines)
 
 
+def moonshot_code(module: str) -> ModuleType:
+    """A module of the moonshot's experiment code, ``examples/moonshot/<module>.py`` (its modules import each
+    other by name, so their folder goes on ``sys.path``, as a script run from it has it)."""
+    import importlib
+
+    if str(MOONSHOT_CODE) not in sys.path:
+        sys.path.insert(0, str(MOONSHOT_CODE))
+    return importlib.import_module(module)
+
+
 def moonshot_block(table: str, module: str = "moonshot_report") -> Callable[[], str]:
-    """One table of docs/moonshot.md (``ctma.experiments.<module>.<table>``), from docs/results/moonshot.json
-    (``python scripts/moonshot.py``)."""
+    """One table of docs/moonshot.md (``examples/moonshot/<module>.py``'s ``<table>``), from
+    docs/results/moonshot.json (``python examples/moonshot/moonshot.py``)."""
 
     def render() -> str:
-        import importlib
-
-        renderer = getattr(importlib.import_module(f"ctma.experiments.{module}"), table)
+        renderer = getattr(moonshot_code(module), table)
         return str(renderer(json.loads(MOONSHOT.read_text())))
 
     return render
 
 
 def _moonshot_configs() -> dict[int, dict]:
-    """The moonshot runs' configs, copied beside the results by scripts/moonshot.py, by seed."""
+    """The moonshot runs' configs, copied beside the results by examples/moonshot/moonshot.py, by seed."""
     import yaml
 
     results = json.loads(MOONSHOT.read_text())
@@ -330,16 +342,15 @@ def _moonshot_configs() -> dict[int, dict]:
 def findings_block() -> str:
     """The moonshot's verdicts (``moonshot_report.findings_text``), from docs/results/moonshot.json and the
     shipped pair's comparison with the cloned baseline (docs/results/moonshot_cloned_baseline.json)."""
-    from ctma.experiments.moonshot_report import findings_text
-
-    return findings_text(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
+    report = moonshot_code("moonshot_report")
+    return report.findings_text(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
 
 
 def matched_block() -> str:
     """Every team beside what it was given (env-steps), over seeds, and the moonshot paired with each baseline
-    (``ctma.experiments.comparisons``)."""
-    from ctma.experiments.comparisons import committed_rows, compute_text, matched_table, rows_of
-
+    (``examples/moonshot/comparisons.py``)."""
+    comparisons = moonshot_code("comparisons")
+    committed_rows, rows_of = comparisons.committed_rows, comparisons.rows_of
     results, cloned = json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text())
     rows = committed_rows(results)
     notes = ("Mean and IQM over training seeds, 95% percentile intervals of a stratified bootstrap over seeds "
@@ -350,15 +361,14 @@ def matched_block() -> str:
     if not rows_of(rows, "compute_matched_baseline"):
         notes += (" The compute-matched baseline is not trained yet: it is the temperature baseline trained for "
                   "the moonshot's env-steps per seed.")
-    return _lines([matched_table(results, cloned), notes, "", compute_text(results, _moonshot_configs())])
+    return _lines([comparisons.matched_table(results, cloned), notes, "",
+                   comparisons.compute_text(results, _moonshot_configs())])
 
 
 def paired_block() -> str:
-    """The moonshot paired with each baseline over training seeds (``ctma.experiments.comparisons``)."""
-    from ctma.experiments.comparisons import paired_table
-
+    """The moonshot paired with each baseline over training seeds (``examples/moonshot/comparisons.py``)."""
     return _lines([
-        paired_table(json.loads(MOONSHOT.read_text())),
+        moonshot_code("comparisons").paired_table(json.loads(MOONSHOT.read_text())),
         "Each moonshot seed against the baseline's seed of the same number (different training runs, each "
         "evaluated 30 × 500 steps on its own episodes): the mean of the differences with its bootstrap "
         "interval, and P(improvement), the share of (moonshot seed, baseline seed) pairs where the moonshot's "
@@ -369,26 +379,25 @@ def paired_block() -> str:
 
 def shipped_pair_block() -> str:
     """The shipped pair and the cloned baseline on the same episodes (docs/results/moonshot_cloned_baseline.json,
-    ``python scripts/moonshot_cloned_baseline.py``)."""
-    from ctma.experiments.comparisons import shipped_table
-
-    return shipped_table(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
+    ``python examples/moonshot/moonshot_cloned_baseline.py``)."""
+    return moonshot_code("comparisons").shipped_table(json.loads(MOONSHOT.read_text()), json.loads(CLONED.read_text()))
 
 
 def keepers_block() -> str:
-    """The keepers' trade-off curve (docs/results/moonshot_keepers.json, ``python scripts/moonshot_keepers.py``)
-    against the same-budget baseline of docs/results/moonshot.json, and what it shows."""
+    """The keepers' trade-off curve (docs/results/moonshot_keepers.json, ``python
+    examples/moonshot/moonshot_keepers.py``) against the same-budget baseline of docs/results/moonshot.json, and
+    what it shows."""
     from ctma.eval.metrics import plus_minus
     from ctma.experiments.results import seed_summary
-    from ctma.experiments.tradeoff_curves import keepers_table, keepers_verdicts
 
+    curves = moonshot_code("tradeoff_curves")
     keepers, moonshot = json.loads(KEEPERS.read_text()), json.loads(MOONSHOT.read_text())
     baseline = seed_summary(moonshot["teams"]["baseline"]["runs"], "apples_per_agent_mean")
-    verdicts = keepers_verdicts(keepers)
+    verdicts = curves.keepers_verdicts(keepers)
     seeds = ", ".join(str(run["seed"]) for run in keepers["runs"])
     evaluation = keepers["evaluation"]
     return _lines([
-        keepers_table(keepers, moonshot["teams"]["baseline"]["runs"]),
+        curves.keepers_table(keepers, moonshot["teams"]["baseline"]["runs"]),
         "",
         f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
         f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; mean over "
@@ -408,9 +417,7 @@ def keepers_block() -> str:
 def _same_runs_text(keepers: dict, moonshot: dict) -> str:
     """Whether the keepers' runs are those behind docs/results/moonshot.json: their late call's figures, seed by
     seed, against the committed ones."""
-    from ctma.experiments.tradeoff_curves import KEEPERS_REFERENCES
-
-    pair = KEEPERS_REFERENCES[0]  # the late call the keepers' curve starts from
+    pair = moonshot_code("tradeoff_curves").KEEPERS_REFERENCES[0]  # the late call the keepers' curve starts from
     committed = {run["seed"]: run["fixed_pairs"][pair] for run in moonshot["teams"]["moonshot"]["runs"]}
     keys = ("crossed_mean", "apples_per_agent_mean")
     rows = [row for row in keepers["references"][pair] if row["seed"] in committed]
@@ -426,15 +433,14 @@ def _same_runs_text(keepers: dict, moonshot: dict) -> str:
 
 def harvest_block() -> str:
     """Each moonshot team's harvest of each pile (docs/results/moonshot_harvest.json, ``python
-    scripts/moonshot_harvest.py``), and what it shows."""
-    from ctma.experiments.harvest_report import harvest_table, harvest_verdicts
-
+    examples/moonshot/moonshot_harvest.py``), and what it shows."""
+    harvest_report = moonshot_code("harvest_report")
     harvest = json.loads(HARVEST.read_text())
-    verdicts = harvest_verdicts(harvest)
+    verdicts = harvest_report.harvest_verdicts(harvest)
     seeds = ", ".join(str(run["seed"]) for run in harvest["runs"])
     evaluation = harvest["evaluation"]
     return _lines([
-        harvest_table(harvest),
+        harvest_report.harvest_table(harvest),
         "",
         f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
         f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; per episode, "
@@ -542,12 +548,13 @@ def regenerate(text: str, blocks: dict[str, Callable[[], str]] = BLOCKS) -> tupl
 
 def plots() -> list[Path]:
     """The seed-band plots of the grid's presets, written beside the results."""
-    from ctma.experiments.moonshot_report import tradeoff_plot
     from ctma.experiments.tables import band_plot
 
     results = _grid()
     written = [band_plot(results, preset, RESULTS / f"curves_{preset}.png") for preset in results.presets()]
-    return [*written, tradeoff_plot(json.loads(MOONSHOT.read_text()), RESULTS / "moonshot_tradeoff.png")]
+    plot = moonshot_code("moonshot_report").tradeoff_plot(json.loads(MOONSHOT.read_text()),
+                                                          RESULTS / "moonshot_tradeoff.png")
+    return [*written, plot]
 
 
 def demo_summary(run_dir: Path) -> dict:

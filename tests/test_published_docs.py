@@ -185,7 +185,8 @@ def test_the_ceiling_statement_holds_for_the_committed_results() -> None:
 def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
     """Each statement of docs/moonshot.md's "What it shows, and what limits it", checked against
     docs/results/moonshot.json, the keepers' and harvest results and the strategist reports copied beside them."""
-    from ctma.experiments.moonshot_report import findings, seed_summary
+    report = GEN.moonshot_code("moonshot_report")  # examples/moonshot/, outside the package
+    findings, seed_summary = report.findings, report.seed_summary
 
     results = json.loads((ROOT / "docs" / "results" / "moonshot.json").read_text())
     keepers = json.loads((ROOT / "docs" / "results" / "moonshot_keepers.json").read_text())
@@ -223,7 +224,7 @@ def test_the_moonshot_limits_hold_in_the_committed_results() -> None:
             assert clones["apples_per_agent_mean"] > own["apples_per_agent_mean"], (step, run["seed"])
     # Pile 2: the clones harvest more of it than any team of own networks and leave fewer ripe apples standing; ten
     # agents across with their own networks harvest less of it than the eaters alone, with more agents there.
-    from ctma.experiments.harvest_report import team_summary as harvest_mean
+    harvest_mean = GEN.moonshot_code("harvest_report").team_summary
 
     rows = harvest["teams"]
     cloned = [label for label in rows if "clones" in label]
@@ -307,7 +308,10 @@ def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committ
     of the generated findings is the one the paired 95% bootstrap interval allows, recomputed here from the rows;
     the goal is not stated as met unless every baseline's interval says "more"."""
     from ctma.eval.stats import paired_comparison
-    from ctma.experiments.comparisons import NOT_YET_MEASURED, pipeline_env_steps, team_env_steps
+
+    comparisons = GEN.moonshot_code("comparisons")  # examples/moonshot/, outside the package
+    not_yet_measured = comparisons.NOT_YET_MEASURED
+    pipeline_env_steps, team_env_steps = comparisons.pipeline_env_steps, comparisons.team_env_steps
 
     results = json.loads(GEN.MOONSHOT.read_text())
     teams = results["teams"]
@@ -339,7 +343,7 @@ def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committ
     assert (f"it crosses {word('trajectory_followers', 'crossed_mean')} (" in findings
             and f"and eats {word('trajectory_followers', 'apples_per_agent_mean')} (" in findings)
     assert "apples per agent than every baseline, the paired 95% CI above zero): not met." in findings
-    assert f"compute-matched baseline: {NOT_YET_MEASURED}" in findings
+    assert f"compute-matched baseline: {not_yet_measured}" in findings
     assert "the same-budget baseline's" in findings and "(more)" not in readme + page
     cells: dict[str, list[tuple[float, float]]] = {}
     for entry in results["held_out"]:
@@ -351,7 +355,7 @@ def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committ
     assert (f"its score is higher (the interval above zero) on {len(higher)} of {len(cells)} such variants"
             in findings)
     matched = next(m["body"] for m in GEN.BLOCK.finditer(page) if m["key"] == "moonshot-matched")
-    assert f"| 0 | {NOT_YET_MEASURED} |" in matched
+    assert f"| 0 | {not_yet_measured} |" in matched
 
 
 def test_the_cloned_baseline_is_the_shipped_baseline_s_best_member_played_on_the_moonshot_s_episodes() -> None:
@@ -386,8 +390,8 @@ def test_the_cloned_baseline_is_the_shipped_baseline_s_best_member_played_on_the
 
 
 def test_the_copied_moonshot_reports_show_images_that_are_committed_beside_them() -> None:
-    """docs/results/moonshot/s<seed>/report.md (a run's report, copied by scripts/moonshot.py) links its learning
-    curves and team GIF; both are copied with it."""
+    """docs/results/moonshot/s<seed>/report.md (a run's report, copied by examples/moonshot/moonshot.py) links its
+    learning curves and team GIF; both are copied with it."""
     import re
 
     reports = sorted((ROOT / "docs" / "results" / "moonshot").glob("s*/report.md"))

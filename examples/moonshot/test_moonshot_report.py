@@ -1,4 +1,4 @@
-"""The moonshot page's tables and verdicts, rendered from a results dict alone (ctma.experiments.moonshot_report)."""
+"""The moonshot page's tables and verdicts, rendered from a results dict alone (moonshot_report.py)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,8 @@ import copy
 from pathlib import Path
 
 import pytest
-
-from ctma.config import ConfigError
-from ctma.eval.metrics import mean_ci
-from ctma.experiments import tradeoff_curves
-from ctma.experiments.moonshot_report import (
+import tradeoff_curves
+from moonshot_report import (
     SCORE_WEIGHTS,
     best_pair,
     findings,
@@ -23,9 +20,13 @@ from ctma.experiments.moonshot_report import (
     team_table,
     tradeoff_plot,
 )
-from ctma.experiments.tradeoff_curves import curve_table, home_eaters_pair, home_keepers_pair, late_call_pair
+from tradeoff_curves import curve_table, home_eaters_pair, home_keepers_pair, late_call_pair
+
+from ctma.config import ConfigError
+from ctma.eval.metrics import mean_ci
 
 ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
 
 
 def _run(seed: int, crossed: float, apples: float, **extra: object) -> dict:
@@ -138,7 +139,7 @@ def test_the_goal_is_met_only_with_more_apples_than_every_baseline() -> None:
 
 
 def test_a_held_out_variant_is_higher_only_where_its_seeds_pair_above_zero() -> None:
-    from ctma.experiments.moonshot_report import held_out_paired, held_out_paired_text
+    from moonshot_report import held_out_paired, held_out_paired_text
 
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
     assert held_out_paired(results) == {"south_east": "not resolved"}  # one seed: no interval
@@ -187,7 +188,7 @@ def test_the_best_pair_is_the_highest_strategist_score_and_the_weights_are_the_c
         run["fixed_pairs"]["T8+harvester"] = {"crossed_mean": 9.8, "apples_per_agent_mean": 14.0}
     # 9 + 0.25 * 30 = 16.5 beats 9.8 + 3.5 = 13.3 and 4 + 6 = 10.
     assert best_pair(results)[0] == "park+harvester" and len(best_pair(results)[1]) == 3
-    config = yaml.safe_load((Path(__file__).resolve().parents[2] / "examples" / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
     score = config["strategist"]["train"]["evaluation"]["score"]
     assert {k: score[k] for k in SCORE_WEIGHTS} == SCORE_WEIGHTS and score["speed"] == 0.0
 
@@ -257,7 +258,8 @@ def test_a_late_call_moves_leader_and_followers_together_and_a_split_moves_its_a
 
 
 def test_the_keepers_curve_is_a_late_call_at_150_that_keeps_the_home_pile_s_keepers_until_its_step() -> None:
-    from ctma.experiments.tradeoff_curves import KEEPERS_FIRST_CALL, KEEPERS_RECALL_DWELL
+    from tradeoff_curves import KEEPERS_FIRST_CALL, KEEPERS_RECALL_DWELL
+
     from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
 
     leader = LeaderCandidate(id="trajectory", name="goal_call", params={"step_cells": 20, "hold_goal_until": 300})
@@ -273,6 +275,10 @@ def test_the_keepers_curve_is_a_late_call_at_150_that_keeps_the_home_pile_s_keep
 @pytest.fixture(scope="module")
 def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A tiny finished pipeline whose candidates are a late call (call at step 30) and a two-part split team."""
+    import sys
+
+    if str(ROOT / "tests") not in sys.path:  # the library's tiny pipeline budget, kept in one place
+        sys.path.insert(0, str(ROOT / "tests"))
     from test_pipeline import TINY
 
     from ctma.commands.demo import demo_config_path
@@ -292,7 +298,7 @@ def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "strategist.train.handoff_followers=[{name: late_handoff, first: harvester, then: eater, follow_from: 30}]",
         "strategist.train.pairs=[[goal_call, late_handoff], [goal_park, mixed2], [none, eater]]",
         "game={map: variant_near_spawn, rules: paper}",  # food by the spawn: untrained agents eat some
-        "evaluation={episodes: 3, steps: 300, gif: true, gif_every: 30}",  # finished, as scripts/moonshot.py wants
+        "evaluation={episodes: 3, steps: 300, gif: true, gif_every: 30}",  # finished, as moonshot.py wants
     ]
     path = tmp_path_factory.mktemp("curves") / "pipeline"
     Pipeline(load_config(PipelineConfig, demo_config_path(), overrides), path).run()
@@ -306,7 +312,7 @@ SMALL_SWEEPS = {"late_call": ("goal_call", "late_handoff", "step of the call", (
 def test_a_curve_point_that_is_a_pipeline_pair_reproduces_its_evaluation(late_call_run: Path) -> None:
     import json
 
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+    from tradeoff_curves import tradeoff_sweeps
 
     curves = tradeoff_sweeps([late_call_run], sweeps=SMALL_SWEEPS)
     recorded = json.loads((late_call_run / "steps" / "5_evaluate" / "eval.json").read_text())
@@ -328,7 +334,7 @@ def test_a_curve_point_that_is_a_pipeline_pair_reproduces_its_evaluation(late_ca
 def test_the_keepers_curve_plays_its_first_point_as_the_late_call_and_keeps_keepers_at_the_others(
     late_call_run: Path,
 ) -> None:
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+    from tradeoff_curves import tradeoff_sweeps
 
     curves = tradeoff_sweeps([late_call_run], sweeps={
         "late_call": ("goal_call", "late_handoff", "step of the call", (150,)),
@@ -360,8 +366,9 @@ def test_a_run_stopped_after_its_leaders_step_plays_the_curves_as_the_finished_r
     import json
     import shutil
 
+    from tradeoff_curves import tradeoff_sweeps
+
     from ctma.config import load_config, load_yaml
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
     from ctma.pipeline import PipelineConfig, RunLayout
     from ctma.pipeline.steps import load_strategist, run_candidates
 
@@ -385,7 +392,7 @@ def test_a_run_stopped_after_its_leaders_step_plays_the_curves_as_the_finished_r
 def test_the_keepers_results_set_the_curve_beside_the_same_runs_late_call_and_eaters(late_call_run: Path) -> None:
     import json
 
-    from ctma.experiments.tradeoff_curves import KEEPER_STEPS, keepers_results, keepers_table, keepers_verdicts
+    from tradeoff_curves import KEEPER_STEPS, keepers_results, keepers_table, keepers_verdicts
 
     keepers = keepers_results([late_call_run])
     assert [p["value"] for p in keepers["curve"]["points"]] == list(KEEPER_STEPS)
@@ -406,7 +413,7 @@ def test_the_keepers_results_set_the_curve_beside_the_same_runs_late_call_and_ea
 
 
 def test_the_keepers_table_judges_each_row_against_both_goals() -> None:
-    from ctma.experiments.tradeoff_curves import keepers_table, keepers_verdicts
+    from tradeoff_curves import keepers_table, keepers_verdicts
 
     def rows(crossed: float, apples: float) -> list[dict]:
         return [{"seed": s, "crossed_mean": crossed + d, "apples_per_agent_mean": apples + d}
@@ -435,8 +442,9 @@ def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_
     import json
     import shutil
 
+    from tradeoff_curves import tradeoff_sweeps
+
     from ctma.config import ConfigError
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
 
     changed = tmp_path / "changed"
     shutil.copytree(late_call_run, changed)
@@ -453,7 +461,7 @@ def test_a_curve_refuses_a_run_whose_evaluation_it_does_not_reproduce(late_call_
 
 
 def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evaluation_episodes() -> None:
-    from ctma.experiments.moonshot_report import held_out_evaluation_ratios
+    from moonshot_report import held_out_evaluation_ratios
 
     results = _results((9.6, 9.7, 9.8), (37.0, 38.0, 39.0))
     assert held_out_evaluation_ratios(results) == [1.0]
@@ -476,8 +484,9 @@ def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evalu
 def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_run: Path) -> None:
     import json
 
+    from harvest_report import HARVEST_TEAMS, harvest_results, harvest_table, harvest_verdicts
+
     from ctma.eval.ceiling import ceiling
-    from ctma.experiments.harvest_report import HARVEST_TEAMS, harvest_results, harvest_table, harvest_verdicts
     from ctma.sims.crossing import CrossingConfig
 
     eaters = "eaters alone (`none+eater`)"
@@ -508,7 +517,7 @@ def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_
 def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_side_by_side(
     late_call_run: Path, tmp_path: Path
 ) -> None:
-    """scripts/moonshot.py --grid-rows: the grid's teams and the baseline's held-out rows come from the file;
+    """moonshot.py --grid-rows: the grid's teams and the baseline's held-out rows come from the file;
     runs evaluated in processes side by side (--jobs) give what one process gives, run by run."""
     import json
 
@@ -521,7 +530,7 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
     import subprocess
     import sys
 
-    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "moonshot.py"), "--runs", str(late_call_run),
+    done = subprocess.run([sys.executable, str(HERE / "moonshot.py"), "--runs", str(late_call_run),
                            str(late_call_run), "--grid-rows", str(recorded), "--episodes", "1", "--jobs", "2",
                            "--out", str(two)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
@@ -538,8 +547,9 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
     assert (tmp_path / "one" / "moonshot" / "s0" / "eval.json").is_file()
     # Every row of the file per seed, with its env-steps: the run's as its config counts them, the grid's teams at
     # 3000 episodes of their presets' steps.
+    from comparisons import pipeline_env_steps, team_env_steps
+
     from ctma.config import load_yaml
-    from ctma.experiments.comparisons import pipeline_env_steps, team_env_steps
 
     per_seed = {row["team"]: row for row in single["per_seed"]}
     assert sorted(per_seed) == ["baseline", "moonshot", "trajectory_followers"]
@@ -560,7 +570,7 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
 def test_the_moonshot_script_reuses_an_earlier_file_of_the_same_networks_and_plays_only_what_it_lacks(
     late_call_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """scripts/moonshot.py --reuse: the curves and the candidates' held-out scores come from the earlier file of
+    """moonshot.py --reuse: the curves and the candidates' held-out scores come from the earlier file of
     the same networks; a candidate it lacks is played (the same figure as before); an evaluation that differs
     from the one beside the file is refused, naming the team, and nothing is written."""
     import json
@@ -607,10 +617,10 @@ def test_the_moonshot_script_reuses_an_earlier_file_of_the_same_networks_and_pla
 
 
 def _moonshot_script(name: str):  # type: ignore[no-untyped-def]
-    """scripts/moonshot.py, imported as module ``name``."""
+    """moonshot.py, imported as module ``name``."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / "moonshot.py")
+    spec = importlib.util.spec_from_file_location(name, HERE / "moonshot.py")
     assert spec is not None and spec.loader is not None
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
@@ -639,15 +649,15 @@ def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
 
 def test_the_cloned_baseline_is_one_member_s_clones_played_on_the_shipped_moonshot_s_episodes(tmp_path: Path,
                                                                                               capsys) -> None:
-    """shipped_comparison (scripts/moonshot_cloned_baseline.py): every agent of the cloned baseline acts with the
+    """shipped_comparison (moonshot_cloned_baseline.py): every agent of the cloned baseline acts with the
     network of the member whose clones ate most in the trials, and every team plays pretrained:moonshot's
     evaluation episodes: its rows are `ctma evaluate pretrained:moonshot`'s."""
     import json
 
     import torch
+    from moonshot_report import cloned_baseline, shipped_comparison
 
     from ctma.cli import main
-    from ctma.experiments.moonshot_report import cloned_baseline, shipped_comparison
     from ctma.teams import load_team
 
     baseline = load_team("pretrained:baseline")
@@ -676,7 +686,7 @@ def test_the_cloned_baseline_is_one_member_s_clones_played_on_the_shipped_moonsh
 def test_the_cloned_baseline_script_refuses_bad_arguments_before_playing(tmp_path: Path) -> None:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("cloned_script", ROOT / "scripts" / "moonshot_cloned_baseline.py")
+    spec = importlib.util.spec_from_file_location("cloned_script", HERE / "moonshot_cloned_baseline.py")
     assert spec is not None and spec.loader is not None
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)

@@ -3,14 +3,14 @@ docs/results/moonshot_cloned_baseline.json.
 
 Usage::
 
-    python scripts/moonshot_cloned_baseline.py     # about 3 minutes per evaluation seed on one core
-    python scripts/gen_docs.py                      # regenerate the moonshot's matched-baseline tables
+    python examples/moonshot/moonshot_cloned_baseline.py     # about 3 minutes per evaluation seed on one core
+    python scripts/gen_docs.py                               # regenerate the moonshot's matched-baseline tables
 
 The cloned baseline is the moonshot's member selection applied to the baseline's networks, with no training:
 each of ``pretrained:baseline``'s ten members' clone teams (every agent acting with that member's network)
 plays 8 episodes of the baseline's own training game (food_d37, 300 steps, no zone) on a trial seed of its own,
-scored by apples per agent, as examples/moonshot.yaml's ``eater_clones`` candidate chooses its eater; every agent
-then acts with the best member's network (``ctma.experiments.moonshot_report.cloned_baseline``). The three teams
+scored by apples per agent, as moonshot.yaml's ``eater_clones`` candidate chooses its eater; every agent
+then acts with the best member's network (``moonshot_report.cloned_baseline``). The three teams
 then play ``pretrained:moonshot``'s evaluation episodes (30 x 500 steps, `paper` rules) at evaluation seeds 0
 (the shipped teams' own), 777 and 2027; every episode's figures are written, so the teams are compared episode by
 episode. Only the shipped networks of training seed 0 exist, so these rows are one training seed's. Nothing is
@@ -24,12 +24,12 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "results" / "moonshot_cloned_baseline.json"
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ctma.experiments.moonshot_report import SHIPPED_EVALUATION_SEEDS
+    from moonshot_report import SHIPPED_EVALUATION_SEEDS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SHIPPED_EVALUATION_SEEDS),
@@ -45,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    from ctma.experiments.moonshot_report import shipped_comparison
+    from moonshot_report import shipped_comparison
+
     from ctma.io.files import atomic_write_text
 
     results = shipped_comparison(args.seeds, args.episodes)

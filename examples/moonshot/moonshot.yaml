@@ -1,7 +1,7 @@
 # The moonshot team (docs/moonshot.md): followers that cross and then harvest, a team that eats at home, and
 # split teams of both, trained by the pipeline within the paper's follower budget, one pipeline run per seed:
 #
-#   ctma run examples/moonshot.yaml --set seed=0 --out runs/moonshot/s0
+#   ctma run examples/moonshot/moonshot.yaml --set seed=0 --out runs/moonshot/s0
 #
 # The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile at the paper's
 # training pace, 100 steps per waypoint, and parked there); the harvesters learn as the paper's T8 followers do

@@ -2,8 +2,8 @@
 
 Usage::
 
-    # one pipeline run per seed (examples/moonshot.yaml), then the grid's run directories
-    python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 --grid runs/grid
+    # one pipeline run per seed (examples/moonshot/moonshot.yaml), then the grid's run directories
+    python examples/moonshot/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 --grid runs/grid
     python scripts/gen_docs.py            # regenerate docs/moonshot.md and the trade-off plot from the file
 
 ``--grid`` is a ``ctma reproduce --presets baseline_t1.0_300 traj_T8_t1.5 --seeds 3`` output directory (the one
@@ -15,15 +15,15 @@ so only the runs are played again. Each run's small results (eval.json, report.m
 its learning curves and team GIF, strategist report) are copied to docs/results/moonshot/s<seed>/. Nothing is
 written unless every evaluation finished.
 
-    python scripts/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 \
+    python examples/moonshot/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 \
         --grid-rows docs/results/moonshot.json
 
 ``--per-seed FILE`` plays nothing: it adds to a results file made by an earlier version of this script its
-``per_seed`` rows (``ctma.experiments.comparisons.per_seed_rows``: ``{team, seed, crossed_mean,
+``per_seed`` rows (``comparisons.per_seed_rows``: ``{team, seed, crossed_mean,
 apples_per_agent_mean, env_steps}`` of the moonshot, the baseline and the T8 followers, the moonshot's env-steps
 counted from the run configs copied beside it), which every new results file carries::
 
-    python scripts/moonshot.py --per-seed docs/results/moonshot.json
+    python examples/moonshot/moonshot.py --per-seed docs/results/moonshot.json
 
 ``--reuse FILE`` goes further, for runs that retrained the same networks (the pipeline is deterministic, so a
 run of the same seed and follower configs does) and changed only their candidates: besides the grid's rows it
@@ -42,7 +42,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results"
 COPIED = ("steps/5_evaluate/eval.json", "steps/5_evaluate/report.md", "steps/5_evaluate/curves.png",
           "steps/5_evaluate/team.gif", "steps/4_strategist/report.json", "steps/4_strategist/strategist.md",
@@ -80,9 +80,10 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    from comparisons import per_seed_rows
+    from moonshot_report import baseline_rows, evaluate_trajectory_followers, strategist_summary
+
     from ctma.config import load_config, load_yaml
-    from ctma.experiments.comparisons import per_seed_rows
-    from ctma.experiments.moonshot_report import baseline_rows, evaluate_trajectory_followers, strategist_summary
     from ctma.experiments.results import ReproduceResults
     from ctma.io.files import atomic_write_text
     from ctma.io.runs import RunDir
@@ -168,8 +169,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _add_per_seed(parser: argparse.ArgumentParser, path: Path) -> int:
     """Add the per-seed rows to the results file ``path`` (its moonshot runs' configs copied beside it)."""
+    from comparisons import per_seed_rows
+
     from ctma.config import load_yaml
-    from ctma.experiments.comparisons import per_seed_rows
     from ctma.io.files import atomic_write_text
 
     if not path.is_file():
@@ -193,8 +195,8 @@ def _run_results(run: Path, episodes: int, baseline_run: Path | None, baseline_i
     import torch
 
     torch.set_num_threads(1)
-    from ctma.experiments.moonshot_report import evaluate_moonshot, held_out_against_baseline
-    from ctma.experiments.tradeoff_curves import tradeoff_sweeps
+    from moonshot_report import evaluate_moonshot, held_out_against_baseline
+    from tradeoff_curves import tradeoff_sweeps
 
     return {
         "moonshot": evaluate_moonshot([run], episodes=episodes)[0],

@@ -2,7 +2,7 @@
 step, a split team's agents at home, the step at which a late call's keepers of the home pile follow), each point
 played in every run's evaluate step as it plays a pair.
 
-:func:`tradeoff_sweeps` evaluates the curves (it needs the pipeline run directories; ``scripts/moonshot.py``
+:func:`tradeoff_sweeps` evaluates the curves (it needs the pipeline run directories; ``examples/moonshot/moonshot.py``
 commits them in docs/results/moonshot.json); :func:`curve_table` and :func:`curve_points` read them back from
 that dict alone. A point that is one of a run's own candidate pairs must reproduce the run's recorded row of it.
 """
@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from comparisons import meets_goal_against_baseline
+
 from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
-from ctma.experiments.comparisons import meets_goal_against_baseline
 from ctma.experiments.results import seed_summary
 from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
 
@@ -50,7 +51,7 @@ def late_call_pair(leader: LeaderCandidate, follower: FollowerCandidate, step: i
 def home_eaters_pair(leader: LeaderCandidate, follower: FollowerCandidate, count: int) -> tuple[
         LeaderCandidate, FollowerCandidate]:
     """A split team of two parts with agents 0..count-1 in its first part (the part of agent 0: the eaters in
-    examples/moonshot.yaml) and the rest in the second; a part left without agents is dropped."""
+    examples/moonshot/moonshot.yaml) and the rest in the second; a part left without agents is dropped."""
     parts = follower.params["parts"]
     if len(parts) != 2 or 0 not in parts[0]["agents"]:
         raise ConfigError(f"follower {follower.name!r} is no two-part split team whose first part holds agent 0")
@@ -184,7 +185,7 @@ def _sweep_run(evaluation: _RunEvaluation, episodes: int | None,
 
 
 KEEPERS_SWEEPS = {"home_keepers": KEEPERS_SWEEP}
-"""The keepers' curve alone (docs/results/moonshot_keepers.json, ``scripts/moonshot_keepers.py``)."""
+"""The keepers' curve alone (docs/results/moonshot_keepers.json, ``examples/moonshot/moonshot_keepers.py``)."""
 KEEPERS_REFERENCES = ("goal_call+late_handoff", "none+eater")
 """The pairs of the same runs the keepers' curve is set against: the late call it starts from, the eaters alone."""
 
@@ -236,7 +237,7 @@ def keepers_results(runs: Sequence[Path], episodes: int | None = None) -> dict[s
 
 GOAL_COLUMN = "≥ 9.5 crossed and more apples than the same seeds' baseline (paired 95% CI above 0)"
 """The column judging a row against the moonshot goal
-(:func:`ctma.experiments.comparisons.meets_goal_against_baseline`)."""
+(``comparisons.meets_goal_against_baseline``)."""
 
 
 def keepers_table(keepers: dict[str, Any], baseline: Sequence[Mapping[str, Any]]) -> str:

@@ -2,12 +2,12 @@
 
 Usage::
 
-    # one pipeline run per seed (examples/moonshot.yaml), trained at least through its leaders step
-    ctma run examples/moonshot.yaml --set seed=0 --out runs/moonshot/s0 --stop-after leaders
-    python scripts/moonshot_harvest.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2
+    # one pipeline run per seed (examples/moonshot/moonshot.yaml), trained at least through its leaders step
+    ctma run examples/moonshot/moonshot.yaml --set seed=0 --out runs/moonshot/s0 --stop-after leaders
+    python examples/moonshot/moonshot_harvest.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2
     python scripts/gen_docs.py            # regenerate docs/moonshot.md's harvest table from the file
 
-Each team of ``ctma.experiments.harvest_report.HARVEST_TEAMS`` (the eaters alone, the whole team across, the
+Each team of ``harvest_report.HARVEST_TEAMS`` (the eaters alone, the whole team across, the
 late call, the keepers' curve) played in the runs' evaluate step's game and episodes with
 ``ctma.eval.harvest.HarvestMetrics``: apples eaten at each pile against its bound, ripe pile-2 apples left
 standing, agents at pile 2. Nothing is written unless every evaluation finished.
@@ -18,13 +18,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "docs" / "results" / "moonshot_harvest.json"
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ctma.experiments.harvest_report import harvest_results
-    from ctma.experiments.run_results import write_run_results
+    from harvest_report import harvest_results
+    from run_results import write_run_results
 
     return write_run_results(argv, __doc__.splitlines()[0], OUT, harvest_results, "episodes per team and run")
 

@@ -2,8 +2,8 @@
 trajectory followers and the ceiling, and the strategist on held-out variants.
 
 The evaluating functions (:func:`evaluate_moonshot`, :func:`held_out_against_baseline`, ...) need the run
-directories; ``python scripts/moonshot.py`` commits what they return, with the trade-off curves of
-:mod:`ctma.experiments.tradeoff_curves`, as docs/results/moonshot.json. :func:`team_table`,
+directories; ``python examples/moonshot/moonshot.py`` commits what they return, with the trade-off curves of
+``examples/moonshot/tradeoff_curves.py``, as docs/results/moonshot.json. :func:`team_table`,
 :func:`held_out_table`, :func:`findings_text` and :func:`tradeoff_plot` render it from that dict alone, so that a
 test can check the page against the file.
 
@@ -11,7 +11,7 @@ Every team plays the paper's evaluation: 30 episodes x 500 steps on food_d37 wit
 ate an apple at x >= 31. A team's figure is the mean over its training seeds of each seed's evaluation mean: in
 :func:`team_table` with its 95% bootstrap interval over seeds (:mod:`ctma.eval.stats`), in the tables of
 candidate pairs with a 95% t-interval over seeds. The words of the verdicts come from the paired comparisons of
-:mod:`ctma.experiments.comparisons`; :func:`shipped_comparison` plays the shipped pair and the cloned baseline on
+``examples/moonshot/comparisons.py``; :func:`shipped_comparison` plays the shipped pair and the cloned baseline on
 the same episodes for them.
 """
 
@@ -23,17 +23,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tradeoff_curves import curve_label, curve_points, pair_of_row, point_summary
 
 from ctma.config import ConfigError
 from ctma.eval.metrics import plus_minus
 from ctma.experiments.results import seed_summary
-from ctma.experiments.tradeoff_curves import curve_label, curve_points, pair_of_row, point_summary
 from ctma.seeding import derive_seed
 
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
 """The leader the paper's T8 followers are evaluated under: the zone on T8 with the evaluation durations."""
 SCORE_WEIGHTS = {"crossed": 1.0, "apples_per_agent": 0.25}
-"""The strategist's score in examples/moonshot.yaml: agents crossed + 0.25 x apples per agent."""
+"""The strategist's score in examples/moonshot/moonshot.yaml: agents crossed + 0.25 x apples per agent."""
 HAS_RICH = {"no_rich": False}
 """Held-out variants without a rich pile (every other shipped variant has one)."""
 
@@ -219,7 +219,7 @@ def strategist_summary(run: Path) -> dict[str, Any]:
 SHIPPED_EVALUATION_SEEDS = (0, 777, 2027)
 """The evaluation seeds the shipped pair and the cloned baseline are played at (seed 0 is the shipped teams' own)."""
 CLONE_TRIAL_METRIC = "apples_per_agent"
-"""The cloned baseline's member selection: the best eater's clones of examples/moonshot.yaml (``eater_clones``, a
+"""The cloned baseline's member selection: the best eater's clones of moonshot.yaml (``eater_clones``, a
 :class:`~ctma.roles.strategist.training.CloneCandidate` with its defaults: each member's clone team scored by
 its apples per agent in 8 episodes of the team's own training game)."""
 CLONE_TRIALS = 8
@@ -317,8 +317,9 @@ TEAM_TITLES = {
 def team_table(results: dict[str, Any]) -> str:
     """The page's main table: each team over its seeds (mean with its 95% stratified-bootstrap interval over
     seeds, :mod:`ctma.eval.stats`) beside the env-steps it was given, and the ceiling's planners and bounds."""
+    from comparisons import committed_rows, rows_of
+
     from ctma.eval.stats import seed_statistics
-    from ctma.experiments.comparisons import committed_rows, rows_of
 
     lines = [
         "| team | training | env-steps per seed | seeds | agents crossed: mean [95% CI] | apples per agent: mean "
@@ -425,10 +426,11 @@ def held_out_table(results: dict[str, Any]) -> str:
 
 def findings(results: dict[str, Any]) -> dict[str, Any]:
     """The page's claims as numbers and words, so that prose and tests read the same facts: the comparisons
-    with the baseline and the T8 followers are paired over training seeds (:mod:`ctma.experiments.comparisons`),
+    with the baseline and the T8 followers are paired over training seeds (``examples/moonshot/comparisons.py``),
     and a word is ``more``/``fewer`` only where the paired 95% interval excludes zero."""
+    from comparisons import committed_rows, meets_goal_against_baseline, paired_over_seeds
+
     from ctma.eval.stats import compared_word
-    from ctma.experiments.comparisons import committed_rows, meets_goal_against_baseline, paired_over_seeds
 
     teams = results["teams"]
     rows = committed_rows(results)
@@ -509,7 +511,7 @@ def findings_text(results: dict[str, Any], cloned: dict[str, Any]) -> str:
     """The page's verdicts, in words generated from the numbers (so no sentence can go stale): each comparison
     from its paired interval over training seeds, the goal against every baseline (``cloned``: the shipped
     pair's comparison with the cloned baseline, docs/results/moonshot_cloned_baseline.json)."""
-    from ctma.experiments.comparisons import TEAM_LABELS, committed_rows, goal_verdict, paired_over_seeds
+    from comparisons import TEAM_LABELS, committed_rows, goal_verdict, paired_over_seeds
 
     rows = committed_rows(results)
 

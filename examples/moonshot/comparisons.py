@@ -4,7 +4,7 @@ Every baseline is given what the team was given, or the page says it was not mea
 
 * the plain temperature baseline (``baseline_t1.0_300``, the grid's 3000 episodes x 300 steps per seed);
 * the *cloned baseline*: the team's member selection applied to the baseline's networks, nothing trained
-  (:func:`ctma.experiments.moonshot_report.cloned_baseline`); only training seed 0's networks are shipped, so it
+  (``moonshot_report.cloned_baseline``); only training seed 0's networks are shipped, so it
   is compared on the shipped pair, episode by episode (docs/results/moonshot_cloned_baseline.json);
 * the *compute-matched baseline*: the baseline trained for the team's environment steps, trials and rehearsal
   included (:func:`team_env_steps`); a row that says "not yet measured" until results hold it;
@@ -159,14 +159,14 @@ def _row(team: str, run: Mapping[str, Any], env_steps: int) -> dict[str, Any]:
 
 
 def committed_rows(results: Mapping[str, Any]) -> list[Mapping[str, Any]]:
-    """The results' ``per_seed`` rows (:func:`per_seed_rows`, written by scripts/moonshot.py).
+    """The results' ``per_seed`` rows (:func:`per_seed_rows`, written by examples/moonshot/moonshot.py).
 
     Raises:
         ValueError: For results without them.
     """
     if "per_seed" not in results:
         raise ValueError("the moonshot results have no per_seed rows: add them with "
-                         "`python scripts/moonshot.py --per-seed FILE`")
+                         "`python examples/moonshot/moonshot.py --per-seed FILE`")
     return list(results["per_seed"])
 
 

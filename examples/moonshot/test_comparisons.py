@@ -1,4 +1,4 @@
-"""ctma.experiments.comparisons: the env-steps a pipeline spends on its team, and the matched and paired tables
+"""examples/moonshot/comparisons.py: the env-steps a pipeline spends on its team, and the matched and paired tables
 rendered from a results dict alone."""
 
 from __future__ import annotations
@@ -7,9 +7,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from ctma.config import ConfigError
-from ctma.experiments.comparisons import (
+from comparisons import (
     NOT_YET_MEASURED,
     matched_table,
     meets_goal_against_baseline,
@@ -19,11 +17,14 @@ from ctma.experiments.comparisons import (
     team_env_steps,
 )
 
+from ctma.config import ConfigError
+
 ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
 
 
 def test_the_moonshot_config_spends_its_training_trials_leader_scores_and_rehearsal() -> None:
-    config = yaml.safe_load((ROOT / "examples" / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
     parts = pipeline_env_steps(config)
     # harvester 1000 x 500 + eater 3000 x 300; the two keepers' calls share one set of member trials (10 members x
     # 8 episodes, following and harvesting, 500-step harvest sim) and the eater clones have theirs (10 x 8 x 300);
@@ -39,7 +40,7 @@ def test_what_cannot_be_counted_is_refused_by_name() -> None:
     demo = yaml.safe_load((ROOT / "ctma" / "experiments" / "presets" / "demo.yaml").read_text())
     with pytest.raises(ConfigError, match=r"leaders \['learned'\] learn in the leader sim"):
         pipeline_env_steps(demo)
-    config = yaml.safe_load((ROOT / "examples" / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
     del config["strategist"]["train"]["pairs"]
     with pytest.raises(ConfigError, match="name the pairs"):
         pipeline_env_steps(config)

@@ -1,5 +1,5 @@
 """The command line the scripts share that play pipeline runs into one committed results file
-(``scripts/moonshot_keepers.py``, ``scripts/moonshot_harvest.py``): ``--runs``, ``--out``, ``--episodes``, checked
+(``moonshot_keepers.py``, ``moonshot_harvest.py`` beside it): ``--runs``, ``--out``, ``--episodes``, checked
 before anything plays, and the file written atomically once every evaluation finished."""
 
 from __future__ import annotations
