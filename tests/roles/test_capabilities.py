@@ -362,3 +362,21 @@ def test_the_table_in_docs_extending_is_the_declarations() -> None:
         "docs/extending.md's capability table differs from the roles' declarations: paste "
         "`python -c 'from ctma.roles.capabilities import doc_block; print(doc_block())'` between its markers"
     )
+
+
+def test_the_report_of_another_game_names_it_and_says_why_it_has_no_gif() -> None:
+    from ctma.pipeline.results import Choice, LeadersResult, ScoutResult, StrategistResult
+    from ctma.report import PipelineReport, pipeline_report
+
+    row = {"crossed_mean": 0.0, "crossed_ci": 0.0, "apples_per_agent_mean": 1.0, "apples_per_agent_ci": 0.1,
+           "episodes": 2, "steps": 10}
+    report = pipeline_report(PipelineReport(
+        config=tiles_config(),
+        rows={"team": row, "temperature baseline": row},
+        team="team",
+        scout=ScoutResult.model_construct(goal=None, food_in_goal=0, apples_seen=3, cells_known=35, sims=[]),
+        leaders=LeadersResult.model_construct(leaders={}),
+        strategist=StrategistResult.model_construct(choice=Choice(leader="none", follower="team"), trained=False),
+    ))
+    assert "Actual game: map `<inline>`, rules `test-tiles-vec-v0`" in report
+    assert f"No GIF: game `{SIM_ID}` has no renderer: its sim lacks config.grid.rivers, " in report
