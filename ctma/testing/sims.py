@@ -3,12 +3,13 @@
 What the checks ask of a batched sim is what :mod:`ctma.sims.protocol` documents, and nothing more: it is built
 from its game config and an env count through the registry (:func:`~ctma.sims.protocol.make_vec_sim`); it
 has the :class:`~ctma.sims.protocol.VecSim` attributes; ``reset`` and ``step`` return observations
-``(E, N, ...)``; a step (a :class:`~ctma.sims.protocol.SimStep`) has float rewards ``(E, N)``, a bool
-``truncated`` that turns true when the game's episode length is reached, and events whose every declared
-field is per agent (``(E, N, ...)``), ``ate`` (bool) and ``position`` (int ``(E, N, 2)``, on the map or
-``(-1, -1)``) among them; target zones are set and read back per team and env; the same seed and actions give
-the same steps. The game's *own* event fields are whatever its events declare; no field of another game is
-asked for.
+``(E, N, ...)`` (where the game declares ``observation_layers``, ``view_width`` and ``view_depth``: its
+``(E, N, L, W, D)`` layers, or packed integers ``(E, N, W, D)`` whose bit k is layer k); a step (a
+:class:`~ctma.sims.protocol.SimStep`) has float rewards ``(E, N)``, a bool ``truncated`` that turns true when
+the game's episode length is reached, and events whose every declared field is per agent (``(E, N, ...)``),
+``ate`` (bool) and ``position`` (int ``(E, N, 2)``, on the map or ``(-1, -1)``) among them; target zones are
+set and read back per team and env; the same seed and actions give the same steps. The game's *own* event
+fields are whatever its events declare; no field of another game is asked for.
 """
 
 from __future__ import annotations
@@ -155,10 +156,15 @@ def check_vec_sim(
     first, second, zones = (call(f"{what}: building it", make) for _ in range(3))
     _check_attributes(first, game, what, num_envs)
     envs, agents = num_envs, int(game.num_agents)
-    _check_observations(call(f"{what}: reset(seed=0, packed=False)", first.reset, seed=0, packed=False),
-                        (envs, agents), f"{what}: reset(seed=0, packed=False)")
+    shapes = declared_shapes(first, game)
+    unpacked = call(f"{what}: reset(seed=0, packed=False)", first.reset, seed=0, packed=False)
+    _check_observations(unpacked, (envs, agents), f"{what}: reset(seed=0, packed=False)", shapes, packed=False)
     obs = call(f"{what}: reset(seed=0, packed=True)", first.reset, seed=0, packed=True)
-    _check_observations(obs, (envs, agents), f"{what}: reset(seed=0, packed=True)")
+    _check_observations(obs, (envs, agents), f"{what}: reset(seed=0, packed=True)", shapes, packed=True)
+    if shapes is not None and obs.ndim == 4:  # bits of one integer per cell: bit k must be layer k
+        layers = (obs[:, :, None] >> np.arange(shapes[0])[None, None, :, None, None]) & 1
+        require_equal(layers, unpacked, f"{what}: reset(seed=0, packed=True)'s bit k is not layer k of "
+                      "reset(seed=0, packed=False)'s observations")
     again = call(f"{what}: reset(seed=0, packed=True)", second.reset, seed=0, packed=True)
     require_equal(obs, again, f"{what}: reset(seed=0) of two sims of one game gave other observations")
     _check_zones(zones, game, what)
@@ -173,7 +179,7 @@ def check_vec_sim(
         done = f"{what}: step {frame} after reset"
         step = call(f"{done} (step(actions, packed={packed}))", first.step, actions, packed=packed)
         twin = call(f"{done} (step(actions, packed={packed}))", second.step, actions, packed=packed)
-        _check_step(step, (envs, agents), game, done)
+        _check_step(step, (envs, agents), game, done, shapes, packed)
         require(bool(step.truncated) == (frame + 1 >= length),
                 f"{done}: truncated is {step.truncated} with episode_length {length}: it must turn true at the "
                 "step that reaches the episode length, and not before")
@@ -199,18 +205,51 @@ def _check_attributes(sim: Any, game: Any, what: str, num_envs: int) -> None:
         require(getattr(sim, name) == value, f"{what}: {name} is {getattr(sim, name)!r}, its game's is {value!r}")
 
 
-def _check_observations(obs: Any, leading: tuple[int, int], what: str) -> None:
+def declared_shapes(sim: Any, game: Any) -> tuple[int, int, int] | None:
+    """``(observation_layers, view_width, view_depth)`` where the sim or its game config declares all three
+    (:class:`~ctma.sims.protocol.GameConfig`), else ``None`` (then observations are checked as ``(E, N, ...)``
+    only)."""
+    found = []
+    for name in ("observation_layers", "view_width", "view_depth"):
+        value: Any = next((getattr(s, name) for s in (sim, game) if hasattr(s, name)), None)
+        if not _is_count(value):
+            return None
+        found.append(int(value))
+    return found[0], found[1], found[2]
+
+
+def _check_observations(
+    obs: Any, leading: tuple[int, int], what: str, shapes: tuple[int, int, int] | None = None, packed: bool = True
+) -> None:
+    """Observations ``(E, N, ...)`` of numbers; with declared shapes ``(L, W, D)``, unpacked ones are
+    ``(E, N, L, W, D)`` and packed ones those or integers ``(E, N, W, D)`` below ``2**L``."""
     require(isinstance(obs, np.ndarray), f"{what} returned a {type(obs).__name__}, not a numpy array")
     require(obs.shape[:2] == leading, f"{what}: observations of shape {obs.shape}, expected {leading} + (...)")
     require(np.issubdtype(obs.dtype, np.number) or obs.dtype == np.bool_,
             f"{what}: observations of dtype {obs.dtype}, not numbers")
+    if shapes is None:
+        return
+    layers, width, depth = shapes
+    full = (*leading, layers, width, depth)
+    if not packed or obs.shape != (*leading, width, depth):
+        require(obs.shape == full, f"{what}: observations of shape {obs.shape}; the game declares "
+                f"{layers} layers of a {width}x{depth} view: {full}" + ("" if not packed else
+                f" unpacked or {(*leading, width, depth)} packed"))
+        return
+    require(np.issubdtype(obs.dtype, np.integer), f"{what}: packed observations of dtype {obs.dtype}, not integers")
+    require(obs.min(initial=0) >= 0 and int(obs.max(initial=0)) < 2**layers,
+            f"{what}: packed observations hold {int(obs.max(initial=0))}, beyond the {layers} bits of the layers "
+            "the game declares")
 
 
-def _check_step(step: Any, leading: tuple[int, int], game: Any, what: str) -> None:
+def _check_step(
+    step: Any, leading: tuple[int, int], game: Any, what: str, shapes: tuple[int, int, int] | None = None,
+    packed: bool = True,
+) -> None:
     """One :class:`~ctma.sims.protocol.SimStep`: its attributes, shapes and dtypes, and its events."""
     missing = [name for name in STEP_ATTRIBUTES if not hasattr(step, name)]
     require(not missing, f"{what} returned a {type(step).__name__} without {', '.join(missing)} (see SimStep)")
-    _check_observations(step.observations, leading, what)
+    _check_observations(step.observations, leading, what, shapes, packed)
     rewards = step.rewards
     require(isinstance(rewards, np.ndarray) and rewards.shape == leading and np.issubdtype(rewards.dtype, np.floating),
             f"{what}: rewards must be a float array of shape {leading}, got {_described(rewards)}")
