@@ -468,6 +468,11 @@ class BadTeams(DotsConfig):
         return [0]
 
 
+class OneAction(DotsConfig):
+    vec_sim_id: ClassVar[str] = SIM_ID
+    num_actions: ClassVar[int] = 1
+
+
 class BadLength(DotsConfig):
     vec_sim_id: ClassVar[str] = SIM_ID
     episode_length: int = 0
@@ -479,6 +484,7 @@ class BadLength(DotsConfig):
         (BadTeams(), r"team_of must give each of the 2 agents a team in 0..0, got \[0\]"),
         (DotsConfig(spawn_points=[(0, 0), (8, 0)]), r"spawn cells \[\(8, 0\)\] are off the 8x6 map"),
         (BadLength.model_construct(), "episode_length must be an int >= 1, got 0"),
+        (OneAction(), r"OneAction declares num_actions = 1: it must be an integer >= 2"),
     ],
 )
 def test_the_game_config_check_catches_a_broken_config(dots: DotsConfig, game: DotsConfig, message: str) -> None:

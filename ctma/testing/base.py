@@ -13,14 +13,6 @@ import numpy as np
 
 T = TypeVar("T")
 
-LEARNER_ACTIONS = 8
-"""The actions a check plays when neither the sim nor its game config declares ``num_actions``.
-
-The sim protocol (:mod:`ctma.sims.protocol`) declares no action count; ctma's learners output 8 actions, so a
-game the pipeline trains on takes the actions 0..7.
-"""
-
-
 class ConformanceError(AssertionError):
     """A plugin does not conform; the message names the plugin and what it got wrong."""
 
@@ -108,10 +100,16 @@ def copy_events(events: Any) -> dict[str, np.ndarray]:
 
 
 def action_count(*sources: Any) -> int:
-    """The number of actions a game takes: the first ``num_actions`` int one of ``sources`` (a sim, its game
-    config) declares, else :data:`LEARNER_ACTIONS`."""
+    """The number of actions a game takes (a step takes ints ``0..A-1``): the first ``num_actions`` that one of
+    ``sources`` (a sim, its game config) declares.
+
+    Raises:
+        ConformanceError: If none declares an int ``num_actions`` >= 1 (every
+            :class:`~ctma.sims.protocol.GameConfig` declares its own; the library has no default).
+    """
     for source in sources:
         value = getattr(source, "num_actions", None)
         if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1:
             return int(value)
-    return LEARNER_ACTIONS
+    names = " nor ".join(type(source).__name__ for source in sources)
+    raise ConformanceError(f"{names} declares no num_actions (actions per agent; see ctma.sims.protocol.GameConfig)")

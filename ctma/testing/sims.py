@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ctma import registry
-from ctma.sims.protocol import GAME_NAMESPACE, Zone, game_config_class, make_vec_sim
+from ctma.sims.protocol import GAME_NAMESPACE, Zone, game_config_class, game_shapes, make_vec_sim
 from ctma.testing.base import (
     ConformanceError,
     action_count,
@@ -110,7 +110,9 @@ def check_game_config(game: Any) -> None:
     It names a registered batched sim (``vec_sim_id``); its ``grid`` has an int ``width`` and ``height`` and
     bool ``[x, y]`` arrays ``walls`` and ``apples`` of that size; ``num_agents`` and ``num_teams`` are ints
     >= 1; ``team_of`` gives every agent a team below ``num_teams``; ``spawns`` gives every agent a cell on the
-    map; ``episode_length`` is an int >= 1.
+    map; ``episode_length`` is an int >= 1; and it declares the shapes a learner sizes its networks by
+    (``observation_layers``, ``view_width``, ``view_depth``, ``num_actions``), within the bounds of
+    :func:`~ctma.sims.protocol.game_shapes`.
 
     Raises:
         ConformanceError: Naming the config class and what it got wrong.
@@ -141,6 +143,10 @@ def check_game_config(game: Any) -> None:
     require(not off, f"{what}: spawn cells {off} are off the {width}x{height} map")
     length = getattr(game, "episode_length", None)
     require(_is_count(length), f"{what}: episode_length must be an int >= 1, got {length!r}")
+    try:  # the shapes a learner sizes its networks by, read and bounded as the learner reads them
+        game_shapes(game)
+    except ValueError as error:
+        raise ConformanceError(f"{what}: {error}") from None
 
 
 def check_vec_sim(
