@@ -1,6 +1,8 @@
 """Learning: the paper's networks (batched), REINFORCE, temperature schedules, rollouts and the trainers.
 
-* :class:`PaperPolicy` / :class:`BatchedTeamPolicy` — the paper's CNN, one agent / many independent agents.
+* :class:`PaperPolicy` / :class:`BatchedTeamPolicy` — the paper's CNN, one agent / many independent agents,
+  sized by the game: :func:`game_network_sizes` reads the layers, view and actions a game declares
+  (:func:`ctma.sims.protocol.game_shapes`); the trainers call it, so a game's plugin overrides nothing here.
 * :class:`ReinforceConfig`, :func:`policy_gradient_step`, :class:`StackedAdam` — REINFORCE as in the original.
 * :func:`temperature`, :func:`checkpoint_temperature`, :class:`TemperatureSchedule` — softmax temperatures.
 * :func:`collect_rollout`, :class:`Rollout`, :class:`PolicyActor` — batched episodes and evaluation actors.
@@ -13,7 +15,7 @@ tuning of :mod:`ctma.learn.trainer`) are imported from their modules.
 
 from __future__ import annotations
 
-from ctma.learn.networks import BatchedTeamPolicy, PaperPolicy
+from ctma.learn.networks import BatchedTeamPolicy, PaperPolicy, game_network_sizes
 from ctma.learn.reinforce import (
     ReinforceConfig,
     StackedAdam,
@@ -38,6 +40,7 @@ __all__ = [
     "checkpoint_temperature",
     "collect_rollout",
     "discounted_returns",
+    "game_network_sizes",
     "normalize_returns",
     "policy_gradient_step",
     "temperature",

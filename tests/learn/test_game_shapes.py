@@ -18,14 +18,13 @@ import torch
 
 from ctma import registry
 from ctma.config import StrictModel
-from ctma.learn import MultiRunTrainer, PaperLoopTrainer
+from ctma.learn import MultiRunTrainer, PaperLoopTrainer, game_network_sizes
 from ctma.learn.networks import (
     MIN_VIEW_SIDE,
     PAPER_MIN_SIDE,
     BatchedTeamPolicy,
     PaperPolicy,
     feature_shape,
-    game_network_sizes,
 )
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import GameConfig, GameShapes, game_shapes, register_game_config
@@ -378,3 +377,9 @@ def test_per_run_cultures_read_another_games_events() -> None:
     trainer = MultiRunTrainer([1, 2], env=BeaconConfig(), steps=3, envs_per_run=2, culture=[culture("a"), culture("b")])
     trainer.train_episode()
     assert seen[:2] == [("a", (2, 2)), ("b", (2, 2))]
+
+
+def test_a_mapping_naming_its_sim_trains_that_game() -> None:
+    trainer = MultiRunTrainer([0], env={"sim": SIM_ID, "view_width": 5, "view_depth": 4, "actions": 6}, steps=3)
+    assert isinstance(trainer.env.config, BeaconConfig) and trainer.env.config.episode_length == 3
+    assert (trainer.policy.view_width, trainer.policy.view_depth, trainer.policy.num_actions) == (5, 4, 6)
