@@ -94,7 +94,21 @@ class FeedbackLeader(LeaderBase):
         (:func:`~ctma.roles.leaders.training.learn_feedback_leader`)."""
         from ctma.roles.leaders.training import learn_feedback_leader  # the loop imports this module
 
-        return learn_feedback_leader(lesson, settings)
+        return learn_feedback_leader(lesson, self._keep_configured(settings))
+
+    def _keep_configured(self, settings: FeedbackTrainConfig) -> FeedbackTrainConfig:
+        """``settings`` with this leader's configured fields that the search does not learn (its zone
+        ``size``, ``start``, ``final_dwell``...) held fixed, so the learned parameters keep them.
+
+        Without this the search builds every candidate from the model's defaults and the learned params
+        would silently reset e.g. a 3x3 zone to 5x5. The goal stays the lesson's; fields the section fixes
+        itself win over the leader's.
+        """
+        configured = self.config.model_fields_set - set(settings.bounds) - {"goal"} - set(settings.fixed)
+        if not configured:
+            return settings
+        kept = self.config.model_dump(mode="json", include=configured)
+        return settings.model_copy(update={"fixed": {**kept, **settings.fixed}})
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)

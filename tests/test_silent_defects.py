@@ -1,0 +1,37 @@
+"""Issue 26's silent defects: each test fails on the code before its fix (the defect named in its docstring)."""
+
+from __future__ import annotations
+
+from ctma.roles.base import make_role
+from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
+from ctma.roles.trainable import LeaderLesson
+from ctma.roles.world import Problem, SimSpec
+from ctma.sims.crossing.config import CrossingConfig
+from ctma.sims.crossing.scripted import ZoneSeekingActor
+from ctma.sims.zones import ZoneScheduleConfig
+
+
+def _open_leader_sim(width: int = 16, height: int = 8, length: int = 20) -> SimSpec:
+    """A leader sim on an open Crossing field with one apple in the east."""
+    rows = ["." * width for _ in range(height)]
+    rows[height // 2] = "." * (width - 2) + "O."
+    game = CrossingConfig(map="\n".join(rows) + "\n", num_agents=2, episode_length=length)
+    goal = (width - 5, height // 2 - 1)
+    return SimSpec(kind="leader", name="leader", config=game, episode_length=length, goal=goal,
+                   goal_zone=(goal, (3, 3)), zones=ZoneScheduleConfig(kind="none"))
+
+
+def test_a_learned_feedback_leader_keeps_its_configured_zone_size() -> None:
+    """Defect: the feedback leader's learned params reset its configured ``size`` (3x3) to the 5x5 default."""
+    sim = _open_leader_sim()
+    leader = make_role("leader", "feedback", {"size": [3, 3], "final_dwell": 7})
+    settings = FeedbackTrainConfig(generations=1, population=2, episodes_per_candidate=1, final_episodes=1, steps=10)
+    lesson = LeaderLesson(sim=sim, followers=lambda n, seed: ZoneSeekingActor(seed=seed),
+                          problem=Problem(goal=sim.goal, goal_zone=sim.goal_zone, map_size=(16, 8)), seed=3)
+    learned = leader.learn(lesson, settings)  # type: ignore[attr-defined]
+    assert tuple(learned.params["size"]) == (3, 3)
+    assert learned.params["final_dwell"] == 7
+    assert tuple(make_role("leader", "feedback", learned.params).config.size) == (3, 3)
+    # A leader configured with nothing learns exactly as before (the demo's `learned` leader).
+    default = make_role("leader", "feedback", {}).learn(lesson, settings)  # type: ignore[attr-defined]
+    assert tuple(default.params["size"]) == (5, 5)
