@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
-from ctma.learn.networks import BatchedTeamPolicy, observations_tensor
+from ctma.learn.networks import BatchedTeamPolicy, observations_tensor, packed_capacity
 from ctma.sims.crossing.config import Zone
 from ctma.sims.crossing.types import CrossingEvents
 
@@ -303,6 +303,7 @@ def collect_rollout(
     zero_logits = ZeroObservationLogits(policy) if skip_tagged else None
 
     obs = env.reset(packed=True)
+    check_sim_observations(env, policy, obs)
     reset_cultures(cultures)
     stored_obs = np.empty((steps, *obs.shape), dtype=obs.dtype)  # as the sim gives them (uint8: the Crossing)
     actions = np.empty((steps, num_envs, num_agents), dtype=np.int64)
@@ -328,6 +329,28 @@ def collect_rollout(
         crossed_agents=metrics.crossed_agents(),
         apples=metrics.apples_eaten(),
         temperatures=np.asarray(temperatures, dtype=np.float64).copy(),
+    )
+
+
+def check_sim_observations(env: Any, policy: BatchedTeamPolicy, obs: np.ndarray) -> None:
+    """Raise a one-line ``ValueError`` naming the game if its sim's ``packed=True`` observations do not have the
+    shapes its config declares (the policy's): ``(E, N, W, D)`` packed integers holding the layers, or
+    ``(E, N, L, W, D)`` layers."""
+    array = np.asarray(obs)
+    layers, view = policy.in_layers, (policy.view_width, policy.view_depth)
+    envs_agents = (int(env.num_envs), int(env.num_agents))
+    capacity = packed_capacity(observations_tensor(array[:0]).dtype) if array.ndim == 4 else None
+    packed_ok = array.ndim == 4 and capacity is not None and capacity >= layers and array.shape[2:] == view
+    unpacked_ok = array.ndim == 5 and array.shape[2:] == (layers, *view)
+    if array.shape[:2] == envs_agents and (packed_ok or unpacked_ok):
+        return
+    config = getattr(env, "config", None)
+    name = type(env if config is None else config).__name__
+    raise ValueError(
+        f"{name}'s sim returned {array.dtype} observations {array.shape}, but the game declares {envs_agents[0]} "
+        f"envs of {envs_agents[1]} agents seeing {layers} layers of a {view[0]}x{view[1]} view: with packed=True "
+        f"a sim returns (E, N, W, D) integers (bit k = layer k; uint8 holds 8 layers, int16/int32/int64 more) or "
+        "(E, N, L, W, D) layers"
     )
 
 

@@ -383,3 +383,20 @@ def test_a_mapping_naming_its_sim_trains_that_game() -> None:
     trainer = MultiRunTrainer([0], env={"sim": SIM_ID, "view_width": 5, "view_depth": 4, "actions": 6}, steps=3)
     assert isinstance(trainer.env.config, BeaconConfig) and trainer.env.config.episode_length == 3
     assert (trainer.policy.view_width, trainer.policy.view_depth, trainer.policy.num_actions) == (5, 4, 6)
+
+
+class Misdeclared(BeaconVecEnv):
+    """A sim whose observations have one layer more than its config declares."""
+
+    def observe(self, targets: np.ndarray, packed: bool) -> np.ndarray:
+        layers = super().observe(targets, packed=False)
+        return np.concatenate([layers, layers[:, :, :1]], axis=2)
+
+
+def test_a_sim_whose_observations_contradict_its_declared_shapes_is_named_in_one_line() -> None:
+    config = BeaconConfig(layers=3, view_width=4, view_depth=4, actions=5)
+    trainer = MultiRunTrainer([0], env=Misdeclared(1, config), steps=2)
+    message = r"BeaconConfig's sim returned uint8 observations \(1, 2, 4, 4, 4\), .* 3 layers of a 4x4 view"
+    with pytest.raises(ValueError, match=message) as error:
+        trainer.train_episode()
+    assert "\n" not in str(error.value)
