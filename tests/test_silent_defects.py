@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from ctma.roles.base import make_role
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
 from ctma.roles.trainable import LeaderLesson
@@ -35,3 +37,22 @@ def test_a_learned_feedback_leader_keeps_its_configured_zone_size() -> None:
     # A leader configured with nothing learns exactly as before (the demo's `learned` leader).
     default = make_role("leader", "feedback", {}).learn(lesson, settings)  # type: ignore[attr-defined]
     assert tuple(default.params["size"]) == (5, 5)
+
+
+def test_the_baseline_trains_with_its_configured_culture_and_the_default_dumps_as_before() -> None:
+    """Defect: ``BaselineConfig`` had no culture, the baseline always trained as ``pacifist``."""
+    from ctma.config import ConfigError, load_config
+    from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.plan import baseline_train_config
+
+    config = load_config(PipelineConfig, {"baseline": {"culture": {"id": "pacifist_follower"}}})
+    assert baseline_train_config(config).culture.id == "pacifist_follower"
+    named = load_config(PipelineConfig, {"baseline": {"culture": "warlike"}})  # an id alone
+    assert baseline_train_config(named).culture.id == "warlike"
+    default = PipelineConfig()
+    assert baseline_train_config(default).culture.model_dump() == {"id": "pacifist", "params": {}}
+    # A config naming no culture dumps (and so fingerprints) exactly as before the field existed.
+    assert set(default.model_dump(mode="json")["baseline"]) == {"episodes", "steps", "t0", "lr"}
+    assert PipelineConfig.model_validate(config.model_dump(mode="json")) == config
+    with pytest.raises(ConfigError, match=r"baseline\.culture: unknown culture id 'nope'; known cultures: .*pacifist"):
+        load_config(PipelineConfig, {"baseline": {"culture": "nope"}})

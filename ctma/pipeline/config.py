@@ -10,9 +10,18 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    Field,
+    SerializationInfo,
+    SerializerFunctionWrapHandler,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
-from ctma.config import SafeName, StrictModel, check_like, field_like
+from ctma.config import ConfigError, SafeName, StrictModel, check_like, field_like
+from ctma.cultures import CultureConfig
 from ctma.eval.budget import budget_field
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
@@ -36,8 +45,13 @@ class RoleSpec(RoleRef):
     )
 
 
+BASELINE_CULTURE = "pacifist"
+"""The baseline's culture unless its config names one: the paper's pacifist team."""
+
+
 class BaselineConfig(StrictModel):
-    """The temperature baseline the team is compared with: the paper's pacifist team in the actual game.
+    """The temperature baseline the team is compared with: a team of the actual game trained without a leader,
+    by default the paper's pacifist team.
 
     Each field is declared (and checked) as the training config it goes to declares it.
     """
@@ -46,11 +60,40 @@ class BaselineConfig(StrictModel):
     steps: int = field_like(TrainConfig, "steps", 300)
     t0: float = field_like(ReinforceConfig, "t0", 1.0)
     lr: float = field_like(ReinforceConfig, "lr", 1e-3, "Adam learning rate (give it the followers' for a fair match)")
+    culture: CultureConfig = Field(
+        default_factory=lambda: CultureConfig(id=BASELINE_CULTURE),
+        description="the baseline team's culture: a registered culture id and its params (default: pacifist)",
+    )
 
     @field_validator("t0", "lr")
     @classmethod
     def _reinforce_rules(cls, value: float, info: ValidationInfo) -> float:
         return check_like(ReinforceConfig, str(info.field_name), value)  # type: ignore[no-any-return]
+
+    @field_validator("culture", mode="before")
+    @classmethod
+    def _culture_id(cls, value: Any) -> Any:
+        return {"id": value} if isinstance(value, str) else value  # `culture: hungry` names the id alone
+
+    @field_validator("culture")
+    @classmethod
+    def _registered_culture(cls, culture: CultureConfig) -> CultureConfig:
+        from ctma.cultures import make_culture
+
+        try:  # an unknown id or parameter, named with the registered ones, before anything is written
+            make_culture(culture)
+        except ConfigError as error:
+            raise ValueError(str(error)) from None
+        return culture
+
+    @model_serializer(mode="wrap")
+    def _default_culture_unsaid(self, handler: SerializerFunctionWrapHandler, info: SerializationInfo) -> Any:
+        # The default culture is left out of the dump, so a config that names none dumps (and fingerprints)
+        # exactly as before the field existed: published runs stay current.
+        data = handler(self)
+        if isinstance(data, dict) and self.culture == CultureConfig(id=BASELINE_CULTURE):
+            data.pop("culture", None)
+        return data
 
 
 class PipelineEvaluationConfig(StrictModel):

@@ -161,9 +161,10 @@ def planned_lesson(config: PipelineConfig) -> StrategistLesson:
 
 
 def baseline_train_config(config: PipelineConfig) -> Any:
-    """The training config of the temperature baseline (the paper's pacifist team in the actual game), its
-    crossed metric counted in the pipeline's ``crossed_region`` (the paper's by default, so the Crossing's
-    baseline is the same run; another game's map need not hold the paper's region)."""
+    """The training config of the temperature baseline (a team of ``baseline.culture``, the paper's pacifist
+    by default, in the actual game), its crossed metric counted in the pipeline's ``crossed_region`` (the
+    paper's by default, so the Crossing's baseline is the same run; another game's map need not hold the
+    paper's region)."""
     from ctma.training.config import TrainConfig
 
     return build(TrainConfig, dict(
@@ -172,7 +173,7 @@ def baseline_train_config(config: PipelineConfig) -> Any:
         episodes=config.baseline.episodes,
         steps=config.baseline.steps,
         env=config.game,
-        culture={"id": "pacifist"},
+        culture=config.baseline.culture.model_dump(mode="json"),
         zones={"kind": "none"},
         learn={"t0": config.baseline.t0, "lr": config.baseline.lr},
         checkpoint_every=config.baseline.episodes,
