@@ -227,14 +227,17 @@ def test_reinforce_learns_a_signal_the_game_shows(view: tuple[int, int], layers:
     assert after >= before + 0.3 and after >= 0.4, (before, after)
 
 
-def test_the_batched_trainer_is_the_per_agent_loop_on_a_small_view_and_a_wide_packing() -> None:
-    """The adapted network (conv2 at stride 1 along sides under 8 cells) and a uint16 packing of 12 layers give
-    the batched trainer the reference loop's parameters: the same maths through both code paths.
+@pytest.mark.parametrize("packing", ["bits", "layers"])
+def test_the_batched_trainer_is_the_per_agent_loop_on_a_small_view_and_a_wide_packing(packing: str) -> None:
+    """The adapted network (conv2 at stride 1 along sides under 8 cells) and 12 layers (packed in uint16, or
+    unpacked) give the batched trainer the reference loop's parameters: the same maths through both code paths.
 
     (Beacon's single lit cell leaves many weights a gradient that is exactly 0 in exact arithmetic; along an odd
     side of 9 or more, where the paper's stride-2 conv2 never reads the far padding, both loops compute rounding
     noise there, which Adam turns into steps of about lr: the comparison holds on such a game only to lr.)"""
-    config = BeaconConfig(layers=12, view_width=5, view_depth=7, actions=5, num_agents=2, episode_length=10)
+    config = BeaconConfig(
+        layers=12, view_width=5, view_depth=7, actions=5, num_agents=2, episode_length=10, packing=packing
+    )
     fast = MultiRunTrainer([7], {"gamma": 0.5}, env=config, steps=10)
     slow = PaperLoopTrainer(7, {"gamma": 0.5}, env=config, steps=10)
     for _ in range(2):
