@@ -59,3 +59,22 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
     # The eaters train the temperature baseline's full budget (an extendable run: t0 = 1).
     full = load_config(PipelineConfig, HERE / "moonshot.yaml")
     assert next(f for f in full.followers if f.name == "eater").params["episodes"] == 3000
+
+
+def test_the_library_names_none_of_the_moonshots_own_candidates() -> None:
+    """The moonshot's code lives here, not in ctma/: no source of the package names a candidate this config
+    defines for itself (the names it coins, like `goal_call` or `mixed2`; plain words such as `eater`, the
+    paper's `T8` and the built-in role ids are others' too). The shipped team `pretrained:moonshot` is data."""
+    import re
+
+    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
+    train = config["strategist"]["train"]
+    named = [entry.get("name") for entry in [*config["leaders"], *config["followers"]]]
+    named += [c["name"] for key in ("split_followers", "handoff_followers", "clone_followers") for c in train[key]]
+    coined = sorted({name for name in named if name and name != "T8" and re.search(r"[_0-9]", name)})
+    assert {"goal_call", "late_handoff", "mixed2", "eater_clones"} <= set(coined)
+    package = HERE.parents[1] / "ctma"
+    found = [f"{path.relative_to(package.parent)}: {name}"
+             for path in sorted([*package.rglob("*.py"), *package.rglob("*.yaml")])
+             for name in coined if re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", path.read_text())]
+    assert not found, found
