@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ctma.roles.base import make_role
@@ -56,3 +57,36 @@ def test_the_baseline_trains_with_its_configured_culture_and_the_default_dumps_a
     assert PipelineConfig.model_validate(config.model_dump(mode="json")) == config
     with pytest.raises(ConfigError, match=r"baseline\.culture: unknown culture id 'nope'; known cultures: .*pacifist"):
         load_config(PipelineConfig, {"baseline": {"culture": "nope"}})
+
+
+def test_the_strategists_lesson_carries_the_sims_the_world_model_and_the_games_team_size(tmp_path) -> None:
+    """Defect: ``StrategistLesson`` carried no sims, world model or game, and its team was 10 agents
+    whatever the game."""
+    from ctma.config import ConfigError, load_config
+    from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.layout import RunLayout
+    from ctma.pipeline.plan import planned_lesson
+    from ctma.pipeline.steps import strategist_lesson
+    from ctma.roles.trainable import StrategistLesson
+    from ctma.roles.world import WorldModel
+
+    config = load_config(PipelineConfig, {"game": {"num_agents": 4}})
+    layout = RunLayout(tmp_path)
+    world = WorldModel([(i, 0) for i in range(4)], source="drone")
+    world.record(np.array([[x, y] for x in range(16) for y in range(8)]), np.zeros(128, dtype=np.uint8), 0)
+    world.save(layout.world_model)
+    sim = _open_leader_sim()
+    layout.write_json(layout.sims, [sim.model_dump(mode="json")])
+    layout.write_json(layout.leaders, [{"name": "none", "id": "none", "params": {}}])
+
+    lesson = strategist_lesson(config, layout)
+    assert lesson.num_agents == 4 and lesson.game == config.game
+    assert lesson.sims == [sim] and lesson.world_model == world
+    planned = planned_lesson(config)
+    assert planned.num_agents == 4 and planned.game == config.game and planned.sims == []
+    # No 10-agent default: a lesson names its game (or, without one, its team's size), and the two agree.
+    with pytest.raises(ConfigError, match="needs the game"):
+        StrategistLesson(leaders=[], followers=[], seed=0, root_seed=0)
+    with pytest.raises(ConfigError, match="num_agents=10 but the game has 4 agents"):
+        StrategistLesson(leaders=[], followers=[], seed=0, root_seed=0, game=config.game, num_agents=10)
+    assert StrategistLesson(leaders=[], followers=[], seed=0, root_seed=0, num_agents=3).num_agents == 3

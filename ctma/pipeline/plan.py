@@ -156,7 +156,7 @@ def planned_lesson(config: PipelineConfig) -> StrategistLesson:
         followers=[FollowerCandidate(name=s.label, id=s.id, params=s.params) for s in config.followers],
         seed=derive_seed(config.seed, "strategist"),
         root_seed=config.seed,
-        num_agents=config.game.num_agents,
+        game=config.game,  # no sims or world model yet: step 1 has not run
     )
 
 

@@ -302,7 +302,8 @@ def strategist_lesson(
     message: Callable[[str], None] | None = None,
 ) -> StrategistLesson:
     """What step 4's strategist learns from: step 3's leader candidates and step 2's trained followers (their
-    run directories in ``params``), with the strategist's seeds."""
+    run directories in ``params``), the actual game, step 1's sims and world model, with the strategist's
+    seeds."""
     from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
 
     return StrategistLesson(
@@ -313,7 +314,9 @@ def strategist_lesson(
         ],
         seed=derive_seed(config.seed, "strategist"),
         root_seed=config.seed,
-        num_agents=config.game.num_agents,
+        game=config.game,
+        sims=load_sims(layout),
+        world_model=load_world(layout),
         progress=progress,
         message=message,
     )

@@ -35,7 +35,7 @@ from ctma.config import ConfigError, StrictModel, format_validation_error
 if TYPE_CHECKING:
     from ctma.roles.base import Actor, Role
     from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
-    from ctma.roles.world import Problem, SimSpec
+    from ctma.roles.world import Problem, SimSpec, WorldModel
 
 Progress = Callable[[int, int, str, str], None]
 """``progress(done, total, unit, status)``: how far a learner is (``unit``: e.g. ``"generations"``)."""
@@ -113,9 +113,18 @@ class StrategistLesson:
         followers: The follower candidates (trained ones with their run directories in ``params``).
         seed: The seed of this strategist's training (derived from the pipeline's seed).
         root_seed: The pipeline's own seed (e.g. for game variants drawn alike for every strategist).
+        game: The actual game's config (a :class:`~ctma.sims.protocol.GameConfig`): what a simulating
+            strategist plays and where the team's size comes from.
+        sims: The sims the scouts built (step 1's :class:`~ctma.roles.world.SimSpec` list; empty for a
+            lesson planned before step 1 ran).
+        world_model: What the scouts perceived of the game (``None`` before step 1 ran).
         progress: Report progress (games played of all) here.
         message: Report a line of news here.
-        num_agents: The size of the game's team (the followers' teams are of this size).
+        num_agents: The size of the game's team (the followers' teams are of this size): ``game.num_agents``.
+            Give it only for a lesson without a game; one that disagrees with the game is refused.
+
+    Raises:
+        ConfigError: Without a game and without ``num_agents``, or when they disagree.
     """
 
     leaders: Sequence[LeaderCandidate]
@@ -124,7 +133,28 @@ class StrategistLesson:
     root_seed: int
     progress: Progress | None = None
     message: Callable[[str], None] | None = None
-    num_agents: int = 10
+    num_agents: int = None  # type: ignore[assignment]  # set from the game in __post_init__
+    game: Any = None
+    sims: Sequence[SimSpec] = ()
+    world_model: WorldModel | None = None
+
+    def __post_init__(self) -> None:
+        # The team's size is the game's: no Crossing default (10) for a game of another size.
+        declared = getattr(self.game, "num_agents", None) if self.game is not None else None
+        if self.game is not None and not isinstance(declared, int):
+            raise ConfigError(
+                f"StrategistLesson: game {type(self.game).__name__} has no integer num_agents; a game config "
+                "declares its team's size there"
+            )
+        if declared is None and self.num_agents is None:
+            raise ConfigError("StrategistLesson needs the game (its config: game=...), which sets num_agents")
+        if declared is not None and self.num_agents is not None and self.num_agents != declared:
+            raise ConfigError(
+                f"StrategistLesson: num_agents={self.num_agents} but the game has {declared} agents; "
+                "leave num_agents out (it is the game's)"
+            )
+        self.num_agents = int(declared if declared is not None else self.num_agents)
+        self.sims = list(self.sims)
 
 
 class StrategistSummary(StrictModel):

@@ -193,7 +193,7 @@ def test_a_clone_best_candidate_chooses_its_members_by_trials(two_teams: tuple[P
     told: list[str] = []
     candidate = HandoffCandidate(name="k", first="harvester", then="eater", follow_from=5, clone_best=True,
                                  member_trials=2)
-    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0)
+    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0, game=CrossingConfig())
     settings = MasterPolicyTrainConfig(handoff_followers=[candidate])
     # Building the candidate plays nothing: without trials every agent acts as itself.
     assert "members" not in candidate.follower_candidate(trained).params["first"]
@@ -214,7 +214,8 @@ def test_a_clone_best_candidate_chooses_its_members_by_trials(two_teams: tuple[P
     assert role.after_policy() is not None
     # A planned lesson (no networks yet) has no trials to play.
     planned = [FollowerCandidate(name=f.name, id="reinforce", params={}) for f in trained]
-    assert member_trials(settings, StrategistLesson(leaders=[], followers=planned, seed=7, root_seed=0)) == {}
+    planned_lesson = StrategistLesson(leaders=[], followers=planned, seed=7, root_seed=0, game=CrossingConfig())
+    assert member_trials(settings, planned_lesson) == {}
     assert "members" not in candidate.follower_candidate(planned).params["first"]
 
 
@@ -226,7 +227,7 @@ def test_a_clone_candidate_is_a_team_of_the_best_members_clones(two_teams: tuple
     ]
     told: list[str] = []
     candidate = CloneCandidate(name="eater_clones", of="eater", trials=2)
-    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0)
+    lesson = StrategistLesson(leaders=[], followers=trained, seed=7, root_seed=0, game=CrossingConfig())
     trials = member_trials(MasterPolicyTrainConfig(clone_followers=[candidate]), lesson)
     assert isinstance(trials["eater_clones"], CloneTrials)
     made = candidate.follower_candidate(trained, trials=trials["eater_clones"], message=told.append)
