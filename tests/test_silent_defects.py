@@ -90,3 +90,21 @@ def test_the_strategists_lesson_carries_the_sims_the_world_model_and_the_games_t
     with pytest.raises(ConfigError, match="num_agents=10 but the game has 4 agents"):
         StrategistLesson(leaders=[], followers=[], seed=0, root_seed=0, game=config.game, num_agents=10)
     assert StrategistLesson(leaders=[], followers=[], seed=0, root_seed=0, num_agents=3).num_agents == 3
+
+
+def test_a_zone_off_a_small_map_names_the_zone_size_and_what_fits() -> None:
+    """Defect: a trajectory's 5x5 default size on a 13x5 map failed with ``... is outside the 13x5 map``
+    without naming ``size`` or what fits."""
+    from ctma.config import ConfigError
+    from ctma.sims.zones import ZoneScheduleConfig, make_schedule
+
+    explicit = {"kind": "trajectory", "waypoints": [[10, 1]], "durations": [5]}
+    with pytest.raises(ConfigError, match=r"outside the 13x5 map .*`size` \(5, 5\) \(default \(5, 5\), the paper's "
+                                          r"zones\) a waypoint \(x, y\) must have x in 0..8 and y in 0..0"):
+        make_schedule(explicit, map_size=(13, 5))
+    with pytest.raises(ConfigError, match=r"`size` \(6, 6\) is larger than the map: set `size` to at most \(13, 5\)"):
+        make_schedule({**explicit, "waypoints": [[0, 0]], "size": [6, 6]}, map_size=(13, 5))
+    with pytest.raises(ConfigError, match=r"T1 is the paper's trajectory on its 60x20 map"):
+        make_schedule("T1", map_size=(13, 5))
+    assert make_schedule({**explicit, "size": [3, 3]}, map_size=(13, 5)).zone_at(0) == ((10, 1), (3, 3))
+    assert "default (5, 5)" in str(ZoneScheduleConfig.model_fields["size"].description)

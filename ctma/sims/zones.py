@@ -243,7 +243,23 @@ class WaypointTrajectory(ZoneSchedule):
 
     def validate(self, width: int, height: int) -> None:
         for i, wp in enumerate(self.waypoints):
-            _validate_zone((wp, self.size), width, height, f"waypoint {i} of trajectory {self.name!r}")
+            try:
+                check_zone((wp, self.size), width, height, what=f"waypoint {i} of trajectory {self.name!r}")
+            except ValueError as error:
+                raise ConfigError(f"{error}; {self._what_fits(width, height)}") from None
+
+    def _what_fits(self, width: int, height: int) -> str:
+        """Half a line on the zone's ``size`` and what fits a ``width`` x ``height`` map: a zone off the map
+        is often a paper-sized (5x5) zone on a smaller map, not a bad waypoint."""
+        w, h = self.size
+        if self.name in PAPER_TRAJECTORIES and self.waypoints == PAPER_TRAJECTORIES[self.name]:
+            return (f"{self.name} is the paper's trajectory on its 60x20 map, of {w}x{h} zones: give this map's "
+                    "own `waypoints` (and `size`) instead")
+        if w > width or h > height:
+            return (f"its `size` ({w}, {h}) is larger than the map: set `size` to at most ({width}, {height}) "
+                    f"(default {ZONE_SIZE}, the paper's zones)")
+        return (f"with `size` ({w}, {h}) (default {ZONE_SIZE}, the paper's zones) a waypoint (x, y) must have "
+                f"x in 0..{width - w} and y in 0..{height - h}")
 
     def __repr__(self) -> str:
         return (
@@ -384,7 +400,11 @@ class ZoneScheduleConfig(StrictModel):
     durations: list[int] | None = Field(
         None, description="trajectory: steps per waypoint; default the paper's durations for `mode`"
     )
-    size: tuple[int, int] = Field(ZONE_SIZE, description="trajectory: zone size (w, h)")
+    size: tuple[int, int] = Field(
+        ZONE_SIZE,
+        description="trajectory: zone size (w, h); default (5, 5), the paper's zones, whatever the map: set it for "
+        "a map of another scale (a zone off the map names it)",
+    )
     mode: ScheduleMode = Field(
         "eval", description="paper durations: eval (last waypoint 400) or train (all 100)"
     )
