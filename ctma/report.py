@@ -17,10 +17,17 @@ if TYPE_CHECKING:
     from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
 
 
-def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None) -> str:
-    """A markdown table of evaluation rows (crossed and apples per agent with 95% CIs)."""
+def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None, num_agents: int = 10) -> str:
+    """A markdown table of evaluation rows (crossed and apples per agent with 95% CIs).
+
+    Args:
+        rows: Evaluation rows by team label.
+        highlight: The label of the row shown in bold.
+        num_agents: The team's size, printed in the crossed column's header (10: the Crossing's team, which
+            the demo's and the paper's tables show; the pipeline's report passes its game's).
+    """
     lines = [
-        "| Team | Agents crossed (of 10) | Apples per agent | Steps to first crossing | Episodes |",
+        f"| Team | Agents crossed (of {num_agents}) | Apples per agent | Steps to first crossing | Episodes |",
         "|---|---:|---:|---:|---:|",
     ]
     for name, row in rows.items():
@@ -154,11 +161,47 @@ class PipelineReport:
     gif: Path | None = None
 
 
+def strategist_name(config: PipelineConfig) -> str:
+    """How the report names the pipeline's strategist: the ``report_name`` its class declares itself (the
+    master policy's: ``the master policy``), else ``the strategist `LABEL```."""
+    from ctma import registry
+
+    try:
+        role_class = registry.spec("strategist", config.strategist.id).entry_point
+    except Exception:  # noqa: BLE001 (an id the registry lost since the run: name it by its label)
+        role_class = None
+    # Declared by the class itself: a subclass (the rehearsal strategist is a master policy's) is another one.
+    name = vars(role_class).get("report_name") if isinstance(role_class, type) else None
+    return name if isinstance(name, str) and name else f"the strategist `{config.strategist.label}`"
+
+
+def baseline_team(config: PipelineConfig) -> str:
+    """What the temperature baseline is, by its culture: the paper's pacifist team unless the config names
+    another culture (or other parameters)."""
+    from ctma.pipeline.config import BASELINE_CULTURE
+
+    culture = config.baseline.culture
+    if culture.id == BASELINE_CULTURE and not culture.params:
+        return f"the paper's {BASELINE_CULTURE} team"
+    params = f" ({', '.join(f'{k} {v:g}' for k, v in culture.params.items())})" if culture.params else ""
+    return f"a team of culture `{culture.id}`{params}"
+
+
+def window_words(scout: ScoutResult) -> str:
+    """The problem's window as the report names it (``5×5 window``): the scout step's window, else (a result
+    stored before it held one) the goal zone's size."""
+    window = scout.window or (scout.goal_zone[1] if scout.goal_zone is not None else None)
+    return "window" if window is None else f"{window[0]}×{window[1]} window"
+
+
 def pipeline_report(data: PipelineReport) -> str:
-    """The markdown report of a pipeline run."""
+    """The markdown report of a pipeline run: its numbers, sizes and role names are the config's and the
+    steps' own (the game's team size, the problem's window, the strategist's name, each learner's method and
+    unit), so a game that is not the Crossing gets a report in its own terms."""
     config, scout, leaders, strategist = data.config, data.scout, data.leaders, data.strategist
     curves, gif = data.curves, data.gif
     goal = list(scout.goal) if scout.goal is not None else None
+    num_agents = int(config.game.num_agents)
     rules = getattr(config.game, "rules", config.game.vec_sim_id)  # a game without rule sets: its sim's id
     lines = [
         f"# CTMA pipeline report: {config.name}",
@@ -169,16 +212,17 @@ def pipeline_report(data: PipelineReport) -> str:
         "",
         "## The team against the temperature baseline (same evaluation episodes)",
         "",
-        results_table(data.rows, highlight=data.team),
+        results_table(data.rows, highlight=data.team, num_agents=num_agents),
         "",
-        f"Means with 95% t confidence intervals over episodes. The temperature baseline is the paper's pacifist "
-        f"team trained in the actual game for {config.baseline.episodes} episodes of {config.baseline.steps} "
+        f"Means with 95% t confidence intervals over episodes. The temperature baseline is "
+        f"{baseline_team(config)} trained in the actual game for {config.baseline.episodes} episodes of "
+        f"{config.baseline.steps} "
         f"steps from T0 = {config.baseline.t0} (Adam lr {config.baseline.lr:g}).",
         "",
         "## Step 1: scouts",
         "",
         f"Scout `{config.scout.label}` saw {scout.apples_seen} apples and {scout.cells_known} cells; "
-        f"the strategist's goal is {goal} ({scout.food_in_goal} apples in its 5×5 window). "
+        f"the strategist's goal is {goal} ({scout.food_in_goal} apples in its {window_words(scout)}). "
         f"Sims: {', '.join(s.name for s in scout.sims)}.",
         "",
         "## Step 3: leaders in the leader sim (followers frozen)",
@@ -186,23 +230,27 @@ def pipeline_report(data: PipelineReport) -> str:
     ]
     leader_rows = {name: row.model_dump() for name, row in leaders.leaders.items()}
     if leader_rows:
-        lines += [results_table(leader_rows), ""]
+        lines += [results_table(leader_rows, num_agents=num_agents), ""]
         for name, row in leaders.leaders.items():
             if row.training is not None:
                 t = row.training
                 lines.append(
-                    f"Leader `{name}` learned by {t.method} over {t.generations} generations: score "
+                    f"Leader `{name}` learned by {t.method} over {t.generations} {t.counted()}: score "
                     f"{t.initial_score:.2f} (initial population) → {t.final_score:.2f}."
                 )
         lines.append("")
     choice = strategist.choice
     lines += ["## Step 4: the strategist", ""]
     if strategist.trained:
+        held_out = (
+            f"On held-out variants its choice reaches {_ratio(strategist.held_out_ratio)} of the best "
+            "per-variant choice "
+            if strategist.held_out_ratio is not None
+            else "It was not scored on held-out variants "
+        )
         lines.append(
-            f"On the actual game the master policy picks leader `{choice.leader}` with followers "
-            f"`{choice.follower}`. On held-out variants its choice reaches "
-            f"{_ratio(strategist.held_out_ratio)} of the best per-variant choice "
-            "(details: `steps/4_strategist/strategist.md`)."
+            f"On the actual game {strategist_name(config)} picks leader `{choice.leader}` with followers "
+            f"`{choice.follower}`. {held_out}(details: `steps/4_strategist/strategist.md`)."
         )
     else:
         lines.append(

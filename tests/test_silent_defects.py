@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -108,3 +111,85 @@ def test_a_zone_off_a_small_map_names_the_zone_size_and_what_fits() -> None:
         make_schedule("T1", map_size=(13, 5))
     assert make_schedule({**explicit, "size": [3, 3]}, map_size=(13, 5)).zone_at(0) == ((10, 1), (3, 3))
     assert "default (5, 5)" in str(ZoneScheduleConfig.model_fields["size"].description)
+
+
+# ------------------------------------------------------------------------------------------------- the report
+
+DEMO = Path(__file__).resolve().parents[1] / "docs" / "results" / "demo"
+
+
+def _leader_row(crossed: tuple[float, float], apples: tuple[float, float], first: float,
+                training: dict | None = None) -> dict:
+    return {"crossed_mean": crossed[0], "crossed_ci": crossed[1], "apples_per_agent_mean": apples[0],
+            "apples_per_agent_ci": apples[1], "first_crossing_mean": first, "majority_crossing_mean": None,
+            "episodes": 4, "steps": 500, "score_mean": 0.0, "score_ci": None, "episodes_with_crossing": 1,
+            "with_zone_mean": 0.0, "training": training}
+
+
+def _demo_report(config, **changes):  # type: ignore[no-untyped-def]
+    """The demo's report rendered from its committed results (docs/results/demo: eval.json, summary.json) and
+    the step results its report.md shows; ``changes`` replace parts (scout, leaders, strategist)."""
+    from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
+    from ctma.report import PipelineReport, pipeline_report
+
+    summary = json.loads((DEMO / "summary.json").read_text())
+    cem = {"method": "CEM", "initial_score": 2.89, "final_score": 5.29, "generations": 4,
+           "history": [{"generation": g, "mean_score": 0.0, "best_score": 0.0} for g in range(4)]}
+    parts = {
+        "scout": ScoutResult(goal=(54, 4), goal_zone=((54, 4), (5, 5)), food_in_goal=13, window=(5, 5),
+                             apples_seen=16, cells_known=1441,
+                             sims=[{"name": n, "kind": "follower_static", "episode_length": 300} for n in
+                                   ("follower_static_1", "follower_static_2", "follower_static_3",
+                                    "follower_trajectory_3", "leader")]),
+        "leaders": LeadersResult(sim="leader", follower="zone_follower", leaders={
+            "none": _leader_row((4.0, 2.91), (13.2, 4.0), 81.0),
+            "straight": _leader_row((4.75, 1.52), (11.78, 1.36), 95.0),
+            "T8": _leader_row((4.75, 1.52), (10.12, 1.95), 151.0),
+            "learned": _leader_row((4.75, 2.72), (16.8, 1.72), 102.0, cem),
+        }),
+        "strategist": StrategistResult(choice={"leader": "none", "follower": "food-seeking"}, trained=True,
+                                       held_out_ratio=summary["held_out_ratio"]),
+    }
+    parts.update(changes)
+    return pipeline_report(PipelineReport(
+        config=config, rows=json.loads((DEMO / "eval.json").read_text()), team=summary["team"],
+        curves=Path("curves.png"), gif=Path("team.gif"), **parts))
+
+
+def test_the_demos_report_renders_byte_identical_from_its_committed_results() -> None:
+    """The words the report now derives from the config (team size, window, strategist, baseline culture,
+    learner's unit) are the demo's own: its committed report.md, byte for byte."""
+    from ctma.commands.demo import demo_config_path
+    from ctma.config import load_config
+    from ctma.pipeline.config import PipelineConfig
+
+    config = load_config(PipelineConfig, demo_config_path())
+    assert _demo_report(config) == (DEMO / "report.md").read_text()
+
+
+def test_the_report_prints_the_games_own_team_size_window_strategist_baseline_and_learner_unit() -> None:
+    """Defect: reports printed "(of 10)", "5×5 window", "the master policy picks" and "generations" (for a
+    REINFORCE learner) whatever the game, strategist and learner."""
+    from ctma.commands.demo import demo_config_path
+    from ctma.config import load_config
+    from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
+
+    config = load_config(PipelineConfig, demo_config_path(), [
+        "game.num_agents=4", "strategist={id: rehearsal, name: rehearse}", "baseline.culture=warlike"])
+    reinforce = {"method": "REINFORCE", "initial_score": 1.0, "final_score": 2.0, "generations": 10,
+                 "history": [{"iteration": i, "score_mean": 0.0, "crossed_mean": 0.0} for i in range(10)]}
+    report = _demo_report(
+        config,
+        scout=ScoutResult(goal=(3, 1), goal_zone=((3, 1), (3, 3)), food_in_goal=2, window=(3, 3), apples_seen=2,
+                          cells_known=40, sims=[]),
+        leaders=LeadersResult(sim="leader", follower="f", leaders={
+            "drone": _leader_row((1.0, 0.5), (2.0, 0.5), 9.0, reinforce)}),
+        strategist=StrategistResult(choice={"leader": "drone", "follower": "f"}, trained=True),
+    )
+    assert "(of 4)" in report and "(of 10)" not in report
+    assert "2 apples in its 3×3 window" in report and "5×5" not in report
+    assert "On the actual game the strategist `rehearse` picks leader `drone`" in report
+    assert "master policy" not in report and "It was not scored on held-out variants" in report
+    assert "learned by REINFORCE over 10 iterations" in report and "generations" not in report
+    assert "The temperature baseline is a team of culture `warlike` trained" in report

@@ -41,6 +41,9 @@ class ScoutResult(StepResult):
     goal: tuple[int, int] | None
     goal_zone: Zone | None
     food_in_goal: int
+    window: tuple[int, int] | None = Field(
+        None, description="the problem's window (w, h) food_in_goal counts in (None: a result written before)"
+    )
     apples_seen: int
     cells_known: int
     sims: list[SimSummary]

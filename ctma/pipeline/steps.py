@@ -113,6 +113,7 @@ def scout_step(context: StepContext) -> ScoutResult:
         goal=problem.goal,
         goal_zone=problem.goal_zone,
         food_in_goal=problem.food_in_goal,
+        window=problem.window,
         apples_seen=len(world.apples()),
         cells_known=len(world.known_cells()),
         sims=[SimSummary(name=s.name, kind=s.kind, episode_length=s.episode_length) for s in sims],

@@ -73,6 +73,18 @@ class LeaderTraining(StrictModel):
     final_score: float
     generations: int = Field(..., ge=0, description="generations (or iterations) run")
     history: list[dict[str, Any]] = Field(default_factory=list, description="one entry per generation")
+    unit: str | None = Field(
+        None, description="what `generations` counts, plural (default: what the history's entries count: their "
+        "first key, e.g. 'iteration' -> iterations; without history, generations)"
+    )
+
+    def counted(self) -> str:
+        """What :attr:`generations` counts, plural, as reports print it: :attr:`unit`, else the name of the
+        history entries' first key (``generation``: CEM's, ``iteration``: REINFORCE's) plus ``s``."""
+        if self.unit:
+            return self.unit
+        first = next(iter(self.history[0]), None) if self.history else None
+        return f"{first}s" if isinstance(first, str) and first.isidentifier() else "generations"
 
 
 @dataclass

@@ -110,6 +110,7 @@ class MasterPolicyStrategist(_CandidateStrategist):
 
     TrainConfig = MasterPolicyTrainConfig
     requires: ClassVar[frozenset[str]] = frozenset({CROSSING_VARIANTS})  # it learns on Crossing variants
+    report_name: ClassVar[str] = "the master policy"  # how the pipeline's report names it
 
     def __init__(self, config: StrictModel | Mapping[str, Any] | None = None, **overrides: Any) -> None:
         super().__init__(config, **overrides)
