@@ -296,6 +296,8 @@ def late_call_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "strategist.train.split_followers=[{name: mixed2,"
         " parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}]",
         "strategist.train.handoff_followers=[{name: late_handoff, first: harvester, then: eater, follow_from: 30}]",
+        # A team of the best eater's clones: its member is chosen by trials in step 4.
+        "strategist.train.clone_followers=[{name: eater_clones, of: eater, trials: 1}]",
         "strategist.train.pairs=[[goal_call, late_handoff], [goal_park, mixed2], [none, eater]]",
         "game={map: variant_near_spawn, rules: paper}",  # food by the spawn: untrained agents eat some
         "evaluation={episodes: 3, steps: 300, gif: true, gif_every: 30}",  # finished, as moonshot.py wants
@@ -366,7 +368,7 @@ def test_a_run_stopped_after_its_leaders_step_plays_the_curves_as_the_finished_r
     import json
     import shutil
 
-    from tradeoff_curves import tradeoff_sweeps
+    from tradeoff_curves import strategist_candidates, tradeoff_sweeps
 
     from ctma.config import load_config, load_yaml
     from ctma.pipeline import PipelineConfig, RunLayout
@@ -378,15 +380,20 @@ def test_a_run_stopped_after_its_leaders_step_plays_the_curves_as_the_finished_r
         shutil.rmtree(early / "steps" / step)
     config = load_config(PipelineConfig, load_yaml(early / "config.yaml"))
     stored = load_strategist(RunLayout(late_call_run)).config.candidates
-    built = run_candidates(config, RunLayout(early))
-    # The strategist step's candidates, each trained follower's run directory the copy's own.
+    built = strategist_candidates(config, RunLayout(early))
+    # The strategist step's candidates, each trained follower's run directory the copy's own, the clone team's
+    # member chosen by the same trials (played here: nothing builds them as a side effect).
     assert json.dumps(built.model_dump()).replace(str(early), str(late_call_run)) == json.dumps(stored.model_dump())
+    clones = next(f for f in stored.followers if f.name == "eater_clones")
+    assert len(set(clones.params["parts"][0]["members"])) == 1
+    untried = next(f for f in run_candidates(config, RunLayout(early)).followers if f.name == "eater_clones")
+    assert "members" not in untried.params["parts"][0]  # the library's plain candidate set plays no trials
     sweeps = {"late_call": SMALL_SWEEPS["late_call"]}
     finished, stopped = tradeoff_sweeps([late_call_run], sweeps=sweeps), tradeoff_sweeps([early], sweeps=sweeps)
     assert stopped == finished  # same rows; the own pair named (unchecked: no recorded evaluation yet)
     shutil.rmtree(early / "steps" / "3_leaders")
     with pytest.raises(ConfigError, match="the leaders step"):
-        run_candidates(config, RunLayout(early))
+        strategist_candidates(config, RunLayout(early))
 
 
 def test_the_keepers_results_set_the_curve_beside_the_same_runs_late_call_and_eaters(late_call_run: Path) -> None:

@@ -77,6 +77,28 @@ SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair, "ho
 """How each curve varies its pair: ``(leader, follower, value) -> (leader, follower)``."""
 
 
+def strategist_candidates(config: Any, layout: Any) -> Any:
+    """A run's candidate set as its strategist step has or will have it: the stored one once step 4 finished,
+    else built from steps 1-3 as step 4 builds it, the member trials of its clone candidates played first
+    (:func:`~ctma.roles.strategist.training.member_trials`, on the strategist's seeds), so that a run stopped after
+    its leaders step plays the teams of best members' clones the finished run would.
+
+    Raises:
+        ConfigError: If step 4 has not finished and the strategist does not learn, or step 3 has not finished.
+    """
+    from ctma.pipeline.plan import make_plan
+    from ctma.pipeline.steps import run_candidates, strategist_lesson
+    from ctma.roles.strategist.training import MasterPolicyTrainConfig, member_trials
+
+    candidates = run_candidates(config, layout)  # the stored set, or the checks and a set without trials
+    settings = make_plan(config).strategist
+    if layout.strategist.is_file() or not isinstance(settings, MasterPolicyTrainConfig):
+        return candidates
+    lesson = strategist_lesson(config, layout)
+    trials = member_trials(settings, lesson)
+    return settings.candidates(lesson, trials) if trials else candidates
+
+
 @dataclass(frozen=True)
 class _RunEvaluation:
     """A pipeline run's evaluate step, as a curve replays it: its game, episodes, seed, problem, crossed region,
@@ -93,7 +115,7 @@ class _RunEvaluation:
     def load(cls, run: Path) -> _RunEvaluation:
         from ctma.config import load_config, load_yaml
         from ctma.pipeline import PipelineConfig, RunLayout
-        from ctma.pipeline.steps import load_strategist, load_world, run_candidates
+        from ctma.pipeline.steps import load_strategist, load_world
         from ctma.roles import make_role
 
         layout = RunLayout(Path(run))
@@ -103,7 +125,7 @@ class _RunEvaluation:
         return cls(
             path=layout.path,
             config=config,
-            candidates=run_candidates(config, layout),
+            candidates=strategist_candidates(config, layout),
             problem=strategist.perceive(load_world(layout)),
             recorded=json.loads(layout.evaluation.read_text()) if layout.evaluation.is_file() else {},
         )
