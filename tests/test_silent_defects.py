@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
+from ctma.config import StrictModel
 from ctma.roles.base import make_role
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
 from ctma.roles.trainable import LeaderLesson
-from ctma.roles.world import Problem, SimSpec
+from ctma.roles.world import Problem, SimSpec, WorldModel
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.scripted import ZoneSeekingActor
 from ctma.sims.zones import ZoneScheduleConfig
@@ -193,3 +195,103 @@ def test_the_report_prints_the_games_own_team_size_window_strategist_baseline_an
     assert "master policy" not in report and "It was not scored on held-out variants" in report
     assert "learned by REINFORCE over 10 iterations" in report and "generations" not in report
     assert "The temperature baseline is a team of culture `warlike` trained" in report
+
+
+# ------------------------------------------------------------------------------------------- the world model
+
+
+class _Field:
+    """A protocol map (MapLike: width, height, walls, apples) and nothing more: no ``inside``."""
+
+    def __init__(self, text: str) -> None:
+        rows = text.strip("\n").splitlines()
+        chars = np.array([list(r) for r in rows]).T  # [x, y]
+        self.width, self.height = chars.shape
+        self.walls, self.apples = chars == "#", chars == "G"
+
+
+class _RingedGame(StrictModel):
+    """A test-defined game whose 13x5 map holds its own border walls (no ring outside it), with gem sims."""
+
+    vec_sim_id: ClassVar[str] = "test-ringed-v0"
+    sim_kinds: ClassVar[dict[str, list[str]]] = {"gem_practice": ["static"]}
+
+    map: str = "#############\n#...........#\n#.........G.#\n#...........#\n#############\n"
+    num_agents: int = 2
+    episode_length: int = 20
+
+    @property
+    def grid(self) -> _Field:
+        return _Field(self.map)
+
+    @property
+    def spawns(self) -> list[tuple[int, int]]:
+        return [(1, 1), (2, 1)]
+
+
+GEM, BLOCK = 1, 2  # the test game's observation bits
+
+
+def _perceive_all(world: WorldModel, game: _RingedGame) -> None:
+    """What a scout of the test game sees: every map cell, in the game's own bits (nothing beyond the edge)."""
+    grid = game.grid
+    cells = np.array([[x, y] for x in range(grid.width) for y in range(grid.height)])
+    x, y = cells[:, 0], cells[:, 1]
+    bits = np.where(grid.walls[x, y], BLOCK, 0) | np.where(grid.apples[x, y], GEM, 0)
+    world.record(cells, bits, 0)
+
+
+def test_a_world_model_of_a_game_has_the_maps_own_extent_and_reads_the_games_bits() -> None:
+    """Defect: the world model knew only the Crossing's cell bits and its wall ring: it measured a 13x5 map
+    (its border walls on the map) as 12x4."""
+    from ctma.roles.world import CellBits
+
+    game = _RingedGame()
+    world = WorldModel.for_game(game, source="test", bits=CellBits(food=GEM, wall=BLOCK, river=0))
+    _perceive_all(world, game)
+    assert world.extent() == world.size == (13, 5)
+    assert world.apples() == [(10, 2)] and (0, 0) in world.walls() and (12, 4) in world.walls()
+    back = WorldModel.from_dict(json.loads(json.dumps(world.to_dict())))
+    assert back == world and back.extent() == (13, 5) and back.bits == world.bits
+    # Measured the Crossing's way (a model without the game's size), the same perception is 12x4.
+    measured = WorldModel(game.spawns, bits=world.bits)
+    _perceive_all(measured, game)
+    assert measured.extent() == (12, 4)
+    # The Crossing's saved models keep their format: no new keys unless set.
+    assert set(WorldModel([(0, 0)]).to_dict()) == {"format", "source", "frames", "spawn", "origin", "shape", "layers"}
+    with pytest.raises(ValueError, match=r"map_size must be two ints >= 1"):
+        WorldModel([(0, 0)], map_size=(0, 5))
+
+
+def test_problem_and_sim_kinds_are_open_to_a_games_own() -> None:
+    """Defect: ``Problem.kind`` allowed only ``reach_richest_food`` and ``SimSpec.kind`` the Crossing's four
+    kinds; ``SimSpec`` also called ``grid.inside()``, which the protocol's map does not declare."""
+    from ctma.roles.world import problem_kinds, register_problem_kind, register_sim_kind, sim_kinds_of
+
+    game = _RingedGame()
+    zone = ((9, 1), (3, 3))
+    # A kind the game declares (its config's `sim_kinds`), with the schedules it takes; the goal checked on the
+    # protocol's map (width, height) alone.
+    spec = SimSpec(kind="gem_practice", name="practice", config=game, episode_length=20, goal=(10, 2),
+                   goal_zone=zone, zones=ZoneScheduleConfig(kind="static", zone=zone))
+    assert spec.kind == "gem_practice" and "gem_practice" in sim_kinds_of(game)
+    with pytest.raises(ValueError, match=r"a gem_practice sim needs a 'static' zone schedule"):
+        SimSpec(kind="gem_practice", name="p", config=game, episode_length=20, zones=ZoneScheduleConfig(kind="none"))
+    with pytest.raises(ValueError, match=r"goal \(13, 2\) is off the 13x5 map"):
+        SimSpec(kind="leader", name="l", config=game, episode_length=20, goal=(13, 2))
+    with pytest.raises(ValueError, match=r"unknown sim kind 'gem_race' for game 'test-ringed-v0'; known: .*"
+                                         r"gem_practice.*register_sim_kind"):
+        SimSpec(kind="gem_race", name="r", config=game, episode_length=20)
+    # A registered kind, for any game; the Crossing's built-in kinds are registered ones.
+    register_sim_kind("test_gem_race", schedules=["none", "trajectory"], override=True)
+    assert SimSpec(kind="test_gem_race", name="r", config=game, episode_length=20).kind == "test_gem_race"
+    assert SimSpec(kind="test_gem_race", name="r", config=CrossingConfig(), episode_length=500).kind == "test_gem_race"
+    with pytest.raises(ValueError, match="unknown sim kind 'gem_practice'"):  # declared by the test game only
+        SimSpec(kind="gem_practice", name="p", config=CrossingConfig(), episode_length=500,
+                zones=ZoneScheduleConfig(kind="static", zone=zone))
+    # Problem kinds: the paper's is registered; a game registers its own.
+    assert "reach_richest_food" in problem_kinds()
+    with pytest.raises(ValueError, match=r"unknown problem kind 'collect_gems'; registered: .*reach_richest_food"):
+        Problem(kind="collect_gems")
+    register_problem_kind("collect_gems", "gather at a gem", override=True)
+    assert Problem(kind="collect_gems", goal=(10, 2)).kind == "collect_gems"

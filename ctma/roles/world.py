@@ -10,14 +10,18 @@
 * :class:`SimSpec` — one simplified training environment (a game config, a zone schedule, a goal).
 
 How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for
-each, the observation layers' bits (``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`).
-Perception does not tell empty floor from the void beyond the map's border ring (both read as nothing), so the
-model leans on two facts of every Crossing map instead: map coordinates start at (0, 0), and the map is a
-rectangle ringed by walls at x = -1, x = width, y = -1, y = height, with nothing beyond. The width is known
-once the north ring (row -1) is seen to end, i.e. a wall at (w, -1) and something else at (w + 1, -1); the
-height likewise from column -1 (or the east/south ring lines once the other dimension is known). Until then
-:meth:`WorldModel.extent` falls back on the cells connected to the spawn area through known walkable cells,
-which the ring keeps apart from the void.
+each, its observation bits; the model's :class:`CellBits` say which bit is food, wall and river (by default the
+Crossing's ``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`; a game passes its own).
+
+The map's size. A model made for a game that declares its map (:meth:`WorldModel.for_game`, or ``map_size``)
+has that size as its :attr:`~WorldModel.size` and :meth:`~WorldModel.extent`. Otherwise the model measures it,
+the Crossing's way: perception does not tell empty floor from the void beyond the map's border ring (both read
+as nothing), so the model leans on two facts of every Crossing map instead: map coordinates start at (0, 0),
+and the map is a rectangle ringed by walls at x = -1, x = width, y = -1, y = height, with nothing beyond. The
+width is known once the north ring (row -1) is seen to end, i.e. a wall at (w, -1) and something else at
+(w + 1, -1); the height likewise from column -1 (or the east/south ring lines once the other dimension is
+known). Until then :meth:`WorldModel.extent` falls back on the cells connected to the spawn area through known
+walkable cells, which the ring keeps apart from the void.
 """
 
 from __future__ import annotations
@@ -25,13 +29,14 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel
 from ctma.sims.crossing.config import Zone, check_zone
@@ -76,6 +81,32 @@ _LAYERS: dict[str, tuple[type, int]] = {
 _GROW_MARGIN = 8
 
 
+@dataclass(frozen=True)
+class CellBits:
+    """Which bits of a perceived cell's observation value mean food (an available apple), a wall and a river;
+    other bits (agents, zones) are ignored. A bit of 0 means the game has no such cell.
+
+    Attributes:
+        food: The bit of an available apple (food).
+        wall: The bit of a wall (or, in a game that shows it so, beyond the map's edge).
+        river: The bit of a river cell (walkable).
+    """
+
+    food: int = int(FOOD)
+    wall: int = int(WALL)
+    river: int = int(RIVER)
+
+    def __post_init__(self) -> None:
+        for name in ("food", "wall", "river"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"CellBits.{name} must be a non-negative int bit mask, got {value!r}")
+
+
+CROSSING_BITS = CellBits()
+"""The Crossing's observation bits (``FOOD``, ``WALL``, ``RIVER``): a world model's default."""
+
+
 class WorldModel:
     """A scout's knowledge of a game, in map coordinates (x east, y south; arrays indexed ``[x, y]``).
 
@@ -86,13 +117,29 @@ class WorldModel:
     Args:
         spawn: The team's spawn area, one cell (x, y) per agent, in agent order.
         source: Who built it (a scout id), for reports.
+        map_size: The map's (width, height) where the game declares it (see :meth:`for_game`): then that is
+            the model's :attr:`size` and :meth:`extent`. ``None``: measured from perception, the Crossing's
+            way (its border ring).
+        bits: Which observation bits :meth:`record` reads as food, wall and river (default: the Crossing's).
+
+    Raises:
+        ValueError: Without a spawn cell, or for a ``map_size`` that is not two ints >= 1.
     """
 
-    def __init__(self, spawn: Sequence[tuple[int, int]], source: str = "") -> None:
+    def __init__(
+        self,
+        spawn: Sequence[tuple[int, int]],
+        source: str = "",
+        *,
+        map_size: tuple[int, int] | None = None,
+        bits: CellBits = CROSSING_BITS,
+    ) -> None:
         if len(spawn) == 0:
             raise ValueError("a world model needs the team's spawn area (at least one cell)")
         self.spawn: list[tuple[int, int]] = [(int(x), int(y)) for x, y in spawn]
         self.source = source
+        self.map_size = _check_map_size(map_size)
+        self.bits = bits
         self.frames = 0
         xs = [x for x, _ in self.spawn]
         ys = [y for _, y in self.spawn]
@@ -102,6 +149,18 @@ class WorldModel:
             name: np.full(shape, fill, dtype=dtype) for name, (dtype, fill) in _LAYERS.items()
         }
 
+    @classmethod
+    def for_game(cls, game: Any, source: str = "", *, bits: CellBits = CROSSING_BITS) -> WorldModel:
+        """An empty model of ``game`` (a :class:`~ctma.sims.protocol.GameConfig`): its team's spawn cells and the
+        size its map declares (``game.grid.width`` x ``game.grid.height``), so that :meth:`extent` is the map's
+        own whatever its border looks like to perception.
+
+        Raises:
+            ValueError: If the game has no spawn cells or its map no integer width and height.
+        """
+        grid = game.grid
+        return cls(list(game.spawns), source, map_size=(grid.width, grid.height), bits=bits)
+
     # ---------------------------------------------------------------------------------------------- recording
 
     def record(self, cells: np.ndarray, bits: np.ndarray, frame: int) -> None:
@@ -109,12 +168,15 @@ class WorldModel:
 
         Args:
             cells: Int (K, 2) map cells (x, y), each at most once.
-            bits: (K,) observation bits per cell: ``FOOD`` (an available apple), ``WALL``, ``RIVER``; other
-                bits (agents, zones) are ignored.
+            bits: (K,) observation bits per cell, read through the model's :class:`CellBits` (food, wall,
+                river; by default the Crossing's ``FOOD``, ``WALL``, ``RIVER``); other bits are ignored.
             frame: The exploration step of the perception (0 = before the first step).
         """
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-        bits = np.asarray(bits, dtype=np.uint8).reshape(-1)
+        bits = np.asarray(bits).reshape(-1)
+        if bits.dtype.kind not in "iub":
+            raise ValueError(f"record needs integer observation bits, got dtype {bits.dtype}")
+        bits = bits.astype(np.int64)
         if len(cells) != len(bits):
             raise ValueError(f"record got {len(cells)} cells and {len(bits)} bit values")
         if len(cells) == 0:
@@ -123,9 +185,9 @@ class WorldModel:
         ix, iy = cells[:, 0] - self.origin[0], cells[:, 1] - self.origin[1]
         state = self._layers["state"]
         self._layers["seen"][ix, iy] += 1
-        food = (bits & FOOD) != 0
-        wall = (bits & WALL) != 0
-        river = (bits & RIVER) != 0
+        food = (bits & self.bits.food) != 0
+        wall = (bits & self.bits.wall) != 0
+        river = (bits & self.bits.river) != 0
         current = state[ix, iy]
         # Walls and apple cells are facts that stay; floor may turn out to be an apple cell or river later.
         new = current.copy()
@@ -227,7 +289,10 @@ class WorldModel:
 
     @property
     def size(self) -> tuple[int | None, int | None]:
-        """(width, height) of the map where the border ring's end has been seen, ``None`` where not yet."""
+        """(width, height) of the map: the declared :attr:`map_size`, else where the border ring's end has been
+        seen, ``None`` where not yet."""
+        if self.map_size is not None:
+            return self.map_size
         width = self._ring_end(axis=0, line=-1)
         height = self._ring_end(axis=1, line=-1)
         if width is None and height is not None:
@@ -281,9 +346,10 @@ class WorldModel:
         return x >= 0 and y >= 0 and (width is None or x < width) and (height is None or y < height)
 
     def extent(self) -> tuple[int, int]:
-        """(width, height) of the map as far as discovered.
+        """(width, height) of the map as far as discovered: the declared :attr:`map_size` when the game gave
+        one (the map's own, whatever its border looks like).
 
-        A dimension whose border ring end was seen is exact (:attr:`size`); otherwise it is one past the
+        Otherwise, a dimension whose border ring end was seen is exact (:attr:`size`); else it is one past the
         farthest cell connected to the spawn area (:meth:`connected`), the spawn area included.
         """
         width, height = self.size
@@ -315,6 +381,9 @@ class WorldModel:
             "origin": [x0, y0],
             "shape": [width, height],
             "layers": {name: array.tolist() for name, array in self._layers.items()},
+            # Only where set: a model that measures its map saves exactly as before these existed.
+            **({"map_size": list(self.map_size)} if self.map_size is not None else {}),
+            **({"bits": vars(self.bits)} if self.bits != CROSSING_BITS else {}),
         }
 
     @classmethod
@@ -327,7 +396,13 @@ class WorldModel:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             found = data.get("format") if isinstance(data, dict) else type(data).__name__
             raise ConfigError(f"not a world model: format {found!r}, expected {FORMAT!r}")
-        model = cls([tuple(cell) for cell in data["spawn"]], source=str(data.get("source", "")))
+        try:
+            map_size = tuple(data["map_size"]) if data.get("map_size") is not None else None
+            bits = CellBits(**data["bits"]) if data.get("bits") is not None else CROSSING_BITS
+            model = cls([tuple(cell) for cell in data["spawn"]], source=str(data.get("source", "")),
+                        map_size=map_size, bits=bits)
+        except (TypeError, ValueError) as error:
+            raise ConfigError(f"world model: {error}") from None
         model.frames = int(data.get("frames", 0))
         model.origin = (int(data["origin"][0]), int(data["origin"][1]))
         shape = (int(data["shape"][0]), int(data["shape"][1]))
@@ -376,7 +451,7 @@ class WorldModel:
         """Same knowledge: same spawn area, frames and layers over the union of both canvases."""
         if not isinstance(other, WorldModel):
             return NotImplemented
-        if self.spawn != other.spawn or self.frames != other.frames:
+        if self.spawn != other.spawn or self.frames != other.frames or self.map_size != other.map_size:
             return False
         ax, ay, aw, ah = self.bounds
         bx, by, bw, bh = other.bounds
@@ -460,6 +535,19 @@ def goal_zone(
     return ((int(x), int(y)), (int(w), int(h)))
 
 
+def _check_map_size(map_size: Any) -> tuple[int, int] | None:
+    """``map_size`` as (width, height) of ints >= 1, or ``None``."""
+    if map_size is None:
+        return None
+    try:
+        width, height = map_size
+    except (TypeError, ValueError):
+        raise ValueError(f"map_size must be (width, height), got {map_size!r}") from None
+    if any(isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1 for v in (width, height)):
+        raise ValueError(f"map_size must be two ints >= 1 (width, height), got {map_size!r}")
+    return int(width), int(height)
+
+
 def _check_window(window: tuple[int, int]) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in window)
@@ -473,11 +561,98 @@ def _check_window(window: tuple[int, int]) -> tuple[int, int]:
 # --------------------------------------------------------------------------------------------------- problems
 
 
+_PROBLEM_KINDS: dict[str, str] = {}  # kind -> description (register_problem_kind)
+_SIM_KINDS: dict[str, SimKindSpec] = {}  # kind -> its spec (register_sim_kind)
+
+
+@dataclass(frozen=True)
+class SimKindSpec:
+    """A kind of sim a scout builds, as :func:`register_sim_kind` (or a game's ``sim_kinds``) declares it.
+
+    Attributes:
+        kind: Its name (the pipeline's step 3 trains and scores leaders in the scouts' ``"leader"`` sims).
+        schedules: The zone-schedule kinds (``none``, ``static``, ``trajectory``) a sim of this kind takes
+            (``None``: any).
+        description: One line for docs and errors.
+    """
+
+    kind: str
+    schedules: tuple[str, ...] | None = None
+    description: str = ""
+
+
+def register_problem_kind(kind: str, description: str = "", *, override: bool = False) -> None:
+    """Register a problem kind a strategist may set (:attr:`Problem.kind`), e.g. a game's own goal.
+
+    Raises:
+        ValueError: For an empty name, or one registered already (unless ``override``).
+    """
+    if not isinstance(kind, str) or not kind:
+        raise ValueError(f"a problem kind is a non-empty string, got {kind!r}")
+    if kind in _PROBLEM_KINDS and not override:
+        raise ValueError(f"problem kind {kind!r} is already registered; pass override=True to replace it")
+    _PROBLEM_KINDS[kind] = description
+
+
+def problem_kinds() -> list[str]:
+    """The registered problem kinds, sorted."""
+    return sorted(_PROBLEM_KINDS)
+
+
+def register_sim_kind(
+    kind: str, *, schedules: Sequence[str] | None = None, description: str = "", override: bool = False
+) -> SimKindSpec:
+    """Register a sim kind scouts may build (:attr:`SimSpec.kind`) for any game. A kind only one game builds
+    may instead be declared by its game config (``sim_kinds``, see :func:`sim_kinds_of`).
+
+    Args:
+        kind: Its name.
+        schedules: The zone-schedule kinds its sims take (``None``: any).
+        description: One line.
+        override: Replace a registered kind of that name.
+
+    Raises:
+        ValueError: For an empty name, an unknown schedule kind, or a kind registered already.
+    """
+    if not isinstance(kind, str) or not kind:
+        raise ValueError(f"a sim kind is a non-empty string, got {kind!r}")
+    if kind in _SIM_KINDS and not override:
+        raise ValueError(f"sim kind {kind!r} is already registered; pass override=True to replace it")
+    spec = SimKindSpec(kind, _check_schedules(kind, schedules), description)
+    _SIM_KINDS[kind] = spec
+    return spec
+
+
+def _check_schedules(kind: str, schedules: Sequence[str] | None) -> tuple[str, ...] | None:
+    if schedules is None:
+        return None
+    allowed = ("none", "static", "trajectory")
+    bad = [k for k in schedules if k not in allowed]
+    if bad or isinstance(schedules, str):
+        raise ValueError(f"sim kind {kind!r}: schedules must be zone-schedule kinds of {list(allowed)}, got "
+                         f"{schedules!r}")
+    return tuple(schedules)
+
+
+def sim_kinds_of(game: Any) -> dict[str, SimKindSpec]:
+    """The sim kinds a sim of ``game`` may be: the registered ones and those its config class declares in a
+    ``sim_kinds`` class attribute (names, or a mapping of name to the schedule kinds it takes)."""
+    declared = getattr(type(game), "sim_kinds", None) or ()
+    own: dict[str, SimKindSpec] = {}
+    if isinstance(declared, Mapping):
+        for name, schedules in declared.items():
+            own[str(name)] = SimKindSpec(str(name), _check_schedules(str(name), schedules))
+    else:
+        own = {str(name): SimKindSpec(str(name)) for name in declared}
+    return {**_SIM_KINDS, **own}
+
+
 class Problem(StrictModel):
     """The problem a strategist sets from what it perceives, e.g. "move the team to the richest food region".
 
     Attributes:
-        kind: The problem kind; ``"reach_richest_food"`` is the paper's.
+        kind: The problem kind, one registered with :func:`register_problem_kind`; ``"reach_richest_food"``
+            is the paper's.
         goal: The target cell (north-west corner of the richest window), or ``None`` when no food is known.
         goal_zone: The zone a leader should bring its followers to, or ``None``.
         window: The favourability window (w, h).
@@ -485,12 +660,22 @@ class Problem(StrictModel):
         map_size: The map size (width, height) the problem was set on.
     """
 
-    kind: Literal["reach_richest_food"] = "reach_richest_food"
+    kind: str = "reach_richest_food"
     goal: tuple[int, int] | None = None
     goal_zone: Zone | None = None
     window: tuple[int, int] = DEFAULT_WINDOW
     food_in_goal: int = Field(0, ge=0)
     map_size: tuple[int, int] | None = None
+
+    @field_validator("kind")
+    @classmethod
+    def _registered_kind(cls, kind: str) -> str:
+        if kind not in _PROBLEM_KINDS:
+            raise ValueError(
+                f"unknown problem kind {kind!r}; registered: {', '.join(problem_kinds())} (register a game's own "
+                "with ctma.roles.world.register_problem_kind)"
+            )
+        return kind
 
 
 def define_problem(world_model: WorldModel, window: tuple[int, int] = DEFAULT_WINDOW) -> Problem:
@@ -511,17 +696,29 @@ def define_problem(world_model: WorldModel, window: tuple[int, int] = DEFAULT_WI
 
 # -------------------------------------------------------------------------------------------------- sim specs
 
-SimKind = Literal["follower_static", "follower_trajectory", "follower_harvest", "leader"]
+SimKind = str
+"""A sim's kind: one registered with :func:`register_sim_kind` or declared by its game (:func:`sim_kinds_of`)."""
+
+register_problem_kind("reach_richest_food", "the paper's: move the team to the richest food region")
+# The kinds the built-in scouts build (the Crossing's; any game's scouts may build them too): the pipeline's
+# step 2 trains followers in the follower sims, step 3 leaders in the "leader" sim.
+register_sim_kind("follower_static", schedules=["static"], description="followers learn to gather in a fixed zone")
+register_sim_kind("follower_trajectory", schedules=["trajectory"], description="followers learn to follow a zone")
+register_sim_kind("follower_harvest", schedules=["trajectory"],
+                  description="the zone moves to the goal and parks there: followers follow, cross and harvest")
+register_sim_kind("leader", schedules=["none"], description="a leader learns to move the zone to the goal")
 
 
 class SimSpec(StrictModel):
     """One simplified training environment built by a scout from a world model.
 
     Attributes:
-        kind: ``"follower_static"`` (followers learn to gather in a fixed zone), ``"follower_trajectory"``
-            (followers learn to follow a moving zone), ``"follower_harvest"`` (on the perceived map, the zone
-            moves to the goal and parks there: followers learn to follow, cross and harvest) or ``"leader"``
-            (a leader learns to move the zone; the schedule is ``none`` and the goal says where to go).
+        kind: A registered kind (:func:`register_sim_kind`) or one its game declares (:func:`sim_kinds_of`).
+            The built-in scouts' (the Crossing's): ``"follower_static"`` (followers learn to gather in a fixed
+            zone), ``"follower_trajectory"`` (followers learn to follow a moving zone), ``"follower_harvest"``
+            (on the perceived map, the zone moves to the goal and parks there: followers learn to follow,
+            cross and harvest) or ``"leader"`` (a leader learns to move the zone; the schedule is ``none`` and
+            the goal says where to go). A kind's registration says which zone schedules its sims take.
         name: A label, unique within one scout's output.
         config: The game of the sim (its map built only from what was perceived): a
             :class:`~ctma.sims.crossing.config.CrossingConfig`, or any registered game's config
@@ -549,18 +746,26 @@ class SimSpec(StrictModel):
                 f"episode_length {self.episode_length} differs from config.episode_length "
                 f"{self.config.episode_length}"
             )
+        kinds = sim_kinds_of(self.config)
+        if self.kind not in kinds:
+            game = getattr(type(self.config), "vec_sim_id", type(self.config).__name__)
+            raise ValueError(
+                f"unknown sim kind {self.kind!r} for game {game!r}; known: {', '.join(sorted(kinds))} (register "
+                "one with ctma.roles.world.register_sim_kind, or declare it in the game config's `sim_kinds`)"
+            )
         grid = self.config.grid
-        make_schedule(self.zones, map_size=(grid.width, grid.height))
-        if self.goal is not None and not grid.inside(*self.goal):
-            raise ValueError(f"goal {self.goal} is off the {grid.width}x{grid.height} map")
+        width, height = int(grid.width), int(grid.height)  # the protocol's map (MapLike): its size alone
+        make_schedule(self.zones, map_size=(width, height))
+        if self.goal is not None and not (0 <= self.goal[0] < width and 0 <= self.goal[1] < height):
+            raise ValueError(f"goal {self.goal} is off the {width}x{height} map")
         if self.goal_zone is not None:
-            check_zone(self.goal_zone, grid.width, grid.height, what="goal_zone")
-        if self.kind == "leader" and self.zones.kind != "none":
-            raise ValueError("a leader sim's zone schedule must be 'none': the leader moves the zone")
-        if self.kind == "follower_static" and self.zones.kind != "static":
-            raise ValueError("a follower_static sim needs a 'static' zone schedule")
-        if self.kind in ("follower_trajectory", "follower_harvest") and self.zones.kind != "trajectory":
-            raise ValueError(f"a {self.kind} sim needs a 'trajectory' zone schedule")
+            check_zone(self.goal_zone, width, height, what="goal_zone")
+        schedules = kinds[self.kind].schedules
+        if schedules is not None and self.zones.kind not in schedules:
+            if self.kind == "leader":
+                raise ValueError("a leader sim's zone schedule must be 'none': the leader moves the zone")
+            takes = " or ".join(repr(k) for k in schedules)
+            raise ValueError(f"a {self.kind} sim needs a {takes} zone schedule")
         return self
 
     def schedule(self) -> Any:
@@ -605,12 +810,15 @@ def perceived_map(world_model: WorldModel, width: int | None = None, height: int
 
 
 __all__ = [
+    "CROSSING_BITS",
     "DEFAULT_WINDOW",
     "FORMAT",
     "WALKABLE",
     "Cell",
+    "CellBits",
     "Problem",
     "SimKind",
+    "SimKindSpec",
     "SimSpec",
     "WorldModel",
     "define_problem",
@@ -619,4 +827,8 @@ __all__ = [
     "goal_zone",
     "open_field",
     "perceived_map",
+    "problem_kinds",
+    "register_problem_kind",
+    "register_sim_kind",
+    "sim_kinds_of",
 ]
