@@ -295,3 +295,56 @@ def test_problem_and_sim_kinds_are_open_to_a_games_own() -> None:
         Problem(kind="collect_gems")
     register_problem_kind("collect_gems", "gather at a gem", override=True)
     assert Problem(kind="collect_gems", goal=(10, 2)).kind == "collect_gems"
+
+
+# ------------------------------------------------------------------------------------------------ the baseline
+
+
+def _baseline_files(run: Path) -> dict[str, tuple[int, int]]:
+    """Each file of the baseline's run: (inode, mtime) — changed when it is trained again."""
+    return {str(p.relative_to(run)): (p.stat().st_ino, p.stat().st_mtime_ns)
+            for p in sorted(run.rglob("*")) if p.is_file() and not p.name.startswith(".ctma.lock")}
+
+
+def test_rerunning_step_5_keeps_an_unchanged_baseline_and_retrains_a_changed_or_damaged_one(tmp_path: Path) -> None:
+    """Defect: re-running step 5 (asked, or after its config changed) trained the temperature baseline again
+    although its config was unchanged and its run verified."""
+    from test_pipeline import Recorder, tiny_config
+
+    from ctma.pipeline import Pipeline
+
+    path = tmp_path / "run"
+    Pipeline(tiny_config(), path).run()
+    run = path / "steps" / "5_evaluate" / "baseline"
+    trained = _baseline_files(run)
+    assert any(name.endswith(".safetensors") for name in trained)
+
+    # Asked to rerun step 5: the baseline is kept, the evaluation runs again.
+    recorder = Recorder()
+    Pipeline(tiny_config(), path, callbacks=[recorder]).run(rerun="evaluate")
+    assert _baseline_files(run) == trained
+    assert any("keeping baseline" in m for m in recorder.messages)
+    assert any("reusing the temperature baseline" in m for m in recorder.messages)
+    assert Pipeline(tiny_config(), path).is_finished("evaluate")
+
+    # Step 5's own config changed, the baseline's did not: kept.
+    changed = tiny_config("evaluation={episodes: 3, steps: 100, gif: false}")
+    recorder = Recorder()
+    results = Pipeline(changed, path, callbacks=[recorder]).run()
+    assert _baseline_files(run) == trained and results["evaluate"].baseline_crossed is not None
+    assert any("keeping baseline" in m for m in recorder.messages)
+
+    # A baseline file changed since the step recorded it: trained again.
+    checkpoint = next(p for p in sorted(run.rglob("*.safetensors")))
+    checkpoint.write_bytes(checkpoint.read_bytes() + b"\0")
+    recorder = Recorder()
+    Pipeline(changed, path, callbacks=[recorder]).run(rerun="evaluate")
+    assert not any("keeping baseline" in m for m in recorder.messages)
+    assert any("training the temperature baseline" in m for m in recorder.messages)
+    again = _baseline_files(run)
+
+    # The baseline's own config changed: trained again.
+    recorder = Recorder()
+    Pipeline(tiny_config("baseline={episodes: 2, steps: 20, t0: 2.0}"), path, callbacks=[recorder]).run()
+    assert not any("keeping baseline" in m for m in recorder.messages)
+    assert _baseline_files(run) != again

@@ -277,31 +277,46 @@ class Pipeline:
                 first = name
         if first is None:
             return
-        for name in STEP_ORDER[STEP_ORDER.index(first):]:
-            directory = self.step_dir(name)
+        from ctma.pipeline.steps import STEPS
+
+        for step in STEPS[STEP_ORDER.index(first):]:
+            directory = self.step_dir(step.name)
             if directory.is_symlink():
                 directory.unlink()
             elif directory.is_dir():
-                shutil.rmtree(directory)
+                self._remove_step(step, self._kept(step))
+
+    def _kept(self, step: Step) -> list[Path]:
+        """What of a step that runs again is kept however it came to (:attr:`Step.kept`), saying so."""
+        kept = [] if step.kept is None else step.kept(self.config, self.layout)
+        for path in kept:
+            self.message(f"step {step.name}: keeping {path.name} in {str(path)!r} (unchanged for this config)")
+        return kept
+
+    def _remove_step(self, step: Step, keep: list[Path]) -> None:
+        """Remove a step's directory but the paths in ``keep``; its marker and result go first, so the step
+        stays unfinished until it runs again."""
+        directory = self.step_dir(step.name)
+        if not keep:
+            shutil.rmtree(directory)
+            return
+        for child in directory.iterdir():
+            if child.is_file() or child.is_symlink():
+                child.unlink()
+        for child in directory.iterdir():
+            if child not in keep:
+                shutil.rmtree(child)
 
     def _drop_step(self, step: Step, stale: list[str]) -> None:
         """Remove one stale step's artifacts but what it can continue (only when the steps it reads are
         current: their artifacts are what it continues from)."""
-        directory = self.step_dir(step.name)
         reusable = [] if step.reusable is None or set(step.needs) & set(stale) else step.reusable(
             self.config, self.layout
         )
         for path in reusable:
             self.message(f"step {step.name}: {path.name} continues from its run in {str(path)!r}")
-        if not reusable:
-            shutil.rmtree(directory)
-            return
-        for child in directory.iterdir():  # the step's marker and result first: the step stays unfinished
-            if child.is_file():
-                child.unlink()
-        for child in directory.iterdir():
-            if child not in reusable:
-                shutil.rmtree(child)
+        kept = [path for path in self._kept(step) if path not in reusable]
+        self._remove_step(step, reusable + kept)
 
     def _check_dependencies(self) -> None:
         """Raise, naming them, if a configured step needs steps that neither ran here nor are configured."""

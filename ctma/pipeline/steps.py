@@ -378,8 +378,11 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
 
     baseline_config = context.plan.baseline
     resume = (layout.baseline_run / "run.json").is_file()
+    trained = resume and _episodes_trained(layout.baseline_run) >= baseline_config.episodes
     messages.message(
-        f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game"
+        "baseline: reusing the temperature baseline trained for this config (its run is unchanged)"
+        if trained
+        else f"baseline: {'resuming' if resume else 'training'} the temperature baseline in the actual game"
     )
     train(
         None if resume else baseline_config,
@@ -457,6 +460,48 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
     )
 
 
+def _episodes_trained(run_dir: Path) -> int:
+    """Episodes of the training run in ``run_dir`` that its latest checkpoint holds (0: none)."""
+    from ctma.io.runs import RunDir
+
+    latest = RunDir.open(run_dir).latest_checkpoint()
+    return 0 if latest is None else int(latest[0])
+
+
+def kept_baseline_run(config: PipelineConfig, layout: RunLayout) -> list[Path]:
+    """The temperature baseline's run, kept when step 5 runs again (its config or a step before it changed, or
+    a rerun was asked) and the baseline is the same: the baseline depends on the config alone (game, seed,
+    ``baseline``, ``crossed_region``), not on steps 1-4.
+
+    It is kept only when its run records the fingerprint of this config's baseline training config
+    (:func:`~ctma.pipeline.plan.baseline_train_config`), it trained every episode, and each of its files is
+    the one step 5's ``result.json`` recorded (SHA-256, docs/safety.md); otherwise nothing is kept and step 5
+    trains it again.
+    """
+    from ctma.io.runs import RunDir, RunDirError
+    from ctma.pipeline.plan import baseline_train_config
+    from ctma.training.run import fingerprint
+
+    run_dir = layout.baseline_run
+    if run_dir.is_symlink() or not (run_dir / "run.json").is_file() or not layout.result_path("evaluate").is_file():
+        return []
+    try:
+        recorded = RunDir.open(run_dir).info.get("fingerprint")
+        manifest = layout.read_result("evaluate", EvaluateResult).artifacts or {}
+        baseline = baseline_train_config(config)
+        finished = _episodes_trained(run_dir) >= baseline.episodes
+    except (ConfigError, RunDirError, OSError, ValueError):  # unreadable: not something to keep
+        return []
+    own = {name: digest for name, digest in manifest.items() if name.startswith(f"{run_dir.name}/")}
+    if recorded != fingerprint(baseline) or not finished or not own:
+        return []
+    # Every file of the run as the step recorded it: none missing, changed, replaced or added.
+    current = {name for name in layout.artifact_manifest("evaluate") if name.startswith(f"{run_dir.name}/")}
+    if current != set(own) or layout.damaged_artifact("evaluate", own) is not None:
+        return []
+    return [run_dir]
+
+
 def _strip(result: dict[str, Any]) -> dict[str, Any]:
     keep = (
         "crossed_mean",
@@ -487,6 +532,9 @@ class Step:
             chains them with the step before it's.
         reusable: When its config changed, the artifacts it can continue (kept; everything else of the step
             is removed). ``None``: the whole step runs again.
+        kept: Artifacts made from the config alone, not from the steps it needs (the temperature baseline):
+            kept whenever the step runs again (its config or a step before it changed, a rerun, a damaged
+            artifact elsewhere) as long as they verify for this config. ``None``: nothing of the kind.
     """
 
     name: str
@@ -495,6 +543,7 @@ class Step:
     needs: tuple[str, ...]
     reads: Callable[[dict[str, Any]], dict[str, Any]]
     reusable: Callable[[PipelineConfig, RunLayout], list[Path]] | None = None
+    kept: Callable[[PipelineConfig, RunLayout], list[Path]] | None = None
 
 
 def _scout_reads(config: dict[str, Any]) -> dict[str, Any]:
@@ -550,6 +599,7 @@ STEPS: tuple[Step, ...] = (
         EvaluateResult,
         ("scout", "followers", "leaders", "strategist"),
         lambda c: {k: c[k] for k in ("name", "baseline", "evaluation", "crossed_region")},
+        kept=kept_baseline_run,
     ),
 )
 """The steps, in order."""
