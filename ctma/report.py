@@ -190,7 +190,8 @@ def baseline_team(config: PipelineConfig) -> str:
 def window_words(scout: ScoutResult) -> str:
     """The problem's window as the report names it (``5×5 window``): the scout step's window, else (a result
     stored before it held one) the goal zone's size."""
-    window = scout.window or (scout.goal_zone[1] if scout.goal_zone is not None else None)
+    zone = getattr(scout, "goal_zone", None)  # read softly: a result built field by field may lack it
+    window = getattr(scout, "window", None) or (zone[1] if zone is not None else None)
     return "window" if window is None else f"{window[0]}×{window[1]} window"
 
 
