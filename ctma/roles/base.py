@@ -26,8 +26,9 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
@@ -133,6 +134,49 @@ class Scout(Role, ABC):
         """
 
 
+# ---------------------------------------------------------------------- exporting a role into a team directory
+
+TEAM_NETWORKS_FILE = "networks.safetensors"
+"""The tensor file of a team's main networks (``team.json``'s ``networks``); a follower may add others."""
+
+
+@dataclass(frozen=True)
+class TeamExport:
+    """What a follower puts into a team directory (:meth:`Follower.export_team_part`).
+
+    Attributes:
+        spec: ``team.json``'s values (the fields of a :class:`ctma.teams.TeamSpec`, its ``networks`` and
+            ``follower`` excepted: ``ctma.teams`` makes them from ``networks`` and ``params``). Start from a
+            trained run's ``exporter.trained(...).spec.model_dump()`` and set what the follower changes (its
+            temperature, name, description, a split team's ``parts``...).
+        networks: The tensor files by name (safe names, beside ``team.json``), each a
+            :class:`~ctma.learn.networks.BatchedTeamPolicy`; :data:`TEAM_NETWORKS_FILE` holds the networks the
+            team's agents are counted by. Each file's SHA-256 is recorded in ``team.json`` and checked on load.
+        params: What the follower records of itself to be rebuilt (JSON values, no machine paths), read back by
+            :meth:`Follower.restore_team_part` as ``spec.follower.params``.
+    """
+
+    spec: Mapping[str, Any]
+    networks: Mapping[str, Any]
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+
+class TeamExporter(Protocol):
+    """What ``ctma.teams`` lends a follower exporting itself (the follower never imports ``ctma.teams``)."""
+
+    def trained(self, run_dir: str | Path, checkpoint: int | None = None) -> Any:
+        """A ``ctma train`` run's checkpoint (default: the latest) as a team: its ``spec`` (a
+        ``ctma.teams.TeamSpec``: culture, zones, provenance, game, evaluation, temperature) and ``policy``."""
+
+    def networks_entry(self, policy: Any, file: str) -> Any:
+        """The ``team.json`` entry (a ``ctma.teams.NetworksSpec``: digest and shapes) of ``file`` holding
+        ``policy``, for a follower whose spec names a tensor file itself (e.g. a handoff's ``then.safetensors``)."""
+
+
+ActorFactory = Callable[[int], Actor]
+"""``factory(seed) -> Actor``: a restored team's sampling actor, one per seed."""
+
+
 class Follower(Role, ABC):
     """Learns to follow a leader's target zone in sims (CTMA step 2); a trained follower gives an actor."""
 
@@ -167,6 +211,39 @@ class Follower(Role, ABC):
         Args:
             **options: Implementation-specific options (e.g. ``temperature``, ``seed`` of action sampling).
         """
+
+    # ------------------------------------------------------------------ a team directory (docs/teams.md)
+
+    def export_team_part(self, exporter: TeamExporter) -> TeamExport:
+        """What of this follower goes into a team directory: ``team.json``'s values, its tensor files and what
+        it records of itself (see :class:`TeamExport`). ``ctma.teams`` writes them and checks every digest.
+
+        Implement it together with :meth:`restore_team_part` to make a follower exportable.
+
+        Raises:
+            ConfigError: This default: the follower cannot be exported (one line naming it and the method).
+        """
+        raise ConfigError(
+            f"follower {self.id or type(self).__name__!r} cannot be exported into a team: implement "
+            f"{type(self).__name__}.export_team_part (and restore_team_part), see docs/teams.md"
+        )
+
+    @classmethod
+    def restore_team_part(cls, spec: Any, networks: Mapping[str, Any]) -> ActorFactory:
+        """Rebuild the follower from a team directory read back: its actors, one per seed.
+
+        Args:
+            spec: The team's ``team.json`` (a ``ctma.teams.TeamSpec``, every digest checked): its temperature,
+                the follower's own record ``spec.follower.params``...
+            networks: Every tensor file of the team by name, each a ``BatchedTeamPolicy`` on the team's device.
+
+        Raises:
+            ConfigError: This default: the follower cannot be restored (one line naming it and the method).
+        """
+        raise ConfigError(
+            f"follower {cls.id or cls.__name__!r} cannot be restored from a team: implement "
+            f"{cls.__name__}.restore_team_part (and export_team_part), see docs/teams.md"
+        )
 
 
 class Leader(Role, ABC):
@@ -376,6 +453,24 @@ class Leader(Role, ABC):
         """Hook: an instance of this class from :meth:`state_dict`'s output (default: from its config)."""
         return cls(dict(data.get("config", {})))
 
+    @classmethod
+    def restore_team_part(cls, ref: Any) -> Leader:
+        """The leader a team directory names (``team.json``'s ``leader``: a registry id and its config fields,
+        exported as the strategist's candidate named it), built through the registry.
+
+        Raises:
+            ConfigError: If the id is not a registered leader (naming the plugin option), or its config is bad.
+        """
+        leader_id = str(getattr(ref, "id", ""))
+        try:
+            target = registry.spec("leader", leader_id).entry_point
+        except KeyError as error:
+            raise ConfigError(f"{error.args[0]} (load the plugin that registers it: ctma --plugin MODULE_OR_FILE)"
+                              ) from None
+        if not (isinstance(target, type) and issubclass(target, Leader)):
+            raise ConfigError(f"leader id {leader_id!r} is registered to {target!r}, not a Leader class")
+        return registry.make("leader", leader_id, **dict(getattr(ref, "params", {}) or {}))
+
 
 def single_env_perception(perception: Any) -> Any:
     """Add the env axis to one env's perception: events with (N,) arrays, or (N, 2) positions."""
@@ -478,6 +573,7 @@ def make_role(kind: str, id: str, config: Mapping[str, Any] | None = None, **ove
 
 __all__ = [
     "Actor",
+    "ActorFactory",
     "Follower",
     "GameLike",
     "LEADER_STATE_FORMAT",
@@ -489,6 +585,9 @@ __all__ = [
     "RoleConfig",
     "Scout",
     "Strategist",
+    "TEAM_NETWORKS_FILE",
+    "TeamExport",
+    "TeamExporter",
     "make_role",
     "register_role",
     "single_env_perception",

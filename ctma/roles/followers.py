@@ -18,7 +18,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from ctma.config import ConfigError, StrictModel, build, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.learn.reinforce import ReinforceConfig
-from ctma.roles.base import Actor, Follower, register_role
+from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, Follower, TeamExport, TeamExporter, register_role
 from ctma.roles.capabilities import PAPER_TRAJECTORIES, game_capabilities
 from ctma.roles.world import SimSpec
 from ctma.training.config import TrainConfig
@@ -198,3 +198,39 @@ class ReinforceFollower(Follower):
         if temperature is None and self.config.eval_temperature != "final":
             temperature = float(self.config.eval_temperature)
         return trainer.actor(0, temperature=temperature, seed=seed)
+
+    # ------------------------------------------------------------------ a team directory (docs/teams.md)
+
+    def export_team_part(self, exporter: TeamExporter) -> TeamExport:
+        """The trained team's networks (its run's latest checkpoint, the run's own evaluation), sampling at the
+        configured ``eval_temperature`` (``"final"``: the run's last training temperature).
+
+        Raises:
+            ConfigError: If the follower has no trained run to export (neither trained nor given a run_dir).
+        """
+        if self.run_dir is None:
+            raise ConfigError(
+                f"follower {self.id!r} has no trained networks to export: train it first, or give its run_dir"
+            )
+        trained = exporter.trained(self.run_dir)
+        final = self.config.eval_temperature == "final"
+        temperature = trained.spec.temperature if final else float(self.config.eval_temperature)
+        return TeamExport(
+            spec={**trained.spec.model_dump(), "temperature": temperature},
+            networks={TEAM_NETWORKS_FILE: trained.policy},
+        )
+
+    @classmethod
+    def restore_team_part(cls, spec: Any, networks: Mapping[str, Any]) -> ActorFactory:
+        """A sampling actor of the team's networks at its temperature (one stream for the whole team)."""
+        return policy_actors(networks[spec.networks.file], float(spec.temperature))
+
+
+def policy_actors(policy: Any, temperature: float) -> ActorFactory:
+    """``seed -> PolicyActor(policy, temperature, seed)``: the actors of one team of networks."""
+    from ctma.learn.rollout import PolicyActor
+
+    def factory(seed: int) -> Actor:
+        return PolicyActor(policy, temperature, seed)
+
+    return factory

@@ -23,6 +23,8 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -33,9 +35,14 @@ from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import action_probs, inverse_cdf_sample
 from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
-from ctma.roles.base import Actor, register_role
+from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
 from ctma.roles.capabilities import CROSSING_OBSERVATIONS
 from ctma.sims.crossing.engine import TARGET
+
+THEN_NETWORKS_FILE = "then.safetensors"
+"""A handoff team directory's second networks (``team.json``'s ``handoff.networks``)."""
+AFTER_NETWORKS_FILE = "after.safetensors"
+"""A handoff team directory's networks after the handoff (``handoff.after_networks``), when it has its own."""
 
 
 class HandoffStage(TrainedRun):
@@ -265,5 +272,92 @@ class HandoffFollower(AssembledFollower):
             after=self.after_policy(),
         )
 
+    # ------------------------------------------------------------------ a team directory (docs/teams.md)
 
-__all__ = ["HandoffActor", "HandoffFollower", "HandoffFollowerConfig", "HandoffStage"]
+    def export_team_part(self, exporter: TeamExporter) -> TeamExport:
+        """The ``first`` team's networks at the top level (its culture, zones and provenance too), the ``then``
+        team's in :data:`THEN_NETWORKS_FILE` and ``team.json``'s ``handoff`` (with the switch's settings), the
+        ``after_handoff`` team's in :data:`AFTER_NETWORKS_FILE`; each stage's chosen members (clones included)
+        as the agents act with them.
+
+        Raises:
+            ConfigError: If the teams differ in size, or a stage's run or checkpoint does not exist.
+        """
+        from ctma.roles.split import chosen_members
+
+        config = self.config
+        first = exporter.trained(config.first.run_dir, config.first.checkpoint)
+        then = exporter.trained(config.then.run_dir, config.then.checkpoint)
+        if then.policy.num_members != first.policy.num_members:
+            raise ConfigError(
+                f"handoff teams must be of one size: first has {first.policy.num_members} agents, "
+                f"then {then.policy.num_members}"
+            )
+        first_policy, then_policy = chosen_members(first.policy, config.first), chosen_members(then.policy, config.then)
+        networks = {TEAM_NETWORKS_FILE: first_policy, THEN_NETWORKS_FILE: then_policy}
+        after_entry = None
+        if config.after_handoff is not None:
+            after = exporter.trained(config.after_handoff.run_dir, config.after_handoff.checkpoint)
+            networks[AFTER_NETWORKS_FILE] = chosen_members(after.policy, config.after_handoff)
+            after_entry = exporter.networks_entry(networks[AFTER_NETWORKS_FILE], AFTER_NETWORKS_FILE).model_dump()
+        handoff = {
+            "networks": exporter.networks_entry(then_policy, THEN_NETWORKS_FILE).model_dump(),
+            "after_networks": after_entry,
+            "then_sees_zone": config.then_sees_zone,
+            "follow_from": config.follow_from,
+            "keepers_until": config.keepers_until,
+            "keeper_window": config.keeper_window,
+            "culture": then.spec.culture.model_dump(),
+            "zones": [zone.model_dump() for zone in then.spec.zones],
+            "provenance": then.spec.provenance.model_dump(),
+        }
+        description = (
+            f"a late-call team ({then.spec.description} until step {config.follow_from}, then for the agents "
+            f"not yet in the zone {first.spec.description} until they eat in it)"
+            if config.follow_from
+            else f"a handoff team ({first.spec.description}, then {then.spec.description})"
+        ) + _members_text(config)
+        spec = {**first.spec.model_dump(), "name": "handoff", "description": description,
+                "temperature": config.temperature, "handoff": handoff}
+        return TeamExport(spec=spec, networks=networks)
+
+    @classmethod
+    def restore_team_part(cls, spec: Any, networks: Mapping[str, Any]) -> ActorFactory:
+        """:class:`HandoffActor` samplers of the team's two (or three) networks, switched as ``team.json``'s
+        ``handoff`` records."""
+        handoff = spec.handoff
+        if handoff is None:
+            raise ConfigError(f"team {spec.name}: a handoff follower's team.json needs its handoff section")
+        first, then = networks[spec.networks.file], networks[handoff.networks.file]
+        after = None if handoff.after_networks is None else networks[handoff.after_networks.file]
+
+        def factory(seed: int) -> Actor:
+            return HandoffActor(
+                first, then, float(spec.temperature), seed, then_sees_zone=handoff.then_sees_zone,
+                follow_from=handoff.follow_from, keepers_until=handoff.keepers_until,
+                keeper_window=handoff.keeper_window, after=after,
+            )
+
+        return factory
+
+
+def _members_text(config: HandoffFollowerConfig) -> str:
+    """What a handoff team's chosen members are, for its description ("" when every agent acts as itself)."""
+    parts = []
+    for what, run in (("follows", config.first), ("eats at home", config.then),
+                      ("eats once handed off", config.after_handoff)):
+        if run is not None and run.members is not None:
+            chosen = sorted(set(run.members))
+            parts.append(f"{what} as member{'s' if len(chosen) > 1 else ''} {', '.join(map(str, chosen))} of "
+                         f"{Path(run.run_dir).name}")
+    return f"; every agent {'; '.join(parts)}" if parts else ""
+
+
+__all__ = [
+    "AFTER_NETWORKS_FILE",
+    "THEN_NETWORKS_FILE",
+    "HandoffActor",
+    "HandoffFollower",
+    "HandoffFollowerConfig",
+    "HandoffStage",
+]

@@ -17,8 +17,8 @@ from typing import Any, ClassVar
 
 from pydantic import Field
 
-from ctma.config import StrictModel
-from ctma.roles.base import Actor, Follower, register_role
+from ctma.config import ConfigError, StrictModel
+from ctma.roles.base import Actor, Follower, TeamExport, TeamExporter, register_role
 from ctma.roles.world import SimSpec
 from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.crossing.scripted import FoodSeekingActor, ZoneSeekingActor
@@ -53,6 +53,17 @@ class ScriptedFollower(Follower):
         """Build the scripted actor for ``config`` with this role's parameters (by default
         ``actor_class(config, seed=seed, **params)``)."""
         return self.actor_class(config, seed=seed, **self.config.model_dump())
+
+    def export_team_part(self, exporter: TeamExporter) -> TeamExport:
+        """A scripted follower has no networks, and a team directory holds networks: it is refused in one line.
+
+        Raises:
+            ConfigError: Always, naming the follower.
+        """
+        raise ConfigError(
+            f"follower {self.id!r} is scripted: it has no trained networks to export into a team; evaluate it "
+            "in a pipeline, or export a trained follower"
+        )
 
 
 class ZoneSeekingConfig(StrictModel):

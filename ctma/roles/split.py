@@ -14,6 +14,8 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 from pydantic import Field, field_validator, model_validator
@@ -21,8 +23,8 @@ from pydantic import Field, field_validator, model_validator
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
-from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
-from ctma.roles.base import Actor, register_role
+from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy, with_members
+from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
 
 
 class SplitPart(TrainedRun):
@@ -133,5 +135,64 @@ class SplitFollower(AssembledFollower):
             raise ConfigError(f"unknown follower actor options: {sorted(options)}")
         return PolicyActor(self.policy(), self.config.temperature, seed)
 
+    # ------------------------------------------------------------------ a team directory (docs/teams.md)
 
-__all__ = ["SplitFollower", "SplitFollowerConfig", "SplitPart", "check_agents_cover", "combine_parts", "split_policy"]
+    def export_team_part(self, exporter: TeamExporter) -> TeamExport:
+        """The combined networks (each part's chosen members, clones included, as its agents act with them);
+        ``team.json``'s ``parts`` hold each part's agents, culture, zone schedules and provenance, its top level
+        the first part's.
+
+        Raises:
+            ConfigError: As :func:`combine_parts`, or for a part's run or checkpoint that does not exist.
+        """
+        parts = list(self.config.parts)
+        teams = [exporter.trained(part.run_dir, part.checkpoint) for part in parts]
+        policy = combine_parts(parts, [chosen_members(t.policy, p) for p, t in zip(parts, teams, strict=True)])
+        shares = "; ".join(f"agents {p.agents}: {t.spec.description}{_part_members_text(p)}"
+                           for p, t in zip(parts, teams, strict=True))
+        records = [
+            {"agents": part.agents, "culture": t.spec.culture.model_dump(),
+             "zones": [z.model_dump() for z in t.spec.zones], "provenance": t.spec.provenance.model_dump()}
+            for part, t in zip(parts, teams, strict=True)
+        ]
+        spec = {
+            **teams[0].spec.model_dump(),
+            "name": "split",
+            "description": f"a split team ({shares})",
+            "num_agents": self.config.num_agents,
+            "temperature": self.config.temperature,
+            "parts": records,
+        }
+        return TeamExport(spec=spec, networks={TEAM_NETWORKS_FILE: policy})
+
+    @classmethod
+    def restore_team_part(cls, spec: Any, networks: Mapping[str, Any]) -> ActorFactory:
+        """A sampling actor of the combined networks (member i = agent i) at the team's temperature."""
+        from ctma.roles.followers import policy_actors
+
+        return policy_actors(networks[spec.networks.file], float(spec.temperature))
+
+
+def chosen_members(policy: BatchedTeamPolicy, run: TrainedRun) -> BatchedTeamPolicy:
+    """``policy`` with the members ``run`` chooses, if any (the networks its agents act with)."""
+    return policy if run.members is None else with_members(policy, run.members, what=run.run_dir)
+
+
+def _part_members_text(part: SplitPart) -> str:
+    """Which members a split part's agents act as ("" when each acts as itself)."""
+    if part.members is None:
+        return ""
+    chosen = sorted(set(part.members))
+    plural = "s" if len(chosen) > 1 else ""
+    return f", acting as member{plural} {', '.join(map(str, chosen))} of {Path(part.run_dir).name}"
+
+
+__all__ = [
+    "SplitFollower",
+    "SplitFollowerConfig",
+    "SplitPart",
+    "check_agents_cover",
+    "chosen_members",
+    "combine_parts",
+    "split_policy",
+]

@@ -5,6 +5,9 @@ shipped with the package (``pretrained:NAME``), all evaluated by one call.
 * :meth:`Team.evaluate` — the team's evaluation (by default its own published one), a :class:`TeamEvaluation`
   with ``crossed_mean``, ``apples_per_agent_mean`` and their confidence intervals.
 * :func:`shipped_team_names` — the shipped teams; :func:`export_team` writes one (``scripts/export_team.py``).
+* :func:`team_from_follower` — any follower that exports itself (``Follower.export_team_part``, a plugin's too)
+  as a team; :func:`write_team_dir` writes it, :func:`load_team` reads it back through its
+  ``restore_team_part``.
 * :class:`TeamSpec` — a shipped team's ``team.json`` (see docs/teams.md).
 
 Example:
@@ -23,15 +26,26 @@ from ctma.teams.loading import (
     load_team,
     pretrained_root,
     shipped_team_names,
+    team_from_follower,
+    team_from_pipeline_run,
     team_from_train_run,
 )
-from ctma.teams.spec import EvaluationSpec, NetworksSpec, Provenance, TeamPart, TeamSpec, upgrade_team_dir
+from ctma.teams.spec import (
+    EvaluationSpec,
+    FollowerRecord,
+    NetworksSpec,
+    Provenance,
+    TeamPart,
+    TeamSpec,
+    upgrade_team_dir,
+)
 from ctma.teams.teams import CaseScore, NetworkTeam, PipelineTeam, Team, TeamEvaluation
 
 __all__ = [
     "PRETRAINED_PREFIX",
     "CaseScore",
     "EvaluationSpec",
+    "FollowerRecord",
     "NetworkTeam",
     "NetworksSpec",
     "PipelineTeam",
@@ -46,6 +60,8 @@ __all__ = [
     "load_team",
     "pretrained_root",
     "shipped_team_names",
+    "team_from_follower",
+    "team_from_pipeline_run",
     "team_from_train_run",
     "upgrade_team_dir",
     "write_team_dir",

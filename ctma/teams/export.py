@@ -17,7 +17,7 @@ from pathlib import Path
 from ctma.config import ConfigError
 from ctma.io.files import atomic_write_bytes, atomic_write_text
 from ctma.teams.loading import is_pipeline_run, team_from_pipeline_run, team_from_train_run
-from ctma.teams.spec import SPEC_FILE, TeamSpec, sha256_hex, team_json_text, tensor_file_bytes
+from ctma.teams.spec import SPEC_FILE, TeamSpec, sha256_hex, team_json_text, tensor_file_bytes, tensor_files
 from ctma.teams.teams import NetworkTeam
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
@@ -79,16 +79,11 @@ def export_team(
 def write_team_dir(team: NetworkTeam, root: Path) -> Path:
     """Write ``team`` as ``root/<its name>/`` atomically (replacing a team of that name)."""
     spec: TeamSpec = team.spec
-    # Every tensor file with its bytes, checked against the digest the spec records (NetworkTeam guarantees a
-    # handoff spec has its second networks).
-    files = [(spec.networks, team.policy)]
-    if spec.handoff is not None and team.then_policy is not None:
-        files.append((spec.handoff.networks, team.then_policy))
-    if spec.handoff is not None and spec.handoff.after_networks is not None and team.after_policy is not None:
-        files.append((spec.handoff.after_networks, team.after_policy))
+    # Every tensor file the spec names with its bytes, checked against the digest the spec records (NetworkTeam
+    # holds a policy for each, whichever follower exported them).
     payloads = {}
-    for networks, policy in files:
-        payloads[networks.file] = tensor_file_bytes(policy.cpu())
+    for networks in tensor_files(spec):
+        payloads[networks.file] = tensor_file_bytes(team.files[networks.file].cpu())
         if sha256_hex(payloads[networks.file]) != networks.sha256:
             raise ConfigError(f"team {spec.name}: its {networks.file} differs from the SHA-256 its spec records")
     target = root / spec.name

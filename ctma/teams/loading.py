@@ -9,28 +9,33 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ctma.config import ConfigError
+from ctma.config import ConfigError, build
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.networks import BatchedTeamPolicy
+from ctma.roles.refs import RoleRef
 from ctma.teams.spec import (
-    AFTER_NETWORKS_FILE,
+    NETWORKS_FILE,
     SPEC_FILE,
-    THEN_NETWORKS_FILE,
     Budget,
     EvaluationSpec,
-    HandoffNetworks,
+    FollowerRecord,
+    NetworksSpec,
     Provenance,
-    TeamPart,
     TeamSpec,
+    implied_by_layout,
     networks_spec,
     read_networks,
     read_team_dir,
     sha256_hex,
     tensor_file_bytes,
+    tensor_files,
 )
 from ctma.teams.teams import NetworkTeam, PipelineTeam, Team
+
+if TYPE_CHECKING:
+    from ctma.roles.base import Follower
 
 PRETRAINED_PREFIX = "pretrained:"
 
@@ -64,13 +69,11 @@ def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
 
 
 def _read_network_team(path: Any, source: str, kind: Any, device: Any) -> NetworkTeam:
-    """A team directory's team: its spec, its networks and (a handoff team) its second networks."""
+    """A team directory's team: its spec and every tensor file it names, each checked against its SHA-256; its
+    follower (the one it records, or the built-in its layout implies) rebuilds the actors."""
     spec, policy = read_team_dir(path, source)
-    handoff = spec.handoff
-    then = read_networks(path, handoff.networks, source) if handoff is not None else None
-    after = (read_networks(path, handoff.after_networks, source)
-             if handoff is not None and handoff.after_networks is not None else None)
-    return NetworkTeam(spec, policy, source, kind, device=device, then_policy=then, after_policy=after)
+    others = {entry.file: read_networks(path, entry, source) for entry in tensor_files(spec)[1:]}
+    return NetworkTeam(spec, policy, source, kind, device=device, networks=others)
 
 
 def load_team(
@@ -235,22 +238,10 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
     team = pipeline_team(Path(path), device=device)
     candidates = team.strategist.config.candidates
     follower = candidates.follower(team.choice.follower_id)
-    if follower.id == "split":
-        networks = _split_networks(follower.params, device)
-        temperature: Any = float(follower.params.get("temperature", 1.0))
-    elif follower.id == "handoff":
-        networks = _handoff_networks(follower.params, device)
-        temperature = float(follower.params.get("temperature", 1.0))
-    else:
-        run_dir = follower.params.get("run_dir")
-        if follower.id != "reinforce" or not run_dir:
-            raise ConfigError(
-                f"the strategist of {str(path)!r} chose the follower {follower.name!r} ({follower.id}), which has "
-                "no trained networks to export; only trained follower teams (reinforce, or split or handed off "
-                "between them) can be"
-            )
-        networks = team_from_train_run(run_dir, run=0, device=device)
-        temperature = follower.params.get("eval_temperature", "final")
+    try:
+        networks = team_from_follower(follower, device=device)
+    except ConfigError as error:
+        raise ConfigError(f"the strategist of {str(path)!r} chose the follower {follower.name!r}: {error}") from None
     leader = candidates.leader(team.choice.leader_id)
     settings = team.config.evaluation
     problem = Problem.model_validate(team.problem.model_dump(include=set(Problem.model_fields)))
@@ -259,7 +250,6 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
             **networks.spec.model_dump(),
             "name": name or team.config.name,
             "description": f"{team.label}; its followers: {networks.spec.description}",
-            "temperature": networks.spec.temperature if temperature == "final" else float(temperature),
             "leader": RoleRef(id=leader.id, name=leader.name, params=leader.params).model_dump(),
             "problem": problem.model_dump(mode="json"),
             "game": team.config.game.model_copy(update={"episode_length": settings.steps}),
@@ -274,118 +264,87 @@ def team_from_pipeline_run(path: str | Path, *, name: str | None = None, device:
             "provenance": {**networks.spec.provenance.model_dump(), "source": "pipeline"},
         }
     )
-    return NetworkTeam(
-        spec, networks.policy, str(path), "pipeline", device=device, then_policy=networks.then_policy,
-        after_policy=networks.after_policy,
+    return NetworkTeam(spec, networks.policy, str(path), "pipeline", device=device, networks=networks.networks)
+
+
+class _Exporter:
+    """What :func:`team_from_follower` lends a follower exporting itself (:class:`~ctma.roles.base.TeamExporter`)."""
+
+    def trained(self, run_dir: str | Path, checkpoint: int | None = None) -> NetworkTeam:
+        return team_from_train_run(run_dir, run=0, checkpoint=checkpoint)
+
+    def networks_entry(self, policy: BatchedTeamPolicy, file: str) -> NetworksSpec:
+        return networks_spec(policy, sha256_hex(tensor_file_bytes(policy)), file)
+
+
+def team_from_follower(
+    follower: Follower | RoleRef | dict[str, Any], *, name: str | None = None, device: Any = "cpu"
+) -> NetworkTeam:
+    """A follower role as a team of networks, through its own export (:meth:`Follower.export_team_part
+    <ctma.roles.base.Follower.export_team_part>`): any registered follower that implements it, a plugin's too.
+    The team is evaluated as the follower's export says (its trained run's own evaluation, for the built-ins);
+    :func:`lead_team` puts a leader over it, :func:`~ctma.teams.export.write_team_dir` writes it.
+
+    Args:
+        follower: A follower instance, or its registry id and config (a :class:`~ctma.roles.refs.RoleRef`, a
+            strategist's follower candidate or their mapping).
+        name: The team's name (default: the one the follower's export gives).
+        device: Where the networks act.
+
+    Raises:
+        ConfigError: If the follower is unknown, cannot be exported (naming it and the method to implement), or
+            exports something that is no team (no ``networks.safetensors``, an unsafe file name, a bad value).
+    """
+    from ctma.roles.base import Follower, make_role
+
+    if not isinstance(follower, Follower):
+        ref = follower if isinstance(follower, RoleRef) else build(RoleRef, _as_ref(follower))
+        try:
+            made = make_role("follower", ref.id, ref.params)
+        except KeyError as error:
+            raise ConfigError(f"{error.args[0]} (load the plugin that registers it: ctma --plugin MODULE_OR_FILE)"
+                              ) from None
+        assert isinstance(made, Follower)  # the follower namespace holds Follower classes only
+        follower = made
+    role_id = follower.id or type(follower).__name__
+    exported = follower.export_team_part(_Exporter())
+    files = dict(exported.networks)
+    main = files.pop(NETWORKS_FILE, None)
+    for file, policy in [(NETWORKS_FILE, main), *files.items()]:
+        if not isinstance(policy, BatchedTeamPolicy):
+            raise ConfigError(f"follower {role_id!r} exported {file!r} as {type(policy).__name__}, not the "
+                              "networks of a team (a BatchedTeamPolicy); its export must give networks.safetensors")
+    assert main is not None  # checked above
+    data = {key: value for key, value in dict(exported.spec).items() if key not in ("networks", "follower", "sha256")}
+    if name is not None:
+        data["name"] = name
+    data["networks"] = networks_spec(main, sha256_hex(tensor_file_bytes(main))).model_dump()
+    named = {entry.file for entry in tensor_files(_exported_spec(data, role_id))}
+    record = FollowerRecord(
+        id=role_id,
+        params=dict(exported.params),
+        networks=[networks_spec(p, sha256_hex(tensor_file_bytes(p)), f) for f, p in files.items() if f not in named],
     )
+    spec = _exported_spec({**data, "follower": record.model_dump()}, role_id)
+    if implied_by_layout(spec, record):  # a built-in's team.json stays as it always was
+        spec = spec.model_copy(update={"follower": None})
+    source = getattr(follower, "run_dir", None) or f"follower {role_id}"
+    return NetworkTeam(spec, main, str(source), "train", device=device, networks=files)
 
 
-def _split_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
-    """A split follower team (:class:`~ctma.roles.split.SplitFollower` params) as networks: the combined policy,
-    each part's provenance, the first part's culture and zones at the top level."""
-    from ctma.roles.split import SplitFollowerConfig, combine_parts
-
-    config = SplitFollowerConfig.model_validate(params)
-    teams = [team_from_train_run(part.run_dir, run=0, checkpoint=part.checkpoint) for part in config.parts]
-    # A part's chosen members (clones included) are exported as the networks its agents act with.
-    policy = combine_parts(list(config.parts), [_chosen_members(t.policy, p) for p, t in zip(config.parts, teams,
-                                                                                              strict=True)])
-    parts = [
-        TeamPart(agents=part.agents, culture=t.spec.culture, zones=t.spec.zones, provenance=t.spec.provenance)
-        for part, t in zip(config.parts, teams, strict=True)
-    ]
-    shares = "; ".join(f"agents {p.agents}: {t.spec.description}{_part_members_text(p)}"
-                       for p, t in zip(config.parts, teams, strict=True))
-    spec = teams[0].spec.model_copy(
-        update={
-            "name": "split",
-            "description": f"a split team ({shares})",
-            "num_agents": config.num_agents,
-            "temperature": config.temperature,
-            "networks": networks_spec(policy, sha256_hex(tensor_file_bytes(policy))),
-            "parts": parts,
-        }
-    )
-    return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), policy, teams[0].source, "train", device=device)
+def _exported_spec(data: dict[str, Any], role_id: str) -> TeamSpec:
+    """The :class:`TeamSpec` of a follower's export, a bad value named as the follower's."""
+    try:
+        return build(TeamSpec, data)
+    except ConfigError as error:
+        raise ConfigError(f"the team follower {role_id!r} exports is invalid: {error}") from None
 
 
-def _handoff_networks(params: dict[str, Any], device: Any) -> NetworkTeam:
-    """A handoff follower team (:class:`~ctma.roles.handoff.HandoffFollower` params) as networks: the first
-    team's spec at the top level, the second team's networks, culture, zones and provenance in ``handoff``."""
-    from ctma.roles.handoff import HandoffFollowerConfig
-
-    config = HandoffFollowerConfig.model_validate(params)
-    first = team_from_train_run(config.first.run_dir, run=0, checkpoint=config.first.checkpoint)
-    then = team_from_train_run(config.then.run_dir, run=0, checkpoint=config.then.checkpoint)
-    if then.policy.num_members != first.policy.num_members:
-        raise ConfigError(
-            f"handoff teams must be of one size: first has {first.policy.num_members} agents, "
-            f"then {then.policy.num_members}"
-        )
-    # Members chosen from a team are exported as the networks the agents act with (clones included).
-    first_policy, then_policy = _chosen_members(first.policy, config.first), _chosen_members(then.policy, config.then)
-    after_policy = None
-    if config.after_handoff is not None:
-        after = team_from_train_run(config.after_handoff.run_dir, run=0, checkpoint=config.after_handoff.checkpoint)
-        after_policy = _chosen_members(after.policy, config.after_handoff)
-    handoff = HandoffNetworks(
-        networks=networks_spec(then_policy, sha256_hex(tensor_file_bytes(then_policy)), THEN_NETWORKS_FILE),
-        after_networks=None if after_policy is None else networks_spec(
-            after_policy, sha256_hex(tensor_file_bytes(after_policy)), AFTER_NETWORKS_FILE),
-        then_sees_zone=config.then_sees_zone,
-        follow_from=config.follow_from,
-        keepers_until=config.keepers_until,
-        keeper_window=config.keeper_window,
-        culture=then.spec.culture,
-        zones=then.spec.zones,
-        provenance=then.spec.provenance,
-    )
-    spec = first.spec.model_copy(
-        update={
-            "name": "handoff",
-            "description": (
-                f"a late-call team ({then.spec.description} until step {config.follow_from}, then for the agents "
-                f"not yet in the zone {first.spec.description} until they eat in it)"
-                if config.follow_from
-                else f"a handoff team ({first.spec.description}, then {then.spec.description})"
-            ) + _members_text(config),
-            "temperature": config.temperature,
-            "networks": networks_spec(first_policy, sha256_hex(tensor_file_bytes(first_policy))),
-            "handoff": handoff,
-        }
-    )
-    return NetworkTeam(
-        TeamSpec.model_validate(spec.model_dump()), first_policy, first.source, "train", device=device,
-        then_policy=then_policy, after_policy=after_policy,
-    )
-
-
-def _chosen_members(policy: BatchedTeamPolicy, run: Any) -> BatchedTeamPolicy:
-    """``policy`` with the members ``run`` (a :class:`~ctma.roles.assembled.TrainedRun`) chooses, if any."""
-    from ctma.roles.assembled import with_members
-
-    return policy if run.members is None else with_members(policy, run.members, what=run.run_dir)
-
-
-def _part_members_text(part: Any) -> str:
-    """Which members a split part's agents act as ("" when each acts as itself)."""
-    if part.members is None:
-        return ""
-    chosen = sorted(set(part.members))
-    plural = "s" if len(chosen) > 1 else ""
-    return f", acting as member{plural} {', '.join(map(str, chosen))} of {Path(part.run_dir).name}"
-
-
-def _members_text(config: Any) -> str:
-    """What a handoff team's chosen members are, for its description ("" when every agent acts as itself)."""
-    parts = []
-    for what, run in (("follows", config.first), ("eats at home", config.then),
-                      ("eats once handed off", config.after_handoff)):
-        if run is not None and run.members is not None:
-            chosen = sorted(set(run.members))
-            parts.append(f"{what} as member{'s' if len(chosen) > 1 else ''} {', '.join(map(str, chosen))} of "
-                         f"{Path(run.run_dir).name}")
-    return f"; every agent {'; '.join(parts)}" if parts else ""
+def _as_ref(follower: Any) -> dict[str, Any]:
+    """A follower candidate or mapping as :class:`~ctma.roles.refs.RoleRef` fields."""
+    if hasattr(follower, "model_dump"):
+        follower = follower.model_dump()
+    return {key: follower[key] for key in ("id", "name", "params") if key in follower}
 
 
 def lead_team(
@@ -438,8 +397,7 @@ def lead_team(
         }
     )
     return NetworkTeam(TeamSpec.model_validate(spec.model_dump()), team.policy, team.source, team.kind,
-                       device=next(team.policy.parameters()).device, then_policy=team.then_policy,
-                       after_policy=team.after_policy)
+                       device=next(team.policy.parameters()).device, networks=team.networks)
 
 
 __all__ = [
@@ -451,6 +409,7 @@ __all__ = [
     "pipeline_team",
     "pretrained_root",
     "shipped_team_names",
+    "team_from_follower",
     "team_from_pipeline_run",
     "team_from_train_run",
 ]

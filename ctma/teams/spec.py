@@ -29,6 +29,8 @@ from ctma.config import ConfigError, SafeName, StrictModel, build
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.networks import BatchedTeamPolicy
+from ctma.roles.base import TEAM_NETWORKS_FILE
+from ctma.roles.handoff import AFTER_NETWORKS_FILE, THEN_NETWORKS_FILE
 from ctma.roles.refs import RoleRef
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.zones import ZoneScheduleConfig
@@ -38,9 +40,7 @@ LEGACY_FORMATS: Final = ("ctma-team-v1",)
 TENSOR_FILE_FORMAT: Final = "ctma-team-v1"
 """The format recorded in the tensor files' own metadata (unchanged since v1, so their bytes and digests are)."""
 SPEC_FILE = "team.json"
-NETWORKS_FILE = "networks.safetensors"
-THEN_NETWORKS_FILE = "then.safetensors"
-AFTER_NETWORKS_FILE = "after.safetensors"
+NETWORKS_FILE = TEAM_NETWORKS_FILE
 
 SeedRule = Literal["train-checkpoint", "pipeline"]
 """How the evaluation seed S seeds a team's actors.
@@ -161,6 +161,25 @@ class HandoffNetworks(StrictModel):
     provenance: Provenance
 
 
+class FollowerRecord(StrictModel):
+    """The follower role that rebuilds a team's actors (:meth:`ctma.roles.base.Follower.restore_team_part`) and
+    what it recorded of itself. Absent from a ``team.json`` whose layout already names its follower (every
+    ``ctma-team-v2`` file written before this field: see :func:`follower_record`)."""
+
+    id: str = Field(..., min_length=1, description="the follower's registry id (a plugin's: load it with --plugin)")
+    params: dict[str, Any] = Field(default_factory=dict, description="what the follower recorded to be rebuilt")
+    networks: list[NetworksSpec] = Field(
+        default_factory=list, description="the follower's own tensor files beyond the top-level networks"
+    )
+
+
+LAYOUT_FOLLOWERS: Final = (("handoff", "handoff"), ("parts", "split"))
+"""A ``team.json`` without ``follower``: the built-in follower its layout implies, by the first field it has
+(a handoff team's ``handoff``, a split team's ``parts``), else :data:`LAYOUT_DEFAULT_FOLLOWER`. A format rule of
+the files written before ``follower`` existed, so that they load exactly as before and their bytes stay."""
+LAYOUT_DEFAULT_FOLLOWER: Final = "reinforce"
+
+
 class TeamSpec(StrictModel):
     """``team.json``: everything evaluating a shipped team needs, and its provenance."""
 
@@ -185,6 +204,9 @@ class TeamSpec(StrictModel):
     handoff: HandoffNetworks | None = Field(
         None, description="a handoff team: the networks each agent acts with after eating inside the zone"
     )
+    follower: FollowerRecord | None = Field(
+        None, description="the follower that rebuilds the team's actors (none: the one its layout implies)"
+    )
 
     @model_validator(mode="after")
     def _parts_cover_the_team(self) -> TeamSpec:
@@ -204,6 +226,13 @@ class TeamSpec(StrictModel):
         if grid is not None:
             check_zone(self.evaluation.protocol.crossed_region, grid.width, grid.height,
                        what="evaluation.protocol.crossed_region")
+        return self
+
+    @model_validator(mode="after")
+    def _distinct_tensor_files(self) -> TeamSpec:
+        names = [networks.file for networks in tensor_files(self)]
+        if len(set(names)) != len(names):
+            raise ValueError(f"a team's tensor files must have distinct names, got {names}")
         return self
 
     @model_validator(mode="after")
@@ -283,11 +312,13 @@ def spec_digest(data: dict[str, Any]) -> str:
 def team_json_text(spec: TeamSpec) -> str:
     """``team.json``'s text (fixed key order and formatting: the same spec gives the same bytes; a team without
     a handoff has no ``handoff`` key), ending in the ``sha256`` of everything before it."""
-    exclude: Any = (
-        {"handoff"} if spec.handoff is None
-        else {"handoff": {"after_networks"}} if spec.handoff.after_networks is None else None
+    exclude: dict[str, Any] = (
+        {"handoff": True} if spec.handoff is None
+        else {"handoff": {"after_networks"}} if spec.handoff.after_networks is None else {}
     )  # keys a team without them never had, so that its bytes stay as they were
-    data = spec.model_dump(mode="json", exclude=exclude)
+    if spec.follower is None:
+        exclude["follower"] = True
+    data = spec.model_dump(mode="json", exclude=exclude or None)
     data["sha256"] = spec_digest(data)
     return json.dumps(data, indent=2) + "\n"
 
@@ -354,20 +385,37 @@ def upgrade_team_dir(path: str | Path) -> Path:
     if not isinstance(data, dict) or data.get("format") not in LEGACY_FORMATS:
         raise ConfigError(f"team {str(path)!r}: {SPEC_FILE} is not of an earlier format {list(LEGACY_FORMATS)}")
     spec = build(TeamSpec, {**data, "format": FORMAT})
-    for networks in _tensor_files(spec):
+    for networks in tensor_files(spec):
         read_networks(path, networks, str(path))
     atomic_write_text(spec_file, team_json_text(spec))
     return spec_file
 
 
-def _tensor_files(spec: TeamSpec) -> list[NetworksSpec]:
-    """Every tensor file a spec names."""
+def tensor_files(spec: TeamSpec) -> list[NetworksSpec]:
+    """Every tensor file a spec names, the top-level networks first."""
     files = [spec.networks]
     if spec.handoff is not None:
         files.append(spec.handoff.networks)
         if spec.handoff.after_networks is not None:
             files.append(spec.handoff.after_networks)
+    if spec.follower is not None:
+        files.extend(spec.follower.networks)
     return files
+
+
+def follower_record(spec: TeamSpec) -> FollowerRecord:
+    """The follower that rebuilds ``spec``'s actors: its own record, else the built-in its layout implies
+    (:data:`LAYOUT_FOLLOWERS`)."""
+    if spec.follower is not None:
+        return spec.follower
+    implied = next((fid for key, fid in LAYOUT_FOLLOWERS if getattr(spec, key)), LAYOUT_DEFAULT_FOLLOWER)
+    return FollowerRecord(id=implied)
+
+
+def implied_by_layout(spec: TeamSpec, record: FollowerRecord) -> bool:
+    """Whether ``record`` says no more than ``spec``'s layout does (then ``team.json`` leaves it out, and a
+    built-in team's bytes are those it always had)."""
+    return record == follower_record(spec.model_copy(update={"follower": None}))
 
 
 def _check_inside(directory: Path | Any, file: Path | Any, where: str) -> None:
@@ -411,6 +459,9 @@ __all__ = [
     "Budget",
     "EvaluationSpec",
     "FORMAT",
+    "FollowerRecord",
+    "LAYOUT_DEFAULT_FOLLOWER",
+    "LAYOUT_FOLLOWERS",
     "HandoffNetworks",
     "LEGACY_FORMATS",
     "NETWORKS_FILE",
@@ -424,6 +475,8 @@ __all__ = [
     "TeamSpec",
     "networks_spec",
     "policy_from_tensors",
+    "follower_record",
+    "implied_by_layout",
     "policy_tensors",
     "read_networks",
     "read_team_dir",
@@ -431,5 +484,6 @@ __all__ = [
     "spec_digest",
     "team_json_text",
     "tensor_file_bytes",
+    "tensor_files",
     "upgrade_team_dir",
 ]

@@ -10,7 +10,7 @@ as the pipeline's evaluate step does (its ``eval.json`` row).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Literal
 
@@ -21,10 +21,9 @@ from ctma.eval.leader import evaluate_leader
 from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import EvalProtocolConfig, EvalReport, aggregate, evaluate
 from ctma.learn.networks import BatchedTeamPolicy
-from ctma.learn.rollout import PolicyActor
-from ctma.roles.handoff import HandoffActor
+from ctma.roles.base import Actor, ActorFactory, Follower
 from ctma.seeding import derive_seed
-from ctma.teams.spec import SEED_RULE_TEXT, TeamSpec
+from ctma.teams.spec import SEED_RULE_TEXT, TeamSpec, follower_record, tensor_files
 
 TeamKind = Literal["pretrained", "directory", "train", "pipeline"]
 Progress = Callable[[int, int], None]
@@ -130,15 +129,25 @@ class Team(ABC):
 class NetworkTeam(Team):
     """Follower networks with their :class:`TeamSpec`: a training run's checkpoint, or a shipped team.
 
+    Its actors are rebuilt by its follower (:meth:`~ctma.roles.base.Follower.restore_team_part` of the one
+    ``team.json`` records, else of the built-in its layout implies: :func:`~ctma.teams.spec.follower_record`),
+    so a plugin's follower acts as a built-in does once its plugin is loaded.
+
     Args:
         spec: The spec (for a training run, made from the run; for a shipped team, its ``team.json``).
-        policy: The followers' networks (a handoff team's first networks).
+        policy: The followers' main networks (``spec.networks``; a handoff team's first networks).
         source: The TEAM argument.
         kind: ``train``, ``pretrained`` or ``directory``.
         device: Where the networks act.
-        then_policy: A handoff team's second networks (``spec.handoff`` describes them); ``None`` otherwise.
+        then_policy: A handoff team's second networks (``spec.handoff.networks``); ``None`` otherwise.
         after_policy: A handoff team's networks after the handoff (``spec.handoff.after_networks``), if it has
             its own.
+        networks: The spec's other tensor files by name (instead of, or beside, ``then_policy`` and
+            ``after_policy``).
+
+    Raises:
+        ConfigError: If the networks are not those the spec names, or its follower is not registered or cannot
+            be restored.
     """
 
     def __init__(
@@ -150,53 +159,63 @@ class NetworkTeam(Team):
         device: Any = "cpu",
         then_policy: BatchedTeamPolicy | None = None,
         after_policy: BatchedTeamPolicy | None = None,
+        networks: Mapping[str, BatchedTeamPolicy] | None = None,
     ) -> None:
         if policy.num_members != spec.num_agents:
             raise ConfigError(f"team {source}: {policy.num_members} networks' members for {spec.num_agents} agents")
-        if (then_policy is None) != (spec.handoff is None):
-            raise ConfigError(f"team {source}: a handoff team needs its second networks, and only it has them")
-        if (after_policy is None) != (spec.handoff is None or spec.handoff.after_networks is None):
-            raise ConfigError(f"team {source}: networks after the handoff go with a spec that names them")
+        files = {**dict(networks or {}), spec.networks.file: policy}
+        for given, entry in ((then_policy, spec.handoff and spec.handoff.networks),
+                             (after_policy, spec.handoff and spec.handoff.after_networks)):
+            if given is not None:
+                if not entry:
+                    raise ConfigError(f"team {source}: networks after the handoff go with a spec that names them")
+                files[entry.file] = given
+        named = [entry.file for entry in tensor_files(spec)]
+        if sorted(files) != sorted(named):
+            raise ConfigError(f"team {source}: networks for the tensor files {sorted(files)}, its spec names {named}")
         self.spec = spec
-        self.policy = policy.to(device)
-        self.then_policy = then_policy.to(device) if then_policy is not None else None
-        self.after_policy = after_policy.to(device) if after_policy is not None else None
+        self.files = {file: files[file].to(device) for file in named}
+        self.policy = self.files[spec.networks.file]
         self.source = source
         self.kind = kind
         self.label = _networks_label(spec) + (f" led by {spec.leader.label}" if spec.leader is not None else "")
+        self._actors = _restore_follower(spec, self.files, source)
+
+    @property
+    def networks(self) -> dict[str, BatchedTeamPolicy]:
+        """The tensor files other than the main networks, by name."""
+        return {file: policy for file, policy in self.files.items() if file != self.spec.networks.file}
+
+    @property
+    def then_policy(self) -> BatchedTeamPolicy | None:
+        """A handoff team's second networks (``None`` for another team)."""
+        return None if self.spec.handoff is None else self.files[self.spec.handoff.networks.file]
+
+    @property
+    def after_policy(self) -> BatchedTeamPolicy | None:
+        """A handoff team's own networks after the handoff (``None`` when it has none)."""
+        after = None if self.spec.handoff is None else self.spec.handoff.after_networks
+        return None if after is None else self.files[after.file]
 
     @property
     def default_seed(self) -> int:
         return self.spec.evaluation.seed
 
-    def actor(self, seed: int) -> PolicyActor | HandoffActor:
-        """A sampling actor of the networks at the team's temperature (a handoff team's: a
-        :class:`~ctma.roles.handoff.HandoffActor`)."""
-        if self.then_policy is not None:
-            assert self.spec.handoff is not None  # checked in __init__
-            return HandoffActor(
-                self.policy,
-                self.then_policy,
-                self.spec.temperature,
-                seed,
-                then_sees_zone=self.spec.handoff.then_sees_zone,
-                follow_from=self.spec.handoff.follow_from,
-                keepers_until=self.spec.handoff.keepers_until,
-                keeper_window=self.spec.handoff.keeper_window,
-                after=self.after_policy,
-            )
-        return PolicyActor(self.policy, self.spec.temperature, seed)
+    def actor(self, seed: int) -> Actor:
+        """A sampling actor of the team, seeded ``seed``, as its follower rebuilds it (a built-in's: a
+        :class:`~ctma.learn.rollout.PolicyActor`, a handoff team's :class:`~ctma.roles.handoff.HandoffActor`)."""
+        return self._actors(seed)
 
     def make_leader(self) -> Any:
         """A fresh instance of the team's leader (``NoLeader`` for a team without one); reset it before use."""
+        from ctma.roles.base import Leader
         from ctma.roles.leaders import NoLeader
-        from ctma.roles.strategist import LeaderCandidate, make_candidate_leader
 
         if self.spec.leader is None:
             return NoLeader()
-        return make_candidate_leader(LeaderCandidate(**self.spec.leader.model_dump()))
+        return Leader.restore_team_part(self.spec.leader)
 
-    def one_episode(self, seed: int | None = None) -> tuple[Any, PolicyActor | HandoffActor, Any]:
+    def one_episode(self, seed: int | None = None) -> tuple[Any, Actor, Any]:
         """The leader (reset for one env), the follower actor and the game of one evaluation episode, seeded
         by the team's rule: ``ctma.report.team_gif(*team.one_episode(), path)`` draws the team."""
         from ctma.roles.world import Problem
@@ -223,7 +242,7 @@ class NetworkTeam(Team):
         if evaluation.kind == "protocol":
             base = derive_seed(seed, "eval", evaluation.checkpoint or 0)
 
-            def factory(case: str, num_envs: int) -> PolicyActor | HandoffActor:
+            def factory(case: str, num_envs: int) -> Actor:
                 return self.actor(derive_seed(base, case))
 
             report = evaluate(
@@ -305,6 +324,27 @@ class PipelineTeam(Team):
         return _from_leader_result(
             self, result, seed, protocol, _describe(protocol, game, f"the strategist's choice {self.choice.leader_id}")
         )
+
+
+def _restore_follower(spec: TeamSpec, files: Mapping[str, BatchedTeamPolicy], source: str) -> ActorFactory:
+    """The team's actors, rebuilt by the follower class its spec names (through the registry, never by id).
+
+    Raises:
+        ConfigError: If that follower is not registered (naming the plugin option) or cannot restore a team.
+    """
+    from ctma import registry
+
+    record = follower_record(spec)
+    try:
+        target = registry.spec("follower", record.id).entry_point
+    except KeyError:
+        raise ConfigError(
+            f"team {source}: its follower {record.id!r} is not registered; load the plugin that registers it "
+            "(ctma --plugin MODULE_OR_FILE evaluate TEAM)"
+        ) from None
+    if not (isinstance(target, type) and issubclass(target, Follower)):
+        raise ConfigError(f"team {source}: follower id {record.id!r} is registered to {target!r}, not a Follower")
+    return target.restore_team_part(spec, files)
 
 
 # ---------------------------------------------------------------------- results
