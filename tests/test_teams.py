@@ -304,3 +304,19 @@ def test_one_episode_of_the_shipped_team_draws_as_a_gif(tmp_path: Path) -> None:
     gif = team_gif(leader, actor, game.model_copy(update={"episode_length": 30}), tmp_path / "team.gif", every=10)
     with Image.open(gif) as image:
         assert image.n_frames == 3
+
+
+@pytest.mark.parametrize(("name", "follower"), [("baseline", "reinforce"), ("moonshot", "handoff")])
+def test_a_shipped_team_json_reads_back_to_its_own_bytes_and_names_its_follower_by_its_layout(
+    name: str, follower: str
+) -> None:
+    """The shipped ctma-team-v2 files have no ``follower`` record: their layout names the built-in that restores
+    them (through Follower.restore_team_part), and writing their spec again gives their bytes exactly."""
+    from ctma.teams import load_team
+    from ctma.teams.spec import follower_record, team_json_text
+
+    text = (resources.files("ctma") / "pretrained" / name / "team.json").read_text()
+    team = load_team(f"pretrained:{name}")
+    assert "follower" not in json.loads(text) and team.spec.follower is None
+    assert follower_record(team.spec).id == follower
+    assert team_json_text(team.spec) == text
