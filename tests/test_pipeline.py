@@ -546,9 +546,11 @@ def test_the_pipeline_reports_progress_through_its_callbacks(
 
     straight, _, _, _ = straight_run
     path = _copy(straight, tmp_path / "run")
-    # Follower training and the learned leader's search: run them again by changing the followers.
+    # Follower training and the learned leader's search: run them again by changing the followers; the
+    # temperature baseline, kept while its own config is unchanged, by changing its t0.
     progress = Progress()
-    Pipeline(tiny_config("followers.0.params.episodes=3"), path, callbacks=[progress]).run()
+    changed = tiny_config("followers.0.params.episodes=3", "baseline={episodes: 2, steps: 20, t0: 2.0}")
+    Pipeline(changed, path, callbacks=[progress]).run()
     tasks = {task: (done, total, unit) for task, done, total, unit in progress.calls}
     assert tasks["follower zone_follower"] == (3, 3, "episodes")
     assert tasks["leader learned"] == (1, 1, "generations")
