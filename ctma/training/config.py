@@ -86,7 +86,9 @@ class TrainConfig(StrictModel):
         if len(set(labels)) != len(labels):
             raise ValueError(f"run labels must be unique, got {labels}")
         grid = getattr(self.env, "grid", None)  # a game without a grid map checks its own region
-        if grid is not None:
+        # The default is the paper map's region: a config on another map that never names one (a map-loading
+        # test, a culture study) is not refused for a metric it did not ask about; one it names must fit.
+        if grid is not None and "crossed_region" in self.model_fields_set:
             check_zone(self.crossed_region, grid.width, grid.height, what="crossed_region")
         return self
 
