@@ -394,3 +394,16 @@ def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: 
     check_role("strategist", "practice")
 
 
+
+
+def test_the_readmes_bring_your_own_blocks_are_example_excerpts() -> None:
+    """The README's extension sketch quotes examples/ as they are, and its command names files that exist."""
+    text = (ROOT / "README.md").read_text().split("## Bring your own game and roles", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```(\w+)\n(.*?)```", text, re.S)
+    assert [language for language, _ in blocks] == ["python", "python", "yaml", "bash"]
+    sources = [p.read_text() for p in sorted(EXAMPLES.rglob("*")) if p.suffix in (".py", ".yaml")]
+    for _language, body in blocks[:3]:
+        assert any(body in source for source in sources), f"not an excerpt of examples/:\n{body}"
+    command = blocks[3][1].split()
+    assert command[:2] == ["ctma", "--plugin"] and command[3] == "run", command
+    assert (ROOT / command[2]).is_file() and (ROOT / command[4]).is_file(), command
