@@ -875,3 +875,22 @@ def test_a_followers_training_progress_needs_no_episodes_field() -> None:
     assert _follower_progress(context, "own", SimpleNamespace(config=SimpleNamespace())) == []
     counted[0]([{"episode": 1, "crossed_ema": 0.5}])
     assert seen == [("follower eater", 2, 5, "episodes", "crossed EMA 0.50")]
+
+
+def test_building_a_pipeline_builds_no_networks_and_still_refuses_a_bad_baseline(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Validating a config costs nothing: no policy network, optimiser or sim is built before step 1, and what
+    building them would refuse (here the baseline's culture) is refused all the same."""
+    from ctma.learn import networks, trainer
+
+    def refuse(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("a network or trainer was built while validating the config")
+
+    monkeypatch.setattr(networks.BatchedTeamPolicy, "__init__", refuse)
+    monkeypatch.setattr(trainer.MultiRunTrainer, "__init__", refuse)
+    Pipeline(tiny_config(), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(ConfigError, match="culture"):
+        Pipeline(tiny_config("baseline.culture.id=no_such_culture"), tmp_path / "other")
+    assert not (tmp_path / "other").exists()

@@ -23,6 +23,7 @@ from ctma.io.checkpoint import CheckpointError, config_fingerprint, load_checkpo
 from ctma.io.locks import lock_run_dir
 from ctma.io.runs import MetricsLog, RunDir, RunDirError
 from ctma.learn.device import resolve_device
+from ctma.learn.networks import game_network_sizes
 from ctma.learn.trainer import MultiRunTrainer
 from ctma.seeding import derive_seed
 from ctma.sims.zones import make_schedule
@@ -72,6 +73,25 @@ def build_trainer(
             schedules[b % len(schedules)] for _ in range(config.num_runs) for b in range(config.envs_per_run)
         ]
     return trainer
+
+
+def check_trainer_inputs(config: TrainConfig) -> None:
+    """Check what :func:`build_trainer` would refuse, without building its networks, optimiser or sims:
+    validating a config (``ctma train``, a ``Pipeline``'s plan) must cost nothing and allocate nothing.
+
+    Checked: every zone schedule on the game's map, the culture with the game's teams, and the shapes the
+    game declares against what the network takes (:func:`~ctma.learn.networks.game_network_sizes`).
+
+    Raises:
+        ConfigError: For a culture id or params the registry refuses.
+        ValueError: For a zone off the map or shapes the network cannot take, in one line.
+    """
+    env = config.env.model_copy(update={"episode_length": config.steps})
+    size = (env.grid.width, env.grid.height)
+    for zone in [*config.zone_schedules(), *(config.run_zone_schedules() or [])]:
+        make_schedule(zone, map_size=size)
+    make_culture(config.culture, teams=env.team_of)
+    game_network_sizes(env)
 
 
 def fingerprint(config: TrainConfig) -> str:
@@ -138,7 +158,7 @@ def check_config(config: TrainConfig) -> None:
     """
     from ctma.eval.protocol import protocol_cases
 
-    build_trainer(config)
+    check_trainer_inputs(config)
     grid = config.env.grid
     protocol_cases(config.evaluation_protocol(), map_size=(grid.width, grid.height))
     if config.tensorboard:
