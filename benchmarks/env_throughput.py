@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.crossing.reference import ReferenceCrossing
+from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.reference import ReferenceCrossing
 
 
 def measure_engine(num_envs: int, steps: int, packed: bool, seed: int = 0) -> float:

@@ -26,8 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from ctma import plugins as _plugins  # noqa: F401  (declares the built-in plugins to the registry)
 from ctma import registry
-
-__version__ = "0.1.0"
+from ctma.version import __version__
 
 
 def make(id: str, **overrides: Any) -> Any:

@@ -10,7 +10,6 @@ from __future__ import annotations
 from ctma import registry
 
 BUILTIN_PLUGINS: tuple[str, ...] = (
-    "ctma.sims.crossing",  # sim: crossing-v0, crossing-aec-v0, crossing-vec-v0; game: the Crossing's config
     "ctma.cultures",  # culture: pacifist, pacifist_follower, ...
     "ctma.roles",  # scout, follower (and the scripted followers)
     "ctma.roles.leaders",  # leader: none, trajectory, paper-T1..T8, goal-*, feedback, drone
@@ -19,5 +18,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
 """The modules registering ctma's built-in entries, in the order they are imported."""
 
 registry.add_plugin_modules(*BUILTIN_PLUGINS)
+# The Crossing (ctma.games.crossing) is not listed: like any game, it is an entry point of the group
+# "ctma.plugins" (pyproject.toml), loaded on the registry's first lookup.
 
 __all__ = ["BUILTIN_PLUGINS"]

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctma.eval.metrics import plus_minus
-from ctma.sims.crossing.config import CrossingConfig
+from ctma.games.crossing.config import CrossingConfig
 
 if TYPE_CHECKING:
     from ctma.pipeline.config import PipelineConfig
@@ -98,7 +98,7 @@ def team_gif(
     result is ``None`` (the report says why).
     """
     from ctma.eval.episodes import EpisodeStep, play_episodes
-    from ctma.sims.crossing.render import render_frame, write_video
+    from ctma.games.crossing.render import render_frame, write_video
     from ctma.sims.protocol import make_vec_sim
 
     env = make_vec_sim(game, 1)
@@ -117,8 +117,8 @@ def team_gif(
 
 def gif_skipped(env: Any) -> str | None:
     """Why a sim's episodes cannot be drawn (``None``: they can): a game whose state the Crossing's renderer
-    does not find (:func:`ctma.sims.crossing.render.missing_state`)."""
-    from ctma.sims.crossing.render import missing_state
+    does not find (:func:`ctma.games.crossing.render.missing_state`)."""
+    from ctma.games.crossing.render import missing_state
 
     absent = missing_state(env)
     if not absent:

@@ -38,11 +38,11 @@ import ctma
 from ctma import registry
 from ctma.config import ConfigError, load_config
 from ctma.cultures import Culture, CultureParams, register_culture
+from ctma.games.crossing import parallel_env
+from ctma.games.crossing.types import CrossingEvents
 from ctma.pipeline import PipelineConfig
 from ctma.roles import register_role
 from ctma.roles.leaders import TrajectoryLeader, TrajectoryLeaderConfig, plan_route, waypoints_every
-from ctma.sims.crossing import parallel_env
-from ctma.sims.crossing.types import CrossingEvents
 from ctma.sims.grid import GridMap, load_map
 from ctma.sims.zones import WaypointTrajectory
 

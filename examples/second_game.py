@@ -42,6 +42,7 @@ from ctma import registry
 from ctma.config import ConfigError, StrictModel, build, coerce, config_dir, load_config
 from ctma.cultures import Culture, CultureConfig, CultureParams, register_culture
 from ctma.eval.leader import LeaderScore, evaluate_leader, followers_with_zone
+from ctma.games.crossing.engine import FOOD, WALL
 from ctma.roles import Scout, register_role
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.leaders import LeaderBase, LeaderConfig
@@ -50,7 +51,6 @@ from ctma.roles.strategist.candidates import CandidateSetConfig
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.roles.world import Cell as Known
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem, open_field, perceived_map
-from ctma.sims.crossing.engine import FOOD, WALL
 from ctma.sims.paths import KnownMap, breadth_first, plan_path
 from ctma.sims.protocol import Zone, make_vec_sim, register_game_config
 from ctma.sims.zones import ZoneScheduleConfig

@@ -9,7 +9,7 @@ import pytest
 from ctma.config import ConfigError, coerce, load_config
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
-from ctma.sims.crossing.config import CrossingConfig
+from ctma.games.crossing.config import CrossingConfig
 from ctma.training.config import TrainConfig
 
 SMALL_MAP = "....OO\n......\n......\n"

@@ -21,14 +21,14 @@ from ctma import registry
 from ctma.config import ConfigError, load_config
 from ctma.cultures import make_culture
 from ctma.experiments.paper import preset
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.types import CrossingEvents
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import collect_rollout
 from ctma.pipeline import Pipeline, PipelineConfig
 from ctma.roles.world import Problem
 from ctma.seeding import numpy_rng
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.crossing.types import CrossingEvents
 from ctma.testing import check_culture, check_role, check_sim
 from ctma.training.config import TrainConfig
 
@@ -125,7 +125,7 @@ def test_the_walled_map_and_its_sim(example: ModuleType) -> None:
     assert example.find_doorway(grid.walls) == (36, 14, 16)
     assert example.find_doorway(CrossingConfig().grid.walls) is None
     with pytest.raises(ConfigError, match="no wall across it"):
-        example.load_walled_map(ROOT / "ctma" / "sims" / "crossing" / "maps" / "food_d37.txt")
+        example.load_walled_map(ROOT / "ctma" / "games" / "crossing" / "maps" / "food_d37.txt")
     env = ctma.make(example.SIM_ID, max_cycles=5)
     assert env.config.grid.to_text() == grid.to_text() and env.max_cycles == 5
     # The sim conformance check ctma ships for plugin authors, on the example's sim.

@@ -1,5 +1,13 @@
-"""Layers point one way: no module of ctma imports a module of a layer above its own (docs/architecture.md,
-"Layers"). Every import counts, the ones inside functions and under TYPE_CHECKING too."""
+"""The wings and floors of ctma (docs/architecture.md, "Wings and layers"), checked file by file.
+
+* The **core** (every module of ``ctma`` outside ``ctma.games``) is built in floors: no core module imports a
+  module of a floor above its own, and the core imports no game.
+* A **game** (``ctma.games.<name>``) may import any core module, never another game.
+* No import cycle, anywhere.
+
+Every import counts, the ones inside functions and under TYPE_CHECKING too. The deprecated import paths of a
+moved module (``ctma.sims.crossing``) are aliases of their new home and checked to be nothing else.
+"""
 
 from __future__ import annotations
 
@@ -11,8 +19,8 @@ import ctma
 PACKAGE = Path(ctma.__file__).resolve().parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("config", "seeding", "registry", "io", "progress"),  # foundation: configs, seeds, the registry, files
-    ("sims",),  # games: the sim protocol, grids, paths, zone schedules, the Crossing
+    ("config", "seeding", "registry", "io", "progress", "version"),  # foundation: configs, seeds, the registry, files
+    ("sims",),  # the sim protocol, grids, paths, zone schedules (no game: the games are the ctma.games wing)
     ("cultures",),  # reward shaping over a step's events
     ("eval",),  # the one episode loop, metrics, the evaluation protocol, leader rollouts
     ("learn",),  # networks, REINFORCE, the batched trainer, the CEM optimiser
@@ -25,6 +33,68 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 
 KNOWN: dict[str, str] = {}
 """Imports that still point up, each with the reason it must move (remove an entry once it is fixed)."""
+
+GAMES = "ctma.games"
+DEPRECATED_ALIASES = "ctma.sims.crossing"
+"""The old import path of the Crossing: modules that only alias their new home in ``ctma.games.crossing``."""
+
+GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sims.zones")
+"""The generic geometry and the sim protocol: they never import a game (no entry of KNOWN_GAME_IMPORTS)."""
+
+_MOVE = "the Crossing's own: moves into ctma.games.crossing"
+_INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
+KNOWN_GAME_IMPORTS: dict[str, str] = {
+    "ctma.commands.render": _INVERT + " (rendering is the game's hook)",
+    "ctma.cultures.base": _INVERT + " (a culture reads the game's own events type)",
+    "ctma.cultures.builtin": _MOVE + " (its cultures read the Crossing's events)",
+    "ctma.eval.ceiling": _MOVE,
+    "ctma.eval.episodes": _INVERT + " (recording frames is the game's hook)",
+    "ctma.eval.harvest": _MOVE,
+    "ctma.eval.leader": _INVERT,
+    "ctma.eval.metrics": _INVERT + " (the success metric is declared by the game)",
+    "ctma.eval.protocol": _INVERT,
+    "ctma.experiments.ceiling_report": _MOVE + " (the paper's experiments)",
+    "ctma.learn.rollout": _INVERT + " (events typed by the protocol)",
+    "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
+    "ctma.pipeline.config": _INVERT + " (the default game through the registry)",
+    "ctma.report": _INVERT + " (rendering is the game's hook)",
+    "ctma.roles.handoff": _INVERT + " (the zone layer's bit is the game's)",
+    "ctma.roles.leaders.base": _INVERT,
+    "ctma.roles.leaders.training": _INVERT,
+    "ctma.roles.planners": _MOVE,
+    "ctma.roles.scouts.base": _INVERT + " (the Crossing's perception moves)",
+    "ctma.roles.scouts.crawler": _MOVE + " (the Crossing's crawler perception)",
+    "ctma.roles.scouts.drone": _MOVE + " (the Crossing's drone perception)",
+    "ctma.roles.scouts.sims": _INVERT,
+    "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
+    "ctma.roles.strategist.candidates": _INVERT,
+    "ctma.roles.strategist.features": _MOVE + " (the Crossing's strategist features)",
+    "ctma.roles.strategist.payoffs": _MOVE + " (payoffs over the Crossing's variants)",
+    "ctma.roles.strategist.rehearsal": _MOVE + " (replaced by the game-free simulate-and-pick strategist)",
+    "ctma.roles.strategist.strategists": _INVERT,
+    "ctma.roles.strategist.training": _MOVE + " (the master policy over the Crossing's variants)",
+    "ctma.roles.world": _INVERT + " (cell bits are the game's: WorldModel.for_game)",
+    "ctma.sims.games": _INVERT + " (a config without `sim` is the default game, named through the registry)",
+    "ctma.testing.cultures": _INVERT + " (a culture is checked on the game's own events)",
+    "ctma.testing.roles": _INVERT,
+    "ctma.training.config": _INVERT + " (the default game through the registry)",
+}
+"""Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
+
+KNOWN_CYCLES: dict[frozenset[str], str] = {
+    frozenset({"ctma.roles.strategist.strategists", "ctma.roles.strategist.training"}): (
+        "the master policy's training builds the strategist it trains"
+    ),
+    frozenset(
+        {
+            "ctma.roles.leaders.cem_settings",
+            "ctma.roles.leaders.drone",
+            "ctma.roles.leaders.feedback",
+            "ctma.roles.leaders.training",
+        }
+    ): "the learned leaders' loop and their configs import each other",
+}
+"""Import cycles that remain, each with its reason (remove an entry once it is broken)."""
 
 
 def layer_of(module: str) -> int:
@@ -55,12 +125,20 @@ def imported_modules(path: Path) -> set[str]:
     return found
 
 
+def is_core(module: str) -> bool:
+    return not (module.startswith(GAMES) or module.startswith(DEPRECATED_ALIASES))
+
+
 def upward_imports() -> set[str]:
     upward = set()
     for path in sorted(PACKAGE.rglob("*.py")):
         importer = module_name(path)
+        if not is_core(importer):
+            continue
         for imported in imported_modules(path):
-            if imported != "ctma.__version__" and layer_of(imported) > layer_of(importer):
+            if not is_core(imported):
+                continue
+            if layer_of(imported) > layer_of(importer):
                 upward.add(f"{importer} -> {imported}")
     return upward
 
@@ -79,3 +157,115 @@ def test_the_layer_check_sees_an_upward_import(tmp_path: Path) -> None:
     assert imported_modules(source) == {"ctma.roles.base", "ctma.registry"}
     assert layer_of("ctma.sims.paths") < layer_of("ctma.eval.episodes") < layer_of("ctma.roles.base")
     assert layer_of("ctma.registry") == 0 and layer_of("ctma") == len(LAYERS) - 1
+
+
+def game_of(module: str) -> str | None:
+    """``ctma.games.crossing`` for any module of that game, ``None`` for a core module."""
+    parts = module.split(".")
+    return ".".join(parts[:3]) if module.startswith(GAMES + ".") and len(parts) >= 3 else None
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each module of ctma and the ctma modules it imports (``from pkg import sub`` counts as ``pkg.sub``)."""
+    modules = {module_name(path): path for path in PACKAGE.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        targets: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                targets |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                for alias in node.names:
+                    sub = f"{node.module}.{alias.name}"
+                    targets.add(sub if sub in modules else node.module)
+        graph[name] = {t for t in targets if t in modules and t != name}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> set[frozenset[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: set[frozenset[str]] = set()
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is not None:
+                if child not in index:
+                    index[child] = low[child] = len(index)
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(sorted(graph[child]))))
+                elif child in on_stack:
+                    low[node] = min(low[node], index[child])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[node])
+            if low[node] == index[node]:
+                component = set()
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    component.add(member)
+                    if member == node:
+                        break
+                if len(component) > 1:
+                    found.add(frozenset(component))
+    return found
+
+
+def test_the_core_imports_no_game() -> None:
+    importing = {m for m, targets in import_graph().items() if is_core(m) and any(not is_core(t) for t in targets)}
+    new = sorted(importing - set(KNOWN_GAME_IMPORTS))
+    assert not new, "core modules that import a game (go through ctma.sims.protocol and the registry):\n  " + (
+        "\n  ".join(new)
+    )
+    fixed = sorted(set(KNOWN_GAME_IMPORTS) - importing)
+    assert not fixed, f"no longer import a game, remove from KNOWN_GAME_IMPORTS: {fixed}"
+
+
+def test_the_generic_geometry_imports_no_game() -> None:
+    graph = import_graph()
+    assert not set(GEOMETRY) & set(KNOWN_GAME_IMPORTS)
+    for module in GEOMETRY:
+        assert all(is_core(t) for t in graph[module]), f"{module} imports a game: {sorted(graph[module])}"
+
+
+def test_a_game_imports_no_other_game() -> None:
+    for module, targets in import_graph().items():
+        game = game_of(module)
+        if game is None:
+            continue
+        others = sorted(t for t in targets if game_of(t) not in (None, game))
+        assert not others, f"{module} (of {game}) imports another game: {others}"
+
+
+def test_the_deprecated_paths_only_alias_their_new_home() -> None:
+    for module, targets in import_graph().items():
+        if module.startswith(DEPRECATED_ALIASES):
+            home = GAMES + module.removeprefix("ctma.sims")
+            assert targets <= {home}, f"{module} must only alias {home}, imports {sorted(targets)}"
+
+
+def test_no_import_cycle() -> None:
+    found = cycles(import_graph())
+    new = [sorted(c) for c in found - set(KNOWN_CYCLES)]
+    assert not new, f"import cycles: {new}"
+    fixed = [sorted(c) for c in set(KNOWN_CYCLES) - found]
+    assert not fixed, f"broken cycles, remove from KNOWN_CYCLES: {fixed}"
+
+
+def test_the_cycle_check_finds_a_cycle() -> None:
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert cycles(graph) == {frozenset({"a", "b", "c"})}
+    assert game_of("ctma.games.crossing.engine") == "ctma.games.crossing" and game_of("ctma.eval.metrics") is None

@@ -753,10 +753,10 @@ def test_a_drone_leader_with_a_train_section_learns_in_step_3_and_is_restored_th
     import numpy as np
     import torch
 
+    from ctma.games.crossing import CrossingEvents
     from ctma.roles import make_role
     from ctma.roles.leaders import DroneLeader, DroneNet, LeaderBase
     from ctma.roles.world import Problem
-    from ctma.sims.crossing import CrossingEvents
 
     config = tiny_config(
         "leaders.3={id: drone, name: flown, params: {hidden: 8, near_radius: 2},"

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from ctma.config import StrictModel
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.scripted import ZoneSeekingActor
 from ctma.roles.base import make_role
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
 from ctma.roles.trainable import LeaderLesson
 from ctma.roles.world import Problem, SimSpec, WorldModel
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.scripted import ZoneSeekingActor
 from ctma.sims.zones import ZoneScheduleConfig
 
 

@@ -491,7 +491,7 @@ def test_render_refuses_more_frames_than_memory_holds_before_drawing(
 def test_a_full_disk_while_writing_the_gif_names_the_file_and_leaves_none(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import ctma.sims.crossing.render as render
+    import ctma.games.crossing.render as render
 
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))  # as the image writer raises it: no file name
@@ -510,7 +510,7 @@ def test_a_full_disk_while_a_pipeline_writes_its_gif_names_it_and_the_run_resume
     pipeline_runs: tuple[Path, Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    import ctma.sims.crossing.render as render
+    import ctma.games.crossing.render as render
 
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -21,11 +21,11 @@ from pydantic import Field
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.cultures import Culture, CultureParams, register_culture
+from ctma.games.crossing.engine import FOOD, WALL
 from ctma.roles import Follower, Scout, Strategist, register_role
 from ctma.roles.base import PolicyChoice
 from ctma.roles.leaders import LeaderBase
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem, perceived_map
-from ctma.sims.crossing.engine import FOOD, WALL
 from ctma.sims.protocol import Zone, register_game_config
 from ctma.sims.zones import ZoneScheduleConfig
 from ctma.testing import (

@@ -13,7 +13,8 @@ import argparse
 import time
 from pathlib import Path
 
-from ctma.sims.crossing.config import CrossingConfig, check_zone
+from ctma.games.crossing.config import CrossingConfig
+from ctma.sims.protocol import check_zone
 
 NAME = "render"
 HELP = "Render one Crossing episode (a moving or static zone, a scripted or random actor) to a GIF or MP4."
@@ -47,9 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Render the episode; bad arguments raise ``ValueError`` with a one-line message."""
     from ctma.eval.episodes import record_episode
+    from ctma.games.crossing.render import check_video_path
+    from ctma.games.crossing.scripted import RandomActor, ZoneSeekingActor
     from ctma.io.files import naming_the_file
-    from ctma.sims.crossing.render import check_video_path
-    from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
     from ctma.sims.zones import StaticZone, paper_trajectory
 
     out = check_video_path(args.out)

@@ -48,7 +48,7 @@ def check_bounds(config) -> None:  # noqa: ANN001 - TrainConfig, imported lazily
         ConfigError: Naming the key and what is allowed.
     """
     from ctma.config import ConfigError
-    from ctma.sims.crossing.config import check_zone
+    from ctma.sims.protocol import check_zone
 
     grid = getattr(config.env, "grid", None)
     if grid is not None:

@@ -1,7 +1,7 @@
 """Cultures: per-agent reward shaping computed from one step's events.
 
 A culture is a pure function ``culture(events, env_rewards) -> shaped`` where ``events`` is a
-:class:`~ctma.sims.crossing.types.CrossingEvents` with (E, N) or (N,) arrays and ``shaped`` is a float32 array
+:class:`~ctma.games.crossing.types.CrossingEvents` with (E, N) or (N,) arrays and ``shaped`` is a float32 array
 of ``env_rewards``' shape. The learner adds it to the env reward; metrics never see it.
 
 Built-ins (see :mod:`ctma.cultures.builtin`): ``pacifist``, ``pacifist_follower``, ``individualist``,

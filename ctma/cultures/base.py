@@ -22,7 +22,7 @@ from pydantic import ConfigDict, Field
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, coerce
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.types import CrossingEvents
 
 NAMESPACE = "culture"
 

@@ -43,8 +43,8 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.cultures.base import Culture, CultureParams, register_culture
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
+from ctma.games.crossing.types import CrossingEvents
 
 
 class Individualist(Culture):

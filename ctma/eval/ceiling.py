@@ -1,7 +1,7 @@
 """The ceiling: an upper bound on the apples a perfect team can eat in one Crossing episode.
 
 The bound rests on three facts of the game (docs/crossing.md, "One step, in order", "Apples", "Tag-out and
-respawn"), all read from :class:`~ctma.sims.crossing.config.CrossingConfig`:
+respawn"), all read from :class:`~ctma.games.crossing.config.CrossingConfig`:
 
 1. **Regrowth is deterministic and per cell.** Eating sets the cell's value to ``-apple_regrowth_steps`` and
    every step adds one (capped at 1) before anyone eats, so an apple eaten at step t is edible again at
@@ -48,8 +48,9 @@ from typing import Literal
 import numpy as np
 
 from ctma.eval.metrics import PAPER_CROSSED_REGION
-from ctma.sims.crossing.config import CrossingConfig, Zone
+from ctma.games.crossing.config import CrossingConfig
 from ctma.sims.paths import breadth_first
+from ctma.sims.protocol import Zone
 
 Cell = tuple[int, int]
 Interval = tuple[int, int]

@@ -182,7 +182,7 @@ def record_episode(
             ``team``'s zone: ``zone_at(f)`` is set before step f, as in the paper's loops. ``None`` keeps the
             config's zones.
         steps: Steps to play; default the schedule's length, else the config's ``episode_length``.
-        path: If given, the frames are written there with :func:`~ctma.sims.crossing.render.write_video`.
+        path: If given, the frames are written there with :func:`~ctma.games.crossing.render.write_video`.
         every: Keep every ``every``-th frame (the reset frame and the last frame are always kept).
         fps: Frames per second of the written video.
         cell_size: Pixels per cell.
@@ -196,8 +196,8 @@ def record_episode(
         ValueError: For non-positive ``steps`` or ``every``, a bad ``path``, both ``schedule`` and ``zones``,
             or actions of the wrong shape.
     """
-    from ctma.sims.crossing.config import CrossingConfig
-    from ctma.sims.crossing.render import check_video_path, render_frame, write_video
+    from ctma.games.crossing.config import CrossingConfig
+    from ctma.games.crossing.render import check_video_path, render_frame, write_video
     from ctma.sims.protocol import make_vec_sim
 
     config = config if config is not None else CrossingConfig()

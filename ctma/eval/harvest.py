@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from ctma.eval.metrics import in_region
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
+from ctma.sims.protocol import Zone
 
 HARVEST_KEYS = ("apples_home", "apples_across", "ripe_across", "agents_across")
 """The per-episode figures of :meth:`HarvestMetrics.summary`."""

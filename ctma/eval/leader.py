@@ -22,8 +22,8 @@ from pydantic import Field
 from ctma.config import StrictModel, coerce
 from ctma.eval.episodes import EpisodeStep, ZoneLeader, play_episodes
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
+from ctma.games.crossing.config import CrossingConfig
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import Actor, GameConfig, Zone, make_vec_sim, zone_of_row
 
 FollowerFactory = Callable[[int, int], Actor]

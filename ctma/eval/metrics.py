@@ -19,8 +19,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION, Zone
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
+from ctma.games.crossing.types import CrossingEvents
+from ctma.sims.protocol import Zone
 
 
 def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:

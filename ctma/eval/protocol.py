@@ -36,9 +36,9 @@ from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci, plus_minus
+from ctma.games.crossing.config import CrossingConfig
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.protocol import Actor, make_vec_sim
+from ctma.sims.protocol import Actor, Zone, make_vec_sim
 from ctma.sims.zones import (
     PAPER_TRAJECTORY_NAMES,
     NoZone,

@@ -13,8 +13,8 @@ from ctma.eval.ceiling import PLANS, CeilingBound, ceiling
 from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import BASELINE_STEPS, PAPER_EPISODES, EvalProtocolConfig, evaluate
 from ctma.experiments.paper_numbers import BASELINE, CHECKPOINTS, TABLE7_TRAJECTORY
+from ctma.games.crossing.config import CrossingConfig
 from ctma.roles.planners import PLANNER_PLANS, HarvestPlanner
-from ctma.sims.crossing.config import CrossingConfig
 
 PLAN_TITLES = {
     "free": "any team (no restriction)",

@@ -207,9 +207,9 @@ def collect(
         eval_episodes: Episodes per evaluation case.
         curve_every: Sample the training curves after every this many episodes (the original printed 200).
     """
-    from ctma import __version__
     from ctma.io.runs import RunDir
     from ctma.training.run import eval_report_paths, load_run_config
+    from ctma.version import __version__
 
     runs: list[RunRow] = []
     curves: list[CurveRow] = []

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
-from ctma.io.runs import RunDirError
+from ctma.io.errors import RunDirError
 
 LOCK_NAME = ".ctma.lock"
 

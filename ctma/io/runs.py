@@ -31,19 +31,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from ctma.io.errors import RunDirError
 from ctma.io.files import atomic_write_text, remove_orphans
+from ctma.io.locks import LOCK_NAME, lock_run_dir
 
 CONFIG_FILE = "config.yaml"
 _EXTENDED_FROM = "extended_from"  # ctma.training.extend.EXTENDED_FROM: the fingerprints a run had before
 
 MARKER = "run.json"
-_LOCK_NAME = ".ctma.lock"  # ctma.io.locks.LOCK_NAME (not imported: that module imports this one)
-_TOP_ENTRIES = (CONFIG_FILE, "metrics.csv", "checkpoints", "eval", "tensorboard", _LOCK_NAME)
+_TOP_ENTRIES = (CONFIG_FILE, "metrics.csv", "checkpoints", "eval", "tensorboard", LOCK_NAME)
 _CHECKPOINT_RE = re.compile(r"^ep(\d{6,})\.safetensors$")
-
-
-class RunDirError(ValueError):
-    """A path is not a run directory, or would overwrite one."""
 
 
 @dataclass
@@ -68,7 +65,7 @@ class RunDir:
             RunDirError: If ``path`` exists and is not an empty directory (nothing is overwritten).
         """
         path = Path(path)
-        if path.exists() and (not path.is_dir() or any(p.name != _LOCK_NAME for p in path.iterdir())):
+        if path.exists() and (not path.is_dir() or any(p.name != LOCK_NAME for p in path.iterdir())):
             hint = "resume it with --resume" if (path / MARKER).is_file() else "or remove it"
             raise RunDirError(f"{str(path)!r} already exists and is not empty; choose a new --out, {hint}")
 
@@ -87,7 +84,7 @@ class RunDir:
         """
         path = Path(path)
         cls.check_new(path)
-        from ctma import __version__
+        from ctma.version import __version__
 
         existed = path.exists() if existed is None else existed
         try:
@@ -219,7 +216,6 @@ class RunDir:
 
     def lock(self) -> AbstractContextManager[Path]:
         """The directory's exclusive lock (see :mod:`ctma.io.locks`): ``with run.lock(): ...``."""
-        from ctma.io.locks import lock_run_dir
 
         return lock_run_dir(self.path)
 

@@ -1,6 +1,6 @@
 """Collect synchronous batches of episodes from the batched engine, and evaluation actors built from policies.
 
-Layout: R training runs each own B envs of one :class:`~ctma.sims.crossing.engine.CrossingVecEnv` with
+Layout: R training runs each own B envs of one :class:`~ctma.games.crossing.engine.CrossingVecEnv` with
 E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's agent i is member r * N + i).
 Each step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by
 inverse CDF from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples
@@ -22,9 +22,9 @@ import numpy as np
 import torch
 
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
+from ctma.games.crossing.types import CrossingEvents
 from ctma.learn.networks import BatchedTeamPolicy, observations_tensor, packed_capacity
-from ctma.sims.crossing.config import Zone
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.sims.protocol import Zone
 
 CultureCallable = Callable[[CrossingEvents, np.ndarray], np.ndarray]
 

@@ -36,6 +36,7 @@ from torch import Tensor
 
 from ctma.config import build, coerce
 from ctma.eval.metrics import PAPER_CROSSED_REGION
+from ctma.games.crossing.config import CrossingConfig
 from ctma.learn.networks import BatchedTeamPolicy, game_network_sizes, observations_tensor, unpack_layers
 from ctma.learn.reinforce import (
     ReinforceConfig,
@@ -55,8 +56,7 @@ from ctma.learn.rollout import (
 )
 from ctma.learn.schedules import TemperatureSchedule
 from ctma.seeding import numpy_rng
-from ctma.sims.crossing.config import CrossingConfig, Zone
-from ctma.sims.protocol import SIM_KEY, as_game_config, make_vec_sim
+from ctma.sims.protocol import SIM_KEY, Zone, as_game_config, make_vec_sim
 
 STATE_FORMAT = "ctma.learn.MultiRunTrainer"
 STATE_VERSION = 1

@@ -23,10 +23,11 @@ from pydantic import (
 from ctma.config import ConfigError, SafeName, StrictModel, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.eval.budget import budget_field
+from ctma.games.crossing.config import CrossingConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
-from ctma.sims.crossing.config import CrossingConfig, Zone, check_zone
 from ctma.sims.games import AnyGameConfig
+from ctma.sims.protocol import Zone, check_zone
 from ctma.training.config import TrainConfig
 
 StepName = Literal["scout", "followers", "leaders", "strategist", "evaluate"]

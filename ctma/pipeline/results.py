@@ -11,7 +11,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from ctma.roles.trainable import LeaderTraining
-from ctma.sims.crossing.config import Zone
+from ctma.sims.protocol import Zone
 
 
 class StepResult(BaseModel):

@@ -334,7 +334,7 @@ class Leader(Role, ABC):
         Args:
             frame: The step about to be taken (0 right after :meth:`reset`).
             events: The previous step's events ((E, N) arrays, e.g. a
-                :class:`~ctma.sims.crossing.types.CrossingEvents`), or (E, N, 2) follower positions; ``None``
+                :class:`~ctma.games.crossing.types.CrossingEvents`), or (E, N, 2) follower positions; ``None``
                 at frame 0 or when nothing was perceived.
 
         Raises:

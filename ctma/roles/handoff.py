@@ -32,12 +32,12 @@ import torch
 from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.engine import TARGET
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import action_probs, inverse_cdf_sample
 from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
 from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
 from ctma.roles.capabilities import CROSSING_OBSERVATIONS
-from ctma.sims.crossing.engine import TARGET
 
 THEN_NETWORKS_FILE = "then.safetensors"
 """A handoff team directory's second networks (``team.json``'s ``handoff.networks``)."""

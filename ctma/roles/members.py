@@ -35,7 +35,7 @@ from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
 from ctma.roles.assembled import TrainedRun, trained_policy, with_members
 from ctma.roles.handoff import HandoffActor
-from ctma.sims.crossing.config import Zone
+from ctma.sims.protocol import Zone
 
 
 @dataclass(frozen=True)

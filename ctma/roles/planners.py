@@ -42,8 +42,9 @@ import numpy as np
 
 from ctma.eval.ceiling import UNREACHABLE, Geometry
 from ctma.eval.metrics import PAPER_CROSSED_REGION
-from ctma.sims.crossing.config import NOOP, CrossingConfig, Zone
+from ctma.games.crossing.config import NOOP, CrossingConfig
 from ctma.sims.paths import breadth_first
+from ctma.sims.protocol import Zone
 
 PlannerPlan = Literal["straight", "relay"]
 PLANNER_PLANS: tuple[PlannerPlan, ...] = ("straight", "relay")
@@ -129,7 +130,7 @@ class HarvestPlanner:
     # ------------------------------------------------------------------ wiring into the protocol
 
     def bind(self, env: Any) -> Any:
-        """Watch ``env`` (the Crossing's batched sim, :class:`~ctma.sims.crossing.engine.CrossingVecEnv`); returns it.
+        """Watch ``env`` (the Crossing's batched sim, :class:`~ctma.games.crossing.engine.CrossingVecEnv`); returns it.
 
         Raises:
             ValueError: If the env plays another map, team size, spawns or regrowth than the planner's config.

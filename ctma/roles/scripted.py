@@ -18,10 +18,10 @@ from typing import Any, ClassVar
 from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.scripted import FoodSeekingActor, ZoneSeekingActor
 from ctma.roles.base import Actor, Follower, TeamExport, TeamExporter, register_role
 from ctma.roles.world import SimSpec
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.scripted import FoodSeekingActor, ZoneSeekingActor
 
 
 class ScriptedFollower(Follower):

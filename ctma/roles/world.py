@@ -11,7 +11,7 @@
 
 How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for
 each, its observation bits; the model's :class:`CellBits` say which bit is food, wall and river (by default the
-Crossing's ``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.sims.crossing.engine`; a game passes its own).
+Crossing's ``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.games.crossing.engine`; a game passes its own).
 
 The map's size. A model made for a game that declares its map (:meth:`WorldModel.for_game`, or ``map_size``)
 has that size as its :attr:`~WorldModel.size` and :meth:`~WorldModel.extent`. Otherwise the model measures it,
@@ -39,11 +39,10 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel
-from ctma.sims.crossing.config import Zone, check_zone
-from ctma.sims.crossing.engine import FOOD, RIVER, WALL
+from ctma.games.crossing.engine import FOOD, RIVER, WALL
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.paths import flood
-from ctma.sims.protocol import make_vec_sim
+from ctma.sims.protocol import Zone, check_zone, make_vec_sim
 from ctma.sims.zones import ZoneScheduleConfig, make_schedule
 
 FORMAT = "ctma.world_model/1"
@@ -721,7 +720,7 @@ class SimSpec(StrictModel):
             the goal says where to go). A kind's registration says which zone schedules its sims take.
         name: A label, unique within one scout's output.
         config: The game of the sim (its map built only from what was perceived): a
-            :class:`~ctma.sims.crossing.config.CrossingConfig`, or any registered game's config
+            :class:`~ctma.games.crossing.config.CrossingConfig`, or any registered game's config
             (:data:`~ctma.sims.games.AnyGameConfig`).
         zones: The target-zone schedule (see :mod:`ctma.sims.zones`).
         episode_length: Steps per episode (equal to ``config.episode_length``).

@@ -1,7 +1,7 @@
 """Game configs inside other configs: :data:`AnyGameConfig`, the field type of "the game" in a pipeline,
 training or sim config.
 
-A mapping without a ``sim`` key is a :class:`~ctma.sims.crossing.config.CrossingConfig` (validated, and
+A mapping without a ``sim`` key is a :class:`~ctma.games.crossing.config.CrossingConfig` (validated, and
 dumped, exactly as before games could be chosen); ``{sim: ID, ...}`` is the config class registered for the
 batched sim ``ID`` with :func:`ctma.sims.protocol.register_game_config`, and dumps with its ``sim`` key, so
 a saved config reads back as the same game.
@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 from pydantic import PlainSerializer, SerializationInfo, ValidationInfo, WrapValidator
 
-from ctma.sims.crossing.config import CrossingConfig
+from ctma.games.crossing.config import CrossingConfig
 from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, as_game_config
 
 

@@ -75,7 +75,7 @@ class GridMap:
 
 def shipped_maps() -> list[str]:
     """Names of the maps that ship with ctma (e.g. ``"food_d37"``)."""
-    folder = resources.files("ctma.sims.crossing") / "maps"
+    folder = resources.files("ctma.games.crossing") / "maps"
     return sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".txt"))
 
 
@@ -90,7 +90,7 @@ def load_map(source: str) -> GridMap:
     """
     if "\n" in source:
         return parse_map(source, name="<string>")
-    shipped = resources.files("ctma.sims.crossing") / "maps" / f"{source}.txt"
+    shipped = resources.files("ctma.games.crossing") / "maps" / f"{source}.txt"
     if shipped.is_file():
         return parse_map(shipped.read_text(), name=source)
     path = Path(source)

@@ -19,7 +19,7 @@ pipeline) talks to a game through the types of this module, never through one ga
 * Zone rows: an int ``(x, y, w, h)`` row per env (``w = 0``: no zone) is how leaders hand out zones
   (:func:`zone_of_row`, :func:`row_of_zone`).
 
-The Crossing (:mod:`ctma.sims.crossing`, ``"crossing-vec-v0"``) is one implementation; examples/second_game.py
+The Crossing (:mod:`ctma.games.crossing`, ``"crossing-vec-v0"``) is one implementation; examples/second_game.py
 is another, with its own rules, observations and events.
 """
 
@@ -250,7 +250,7 @@ def make_vec_sim(config: GameConfig, num_envs: int) -> VecSim:
     """The batched sim of ``config``, built through the registry under ``config.vec_sim_id``.
 
     Args:
-        config: A game config (e.g. a :class:`~ctma.sims.crossing.config.CrossingConfig`).
+        config: A game config (e.g. a :class:`~ctma.games.crossing.config.CrossingConfig`).
         num_envs: Envs stepped together.
 
     Raises:
@@ -326,6 +326,21 @@ def as_game_config(value: Any, context: Any = None) -> Any:
 
 
 # ---------------------------------------------------------------------- zone rows
+
+
+def check_zone(zone: Zone, width: int, height: int, what: str = "zone") -> None:
+    """Raise ``ValueError`` unless ``zone`` is a non-empty rectangle inside a width x height map."""
+    try:
+        (x, y), (w, h) = zone
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be ((x, y), (w, h)), got {zone!r}") from None
+    if w < 1 or h < 1:
+        raise ValueError(f"{what} {zone!r}: width and height must be >= 1")
+    if x < 0 or y < 0 or x + w > width or y + h > height:
+        raise ValueError(
+            f"{what} {zone!r} is outside the {width}x{height} map (cells x..x+w-1 must lie in 0..{width - 1}, "
+            f"y..y+h-1 in 0..{height - 1})"
+        )
 
 
 def zone_of_row(row: np.ndarray) -> Zone | None:

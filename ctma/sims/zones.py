@@ -33,7 +33,7 @@ from typing import Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
-from ctma.sims.crossing.config import Zone, check_zone
+from ctma.sims.protocol import Zone, check_zone
 
 ZONE_SIZE = (5, 5)
 """The size (w, h) of every zone in the paper."""

@@ -180,7 +180,7 @@ def team_from_train_run(
     )
     zones = config.run_zone_schedules()
     seed = config.run_seeds()[index]
-    from ctma import __version__
+    from ctma.version import __version__
 
     spec = TeamSpec(
         name=name or labels[index],

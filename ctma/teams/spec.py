@@ -220,7 +220,7 @@ class TeamSpec(StrictModel):
 
     @model_validator(mode="after")
     def _region_on_the_map(self) -> TeamSpec:
-        from ctma.sims.crossing.config import check_zone
+        from ctma.sims.protocol import check_zone
 
         grid = getattr(self.game, "grid", None)
         if grid is not None:

@@ -403,7 +403,7 @@ def _describe(protocol: EvalProtocolConfig, game: Any, leader: str | None) -> di
 
 
 def _version() -> str:
-    from ctma import __version__
+    from ctma.version import __version__
 
     return __version__
 

@@ -14,12 +14,12 @@ from ctma.testing.games import default_game, random_steps
 
 
 def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> Any:
-    """Crossing events (:class:`~ctma.sims.crossing.types.CrossingEvents`) of one step with every field drawn
+    """Crossing events (:class:`~ctma.games.crossing.types.CrossingEvents`) of one step with every field drawn
     at random, for (E, N) or (N,) ``shape``; for tests of the Crossing's own cultures.
 
     Positions include ``(-1, -1)`` (tagged out) and cells off a small map, as real steps can.
     """
-    from ctma.sims.crossing.types import CrossingEvents
+    from ctma.games.crossing.types import CrossingEvents
 
     return CrossingEvents(
         ate=rng.random(shape) < 0.3,

@@ -35,9 +35,9 @@ import numpy as np
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.config import CrossingConfig
 from ctma.roles.base import ROLE_BASES, ROLE_KINDS, Follower, Leader, PolicyChoice, Role, Scout, Strategist, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem
-from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import Zone, make_vec_sim
 from ctma.sims.zones import make_schedule
 from ctma.testing.base import ConformanceError, action_count, call, env_row, plugin_call, require

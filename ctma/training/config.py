@@ -25,9 +25,10 @@ from pydantic import Field, model_validator
 from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
+from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
 from ctma.learn.reinforce import ReinforceConfig
-from ctma.sims.crossing.config import PAPER_CROSSED_REGION, CrossingConfig, Zone, check_zone
 from ctma.sims.games import AnyGameConfig
+from ctma.sims.protocol import Zone, check_zone
 from ctma.sims.zones import ZoneScheduleConfig
 
 

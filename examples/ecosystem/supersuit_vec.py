@@ -4,7 +4,7 @@ slot per agent, several games side by side."""
 import numpy as np
 import supersuit as ss
 
-from ctma.sims.crossing import parallel_env
+from ctma.games.crossing import parallel_env
 
 
 def make_vec_env(num_copies: int = 2, max_cycles: int = 500, stack: int = 2, base_class="stable_baselines3"):

@@ -8,7 +8,7 @@ from torchrl.envs import PettingZooWrapper
 from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
-from ctma.sims.crossing import parallel_env
+from ctma.games.crossing import parallel_env
 
 
 class CrossingNet(nn.Module):

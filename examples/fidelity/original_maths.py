@@ -30,12 +30,12 @@ from torch import Tensor, nn
 
 from ctma.cultures import make_culture
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
+from ctma.games.crossing.config import LASER, CrossingConfig
+from ctma.games.crossing.engine import unpack_observations
 from ctma.learn.diagnostics import WATCHED_PARAMETERS, rollout_diagnostics
 from ctma.learn.networks import init_parameters, parameter_shapes, policy_generator
 from ctma.learn.trainer import make_env
 from ctma.seeding import numpy_rng
-from ctma.sims.crossing.config import LASER, CrossingConfig
-from ctma.sims.crossing.engine import unpack_observations
 
 #: ``PaperPolicy`` parameter name -> index in the original's ``features`` Sequential (conv, norm, ReLU x 3).
 _FEATURE_INDEX = {"conv1": 0, "norm1": 1, "conv2": 3, "norm2": 4, "conv3": 6, "norm3": 7}

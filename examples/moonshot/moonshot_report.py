@@ -126,11 +126,11 @@ def held_out_against_baseline(
     """
     from ctma.config import load_config, load_yaml
     from ctma.eval.leader import evaluate_leader
+    from ctma.games.crossing.variants import variant_family
     from ctma.pipeline import PipelineConfig, RunLayout
     from ctma.pipeline.steps import load_strategist
     from ctma.roles.leaders import NoLeader
     from ctma.roles.strategist import make_candidate_follower, make_candidate_leader, pair_name, perceive
-    from ctma.sims.crossing.variants import variant_family
     from ctma.teams import team_from_train_run
 
     layout = RunLayout(Path(run))

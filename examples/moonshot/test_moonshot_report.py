@@ -494,7 +494,7 @@ def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_
     from harvest_report import HARVEST_TEAMS, harvest_results, harvest_table, harvest_verdicts
 
     from ctma.eval.ceiling import ceiling
-    from ctma.sims.crossing import CrossingConfig
+    from ctma.games.crossing import CrossingConfig
 
     eaters = "eaters alone (`none+eater`)"
     teams = {eaters: HARVEST_TEAMS[eaters], "late call at 300 (`goal_call+late_handoff`)":
@@ -639,8 +639,8 @@ def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
     grid row and the held-out rows."""
     import json
 
+    from ctma.games.crossing.variants import variant_family
     from ctma.roles.strategist.training import HELD_OUT_VARIANTS
-    from ctma.sims.crossing.variants import variant_family
 
     grid_rows = {"seed": 0, "checkpoint": 3000, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
                  "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}

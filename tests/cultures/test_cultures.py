@@ -16,7 +16,7 @@ from ctma.cultures import (
     make_culture,
     register_culture,
 )
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.types import CrossingEvents
 from ctma.testing import ConformanceError, check_culture
 
 BUILTIN_IDS = [
@@ -102,8 +102,8 @@ def test_harvest_follower_crossing_is_the_metric_s_crossing() -> None:
     """In the real game the culture's crossing is the evaluation's (EpisodeMetrics.crossed_agents): an agent
     earns target_reward + laser_penalty * fired on every step from the one it crossed, whatever the zone."""
     from ctma.eval.metrics import EpisodeMetrics
-    from ctma.sims.crossing.config import CrossingConfig
-    from ctma.sims.crossing.engine import CrossingVecEnv
+    from ctma.games.crossing.config import CrossingConfig
+    from ctma.games.crossing.engine import CrossingVecEnv
 
     spawn = [(50 + i % 5, 2 + i // 5) for i in range(10)]  # beside pile 2, so that agents cross quickly
     env = CrossingVecEnv(3, config=CrossingConfig(spawn_points=spawn))

@@ -24,10 +24,10 @@ from ctma.eval.ceiling import (
 )
 from ctma.eval.protocol import EvalProtocolConfig, evaluate
 from ctma.experiments.ceiling_report import build_bounds, ceiling_table
+from ctma.games.crossing.config import LASER, NOOP, STEP_LEFT, STEP_RIGHT, CrossingConfig
+from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.scripted import RandomActor, ZoneSeekingActor
 from ctma.roles.planners import HarvestPlanner
-from ctma.sims.crossing.config import LASER, NOOP, STEP_LEFT, STEP_RIGHT, CrossingConfig
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -9,10 +9,10 @@ import pytest
 from ctma.eval.ceiling import ceiling
 from ctma.eval.harvest import HarvestMetrics, in_region
 from ctma.eval.leader import evaluate_leader
+from ctma.games.crossing.config import NOOP, PAPER_CROSSED_REGION, CrossingConfig
 from ctma.roles.leaders import NoLeader, TrajectoryLeader
 from ctma.roles.planners import HarvestPlanner
 from ctma.roles.strategist import FoodSeekingActor
-from ctma.sims.crossing.config import NOOP, PAPER_CROSSED_REGION, CrossingConfig
 
 
 def _planner_harvest(plan: str, episodes: int = 1) -> dict[str, np.ndarray]:

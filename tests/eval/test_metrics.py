@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, betainc_regularized, mean_ci, t_quantile
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.types import CrossingEvents
 
 
 def events(ate: list[list[bool]], position: list[list[tuple[int, int]]]) -> CrossingEvents:

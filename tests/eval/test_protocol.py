@@ -20,10 +20,10 @@ from ctma.eval.protocol import (
     evaluate,
     protocol_cases,
 )
-from ctma.sims.crossing.config import BACKWARD, FORWARD, NOOP, ROTATE_RIGHT, STEP_RIGHT, CrossingConfig
+from ctma.games.crossing.config import BACKWARD, FORWARD, NOOP, ROTATE_RIGHT, STEP_RIGHT, CrossingConfig
 
-pytest.importorskip("ctma.sims.crossing.engine")
-from ctma.sims.crossing.engine import CrossingVecEnv  # noqa: E402
+pytest.importorskip("ctma.games.crossing.engine")
+from ctma.games.crossing.engine import CrossingVecEnv  # noqa: E402
 
 # Agent 0 walks south 5 cells, turns east and walks to pile 1's (14, 5), then stands there.
 PLAN_0 = [BACKWARD] * 5 + [ROTATE_RIGHT] + [FORWARD] * 14

@@ -15,8 +15,8 @@ from pettingzoo.test import (
     state_test,
 )
 
-import ctma.sims.crossing
-from ctma.sims.crossing import crossing_v0, env, parallel_env
+import ctma.games.crossing
+from ctma.games.crossing import crossing_v0, env, parallel_env
 
 
 @pytest.fixture(autouse=True)
@@ -46,7 +46,7 @@ def test_parallel_seed_test() -> None:
 
 
 def test_max_cycles_test_on_the_package_and_the_module() -> None:
-    max_cycles_test(ctma.sims.crossing)
+    max_cycles_test(ctma.games.crossing)
     max_cycles_test(crossing_v0)
 
 

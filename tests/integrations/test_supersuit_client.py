@@ -8,7 +8,7 @@ import pytest
 
 ss = pytest.importorskip("supersuit", reason="SuperSuit is not installed (pip install -e '.[test]')")
 
-from ctma.sims.crossing import parallel_env  # noqa: E402  (after the skip)
+from ctma.games.crossing import parallel_env  # noqa: E402  (after the skip)
 
 MAX_CYCLES = 40
 

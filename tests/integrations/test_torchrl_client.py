@@ -11,8 +11,8 @@ pytest.importorskip("torchrl", reason="TorchRL is not installed (pip install -e 
 
 from torchrl.envs import PettingZooWrapper  # noqa: E402  (after the skip)
 
-from ctma.sims.crossing import parallel_env  # noqa: E402
-from ctma.sims.crossing.crossing_v0 import INFO_KEYS  # noqa: E402
+from ctma.games.crossing import parallel_env  # noqa: E402
+from ctma.games.crossing.crossing_v0 import INFO_KEYS  # noqa: E402
 
 MAX_CYCLES = 120  # long enough for tags (random lasers) and the 24-step respawns that follow them
 

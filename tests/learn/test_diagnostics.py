@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import torch
 
+from ctma.games.crossing.config import LASER
 from ctma.learn.diagnostics import clip_coefficients, parameter_diagnostics, rollout_diagnostics, update_diagnostics
 from ctma.learn.trainer import MultiRunTrainer
-from ctma.sims.crossing.config import LASER
 
 
 def _trainer(max_grad_norm: float | None) -> MultiRunTrainer:

@@ -18,6 +18,7 @@ import torch
 
 from ctma import registry
 from ctma.config import StrictModel
+from ctma.games.crossing.config import CrossingConfig
 from ctma.learn import MultiRunTrainer, PaperLoopTrainer, game_network_sizes
 from ctma.learn.networks import (
     MIN_VIEW_SIDE,
@@ -26,7 +27,6 @@ from ctma.learn.networks import (
     PaperPolicy,
     feature_shape,
 )
-from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import GameConfig, GameShapes, game_shapes, register_game_config
 
 SIM_ID = "beacon-test-v0"

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from ctma.games.crossing.engine import CrossingVecEnv
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import (
     PolicyActor,
@@ -16,7 +17,6 @@ from ctma.learn.rollout import (
     inverse_cdf_sample,
 )
 from ctma.seeding import numpy_rng
-from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.zones import StaticZone
 
 STEPS = 12

@@ -11,9 +11,9 @@ import pytest
 import torch
 
 import ctma.learn.trainer as trainer_module
+from ctma.games.crossing.engine import CrossingVecEnv
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.learn.trainer import MultiRunTrainer, PaperLoopTrainer
-from ctma.sims.crossing.engine import CrossingVecEnv
 from ctma.sims.zones import StaticZone
 
 SMALL = {"num_agents": 4}

@@ -15,6 +15,7 @@ from pydantic import Field
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.config import CrossingConfig
 from ctma.pipeline import Pipeline, PipelineConfig
 from ctma.pipeline.plan import check_roles
 from ctma.report import game_line, gif_skipped, team_gif
@@ -30,7 +31,6 @@ from ctma.roles.capabilities import (
 )
 from ctma.roles.leaders import LeaderBase
 from ctma.roles.world import SimSpec, WorldModel
-from ctma.sims.crossing.config import CrossingConfig
 from ctma.sims.protocol import make_vec_sim, register_game_config
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "extending.md"
@@ -331,7 +331,7 @@ def test_the_reinforce_follower_on_the_crossing_keeps_the_papers_evaluation() ->
 
 
 def test_another_games_gif_is_skipped_with_a_line_and_its_report_names_the_game(tmp_path: Path) -> None:
-    from ctma.sims.crossing.render import render_frame
+    from ctma.games.crossing.render import render_frame
 
     env = make_vec_sim(TilesConfig(), 1)
     reason = gif_skipped(env)

@@ -14,12 +14,12 @@ from test_split import run_and_export, team_policy, tiny_two_follower_pipeline, 
 
 from ctma.config import ConfigError
 from ctma.eval.episodes import play_episodes
+from ctma.games.crossing import CrossingConfig, CrossingVecEnv
+from ctma.games.crossing.engine import TARGET
 from ctma.learn.rollout import PolicyActor
 from ctma.roles import HandoffActor, HandoffFollower, make_role
 from ctma.roles.strategist import FollowerCandidate
 from ctma.roles.strategist.training import HandoffCandidate, MasterPolicyTrainConfig
-from ctma.sims.crossing import CrossingConfig, CrossingVecEnv
-from ctma.sims.crossing.engine import TARGET
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,10 @@ import pytest
 from ctma import registry
 from ctma.config import ConfigError
 from ctma.eval.metrics import PAPER_CROSSED_REGION
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.scripted import ZoneSeekingActor
+from ctma.games.crossing.types import CrossingEvents
+from ctma.games.crossing.variants import VariantSpec, make_variant
 from ctma.roles.leaders import (
     PATH_SHAPES,
     CEMConfig,
@@ -31,10 +35,6 @@ from ctma.roles.leaders import (
     waypoints_every,
 )
 from ctma.roles.world import Problem
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.scripted import ZoneSeekingActor
-from ctma.sims.crossing.types import CrossingEvents
-from ctma.sims.crossing.variants import VariantSpec, make_variant
 from ctma.sims.zones import PAPER_TRAJECTORY_NAMES, paper_trajectory
 
 Z = (5, 5)

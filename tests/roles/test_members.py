@@ -14,6 +14,9 @@ import torch
 from test_split import run_and_export, team_policy, tiny_two_follower_pipeline, train_tiny
 
 from ctma.config import ConfigError
+from ctma.games.crossing import CrossingConfig, CrossingVecEnv
+from ctma.games.crossing.config import NOOP, STEP_RIGHT
+from ctma.games.crossing.engine import TARGET
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
 from ctma.roles import HandoffActor, make_role
@@ -40,9 +43,6 @@ from ctma.roles.strategist.training import (
 )
 from ctma.roles.trainable import StrategistLesson
 from ctma.seeding import derive_seed
-from ctma.sims.crossing import CrossingConfig, CrossingVecEnv
-from ctma.sims.crossing.config import NOOP, STEP_RIGHT
-from ctma.sims.crossing.engine import TARGET
 from ctma.sims.zones import StaticZone
 
 

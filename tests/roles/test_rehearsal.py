@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ctma.games.crossing.variants import VariantSpec, make_variant
 from ctma.roles import make_role
 from ctma.roles.strategist import (
     CandidateSetConfig,
@@ -21,7 +22,6 @@ from ctma.roles.strategist import (
 )
 from ctma.roles.world import Problem, perceived_map
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.variants import VariantSpec, make_variant
 
 
 def tiny_variant(place: str, seed: int):  # type: ignore[no-untyped-def]

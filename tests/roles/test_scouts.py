@@ -8,6 +8,9 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, build
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import FOOD, WALL, CrossingVecEnv
+from ctma.games.crossing.variants import make_variant
 from ctma.roles.base import (
     ROLE_KINDS,
     Follower,
@@ -31,9 +34,6 @@ from ctma.roles.scouts import (
 )
 from ctma.roles.scouts import drone as drone_module
 from ctma.roles.world import Cell, WorldModel, define_problem
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import FOOD, WALL, CrossingVecEnv
-from ctma.sims.crossing.variants import make_variant
 from ctma.sims.grid import GridMap, load_map
 
 PILE_1 = [(14, 5), (15, 5), (16, 5)]

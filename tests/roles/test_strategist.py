@@ -9,6 +9,9 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError, build
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import FOOD, WALL
+from ctma.games.crossing.variants import VariantSpec, make_variant
 from ctma.roles.base import PolicyChoice
 from ctma.roles.leaders import FeedbackLeader, TrajectoryLeader, evaluate_leader
 from ctma.roles.strategist import (
@@ -30,9 +33,6 @@ from ctma.roles.strategist import (
     train_strategist,
 )
 from ctma.roles.world import Problem, WorldModel, favourability, goal
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import FOOD, WALL
-from ctma.sims.crossing.variants import VariantSpec, make_variant
 from ctma.testing import crafted_payoffs
 
 PAPER = CrossingConfig()
@@ -291,9 +291,9 @@ def test_bad_inputs_raise_clear_errors() -> None:
 def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() -> None:
     """Slow: a CEM leader on food_d37, then 6 pairs x 41 variants x 8 episodes of 600 steps."""
     from ctma.eval.metrics import PAPER_CROSSED_REGION
+    from ctma.games.crossing.scripted import ZoneSeekingActor
+    from ctma.games.crossing.variants import NAMED_VARIANTS, variant_family
     from ctma.roles.leaders import CEMConfig, train_feedback_leader
-    from ctma.sims.crossing.scripted import ZoneSeekingActor
-    from ctma.sims.crossing.variants import NAMED_VARIANTS, variant_family
 
     cem = train_feedback_leader(
         CrossingConfig(episode_length=600),
@@ -313,12 +313,12 @@ def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() ->
 
 def test_scripted_followers_are_follower_roles_named_by_registry_id() -> None:
     from ctma import registry
+    from ctma.games.crossing import CrossingConfig
+    from ctma.games.crossing.engine import CrossingVecEnv
+    from ctma.games.crossing.scripted import ZoneSeekingActor
     from ctma.roles import make_role
     from ctma.roles.scripted import ScriptedFollower, scripted_follower_ids
     from ctma.roles.strategist import FollowerCandidate, make_candidate_follower
-    from ctma.sims.crossing import CrossingConfig
-    from ctma.sims.crossing.engine import CrossingVecEnv
-    from ctma.sims.crossing.scripted import ZoneSeekingActor
 
     assert {"zone-seeking", "food-seeking"} <= set(scripted_follower_ids()) <= set(registry.ids("follower"))
     assert "reinforce" not in scripted_follower_ids()

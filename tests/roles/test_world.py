@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from ctma.config import ConfigError
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import FOOD, RIVER, US, WALL
 from ctma.roles.world import (
     Cell,
     Problem,
@@ -20,8 +22,6 @@ from ctma.roles.world import (
     open_field,
     perceived_map,
 )
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import FOOD, RIVER, US, WALL
 from ctma.sims.grid import load_map
 from ctma.sims.zones import ZoneScheduleConfig
 

@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ctma.sims.crossing.config import NUM_LAYERS, CrossingConfig, RulesConfig
-from ctma.sims.crossing.reference import ReferenceCrossing
-from ctma.sims.crossing.types import CrossingEvents
+from ctma.games.crossing.config import NUM_LAYERS, CrossingConfig, RulesConfig
+from ctma.games.crossing.reference import ReferenceCrossing
+from ctma.games.crossing.types import CrossingEvents
 
-engine = pytest.importorskip("ctma.sims.crossing.engine", reason="the batched engine is not written yet")
+engine = pytest.importorskip("ctma.games.crossing.engine", reason="the batched engine is not written yet")
 
 NUM_ENVS = 4
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ctma.sims.crossing.config import (
+from ctma.games.crossing.config import (
     BACKWARD,
     DOWN,
     FORWARD,
@@ -27,8 +27,8 @@ from ctma.sims.crossing.config import (
     UP,
     CrossingConfig,
 )
-from ctma.sims.crossing.reference import ReferenceCrossing
-from ctma.sims.crossing.types import CrossingEvents, CrossingStep
+from ctma.games.crossing.reference import ReferenceCrossing
+from ctma.games.crossing.types import CrossingEvents, CrossingStep
 
 FOOD, US, THEM, WALLS, RIVERS, BANNED, TARGET = range(7)
 OUT = (-1, -1)
@@ -80,7 +80,7 @@ def make_game(request: pytest.FixtureRequest) -> MakeGame:
     """A factory ``make_game(**config_overrides)`` for the implementation under test."""
     if request.param == "engine":
         module = pytest.importorskip(
-            "ctma.sims.crossing.engine", reason="the batched engine is not written yet"
+            "ctma.games.crossing.engine", reason="the batched engine is not written yet"
         )
         return lambda **overrides: EngineAdapter(module, **overrides)
     return lambda **overrides: ReferenceCrossing(**overrides)

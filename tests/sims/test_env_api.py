@@ -18,14 +18,14 @@ from gymnasium import spaces
 from pettingzoo import AECEnv
 
 import ctma
-import ctma.sims.crossing as crossing
+import ctma.games.crossing as crossing
 from ctma.config import ConfigError
 from ctma.eval.metrics import EpisodeMetrics
-from ctma.sims.crossing import CrossingParallelEnv, ReferenceCrossing, env, parallel_env, raw_env
-from ctma.sims.crossing.config import LASER, NOOP, ROTATE_LEFT, ROTATE_RIGHT, UP, CrossingConfig
-from ctma.sims.crossing.crossing_v0 import INFO_KEYS, OFF_MAP
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.crossing.render import render_frame, render_text
+from ctma.games.crossing import CrossingParallelEnv, ReferenceCrossing, env, parallel_env, raw_env
+from ctma.games.crossing.config import LASER, NOOP, ROTATE_LEFT, ROTATE_RIGHT, UP, CrossingConfig
+from ctma.games.crossing.crossing_v0 import INFO_KEYS, OFF_MAP
+from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.render import render_frame, render_text
 
 ZONE = ((20, 1), (5, 5))
 # FORWARD, RIGHT, BACKWARD, LEFT, ROTATE_RIGHT, ROTATE_LEFT, LASER, NOOP: lasers often, so agents are tagged.
@@ -62,7 +62,7 @@ def _check_info_types(info: dict[str, Any]) -> None:
 
 
 def test_env_is_the_aec_factory_after_any_import() -> None:
-    import ctma.sims.crossing.crossing_v0 as module  # the submodule import must not shadow the factory
+    import ctma.games.crossing.crossing_v0 as module  # the submodule import must not shadow the factory
 
     assert callable(crossing.env) and crossing.env is module.env is env
     assert crossing.parallel_env is module.parallel_env and crossing.raw_env is module.raw_env

@@ -11,8 +11,8 @@ import pytest
 
 from ctma.cli import main
 from ctma.eval.episodes import record_episode
-from ctma.sims.crossing import parallel_env, render
-from ctma.sims.crossing.config import (
+from ctma.games.crossing import parallel_env, render
+from ctma.games.crossing.config import (
     FORWARD,
     LASER,
     NOOP,
@@ -21,8 +21,8 @@ from ctma.sims.crossing.config import (
     STEP_RIGHT,
     CrossingConfig,
 )
-from ctma.sims.crossing.engine import TARGET, US, WALL, CrossingVecEnv
-from ctma.sims.crossing.render import (
+from ctma.games.crossing.engine import TARGET, US, WALL, CrossingVecEnv
+from ctma.games.crossing.render import (
     APPLE,
     BEAM,
     BEAM_ALPHA,
@@ -35,7 +35,7 @@ from ctma.sims.crossing.render import (
     render_frame,
     write_video,
 )
-from ctma.sims.crossing.scripted import RandomActor, ZoneSeekingActor
+from ctma.games.crossing.scripted import RandomActor, ZoneSeekingActor
 from ctma.sims.zones import paper_trajectory
 
 CS = 8

@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from ctma import registry
-from ctma.sims.crossing import parallel_env
+from ctma.games.crossing import parallel_env
 from ctma.testing import ConformanceError, check_sim
 
 

@@ -12,8 +12,8 @@ from pydantic import Field
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, build
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import CrossingVecEnv
 from ctma.sims.games import AnyGameConfig
 from ctma.sims.protocol import GameConfig, VecSim, make_vec_sim, row_of_zone, zone_of_row
 

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from ctma.config import ConfigError
-from ctma.roles.world import favourability, goal
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.engine import CrossingVecEnv
-from ctma.sims.crossing.variants import (
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.variants import (
     FOOD_D37_RICH_REGION,
     KINDS,
     NAMED_VARIANTS,
@@ -23,6 +22,7 @@ from ctma.sims.crossing.variants import (
     shipped_variant_name,
     variant_family,
 )
+from ctma.roles.world import favourability, goal
 from ctma.sims.grid import load_map
 
 FOOD_D37_PARAMETERS = {

@@ -105,7 +105,7 @@ class LeaderBase(Leader):
             if size is not None:
                 self.leader_map = LeaderMap.open_field(*size)
             else:
-                from ctma.sims.crossing.config import CrossingConfig
+                from ctma.games.crossing.config import CrossingConfig
 
                 self.leader_map = LeaderMap.from_config(CrossingConfig())
         assert self.leader_map is not None

@@ -21,6 +21,7 @@ import torch
 
 from ctma.config import ConfigError, build, coerce
 from ctma.eval.leader import FollowerSource, evaluate_leader, rollout_leader
+from ctma.games.crossing.config import CrossingConfig
 from ctma.learn.cem import CEMGeneration, cross_entropy_search
 from ctma.roles.leaders.base import LeaderMap
 from ctma.roles.leaders.cem_settings import CEMConfig, FeedbackTrainConfig
@@ -35,8 +36,8 @@ from ctma.roles.leaders.feedback import FeedbackLeader, FeedbackLeaderConfig
 from ctma.roles.trainable import LeaderLesson, LeaderTraining, LearnedLeader
 from ctma.roles.world import SimSpec
 from ctma.seeding import derive_seed, numpy_rng
-from ctma.sims.crossing.config import CrossingConfig, Zone
 from ctma.sims.paths import Cell
+from ctma.sims.protocol import Zone
 from ctma.sims.zones import ZONE_SIZE
 
 # ---------------------------------------------------------------------- CEM training

@@ -16,6 +16,10 @@ from typing import ClassVar
 import numpy as np
 
 from ctma.config import ConfigError, coerce
+from ctma.games.crossing.config import (
+    CrossingConfig,
+)
+from ctma.games.crossing.engine import FOOD, RIVER, WALL, CrossingVecEnv
 from ctma.roles.base import GameLike, Scout
 from ctma.roles.capabilities import CROSSING_OBSERVATIONS, GRID
 from ctma.roles.scouts.sims import build_sim_specs
@@ -24,10 +28,6 @@ from ctma.roles.world import (
     SimSpec,
     WorldModel,
 )
-from ctma.sims.crossing.config import (
-    CrossingConfig,
-)
-from ctma.sims.crossing.engine import FOOD, RIVER, WALL, CrossingVecEnv
 from ctma.sims.protocol import make_vec_sim
 
 TERRAIN_BITS = FOOD | WALL | RIVER

@@ -13,6 +13,16 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.config import (
+    BACKWARD,
+    FORWARD,
+    NOOP,
+    ROTATE_LEFT,
+    ROTATE_RIGHT,
+    STEP_LEFT,
+    STEP_RIGHT,
+)
+from ctma.games.crossing.engine import US, CrossingVecEnv
 from ctma.roles.base import GameLike, register_role
 from ctma.roles.scouts.base import (
     DIRECTION_STEPS,
@@ -28,16 +38,6 @@ from ctma.roles.world import (
     Cell,
     WorldModel,
 )
-from ctma.sims.crossing.config import (
-    BACKWARD,
-    FORWARD,
-    NOOP,
-    ROTATE_LEFT,
-    ROTATE_RIGHT,
-    STEP_LEFT,
-    STEP_RIGHT,
-)
-from ctma.sims.crossing.engine import US, CrossingVecEnv
 from ctma.sims.paths import breadth_first
 
 

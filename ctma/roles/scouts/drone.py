@@ -12,6 +12,10 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ctma.config import StrictModel
+from ctma.games.crossing.config import (
+    NOOP,
+)
+from ctma.games.crossing.engine import CrossingVecEnv
 from ctma.roles.base import GameLike, register_role
 from ctma.roles.scouts.base import CrossingScout, Observer, Perception, read_window
 from ctma.roles.scouts.sims import SimBuildConfig
@@ -19,10 +23,6 @@ from ctma.roles.world import (
     Cell,
     WorldModel,
 )
-from ctma.sims.crossing.config import (
-    NOOP,
-)
-from ctma.sims.crossing.engine import CrossingVecEnv
 
 
 @register_role("scout", "drone")

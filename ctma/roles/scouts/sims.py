@@ -9,6 +9,7 @@ from typing import Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import StrictModel, build
+from ctma.games.crossing.config import CrossingConfig, check_config_fields
 from ctma.roles.world import (
     DEFAULT_WINDOW,
     Problem,
@@ -20,7 +21,6 @@ from ctma.roles.world import (
     open_field,
     perceived_map,
 )
-from ctma.sims.crossing.config import CrossingConfig, check_config_fields
 from ctma.sims.zones import ZoneScheduleConfig
 
 

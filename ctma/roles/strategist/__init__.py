@@ -15,7 +15,7 @@ One room per concern:
 * :mod:`~ctma.roles.strategist.rehearsal` — ``"rehearsal"`` (:class:`RehearsalStrategist`): every candidate
   pair played in a sim of the perceived map before it chooses.
 
-The master policy is learned on a family of game variants (:mod:`ctma.sims.crossing.variants`) where no fixed
+The master policy is learned on a family of game variants (:mod:`ctma.games.crossing.variants`) where no fixed
 pair is right everywhere: every candidate pair plays every training variant, the policy is fitted to that
 table, and the report compares, on held-out variants, the strategist's choice with every fixed choice and with
 the best choice per variant.

@@ -15,13 +15,13 @@ from pydantic import Field, field_validator, model_validator
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.refs import RoleRef
 from ctma.roles.world import Problem
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import CrossingConfig
-from ctma.sims.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 
 # ---------------------------------------------------------------------- candidate followers
 

@@ -16,6 +16,8 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError
+from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.variants import Variant
 from ctma.roles.world import (
     DEFAULT_WINDOW,
     Cell,
@@ -26,13 +28,9 @@ from ctma.roles.world import (
     goal_zone,
     perceived_map,
 )
-from ctma.sims.crossing.config import (
-    CrossingConfig,
-    Zone,
-)
-from ctma.sims.crossing.variants import Variant
 from ctma.sims.grid import GridMap, load_map
 from ctma.sims.paths import KnownMap, line_cells, plan_path
+from ctma.sims.protocol import Zone
 
 # ---------------------------------------------------------------------- perception
 

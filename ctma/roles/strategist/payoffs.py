@@ -13,6 +13,8 @@ from pydantic import Field, field_validator
 from ctma.config import ConfigError, StrictModel
 from ctma.eval.budget import budget_field
 from ctma.eval.leader import LeaderScore, evaluate_leader
+from ctma.games.crossing.config import CrossingConfig, check_config_fields
+from ctma.games.crossing.variants import Variant
 from ctma.roles.base import Actor
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
@@ -24,8 +26,6 @@ from ctma.roles.strategist.candidates import (
 from ctma.roles.strategist.features import perceive
 from ctma.roles.world import DEFAULT_WINDOW
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.config import CrossingConfig, check_config_fields
-from ctma.sims.crossing.variants import Variant
 
 # ---------------------------------------------------------------------- payoffs
 

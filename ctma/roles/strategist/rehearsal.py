@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
+from ctma.games.crossing.variants import Variant
 from ctma.roles.base import PolicyChoice, register_role
 from ctma.roles.strategist.candidates import CandidateSetConfig, pair_name
 from ctma.roles.strategist.features import PerceivedProblem, perceive
@@ -39,7 +40,6 @@ from ctma.roles.strategist.training import (
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson
 from ctma.roles.world import Problem
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.variants import Variant
 
 
 def perceived_variant(problem: PerceivedProblem) -> Variant:

@@ -15,6 +15,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
+from ctma.games.crossing.variants import Variant, VariantSpec, variant_family
 from ctma.roles.handoff import HandoffFollowerConfig
 from ctma.roles.members import CloneMetric
 from ctma.roles.split import SplitFollowerConfig
@@ -27,7 +28,6 @@ from ctma.roles.strategist.master_policy import MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.seeding import derive_seed
-from ctma.sims.crossing.variants import Variant, VariantSpec, variant_family
 
 if TYPE_CHECKING:
     from ctma.roles.strategist.strategists import MasterPolicyStrategist
