@@ -134,8 +134,7 @@ def test_goal_directed_trajectories_end_on_the_goal(shape: str, goal: tuple[int,
 
 def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> None:
     plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
-    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
-                            hold_goal_until=300)
+    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact", hold_goal_until=300)
     plain.reset(env_config=PAPER)
     call.reset(env_config=PAPER)
     assert call.trajectory.waypoints == ((54, 4), *plain.trajectory.waypoints)
@@ -149,8 +148,16 @@ def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> N
 
 def test_a_recall_leads_along_the_route_again_for_the_keepers() -> None:
     plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
-    recall = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
-                              hold_goal_until=150, recall_at=350, recall_dwell=20)
+    recall = TrajectoryLeader(
+        goal=(54, 4),
+        step_cells=20,
+        dwell=40,
+        final_dwell=420,
+        rule="exact",
+        hold_goal_until=150,
+        recall_at=350,
+        recall_dwell=20,
+    )
     plain.reset(env_config=PAPER)
     recall.reset(env_config=PAPER)
     route = plain.trajectory.waypoints
@@ -160,17 +167,23 @@ def test_a_recall_leads_along_the_route_again_for_the_keepers() -> None:
     assert recall.zone(150 + lead) == recall.zone(349) == ((54, 4), Z)  # back on the goal, waiting
     assert recall.zone(350) == plain.zone(0) and recall.zone(350 + 20) == plain.zone(40)  # the recall, faster
     assert recall.zone(350 + 20 * (len(route) - 1)) == ((54, 4), Z)
-    once = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
-                            hold_goal_until=150, recall_at=150)
-    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact",
-                            hold_goal_until=150)
+    once = TrajectoryLeader(
+        goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact", hold_goal_until=150, recall_at=150
+    )
+    call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact", hold_goal_until=150)
     once.reset(env_config=PAPER)
     call.reset(env_config=PAPER)
     assert once.trajectory.waypoints == call.trajectory.waypoints  # a recall at the call is one call
     assert once.trajectory.durations == call.trajectory.durations
-    early = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, rule="exact", hold_goal_until=150,
-                             recall_at=150 + lead)
-    with pytest.raises(ConfigError, match=f"recall_at {150 + lead} comes before the first lead reaches the goal"):
+    early = TrajectoryLeader(
+        goal=(54, 4), step_cells=20, dwell=40, rule="exact", hold_goal_until=150, recall_at=150 + lead
+    )
+    # the recall's wait on the goal (segment 2) would begin after the step it is to end at
+    with pytest.raises(
+        ConfigError,
+        match=f"segment 2 of schedule 'goal-straight' holds until step {150 + lead} but "
+        f"begins at step {150 + lead} .*; allowed: until > {150 + lead}",
+    ):
         early.reset(env_config=PAPER)
     with pytest.raises((ConfigError, ValueError), match="recall_at goes with hold_goal_until"):
         TrajectoryLeader(goal=(54, 4), recall_at=300)
@@ -353,9 +366,7 @@ def test_evaluate_leader_reports_the_crossing_metrics() -> None:
     assert result["crossed_mean"] > 3 and len(result["crossed"]) == 4
     assert result == evaluate_leader(leader, zone_seekers, PAPER, episodes=4, steps=600, seed=0)
     none = evaluate_leader(NoLeader(), zone_seekers, PAPER, episodes=2, steps=50, crossed_region=None)
-    assert (
-        none["with_zone_mean"] == 0.0 and none["crossed_mean"] == 0.0 and none["first_crossing_mean"] is None
-    )
+    assert none["with_zone_mean"] == 0.0 and none["crossed_mean"] == 0.0 and none["first_crossing_mean"] is None
 
 
 def test_rollout_sets_each_envs_own_zone() -> None:
@@ -492,9 +503,7 @@ def test_cem_on_food_d37_beats_the_paper_trajectories() -> None:
     """Slow: 8 generations x 16 candidates x 2 episodes of 600 steps, then 16 evaluation episodes."""
     config = CrossingConfig(episode_length=600)
     cem = CEMConfig(generations=8, population=16, episodes_per_candidate=2, final_episodes=16, seed=0)
-    result = train_feedback_leader(
-        config, zone_seekers, cem, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
-    )
+    result = train_feedback_leader(config, zone_seekers, cem, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION)
     assert result.final_score > result.initial_score + 1.0  # seed 0 gives 8.13 -> 11.00
     best_paper = max(  # each trajectory at its own evaluation length (900 / 700 / 600 steps)
         evaluate_leader(leader, zone_seekers, config, 16, leader.length, seed=0)["crossed_mean"]
@@ -509,8 +518,6 @@ def test_drone_leader_learns_with_reinforce_on_food_d37() -> None:
     """Slow: 40 iterations of 16 episodes of 600 steps."""
     config = CrossingConfig(episode_length=600)
     settings = DroneTrainConfig(iterations=40, num_envs=16, final_episodes=16, seed=0)
-    result = train_drone_leader(
-        config, zone_seekers, settings, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION
-    )
+    result = train_drone_leader(config, zone_seekers, settings, goal=(54, 4), crossed_region=PAPER_CROSSED_REGION)
     first = np.mean([h["score_mean"] for h in result.history[:4]])
     assert result.final_eval["score_mean"] > first + 2.0  # seed 0 gives 4.5 -> 8.9 (crossed 8.3)
