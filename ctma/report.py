@@ -9,25 +9,34 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ctma.eval.metrics import plus_minus
-from ctma.games.crossing.config import CrossingConfig
+from ctma.eval.metrics import game_metric, plus_minus
+from ctma.eval.protocol import CROSSED_INFO, SuccessInfo
+from ctma.games.crossing.config import CROSSED, CrossingConfig
+from ctma.sims.protocol import takes_region
 
 if TYPE_CHECKING:
     from ctma.pipeline.config import PipelineConfig
     from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
 
 
-def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None, num_agents: int = 10) -> str:
-    """A markdown table of evaluation rows (crossed and apples per agent with 95% CIs).
+def results_table(
+    rows: dict[str, dict[str, Any]],
+    highlight: str | None = None,
+    num_agents: int = 10,
+    success: SuccessInfo = CROSSED_INFO,
+) -> str:
+    """A markdown table of evaluation rows (the success metric and apples per agent with 95% CIs).
 
     Args:
-        rows: Evaluation rows by team label.
+        rows: Evaluation rows by team label (their ``crossed_*`` values count the game's success metric).
         highlight: The label of the row shown in bold.
-        num_agents: The team's size, printed in the crossed column's header (10: the Crossing's team, which
+        num_agents: The team's size, printed in a latched metric's header (10: the Crossing's team, which
             the demo's and the paper's tables show; the pipeline's report passes its game's).
+        success: The game's success metric, named in the headers (default the Crossing's, agents crossed).
     """
     lines = [
-        f"| Team | Agents crossed (of {num_agents}) | Apples per agent | Steps to first crossing | Episodes |",
+        f"| Team | {success.header(num_agents)} | Apples per agent | Steps to first {first_words(success)} "
+        "| Episodes |",
         "|---|---:|---:|---:|---:|",
     ]
     for name, row in rows.items():
@@ -39,6 +48,23 @@ def results_table(rows: dict[str, dict[str, Any]], highlight: str | None = None,
             f"{'—' if first is None else f'{first:.0f}'} | {row['episodes']} × {row['steps']} |"
         )
     return "\n".join(lines)
+
+
+def first_words(success: SuccessInfo) -> str:
+    """What the first-step column counts the steps to: the Crossing's ``crossing``, else the metric's key."""
+    return "crossing" if success.name == CROSSED else f"`{success.name}`"
+
+
+def success_words(config: PipelineConfig) -> tuple[SuccessInfo, str]:
+    """The pipeline's success metric (its game's, over its ``crossed_region`` when the game counts inside a
+    region) and the report's sentence defining it."""
+    metric = game_metric(config.game, config.crossed_region)
+    assert metric is not None  # a pipeline always names a crossed region
+    info = SuccessInfo.of(metric)
+    if takes_region(config.game):
+        return info, f"{info.name.capitalize()} = ate an apple in region {config.crossed_region}."
+    how = "each agent counted once per episode" if info.latch else "summed over the episode's steps and agents"
+    return info, f"Success = {info.label} (`{info.name}`, {how})."
 
 
 def read_curve(metrics_csv: Path, column: str) -> tuple[np.ndarray, np.ndarray]:
@@ -197,23 +223,23 @@ def window_words(scout: ScoutResult) -> str:
 
 def pipeline_report(data: PipelineReport) -> str:
     """The markdown report of a pipeline run: its numbers, sizes and role names are the config's and the
-    steps' own (the game's team size, the problem's window, the strategist's name, each learner's method and
-    unit), so a game that is not the Crossing gets a report in its own terms."""
+    steps' own (the game's success metric and team size, the problem's window, the strategist's name, each
+    learner's method and unit), so a game that is not the Crossing gets a report in its own terms."""
     config, scout, leaders, strategist = data.config, data.scout, data.leaders, data.strategist
     curves, gif = data.curves, data.gif
     goal = list(scout.goal) if scout.goal is not None else None
     num_agents = int(config.game.num_agents)
+    success, defined = success_words(config)
     rules = getattr(config.game, "rules", config.game.vec_sim_id)  # a game without rule sets: its sim's id
     lines = [
         f"# CTMA pipeline report: {config.name}",
         "",
         f"Actual game: {game_line(config.game)}, rules "
-        f"`{rules if isinstance(rules, str) else 'custom'}`, seed {config.seed}. "
-        f"Crossed = ate an apple in region {config.crossed_region}.",
+        f"`{rules if isinstance(rules, str) else 'custom'}`, seed {config.seed}. {defined}",
         "",
         "## The team against the temperature baseline (same evaluation episodes)",
         "",
-        results_table(data.rows, highlight=data.team, num_agents=num_agents),
+        results_table(data.rows, highlight=data.team, num_agents=num_agents, success=success),
         "",
         f"Means with 95% t confidence intervals over episodes. The temperature baseline is "
         f"{baseline_team(config)} trained in the actual game for {config.baseline.episodes} episodes of "
@@ -231,7 +257,7 @@ def pipeline_report(data: PipelineReport) -> str:
     ]
     leader_rows = {name: row.model_dump() for name, row in leaders.leaders.items()}
     if leader_rows:
-        lines += [results_table(leader_rows, num_agents=num_agents), ""]
+        lines += [results_table(leader_rows, num_agents=num_agents, success=success), ""]
         for name, row in leaders.leaders.items():
             if row.training is not None:
                 t = row.training
@@ -261,14 +287,15 @@ def pipeline_report(data: PipelineReport) -> str:
     lines.append("")
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
+    playing = "## The team crossing" if success.name == CROSSED else "## The team playing"
     if gif is not None:
-        lines += ["## The team crossing", "", f"![team]({gif.name})", ""]
+        lines += [playing, "", f"![team]({gif.name})", ""]
     elif config.evaluation.gif:
         from ctma.sims.protocol import make_vec_sim
 
         reason = gif_skipped(make_vec_sim(config.game, 1))
         if reason is not None:
-            lines += ["## The team crossing", "", f"No GIF: {reason}.", ""]
+            lines += [playing, "", f"No GIF: {reason}.", ""]
     return "\n".join(lines) + "\n"
 
 

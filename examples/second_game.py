@@ -52,7 +52,7 @@ from ctma.roles.trainable import LearnedStrategist, StrategistLesson, Strategist
 from ctma.roles.world import Cell as Known
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem, open_field, perceived_map
 from ctma.sims.paths import KnownMap, breadth_first, plan_path
-from ctma.sims.protocol import Zone, make_vec_sim, register_game_config
+from ctma.sims.protocol import SuccessMetric, Zone, make_vec_sim, register_game_config
 from ctma.sims.zones import ZoneScheduleConfig
 
 HERE = Path(__file__).resolve().parent
@@ -166,6 +166,11 @@ class GatheringConfig(StrictModel):
     def view_depth(self) -> int:
         """The view window's height."""
         return self.view
+
+    def success_metric(self) -> SuccessMetric:
+        """Gathering's success: the agents that took part in collecting a gem in the episode (latched: each
+        counts once, a count of the team)."""
+        return SuccessMetric("gathered", "agents gathered", True, lambda events: events.ate)
 
 
 @dataclass

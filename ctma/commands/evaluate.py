@@ -19,7 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, help="episodes per case (default: the protocol's, 30)")
     parser.add_argument("--temperature", type=float, help="sampling temperature (default: the checkpoint's)")
     parser.add_argument("--seed", type=int, help="team form: the evaluation seed (default: the team's own)")
-    parser.add_argument("--json", metavar="FILE", help="team form: write crossed_mean, apples_per_agent_mean, CIs")
+    parser.add_argument("--json", metavar="FILE", help="team form: write crossed_mean (the game's success metric), "
+                        "apples_per_agent_mean, CIs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     from ctma.commands.run import add_device_argument
 
@@ -57,7 +58,8 @@ def evaluate_with_progress(
     progress: bool = True,
     device: str = "cpu",
 ) -> None:
-    """Evaluate checkpoints of a run, one progress bar per evaluated run, and print each report."""
+    """Evaluate checkpoints of a run, one progress bar per evaluated run, and print each report (its success
+    column is the game's metric, :attr:`ctma.eval.protocol.EvalReport.success`)."""
     from ctma.progress import ProgressDisplay
     from ctma.training.run import evaluate_checkpoint
 

@@ -21,7 +21,7 @@ from pydantic import Field
 
 from ctma.config import StrictModel, coerce
 from ctma.eval.episodes import EpisodeStep, ZoneLeader, play_episodes
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci
+from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, game_metric, mean_ci
 from ctma.games.crossing.config import CrossingConfig
 from ctma.seeding import derive_seed
 from ctma.sims.protocol import Actor, GameConfig, Zone, make_vec_sim, zone_of_row
@@ -176,7 +176,9 @@ def rollout_leader(
     actor = follower_for(follower, num_envs, derive_seed(seed, "follower"))
     N = config.num_agents
     region = crossed_region if crossed_region is not None else ((0, 0), (1, 1))
-    metrics = EpisodeMetrics(num_envs, N, region)
+    # "crossed" is the game's success metric (the Crossing's: agents crossed in the region); None: none counts.
+    metric = game_metric(config, crossed_region)
+    metrics = EpisodeMetrics(num_envs, N, region, metric=metric)
     first = np.full(num_envs, np.nan)
     majority = np.full(num_envs, np.nan)
     with_zone = np.zeros(num_envs)
@@ -187,15 +189,16 @@ def rollout_leader(
         metrics.update(step.result.rewards, events)
         assert step.zones is not None  # the leader set them
         with_zone += followers_with_zone(step.zones, events, 1) / N
-        if crossed_region is not None:
-            crossed = metrics.crossed()
+        if metric is not None:
+            crossed = metrics.success()
             first = np.where(np.isnan(first) & (crossed > 0), step.frame + 1, first)
-            majority = np.where(np.isnan(majority) & (crossed > N / 2), step.frame + 1, majority)
+            if metric.latch:  # a majority of agents: a count of agents only
+                majority = np.where(np.isnan(majority) & (crossed > N / 2), step.frame + 1, majority)
         if on_step is not None:
             on_step(env, step)
 
     play_episodes(env, actor, steps, zones=leader.zone_array, on_step=watch, actor_name="follower actor")
-    crossed = metrics.crossed() if crossed_region is not None else np.zeros(num_envs, dtype=np.int64)
+    crossed = metrics.success() if metric is not None else np.zeros(num_envs, dtype=np.int64)
     return LeaderRollout(
         crossed=crossed,
         apples_per_agent=metrics.apples_per_agent(),

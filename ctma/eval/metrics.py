@@ -1,6 +1,9 @@
-"""Episode metrics of the Crossing and confidence intervals.
+"""Episode metrics: the game's success metric, food per agent, and confidence intervals.
 
-The paper's two numbers (docs/crossing.md, "How the original evaluated"):
+:class:`EpisodeMetrics` counts the success metric a game declares (:class:`~ctma.sims.protocol.SuccessMetric`,
+read by :func:`game_metric`): latched (each agent once per episode, a count "of N") or summed over the
+episode's steps. The Crossing's is the paper's *agents crossed*; with the food eaten, the paper's two numbers
+(docs/crossing.md, "How the original evaluated"):
 
 * **Agents crossed** — per episode, the number of agents that ate at least one apple inside the crossed
   region. The original tested *padded* x > 50, i.e. map x >= 31 on food_d37: any pile-2 apple counts, no
@@ -9,6 +12,9 @@ The paper's two numbers (docs/crossing.md, "How the original evaluated"):
 * **Apples per agent** — apples eaten in the episode summed over agents, divided by the number of agents.
   Apples are counted from ``events.ate`` (not from rewards), so river penalties never enter.
 
+``crossed()`` and ``crossed_agents()`` keep counting the crossed region whatever the game; ``success()`` is the
+game's metric (for the Crossing the same numbers).
+
 :func:`mean_ci` gives a mean and the half-width of its t-distribution confidence interval without scipy.
 """
 
@@ -16,12 +22,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from ctma.games.crossing.config import PAPER_CROSSED_REGION
-from ctma.games.crossing.types import CrossingEvents
-from ctma.sims.protocol import Zone
+from ctma.games.crossing.config import CROSSED, CROSSED_LABEL, PAPER_CROSSED_REGION
+from ctma.sims.protocol import SuccessMetric, Zone, ate_inside, success_metric, takes_region
 
 
 def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
@@ -31,6 +37,20 @@ def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
     return (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
 
 
+def game_metric(game: Any, crossed_region: Zone | None = PAPER_CROSSED_REGION) -> SuccessMetric | None:
+    """The success metric the episode metrics count for ``game``: the one it declares
+    (:func:`ctma.sims.protocol.success_metric`), handed ``crossed_region`` when it counts inside a region (the
+    Crossing's).
+
+    Returns:
+        The metric; ``None`` when the game counts inside a region and ``crossed_region`` is ``None`` (no rich
+        region: nobody can cross).
+    """
+    if crossed_region is None and takes_region(game):
+        return None
+    return success_metric(game, region=crossed_region)
+
+
 class EpisodeMetrics:
     """Accumulates one episode per env from each step's env rewards and events.
 
@@ -38,15 +58,23 @@ class EpisodeMetrics:
         num_envs: E, the number of envs stepped together.
         num_agents: N, agents per env.
         crossed_region: Zone ((x, y), (w, h)) in map coordinates; eating inside it counts as crossing.
+        metric: The game's success metric (:func:`game_metric`); default the Crossing's, agents crossed in
+            ``crossed_region``.
 
     Example:
-        >>> metrics = EpisodeMetrics(num_envs, num_agents)            # doctest: +SKIP
+        >>> metrics = EpisodeMetrics(num_envs, num_agents, metric=game_metric(game))  # doctest: +SKIP
         >>> for _ in range(steps):                                    # doctest: +SKIP
         ...     step = env.step(actor(obs)); metrics.update(step.rewards, step.events)
-        >>> metrics.crossed(), metrics.apples_per_agent()             # doctest: +SKIP
+        >>> metrics.success(), metrics.apples_per_agent()             # doctest: +SKIP
     """
 
-    def __init__(self, num_envs: int, num_agents: int, crossed_region: Zone = PAPER_CROSSED_REGION) -> None:
+    def __init__(
+        self,
+        num_envs: int,
+        num_agents: int,
+        crossed_region: Zone = PAPER_CROSSED_REGION,
+        metric: SuccessMetric | None = None,
+    ) -> None:
         if num_envs < 1 or num_agents < 1:
             raise ValueError(f"num_envs and num_agents must be >= 1, got {num_envs} and {num_agents}")
         (x, y), (w, h) = crossed_region
@@ -55,7 +83,22 @@ class EpisodeMetrics:
         self.num_envs = int(num_envs)
         self.num_agents = int(num_agents)
         self.crossed_region: Zone = ((int(x), int(y)), (int(w), int(h)))
+        crossed = ate_inside(self.crossed_region, CROSSED, CROSSED_LABEL)
+        self.metric: SuccessMetric = crossed if metric is None else metric
+        """The success metric :meth:`success` counts."""
+        # The Crossing's metric over this region is the crossed count itself: counted once, not twice.
+        self._success_is_crossed = self.metric == crossed
         self.reset()
+
+    @property
+    def success_name(self) -> str:
+        """The success metric's key (``"crossed"``)."""
+        return self.metric.name
+
+    @property
+    def success_label(self) -> str:
+        """How reports print the success metric (``"agents crossed"``)."""
+        return self.metric.label
 
     def reset(self) -> None:
         """Forget everything: start a new episode in every env."""
@@ -64,26 +107,45 @@ class EpisodeMetrics:
         self._crossed = np.zeros(shape, dtype=bool)
         self._apples = np.zeros(shape, dtype=np.int64)
         self._env_reward = np.zeros(shape, dtype=np.float64)
+        self._success: np.ndarray = np.zeros(shape, dtype=bool if self.metric.latch else np.int64)
 
-    def update(self, rewards: np.ndarray, events: CrossingEvents) -> None:
+    def update(self, rewards: np.ndarray, events: Any) -> None:
         """Add one step.
 
         Args:
             rewards: Env rewards (E, N) (or (N,) when num_envs is 1).
-            events: The step's events; ``ate`` (E, N) and ``position`` (E, N, 2) in map coordinates.
+            events: The step's events; ``ate`` (E, N) and ``position`` (E, N, 2) in map coordinates, and
+                what the success metric's ``hits`` reads.
 
         Raises:
-            ValueError: If the shapes do not match (E, N).
+            ValueError: If the shapes do not match (E, N), or the metric's hits are not bool or numbers.
         """
         shape = (self.num_envs, self.num_agents)
         rewards = self._shaped(np.asarray(rewards), shape, "rewards")
         ate = self._shaped(np.asarray(events.ate, dtype=bool), shape, "events.ate")
         position = self._shaped(np.asarray(events.position), (*shape, 2), "events.position")
         inside = in_region(position, self.crossed_region)
-        self._crossed |= ate & inside
+        crossed_now = ate & inside
+        self._crossed |= crossed_now
         self._apples += ate
         self._env_reward += rewards
+        self._count_success(crossed_now if self._success_is_crossed else self._hits(events))
         self.steps += 1
+
+    def _hits(self, events: Any) -> np.ndarray:
+        what = f"hits of success metric {self.metric.name!r}"
+        hits = self._shaped(np.asarray(self.metric.hits(events)), (self.num_envs, self.num_agents), what)
+        if hits.dtype.kind not in "biuf":
+            raise ValueError(f"{what} must be bool or numbers, got dtype {hits.dtype}")
+        return hits
+
+    def _count_success(self, hits: np.ndarray) -> None:
+        if self.metric.latch:
+            self._success |= hits.astype(bool)
+        elif hits.dtype.kind in "biu" and self._success.dtype.kind == "i":
+            self._success += hits.astype(np.int64)
+        else:  # a metric of real numbers: its sums are floats from the first such step on
+            self._success = self._success + hits.astype(np.float64)
 
     def _shaped(self, array: np.ndarray, shape: tuple[int, ...], what: str) -> np.ndarray:
         # A single env may hand in arrays without the env axis (the reference implementation does).
@@ -98,6 +160,11 @@ class EpisodeMetrics:
         """Bool (E, N): the agent ate at least one apple inside the crossed region."""
         return self._crossed.copy()
 
+    def success_agents(self) -> np.ndarray:
+        """(E, N): each agent's success metric, bool for a latched one (it held at some step), else its
+        hits summed over the steps (int, or float for a metric of real numbers)."""
+        return self._success.copy()
+
     def apples_eaten(self) -> np.ndarray:
         """Int (E, N): apples eaten by each agent."""
         return self._apples.copy()
@@ -110,6 +177,11 @@ class EpisodeMetrics:
     def crossed(self) -> np.ndarray:
         """Int (E,): agents crossed in each env's episode."""
         return self._crossed.sum(axis=-1)
+
+    def success(self) -> np.ndarray:
+        """(E,): the success metric of each env's episode: the agents it held for (int, of ``num_agents``) for
+        a latched metric, else its hits summed over steps and agents. The Crossing's equals :meth:`crossed`."""
+        return self._success.sum(axis=-1)
 
     def apples_per_agent(self) -> np.ndarray:
         """Float (E,): apples eaten in each env's episode, summed over agents, divided by num_agents."""

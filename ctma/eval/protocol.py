@@ -16,7 +16,9 @@ actor or an *actor factory* ``factory(case_name, num_envs) -> actor``, called on
 get a fresh actor seeded with :func:`case_seed`.
 
 The report holds, per case, the paper's two numbers with 95% t confidence intervals over episodes and the
-per-episode values; :func:`aggregate` forms the paper's aggregate rows (Tables 6 and 7: the mean of the
+per-episode values: the game's success metric (:func:`ctma.eval.metrics.game_metric`; the Crossing's, agents
+crossed in ``crossed_region``), kept in the ``crossed`` fields and named by :attr:`EvalReport.success`, and the
+apples (food) per agent; :func:`aggregate` forms the paper's aggregate rows (Tables 6 and 7: the mean of the
 per-case means over trajectories and training settings).
 """
 
@@ -30,15 +32,15 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, SerializerFunctionWrapHandler, field_validator, model_serializer, model_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci, plus_minus
-from ctma.games.crossing.config import CrossingConfig
+from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, game_metric, mean_ci, plus_minus
+from ctma.games.crossing.config import CROSSED, CROSSED_LABEL, CrossingConfig
 from ctma.seeding import derive_seed
-from ctma.sims.protocol import Actor, Zone, make_vec_sim
+from ctma.sims.protocol import Actor, SuccessMetric, Zone, make_vec_sim
 from ctma.sims.zones import (
     PAPER_TRAJECTORY_NAMES,
     NoZone,
@@ -125,8 +127,36 @@ class EvalProtocolConfig(StrictModel):
         return cls(kind="followers", **overrides)
 
 
+class SuccessInfo(StrictModel):
+    """A success metric as results record it: what their ``crossed`` fields count
+    (:class:`~ctma.sims.protocol.SuccessMetric` without its ``hits``)."""
+
+    name: str = Field(CROSSED, description="the metric's key (the Crossing's: crossed)")
+    label: str = Field(CROSSED_LABEL, description="how reports print it")
+    latch: bool = Field(True, description="each agent counted once per episode (a count of agents), else summed")
+
+    @classmethod
+    def of(cls, metric: SuccessMetric) -> SuccessInfo:
+        """The record of a game's metric."""
+        return cls(name=metric.name, label=metric.label, latch=bool(metric.latch))
+
+    def header(self, num_agents: int | None = None) -> str:
+        """The metric's column header, capitalised: ``Agents crossed (of 10)`` (``of N`` for a latched metric
+        when the team size is given)."""
+        size = f" (of {num_agents})" if self.latch and num_agents is not None else ""
+        return f"{self.label[:1].upper()}{self.label[1:]}{size}"
+
+
+CROSSED_INFO = SuccessInfo()
+"""The Crossing's metric, agents crossed: what a report without a ``success`` record counts."""
+
+
 class CaseResult(StrictModel):
-    """One case (a trajectory or the baseline): the paper's numbers over its episodes."""
+    """One case (a trajectory or the baseline): the paper's numbers over its episodes.
+
+    The ``crossed`` fields hold the game's success metric (:attr:`EvalReport.success` names it; the Crossing's
+    is agents crossed): :attr:`success_mean` and :attr:`success` read them under the generic name.
+    """
 
     case: str
     episodes: int
@@ -138,25 +168,44 @@ class CaseResult(StrictModel):
     )
     apples_per_agent_mean: float
     apples_per_agent_ci: float | None = None
-    crossed: list[int] = Field(description="agents crossed, per episode")
+    crossed: list[int | float] = Field(
+        description="the success metric per episode (agents crossed; a summed metric of real numbers: floats)"
+    )
     apples_per_agent: list[float] = Field(description="apples per agent, per episode")
     env_reward_per_agent: list[float] = Field(description="env reward per agent, per episode")
     seed: int | None = Field(None, description="the case's seed, case_seed(protocol.seed, case)")
     seconds: float = Field(0.0, description="wall time of the case")
+
+    @property
+    def success_mean(self) -> float:
+        """The success metric's mean over the episodes (``crossed_mean``)."""
+        return self.crossed_mean
+
+    @property
+    def success_ci(self) -> float | None:
+        """Its confidence half-width (``crossed_ci``)."""
+        return self.crossed_ci
+
+    @property
+    def success(self) -> list[int | float]:
+        """The success metric per episode (``crossed``)."""
+        return self.crossed
 
     @classmethod
     def from_episodes(
         cls,
         case: str,
         steps: int,
-        crossed: Sequence[int],
+        crossed: Sequence[int | float],
         apples_per_agent: Sequence[float],
         env_reward_per_agent: Sequence[float] | None = None,
         confidence: float = 0.95,
         seed: int | None = None,
         seconds: float = 0.0,
     ) -> CaseResult:
-        """Build a result from per-episode values, computing the means and confidence intervals."""
+        """Build a result from per-episode values, computing the means and confidence intervals.
+
+        ``crossed`` is the success metric per episode (whole numbers are kept as ints)."""
         crossed_mean, crossed_ci = mean_ci(crossed, confidence)
         apples_mean, apples_ci = mean_ci(apples_per_agent, confidence)
         return cls(
@@ -168,7 +217,7 @@ class CaseResult(StrictModel):
             crossed_ci=_finite_or_none(crossed_ci),
             apples_per_agent_mean=apples_mean,
             apples_per_agent_ci=_finite_or_none(apples_ci),
-            crossed=[int(v) for v in crossed],
+            crossed=[_whole_or_float(v) for v in crossed],
             apples_per_agent=[float(v) for v in apples_per_agent],
             env_reward_per_agent=[
                 float(v) for v in (apples_per_agent if env_reward_per_agent is None else env_reward_per_agent)
@@ -187,6 +236,8 @@ class EvalReport(StrictModel):
         protocol: The protocol that produced it.
         cases: One result per case, in run order.
         meta: Free JSON-compatible extras (temperature, checkpoint episode, ...).
+        success: The game's success metric the cases' ``crossed`` fields count (default the Crossing's, agents
+            crossed: left out of the JSON then, so the Crossing's reports keep their bytes).
     """
 
     kind: str
@@ -194,6 +245,14 @@ class EvalReport(StrictModel):
     protocol: EvalProtocolConfig
     cases: list[CaseResult]
     meta: dict[str, Any] = Field(default_factory=dict)
+    success: SuccessInfo = Field(default_factory=SuccessInfo, description="the metric the crossed fields count")
+
+    @model_serializer(mode="wrap")
+    def _crossed_is_implied(self, handler: SerializerFunctionWrapHandler) -> Any:
+        data = handler(self)
+        if isinstance(data, dict) and self.success == CROSSED_INFO:
+            data.pop("success", None)  # the Crossing's reports read (and hash) as before the field
+        return data
 
     def case(self, name: str) -> CaseResult:
         """The result of case ``name``.
@@ -253,7 +312,7 @@ class EvalReport(StrictModel):
         if title or self.label:
             lines += [f"### {title or self.label}", ""]
         lines += [
-            f"| case | episodes | steps | agents crossed (± {level}% CI) "
+            f"| case | episodes | steps | {self.success.label} (± {level}% CI) "
             f"| apples per agent (± {level}% CI) |",
             "|---|---:|---:|---:|---:|",
         ]
@@ -317,9 +376,10 @@ def aggregate(
     )
 
 
-def aggregate_markdown(rows: Sequence[AggregateRow], digits: int = 2) -> str:
-    """A markdown table of aggregate rows (the paper's Tables 6 / 7 layout)."""
-    lines = ["| setting | agents crossed | apples per agent | cases |", "|---|---:|---:|---:|"]
+def aggregate_markdown(rows: Sequence[AggregateRow], digits: int = 2, success: SuccessInfo = CROSSED_INFO) -> str:
+    """A markdown table of aggregate rows (the paper's Tables 6 / 7 layout); ``success`` names the metric the
+    rows' ``crossed`` averages (the reports' :attr:`EvalReport.success`)."""
+    lines = [f"| setting | {success.label} | apples per agent | cases |", "|---|---:|---:|---:|"]
     for row in rows:
         lines.append(
             f"| {row.name} | {row.crossed:.{digits}f} | {row.apples_per_agent:.{digits}f} | {row.num_cases} |"
@@ -395,6 +455,8 @@ def evaluate(
             f"zone_team {protocol.zone_team} out of range: the game has {env_config.num_teams} team(s)"
         )
     is_factory = _looks_like_factory(actor_or_factory) if factory is None else factory
+    metric = game_metric(env_config, protocol.crossed_region)
+    assert metric is not None  # the protocol always names a crossed region
     grid = env_config.grid
     schedules = protocol_cases(protocol, map_size=(grid.width, grid.height))
     case_steps = [protocol.steps or schedule.length or BASELINE_STEPS for schedule in schedules]
@@ -425,12 +487,14 @@ def evaluate(
             seed=case_seed(protocol.seed, schedule.name),
             env_factory=env_factory,
             on_step=on_step,
+            metric=metric,
         )
         results.append(result)
         if on_case is not None:
             on_case(result)
     return EvalReport(
-        kind=protocol.kind, label=label, protocol=protocol, cases=results, meta=dict(meta or {})
+        kind=protocol.kind, label=label, protocol=protocol, cases=results, meta=dict(meta or {}),
+        success=SuccessInfo.of(metric),
     )
 
 
@@ -446,15 +510,19 @@ def run_case(
     seed: int | None = None,
     env_factory: EnvFactory | None = None,
     on_step: Callable[[int], None] | None = None,
+    metric: SuccessMetric | None = None,
 ) -> CaseResult:
     """Play ``episodes`` episodes of ``steps`` steps as one batch, the zone following ``schedule``.
 
-    ``on_step(frame)`` is called after each step (progress reporting).
+    ``on_step(frame)`` is called after each step (progress reporting). The result's ``crossed`` fields count
+    ``metric`` (default: the game's, :func:`~ctma.eval.metrics.game_metric` over ``crossed_region``).
     """
     start = time.perf_counter()
     config = type(env_config)(**{**env_config.model_dump(), "episode_length": steps})  # any game config
     env = _default_env_factory(episodes, config) if env_factory is None else env_factory(episodes, config)
-    metrics = EpisodeMetrics(episodes, config.num_agents, crossed_region)
+    if metric is None:
+        metric = game_metric(config, crossed_region)
+    metrics = EpisodeMetrics(episodes, config.num_agents, crossed_region, metric=metric)
 
     def watch(step: EpisodeStep) -> None:
         metrics.update(step.result.rewards, step.result.events)
@@ -468,7 +536,7 @@ def run_case(
     return CaseResult.from_episodes(
         schedule.name,
         steps,
-        crossed=metrics.crossed().tolist(),
+        crossed=metrics.success().tolist(),
         apples_per_agent=metrics.apples_per_agent().tolist(),
         env_reward_per_agent=metrics.env_reward_per_agent().tolist(),
         confidence=confidence,
@@ -506,6 +574,12 @@ def _looks_like_factory(obj: Callable[..., Any]) -> bool:
     return len(required) >= 2
 
 
+def _whole_or_float(value: float) -> int | float:
+    # A count stays an int (the JSON keeps its bytes); a summed metric of real numbers keeps its fractions.
+    number = float(value)
+    return int(number) if number.is_integer() else number
+
+
 def _finite_or_none(value: float) -> float | None:
     return None if math.isnan(value) else float(value)
 
@@ -514,6 +588,7 @@ __all__ = [
     "Actor",
     "ActorFactory",
     "AggregateRow",
+    "CROSSED_INFO",
     "CaseResult",
     "EvalProtocolConfig",
     "EvalReport",
@@ -523,4 +598,5 @@ __all__ = [
     "evaluate",
     "protocol_cases",
     "run_case",
+    "SuccessInfo",
 ]

@@ -56,14 +56,21 @@ class FollowersResult(StepResult):
 
 
 class TeamScore(BaseModel):
-    """A team's scores over evaluation episodes (means with 95% t confidence half-widths)."""
+    """A team's scores over evaluation episodes (means with 95% t confidence half-widths).
 
-    crossed_mean: float
+    The ``crossed`` and ``crossing`` fields count the game's success metric
+    (:func:`ctma.eval.metrics.game_metric`; the Crossing's is agents crossed): the report names it by its
+    label (:func:`ctma.report.success_words`).
+    """
+
+    crossed_mean: float = Field(description="the success metric's mean (the Crossing's: agents crossed)")
     crossed_ci: float | None
     apples_per_agent_mean: float
     apples_per_agent_ci: float | None
-    first_crossing_mean: float | None
-    majority_crossing_mean: float | None
+    first_crossing_mean: float | None = Field(description="mean first step the success metric held")
+    majority_crossing_mean: float | None = Field(
+        description="mean first step a latched metric held for a majority of agents (None: a summed metric)"
+    )
     episodes: int
     steps: int
 
@@ -73,7 +80,7 @@ class LeaderScoreRow(TeamScore):
 
     score_mean: float
     score_ci: float | None
-    episodes_with_crossing: int
+    episodes_with_crossing: int = Field(description="episodes in which the success metric held at some step")
     with_zone_mean: float
     training: LeaderTraining | None = None
 
@@ -105,7 +112,8 @@ class StrategistResult(StepResult):
 
 
 class EvaluateResult(StepResult):
-    """Step 5: the chosen team against the temperature baseline on the actual game."""
+    """Step 5: the chosen team against the temperature baseline on the actual game (``*_crossed``: the game's
+    success metric, as in :class:`TeamScore`)."""
 
     team: str
     team_crossed: float

@@ -15,6 +15,10 @@ pipeline) talks to a game through the types of this module, never through one ga
   (:func:`game_shapes` reads and checks them; each game declares its own, the library has no default).
 * :func:`make_vec_sim` — builds a config's batched sim through :mod:`ctma.registry`, so that code above the
   sims never names a game's engine class.
+* :class:`SuccessMetric` — what a game counts as its team's success, the number its evaluations and reports
+  print beside food per agent (the Crossing's: agents crossed). A game config declares it with a method
+  ``success_metric(self) -> SuccessMetric``; :func:`success_metric` reads it (a game that declares none gets
+  :data:`FOOD_EATEN`, the protocol's ``ate`` summed over the episode).
 * :data:`Actor` — how a policy drives a sim: ``actor(observations) -> actions (E, N) int``.
 * Zone rows: an int ``(x, y, w, h)`` row per env (``w = 0``: no zone) is how leaders hand out zones
   (:func:`zone_of_row`, :func:`row_of_zone`).
@@ -25,6 +29,8 @@ is another, with its own rules, observations and events.
 
 from __future__ import annotations
 
+import inspect
+import keyword
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -325,6 +331,152 @@ def as_game_config(value: Any, context: Any = None) -> Any:
     raise ValueError(f"a game config must be a mapping of its fields, got {type(value).__name__}")
 
 
+# ---------------------------------------------------------------------- the success metric
+
+
+@dataclass(frozen=True)
+class SuccessMetric:
+    """What a game counts as its team's success: the number evaluations and reports print beside food per agent.
+
+    A game config declares it with a method ``success_metric(self) -> SuccessMetric`` (read by
+    :func:`success_metric`); the episode metrics (:class:`ctma.eval.metrics.EpisodeMetrics`) count it.
+
+    Attributes:
+        name: Its short key in results (``"crossed"``, ``"caught"``): a Python identifier.
+        label: How reports print it (``"agents crossed"``), lower case: a table's header capitalises it.
+        latch: True: each agent counts once per episode, from the first step it holds (an episode's value is a
+            count of agents, "of N"); False: its hits are summed over the episode's steps and agents.
+        hits: ``hits(events) -> (E, N)`` bool or numbers: where it holds at one step, read from that step's
+            events (a latched metric holds where the value is non-zero).
+
+    Example:
+        >>> SuccessMetric("caught", "evaders caught", False, lambda events: events.caught)  # doctest: +SKIP
+    """
+
+    name: str
+    label: str
+    latch: bool
+    hits: Callable[[Any], np.ndarray]
+
+
+def _ate(events: Any) -> np.ndarray:
+    return np.asarray(events.ate)
+
+
+FOOD_EATEN = SuccessMetric("ate", "food eaten", False, _ate)
+"""The success metric of a game that declares none: ``ate``, the one count every game reports
+(:class:`SimEvents`), summed over the episode's steps and agents."""
+
+
+@dataclass(frozen=True)
+class AteInside:
+    """``hits``: the agents that eat inside a region this step (``ate`` at a ``position`` inside it).
+
+    Attributes:
+        region: The zone ``((x, y), (w, h))``, in map coordinates.
+    """
+
+    region: Zone
+
+    def __call__(self, events: Any) -> np.ndarray:
+        (rx, ry), (rw, rh) = self.region
+        position = np.asarray(events.position)
+        x, y = position[..., 0], position[..., 1]
+        return np.asarray(events.ate, dtype=bool) & (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
+
+
+def ate_inside(region: Zone, name: str, label: str) -> SuccessMetric:
+    """A latched metric: the agents that ate at least once inside ``region`` in the episode (the Crossing's
+    ``crossed``, over its crossed region).
+
+    Raises:
+        ValueError: If ``region`` is not ``((x, y), (w, h))`` with ``w, h >= 1``.
+    """
+    try:
+        (x, y), (w, h) = region
+    except (TypeError, ValueError):
+        raise ValueError(f"region of metric {name!r} must be ((x, y), (w, h)), got {region!r}") from None
+    if w < 1 or h < 1:
+        raise ValueError(f"region {region!r} of metric {name!r} must have width and height >= 1")
+    return SuccessMetric(name, label, True, AteInside(((int(x), int(y)), (int(w), int(h)))))
+
+
+def takes_region(game: Any) -> bool:
+    """Whether ``game`` counts its success inside a region the run names: its ``success_metric`` takes a
+    ``region`` argument (the Crossing's, the crossed region of the evaluation protocol, training or pipeline
+    config)."""
+    method = getattr(_metric_source(game), "success_metric", None)
+    if not callable(method):
+        return False
+    try:
+        return "region" in inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def success_metric(game: Any, region: Zone | None = None) -> SuccessMetric:
+    """The success metric ``game`` declares (a :class:`GameConfig`, or a :class:`VecSim` and its ``config``).
+
+    A game declares it with a method ``success_metric(self) -> SuccessMetric``. A game that declares none gets
+    :data:`FOOD_EATEN`: ``ate`` summed over the episode, because ``ate`` is the one count the protocol makes
+    every game report (:class:`SimEvents`), and summing it, unlike latching, keeps every helping of food a
+    game rewards.
+
+    Args:
+        game: The game config (or its sim).
+        region: The run's region of a region metric (the ``crossed_region`` of an evaluation protocol, a
+            training or a pipeline config), handed to a game whose ``success_metric`` takes a ``region``
+            argument (:func:`takes_region`; the Crossing's: eating inside it); other games' metrics take none.
+
+    Raises:
+        ValueError: In one line naming the game and what is wrong, for a ``success_metric`` that is not a
+            method or returns no metric with a ``name`` (an identifier), a ``label`` (text), a bool ``latch``
+            and a callable ``hits``.
+    """
+    source = _metric_source(game)
+    game_name = type(source).__name__
+    if not hasattr(source, "success_metric"):
+        return FOOD_EATEN
+    method = source.success_metric
+    if not callable(method):
+        raise ValueError(
+            f"{game_name}.success_metric is a {type(method).__name__}, not a method: declare "
+            "`def success_metric(self) -> SuccessMetric` (ctma.sims.protocol.SuccessMetric)"
+        )
+    metric = method(region=region) if region is not None and takes_region(source) else method()
+    problem = _metric_problem(metric)
+    if problem is not None:
+        raise ValueError(
+            f"{game_name}.success_metric() returned {problem}: a SuccessMetric(name, label, latch, hits) takes "
+            "an identifier name, a text label, a bool latch and a callable hits(events) -> (E, N)"
+        )
+    if isinstance(metric, SuccessMetric):
+        return metric
+    return SuccessMetric(metric.name, metric.label, metric.latch, metric.hits)
+
+
+def _metric_source(game: Any) -> Any:
+    # A sim stands for its config unless it declares the metric itself (as game_shapes reads a sim).
+    config = getattr(game, "config", None)
+    return config if config is not None and not hasattr(game, "success_metric") else game
+
+
+def _metric_problem(metric: Any) -> str | None:
+    """What is wrong with a declared metric (``None``: nothing)."""
+    if not all(hasattr(metric, member) for member in ("name", "label", "latch", "hits")):
+        return f"a {type(metric).__name__}, not a success metric"
+    name, label, latch = metric.name, metric.label, metric.latch
+    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+        return f"name {name!r}, not an identifier"
+    if not isinstance(label, str) or not label.strip():
+        return f"label {label!r}, not a text"
+    if not isinstance(latch, (bool, np.bool_)):
+        return f"latch {latch!r}, not a bool"
+    if not callable(metric.hits):
+        return f"hits {metric.hits!r}, not callable"
+    return None
+
+
 # ---------------------------------------------------------------------- zone rows
 
 
@@ -358,20 +510,26 @@ def row_of_zone(zone: Zone | None) -> np.ndarray:
 
 
 __all__ = [
+    "FOOD_EATEN",
     "Actor",
+    "AteInside",
     "Cell",
     "GameConfig",
     "GameShapes",
     "MapLike",
     "SimEvents",
     "SimStep",
+    "SuccessMetric",
     "VecSim",
     "Zone",
     "as_game_config",
+    "ate_inside",
     "game_config_class",
     "game_shapes",
     "make_vec_sim",
     "register_game_config",
     "row_of_zone",
+    "success_metric",
+    "takes_region",
     "zone_of_row",
 ]

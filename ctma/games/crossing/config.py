@@ -18,12 +18,16 @@ from pydantic import Field, ValidationError, ValidationInfo, field_validator, mo
 
 from ctma.config import StrictModel, config_dir
 from ctma.sims.grid import GridMap, MapError, load_map, shipped_maps
-from ctma.sims.protocol import Zone, check_zone
+from ctma.sims.protocol import SuccessMetric, Zone, ate_inside, check_zone
 
 # Zone and check_zone are the generic geometry of ctma.sims.protocol; re-exported here, where they used to live.
 
 PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
 """The paper's crossed region: map x >= 31 on the 60x20 food_d37 map (the original's "padded x > 50")."""
+CROSSED = "crossed"
+"""The key of the Crossing's success metric (:meth:`CrossingConfig.success_metric`)."""
+CROSSED_LABEL = "agents crossed"
+"""How reports print it."""
 
 UP: Final = 0
 RIGHT: Final = 1
@@ -183,6 +187,17 @@ class CrossingConfig(StrictModel):
     def grid(self) -> GridMap:
         """The parsed map (cached per map source, outside the model so that configs still compare by value)."""
         return _cached_map(self.map)
+
+    def success_metric(self, region: Zone | None = None) -> SuccessMetric:
+        """The Crossing's success metric, the paper's *agents crossed*: latched, an agent counts once it ate an
+        apple inside the crossed region (about eating, not position: reaching the far pile without eating
+        does not count).
+
+        Args:
+            region: The crossed region the run names (an evaluation protocol's, a training or a pipeline
+                config's ``crossed_region``); default :data:`PAPER_CROSSED_REGION`, map x >= 31 of food_d37.
+        """
+        return ate_inside(PAPER_CROSSED_REGION if region is None else region, CROSSED, CROSSED_LABEL)
 
 
 @lru_cache(maxsize=64)
