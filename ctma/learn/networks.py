@@ -429,8 +429,9 @@ class BatchedTeamPolicy(nn.Module):
 
     Members are the agents (of one or several training runs). Without sharing each member has its own network;
     with ``members_per_network = p > 1`` consecutive blocks of p members share one network
-    (``share_parameters`` gives one network for all members). Stacked parameters have a leading network axis
-    of size ``num_networks``.
+    (``share_parameters`` gives one network for all members). ``member_networks`` maps members to networks
+    freely instead (one network per team or per role, of any sizes, in any order). Stacked parameters have a
+    leading network axis of size ``num_networks``.
 
     Args:
         num_members: M, the number of agents the policy acts for.
@@ -442,6 +443,11 @@ class BatchedTeamPolicy(nn.Module):
         share_parameters: One network for all M members.
         members_per_network: Members per shared network (M must be a multiple); ignored if
             ``share_parameters``.
+        member_networks: Instead of both, the network of each member (M ints; the networks ``0..K-1`` each
+            used by at least one member). A mapping that is consecutive blocks of one size is the
+            ``members_per_network`` policy (the same computation); any other (groups of different sizes or
+            interleaved members) gives ``members_per_network = 0`` and evaluates each member's column with
+            its network (:meth:`forward_groups`).
         in_layers, num_actions, view_width, view_depth: Input and output sizes (the paper: 7, 8, 10, 20; a
             trainer takes a game's from :func:`ctma.sims.protocol.game_shapes`). Observations may be packed
             (uint8 for up to 8 layers, int16 / int32 / int64 beyond) or unpacked (see the module doc).
@@ -468,22 +474,32 @@ class BatchedTeamPolicy(nn.Module):
         view_depth: int = VIEW_DEPTH,
         skip_empty_layers: bool = True,
         stable_norm: bool = True,
+        member_networks: Sequence[int] | None = None,
         _init: bool = True,
     ) -> None:
         super().__init__()
         _check_norm(norm)
         if num_members < 1:
             raise ValueError(f"num_members must be >= 1, got {num_members}")
-        if share_parameters:
+        self._member_networks: Tensor | None = None
+        if member_networks is not None:
+            if share_parameters:
+                raise ValueError("give share_parameters or member_networks, not both")
+            members_per_network, self._member_networks = _network_map(member_networks, num_members)
+        elif share_parameters:
             members_per_network = num_members
-        if members_per_network < 1 or num_members % members_per_network:
+        if self._member_networks is None and (members_per_network < 1 or num_members % members_per_network):
             raise ValueError(
                 f"members_per_network ({members_per_network}) must be >= 1 and divide "
                 f"num_members ({num_members})"
             )
         self.num_members = num_members
         self.members_per_network = members_per_network
-        self.num_networks = num_members // members_per_network
+        self.num_networks = (
+            num_members // members_per_network
+            if self._member_networks is None
+            else int(self._member_networks.max()) + 1
+        )
         self.norm_kind: NormKind = norm
         self.in_layers = in_layers
         self.num_actions = num_actions
@@ -531,7 +547,21 @@ class BatchedTeamPolicy(nn.Module):
         """Index of the network that member ``member`` uses."""
         if not 0 <= member < self.num_members:
             raise IndexError(f"member {member} out of range 0..{self.num_members - 1}")
+        if self._member_networks is not None:
+            return int(self._member_networks[member])
         return member // self.members_per_network
+
+    @property
+    def member_networks(self) -> Tensor | None:
+        """int64 (M,): each member's network when they are not consecutive blocks of one size (see the class
+        doc), else None (member m uses network ``m // members_per_network``)."""
+        return self._member_networks
+
+    def member_network_index(self) -> Tensor:
+        """int64 (M,): the network of every member, whatever the mapping."""
+        if self._member_networks is not None:
+            return self._member_networks.clone()
+        return torch.arange(self.num_members) // self.members_per_network
 
     def network_state_dict(self, network: int) -> dict[str, Tensor]:
         """Network ``network``'s parameters as a ``PaperPolicy`` state dict (detached copies)."""
@@ -577,14 +607,28 @@ class BatchedTeamPolicy(nn.Module):
         return policy
 
     def select_networks(
-        self, networks: Sequence[int], members_per_network: int | None = None
+        self,
+        networks: Sequence[int],
+        members_per_network: int | None = None,
+        member_networks: Sequence[int] | None = None,
     ) -> BatchedTeamPolicy:
-        """A new policy holding copies of ``networks`` (e.g. one training run's agents), in that order."""
+        """A new policy holding copies of ``networks`` (e.g. one training run's agents), in that order.
+
+        Its members are ``members_per_network`` per network (default this policy's), or mapped to the new
+        networks ``0..len(networks)-1`` by ``member_networks`` (needed when this policy's mapping is not
+        consecutive blocks of one size).
+        """
         per = self.members_per_network if members_per_network is None else members_per_network
+        if member_networks is None and per < 1:
+            raise ValueError(
+                "this policy maps members to networks freely (member_networks): select networks with "
+                "member_networks or members_per_network"
+            )
         policy = BatchedTeamPolicy(
-            len(networks) * per,
+            len(networks) * per if member_networks is None else len(member_networks),
             norm=self.norm_kind,
-            members_per_network=per,
+            members_per_network=max(per, 1),
+            member_networks=member_networks,
             in_layers=self.in_layers,
             num_actions=self.num_actions,
             view_width=self.view_width,
@@ -653,6 +697,8 @@ class BatchedTeamPolicy(nn.Module):
             raise ValueError(
                 f"observation view {spatial}, the policy expects {(self.view_width, self.view_depth)}"
             )
+        if self._member_networks is not None:  # a free mapping: each member's column with its network
+            return self._grouped_forward(obs, packed, self._member_networks.to(obs.device))
         k, p = self.num_networks, self.members_per_network
         if p > 1:  # members of one network become extra samples: (B, K, p, ...) -> (B * p, K, ...)
             obs = (
@@ -812,6 +858,28 @@ class BatchedTeamPolicy(nn.Module):
             f"members_per_network={self.members_per_network}, norm={self.norm_kind!r}, "
             f"stable_norm={self.stable_norm}"
         )
+
+
+def _network_map(member_networks: Sequence[int], num_members: int) -> tuple[int, Tensor | None]:
+    """``(members_per_network, None)`` for a mapping that is consecutive blocks of one size (the block policy),
+    else ``(0, the mapping as int64 (M,))``.
+
+    Raises:
+        ValueError: In one line, for a mapping of the wrong length, negative entries or an unused network.
+    """
+    index = torch.as_tensor([int(k) for k in member_networks], dtype=torch.int64)
+    if index.dim() != 1 or len(index) != num_members:
+        raise ValueError(f"member_networks must hold one network per member ({num_members}), got {len(index)}")
+    if int(index.min()) < 0:
+        raise ValueError(f"member_networks must be network indices >= 0, got {index.tolist()}")
+    counts = torch.bincount(index)
+    if bool((counts == 0).any()):
+        unused = (counts == 0).nonzero().squeeze(1).tolist()
+        raise ValueError(f"member_networks must use every network 0..{len(counts) - 1}; unused: {unused}")
+    per = num_members // len(counts)
+    if bool((counts == per).all()) and torch.equal(index, torch.arange(num_members) // per):
+        return per, None
+    return 0, index
 
 
 def _member_column(temperature: float | Tensor, logits: Tensor, member_dim: int) -> float | Tensor:

@@ -66,6 +66,12 @@ class ReinforceConfig(StrictModel):
         "instead of rounding noise (see ctma.learn.networks)",
     )
     share_parameters: bool = Field(False, description="one network for all agents of a run")
+    network_groups: Literal["team"] | list[int] | None = Field(
+        None,
+        description="which network each agent of a run trains, its members' gradients summed: 'team' (one "
+        "network per team of the game), a list of one group index per agent (0..K-1, each used: e.g. one "
+        "network per role), or None (one per agent; one for all with share_parameters)",
+    )
     dedup_tagged: bool = Field(
         True,
         description="evaluate the all-zero observation (every tagged step) once per agent in the update and "
@@ -93,6 +99,19 @@ class ReinforceConfig(StrictModel):
     def _dedup_observations_needs_dedup_tagged(self) -> ReinforceConfig:
         if self.dedup_observations and not self.dedup_tagged:
             raise ValueError("dedup_observations needs dedup_tagged (it extends its packed update)")
+        return self
+
+    @model_validator(mode="after")
+    def _network_groups(self) -> ReinforceConfig:
+        groups = self.network_groups
+        if groups is not None and self.share_parameters:
+            raise ValueError("give share_parameters (one network for all agents) or network_groups, not both")
+        if isinstance(groups, list):
+            if not groups or min(groups) < 0:
+                raise ValueError(f"network_groups must be group indices >= 0, one per agent, got {groups}")
+            unused = sorted(set(range(max(groups) + 1)) - set(groups))
+            if unused:
+                raise ValueError(f"network_groups must use every group 0..{max(groups)}; unused: {unused}")
         return self
 
     @field_validator("gamma")
@@ -361,6 +380,7 @@ def pack_samples(
     members_per_network: int,
     num_actions: int,
     length: int = 32,
+    member_networks: Tensor | None = None,
 ) -> PackedSamples:
     """Collapse each member's all-zero observations into one item and lay the items out by network.
 
@@ -372,8 +392,11 @@ def pack_samples(
         members_per_network: p: members m * p .. m * p + p - 1 share network m.
         num_actions: A.
         length: Items per column (L); the last column of a network is padded.
+        member_networks: Instead of ``members_per_network``, int64 (M,) the network of each member
+            (:attr:`~ctma.learn.networks.BatchedTeamPolicy.member_networks`).
     """
     samples, members = actions.shape
+    network_of, num_networks = _network_of(members, members_per_network, member_networks)
     flat = observations.reshape(samples, members, -1)
     nonzero = flat.ne(0).any(dim=-1)  # (S, M)
     # Per member, the summed weight per action of its all-zero samples (accumulated in float64).
@@ -383,10 +406,9 @@ def pack_samples(
     zero_m = (~nonzero).any(dim=0).nonzero(as_tuple=True)[0]
     member = torch.cat([sample_m, zero_m])
     step = torch.cat([sample_s, torch.full_like(zero_m, -1)])  # -1: the member's zero item
-    order = torch.argsort(member // members_per_network, stable=True)
+    order = torch.argsort(network_of[member], stable=True)
     member, step = member[order], step[order]
-    num_networks = members // members_per_network
-    column, slot, total, networks = _column_layout(member // members_per_network, num_networks, length)
+    column, slot, total, networks = _column_layout(network_of[member], num_networks, length)
 
     obs = torch.zeros((length, total, *observations.shape[2:]), dtype=observations.dtype)
     dtype = weights.dtype
@@ -400,6 +422,17 @@ def pack_samples(
     coef[slot[zero], column[zero]] = zero_weights[member[zero]].to(dtype)
     temps[slot, column] = temperatures.to(dtype)[member]
     return PackedSamples(obs, coef, temps, networks, int(len(member)))
+
+
+def _network_of(members: int, members_per_network: int, member_networks: Tensor | None) -> tuple[Tensor, int]:
+    """int64 (M,) the network of each member and the number of networks: consecutive blocks of
+    ``members_per_network`` members, or the given mapping."""
+    if member_networks is not None:
+        index = torch.as_tensor(member_networks, dtype=torch.int64).cpu()
+        if index.shape != (members,):
+            raise ValueError(f"member_networks must be ({members},), got {tuple(index.shape)}")
+        return index, int(index.max()) + 1
+    return torch.arange(members) // members_per_network, members // members_per_network
 
 
 def _column_layout(network: Tensor, num_networks: int, length: int) -> tuple[Tensor, Tensor, int, Tensor]:
@@ -424,6 +457,7 @@ def pack_unique_samples(
     members_per_network: int,
     num_actions: int,
     length: int = 32,
+    member_networks: Tensor | None = None,
 ) -> PackedSamples:
     """Collapse every repeated observation of a member into one item (:func:`pack_samples` collapses only the
     all-zero one) and lay the items out by network.
@@ -437,6 +471,7 @@ def pack_unique_samples(
     Args: as :func:`pack_samples` (observations packed uint8 or float; equal observations are equal bytes).
     """
     samples, members = actions.shape
+    network_of, num_networks = _network_of(members, members_per_network, member_networks)
     flat = observations.reshape(samples, members, -1).transpose(0, 1).contiguous()  # (M, S, F): member-major
     rows = flat.reshape(members * samples, -1).view(torch.uint8).numpy()
     keyed = np.empty((len(rows), rows.shape[1] + 4), dtype=np.uint8)
@@ -452,8 +487,11 @@ def pack_unique_samples(
     taken = actions.t().reshape(-1)
     item_weights = torch.zeros(len(first) * num_actions, dtype=torch.float64)
     item_weights.scatter_add_(0, item_of_sample * num_actions + taken, weights.t().reshape(-1).to(torch.float64))
-    num_networks = members // members_per_network
-    column, slot, total, networks = _column_layout(member // members_per_network, num_networks, length)
+    if member_networks is not None:  # items sorted by member become sorted by network (stable)
+        order = torch.argsort(network_of[member], stable=True)
+        member, step = member[order], step[order]
+        item_weights = item_weights.reshape(-1, num_actions)[order].reshape(-1)
+    column, slot, total, networks = _column_layout(network_of[member], num_networks, length)
     dtype = weights.dtype
     obs = torch.zeros((length, total, *observations.shape[2:]), dtype=observations.dtype)
     obs[slot, column] = observations[step, member]
@@ -525,6 +563,7 @@ def policy_gradient_step(
             policy.members_per_network,
             policy.num_actions,
             column_length,
+            member_networks=policy.member_networks,
         ).to(device)
         optimizer.zero_grad()
         network_loss = _packed_backward(policy, packed, max(1, chunk_samples // column_length))
@@ -547,7 +586,11 @@ def policy_gradient_step(
         member_loss += loss.detach()
     norms = clip_grad_norms_(params, max_grad_norm)
     optimizer.step()
-    network_loss = member_loss.reshape(policy.num_networks, policy.members_per_network).sum(dim=1)
+    if policy.member_networks is None:
+        network_loss = member_loss.reshape(policy.num_networks, policy.members_per_network).sum(dim=1)
+    else:
+        network_loss = torch.zeros(policy.num_networks, dtype=dtype, device=device)
+        network_loss.index_add_(0, policy.member_networks.to(device), member_loss)
     return norms, network_loss
 
 

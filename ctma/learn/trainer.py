@@ -65,7 +65,7 @@ EMA_DECAY = 0.99
 # Fields that must be equal across the runs of one trainer (they fix the shapes or the shared optimiser).
 _SHARED_FIELDS = (
     "norm", "stable_norm", "share_parameters", "adam_betas", "adam_eps", "dedup_tagged", "dedup_observations",
-    "skip_tagged_forward",
+    "skip_tagged_forward", "network_groups",
 )
 
 Callback = Callable[[list[dict[str, Any]]], Any]
@@ -140,12 +140,20 @@ class MultiRunTrainer:
         first = self.configs[0]
         self.networks_per_run = 1 if first.share_parameters else self.num_agents
         members_per_network = self.num_agents if first.share_parameters else 1
+        self.agent_networks: list[int] | None = None
+        """The network of each agent of a run (``network_groups``), or None (one per agent, or one shared)."""
+        member_networks = None
+        if first.network_groups is not None:
+            self.agent_networks = agent_networks(first.network_groups, self.env)
+            self.networks_per_run = max(self.agent_networks) + 1
+            member_networks = [r * self.networks_per_run + k for r in range(self.num_runs) for k in self.agent_networks]
         self.policy = BatchedTeamPolicy(
             self.num_runs * self.num_agents,
             seeds=seeds,
             norm=first.norm,
             stable_norm=first.stable_norm,
             members_per_network=members_per_network,
+            member_networks=member_networks,
             **game_network_sizes(self.env),
         ).to(device)
         self.device = self.policy.device
@@ -309,7 +317,7 @@ class MultiRunTrainer:
 
     def policy_for_run(self, run: int) -> BatchedTeamPolicy:
         """A copy of run ``run``'s networks as a one-team policy (N members)."""
-        return self.policy.select_networks(list(self.run_networks(run)))
+        return self.policy.select_networks(list(self.run_networks(run)), member_networks=self.agent_networks)
 
     def actor(self, run: int, temperature: float | None = None, seed: int = 0) -> PolicyActor:
         """An evaluation actor ``actor(obs (B, N, W, D) packed or (B, N, L, W, D)) -> (B, N)`` of run ``run``.
@@ -421,6 +429,41 @@ class MultiRunTrainer:
             self.crossed_ema[r] = meta["crossed_ema"][j]
             self.rngs[r] = _rng_from_state(meta["rng_states"][j])
         self.episode = int(meta["episode"])
+
+
+def agent_networks(groups: str | Sequence[int], env: Any) -> list[int]:
+    """The network of each agent of a run for a config's ``network_groups``.
+
+    Args:
+        groups: ``"team"`` (one network per team: the game's ``team_of``, from the sim or its config) or one
+            group index per agent.
+        env: The batched sim the run trains in.
+
+    Raises:
+        ValueError: In one line, if the list's length is not the number of agents, or the game names no
+            teams for ``"team"``.
+    """
+    num_agents = int(env.num_agents)
+    if groups == "team":
+        team_of = getattr(env, "team_of", None)
+        if team_of is None:
+            team_of = getattr(getattr(env, "config", None), "team_of", None)
+        if team_of is None:
+            raise ValueError(
+                f"network_groups='team' needs the game's team_of (one team per agent); {type(env).__name__} "
+                "and its config have none: give network_groups as one group index per agent"
+            )
+        teams = [int(t) for t in team_of]
+        # Teams a run's agents belong to, renumbered 0..K-1 in order of first appearance.
+        order = list(dict.fromkeys(teams))
+        return [order.index(t) for t in teams]
+    mapping = [int(g) for g in groups]
+    if len(mapping) != num_agents:
+        raise ValueError(
+            f"network_groups holds {len(mapping)} group indices, the game has {num_agents} agents: give one "
+            "per agent, or 'team'"
+        )
+    return mapping
 
 
 def make_env(env: Any, num_envs: int, steps: int) -> Any:
@@ -589,8 +632,10 @@ class PaperLoopTrainer:
         from ctma.learn.networks import PaperPolicy
 
         self.config = _per_run_configs(config, 1)[0]
-        if self.config.share_parameters:
-            raise ValueError("PaperLoopTrainer has one network per agent; share_parameters is not supported")
+        if self.config.share_parameters or self.config.network_groups is not None:
+            raise ValueError(
+                "PaperLoopTrainer has one network per agent; share_parameters and network_groups are not supported"
+            )
         self.seed = int(seed)
         self.steps = int(steps)
         self.env = make_env(env, 1, self.steps)
