@@ -58,7 +58,7 @@ from pydantic import Field, model_validator
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.seeding import derive_seed
-from ctma.sims.protocol import Zone, register_game_config
+from ctma.sims.protocol import FOOD_EATEN, SuccessMetric, Zone, register_game_config
 
 SIM_ID = "pettingzoo-vec-v0"
 """The registry id of the generic adapter (a game config naming any env factory, with the default hooks)."""
@@ -66,33 +66,6 @@ SIM_ID = "pettingzoo-vec-v0"
 
 class PettingZooEnvError(ValueError):
     """A PettingZoo env raised while the adapter reset or stepped it (one line: the env, the copy, the step)."""
-
-
-@dataclass(frozen=True)
-class SuccessMetric:
-    """A game's success metric: what its reports count as the team's success.
-
-    Attributes:
-        name: Its key in results (``"caught"``).
-        label: How tables name it (``"evaders caught"``).
-        latch: True: an agent counts once per episode, when it first holds; False: summed over steps.
-        hits: ``hits(events) -> (E, N)`` bool or counts: where it holds at this step.
-    """
-
-    name: str
-    label: str
-    latch: bool
-    hits: Callable[[Any], np.ndarray]
-
-
-def event_hits(name: str) -> Callable[[Any], np.ndarray]:
-    """``hits`` reading one event field (``event_hits("ate")``)."""
-
-    def hits(events: Any) -> np.ndarray:
-        return np.asarray(getattr(events, name))
-
-    hits.__qualname__ = f"event_hits({name!r})"
-    return hits
 
 
 def box_layers(observations: np.ndarray) -> np.ndarray:
@@ -149,7 +122,7 @@ class PettingZooHooks:
     snapshot: Callable[[Any], Any] | None = None
     events: Callable[[Any, Sequence[str], Any], Mapping[str, np.ndarray]] | None = None
     event_fields: Mapping[str, Any] = field(default_factory=dict)
-    success: SuccessMetric = field(default_factory=lambda: SuccessMetric("ate", "food eaten", False, event_hits("ate")))
+    success: SuccessMetric = FOOD_EATEN
     teams: Callable[[Sequence[str]], Sequence[int]] = team_by_name
     actions: Callable[[str, int], Any] | None = None
     num_actions: int | None = None
@@ -432,6 +405,15 @@ class PettingZooGameConfig(StrictModel):
         return self.hooks.success
 
 
+def view_cells(position: Sequence[int], width: int, depth: int) -> np.ndarray:
+    """Int ``(W, D, 2)``: the map cell ``(x, y)`` of each cell of a north-up view centred on ``position`` (the
+    layout :func:`zone_layers` draws and :func:`box_layers` gives): view cell ``[i, j]`` is
+    ``(x - W // 2 + i, y - D // 2 + j)``; cells beyond the map's edge lie off it."""
+    x, y = (int(v) for v in position)
+    xs, ys = np.meshgrid(x - width // 2 + np.arange(width), y - depth // 2 + np.arange(depth), indexing="ij")
+    return np.stack([xs, ys], axis=-1)
+
+
 def zone_layers(positions: np.ndarray, zones: np.ndarray, width: int, depth: int) -> np.ndarray:
     """Bool ``(N, W, D)``: which cells of each agent's north-up view centred on it lie in its zone.
 
@@ -555,6 +537,11 @@ class PettingZooVecSim:
         """The zone set for ``team`` in copy ``env_index``."""
         x, y, w, h = (int(v) for v in self._zones[env_index, team])
         return None if w == 0 else ((x, y), (w, h))
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Int ``(E, N, 2)`` map cells of the agents now (``(-1, -1)``: out of play, or no positions hook)."""
+        return self._positions.copy()
 
     def close(self) -> None:
         """Close every copy."""
@@ -688,14 +675,13 @@ __all__ = [
     "PettingZooMap",
     "PettingZooStep",
     "PettingZooVecSim",
-    "SuccessMetric",
     "box_layers",
-    "event_hits",
     "load_factory",
     "make_env",
     "probe",
     "register_pettingzoo_game",
     "stack",
     "team_by_name",
+    "view_cells",
     "zone_layers",
 ]

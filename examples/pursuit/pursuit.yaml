@@ -1,0 +1,34 @@
+# The CTMA pipeline on PettingZoo SISL's pursuit_v6 (examples/pursuit/pursuit.py registers the game and the
+# `lookout` scout; every other role and culture here is a built-in that works with any grid game).
+#
+#   python examples/pursuit/pursuit.py --tiny      # every step at a smoke-test budget
+#   ctma --plugin examples/pursuit/pursuit.py run examples/pursuit/pursuit.yaml
+name: pursuit
+seed: 0
+game:                                   # the actual game: PursuitConfig fields
+  sim: pursuit-vec-v0
+  env_kwargs: {}                        # pursuit_v6's keyword arguments (its defaults: 8 pursuers, 30 evaders)
+  episode_length: 500
+crossed_region: [[0, 0], [16, 16]]      # "crossed" = took part in a catch, anywhere on the 16x16 map
+scout:
+  id: lookout
+  params: {steps: 30, follower_length: 100, leader_length: 200}
+followers:
+  - id: reinforce
+    name: pursuers
+    params:
+      episodes: 100
+      t0: 1.5
+      checkpoint_every: 50
+      culture:                          # +1 per step inside the target zone, no laser in this game
+        id: pacifist_follower
+        params: {laser_penalty: 0.0, target_reward: 1.0}
+leaders:
+  - {id: none}
+  - {id: goal-straight, name: straight, params: {step_cells: 3, dwell: 20, final_dwell: 200}}
+leader_eval_episodes: 4
+strategist:                             # plays each pair in the scout's leader sim, keeps the best
+  id: sim-pick
+  train: {episodes: 4}
+baseline: {episodes: 100, steps: 200, t0: 1.0, culture: {id: individualist}}
+evaluation: {episodes: 16, steps: 200, gif: false}
