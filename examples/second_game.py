@@ -14,11 +14,12 @@ Gathering has its own rules, observations and events, and meets the library only
   ``position``, ``in_target_zone``, and ``fired`` (always false: nobody can fire here; the paper's
   pacifist culture, which the pipeline's temperature baseline trains with, reads it as such).
 
-This file registers the game (``"gathering-vec-v0"`` and its config), its follower culture, and a role of
-each kind written for it by subclassing the library's roles: a scout that walks the map (``"walker"``), a
-follower that trains with the game's culture (``"gathering-reinforce"``), a leader that waits for a quorum
-before moving on (``"rally"``), and a strategist that picks the pair that scores best on a practice game
-(``"practice"``). ``examples/second_game.yaml`` selects them by id; the pipeline is the built-in one::
+This file registers the game (``"gathering-vec-v0"`` and its config, which declares its success metric), its
+follower culture, and the roles written for it by subclassing the library's: a scout that walks the map
+(``"walker"``), a follower that trains with the game's culture (``"gathering-reinforce"``) and a leader that
+waits for a quorum before moving on (``"rally"``). The strategist is the built-in ``"simulate"``: it plays
+every (leader, follower) pair in the sims the walker built and picks the one that gathers most.
+``examples/second_game.yaml`` selects them by id; the pipeline is the built-in one::
 
     python examples/second_game.py --tiny                 # every step at a smoke-test budget
     ctma --plugin examples/second_game.py run examples/second_game.yaml
@@ -27,7 +28,6 @@ before moving on (``"rally"``), and a strategist that picks the pair that scores
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -41,14 +41,11 @@ from pydantic import Field, ValidationInfo, field_validator
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, build, coerce, config_dir, load_config
 from ctma.cultures import Culture, CultureConfig, CultureParams, register_culture
-from ctma.eval.leader import LeaderScore, evaluate_leader, followers_with_zone
+from ctma.eval.leader import followers_with_zone
 from ctma.games.crossing.engine import FOOD, WALL
 from ctma.roles import Scout, register_role
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.leaders import LeaderBase, LeaderConfig
-from ctma.roles.strategist import FixedStrategist
-from ctma.roles.strategist.candidates import CandidateSetConfig
-from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.roles.world import Cell as Known
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem, open_field, perceived_map
 from ctma.sims.paths import KnownMap, breadth_first, plan_path
@@ -507,56 +504,6 @@ class RallyLeader(LeaderBase):
             self.index = np.where(move, self.index + 1, self.index)
             self.waited[move] = 0
         return self._rows()
-
-
-class PracticeTrainConfig(StrictModel):
-    """How the practice strategist tries the pairs."""
-
-    game: GatheringConfig = Field(
-        default_factory=lambda: GatheringConfig(map=MAP_PATH.read_text()), description="the practice game"
-    )
-    episodes: int = Field(2, ge=1, description="episodes per pair")
-    steps: int = Field(100, ge=1, description="steps per episode")
-    crossed_region: Zone = Field(((12, 0), (12, 10)), description="the far region of the practice game")
-
-
-@register_role("strategist", "practice")
-class PracticeStrategist(FixedStrategist):
-    """Plays every (leader, follower) pair on a practice game and keeps the best-scoring one.
-
-    A :class:`~ctma.roles.trainable.Trainable` strategist: step 4 hands it the pipeline's candidates (the
-    trained followers' run directories among them); :meth:`learn` scores each pair with
-    :func:`~ctma.eval.leader.evaluate_leader` and fixes the best.
-    """
-
-    TrainConfig = PracticeTrainConfig
-
-    def learn(self, lesson: StrategistLesson, settings: PracticeTrainConfig) -> LearnedStrategist:
-        candidates = CandidateSetConfig(leaders=list(lesson.leaders), followers=list(lesson.followers))
-        trial = type(self)(self.config.model_copy(update={"candidates": candidates}))
-        problem = define_problem(trial.explore_practice(settings))
-        scores: dict[str, float] = {}
-        for pair in trial.pairs():
-            leader, actor = trial.team(pair, problem, settings.game, settings.episodes, lesson.seed)
-            result = evaluate_leader(leader, actor, settings.game, settings.episodes, settings.steps,
-                                     settings.crossed_region, lesson.seed, problem=problem, score=LeaderScore())
-            scores[f"{pair.leader_id}+{pair.follower_id}"] = float(result["score_mean"])
-        best = max(scores, key=lambda name: scores[name])
-        fixed = tuple(best.split("+", 1))
-        learned = type(self)(trial.config.model_copy(update={"fixed_pair": fixed}))
-        table = "\n".join(f"| {name} | {score:.2f} |" for name, score in scores.items())
-        return LearnedStrategist(
-            strategist=learned,
-            summary=StrategistSummary(best_fixed=best),
-            report_json=json.dumps({"scores": scores, "best": best}, indent=2),
-            report_markdown=f"# Practice strategist\n\n| pair | score |\n|---|---:|\n{table}\n\nBest: `{best}`.",
-        )
-
-    @staticmethod
-    def explore_practice(settings: PracticeTrainConfig) -> WorldModel:
-        """The practice game's world model, as the walker sees it."""
-        return WalkerScout().explore(settings.game, seed=0)
-
 
 
 # ----------------------------------------------------------------------------------------- 4. the pipeline

@@ -24,4 +24,4 @@ def test_its_roles_conform_on_its_own_game():
     check_role("scout", "walker", game=GAME)
     check_role("follower", "gathering-reinforce", game=GAME, scout="walker")
     check_role("leader", "rally", game=GAME, scout="walker")
-    check_role("strategist", "practice", game=GAME, scout="walker")
+    check_role("strategist", "simulate", game=GAME, scout="walker")  # the built-in strategist it uses

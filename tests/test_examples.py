@@ -332,7 +332,7 @@ def test_the_walker_scout_perceives_the_gathering_map(gathering: ModuleType) -> 
     world = gathering.WalkerScout().explore(game, seed=0)
     assert world.extent() == (game.grid.width, game.grid.height)
     assert sorted(world.apples()) == sorted(map(tuple, np.argwhere(game.grid.apples).tolist()))
-    strategist = registry.make("strategist", "practice")
+    strategist = registry.make("strategist", "simulate")
     problem = strategist.perceive(world)
     (x, y), (w, h) = problem.goal_zone
     assert x <= 16 and x + w >= 19 and y <= 3 and y + h >= 6  # the 5x5 window over the 3x3 rich pile
@@ -391,7 +391,7 @@ def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: 
     from ctma.testing import check_role
 
     check_role("leader", "rally")  # a leader written on the public hooks leads on the Crossing too
-    check_role("strategist", "practice")
+    check_role("strategist", "simulate")
 
 
 

@@ -346,7 +346,7 @@ def test_the_second_game_passes_every_check(gathering: ModuleType) -> None:
         check_culture(culture_id, game=game)
     check_role("scout", "walker", game=game)
     for kind, role_id in [("follower", "gathering-reinforce"), ("leader", "rally"), ("leader", "none"),
-                          ("leader", "goal-straight"), ("strategist", "practice")]:
+                          ("leader", "goal-straight"), ("strategist", "simulate")]:
         check_role(kind, role_id, game=game, scout="walker")
 
 

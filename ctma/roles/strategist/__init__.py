@@ -12,8 +12,12 @@ One room per concern:
 * :mod:`~ctma.roles.strategist.strategists` — the registered strategists ``"master-policy"``
   (:class:`MasterPolicyStrategist`) and ``"fixed"`` (:class:`FixedStrategist`).
 * :mod:`~ctma.roles.strategist.training` — :func:`train_strategist` and its :class:`StrategistReport`.
-* :mod:`~ctma.roles.strategist.rehearsal` — ``"rehearsal"`` (:class:`RehearsalStrategist`): every candidate
-  pair played in a sim of the perceived map before it chooses.
+* :mod:`~ctma.roles.strategist.simulate` — ``"simulate"`` (:class:`SimulateStrategist`), for any game: every
+  candidate pair played in the sims the scouts built, the pick lexicographic in success, then food.
+* :mod:`~ctma.roles.strategist.lesson` — :class:`LessonCandidates`: the pairs of a pipeline's lesson.
+* :mod:`~ctma.roles.strategist.rehearsal` — ``"rehearsal"`` (:class:`RehearsalStrategist`), the Crossing's:
+  every candidate pair played in the game of the perceived map before it chooses (kept for its configs and
+  published results; a new config on any game uses ``"simulate"``).
 
 The master policy is learned on a family of game variants (:mod:`ctma.games.crossing.variants`) where no fixed
 pair is right everywhere: every candidate pair plays every training variant, the policy is fitted to that
@@ -35,9 +39,19 @@ from ctma.roles.strategist.candidates import (
     pair_name,
 )
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, Terrain, perceive, terrain_of
+from ctma.roles.strategist.lesson import LessonCandidates
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
 from ctma.roles.strategist.rehearsal import RehearsalStrategist, perceived_variant, rehearse
+from ctma.roles.strategist.simulate import (
+    SimulateStrategist,
+    SimulateTrainConfig,
+    SimulationSettings,
+    SimulationTable,
+    select_sims,
+    simulate_pairs,
+    success_of,
+)
 from ctma.roles.strategist.strategists import FixedStrategist, MasterPolicyStrategist, StrategistConfig
 from ctma.roles.strategist.training import (
     StrategistReport,
@@ -55,12 +69,17 @@ __all__ = [
     "FollowerCandidate",
     "FoodSeekingActor",
     "LeaderCandidate",
+    "LessonCandidates",
     "MasterPolicy",
     "MasterPolicyConfig",
     "MasterPolicyStrategist",
     "PayoffTable",
     "PerceivedProblem",
     "RehearsalStrategist",
+    "SimulateStrategist",
+    "SimulateTrainConfig",
+    "SimulationSettings",
+    "SimulationTable",
     "StrategistConfig",
     "StrategistReport",
     "StrategistTrainConfig",
@@ -76,6 +95,9 @@ __all__ = [
     "perceived_variant",
     "rehearse",
     "report_on",
+    "select_sims",
+    "simulate_pairs",
+    "success_of",
     "terrain_of",
     "train_strategist",
 ]

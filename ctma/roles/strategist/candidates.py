@@ -15,13 +15,13 @@ from pydantic import Field, field_validator, model_validator
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.config import CrossingConfig
 from ctma.games.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.refs import RoleRef
 from ctma.roles.world import Problem
 from ctma.seeding import derive_seed
+from ctma.sims.protocol import GameConfig
 
 # ---------------------------------------------------------------------- candidate followers
 
@@ -168,13 +168,13 @@ def make_candidate_leader(candidate: LeaderCandidate) -> LeaderBase:
     return leader
 
 
-def make_candidate_follower(candidate: FollowerCandidate, config: CrossingConfig, seed: int) -> Actor:
+def make_candidate_follower(candidate: FollowerCandidate, config: GameConfig, seed: int) -> Actor:
     """The actor of ``candidate`` for the game ``config``, seeded with ``seed``."""
     from ctma.roles.scripted import ScriptedFollower
 
     role = make_role("follower", candidate.id, candidate.params)
     if isinstance(role, ScriptedFollower):  # written for a game: it needs the game's view size
-        return role.actor(config=config, seed=seed)
+        return role.actor(config=config, seed=seed)  # type: ignore[arg-type]  # the game it is written for
     return role.actor(seed=seed)  # type: ignore[attr-defined]
 
 
@@ -182,7 +182,7 @@ def candidate_team(
     leader: LeaderCandidate,
     follower: FollowerCandidate,
     problem: Problem,
-    env_config: CrossingConfig,
+    env_config: GameConfig,
     num_envs: int = 1,
     seed: int = 0,
 ) -> tuple[LeaderBase, Actor]:

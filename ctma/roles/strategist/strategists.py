@@ -12,9 +12,6 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.config import (
-    CrossingConfig,
-)
 from ctma.roles.base import Actor, PolicyChoice, Strategist, make_role, register_role
 from ctma.roles.capabilities import CROSSING_VARIANTS
 from ctma.roles.leaders.base import LeaderBase
@@ -30,6 +27,7 @@ from ctma.roles.strategist.payoffs import PayoffTable
 from ctma.roles.strategist.training import MasterPolicyTrainConfig, learn_master_policy
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, is_trainable
 from ctma.roles.world import DEFAULT_WINDOW, Problem
+from ctma.sims.protocol import GameConfig
 
 # ---------------------------------------------------------------------- strategists
 
@@ -83,7 +81,7 @@ class _CandidateStrategist(Strategist):
         self,
         choice: PolicyChoice,
         problem: Problem,
-        env_config: CrossingConfig,
+        env_config: GameConfig,
         num_envs: int = 1,
         seed: int = 0,
     ) -> tuple[LeaderBase, Actor]:

@@ -9,13 +9,14 @@ import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.games.crossing.variants import Variant, VariantSpec, variant_family
+from ctma.roles.base import make_role
 from ctma.roles.handoff import HandoffFollowerConfig
 from ctma.roles.members import CloneMetric
 from ctma.roles.split import SplitFollowerConfig
@@ -24,13 +25,17 @@ from ctma.roles.strategist.candidates import (
     FollowerCandidate,
     default_candidates,
 )
-from ctma.roles.strategist.master_policy import MasterPolicyConfig
+from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.seeding import derive_seed
 
-if TYPE_CHECKING:
-    from ctma.roles.strategist.strategists import MasterPolicyStrategist
+
+class FittedStrategist(Protocol):
+    """What the report reads of a master-policy strategist (:class:`~ctma.roles.strategist.MasterPolicyStrategist`;
+    this module builds it through the registry, by id, so that the strategist may import its training)."""
+
+    policy: MasterPolicy | None
 
 # ---------------------------------------------------------------------- training and report
 
@@ -141,7 +146,7 @@ class StrategistReport(StrictModel):
 
 
 def report_on(
-    strategist: MasterPolicyStrategist,
+    strategist: FittedStrategist,
     train: PayoffTable,
     test: PayoffTable,
     train_fit: dict[str, float],
@@ -211,7 +216,7 @@ def train_strategist(
     candidates: CandidateSetConfig | None = None,
     config: StrategistTrainConfig | Mapping[str, Any] | None = None,
     progress: Callable[[str, str, dict[str, Any]], None] | None = None,
-) -> tuple[MasterPolicyStrategist, StrategistReport]:
+) -> tuple[Any, StrategistReport]:
     """Learn a master policy on training variants and report on held-out ones.
 
     Args:
@@ -230,12 +235,11 @@ def train_strategist(
     config = coerce(StrategistTrainConfig, config, what="the strategist's training config")
     if not train_variants or not test_variants:
         raise ConfigError("train_strategist needs at least one training and one held-out variant")
-    from ctma.roles.strategist.strategists import MasterPolicyStrategist
-
     candidates = candidates or default_candidates()
     settings = config.evaluation
-    strategist = MasterPolicyStrategist(
-        candidates=candidates, window=settings.window, near_spawn=settings.near_spawn
+    # By id: the registered master-policy strategist (it imports this module for its training).
+    strategist: Any = make_role(
+        "strategist", "master-policy", candidates=candidates, window=settings.window, near_spawn=settings.near_spawn
     )
     train = payoff_table(train_variants, candidates, settings, derive_seed(config.seed, "train"), progress)
     test = payoff_table(test_variants, candidates, settings, derive_seed(config.seed, "test"), progress)
@@ -605,7 +609,7 @@ def learn_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainCon
 
 def fit_master_policy(
     lesson: StrategistLesson, settings: MasterPolicyTrainConfig
-) -> tuple[MasterPolicyStrategist, StrategistReport]:
+) -> tuple[Any, StrategistReport]:
     """The fitted master-policy strategist of a pipeline's lesson and its held-out report: the candidates'
     member trials (:func:`member_trials`) played first, once."""
     candidates = settings.candidates(lesson, member_trials(settings, lesson))
