@@ -71,7 +71,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.roles.strategist.features": _MOVE + " (the Crossing's strategist features)",
     "ctma.roles.strategist.payoffs": _MOVE + " (payoffs over the Crossing's variants)",
     "ctma.roles.strategist.rehearsal": _MOVE + " (replaced by the game-free simulate-and-pick strategist)",
-    "ctma.roles.strategist.strategists": _INVERT,
     "ctma.roles.strategist.training": _MOVE + " (the master policy over the Crossing's variants)",
     "ctma.roles.world": _INVERT + " (cell bits are the game's: WorldModel.for_game)",
     "ctma.sims.games": _INVERT + " (a config without `sim` is the default game, named through the registry)",
@@ -82,9 +81,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
 KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset({"ctma.roles.strategist.strategists", "ctma.roles.strategist.training"}): (
-        "the master policy's training builds the strategist it trains"
-    ),
     frozenset(
         {
             "ctma.roles.leaders.cem_settings",
