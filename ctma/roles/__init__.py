@@ -1,9 +1,11 @@
 """The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
 
 Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
-(:class:`CrawlerScout`); followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"split"``
-(:class:`SplitFollower`, agents acting with the networks of several trained teams) and ``"handoff"``
-(:class:`HandoffFollower`, agents that follow the zone with one trained team, then eat with another); the leaders of
+(:class:`CrawlerScout`); followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"composed"``
+(:class:`ComposedFollower`: per-agent policies of trained teams, each agent switched by registered rules), with the
+deprecated ``"split"`` (:class:`SplitFollower`, agents acting with the networks of several trained teams) and
+``"handoff"`` (:class:`HandoffFollower`, agents that follow the zone with one trained team, then eat with another),
+both configurations of the composed follower now; the leaders of
 :mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
 imported.
 Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The scouts'
@@ -26,6 +28,7 @@ from ctma.roles.base import (
     make_role,
     register_role,
 )
+from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, register_rule, register_view
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.handoff import HandoffActor, HandoffFollower, HandoffFollowerConfig, HandoffStage
 from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
@@ -46,6 +49,9 @@ from ctma.roles.world import (
 
 __all__ = [
     "ROLE_KINDS",
+    "ComposedActor",
+    "ComposedFollower",
+    "ComposedFollowerConfig",
     "FoodSeekingFollower",
     "HandoffActor",
     "HandoffFollower",
@@ -84,4 +90,6 @@ __all__ = [
     "open_field",
     "perceived_map",
     "register_role",
+    "register_rule",
+    "register_view",
 ]

@@ -11,38 +11,44 @@ Nothing is trained; the two teams were. By default the ``then`` networks see no 
 their observations is cleared): they trained without one, and the zone the leader keeps on the pile is not what
 they learned to read.
 
-The switch uses only what the agent itself perceives: whether it stands in the zone (the target-zone layer of
-its own cell) and whether it ate (its apple reward); the actor reads both from each step's events
+The switch uses only what the agent itself perceives: whether it stands in the zone and whether it ate; the
+actor reads both from each step's events (the Crossing's ``in_target_zone`` and the protocol's ``ate``)
 (:meth:`HandoffActor.after_step`, called by :func:`ctma.eval.episodes.play_episodes`).
 
 Example (a pipeline strategist's ``train:`` section builds such candidates from its trained followers)::
 
     handoff_followers:
       - {name: handoff, first: harvester, then: eater}
+
+Deprecated: a handoff, late-call or keepers' team is a configuration of the composed follower
+(:mod:`ctma.roles.composed`, id ``"composed"``): the policies ``first``, ``then`` (and ``after``), the rules
+``ate-in-zone``, ``step-before`` and ``ate-outside-zone-lately`` and the view ``hide-zone``, which the game
+registers (the Crossing's: :mod:`ctma.games.crossing.rules`); :func:`handoff_composition` converts a handoff
+config. The id ``"handoff"`` keeps loading, and builds the composed follower of that configuration; its team
+directories keep their layout (``team.json``'s ``handoff``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
-import torch
 from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.engine import TARGET
 from ctma.learn.networks import BatchedTeamPolicy
-from ctma.learn.rollout import action_probs, inverse_cdf_sample
-from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy
+from ctma.roles.assembled import TrainedRun, trained_policy
 from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
-from ctma.roles.capabilities import CROSSING_OBSERVATIONS
+from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig
 
 THEN_NETWORKS_FILE = "then.safetensors"
 """A handoff team directory's second networks (``team.json``'s ``handoff.networks``)."""
 AFTER_NETWORKS_FILE = "after.safetensors"
 """A handoff team directory's networks after the handoff (``handoff.after_networks``), when it has its own."""
+HIDE_ZONE_VIEW = "hide-zone"
+"""The view (registered by the game: the Crossing's clears its target-zone layer) of networks that see no zone."""
 
 
 class HandoffStage(TrainedRun):
@@ -91,20 +97,63 @@ class HandoffFollowerConfig(StrictModel):
         return self
 
 
-class HandoffActor:
+def handoff_table(
+    *,
+    follow_from: int = 0,
+    keepers_until: int | None = None,
+    keeper_window: int = 32,
+    after: bool = False,
+) -> list[dict[str, Any]]:
+    """The composed follower's table of a handoff team (policies ``first``, ``then`` and, with ``after``,
+    ``after``): every agent acts with ``first``; once it has eaten in the zone (rule ``ate-in-zone``) with
+    ``after`` (else ``then``); before ``follow_from`` (rule ``step-before``) and, until ``keepers_until``, while it
+    ate outside the zone within ``keeper_window`` steps (rules ``step-before`` and ``ate-outside-zone-lately``)
+    with ``then``; the first case that holds wins."""
+    switch: list[dict[str, Any]] = [{"when": "ate-in-zone", "use": "after" if after else "then"}]
+    if follow_from:
+        switch.append({"when": {"id": "step-before", "params": {"step": follow_from}}, "use": "then"})
+    if keepers_until is not None:
+        keeper = {"id": "ate-outside-zone-lately", "params": {"window": keeper_window}}
+        until = {"id": "step-before", "params": {"step": keepers_until}}
+        switch.append({"when": {"id": "all", "params": {"rules": [until, keeper]}}, "use": "then"})
+    return [{"agents": "all", "use": "first", "switch": switch}]
+
+
+def handoff_composition(config: HandoffFollowerConfig) -> ComposedFollowerConfig:
+    """The composed follower a handoff (late-call, keepers') team is: its stages as the policies ``first``,
+    ``then`` and ``after`` (the last two seeing no zone unless ``then_sees_zone``: the Crossing's view
+    ``hide-zone``), switched by :func:`handoff_table`."""
+    view = None if config.then_sees_zone else {"id": HIDE_ZONE_VIEW}
+    stages = {"first": (config.first, None), "then": (config.then, view), "after": (config.after_handoff, view)}
+    return ComposedFollowerConfig(
+        policies={name: {**run.model_dump(), "view": seen} for name, (run, seen) in stages.items() if run is not None},
+        table=handoff_table(
+            follow_from=config.follow_from,
+            keepers_until=config.keepers_until,
+            keeper_window=config.keeper_window,
+            after=config.after_handoff is not None,
+        ),
+        temperature=config.temperature,
+    )
+
+
+class HandoffActor(ComposedActor):
     """Samples each agent's action from its ``first`` network until it has eaten inside the target zone, then
     from its ``then`` network: ``actor(packed_obs (E, N, W, D)) -> actions (E, N)``.
 
-    Call :meth:`after_step` with every step's events (:func:`~ctma.eval.episodes.play_episodes` does) and
-    :meth:`reset` between batches of episodes. One numpy stream samples every agent, one uniform per agent and
-    step, by inverse CDF, as :class:`~ctma.learn.rollout.PolicyActor` does.
+    Deprecated: the :class:`~ctma.roles.composed.ComposedActor` of :func:`handoff_table` over the three teams
+    (kept for its arguments and attributes). Call :meth:`after_step` with every step's events
+    (:func:`~ctma.eval.episodes.play_episodes` does) and :meth:`reset` between batches of episodes. One numpy
+    stream samples every agent, one uniform per agent and step, by inverse CDF, as
+    :class:`~ctma.learn.rollout.PolicyActor` does.
 
     Args:
         first: The networks before the handoff (N members).
         then: The networks after it (N members, the same shape of observations).
         temperature: Softmax temperature of both.
         seed: Seed of the sampling stream (``ctma.seeding.numpy_rng(seed, "actor")``), or a Generator.
-        then_sees_zone: Whether the ``then`` networks see the target-zone layer.
+        then_sees_zone: Whether the ``then`` networks see the target-zone layer (else the game's ``hide-zone``
+            view clears it).
         follow_from: The step (0-based, counted by :meth:`after_step` since :meth:`reset`) from which the
             agents that have not yet eaten in the zone act with ``first``; before it every agent acts with
             ``then``, and eating in the zone counts all along.
@@ -132,8 +181,6 @@ class HandoffActor:
         keeper_window: int = 32,
         after: BatchedTeamPolicy | None = None,
     ) -> None:
-        from ctma.seeding import numpy_rng
-
         for name, team in (("then", then), ("after", after)):
             if team is None:
                 continue
@@ -147,102 +194,50 @@ class HandoffActor:
                 )
         if not temperature > 0:
             raise ValueError(f"temperature must be > 0, got {temperature!r}")
-        self.first, self.then, self.after = first, then, after
-        self.temperature = float(temperature)
-        self.then_sees_zone = bool(then_sees_zone)
         if follow_from < 0:
             raise ValueError(f"follow_from must be >= 0, got {follow_from!r}")
-        self.follow_from = int(follow_from)
         if keepers_until is not None and keepers_until < follow_from:
             raise ValueError(f"keepers_until must be >= follow_from ({follow_from}), got {keepers_until!r}")
         if keeper_window < 1:
             raise ValueError(f"keeper_window must be >= 1, got {keeper_window!r}")
+        self.first, self.then, self.after = first, then, after
+        self.then_sees_zone = bool(then_sees_zone)
+        self.follow_from = int(follow_from)
         self.keepers_until = None if keepers_until is None else int(keepers_until)
         self.keeper_window = int(keeper_window)
-        self.step = 0  # steps played since the last reset
-        self.rng = seed if isinstance(seed, np.random.Generator) else numpy_rng(int(seed), "actor")
-        self._temps = torch.full((first.num_members,), self.temperature, dtype=torch.float32, device=first.device)
-        self.handed_off: np.ndarray | None = None  # bool (E, N), allocated at the first call
-        self.last_ate_outside: np.ndarray | None = None  # int (E, N): step of each agent's last apple outside
+        view = None if self.then_sees_zone else {"id": HIDE_ZONE_VIEW}
+        teams = {"first": (first, None), "then": (then, view), "after": (after, view)}
+        composition = ComposedFollowerConfig(
+            policies={name: {"file": name, "view": seen} for name, (team, seen) in teams.items() if team is not None},
+            table=handoff_table(follow_from=self.follow_from, keepers_until=self.keepers_until,
+                                keeper_window=self.keeper_window, after=after is not None),
+            temperature=float(temperature),
+        )
+        super().__init__(composition, {name: team for name, (team, _) in teams.items() if team is not None}, seed)
 
-    def reset(self) -> None:
-        """Start new episodes: no agent has eaten in the zone, the step count is 0."""
-        self.handed_off = None
-        self.last_ate_outside = None
-        self.step = 0
-
-    def _keepers(self) -> np.ndarray | bool:
-        """Which agents are kept at home this step (``False`` for all outside the keepers' window of time)."""
-        if self.keepers_until is None or self.step >= self.keepers_until or self.last_ate_outside is None:
-            return False
-        return (self.step - self.last_ate_outside) <= self.keeper_window
-
-    def probs(self, packed_obs: np.ndarray) -> np.ndarray:
-        """Action probabilities (E, N, A): each agent's current network's."""
-        obs = np.asarray(packed_obs)
-        members = self.first.num_members
-        if obs.dtype != np.uint8 or obs.ndim != 4 or obs.shape[1] != members:
-            raise ValueError(f"packed_obs must be uint8 (E, {members}, W, D), got {obs.dtype} {obs.shape}")
-        if self.handed_off is None or self.handed_off.shape != obs.shape[:2]:
-            self.handed_off = np.zeros(obs.shape[:2], dtype=bool)
-            self.last_ate_outside = np.full(obs.shape[:2], -(self.keeper_window + 1), dtype=np.int64)
-        # Before follow_from every agent eats with `then`, keepers until keepers_until; only the networks some
-        # agent acts with run.
-        with_then = self.handed_off | (self.step < self.follow_from) | self._keepers()
-        if not with_then.any():
-            return action_probs(self.first, obs, self._temps, 1)[0]
-        then_obs = obs if self.then_sees_zone else obs & np.uint8(0xFF & ~TARGET)
-        eating = self._eating_probs(then_obs, with_then)
-        if with_then.all():
-            return eating
-        before = action_probs(self.first, obs, self._temps, 1)[0]
-        return np.where(with_then[..., None], eating, before)
-
-    def _eating_probs(self, then_obs: np.ndarray, with_then: np.ndarray) -> np.ndarray:
-        """The probabilities of the agents acting with ``then``: ``after``'s for those handed off."""
-        assert self.handed_off is not None  # allocated by probs
-        after_handoff = self.handed_off & with_then
-        if self.after is None or not after_handoff.any():
-            return action_probs(self.then, then_obs, self._temps, 1)[0]
-        after = action_probs(self.after, then_obs, self._temps, 1)[0]
-        if after_handoff.all():
-            return after
-        home = action_probs(self.then, then_obs, self._temps, 1)[0]
-        return np.where(after_handoff[..., None], after, home)
-
-    def __call__(self, packed_obs: np.ndarray) -> np.ndarray:
-        probs = self.probs(packed_obs)
-        return inverse_cdf_sample(probs, self.rng.random(probs.shape[:-1]))
-
-    def after_step(self, events: Any) -> None:
-        """Hand off every agent that ate an apple while standing in its target zone this step (and note when
-        each agent last ate outside it, for the keepers)."""
-        played = self.step
-        self.step += 1
-        if self.handed_off is None:
-            return
-        ate = np.asarray(events.ate, dtype=bool)
-        in_zone = np.asarray(events.in_target_zone, dtype=bool)
-        if ate.shape != self.handed_off.shape:
-            raise ValueError(f"events of shape {ate.shape} for an actor of {self.handed_off.shape} agents")
-        self.handed_off |= ate & in_zone
-        assert self.last_ate_outside is not None  # allocated with handed_off
-        self.last_ate_outside[ate & ~in_zone] = played
+    @property
+    def handed_off(self) -> np.ndarray | None:
+        """Bool ``(E, N)``: the agents that have eaten inside the zone (``None`` before the first step's
+        observations since :meth:`reset`)."""
+        return None if self._shape is None else self.rules[0].seen  # type: ignore[attr-defined]
 
 
-@register_role("follower", "handoff", description="agents that follow the zone with one team, then eat with another")
-class HandoffFollower(AssembledFollower):
-    """A follower team joined in time from two trained teams (see the module doc); it does not train."""
+@register_role(
+    "follower", "handoff", description="deprecated: a composed follower that follows the zone with one team, then eats"
+)
+class HandoffFollower(ComposedFollower):
+    """A follower team joined in time from two trained teams (see the module doc); it does not train.
 
-    Config = HandoffFollowerConfig
+    Deprecated: the composed follower of :func:`handoff_composition` (its actor a :class:`HandoffActor`, which is
+    that follower's actor); what it needs of a game is what its rules and views need (the Crossing's zone).
+    """
+
+    Config = HandoffFollowerConfig  # type: ignore[assignment]
     config: HandoffFollowerConfig
 
-    # Hiding the zone from the `then` networks clears the Crossing's target-zone bit of the packed views.
-    requires: ClassVar[frozenset[str]] = frozenset({CROSSING_OBSERVATIONS})
-
-    def requirements(self) -> dict[str, str]:
-        """The Crossing's observations, unless the ``then`` networks see the zone (nothing is masked then)."""
-        return {} if self.config.then_sees_zone else super().requirements()
+    def composition(self) -> ComposedFollowerConfig:
+        """The composed follower this handoff team is (:func:`handoff_composition`)."""
+        return handoff_composition(self.config)
 
     train_instead = "its two teams (reinforce followers) and name them in the strategist's handoff_followers"
 
@@ -355,9 +350,12 @@ def _members_text(config: HandoffFollowerConfig) -> str:
 
 __all__ = [
     "AFTER_NETWORKS_FILE",
+    "HIDE_ZONE_VIEW",
     "THEN_NETWORKS_FILE",
     "HandoffActor",
     "HandoffFollower",
     "HandoffFollowerConfig",
     "HandoffStage",
+    "handoff_composition",
+    "handoff_table",
 ]

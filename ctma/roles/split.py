@@ -10,6 +10,11 @@ Example (a pipeline strategist's ``train:`` section builds such candidates from 
 
     split_followers:
       - {name: split, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
+
+Deprecated: a split team is a configuration of the composed follower (:mod:`ctma.roles.composed`, id
+``"composed"``): one policy per part and one table row per part, no rules (:func:`split_composition` converts a
+split config). The id ``"split"`` keeps loading, and builds the composed follower of that configuration; its team
+directories keep their layout (``team.json``'s ``parts``).
 """
 
 from __future__ import annotations
@@ -22,9 +27,9 @@ from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
-from ctma.learn.rollout import PolicyActor
-from ctma.roles.assembled import AssembledFollower, TrainedRun, trained_policy, with_members
-from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
+from ctma.roles.assembled import TrainedRun, trained_policy, with_members
+from ctma.roles.base import TEAM_NETWORKS_FILE, ActorFactory, TeamExport, TeamExporter, register_role
+from ctma.roles.composed import ComposedFollower, ComposedFollowerConfig, combine_members, composed_actors
 
 
 class SplitPart(TrainedRun):
@@ -104,36 +109,51 @@ def combine_parts(parts: list[SplitPart], policies: list[BatchedTeamPolicy]) -> 
     if len(settings) != 1:
         raise ConfigError(f"split parts must share one network shape and normalisation, got {sorted(settings)}")
     owner = config.part_of_agent()
-    states = [policies[owner[agent]].member_state_dict(agent) for agent in range(config.num_agents)]
-    first = policies[0]
-    return BatchedTeamPolicy.from_network_states(
-        states,
-        in_layers=first.in_layers,
-        num_actions=first.num_actions,
-        view_width=first.view_width,
-        view_depth=first.view_depth,
-        stable_norm=first.stable_norm,
+    return combine_members([policies[owner[agent]] for agent in range(config.num_agents)])
+
+
+def split_composition(config: SplitFollowerConfig) -> ComposedFollowerConfig:
+    """The composed follower a split team is: part k's run as the policy ``part{k}`` (its checkpoint and chosen
+    members), one table row per part (its agents acting with it), no rules."""
+    parts = list(config.parts)
+    return ComposedFollowerConfig(
+        policies={f"part{k}": part.model_dump(exclude={"agents"}) for k, part in enumerate(parts)},
+        table=[{"agents": part.agents, "use": f"part{k}"} for k, part in enumerate(parts)],
+        num_agents=config.num_agents,
+        temperature=config.temperature,
     )
 
 
-@register_role("follower", "split", description="agents acting with the networks of several trained teams")
-class SplitFollower(AssembledFollower):
-    """A follower team assembled from trained teams' networks (see the module doc); it does not train."""
+@register_role(
+    "follower", "split", description="deprecated: a composed follower of several trained teams' networks, by agent"
+)
+class SplitFollower(ComposedFollower):
+    """A follower team assembled from trained teams' networks (see the module doc); it does not train.
 
-    Config = SplitFollowerConfig
+    Deprecated: the composed follower of :func:`split_composition` (its actor is that follower's).
+    """
+
+    Config = SplitFollowerConfig  # type: ignore[assignment]
     config: SplitFollowerConfig
 
     train_instead = "its parts (reinforce followers) and name them in the strategist's split_followers"
+
+    def composition(self) -> ComposedFollowerConfig:
+        """The composed follower this split team is (:func:`split_composition`)."""
+        return split_composition(self.config)
 
     def policy(self) -> BatchedTeamPolicy:
         """The combined networks (member i = agent i)."""
         return split_policy(list(self.config.parts), self.device)
 
-    def actor(self, *, seed: int = 0, **options: Any) -> Actor:
-        """A sampling actor of the split team (one stream for the whole team, seeded ``seed``)."""
-        if options:
-            raise ConfigError(f"unknown follower actor options: {sorted(options)}")
-        return PolicyActor(self.policy(), self.config.temperature, seed)
+    def check_networks(self, networks: Mapping[str, BatchedTeamPolicy]) -> None:
+        """Refuse a part whose team is not of the split team's size (naming the part's run)."""
+        for k, part in enumerate(self.config.parts):
+            if networks[f"part{k}"].num_members != self.config.num_agents:
+                raise ConfigError(
+                    f"split part {part.run_dir!r} is a team of {networks[f'part{k}'].num_members} agents; the split "
+                    f"team has {self.config.num_agents} (its parts' agents)"
+                )
 
     # ------------------------------------------------------------------ a team directory (docs/teams.md)
 
@@ -167,10 +187,14 @@ class SplitFollower(AssembledFollower):
 
     @classmethod
     def restore_team_part(cls, spec: Any, networks: Mapping[str, Any]) -> ActorFactory:
-        """A sampling actor of the combined networks (member i = agent i) at the team's temperature."""
-        from ctma.roles.followers import policy_actors
-
-        return policy_actors(networks[spec.networks.file], float(spec.temperature))
+        """A sampling actor of the combined networks (member i = agent i) at the team's temperature: the composed
+        follower of one policy, the team's networks, for every agent."""
+        composition = ComposedFollowerConfig(
+            policies={"team": {"file": spec.networks.file}},
+            table=[{"agents": "all", "use": "team"}],
+            temperature=float(spec.temperature),
+        )
+        return composed_actors(composition, networks)
 
 
 def chosen_members(policy: BatchedTeamPolicy, run: TrainedRun) -> BatchedTeamPolicy:
@@ -194,5 +218,6 @@ __all__ = [
     "check_agents_cover",
     "chosen_members",
     "combine_parts",
+    "split_composition",
     "split_policy",
 ]

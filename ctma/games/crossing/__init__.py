@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import Any
 
 from ctma import registry
+from ctma.games.crossing import rules as _follower_rules  # noqa: F401 (registers its follower rules)
 from ctma.games.crossing.config import CrossingConfig, RulesConfig, Zone
 from ctma.games.crossing.types import CrossingEvents, CrossingStep
 from ctma.sims.protocol import register_game_config
