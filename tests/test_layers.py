@@ -58,7 +58,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
     "ctma.pipeline.config": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
-    "ctma.roles.handoff": _INVERT + " (the zone layer's bit is the game's)",
     "ctma.roles.leaders.base": _INVERT,
     "ctma.roles.leaders.training": _INVERT,
     "ctma.roles.planners": _MOVE,
