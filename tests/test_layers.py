@@ -59,7 +59,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.pipeline.config": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
     "ctma.roles.leaders.base": _INVERT,
-    "ctma.roles.leaders.training": _INVERT,
     "ctma.roles.planners": _MOVE,
     "ctma.roles.scouts.base": _INVERT + " (the Crossing's perception moves)",
     "ctma.roles.scouts.crawler": _MOVE + " (the Crossing's crawler perception)",
@@ -80,14 +79,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
 KNOWN_CYCLES: dict[frozenset[str], str] = {
-    frozenset(
-        {
-            "ctma.roles.leaders.cem_settings",
-            "ctma.roles.leaders.drone",
-            "ctma.roles.leaders.feedback",
-            "ctma.roles.leaders.training",
-        }
-    ): "the learned leaders' loop and their configs import each other",
 }
 """Import cycles that remain, each with its reason (remove an entry once it is broken)."""
 

@@ -14,6 +14,7 @@ from pydantic import Field, field_validator, model_validator
 
 from ctma.config import StrictModel
 from ctma.eval.leader import LeaderScore
+from ctma.roles.leaders.feedback_config import FeedbackLeaderConfig
 from ctma.roles.trainable import LeaderTrainConfig
 
 LEARNED_BOUNDS: dict[str, tuple[float, float]] = {
@@ -27,6 +28,7 @@ LEARNED_BOUNDS: dict[str, tuple[float, float]] = {
     "via_v": (0.0, 1.0),
 }
 """The search box of each parameter the cross-entropy method learns (integers are rounded when used)."""
+
 
 class CEMConfig(StrictModel):
     """The cross-entropy method over :class:`FeedbackLeader` parameters.
@@ -73,13 +75,9 @@ class CEMConfig(StrictModel):
         clash = [k for k in self.fixed if k in self.bounds]
         if clash:
             raise ValueError(f"parameters both fixed and learned: {clash}")
-        from ctma.roles.leaders.feedback import FeedbackLeaderConfig  # it declares this module's models
-
         bad = [k for k in self.fixed if k not in FeedbackLeaderConfig.model_fields]
         if bad:
-            raise ValueError(
-                f"unknown fixed parameters {bad}; allowed: {', '.join(FeedbackLeaderConfig.model_fields)}"
-            )
+            raise ValueError(f"unknown fixed parameters {bad}; allowed: {', '.join(FeedbackLeaderConfig.model_fields)}")
         return self
 
 

@@ -8,51 +8,27 @@ per advance, minimum dwell, patience, perception radius, where it starts, the ro
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
-from ctma.config import ConfigError, StrictModel, coerce
-from ctma.eval.leader import followers_with_zone
+from ctma.config import ConfigError, StrictModel, build, coerce
+from ctma.eval.leader import FollowerSource, evaluate_leader, followers_with_zone, rollout_leader
+from ctma.learn.cem import CEMGeneration, cross_entropy_search
 from ctma.roles.base import register_role
-from ctma.roles.leaders.base import LeaderBase, LeaderConfig
-from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
-from ctma.roles.trainable import LeaderLesson, LearnedLeader
+from ctma.roles.leaders.base import LeaderBase
+from ctma.roles.leaders.cem_settings import CEMConfig, FeedbackTrainConfig
+from ctma.roles.leaders.feedback_config import INTEGER_PARAMS, FeedbackLeaderConfig
+from ctma.roles.leaders.leader_sim import leader_sim
+from ctma.roles.trainable import LeaderLesson, LeaderTraining, LearnedLeader
+from ctma.seeding import derive_seed, numpy_rng
 from ctma.sims.paths import Cell, plan_path
+from ctma.sims.protocol import Zone
 
 _NO_ZONE = np.zeros(4, dtype=np.int64)  # a zone row (x, y, w, h) with w = 0 means "no zone"
-
-
-class FeedbackLeaderConfig(LeaderConfig):
-    """A closed-loop leader's parameters (those :func:`train_feedback_leader` learns are marked *learned*)."""
-
-    start: tuple[int, int] | None = Field(None, description="path start corner (default: the spawn's)")
-    advance_fraction: float = Field(
-        0.6, ge=0.0, le=1.0, description="learned: advance when this fraction of the team is with the zone"
-    )
-    cells_per_advance: int = Field(
-        1, ge=1, le=64, description="learned: cells moved along the path per advance"
-    )
-    min_dwell: int = Field(5, ge=1, description="learned: steps at a position before the next advance")
-    max_wait: int = Field(
-        150, ge=1, description="learned: patience; advance anyway after this many steps at one position"
-    )
-    near_radius: int = Field(
-        1, ge=0, le=20, description="learned: followers this close to the zone count as with it"
-    )
-    start_cells: int = Field(5, ge=0, description="learned: the zone starts this many cells along its path")
-    via_u: float = Field(
-        0.5, ge=0.0, le=1.0, description="learned: bend point x, as a fraction of start->goal"
-    )
-    via_v: float = Field(
-        0.5, ge=0.0, le=1.0, description="learned: bend point y, as a fraction of start->goal"
-    )
-    final_dwell: int | None = Field(
-        None, ge=0, description="steps at the goal before the zone is lifted (None: it stays to the end)"
-    )
 
 
 @dataclass
@@ -67,9 +43,7 @@ class _FeedbackState:
     arrival: np.ndarray  # (E,) frame the goal was reached, -1 before
 
 
-@register_role(
-    "leader", "feedback", description="closed loop: advances toward the goal when followers keep up"
-)
+@register_role("leader", "feedback", description="closed loop: advances toward the goal when followers keep up")
 class FeedbackLeader(LeaderBase):
     """A closed-loop leader that waits for its followers.
 
@@ -91,9 +65,7 @@ class FeedbackLeader(LeaderBase):
 
     def learn(self, lesson: LeaderLesson, settings: FeedbackTrainConfig) -> LearnedLeader:
         """Learn this leader's parameters in ``lesson.sim`` by the cross-entropy method
-        (:func:`~ctma.roles.leaders.training.learn_feedback_leader`)."""
-        from ctma.roles.leaders.training import learn_feedback_leader  # the loop imports this module
-
+        (:func:`learn_feedback_leader`)."""
         return learn_feedback_leader(lesson, self._keep_configured(settings))
 
     def _keep_configured(self, settings: FeedbackTrainConfig) -> FeedbackTrainConfig:
@@ -123,9 +95,7 @@ class FeedbackLeader(LeaderBase):
         """
         if len(members) == 0:
             raise ConfigError("a population needs at least one member")
-        configs = [
-            coerce(FeedbackLeaderConfig, m, what="a population member") for m in members
-        ]
+        configs = [coerce(FeedbackLeaderConfig, m, what="a population member") for m in members]
         leader = cls(configs[0])
         leader.members = configs
         return leader
@@ -139,9 +109,7 @@ class FeedbackLeader(LeaderBase):
     def _member_path(self, member: FeedbackLeaderConfig) -> list[Cell]:
         assert self.leader_map is not None
         size = tuple(member.size)
-        goal = self.leader_map.fit_corner(
-            member.goal if member.goal is not None else self.goal_corner(), size
-        )
+        goal = self.leader_map.fit_corner(member.goal if member.goal is not None else self.goal_corner(), size)
         start = (
             self.leader_map.fit_corner(member.start, size)
             if member.start is not None
@@ -216,9 +184,7 @@ class FeedbackLeader(LeaderBase):
         else:  # nothing perceived: only patience can move the zone
             enough = np.zeros(self.num_envs, dtype=bool)
         advance = ~reached & (state.dwell >= p["min_dwell"]) & (enough | (state.dwell >= p["max_wait"]))
-        state.index = np.where(
-            advance, np.minimum(state.index + p["cells_per_advance"], state.last), state.index
-        )
+        state.index = np.where(advance, np.minimum(state.index + p["cells_per_advance"], state.last), state.index)
         state.dwell[advance] = 0
         state.arrival = np.where((state.arrival < 0) & (state.index == state.last), frame, state.arrival)
         return self._rects()
@@ -251,3 +217,192 @@ class FeedbackLeader(LeaderBase):
         if "members" in data:
             return cls.population(list(data["members"]))
         return cls(dict(data.get("config", {})))
+
+
+# ---------------------------------------------------------------------- learning by the cross-entropy method
+
+
+@dataclass
+class CEMResult:
+    """What :func:`train_feedback_leader` learned.
+
+    Attributes:
+        config: The learned leader's parameters (the final mean of the search, rounded).
+        history: One dict per generation: ``generation``, ``mean_score`` (over the population),
+            ``elite_score``, ``best_score``, ``mean_candidate_score`` (the current mean's, when included),
+            ``mean`` and ``std``.
+        initial_score: Mean score of the first generation's population (the starting point).
+        final_score: Mean score of the learned parameters over ``final_episodes`` episodes.
+        final_eval: :func:`evaluate_leader`'s dict for the learned parameters.
+        goal: The goal corner trained toward.
+        seed: The root seed.
+    """
+
+    config: FeedbackLeaderConfig
+    history: list[dict[str, Any]]
+    initial_score: float
+    final_score: float
+    final_eval: dict[str, Any]
+    goal: Cell
+    seed: int
+    names: list[str] = field(default_factory=list)
+
+    def leader(self) -> FeedbackLeader:
+        """The learned :class:`FeedbackLeader`."""
+        return FeedbackLeader(self.config)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "config": self.config.model_dump(mode="json"),
+            "history": self.history,
+            "initial_score": self.initial_score,
+            "final_score": self.final_score,
+            "final_eval": self.final_eval,
+            "goal": list(self.goal),
+            "seed": self.seed,
+            "names": list(self.names),
+        }
+
+
+def _vector_to_config(
+    vector: np.ndarray, names: Sequence[str], fixed: Mapping[str, Any], goal: Cell
+) -> FeedbackLeaderConfig:
+    values: dict[str, Any] = {"goal": goal, **fixed}
+    for name, value in zip(names, vector, strict=True):
+        values[name] = int(round(float(value))) if name in INTEGER_PARAMS else float(value)
+    return build(FeedbackLeaderConfig, values)
+
+
+def train_feedback_leader(
+    sim: Any,
+    follower: FollowerSource,
+    config: CEMConfig | Mapping[str, Any] | None = None,
+    *,
+    goal: Cell | None = None,
+    crossed_region: Zone | None = None,
+    callback: Callable[[dict[str, Any]], None] | None = None,
+) -> CEMResult:
+    """Learn a :class:`FeedbackLeader` in a leader sim with the followers frozen, by the cross-entropy method.
+
+    Args:
+        sim: The leader sim: a :class:`SimSpec` (its config and goal) or a game config.
+        follower: The frozen followers: an actor or a factory ``factory(num_envs, seed)`` (preferred: a fresh,
+            seeded actor per generation makes the result independent of anything run before).
+        config: The search (:class:`CEMConfig`).
+        goal: The goal corner (default: the sim's goal zone).
+        crossed_region: Where eating counts as crossing (default: the goal zone).
+        callback: Called with each generation's history entry.
+
+    Returns:
+        The :class:`CEMResult`; the same inputs and seed give the same result.
+    """
+    config = coerce(CEMConfig, config, what="the leader's search config")
+    env_config, corner, region = leader_sim(sim, goal, crossed_region)
+    steps = config.steps or env_config.episode_length
+    names = list(config.bounds)
+    low = np.array([config.bounds[n][0] for n in names], dtype=np.float64)
+    high = np.array([config.bounds[n][1] for n in names], dtype=np.float64)
+    initial_mean = np.array(
+        [config.initial.get(n, (lo + hi) / 2) for n, lo, hi in zip(names, low, high, strict=True)],
+        dtype=np.float64,
+    )
+    repeats = config.episodes_per_candidate
+    history: list[dict[str, Any]] = []
+    starting: list[float] = []
+
+    def score(generation: int, samples: np.ndarray) -> np.ndarray:
+        members = [_vector_to_config(v, names, config.fixed, corner) for v in samples]
+        rollout = rollout_leader(
+            FeedbackLeader.population(members),
+            follower,
+            env_config,
+            config.population * repeats,
+            steps,
+            region,
+            seed=derive_seed(config.seed, "cem", "generation", generation),
+        )
+        return config.score.per_env(rollout).reshape(config.population, repeats).mean(axis=1)
+
+    def record(step: CEMGeneration) -> None:
+        scores = step.scores
+        if step.generation == 0:
+            # The starting point: the population drawn around the initial mean (the mean itself excluded).
+            starting.append(
+                float(scores[1:].mean() if config.include_mean and config.population > 1 else scores.mean())
+            )
+        entry = {
+            "generation": step.generation,
+            "mean_score": float(scores.mean()),
+            "elite_score": float(step.elite_scores.mean()),
+            "best_score": float(scores[step.order[0]]),
+            "mean_candidate_score": float(scores[0]) if config.include_mean else None,
+            "mean": dict(zip(names, step.mean.round(4).tolist(), strict=True)),
+            "std": dict(zip(names, step.std.round(4).tolist(), strict=True)),
+        }
+        history.append(entry)
+        if callback is not None:
+            callback(entry)
+
+    mean = cross_entropy_search(
+        score,
+        low,
+        high,
+        initial_mean,
+        numpy_rng(config.seed, "cem", "sampling"),
+        generations=config.generations,
+        population=config.population,
+        elite_fraction=config.elite_fraction,
+        smoothing=config.smoothing,
+        init_std=config.init_std,
+        min_std=config.min_std,
+        include_mean=config.include_mean,
+        on_generation=record,
+    )
+    initial_score = starting[0] if starting else math.nan
+    learned = _vector_to_config(mean, names, config.fixed, corner)
+    final_eval = evaluate_leader(
+        FeedbackLeader(learned),
+        follower,
+        env_config,
+        config.final_episodes,
+        steps,
+        region,
+        seed=derive_seed(config.seed, "cem", "final"),
+        score=config.score,
+    )
+    return CEMResult(
+        config=learned,
+        history=history,
+        initial_score=initial_score,
+        final_score=float(final_eval["score_mean"]),
+        final_eval=final_eval,
+        goal=corner,
+        seed=config.seed,
+        names=names,
+    )
+
+
+def learn_feedback_leader(lesson: LeaderLesson, settings: FeedbackTrainConfig) -> LearnedLeader:
+    """:meth:`FeedbackLeader.learn <ctma.roles.leaders.feedback.FeedbackLeader.learn>`: the cross-entropy
+    method in the lesson's sim with its frozen followers, seeded with the lesson's seed unless ``settings``
+    sets one."""
+    search = settings.search(lesson.seed)
+
+    def on_generation(entry: dict[str, Any]) -> None:
+        if lesson.progress is not None:
+            lesson.progress(
+                int(entry["generation"]) + 1, search.generations, "generations", f"best score {entry['best_score']:.2f}"
+            )
+
+    learned = train_feedback_leader(lesson.sim, lesson.followers, search, callback=on_generation)
+    return LearnedLeader(
+        params={k: v for k, v in learned.config.model_dump(mode="json").items() if k != "goal"},
+        training=LeaderTraining(
+            method="CEM",
+            initial_score=learned.initial_score,
+            final_score=learned.final_score,
+            generations=len(learned.history),
+            history=[{k: h[k] for k in ("generation", "mean_score", "best_score")} for h in learned.history],
+        ),
+    )

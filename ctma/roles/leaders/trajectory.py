@@ -416,14 +416,17 @@ class TrajectoryLeader(LeaderBase):
     @property
     def length(self) -> int | None:
         """The episode length the schedule implies (known after :meth:`reset` for one with named targets)."""
-        return None if self.schedule is None else self.schedule.length
+        source = self.trajectory if self.trajectory is not None else self.schedule
+        return None if source is None else source.length
 
     def plan_zones(self, frame: int, events: Any) -> np.ndarray:
         """The schedule's zone rows at ``frame``: the same in every env when it is timed, else each env's."""
-        assert self.schedule is not None
         if self._player is not None:
             return self._player(frame, events)
-        zone = self.schedule.zone_at(frame)
+        # a timed schedule's trajectory gives its zones; a subclass may also have planned one of its own
+        source = self.trajectory if self.trajectory is not None else self.schedule
+        assert source is not None
+        zone = source.zone_at(frame)
         row = [0, 0, 0, 0] if zone is None else [*zone[0], *zone[1]]
         return np.tile(np.array(row, dtype=np.int64), (self.num_envs, 1))
 
