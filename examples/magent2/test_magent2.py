@@ -1,0 +1,116 @@
+"""MAgent2 battle through ctma: the game's facts, ctma's conformance checks, and the whole CTMA pipeline at a tiny
+budget with its culture swapped by an override (``python -m pytest examples/magent2/test_magent2.py``)."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("magent2", reason='MAgent2 is an extra: pip install -e ".[magent2]"')
+
+import magent2_battle  # noqa: E402  (registers the game, its culture, the lookout scout and the skirmish strategist)
+
+from ctma.sims.protocol import make_vec_sim  # noqa: E402
+from ctma.testing import check_culture, check_role, check_sim  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+PLUGIN, CONFIG = HERE / "magent2_battle.py", HERE / "battle.yaml"
+GAME = magent2_battle.BattleConfig(episode_length=40)  # 6 against 6 on a 16x16 map
+TINY = [
+    "game.episode_length=30",
+    "scout.params.follower_length=20",
+    "scout.params.leader_length=30",
+    "followers.0.params.episodes=2",
+    "followers.0.params.checkpoint_every=1",
+    "leader_eval_episodes=1",
+    "strategist.train.episodes=1",
+    "strategist.train.steps=20",
+    "baseline={episodes: 2, steps: 20, t0: 1.0}",
+    "evaluation={episodes: 2, steps: 30, gif: false}",
+]
+"""Every step of examples/magent2/battle.yaml at a smoke-test budget."""
+
+
+def test_the_game_as_ctma_sees_it() -> None:
+    assert (GAME.num_agents, GAME.num_teams, GAME.num_actions) == (6, 1, 21)  # our team alone: THEM are the env's
+    assert (GAME.observation_layers, GAME.view_width, GAME.view_depth) == (6, 13, 13)  # 5 layers + the zone's
+    assert (GAME.grid.width, GAME.grid.height) == (16, 16) and GAME.grid.walls.sum() == 60  # the wall ring
+    them = np.argwhere(GAME.grid.apples)  # THEM stand on the east side, us on the west
+    assert len(them) == 6 and them[:, 0].min() > max(x for x, _ in GAME.spawns)
+
+
+def test_kills_and_hits_are_the_envs() -> None:
+    """Our agents played by the scripted opponent's own rule against an idle THEM: every blue agent that dies
+    is one kill of ours, and a kill is a hit."""
+    game = magent2_battle.BattleConfig(env_kwargs={"map_size": 16, "opponent": "idle"}, episode_length=120)
+    sim = make_vec_sim(game, 2)
+    sim.reset(seed=3)
+    kills = hits = 0
+    for _ in range(120):
+        actions = np.full((2, game.num_agents), 6)
+        for e, env in enumerate(sim.envs):
+            them = np.array(list(env.cells(1).values())).reshape(-1, 2)
+            for agent, cell in env.cells(0).items():
+                env.opponent = "scripted"  # its rule, for our agents
+                actions[e, game.agent_names.index(agent)] = env.their_action(np.array(cell), them)
+                env.opponent = "idle"
+        step = sim.step(actions)
+        assert not (step.events.ate & ~step.events.them_hits).any()
+        assert (step.events.fired == (actions >= 13) & step.events.active).all()
+        kills, hits = kills + step.events.ate.sum(), hits + step.events.them_hits.sum()
+    dead = sum(6 - len(env.cells(1)) for env in sim.envs)
+    assert kills == dead > 0 and hits >= 5 * dead  # 10 HP, 2 per attack, regrowing: at least 5 hits a kill
+
+
+def test_the_scripted_opponent_beats_an_idle_team() -> None:
+    sim = make_vec_sim(GAME, 1)
+    sim.reset(seed=0)
+    for _ in range(40):
+        step = sim.step(np.full((1, GAME.num_agents), 6))
+    assert step.events.active.sum() < GAME.num_agents and not step.events.ate.any()
+
+
+def test_the_game_culture_and_roles_conform() -> None:
+    check_sim(magent2_battle.SIM_ID, game=GAME, cycles=20)
+    check_culture("battle_follower", game=GAME, steps=10)
+    check_role("scout", "lookout", game=GAME)
+    check_role("strategist", "skirmish", game=GAME, scout="lookout")
+
+
+def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
+    from ctma.commands.run import run_pipeline
+    from ctma.config import load_config
+    from ctma.pipeline import PipelineConfig
+
+    run = tmp_path / "run"
+    run_pipeline(load_config(PipelineConfig, CONFIG, TINY), run, None)
+    report = (run / "steps" / "5_evaluate" / "report.md").read_text()
+    assert "CTMA team (" in report and "Scout `lookout`" in report
+    assert "Best: `" in (run / "steps" / "4_strategist" / "strategist.md").read_text()
+    assert all(reward >= 0 for reward in culture_rewards(run))  # battle_follower: the zone and hits, never less
+
+
+def test_swapping_the_culture_by_an_override(tmp_path: Path) -> None:
+    swap = "followers.0.params.culture={id: pacifist_follower, params: {laser_penalty: -1.0, target_reward: 1.0}}"
+    run = ctma_run(tmp_path / "pacifists", [*TINY, swap, "steps=[scout, followers]"])
+    assert "id: pacifist_follower" in (run / "steps" / "2_followers" / "fighters" / "config.yaml").read_text()
+    assert min(culture_rewards(run)) < 0  # at a high temperature some agents attack, and pacifists pay for it
+
+
+def ctma_run(out: Path, overrides: list[str]) -> Path:
+    """``ctma --plugin magent2_battle.py run battle.yaml --out OUT --set ...``, as a user runs it."""
+    sets = [arg for item in overrides for arg in ("--set", item)]
+    command = [sys.executable, "-m", "ctma.cli", "--plugin", str(PLUGIN), "run", str(CONFIG), "--out", str(out), *sets]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return out
+
+
+def culture_rewards(run: Path) -> list[float]:
+    with open(run / "steps" / "2_followers" / "fighters" / "metrics.csv", newline="") as file:
+        return [float(row["culture_reward"]) for row in csv.DictReader(file)]
