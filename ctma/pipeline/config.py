@@ -23,10 +23,9 @@ from pydantic import (
 from ctma.config import ConfigError, SafeName, StrictModel, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.eval.budget import budget_field
-from ctma.games.crossing.config import CrossingConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
-from ctma.sims.games import AnyGameConfig
+from ctma.sims.games import AnyGameConfig, default_game
 from ctma.sims.protocol import Zone, check_zone
 from ctma.training.config import TrainConfig
 
@@ -112,7 +111,7 @@ class PipelineConfig(StrictModel):
     name: SafeName = Field("ctma", description="the run's name (runs/NAME by default: a safe name)")
     seed: int = Field(0, ge=0)
     game: AnyGameConfig = Field(
-        default_factory=CrossingConfig, description="the actual game (the Crossing; {sim: ID, ...} for another)"
+        default_factory=default_game, description="the actual game (the Crossing; {sim: ID, ...} for another)"
     )
     crossed_region: Zone = Field(((31, 0), (29, 20)), description="the far region of the crossed metric")
     scout: RoleSpec = Field(default_factory=lambda: RoleSpec(id="drone"))

@@ -1,29 +1,35 @@
 """Game configs inside other configs: :data:`AnyGameConfig`, the field type of "the game" in a pipeline,
 training or sim config.
 
-A mapping without a ``sim`` key is a :class:`~ctma.games.crossing.config.CrossingConfig` (validated, and
-dumped, exactly as before games could be chosen); ``{sim: ID, ...}`` is the config class registered for the
-batched sim ``ID`` with :func:`ctma.sims.protocol.register_game_config`, and dumps with its ``sim`` key, so
-a saved config reads back as the same game.
+A mapping without a ``sim`` key is the default game's config (the config class registered for
+:data:`~ctma.sims.protocol.DEFAULT_SIM`, the Crossing's; validated, and dumped, exactly as before games could be
+chosen); ``{sim: ID, ...}`` is the config class registered for the batched sim ``ID`` with
+:func:`ctma.sims.protocol.register_game_config`, and dumps with its ``sim`` key, so a saved config reads back as
+the same game. This module names no game: the classes come from the registry.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Annotated, Any
 
-from pydantic import PlainSerializer, SerializationInfo, ValidationInfo, WrapValidator
+from pydantic import BaseModel, BeforeValidator, PlainSerializer, SerializationInfo, ValidationInfo
 
-from ctma.games.crossing.config import CrossingConfig
-from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, as_game_config
+from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, as_game_config, game_config_class
 
 
-def _validate_game(value: Any, crossing: Callable[[Any], CrossingConfig], info: ValidationInfo) -> Any:
-    """The Crossing through its own validation (its errors name its fields); other games by their ``sim``."""
-    if isinstance(value, CrossingConfig):
+def default_game() -> Any:
+    """A config of the default game (the one a config that names no ``sim`` plays), with its defaults."""
+    return game_config_class(DEFAULT_SIM)()
+
+
+def _validate_game(value: Any, info: ValidationInfo) -> Any:
+    """A game config instance is kept; a mapping becomes the config class its ``sim`` names (default game)."""
+    if isinstance(value, BaseModel) and isinstance(getattr(type(value), "vec_sim_id", None), str):
         return value
     if isinstance(value, Mapping) and str(value.get(SIM_KEY, DEFAULT_SIM)) == DEFAULT_SIM:
-        return crossing({k: v for k, v in value.items() if k != SIM_KEY})
+        fields = {k: v for k, v in value.items() if k != SIM_KEY}
+        return game_config_class(DEFAULT_SIM).model_validate(fields, context=info.context)
     return as_game_config(value, info.context)
 
 
@@ -40,9 +46,7 @@ def _dump_game(value: Any, info: SerializationInfo) -> dict[str, Any]:
     return data
 
 
-AnyGameConfig = Annotated[
-    CrossingConfig, WrapValidator(_validate_game), PlainSerializer(_dump_game, when_used="always")
-]
-"""Any registered game's config (a :class:`~ctma.sims.protocol.GameConfig`); the Crossing's by default."""
+AnyGameConfig = Annotated[Any, BeforeValidator(_validate_game), PlainSerializer(_dump_game, when_used="always")]
+"""Any registered game's config (a :class:`~ctma.sims.protocol.GameConfig`); the default game's by default."""
 
-__all__ = ["AnyGameConfig"]
+__all__ = ["AnyGameConfig", "default_game"]

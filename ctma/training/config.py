@@ -25,9 +25,9 @@ from pydantic import Field, model_validator
 from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
 from ctma.eval.protocol import EvalProtocolConfig
-from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
 from ctma.learn.reinforce import ReinforceConfig
-from ctma.sims.games import AnyGameConfig
+from ctma.sims.games import AnyGameConfig, default_game
 from ctma.sims.protocol import Zone, check_zone
 from ctma.sims.zones import ZoneScheduleConfig
 
@@ -51,7 +51,7 @@ class TrainConfig(StrictModel):
     steps: int = Field(300, ge=1, le=1_000_000, description="steps per episode")
     envs_per_run: int = Field(1, ge=1, le=4096, description="episodes per update per run (1 = the paper)")
     env: AnyGameConfig = Field(
-        default_factory=CrossingConfig, description="the training game (the Crossing, or {sim: ID, ...})"
+        default_factory=default_game, description="the training game (the Crossing, or {sim: ID, ...})"
     )
     culture: CultureConfig = Field(default_factory=CultureConfig, description="team reward shaping")
     zones: ZoneScheduleConfig | list[ZoneScheduleConfig] = Field(
