@@ -29,7 +29,8 @@ def _validate_game(value: Any, info: ValidationInfo) -> Any:
         return value
     if isinstance(value, Mapping) and str(value.get(SIM_KEY, DEFAULT_SIM)) == DEFAULT_SIM:
         fields = {k: v for k, v in value.items() if k != SIM_KEY}
-        return game_config_class(DEFAULT_SIM).model_validate(fields, context=info.context)
+        config_class: type[BaseModel] = game_config_class(DEFAULT_SIM)
+        return config_class.model_validate(fields, context=info.context)
     return as_game_config(value, info.context)
 
 
