@@ -40,22 +40,31 @@ followers:
       steps: 300
       checkpoint_every: 250
 leaders:
+  # Each leader is a segment schedule (docs/pipeline.md, step 3): where the zone is, how long it holds it;
+  # `rule: exact` holds a segment exactly its `steps`.
   - {id: none}
   - {id: paper-T8, name: T8}
-  - {id: trajectory, name: park, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [40, 40, 420], rule: exact}}
-  - {id: trajectory, name: park_slow, params: {waypoints: [[15, 0], [34, 2], [54, 4]], durations: [100, 100, 300], rule: exact}}
-  # Goal-directed: a route to the goal the strategist perceives (around walls), a waypoint every 20 cells held 40
-  # steps, then parked on the goal; on the paper's map it is `park`'s schedule, elsewhere it finds the rich pile.
-  - {id: trajectory, name: goal_park, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact}}
+  - {id: trajectory, name: park, params: {rule: exact, segments: [
+      {at: [15, 0], steps: 40}, {at: [34, 2], steps: 40}, {at: [54, 4], steps: 420}]}}
+  - {id: trajectory, name: park_slow, params: {rule: exact, segments: [
+      {at: [15, 0], steps: 100}, {at: [34, 2], steps: 100}, {at: [54, 4], steps: 300}]}}
+  # Goal-directed: a route from the spawn to the goal the strategist perceives (around walls; over them where
+  # walls enclose it), a waypoint every 20 cells held 40 steps, then parked on the goal; on the paper's map it is
+  # `park`'s schedule, elsewhere it finds the rich pile.
+  - {id: trajectory, name: goal_park, params: {rule: exact, segments: [
+      {route: &route {step_cells: 20, include_end: false, blocked: straight}, steps: 40},
+      {at: goal, steps: 420}]}}
   # A late call: the zone waits on the goal until step 300, then leads from the spawn along goal_park's route.
-  - {id: trajectory, name: goal_call, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
-                                               hold_goal_until: 300}}
-  # Calls for the keepers: the zone waits on the goal until step 150, leads along goal_park's route, and from
-  # step 350 (or 400) leads once more, 20 steps per waypoint, for the agents that kept the home pile.
-  - {id: trajectory, name: goal_keepers350, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
-                                                     hold_goal_until: 150, recall_at: 350, recall_dwell: 20}}
-  - {id: trajectory, name: goal_keepers400, params: {step_cells: 20, dwell: 40, final_dwell: 420, rule: exact,
-                                                     hold_goal_until: 150, recall_at: 400, recall_dwell: 20}}
+  - {id: trajectory, name: goal_call, params: {rule: exact, segments: [
+      {at: goal, steps: 300}, {route: *route, steps: 40}, {at: goal, steps: 420}]}}
+  # Calls for the keepers: the zone waits on the goal until step 150, leads along goal_park's route, waits on the
+  # goal until step 350 (or 400) and leads once more, 20 steps per waypoint, for the agents that kept the home pile.
+  - {id: trajectory, name: goal_keepers350, params: {rule: exact, segments: [
+      {at: goal, steps: 150}, {route: *route, steps: 40}, {at: goal, until: 350}, {route: *route, steps: 20},
+      {at: goal, steps: 420}]}}
+  - {id: trajectory, name: goal_keepers400, params: {rule: exact, segments: [
+      {at: goal, steps: 150}, {route: *route, steps: 40}, {at: goal, until: 400}, {route: *route, steps: 20},
+      {at: goal, steps: 420}]}}
 leader_eval_episodes: 4
 strategist:
   id: rehearsal
