@@ -395,8 +395,7 @@ BAD_TRAINING: list[tuple[str, str]] = [
      "zone_follower"),
     ("leaders.1.train={}", "leaders.1.train: leader 'straight' ('goal-straight') does not learn; trainable leaders: "
      "drone, feedback"),
-    ("strategist.id=fixed", "strategist.train: strategist 'fixed' does not learn; trainable strategists: "
-     "master-policy"),
+    ("strategist.id=fixed", "strategist.train.variants: unknown field; allowed fields: pairs, scripted_followers"),
 ]
 """Bad ``train`` sections (``ctma run --set`` syntax) and the one line that names each."""
 

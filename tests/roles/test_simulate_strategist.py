@@ -446,3 +446,38 @@ def test_the_second_games_pipeline_picks_through_it(
     assert f"{choice.leader}+{choice.follower}" == report["picked"] == report["ranking"][0]
     stored = load_strategist(RunLayout(tmp_path / "run"))
     assert isinstance(stored, SimulateStrategist) and stored.config.pick == (choice.leader, choice.follower)
+
+
+# ------------------------------------------------------------------------------------------ the fixed strategist
+
+
+def test_the_fixed_strategist_is_fixed_among_the_pipelines_own_candidates(
+    gathering: ModuleType, tmp_path: Path
+) -> None:
+    from ctma.pipeline import Pipeline
+    from ctma.pipeline.plan import make_plan, planned_lesson
+    from ctma.roles import make_role
+
+    fixed = "strategist={id: fixed, params: {fixed_pair: [rally, gatherers]}}"
+    config = gathering.load_pipeline_config(overrides=[fixed])
+    settings = make_plan(config).strategist
+    assert settings is not None  # it learns: step 4 hands it the pipeline's leaders and followers
+    learned = make_role("strategist", "fixed", config.strategist.params).learn(planned_lesson(config), settings)  # type: ignore[attr-defined]
+    assert [pair_name(p) for p in learned.strategist.pairs()] == [
+        "none+gatherers",
+        "straight+gatherers",
+        "rally+gatherers",
+    ]
+    assert learned.strategist.choose(None) == ("rally", "gatherers")
+    # A pair the pipeline does not have is refused before step 1, in one line naming the pipeline's pairs.
+    ghost = gathering.load_pipeline_config(
+        overrides=["strategist={id: fixed, params: {fixed_pair: [ghost, gatherers]}}"]
+    )
+    with pytest.raises(
+        ConfigError,
+        match=r"^strategist.train: fixed_pair \['ghost', 'gatherers'\] is not a candidate "
+        r"pair; the pipeline's pairs: none\+gatherers, straight\+gatherers, "
+        r"rally\+gatherers$",
+    ):
+        Pipeline(ghost, tmp_path / "run")
+    assert not (tmp_path / "run").exists()

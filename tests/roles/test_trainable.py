@@ -15,8 +15,9 @@ from ctma.roles.trainable import LeaderTrainConfig, Trainable, is_trainable, tra
 
 
 def test_the_built_in_learners_are_trainable_and_the_others_are_not() -> None:
-    assert all(map(is_trainable, (FeedbackLeader, DroneLeader, MasterPolicyStrategist)))
-    assert not any(map(is_trainable, (NoLeader, TrajectoryLeader, FixedStrategist)))
+    # The fixed strategist learns nothing but is handed the pipeline's candidates in step 4.
+    assert all(map(is_trainable, (FeedbackLeader, DroneLeader, MasterPolicyStrategist, FixedStrategist)))
+    assert not any(map(is_trainable, (NoLeader, TrajectoryLeader)))
     assert isinstance(FeedbackLeader(), Trainable) and not isinstance(NoLeader(), Trainable)
     assert isinstance(DroneLeader(), Trainable)
     trainable = [id for id in registry.ids("leader") if is_trainable(registry.spec("leader", id).entry_point)]

@@ -5,6 +5,7 @@ like the original).
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -22,10 +23,11 @@ from ctma.roles.strategist.candidates import (
     pair_name,
 )
 from ctma.roles.strategist.features import FEATURE_NAMES, PerceivedProblem, PerceptionSource, perceive
+from ctma.roles.strategist.lesson import LessonCandidates
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.payoffs import PayoffTable
 from ctma.roles.strategist.training import MasterPolicyTrainConfig, learn_master_policy
-from ctma.roles.trainable import LearnedStrategist, StrategistLesson, is_trainable
+from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary, is_trainable
 from ctma.roles.world import DEFAULT_WINDOW, Problem
 from ctma.sims.protocol import GameConfig
 
@@ -59,11 +61,16 @@ class _CandidateStrategist(Strategist):
         return {"perceive": "favourability", "window": list(self.config.window),
                 "near_spawn": self.config.near_spawn}
 
+    def chooses_configured_candidates(self) -> bool:
+        """Whether it chooses among its configured candidates in a pipeline too; one that learns is handed the
+        pipeline's (checked as the pipeline's roles) instead."""
+        return not is_trainable(type(self))
+
     def requirements(self) -> dict[str, str]:
-        """Its own needs and, unless it learns (a pipeline then hands it the pipeline's candidates, checked as
-        the pipeline's roles), those of the candidates it chooses among."""
+        """Its own needs and, where it chooses among its configured candidates
+        (:meth:`chooses_configured_candidates`), those of the candidates."""
         needs = super().requirements()
-        if is_trainable(type(self)):
+        if not self.chooses_configured_candidates():
             return needs
         candidates = self.config.candidates
         for kind, items in (("leader", candidates.leaders), ("follower", candidates.followers)):
@@ -159,9 +166,24 @@ class MasterPolicyStrategist(_CandidateStrategist):
         return {"id": self.id, "config": self.config.model_dump(mode="json")}
 
 
+class FixedTrainConfig(LessonCandidates):
+    """The fixed strategist's ``train:`` section: the pairs it may be fixed to, the pipeline's leaders and
+    followers (plus ``scripted_followers``; ``pairs`` picks some). It plays nothing."""
+
+
 @register_role("strategist", "fixed", description="the favourability goal and always the same pair")
 class FixedStrategist(_CandidateStrategist):
-    """Always one pair (``fixed_pair``; default the first candidate): the original's goal, no choice."""
+    """Always one pair (``fixed_pair``; default the first candidate): the original's goal, no choice.
+
+    In a pipeline, step 4 hands it the pipeline's leaders and followers as its candidates (:meth:`learn` plays
+    nothing), so ``fixed_pair`` names them by their labels; candidates given in its params are kept instead.
+    """
+
+    TrainConfig = FixedTrainConfig
+
+    def chooses_configured_candidates(self) -> bool:
+        """Whether its params name its candidates (then a pipeline keeps them): only for this class's learn."""
+        return type(self).learn is FixedStrategist.learn and "candidates" in self.config.model_fields_set
 
     def choose(self, problem: Problem) -> PolicyChoice:
         if self.config.fixed_pair is not None:
@@ -170,3 +192,41 @@ class FixedStrategist(_CandidateStrategist):
             self.config.candidates.follower(choice.follower_id)
             return choice
         return self.pairs()[0]
+
+    def lesson_candidates(self, lesson: StrategistLesson, settings: FixedTrainConfig) -> CandidateSetConfig:
+        """The candidates it is fixed among in a pipeline: its configured ones if its params name them, else
+        the lesson's (the pipeline's leaders and followers) as ``settings`` build them.
+
+        Raises:
+            ConfigError: If ``fixed_pair`` is not one of their pairs, in one line naming them.
+        """
+        candidates = self.config.candidates if self.chooses_configured_candidates() else settings.candidates(lesson)
+        pair = self.config.fixed_pair
+        names = [tuple(p) for p in candidates.pair_list()]
+        if pair is not None and tuple(pair) not in names:
+            raise ConfigError(
+                f"fixed_pair {list(pair)} is not a candidate pair; the pipeline's pairs: "
+                f"{', '.join('+'.join(n) for n in names)}"
+            )
+        return candidates
+
+    def check_lesson(self, lesson: StrategistLesson, settings: Any) -> None:
+        """Raise :class:`ConfigError` (one line) if ``fixed_pair`` names no pair of the pipeline's candidates."""
+        if isinstance(settings, FixedTrainConfig) and type(self).learn is FixedStrategist.learn:
+            self.lesson_candidates(lesson, settings)
+
+    def learn(self, lesson: StrategistLesson, settings: FixedTrainConfig) -> LearnedStrategist:
+        """Take the pipeline's candidates (:meth:`lesson_candidates`); nothing is played."""
+        candidates = self.lesson_candidates(lesson, settings)
+        fixed = type(self)(self.config.model_copy(update={"candidates": candidates}))
+        choice = fixed.choose(Problem())
+        pairs = [pair_name(p) for p in fixed.pairs()]
+        report = {"fixed": pair_name(choice), "pairs": pairs}
+        markdown = (
+            f"# Fixed strategist\n\nAlways `{pair_name(choice)}`, among the {len(pairs)} candidate pairs "
+            f"{', '.join(f'`{p}`' for p in pairs)} (nothing played).\n"
+        )
+        return LearnedStrategist(
+            strategist=fixed, summary=StrategistSummary(), report_json=json.dumps(report, indent=2),
+            report_markdown=markdown,
+        )
