@@ -10,6 +10,11 @@ perception and costs one payoff row per decision (every pair, ``rehearsal.episod
 ``rehearsal.steps`` steps). Without a perceived map (a plain :class:`~ctma.roles.world.Problem`) it falls back on
 its master policy, which it trains as the master-policy strategist does; its report gives both held-out ratios.
 
+It is the Crossing's: the game it rehearses in is a Crossing variant built from the perceived map text. On any
+game, :class:`~ctma.roles.strategist.simulate.SimulateStrategist` (``"simulate"``) plays the candidates in the
+sims the scouts built instead; ``rehearsal`` stays registered, with its config and its picks, for the
+Crossing's configs and published results.
+
 Example (a pipeline's strategist section)::
 
     strategist:
