@@ -45,8 +45,6 @@ _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.commands.render": _INVERT + " (rendering is the game's hook)",
-    "ctma.cultures.base": _INVERT + " (a culture reads the game's own events type)",
-    "ctma.cultures.builtin": _MOVE + " (its cultures read the Crossing's events)",
     "ctma.eval.ceiling": _MOVE,
     "ctma.eval.episodes": _INVERT + " (recording frames is the game's hook)",
     "ctma.eval.harvest": _MOVE,
@@ -76,6 +74,12 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
+DEPRECATED_NAMES: dict[str, str] = {
+    "ctma.cultures": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
+    "ctma.cultures.builtin": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
+}
+"""Core modules that still give the names of a module moved to a game, from a module ``__getattr__`` only."""
+
 KNOWN_CYCLES: dict[frozenset[str], str] = {
 }
 """Import cycles that remain, each with its reason (remove an entry once it is broken)."""
@@ -97,8 +101,13 @@ def module_name(path: Path) -> str:
 
 def imported_modules(path: Path) -> set[str]:
     """The ctma modules a file imports (``from ctma import registry`` counts as ``ctma.registry``)."""
+    return imported_modules_of(ast.parse(path.read_text(encoding="utf-8")))
+
+
+def imported_modules_of(tree: ast.AST) -> set[str]:
+    """The ctma modules a parsed file (or part of one) imports."""
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             found |= {a.name for a in node.names if a.name.split(".")[0] == "ctma"}
         elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "ctma":
@@ -208,8 +217,34 @@ def cycles(graph: dict[str, set[str]]) -> set[frozenset[str]]:
     return found
 
 
+def getattr_only_imports(path: Path) -> set[str]:
+    """The ctma modules a file imports only inside a module-level ``__getattr__`` (a deprecated name's alias)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    inside: set[str] = set()
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+            inside |= imported_modules_of(ast.Module(body=[node], type_ignores=[]))
+    outside = imported_modules_of(
+        ast.Module(
+            body=[n for n in tree.body if not (isinstance(n, ast.FunctionDef) and n.name == "__getattr__")],
+            type_ignores=[],
+        )
+    )
+    return inside - outside
+
+
 def test_the_core_imports_no_game() -> None:
-    importing = {m for m, targets in import_graph().items() if is_core(m) and any(not is_core(t) for t in targets)}
+    graph = import_graph()
+    for module, reason in DEPRECATED_NAMES.items():
+        path = PACKAGE.joinpath(*module.split(".")[1:])
+        path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+        aliased = {t for t in graph[module] if not is_core(t)}
+        assert aliased, f"{module} gives no moved names any more: remove it from DEPRECATED_NAMES"
+        allowed = getattr_only_imports(path)
+        outside = {t for t in aliased if not any(t == a or t.startswith(a + ".") for a in allowed)}
+        assert not outside, f"{module} imports {sorted(outside)} outside its __getattr__ ({reason})"
+        graph[module] = {t for t in graph[module] if is_core(t)}
+    importing = {m for m, targets in graph.items() if is_core(m) and any(not is_core(t) for t in targets)}
     new = sorted(importing - set(KNOWN_GAME_IMPORTS))
     assert not new, "core modules that import a game (go through ctma.sims.protocol and the registry):\n  " + (
         "\n  ".join(new)

@@ -36,6 +36,8 @@ it can then be selected by id in YAML::
 
 from __future__ import annotations
 
+from typing import Any
+
 from ctma.cultures.base import (
     Culture,
     CultureConfig,
@@ -46,15 +48,17 @@ from ctma.cultures.base import (
     make_culture,
     register_culture,
 )
-from ctma.cultures.builtin import (
-    Cooperative,
-    Individualist,
-    NoFragging,
-    Pacifist,
-    PacifistExile,
-    PacifistFollower,
-    Warlike,
-)
+from ctma.cultures.builtin import MOVED_TO_THE_CROSSING, Cooperative, Individualist
+
+
+def __getattr__(name: str) -> Any:
+    """The deprecated import path of the Crossing's cultures (now :mod:`ctma.games.crossing.cultures`)."""
+    if name in MOVED_TO_THE_CROSSING:
+        from ctma.games.crossing import cultures
+
+        return getattr(cultures, name)
+    raise AttributeError(f"module 'ctma.cultures' has no attribute {name!r}")
+
 
 __all__ = [
     "Cooperative",

@@ -22,7 +22,6 @@ from pydantic import ConfigDict, Field
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, coerce
-from ctma.games.crossing.types import CrossingEvents
 
 NAMESPACE = "culture"
 
@@ -44,7 +43,7 @@ class CultureParams(StrictModel):
 class CultureFn(Protocol):
     """Anything that maps one step's events and env rewards to a per-agent shaped reward."""
 
-    def __call__(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray: ...
+    def __call__(self, events: Any, env_rewards: np.ndarray) -> np.ndarray: ...
 
 
 class Culture(ABC):
@@ -86,10 +85,10 @@ class Culture(ABC):
         self.config = coerce(type(self).Config, config, what=f"culture {self.name!r}", copy=True, **params)
 
     @abstractmethod
-    def reward(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+    def reward(self, events: Any, env_rewards: np.ndarray) -> np.ndarray:
         """The shaped reward of each agent for this step (any numeric array of ``env_rewards``' shape)."""
 
-    def __call__(self, events: CrossingEvents, env_rewards: np.ndarray) -> np.ndarray:
+    def __call__(self, events: Any, env_rewards: np.ndarray) -> np.ndarray:
         """Shaped reward, float32, with the shape of ``env_rewards`` ((E, N) or (N,)).
 
         Raises:

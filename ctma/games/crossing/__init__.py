@@ -66,6 +66,9 @@ registry.register("sim", "crossing-aec-v0", _make_aec_env, description="the Cros
 registry.register("sim", "crossing-vec-v0", _make_vec_env, description="the Crossing (batched numpy engine)")
 register_game_config(CrossingConfig, description="the Crossing")
 
+# The Crossing's own cultures (pacifist, pacifist_follower, ...) register with the game.
+from ctma.games.crossing import cultures as _cultures  # noqa: E402, F401
+
 __all__ = [
     "CrossingConfig",
     "CrossingEvents",
