@@ -20,6 +20,7 @@ followers:
       episodes: 200
       t0: 1.5
       checkpoint_every: 50
+      sim_kinds: [follower_static, follower_trajectory]   # both of the lookout's follower sims, side by side
       culture:                          # the follower culture: the zone, and attacks on THEM
         id: battle_follower
         params: {target_reward: 1.0, them_hit_reward: 0.5}
