@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -41,6 +41,7 @@ from ctma.config import ConfigError, StrictModel
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.roles.assembled import TrainedRun, trained_policy
 from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
+from ctma.roles.capabilities import CROSSING_OBSERVATIONS
 from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig
 
 THEN_NETWORKS_FILE = "then.safetensors"
@@ -234,6 +235,10 @@ class HandoffFollower(ComposedFollower):
 
     Config = HandoffFollowerConfig  # type: ignore[assignment]
     config: HandoffFollowerConfig
+
+    # Its switch (the Crossing's rule ate-in-zone) and, by default, its view (hide-zone) read the Crossing's
+    # perception; requirements() names them from its composition.
+    requires: ClassVar[frozenset[str]] = frozenset({CROSSING_OBSERVATIONS})
 
     def composition(self) -> ComposedFollowerConfig:
         """The composed follower this handoff team is (:func:`handoff_composition`)."""

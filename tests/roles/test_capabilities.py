@@ -201,6 +201,8 @@ def slot(kind: str, role_id: str) -> dict[str, Any]:
     if role_id == "handoff":
         run = {"run_dir": "runs/nowhere"}
         params = {"first": run, "then": run}
+    if role_id == "composed":
+        params = {"policies": {"team": {"run_dir": "runs/nowhere"}}, "table": [{"agents": "all", "use": "team"}]}
     if kind == "follower":
         return {"followers": [{"id": role_id, "name": "candidate", "params": params}]}
     if kind == "leader":
@@ -250,9 +252,17 @@ def test_a_crossing_only_built_in_on_another_game_is_refused_in_one_line_before_
         works = []
     assert role_id not in works
     for other in works:  # each one named does work there
-        check_pairing("x", kind, other, other, make_role(kind, other) if other != "split" else _split(),
-                      config.game, make_role)
+        check_pairing("x", kind, other, other, _built(kind, other), config.game, make_role)
     assert not run_dir.exists()
+
+
+def _built(kind: str, role_id: str) -> Any:
+    """The role ``role_id`` from its defaults, or, for one built only from trained teams, from their params."""
+    if role_id == "split":
+        return _split()
+    if role_id in ("handoff", "composed"):
+        return make_role(kind, role_id, slot(kind, role_id)["followers"][0]["params"])
+    return make_role(kind, role_id)
 
 
 def _split() -> Any:
@@ -286,9 +296,9 @@ def test_the_crossing_accepts_every_built_in() -> None:
         for role_id in registry.ids(kind):
             if not registry.spec(kind, role_id).entry_point.__module__.startswith("ctma."):
                 continue
-            if role_id in ("split", "handoff"):  # built only from trained teams: their params checked apart
-                role = _split() if role_id == "split" else make_role("follower", "handoff", slot(
-                    "follower", "handoff")["followers"][0]["params"])
+            if role_id in ("split", "handoff", "composed"):  # built only from trained teams: params checked apart
+                role = _split() if role_id == "split" else make_role("follower", role_id, slot(
+                    "follower", role_id)["followers"][0]["params"])
                 check_pairing("x", kind, role_id, role_id, role, CrossingConfig(), make_role)
                 continue
             check_roles(PipelineConfig.model_validate(slot(kind, role_id)))

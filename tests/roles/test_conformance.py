@@ -27,10 +27,10 @@ from ctma.testing import (
     role_ids,
 )
 
-ASSEMBLED = {("follower", "split"), ("follower", "handoff")}
-"""Roles built from other trained roles (a split or handoff team needs trained teams' run directories): they have
-no defaults to build from and do not train, so tests/roles/test_split.py and tests/roles/test_handoff.py run these
-checks with trained teams."""
+ASSEMBLED = {("follower", "split"), ("follower", "handoff"), ("follower", "composed")}
+"""Roles built from other trained roles (a composed, split or handoff team needs trained teams' run directories):
+they have no defaults to build from and do not train, so tests/roles/test_split.py, tests/roles/test_handoff.py and
+tests/roles/test_composed_follower.py run these checks with trained teams."""
 
 
 @pytest.mark.parametrize(("kind", "role_id"), [r for r in role_ids() if r not in ASSEMBLED])
