@@ -272,7 +272,9 @@ def _split() -> Any:
 def test_the_refusal_names_the_candidate_that_needs_it() -> None:
     with pytest.raises(ConfigError, match=r"^strategist: strategist 'fixed' \(id fixed\) needs "
                        r"'crossing-observations' \(.*\) for its candidate follower 'zone-seeking', which game"):
-        check_roles(tiles_config(strategist={"id": "fixed"}))
+        # Candidates given in its params are the ones it chooses among (without, a pipeline hands it its own).
+        fixed = {"candidates": {"leaders": [{"id": "none"}], "followers": [{"id": "zone-seeking"}]}}
+        check_roles(tiles_config(strategist={"id": "fixed", "params": fixed}))
 
 
 def test_game_free_built_ins_are_accepted_on_another_game(tmp_path: Path) -> None:
