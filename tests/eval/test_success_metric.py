@@ -54,9 +54,9 @@ def test_the_crossings_metric_is_todays_crossed_count_on_recorded_episodes(seed:
     assert (metric.name, metric.label, metric.latch) == ("crossed", "agents crossed", True)
     today = EpisodeMetrics(4, 4, EAST)  # the crossed count as it was: no metric given
     declared = EpisodeMetrics(4, 4, EAST, metric=metric)
-    summed = EpisodeMetrics(4, 4, EAST, metric=SuccessMetric("east", "meals east", True, metric.hits))
+    renamed = EpisodeMetrics(4, 4, EAST, metric=SuccessMetric("east", "meals east", True, metric.hits))
     for rewards, events in played:
-        for metrics in (today, declared, summed):
+        for metrics in (today, declared, renamed):
             metrics.update(rewards, events)
     # By hand: the agents that ate at least once at x >= 6.
     by_hand = np.zeros((4, 4), dtype=bool)
@@ -68,7 +68,7 @@ def test_the_crossings_metric_is_todays_crossed_count_on_recorded_episodes(seed:
     np.testing.assert_array_equal(today.success(), today.crossed())
     np.testing.assert_array_equal(declared.success_agents(), today.crossed_agents())
     # The same hits under another name are computed from the events, not borrowed from the crossed count.
-    np.testing.assert_array_equal(summed.success(), today.crossed())
+    np.testing.assert_array_equal(renamed.success(), today.crossed())
     np.testing.assert_array_equal(declared.crossed(), today.crossed())
     np.testing.assert_array_equal(declared.apples_per_agent(), today.apples_per_agent())
 
@@ -199,8 +199,8 @@ def tokens(monkeypatch: pytest.MonkeyPatch) -> type[TokenConfig]:
 
 
 class Scripted:
-    """Plays action 1 at fixed (env, agent, step) cells: env e's agent i picks at steps s with s % (i + 2) == e
-    for agents i <= e (agent 2 of env 0 and 1 never picks)."""
+    """Plays action 1 at fixed (env, agent, step) cells: env e's agent i picks at the steps s with
+    s % (i + 2) == e % (i + 2), if i <= e (agents 1 and 2 of env 0 and agent 2 of env 1 never pick)."""
 
     def __init__(self) -> None:
         self.frame = 0
@@ -373,25 +373,45 @@ def gathering(monkeypatch: pytest.MonkeyPatch) -> Any:
 
 
 def _row(crossed: float) -> dict:
-    return {"crossed_mean": crossed, "crossed_ci": 0.5, "apples_per_agent_mean": 1.5, "apples_per_agent_ci": 0.25,
-            "first_crossing_mean": 12.0, "majority_crossing_mean": None, "episodes": 2, "steps": 40,
-            "score_mean": 0.0, "score_ci": None, "episodes_with_crossing": 1, "with_zone_mean": 0.0,
-            "training": None}
+    return {
+        "crossed_mean": crossed,
+        "crossed_ci": 0.5,
+        "apples_per_agent_mean": 1.5,
+        "apples_per_agent_ci": 0.25,
+        "first_crossing_mean": 12.0,
+        "majority_crossing_mean": None,
+        "episodes": 2,
+        "steps": 40,
+        "score_mean": 0.0,
+        "score_ci": None,
+        "episodes_with_crossing": 1,
+        "with_zone_mean": 0.0,
+        "training": None,
+    }
 
 
 def _report(config: Any) -> str:
     from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
     from ctma.report import PipelineReport, pipeline_report
 
-    return pipeline_report(PipelineReport(
-        config=config,
-        rows={"temperature baseline": _row(1.0), "CTMA team (rally+walkers)": _row(2.5)},
-        team="CTMA team (rally+walkers)",
-        scout=ScoutResult(goal=(16, 3), goal_zone=((15, 2), (3, 3)), food_in_goal=9, window=(3, 3), apples_seen=12,
-                          cells_known=60, sims=[]),
-        leaders=LeadersResult(sim="leader", follower="walkers", leaders={"rally": _row(2.0)}),
-        strategist=StrategistResult(choice={"leader": "rally", "follower": "walkers"}, trained=False),
-    ))
+    return pipeline_report(
+        PipelineReport(
+            config=config,
+            rows={"temperature baseline": _row(1.0), "CTMA team (rally+walkers)": _row(2.5)},
+            team="CTMA team (rally+walkers)",
+            scout=ScoutResult(
+                goal=(16, 3),
+                goal_zone=((15, 2), (3, 3)),
+                food_in_goal=9,
+                window=(3, 3),
+                apples_seen=12,
+                cells_known=60,
+                sims=[],
+            ),
+            leaders=LeadersResult(sim="leader", follower="walkers", leaders={"rally": _row(2.0)}),
+            strategist=StrategistResult(choice={"leader": "rally", "follower": "walkers"}, trained=False),
+        )
+    )
 
 
 def test_the_second_games_report_names_its_own_metric_and_team_size(gathering: Any) -> None:
@@ -399,8 +419,10 @@ def test_the_second_games_report_names_its_own_metric_and_team_size(gathering: A
     metric = success_metric(config.game)
     assert (metric.name, metric.label, metric.latch) == ("gathered", "agents gathered", True)
     report = _report(config)
-    assert f"| Team | Agents gathered (of {config.game.num_agents}) | Apples per agent | Steps to first " \
-           "`gathered` | Episodes |" in report
+    assert (
+        f"| Team | Agents gathered (of {config.game.num_agents}) | Apples per agent | Steps to first "
+        "`gathered` | Episodes |" in report
+    )
     assert "Success = agents gathered (`gathered`, each agent counted once per episode)." in report
     assert "rossed" not in report and "(of 10)" not in report and "crossing" not in report
     assert report.count("Agents gathered") == 2  # the evaluation's and the leaders' tables
