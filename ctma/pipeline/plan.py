@@ -79,6 +79,12 @@ def check_roles(config: PipelineConfig) -> None:
         except ConfigError as error:
             raise ConfigError(f"{kind} {spec.label!r}: {error}") from None
         check_pairing(where, kind, spec.id, spec.label, role, config.game, make_role)
+        check_game = getattr(role, "check_game", None)  # a role's own check on the actual game (a leader's zones)
+        if callable(check_game):
+            try:
+                check_game(config.game)
+            except ConfigError as error:
+                raise ConfigError(f"{where}: {kind} {spec.label!r}: {error}") from None
 
 
 def trainable_ids(kind: str) -> list[str]:

@@ -426,3 +426,32 @@ def test_a_leader_refuses_a_schedule_its_map_cannot_hold_in_one_line() -> None:
         TrajectoryLeader(segments=[{"at": [0, 0], "steps": 3}], hold_goal_until=10)
     with pytest.raises(ConfigError, match="waits for 12 followers, but only 10 are counted"):
         TrajectoryLeader(segments=[{"at": "spawn", "wait": {"count": 12}}]).reset(GOAL, env_config=PAPER)
+
+
+def test_the_pipeline_refuses_a_leader_whose_schedule_the_game_cannot_hold_before_step_1() -> None:
+    from ctma.commands.demo import demo_config_path
+    from ctma.config import load_config
+    from ctma.pipeline import PipelineConfig
+    from ctma.pipeline.plan import check_roles
+
+    def check(params: str) -> None:
+        leaders = f"leaders=[{{id: none}}, {{id: trajectory, name: bad, params: {params}}}]"
+        check_roles(load_config(PipelineConfig, demo_config_path(), [leaders]))
+
+    with pytest.raises(ConfigError, match=r"^leaders.1: leader 'bad': the zone of segment 1 .* is outside the 60x20"):
+        check("{segments: [{at: spawn, steps: 3}, {at: [70, 0], steps: 3}]}")
+    with pytest.raises(ConfigError, match="^leaders.1: leader 'bad': unknown zone target 'home'"):
+        check("{segments: [{at: goal, steps: 3}, {at: home, steps: 4}]}")
+    with pytest.raises(ConfigError, match="segment 0 of schedule 'segments' waits for 11 followers, but only 10"):
+        check("{segments: [{at: spawn, wait: {count: 11}}]}")
+    with pytest.raises(ConfigError, match="segment 1 of schedule 'segments' holds until step 20 but begins at step 30"):
+        check("{segments: [{at: goal, steps: 30}, {at: spawn, until: 20}]}")  # the goal is not needed for that
+    check("{segments: [{route: {to: goal}, steps: 30}, {at: goal, steps: 20}]}")  # the goal comes at step 3
+    # With its own goal, a route the walls cut off is refused on the game's map before anything is played.
+    rows = make_variant("barrier_east").map_text.splitlines()
+    closed = CrossingConfig(map="\n".join(row[:30] + "#" + row[31:] for row in rows))
+    leader = TrajectoryLeader(goal=(54, 4), segments=[{"route": {"to": "goal"}, "steps": 10}])
+    with pytest.raises(ConfigError, match="no path for the zone from"):
+        leader.check_game(closed)
+    leader.check_game(PAPER)
+    TrajectoryLeader(segments=[{"route": {"to": "goal"}, "steps": 10}]).check_game(closed)  # checked at reset

@@ -317,6 +317,33 @@ class TrajectoryLeader(LeaderBase):
             needs[PAPER_TRAJECTORIES] = f"its preset {name}"
         return needs
 
+    def check_game(self, game: Any) -> None:
+        """Refuse a schedule the game's map cannot hold, before anything is played (the pipeline calls this before
+        step 1, with the actual game): a zone off the map, an unknown target, a route that walls cut off, a wait
+        for more followers than the game has.
+
+        The goal is the strategist's (known at :meth:`reset`); without ``config.goal`` the segments that name it
+        are checked then, and an ``until`` after them too.
+
+        Raises:
+            ConfigError: In one line, naming the segment.
+        """
+        if getattr(game, "grid", None) is None:  # a game without a grid map is its own to check
+            return
+        fields = self.config.model_dump(exclude_unset=True)  # a subclass's own fields are its own to check
+        probe = TrajectoryLeader({k: v for k, v in fields.items() if k in TrajectoryLeaderConfig.model_fields})
+        probe.prepare(None, game)
+        schedule = self.schedule_config
+        if probe.goal is None and _names_goal(schedule):
+            kept, after_route = [], False
+            for segment in schedule.segments:  # a route to the goal holds for steps only the goal says
+                kept.append(_goal_free(segment, keep_until=not after_route))
+                after_route |= segment.route is not None and _names_goal(
+                    schedule.model_copy(update={"segments": [segment]})
+                )
+            schedule = schedule.model_copy(update={"segments": kept})
+        resolve_segments(schedule, probe, num_agents=probe._num_agents)
+
     # ------------------------------------------------------------------ the resolver of targets and routes
 
     @property
@@ -436,6 +463,32 @@ def _needs_map(schedule: SegmentScheduleConfig) -> bool:
     return any(
         s.route is not None or (isinstance(s.at, str) and s.at.strip().lower() != "none") for s in schedule.segments
     )
+
+
+def _is_goal(where: Any) -> bool:
+    return isinstance(where, str) and where.strip() == "goal"
+
+
+def _names_goal(schedule: SegmentScheduleConfig) -> bool:
+    """Whether a segment of the schedule is at the goal or routes from or to it."""
+    return any(
+        _is_goal(s.at) or (s.route is not None and (_is_goal(s.route.to) or _is_goal(s.route.start)))
+        for s in schedule.segments
+    )
+
+
+def _goal_free(segment: Segment, keep_until: bool) -> Segment:
+    """``segment`` as far as it can be checked without the goal: no zone where it needs the goal, and held by
+    steps instead of ``until`` unless ``keep_until`` (after a route to the goal the steps before it are unknown)."""
+    hold: dict[str, Any] = (
+        {"until": segment.until, "steps": segment.steps}
+        if keep_until
+        else {"until": None, "steps": segment.steps or (None if segment.wait else 1)}
+    )
+    route = segment.route
+    if _is_goal(segment.at) or (route is not None and (_is_goal(route.to) or _is_goal(route.start))):
+        return Segment(at="none", size=segment.size, wait=segment.wait, **hold)
+    return segment.model_copy(update=hold)
 
 
 def _as_trajectory(schedule: SegmentSchedule) -> WaypointTrajectory | None:
