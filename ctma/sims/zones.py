@@ -9,6 +9,10 @@ Kinds:
 * :class:`NoZone` — no target zone (the baseline).
 * :class:`StaticZone` — one fixed zone (the paper's static follower training: s1, s2, s3).
 * :class:`WaypointTrajectory` — a sequence of zones with dwell times, switched by the paper's rule.
+* :class:`SegmentSchedule` — a list of segments (:class:`Segment`: where the zone is, how long it holds, whom it
+  waits for), the schedule a leader plays (:class:`SegmentScheduleConfig`, resolved on a map by
+  :func:`resolve_segments`, played in E envs by :class:`SegmentPlayer`). A timed one (every segment held a
+  number of steps) is open loop like the kinds above; one that waits for followers reads each step's events.
 
 The paper's rule (docs/crossing.md, "The paper's zones and trajectories"): at the start of frame f, before
 actions are chosen, if (f + 1) is a multiple of the *current* waypoint's duration, the next waypoint (if any)

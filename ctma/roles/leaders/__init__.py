@@ -9,13 +9,15 @@ One room per concern:
   :class:`LeaderConfig`, the map a leader knows (:class:`LeaderMap`), and :class:`NoLeader` (``"none"``, the
   baseline).
 * :mod:`~ctma.roles.leaders.trajectory` — :class:`TrajectoryLeader` (``"trajectory"``, ``"paper-T1"``
-  .. ``"paper-T8"``, ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``): open
-  loop.
+  .. ``"paper-T8"``, ``"goal-straight"``, ``"goal-east-then-south"``, ``"goal-south-then-east"``): a segment
+  zone schedule (:mod:`ctma.sims.zones`: where, how long, whom it waits for), open loop unless a segment waits.
 * :mod:`~ctma.roles.leaders.feedback` — :class:`FeedbackLeader` (``"feedback"``): closed loop, the learned
-  leader.
-* :mod:`~ctma.roles.leaders.drone` — :class:`DroneLeader` (``"drone"``): an MLP picks N/E/S/W/stay.
-* :mod:`~ctma.roles.leaders.training` — :func:`train_feedback_leader` (the cross-entropy method) and
-  :func:`train_drone_leader` (REINFORCE), in a leader sim with the followers frozen.
+  leader, and :func:`train_feedback_leader` (the cross-entropy method); its parameters in
+  :mod:`~ctma.roles.leaders.feedback_config`, its search's settings in :mod:`~ctma.roles.leaders.cem_settings`.
+* :mod:`~ctma.roles.leaders.drone` — :class:`DroneLeader` (``"drone"``): an MLP picks N/E/S/W/stay, and
+  :func:`train_drone_leader` (REINFORCE).
+* :mod:`~ctma.roles.leaders.training` — the learners gathered (each in a leader sim with the followers frozen,
+  :func:`~ctma.roles.leaders.leader_sim.leader_sim`).
 
 Route planning lives in :mod:`ctma.sims.paths` and leader evaluation in :mod:`ctma.eval.leader`; both are
 re-exported here. The leader's dilemma is the paper's open problem: reach the rich pile fast, yet keep the
@@ -53,7 +55,7 @@ from ctma.roles.leaders.training import (
     train_drone_leader,
     train_feedback_leader,
 )
-from ctma.roles.leaders.trajectory import TrajectoryLeader, TrajectoryLeaderConfig
+from ctma.roles.leaders.trajectory import TrajectoryLeader, TrajectoryLeaderConfig, legacy_segments, segment_params
 from ctma.sims.paths import (
     PATH_SHAPES,
     PathShape,
@@ -94,10 +96,12 @@ __all__ = [
     "evaluate_leader",
     "follower_for",
     "followers_with_zone",
+    "legacy_segments",
     "line_cells",
     "plan_path",
     "plan_route",
     "rollout_leader",
+    "segment_params",
     "shape_via",
     "train_drone_leader",
     "train_feedback_leader",
