@@ -20,6 +20,9 @@ pipeline) talks to a game through the types of this module, never through one ga
   ``success_metric(self) -> SuccessMetric``; :func:`success_metric` reads it (a game that declares none gets
   :data:`FOOD_EATEN`, the protocol's ``ate`` summed over the episode).
 * :data:`Actor` — how a policy drives a sim: ``actor(observations) -> actions (E, N) int``.
+* Episodes that end early: every episode of a batched sim has the config's ``episode_length``; a game whose
+  agents leave play sooner pads their steps with zero observations and rewards, false events and position
+  ``(-1, -1)`` until the next reset (:mod:`ctma.sims.pettingzoo` does so for any PettingZoo env).
 * Zone rows: an int ``(x, y, w, h)`` row per env (``w = 0``: no zone) is how leaders hand out zones
   (:func:`zone_of_row`, :func:`row_of_zone`).
 
