@@ -26,6 +26,9 @@ followers:
 leaders:
   - {id: none}
   - {id: goal-straight, name: straight, params: {step_cells: 3, dwell: 20, final_dwell: 200}}
+  - id: feedback                        # learned in the leader sim (CEM) with the followers frozen
+    name: learned
+    train: {generations: 3, population: 6, episodes_per_candidate: 1, final_episodes: 2, steps: 200}
 leader_eval_episodes: 4
 strategist:                             # plays each pair in the scout's leader sim, keeps the best
   id: sim-pick

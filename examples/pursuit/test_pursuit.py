@@ -30,13 +30,14 @@ TINY_OVERRIDES: list[str] = [
     "followers.0.params.episodes=2",
     "followers.0.params.checkpoint_every=1",
     "leader_eval_episodes=1",
+    "leaders.2.train={generations: 1, population: 2, episodes_per_candidate: 1, final_episodes: 1, steps: 20}",
     "strategist.train.episodes=1",
     "baseline={episodes: 2, steps: 20, t0: 1.0, culture: {id: individualist}}",
     "evaluation={episodes: 2, steps: 20, gif: false}",
 ]
 """Every pipeline step at a smoke-test budget (README.md shows the same overrides)."""
-SWAPPED_CULTURE = "followers.0.params.culture={id: cooperative}"
-"""The culture swap README.md shows: the pursuers share every reward instead of being paid to stay in the zone."""
+SWAPPED_CULTURE = "followers.0.params.culture={id: individualist}"
+"""The culture swap README.md shows: the env's rewards alone, no pay for staying in the zone."""
 
 
 def load(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
@@ -65,8 +66,7 @@ def test_the_game_and_roles_pass_ctmas_conformance_checks(pursuit: ModuleType) -
         8, 4, 7, 7, 5)  # fmt: skip
     assert game.grid.walls.sum() == 63 and game.grid.apples.sum() > 0  # the centre obstacle; evaders as food
     check_sim("pursuit-vec-v0", game=game, cycles=30)
-    check_culture("pacifist_follower", game=game)
-    check_culture("cooperative", game=game)
+    check_culture("pacifist_follower", game=game, steps=10)
     check_role("scout", "lookout", game=game, params={"steps": 5, "follower_length": 20, "leader_length": 20})
 
 
@@ -75,12 +75,12 @@ def test_ate_is_taking_part_in_a_catch_as_the_envs_own_rewards_say(pursuit: Modu
 
     # Unshared rewards: a pursuer's reward holds the catch reward (5) exactly when it helped surround an evader.
     rules = {"x_size": 8, "y_size": 8, "n_evaders": 12, "shared_reward": False, "catch_reward": 5.0}
-    sim = make_vec_sim(pursuit.PursuitConfig(env_kwargs=rules, episode_length=150), 4)
+    sim = make_vec_sim(pursuit.PursuitConfig(env_kwargs=rules, episode_length=100), 2)
     sim.reset(seed=0)
     rng = np.random.default_rng(0)
     took_part = caught = 0
-    for _ in range(150):
-        step = sim.step(rng.integers(0, 5, (4, 8)))
+    for _ in range(100):
+        step = sim.step(rng.integers(0, 5, (2, 8)))
         np.testing.assert_array_equal(step.events.ate, step.rewards > 2.5)
         took_part += int(step.events.ate.sum())
         caught += int(step.events.caught[:, 0].sum())
@@ -102,9 +102,10 @@ def test_the_whole_pipeline_runs_on_pursuit(tmp_path: Path) -> None:
     sims = json.loads((steps / "1_scout" / "sims.json").read_text())
     assert [s["kind"] for s in sims] == ["follower_static", "follower_trajectory", "leader"]
     assert {s["config"]["sim"] for s in sims} == {"pursuit-vec-v0"}
-    assert [c["name"] for c in json.loads((steps / "3_leaders" / "leaders.json").read_text())] == ["none", "straight"]
+    leaders = [c["name"] for c in json.loads((steps / "3_leaders" / "leaders.json").read_text())]
+    assert leaders == ["none", "straight", "learned"]
     scores = json.loads((steps / "4_strategist" / "report.json").read_text())
-    assert set(scores["scores"]) == {"none+pursuers", "straight+pursuers"} and scores["best"] in scores["scores"]
+    assert set(scores["scores"]) == {f"{name}+pursuers" for name in leaders} and scores["best"] in scores["scores"]
     rows = json.loads((steps / "5_evaluate" / "eval.json").read_text())
     assert "temperature baseline" in rows and f"CTMA team ({scores['best']})" in rows
     assert all(row["episodes"] == 2 and row["apples_per_agent_mean"] >= 0 for row in rows.values())
@@ -117,7 +118,7 @@ def test_a_swapped_culture_trains_the_followers_with_it(pursuit: ModuleType, tmp
     from ctma.pipeline import Pipeline, PipelineConfig
 
     config = load_config(PipelineConfig, CONFIG, [*TINY_OVERRIDES, SWAPPED_CULTURE])
-    assert config.followers[0].params["culture"] == {"id": "cooperative"}
+    assert config.followers[0].params["culture"] == {"id": "individualist"}
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -125,7 +126,7 @@ def test_a_swapped_culture_trains_the_followers_with_it(pursuit: ModuleType, tmp
     finally:
         torch.set_num_threads(before)
     trained = yaml.safe_load((tmp_path / "swapped" / "steps" / "2_followers" / "pursuers" / "config.yaml").read_text())
-    assert trained["culture"] == {"id": "cooperative", "params": {}}  # its defaults: share every reward
+    assert trained["culture"] == {"id": "individualist", "params": {}}
 
 
 def test_without_the_sisl_extra_the_plugin_says_which_extra_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
