@@ -8,7 +8,7 @@ scored by two criteria read off the protocol's events:
 
 * ``success`` — the game's own success metric (:func:`success_of`: :func:`ctma.sims.protocol.success_metric`
   of the sim's game; the Crossing's crossed counts the agents that ate inside the sim's goal zone);
-* ``food`` — apples per agent (the protocol's ``ate`` events, summed over agents, over the team's size).
+* ``food`` — food eaten per agent (the protocol's ``ate`` events, summed over agents, over the team's size).
 
 The pick is lexicographic in the configured ``objective`` (default ``[success, food]``: most success, then
 most food among the pairs that tie on it), each criterion the mean over the episodes and the sims played;
@@ -54,11 +54,11 @@ from ctma.seeding import derive_seed
 from ctma.sims.protocol import SuccessMetric, make_vec_sim, success_metric
 
 Criterion = Literal["success", "food"]
-"""What an episode is scored by: the game's success metric, or apples per agent."""
+"""What an episode is scored by: the game's success metric, or food eaten per agent."""
 
 CRITERIA: dict[str, str] = {
     "success": "the game's success metric per episode (ctma.sims.protocol.success_metric of the sim's game)",
-    "food": "apples per agent per episode (the protocol's `ate` events)",
+    "food": "food eaten per agent per episode (the protocol's `ate` events)",
 }
 """The criteria an objective orders, each with what it measures."""
 
@@ -89,7 +89,7 @@ class SimulationSettings(StrictModel):
         description="the scouts' sims to play, by kind or name (default: the leader sim, the perceived map)",
     )
     episodes: int = budget_field("episodes", 8, "episodes per (sim, pair), one batch", at_most=10_000)
-    steps: int | None = Field(None, ge=1, description="steps per episode (default: each sim's episode_length)")
+    steps: int | None = budget_field("steps", None, "steps per episode (default: each sim's episode_length)")
     objective: list[Criterion] = Field(
         default_factory=lambda: list(DEFAULT_OBJECTIVE),
         min_length=1,
@@ -143,7 +143,7 @@ class SimulationTable(StrictModel):
         sims: The sims' names (rows).
         pairs: The pairs' names ``"leader+follower"`` (columns).
         success: Mean success per episode (the game's metric), ``success[s][k]``.
-        food: Mean apples per agent per episode.
+        food: Mean food eaten per agent per episode.
         success_label: How the games' success metric is printed (``"agents crossed"``).
         episodes: Episodes per (sim, pair).
         steps: Steps per episode of each sim.
@@ -232,7 +232,7 @@ def play_pair(
 
     Returns:
         Per episode: the success metric's value (float (E,); a latched metric's: the agents it held for) and
-        the apples per agent (float (E,)).
+        the food eaten per agent (float (E,)).
     """
     success = success or success_of(sim)
     config = with_episode_length(sim.config, steps)
