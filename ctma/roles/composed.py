@@ -713,15 +713,20 @@ class ComposedFollower(AssembledFollower):
         Raises:
             ConfigError: For a policy that names a team file (only a restored team has them).
         """
-        found = {}
+        found: dict[str, BatchedTeamPolicy] = {}
+        loaded: dict[tuple[str, int | None], BatchedTeamPolicy] = {}  # policies of one run share its networks
         for name, policy in self.composition().policies.items():
             if policy.run_dir is None:
                 raise ConfigError(
                     f"composed follower: policy {name!r} names the team file {policy.file!r}; a "
                     "follower built from a config names each policy's run_dir"
                 )
-            run = TrainedRun(run_dir=policy.run_dir, checkpoint=policy.checkpoint)
-            found[name] = trained_policy(run, self.device)
+            key = (policy.run_dir, policy.checkpoint)
+            if key not in loaded:
+                loaded[key] = trained_policy(
+                    TrainedRun(run_dir=policy.run_dir, checkpoint=policy.checkpoint), self.device
+                )
+            found[name] = loaded[key]
         return found
 
     def actor(self, *, seed: int = 0, **options: Any) -> Actor:
