@@ -61,7 +61,8 @@ from ctma.seeding import derive_seed
 from ctma.sims.protocol import FOOD_EATEN, SuccessMetric, Zone, register_game_config
 
 SIM_ID = "pettingzoo-vec-v0"
-"""The registry id of the generic adapter (a game config naming any env factory, with the default hooks)."""
+"""The ``vec_sim_id`` of :class:`PettingZooGameConfig` itself: after ``register_pettingzoo_game(PettingZooGameConfig)``
+a YAML names any env the default hooks fit (``game: {sim: pettingzoo-vec-v0, env: "module:callable"}``)."""
 
 
 class PettingZooEnvError(ValueError):
@@ -500,6 +501,11 @@ class PettingZooVecSim:
             rewards[e] = [reward.get(a, 0.0) for a in self.agents]
             if self.hooks.events is not None:
                 for name, value in self.hooks.events(env, self.agents, before).items():
+                    if name not in fields:
+                        raise ValueError(
+                            f"the events hook of {type(self.config).__name__} returned field {name!r}, which "
+                            f"PettingZooHooks.event_fields does not declare (it declares: {', '.join(fields)})"
+                        )
                     fields[name][e] = value
             self._observe(e, observations)
             done = {a for a in self.agents if terminated.get(a, False) or truncated.get(a, False)}

@@ -88,8 +88,25 @@ def test_ate_is_taking_part_in_a_catch_as_the_envs_own_rewards_say(pursuit: Modu
     assert caught == gone > 0 and took_part >= caught  # each catch needs at least one pursuer beside it
 
 
-def _tiny_run(out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "CTMA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+def failing_parallel_env(**kwargs: object) -> object:
+    """``pursuit_v6``, whose step 15 of an episode raises while ``PURSUIT_TEST_FAIL`` is set: an env with a bug
+    that the actual game's 20-step episodes reach and the scout's 5 steps do not."""
+    from pettingzoo.sisl import pursuit_v6
+
+    env = pursuit_v6.parallel_env(**kwargs)
+    step = env.step
+
+    def failing(actions: dict) -> object:
+        if os.environ.get("PURSUIT_TEST_FAIL") and env.unwrapped.env.frames >= 15:
+            raise IndexError("evader 31 of 30")
+        return step(actions)
+
+    env.step = failing
+    return env
+
+
+def _tiny_run(out: Path, *extra: str, **environ: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "CTMA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", **environ}
     sets = [arg for item in [*TINY_OVERRIDES, *extra] for arg in ("--set", item)]
     command = [sys.executable, "-m", "ctma.cli", "--plugin", str(PLUGIN), "run", str(CONFIG), "--out", str(out), *sets]
     return subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
@@ -111,6 +128,22 @@ def test_the_whole_pipeline_runs_on_pursuit(tmp_path: Path) -> None:
     assert all(row["episodes"] == 2 and row["apples_per_agent_mean"] >= 0 for row in rows.values())
     report = (steps / "5_evaluate" / "report.md").read_text()
     assert "rules `pursuit-vec-v0`" in report and "Catches taken part in" in report
+
+
+def test_an_env_that_raises_mid_episode_stops_the_run_in_one_line_and_it_resumes(tmp_path: Path) -> None:
+    out, buggy = tmp_path / "buggy", "game.env=test_pursuit:failing_parallel_env"
+    failed = _tiny_run(out, buggy, PURSUIT_TEST_FAIL="1", PYTHONPATH=str(HERE))
+    assert failed.returncode == 2, failed.stderr[-3000:]
+    error = [line for line in failed.stderr.splitlines() if "error" in line]
+    assert len(error) == 1 and error[0].startswith("ctma run: error: pettingzoo env 'pursuit_v6' raised in step at")
+    assert "IndexError: evader 31 of 30" in error[0]
+    steps = out / "steps"
+    assert [(steps / name / "result.json").is_file() for name in ("1_scout", "4_strategist", "5_evaluate")] == [
+        True, True, False]  # fmt: skip
+    fixed = _tiny_run(out, buggy, PYTHONPATH=str(HERE))  # the env fixed, the same command: step 5 alone runs
+    assert fixed.returncode == 0, fixed.stderr[-3000:]
+    assert "step strategist: already finished" in fixed.stderr + fixed.stdout
+    assert (steps / "5_evaluate" / "eval.json").is_file()
 
 
 def test_a_swapped_culture_trains_the_followers_with_it(pursuit: ModuleType, tmp_path: Path) -> None:

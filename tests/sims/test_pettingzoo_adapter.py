@@ -258,6 +258,20 @@ def refusal(model: type, **fields: Any) -> str:
     return problems[0]
 
 
+def test_any_env_the_default_hooks_fit_is_named_from_a_config_mapping(monkeypatch: pytest.MonkeyPatch) -> None:
+    from ctma.sims.protocol import as_game_config
+
+    for namespace in ("sim", "game"):
+        monkeypatch.setitem(_REGISTRY, namespace, dict(_REGISTRY.get(namespace, {})))
+    register_pettingzoo_game(PettingZooGameConfig)
+    game = as_game_config({"sim": "pettingzoo-vec-v0", "env": f"{__name__}:Tiny", "episode_length": 3})
+    assert type(game) is PettingZooGameConfig and (game.observation_layers, game.num_teams) == (2, 2)  # no zone layer
+    assert not hasattr(game, "grid")  # no grid hook: no map, so roles that need one are refused
+    sim = make_vec_sim(game, 2)
+    step = sim.step(np.ones((2, 3), dtype=np.int64))
+    assert (step.events.position == -1).all() and not step.events.ate.any() and step.rewards.min() >= 2
+
+
 def test_what_it_cannot_encode_is_refused_in_one_line_naming_the_hook() -> None:
     box = refusal(BoxActions)
     assert "agent 'a_0' has a Box(-1.0, 1.0, (2,), float32) action space" in box
