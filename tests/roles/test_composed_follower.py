@@ -385,3 +385,21 @@ def test_a_composed_team_with_a_plugin_rule_exports_ships_and_restores_itself(ti
     assert not np.array_equal(direct, actions(always_early.actor(seed=5)))  # the rule's switch changed the play
     with pytest.raises(ConfigError, match=r"unknown follower-rule 'every-other-step-tset'; .*every-other-step-test"):
         make_rule("every-other-step-tset")
+
+
+def test_the_deprecated_ids_build_the_composed_follower_of_their_config() -> None:
+    handoff = {"first": run("runs/h"), "then": run("runs/e"), "follow_from": 150, "keepers_until": 400}
+    split = {"parts": [{**run("runs/e"), "agents": [0, 1]}, {**run("runs/h"), "agents": list(range(2, 10))}]}
+    for role_id, params, convert, model in (
+        ("handoff", handoff, handoff_composition, HandoffFollowerConfig),
+        ("split", split, split_composition, SplitFollowerConfig),
+    ):
+        follower = make_role("follower", role_id, params)
+        assert isinstance(follower, ComposedFollower)
+        assert follower.composition() == convert(model.model_validate(params))  # type: ignore[attr-defined]
+    late = make_role("follower", "handoff", handoff).composition()  # type: ignore[attr-defined]
+    assert [case.when.id for case in late.table[0].switch] == ["ate-in-zone", "step-before", "all"]
+    assert late.policies["then"].view.id == "hide-zone" and late.policies["first"].view is None
+    assert make_role("follower", "handoff", handoff).requirements() == {
+        "crossing-observations": "the view 'hide-zone' of its policy 'then'"
+    }
