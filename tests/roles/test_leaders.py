@@ -132,6 +132,7 @@ def test_goal_directed_trajectories_end_on_the_goal(shape: str, goal: tuple[int,
     assert traj.durations == tuple([50] * (len(traj.waypoints) - 1) + [200])
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # the late-call fields, deprecated
 def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> None:
     plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
     call = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact", hold_goal_until=300)
@@ -146,6 +147,7 @@ def test_a_late_call_holds_the_zone_on_the_goal_then_leads_from_the_start() -> N
         TrajectoryLeader(preset="T8", hold_goal_until=100)
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # the late-call fields, deprecated
 def test_a_recall_leads_along_the_route_again_for_the_keepers() -> None:
     plain = TrajectoryLeader(goal=(54, 4), step_cells=20, dwell=40, final_dwell=420, rule="exact")
     recall = TrajectoryLeader(

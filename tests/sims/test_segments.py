@@ -455,3 +455,22 @@ def test_the_pipeline_refuses_a_leader_whose_schedule_the_game_cannot_hold_befor
         leader.check_game(closed)
     leader.check_game(PAPER)
     TrajectoryLeader(segments=[{"route": {"to": "goal"}, "steps": 10}]).check_game(closed)  # checked at reset
+
+
+def test_the_schedule_of_docs_pipeline_md_plays_as_it_says() -> None:
+    """docs/pipeline.md's example leader: it waits on the goal 150 steps, leads from the spawn, and holds the goal
+    until 6 followers have eaten there (here none is perceived, so until step 400), then leads once more."""
+    from pathlib import Path
+
+    import yaml
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "pipeline.md").read_text()
+    block = page[page.index("## Leaders' zone schedules") :].split("```yaml")[1].split("```")[0]
+    params = yaml.safe_load(block)["leaders"][0]["params"]
+    leader = make_role("leader", "trajectory", params)
+    assert leader.closed_loop
+    rows = zone_rows(leader, 500)[:, 0]
+    goal = [54, 4, 5, 5]
+    assert rows[0].tolist() == rows[149].tolist() == goal and rows[150].tolist() != goal
+    waiting = [f for f in range(150, 500) if rows[f].tolist() == goal]
+    assert waiting[0] < 400 and rows[399].tolist() == goal and rows[400].tolist() != goal

@@ -262,8 +262,8 @@ def segment_params(params: Mapping[str, Any]) -> dict[str, Any]:
     ]
     if "length" in dumped:
         kept["length"] = dumped["length"]
-    if cfg.preset is not None and "name" not in kept:
-        kept["name"] = cfg.preset
+    if "name" not in kept:  # the label the deprecated mode gave its schedule (a preset's name, goal-<shape>...)
+        kept["name"] = schedule.name
     return kept
 
 
