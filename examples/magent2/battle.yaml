@@ -30,7 +30,7 @@ leaders:
   - {id: goal-east-then-south, name: flank, params: {step_cells: 2, dwell: 10, final_dwell: 200}}
 leader_eval_episodes: 4
 strategist:
-  id: skirmish                          # plays every pair against THEM, keeps the one with most kills
-  train: {episodes: 4, steps: 200}
+  id: simulate                          # plays every pair against THEM in the leader's battle: most kills wins
+  train: {sims: [battle], episodes: 4, steps: 200, objective: [success, food]}
 baseline: {episodes: 200, steps: 200, t0: 1.0}
 evaluation: {episodes: 16, steps: 200, gif: false}

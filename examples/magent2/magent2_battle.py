@@ -5,7 +5,6 @@ each piece means and why: README.md beside this file.
 
 from __future__ import annotations
 
-import json
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -15,11 +14,7 @@ from pydantic import Field
 import ctma.sims.pettingzoo as pz
 from ctma.config import StrictModel
 from ctma.cultures import Culture, CultureParams, register_culture
-from ctma.eval.leader import LeaderScore, evaluate_leader
 from ctma.roles import Scout, register_role
-from ctma.roles.strategist import FixedStrategist
-from ctma.roles.strategist.candidates import CandidateSetConfig
-from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.roles.world import CellBits, SimSpec, WorldModel, define_problem
 from ctma.sims.protocol import SuccessMetric, make_vec_sim
 
@@ -54,7 +49,7 @@ class UsVersusThem(ParallelEnv):
     def reset(self, seed: int | None = None, options: Any = None) -> tuple[dict, dict]:
         observations, infos = self.raw.reset(seed=seed)
         self.rng, self.agents = self.rng if seed is None else np.random.default_rng(seed), list(self.possible_agents)
-        self.events = {k: np.zeros(len(self.agents), bool) for k in ("ate", "them_hits", "fired")}
+        self.events = {k: np.zeros(len(self.agents), bool) for k in ("ate", "them_hits", "us_hits", "fired")}
         return {a: observations[a] for a in self.agents}, {a: infos[a] for a in self.agents}
 
     def cells(self, team: int) -> dict[str, tuple[int, int]]:
@@ -83,7 +78,7 @@ class UsVersusThem(ParallelEnv):
         r = self.rewards  # what is left of the reward once the step, attack and death terms are taken out
         gain = got - r["step_reward"] - fired * r["attack_penalty"] - died * r["dead_penalty"]
         hits = gain > r["attack_opponent_reward"] / 2
-        self.events = {"ate": gain > KILL_REWARD / 2, "them_hits": hits, "fired": fired}
+        self.events = {"ate": gain > KILL_REWARD / 2, "them_hits": hits, "us_hits": 0 * hits, "fired": fired}
         self.agents = [a for a in self.raw.agents if a in self.possible_agents]
         return tuple({a: d[a] for a in actions if a in d} for d in (observations, reward, term, trunc, info))
 
@@ -108,7 +103,7 @@ class BattleConfig(pz.PettingZooGameConfig):
         positions=positions,
         grid=battlefield,
         events=lambda env, agents, before: env.events,
-        event_fields={"them_hits": bool, "fired": bool},
+        event_fields={"them_hits": bool, "us_hits": bool, "fired": bool},  # battle registers no hit on one's own
         success=SuccessMetric("kills", "opponents killed", False, lambda events: events.ate),
     )
 
@@ -168,32 +163,3 @@ class Lookout(Scout):
             SimSpec(kind=k, name=m, config=BattleConfig(**game, episode_length=t), episode_length=t, zones=z, **goal)
             for k, m, t, z in [*sims, ("leader", "battle", n, {"kind": "none"})]
         ]
-
-
-class SkirmishTrainConfig(StrictModel):
-    episodes: int = Field(4, ge=1, description="battles per pair")
-    steps: int = Field(200, ge=1, description="steps per battle")
-
-
-@register_role("strategist", "skirmish")
-class Skirmish(FixedStrategist):
-    """Plays every (leader, follower) pair against THEM on the actual game; keeps the pair with most kills."""
-
-    TrainConfig = SkirmishTrainConfig
-    report_name = "the skirmish strategist"
-
-    def learn(self, lesson: StrategistLesson, settings: SkirmishTrainConfig) -> LearnedStrategist:
-        candidates = CandidateSetConfig(leaders=list(lesson.leaders), followers=list(lesson.followers))
-        trial = type(self)(self.config.model_copy(update={"candidates": candidates}))
-        problem = define_problem(lesson.world_model or Lookout().explore(lesson.game, seed=lesson.seed))
-        kills = {}
-        for pair in trial.pairs():
-            leader, actor = trial.team(pair, problem, lesson.game, settings.episodes, lesson.seed)
-            args = (leader, actor, lesson.game, settings.episodes, settings.steps, None, lesson.seed)
-            result = evaluate_leader(*args, problem=problem, score=LeaderScore())
-            kills[f"{pair.leader_id}+{pair.follower_id}"] = float(result["apples_per_agent_mean"])
-        best = max(kills, key=lambda name: kills[name])
-        learned = type(self)(trial.config.model_copy(update={"fixed_pair": tuple(best.split("+", 1))}))
-        table = "\n".join(f"| {name} | {value:.2f} |" for name, value in kills.items())
-        report = f"# Skirmish\n\n| pair | kills per agent |\n|---|---:|\n{table}\n\nBest: `{best}`."
-        return LearnedStrategist(learned, StrategistSummary(best_fixed=best), json.dumps(kills), report)

@@ -13,13 +13,13 @@ import pytest
 
 pytest.importorskip("magent2", reason='MAgent2 is an extra: pip install -e ".[magent2]"')
 
-import magent2_battle  # noqa: E402  (registers the game, its culture, the lookout scout and the skirmish strategist)
+import magent2_battle  # noqa: E402  (registers the game, its culture and the lookout scout)
 
 from ctma.sims.protocol import make_vec_sim  # noqa: E402
 from ctma.testing import check_culture, check_role, check_sim  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-PLUGIN, CONFIG = HERE / "magent2_battle.py", HERE / "battle.yaml"
+PLUGIN, CONFIG, TEAM_CONFIG = HERE / "magent2_battle.py", HERE / "battle.yaml", HERE / "train_team_network.yaml"
 GAME = magent2_battle.BattleConfig(episode_length=40)  # 6 against 6 on a 16x16 map
 TINY = [
     "game.episode_length=30",
@@ -77,9 +77,9 @@ def test_the_scripted_opponent_beats_an_idle_team() -> None:
 
 def test_the_game_culture_and_roles_conform() -> None:
     check_sim(magent2_battle.SIM_ID, game=GAME, cycles=20)
-    check_culture("battle_follower", game=GAME, steps=10)
+    for culture in ("battle_follower", "pacifist", "pacifist_follower", "warlike"):  # the built-ins read battle too
+        check_culture(culture, game=GAME, steps=10)
     check_role("scout", "lookout", game=GAME)
-    check_role("strategist", "skirmish", game=GAME, scout="lookout")
 
 
 def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
@@ -91,7 +91,8 @@ def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
     run_pipeline(load_config(PipelineConfig, CONFIG, TINY), run, None)
     report = (run / "steps" / "5_evaluate" / "report.md").read_text()
     assert "CTMA team (" in report and "Scout `lookout`" in report
-    assert "Best: `" in (run / "steps" / "4_strategist" / "strategist.md").read_text()
+    table = (run / "steps" / "4_strategist" / "strategist.md").read_text()  # every pair played, one picked
+    assert "Picked: `" in table and all(f"{leader}+fighters" in table for leader in ("none", "charge", "flank"))
     assert all(reward >= 0 for reward in culture_rewards(run))  # battle_follower: the zone and hits, never less
 
 
@@ -102,11 +103,24 @@ def test_swapping_the_culture_by_an_override(tmp_path: Path) -> None:
     assert min(culture_rewards(run)) < 0  # at a high temperature some agents attack, and pacifists pay for it
 
 
-def ctma_run(out: Path, overrides: list[str]) -> Path:
-    """``ctma --plugin magent2_battle.py run battle.yaml --out OUT --set ...``, as a user runs it."""
+def test_a_big_team_trains_with_one_network(tmp_path: Path) -> None:
+    """``train_team_network.yaml`` at a tiny budget: its checkpoint holds one network for the team's 16 agents (the
+    one-per-agent default is the learner's own tests' business)."""
+    from safetensors.torch import load_file
+
+    region = "crossed_region=[[12, 0], [12, 24]]"  # THEM's half of a 24x24 map: teams of 16
+    tiny = ["env.env_kwargs.map_size=24", region, "episodes=1", "steps=10", "evaluation={kind: baseline, episodes: 1}"]
+    run = ctma_run(tmp_path / "big", [*tiny, "checkpoint_every=1"], command="train", config=TEAM_CONFIG)
+    head = load_file(run / "checkpoints" / "ep000001.safetensors")["trainer.tensors.policy.head.weight"]
+    assert head.shape == (1, 21, 256)  # one network: 21 actions from 16 x 4 x 4 features of a 13x13 view
+    assert "network_groups: team" in (run / "config.yaml").read_text()
+
+
+def ctma_run(out: Path, overrides: list[str], command: str = "run", config: Path = CONFIG) -> Path:
+    """``ctma --plugin magent2_battle.py COMMAND CONFIG --out OUT --set ...``, as a user runs it."""
     sets = [arg for item in overrides for arg in ("--set", item)]
-    command = [sys.executable, "-m", "ctma.cli", "--plugin", str(PLUGIN), "run", str(CONFIG), "--out", str(out), *sets]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    line = [sys.executable, "-m", "ctma.cli", "--plugin", str(PLUGIN), command, str(config), "--out", str(out), *sets]
+    done = subprocess.run(line, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     return out
 
