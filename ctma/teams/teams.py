@@ -367,7 +367,10 @@ def _networks_label(spec: TeamSpec) -> str:
         kind = "late call" if spec.handoff.follow_from else "handoff"
         return f"{kind}: " + " → ".join(names)
     if not spec.parts:
-        return f"{spec.provenance.preset}/{spec.provenance.run_label}@{spec.provenance.checkpoint_episode}"
+        main = f"{spec.provenance.preset}/{spec.provenance.run_label}@{spec.provenance.checkpoint_episode}"
+        # A follower's own tensor files (a composed team's other policies) by name: the label shows they act too.
+        own = [entry.file for entry in spec.follower.networks] if spec.follower is not None else []
+        return " + ".join([main, *own])
     shares = [f"{len(part.agents)} agents of {source(part.provenance, part.culture.id)}" for part in spec.parts]
     return "split: " + " + ".join(shares)
 

@@ -367,6 +367,7 @@ def test_a_composed_team_with_a_plugin_rule_exports_ships_and_restores_itself(ti
     assert [n["file"] for n in spec["follower"]["networks"]] == ["policy_late.safetensors"]
     assert str(tiny_run) not in (written / "team.json").read_text()  # no machine paths in the team
     restored = load_team(str(written))
+    assert restored.label == "composedgrid/run0@1 + policy_late.safetensors"  # the early run, then the other policy
 
     def actions(actor: Any) -> np.ndarray:
         chosen: list[np.ndarray] = []
