@@ -11,7 +11,7 @@ game:                                   # BattleConfig fields
   episode_length: 200
 crossed_region: [[8, 0], [8, 16]]       # "crossed" = killed an opponent in THEM's half of the map
 scout:
-  id: lookout                           # sees the battlefield from above: walls and where THEM stand
+  id: battle-lookout                    # sees the battlefield from above: walls and where THEM stand
   params: {opponent: scripted, follower_length: 100, leader_length: 200}
 followers:
   - id: reinforce

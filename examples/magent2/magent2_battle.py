@@ -135,7 +135,7 @@ class LookoutConfig(StrictModel):
     leader_length: int = Field(200, ge=10, description="steps of a leader sim episode")
 
 
-@register_role("scout", "lookout")
+@register_role("scout", "battle-lookout")
 class Lookout(Scout):
     """Sees the battlefield from above at the start of a battle (the env's global state: walls and THEM)."""
 

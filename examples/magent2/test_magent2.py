@@ -79,7 +79,7 @@ def test_the_game_culture_and_roles_conform() -> None:
     check_sim(magent2_battle.SIM_ID, game=GAME, cycles=20)
     for culture in ("battle_follower", "pacifist", "pacifist_follower", "warlike"):  # the built-ins read battle too
         check_culture(culture, game=GAME, steps=10)
-    check_role("scout", "lookout", game=GAME)
+    check_role("scout", "battle-lookout", game=GAME)
 
 
 def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
@@ -90,7 +90,7 @@ def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
     run = tmp_path / "run"
     run_pipeline(load_config(PipelineConfig, CONFIG, TINY), run, None)
     report = (run / "steps" / "5_evaluate" / "report.md").read_text()
-    assert "CTMA team (" in report and "Scout `lookout`" in report
+    assert "CTMA team (" in report and "Scout `battle-lookout`" in report
     table = (run / "steps" / "4_strategist" / "strategist.md").read_text()  # every pair played, one picked
     assert "Picked: `" in table and all(f"{leader}+fighters" in table for leader in ("none", "charge", "flank"))
     assert all(reward >= 0 for reward in culture_rewards(run))  # battle_follower: the zone and hits, never less
