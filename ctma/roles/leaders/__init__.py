@@ -107,3 +107,4 @@ __all__ = [
     "train_feedback_leader",
     "waypoints_every",
 ]
+from ctma.roles.leaders import segment_policy as _segment_policy  # noqa: E402,F401  (registers 'segment-policy')
