@@ -130,6 +130,10 @@ def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
         if field is None:
             return []
         current = field.annotation
+        # A field typed by a validator (e.g. "any registered game") may name the model whose keys it takes.
+        for marker in field.metadata:
+            if callable(getattr(marker, "keys_model", None)):
+                current = marker.keys_model()
     current = _item_model(current)
     return sorted(current.model_fields) if current is not None else []
 

@@ -8,7 +8,7 @@ Usage::
 
 Deterministic: the Crossing and the planners have no randomness (the protocol's seed is recorded only).
 The page's block between ``<!-- begin generated: ceiling -->`` and ``<!-- end generated: ceiling -->`` is
-``ctma.experiments.ceiling_report.ceiling_table`` of the JSON.
+``ctma.games.crossing.ceiling_report.ceiling_table`` of the JSON.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def render_page(text: str, results: dict) -> str:
     Raises:
         ValueError: If the page has no ceiling block.
     """
-    from ctma.experiments.ceiling_report import ceiling_table
+    from ctma.games.crossing.ceiling_report import ceiling_table
 
     if not BLOCK.search(text):
         raise ValueError("the page has no <!-- begin generated: ceiling --> ... <!-- end generated: ceiling --> block")
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    from ctma.experiments.ceiling_report import build_results
+    from ctma.games.crossing.ceiling_report import build_results
     from ctma.io.files import atomic_write_text
 
     results = build_results(episodes=args.episodes, seed=args.seed)

@@ -57,7 +57,8 @@ MOONSHOT_CODE = ROOT / "examples" / "moonshot"
 """The moonshot's experiment code (reports, trade-off curves, comparisons): one result's, kept outside the
 installed package and imported from here by path (:func:`moonshot_code`)."""
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
-        ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md"]
+        ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md",
+        ROOT / "docs" / "architecture.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
 BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
                    re.S)
@@ -267,7 +268,7 @@ def ceiling_block() -> str:
     recomputes that file)."""
     import json
 
-    from ctma.experiments.ceiling_report import ceiling_table
+    from ctma.games.crossing.ceiling_report import ceiling_table
 
     return ceiling_table(json.loads(CEILING.read_text()))
 
@@ -444,7 +445,7 @@ def harvest_block() -> str:
         "",
         f"{evaluation['map']}, `{evaluation['rules']}` rules, {evaluation['episodes']} episodes × "
         f"{evaluation['steps']} steps per seed (seeds {seeds}), each run's evaluate-step episodes; per episode, "
-        "mean over seeds ± 95% t-interval; the piles' bounds from `ctma.eval.ceiling` (`free` plan).",
+        "mean over seeds ± 95% t-interval; the piles' bounds from `ctma.games.crossing.ceiling` (`free` plan).",
         "",
         f"The eaters alone harvest {100 * verdicts['eaters_home_share']:.0f}% of pile 1's bound and "
         f"{100 * verdicts['eaters_across_share']:.0f}% of pile 2's, with {verdicts['eaters_agents_across']:.1f} "
@@ -497,7 +498,29 @@ def placement_block(preset: str) -> Callable[[], str]:
     return render
 
 
+def layers_remaining_block() -> str:
+    """The core modules that still import a game and the import cycles left, from tests/test_layers.py."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ctma_test_layers", ROOT / "tests" / "test_layers.py")
+    assert spec is not None and spec.loader is not None
+    layers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(layers)
+    lines = ["| core module | why it must change |", "|---|---|"]
+    lines += [f"| `{module}` | {reason} |" for module, reason in sorted(layers.KNOWN_GAME_IMPORTS.items())]
+    lines.append("")
+    if layers.KNOWN_CYCLES:
+        lines.append("Import cycles left:")
+        lines.append("")
+        for cycle, reason in sorted(layers.KNOWN_CYCLES.items(), key=lambda item: sorted(item[0])):
+            lines.append(f"* {', '.join(f'`{m}`' for m in sorted(cycle))}: {reason}")
+    else:
+        lines.append("No import cycle is left.")
+    return _lines(lines)
+
+
 BLOCKS: dict[str, Callable[[], str]] = {
+    "layers-remaining": layers_remaining_block,
     "placement-baseline_t1.0_300": placement_block("baseline_t1.0_300"),
     "placement-traj_T8_t1.5": placement_block("traj_T8_t1.5"),
     "fidelity-first-updates": fidelity_block("first_updates_block"),

@@ -35,8 +35,23 @@ KNOWN: dict[str, str] = {}
 """Imports that still point up, each with the reason it must move (remove an entry once it is fixed)."""
 
 GAMES = "ctma.games"
-DEPRECATED_ALIASES = "ctma.sims.crossing"
-"""The old import path of the Crossing: modules that only alias their new home in ``ctma.games.crossing``."""
+DEPRECATED_ALIASES: dict[str, str] = {
+    "ctma.sims.crossing": "ctma.games.crossing",
+    "ctma.eval.ceiling": "ctma.games.crossing.ceiling",
+    "ctma.eval.harvest": "ctma.games.crossing.harvest",
+    "ctma.roles.planners": "ctma.games.crossing.planners",
+    "ctma.experiments.ceiling_report": "ctma.games.crossing.ceiling_report",
+    "ctma.roles.scouts": "ctma.games.crossing.scouts",
+}
+"""Old import paths of moved modules (a package's submodules included): they only alias their new home."""
+
+
+def alias_home(module: str) -> str | None:
+    """The new home of a deprecated module path, or ``None`` for a module that is not an alias."""
+    for old, new in DEPRECATED_ALIASES.items():
+        if module == old or module.startswith(old + "."):
+            return new + module.removeprefix(old)
+    return None
 
 GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sims.zones")
 """The generic geometry and the sim protocol: they never import a game (no entry of KNOWN_GAME_IMPORTS)."""
@@ -45,22 +60,14 @@ _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.commands.render": _INVERT + " (rendering is the game's hook)",
-    "ctma.eval.ceiling": _MOVE,
     "ctma.eval.episodes": _INVERT + " (recording frames is the game's hook)",
-    "ctma.eval.harvest": _MOVE,
     "ctma.eval.leader": _INVERT,
     "ctma.eval.metrics": _INVERT + " (the success metric is declared by the game)",
     "ctma.eval.protocol": _INVERT,
-    "ctma.experiments.ceiling_report": _MOVE + " (the paper's experiments)",
     "ctma.learn.rollout": _INVERT + " (events typed by the protocol)",
     "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
     "ctma.roles.leaders.base": _INVERT,
-    "ctma.roles.planners": _MOVE,
-    "ctma.roles.scouts.base": _INVERT + " (the Crossing's perception moves)",
-    "ctma.roles.scouts.crawler": _MOVE + " (the Crossing's crawler perception)",
-    "ctma.roles.scouts.drone": _MOVE + " (the Crossing's drone perception)",
-    "ctma.roles.scouts.sims": _INVERT,
     "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
     "ctma.roles.strategist.candidates": _INVERT,
     "ctma.roles.strategist.features": _MOVE + " (the Crossing's strategist features)",
@@ -77,6 +84,7 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
 DEPRECATED_NAMES: dict[str, str] = {
     "ctma.cultures": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.cultures.builtin": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
+    "ctma.roles": "the Crossing's scouts, moved to ctma.games.crossing.scouts",
 }
 """Core modules that still give the names of a module moved to a game, from a module ``__getattr__`` only."""
 
@@ -119,7 +127,7 @@ def imported_modules_of(tree: ast.AST) -> set[str]:
 
 
 def is_core(module: str) -> bool:
-    return not (module.startswith(GAMES) or module.startswith(DEPRECATED_ALIASES))
+    return not (module.startswith(GAMES) or alias_home(module) is not None)
 
 
 def upward_imports() -> set[str]:
@@ -271,8 +279,8 @@ def test_a_game_imports_no_other_game() -> None:
 
 def test_the_deprecated_paths_only_alias_their_new_home() -> None:
     for module, targets in import_graph().items():
-        if module.startswith(DEPRECATED_ALIASES):
-            home = GAMES + module.removeprefix("ctma.sims")
+        home = alias_home(module)
+        if home is not None:
             assert targets <= {home}, f"{module} must only alias {home}, imports {sorted(targets)}"
 
 

@@ -164,7 +164,7 @@ def rollout_leader(
         seed: Seeds the follower factory and the leader's own randomness.
         problem: Handed to the leader's reset (its goal), if given.
         on_step: Called after every step with the sim and the step (e.g.
-            :meth:`ctma.eval.harvest.HarvestMetrics.observe`).
+            :meth:`ctma.games.crossing.harvest.HarvestMetrics.observe`).
 
     Returns:
         The :class:`LeaderRollout`.

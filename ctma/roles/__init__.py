@@ -1,18 +1,20 @@
 """The CTMA roles: scouts, followers, leaders and the strategist (see :mod:`ctma.roles.base`).
 
-Built-in roles register themselves on import: scouts ``"drone"`` (:class:`DroneScout`) and ``"crawler"``
-(:class:`CrawlerScout`); followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"composed"``
+Built-in roles register themselves on import: followers ``"reinforce"`` (:class:`ReinforceFollower`) and ``"composed"``
 (:class:`ComposedFollower`: per-agent policies of trained teams, each agent switched by registered rules), with the
 deprecated ``"split"`` (:class:`SplitFollower`, agents acting with the networks of several trained teams) and
 ``"handoff"`` (:class:`HandoffFollower`, agents that follow the zone with one trained team, then eat with another),
 both configurations of the composed follower now; the leaders of
 :mod:`ctma.roles.leaders` and the strategists of :mod:`ctma.roles.strategist` when those packages are
 imported.
-Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The scouts'
-sensors (``read_window``, ``decode_observation``, ``Perception``) are in :mod:`ctma.roles.scouts`.
+Build one by id with ``ctma.registry.make("scout", "drone", steps=500)`` or :func:`make_role`. The Crossing's
+scouts ``"drone"`` and ``"crawler"`` and their sensors are the game's own (:mod:`ctma.games.crossing.scouts`,
+registered with the game); their classes are still importable from here (deprecated path).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from ctma.roles.base import (
     ROLE_KINDS,
@@ -31,7 +33,6 @@ from ctma.roles.base import (
 from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, register_rule, register_view
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.handoff import HandoffActor, HandoffFollower, HandoffFollowerConfig, HandoffStage
-from ctma.roles.scouts import CrawlerScout, CrossingScout, DroneScout, SimBuildConfig, build_sim_specs
 from ctma.roles.scripted import FoodSeekingFollower, ScriptedFollower, ZoneSeekingFollower
 from ctma.roles.split import SplitFollower, SplitFollowerConfig, SplitPart
 from ctma.roles.world import (
@@ -46,6 +47,19 @@ from ctma.roles.world import (
     open_field,
     perceived_map,
 )
+
+MOVED_TO_THE_CROSSING = ("CrawlerScout", "CrossingScout", "DroneScout", "SimBuildConfig", "build_sim_specs")
+"""Names this package used to give that moved to :mod:`ctma.games.crossing.scouts`."""
+
+
+def __getattr__(name: str) -> Any:
+    """The deprecated import path of the Crossing's scouts."""
+    if name in MOVED_TO_THE_CROSSING:
+        from ctma.games.crossing import scouts
+
+        return getattr(scouts, name)
+    raise AttributeError(f"module 'ctma.roles' has no attribute {name!r}")
+
 
 __all__ = [
     "ROLE_KINDS",
@@ -66,9 +80,6 @@ __all__ = [
     "ReinforceFollowerConfig",
     "Actor",
     "Cell",
-    "CrawlerScout",
-    "CrossingScout",
-    "DroneScout",
     "Follower",
     "GameLike",
     "Leader",
@@ -77,11 +88,9 @@ __all__ = [
     "Role",
     "RoleConfig",
     "Scout",
-    "SimBuildConfig",
     "SimSpec",
     "Strategist",
     "WorldModel",
-    "build_sim_specs",
     "define_problem",
     "favourability",
     "goal",

@@ -47,7 +47,19 @@ def _dump_game(value: Any, info: SerializationInfo) -> dict[str, Any]:
     return data
 
 
-AnyGameConfig = Annotated[Any, BeforeValidator(_validate_game), PlainSerializer(_dump_game, when_used="always")]
+class _DefaultGameKeys:
+    """Marks the game field for :func:`ctma.config.format_validation_error`: an unknown key under it lists the
+    default game's fields."""
+
+    @staticmethod
+    def keys_model() -> type[BaseModel]:
+        model: type[BaseModel] = game_config_class(DEFAULT_SIM)
+        return model
+
+
+AnyGameConfig = Annotated[
+    Any, BeforeValidator(_validate_game), PlainSerializer(_dump_game, when_used="always"), _DefaultGameKeys()
+]
 """Any registered game's config (a :class:`~ctma.sims.protocol.GameConfig`); the default game's by default."""
 
 __all__ = ["AnyGameConfig", "default_game"]

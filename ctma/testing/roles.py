@@ -402,14 +402,14 @@ def perceived_sims(game: Any = None, scout: str | None = None) -> list[SimSpec]:
 @lru_cache(maxsize=1)
 def food_d37_world() -> WorldModel:
     """The drone's world model of the default game (food_d37, complete), built once per process."""
-    from ctma.roles.scouts import DroneScout
+    from ctma.games.crossing.scouts import DroneScout
 
     return DroneScout().explore(default_game(), seed=0)
 
 
 @lru_cache(maxsize=1)
 def _food_d37_sims() -> tuple[SimSpec, ...]:
-    from ctma.roles.scouts import DroneScout
+    from ctma.games.crossing.scouts import DroneScout
 
     world = food_d37_world()
     return tuple(DroneScout().build_sims(world, define_problem(world)))

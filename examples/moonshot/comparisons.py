@@ -73,8 +73,8 @@ def pipeline_env_steps(config: Mapping[str, Any]) -> dict[str, int]:
             strategist is neither ``rehearsal`` nor ``master-policy``, or that names no ``pairs``.
     """
     from ctma.config import ConfigError, load_config
+    from ctma.games.crossing.scouts.sims import SimBuildConfig
     from ctma.pipeline import PipelineConfig
-    from ctma.roles.scouts.sims import SimBuildConfig
     from ctma.roles.strategist.rehearsal import RehearsalTrainConfig
     from ctma.roles.strategist.training import MasterPolicyTrainConfig
 

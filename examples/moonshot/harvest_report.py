@@ -1,5 +1,6 @@
 """Where the moonshot teams' apples come from: each team's harvest of pile 1 and pile 2 against the pile's bound,
-the ripe pile-2 apples it leaves standing and the agents it keeps there (:class:`ctma.eval.harvest.HarvestMetrics`),
+the ripe pile-2 apples it leaves standing and the agents it keeps there
+(:class:`ctma.games.crossing.harvest.HarvestMetrics`),
 played on pipeline runs as their evaluate step plays a pair (``examples/moonshot/moonshot_harvest.py`` commits them in
 docs/results/moonshot_harvest.json; :func:`harvest_table` and :func:`harvest_verdicts` read that dict alone).
 """
@@ -14,10 +15,10 @@ import numpy as np
 from tradeoff_curves import KEEPERS_FIRST_CALL, _RunEvaluation, home_keepers_pair, late_call_pair
 
 from ctma.config import ConfigError
-from ctma.eval.ceiling import ceiling
-from ctma.eval.harvest import HARVEST_KEYS, HarvestMetrics
 from ctma.eval.metrics import plus_minus
 from ctma.experiments.results import seed_summary
+from ctma.games.crossing.ceiling import ceiling
+from ctma.games.crossing.harvest import HARVEST_KEYS, HarvestMetrics
 from ctma.roles.strategist.candidates import FollowerCandidate, LeaderCandidate
 
 Pair = tuple[LeaderCandidate, FollowerCandidate]

@@ -9,7 +9,7 @@ Usage::
 
 Each team of ``harvest_report.HARVEST_TEAMS`` (the eaters alone, the whole team across, the
 late call, the keepers' curve) played in the runs' evaluate step's game and episodes with
-``ctma.eval.harvest.HarvestMetrics``: apples eaten at each pile against its bound, ripe pile-2 apples left
+``ctma.games.crossing.harvest.HarvestMetrics``: apples eaten at each pile against its bound, ripe pile-2 apples left
 standing, agents at pile 2. Nothing is written unless every evaluation finished.
 """
 

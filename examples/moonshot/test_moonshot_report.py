@@ -493,8 +493,8 @@ def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_
 
     from harvest_report import HARVEST_TEAMS, harvest_results, harvest_table, harvest_verdicts
 
-    from ctma.eval.ceiling import ceiling
     from ctma.games.crossing import CrossingConfig
+    from ctma.games.crossing.ceiling import ceiling
 
     eaters = "eaters alone (`none+eater`)"
     teams = {eaters: HARVEST_TEAMS[eaters], "late call at 300 (`goal_call+late_handoff`)":

@@ -1,4 +1,4 @@
-"""The ceiling (ctma.eval.ceiling) against hand-counted cases and the real engine, the scripted planners, and
+"""The ceiling (ctma.games.crossing.ceiling) against hand-counted cases and the real engine, the scripted planners, and
 the published page docs/ceiling.md against the committed docs/results/ceiling.json."""
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-from ctma.eval.ceiling import (
+from ctma.eval.protocol import EvalProtocolConfig, evaluate
+from ctma.games.crossing.ceiling import (
     PLANS,
     ceiling,
     max_eats,
@@ -22,12 +23,11 @@ from ctma.eval.ceiling import (
     regrowth_period,
     tag_out_duration,
 )
-from ctma.eval.protocol import EvalProtocolConfig, evaluate
-from ctma.experiments.ceiling_report import build_bounds, ceiling_table
+from ctma.games.crossing.ceiling_report import build_bounds, ceiling_table
 from ctma.games.crossing.config import LASER, NOOP, STEP_LEFT, STEP_RIGHT, CrossingConfig
 from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.planners import HarvestPlanner
 from ctma.games.crossing.scripted import RandomActor, ZoneSeekingActor
-from ctma.roles.planners import HarvestPlanner
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -327,7 +327,7 @@ def test_the_committed_bounds_are_what_the_code_derives() -> None:
 
 def test_the_committed_planner_figures_are_what_the_planners_eat() -> None:
     # The game and the planners have no randomness: one episode gives the 30-episode means.
-    from ctma.experiments.ceiling_report import evaluate_planner
+    from ctma.games.crossing.ceiling_report import evaluate_planner
 
     for plan, committed in _committed()["planners"].items():
         run = evaluate_planner(plan, episodes=1, seed=committed["seed"])

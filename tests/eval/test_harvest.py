@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ctma.eval.ceiling import ceiling
-from ctma.eval.harvest import HarvestMetrics, in_region
 from ctma.eval.leader import evaluate_leader
+from ctma.games.crossing.ceiling import ceiling
 from ctma.games.crossing.config import NOOP, PAPER_CROSSED_REGION, CrossingConfig
+from ctma.games.crossing.harvest import HarvestMetrics, in_region
+from ctma.games.crossing.planners import HarvestPlanner
 from ctma.roles.leaders import NoLeader, TrajectoryLeader
-from ctma.roles.planners import HarvestPlanner
 from ctma.roles.strategist import FoodSeekingActor
 
 

@@ -10,6 +10,17 @@ from ctma import registry
 from ctma.config import ConfigError, StrictModel, build
 from ctma.games.crossing.config import CrossingConfig
 from ctma.games.crossing.engine import FOOD, WALL, CrossingVecEnv
+from ctma.games.crossing.scouts import (
+    CrawlerScout,
+    DroneScout,
+    Perception,
+    SimBuildConfig,
+    build_sim_specs,
+    decode_observation,
+    read_window,
+    view_cells,
+)
+from ctma.games.crossing.scouts import drone as drone_module
 from ctma.games.crossing.variants import make_variant
 from ctma.roles.base import (
     ROLE_KINDS,
@@ -22,17 +33,6 @@ from ctma.roles.base import (
     make_role,
     register_role,
 )
-from ctma.roles.scouts import (
-    CrawlerScout,
-    DroneScout,
-    Perception,
-    SimBuildConfig,
-    build_sim_specs,
-    decode_observation,
-    read_window,
-    view_cells,
-)
-from ctma.roles.scouts import drone as drone_module
 from ctma.roles.world import Cell, WorldModel, define_problem
 from ctma.sims.grid import GridMap, load_map
 

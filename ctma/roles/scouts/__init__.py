@@ -1,45 +1,16 @@
-"""Built-in scouts: a drone that flies a lawn-mower sweep, and a crawler that walks the game's own agents.
+"""Deprecated import path of the Crossing's scouts: they moved to :mod:`ctma.games.crossing.scouts`.
 
-Both perceive the actual game only through a sensor and record it into a
-:class:`~ctma.roles.world.WorldModel`. One room per concern:
-
-* :mod:`~ctma.roles.scouts.base` — the sensors (:func:`read_window`, :func:`view_cells`,
-  :func:`decode_observation`), :class:`Perception` and the shared :class:`CrossingScout` base.
-* :mod:`~ctma.roles.scouts.drone` — :class:`DroneScout` (``"drone"``): flies over the map and reads the window
-  around itself, sweeping lanes east and west until the map is known or its step budget runs out.
-* :mod:`~ctma.roles.scouts.crawler` — :class:`CrawlerScout` (``"crawler"``): plays the game with some of the
-  team's agents under a greedy coverage policy and learns only from their observations.
-* :mod:`~ctma.roles.scouts.sims` — :func:`build_sim_specs`, shared by both, turns a world model into follower
-  and leader sims.
+``ctma.roles.scouts`` and its modules stay importable for code written against earlier releases; each module is
+the same module object as its new home, and the package gives the names of :mod:`ctma.games.crossing.scouts`.
 """
 
-from __future__ import annotations
+from typing import Any
 
-from ctma.roles.scouts.base import (
-    DIRECTION_STEPS,
-    TERRAIN_BITS,
-    CrossingScout,
-    Perception,
-    decode_observation,
-    read_window,
-    view_cells,
-    view_rects,
-)
-from ctma.roles.scouts.crawler import CrawlerScout
-from ctma.roles.scouts.drone import DroneScout
-from ctma.roles.scouts.sims import SimBuildConfig, build_sim_specs
+from ctma.games.crossing import scouts as _moved
 
-__all__ = [
-    "DIRECTION_STEPS",
-    "TERRAIN_BITS",
-    "CrawlerScout",
-    "CrossingScout",
-    "DroneScout",
-    "Perception",
-    "SimBuildConfig",
-    "build_sim_specs",
-    "decode_observation",
-    "read_window",
-    "view_cells",
-    "view_rects",
-]
+
+def __getattr__(name: str) -> Any:
+    return getattr(_moved, name)
+
+
+__all__ = list(_moved.__all__)
