@@ -21,7 +21,7 @@ def test_the_built_in_learners_are_trainable_and_the_others_are_not() -> None:
     assert isinstance(FeedbackLeader(), Trainable) and not isinstance(NoLeader(), Trainable)
     assert isinstance(DroneLeader(), Trainable)
     trainable = [id for id in registry.ids("leader") if is_trainable(registry.spec("leader", id).entry_point)]
-    assert trainable == ["drone", "feedback"]
+    assert trainable == ["drone", "feedback", "segment-policy"]
     assert issubclass(FeedbackLeader.TrainConfig, LeaderTrainConfig)
     assert issubclass(DroneLeader.TrainConfig, LeaderTrainConfig)
 
