@@ -8,6 +8,7 @@ must cross more agents than the untrained policy and than policies drawn at rand
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -132,8 +133,8 @@ def test_the_learned_policy_crosses_more_than_untrained_and_random_ones(trained:
         for _ in range(4)
     ]
     # Margin: at least one more agent crossed on average (of 4) than the untrained policy (1.5 on these 16
-    # held-out episodes) and than the random policies' mean (1.9: they lead to the goal or the small pile).
-    # Seed 0 of the search gives 3.4; seeds 0..4 gave 2.3-3.6, so the margin is not met by every seed.
+    # held-out episodes) and than the random policies' mean (1.4: each leads to the goal or to the small pile).
+    # Seeds 0..4 of the search gave 2.8-3.4 crossed, 1.3-1.9 more than the untrained policy.
     assert learned >= untrained + 1.0
     assert learned >= float(np.mean(random)) + 1.0
     assert trained.episodes == 56  # type: ignore[attr-defined]  # the budget, all included
@@ -216,15 +217,18 @@ def test_the_pipeline_trains_it_in_step_3(tmp_path: Path) -> None:
     learned = results["leaders"].leaders["learned"]
     assert learned.training is not None and learned.training.generations == 2
     assert learned.training.method.startswith("CEM")
-    stored = Pipeline(config, tmp_path / "run").result("leaders")
+    pipeline = Pipeline(config, tmp_path / "run")
+    stored = pipeline.result("leaders")
     assert stored.leaders["learned"].training == learned.training
-    with pytest.raises(ConfigError, match="off the 60x20 map"):
-        bad = load_config(
-            PipelineConfig,
-            demo_config_path(),
-            [
-                *TINY,
-                f"leaders.3={{id: segment-policy, name: learned, params: {{targets: {{t: [70, 0]}}}}, train: {train}}}",
-            ],
-        )
-        Pipeline(bad, tmp_path / "bad")
+    entry = json.loads((pipeline.step_dir("leaders") / "leaders.json").read_text())[3]
+    assert entry["id"] == "segment-policy" and set(entry["params"]["policy"]) == set(POLICY_BOUNDS)
+    rebuilt = registry.make("leader", "segment-policy", **entry["params"])
+    assert rebuilt.config.policy == SegmentPolicyParams(**entry["params"]["policy"])
+    assert stored.leaders["learned"].training == learned.training
+    off_map = f"leaders.3={{id: segment-policy, name: learned, params: {{targets: {{t: [70, 0]}}}}, train: {train}}}"
+    bad = load_config(PipelineConfig, demo_config_path(), [*TINY, off_map])
+    with pytest.raises(
+        ConfigError, match=r"^leaders\.3: leader 'learned': segment-policy: target 't' .* off the 60x20"
+    ):
+        Pipeline(bad, tmp_path / "bad")  # refused before step 1
+    assert not (tmp_path / "bad").exists()

@@ -16,14 +16,15 @@ a zone schedule (:class:`~ctma.sims.zones.Segment`):
 
 The choice is a linear score over each candidate's features (the food still there, the followers' mean path
 distance to it, whether it is the goal, the goal late in the episode, whether it is the current target);
-the highest wins. Its config names no call step, window or dwell: the score's weights, ``k`` (a fraction of
-the team), ``near``, ``patience`` (a fraction of the episode) and ``hop`` are :class:`SegmentPolicyParams`,
+the highest wins; ``k`` is chosen as each segment begins, a share of the team that may grow or shrink over
+the episode. Its config names no call step, window or dwell: the score's weights, ``k``'s share and its change,
+``near``, ``patience`` (a fraction of the episode) and ``hop`` are :class:`SegmentPolicyParams`,
 which the learner sets.
 
 Why the cross-entropy method (:func:`ctma.learn.cem.cross_entropy_search`) rather than policy gradient: the
 objective is lexicographic — the game's success metric first, then food — and CEM needs only an *order* of
 its candidates, so each generation is ranked by (success, food) with no weight between them; the policy has
-nine parameters, and one generation is one batched rollout of the population in the leader sim.
+ten parameters, and one generation is one batched rollout of the population in the leader sim.
 REINFORCE would need a scalar return (a weight between crossing and food) and many more episodes for a
 decision made a few times per episode.
 """
@@ -63,6 +64,7 @@ POLICY_BOUNDS: dict[str, tuple[float, float]] = {
     "goal_late": (-4.0, 4.0),
     "stay": (-4.0, 4.0),
     "wait_fraction": (0.0, 1.0),
+    "wait_late": (-1.0, 1.0),
     "near": (0.0, 3.0),
     "patience": (0.01, 0.5),
     "hop": (1.0, 10.0),
@@ -84,7 +86,14 @@ class SegmentPolicyParams(StrictModel):
     goal: float = Field(0.0, description="bias of the goal")
     goal_late: float = Field(0.0, description="bias of the goal times the fraction of the episode played")
     stay: float = Field(0.0, description="bias of the current target")
-    wait_fraction: float = Field(0.5, ge=0.0, le=1.0, description="k = round(wait_fraction * team) followers")
+    wait_fraction: float = Field(0.5, ge=0.0, le=1.0, description="the share of the team a segment waits for")
+    wait_late: float = Field(
+        0.0,
+        ge=-1.0,
+        le=1.0,
+        description="its change over the episode: k = round((wait_fraction + wait_late * "
+        "elapsed) * team), clipped to 0..team, chosen as each segment begins",
+    )
     near: int = Field(1, ge=0, le=3, description="cells round the zone that count as inside")
     patience: float = Field(0.1, gt=0.0, le=1.0, description="a segment's longest hold, fraction of the episode")
     hop: int = Field(5, ge=1, le=64, description="cells between the route's waypoints")
@@ -392,7 +401,10 @@ class SegmentPolicyLeader(LeaderBase):
         repeats = E // len(self.members)
         self._weights = np.repeat(np.stack([m.weights() for m in self.members]), repeats, axis=0)  # (E, F)
         num_agents = self._num_agents or len(self.leader_map.spawns)
-        self._k = np.rint(self._per_env("wait_fraction") * num_agents).astype(np.int64)
+        self._team = num_agents
+        self._wait = self._per_env("wait_fraction")
+        self._wait_late = self._per_env("wait_late")
+        self._k = np.zeros(E, dtype=np.int64)  # whom each env's current segment waits for (set as it begins)
         self._near = self._per_env("near").astype(np.int64)
         self._patience = np.maximum(1, np.rint(self._per_env("patience") * self._length)).astype(np.int64)
         self._hop = self._per_env("hop").astype(np.int64)
@@ -462,7 +474,15 @@ class SegmentPolicyLeader(LeaderBase):
             state.route[env] = self._route(env, here, target) if target != state.target[env] else [here]
             state.target[env] = target
             state.taken[env].append((state.route[env][0], self.targets[target].name, frame))
+        self._begin(envs, frame)
+
+    def _begin(self, envs: np.ndarray, frame: int) -> None:
+        """New segments begin in ``envs`` (bool (E,)) at ``frame``: whom each waits for is chosen now."""
+        state = self._state
+        assert state is not None
         state.began[envs] = frame
+        share = np.clip(self._wait + self._wait_late * frame / max(self._length, 1), 0.0, 1.0)
+        self._k[envs] = np.rint(share * self._team).astype(np.int64)[envs]
 
     def _rows(self) -> np.ndarray:
         state = self._state
@@ -494,7 +514,7 @@ class SegmentPolicyLeader(LeaderBase):
         for env in np.flatnonzero(hops):  # on to the route's next waypoint: a new segment
             state.route[env].pop(0)
             state.taken[env].append((state.route[env][0], self.targets[state.target[env]].name, frame))
-        state.began[hops] = frame
+        self._begin(hops, frame)
         if (decide := ended & ~hops).any():
             self._decide(frame, decide, positions)
         return self._rows()
