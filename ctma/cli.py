@@ -155,6 +155,8 @@ def load_plugin(name: str) -> None:
             spec.loader.exec_module(module)
         except SyntaxError as error:
             raise ValueError(f"plugin file {name!r} is not valid Python: line {error.lineno}: {error.msg}") from None
+        except (ValueError, TypeError) as error:
+            _refused_registration(name, error)
         return
     found = importlib.util.find_spec(name) if not name.startswith(".") else None
     if found is not None and found.origin:
@@ -168,6 +170,18 @@ def load_plugin(name: str) -> None:
     except SyntaxError as error:
         raise ValueError(f"plugin module {name!r} is not valid Python: {error.filename}, line {error.lineno}: "
                          f"{error.msg}") from None
+    except (ValueError, TypeError) as error:
+        _refused_registration(name, error)
+
+
+def _refused_registration(plugin: str, error: Exception) -> None:
+    """Name the plugin in what ctma refused while importing it (a duplicate id, a class that is no game config).
+
+    An error raised by the plugin's own code is re-raised unchanged: it is the plugin's, reported with its line.
+    """
+    if _plugin_frame(error.__traceback__) is not None:
+        raise error
+    raise ValueError(f"plugin {plugin!r}: {_first_line(error)}") from None
 
 
 def command_line(args: argparse.Namespace) -> str:

@@ -457,3 +457,21 @@ def test_render_checks_it_can_write_before_playing(
     assert main(["render", "--out", str(out)]) == 1
     assert f"cannot write {str(out)!r}: the file system is read-only [Errno 30]" in capsys.readouterr().err
     assert list(read_only.iterdir()) == []
+
+
+def test_a_plugin_registering_a_taken_id_is_named_with_the_fix_and_nothing_is_written(tmp_path: Path) -> None:
+    plugin = tmp_path / "dup_culture.py"
+    plugin.write_text(
+        "from ctma.cultures import Culture, register_culture\n\n\n"
+        "class Mine(Culture):\n"
+        "    def reward(self, events, env_rewards):\n"
+        "        return env_rewards * 0\n\n\n"
+        "register_culture('pacifist', Mine)\n"
+    )
+    out = tmp_path / "run"
+    config = Path(__file__).resolve().parents[1] / "examples" / "second_game.yaml"
+    result = ctma("--plugin", str(plugin), "run", str(config), "--out", str(out))
+    assert result.returncode == 2
+    line = one_error_line(result.stderr, "run")
+    assert str(plugin) in line and "'pacifist' is already registered" in line and "override=True" in line
+    assert not out.exists()
