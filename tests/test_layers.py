@@ -67,7 +67,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.learn.rollout": _INVERT + " (events typed by the protocol)",
     "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
-    "ctma.roles.leaders.base": _INVERT,
     "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
     "ctma.roles.strategist.candidates": _INVERT,
     "ctma.roles.strategist.features": _MOVE + " (the Crossing's strategist features)",

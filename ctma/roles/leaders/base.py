@@ -105,9 +105,9 @@ class LeaderBase(Leader):
             if size is not None:
                 self.leader_map = LeaderMap.open_field(*size)
             else:
-                from ctma.games.crossing.config import CrossingConfig
+                from ctma.sims.games import default_game
 
-                self.leader_map = LeaderMap.from_config(CrossingConfig())
+                self.leader_map = LeaderMap.from_config(default_game())
         assert self.leader_map is not None
         goal = self.config.goal  # type: ignore[attr-defined]
         if goal is None and problem is not None:
