@@ -55,6 +55,7 @@ def measure() -> dict[str, Any]:
             "description": sim.description,
         },
         "followers": FOLLOWERS,
+        "followers_training": _followers_training(team),
         "episodes": result.episodes,
         "seconds": round(result.seconds, 1),
         "seconds_per_episode": round(result.seconds / result.episodes, 2),
@@ -72,6 +73,15 @@ def measure() -> dict[str, Any]:
     }
 
 
+def _followers_training(team: Any) -> dict[str, Any] | None:
+    """The frozen followers' own training budget as their team.json records it (its main networks' run)."""
+    provenance = getattr(team.spec, "provenance", None)
+    budget = getattr(provenance, "budget", None)
+    if budget is None:
+        return None
+    return {"episodes": budget.episodes, "steps": budget.steps, "checkpoint_episode": provenance.checkpoint_episode}
+
+
 def readme_table(data: dict[str, Any]) -> str:
     """The README's table of ``data`` (cost.json)."""
     budget = data["budget"]
@@ -86,11 +96,11 @@ def readme_table(data: dict[str, Any]) -> str:
             f"{data['sim']['name']}: {data['sim']['description']}, {data['sim']['agents']} agents, "
             f"{data['sim']['steps']} steps",
         ),
-        ("frozen followers", f"`{data['followers']}`"),
+        ("frozen followers", f"`{data['followers']}`" + _trained(data.get("followers_training"))),
         (
             "wall time",
             f"{data['seconds']} s ({data['seconds_per_episode']} s per episode; {data['cpu_seconds']} s of CPU), "
-            f"{data['machine']['cpu_cores']} CPU cores, {data['machine']['torch_threads']} torch threads",
+            f"{data['machine']['cpu_cores']} CPU cores, torch threads: {data['machine']['torch_threads']}",
         ),
         (
             "agents crossed in the sim",
@@ -100,6 +110,15 @@ def readme_table(data: dict[str, Any]) -> str:
     ]
     lines = ["| | |", "|---|---|", *(f"| {k} | {v} |" for k, v in rows)]
     return "\n".join(lines)
+
+
+def _trained(training: dict[str, Any] | None) -> str:
+    if not training:
+        return ""
+    return (
+        f" (its main networks trained for {training['episodes']} episodes of {training['steps']} steps, "
+        "as its team.json records)"
+    )
 
 
 def write_readme(data: dict[str, Any]) -> None:

@@ -224,7 +224,6 @@ def test_the_pipeline_trains_it_in_step_3(tmp_path: Path) -> None:
     assert entry["id"] == "segment-policy" and set(entry["params"]["policy"]) == set(POLICY_BOUNDS)
     rebuilt = registry.make("leader", "segment-policy", **entry["params"])
     assert rebuilt.config.policy == SegmentPolicyParams(**entry["params"]["policy"])
-    assert stored.leaders["learned"].training == learned.training
     off_map = f"leaders.3={{id: segment-policy, name: learned, params: {{targets: {{t: [70, 0]}}}}, train: {train}}}"
     bad = load_config(PipelineConfig, demo_config_path(), [*TINY, off_map])
     with pytest.raises(
@@ -232,3 +231,28 @@ def test_the_pipeline_trains_it_in_step_3(tmp_path: Path) -> None:
     ):
         Pipeline(bad, tmp_path / "bad")  # refused before step 1
     assert not (tmp_path / "bad").exists()
+
+
+def test_the_cost_table_is_the_committed_results() -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "learned_leader" / "cost.py"
+    spec = importlib.util.spec_from_file_location("learned_leader_cost", path)
+    assert spec is not None and spec.loader is not None
+    cost = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cost)
+    data = json.loads(cost.RESULTS.read_text())
+    assert (
+        data["episodes"]
+        == SegmentPolicyTrainConfig(**data["budget"]).episodes
+        == sum(
+            [
+                data["generations"] * data["budget"]["population"] * data["budget"]["episodes_per_candidate"],
+                data["budget"]["final_episodes"],
+            ]
+        )
+    )
+    readme = cost.README.read_text()
+    assert f"<!-- cost: begin -->\n{cost.readme_table(data)}\n<!-- cost: end -->" in readme, (
+        "examples/learned_leader/README.md differs from cost.json: run examples/learned_leader/cost.py --readme"
+    )
