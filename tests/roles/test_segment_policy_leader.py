@@ -134,7 +134,7 @@ def test_the_learned_policy_crosses_more_than_untrained_and_random_ones(trained:
     ]
     # Margin: at least one more agent crossed on average (of 4) than the untrained policy (1.5 on these 16
     # held-out episodes) and than the random policies' mean (1.4: each leads to the goal or to the small pile).
-    # Seeds 0..4 of the search gave 2.8-3.4 crossed, 1.3-1.9 more than the untrained policy.
+    # Seeds 0..4 of the search gave 2.7-3.8 crossed, 1.2-2.3 more than the untrained policy.
     assert learned >= untrained + 1.0
     assert learned >= float(np.mean(random)) + 1.0
     assert trained.episodes == 56  # type: ignore[attr-defined]  # the budget, all included

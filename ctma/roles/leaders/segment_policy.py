@@ -127,7 +127,8 @@ class SegmentPolicyTrainConfig(LeaderTrainConfig):
 
     The search plays ``population`` candidates for ``episodes_per_candidate`` episodes per generation, for as
     many generations as ``episodes`` (all included) leaves after ``final_episodes`` (the learned policy's
-    score at the end, in the same sim).
+    score at the end, in the same sim). Candidate 0 of every generation is the search's current mean, so a
+    generation whose draws are all worse keeps it among the elite.
     """
 
     episodes: int = Field(96, ge=1, le=1_000_000, description="the budget: sim episodes, all included")
@@ -199,14 +200,17 @@ def _centre(corner: Cell, size: tuple[int, int]) -> Cell:
     return (corner[0] + size[0] // 2, corner[1] + size[1] // 2)
 
 
-def path_distances(walls: np.ndarray, start: Cell) -> np.ndarray:
-    """Int ``[x, y]``: 4-connected steps from ``start`` through non-wall cells; width + height where
-    unreachable (a distance longer than any path)."""
+def path_distances(walls: np.ndarray, starts: Sequence[Cell]) -> np.ndarray:
+    """Int ``[x, y]``: 4-connected steps from the nearest of ``starts`` through non-wall cells; width + height
+    where unreachable (a distance longer than any path)."""
     width, height = walls.shape
     far = width + height
     dist = np.full((width, height), far, dtype=np.int64)
-    dist[start] = 0
-    queue = deque([start])
+    queue: deque[Cell] = deque()
+    for start in starts:
+        if dist[start] == far:
+            dist[start] = 0
+            queue.append(start)
     while queue:
         x, y = queue.popleft()
         for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
@@ -214,6 +218,12 @@ def path_distances(walls: np.ndarray, start: Cell) -> np.ndarray:
                 dist[nx, ny] = dist[x, y] + 1
                 queue.append((nx, ny))
     return dist
+
+
+def zone_cells(corner: Cell, size: tuple[int, int], open_cells: np.ndarray) -> list[Cell]:
+    """The cells of the zone at ``corner`` that ``open_cells`` (bool ``[x, y]``) holds."""
+    (x0, y0), (w, h) = corner, size
+    return [(x, y) for x in range(x0, x0 + w) for y in range(y0, y0 + h) if open_cells[x, y]]
 
 
 def candidate_targets(
@@ -224,9 +234,9 @@ def candidate_targets(
     named: Mapping[str, tuple[int, int]],
     max_piles: int,
 ) -> list[Target]:
-    """The targets a leader chooses among: the goal (first), the config's named corners, then the largest
-    food piles whose zone the team can reach from its spawn (a pile's zone centred on it; one the goal's zone
-    already covers is left out).
+    """The targets a leader chooses among: the goal (first), the config's named corners, then the ``max_piles``
+    largest food piles whose zone the team can reach from its spawn (a pile's zone centred on it, named
+    ``pile_<n>`` by its rank in size; one whose zone another target's already is is left out).
 
     Raises:
         ConfigError: In one line: a zone larger than the map, a named target off the map, or the goal or a
@@ -239,21 +249,21 @@ def candidate_targets(
             f"map; allowed: size up to ({leader_map.width}, {leader_map.height})"
         )
     spawn = _centre(leader_map.spawn_corner(size), size)
-    reach = reachable(leader_map.walls, spawn)
+    reach = reachable(leader_map.walls, spawn) & ~leader_map.walls
     targets: list[Target] = []
 
-    def add(name: str, corner: Cell, refuse: bool) -> None:
-        centre = _centre(corner, size)
-        if not reach[centre]:
+    def add(name: str, corner: Cell, refuse: bool) -> bool:
+        if not zone_cells(corner, size, reach):  # no cell of its zone is walkable from the spawn
             if refuse:
                 raise ConfigError(
                     f"segment-policy: no path for the zone from the spawn to target {name!r} at {corner} on the "
                     f"{leader_map.width}x{leader_map.height} map: walls cut it off; give a target the team can reach"
                 )
-            return
+            return False
         if any(t.corner == corner for t in targets):
-            return
+            return False
         targets.append(Target(name, corner, _apples_in(apples, corner, size)))
+        return True
 
     if goal is not None:
         add(GOAL, leader_map.fit_corner(goal, size), refuse=True)
@@ -266,10 +276,13 @@ def candidate_targets(
                 f"y in 0..{leader_map.height - h}"
             )
         add(name, (x, y), refuse=True)
-    for index, pile in enumerate(food_piles(apples)[:max_piles]):
+    piles = 0
+    for index, pile in enumerate(food_piles(apples)):
+        if piles == max_piles:
+            break
         cx = int(round(np.mean([c[0] for c in pile])))
         cy = int(round(np.mean([c[1] for c in pile])))
-        add(f"pile_{index + 1}", leader_map.fit_corner((cx - w // 2, cy - h // 2), size), refuse=False)
+        piles += add(f"pile_{index + 1}", leader_map.fit_corner((cx - w // 2, cy - h // 2), size), refuse=False)
     if not targets:
         raise ConfigError(
             "segment-policy: no candidate target: the map shows no food the team can reach and no goal or "
@@ -380,7 +393,10 @@ class SegmentPolicyLeader(LeaderBase):
             self.leader_map, self._apples, self.zone_size, goal, self.config.targets, self.config.max_piles
         )
         walls = self.leader_map.walls
-        self._distances = np.stack([path_distances(walls, _centre(t.corner, self.zone_size)) for t in self.targets])
+        open_cells = ~walls
+        self._distances = np.stack(
+            [path_distances(walls, zone_cells(t.corner, self.zone_size, open_cells)) for t in self.targets]
+        )
         self._rich = max(1, max(t.apples for t in self.targets))
 
     # ------------------------------------------------------------------ episodes
@@ -692,7 +708,7 @@ def train_segment_policy(
         smoothing=settings.smoothing,
         init_std=settings.init_std,
         min_std=settings.min_std,
-        include_mean=False,
+        include_mean=True,
         on_generation=record,
     )
     learned = _params(mean)
@@ -749,5 +765,6 @@ __all__ = [
     "lexicographic_ranks",
     "learn_segment_policy",
     "path_distances",
+    "zone_cells",
     "train_segment_policy",
 ]
