@@ -176,23 +176,36 @@ def test_a_target_off_the_map_is_refused_in_one_line_before_training() -> None:
         SegmentPolicyLeader(size=(40, 5)).check_game(game)
 
 
-def test_a_target_walls_cut_off_from_the_spawn_is_refused(tmp_path: Path) -> None:
-    game, goal, _ = setting()
+def cut_off(game: object) -> object:
+    """``game`` with a wall across the map at x = 15: the rich pile and the goal in the east are cut off from
+    the spawn and the small pile in the west."""
     width, height = game.grid.width, game.grid.height  # type: ignore[attr-defined]
     walls = np.asarray(game.grid.walls).copy()  # type: ignore[attr-defined]
     walls[15, :] = True
-    rows = []
-    for y in range(height):
-        row = ""
-        for x in range(width):
-            row += "#" if walls[x, y] else ("O" if game.grid.apples[x, y] else ".")  # type: ignore[attr-defined]
-        rows.append(row)
-    cut = type(game)(**{**game.model_dump(), "map": "\n".join(rows)})  # type: ignore[attr-defined]
+    apples = game.grid.apples  # type: ignore[attr-defined]
+    rows = [
+        "".join("#" if walls[x, y] else ("O" if apples[x, y] else ".") for x in range(width)) for y in range(height)
+    ]
+    return type(game)(**{**game.model_dump(), "map": "\n".join(rows)})  # type: ignore[attr-defined]
+
+
+def test_a_target_walls_cut_off_from_the_spawn_is_refused() -> None:
+    game, goal, _ = setting()
+    cut = cut_off(game)
     with pytest.raises(ConfigError) as error:
         SegmentPolicyLeader(goal=goal).check_game(cut)
     assert "\n" not in str(error.value) and "no path for the zone from the spawn to target 'goal'" in str(error.value)
     with pytest.raises(ConfigError, match="no path .* target 'east'"):
         train_segment_policy(cut, zone_seekers, BUDGET, {"goal": (2, 2), "targets": {"east": [20, 2]}})
+
+
+def test_a_pile_walls_cut_off_is_no_candidate() -> None:
+    # The piles are the leader's own reading of the map: one it cannot lead to is left out, not refused.
+    game, _, _ = setting()
+    leader = SegmentPolicyLeader(goal=(2, 2))
+    leader.reset(Problem(goal=(2, 2)), num_envs=1, env_config=cut_off(game))
+    assert [t.name for t in leader.targets] == ["goal", "pile_2"]  # the rich pile (pile_1) lies beyond the wall
+    assert all(t.corner[0] + 5 <= 15 for t in leader.targets)
 
 
 def test_a_budget_that_pays_for_no_generation_is_refused() -> None:
