@@ -42,6 +42,10 @@ DEPRECATED_ALIASES: dict[str, str] = {
     "ctma.roles.planners": "ctma.games.crossing.planners",
     "ctma.experiments.ceiling_report": "ctma.games.crossing.ceiling_report",
     "ctma.roles.scouts": "ctma.games.crossing.scouts",
+    "ctma.roles.strategist.features": "ctma.games.crossing.strategist.features",
+    "ctma.roles.strategist.payoffs": "ctma.games.crossing.strategist.payoffs",
+    "ctma.roles.strategist.rehearsal": "ctma.games.crossing.strategist.rehearsal",
+    "ctma.roles.strategist.training": "ctma.games.crossing.strategist.training",
 }
 """Old import paths of moved modules (a package's submodules included): they only alias their new home."""
 
@@ -68,11 +72,6 @@ KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
     "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
-    "ctma.roles.strategist.candidates": _INVERT,
-    "ctma.roles.strategist.features": _MOVE + " (the Crossing's strategist features)",
-    "ctma.roles.strategist.payoffs": _MOVE + " (payoffs over the Crossing's variants)",
-    "ctma.roles.strategist.rehearsal": _MOVE + " (replaced by the game-free simulate-and-pick strategist)",
-    "ctma.roles.strategist.training": _MOVE + " (the master policy over the Crossing's variants)",
     "ctma.roles.world": _INVERT + " (cell bits are the game's: WorldModel.for_game)",
     "ctma.testing.cultures": _INVERT + " (a culture is checked on the game's own events)",
     "ctma.testing.roles": _INVERT,
@@ -84,6 +83,9 @@ DEPRECATED_NAMES: dict[str, str] = {
     "ctma.cultures": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.cultures.builtin": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.roles": "the Crossing's scouts, moved to ctma.games.crossing.scouts",
+    "ctma.roles.strategist": "the Crossing's strategists and payoffs, moved to ctma.games.crossing.strategist",
+    "ctma.roles.strategist.candidates": "the Crossing's FoodSeekingActor, in ctma.games.crossing.scripted",
+    "ctma.roles.strategist.strategists": "the master-policy strategist, moved to ctma.games.crossing.strategist",
 }
 """Core modules that still give the names of a module moved to a game, from a module ``__getattr__`` only."""
 

@@ -74,9 +74,9 @@ def pipeline_env_steps(config: Mapping[str, Any]) -> dict[str, int]:
     """
     from ctma.config import ConfigError, load_config
     from ctma.games.crossing.scouts.sims import SimBuildConfig
+    from ctma.games.crossing.strategist.rehearsal import RehearsalTrainConfig
+    from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig
     from ctma.pipeline import PipelineConfig
-    from ctma.roles.strategist.rehearsal import RehearsalTrainConfig
-    from ctma.roles.strategist.training import MasterPolicyTrainConfig
 
     pipeline = load_config(PipelineConfig, dict(config))
     kinds = {"rehearsal": RehearsalTrainConfig, "master-policy": MasterPolicyTrainConfig}

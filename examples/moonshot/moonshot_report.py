@@ -220,7 +220,7 @@ SHIPPED_EVALUATION_SEEDS = (0, 777, 2027)
 """The evaluation seeds the shipped pair and the cloned baseline are played at (seed 0 is the shipped teams' own)."""
 CLONE_TRIAL_METRIC = "apples_per_agent"
 """The cloned baseline's member selection: the best eater's clones of moonshot.yaml (``eater_clones``, a
-:class:`~ctma.roles.strategist.training.CloneCandidate` with its defaults: each member's clone team scored by
+:class:`~ctma.games.crossing.strategist.training.CloneCandidate` with its defaults: each member's clone team scored by
 its apples per agent in 8 episodes of the team's own training game)."""
 CLONE_TRIALS = 8
 

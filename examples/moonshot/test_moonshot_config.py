@@ -32,7 +32,7 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
     assert eater["culture"]["id"] == "pacifist" and [z["kind"] for z in eater["zones"]] == ["none"]
     assert eater["learn"]["t0"] == 1.0 and eater["env"]["map"] == train["env"]["map"]
     # The split candidates take the trained followers' run directories; every agent is in one part.
-    from ctma.roles.strategist.training import MasterPolicyTrainConfig
+    from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig
 
     settings = MasterPolicyTrainConfig.model_validate(config.strategist.train)
     for split in settings.split_followers:

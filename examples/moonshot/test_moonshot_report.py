@@ -639,8 +639,8 @@ def _recorded_grid_file(path: Path) -> tuple[Path, dict, list[dict]]:
     grid row and the held-out rows."""
     import json
 
+    from ctma.games.crossing.strategist.training import HELD_OUT_VARIANTS
     from ctma.games.crossing.variants import variant_family
-    from ctma.roles.strategist.training import HELD_OUT_VARIANTS
 
     grid_rows = {"seed": 0, "checkpoint": 3000, "episodes": 1, "steps": 500, "crossed_mean": 1.0, "crossed_ci": 0.1,
                  "apples_per_agent_mean": 2.0, "apples_per_agent_ci": 0.2}

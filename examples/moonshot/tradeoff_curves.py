@@ -80,15 +80,15 @@ SWEEP_PAIRS = {"late_call": late_call_pair, "home_eaters": home_eaters_pair, "ho
 def strategist_candidates(config: Any, layout: Any) -> Any:
     """A run's candidate set as its strategist step has or will have it: the stored one once step 4 finished,
     else built from steps 1-3 as step 4 builds it, the member trials of its clone candidates played first
-    (:func:`~ctma.roles.strategist.training.member_trials`, on the strategist's seeds), so that a run stopped after
-    its leaders step plays the teams of best members' clones the finished run would.
+    (:func:`~ctma.games.crossing.strategist.training.member_trials`, on the strategist's seeds), so that a run
+    stopped after its leaders step plays the teams of best members' clones the finished run would.
 
     Raises:
         ConfigError: If step 4 has not finished and the strategist does not learn, or step 3 has not finished.
     """
+    from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig, member_trials
     from ctma.pipeline.plan import make_plan
     from ctma.pipeline.steps import run_candidates, strategist_lesson
-    from ctma.roles.strategist.training import MasterPolicyTrainConfig, member_trials
 
     candidates = run_candidates(config, layout)  # the stored set, or the checks and a set without trials
     settings = make_plan(config).strategist

@@ -8,8 +8,8 @@ import pytest
 from ctma.config import ConfigError, build
 from ctma.eval.budget import EpisodeBudget, budget_field
 from ctma.eval.protocol import EvalProtocolConfig
+from ctma.games.crossing.strategist.payoffs import EvaluationSettings
 from ctma.pipeline.config import PipelineEvaluationConfig
-from ctma.roles.strategist.payoffs import EvaluationSettings
 
 CONFIGS = [
     # model, default episodes, default steps, (fewest, most) episodes allowed

@@ -11,8 +11,8 @@ from ctma.games.crossing.ceiling import ceiling
 from ctma.games.crossing.config import NOOP, PAPER_CROSSED_REGION, CrossingConfig
 from ctma.games.crossing.harvest import HarvestMetrics, in_region
 from ctma.games.crossing.planners import HarvestPlanner
+from ctma.games.crossing.scripted import FoodSeekingActor
 from ctma.roles.leaders import NoLeader, TrajectoryLeader
-from ctma.roles.strategist import FoodSeekingActor
 
 
 def _planner_harvest(plan: str, episodes: int = 1) -> dict[str, np.ndarray]:

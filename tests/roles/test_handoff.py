@@ -16,10 +16,10 @@ from ctma.config import ConfigError
 from ctma.eval.episodes import play_episodes
 from ctma.games.crossing import CrossingConfig, CrossingVecEnv
 from ctma.games.crossing.engine import TARGET
+from ctma.games.crossing.strategist.training import HandoffCandidate, MasterPolicyTrainConfig
 from ctma.learn.rollout import PolicyActor
 from ctma.roles import HandoffActor, HandoffFollower, make_role
 from ctma.roles.strategist import FollowerCandidate
-from ctma.roles.strategist.training import HandoffCandidate, MasterPolicyTrainConfig
 
 
 @pytest.fixture(scope="module")

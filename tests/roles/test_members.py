@@ -17,6 +17,14 @@ from ctma.config import ConfigError
 from ctma.games.crossing import CrossingConfig, CrossingVecEnv
 from ctma.games.crossing.config import NOOP, STEP_RIGHT
 from ctma.games.crossing.engine import TARGET
+from ctma.games.crossing.strategist.training import (
+    CloneCandidate,
+    CloneTrials,
+    HandoffCandidate,
+    HandoffTrials,
+    MasterPolicyTrainConfig,
+    member_trials,
+)
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import PolicyActor
 from ctma.roles import HandoffActor, make_role
@@ -33,14 +41,6 @@ from ctma.roles.members import (
     training_game,
 )
 from ctma.roles.strategist import FollowerCandidate
-from ctma.roles.strategist.training import (
-    CloneCandidate,
-    CloneTrials,
-    HandoffCandidate,
-    HandoffTrials,
-    MasterPolicyTrainConfig,
-    member_trials,
-)
 from ctma.roles.trainable import StrategistLesson
 from ctma.seeding import derive_seed
 from ctma.sims.zones import StaticZone

@@ -1,4 +1,4 @@
-"""The rehearsal strategist (``ctma.roles.strategist.rehearsal``): every candidate pair played in a sim of the
+"""The rehearsal strategist (``ctma.games.crossing.strategist.rehearsal``): every candidate pair played in a sim of the
 perceived map, the best one chosen; its fallback, its held-out report and its place in a pipeline."""
 
 from __future__ import annotations
@@ -9,17 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ctma.games.crossing.strategist import EvaluationSettings, RehearsalStrategist, perceived_variant, rehearse
 from ctma.games.crossing.variants import VariantSpec, make_variant
 from ctma.roles import make_role
-from ctma.roles.strategist import (
-    CandidateSetConfig,
-    EvaluationSettings,
-    RehearsalStrategist,
-    pair_name,
-    perceive,
-    perceived_variant,
-    rehearse,
-)
+from ctma.roles.strategist import CandidateSetConfig, pair_name, perceive
 from ctma.roles.world import Problem, perceived_map
 from ctma.seeding import derive_seed
 
@@ -98,9 +91,9 @@ def test_a_pipeline_rehearsal_strategist_reports_both_choosers_and_its_team_is_i
 ) -> None:
     from test_pipeline import tiny_config
 
+    from ctma.games.crossing.strategist.training import StrategistReport
     from ctma.pipeline import Pipeline, RunLayout
     from ctma.pipeline.steps import load_strategist, load_world
-    from ctma.roles.strategist.training import StrategistReport
 
     config = tiny_config(
         "strategist.id=rehearsal",

@@ -14,10 +14,10 @@ import yaml
 from ctma.cli import main
 from ctma.config import ConfigError, load_config
 from ctma.games.crossing import CrossingConfig, CrossingVecEnv
+from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig, SplitCandidate
 from ctma.io.runs import RunDir
 from ctma.roles import SplitFollower, make_role
 from ctma.roles.strategist import FollowerCandidate
-from ctma.roles.strategist.training import MasterPolicyTrainConfig, SplitCandidate
 from ctma.training.run import load_trainer
 
 TINY_RUN = {

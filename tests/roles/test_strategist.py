@@ -11,26 +11,28 @@ from ctma import registry
 from ctma.config import ConfigError, build
 from ctma.games.crossing.config import CrossingConfig
 from ctma.games.crossing.engine import FOOD, WALL
+from ctma.games.crossing.scripted import FoodSeekingActor
+from ctma.games.crossing.strategist import (
+    EvaluationSettings,
+    MasterPolicyStrategist,
+    PayoffTable,
+    StrategistReport,
+    payoff_table,
+    report_on,
+    train_strategist,
+)
 from ctma.games.crossing.variants import VariantSpec, make_variant
 from ctma.roles.base import PolicyChoice
 from ctma.roles.leaders import FeedbackLeader, TrajectoryLeader, evaluate_leader
 from ctma.roles.strategist import (
     FEATURE_NAMES,
     CandidateSetConfig,
-    EvaluationSettings,
     FixedStrategist,
-    FoodSeekingActor,
     MasterPolicy,
     MasterPolicyConfig,
-    MasterPolicyStrategist,
-    PayoffTable,
     PerceivedProblem,
-    StrategistReport,
     default_candidates,
-    payoff_table,
     perceive,
-    report_on,
-    train_strategist,
 )
 from ctma.roles.world import Problem, WorldModel, favourability, goal
 from ctma.testing import crafted_payoffs
@@ -336,3 +338,69 @@ def test_scripted_followers_are_follower_roles_named_by_registry_id() -> None:
         FollowerCandidate(id="hand-written")
     with pytest.raises(ConfigError, match="turn"):
         make_role("follower", "food-seeking", {"turn": 2.0})
+
+
+# ---------------------------------------------------------------------------------------------- where they live
+
+
+def test_the_crossings_strategists_keep_their_old_import_paths() -> None:
+    """The Crossing's strategist modules moved to ctma.games.crossing.strategist: the old paths are the same
+    modules, the old package names the same objects, and the registered ids are the game's classes."""
+    import importlib
+
+    import ctma.games.crossing.strategist as crossing
+    import ctma.roles.strategist as core
+    from ctma.roles.strategist.strategists import MasterPolicyStrategist as from_old_module
+
+    for name in ("features", "payoffs", "training", "rehearsal"):
+        old = importlib.import_module(f"ctma.roles.strategist.{name}")
+        assert old is importlib.import_module(f"ctma.games.crossing.strategist.{name}")
+    for name in ("MasterPolicyStrategist", "RehearsalStrategist", "EvaluationSettings", "train_strategist"):
+        assert getattr(core, name) is getattr(crossing, name)
+    assert from_old_module is MasterPolicyStrategist and core.FoodSeekingActor is FoodSeekingActor
+    assert registry.spec("strategist", "master-policy").entry_point is MasterPolicyStrategist
+    assert registry.spec("strategist", "rehearsal").entry_point is crossing.RehearsalStrategist
+    assert registry.spec("strategist", "fixed").entry_point is FixedStrategist
+    with pytest.raises(AttributeError, match="has no attribute 'MasterPolicyStrategy'"):
+        core.MasterPolicyStrategy  # noqa: B018
+
+
+def test_the_core_perceives_a_variant_without_importing_the_game_first() -> None:
+    """The core's strategist package loads no game; perceiving a Crossing variant loads the Crossing's plugin,
+    which registers its variants as a perception source."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from ctma.roles.strategist import perceive\n"
+        "from ctma.games.crossing.variants import make_variant\n"
+        "assert 'ctma.games.crossing.strategist' not in sys.modules, 'the core imported the game'\n"
+        "problem = perceive(make_variant('food_d37'))\n"
+        "assert problem.goal == (54, 4) and problem.source == 'food_d37', problem\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_perception_reads_any_games_map() -> None:
+    """A game config of another game (its grid and spawns, as the protocol has them) is perceived like the
+    Crossing's; a type nobody registered is refused in one line naming what is accepted."""
+    from dataclasses import dataclass
+
+    from ctma.sims.grid import parse_map
+
+    @dataclass
+    class TinyConfig:
+        grid: object
+        spawns: tuple[tuple[int, int], ...]
+
+    rows = ["#########", ".........", ".........", ".........", "O........", "........."]
+    grid = parse_map("\n".join(rows) + "\n")  # 9 x 6, walls on row 0, one apple at (0, 4)
+    problem = perceive(TinyConfig(grid, ((8, 5),)))
+    assert problem.spawn == [(8, 5)] and problem.map_size == (9, 6) and problem.food_in_goal == 1
+    (x, y), (w, h) = problem.goal_zone
+    assert x <= 0 < x + w and y <= 4 < y + h  # the goal's window holds the apple
+    assert problem == perceive(grid, spawn=[(8, 5)])  # a bare map with the same spawn reads the same
+    assert problem.features["walls_between"] == 0.0 and problem.features["total_food"] == pytest.approx(0.01)
+    with pytest.raises(ConfigError, match="cannot perceive a object; pass a WorldModel, a game config, .*Variant"):
+        perceive(object())

@@ -6,11 +6,12 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError
+from ctma.games.crossing.strategist import MasterPolicyStrategist
+from ctma.games.crossing.strategist.training import HELD_OUT_VARIANTS, MasterPolicyTrainConfig
 from ctma.roles.leaders import CEMConfig, DroneLeader, DroneTrainConfig, FeedbackLeader, NoLeader, TrajectoryLeader
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
 from ctma.roles.leaders.drone import DroneLeaderTrainConfig
-from ctma.roles.strategist import FixedStrategist, MasterPolicyStrategist
-from ctma.roles.strategist.training import HELD_OUT_VARIANTS, MasterPolicyTrainConfig
+from ctma.roles.strategist import FixedStrategist
 from ctma.roles.trainable import LeaderTrainConfig, Trainable, is_trainable, train_settings
 
 

@@ -15,7 +15,6 @@ from pydantic import Field, field_validator, model_validator
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.scripted import FoodSeekingActor  # noqa: F401 - its documented import path
 from ctma.roles.base import Actor, PolicyChoice, make_role
 from ctma.roles.leaders.base import LeaderBase
 from ctma.roles.refs import RoleRef
@@ -23,7 +22,17 @@ from ctma.roles.world import Problem
 from ctma.seeding import derive_seed
 from ctma.sims.protocol import GameConfig
 
-# ---------------------------------------------------------------------- candidate followers
+MOVED_TO_THE_CROSSING = ("FoodSeekingActor",)
+"""Names this module used to give that are the Crossing's (:mod:`ctma.games.crossing.scripted`)."""
+
+
+def __getattr__(name: str) -> Any:
+    """The deprecated import path of the Crossing's food-seeking actor."""
+    if name in MOVED_TO_THE_CROSSING:
+        from ctma.games.crossing import scripted
+
+        return getattr(scripted, name)
+    raise AttributeError(f"module 'ctma.roles.strategist.candidates' has no attribute {name!r}")
 
 
 # ---------------------------------------------------------------------- candidate sets
@@ -96,8 +105,7 @@ class CandidateSetConfig(StrictModel):
                     )
                 if follower not in followers:
                     raise ValueError(
-                        f"pair ({leader}, {follower}): unknown follower {follower!r}; "
-                        f"known: {sorted(followers)}"
+                        f"pair ({leader}, {follower}): unknown follower {follower!r}; known: {sorted(followers)}"
                     )
             if len(set(self.pairs)) != len(self.pairs):
                 raise ValueError("pairs must not repeat")
@@ -107,9 +115,7 @@ class CandidateSetConfig(StrictModel):
         """Every candidate pair, in order."""
         if self.pairs is not None:
             return [PolicyChoice(leader, follower) for leader, follower in self.pairs]
-        return [
-            PolicyChoice(leader.name, follower.name) for leader in self.leaders for follower in self.followers
-        ]
+        return [PolicyChoice(leader.name, follower.name) for leader in self.leaders for follower in self.followers]
 
     def leader(self, name: str) -> LeaderCandidate:
         """The leader candidate called ``name``."""
@@ -141,9 +147,7 @@ def default_candidates(feedback_params: Mapping[str, Any] | None = None) -> Cand
     ``zone-seeking`` and ``food-seeking``. A zone-ignoring follower plays the same episodes under every
     leader, so it is paired with ``none`` only.
     """
-    params = {
-        k: v for k, v in dict(feedback_params or {}).items() if k != "goal"
-    }  # the goal is the problem's
+    params = {k: v for k, v in dict(feedback_params or {}).items() if k != "goal"}  # the goal is the problem's
     trajectory = {"step_cells": 10, "dwell": 60, "final_dwell": 400}
     leaders = [
         LeaderCandidate(name="none", id="none"),

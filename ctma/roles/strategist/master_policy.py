@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel, build
-from ctma.roles.strategist.features import FEATURE_NAMES
+from ctma.roles.strategist.perception import FEATURE_NAMES
 
 # ---------------------------------------------------------------------- the master policy
 
@@ -94,9 +94,7 @@ class MasterPolicy:
         X = np.asarray(features, dtype=np.float64)
         S = np.asarray(scores, dtype=np.float64)
         if X.ndim != 2 or S.ndim != 2 or len(X) != len(S) or S.shape[1] != len(self.pairs):
-            raise ValueError(
-                f"features (V, F) and scores (V, {len(self.pairs)}) must agree, got {X.shape}, {S.shape}"
-            )
+            raise ValueError(f"features (V, F) and scores (V, {len(self.pairs)}) must agree, got {X.shape}, {S.shape}")
         if len(X) == 0:
             raise ValueError("fit needs at least one variant")
         self.feature_mean = X.mean(axis=0)
@@ -158,9 +156,7 @@ class MasterPolicy:
             ConfigError: If a field is missing or the shapes disagree.
         """
         try:
-            policy = cls(
-                data["pairs"], data["feature_names"], build(MasterPolicyConfig, dict(data.get("config", {})))
-            )
+            policy = cls(data["pairs"], data["feature_names"], build(MasterPolicyConfig, dict(data.get("config", {}))))
             weights = np.asarray(data["weights"], dtype=np.float64)
             mean = np.asarray(data["feature_mean"], dtype=np.float64)
             scale = np.asarray(data["feature_scale"], dtype=np.float64)

@@ -37,6 +37,7 @@ from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes
 from ctma.eval.leader import with_episode_length
 from ctma.roles.base import PolicyChoice, register_role
+from ctma.roles.strategist.base import CandidateStrategist
 from ctma.roles.strategist.candidates import (
     CandidateSetConfig,
     FollowerCandidate,
@@ -47,7 +48,6 @@ from ctma.roles.strategist.candidates import (
     pair_name,
 )
 from ctma.roles.strategist.lesson import LessonCandidates
-from ctma.roles.strategist.strategists import _CandidateStrategist
 from ctma.roles.trainable import LearnedStrategist, Progress, StrategistLesson, StrategistSummary
 from ctma.roles.world import DEFAULT_WINDOW, Problem, SimSpec
 from ctma.seeding import derive_seed
@@ -342,7 +342,7 @@ class SimulateReport(StrictModel):
 
 
 @register_role("strategist", "simulate", description="plays every candidate pair in the scouts' sims, picks the best")
-class SimulateStrategist(_CandidateStrategist):
+class SimulateStrategist(CandidateStrategist):
     """Picks the candidate pair that does best in the scouts' sims, by a lexicographic objective (see the
     module doc).
 
