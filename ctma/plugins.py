@@ -13,7 +13,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "ctma.cultures",  # culture: pacifist, pacifist_follower, ...
     "ctma.roles",  # scout, follower (and the scripted followers)
     "ctma.roles.leaders",  # leader: none, trajectory, paper-T1..T8, goal-*, feedback, drone
-    "ctma.roles.strategist",  # strategist: master-policy, fixed
+    "ctma.roles.strategist",  # strategist: fixed, simulate (the Crossing's plugin registers its own)
 )
 """The modules registering ctma's built-in entries, in the order they are imported."""
 
