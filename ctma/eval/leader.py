@@ -1,5 +1,6 @@
 """Leader evaluation: one batch of leader episodes (:func:`rollout_leader`), the score of an episode
-(:class:`LeaderScore`) and the crossing metrics with confidence intervals (:func:`evaluate_leader`).
+(:class:`LeaderScore`) and the game's success metric (the Crossing's: agents crossed) and food per agent with
+confidence intervals (:func:`evaluate_leader`).
 
 A leader (a :class:`~ctma.roles.base.Leader`: ``reset(problem, num_envs=, seed=, env_config=)`` and
 ``zone_array(frame, events)``) moves each env's target zone; a follower actor moves the team; the episodes run
@@ -19,12 +20,12 @@ from typing import Any, cast
 import numpy as np
 from pydantic import Field
 
-from ctma.config import StrictModel, coerce
+from ctma.config import StrictModel
 from ctma.eval.episodes import EpisodeStep, ZoneLeader, play_episodes
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, game_metric, mean_ci
-from ctma.games.crossing.config import CrossingConfig
+from ctma.eval.metrics import GAME_REGION, EpisodeMetrics, RegionChoice, game_metric, mean_ci
+from ctma.eval.protocol import game_config
 from ctma.seeding import derive_seed
-from ctma.sims.protocol import Actor, GameConfig, Zone, make_vec_sim, zone_of_row
+from ctma.sims.protocol import Actor, GameConfig, make_vec_sim, zone_of_row
 
 FollowerFactory = Callable[[int, int], Actor]
 """``factory(num_envs, seed) -> actor``: a fresh follower actor for one batch of episodes."""
@@ -47,8 +48,8 @@ def followers_with_zone(rects: np.ndarray, events: Any, radius: int | np.ndarray
 
     Args:
         rects: Int (E, 4) zones (x, y, w, h); w = 0 means no zone (then nobody counts).
-        events: The last step's :class:`CrossingEvents` ((E, N) arrays; ``position`` (E, N, 2), (-1, -1) while
-            out), or an (E, N, 2) array of positions.
+        events: The last step's events (:class:`~ctma.sims.protocol.SimEvents`: ``position`` (E, N, 2), (-1, -1)
+            while out), or an (E, N, 2) array of positions.
         radius: Chebyshev distance from the zone rectangle that still counts (one value or one per env).
 
     Returns:
@@ -78,7 +79,8 @@ class LeaderRollout:
     """Per-env results of one batch of leader episodes.
 
     Attributes:
-        crossed: Int (E,) agents that ate inside the crossed region.
+        crossed: (E,) the game's success metric per episode (the Crossing's: agents that ate inside the crossed
+            region; a summed metric: its sum over steps and agents).
         apples_per_agent: Float (E,) apples eaten per agent.
         first_crossing: Float (E,) the step at which the first agent crossed (NaN if none did).
         majority_crossing: Float (E,) the step at which more than half the team had crossed (NaN if never).
@@ -109,14 +111,8 @@ class LeaderScore(StrictModel):
 
     def per_env(self, rollout: LeaderRollout) -> np.ndarray:
         """Float (E,) scores."""
-        speed = np.where(
-            np.isnan(rollout.majority_crossing), 0.0, 1.0 - rollout.majority_crossing / rollout.steps
-        )
-        return (
-            self.crossed * rollout.crossed
-            + self.apples_per_agent * rollout.apples_per_agent
-            + self.speed * speed
-        )
+        speed = np.where(np.isnan(rollout.majority_crossing), 0.0, 1.0 - rollout.majority_crossing / rollout.steps)
+        return self.crossed * rollout.crossed + self.apples_per_agent * rollout.apples_per_agent + self.speed * speed
 
 
 def _is_factory(source: Any) -> bool:
@@ -147,7 +143,7 @@ def rollout_leader(
     env_config: GameConfig,
     num_envs: int,
     steps: int | None = None,
-    crossed_region: Zone | None = PAPER_CROSSED_REGION,
+    crossed_region: RegionChoice = GAME_REGION,
     seed: int = 0,
     problem: Any = None,
     on_step: StepHook | None = None,
@@ -160,7 +156,9 @@ def rollout_leader(
         env_config: The game (its ``episode_length`` is replaced by ``steps``).
         num_envs: Episodes played side by side.
         steps: Steps per episode (default ``env_config.episode_length``).
-        crossed_region: Eating inside it counts as crossing; ``None``: nobody can cross (no rich region).
+        crossed_region: The region of the game's success metric, when it counts inside one (the Crossing's:
+            eating inside it counts as crossing); unset (:data:`~ctma.eval.metrics.GAME_REGION`): the game's own
+            (the Crossing's: the paper's); ``None``: no rich region, nobody can cross.
         seed: Seeds the follower factory and the leader's own randomness.
         problem: Handed to the leader's reset (its goal), if given.
         on_step: Called after every step with the sim and the step (e.g.
@@ -175,9 +173,9 @@ def rollout_leader(
     leader.reset(problem, num_envs=num_envs, seed=derive_seed(seed, "leader"), env_config=config)
     actor = follower_for(follower, num_envs, derive_seed(seed, "follower"))
     N = config.num_agents
-    region = crossed_region if crossed_region is not None else ((0, 0), (1, 1))
     # "crossed" is the game's success metric (the Crossing's: agents crossed in the region); None: none counts.
     metric = game_metric(config, crossed_region)
+    region = ((0, 0), (1, 1)) if crossed_region is None else None if crossed_region is GAME_REGION else crossed_region
     metrics = EpisodeMetrics(num_envs, N, region, metric=metric)
     first = np.full(num_envs, np.nan)
     majority = np.full(num_envs, np.nan)
@@ -216,7 +214,7 @@ def evaluate_leader(
     env_config: GameConfig | Mapping[str, Any] | None = None,
     episodes: int = 30,
     steps: int | None = None,
-    crossed_region: Zone | None = PAPER_CROSSED_REGION,
+    crossed_region: RegionChoice = GAME_REGION,
     seed: int = 0,
     *,
     problem: Any = None,
@@ -229,11 +227,13 @@ def evaluate_leader(
     Args:
         leader: The leader; its goal comes from its config, an earlier ``reset(problem)``, or ``problem``.
         follower_actor: The follower actor, or a factory ``factory(num_envs, seed) -> actor``.
-        env_config: The game (default: the paper's).
+        env_config: The game: any game's config, a mapping of its fields (``sim: ID`` for another game than
+            the default) or None (the default game's, the paper's).
         episodes: Episodes, played side by side.
         steps: Steps per episode (default: the env config's ``episode_length``).
-        crossed_region: Eating inside it counts as crossing (default: the paper's, map x >= 31); ``None`` when
-            the game has no rich region (nobody crosses).
+        crossed_region: The region of the game's success metric, when it counts inside one (the Crossing's:
+            eating inside it counts as crossing); unset: the game's own (the Crossing's: the paper's, map
+            x >= 31); ``None`` when the game has no rich region (nobody crosses).
         seed: Seeds the follower factory and the leader's randomness.
         problem: The problem handed to the leader's reset.
         score: How to score an episode (default :class:`LeaderScore`).
@@ -247,16 +247,10 @@ def evaluate_leader(
         ``with_zone_mean``, ``episodes``, ``steps``, and the per-episode lists ``crossed`` and
         ``apples_per_agent``. Intervals are half-widths (``None`` for a single episode).
     """
-    game: GameConfig = (
-        env_config  # type: ignore[assignment]  # a game config passes as it is
-        if isinstance(getattr(env_config, "vec_sim_id", None), str)
-        else coerce(CrossingConfig, cast(Any, env_config), what="env_config")
-    )
+    game: GameConfig = game_config(env_config)
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    rollout = rollout_leader(
-        leader, follower_actor, game, episodes, steps, crossed_region, seed, problem, on_step
-    )
+    rollout = rollout_leader(leader, follower_actor, game, episodes, steps, crossed_region, seed, problem, on_step)
     scores = (score or LeaderScore()).per_env(rollout)
 
     def ci(values: np.ndarray) -> tuple[float, float | None]:

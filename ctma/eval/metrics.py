@@ -12,22 +12,46 @@ episode's steps. The Crossing's is the paper's *agents crossed*; with the food e
 * **Apples per agent** — apples eaten in the episode summed over agents, divided by the number of agents.
   Apples are counted from ``events.ate`` (not from rewards), so river penalties never enter.
 
-``crossed()`` and ``crossed_agents()`` keep counting the crossed region whatever the game; ``success()`` is the
-game's metric (for the Crossing the same numbers).
+``success()`` is the game's metric; ``crossed()`` and ``crossed_agents()`` keep counting eating inside
+``crossed_region`` whatever the game (for the Crossing the same numbers). A ``crossed_region`` left unset
+(:data:`GAME_REGION`) means the game's own metric with its own default region; this module names no game: the
+default game, where one is needed, comes from the registry (:func:`ctma.sims.games.default_game`).
 
 :func:`mean_ci` gives a mean and the half-width of its t-distribution confidence interval without scipy.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Final, Literal
 
 import numpy as np
 
-from ctma.games.crossing.config import CROSSED, CROSSED_LABEL, PAPER_CROSSED_REGION
-from ctma.sims.protocol import SuccessMetric, Zone, ate_inside, success_metric, takes_region
+from ctma.sims.games import default_game
+from ctma.sims.protocol import AteInside, SuccessMetric, Zone, success_metric, takes_region
+
+PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
+"""The paper's crossed region, map x >= 31 of food_d37 (the Crossing's default region,
+``ctma.games.crossing.config.PAPER_CROSSED_REGION``, the same value): the default that the configs holding a
+``crossed_region`` dump, so that their files and fingerprints stay as they were."""
+
+
+class RegionDefault(enum.Enum):
+    """The type of :data:`GAME_REGION`."""
+
+    GAME = "the game's own region"
+
+
+GAME_REGION: Final = RegionDefault.GAME
+"""A ``crossed_region`` left unset: the game's success metric with its own default (the Crossing's: agents
+crossed in :data:`PAPER_CROSSED_REGION`)."""
+
+RegionChoice = Zone | None | Literal[RegionDefault.GAME]
+"""What a ``crossed_region`` argument takes: a zone (the run's region, handed to a game whose metric counts
+inside one), :data:`GAME_REGION` (the game's own), or ``None`` (no rich region: a game counting inside a region
+counts nothing)."""
 
 
 def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
@@ -37,18 +61,30 @@ def in_region(xy: np.ndarray, region: Zone) -> np.ndarray:
     return (x >= rx) & (x < rx + rw) & (y >= ry) & (y < ry + rh)
 
 
-def game_metric(game: Any, crossed_region: Zone | None = PAPER_CROSSED_REGION) -> SuccessMetric | None:
+def game_metric(game: Any, crossed_region: RegionChoice = GAME_REGION) -> SuccessMetric | None:
     """The success metric the episode metrics count for ``game``: the one it declares
     (:func:`ctma.sims.protocol.success_metric`), handed ``crossed_region`` when it counts inside a region (the
     Crossing's).
+
+    Args:
+        game: A game config, or its batched sim.
+        crossed_region: The run's region; :data:`GAME_REGION` (the default): the game's own default.
 
     Returns:
         The metric; ``None`` when the game counts inside a region and ``crossed_region`` is ``None`` (no rich
         region: nobody can cross).
     """
+    if crossed_region is GAME_REGION:
+        return success_metric(game)
     if crossed_region is None and takes_region(game):
         return None
     return success_metric(game, region=crossed_region)
+
+
+def metric_region(metric: SuccessMetric) -> Zone | None:
+    """The region a metric counts eating in (:class:`~ctma.sims.protocol.AteInside` hits, the Crossing's), or
+    ``None`` for a metric of another kind."""
+    return metric.hits.region if isinstance(metric.hits, AteInside) else None
 
 
 class EpisodeMetrics:
@@ -57,9 +93,11 @@ class EpisodeMetrics:
     Args:
         num_envs: E, the number of envs stepped together.
         num_agents: N, agents per env.
-        crossed_region: Zone ((x, y), (w, h)) in map coordinates; eating inside it counts as crossing.
-        metric: The game's success metric (:func:`game_metric`); default the Crossing's, agents crossed in
-            ``crossed_region``.
+        crossed_region: Zone ((x, y), (w, h)) in map coordinates that :meth:`crossed` counts eating inside;
+            default the region ``metric`` counts in (the Crossing's), else :data:`PAPER_CROSSED_REGION`.
+        metric: The game's success metric (:func:`game_metric`) that :meth:`success` counts; default the
+            default game's (:func:`ctma.sims.games.default_game`, the Crossing's: agents crossed), over
+            ``crossed_region`` when one is given.
 
     Example:
         >>> metrics = EpisodeMetrics(num_envs, num_agents, metric=game_metric(game))  # doctest: +SKIP
@@ -72,22 +110,27 @@ class EpisodeMetrics:
         self,
         num_envs: int,
         num_agents: int,
-        crossed_region: Zone = PAPER_CROSSED_REGION,
+        crossed_region: Zone | None = None,
         metric: SuccessMetric | None = None,
     ) -> None:
         if num_envs < 1 or num_agents < 1:
             raise ValueError(f"num_envs and num_agents must be >= 1, got {num_envs} and {num_agents}")
-        (x, y), (w, h) = crossed_region
-        if w < 1 or h < 1:
-            raise ValueError(f"crossed_region {crossed_region!r} must have width and height >= 1")
+        if crossed_region is not None:
+            (x, y), (w, h) = crossed_region
+            if w < 1 or h < 1:
+                raise ValueError(f"crossed_region {crossed_region!r} must have width and height >= 1")
+            crossed_region = ((int(x), int(y)), (int(w), int(h)))
+        if metric is None:
+            metric = success_metric(default_game(), region=crossed_region)
+        if crossed_region is None:
+            crossed_region = metric_region(metric) or PAPER_CROSSED_REGION
         self.num_envs = int(num_envs)
         self.num_agents = int(num_agents)
-        self.crossed_region: Zone = ((int(x), int(y)), (int(w), int(h)))
-        crossed = ate_inside(self.crossed_region, CROSSED, CROSSED_LABEL)
-        self.metric: SuccessMetric = crossed if metric is None else metric
+        self.crossed_region: Zone = crossed_region
+        self.metric: SuccessMetric = metric
         """The success metric :meth:`success` counts."""
-        # The Crossing's metric over this region is the crossed count itself: counted once, not twice.
-        self._success_is_crossed = self.metric == crossed
+        # A latched count of eating inside this very region is the crossed count itself: counted once, not twice.
+        self._success_is_crossed = bool(metric.latch) and metric_region(metric) == self.crossed_region
         self.reset()
 
     @property

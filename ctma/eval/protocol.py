@@ -20,6 +20,10 @@ per-episode values: the game's success metric (:func:`ctma.eval.metrics.game_met
 crossed in ``crossed_region``), kept in the ``crossed`` fields and named by :attr:`EvalReport.success`, and the
 apples (food) per agent; :func:`aggregate` forms the paper's aggregate rows (Tables 6 and 7: the mean of the
 per-case means over trajectories and training settings).
+
+The game is any registered game's config (:func:`game_config`; the default game's when none is given): this
+module names no game. A protocol whose ``crossed_region`` is left unset counts the game's own metric with its own
+default region (the Crossing's: the paper's, which is also the field's dumped default).
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from __future__ import annotations
 import inspect
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal, cast
 
@@ -37,10 +41,28 @@ from pydantic import Field, SerializerFunctionWrapHandler, field_validator, mode
 from ctma.config import ConfigError, StrictModel, coerce
 from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, game_metric, mean_ci, plus_minus
-from ctma.games.crossing.config import CROSSED, CROSSED_LABEL, CrossingConfig
+from ctma.eval.metrics import (
+    GAME_REGION,
+    PAPER_CROSSED_REGION,
+    EpisodeMetrics,
+    RegionChoice,
+    RegionDefault,
+    game_metric,
+    mean_ci,
+    plus_minus,
+)
 from ctma.seeding import derive_seed
-from ctma.sims.protocol import Actor, SuccessMetric, Zone, make_vec_sim
+from ctma.sims.games import default_game
+from ctma.sims.protocol import (
+    DEFAULT_SIM,
+    SIM_KEY,
+    Actor,
+    SuccessMetric,
+    Zone,
+    game_config_class,
+    make_vec_sim,
+    success_metric,
+)
 from ctma.sims.zones import (
     PAPER_TRAJECTORY_NAMES,
     NoZone,
@@ -53,7 +75,7 @@ from ctma.sims.zones import (
 
 ActorFactory = Callable[[str, int], Actor]
 """``factory(case_name, num_envs) -> actor``."""
-EnvFactory = Callable[[int, CrossingConfig], Any]
+EnvFactory = Callable[[int, Any], Any]
 """``env_factory(num_envs, config) -> env`` with the batched engine's interface."""
 
 BASELINE_CASE = "baseline"
@@ -65,7 +87,8 @@ class EvalProtocolConfig(StrictModel):
     """Which evaluation to run.
 
     The defaults are the paper's: 30 episodes per case, 500 steps for the baseline, the trajectory lengths
-    (900 / 700 / 600) for followers, the crossed region map x >= 31.
+    (900 / 700 / 600) for followers, the crossed region map x >= 31. A ``crossed_region`` left unset counts the
+    game's metric over its own default region (the Crossing's is the paper's: the same numbers).
     """
 
     kind: Literal["baseline", "followers"] = Field("baseline", description="baseline (no zone) or followers")
@@ -131,14 +154,27 @@ class SuccessInfo(StrictModel):
     """A success metric as results record it: what their ``crossed`` fields count
     (:class:`~ctma.sims.protocol.SuccessMetric` without its ``hits``)."""
 
-    name: str = Field(CROSSED, description="the metric's key (the Crossing's: crossed)")
-    label: str = Field(CROSSED_LABEL, description="how reports print it")
+    name: str = Field(description="the metric's key (the Crossing's: crossed)")
+    label: str = Field(description="how reports print it")
     latch: bool = Field(True, description="each agent counted once per episode (a count of agents), else summed")
 
     @classmethod
     def of(cls, metric: SuccessMetric) -> SuccessInfo:
         """The record of a game's metric."""
         return cls(name=metric.name, label=metric.label, latch=bool(metric.latch))
+
+    @classmethod
+    def of_game(cls, game: Any, crossed_region: RegionChoice = GAME_REGION) -> SuccessInfo:
+        """The record of the metric ``game`` counts (:func:`~ctma.eval.metrics.game_metric`; the game's own
+        over its own region by default).
+
+        Raises:
+            ValueError: If the game counts inside a region and ``crossed_region`` is ``None`` (no metric).
+        """
+        metric = game_metric(game, crossed_region)
+        if metric is None:
+            raise ValueError(f"{type(game).__name__} counts its success inside a region, and none was given")
+        return cls.of(metric)
 
     def header(self, num_agents: int | None = None) -> str:
         """The metric's column header, capitalised: ``Agents crossed (of 10)`` (``of N`` for a latched metric
@@ -147,8 +183,15 @@ class SuccessInfo(StrictModel):
         return f"{self.label[:1].upper()}{self.label[1:]}{size}"
 
 
-CROSSED_INFO = SuccessInfo()
-"""The Crossing's metric, agents crossed: what a report without a ``success`` record counts."""
+def default_success() -> SuccessInfo:
+    """The default game's metric (:func:`ctma.sims.games.default_game`; the Crossing's, agents crossed): what a
+    report without a ``success`` record counts."""
+    return SuccessInfo.of(success_metric(default_game()))
+
+
+CROSSED_INFO = SuccessInfo(name="crossed", label="agents crossed", latch=True)
+"""The Crossing's metric, agents crossed, as results record it (equal to :func:`default_success` while the
+Crossing is the default game): a value for tables that name it before any game is loaded."""
 
 
 class CaseResult(StrictModel):
@@ -163,9 +206,7 @@ class CaseResult(StrictModel):
     steps: int
     confidence: float = 0.95
     crossed_mean: float
-    crossed_ci: float | None = Field(
-        None, description="half-width of the confidence interval (None if 1 episode)"
-    )
+    crossed_ci: float | None = Field(None, description="half-width of the confidence interval (None if 1 episode)")
     apples_per_agent_mean: float
     apples_per_agent_ci: float | None = None
     crossed: list[int | float] = Field(
@@ -236,8 +277,8 @@ class EvalReport(StrictModel):
         protocol: The protocol that produced it.
         cases: One result per case, in run order.
         meta: Free JSON-compatible extras (temperature, checkpoint episode, ...).
-        success: The game's success metric the cases' ``crossed`` fields count (default the Crossing's, agents
-            crossed: left out of the JSON then, so the Crossing's reports keep their bytes).
+        success: The game's success metric the cases' ``crossed`` fields count (default the default game's,
+            the Crossing's agents crossed: left out of the JSON then, so the Crossing's reports keep their bytes).
     """
 
     kind: str
@@ -245,13 +286,13 @@ class EvalReport(StrictModel):
     protocol: EvalProtocolConfig
     cases: list[CaseResult]
     meta: dict[str, Any] = Field(default_factory=dict)
-    success: SuccessInfo = Field(default_factory=SuccessInfo, description="the metric the crossed fields count")
+    success: SuccessInfo = Field(default_factory=default_success, description="the metric the crossed fields count")
 
     @model_serializer(mode="wrap")
     def _crossed_is_implied(self, handler: SerializerFunctionWrapHandler) -> Any:
         data = handler(self)
-        if isinstance(data, dict) and self.success == CROSSED_INFO:
-            data.pop("success", None)  # the Crossing's reports read (and hash) as before the field
+        if isinstance(data, dict) and self.success == default_success():
+            data.pop("success", None)  # the default game's reports (the Crossing's) read and hash as before
         return data
 
     def case(self, name: str) -> CaseResult:
@@ -312,8 +353,7 @@ class EvalReport(StrictModel):
         if title or self.label:
             lines += [f"### {title or self.label}", ""]
         lines += [
-            f"| case | episodes | steps | {self.success.label} (± {level}% CI) "
-            f"| apples per agent (± {level}% CI) |",
+            f"| case | episodes | steps | {self.success.label} (± {level}% CI) | apples per agent (± {level}% CI) |",
             "|---|---:|---:|---:|---:|",
         ]
         for c in self.cases:
@@ -322,9 +362,7 @@ class EvalReport(StrictModel):
             lines.append(f"| {c.case} | {c.episodes} | {c.steps} | {crossed} | {apples} |")
         if len(self.cases) > 1:
             row = aggregate([self])
-            lines.append(
-                f"| mean of cases | | | {row.crossed:.{digits}f} | {row.apples_per_agent:.{digits}f} |"
-            )
+            lines.append(f"| mean of cases | | | {row.crossed:.{digits}f} | {row.apples_per_agent:.{digits}f} |")
         return "\n".join(lines) + "\n"
 
 
@@ -376,14 +414,13 @@ def aggregate(
     )
 
 
-def aggregate_markdown(rows: Sequence[AggregateRow], digits: int = 2, success: SuccessInfo = CROSSED_INFO) -> str:
+def aggregate_markdown(rows: Sequence[AggregateRow], digits: int = 2, success: SuccessInfo | None = None) -> str:
     """A markdown table of aggregate rows (the paper's Tables 6 / 7 layout); ``success`` names the metric the
-    rows' ``crossed`` averages (the reports' :attr:`EvalReport.success`)."""
+    rows' ``crossed`` averages (the reports' :attr:`EvalReport.success`; default the default game's)."""
+    success = default_success() if success is None else success
     lines = [f"| setting | {success.label} | apples per agent | cases |", "|---|---:|---:|---:|"]
     for row in rows:
-        lines.append(
-            f"| {row.name} | {row.crossed:.{digits}f} | {row.apples_per_agent:.{digits}f} | {row.num_cases} |"
-        )
+        lines.append(f"| {row.name} | {row.crossed:.{digits}f} | {row.apples_per_agent:.{digits}f} | {row.num_cases} |")
     return "\n".join(lines) + "\n"
 
 
@@ -392,9 +429,7 @@ def case_seed(seed: int, case: str) -> int:
     return derive_seed(seed, "eval", case)
 
 
-def protocol_cases(
-    protocol: EvalProtocolConfig, map_size: tuple[int, int] | None = None
-) -> list[ZoneSchedule]:
+def protocol_cases(protocol: EvalProtocolConfig, map_size: tuple[int, int] | None = None) -> list[ZoneSchedule]:
     """The zone schedule of every case of ``protocol``, in run order (named by case).
 
     Raises:
@@ -415,7 +450,7 @@ def protocol_cases(
 
 def evaluate(
     actor_or_factory: Actor | ActorFactory,
-    env_config: CrossingConfig | dict[str, Any] | None = None,
+    env_config: Any = None,
     protocol: EvalProtocolConfig | dict[str, Any] | None = None,
     *,
     factory: bool | None = None,
@@ -430,7 +465,9 @@ def evaluate(
     Args:
         actor_or_factory: An actor ``actor(packed_obs) -> actions``, or a factory
             ``factory(case_name, num_envs) -> actor`` called once per case.
-        env_config: The game (default: the paper's). Its ``episode_length`` is replaced by each case's length.
+        env_config: The game: any game's config, a mapping of its fields (``sim: ID`` names another game than
+            the default), or None (the default game's, the paper's). Its ``episode_length`` is replaced by each
+            case's length.
         protocol: The protocol (default: the paper's baseline).
         factory: Whether ``actor_or_factory`` is a factory; ``None`` guesses from its signature (two required
             positional parameters = factory).
@@ -449,14 +486,12 @@ def evaluate(
         ValueError: If an actor returns actions of the wrong shape.
     """
     protocol = _as_protocol(protocol)
-    env_config = _as_env_config(env_config)
+    env_config = game_config(env_config)
     if protocol.zone_team >= env_config.num_teams:
-        raise ConfigError(
-            f"zone_team {protocol.zone_team} out of range: the game has {env_config.num_teams} team(s)"
-        )
+        raise ConfigError(f"zone_team {protocol.zone_team} out of range: the game has {env_config.num_teams} team(s)")
     is_factory = _looks_like_factory(actor_or_factory) if factory is None else factory
-    metric = game_metric(env_config, protocol.crossed_region)
-    assert metric is not None  # the protocol always names a crossed region
+    metric = game_metric(env_config, protocol_region(protocol))
+    assert metric is not None  # the protocol always names a crossed region (its own, or the game's)
     grid = env_config.grid
     schedules = protocol_cases(protocol, map_size=(grid.width, grid.height))
     case_steps = [protocol.steps or schedule.length or BASELINE_STEPS for schedule in schedules]
@@ -493,18 +528,22 @@ def evaluate(
         if on_case is not None:
             on_case(result)
     return EvalReport(
-        kind=protocol.kind, label=label, protocol=protocol, cases=results, meta=dict(meta or {}),
+        kind=protocol.kind,
+        label=label,
+        protocol=protocol,
+        cases=results,
+        meta=dict(meta or {}),
         success=SuccessInfo.of(metric),
     )
 
 
 def run_case(
     actor: Actor,
-    env_config: CrossingConfig,
+    env_config: Any,
     schedule: ZoneSchedule,
     episodes: int,
     steps: int,
-    crossed_region: Zone = PAPER_CROSSED_REGION,
+    crossed_region: Zone | Literal[RegionDefault.GAME] = GAME_REGION,
     confidence: float = 0.95,
     zone_team: int = 0,
     seed: int | None = None,
@@ -515,14 +554,17 @@ def run_case(
     """Play ``episodes`` episodes of ``steps`` steps as one batch, the zone following ``schedule``.
 
     ``on_step(frame)`` is called after each step (progress reporting). The result's ``crossed`` fields count
-    ``metric`` (default: the game's, :func:`~ctma.eval.metrics.game_metric` over ``crossed_region``).
+    ``metric`` (default: the game's, :func:`~ctma.eval.metrics.game_metric` over ``crossed_region``, the
+    game's own region when it is left unset).
     """
     start = time.perf_counter()
     config = type(env_config)(**{**env_config.model_dump(), "episode_length": steps})  # any game config
     env = _default_env_factory(episodes, config) if env_factory is None else env_factory(episodes, config)
     if metric is None:
         metric = game_metric(config, crossed_region)
-    metrics = EpisodeMetrics(episodes, config.num_agents, crossed_region, metric=metric)
+        assert metric is not None  # a zone or the game's own region: always a metric
+    region = None if crossed_region is GAME_REGION else crossed_region
+    metrics = EpisodeMetrics(episodes, config.num_agents, region, metric=metric)
 
     def watch(step: EpisodeStep) -> None:
         metrics.update(step.result.rewards, step.result.events)
@@ -530,7 +572,12 @@ def run_case(
             on_step(step.frame)
 
     play_episodes(
-        env, actor, steps, zones=schedule_zones(schedule, episodes), zone_team=zone_team, seed=seed,
+        env,
+        actor,
+        steps,
+        zones=schedule_zones(schedule, episodes),
+        zone_team=zone_team,
+        seed=seed,
         on_step=watch,
     )
     return CaseResult.from_episodes(
@@ -545,18 +592,41 @@ def run_case(
     )
 
 
-def _default_env_factory(num_envs: int, config: CrossingConfig) -> Any:
+def _default_env_factory(num_envs: int, config: Any) -> Any:
     return make_vec_sim(config, num_envs)
+
+
+def protocol_region(protocol: EvalProtocolConfig) -> Zone | Literal[RegionDefault.GAME]:
+    """The region ``protocol`` counts its metric in: its ``crossed_region`` when one was given, else
+    :data:`~ctma.eval.metrics.GAME_REGION` (the game's own; the field's default is the Crossing's, the same
+    region for it)."""
+    return protocol.crossed_region if "crossed_region" in protocol.model_fields_set else GAME_REGION
+
+
+def game_config(value: Any, what: str = "env_config", **overrides: Any) -> Any:
+    """A game config from what a caller hands in: any game's config (kept, unless ``overrides`` replace some
+    of its fields), a mapping of its fields (``sim: ID`` picks the game registered for that batched sim,
+    default :data:`~ctma.sims.protocol.DEFAULT_SIM`), or ``None`` (the default game's defaults).
+
+    Raises:
+        ConfigError: In one line, for a ``sim`` no game registered, a field the game's config refuses, or a
+            value of another type.
+    """
+    if isinstance(getattr(value, "vec_sim_id", None), str) and not isinstance(value, type):
+        return coerce(type(value), value, what=what, **overrides) if overrides else value
+    if value is None and not overrides:
+        return default_game()
+    fields = dict(value) if isinstance(value, Mapping) else value
+    sim = str(fields.pop(SIM_KEY, DEFAULT_SIM)) if isinstance(fields, dict) else DEFAULT_SIM
+    try:
+        model = game_config_class(sim)
+    except KeyError as error:
+        raise ConfigError(f"{what}: {error.args[0]}") from None
+    return coerce(model, fields, what=what, also=("a game config",), **overrides)
 
 
 def _as_protocol(protocol: EvalProtocolConfig | dict[str, Any] | None) -> EvalProtocolConfig:
     return coerce(EvalProtocolConfig, protocol, what="protocol")
-
-
-def _as_env_config(config: CrossingConfig | dict[str, Any] | None) -> CrossingConfig:
-    if isinstance(getattr(config, "vec_sim_id", None), str):  # any game's config passes as it is
-        return config  # type: ignore[return-value]
-    return coerce(CrossingConfig, config, what="env_config")
 
 
 def _looks_like_factory(obj: Callable[..., Any]) -> bool:
@@ -567,9 +637,7 @@ def _looks_like_factory(obj: Callable[..., Any]) -> bool:
         return False
     positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
     required = [
-        p
-        for p in signature.parameters.values()
-        if p.kind in positional and p.default is inspect.Parameter.empty
+        p for p in signature.parameters.values() if p.kind in positional and p.default is inspect.Parameter.empty
     ]
     return len(required) >= 2
 
@@ -590,6 +658,9 @@ __all__ = [
     "AggregateRow",
     "CROSSED_INFO",
     "CaseResult",
+    "default_success",
+    "game_config",
+    "protocol_region",
     "EvalProtocolConfig",
     "EvalReport",
     "aggregate",

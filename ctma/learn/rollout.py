@@ -1,6 +1,6 @@
 """Collect synchronous batches of episodes from the batched engine, and evaluation actors built from policies.
 
-Layout: R training runs each own B envs of one :class:`~ctma.games.crossing.engine.CrossingVecEnv` with
+Layout: R training runs each own B envs of one batched sim (:class:`~ctma.sims.protocol.VecSim`) with
 E = R * B envs; env e = r * B + b. The policy has M = R * N members (run r's agent i is member r * N + i).
 Each step runs one batched, gradient-free forward for all runs and envs; each run samples its actions by
 inverse CDF from its own numpy Generator (B * N uniforms per step, drawn in (b, i) order), so run r's samples
@@ -16,17 +16,18 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 import torch
 
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
-from ctma.games.crossing.types import CrossingEvents
+from ctma.eval.metrics import GAME_REGION, EpisodeMetrics, RegionDefault, game_metric
 from ctma.learn.networks import BatchedTeamPolicy, observations_tensor, packed_capacity
-from ctma.sims.protocol import Zone
+from ctma.sims.protocol import SuccessMetric, Zone
 
-CultureCallable = Callable[[CrossingEvents, np.ndarray], np.ndarray]
+CultureCallable = Callable[[Any, np.ndarray], np.ndarray]
+"""``culture(events, env_rewards) -> (E, N)``: a shaped reward from a step's events (the game's
+:class:`~ctma.sims.protocol.SimEvents` and its own fields) and env rewards."""
 
 
 class ZoneScheduleLike(Protocol):
@@ -45,9 +46,12 @@ class Rollout:
         actions: int64 (T, E, N), as sampled (the env replaces those of tagged agents by NOOP).
         env_rewards: float32 (T, E, N), the env's rewards (apples, river penalty).
         culture_rewards: float32 (T, E, N), the culture's shaped rewards.
-        crossed_agents: bool (E, N): the agent ate at least one apple inside the crossed region.
+        crossed_agents: (E, N): each agent's value of the game's success metric (:attr:`metric`): for a latched
+            one bool, it held at some step (the Crossing's: the agent ate at least one apple inside the crossed
+            region); for a summed one its hits summed over the steps.
         apples: int (E, N): apples eaten by each agent.
         temperatures: float (R,), the temperature each run sampled with.
+        metric: The success metric :attr:`crossed_agents` counts (``None``: built by hand, unnamed).
     """
 
     observations: np.ndarray
@@ -57,6 +61,7 @@ class Rollout:
     crossed_agents: np.ndarray
     apples: np.ndarray
     temperatures: np.ndarray
+    metric: SuccessMetric | None = None
 
     @property
     def num_steps(self) -> int:
@@ -71,7 +76,8 @@ class Rollout:
         return int(self.actions.shape[2])
 
     def crossed(self) -> np.ndarray:
-        """Int (E,): agents crossed in each env's episode (the paper's "agents crossed")."""
+        """(E,): the game's success metric in each env's episode (the Crossing's: agents crossed, the paper's
+        number)."""
         return self.crossed_agents.sum(axis=-1)
 
     def total_apples(self) -> np.ndarray:
@@ -257,13 +263,14 @@ def collect_rollout(
     zone_schedules: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None = None,
     *,
     team: int = 0,
-    crossed_region: Zone = PAPER_CROSSED_REGION,
+    crossed_region: Zone | Literal[RegionDefault.GAME] = GAME_REGION,
     skip_tagged: bool = False,
+    metric: SuccessMetric | None = None,
 ) -> Rollout:
     """Reset ``env`` and play ``steps`` steps in all its envs with one batched policy forward per step.
 
     Args:
-        env: A batched engine (``CrossingVecEnv`` interface: ``num_envs``, ``num_agents``,
+        env: A batched sim (:class:`~ctma.sims.protocol.VecSim`: ``num_envs``, ``num_agents``,
             ``reset(packed=True)``, ``step(actions, packed=True)``, ``set_target_zone``) with E = R * B envs.
         policy: R * N members (run r's agent i is member r * N + i).
         temperatures: (R,) the softmax temperature of each run.
@@ -274,9 +281,12 @@ def collect_rollout(
         zone_schedules: None (zones untouched), one schedule for every env, or one per env (None entries leave
             that env's zone alone). The zone of frame f is set before step f; frame 0's right after reset.
         team: The team whose target zone the schedules move.
-        crossed_region: The region for the crossed metric (the paper's: map x >= 31 on food_d37).
+        crossed_region: The region of the game's success metric when it counts inside one; unset: the game's
+            own (the Crossing's: the paper's, map x >= 31 on food_d37).
         skip_tagged: Evaluate each network on the all-zero observation once and send only the members that
             see something through the networks (:class:`ZeroObservationLogits`).
+        metric: The success metric the rollout counts (default: the game's, :func:`~ctma.eval.metrics.game_metric`
+            of ``env`` over ``crossed_region``).
 
     Returns:
         The :class:`Rollout`.
@@ -299,7 +309,11 @@ def collect_rollout(
         np.repeat(np.asarray(temperatures, dtype=np.float64), num_agents), dtype=torch.float32
     ).to(policy.device)
     zones = _ZoneSetter(env, zone_schedules, team)
-    metrics = EpisodeMetrics(num_envs, num_agents, crossed_region)
+    if metric is None:
+        metric = game_metric(env, crossed_region)
+        assert metric is not None  # a zone or the game's own region: always a metric
+    region = None if crossed_region is GAME_REGION else crossed_region
+    metrics = EpisodeMetrics(num_envs, num_agents, region, metric=metric)
     zero_logits = ZeroObservationLogits(policy) if skip_tagged else None
 
     obs = env.reset(packed=True)
@@ -326,9 +340,10 @@ def collect_rollout(
         actions=actions,
         env_rewards=env_rewards,
         culture_rewards=culture_rewards,
-        crossed_agents=metrics.crossed_agents(),
+        crossed_agents=metrics.success_agents(),
         apples=metrics.apples_eaten(),
         temperatures=np.asarray(temperatures, dtype=np.float64).copy(),
+        metric=metric,
     )
 
 

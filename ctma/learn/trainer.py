@@ -28,15 +28,15 @@ import json
 import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from ctma.config import build, coerce
-from ctma.eval.metrics import PAPER_CROSSED_REGION
-from ctma.games.crossing.config import CrossingConfig
+from ctma.eval.metrics import GAME_REGION, RegionDefault, game_metric
+from ctma.eval.protocol import game_config
 from ctma.learn.networks import BatchedTeamPolicy, game_network_sizes, observations_tensor, unpack_layers
 from ctma.learn.reinforce import (
     ReinforceConfig,
@@ -56,7 +56,7 @@ from ctma.learn.rollout import (
 )
 from ctma.learn.schedules import TemperatureSchedule
 from ctma.seeding import numpy_rng
-from ctma.sims.protocol import SIM_KEY, Zone, as_game_config, make_vec_sim
+from ctma.sims.protocol import SuccessMetric, Zone, make_vec_sim
 
 STATE_FORMAT = "ctma.learn.MultiRunTrainer"
 STATE_VERSION = 1
@@ -79,10 +79,11 @@ class MultiRunTrainer:
         config: One :class:`ReinforceConfig` for every run, one per run, or a mapping (validated). Default:
             the paper's hyperparameters with t0 = 1.
         env: The game: any game config (:class:`~ctma.sims.protocol.GameConfig`, e.g. a
-            :class:`CrossingConfig`), a mapping of its fields (``sim: ID`` picks another game than the
-            Crossing), None (the paper's game), or a batched sim with R * envs_per_run envs (e.g. a test
-            double). A config is built with ``episode_length = steps``. The networks take the game's own
-            shapes (:func:`~ctma.learn.networks.game_network_sizes`: layers, view, actions).
+            :class:`~ctma.games.crossing.config.CrossingConfig`), a mapping of its fields (``sim: ID`` picks
+            another game than the default), None (the default game, the paper's), or a batched sim with
+            R * envs_per_run envs (e.g. a test double). A config is built with ``episode_length = steps``. The
+            networks take the game's own shapes (:func:`~ctma.learn.networks.game_network_sizes`: layers, view,
+            actions).
         steps: Steps per episode (T).
         envs_per_run: B, episodes per run per update (1 = the paper).
         culture: ``culture(events, env_rewards) -> (E, N)`` shaped reward, a culture id (``ctma.cultures``),
@@ -93,7 +94,8 @@ class MultiRunTrainer:
         update_chunk_samples: Samples (all members together) per forward/backward chunk of the update; it
             bounds memory and does not change the result beyond float rounding (512 was fastest on a 2-core
             Zen 4).
-        crossed_region: Region of the crossed metric (the paper's: map x >= 31).
+        crossed_region: The region of the game's success metric (the ``crossed`` curve) when it counts inside
+            one; unset: the game's own (the Crossing's: the paper's, map x >= 31).
         device: Where the networks live and the forwards and updates run (``"cpu"``, ``"cuda"``, a
             ``torch.device``); the engine stays on the CPU (numpy). A runtime choice: results agree across
             devices to float rounding, and :meth:`state_dict` is always on the CPU.
@@ -114,7 +116,7 @@ class MultiRunTrainer:
         zone_schedule: ZoneScheduleLike | Sequence[ZoneScheduleLike | None] | None = None,
         callbacks: Sequence[Callback] = (),
         update_chunk_samples: int = 512,
-        crossed_region: Zone = PAPER_CROSSED_REGION,
+        crossed_region: Zone | Literal[RegionDefault.GAME] = GAME_REGION,
         device: str | torch.device = "cpu",
     ) -> None:
         seeds = [int(s) for s in seeds]
@@ -137,6 +139,9 @@ class MultiRunTrainer:
 
         self.env = make_env(env, self.num_runs * self.envs_per_run, self.steps)
         self.num_agents = int(self.env.num_agents)
+        self.success: SuccessMetric = _training_metric(self.env, crossed_region)
+        """The game's success metric the ``crossed`` and ``crossed_ema`` values count (the Crossing's: agents
+        crossed)."""
         first = self.configs[0]
         self.networks_per_run = 1 if first.share_parameters else self.num_agents
         members_per_network = self.num_agents if first.share_parameters else 1
@@ -198,9 +203,9 @@ class MultiRunTrainer:
 
         Each run's metrics dict holds ``run``, ``seed``, ``episode`` (0-based index of the episode just
         trained), ``temperature``, ``env_reward`` and ``culture_reward`` (per agent, summed over steps, mean
-        over the run's envs), ``apples_per_agent``, ``crossed`` (mean over the run's envs), ``crossed_ema``
-        (0.99 / 0.01, starting at the first episode's value), ``grad_norm`` and ``loss`` (per network, before
-        clipping).
+        over the run's envs), ``apples_per_agent``, ``crossed`` (the game's success metric, :attr:`success`;
+        mean over the run's envs), ``crossed_ema`` (0.99 / 0.01, starting at the first episode's value),
+        ``grad_norm`` and ``loss`` (per network, before clipping).
         """
         temps = self.temperatures()
         rollout = collect_rollout(
@@ -213,6 +218,7 @@ class MultiRunTrainer:
             zone_schedules=self.zone_schedules,
             crossed_region=self.crossed_region,
             skip_tagged=self.configs[0].skip_tagged_forward,
+            metric=self.success,
         )
         norms, losses = self._update(rollout, temps)
         metrics = self._metrics(rollout, temps, norms, losses)
@@ -470,24 +476,27 @@ def make_env(env: Any, num_envs: int, steps: int) -> Any:
     """The sim a trainer steps: built from a game config (``episode_length = steps``) or checked if given.
 
     Args:
-        env: A game config (a :class:`CrossingConfig` or any :class:`~ctma.sims.protocol.GameConfig`), a
-            mapping of its fields (of CrossingConfig's unless ``sim: ID`` names another game), None (the
-            paper's game) or a batched sim.
+        env: A game config (any :class:`~ctma.sims.protocol.GameConfig`), a mapping of its fields (of the
+            default game's unless ``sim: ID`` names another game), None (the default game, the paper's) or a
+            batched sim.
         num_envs: The number of envs the trainer needs.
         steps: Steps per episode.
 
     Raises:
         ValueError: If a given sim does not have ``num_envs`` envs.
     """
-    if isinstance(env, Mapping) and SIM_KEY in env:
-        env = as_game_config(env)  # another game's fields, named by their sim's id
     if env is None or isinstance(env, Mapping) or isinstance(getattr(env, "vec_sim_id", None), str):
-        model = CrossingConfig if env is None or isinstance(env, Mapping) else type(env)
-        config = coerce(model, env, episode_length=steps)
-        return make_vec_sim(config, num_envs)
+        return make_vec_sim(game_config(env, what="env", episode_length=steps), num_envs)
     if int(env.num_envs) != num_envs:
         raise ValueError(f"the env has {env.num_envs} envs, expected runs * envs_per_run = {num_envs}")
     return env
+
+
+def _training_metric(env: Any, crossed_region: Zone | Literal[RegionDefault.GAME]) -> SuccessMetric:
+    """The success metric a trainer's ``crossed`` counts: the game's (its sim's config's) over ``crossed_region``."""
+    metric = game_metric(env, crossed_region)
+    assert metric is not None  # a zone or the game's own region: always a metric
+    return metric
 
 
 def tune_malloc(mmap_threshold: int = 32 * 2**20, trim_threshold: int = 2**30) -> bool:
@@ -626,7 +635,7 @@ class PaperLoopTrainer:
         steps: int = 300,
         culture: CultureCallable | str | None = None,
         zone_schedule: ZoneScheduleLike | None = None,
-        crossed_region: Zone = PAPER_CROSSED_REGION,
+        crossed_region: Zone | Literal[RegionDefault.GAME] = GAME_REGION,
     ) -> None:
         from ctma.eval.metrics import EpisodeMetrics
         from ctma.learn.networks import PaperPolicy
@@ -657,6 +666,8 @@ class PaperLoopTrainer:
         self.culture = _per_run_cultures(culture, 1)
         self.zone_schedule = zone_schedule
         self.crossed_region = crossed_region
+        self.success: SuccessMetric = _training_metric(self.env, crossed_region)
+        """The game's success metric ``crossed`` counts (as :attr:`MultiRunTrainer.success`)."""
         self._metrics_cls = EpisodeMetrics
         self.episode = 0
 
@@ -664,7 +675,8 @@ class PaperLoopTrainer:
         """Play and learn from one episode; return its metrics (the keys of one run of MultiRunTrainer)."""
         cfg, n = self.config, self.num_agents
         temp = self.schedule(self.episode)
-        metrics = self._metrics_cls(1, n, self.crossed_region)
+        region = None if self.crossed_region is GAME_REGION else self.crossed_region
+        metrics = self._metrics_cls(1, n, region, metric=self.success)
         log_probs: list[list[Tensor]] = [[] for _ in range(n)]
         rewards: list[list[float]] = [[] for _ in range(n)]
         env_total = np.zeros(n)
@@ -712,7 +724,7 @@ class PaperLoopTrainer:
             norms.append(float(torch.nn.utils.clip_grad_norm_(policy.parameters(), max_norm)))
             optimizer.step()
             losses.append(float(loss.detach()))
-        crossed = float(metrics.crossed()[0])
+        crossed = float(metrics.success()[0])
         self.episode += 1
         return {
             "episode": self.episode - 1,

@@ -14,12 +14,20 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, SerializerFunctionWrapHandler, model_serializer
 
 from ctma.config import ConfigError, StrictModel, build
 from ctma.eval.leader import evaluate_leader
 from ctma.eval.metrics import plus_minus
-from ctma.eval.protocol import EvalProtocolConfig, EvalReport, aggregate, evaluate
+from ctma.eval.protocol import (
+    EvalProtocolConfig,
+    EvalReport,
+    SuccessInfo,
+    aggregate,
+    default_success,
+    evaluate,
+    protocol_region,
+)
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.roles.base import Actor, ActorFactory, Follower
 from ctma.seeding import derive_seed
@@ -38,12 +46,16 @@ class CaseScore(StrictModel):
     crossed_ci: float | None
     apples_per_agent_mean: float
     apples_per_agent_ci: float | None
-    crossed: list[int] = Field(description="agents crossed, per episode")
+    crossed: list[int | float] = Field(
+        description="the success metric per episode (agents crossed; a summed metric of real numbers: floats)"
+    )
     apples_per_agent: list[float] = Field(description="apples per agent, per episode")
 
 
 class TeamEvaluation(StrictModel):
-    """The paper's two numbers for a team, with their confidence intervals (half-widths over episodes).
+    """The paper's two numbers for a team, with their confidence intervals (half-widths over episodes): the
+    game's success metric (in the ``crossed`` fields, named by :attr:`success`; the Crossing's: agents crossed)
+    and the apples (food) per agent.
 
     With several cases (a follower protocol's trajectories) the means are the mean of the case means, as the
     paper's tables average, and the intervals are ``None``.
@@ -64,6 +76,17 @@ class TeamEvaluation(StrictModel):
     apples_per_agent_ci: float | None
     cases: list[CaseScore]
     ctma_version: str
+    success: SuccessInfo = Field(
+        default_factory=default_success,
+        description="the game's success metric the crossed fields count (left out of the JSON for the default game's)",
+    )
+
+    @model_serializer(mode="wrap")
+    def _crossed_is_implied(self, handler: SerializerFunctionWrapHandler) -> Any:
+        data = handler(self)
+        if isinstance(data, dict) and self.success == default_success():
+            data.pop("success", None)  # the Crossing's evaluations (the shipped teams' rows) keep their bytes
+        return data
 
     def to_json(self, path: str | Path | None = None) -> str:
         """The evaluation as JSON; written atomically to ``path`` when one is given."""
@@ -82,7 +105,7 @@ class TeamEvaluation(StrictModel):
             "",
             f"{self.protocol['description']}; seed {self.seed} ({self.seed_rule})",
             "",
-            f"| case | episodes | steps | agents crossed (± {level}% CI) | apples per agent (± {level}% CI) |",
+            f"| case | episodes | steps | {self.success.label} (± {level}% CI) | apples per agent (± {level}% CI) |",
             "|---|---:|---:|---:|---:|",
         ]
         for case in self.cases:
@@ -249,6 +272,7 @@ class NetworkTeam(Team):
                 factory, self.spec.game, protocol, factory=True, label=self.label, on_progress=on_progress
             )
             return _from_report(self, report, seed, _describe(protocol, self.spec.game, None))
+        region = protocol_region(protocol)
         from ctma.roles.world import Problem
 
         assert self.spec.leader is not None  # a spec of kind leader has one
@@ -262,12 +286,13 @@ class NetworkTeam(Team):
             game,
             protocol.episodes,
             steps,
-            protocol.crossed_region,
+            region,
             derive_seed(seed, "evaluate"),
             problem=problem,
             confidence=protocol.confidence,
         )
-        return _from_leader_result(self, result, seed, protocol, _describe(protocol, game, self.spec.leader.label))
+        description = _describe(protocol, game, self.spec.leader.label)
+        return _from_leader_result(self, result, seed, protocol, description, SuccessInfo.of_game(game, region))
 
 
 class PipelineTeam(Team):
@@ -321,9 +346,9 @@ class PipelineTeam(Team):
         protocol = EvalProtocolConfig(
             kind="baseline", episodes=episodes, steps=settings.steps, crossed_region=self.config.crossed_region
         )
-        return _from_leader_result(
-            self, result, seed, protocol, _describe(protocol, game, f"the strategist's choice {self.choice.leader_id}")
-        )
+        description = _describe(protocol, game, f"the strategist's choice {self.choice.leader_id}")
+        success = SuccessInfo.of_game(game, self.config.crossed_region)
+        return _from_leader_result(self, result, seed, protocol, description, success)
 
 
 def _restore_follower(spec: TeamSpec, files: Mapping[str, BatchedTeamPolicy], source: str) -> ActorFactory:
@@ -442,11 +467,17 @@ def _from_report(team: Team, report: EvalReport, seed: int, protocol: dict[str, 
         apples_per_agent_ci=one.apples_per_agent_ci if one else None,
         cases=cases,
         ctma_version=_version(),
+        success=report.success,
     )
 
 
 def _from_leader_result(
-    team: Team, result: dict[str, Any], seed: int, protocol: EvalProtocolConfig, description: dict[str, Any]
+    team: Team,
+    result: dict[str, Any],
+    seed: int,
+    protocol: EvalProtocolConfig,
+    description: dict[str, Any],
+    success: SuccessInfo,
 ) -> TeamEvaluation:
     case = CaseScore(
         case="leader",
@@ -454,7 +485,7 @@ def _from_leader_result(
         crossed_ci=result["crossed_ci"],
         apples_per_agent_mean=result["apples_per_agent_mean"],
         apples_per_agent_ci=result["apples_per_agent_ci"],
-        crossed=[int(v) for v in result["crossed"]],
+        crossed=[_whole_or_float(v) for v in result["crossed"]],
         apples_per_agent=[float(v) for v in result["apples_per_agent"]],
     )
     return TeamEvaluation(
@@ -473,7 +504,14 @@ def _from_leader_result(
         apples_per_agent_ci=case.apples_per_agent_ci,
         cases=[case],
         ctma_version=_version(),
+        success=success,
     )
+
+
+def _whole_or_float(value: float) -> int | float:
+    # A count stays an int (the JSON keeps its bytes); a summed metric of real numbers keeps its fractions.
+    number = float(value)
+    return int(number) if number.is_integer() else number
 
 
 __all__ = ["CaseScore", "NetworkTeam", "PipelineTeam", "Team", "TeamEvaluation", "TeamKind"]

@@ -24,8 +24,8 @@ from pydantic import Field, model_validator
 
 from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
+from ctma.eval.metrics import GAME_REGION, PAPER_CROSSED_REGION, RegionDefault
 from ctma.eval.protocol import EvalProtocolConfig
-from ctma.games.crossing.config import PAPER_CROSSED_REGION
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.sims.games import AnyGameConfig, default_game
 from ctma.sims.protocol import Zone, check_zone
@@ -127,10 +127,20 @@ class TrainConfig(StrictModel):
             return None
         return [r.zones if r.zones is not None else self.zones for r in overrides]
 
+    def metric_region(self) -> Zone | Literal[RegionDefault.GAME]:
+        """The region the run counts its game's success metric in (training's ``crossed`` curve, the default
+        evaluation): ``crossed_region`` when the config names one, else
+        :data:`~ctma.eval.metrics.GAME_REGION`, the game's own (the Crossing's is the paper's, the field's
+        default: the same numbers)."""
+        return self.crossed_region if "crossed_region" in self.model_fields_set else GAME_REGION
+
     def evaluation_protocol(self) -> EvalProtocolConfig:
-        """The evaluation protocol: the configured one, or the paper's for this kind of run."""
+        """The evaluation protocol: the configured one, or the paper's for this kind of run (counting the
+        metric in the config's ``crossed_region`` when it names one, else in the game's own region)."""
         if self.evaluation is not None:
             return self.evaluation
         kinds = {z.kind for z in self.zone_schedules() + (self.run_zone_schedules() or [])}
         kind = "baseline" if kinds == {"none"} else "followers"
-        return EvalProtocolConfig(kind=kind, crossed_region=self.crossed_region)
+        if "crossed_region" in self.model_fields_set:
+            return EvalProtocolConfig(kind=kind, crossed_region=self.crossed_region)
+        return EvalProtocolConfig(kind=kind)

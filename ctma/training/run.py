@@ -37,6 +37,8 @@ from ctma.training.extend import (
 
 RUN_KIND = "train"
 CHECKPOINT_KIND = "trainer"
+# "crossed" and "crossed_ema" hold the game's success metric (the Crossing's: agents crossed) under the columns
+# metrics.csv always had, so that every run's file reads as before.
 METRIC_FIELDS = [
     "episode", "run", "label", "seed", "temperature", "env_reward", "culture_reward", "apples_per_agent",
     "crossed", "crossed_ema", "grad_norm_max", "wall_s",
@@ -64,7 +66,7 @@ def build_trainer(
         culture=culture,
         zone_schedule=[make_schedule(z, map_size=size) for z in per_run] if per_run else schedules[0],
         callbacks=list(callbacks),
-        crossed_region=config.crossed_region,
+        crossed_region=config.metric_region(),
         device=resolve_device(device),
     )
     if len(schedules) > 1:
@@ -186,7 +188,7 @@ def _train_episodes(
     labels = config.run_labels()
     end = config.episodes if stop_after is None else min(config.episodes, stop_after)
     try:
-        with _progress(progress, config.name, start_episode, config.episodes) as advance:
+        with _progress(progress, config.name, start_episode, config.episodes, trainer.success.name) as advance:
             for episode in range(start_episode, end):
                 began = time.perf_counter()
                 metrics = trainer.train_episode()
@@ -470,10 +472,11 @@ def _write_tensorboard(writer: Any, row: dict[str, Any], labels: list[str]) -> N
 
 
 class _progress:
-    """Progress with ETA over episodes (see :mod:`ctma.progress`; a no-op when disabled)."""
+    """Progress with ETA over episodes (see :mod:`ctma.progress`; a no-op when disabled), showing the EMA of
+    the game's success metric (named ``metric``: the Crossing's ``crossed``)."""
 
-    def __init__(self, enabled: bool, name: str, start: int, total: int) -> None:
-        self.enabled, self.name, self.start, self.total = enabled, name, start, total
+    def __init__(self, enabled: bool, name: str, start: int, total: int, metric: str) -> None:
+        self.enabled, self.name, self.start, self.total, self.metric = enabled, name, start, total, metric
         self._display: Any = None
 
     def __enter__(self) -> Callable[[list[dict[str, Any]]], None]:
@@ -486,7 +489,7 @@ class _progress:
 
         def advance(metrics: list[dict[str, Any]]) -> None:
             ema = " ".join(f"{m['crossed_ema']:.2f}" for m in metrics[:4])
-            self._display.advance("train", status=f"crossed EMA {ema}")
+            self._display.advance("train", status=f"{self.metric} EMA {ema}")
 
         return advance
 
