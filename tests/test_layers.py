@@ -65,17 +65,11 @@ _INVERT = "reaches the Crossing directly: must go through the sim protocol and t
 KNOWN_GAME_IMPORTS: dict[str, str] = {
     "ctma.commands.render": _INVERT + " (rendering is the game's hook)",
     "ctma.eval.episodes": _INVERT + " (recording frames is the game's hook)",
-    "ctma.eval.leader": _INVERT,
-    "ctma.eval.metrics": _INVERT + " (the success metric is declared by the game)",
-    "ctma.eval.protocol": _INVERT,
-    "ctma.learn.rollout": _INVERT + " (events typed by the protocol)",
-    "ctma.learn.trainer": _INVERT + " (the default game through the registry)",
     "ctma.report": _INVERT + " (rendering is the game's hook)",
     "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
     "ctma.roles.world": _INVERT + " (cell bits are the game's: WorldModel.for_game)",
     "ctma.testing.cultures": _INVERT + " (a culture is checked on the game's own events)",
     "ctma.testing.roles": _INVERT,
-    "ctma.training.config": _INVERT + " (the default game through the registry)",
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
