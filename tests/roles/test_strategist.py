@@ -402,5 +402,6 @@ def test_perception_reads_any_games_map() -> None:
     assert x <= 0 < x + w and y <= 4 < y + h  # the goal's window holds the apple
     assert problem == perceive(grid, spawn=[(8, 5)])  # a bare map with the same spawn reads the same
     assert problem.features["walls_between"] == 0.0 and problem.features["total_food"] == pytest.approx(0.01)
-    with pytest.raises(ConfigError, match="cannot perceive a object; pass a WorldModel, a game config, .*Variant"):
+    refusal = r"cannot perceive a object; pass a WorldModel, a game config .* registered source type \(.*Variant"
+    with pytest.raises(ConfigError, match=refusal):
         perceive(object())

@@ -9,7 +9,7 @@ ignores zones and stays near the food it sees; :mod:`ctma.roles.scripted`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 from pydantic import Field, field_validator, model_validator
 
@@ -178,7 +178,7 @@ def make_candidate_follower(candidate: FollowerCandidate, config: GameConfig, se
 
     role = make_role("follower", candidate.id, candidate.params)
     if isinstance(role, ScriptedFollower):  # written for a game: it needs the game's view size
-        return role.actor(config=config, seed=seed)  # type: ignore[arg-type]  # the game it is written for
+        return role.actor(config=cast(Any, config), seed=seed)  # the game it is written for, as the game types it
     return role.actor(seed=seed)  # type: ignore[attr-defined]
 
 

@@ -185,9 +185,10 @@ def terrain_of(source: PerceptionSource, spawn: Sequence[tuple[int, int]] | None
                 str(getattr(config_grid, "name", "")),
                 config_grid.to_text() if hasattr(config_grid, "to_text") else "",
             )
-        registered = "".join(f", {kind.__name__}" for kind in _READERS)
+        registered = ", ".join(kind.__name__ for kind in _READERS) or "none"
         raise ConfigError(
-            f"cannot perceive a {type(source).__name__}; pass a WorldModel, a game config, a GridMap, a map{registered}"
+            f"cannot perceive a {type(source).__name__}; pass a WorldModel, a game config (grid and spawns), a "
+            f"GridMap, a map (shipped name, path or text) or a registered source type ({registered})"
         )
     default_spawn = [(i, 0) for i in range(min(10, grid.width))]
     return Terrain(grid.apples.copy(), grid.walls.copy(), tuple(spawn or default_spawn), grid.name, grid.to_text())
