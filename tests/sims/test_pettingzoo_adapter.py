@@ -12,7 +12,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.test import parallel_api_test
 
 from ctma.config import ConfigError, build
-from ctma.registry import _REGISTRY
+from ctma.registry import _REGISTRY, namespaces
 from ctma.seeding import derive_seed
 from ctma.sims.pettingzoo import (
     LayersParallelEnv,
@@ -127,11 +127,18 @@ class TinyGame(PettingZooGameConfig):
     episode_length: int = 6
 
 
+def _copy_tables(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Copies of the registry's sim and game tables, the built-ins loaded first (so that they are in the copies and
+    stay registered after the test)."""
+    namespaces()
+    for namespace in ("sim", "game"):
+        monkeypatch.setitem(_REGISTRY, namespace, dict(_REGISTRY.get(namespace, {})))
+
+
 @pytest.fixture
 def registered(monkeypatch: pytest.MonkeyPatch) -> None:
     """The test games registered in copies of the registry's tables (gone after the test)."""
-    for namespace in ("sim", "game"):
-        monkeypatch.setitem(_REGISTRY, namespace, dict(_REGISTRY.get(namespace, {})))
+    _copy_tables(monkeypatch)
     register_pettingzoo_game(SmallPursuit)
     register_pettingzoo_game(TinyGame)
 
@@ -261,8 +268,7 @@ def refusal(model: type, **fields: Any) -> str:
 def test_any_env_the_default_hooks_fit_is_named_from_a_config_mapping(monkeypatch: pytest.MonkeyPatch) -> None:
     from ctma.sims.protocol import as_game_config
 
-    for namespace in ("sim", "game"):
-        monkeypatch.setitem(_REGISTRY, namespace, dict(_REGISTRY.get(namespace, {})))
+    _copy_tables(monkeypatch)
     register_pettingzoo_game(PettingZooGameConfig)
     game = as_game_config({"sim": "pettingzoo-vec-v0", "env": f"{__name__}:Tiny", "episode_length": 3})
     assert type(game) is PettingZooGameConfig and (game.observation_layers, game.num_teams) == (2, 2)  # no zone layer
