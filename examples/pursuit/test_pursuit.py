@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -168,3 +169,13 @@ def test_without_the_sisl_extra_the_plugin_says_which_extra_in_one_line(monkeypa
         load(monkeypatch)
     message = str(error.value)
     assert "\n" not in message and message.endswith('pip install -e ".[sisl]"')
+
+
+def test_docs_games_quotes_the_plugin_and_its_yaml_as_they_are() -> None:
+    page = (ROOT / "docs" / "games.md").read_text()
+    blocks = {kind: [] for kind in ("python", "yaml")}
+    for kind, body in re.findall(r"```(python|yaml)\n(.*?)```", page, flags=re.S):
+        blocks[kind].append(body)
+    assert blocks["python"] and blocks["yaml"]
+    assert all(body in PLUGIN.read_text() for body in blocks["python"])
+    assert all(body in CONFIG.read_text() for body in blocks["yaml"])
