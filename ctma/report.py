@@ -11,7 +11,7 @@ import numpy as np
 
 from ctma.eval.metrics import game_metric, plus_minus
 from ctma.eval.protocol import CROSSED_INFO, SuccessInfo
-from ctma.games.crossing.config import CROSSED, CrossingConfig
+from ctma.games.crossing.config import CROSSED
 from ctma.sims.protocol import takes_region
 
 if TYPE_CHECKING:
@@ -114,18 +114,17 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
     return path
 
 
-def team_gif(
-    leader: Any, actor: Any, game: CrossingConfig, path: Path, every: int = 2, fps: int = 20
-) -> Path | None:
+def team_gif(leader: Any, actor: Any, game: Any, path: Path, every: int = 2, fps: int = 20) -> Path | None:
     """Play one episode of a (leader, follower actor) team on ``game`` and write it as a GIF.
 
-    The leader must have been reset for one env; the episode runs in :func:`ctma.eval.episodes.play_episodes`.
-    A game the Crossing's renderer cannot draw (:func:`gif_skipped`) is not played: nothing is written and the
-    result is ``None`` (the report says why).
+    The leader must have been reset for one env; the episode runs in :func:`ctma.eval.episodes.play_episodes`
+    and its frames are drawn by the game's renderer (:mod:`ctma.sims.rendering`). A game without one
+    (:func:`gif_skipped`) is not played: nothing is written and the result is ``None`` (the report says why).
     """
     from ctma.eval.episodes import EpisodeStep, play_episodes
-    from ctma.games.crossing.render import render_frame, write_video
+    from ctma.io.video import write_video
     from ctma.sims.protocol import make_vec_sim
+    from ctma.sims.rendering import render_frame
 
     env = make_vec_sim(game, 1)
     if gif_skipped(env) is not None:
@@ -142,15 +141,11 @@ def team_gif(
 
 
 def gif_skipped(env: Any) -> str | None:
-    """Why a sim's episodes cannot be drawn (``None``: they can): a game whose state the Crossing's renderer
-    does not find (:func:`ctma.games.crossing.render.missing_state`)."""
-    from ctma.games.crossing.render import missing_state
+    """Why a sim's episodes cannot be drawn (``None``: they can), in one line: its game registered no renderer
+    (:func:`ctma.sims.rendering.renderer_missing`)."""
+    from ctma.sims.rendering import renderer_missing
 
-    absent = missing_state(env)
-    if not absent:
-        return None
-    game = getattr(getattr(env, "config", None), "vec_sim_id", type(env).__name__)
-    return f"game `{game}` has no renderer: its sim lacks {', '.join(absent)}, which the Crossing's renderer draws"
+    return renderer_missing(env)
 
 
 def game_line(game: Any) -> str:

@@ -63,13 +63,7 @@ GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sim
 _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
-    "ctma.commands.render": _INVERT + " (rendering is the game's hook)",
-    "ctma.eval.episodes": _INVERT + " (recording frames is the game's hook)",
-    "ctma.report": _INVERT + " (rendering is the game's hook)",
-    "ctma.roles.scripted": _INVERT + " (scripted actors are the game's)",
-    "ctma.roles.world": _INVERT + " (cell bits are the game's: WorldModel.for_game)",
-    "ctma.testing.cultures": _INVERT + " (a culture is checked on the game's own events)",
-    "ctma.testing.roles": _INVERT,
+    "ctma.report": _INVERT + " (its words for the Crossing's success metric, CROSSED)",
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
@@ -77,6 +71,7 @@ DEPRECATED_NAMES: dict[str, str] = {
     "ctma.cultures": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.cultures.builtin": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.roles": "the Crossing's scouts, moved to ctma.games.crossing.scouts",
+    "ctma.testing.cultures": "the Crossing's random events (its cultures' tests), moved to ctma.games.crossing.testing",
     "ctma.roles.strategist": "the Crossing's strategists and payoffs, moved to ctma.games.crossing.strategist",
     "ctma.roles.strategist.candidates": "the Crossing's FoodSeekingActor, in ctma.games.crossing.scripted",
     "ctma.roles.strategist.strategists": "the master-policy strategist, moved to ctma.games.crossing.strategist",

@@ -491,12 +491,12 @@ def test_render_refuses_more_frames_than_memory_holds_before_drawing(
 def test_a_full_disk_while_writing_the_gif_names_the_file_and_leaves_none(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    import ctma.games.crossing.render as render
+    import ctma.io.video as video
 
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))  # as the image writer raises it: no file name
 
-    monkeypatch.setattr(render, "_write_gif", full)
+    monkeypatch.setattr(video, "_write_gif", full)
     out = tmp_path / "x.gif"
     assert main(["render", "--steps", "20", "--out", str(out)]) == 1
     line = one_line(capsys.readouterr().err, "render")
@@ -510,14 +510,14 @@ def test_a_full_disk_while_a_pipeline_writes_its_gif_names_it_and_the_run_resume
     pipeline_runs: tuple[Path, Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    import ctma.games.crossing.render as render
+    import ctma.io.video as video
 
     def full(*args: object, **kwargs: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     config, finished, _ = pipeline_runs
     run = copy(finished, tmp_path / "run")
-    monkeypatch.setattr(render, "_write_gif", full)
+    monkeypatch.setattr(video, "_write_gif", full)
     assert main(["run", str(config), "--out", str(run), "--rerun", "evaluate", "--no-progress"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     gif = run / "steps" / "5_evaluate" / "team.gif"

@@ -1,43 +1,98 @@
-"""``ctma render``: play one Crossing episode with a scripted or random actor and write it as a GIF or MP4.
+"""``ctma render``: play one episode of a game with a scripted or random actor and write it as a GIF or MP4.
+
+The game is the default game (the Crossing on food_d37) or the one ``--game`` names; its frames are drawn by the
+renderer it registered (:mod:`ctma.sims.rendering`), so a game without one is refused in one line before
+anything is played.
 
 Examples::
 
     ctma render --out crossing.gif                         # paper trajectory T8, evaluation durations
     ctma render --trajectory 4 --rules clean --out t4.gif
     ctma render --zone 20 1 --steps 300 --actor random --out static.mp4
+    ctma --plugin my_game.py render --game my-game-vec-v0 --zone 2 1 --zone-size 3 3 --actor random --out g.gif
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-from ctma.games.crossing.config import CrossingConfig
+from pydantic import BaseModel
+
+from ctma.sims.games import AnyGameConfig
 from ctma.sims.protocol import check_zone
 
 NAME = "render"
-HELP = "Render one Crossing episode (a moving or static zone, a scripted or random actor) to a GIF or MP4."
+HELP = "Render one episode of a game (a moving or static zone, a scripted or random actor) to a GIF or MP4."
 
 ZONE_SIZE = (5, 5)
+"""The default size of ``--zone``: the paper's zones."""
+SCRIPTED = "zone-seeking"
+"""The follower ``--actor scripted`` plays: the registered scripted zone seeker (the Crossing's)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the command's options to ``parser``."""
+    parser.add_argument(
+        "--game",
+        metavar="SIM_OR_YAML",
+        default=None,
+        help="the game: a registered game's sim id (its config's defaults), or a YAML file of a "
+        "game config (`sim: ID` and its fields; a pipeline or training config gives its "
+        "`game`); default the default game, the Crossing",
+    )
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
-        "--trajectory", type=int, metavar="K", default=None,
+        "--trajectory",
+        type=int,
+        metavar="K",
+        default=None,
         help="move the zone along the paper's trajectory T<K>, K in 1..8 (default 8)",
     )
-    where.add_argument("--zone", type=int, nargs=2, metavar=("X", "Y"), default=None,
-                       help="a static 5x5 zone with north-west corner (X, Y) instead of a trajectory")
-    parser.add_argument("--durations", choices=("eval", "train"), default="eval",
-                        help="the paper's waypoint durations: eval (last 400 steps) or train (all 100)")
-    parser.add_argument("--rules", choices=("paper", "clean"), default="paper", help="rule set")
-    parser.add_argument("--steps", type=int, default=None,
-                        help="steps to play (default: the trajectory's length, or 500 for a static zone)")
-    parser.add_argument("--actor", choices=("scripted", "random"), default="scripted",
-                        help="scripted zone seeker (default) or uniform random actions")
+    where.add_argument(
+        "--zone",
+        type=int,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=None,
+        help="a static zone with north-west corner (X, Y) instead of a trajectory",
+    )
+    parser.add_argument(
+        "--zone-size",
+        type=int,
+        nargs=2,
+        metavar=("W", "H"),
+        default=list(ZONE_SIZE),
+        help="the size of the --zone (default 5 5, the paper's)",
+    )
+    parser.add_argument(
+        "--durations",
+        choices=("eval", "train"),
+        default="eval",
+        help="the paper's waypoint durations: eval (last 400 steps) or train (all 100)",
+    )
+    parser.add_argument(
+        "--rules",
+        choices=("paper", "clean"),
+        default=None,
+        help="the Crossing's rule set (default paper): sets the game's `rules` field",
+    )
+    parser.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="steps to play (default: the trajectory's length, or the game's episode length for a static zone)",
+    )
+    parser.add_argument(
+        "--actor",
+        default="scripted",
+        metavar="ACTOR",
+        help="scripted (the zone-seeking follower, default), random (uniform actions) or the id "
+        "of a registered scripted follower",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the actor's random choices")
     parser.add_argument("--cell-size", type=int, default=8, help="pixels per map cell (1..64)")
     parser.add_argument("--every", type=int, default=2, help="keep every N-th frame (default 2)")
@@ -48,9 +103,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Render the episode; bad arguments raise ``ValueError`` with a one-line message."""
     from ctma.eval.episodes import record_episode
-    from ctma.games.crossing.render import check_video_path
-    from ctma.games.crossing.scripted import RandomActor, ZoneSeekingActor
     from ctma.io.files import naming_the_file
+    from ctma.io.video import check_video_path
+    from ctma.sims.rendering import check_renderer, game_id
     from ctma.sims.zones import StaticZone, paper_trajectory
 
     out = check_video_path(args.out)
@@ -62,33 +117,42 @@ def run(args: argparse.Namespace) -> int:
     if not args.fps > 0:
         raise ValueError(f"--fps must be > 0, got {args.fps}")
 
-    config = CrossingConfig(rules=args.rules)
+    config = load_game(args.game, args.rules)
+    check_renderer(config)  # before an actor is built or a step played
+    width, height = int(config.grid.width), int(config.grid.height)
     if args.zone is not None:
-        zone = (tuple(args.zone), ZONE_SIZE)
+        size = (int(args.zone_size[0]), int(args.zone_size[1]))
+        zone = (tuple(args.zone), size)
         try:
-            check_zone(zone, config.grid.width, config.grid.height, what="--zone")
+            check_zone(zone, width, height, what="--zone")
         except ValueError as error:
-            raise ValueError(f"{error} (X and Y are the zone's north-west corner; the zone is 5x5)") from None
+            raise ValueError(
+                f"{error} (X and Y are the zone's north-west corner; the zone is {size[0]}x{size[1]}, --zone-size)"
+            ) from None
         schedule = StaticZone(zone, name=f"static {args.zone[0]},{args.zone[1]}")
         label = f"static zone {zone}"
     else:
         k = 8 if args.trajectory is None else args.trajectory
         _check_range("--trajectory", k, 1, 8)
         schedule = paper_trajectory(f"T{k}", mode=args.durations)
+        schedule.validate(width, height)  # the paper's trajectories are drawn on its 60x20 map
         label = f"trajectory T{k} ({args.durations} durations)"
     steps = args.steps or schedule.length or config.episode_length
-    check_frame_memory(steps, args.every, config.grid.width, config.grid.height, args.cell_size)
+    check_frame_memory(steps, args.every, width, height, args.cell_size)
 
-    if args.actor == "scripted":
-        actor = ZoneSeekingActor(config, seed=args.seed)
-    else:
-        actor = RandomActor(seed=args.seed)
+    actor = make_actor(args.actor, config, args.seed)
     start = time.perf_counter()
     existed = out.exists()
     try:
         with naming_the_file(out):  # the video writer's error names no file: name the one being written
             frames = record_episode(
-                actor, config, schedule=schedule, steps=steps, path=out, every=args.every, fps=args.fps,
+                actor,
+                config,
+                schedule=schedule,
+                steps=steps,
+                path=out,
+                every=args.every,
+                fps=args.fps,
                 cell_size=args.cell_size,
             )
     except OSError:
@@ -96,9 +160,74 @@ def run(args: argparse.Namespace) -> int:
             out.unlink(missing_ok=True)  # no half-written video left behind
         raise
     seconds = time.perf_counter() - start
-    print(f"wrote {out}: {len(frames)} frames of {steps} steps, {label}, {args.rules} rules, "
-          f"{args.actor} actor, {seconds:.1f} s")
+    rules = getattr(config, "rules", None)
+    game = f"{rules} rules" if isinstance(rules, str) else f"game `{game_id(config)}`"
+    actor_name = args.actor if args.actor in ("scripted", "random") else f"{args.actor!r}"
+    print(f"wrote {out}: {len(frames)} frames of {steps} steps, {label}, {game}, {actor_name} actor, {seconds:.1f} s")
     return 0
+
+
+class _GameField(BaseModel):
+    """The one field ``--game`` fills: any registered game's config, validated as a config file's ``game``."""
+
+    game: AnyGameConfig
+
+
+def load_game(spec: str | None, rules: str | None = None) -> Any:
+    """The game ``--game`` names: a registered game's sim id (its config's defaults), or a YAML file of a game
+    config (the file's ``game`` mapping when it has one, as a pipeline or training config does); ``None`` is the
+    default game. ``rules`` sets the game's ``rules`` field (the Crossing's rule set).
+
+    Raises:
+        ConfigError: For an unknown sim id, a file that holds no game config, or a field the game lacks
+            (``rules`` included), naming what is allowed.
+    """
+    from ctma.config import CONFIG_DIR, ConfigError, build, load_yaml
+
+    context: dict[str, Any] | None = None
+    if spec is None:
+        data: dict[str, Any] = {}
+    elif spec.lower().endswith((".yaml", ".yml")) or Path(spec).is_file():
+        raw = load_yaml(spec)
+        inner = raw.get("game")
+        data = dict(inner) if isinstance(inner, Mapping) else dict(raw)
+        context = {CONFIG_DIR: Path(spec).parent}
+    else:
+        data = {"sim": spec}
+    if rules is not None:
+        data["rules"] = rules
+    try:
+        return build(_GameField, {"game": data}, context=context).game
+    except ConfigError as error:
+        where = f"--game {spec}" if spec is not None else "the default game"
+        raise ConfigError(f"{where}: {error}" + (" (--rules sets it)" if rules is not None else "")) from None
+
+
+def make_actor(name: str, config: Any, seed: int) -> Any:
+    """The actor ``--actor`` names: ``random`` (uniform actions), ``scripted`` (the registered zone-seeking
+    follower) or the id of a registered scripted follower, refused in one line for a game it cannot play.
+
+    Raises:
+        ValueError: For an id that is no scripted follower, naming those registered.
+        ConfigError: For a follower that needs what the game does not offer (:mod:`ctma.roles.capabilities`).
+    """
+    from ctma.eval.episodes import RandomActor
+    from ctma.roles.base import make_role
+    from ctma.roles.capabilities import check_pairing
+    from ctma.roles.scripted import scripted_follower_ids
+
+    if name == "random":
+        return RandomActor(int(config.num_actions), seed=seed)
+    role_id = SCRIPTED if name == "scripted" else name
+    known = scripted_follower_ids()
+    if role_id not in known:
+        raise ValueError(
+            f"--actor {name!r} is not an actor: use scripted, random or a scripted follower's id "
+            f"({', '.join(known) or 'none registered'})"
+        )
+    follower = make_role("follower", role_id)
+    check_pairing("--actor", "follower", role_id, role_id, follower, config, make_role)
+    return follower.actor(config=config, seed=seed)
 
 
 MAX_FRAME_BYTES = 2 << 30

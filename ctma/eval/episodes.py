@@ -34,14 +34,37 @@ class ZoneLeader(Protocol):
     """What evaluation needs of a leader (a :class:`~ctma.roles.base.Leader` has it; this layer sits below the
     roles and names none of them)."""
 
-    def reset(self, problem: Any = None, *, num_envs: int | None = None, seed: int | None = None,
-              env_config: Any = None) -> None:
+    def reset(
+        self, problem: Any = None, *, num_envs: int | None = None, seed: int | None = None, env_config: Any = None
+    ) -> None:
         """Start ``num_envs`` episodes toward ``problem``'s goal on the game ``env_config``."""
         ...
 
     def zone_array(self, frame: int, events: Any = None) -> np.ndarray:
         """Int (E, 4) zone rows before step ``frame``."""
         ...
+
+
+class RandomActor:
+    """Uniform random actions ``0..num_actions-1`` for any game, from its own seeded stream.
+
+    Args:
+        num_actions: The game's action count (its config's ``num_actions``).
+        seed: Seed of the stream.
+
+    Raises:
+        ValueError: For ``num_actions < 1``.
+    """
+
+    def __init__(self, num_actions: int, seed: int = 0) -> None:
+        if num_actions < 1:
+            raise ValueError(f"num_actions must be >= 1, got {num_actions}")
+        self.num_actions = int(num_actions)
+        self._rng = np.random.default_rng(seed)
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """Actions (E, N) int64 for observations whose first two axes are (E, N)."""
+        return self._rng.integers(0, self.num_actions, size=np.shape(observations)[:2], dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -172,17 +195,20 @@ def record_episode(
     team: int = 0,
     zones: ZoneSource | None = None,
 ) -> list[np.ndarray]:
-    """Play one Crossing episode with ``actor`` and return (and optionally write) its frames.
+    """Play one episode of a game with ``actor`` and return (and optionally write) its frames.
+
+    The frames are drawn by the renderer the game registered (:func:`ctma.sims.rendering.render_frame`); a game
+    with none is refused before anything is played.
 
     Args:
-        actor: ``actor(packed_obs (1, N, W, D) uint8) -> actions (1, N)``. If it has a ``reset()`` method,
-            it is called after the env's reset.
-        config: The game (default: the paper's).
+        actor: ``actor(packed_obs (1, N, W, D)) -> actions (1, N)``. If it has a ``reset()`` method, it is
+            called after the env's reset.
+        config: The game config (default: the default game's, :func:`ctma.sims.games.default_game`).
         schedule: A zone schedule (``zone_at(frame)``, ``length``; see :mod:`ctma.sims.zones`) moving
             ``team``'s zone: ``zone_at(f)`` is set before step f, as in the paper's loops. ``None`` keeps the
             config's zones.
         steps: Steps to play; default the schedule's length, else the config's ``episode_length``.
-        path: If given, the frames are written there with :func:`~ctma.games.crossing.render.write_video`.
+        path: If given, the frames are written there with :func:`ctma.io.video.write_video`.
         every: Keep every ``every``-th frame (the reset frame and the last frame are always kept).
         fps: Frames per second of the written video.
         cell_size: Pixels per cell.
@@ -194,13 +220,15 @@ def record_episode(
 
     Raises:
         ValueError: For non-positive ``steps`` or ``every``, a bad ``path``, both ``schedule`` and ``zones``,
-            or actions of the wrong shape.
+            a game without a renderer, or actions of the wrong shape.
     """
-    from ctma.games.crossing.config import CrossingConfig
-    from ctma.games.crossing.render import check_video_path, render_frame, write_video
+    from ctma.io.video import check_video_path, write_video
+    from ctma.sims.games import default_game
     from ctma.sims.protocol import make_vec_sim
+    from ctma.sims.rendering import check_renderer, render_frame
 
-    config = config if config is not None else CrossingConfig()
+    config = config if config is not None else default_game()
+    check_renderer(config)
     if steps is None:
         steps = getattr(schedule, "length", None) or config.episode_length
     if steps < 1 or every < 1:
@@ -215,12 +243,12 @@ def record_episode(
         reset = getattr(actor, "reset", None)
         if callable(reset):
             reset()
-        frames.append(render_frame(sim, 0, cell_size))  # type: ignore[arg-type]  # shows the first zone
+        frames.append(render_frame(sim, 0, cell_size))  # shows the first zone
 
     def on_step(step: EpisodeStep) -> None:
         done = step.frame + 1
         if done % every == 0 or done == steps:
-            frames.append(render_frame(sim, 0, cell_size))  # type: ignore[arg-type]
+            frames.append(render_frame(sim, 0, cell_size))
 
     sim = make_vec_sim(config, 1)
     source = schedule_zones(schedule, 1) if schedule is not None else zones
@@ -232,6 +260,7 @@ def record_episode(
 
 __all__ = [
     "EpisodeStep",
+    "RandomActor",
     "ZoneLeader",
     "ZoneSource",
     "play_episodes",

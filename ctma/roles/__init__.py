@@ -33,7 +33,7 @@ from ctma.roles.base import (
 from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, register_rule, register_view
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.handoff import HandoffActor, HandoffFollower, HandoffFollowerConfig, HandoffStage
-from ctma.roles.scripted import FoodSeekingFollower, ScriptedFollower, ZoneSeekingFollower
+from ctma.roles.scripted import ScriptedFollower
 from ctma.roles.split import SplitFollower, SplitFollowerConfig, SplitPart
 from ctma.roles.world import (
     Cell,
@@ -50,14 +50,20 @@ from ctma.roles.world import (
 
 MOVED_TO_THE_CROSSING = ("CrawlerScout", "CrossingScout", "DroneScout", "SimBuildConfig", "build_sim_specs")
 """Names this package used to give that moved to :mod:`ctma.games.crossing.scouts`."""
+MOVED_FOLLOWERS = ("FoodSeekingFollower", "ZoneSeekingFollower")
+"""The Crossing's scripted followers, moved to :mod:`ctma.games.crossing.followers`."""
 
 
 def __getattr__(name: str) -> Any:
-    """The deprecated import path of the Crossing's scouts."""
+    """The deprecated import path of the Crossing's scouts and scripted followers."""
     if name in MOVED_TO_THE_CROSSING:
         from ctma.games.crossing import scouts
 
         return getattr(scouts, name)
+    if name in MOVED_FOLLOWERS:
+        from ctma.games.crossing import followers
+
+        return getattr(followers, name)
     raise AttributeError(f"module 'ctma.roles' has no attribute {name!r}")
 
 

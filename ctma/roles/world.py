@@ -10,8 +10,9 @@
 * :class:`SimSpec` — one simplified training environment (a game config, a zone schedule, a goal).
 
 How perception maps to knowledge. A scout hands :meth:`WorldModel.record` the cells it perceived and, for
-each, its observation bits; the model's :class:`CellBits` say which bit is food, wall and river (by default the
-Crossing's ``FOOD``, ``WALL``, ``RIVER`` of :mod:`ctma.games.crossing.engine`; a game passes its own).
+each, its observation bits; the model's :class:`CellBits` say which bit is food, wall and river. A game declares
+its own with a ``cell_bits()`` method on its config (:func:`game_cell_bits`; :meth:`WorldModel.for_game` reads
+it); a model made without a game reads the default game's (:func:`default_cell_bits`, the Crossing's).
 
 The map's size. A model made for a game that declares its map (:meth:`WorldModel.for_game`, or ``map_size``)
 has that size as its :attr:`~WorldModel.size` and :meth:`~WorldModel.extent`. Otherwise the model measures it,
@@ -39,8 +40,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.engine import FOOD, RIVER, WALL
-from ctma.sims.games import AnyGameConfig
+from ctma.sims.games import AnyGameConfig, default_game
 from ctma.sims.paths import flood
 from ctma.sims.protocol import Zone, check_zone, make_vec_sim
 from ctma.sims.zones import ZoneScheduleConfig, make_schedule
@@ -85,15 +85,17 @@ class CellBits:
     """Which bits of a perceived cell's observation value mean food (an available apple), a wall and a river;
     other bits (agents, zones) are ignored. A bit of 0 means the game has no such cell.
 
+    A game declares its own with a method ``cell_bits(self) -> CellBits`` on its config (:func:`game_cell_bits`).
+
     Attributes:
         food: The bit of an available apple (food).
         wall: The bit of a wall (or, in a game that shows it so, beyond the map's edge).
         river: The bit of a river cell (walkable).
     """
 
-    food: int = int(FOOD)
-    wall: int = int(WALL)
-    river: int = int(RIVER)
+    food: int
+    wall: int
+    river: int
 
     def __post_init__(self) -> None:
         for name in ("food", "wall", "river"):
@@ -102,8 +104,37 @@ class CellBits:
                 raise ValueError(f"CellBits.{name} must be a non-negative int bit mask, got {value!r}")
 
 
-CROSSING_BITS = CellBits()
-"""The Crossing's observation bits (``FOOD``, ``WALL``, ``RIVER``): a world model's default."""
+def game_cell_bits(game: Any) -> CellBits:
+    """The cell bits ``game`` (a game config) declares with its ``cell_bits()`` method.
+
+    Raises:
+        ValueError: In one line naming the game, if it declares none or its ``cell_bits()`` returns no
+            :class:`CellBits`.
+    """
+    method = getattr(game, "cell_bits", None)
+    name = type(game).__name__
+    if not callable(method):
+        raise ValueError(
+            f"game {name} declares no cell bits: pass bits=CellBits(food=..., wall=..., river=...) or declare "
+            "`def cell_bits(self) -> CellBits` on its config (ctma.roles.world.CellBits)"
+        )
+    bits = method()
+    if not isinstance(bits, CellBits):
+        raise ValueError(f"{name}.cell_bits() returned a {type(bits).__name__}, not a ctma.roles.world.CellBits")
+    return bits
+
+
+def default_cell_bits() -> CellBits:
+    """The default game's cell bits (:func:`~ctma.sims.games.default_game`; the Crossing's ``FOOD``, ``WALL``,
+    ``RIVER``): what a world model made without a game reads."""
+    return game_cell_bits(default_game())
+
+
+def __getattr__(name: str) -> Any:
+    """``CROSSING_BITS``, the deprecated name of :func:`default_cell_bits`'s value."""
+    if name == "CROSSING_BITS":
+        return default_cell_bits()
+    raise AttributeError(f"module 'ctma.roles.world' has no attribute {name!r}")
 
 
 class WorldModel:
@@ -119,7 +150,8 @@ class WorldModel:
         map_size: The map's (width, height) where the game declares it (see :meth:`for_game`): then that is
             the model's :attr:`size` and :meth:`extent`. ``None``: measured from perception, the Crossing's
             way (its border ring).
-        bits: Which observation bits :meth:`record` reads as food, wall and river (default: the Crossing's).
+        bits: Which observation bits :meth:`record` reads as food, wall and river (default: the default
+            game's, :func:`default_cell_bits`).
 
     Raises:
         ValueError: Without a spawn cell, or for a ``map_size`` that is not two ints >= 1.
@@ -131,14 +163,14 @@ class WorldModel:
         source: str = "",
         *,
         map_size: tuple[int, int] | None = None,
-        bits: CellBits = CROSSING_BITS,
+        bits: CellBits | None = None,
     ) -> None:
         if len(spawn) == 0:
             raise ValueError("a world model needs the team's spawn area (at least one cell)")
         self.spawn: list[tuple[int, int]] = [(int(x), int(y)) for x, y in spawn]
         self.source = source
         self.map_size = _check_map_size(map_size)
-        self.bits = bits
+        self.bits = default_cell_bits() if bits is None else bits
         self.frames = 0
         xs = [x for x, _ in self.spawn]
         ys = [y for _, y in self.spawn]
@@ -149,15 +181,18 @@ class WorldModel:
         }
 
     @classmethod
-    def for_game(cls, game: Any, source: str = "", *, bits: CellBits = CROSSING_BITS) -> WorldModel:
-        """An empty model of ``game`` (a :class:`~ctma.sims.protocol.GameConfig`): its team's spawn cells and the
+    def for_game(cls, game: Any, source: str = "", *, bits: CellBits | None = None) -> WorldModel:
+        """An empty model of ``game`` (a :class:`~ctma.sims.protocol.GameConfig`): its team's spawn cells, the
         size its map declares (``game.grid.width`` x ``game.grid.height``), so that :meth:`extent` is the map's
-        own whatever its border looks like to perception.
+        own whatever its border looks like to perception, and the cell bits it declares (``bits``, default
+        :func:`game_cell_bits`).
 
         Raises:
-            ValueError: If the game has no spawn cells or its map no integer width and height.
+            ValueError: If the game has no spawn cells or its map no integer width and height, or without
+                ``bits`` for a game that declares no cell bits.
         """
         grid = game.grid
+        bits = game_cell_bits(game) if bits is None else bits
         return cls(list(game.spawns), source, map_size=(grid.width, grid.height), bits=bits)
 
     # ---------------------------------------------------------------------------------------------- recording
@@ -168,7 +203,7 @@ class WorldModel:
         Args:
             cells: Int (K, 2) map cells (x, y), each at most once.
             bits: (K,) observation bits per cell, read through the model's :class:`CellBits` (food, wall,
-                river; by default the Crossing's ``FOOD``, ``WALL``, ``RIVER``); other bits are ignored.
+                river; by default the default game's); other bits are ignored.
             frame: The exploration step of the perception (0 = before the first step).
         """
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
@@ -312,9 +347,7 @@ class WorldModel:
             if not x0 <= line < x0 + width:
                 return None
             states = self.layer("state", line, 0, 1, max(y0 + height, 1))[0, :]
-        ends = np.nonzero(
-            (states[:-1] == Cell.WALL) & (states[1:] != Cell.WALL) & (states[1:] != Cell.UNKNOWN)
-        )[0]
+        ends = np.nonzero((states[:-1] == Cell.WALL) & (states[1:] != Cell.WALL) & (states[1:] != Cell.UNKNOWN))[0]
         return int(ends[0]) if len(ends) else None
 
     def connected(self) -> np.ndarray:
@@ -382,7 +415,7 @@ class WorldModel:
             "layers": {name: array.tolist() for name, array in self._layers.items()},
             # Only where set: a model that measures its map saves exactly as before these existed.
             **({"map_size": list(self.map_size)} if self.map_size is not None else {}),
-            **({"bits": vars(self.bits)} if self.bits != CROSSING_BITS else {}),
+            **({"bits": vars(self.bits)} if self.bits != default_cell_bits() else {}),
         }
 
     @classmethod
@@ -397,9 +430,13 @@ class WorldModel:
             raise ConfigError(f"not a world model: format {found!r}, expected {FORMAT!r}")
         try:
             map_size = tuple(data["map_size"]) if data.get("map_size") is not None else None
-            bits = CellBits(**data["bits"]) if data.get("bits") is not None else CROSSING_BITS
-            model = cls([tuple(cell) for cell in data["spawn"]], source=str(data.get("source", "")),
-                        map_size=map_size, bits=bits)
+            bits = CellBits(**data["bits"]) if data.get("bits") is not None else None
+            model = cls(
+                [tuple(cell) for cell in data["spawn"]],
+                source=str(data.get("source", "")),
+                map_size=map_size,
+                bits=bits,
+            )
         except (TypeError, ValueError) as error:
             raise ConfigError(f"world model: {error}") from None
         model.frames = int(data.get("frames", 0))
@@ -522,9 +559,7 @@ def goal(favourability_map: np.ndarray) -> tuple[int, int] | None:
     return int(x), int(y)
 
 
-def goal_zone(
-    goal_cell: tuple[int, int], map_size: tuple[int, int], size: tuple[int, int] = DEFAULT_WINDOW
-) -> Zone:
+def goal_zone(goal_cell: tuple[int, int], map_size: tuple[int, int], size: tuple[int, int] = DEFAULT_WINDOW) -> Zone:
     """The zone of ``size`` whose north-west corner is ``goal_cell``, shifted (and shrunk if the map is
     smaller) to lie inside a ``map_size`` map."""
     width, height = map_size
@@ -628,8 +663,9 @@ def _check_schedules(kind: str, schedules: Sequence[str] | None) -> tuple[str, .
     allowed = ("none", "static", "trajectory")
     bad = [k for k in schedules if k not in allowed]
     if bad or isinstance(schedules, str):
-        raise ValueError(f"sim kind {kind!r}: schedules must be zone-schedule kinds of {list(allowed)}, got "
-                         f"{schedules!r}")
+        raise ValueError(
+            f"sim kind {kind!r}: schedules must be zone-schedule kinds of {list(allowed)}, got {schedules!r}"
+        )
     return tuple(schedules)
 
 
@@ -703,8 +739,11 @@ register_problem_kind("reach_richest_food", "the paper's: move the team to the r
 # step 2 trains followers in the follower sims, step 3 leaders in the "leader" sim.
 register_sim_kind("follower_static", schedules=["static"], description="followers learn to gather in a fixed zone")
 register_sim_kind("follower_trajectory", schedules=["trajectory"], description="followers learn to follow a zone")
-register_sim_kind("follower_harvest", schedules=["trajectory"],
-                  description="the zone moves to the goal and parks there: followers follow, cross and harvest")
+register_sim_kind(
+    "follower_harvest",
+    schedules=["trajectory"],
+    description="the zone moves to the goal and parks there: followers follow, cross and harvest",
+)
 register_sim_kind("leader", schedules=["none"], description="a leader learns to move the zone to the goal")
 
 
@@ -742,8 +781,7 @@ class SimSpec(StrictModel):
     def _consistent(self) -> SimSpec:
         if self.config.episode_length != self.episode_length:
             raise ValueError(
-                f"episode_length {self.episode_length} differs from config.episode_length "
-                f"{self.config.episode_length}"
+                f"episode_length {self.episode_length} differs from config.episode_length {self.config.episode_length}"
             )
         kinds = sim_kinds_of(self.config)
         if self.kind not in kinds:
@@ -809,7 +847,6 @@ def perceived_map(world_model: WorldModel, width: int | None = None, height: int
 
 
 __all__ = [
-    "CROSSING_BITS",
     "DEFAULT_WINDOW",
     "FORMAT",
     "WALKABLE",
@@ -820,8 +857,10 @@ __all__ = [
     "SimKindSpec",
     "SimSpec",
     "WorldModel",
+    "default_cell_bits",
     "define_problem",
     "favourability",
+    "game_cell_bits",
     "goal",
     "goal_zone",
     "open_field",

@@ -35,12 +35,13 @@ To check everything registered (ctma's built-ins included), parametrise over :fu
 
 from __future__ import annotations
 
+from typing import Any
+
 from ctma.testing.base import ConformanceError
-from ctma.testing.cultures import check_culture, random_events
+from ctma.testing.cultures import check_culture
 from ctma.testing.games import default_game
 from ctma.testing.roles import (
     FOOD_D37_PROBLEM,
-    SMALL_GAME,
     check_follower,
     check_leader,
     check_role,
@@ -48,13 +49,27 @@ from ctma.testing.roles import (
     check_scout,
     check_strategist,
     role_ids,
+    small_game,
 )
 from ctma.testing.sims import check_events, check_game_config, check_sim, check_vec_sim
 from ctma.testing.strategist import crafted_payoffs
 
+
+def __getattr__(name: str) -> Any:
+    """``SMALL_GAME`` (built on first use, through the registry) and ``random_events`` (the Crossing's test
+    helper, :func:`ctma.games.crossing.testing.random_events`; a deprecated path)."""
+    if name == "SMALL_GAME":
+        return small_game()
+    if name == "random_events":
+        from ctma.testing import cultures
+
+        return cultures.random_events
+    raise AttributeError(f"module 'ctma.testing' has no attribute {name!r}")
+
+
 __all__ = [
     "FOOD_D37_PROBLEM",
-    "SMALL_GAME",
+    "SMALL_GAME",  # noqa: F822 (built on first use by __getattr__)
     "ConformanceError",
     "check_culture",
     "check_events",
@@ -69,6 +84,6 @@ __all__ = [
     "check_vec_sim",
     "crafted_payoffs",
     "default_game",
-    "random_events",
     "role_ids",
+    "small_game",
 ]

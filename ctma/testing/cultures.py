@@ -13,27 +13,6 @@ from ctma.testing.base import copy_events, env_row, event_fields, plugin_call, r
 from ctma.testing.games import default_game, random_steps
 
 
-def random_events(rng: np.random.Generator, shape: tuple[int, ...]) -> Any:
-    """Crossing events (:class:`~ctma.games.crossing.types.CrossingEvents`) of one step with every field drawn
-    at random, for (E, N) or (N,) ``shape``; for tests of the Crossing's own cultures.
-
-    Positions include ``(-1, -1)`` (tagged out) and cells off a small map, as real steps can.
-    """
-    from ctma.games.crossing.types import CrossingEvents
-
-    return CrossingEvents(
-        ate=rng.random(shape) < 0.3,
-        fired=rng.random(shape) < 0.3,
-        tagged=rng.random(shape) < 0.1,
-        in_target_zone=rng.random(shape) < 0.5,
-        in_banned_zone=rng.random(shape) < 0.2,
-        us_hits=rng.integers(0, 3, shape),
-        them_hits=rng.integers(0, 3, shape),
-        position=rng.integers(-1, 20, (*shape, 2)),
-        orientation=rng.integers(0, 4, shape),
-    )
-
-
 def check_culture(
     culture_id: str,
     *,
@@ -88,8 +67,12 @@ def check_culture(
         for frame, step in enumerate(played):
             what = f"{named} {on}, step {frame} of env {env} alone"
             alone = _check_one(culture, env_row(step.events, env), np.asarray(step.rewards)[env], what)
-            require_equal(alone, batched[frame][env], f"{named} {on}, step {frame}: env {env} alone gives another "
-                          "result than its row of the batch (each env's reward must be its own)")
+            require_equal(
+                alone,
+                batched[frame][env],
+                f"{named} {on}, step {frame}: env {env} alone gives another "
+                "result than its row of the batch (each env's reward must be its own)",
+            )
 
 
 def _check_one(culture: CultureFn, events: Any, rewards: np.ndarray, what: str) -> np.ndarray:
@@ -101,8 +84,12 @@ def _check_one(culture: CultureFn, events: Any, rewards: np.ndarray, what: str) 
     require(first.dtype == np.float32, f"{what}: it returned dtype {first.dtype}, expected float32")
     require(first.shape == rewards.shape, f"{what}: it returned shape {first.shape}, expected {rewards.shape}")
     second = _shaped(culture, events, rewards, what)
-    require_equal(first, second, f"{what}: it gave two results for the same step (a culture is a function of one "
-                  "step's events; one that remembers within an episode forgets it in reset())")
+    require_equal(
+        first,
+        second,
+        f"{what}: it gave two results for the same step (a culture is a function of one "
+        "step's events; one that remembers within an episode forgets it in reset())",
+    )
     require_equal(rewards, rewards_before, f"{what}: it changed the env rewards it was given")
     for name in event_fields(events):
         require_equal(getattr(events, name), events_before[name], f"{what}: it changed events.{name}")
@@ -117,3 +104,13 @@ def _shaped(culture: CultureFn, events: Any, rewards: np.ndarray, what: str) -> 
             reset()
         return culture(events, rewards)
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+def __getattr__(name: str) -> Any:
+    """``random_events``, the deprecated path of the Crossing's test helper
+    (:func:`ctma.games.crossing.testing.random_events`)."""
+    if name == "random_events":
+        from ctma.games.crossing.testing import random_events
+
+        return random_events
+    raise AttributeError(f"module 'ctma.testing.cultures' has no attribute {name!r}")

@@ -35,33 +35,42 @@ import numpy as np
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
-from ctma.games.crossing.config import CrossingConfig
 from ctma.roles.base import ROLE_BASES, ROLE_KINDS, Follower, Leader, PolicyChoice, Role, Scout, Strategist, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem
-from ctma.sims.protocol import Zone, make_vec_sim
+from ctma.sims.protocol import DEFAULT_SIM, Zone, game_config_class, make_vec_sim
 from ctma.sims.zones import make_schedule
 from ctma.testing.base import ConformanceError, action_count, call, env_row, plugin_call, require
 from ctma.testing.games import default_game
 from ctma.testing.sims import check_game_config
 
-SMALL_GAME = CrossingConfig(
-    map="\n".join(
-        [
-            "......................",
-            "...OO.......#.........",
-            "............#....OOO..",
-            "............#...OOOOO.",
-            "............#....OOO..",
-            "......................",
-            "............#.........",
-            "............#.........",
-        ]
-    )
-    + "\n",
-    num_agents=4,
+SMALL_MAP = (
+    "......................\n"
+    "...OO.......#.........\n"
+    "............#....OOO..\n"
+    "............#...OOOOO.\n"
+    "............#....OOO..\n"
+    "......................\n"
+    "............#.........\n"
+    "............#.........\n"
 )
-"""A 22 x 8 Crossing with a wall and an opening between a small pile and a rich one (what scouts explore by
-default)."""
+"""A 22 x 8 map with a wall and an opening between a small pile and a rich one, in the default game's map
+format (``O`` food, ``#`` wall)."""
+
+
+@lru_cache(maxsize=1)
+def small_game() -> Any:
+    """:data:`SMALL_GAME`: the default game (its config class from the registry,
+    :data:`~ctma.sims.protocol.DEFAULT_SIM`) on :data:`SMALL_MAP` with 4 agents, built once, on first use."""
+    return game_config_class(DEFAULT_SIM)(map=SMALL_MAP, num_agents=4)
+
+
+def __getattr__(name: str) -> Any:
+    """``SMALL_GAME``: what scouts explore by default, built on first use (through the registry, which loads
+    the default game's plugin then)."""
+    if name == "SMALL_GAME":
+        return small_game()
+    raise AttributeError(f"module 'ctma.testing.roles' has no attribute {name!r}")
+
 
 FOOD_D37_PROBLEM = Problem(goal=(54, 4), goal_zone=((54, 4), (5, 5)), food_in_goal=13, map_size=(60, 20))
 """The paper's problem: bring the team to the rich pile of food_d37 (what the drone's world model of the default
@@ -159,21 +168,25 @@ def check_scout(role_id: str, *, params: Mapping[str, Any] | None = None, game: 
     model's size among them, whose game configs conform and whose sims run with their zone schedules."""
     what = f"scout {role_id!r}"
     scout = _expect(Scout, _build("scout", role_id, params), what)
-    game = SMALL_GAME if game is None else game
+    game = small_game() if game is None else game
     world = call(f"{what}: explore({type(game).__name__}, seed=0)", scout.explore, game, seed=0)
     require(isinstance(world, WorldModel), f"{what}: explore() returned a {type(world).__name__}, not a WorldModel")
     require(world.known_cells(), f"{what} perceived nothing")
     problem = define_problem(world)
     sims = call(f"{what}: build_sims(world, problem)", scout.build_sims, world, problem)
-    require(isinstance(sims, list) and sims and all(isinstance(s, SimSpec) for s in sims),
-            f"{what}: build_sims() returned {sims!r}, not a non-empty list of SimSpec")
+    require(
+        isinstance(sims, list) and sims and all(isinstance(s, SimSpec) for s in sims),
+        f"{what}: build_sims() returned {sims!r}, not a non-empty list of SimSpec",
+    )
     leader_sims = [s for s in sims if s.kind == "leader"]
     require(leader_sims, f"{what} built no leader sim (kinds built: {', '.join(s.kind for s in sims)})")
     for spec in leader_sims:
         grid = spec.config.grid
-        require((grid.width, grid.height) == world.extent(),
-                f"{what}: the leader sim {spec.name!r} is {grid.width}x{grid.height}, the world model it perceives "
-                f"{world.extent()}")
+        require(
+            (grid.width, grid.height) == world.extent(),
+            f"{what}: the leader sim {spec.name!r} is {grid.width}x{grid.height}, the world model it perceives "
+            f"{world.extent()}",
+        )
     for spec in sims:
         _run_sim_spec(spec, f"{what}: its {spec.kind} sim {spec.name!r}")
 
@@ -187,12 +200,16 @@ def _run_sim_spec(spec: SimSpec, what: str) -> None:
     env = call(f"{what}: make_vec_sim", make_vec_sim, spec.config, 2)
     obs = call(f"{what}: reset()", env.reset, packed=True)
     agents = int(spec.config.num_agents)
-    require(np.shape(obs)[:2] == (2, agents),
-            f"{what}: observations of shape {np.shape(obs)}, expected (2, {agents}, ...)")
+    require(
+        np.shape(obs)[:2] == (2, agents), f"{what}: observations of shape {np.shape(obs)}, expected (2, {agents}, ...)"
+    )
     upto = action_count(env, spec.config)
     for frame in range(3):
-        call(f"{what}: set_target_zone(the schedule's zone at frame {frame})", env.set_target_zone,
-             schedule.zone_at(frame))
+        call(
+            f"{what}: set_target_zone(the schedule's zone at frame {frame})",
+            env.set_target_zone,
+            schedule.zone_at(frame),
+        )
         step = call(f"{what}: step {frame}", env.step, np.full((2, agents), frame % upto))
         require(np.shape(step.rewards) == (2, agents), f"{what}: rewards of shape {np.shape(step.rewards)}")
 
@@ -233,33 +250,53 @@ def _check_follower_in(
         return
     run_dir = workdir / "run"
     # The pipeline's call: train(sims, seed=..., run_dir=..., resume=...).
-    summary = call(f"{what}: train(sims, seed=0, run_dir=..., resume=False)", follower.train, sims, seed=0,
-                   run_dir=run_dir, resume=False)
+    summary = call(
+        f"{what}: train(sims, seed=0, run_dir=..., resume=False)",
+        follower.train,
+        sims,
+        seed=0,
+        run_dir=run_dir,
+        resume=False,
+    )
     require(isinstance(summary, Mapping), f"{what}: train() returned a {type(summary).__name__}, not a mapping")
     require(run_dir.is_dir(), f"{what}: train() wrote no run directory at {run_dir}")
 
     env = make_vec_sim(play, 2)
     obs = env.reset(packed=True)
     shape, upto = (2, int(play.num_agents)), action_count(env, play)
-    _require_actions(call(f"{what}: actor(seed=0) after train()", lambda: follower.actor(seed=0)(obs)), shape,
-                     upto, f"{what} after train()")
+    _require_actions(
+        call(f"{what}: actor(seed=0) after train()", lambda: follower.actor(seed=0)(obs)),
+        shape,
+        upto,
+        f"{what} after train()",
+    )
     # The pipeline reloads a trained follower with load(run_dir), and the strategist builds one with run_dir.
     again = _build("follower", role_id, tiny)
     load = getattr(again, "load", None)
     if not callable(load):
         raise ConformanceError(f"{what} has no load(run_dir)")
-    _require_actions(call(f"{what}: load(run_dir).actor(seed=0)", lambda: load(run_dir).actor(seed=0)(obs)), shape,
-                     upto, f"{what} after load()")
+    _require_actions(
+        call(f"{what}: load(run_dir).actor(seed=0)", lambda: load(run_dir).actor(seed=0)(obs)),
+        shape,
+        upto,
+        f"{what} after load()",
+    )
     from_params = _expect(Follower, _build("follower", role_id, tiny, run_dir=str(run_dir)), what)
-    _require_actions(call(f"{what}: actor(seed=1) built with run_dir", lambda: from_params.actor(seed=1)(obs)),
-                     shape, upto, f"{what} built with run_dir")
+    _require_actions(
+        call(f"{what}: actor(seed=1) built with run_dir", lambda: from_params.actor(seed=1)(obs)),
+        shape,
+        upto,
+        f"{what} built with run_dir",
+    )
 
 
 def _check_scripted_follower(follower: Any, sims: Any, play: Any, what: str) -> None:
     """A scripted follower trains nothing (and says so) and acts the same for the same seed."""
     summary = follower.train(sims, seed=0)
-    require(isinstance(summary, dict) and summary.get("trained") is False,
-            f"{what}: a scripted follower's train() must return a dict with trained=False, got {summary!r}")
+    require(
+        isinstance(summary, dict) and summary.get("trained") is False,
+        f"{what}: a scripted follower's train() must return a dict with trained=False, got {summary!r}",
+    )
     env = make_vec_sim(play, 2)
     obs = env.reset(packed=True)
     shape, upto = (2, int(play.num_agents)), action_count(env, play)
@@ -294,8 +331,14 @@ def _leader_zones(leader: Leader, game: Any, problem: Problem, with_events: bool
     """The zones of one episode of up to ``LEADER_FRAMES`` frames of ``game``, the followers acting at random,
     through the single-episode interface (``zone(frame, perception)``, one env's events)."""
     what = f"leader {leader.id!r}"
-    call(f"{what}: reset(problem, num_envs=1, seed={seed}, env_config=game)", leader.reset, problem, num_envs=1,
-         seed=seed, env_config=game)
+    call(
+        f"{what}: reset(problem, num_envs=1, seed={seed}, env_config=game)",
+        leader.reset,
+        problem,
+        num_envs=1,
+        seed=seed,
+        env_config=game,
+    )
     env = make_vec_sim(game, 1)
     env.reset(seed=seed)
     size = (game.grid.width, game.grid.height)
@@ -318,8 +361,14 @@ def _leader_zones(leader: Leader, game: Any, problem: Problem, with_events: bool
 def _check_batched_leader(leader: Leader, game: Any, problem: Problem, what: str) -> None:
     """Three envs side by side (what evaluation and the strategist use): one zone per env, fed the game's
     batched events."""
-    call(f"{what}: reset(problem, num_envs=3, seed=0, env_config=game)", leader.reset, problem, num_envs=3,
-         seed=0, env_config=game)
+    call(
+        f"{what}: reset(problem, num_envs=3, seed=0, env_config=game)",
+        leader.reset,
+        problem,
+        num_envs=3,
+        seed=0,
+        env_config=game,
+    )
     env = make_vec_sim(game, 3)
     env.reset(seed=0)
     size = (game.grid.width, game.grid.height)
@@ -352,8 +401,10 @@ def check_strategist(
     width, height = game.grid.width, game.grid.height
     if problem.goal is not None:
         x, y = problem.goal
-        require(0 <= x < width and 0 <= y < height,
-                f"{what} perceived the goal {problem.goal}, off the {width}x{height} map")
+        require(
+            0 <= x < width and 0 <= y < height,
+            f"{what} perceived the goal {problem.goal}, off the {width}x{height} map",
+        )
     _require_zone(problem.goal_zone, (width, height), f"{what}: the perceived goal_zone")
     choice = call(f"{what}: choose(problem)", strategist.choose, problem)
     require(isinstance(choice, PolicyChoice), f"{what}: choose() returned a {type(choice).__name__}")
@@ -402,17 +453,18 @@ def perceived_sims(game: Any = None, scout: str | None = None) -> list[SimSpec]:
 @lru_cache(maxsize=1)
 def food_d37_world() -> WorldModel:
     """The drone's world model of the default game (food_d37, complete), built once per process."""
-    from ctma.games.crossing.scouts import DroneScout
-
-    return DroneScout().explore(default_game(), seed=0)
+    return _default_scout().explore(default_game(), seed=0)
 
 
 @lru_cache(maxsize=1)
 def _food_d37_sims() -> tuple[SimSpec, ...]:
-    from ctma.games.crossing.scouts import DroneScout
-
     world = food_d37_world()
-    return tuple(DroneScout().build_sims(world, define_problem(world)))
+    return tuple(_default_scout().build_sims(world, define_problem(world)))
+
+
+def _default_scout() -> Scout:
+    """The scout :data:`DEFAULT_SCOUT`, built through the registry with its defaults."""
+    return _expect(Scout, make_role("scout", DEFAULT_SCOUT), f"scout {DEFAULT_SCOUT!r}")
 
 
 def food_d37_sims() -> list[SimSpec]:
@@ -441,8 +493,10 @@ def _require_zone(zone: Any, map_size: tuple[int, int], what: str) -> None:
     except (TypeError, ValueError):
         raise ConformanceError(f"{what}: zone {zone!r} is not ((x, y), (w, h))") from None
     require(w >= 1 and h >= 1, f"{what}: zone {zone!r} is empty (width and height must be >= 1)")
-    require(x >= 0 and y >= 0 and x + w <= width and y + h <= height,
-            f"{what}: zone {zone!r} is outside the {width}x{height} map")
+    require(
+        x >= 0 and y >= 0 and x + w <= width and y + h <= height,
+        f"{what}: zone {zone!r} is outside the {width}x{height} map",
+    )
 
 
 def _require_actions(actions: Any, shape: tuple[int, int], upto: int, what: str) -> None:

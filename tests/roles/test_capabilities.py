@@ -347,7 +347,10 @@ def test_another_games_gif_is_skipped_with_a_line_and_its_report_names_the_game(
 
     env = make_vec_sim(TilesConfig(), 1)
     reason = gif_skipped(env)
-    assert reason is not None and reason.startswith(f"game `{SIM_ID}` has no renderer: its sim lacks ")
+    assert reason is not None and reason.startswith(
+        f"game `{SIM_ID}` has no renderer: register one with ctma.sims.rendering.register_renderer('{SIM_ID}', "
+        "render) (games with one: "
+    ) and "crossing-vec-v0" in reason
     assert gif_skipped(make_vec_sim(CrossingConfig(), 1)) is None
     leader = make_role("leader", "none")
     leader.reset(num_envs=1, env_config=TilesConfig())  # type: ignore[attr-defined]
@@ -391,4 +394,4 @@ def test_the_report_of_another_game_names_it_and_says_why_it_has_no_gif() -> Non
         strategist=StrategistResult.model_construct(choice=Choice(leader="none", follower="team"), trained=False),
     ))
     assert "Actual game: map `<inline>`, rules `test-tiles-vec-v0`" in report
-    assert f"No GIF: game `{SIM_ID}` has no renderer: its sim lacks config.grid.rivers, " in report
+    assert f"No GIF: game `{SIM_ID}` has no renderer: register one with " in report

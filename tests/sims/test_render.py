@@ -169,7 +169,9 @@ def test_failed_write_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyP
         Path(path).write_bytes(b"half")
         raise OSError("disk full")
 
-    monkeypatch.setattr(render, "_write_gif", broken)
+    import ctma.io.video as video  # the GIF writer is the core's, game-free
+
+    monkeypatch.setattr(video, "_write_gif", broken)
     with pytest.raises(OSError, match="disk full"):
         write_video(_distinct_frames(2), tmp_path / "clip.gif")
     assert list(tmp_path.iterdir()) == []

@@ -12,13 +12,16 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, ClassVar, Final, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Final, Literal
 
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from ctma.config import StrictModel, config_dir
 from ctma.sims.grid import GridMap, MapError, load_map, shipped_maps
 from ctma.sims.protocol import SuccessMetric, Zone, ate_inside, check_zone
+
+if TYPE_CHECKING:
+    from ctma.roles.world import CellBits
 
 # Zone and check_zone are the generic geometry of ctma.sims.protocol; re-exported here, where they used to live.
 
@@ -187,6 +190,14 @@ class CrossingConfig(StrictModel):
     def grid(self) -> GridMap:
         """The parsed map (cached per map source, outside the model so that configs still compare by value)."""
         return _cached_map(self.map)
+
+    def cell_bits(self) -> CellBits:
+        """Which bits of an observed cell a scout's world model reads as food, wall and river: the layers
+        ``food``, ``walls`` and ``rivers`` (:data:`LAYER_NAMES`; the engine's ``FOOD``, ``WALL``, ``RIVER``)."""
+        from ctma.roles.world import CellBits
+
+        food, wall, river = (1 << LAYER_NAMES.index(name) for name in ("food", "walls", "rivers"))
+        return CellBits(food=food, wall=wall, river=river)
 
     def success_metric(self, region: Zone | None = None) -> SuccessMetric:
         """The Crossing's success metric, the paper's *agents crossed*: latched, an agent counts once it ate an

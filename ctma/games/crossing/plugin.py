@@ -5,9 +5,11 @@ mechanism a third-party game uses, and it is imported on the registry's first lo
 ``crossing-v0``, ``crossing-aec-v0`` and ``crossing-vec-v0`` and the game config (:mod:`ctma.games.crossing`),
 the Crossing's cultures (:mod:`ctma.games.crossing.cultures`) and its scouts ``drone`` and ``crawler``
 (:mod:`ctma.games.crossing.scouts`), which read its cells and observations, and its strategists
-``master-policy`` and ``rehearsal`` (:mod:`ctma.games.crossing.strategist`), learned and played on its variants.
+``master-policy`` and ``rehearsal`` (:mod:`ctma.games.crossing.strategist`), learned and played on its variants,
+its scripted followers ``zone-seeking`` and ``food-seeking`` (:mod:`ctma.games.crossing.followers`) and its
+renderer (:mod:`ctma.games.crossing.render`, the frames of ``ctma render`` and the report's GIF).
 """
 
-from ctma.games.crossing import cultures, scouts, strategist
+from ctma.games.crossing import cultures, followers, render, scouts, strategist
 
-__all__ = ["cultures", "scouts", "strategist"]
+__all__ = ["cultures", "followers", "render", "scouts", "strategist"]
