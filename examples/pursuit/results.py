@@ -7,6 +7,8 @@ plays the same number of evaluation episodes of the actual game. The figure is c
 95 % bootstrap interval, and the paired CTMA - flat difference::
 
     python examples/pursuit/results.py --seeds 0 1 2 --runs runs/pursuit_results --out docs/results/pursuit.json
+
+It also writes the training curves of the followers and the flat baseline beside it (``pursuit_curves.png``).
 """
 
 from __future__ import annotations
@@ -74,6 +76,37 @@ def random_team(game: Any, episodes: int, steps: int, seed: int) -> float:
     return float(took_part.mean())
 
 
+def training_curve(metrics: Path) -> list[float]:
+    """Catches taken part in per pursuer of each training episode of a run (its ``metrics.csv``)."""
+    import csv
+
+    with metrics.open() as handle:
+        return [float(row["apples_per_agent"]) for row in csv.DictReader(handle)]
+
+
+def plot_curves(curves: dict[str, list[list[float]]], path: Path) -> Path:
+    """The training curves (mean over seeds, each seed faint) of the followers and the flat baseline."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(6, 3.5))
+    for (name, runs), colour in zip(curves.items(), ("tab:blue", "tab:orange"), strict=False):
+        values = np.array(runs)
+        for run in values:
+            axes.plot(run, color=colour, alpha=0.25, linewidth=0.8)
+        axes.plot(values.mean(axis=0), color=colour, label=name)
+    axes.set_xlabel("training episode (update)")
+    axes.set_ylabel("catches taken part in per pursuer")
+    axes.set_title("pursuit_v6: training, 100-step episodes")
+    axes.legend()
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return path
+
+
 def summarize(seeds: Sequence[int], runs: Path) -> dict[str, Any]:
     """Every seed's figures and the statistics across seeds."""
     sys.path.insert(0, str(HERE))
@@ -84,7 +117,13 @@ def summarize(seeds: Sequence[int], runs: Path) -> dict[str, Any]:
     from ctma.pipeline import PipelineConfig
 
     rows: dict[str, dict[str, float]] = {}
+    curves: dict[str, list[list[float]]] = {"CTMA followers (moving-zone sim)": [], "flat baseline (actual game)": []}
     for seed in seeds:
+        steps = runs / f"s{seed}" / "steps"
+        curves["CTMA followers (moving-zone sim)"].append(
+            training_curve(steps / "2_followers" / "pursuers" / "metrics.csv")
+        )
+        curves["flat baseline (actual game)"].append(training_curve(steps / "5_evaluate" / "baseline" / "metrics.csv"))
         evaluation = json.loads((runs / f"s{seed}" / "steps" / "5_evaluate" / "eval.json").read_text())
         ctma_name = next(name for name in evaluation if name.startswith("CTMA team ("))
         config = load_config(PipelineConfig, runs / f"s{seed}" / "config.yaml")
@@ -109,6 +148,7 @@ def summarize(seeds: Sequence[int], runs: Path) -> dict[str, Any]:
         "command": "python examples/pursuit/results.py --seeds " + " ".join(map(str, seeds)),
         "seeds": rows,
         "summary": summary,
+        "training_curves": curves,
     }
 
 
@@ -122,8 +162,10 @@ def main() -> None:
     if not args.summarize_only:
         for seed in args.seeds:
             run_seed(seed, args.runs)
-    args.out.write_text(json.dumps(summarize(args.seeds, args.runs), indent=2) + "\n")
-    print(f"wrote {args.out}")
+    results = summarize(args.seeds, args.runs)
+    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    plot = plot_curves(results["training_curves"], args.out.with_name(args.out.stem + "_curves.png"))
+    print(f"wrote {args.out} and {plot}")
 
 
 if __name__ == "__main__":
