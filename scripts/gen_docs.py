@@ -541,6 +541,8 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "tour-times": tour_times_block,
     "bench-env_throughput": benchmark_block("env_throughput"),
     "bench-train_throughput": benchmark_block("train_throughput"),
+    "bench-pettingzoo_adapter": benchmark_block("pettingzoo_adapter"),
+    "bench-learner_scale": benchmark_block("learner_scale"),
     "demo-table": demo_block,
     "demo-findings": demo_findings_block,
     "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
