@@ -33,6 +33,7 @@ from ctma.roles.base import (
 from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, register_rule, register_view
 from ctma.roles.followers import ReinforceFollower, ReinforceFollowerConfig
 from ctma.roles.handoff import HandoffActor, HandoffFollower, HandoffFollowerConfig, HandoffStage
+from ctma.roles.map_scout import MapReaderScout  # noqa: F401 - registers the scout "map-reader"
 from ctma.roles.scripted import ScriptedFollower
 from ctma.roles.split import SplitFollower, SplitFollowerConfig, SplitPart
 from ctma.roles.world import (
