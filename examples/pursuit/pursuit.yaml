@@ -1,5 +1,5 @@
-# The CTMA pipeline on PettingZoo SISL's pursuit_v6 (examples/pursuit/pursuit.py registers the game and the
-# `lookout` scout; every other role and culture here is a built-in that works with any grid game).
+# The CTMA pipeline on PettingZoo SISL's pursuit_v6 (examples/pursuit/pursuit.py registers the game; every role
+# and culture here is a built-in that works with any grid game).
 #
 #   python examples/pursuit/pursuit.py --tiny      # every step at a smoke-test budget
 #   ctma --plugin examples/pursuit/pursuit.py run examples/pursuit/pursuit.yaml
@@ -10,9 +10,9 @@ game:                                   # the actual game: PursuitConfig fields
   env_kwargs: {}                        # pursuit_v6's keyword arguments (its defaults: 8 pursuers, 30 evaders)
   episode_length: 500
 crossed_region: [[0, 0], [16, 16]]      # "crossed" = took part in a catch, anywhere on the 16x16 map
-scout:
-  id: lookout
-  params: {steps: 30, follower_length: 100, leader_length: 200}
+scout:                                  # reads the map (the obstacle, the evaders), builds copies of the game
+  id: map-reader
+  params: {follower_length: 100, leader_length: 200}
 followers:
   - id: reinforce
     name: pursuers
@@ -30,8 +30,8 @@ leaders:
     name: learned
     train: {generations: 3, population: 6, episodes_per_candidate: 1, final_episodes: 2, steps: 200}
 leader_eval_episodes: 4
-strategist:                             # plays each pair in the scout's leader sim, keeps the best
-  id: sim-pick
-  train: {episodes: 4}
+strategist:                             # plays each pair in the scout's leader sim: most catches taken part in
+  id: simulate
+  train: {sims: [leader], episodes: 4, objective: [success, food]}
 baseline: {episodes: 100, steps: 200, t0: 1.0, culture: {id: individualist}}
 evaluation: {episodes: 16, steps: 200, gif: false}

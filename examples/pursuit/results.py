@@ -27,7 +27,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 BUDGET: list[str] = [
-    "scout.params={steps: 30, follower_length: 100, leader_length: 200}",
+    "scout.params={follower_length: 100, leader_length: 200}",
     "followers.0.params.episodes=20",
     "followers.0.params.checkpoint_every=10",
     "leaders.2.train={generations: 2, population: 4, episodes_per_candidate: 1, final_episodes: 2, steps: 200}",

@@ -27,7 +27,7 @@ ROOT = HERE.parents[1]
 PLUGIN, CONFIG = HERE / "pursuit.py", HERE / "pursuit.yaml"
 
 TINY_OVERRIDES: list[str] = [
-    "scout.params={steps: 5, follower_length: 20, leader_length: 20}",
+    "scout.params={follower_length: 20, leader_length: 20}",
     "followers.0.params.episodes=2",
     "followers.0.params.checkpoint_every=1",
     "leader_eval_episodes=1",
@@ -68,7 +68,7 @@ def test_the_game_and_roles_pass_ctmas_conformance_checks(pursuit: ModuleType) -
     assert game.grid.walls.sum() == 63 and game.grid.apples.sum() > 0  # the centre obstacle; evaders as food
     check_sim("pursuit-vec-v0", game=game, cycles=30)
     check_culture("pacifist_follower", game=game, steps=10)
-    check_role("scout", "lookout", game=game, params={"steps": 5, "follower_length": 20, "leader_length": 20})
+    check_role("scout", "map-reader", game=game, params={"follower_length": 20, "leader_length": 20})
 
 
 def test_ate_is_taking_part_in_a_catch_as_the_envs_own_rewards_say(pursuit: ModuleType) -> None:
@@ -91,7 +91,7 @@ def test_ate_is_taking_part_in_a_catch_as_the_envs_own_rewards_say(pursuit: Modu
 
 def failing_parallel_env(**kwargs: object) -> object:
     """``pursuit_v6``, whose step 15 of an episode raises while ``PURSUIT_TEST_FAIL`` is set: an env with a bug
-    that the actual game's 20-step episodes reach and the scout's 5 steps do not."""
+    that the actual game's 20-step episodes reach and the 10-step episodes of the scout's sims do not."""
     from pettingzoo.sisl import pursuit_v6
 
     env = pursuit_v6.parallel_env(**kwargs)
@@ -122,18 +122,21 @@ def test_the_whole_pipeline_runs_on_pursuit(tmp_path: Path) -> None:
     assert {s["config"]["sim"] for s in sims} == {"pursuit-vec-v0"}
     leaders = [c["name"] for c in json.loads((steps / "3_leaders" / "leaders.json").read_text())]
     assert leaders == ["none", "straight", "learned"]
-    scores = json.loads((steps / "4_strategist" / "report.json").read_text())
-    assert set(scores["scores"]) == {f"{name}+pursuers" for name in leaders} and scores["best"] in scores["scores"]
+    report = json.loads((steps / "4_strategist" / "report.json").read_text())
+    table = report["table"]
+    assert table["pairs"] == [f"{name}+pursuers" for name in leaders] and table["sims"] == ["leader"]
+    assert report["picked"] == report["ranking"][0] and sorted(report["ranking"]) == sorted(table["pairs"])
     rows = json.loads((steps / "5_evaluate" / "eval.json").read_text())
-    assert "temperature baseline" in rows and f"CTMA team ({scores['best']})" in rows
+    assert "temperature baseline" in rows and f"CTMA team ({report['picked']})" in rows
     assert all(row["episodes"] == 2 and row["apples_per_agent_mean"] >= 0 for row in rows.values())
-    report = (steps / "5_evaluate" / "report.md").read_text()
-    assert "rules `pursuit-vec-v0`" in report and "Catches taken part in" in report
+    page = (steps / "5_evaluate" / "report.md").read_text()
+    assert "rules `pursuit-vec-v0`" in page and "Catches taken part in" in page
 
 
 def test_an_env_that_raises_mid_episode_stops_the_run_in_one_line_and_it_resumes(tmp_path: Path) -> None:
     out, buggy = tmp_path / "buggy", "game.env=test_pursuit:failing_parallel_env"
-    failed = _tiny_run(out, buggy, PURSUIT_TEST_FAIL="1", PYTHONPATH=str(HERE))
+    short = [buggy, "scout.params={follower_length: 10, leader_length: 10}", "leaders.2.train.steps=10"]
+    failed = _tiny_run(out, *short, PURSUIT_TEST_FAIL="1", PYTHONPATH=str(HERE))
     assert failed.returncode == 2, failed.stderr[-3000:]
     error = [line for line in failed.stderr.splitlines() if "error" in line]
     assert len(error) == 1 and error[0].startswith("ctma run: error: pettingzoo env 'pursuit_v6' raised in step at")
@@ -141,7 +144,7 @@ def test_an_env_that_raises_mid_episode_stops_the_run_in_one_line_and_it_resumes
     steps = out / "steps"
     assert [(steps / name / "result.json").is_file() for name in ("1_scout", "4_strategist", "5_evaluate")] == [
         True, True, False]  # fmt: skip
-    fixed = _tiny_run(out, buggy, PYTHONPATH=str(HERE))  # the env fixed, the same command: step 5 alone runs
+    fixed = _tiny_run(out, *short, PYTHONPATH=str(HERE))  # the env fixed, the same command: step 5 alone runs
     assert fixed.returncode == 0, fixed.stderr[-3000:]
     assert "step strategist: already finished" in fixed.stderr + fixed.stdout
     assert (steps / "5_evaluate" / "eval.json").is_file()
