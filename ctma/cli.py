@@ -205,6 +205,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             configure_threads(args.threads)
             configure_malloc()
+            if args.plugin:  # the built-ins register first, so a plugin's taken id is refused naming the plugin
+                from ctma import registry
+
+                registry.namespaces()
             for plugin in args.plugin:
                 load_plugin(plugin)
             return int(module.run(args) or 0)  # type: ignore[attr-defined]

@@ -20,9 +20,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel
-
-from ctma.sims.games import AnyGameConfig
 from ctma.sims.protocol import check_zone
 
 NAME = "render"
@@ -135,7 +132,13 @@ def run(args: argparse.Namespace) -> int:
         k = 8 if args.trajectory is None else args.trajectory
         _check_range("--trajectory", k, 1, 8)
         schedule = paper_trajectory(f"T{k}", mode=args.durations)
-        schedule.validate(width, height)  # the paper's trajectories are drawn on its 60x20 map
+        try:
+            schedule.validate(width, height)
+        except ValueError:  # the paper's trajectories are drawn on its 60x20 map
+            raise ValueError(
+                f"--trajectory {k}: the paper's T{k} (on its 60x20 map) leaves the {width}x{height} map of game "
+                f"`{game_id(config)}`; give a static --zone X Y (and --zone-size W H) inside it"
+            ) from None
         label = f"trajectory T{k} ({args.durations} durations)"
     steps = args.steps or schedule.length or config.episode_length
     check_frame_memory(steps, args.every, width, height, args.cell_size)
@@ -167,23 +170,19 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-class _GameField(BaseModel):
-    """The one field ``--game`` fills: any registered game's config, validated as a config file's ``game``."""
-
-    game: AnyGameConfig
-
-
 def load_game(spec: str | None, rules: str | None = None) -> Any:
     """The game ``--game`` names: a registered game's sim id (its config's defaults), or a YAML file of a game
     config (the file's ``game`` mapping when it has one, as a pipeline or training config does); ``None`` is the
     default game. ``rules`` sets the game's ``rules`` field (the Crossing's rule set).
 
     Raises:
-        ConfigError: For an unknown sim id, a file that holds no game config, or a field the game lacks
-            (``rules`` included), naming what is allowed.
+        ConfigError: For an unknown sim id, a file that holds no game config, an invalid field, or ``rules``
+            for a game without that field, naming what is allowed.
     """
     from ctma.config import CONFIG_DIR, ConfigError, build, load_yaml
+    from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, game_config_class
 
+    where = f"--game {spec}" if spec is not None else "the default game"
     context: dict[str, Any] | None = None
     if spec is None:
         data: dict[str, Any] = {}
@@ -193,14 +192,22 @@ def load_game(spec: str | None, rules: str | None = None) -> Any:
         data = dict(inner) if isinstance(inner, Mapping) else dict(raw)
         context = {CONFIG_DIR: Path(spec).parent}
     else:
-        data = {"sim": spec}
+        data = {SIM_KEY: spec}
+    sim_id = str(data.pop(SIM_KEY, DEFAULT_SIM))
+    try:
+        config_class = game_config_class(sim_id)
+    except KeyError as error:
+        raise ConfigError(f"{where}: {error.args[0]}") from None
     if rules is not None:
+        if "rules" not in getattr(config_class, "model_fields", {}):
+            raise ConfigError(
+                f"--rules sets the game's `rules` field (the Crossing's rule set): game `{sim_id}` has none"
+            )
         data["rules"] = rules
     try:
-        return build(_GameField, {"game": data}, context=context).game
+        return build(config_class, data, context=context)
     except ConfigError as error:
-        where = f"--game {spec}" if spec is not None else "the default game"
-        raise ConfigError(f"{where}: {error}" + (" (--rules sets it)" if rules is not None else "")) from None
+        raise ConfigError(f"{where}: {error}") from None
 
 
 def make_actor(name: str, config: Any, seed: int) -> Any:
