@@ -248,6 +248,7 @@ def test_a_training_runs_metrics_count_the_games_metric_in_its_own_region(
     PatchSim.served.clear()
     run = train(config, tmp_path / "run", progress=False)
     rows = run.read_metrics()
+    assert len(PatchSim.served) == 3 and sum(int(m.sum()) for m in PatchSim.served) > 0
     assert [float(row["crossed"]) for row in rows] == [float(m.mean()) for m in PatchSim.served]
     named = build(TrainConfig, {**config.model_dump(mode="json"), "crossed_region": [[4, 0], [2, 3]]})
     assert build_trainer(named).success.hits == AteInside(EAST)
