@@ -13,12 +13,20 @@ hooks (:class:`PettingZooHooks`)::
 What the adapter does, and what a game decides through its hooks:
 
 * **Copies and seeds.** :class:`PettingZooVecSim` builds ``num_envs`` envs from the factory ``config.env``
-  (``"module:callable"``) with ``config.env_kwargs``. ``reset(seed)`` resets copy ``e`` with
-  ``derive_seed(seed, "pettingzoo", e)`` (:func:`ctma.seeding.derive_seed`); ``reset()`` without a seed lets
-  each copy's own generator go on; a new sim resets with ``config.seed``. The same seed gives the same episodes.
-* **Agents** are ``config.agents`` (default: the env's ``possible_agents``) in that fixed order: agent ``i`` of
-  the arrays is ``agents[i]``. Teams: ``config.teams``, else :attr:`PettingZooHooks.teams` (default: agents
-  named ``<team>_<k>`` are grouped by ``<team>``, in order of first appearance).
+  (``"module:callable"``), or, where the config leaves ``env`` out, from its class's ``factory`` (a callable a
+  plugin file names directly, whatever module name it is imported under), with ``config.env_kwargs``.
+  ``reset(seed)`` resets copy ``e`` with ``derive_seed(seed, "pettingzoo", e)`` (:func:`ctma.seeding.derive_seed`);
+  ``reset()`` without a seed lets each copy's own generator go on; a new sim resets with ``config.seed``. The same
+  seed gives the same episodes.
+* **Agents** are ``config.agents`` (default: the env's ``possible_agents``, or those :attr:`PettingZooHooks.ours`
+  keeps) in that fixed order: agent ``i`` of the arrays is ``agents[i]``. Teams: ``config.teams``, else
+  :attr:`PettingZooHooks.teams` (default: agents named ``<team>_<k>`` are grouped by ``<team>``, in order of
+  first appearance).
+* **An opponent.** The env's agents that are not the learner's (not in ``config.agents``) get no action from the
+  learner: with an :attr:`PettingZooHooks.opponent` hook, the sim asks it for theirs before each step, handing it
+  copy ``e``'s env, those agents still in play and copy ``e``'s own numpy Generator, seeded on
+  ``reset(seed)`` with ``derive_seed(seed, "pettingzoo-opponent", e)`` (so a random opponent replays with the
+  env); without one the env gets no action for them.
 * **Observations** become the learner's layers through :attr:`PettingZooHooks.layers` (default
   :func:`box_layers`: an ``(H, W, C)`` Box is ``C`` layers of ``W`` cells across (x) by ``H`` along (y)). With
   a :attr:`PettingZooHooks.positions` hook and ``zone_layer`` on, one more layer marks the cells of the
@@ -27,7 +35,8 @@ What the adapter does, and what a game decides through its hooks:
   ``(E, N, L, W, D)`` layers, for ``packed=True`` too (the protocol allows it; counts do not fit bits).
 * **Actions** are ints ``0..A-1``: a ``Discrete(A, start)`` action space takes ``start + a``; other spaces
   need :attr:`PettingZooHooks.actions` and :attr:`PettingZooHooks.num_actions`.
-* **Events** (:class:`PettingZooEvents`): ``ate`` (from the game's ``events`` hook, else false), ``position``
+* **Events** (:class:`PettingZooEvents`): ``ate`` (from the game's ``events`` hook, which may take the step's
+  actions and rewards as a fourth argument, a :class:`PettingZooStepRecord`; else false), ``position``
   (from ``positions``, else ``(-1, -1)``), ``in_target_zone``, ``active`` (the agent was in play), ``fired``
   (false: the paper's laser cultures read it; a game with a shooting action reports its own) and the game's
   own fields (:attr:`PettingZooHooks.event_fields`).
@@ -45,6 +54,7 @@ What the adapter does, and what a game decides through its hooks:
 from __future__ import annotations
 
 import importlib
+import inspect
 import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -106,7 +116,9 @@ class PettingZooHooks:
         snapshot: ``snapshot(env)`` before each step; what it returns is handed to ``events`` (what the
             events of a step need from the state before it).
         events: ``events(env, agents, before) -> {field: (N,) array}``: the game's per-agent events of a step
-            (``ate`` among them, if the game has something to count as eaten).
+            (``ate`` among them, if the game has something to count as eaten). A hook that takes a fourth
+            argument, ``events(env, agents, before, step)``, is handed the step's :class:`PettingZooStepRecord`
+            (the actions sent, the rewards and ends the env returned).
         event_fields: The fields ``events`` returns besides ``ate``, each with its numpy dtype (declared so that
             padded steps have them too).
         success: The game's success metric (default: ``ate``, summed over steps).
@@ -115,6 +127,11 @@ class PettingZooHooks:
             that is not Discrete; with it declare ``num_actions``).
         num_actions: Actions per agent when ``actions`` maps them (default: the Discrete space's ``n``).
         zone_layer: Add the target-zone layer to observations (needs ``positions``).
+        opponent: ``opponent(env, others, rng) -> {agent: the env's action}``: the actions of the env's agents
+            that are not the learner's (``others``: those of them in play now), asked before every step; ``rng``
+            is the copy's own numpy Generator (seeded from the copy's reset seed). Without it those agents get
+            no action.
+        ours: ``ours(possible_agents) -> the learner's agents`` when the config names none (default: all).
     """
 
     layers: Callable[[np.ndarray], np.ndarray] = box_layers
@@ -128,6 +145,41 @@ class PettingZooHooks:
     actions: Callable[[str, int], Any] | None = None
     num_actions: int | None = None
     zone_layer: bool = True
+    opponent: Callable[[Any, Sequence[str], np.random.Generator], Mapping[str, Any]] | None = None
+    ours: Callable[[Sequence[str]], Sequence[str]] | None = None
+
+
+@dataclass(frozen=True)
+class PettingZooStepRecord:
+    """What one copy's step sent and got back, for an events hook that takes it (its fourth argument).
+
+    Attributes:
+        actions: Int ``(N,)``: the learner's choice ``0..A-1`` per agent, ``-1`` for an agent not in play.
+        sent: Every action the env was given, by agent (the learner's as the env's actions, the opponent's).
+        rewards: Float ``(N,)``: the env's reward per agent (0 for one it gave none).
+        terminated: Bool ``(N,)``: the env terminated the agent at this step.
+        truncated: Bool ``(N,)``: the env truncated the agent at this step.
+        env_rewards: The env's rewards of every agent it rewarded, the opponent's included.
+    """
+
+    actions: np.ndarray
+    sent: Mapping[str, Any]
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    env_rewards: Mapping[str, float]
+
+
+def takes_step_record(events: Callable[..., Any]) -> bool:
+    """Whether an events hook takes the step's :class:`PettingZooStepRecord` (a fourth positional argument)."""
+    try:
+        parameters = list(inspect.signature(events).parameters.values())
+    except (TypeError, ValueError):  # a callable without a signature: the three-argument form
+        return False
+    if any(p.kind is p.VAR_POSITIONAL for p in parameters):
+        return True
+    positional = [p for p in parameters if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    return len(positional) >= 4
 
 
 BASE_FIELDS = ("ate", "position", "in_target_zone", "active", "fired")
@@ -209,12 +261,36 @@ def load_factory(path: str) -> Callable[..., Any]:
     return factory
 
 
-def make_env(path: str, kwargs: Mapping[str, Any]) -> Any:
-    """One env of the factory ``path`` with ``kwargs`` (a ``TypeError`` on a keyword is a one-line refusal)."""
+def make_env(path: str | Callable[..., Any], kwargs: Mapping[str, Any]) -> Any:
+    """One env of the factory ``path`` (``"module:callable"``, or the callable itself) with ``kwargs`` (a
+    ``TypeError`` on a keyword is a one-line refusal)."""
+    factory = path if callable(path) else load_factory(path)
     try:
-        return load_factory(path)(**dict(kwargs))
+        return factory(**dict(kwargs))
     except TypeError as error:
-        raise ConfigError(f"env {path!r} refused env_kwargs {dict(kwargs)}: {error}") from None
+        raise ConfigError(f"env {factory_name(path)!r} refused env_kwargs {dict(kwargs)}: {error}") from None
+
+
+def factory_name(path: str | Callable[..., Any]) -> str:
+    """How messages name an env factory: its ``"module:callable"``, or the callable's qualified name."""
+    return path if isinstance(path, str) else str(getattr(path, "__qualname__", repr(path)))
+
+
+def config_factory(config_class: type, env: str | None) -> str | Callable[..., Any]:
+    """The env factory of a config: its ``env`` when set, else its class's ``factory``.
+
+    Raises:
+        ConfigError: When neither is set.
+    """
+    if env is not None:
+        return env
+    factory = getattr(config_class, "factory", None)
+    if factory is None:
+        raise ConfigError(
+            f"{config_class.__name__} needs env, the ParallelEnv factory 'module:callable' (e.g. "
+            "'pettingzoo.sisl.pursuit_v6:parallel_env'), or a `factory` class attribute on the config class"
+        )
+    return factory
 
 
 def env_name(env: Any) -> str:
@@ -277,11 +353,12 @@ def probe(config: PettingZooGameConfig) -> EnvFacts:
 
 
 @lru_cache(maxsize=64)
-def _probe(cls: type, path: str, kwargs_json: str, agents: tuple[str, ...], seed: int) -> EnvFacts:
+def _probe(cls: type, path: str | None, kwargs_json: str, agents: tuple[str, ...], seed: int) -> EnvFacts:
     hooks: PettingZooHooks = cls.hooks  # type: ignore[attr-defined]
-    env = make_env(path, json.loads(kwargs_json))
+    env = make_env(config_factory(cls, path), json.loads(kwargs_json))
     name = env_name(env)
-    order = agents or tuple(env.possible_agents)
+    ours = tuple(hooks.ours(tuple(env.possible_agents))) if hooks.ours is not None else ()
+    order = agents or ours or tuple(env.possible_agents)
     unknown = [a for a in order if a not in env.possible_agents]
     if unknown:
         raise ConfigError(f"env {name!r} has no agents {unknown}; its agents: {list(env.possible_agents)}")
@@ -314,8 +391,13 @@ class PettingZooGameConfig(StrictModel):
 
     vec_sim_id: ClassVar[str] = SIM_ID
     hooks: ClassVar[PettingZooHooks] = PettingZooHooks()
+    factory: ClassVar[Callable[..., Any] | None] = None
+    """The env factory where ``env`` is not given: a callable the config's own module names (a plugin loaded by
+    path cannot name itself in a ``"module:callable"``)."""
 
-    env: str = Field(..., description="the ParallelEnv factory, 'module:callable'")
+    env: str | None = Field(
+        None, description="the ParallelEnv factory, 'module:callable' (default: the config class's factory)"
+    )
     env_kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword arguments of the factory")
     episode_length: int = Field(
         500, ge=1, le=1_000_000, description="steps per episode (an env ending earlier is padded)"
@@ -326,6 +408,7 @@ class PettingZooGameConfig(StrictModel):
 
     @model_validator(mode="after")
     def _probed(self) -> PettingZooGameConfig:
+        config_factory(type(self), self.env)  # one of the two is set
         facts = probe(self)
         if self.teams is not None and (len(self.teams) != len(facts.agents) or min(self.teams, default=0) < 0):
             raise ValueError(
@@ -352,7 +435,8 @@ class PettingZooGameConfig(StrictModel):
         theirs (followers train together only in sims of one map); without a grid, the env and its kwargs."""
         grid = self.facts.grid
         if grid is None:
-            return f"{self.env} {json.dumps(self.env_kwargs, sort_keys=True, default=repr)}"
+            kwargs = json.dumps(self.env_kwargs, sort_keys=True, default=repr)
+            return f"{factory_name(config_factory(type(self), self.env))} {kwargs}"
         chars = np.where(grid.walls, "#", np.where(grid.apples, "O", "."))
         return "\n".join("".join(chars[:, y]) for y in range(grid.height)) + "\n"
 
@@ -453,8 +537,14 @@ class PettingZooVecSim:
         self.num_teams = int(self.team_of.max()) + 1
         grid = self.facts.grid
         self.width, self.height = (grid.width, grid.height) if grid is not None else (0, 0)
-        self.envs = [make_env(config.env, config.env_kwargs) for _ in range(self.num_envs)]
+        factory = config_factory(type(config), config.env)
+        self.envs = [make_env(factory, config.env_kwargs) for _ in range(self.num_envs)]
         self.name = env_name(self.envs[0])
+        self._with_step = self.hooks.events is not None and takes_step_record(self.hooks.events)
+        self._ours = frozenset(self.agents)
+        self._opponent_rngs = [
+            np.random.default_rng(derive_seed(config.seed, "pettingzoo-opponent", e)) for e in range(self.num_envs)
+        ]
         self._zones = np.zeros((self.num_envs, self.num_teams, 4), dtype=np.int64)
         self._fields = {"ate": np.dtype(bool), **{k: np.dtype(v) for k, v in self.hooks.event_fields.items()}}
         self.reset(seed=config.seed)
@@ -472,6 +562,8 @@ class PettingZooVecSim:
         self._alive = np.ones((self.num_envs, self.num_agents), dtype=bool)
         for e, env in enumerate(self.envs):
             copy_seed = None if seed is None else derive_seed(seed, "pettingzoo", e)
+            if seed is not None:  # the opponent replays with the env: its generator restarts from the copy's seed
+                self._opponent_rngs[e] = np.random.default_rng(derive_seed(seed, "pettingzoo-opponent", e))
             observations, _ = self._call(e, "reset", partial(env.reset, seed=copy_seed))
             self._observe(e, observations)
             self._alive[e] = [a in env.agents for a in self.agents]
@@ -497,10 +589,14 @@ class PettingZooVecSim:
                 continue
             before = self.hooks.snapshot(env) if self.hooks.snapshot is not None else None
             step = {a: self._action(i, int(actions[e, i])) for i, a in enumerate(self.agents) if active[e, i]}
+            step.update(self._opponent_actions(e))
             observations, reward, terminated, truncated, _ = self._call(e, "step", partial(env.step, step))
             rewards[e] = [reward.get(a, 0.0) for a in self.agents]
             if self.hooks.events is not None:
-                for name, value in self.hooks.events(env, self.agents, before).items():
+                extra: tuple[PettingZooStepRecord, ...] = ()
+                if self._with_step:
+                    extra = (self._record(actions[e], active[e], step, rewards[e], reward, terminated, truncated),)
+                for name, value in self.hooks.events(env, self.agents, before, *extra).items():
                     if name not in fields:
                         raise ValueError(
                             f"the events hook of {type(self.config).__name__} returned field {name!r}, which "
@@ -565,6 +661,42 @@ class PettingZooVecSim:
                 f"pettingzoo env {self.name!r} raised in {what} at step {self.frame} of copy {e}: "
                 f"{type(error).__name__}: {message} (nothing was written; fix the env and run again to resume)"
             ) from error
+
+    def _opponent_actions(self, e: int) -> dict[str, Any]:
+        """The opponent hook's actions for copy ``e``'s agents in play that are not the learner's."""
+        if self.hooks.opponent is None:
+            return {}
+        others = [a for a in self.envs[e].agents if a not in self._ours]
+        if not others:
+            return {}
+        chosen = self._call(e, "opponent", partial(self.hooks.opponent, self.envs[e], others, self._opponent_rngs[e]))
+        unknown = sorted(set(chosen) - set(others))
+        if unknown:
+            raise ValueError(
+                f"the opponent hook of {type(self.config).__name__} gave actions for {unknown}, which are not the "
+                f"env's other agents in play ({', '.join(others)})"
+            )
+        return dict(chosen)
+
+    def _record(
+        self,
+        actions: np.ndarray,
+        active: np.ndarray,
+        sent: Mapping[str, Any],
+        rewards: np.ndarray,
+        env_rewards: Mapping[str, Any],
+        terminated: Mapping[str, Any],
+        truncated: Mapping[str, Any],
+    ) -> PettingZooStepRecord:
+        """One copy's step as an events hook with a fourth argument takes it."""
+        return PettingZooStepRecord(
+            actions=np.where(active, actions, -1).astype(np.int64),
+            sent=dict(sent),
+            rewards=rewards.copy(),
+            terminated=np.array([bool(terminated.get(a, False)) for a in self.agents]),
+            truncated=np.array([bool(truncated.get(a, False)) for a in self.agents]),
+            env_rewards={a: float(r) for a, r in env_rewards.items()},
+        )
 
     def _action(self, i: int, a: int) -> Any:
         if self.hooks.actions is not None:
@@ -680,13 +812,17 @@ __all__ = [
     "PettingZooHooks",
     "PettingZooMap",
     "PettingZooStep",
+    "PettingZooStepRecord",
     "PettingZooVecSim",
     "box_layers",
+    "config_factory",
+    "factory_name",
     "load_factory",
     "make_env",
     "probe",
     "register_pettingzoo_game",
     "stack",
+    "takes_step_record",
     "team_by_name",
     "view_cells",
     "zone_layers",

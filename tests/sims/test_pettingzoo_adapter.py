@@ -88,6 +88,7 @@ class Tiny(ParallelEnv):
         return {a: self._obs(a) for a in self.agents}, {a: {} for a in self.agents}
 
     def step(self, actions: dict) -> tuple[dict, ...]:
+        self.sent = dict(actions)  # what the adapter gave the env, for the tests to read
         if self.t == self.fail_at:
             raise RuntimeError("the tiny env broke\nsecond line")
         self.t += 1
@@ -141,6 +142,7 @@ def registered(monkeypatch: pytest.MonkeyPatch) -> None:
     _copy_tables(monkeypatch)
     register_pettingzoo_game(SmallPursuit)
     register_pettingzoo_game(TinyGame)
+    register_pettingzoo_game(UsAgainstThem)
 
 
 # ------------------------------------------------------------------------------------------ the tests
@@ -304,3 +306,115 @@ def test_an_env_that_raises_mid_episode_is_one_line_naming_env_copy_and_step(reg
     assert "'tiny_v0' raised in step at step 2 of copy 0: RuntimeError: the tiny env broke" in message
     with pytest.raises(ValueError, match=r"actions must be ints 0\.\.2 of shape \(2, 3\)"):
         sim.step(np.full((2, 3), 3))
+
+
+# ------------------------------------------------------------------------------------------ the plugin hooks
+
+
+def random_them(env: Tiny, others: Sequence[str], rng: np.random.Generator) -> dict[str, int]:
+    """An opponent playing the env's actions 1..3 at random (one draw per agent of theirs in play)."""
+    return {agent: int(rng.integers(1, 4)) for agent in others}
+
+
+def step_events(env: Tiny, agents: Sequence[str], before: int, step: Any) -> dict[str, np.ndarray]:
+    """An events hook that takes the step record: the records themselves go to the test through ``RECORDS``."""
+    RECORDS.append(step)
+    return {"ate": step.actions == 2, "paid": step.rewards}
+
+
+RECORDS: list[Any] = []
+
+
+class UsAgainstThem(PettingZooGameConfig):
+    """Tiny with team ``a`` the learner's (the ``ours`` hook) and ``b_0`` played by a random opponent; the env
+    comes from the class's factory, not a ``"module:callable"``."""
+
+    vec_sim_id: ClassVar[str] = "test-tiny-them-vec-v0"
+    hooks: ClassVar[PettingZooHooks] = PettingZooHooks(
+        positions=tiny_cells,
+        grid=tiny_map,
+        events=step_events,
+        event_fields={"paid": np.float32},
+        opponent=random_them,
+        ours=lambda agents: [a for a in agents if a.startswith("a_")],
+    )
+    factory: ClassVar[Any] = Tiny
+    env_kwargs: dict[str, Any] = {"length": 5}
+    episode_length: int = 6
+
+
+def test_an_opponent_hook_plays_the_other_agents_seeded_per_copy(registered: None) -> None:
+    game = UsAgainstThem()
+    assert game.agent_names == ("a_0", "a_1") and game.num_agents == 2 and game.num_teams == 1
+    sim = make_vec_sim(game, 2)
+    sim.reset(seed=5)
+    draws = [np.random.default_rng(derive_seed(5, "pettingzoo-opponent", e)) for e in range(2)]
+    for _ in range(3):
+        sim.step(np.zeros((2, 2), dtype=np.int64))
+        for e, env in enumerate(sim.envs):
+            assert env.sent["b_0"] == int(draws[e].integers(1, 4))  # copy e's own generator, from its seed
+            assert env.sent["a_0"] == env.sent.get("a_1", 1) == 1  # the learner's 0: Discrete(3, start=1)'s 1
+    sim.reset()  # no seed: each copy's generator goes on
+    sim.step(np.zeros((2, 2), dtype=np.int64))
+    assert [env.sent["b_0"] for env in sim.envs] == [int(d.integers(1, 4)) for d in draws]
+    again = make_vec_sim(game, 2)
+    again.reset(seed=5)
+    again.step(np.zeros((2, 2), dtype=np.int64))
+    first = [int(np.random.default_rng(derive_seed(5, "pettingzoo-opponent", e)).integers(1, 4)) for e in range(2)]
+    assert [env.sent["b_0"] for env in again.envs] == first  # the same seed: the same opponent
+
+
+def test_without_an_opponent_hook_the_others_get_no_action() -> None:
+    class Unplayed(TinyGame):
+        env_kwargs: dict[str, Any] = {"length": 5}
+        agents: list[str] | None = ["a_0", "a_1"]
+
+    with pytest.raises(PettingZooEnvError, match=r"raised in step at step 0 of copy 0: KeyError: 'b_0'"):
+        PettingZooVecSim(1, Unplayed()).step(np.zeros((1, 2), dtype=np.int64))
+
+
+def test_an_opponent_that_plays_one_of_ours_is_refused_in_one_line(registered: None) -> None:
+    class Meddling(UsAgainstThem):
+        hooks: ClassVar[PettingZooHooks] = PettingZooHooks(
+            opponent=lambda env, others, rng: {"a_0": 1, **dict.fromkeys(others, 1)},
+            ours=lambda agents: [a for a in agents if a.startswith("a_")],
+        )
+
+    with pytest.raises(ValueError, match=r"gave actions for \['a_0'\], which are not the env's other agents"):
+        PettingZooVecSim(1, Meddling()).step(np.zeros((1, 2), dtype=np.int64))
+
+
+def test_an_events_hook_with_a_fourth_argument_gets_the_steps_actions_and_rewards(registered: None) -> None:
+    RECORDS.clear()
+    sim = make_vec_sim(UsAgainstThem(), 1)
+    sim.reset(seed=0)
+    steps = [sim.step(np.array([[2, 1]])) for _ in range(3)]
+    assert len(RECORDS) == 3
+    for step, record in zip(steps, RECORDS, strict=True):
+        active = step.events.active[0]
+        assert record.actions.tolist() == [2 if active[0] else -1, 1 if active[1] else -1]
+        np.testing.assert_array_equal(record.rewards, step.rewards[0])  # what the learner is paid
+        np.testing.assert_array_equal(step.events.paid[0], step.rewards[0])
+        assert step.events.ate[0].tolist() == [bool(active[0]), False]
+        assert set(record.sent) == {a for a, on in zip(("a_0", "a_1"), active, strict=True) if on} | {"b_0"}
+        assert record.sent.get("a_0") == 3 and record.env_rewards["b_0"] >= record.sent["b_0"]
+    # a_1 terminates at the env's step 2 (Tiny's rule): the record of that step says so, and a_1 acts no more
+    assert [r.terminated.tolist() for r in RECORDS] == [[False, False], [False, True], [False, False]]
+    assert RECORDS[2].actions.tolist() == [2, -1] and "a_1" not in RECORDS[2].sent
+
+
+def test_a_config_class_factory_builds_the_env_unless_env_names_one(registered: None) -> None:
+    from ctma.sims.protocol import as_game_config
+
+    game = as_game_config({"sim": "test-tiny-them-vec-v0", "episode_length": 3})
+    assert game.env is None and isinstance(PettingZooVecSim(1, game).envs[0], Tiny)
+    named = UsAgainstThem(env=f"{__name__}:renamed_tiny")
+    assert PettingZooVecSim(1, named).name == "renamed_tiny" and named.agent_names == ("a_0", "a_1")
+    assert "needs env, the ParallelEnv factory 'module:callable'" in refusal(PettingZooGameConfig, episode_length=3)
+
+
+def renamed_tiny(**kwargs: Any) -> Tiny:
+    """Tiny under another name (so a test can tell which factory built it)."""
+    env = Tiny(**kwargs)
+    env.metadata = {"name": "renamed_tiny", "render_modes": []}
+    return env
