@@ -128,3 +128,10 @@ def ctma_run(out: Path, overrides: list[str], command: str = "run", config: Path
 def culture_rewards(run: Path) -> list[float]:
     with open(run / "steps" / "2_followers" / "fighters" / "metrics.csv", newline="") as file:
         return [float(row["culture_reward"]) for row in csv.DictReader(file)]
+
+
+def test_the_pages_state_the_plugins_size() -> None:
+    """The size README.md and docs/games.md give is the plugin's (``grep -cv '^\\s*#\\|^\\s*$'``)."""
+    code = [line for line in PLUGIN.read_text().splitlines() if line.strip() and not line.lstrip().startswith("#")]
+    for page in (HERE / "README.md", HERE.parents[1] / "docs" / "games.md"):
+        assert f"{len(code)} lines of code" in page.read_text(), page
