@@ -2,7 +2,7 @@
 
 A game offering the :data:`~ctma.roles.capabilities.GRID` capability (its config's ``grid``: size, walls, food
 cells; and its team's spawn cells) is a game whose team is handed its map. The map-reader reads that map into a
-:class:`~ctma.roles.world.WorldModel` (every cell known: wall, food or floor) and builds the sims as copies of
+:class:`~ctma.roles.world.WorldModel` (every cell known: wall, food, river or floor) and builds the sims as copies of
 the game itself at shorter episode lengths:
 
 * ``follower_static`` (name ``goal_static``): a zone parked on the problem's goal zone;
@@ -24,6 +24,7 @@ declares, so a game whose map changes during an episode (food that moves) is rea
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -35,9 +36,10 @@ from ctma.roles.capabilities import GRID, game_capabilities, game_name
 from ctma.roles.world import CellBits, Problem, SimSpec, WorldModel, define_problem
 from ctma.sims.paths import KnownMap, plan_path
 
-FOOD_BIT, WALL_BIT = 1, 2
-"""How the map-reader records a cell of the map it reads: food, wall (a cell with neither is floor)."""
-MAP_BITS = CellBits(food=FOOD_BIT, wall=WALL_BIT, river=0)
+FOOD_BIT, WALL_BIT, RIVER_BIT = 1, 2, 4
+"""How the map-reader records a cell of the map it reads: food, wall, river (a map's ``rivers``, where it has
+them); a cell with none is floor."""
+MAP_BITS = CellBits(food=FOOD_BIT, wall=WALL_BIT, river=RIVER_BIT)
 """The cell bits of the map-reader's world models."""
 OWNED_FIELDS = ("episode_length",)
 """The game fields the map-reader sets itself in every sim's copy."""
@@ -60,6 +62,21 @@ class MapReaderConfig(StrictModel):
         if owned:
             raise ValueError(f"game may not set {owned}: the map-reader sets them (follower_length, leader_length)")
         return game
+
+
+@dataclass(frozen=True)
+class MapReading:
+    """What the map-reader hands an ``observer``: the cells it read and each one's bits (:data:`MAP_BITS`).
+
+    Attributes:
+        frame: Always 0 (the map after the game's reset).
+        cells: Int ``(K, 2)`` map cells ``(x, y)``: every cell of the map.
+        bits: ``(K,)`` each cell's bits.
+    """
+
+    frame: int
+    cells: np.ndarray
+    bits: np.ndarray
 
 
 def read_map(game: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -127,12 +144,12 @@ class MapReaderScout(Scout):
     def explore(
         self, game: GameLike, seed: int | None = None, *, observer: Callable[[Any], None] | None = None
     ) -> WorldModel:
-        """Read ``game``'s map: every cell recorded at frame 0 (wall, food or floor), the spawn cells visited.
+        """Read ``game``'s map: every cell recorded at frame 0 (wall, food, river or floor), the spawn cells visited.
 
         Args:
             game: A game config with a ``grid`` (or a batched sim: its ``config``).
             seed: Unused: reading a map takes no randomness.
-            observer: Called once with ``(walls, food)``, the bool ``[x, y]`` arrays read.
+            observer: Called once with the :class:`MapReading` of every cell.
 
         Raises:
             ConfigError: For a game without a map.
@@ -143,12 +160,14 @@ class MapReaderScout(Scout):
             raise ConfigError("the map-reader scout reads a built game config, not a mapping of its fields")
         walls, food = read_map(config)
         world = WorldModel.for_game(config, self.id, bits=MAP_BITS)
-        cells = np.argwhere(np.ones_like(walls))
-        world.record(cells, (WALL_BIT * walls + FOOD_BIT * (food & ~walls)).ravel(), 0)
+        rivers = np.asarray(getattr(config.grid, "rivers", np.zeros_like(walls)), dtype=bool)
+        bits = WALL_BIT * walls + FOOD_BIT * (food & ~walls) + RIVER_BIT * (rivers.reshape(walls.shape) & ~walls)
+        reading = MapReading(0, np.argwhere(np.ones_like(walls)), bits.ravel())
+        world.record(reading.cells, reading.bits, 0)
         for x, y in world.spawn:
             world.visit(x, y)
         if observer is not None:
-            observer((walls, food))
+            observer(reading)
         self._game = config
         return world
 
@@ -188,4 +207,4 @@ class MapReaderScout(Scout):
         ]  # fmt: skip
 
 
-__all__ = ["MAP_BITS", "MapReaderConfig", "MapReaderScout", "copy_game", "read_map", "spawn_corner"]
+__all__ = ["MAP_BITS", "MapReaderConfig", "MapReading", "MapReaderScout", "copy_game", "read_map", "spawn_corner"]

@@ -104,7 +104,8 @@ def test_the_world_model_holds_the_map_cell_for_cell_and_the_spawns() -> None:
             assert world.state_at(x, y) == expected[char], (x, y)
     assert sorted(world.apples()) == sorted([(x, y) for x in (8, 9, 10) for y in (2, 3, 4)] + [(1, 7)])
     assert len(world.walls()) == 6
-    assert len(seen) == 1 and seen[0][0].sum() == 6 and seen[0][1].sum() == 10
+    assert len(seen) == 1 and len(seen[0].cells) == 12 * 8
+    assert (seen[0].bits == 2).sum() == 6 and (seen[0].bits == 1).sum() == 10 and (seen[0].bits == 0).sum() == 80
 
 
 def test_the_sims_are_copies_of_the_game_with_zones_to_the_richest_food() -> None:
