@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator
@@ -34,7 +34,7 @@ from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import GameLike, Scout, register_role
 from ctma.roles.capabilities import GRID, game_capabilities, game_name
 from ctma.roles.world import CellBits, Problem, SimSpec, WorldModel, define_problem
-from ctma.sims.paths import KnownMap, plan_path
+from ctma.sims.paths import KnownMap, ZoneMap, plan_path
 
 FOOD_BIT, WALL_BIT, RIVER_BIT = 1, 2, 4
 """How the map-reader records a cell of the map it reads: food, wall, river (a map's ``rivers``, where it has
@@ -155,7 +155,7 @@ class MapReaderScout(Scout):
             ConfigError: For a game without a map.
         """
         del seed
-        config = getattr(game, "config", game)
+        config: Any = getattr(game, "config", game)  # a sim's game, or the game itself
         if isinstance(config, Mapping):
             raise ConfigError("the map-reader scout reads a built game config, not a mapping of its fields")
         walls, food = read_map(config)
@@ -185,7 +185,8 @@ class MapReaderScout(Scout):
             raise ConfigError("the map-reader read no food on the map: there is no goal to build sims for")
         (w, h), (goal, size) = world_model.extent(), problem.goal_zone
         start = spawn_corner(world_model, size)
-        path = plan_path(start, goal, KnownMap.open_field(w, h), size)
+        field = cast("ZoneMap", KnownMap.open_field(w, h))  # frozen, read as the protocol's map all the same
+        path = plan_path(start, goal, field, size)
         waypoints = list(dict.fromkeys([*path[:: self.config.step_cells], goal]))
         f_len, l_len = self.config.follower_length, self.config.leader_length
         pace = max(1, f_len // (2 * len(waypoints)))  # the zone reaches the goal by half the episode
