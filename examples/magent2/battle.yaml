@@ -11,8 +11,8 @@ game:                                   # BattleConfig fields
   episode_length: 200
 crossed_region: [[8, 0], [8, 16]]       # "crossed" = killed an opponent in THEM's half of the map
 scout:
-  id: battle-lookout                    # sees the battlefield from above: walls and where THEM stand
-  params: {opponent: scripted, follower_length: 100, leader_length: 200}
+  id: map-reader                        # reads the battlefield the game declares: walls and where THEM stand
+  params: {follower_length: 100, leader_length: 200, step_cells: 2, game: {env_kwargs: {opponent: scripted}}}
 followers:
   - id: reinforce
     name: fighters
@@ -20,7 +20,7 @@ followers:
       episodes: 200
       t0: 1.5
       checkpoint_every: 50
-      sim_kinds: [follower_static, follower_trajectory]   # both of the lookout's follower sims, side by side
+      sim_kinds: [follower_static, follower_trajectory]   # both of the scout's follower sims, side by side
       culture:                          # the follower culture: the zone, and attacks on THEM
         id: battle_follower
         params: {target_reward: 1.0, them_hit_reward: 0.5}
@@ -31,6 +31,6 @@ leaders:
 leader_eval_episodes: 4
 strategist:
   id: simulate                          # plays every pair against THEM in the leader's battle: most kills wins
-  train: {sims: [battle], episodes: 4, steps: 200, objective: [success, food]}
+  train: {sims: [leader], episodes: 4, steps: 200, objective: [success, food]}
 baseline: {episodes: 200, steps: 200, t0: 1.0}
 evaluation: {episodes: 16, steps: 200, gif: false}

@@ -51,19 +51,19 @@ def test_kills_and_hits_are_the_envs() -> None:
     sim = make_vec_sim(game, 2)
     sim.reset(seed=3)
     kills = hits = 0
+    rng = np.random.default_rng(0)
     for _ in range(120):
         actions = np.full((2, game.num_agents), 6)
         for e, env in enumerate(sim.envs):
-            them = np.array(list(env.cells(1).values())).reshape(-1, 2)
-            for agent, cell in env.cells(0).items():
-                env.opponent = "scripted"  # its rule, for our agents
-                actions[e, game.agent_names.index(agent)] = env.their_action(np.array(cell), them)
-                env.opponent = "idle"
+            them = np.array(list(magent2_battle.cells(env, 1).values())).reshape(-1, 2)
+            for agent, cell in magent2_battle.cells(env, 0).items():
+                action = magent2_battle.their_action("scripted", np.array(cell), them, rng)  # its rule, for us
+                actions[e, game.agent_names.index(agent)] = action
         step = sim.step(actions)
         assert not (step.events.ate & ~step.events.them_hits).any()
         assert (step.events.fired == (actions >= 13) & step.events.active).all()
         kills, hits = kills + step.events.ate.sum(), hits + step.events.them_hits.sum()
-    dead = sum(6 - len(env.cells(1)) for env in sim.envs)
+    dead = sum(6 - len(magent2_battle.cells(env, 1)) for env in sim.envs)
     assert kills == dead > 0 and hits >= 5 * dead  # 10 HP, 2 per attack, regrowing: at least 5 hits a kill
 
 
@@ -79,7 +79,7 @@ def test_the_game_culture_and_roles_conform() -> None:
     check_sim(magent2_battle.SIM_ID, game=GAME, cycles=20)
     for culture in ("battle_follower", "pacifist", "pacifist_follower", "warlike"):  # the built-ins read battle too
         check_culture(culture, game=GAME, steps=10)
-    check_role("scout", "battle-lookout", game=GAME)
+    check_role("scout", "map-reader", game=GAME)
 
 
 def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
@@ -90,7 +90,7 @@ def test_the_whole_pipeline_at_a_tiny_budget(tmp_path: Path) -> None:
     run = tmp_path / "run"
     run_pipeline(load_config(PipelineConfig, CONFIG, TINY), run, None)
     report = (run / "steps" / "5_evaluate" / "report.md").read_text()
-    assert "CTMA team (" in report and "Scout `battle-lookout`" in report
+    assert "CTMA team (" in report and "Scout `map-reader`" in report
     table = (run / "steps" / "4_strategist" / "strategist.md").read_text()  # every pair played, one picked
     assert "Picked: `" in table and all(f"{leader}+fighters" in table for leader in ("none", "charge", "flank"))
     assert all(reward >= 0 for reward in culture_rewards(run))  # battle_follower: the zone and hits, never less
