@@ -11,7 +11,6 @@ import numpy as np
 
 from ctma.eval.metrics import game_metric, plus_minus
 from ctma.eval.protocol import CROSSED_INFO, SuccessInfo
-from ctma.games.crossing.config import CROSSED
 from ctma.sims.protocol import takes_region
 
 if TYPE_CHECKING:
@@ -52,7 +51,7 @@ def results_table(
 
 def first_words(success: SuccessInfo) -> str:
     """What the first-step column counts the steps to: the Crossing's ``crossing``, else the metric's key."""
-    return "crossing" if success.name == CROSSED else f"`{success.name}`"
+    return "crossing" if success.name == CROSSED_INFO.name else f"`{success.name}`"
 
 
 def success_words(config: PipelineConfig) -> tuple[SuccessInfo, str]:
@@ -282,7 +281,7 @@ def pipeline_report(data: PipelineReport) -> str:
     lines.append("")
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
-    playing = "## The team crossing" if success.name == CROSSED else "## The team playing"
+    playing = "## The team crossing" if success.name == CROSSED_INFO.name else "## The team playing"
     if gif is not None:
         lines += [playing, "", f"![team]({gif.name})", ""]
     elif config.evaluation.gif:

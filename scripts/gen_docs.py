@@ -498,6 +498,40 @@ def placement_block(preset: str) -> Callable[[], str]:
     return render
 
 
+def game_results_block(name: str) -> Callable[[], str]:
+    """A game's results from docs/results/NAME.json (examples/NAME/results.py): per-seed rows and the summary."""
+
+    def render() -> str:
+        data = json.loads((RESULTS / f"{name}.json").read_text())
+        summary = data["summary"]
+
+        def interval(key: str) -> str:
+            mean, (low, high) = summary[key]["mean"], summary[key]["ci"]
+            return f"{mean:.2f} [{low:.2f}, {high:.2f}]"
+
+        lines = [f"`{data['command']}` ({data['metric']}; {len(data['seeds'])} training seeds):", "",
+                 "| seed | CTMA team (the strategist's pick) | CTMA | flat baseline | random team |",
+                 "|---|---|---:|---:|---:|"]
+        for seed, row in sorted(data["seeds"].items(), key=lambda item: int(item[0])):
+            figures = " | ".join(f"{row[team]:.2f}" for team in ("ctma", "flat", "random"))
+            lines.append(f"| {seed} | {row['ctma_team']} | {figures} |")
+        lines += ["", "| team | mean [95% CI over seeds] |", "|---|---|",
+                  f"| CTMA | {interval('ctma')} |", f"| flat baseline | {interval('flat')} |",
+                  f"| random team | {interval('random')} |",
+                  f"| CTMA - flat (paired) | {interval('ctma_minus_flat')} |"]
+        low, high = summary["ctma_minus_flat"]["ci"]
+        verdict = ("above zero: the CTMA team beats the flat baseline" if low > 0 else
+                   "below zero: the flat baseline beats the CTMA team" if high < 0 else
+                   "holding zero: the CTMA team and the flat baseline are not told apart")
+        lines += ["", f"The paired difference's interval is {verdict} at this budget."]
+        if len(data["seeds"]) < 5:
+            lines[-1] += (f" With {len(data['seeds'])} seeds a bootstrap interval is no wider than the seeds' own "
+                          "range, so it understates the uncertainty: a first measurement, not a settled claim.")
+        return _lines(lines)
+
+    return render
+
+
 def layers_remaining_block() -> str:
     """The core modules that still import a game and the import cycles left, from tests/test_layers.py."""
     import importlib.util
@@ -506,8 +540,12 @@ def layers_remaining_block() -> str:
     assert spec is not None and spec.loader is not None
     layers = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(layers)
-    lines = ["| core module | why it must change |", "|---|---|"]
-    lines += [f"| `{module}` | {reason} |" for module, reason in sorted(layers.KNOWN_GAME_IMPORTS.items())]
+    if layers.KNOWN_GAME_IMPORTS:
+        lines = ["Core modules that still import a game, each with the reason it must change:", "",
+                 "| core module | why it must change |", "|---|---|"]
+        lines += [f"| `{module}` | {reason} |" for module, reason in sorted(layers.KNOWN_GAME_IMPORTS.items())]
+    else:
+        lines = ["No core module imports a game."]
     lines.append("")
     if layers.KNOWN_CYCLES:
         lines.append("Import cycles left:")
@@ -521,6 +559,7 @@ def layers_remaining_block() -> str:
 
 BLOCKS: dict[str, Callable[[], str]] = {
     "layers-remaining": layers_remaining_block,
+    "games-pursuit": game_results_block("pursuit"),
     "placement-baseline_t1.0_300": placement_block("baseline_t1.0_300"),
     "placement-traj_T8_t1.5": placement_block("traj_T8_t1.5"),
     "fidelity-first-updates": fidelity_block("first_updates_block"),

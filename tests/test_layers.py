@@ -63,7 +63,6 @@ GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sim
 _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
-    "ctma.report": _INVERT + " (its words for the Crossing's success metric, CROSSED)",
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
