@@ -58,7 +58,7 @@ MOONSHOT_CODE = ROOT / "examples" / "moonshot"
 installed package and imported from here by path (:func:`moonshot_code`)."""
 DOCS = [ROOT / "README.md", ROOT / "docs" / "reproducing.md", ROOT / "docs" / "results.md",
         ROOT / "docs" / "performance.md", ROOT / "docs" / "ceiling.md", ROOT / "docs" / "moonshot.md",
-        ROOT / "docs" / "architecture.md"]
+        ROOT / "docs" / "architecture.md", ROOT / "docs" / "games.md"]
 NUMERICS_POINTS = (200, 400, 600, 800, 1000)
 BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=key) -->)",
                    re.S)
