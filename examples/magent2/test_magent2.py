@@ -4,9 +4,11 @@ budget with its culture swapped by an override (``python -m pytest examples/mage
 from __future__ import annotations
 
 import csv
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -135,3 +137,44 @@ def test_the_pages_state_the_plugins_size() -> None:
     code = [line for line in PLUGIN.read_text().splitlines() if line.strip() and not line.lstrip().startswith("#")]
     for page in (HERE / "README.md", HERE.parents[1] / "docs" / "games.md"):
         assert f"{len(code)} lines of code" in page.read_text(), page
+
+
+def load_results_script() -> Any:
+    """examples/magent2/results.py as a module of its own name (examples/pursuit has a results.py too)."""
+    spec = importlib.util.spec_from_file_location("magent2_results", HERE / "results.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_results_summary_is_computed_from_the_seeds_rows() -> None:
+    """results.py's summary from given per-seed rows (no training): the means are the rows' means, each interval
+    holds its mean inside the seeds' range, and the paired difference is the mean of the per-seed differences."""
+    summary_of = load_results_script().summary_of
+    rows = {
+        "100": {"ctma": 0.5, "flat": 0.2, "random": 0.0, "ctma_team": "CTMA team (charge+fighters)"},
+        "101": {"ctma": 0.3, "flat": 0.3, "random": 0.1, "ctma_team": "CTMA team (none+fighters)"},
+        "102": {"ctma": 0.4, "flat": 0.1, "random": 0.0, "ctma_team": "CTMA team (flank+fighters)"},
+    }
+    summary = summary_of(rows)
+    assert set(summary) == {"ctma", "flat", "random", "ctma_minus_flat"}
+    differences = [rows[s]["ctma"] - rows[s]["flat"] for s in rows]
+    for key, values in [
+        *((team, [rows[s][team] for s in rows]) for team in ("ctma", "flat", "random")),
+        ("ctma_minus_flat", differences),
+    ]:
+        mean, (low, high) = summary[key]["mean"], summary[key]["ci"]
+        assert mean == pytest.approx(np.mean(values)), key
+        assert min(values) - 1e-12 <= low <= mean <= high <= max(values) + 1e-12, key
+    assert summary["ctma_minus_flat"]["ci"][1] > summary["ctma_minus_flat"]["ci"][0]  # seeds differ: a real interval
+    same = summary_of({str(s): {"ctma": 0.25, "flat": 0.25, "random": 0.0} for s in range(3)})
+    assert same["ctma_minus_flat"] == {"mean": 0.0, "ci": [0.0, 0.0]}  # no difference on any seed: none at all
+
+
+def test_the_results_summary_refuses_rows_it_cannot_read() -> None:
+    summary_of = load_results_script().summary_of
+    with pytest.raises(ValueError, match="rows is empty"):
+        summary_of({})
+    with pytest.raises(ValueError, match=r"seed 7's row lacks \['flat'\]"):
+        summary_of({"7": {"ctma": 0.1, "random": 0.0}})
