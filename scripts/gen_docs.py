@@ -523,7 +523,9 @@ def game_results_block(name: str) -> Callable[[], str]:
         verdict = ("above zero: the CTMA team beats the flat baseline" if low > 0 else
                    "below zero: the flat baseline beats the CTMA team" if high < 0 else
                    "holding zero: the CTMA team and the flat baseline are not told apart")
-        lines += ["", f"The paired difference's interval is {verdict} at this budget."]
+        led = sum("none+" not in row["ctma_team"] for row in data["seeds"].values())
+        lines += ["", f"The paired difference's interval is {verdict} at this budget. The strategist picked a "
+                  f"leader other than `none` in {led} of {len(data['seeds'])} seeds."]
         if len(data["seeds"]) < 5:
             lines[-1] += (f" With {len(data['seeds'])} seeds a bootstrap interval is no wider than the seeds' own "
                           "range, so it understates the uncertainty: a first measurement, not a settled claim.")
