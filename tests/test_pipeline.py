@@ -868,8 +868,12 @@ def test_a_followers_training_progress_needs_no_episodes_field() -> None:
 
     from ctma.pipeline.steps import _follower_progress
 
+    from ctma.pipeline.config import PipelineConfig
+
     seen: list[tuple] = []
-    context = SimpleNamespace(messages=SimpleNamespace(progress=lambda *args: seen.append(args)))
+    context = SimpleNamespace(
+        messages=SimpleNamespace(progress=lambda *args: seen.append(args)), config=PipelineConfig()
+    )
     counted = _follower_progress(context, "eater", SimpleNamespace(config=SimpleNamespace(episodes=5)))
     assert _follower_progress(context, "own", SimpleNamespace(config=SimpleNamespace())) == []
     counted[0]([{"episode": 1, "crossed_ema": 0.5}])

@@ -112,11 +112,14 @@ def run_pipeline(
     finally:
         console.close()
     if "evaluate" in results:
+        from ctma.report import success_words
+
         evaluation = results["evaluate"]
+        success = success_words(config)[0].name  # the game's metric ("crossed" for the Crossing)
         print(
-            f"{evaluation.team}: {evaluation.team_crossed:.2f} crossed, "
+            f"{evaluation.team}: {evaluation.team_crossed:.2f} {success}, "
             f"{evaluation.team_apples_per_agent:.2f} apples per agent; temperature baseline: "
-            f"{evaluation.baseline_crossed:.2f} crossed, {evaluation.baseline_apples_per_agent:.2f} apples "
+            f"{evaluation.baseline_crossed:.2f} {success}, {evaluation.baseline_apples_per_agent:.2f} apples "
             "per agent"
         )
         print(f"report: {evaluation.report}")

@@ -203,12 +203,15 @@ def follower_factory(context: StepContext, label: str) -> Callable[[int, int], A
 def episode_progress(
     context: StepContext, task: str, episodes: int
 ) -> Callable[[list[dict[str, Any]]], None]:
-    """A training callback that reports episodes done (and run 0's crossed EMA) as the pipeline's progress."""
+    """A training callback that reports episodes done (and run 0's success EMA) as the pipeline's progress."""
+    from ctma.report import success_words
+
+    success = success_words(context.config)[0].name  # the game's metric ("crossed" for the Crossing)
 
     def report(metrics: list[dict[str, Any]]) -> None:
         first = metrics[0]
         context.messages.progress(
-            task, int(first["episode"]) + 1, episodes, "episodes", f"crossed EMA {first['crossed_ema']:.2f}"
+            task, int(first["episode"]) + 1, episodes, "episodes", f"{success} EMA {first['crossed_ema']:.2f}"
         )
 
     return report
