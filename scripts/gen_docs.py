@@ -562,6 +562,7 @@ def layers_remaining_block() -> str:
 BLOCKS: dict[str, Callable[[], str]] = {
     "layers-remaining": layers_remaining_block,
     "games-pursuit": game_results_block("pursuit"),
+    "games-magent2": game_results_block("magent2"),
     "placement-baseline_t1.0_300": placement_block("baseline_t1.0_300"),
     "placement-traj_T8_t1.5": placement_block("traj_T8_t1.5"),
     "fidelity-first-updates": fidelity_block("first_updates_block"),
