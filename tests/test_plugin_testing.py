@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
     [
         ("examples/test_extend_custom_game.py", 3),  # a new Crossing map: the checks' default game
         ("examples/test_second_game.py", 3),  # a game that is not a Crossing map, checked on itself
-        ("examples/magent2/test_magent2.py", 8),  # MAgent2 battle through the PettingZoo adapter, whole pipeline
+        ("examples/magent2/test_magent2.py", 10),  # MAgent2 battle through the PettingZoo adapter, whole pipeline
     ],
 )
 def test_a_plugins_own_pytest_run_of_the_conformance_checks(plugin_tests: str, passed: int) -> None:
