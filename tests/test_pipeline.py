@@ -866,9 +866,8 @@ def test_a_followers_training_progress_needs_no_episodes_field() -> None:
     # A user's follower whose config has no `episodes` trains without a progress bar instead of failing.
     from types import SimpleNamespace
 
-    from ctma.pipeline.steps import _follower_progress
-
     from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.steps import _follower_progress
 
     seen: list[tuple] = []
     context = SimpleNamespace(
