@@ -240,8 +240,7 @@ def load_factory(path: str) -> Callable[..., Any]:
     """The env factory a ``"module:callable"`` names.
 
     Raises:
-        ConfigError: For a malformed path, a module that does not import (naming the extra for PettingZoo's
-            families) or a missing callable.
+        ConfigError: For a malformed path, a module that does not import (naming it) or a missing callable.
     """
     module_name, _, attribute = path.partition(":")
     if not module_name or not attribute:
@@ -251,10 +250,10 @@ def load_factory(path: str) -> Callable[..., Any]:
     try:
         module = importlib.import_module(module_name)
     except ImportError as error:
-        family = module_name.split(".")
-        extra = {"sisl": "sisl", "magent2": "magent2"}.get(family[1] if family[0] == "pettingzoo" else family[0])
-        hint = f': pip install -e ".[{extra}]"' if extra else ""
-        raise ConfigError(f"env {path!r} does not import ({error}){hint}") from None
+        # The adapter names no game: which package (or project extra) provides the env is the plugin's to say.
+        raise ConfigError(
+            f"env {path!r} does not import ({error}): install the package that provides {module_name!r}"
+        ) from None
     factory = getattr(module, attribute, None)
     if not callable(factory):
         raise ConfigError(f"env {path!r}: module {module_name!r} has no callable {attribute!r}")

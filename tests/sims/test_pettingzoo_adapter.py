@@ -286,8 +286,9 @@ def test_what_it_cannot_encode_is_refused_in_one_line_naming_the_hook() -> None:
     assert "write PettingZooHooks.actions" in box
     dictionary = refusal(DictObservations)
     assert "observes Dict(" in dictionary and "write PettingZooHooks.layers" in dictionary
-    assert 'pip install -e ".[sisl]"' in refusal(
-        PettingZooGameConfig, env="pettingzoo.sisl.no_such_game_v0:parallel_env"
+    missing = refusal(PettingZooGameConfig, env="pettingzoo.sisl.no_such_game_v0:parallel_env")
+    assert "does not import" in missing and "install the package that provides 'pettingzoo.sisl.no_such_game_v0'" in (
+        missing
     )
     assert "env must be 'module:callable'" in refusal(PettingZooGameConfig, env="pettingzoo.sisl.pursuit_v6")
     assert "refused env_kwargs {'no_such_kwarg': 1}" in refusal(
