@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from ctma.io.files import atomic_write_text
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 OPPONENT = "idle"
@@ -183,7 +185,7 @@ def main() -> None:
         for seed in args.seeds:
             run_seed(seed, args.runs)
     results = summarize(args.seeds, args.runs)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    atomic_write_text(args.out, json.dumps(results, indent=2) + "\n")  # never a half-written results file
     plot = plot_curves(results["training_curves"], args.out.with_name(args.out.stem + "_curves.png"))
     print(f"wrote {args.out} and {plot}")
 
