@@ -41,6 +41,12 @@ DEPRECATED_ALIASES: dict[str, str] = {
     "ctma.eval.harvest": "ctma.games.crossing.harvest",
     "ctma.roles.planners": "ctma.games.crossing.planners",
     "ctma.experiments.ceiling_report": "ctma.games.crossing.ceiling_report",
+    "ctma.experiments.paper": "ctma.games.crossing.paper.presets",
+    "ctma.experiments.paper_numbers": "ctma.games.crossing.paper.numbers",
+    "ctma.experiments.placement": "ctma.games.crossing.paper.placement",
+    "ctma.experiments.reproduce": "ctma.games.crossing.paper.reproduce",
+    "ctma.experiments.results": "ctma.games.crossing.paper.results",
+    "ctma.experiments.tables": "ctma.games.crossing.paper.tables",
     "ctma.roles.scouts": "ctma.games.crossing.scouts",
     "ctma.roles.strategist.features": "ctma.games.crossing.strategist.features",
     "ctma.roles.strategist.payoffs": "ctma.games.crossing.strategist.payoffs",
@@ -63,12 +69,17 @@ GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sim
 _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
+    "ctma.commands.presets": _INVERT,
+    "ctma.commands.reproduce": _INVERT,
+    "ctma.commands.train": _INVERT,
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
 DEPRECATED_NAMES: dict[str, str] = {
     "ctma.cultures": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
     "ctma.cultures.builtin": "the Crossing's culture classes, moved to ctma.games.crossing.cultures",
+    "ctma.eval.metrics": "PAPER_CROSSED_REGION, the Crossing's region, now ctma.games.crossing.config's",
+    "ctma.eval.protocol": "CROSSED_INFO, the Crossing's metric record, from ctma.games.crossing.config's names",
     "ctma.roles": "the Crossing's scouts, moved to ctma.games.crossing.scouts",
     "ctma.testing.cultures": "the Crossing's random events (its cultures' tests), moved to ctma.games.crossing.testing",
     "ctma.roles.strategist": "the Crossing's strategists and payoffs, moved to ctma.games.crossing.strategist",

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def demo_config_path() -> Path:
     """The shipped demo pipeline config."""
-    return Path(str(resources.files("ctma.experiments") / "presets" / "demo.yaml"))
+    return Path(str(resources.files("ctma.games.crossing") / "presets" / "demo.yaml"))
 
 
 def run(args: argparse.Namespace) -> int:

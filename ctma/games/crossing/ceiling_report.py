@@ -11,9 +11,9 @@ from typing import Any
 
 from ctma.eval.metrics import plus_minus
 from ctma.eval.protocol import BASELINE_STEPS, PAPER_EPISODES, EvalProtocolConfig, evaluate
-from ctma.experiments.paper_numbers import BASELINE, CHECKPOINTS, TABLE7_TRAJECTORY
 from ctma.games.crossing.ceiling import PLANS, CeilingBound, ceiling
 from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.paper.numbers import BASELINE, CHECKPOINTS, TABLE7_TRAJECTORY
 from ctma.games.crossing.planners import PLANNER_PLANS, HarvestPlanner
 
 PLAN_TITLES = {
