@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctma.eval.metrics import game_metric, plus_minus
-from ctma.eval.protocol import CROSSED_INFO, SuccessInfo
+from ctma.eval.protocol import CROSSED_INFO, SuccessInfo, default_success
 from ctma.sims.protocol import takes_region
 
 if TYPE_CHECKING:
@@ -77,8 +77,17 @@ def read_curve(metrics_csv: Path, column: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(episodes), np.asarray(values)
 
 
-def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
-    """Plot crossed (EMA) and apples per agent against episodes for training runs; write a PNG atomically."""
+def plot_learning_curves(runs: dict[str, Path], path: Path, success: SuccessInfo | None = None) -> Path:
+    """Plot the success metric (EMA) and apples per agent against episodes for training runs; write a PNG
+    atomically.
+
+    Args:
+        runs: Training run directories by label.
+        path: The PNG to write.
+        success: The success metric the runs' ``crossed_ema`` column counts, named in the left plot's title
+            (default: the one the first run's game declares, over its config's region, :func:`curve_success`;
+            the Crossing's: agents crossed).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -86,6 +95,7 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
 
     from ctma.io.files import atomic_write_bytes
 
+    success = curve_success(runs) if success is None else success
     figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     for label, run_dir in runs.items():
         metrics = run_dir / "metrics.csv"
@@ -98,7 +108,7 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
             window = max(1, len(apples) // 20)
             smooth = np.convolve(apples, np.ones(window) / window, mode="valid")
             right.plot(x[window - 1 :], smooth, label=label)
-    left.set(title="Agents crossed (EMA 0.99)", xlabel="episode", ylabel="agents")
+    left.set(title=f"{success.header()} (EMA 0.99)", xlabel="episode", ylabel="agents" if success.latch else "count")
     right.set(title="Apples per agent (moving mean)", xlabel="episode", ylabel="apples")
     for axis in (left, right):
         axis.grid(alpha=0.3)
@@ -111,6 +121,22 @@ def plot_learning_curves(runs: dict[str, Path], path: Path) -> Path:
     plt.close(figure)
     atomic_write_bytes(path, buffer.getvalue())
     return path
+
+
+def curve_success(runs: dict[str, Path]) -> SuccessInfo:
+    """The success metric training runs count in their ``crossed`` columns: the one the first run's game declares,
+    over its config's ``crossed_region`` when it names one (:meth:`ctma.training.config.TrainConfig.metric_region`);
+    the default game's (:func:`ctma.eval.protocol.default_success`) when no run's config can be read."""
+    from ctma.config import ConfigError, load_config, load_yaml
+    from ctma.training.config import TrainConfig
+
+    for run_dir in runs.values():
+        try:
+            config = load_config(TrainConfig, load_yaml(run_dir / "config.yaml"))
+            return SuccessInfo.of_game(config.env, config.metric_region())
+        except (ConfigError, OSError, ValueError):  # not a run (yet), or one an older ctma wrote: try the next
+            continue
+    return default_success()
 
 
 def team_gif(leader: Any, actor: Any, game: Any, path: Path, every: int = 2, fps: int = 20) -> Path | None:

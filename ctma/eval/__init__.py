@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, mean_ci, t_quantile
+from typing import Any
+
+from ctma.eval.metrics import EpisodeMetrics, default_region, mean_ci, t_quantile
 from ctma.eval.protocol import (
     AggregateRow,
     CaseResult,
@@ -16,8 +18,29 @@ from ctma.eval.protocol import (
     run_case,
 )
 
+
+def __getattr__(name: str) -> Any:
+    # PAPER_CROSSED_REGION, the Crossing's region: deprecated, given by ctma.eval.metrics (warned here, where the
+    # caller's line is one frame up).
+    if name == "PAPER_CROSSED_REGION":
+        import warnings
+
+        from ctma.eval import metrics
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            region = metrics.__getattr__(name)
+        warnings.warn(
+            "ctma.eval.PAPER_CROSSED_REGION is deprecated: it is the Crossing's, "
+            "ctma.games.crossing.config.PAPER_CROSSED_REGION (ctma.eval.default_region() gives the default game's)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return region
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
-    "PAPER_CROSSED_REGION",
     "AggregateRow",
     "CaseResult",
     "EpisodeMetrics",
@@ -26,6 +49,7 @@ __all__ = [
     "aggregate",
     "aggregate_markdown",
     "case_seed",
+    "default_region",
     "evaluate",
     "mean_ci",
     "protocol_cases",

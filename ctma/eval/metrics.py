@@ -32,10 +32,52 @@ import numpy as np
 from ctma.sims.games import default_game
 from ctma.sims.protocol import AteInside, SuccessMetric, Zone, success_metric, takes_region
 
-PAPER_CROSSED_REGION: Zone = ((31, 0), (29, 20))
-"""The paper's crossed region, map x >= 31 of food_d37 (the Crossing's default region,
-``ctma.games.crossing.config.PAPER_CROSSED_REGION``, the same value): the default that the configs holding a
-``crossed_region`` dump, so that their files and fingerprints stay as they were."""
+PLACEHOLDER_REGION: Zone = ((0, 0), (1, 1))
+"""What a ``crossed_region`` field holds by default when the default game counts its success inside no region
+(or no plugin declares a default game): the map's first cell, a zone on every map, which no metric of such a game
+reads."""
+
+
+def default_region() -> Zone:
+    """The region a config's ``crossed_region`` field holds when the config names none: the one the default
+    game's success metric counts in (:func:`ctma.sims.games.default_game`; the Crossing's: the paper's, map
+    x >= 31 of food_d37), so that the files and fingerprints of the configs holding one stay as they were.
+
+    A field left unset still counts the game's own metric over its own region (:data:`GAME_REGION`); this is only
+    the value such a config holds and dumps. With no default game, or one whose metric counts inside no region,
+    :data:`PLACEHOLDER_REGION`.
+    """
+    try:
+        game = default_game()
+    except ValueError:  # no plugin declares a default game
+        return PLACEHOLDER_REGION
+    cached = _DEFAULT_REGIONS.get(type(game))
+    if cached is None:  # the class decides where its defaults' metric counts: read once per class
+        region = metric_region(success_metric(game))
+        cached = _DEFAULT_REGIONS[type(game)] = PLACEHOLDER_REGION if region is None else region
+    return cached
+
+
+_DEFAULT_REGIONS: dict[type, Zone] = {}
+
+
+def __getattr__(name: str) -> Any:
+    # The Crossing's region, deprecated here: the core names no game's region (default_region() gives the
+    # default game's).
+    if name == "PAPER_CROSSED_REGION":
+        import warnings
+
+        from ctma.games.crossing.config import PAPER_CROSSED_REGION
+
+        warnings.warn(
+            "ctma.eval.metrics.PAPER_CROSSED_REGION is deprecated: it is the Crossing's, "
+            "ctma.games.crossing.config.PAPER_CROSSED_REGION (ctma.eval.metrics.default_region() gives the "
+            "default game's)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return PAPER_CROSSED_REGION
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class RegionDefault(enum.Enum):
@@ -46,7 +88,7 @@ class RegionDefault(enum.Enum):
 
 GAME_REGION: Final = RegionDefault.GAME
 """A ``crossed_region`` left unset: the game's success metric with its own default (the Crossing's: agents
-crossed in :data:`PAPER_CROSSED_REGION`)."""
+crossed in the paper's region, map x >= 31)."""
 
 RegionChoice = Zone | None | Literal[RegionDefault.GAME]
 """What a ``crossed_region`` argument takes: a zone (the run's region, handed to a game whose metric counts
@@ -94,7 +136,7 @@ class EpisodeMetrics:
         num_envs: E, the number of envs stepped together.
         num_agents: N, agents per env.
         crossed_region: Zone ((x, y), (w, h)) in map coordinates that :meth:`crossed` counts eating inside;
-            default the region ``metric`` counts in (the Crossing's), else :data:`PAPER_CROSSED_REGION`.
+            default the region ``metric`` counts in (the Crossing's), else :func:`default_region`.
         metric: The game's success metric (:func:`game_metric`) that :meth:`success` counts; default the
             default game's (:func:`ctma.sims.games.default_game`, the Crossing's: agents crossed), over
             ``crossed_region`` when one is given.
@@ -123,7 +165,7 @@ class EpisodeMetrics:
         if metric is None:
             metric = success_metric(default_game(), region=crossed_region)
         if crossed_region is None:
-            crossed_region = metric_region(metric) or PAPER_CROSSED_REGION
+            crossed_region = metric_region(metric) or default_region()
         self.num_envs = int(num_envs)
         self.num_agents = int(num_agents)
         self.crossed_region: Zone = crossed_region

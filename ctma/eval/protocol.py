@@ -43,10 +43,10 @@ from ctma.eval.budget import budget_field
 from ctma.eval.episodes import EpisodeStep, play_episodes, schedule_zones
 from ctma.eval.metrics import (
     GAME_REGION,
-    PAPER_CROSSED_REGION,
     EpisodeMetrics,
     RegionChoice,
     RegionDefault,
+    default_region,
     game_metric,
     mean_ci,
     plus_minus,
@@ -54,11 +54,11 @@ from ctma.eval.metrics import (
 from ctma.seeding import derive_seed
 from ctma.sims.games import default_game
 from ctma.sims.protocol import (
-    DEFAULT_SIM,
     SIM_KEY,
     Actor,
     SuccessMetric,
     Zone,
+    default_sim_id,
     game_config_class,
     make_vec_sim,
     success_metric,
@@ -102,7 +102,7 @@ class EvalProtocolConfig(StrictModel):
     schedules: list[ZoneScheduleConfig] | None = Field(
         None, description="followers: explicit zone schedules to run instead of the paper trajectories"
     )
-    crossed_region: Zone = Field(PAPER_CROSSED_REGION, description="eating inside it counts as crossing")
+    crossed_region: Zone = Field(default_factory=default_region, description="eating inside it counts as crossing")
     seed: int = Field(0, description="root seed; case_seed(seed, case) seeds each case")
     confidence: float = Field(0.95, gt=0.0, lt=1.0, description="confidence level of the intervals")
     zone_team: int = Field(0, ge=0, description="the team whose target zone the schedule moves")
@@ -189,9 +189,22 @@ def default_success() -> SuccessInfo:
     return SuccessInfo.of(success_metric(default_game()))
 
 
-CROSSED_INFO = SuccessInfo(name="crossed", label="agents crossed", latch=True)
-"""The Crossing's metric, agents crossed, as results record it (equal to :func:`default_success` while the
-Crossing is the default game): a value for tables that name it before any game is loaded."""
+def __getattr__(name: str) -> Any:
+    # The Crossing's metric record, deprecated here: the core names no game's metric (default_success() gives
+    # the default game's, a game's own SuccessInfo.of_game(game)).
+    if name == "CROSSED_INFO":
+        import warnings
+
+        from ctma.games.crossing.config import CROSSED, CROSSED_LABEL
+
+        warnings.warn(
+            "ctma.eval.protocol.CROSSED_INFO is deprecated: it is the Crossing's metric; use "
+            "ctma.eval.protocol.default_success() (the default game's) or SuccessInfo.of_game(game)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return SuccessInfo(name=CROSSED, label=CROSSED_LABEL, latch=True)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class CaseResult(StrictModel):
@@ -606,7 +619,8 @@ def protocol_region(protocol: EvalProtocolConfig) -> Zone | Literal[RegionDefaul
 def game_config(value: Any, what: str = "env_config", **overrides: Any) -> Any:
     """A game config from what a caller hands in: any game's config (kept, unless ``overrides`` replace some
     of its fields), a mapping of its fields (``sim: ID`` picks the game registered for that batched sim,
-    default :data:`~ctma.sims.protocol.DEFAULT_SIM`), or ``None`` (the default game's defaults).
+    default the default game, :func:`~ctma.sims.protocol.default_sim_id`), or ``None`` (the default game's
+    defaults).
 
     Raises:
         ConfigError: In one line, for a ``sim`` no game registered, a field the game's config refuses, or a
@@ -617,11 +631,13 @@ def game_config(value: Any, what: str = "env_config", **overrides: Any) -> Any:
     if value is None and not overrides:
         return default_game()
     fields = dict(value) if isinstance(value, Mapping) else value
-    sim = str(fields.pop(SIM_KEY, DEFAULT_SIM)) if isinstance(fields, dict) else DEFAULT_SIM
     try:
+        sim = str(fields.pop(SIM_KEY)) if isinstance(fields, dict) and SIM_KEY in fields else default_sim_id()
         model = game_config_class(sim)
     except KeyError as error:
         raise ConfigError(f"{what}: {error.args[0]}") from None
+    except ValueError as error:  # no sim named, and no plugin declares a default game
+        raise ConfigError(f"{what}: {error}") from None
     return coerce(model, fields, what=what, also=("a game config",), **overrides)
 
 
@@ -656,7 +672,6 @@ __all__ = [
     "Actor",
     "ActorFactory",
     "AggregateRow",
-    "CROSSED_INFO",
     "CaseResult",
     "default_success",
     "game_config",

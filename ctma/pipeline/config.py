@@ -23,6 +23,7 @@ from pydantic import (
 from ctma.config import ConfigError, SafeName, StrictModel, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.eval.budget import budget_field
+from ctma.eval.metrics import default_region
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
 from ctma.sims.games import AnyGameConfig, default_game
@@ -113,7 +114,7 @@ class PipelineConfig(StrictModel):
     game: AnyGameConfig = Field(
         default_factory=default_game, description="the actual game (the Crossing; {sim: ID, ...} for another)"
     )
-    crossed_region: Zone = Field(((31, 0), (29, 20)), description="the far region of the crossed metric")
+    crossed_region: Zone = Field(default_factory=default_region, description="the far region of the crossed metric")
     scout: RoleSpec = Field(default_factory=lambda: RoleSpec(id="drone"))
     followers: list[RoleSpec] = Field(
         default_factory=lambda: [RoleSpec(id="reinforce", name="zone_follower")],

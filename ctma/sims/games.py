@@ -2,8 +2,9 @@
 training or sim config.
 
 A mapping without a ``sim`` key is the default game's config (the config class registered for
-:data:`~ctma.sims.protocol.DEFAULT_SIM`, the Crossing's; validated, and dumped, exactly as before games could be
-chosen); ``{sim: ID, ...}`` is the config class registered for the batched sim ``ID`` with
+:func:`~ctma.sims.protocol.default_sim_id`, the game a plugin declares the default with
+:func:`~ctma.sims.protocol.set_default_game`: the Crossing's plugin does; validated, and dumped, exactly as before
+games could be chosen); ``{sim: ID, ...}`` is the config class registered for the batched sim ``ID`` with
 :func:`ctma.sims.protocol.register_game_config`, and dumps with its ``sim`` key, so a saved config reads back as
 the same game. This module names no game: the classes come from the registry.
 """
@@ -15,21 +16,26 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, PlainSerializer, SerializationInfo, ValidationInfo
 
-from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, as_game_config, game_config_class
+from ctma.sims.protocol import SIM_KEY, as_game_config, default_sim_id, game_config_class, set_default_game
 
 
 def default_game() -> Any:
-    """A config of the default game (the one a config that names no ``sim`` plays), with its defaults."""
-    return game_config_class(DEFAULT_SIM)()
+    """A config of the default game (the one a config that names no ``sim`` plays, declared by its plugin with
+    :func:`~ctma.sims.protocol.set_default_game`), with its defaults.
+
+    Raises:
+        ValueError: In one line listing the registered games and how to pick one, if no plugin declares one.
+    """
+    return game_config_class(default_sim_id())()
 
 
 def _validate_game(value: Any, info: ValidationInfo) -> Any:
     """A game config instance is kept; a mapping becomes the config class its ``sim`` names (default game)."""
     if isinstance(value, BaseModel) and isinstance(getattr(type(value), "vec_sim_id", None), str):
         return value
-    if isinstance(value, Mapping) and str(value.get(SIM_KEY, DEFAULT_SIM)) == DEFAULT_SIM:
+    if isinstance(value, Mapping) and (SIM_KEY not in value or str(value[SIM_KEY]) == _default_or_none()):
         fields = {k: v for k, v in value.items() if k != SIM_KEY}
-        config_class: type[BaseModel] = game_config_class(DEFAULT_SIM)
+        config_class: type[BaseModel] = game_config_class(default_sim_id())
         return config_class.model_validate(fields, context=info.context)
     return as_game_config(value, info.context)
 
@@ -42,9 +48,17 @@ def _dump_game(value: Any, info: SerializationInfo) -> dict[str, Any]:
         exclude_defaults=info.exclude_defaults,
         exclude_none=info.exclude_none,
     )
-    if value.vec_sim_id != DEFAULT_SIM:
-        data = {SIM_KEY: value.vec_sim_id, **data}  # the Crossing's dump stays as it always was
+    if value.vec_sim_id != _default_or_none():
+        data = {SIM_KEY: value.vec_sim_id, **data}  # the default game's dump stays as it always was
     return data
+
+
+def _default_or_none() -> str | None:
+    """The default game's sim id, or ``None`` while no plugin declares one (then every game names its sim)."""
+    try:
+        return default_sim_id()
+    except ValueError:
+        return None
 
 
 class _DefaultGameKeys:
@@ -53,7 +67,7 @@ class _DefaultGameKeys:
 
     @staticmethod
     def keys_model() -> type[BaseModel]:
-        model: type[BaseModel] = game_config_class(DEFAULT_SIM)
+        model: type[BaseModel] = game_config_class(default_sim_id())
         return model
 
 
@@ -62,4 +76,4 @@ AnyGameConfig = Annotated[
 ]
 """Any registered game's config (a :class:`~ctma.sims.protocol.GameConfig`); the default game's by default."""
 
-__all__ = ["AnyGameConfig", "default_game"]
+__all__ = ["AnyGameConfig", "default_game", "set_default_game"]

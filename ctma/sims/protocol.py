@@ -26,14 +26,22 @@ pipeline) talks to a game through the types of this module, never through one ga
 * Zone rows: an int ``(x, y, w, h)`` row per env (``w = 0``: no zone) is how leaders hand out zones
   (:func:`zone_of_row`, :func:`row_of_zone`).
 
-The Crossing (:mod:`ctma.games.crossing`, ``"crossing-vec-v0"``) is one implementation; examples/second_game.py
-is another, with its own rules, observations and events.
+* The default game — the one a config that names no ``sim`` plays — is the one a plugin declares
+  (:func:`set_default_game`, or ``register_game_config(..., default=True)``); this module names none.
+* Shapes are checked when a game registers (:func:`register_game_config`, :func:`check_declared_game`): a game
+  whose declared shapes, agents, teams, spawns or success metric contradict each other, or its sim's, is refused
+  there in one line, not at its first use.
+
+The Crossing (:mod:`ctma.games.crossing`) is one implementation, the default game its plugin declares;
+examples/second_game.py is another, with its own rules, observations and events.
 """
 
 from __future__ import annotations
 
 import inspect
 import keyword
+import sys
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -280,25 +288,112 @@ def make_vec_sim(config: GameConfig, num_envs: int) -> VecSim:
 GAME_NAMESPACE = "game"
 """The registry namespace of game config classes, by the id of their batched sim."""
 SIM_KEY = "sim"
-"""The key naming a game's batched sim in a game config mapping (absent: the Crossing)."""
-DEFAULT_SIM = "crossing-vec-v0"
+"""The key naming a game's batched sim in a game config mapping (absent: the default game)."""
+DEFAULT_GAME_NAMESPACE = "default-game"
+"""The registry namespace holding the one claim of a default game (:func:`set_default_game`), under the id
+:data:`DEFAULT_GAME_ID`: making it gives the default game's config class."""
+DEFAULT_GAME_ID = "default"
 
 
-def register_game_config(config_class: type, *, description: str = "", override: bool = False) -> type:
+def register_game_config(
+    config_class: type, *, description: str = "", override: bool = False, default: bool = False
+) -> type:
     """Register a game config class under its ``vec_sim_id``, so configs that hold a game can name it.
 
     A pipeline, training or sim config holding a game (:data:`ctma.sims.games.AnyGameConfig`) reads
-    ``{sim: ID, ...}`` as the game config class registered under ``ID``; without a ``sim`` key, as a Crossing
-    config.
+    ``{sim: ID, ...}`` as the game config class registered under ``ID``; without a ``sim`` key, as the default
+    game's config (:func:`default_sim_id`).
+
+    The class is checked before it is registered (:func:`check_declared_game`), so a plugin declaring
+    inconsistent shapes is refused while it loads, in one line, and registers nothing.
+
+    Args:
+        config_class: The game config class (a :class:`GameConfig`).
+        description: One line shown by listings and error messages.
+        override: Replace a game config registered under the same id.
+        default: Also declare this game the default one (:func:`set_default_game`).
 
     Raises:
         TypeError: If the class has no ``vec_sim_id`` string.
+        ValueError: In one line naming the class, its module, the problem and the fix, for declarations that
+            contradict each other (:func:`check_declared_game`), or a second plugin's claim of the default.
     """
     sim_id = getattr(config_class, "vec_sim_id", None)
     if not isinstance(sim_id, str):
         raise TypeError(f"{config_class!r} has no `vec_sim_id` class attribute naming its batched sim")
+    check_declared_game(config_class)
+    if default:
+        _claim_default(sim_id, claimant=config_class.__module__)
     registry.register(GAME_NAMESPACE, sim_id, config_class, description=description, override=override)
     return config_class
+
+
+def set_default_game(sim_id: str) -> None:
+    """Declare the game of batched sim ``sim_id`` the default game: the one a config without a ``sim`` key
+    plays, :func:`ctma.sims.games.default_game` builds and :func:`default_sim_id` names.
+
+    A game's plugin declares it (the Crossing's does); the library declares none. Declaring the same game again
+    is harmless; a second game's claim is refused, naming both, because a config naming no game would then
+    depend on which plugin loaded last.
+
+    Args:
+        sim_id: The ``vec_sim_id`` of a game config registered (or about to be) with
+            :func:`register_game_config`.
+
+    Raises:
+        ValueError: In one line naming both games and their plugins, if another game is the default already.
+    """
+    caller = sys._getframe(1).f_globals.get("__name__", "?")
+    _claim_default(str(sim_id), claimant=str(caller))
+
+
+def _claim_default(sim_id: str, claimant: str) -> None:
+    # Read without a registry lookup: a lookup imports the plugins, and this runs while one is being imported.
+    held = registry._REGISTRY.get(DEFAULT_GAME_NAMESPACE, {}).get(DEFAULT_GAME_ID)
+    if held is not None and held.kwargs["sim_id"] != sim_id:
+        raise ValueError(
+            f"two plugins declare the default game: {held.kwargs['sim_id']!r} ({held.description}) and "
+            f"{sim_id!r} ({claimant}); keep one set_default_game (or register_game_config(..., default=True)), "
+            "and name the other game with `sim: ID` in its configs"
+        )
+    registry.register(
+        DEFAULT_GAME_NAMESPACE,
+        DEFAULT_GAME_ID,
+        game_config_class,
+        description=claimant,
+        override=True,
+        sim_id=sim_id,
+    )
+
+
+def default_sim_id() -> str:
+    """The ``vec_sim_id`` of the default game, the one a plugin declared (:func:`set_default_game`).
+
+    Raises:
+        ValueError: In one line listing the registered games and how to pick one, if no plugin declared one.
+    """
+    try:
+        claim = registry.spec(DEFAULT_GAME_NAMESPACE, DEFAULT_GAME_ID)
+    except KeyError:
+        games = ", ".join(repr(game) for game in registry.ids(GAME_NAMESPACE)) or "none"
+        raise ValueError(
+            f"no plugin declares a default game (registered games: {games}): name the game with `sim: ID` in "
+            "the config, or declare one the default in its plugin with ctma.sims.protocol.set_default_game(ID)"
+        ) from None
+    return str(claim.kwargs["sim_id"])
+
+
+def __getattr__(name: str) -> Any:
+    # The deprecated literal of the default game: now the one a plugin declares.
+    if name == "DEFAULT_SIM":
+        warnings.warn(
+            "ctma.sims.protocol.DEFAULT_SIM is deprecated: the default game is the one a plugin declares, "
+            "ctma.sims.protocol.default_sim_id()",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return default_sim_id()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def game_config_class(sim_id: str) -> type:
@@ -311,21 +406,22 @@ def game_config_class(sim_id: str) -> type:
 
 
 def as_game_config(value: Any, context: Any = None) -> Any:
-    """A game config from an instance (kept) or a mapping (``sim`` picks the class; default the Crossing).
+    """A game config from an instance (kept) or a mapping (``sim`` picks the class; default the default game,
+    :func:`default_sim_id`).
 
     Args:
         value: The config or its fields.
         context: The pydantic validation context handed on to the class (e.g. the config file's folder).
 
     Raises:
-        ValueError: For a mapping naming an unknown ``sim``, or a value that is neither (pydantic reports it
-            at the field).
+        ValueError: For a mapping naming an unknown ``sim`` (or none while no game is the default), or a value
+            that is neither (pydantic reports it at the field).
     """
     if hasattr(value, "vec_sim_id") and not isinstance(value, type):
         return value
     if isinstance(value, Mapping):
         fields = dict(value)
-        sim_id = str(fields.pop(SIM_KEY, DEFAULT_SIM))
+        sim_id = str(fields.pop(SIM_KEY)) if SIM_KEY in fields else default_sim_id()
         try:
             config_class = game_config_class(sim_id)
         except KeyError as error:
@@ -480,6 +576,130 @@ def _metric_problem(metric: Any) -> str | None:
     return None
 
 
+# ---------------------------------------------------------------------- declarations checked on registering
+
+_SHAPE_NAMES = tuple(attribute for attribute, _, _ in _SHAPE_BOUNDS)
+
+
+def check_declared_game(config_class: type) -> None:
+    """Check what a game config class declares, as :func:`register_game_config` registers it.
+
+    What a game declares is checked against itself where it loads, not where a role, the learner or a report
+    first reads it: the config built from its defaults (a class with required fields: only what the class
+    itself declares) must hold its shapes (``observation_layers``, ``view_width``, ``view_depth``,
+    ``num_actions``, ``num_agents``, ``num_teams``: integers within the bounds of :func:`game_shapes`),
+    ``team_of`` a team below ``num_teams`` for each of ``num_agents`` agents, ``spawns`` one cell on its map per
+    agent, a ``success_metric`` that :func:`success_metric` accepts; and a registered sim class that declares
+    one of those shapes as a class attribute must declare the config's (the learner reads a sim's own
+    attribute first, the roles the config's). What a game does not declare is not asked for here (the layer
+    that needs it says so); how its sim behaves is :func:`ctma.testing.check_sim`'s to check.
+
+    Raises:
+        ValueError: In one line naming the class and its module (the plugin), the problem and the fix.
+    """
+    problem = _declaration_problem(config_class)
+    if problem is not None:
+        raise ValueError(f"game config {config_class.__name__} (module {config_class.__module__}) {problem}")
+
+
+def _declaration_problem(config_class: type) -> str | None:
+    """What contradicts itself in a game config class's declarations (``None``: nothing)."""
+    try:
+        game: Any = config_class()
+    except Exception:  # noqa: BLE001 (required fields, or whatever the class raises: built later, by its user)
+        game = None
+    shapes: dict[str, int] = {}
+    for attribute, low, what in _SHAPE_BOUNDS:
+        found, value = _declared(config_class, game, attribute)
+        if not found:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            return f"declares {attribute} = {value!r}: declare an integer >= {low} ({what})"
+        shapes[attribute] = int(value)
+    if game is not None:
+        for check in (_agents_problem, _metric_declaration_problem):
+            problem = check(game, shapes)
+            if problem is not None:
+                return problem
+    return _sim_problem(config_class, shapes)
+
+
+def _declared(config_class: type, game: Any, attribute: str) -> tuple[bool, Any]:
+    """Whether the game (or, without an instance, its class) declares ``attribute``, and its value."""
+    if game is not None:
+        try:
+            return hasattr(game, attribute), getattr(game, attribute, None)
+        except Exception as error:  # noqa: BLE001 (a property of the plugin's raising)
+            return True, f"<{attribute} raised {type(error).__name__}: {error}>"
+    value = inspect.getattr_static(config_class, attribute, None)
+    return isinstance(value, (int, np.integer)), value  # a field or property has no value without an instance
+
+
+def _agents_problem(game: Any, shapes: dict[str, int]) -> str | None:
+    """``team_of`` and ``spawns`` against ``num_agents``, ``num_teams`` and the map."""
+    agents, teams = shapes.get("num_agents"), shapes.get("num_teams")
+    if agents is None:
+        return None
+    try:
+        team_of = [int(team) for team in game.team_of] if hasattr(game, "team_of") else None
+        spawns = [tuple(int(v) for v in cell) for cell in game.spawns] if hasattr(game, "spawns") else None
+        grid = getattr(game, "grid", None)
+    except Exception as error:  # noqa: BLE001 (the plugin's property raised)
+        return f"cannot give its agents' teams, spawns or map ({type(error).__name__}: {error}): fix that property"
+    if team_of is not None and len(team_of) != agents:
+        return (
+            f"gives team_of for {len(team_of)} agents and declares num_agents = {agents}: team_of needs one team "
+            "per agent"
+        )
+    if team_of is not None and teams is not None and any(not 0 <= team < teams for team in team_of):
+        return f"gives team_of {team_of} with num_teams = {teams}: each agent's team must be in 0..{teams - 1}"
+    if spawns is not None and len(spawns) != agents:
+        return f"gives {len(spawns)} spawn cells for num_agents = {agents}: spawns needs one cell per agent"
+    width, height = getattr(grid, "width", None), getattr(grid, "height", None)
+    if spawns is not None and isinstance(width, (int, np.integer)) and isinstance(height, (int, np.integer)):
+        off = [cell for cell in spawns if len(cell) != 2 or not (0 <= cell[0] < width and 0 <= cell[1] < height)]
+        if off:
+            return f"gives spawn cells {off} off its {width}x{height} map: every spawn must lie on the map"
+    return None
+
+
+def _metric_declaration_problem(game: Any, shapes: dict[str, int]) -> str | None:
+    """A declared ``success_metric`` that :func:`success_metric` refuses (or that raises)."""
+    if not hasattr(game, "success_metric"):
+        return None
+    try:
+        success_metric(game)
+    except ValueError as error:
+        return f"declares a success metric ctma cannot count: {error}"
+    except Exception as error:  # noqa: BLE001 (the plugin's method raised)
+        return (
+            f"declares a success_metric() that raises {type(error).__name__}: {error} (it must build its metric "
+            "from the config's defaults)"
+        )
+    return None
+
+
+def _sim_problem(config_class: type, shapes: dict[str, int]) -> str | None:
+    """A shape the registered sim's class declares otherwise than the config."""
+    sim_id = config_class.vec_sim_id  # type: ignore[attr-defined]
+    # Read without a registry lookup: a lookup imports the plugins, and this runs while one is being imported.
+    held = registry._REGISTRY.get("sim", {}).get(sim_id)
+    entry = getattr(held, "entry_point", None)
+    if not isinstance(entry, type):
+        return None
+    for attribute in _SHAPE_NAMES:
+        value = inspect.getattr_static(entry, attribute, None)
+        if attribute not in shapes or isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            continue
+        if int(value) != shapes[attribute]:
+            return (
+                f"declares {attribute} = {shapes[attribute]} and its sim {sim_id!r} ({entry.__name__}) declares "
+                f"{attribute} = {int(value)}: declare it once, on the config (the learner reads the sim's, the "
+                "roles the config's)"
+            )
+    return None
+
+
 # ---------------------------------------------------------------------- zone rows
 
 
@@ -525,13 +745,20 @@ __all__ = [
     "SuccessMetric",
     "VecSim",
     "Zone",
+    "DEFAULT_GAME_ID",
+    "DEFAULT_GAME_NAMESPACE",
+    "GAME_NAMESPACE",
+    "SIM_KEY",
     "as_game_config",
     "ate_inside",
+    "check_declared_game",
+    "default_sim_id",
     "game_config_class",
     "game_shapes",
     "make_vec_sim",
     "register_game_config",
     "row_of_zone",
+    "set_default_game",
     "success_metric",
     "takes_region",
     "zone_of_row",

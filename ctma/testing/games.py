@@ -7,14 +7,14 @@ from typing import Any
 
 import numpy as np
 
-from ctma.sims.protocol import DEFAULT_SIM, game_config_class, make_vec_sim
+from ctma.sims.protocol import default_sim_id, game_config_class, make_vec_sim
 from ctma.testing.base import action_count, call
 
 
 def default_game() -> Any:
     """The game a check uses when none is given: the default sim's config class (the one a config without a
-    ``sim`` key names, :data:`~ctma.sims.protocol.DEFAULT_SIM`) built with its defaults, through the registry."""
-    return game_config_class(DEFAULT_SIM)()
+    ``sim`` key names, :func:`~ctma.sims.protocol.default_sim_id`) built with its defaults, through the registry."""
+    return game_config_class(default_sim_id())()
 
 
 def random_steps(game: Any, num_envs: int, steps: int, seed: int = 0, *, what: str = "the game") -> Iterator[Any]:

@@ -37,7 +37,7 @@ from ctma import registry
 from ctma.config import ConfigError, StrictModel
 from ctma.roles.base import ROLE_BASES, ROLE_KINDS, Follower, Leader, PolicyChoice, Role, Scout, Strategist, make_role
 from ctma.roles.world import Problem, SimSpec, WorldModel, define_problem
-from ctma.sims.protocol import DEFAULT_SIM, Zone, game_config_class, make_vec_sim
+from ctma.sims.protocol import Zone, default_sim_id, game_config_class, make_vec_sim
 from ctma.sims.zones import make_schedule
 from ctma.testing.base import ConformanceError, action_count, call, env_row, plugin_call, require
 from ctma.testing.games import default_game
@@ -60,8 +60,8 @@ format (``O`` food, ``#`` wall)."""
 @lru_cache(maxsize=1)
 def small_game() -> Any:
     """:data:`SMALL_GAME`: the default game (its config class from the registry,
-    :data:`~ctma.sims.protocol.DEFAULT_SIM`) on :data:`SMALL_MAP` with 4 agents, built once, on first use."""
-    return game_config_class(DEFAULT_SIM)(map=SMALL_MAP, num_agents=4)
+    :func:`~ctma.sims.protocol.default_sim_id`) on :data:`SMALL_MAP` with 4 agents, built once, on first use."""
+    return game_config_class(default_sim_id())(map=SMALL_MAP, num_agents=4)
 
 
 def __getattr__(name: str) -> Any:

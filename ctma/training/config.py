@@ -24,7 +24,7 @@ from pydantic import Field, model_validator
 
 from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
-from ctma.eval.metrics import GAME_REGION, PAPER_CROSSED_REGION, RegionDefault
+from ctma.eval.metrics import GAME_REGION, RegionDefault, default_region
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.sims.games import AnyGameConfig, default_game
@@ -61,7 +61,9 @@ class TrainConfig(StrictModel):
     learn: ReinforceConfig = Field(default_factory=ReinforceConfig, description="REINFORCE hyperparameters")
     runs: list[RunOverride] | None = Field(None, description="several runs of the same shape in one process")
     checkpoint_every: int = Field(500, ge=1, description="save a checkpoint every N episodes (and at the end)")
-    crossed_region: Zone = Field(PAPER_CROSSED_REGION, description="region of the crossed metric (map x >= 31)")
+    crossed_region: Zone = Field(
+        default_factory=default_region, description="region of the crossed metric (map x >= 31)"
+    )
     tensorboard: bool = Field(False, description="also write TensorBoard event files (needs ctma[tensorboard])")
     evaluation: EvalProtocolConfig | None = Field(
         None, description="the evaluation protocol; default: baseline without a zone, followers with one"

@@ -11,7 +11,7 @@ from ctma.config import ConfigError, format_validation_error
 from ctma.roles.leaders.base import LeaderMap
 from ctma.roles.world import SimSpec
 from ctma.sims.paths import Cell
-from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, Zone, as_game_config, game_config_class
+from ctma.sims.protocol import SIM_KEY, Zone, as_game_config, default_sim_id, game_config_class
 from ctma.sims.zones import ZONE_SIZE
 
 
@@ -34,9 +34,10 @@ def leader_sim(sim: Any, goal: Cell | None, crossed_region: Zone | None) -> tupl
         try:
             config = as_game_config(sim)
         except ValidationError as error:
-            model = game_config_class(str(dict(sim).get(SIM_KEY, DEFAULT_SIM)))
+            fields = dict(sim)
+            model = game_config_class(str(fields[SIM_KEY]) if SIM_KEY in fields else default_sim_id())
             raise ConfigError(f"a leader sim: {format_validation_error(error, model)}") from None
-        except ValueError as error:  # an unknown `sim`
+        except ValueError as error:  # an unknown `sim` (or none while no game is the default)
             raise ConfigError(f"a leader sim: {error}") from None
     else:
         raise ConfigError(f"a leader sim must be a SimSpec, a game config or a mapping, got {type(sim).__name__}")
