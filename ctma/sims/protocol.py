@@ -350,7 +350,9 @@ def set_default_game(sim_id: str) -> None:
 def _claim_default(sim_id: str, claimant: str) -> None:
     # Read without a registry lookup: a lookup imports the plugins, and this runs while one is being imported.
     held = registry._REGISTRY.get(DEFAULT_GAME_NAMESPACE, {}).get(DEFAULT_GAME_ID)
-    if held is not None and held.kwargs["sim_id"] != sim_id:
+    if held is not None and held.kwargs["sim_id"] == sim_id:
+        return  # the same game again (its plugin imported twice): the first claimant stays the one named
+    if held is not None:
         raise ValueError(
             f"two plugins declare the default game: {held.kwargs['sim_id']!r} ({held.description}) and "
             f"{sim_id!r} ({claimant}); keep one set_default_game (or register_game_config(..., default=True)), "
@@ -361,7 +363,6 @@ def _claim_default(sim_id: str, claimant: str) -> None:
         DEFAULT_GAME_ID,
         game_config_class,
         description=claimant,
-        override=True,
         sim_id=sim_id,
     )
 
