@@ -1,11 +1,12 @@
 """Summarise the differential's per-episode rows into the committed results file.
 
-Reads ``<runs>/<side>_s<seed>.jsonl`` (written by differential.py) and writes
+Reads ``<runs>/<side>_s<seed>.jsonl`` (written by differential.py, or for the side ``original_code`` by a
+driver of the original implementation's own code, see examples/fidelity/README.md) and writes
 ``docs/results/fidelity/differential.json``:
 
 * per side and seed: the crossed EMA (0.99 / 0.01, started at the first episode's value, as ctma's trainer
-  and the original's notebook log it) at the checkpoints, apples per agent over the last 100 episodes, the
-  episode of the first crossing;
+  and the original's notebook log it) and apples per agent over the 100 episodes up to each checkpoint,
+  apples per agent over the last 100 episodes, the episode of the first crossing;
 * per side, seed and diagnostic: its mean over each window of episodes (:data:`WINDOWS`);
 * per diagnostic, window and pair of sides: the difference of the means over seeds with its 95 % bootstrap
   interval (``scipy.stats.bootstrap``, the two sides' seeds resampled independently, seeded).
@@ -33,7 +34,15 @@ CHECKPOINTS = (200, 400, 600, 800, 1000)
 #: Windows of 0-based episodes [start, stop) over which each diagnostic is averaged.
 WINDOWS = ((0, 1), (1, 10), (10, 50), (50, 200), (200, 600), (600, 1000))
 #: The pairs of sides compared (first minus second).
-PAIRS = (("original", "ctma"), ("original", "ctma_plain_norm"), ("ctma_plain_norm", "ctma"))
+PAIRS = (
+    ("original", "ctma"),
+    ("original", "ctma_plain_norm"),
+    ("ctma_plain_norm", "ctma"),
+    ("original_code", "ctma"),
+    ("original_code", "ctma_plain_norm"),
+)
+#: Episodes over which apples per agent are averaged before each checkpoint.
+APPLES_SPAN = 100
 BOOTSTRAP_RESAMPLES = 10_000
 BOOTSTRAP_SEED = 2026
 DEFAULT_OUT = Path("docs/results/fidelity/differential.json")
@@ -64,6 +73,11 @@ def seed_summary(rows: list[dict[str, float]]) -> dict[str, Any]:
     return {
         "episodes": len(rows),
         "crossed_ema": {str(c): float(ema[c - 1]) for c in CHECKPOINTS if c <= len(rows)},
+        "apples_100": {
+            str(c): float(np.mean([r["apples_per_agent"] for r in rows[c - APPLES_SPAN : c]]))
+            for c in CHECKPOINTS
+            if APPLES_SPAN <= c <= len(rows)
+        },
         "apples_last_100": float(np.mean([r["apples_per_agent"] for r in rows[-100:]])),
         "first_crossing_episode": first,
         "windows": windows,
@@ -116,7 +130,8 @@ def summarize(runs: dict[str, dict[int, list[dict[str, float]]]]) -> dict[str, A
     common = min(len(rows) for seeds in runs.values() for rows in seeds.values())
     runs = {side: {seed: rows[:common] for seed, rows in seeds.items()} for side, seeds in runs.items()}
     sides = {side: {seed: seed_summary(rows) for seed, rows in sorted(seeds.items())} for side, seeds in runs.items()}
-    headline = [("crossed_ema", str(c)) for c in CHECKPOINTS] + [("apples_last_100",), ("first_crossing_episode",)]
+    headline = [("crossed_ema", str(c)) for c in CHECKPOINTS] + [("apples_100", str(c)) for c in CHECKPOINTS]
+    headline += [("apples_last_100",), ("first_crossing_episode",)]
     comparisons: dict[str, Any] = {}
     for a, b in PAIRS:
         if a not in sides or b not in sides:

@@ -42,8 +42,9 @@ def test_one_update_of_the_original_maths_is_ctmas_reference_loop_with_plain_nor
     steps, lr = 60, 1e-3
     original = OriginalMathsTrainer(5, steps=steps, lr=lr)
     row = original.train_episode()
-    reference = PaperLoopTrainer(5, {"stable_norm": False, "lr": lr}, env={"rules": "paper"}, steps=steps,
-                                 culture="pacifist")
+    reference = PaperLoopTrainer(
+        5, {"stable_norm": False, "lr": lr}, env={"rules": "paper"}, steps=steps, culture="pacifist"
+    )
     metrics = reference.train_episode()
     assert row["crossed"] == metrics["crossed"] and row["apples_per_agent"] == metrics["apples_per_agent"]
     assert row["grad_norm"] == pytest.approx(float(np.mean(metrics["grad_norm"])), rel=1e-4)
@@ -138,8 +139,66 @@ def test_sides_are_compared_on_the_episodes_every_seed_has_reached() -> None:
     def rows(n: int, crossed: float) -> list[dict[str, float]]:
         return [{"episode": float(i), "crossed": crossed, "apples_per_agent": crossed} for i in range(n)]
 
-    data = summarize({"ctma": {1: rows(300, 1.0), 2: rows(300, 1.0)},
-                      "ctma_plain_norm": {1: rows(250, 2.0), 2: rows(260, 2.0)}})
+    data = summarize(
+        {"ctma": {1: rows(300, 1.0), 2: rows(300, 1.0)}, "ctma_plain_norm": {1: rows(250, 2.0), 2: rows(260, 2.0)}}
+    )
     assert {s["episodes"] for side in data["sides"].values() for s in side.values()} == {250}
     assert data["comparisons"]["ctma_plain_norm - ctma"]["apples_last_100"]["difference"] == pytest.approx(1.0)
     assert "crossed_ema/200" in data["comparisons"]["ctma_plain_norm - ctma"]
+
+
+def _constant_rows(crossed: float, apples: float, n: int = 1000) -> list[dict[str, float]]:
+    return [{"episode": float(i), "crossed": crossed, "apples_per_agent": apples} for i in range(n)]
+
+
+def _runs(original: dict[int, tuple[float, float]]) -> dict[str, dict[int, list[dict[str, float]]]]:
+    """ctma and ctma_plain_norm at 5 seeds spread around 3 crossers / 17 apples, and the given original_code
+    seeds ({seed: (crossed, apples)})."""
+    spread = {100: (2.6, 16.5), 101: (3.4, 17.5), 102: (3.0, 17.0), 103: (2.8, 16.8), 104: (3.2, 17.2)}
+    return {
+        "ctma": {s: _constant_rows(c, a) for s, (c, a) in spread.items()},
+        "ctma_plain_norm": {s: _constant_rows(c + 0.1, a) for s, (c, a) in spread.items()},
+        "original_code": {s: _constant_rows(c, a) for s, (c, a) in original.items()},
+    }
+
+
+def test_the_original_code_side_is_compared_with_both_ctma_sides_in_crossed_and_apples() -> None:
+    from summarize import summarize
+
+    data = summarize(_runs({100: (5.0, 18.0), 101: (5.0, 18.0)}))
+    for other in ("ctma", "ctma_plain_norm"):
+        pair = data["comparisons"][f"original_code - {other}"]
+        for c in ("600", "800", "1000"):
+            assert pair[f"crossed_ema/{c}"]["n_a"] == 2 and pair[f"crossed_ema/{c}"]["n_b"] == 5
+            assert pair[f"apples_100/{c}"]["difference"] == pytest.approx(1.0)  # 18 against a mean of 17
+    assert data["comparisons"]["original_code - ctma"]["crossed_ema/1000"]["difference"] == pytest.approx(2.0)
+    assert data["sides"]["original_code"]["100"]["apples_100"]["600"] == pytest.approx(18.0)
+
+
+def test_the_original_code_verdict_says_plainly_when_it_has_too_few_seeds_or_none() -> None:
+    from report import original_code_verdicts
+    from summarize import summarize
+
+    none = summarize({k: v for k, v in _runs({}).items() if k != "original_code"})
+    assert original_code_verdicts(none) == [
+        "The original's own code: no seed has finished its episodes yet (0 of the 5 the criterion needs), so "
+        "there is no comparison with it yet."
+    ]
+    one = original_code_verdicts(summarize(_runs({100: (3.0, 17.0)})))
+    assert all("only 1 seed of the original's code" in v and "no verdict yet" in v for v in one)
+    two = original_code_verdicts(summarize(_runs({100: (3.1, 17.0), 101: (2.9, 17.1)})))
+    assert all("only 2 seeds" in v and "fewer than the 5 per side" in v and "holds at these seeds" in v for v in two)
+
+
+def test_the_original_code_verdict_applies_the_criterion_at_five_seeds() -> None:
+    from report import original_code_verdicts
+    from summarize import summarize
+
+    same = {100: (2.7, 16.6), 101: (3.3, 17.4), 102: (3.0, 17.0), 103: (2.9, 16.9), 104: (3.1, 17.1)}
+    held = original_code_verdicts(summarize(_runs(same)))
+    assert all("indistinguishable at 600, 800 and 1000 episodes, in crossed and in apples" in v for v in held)
+    higher = {s: (c + 1.5, a) for s, (c, a) in same.items()}  # 1.5 crossers more, apples the same
+    failed = original_code_verdicts(summarize(_runs(higher)))
+    assert all(
+        "not shown indistinguishable (fails: crossed at 600, crossed at 800, crossed at 1000)" in v for v in failed
+    )
