@@ -53,12 +53,22 @@ def default_region() -> Zone:
         return PLACEHOLDER_REGION
     cached = _DEFAULT_REGIONS.get(type(game))
     if cached is None:  # the class decides where its defaults' metric counts: read once per class
-        region = metric_region(success_metric(game))
-        cached = _DEFAULT_REGIONS[type(game)] = PLACEHOLDER_REGION if region is None else region
+        cached = _DEFAULT_REGIONS[type(game)] = own_region(game)
     return cached
 
 
 _DEFAULT_REGIONS: dict[type, Zone] = {}
+
+
+def own_region(game: Any) -> Zone:
+    """The region ``game``'s own success metric counts in (the one it declares without a run's region; the
+    Crossing's: the paper's), or :data:`PLACEHOLDER_REGION` for a metric counting inside no region.
+
+    Raises:
+        ValueError: For a game whose declared metric ctma cannot count (:func:`~ctma.sims.protocol.success_metric`).
+    """
+    region = metric_region(success_metric(game))
+    return PLACEHOLDER_REGION if region is None else region
 
 
 def __getattr__(name: str) -> Any:

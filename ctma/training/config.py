@@ -24,7 +24,7 @@ from pydantic import Field, model_validator
 
 from ctma.config import SafeName, StrictModel
 from ctma.cultures import CultureConfig
-from ctma.eval.metrics import GAME_REGION, RegionDefault, default_region
+from ctma.eval.metrics import GAME_REGION, RegionDefault, default_region, own_region
 from ctma.eval.protocol import EvalProtocolConfig
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.sims.games import AnyGameConfig, default_game
@@ -88,6 +88,11 @@ class TrainConfig(StrictModel):
         labels = [r.label for r in self.runs or [] if r.label is not None]
         if len(set(labels)) != len(labels):
             raise ValueError(f"run labels must be unique, got {labels}")
+        if "crossed_region" not in self.model_fields_set:
+            # Hold (and dump) the game's own region, not another game's: the run's config.yaml reads back with it
+            # named, so a resumed run counts the same metric and a small map does not refuse it. The Crossing's
+            # is the paper's, as always. (Set in __dict__: it stays unset, and assigning would validate again.)
+            self.__dict__["crossed_region"] = own_region(self.env)
         grid = getattr(self.env, "grid", None)  # a game without a grid map checks its own region
         # The default is the paper map's region: a config on another map that never names one (a map-loading
         # test, a culture study) is not refused for a metric it did not ask about; one it names must fit.
