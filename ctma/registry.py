@@ -1,8 +1,13 @@
-"""One small registry for every plugin kind: sims, cultures and roles.
+"""One small registry for every plugin kind: sims, cultures and roles, and what the commands serve.
 
 Entries are registered under a namespace (``"sim"``, ``"culture"``, ``"scout"``, ...) and an id such as
 ``"crossing-v0"``. An entry is any callable (a class or a factory function) plus default keyword arguments;
 :func:`make` calls it with the defaults updated by the caller's overrides.
+
+Four kinds hold what a game brings to the command line, each with its ``register_*`` function: training presets
+(``ctma presets``, ``ctma train preset:NAME``), shipped teams (``ctma evaluate pretrained:NAME``), demo pipelines
+(``ctma demo``) and reproductions (``ctma reproduce``). The commands look them up here, so a plugin's entries
+are served exactly like the built-in game's.
 
 Example:
     >>> from ctma import registry
@@ -12,9 +17,10 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, Protocol
 
 
 @dataclass(frozen=True)
@@ -101,6 +107,188 @@ def namespaces() -> list[str]:
     """The namespaces that hold at least one entry."""
     _ensure_builtins()
     return sorted(ns for ns, table in _REGISTRY.items() if table)
+
+
+def entries(namespace: str) -> list[Spec]:
+    """The entries of ``namespace`` in the order they were registered (a game's own order, e.g. its paper's)."""
+    _ensure_builtins()
+    return list(_REGISTRY.get(namespace, {}).values())
+
+
+# ------------------------------------------------------------- what the commands serve (presets, teams, ...)
+
+PRESET = "preset"
+"""Training presets: each entry returns the mapping of a ``ctma train`` config (what its YAML file holds)."""
+TEAM = "team"
+"""Shipped teams: each entry returns the team directory (``team.json`` and its networks), ``pretrained:NAME``."""
+DEMO = "demo"
+"""Demo pipelines: each entry returns a :class:`Demo`, what ``ctma demo`` runs."""
+REPRODUCTION = "reproduction"
+"""Reproductions: each entry is a :class:`Reproduce` callable, the grid ``ctma reproduce`` trains."""
+
+
+@dataclass(frozen=True)
+class Demo:
+    """A demo pipeline: its config file, the game it plays and the shipped teams shown after it.
+
+    Attributes:
+        config: The pipeline config file (YAML) ``ctma demo`` runs.
+        game: The ``vec_sim_id`` of the game it plays: ``ctma demo`` without a name runs the default game's.
+        showcase: Shipped team names (:data:`TEAM` ids) evaluated beside the pipeline's team, the first one drawn.
+    """
+
+    config: Path
+    game: str
+    showcase: tuple[str, ...] = ()
+
+
+class Reproduce(Protocol):
+    """A reproduction's grid: trains presets x seeds into ``out`` and returns the report's path.
+
+    ``ctma reproduce`` calls it with its options as keywords (``presets``, ``seeds``, ``overrides``,
+    ``episodes``, ``checkpoint_every``, ``until``, ``eval_episodes``, ``backend``, ``jobs``, ``address``,
+    ``device``, ``gpus_per_task``, ``report_only``, ``progress``); it checks its own names (experiments,
+    presets) and raises a one-line ``ConfigError`` for an unknown one, before anything is written.
+    """
+
+    def __call__(self, out: str | Path, experiments: Sequence[str] | None = None, **options: Any) -> Path: ...
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """A reproduction: the grid ``ctma reproduce`` trains, the game it plays and its named experiments.
+
+    Attributes:
+        run: Trains the grid and writes its report (:class:`Reproduce`).
+        game: The ``vec_sim_id`` of the game: ``ctma reproduce`` without ``--of`` runs the default game's.
+        experiments: The names ``--experiments`` takes (each a named set of presets).
+    """
+
+    run: Reproduce
+    game: str
+    experiments: tuple[str, ...] = ()
+
+
+def register_preset(
+    id: str, data: Callable[[], Mapping[str, Any]], *, description: str = "", override: bool = False
+) -> Spec:
+    """Register a training preset: ``ctma train preset:ID`` trains the config ``data()`` returns.
+
+    Args:
+        id: The preset's name.
+        data: Returns the config's mapping (a ``ctma train`` YAML file's content), called on each use.
+        description: The line ``ctma presets`` prints after the name.
+        override: Replace a preset of the same name.
+    """
+    return register(PRESET, id, data, description=description, override=override)
+
+
+def register_team(id: str, folder: Callable[[], Any], *, description: str = "", override: bool = False) -> Spec:
+    """Register a shipped team: ``ctma evaluate pretrained:ID`` evaluates the team directory ``folder()`` returns.
+
+    Args:
+        id: The team's name.
+        folder: Returns the team directory (``team.json`` and the tensor files it names): a path, or package
+            data such as ``importlib.resources.files("my_game") / "teams" / "mine"``.
+        description: One line for listings.
+        override: Replace a team of the same name.
+    """
+    return register(TEAM, id, folder, description=description, override=override)
+
+
+def register_demo(
+    id: str,
+    config: Callable[[], Any],
+    *,
+    game: str,
+    showcase: Sequence[str] = (),
+    description: str = "",
+    override: bool = False,
+) -> Spec:
+    """Register a demo pipeline: ``ctma demo ID`` (or ``ctma demo`` for the default game's) runs it.
+
+    Args:
+        id: The demo's name.
+        config: Returns the pipeline config file: a path, or package data (``importlib.resources``).
+        game: The ``vec_sim_id`` of the game it plays.
+        showcase: Shipped teams (:func:`register_team` ids) evaluated beside the pipeline's team afterwards.
+        description: One line for listings.
+        override: Replace a demo of the same name.
+    """
+    names = tuple(showcase)
+
+    def demo() -> Demo:
+        return Demo(config=Path(str(config())), game=game, showcase=names)
+
+    return register(DEMO, id, demo, description=description, override=override)
+
+
+def register_reproduction(
+    id: str,
+    run: Reproduce,
+    *,
+    game: str,
+    experiments: Sequence[str] = (),
+    description: str = "",
+    override: bool = False,
+) -> Spec:
+    """Register a reproduction: ``ctma reproduce --of ID`` (or ``ctma reproduce`` for the default game's) runs it.
+
+    Args:
+        id: The reproduction's name.
+        run: Trains the grid and writes its report (see :class:`Reproduce`).
+        game: The ``vec_sim_id`` of the game it trains.
+        experiments: The names its ``--experiments`` takes.
+        description: One line for listings.
+        override: Replace a reproduction of the same name.
+    """
+    record = Reproduction(run=run, game=game, experiments=tuple(experiments))
+    return register(REPRODUCTION, id, lambda: record, description=description, override=override)
+
+
+KIND_NAMES = {PRESET: "preset", TEAM: "shipped team", DEMO: "demo", REPRODUCTION: "reproduction"}
+"""How errors name each kind's entries."""
+
+
+def lookup(namespace: str, id: str, *, prefix: str = "") -> Spec:
+    """The entry ``id`` of one of the kinds above, or a one-line error listing the registered ones.
+
+    Args:
+        namespace: :data:`PRESET`, :data:`TEAM`, :data:`DEMO` or :data:`REPRODUCTION`.
+        id: The name asked for.
+        prefix: How the command line writes a name (``"pretrained:"`` for teams), used in the message.
+
+    Raises:
+        ConfigError: ``unknown <kind> '<prefix><id>'; registered <kind>s: ...`` (in registration order).
+    """
+    from ctma.config import ConfigError
+
+    table = {spec.id: spec for spec in entries(namespace)}
+    if id not in table:
+        kind = KIND_NAMES.get(namespace, namespace)
+        known = ", ".join(prefix + name for name in table) or "none"
+        raise ConfigError(f"unknown {kind} {prefix + id!r}; registered {kind}s: {known}")
+    return table[id]
+
+
+def for_game(namespace: str, game: str) -> Spec:
+    """The one :data:`DEMO` or :data:`REPRODUCTION` entry registered for the game ``game`` (a ``vec_sim_id``).
+
+    Raises:
+        ConfigError: If no entry, or several, are for that game (naming the registered ones and how to choose).
+    """
+    from ctma.config import ConfigError
+
+    every = entries(namespace)
+    mine = [spec for spec in every if spec.entry_point().game == game]
+    if len(mine) != 1:
+        kind = KIND_NAMES.get(namespace, namespace)
+        known = ", ".join(f"{spec.id} ({spec.entry_point().game})" for spec in every) or "none"
+        found = "no" if not mine else f"{len(mine)}"
+        raise ConfigError(
+            f"{found} {kind}s registered for the default game {game!r}: name one (registered {kind}s: {known})"
+        )
+    return mine[0]
 
 
 PLUGIN_GROUP = "ctma.plugins"

@@ -69,9 +69,6 @@ GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sim
 _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
 KNOWN_GAME_IMPORTS: dict[str, str] = {
-    "ctma.commands.presets": _INVERT,
-    "ctma.commands.reproduce": _INVERT,
-    "ctma.commands.train": _INVERT,
 }
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 

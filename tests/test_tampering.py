@@ -35,7 +35,7 @@ TINY_TRAIN = {
     "zones": {"kind": "static", "name": "s1"},
     "learn": {"t0": 2.0},
 }
-PRETRAINED = Path(__file__).resolve().parents[1] / "ctma" / "pretrained"
+PRETRAINED = Path(__file__).resolve().parents[1] / "ctma" / "games" / "crossing" / "pretrained"
 
 
 def tree(path: Path) -> dict[str, bytes]:

@@ -15,6 +15,7 @@ import pytest
 import yaml
 from test_pipeline import TINY  # the tiny-budget overrides of the demo config
 
+from ctma import registry
 from ctma.cli import main
 from ctma.commands.demo import demo_config_path
 from ctma.config import load_config
@@ -101,7 +102,7 @@ def test_the_shipped_baseline_reproduces_the_committed_grid_row(tmp_path: Path) 
 def test_docs_teams_table_names_each_shipped_tensor_files_digest(name: str) -> None:
     """docs/teams.md's table of shipped teams states the SHA-256 of every tensor file the team's team.json records
     (and the files have those digests)."""
-    folder = resources.files("ctma") / "pretrained" / name
+    folder = resources.files("ctma.games.crossing") / "pretrained" / name
     spec = json.loads((folder / "team.json").read_text())
     handoff = spec.get("handoff") or {}
     networks = [spec["networks"]] + [handoff[key] for key in ("networks", "after_networks") if handoff.get(key)]
@@ -113,7 +114,7 @@ def test_docs_teams_table_names_each_shipped_tensor_files_digest(name: str) -> N
 
 
 def test_the_shipped_team_is_package_data_with_its_provenance() -> None:
-    folder = resources.files("ctma") / "pretrained" / "baseline"
+    folder = resources.files("ctma.games.crossing") / "pretrained" / "baseline"
     spec = json.loads((folder / "team.json").read_text())
     tensors = (folder / spec["networks"]["file"]).read_bytes()
     assert hashlib.sha256(tensors).hexdigest() == spec["networks"]["sha256"]
@@ -125,12 +126,13 @@ def test_the_shipped_team_is_package_data_with_its_provenance() -> None:
     assert spec["leader"] is None and spec["temperature"] == 1.0
     assert spec["evaluation"]["seed_rule"] == "train-checkpoint" and spec["evaluation"]["checkpoint"] == 3000
     package_data = (ROOT / "pyproject.toml").read_text().split("[tool.setuptools.package-data]")[1].split("\n[")[0]
-    assert any(line.startswith("ctma = [") and '"pretrained/**/*"' in line for line in package_data.splitlines())
+    assert any(line.startswith('"ctma.games.crossing" = [') and '"pretrained/**/*"' in line
+               for line in package_data.splitlines())
 
 
 def test_a_changed_tensor_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    shipped = Path(str(resources.files("ctma") / "pretrained" / "baseline"))
+    shipped = Path(str(resources.files("ctma.games.crossing") / "pretrained" / "baseline"))
     copy = tmp_path / "root" / "baseline"
     shutil.copytree(shipped, copy)
     data = bytearray((copy / "networks.safetensors").read_bytes())
@@ -140,7 +142,10 @@ def test_a_changed_tensor_file_is_refused(tmp_path: Path, capsys: pytest.Capture
     assert main(["evaluate", str(copy), "--json", str(out), "--no-progress"]) == 2
     line = one_error_line(capsys)
     assert "networks.safetensors does not match the SHA-256 in team.json" in line
-    monkeypatch.setattr("ctma.teams.loading.pretrained_root", lambda: tmp_path / "root")
+    # pretrained:baseline registered as the changed copy (for this test only: the registry is restored after).
+    assert "baseline" in registry.ids(registry.TEAM)  # the built-ins load before the copy replaces one
+    monkeypatch.setattr(registry, "_REGISTRY", {**registry._REGISTRY, registry.TEAM: {**registry._REGISTRY["team"]}})
+    registry.register_team("baseline", lambda: copy, override=True)
     assert main(["evaluate", "pretrained:baseline", "--json", str(out), "--no-progress"]) == 2
     assert one_error_line(capsys).startswith("ctma evaluate: error: team pretrained:baseline: networks.safetensors")
     assert not out.exists()
@@ -160,7 +165,7 @@ def test_the_shipped_moonshot_team_at_a_small_budget_is_led_by_its_own_leader(tm
     assert "the team's leader" in result["protocol"]["description"] and result["protocol"]["game"]["map"] == "food_d37"
     assert result["crossed_ci"] is not None and result["crossed_mean"] > 5  # a trained, led team crosses
     assert evaluate_json(tmp_path, "pretrained:moonshot", "--episodes", "3", name="again.json") == result
-    spec = json.loads((resources.files("ctma") / "pretrained" / "moonshot" / "team.json").read_text())
+    spec = json.loads((resources.files("ctma.games.crossing") / "pretrained" / "moonshot" / "team.json").read_text())
     assert spec["provenance"]["source"] == "pipeline"
     # A keepers' late call: every agent eats with the eaters' network until step 150, then those not yet in the
     # zone and not keeping the home pile follow it as the best harvester member's clones until they eat in it, the
@@ -315,7 +320,7 @@ def test_a_shipped_team_json_reads_back_to_its_own_bytes_and_names_its_follower_
     from ctma.teams import load_team
     from ctma.teams.spec import follower_record, team_json_text
 
-    text = (resources.files("ctma") / "pretrained" / name / "team.json").read_text()
+    text = (resources.files("ctma.games.crossing") / "pretrained" / name / "team.json").read_text()
     team = load_team(f"pretrained:{name}")
     assert "follower" not in json.loads(text) and team.spec.follower is None
     assert follower_record(team.spec).id == follower

@@ -1,4 +1,8 @@
-"""``ctma presets [--write DIR]``: list the paper's training presets, or write them as YAML files."""
+"""``ctma presets [--write DIR]``: list the registered training presets, or write them as YAML files.
+
+The presets are the ones games and plugins register (:func:`ctma.registry.register_preset`): the Crossing's
+are the paper's (:mod:`ctma.games.crossing.paper.presets`), in the paper's order.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import argparse
 from pathlib import Path
 
 NAME = "presets"
-HELP = "list the paper's training presets (use them as `ctma train preset:NAME`), or write them as YAML"
+HELP = "list the training presets games and plugins register (the paper's; train one with `ctma train preset:NAME`)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,11 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from ctma.experiments.paper import PRESETS
+    from ctma import registry
     from ctma.io.files import atomic_write_text
 
-    for name, data in PRESETS.items():
+    for spec in registry.entries(registry.PRESET):
         if args.write:
-            atomic_write_text(Path(args.write) / f"{name}.yaml", yaml.safe_dump(data, sort_keys=False))
-        print(f"{name}: {data['steps']} steps, culture {data['culture']['id']}, zones {data['zones']}")
+            data = dict(spec.make())
+            atomic_write_text(Path(args.write) / f"{spec.id}.yaml", yaml.safe_dump(data, sort_keys=False))
+        print(f"{spec.id}: {spec.description}" if spec.description else spec.id)
     return 0

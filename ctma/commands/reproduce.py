@@ -1,4 +1,8 @@
-"""``ctma reproduce [--experiments ...] [--presets NAME ...] [--seeds N] [--backend local|ray] [--out DIR]``."""
+"""``ctma reproduce [--of NAME] [--experiments ...] [--presets NAME ...] [--seeds N] [--backend local|ray]``.
+
+The grid is a registered reproduction (:func:`ctma.registry.register_reproduction`): by default the default
+game's (the Crossing's is the paper's, :mod:`ctma.games.crossing.paper.reproduce`), or a plugin's ``--of NAME``.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +13,11 @@ HELP = "train the paper's grids over seeds, evaluate every checkpoint, and print
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--experiments", nargs="+", choices=["baseline", "static", "trajectory"],
-                        help="the paper's experiments (default: all three unless --presets is given)")
+    parser.add_argument("--of", dest="reproduction", metavar="NAME",
+                        help="the registered reproduction to run (default: the default game's, the paper's)")
+    parser.add_argument("--experiments", nargs="+", metavar="NAME",
+                        help="the reproduction's experiments, e.g. the paper's baseline, static, trajectory "
+                        "(default: all unless --presets is given)")
     parser.add_argument("--presets", nargs="+", metavar="NAME", help="presets to train (see `ctma presets`)")
     parser.add_argument("--seeds", type=int, default=1, metavar="N",
                         help="train every preset with N seeds: --seed, --seed + 1, ... (default 1)")
@@ -46,17 +53,34 @@ def resume_hint(args: argparse.Namespace) -> tuple[str | None, str]:
     return where, command_line(args)
 
 
+def reproduction(name: str | None):  # noqa: ANN201 - a ctma.registry.Reproduction
+    """The registered reproduction ``name``, or the default game's.
+
+    Raises:
+        ConfigError: For an unknown name (listing the registered ones), or a default game with none or several.
+    """
+    from ctma import registry
+    from ctma.sims.protocol import default_sim_id
+
+    if name is not None:
+        return registry.lookup(registry.REPRODUCTION, name).make()
+    return registry.for_game(registry.REPRODUCTION, default_sim_id()).make()
+
+
 def run(args: argparse.Namespace) -> int:
     from ctma.config import ConfigError
-    from ctma.experiments.reproduce import reproduce
 
+    chosen = reproduction(args.reproduction)
+    unknown = [name for name in args.experiments or [] if name not in chosen.experiments]
+    if unknown:
+        raise ConfigError(f"unknown experiments {unknown}; allowed: {', '.join(chosen.experiments) or 'none'}")
     if args.seeds < 1:
         raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
     if args.seed < 0:
         raise ConfigError(f"--seed must be >= 0, got {args.seed}")
     if args.address and args.backend != "ray":
         raise ConfigError("--address is for --backend ray")
-    report = reproduce(
+    report = chosen.run(
         args.out, args.experiments, presets=args.presets,
         seeds=list(range(args.seed, args.seed + args.seeds)), overrides=args.overrides,
         episodes=args.episodes, checkpoint_every=args.checkpoint_every, until=args.until,

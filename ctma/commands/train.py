@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 NAME = "train"
+PRESET_PREFIX = "preset:"
+"""A CONFIG naming a registered preset (:func:`ctma.registry.register_preset`), e.g. ``preset:baseline_t1.0_300``."""
 HELP = "train a team (a YAML config or preset:NAME) into a run directory, or resume one"
 
 
@@ -29,12 +31,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def load_train_config(source: str, overrides: list[str]):  # noqa: ANN201 - TrainConfig, imported lazily
     """A TrainConfig from a YAML path or ``preset:NAME``, with ``key=value`` overrides."""
+    from ctma import registry
     from ctma.config import load_config
-    from ctma.experiments.paper import preset_dict
     from ctma.training.config import TrainConfig
 
-    if source.startswith("preset:"):
-        config = load_config(TrainConfig, preset_dict(source.split(":", 1)[1]), overrides)
+    if source.startswith(PRESET_PREFIX):
+        preset = registry.lookup(registry.PRESET, source.removeprefix(PRESET_PREFIX))
+        config = load_config(TrainConfig, dict(preset.make()), overrides)
     else:
         config = load_config(TrainConfig, source, overrides)
     check_bounds(config)

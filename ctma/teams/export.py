@@ -24,8 +24,11 @@ NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 
 
 def package_pretrained_dir() -> Path:
-    """``ctma/pretrained`` in the source tree (where shipped teams are exported to)."""
-    return Path(__file__).resolve().parents[1] / "pretrained"
+    """The folder the registered shipped teams lie in (the Crossing's ``ctma/games/crossing/pretrained`` in the
+    source tree), where shipped teams are exported to by default (:func:`ctma.teams.loading.pretrained_root`)."""
+    from ctma.teams.loading import pretrained_root
+
+    return pretrained_root()
 
 
 def check_name(name: str) -> str:
@@ -58,7 +61,8 @@ def export_team(
         name: The team's name (its folder, and ``pretrained:NAME`` once shipped).
         run: Which run of the config (needed when it has several).
         checkpoint: The checkpoint's episode count (default: the latest).
-        out: The folder the team directory goes into (default: the package's ``ctma/pretrained``).
+        out: The folder the team directory goes into (default: the shipped teams' folder,
+            :func:`package_pretrained_dir`).
 
     Returns:
         The team directory written.

@@ -2,12 +2,12 @@
 
 :func:`load_team` turns one into a :class:`~ctma.teams.teams.Team`; :func:`team_from_train_run` builds the
 :class:`~ctma.teams.spec.TeamSpec` of one run's checkpoint (what :mod:`ctma.teams.export` writes out).
-Shipped teams are package data under ``ctma/pretrained/NAME/``, read through :mod:`importlib.resources`.
+Shipped teams are the team directories games and plugins register (:func:`ctma.registry.register_team`; the
+Crossing's are package data of :mod:`ctma.games.crossing`), read through :mod:`importlib.resources`.
 """
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -40,18 +40,43 @@ if TYPE_CHECKING:
 PRETRAINED_PREFIX = "pretrained:"
 
 
-def pretrained_root() -> Any:
-    """The folder of the shipped teams (package data ``ctma/pretrained``), an ``importlib.resources``
-    traversable."""
-    return resources.files("ctma") / "pretrained"
+def team_folder(name: str) -> Any:
+    """The team directory registered as the shipped team ``name`` (:func:`ctma.registry.register_team`): a path
+    or an ``importlib.resources`` traversable.
+
+    Raises:
+        ConfigError: For a name no game or plugin registered, listing the registered ones.
+    """
+    from ctma import registry
+
+    names = shipped_team_names()
+    if name not in names:
+        shipped = ", ".join(f"{PRETRAINED_PREFIX}{n}" for n in names) or "none"
+        raise ConfigError(f"no shipped team {PRETRAINED_PREFIX}{name}; shipped teams: {shipped}")
+    return registry.spec(registry.TEAM, name).make()
+
+
+def pretrained_root() -> Path:
+    """The folder the registered shipped teams lie in, when they share one (the Crossing's package data
+    ``ctma/games/crossing/pretrained``): where ``scripts/export_team.py`` writes a new team by default.
+
+    Raises:
+        ConfigError: If no team is registered, or the registered teams lie in different folders.
+    """
+    import os
+
+    folders = {os.path.dirname(str(team_folder(name))) for name in shipped_team_names()}
+    if len(folders) != 1:
+        found = ", ".join(sorted(folders)) or "none"
+        raise ConfigError(f"the shipped teams lie in no single folder (folders: {found}): name the folder")
+    return Path(folders.pop())
 
 
 def shipped_team_names() -> list[str]:
-    """The names of the shipped teams (``pretrained:NAME``), sorted."""
-    root = pretrained_root()
-    if not root.is_dir():
-        return []
-    return sorted(item.name for item in root.iterdir() if item.is_dir() and (item / SPEC_FILE).is_file())
+    """The names of the shipped teams (``pretrained:NAME``) games and plugins registered, sorted."""
+    from ctma import registry
+
+    return registry.ids(registry.TEAM)
 
 
 def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
@@ -60,12 +85,8 @@ def load_pretrained(name: str, device: Any = "cpu") -> NetworkTeam:
     Raises:
         ConfigError: For a name that is not shipped (listing the shipped ones) or a changed tensor file.
     """
-    names = shipped_team_names()
-    if name not in names:
-        shipped = ", ".join(f"{PRETRAINED_PREFIX}{n}" for n in names) or "none"
-        raise ConfigError(f"no shipped team {PRETRAINED_PREFIX}{name}; shipped teams: {shipped}")
     source = f"{PRETRAINED_PREFIX}{name}"
-    return _read_network_team(pretrained_root() / name, source, "pretrained", device)
+    return _read_network_team(team_folder(name), source, "pretrained", device)
 
 
 def _read_network_team(path: Any, source: str, kind: Any, device: Any) -> NetworkTeam:
@@ -409,6 +430,7 @@ __all__ = [
     "pipeline_team",
     "pretrained_root",
     "shipped_team_names",
+    "team_folder",
     "team_from_follower",
     "team_from_pipeline_run",
     "team_from_train_run",

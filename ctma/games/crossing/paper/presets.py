@@ -16,10 +16,12 @@ with the paper's protocol at the checkpoint's training temperature.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ctma.config import ConfigError, build
-from ctma.training.config import TrainConfig
+
+if TYPE_CHECKING:
+    from ctma.training.config import TrainConfig
 
 BASELINE_GRID: dict[float, tuple[int, ...]] = {
     1.0: (300, 600),
@@ -32,6 +34,8 @@ BASELINE_GRID: dict[float, tuple[int, ...]] = {
 FOLLOWER_T0 = (1.5, 2.0)
 STATIC_ZONES = ("s1", "s2", "s3")
 TRAJECTORY_STEPS = {"T7": 600, "T8": 500}
+EXPERIMENTS = ("baseline", "static", "trajectory")
+"""The paper's experiments (Tables 3, 4 and 5), each a set of presets (``ctma reproduce --experiments``)."""
 
 _COMMON: dict[str, Any] = {
     "episodes": 3000,
@@ -96,9 +100,17 @@ def preset(name: str, **overrides: Any) -> TrainConfig:
     Raises:
         ConfigError: For an unknown name (the message lists the presets).
     """
+    from ctma.training.config import TrainConfig  # imported on use: the plugin registers the presets lightly
+
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; presets: {', '.join(PRESETS)}")
     return build(TrainConfig, PRESETS[name], **overrides)
+
+
+def describe(name: str) -> str:
+    """The line ``ctma presets`` prints after a preset's name: its steps, culture and zones."""
+    data = PRESETS[name]
+    return f"{data['steps']} steps, culture {data['culture']['id']}, zones {data['zones']}"
 
 
 def preset_dict(name: str) -> dict[str, Any]:

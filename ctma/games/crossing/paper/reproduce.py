@@ -24,11 +24,16 @@ from pathlib import Path
 from typing import Any
 
 from ctma.config import ConfigError, build
-from ctma.games.crossing.paper.presets import BASELINE_GRID, FOLLOWER_T0, PRESETS, STATIC_ZONES, TRAJECTORY_STEPS
+from ctma.games.crossing.paper.presets import (
+    BASELINE_GRID,
+    EXPERIMENTS,
+    FOLLOWER_T0,
+    PRESETS,
+    STATIC_ZONES,
+    TRAJECTORY_STEPS,
+)
 from ctma.io.files import atomic_write_text
 from ctma.training.config import TrainConfig
-
-EXPERIMENTS = ("baseline", "static", "trajectory")
 
 
 def groups(experiments: Sequence[str] = EXPERIMENTS) -> dict[str, TrainConfig]:
