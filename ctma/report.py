@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -10,19 +11,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctma.eval.metrics import game_metric, plus_minus
-from ctma.eval.protocol import CROSSED_INFO, SuccessInfo, default_success
+from ctma.eval.protocol import SuccessInfo, default_success
 from ctma.sims.protocol import takes_region
 
 if TYPE_CHECKING:
     from ctma.pipeline.config import PipelineConfig
     from ctma.pipeline.results import LeadersResult, ScoutResult, StrategistResult
+    from ctma.roles.strategist.objective import Objective
 
 
 def results_table(
     rows: dict[str, dict[str, Any]],
     highlight: str | None = None,
     num_agents: int = 10,
-    success: SuccessInfo = CROSSED_INFO,
+    success: SuccessInfo | None = None,
 ) -> str:
     """A markdown table of evaluation rows (the success metric and apples per agent with 95% CIs).
 
@@ -31,8 +33,10 @@ def results_table(
         highlight: The label of the row shown in bold.
         num_agents: The team's size, printed in a latched metric's header (10: the Crossing's team, which
             the demo's and the paper's tables show; the pipeline's report passes its game's).
-        success: The game's success metric, named in the headers (default the Crossing's, agents crossed).
+        success: The game's success metric, named in the headers (default the default game's,
+            :func:`~ctma.eval.protocol.default_success`).
     """
+    success = success or default_success()
     lines = [
         f"| Team | {success.header(num_agents)} | Apples per agent | Steps to first {first_words(success)} "
         "| Episodes |",
@@ -49,9 +53,19 @@ def results_table(
     return "\n".join(lines)
 
 
+def success_gerund(success: SuccessInfo) -> str | None:
+    """The act the game's success metric counts, worded from its declared label: the label's last word, a past
+    participle in ``-ed``, made a gerund (the Crossing's ``agents crossed``: ``crossing``); ``None`` when the
+    label does not end so (``evaders caught``)."""
+    words = success.label.split()
+    last = words[-1] if words else ""
+    return f"{last[:-2]}ing" if len(last) > 3 and last.endswith("ed") and last.isalpha() else None
+
+
 def first_words(success: SuccessInfo) -> str:
-    """What the first-step column counts the steps to: the Crossing's ``crossing``, else the metric's key."""
-    return "crossing" if success.name == CROSSED_INFO.name else f"`{success.name}`"
+    """What the first-step column counts the steps to, worded from the metric's label (:func:`success_gerund`:
+    the Crossing's ``crossing``), else the metric's key."""
+    return success_gerund(success) or f"`{success.name}`"
 
 
 def success_words(config: PipelineConfig) -> tuple[SuccessInfo, str]:
@@ -195,6 +209,10 @@ class PipelineReport:
         strategist: Step 4's result.
         curves: The learning-curve picture (shown when given).
         gif: The picture of the team playing (shown when given).
+        objective: The score the strategist optimises (:mod:`ctma.roles.strategist.objective`): the report
+            judges the team and the learned leaders on it (none: not judged).
+        master_policy_pick: A strategist that chooses otherwise (rehearsing): the pair its master policy alone
+            picks on the actual game.
     """
 
     config: PipelineConfig
@@ -205,6 +223,8 @@ class PipelineReport:
     strategist: StrategistResult
     curves: Path | None = None
     gif: Path | None = None
+    objective: Objective | None = None
+    master_policy_pick: str | None = None
 
 
 def strategist_name(config: PipelineConfig) -> str:
@@ -245,7 +265,7 @@ def pipeline_report(data: PipelineReport) -> str:
     """The markdown report of a pipeline run: its numbers, sizes and role names are the config's and the
     steps' own (the game's success metric and team size, the problem's window, the strategist's name, each
     learner's method and unit), so a game that is not the Crossing gets a report in its own terms."""
-    config, scout, leaders, strategist = data.config, data.scout, data.leaders, data.strategist
+    config, scout, leaders = data.config, data.scout, data.leaders
     curves, gif = data.curves, data.gif
     goal = list(scout.goal) if scout.goal is not None else None
     num_agents = int(config.game.num_agents)
@@ -286,28 +306,12 @@ def pipeline_report(data: PipelineReport) -> str:
                     f"{t.initial_score:.2f} (initial population) → {t.final_score:.2f}."
                 )
         lines.append("")
-    choice = strategist.choice
-    lines += ["## Step 4: the strategist", ""]
-    if strategist.trained:
-        held_out = (
-            f"On held-out variants its choice reaches {_ratio(strategist.held_out_ratio)} of the best "
-            "per-variant choice "
-            if strategist.held_out_ratio is not None
-            else "It was not scored on held-out variants "
-        )
-        lines.append(
-            f"On the actual game {strategist_name(config)} picks leader `{choice.leader}` with followers "
-            f"`{choice.follower}`. {held_out}(details: `steps/4_strategist/strategist.md`)."
-        )
-    else:
-        lines.append(
-            f"On the actual game the strategist `{config.strategist.label}` picks leader `{choice.leader}` "
-            f"with followers `{choice.follower}` (it does not learn)."
-        )
-    lines.append("")
+    lines += strategist_section(data, success)
+    if data.objective is not None:
+        lines += judged_section(data, success)
     if curves is not None:
         lines += ["## Learning curves", "", f"![learning curves]({curves.name})", ""]
-    playing = "## The team crossing" if success.name == CROSSED_INFO.name else "## The team playing"
+    playing = f"## The team {success_gerund(success) or 'playing'}"
     if gif is not None:
         lines += [playing, "", f"![team]({gif.name})", ""]
     elif config.evaluation.gif:
@@ -321,3 +325,164 @@ def pipeline_report(data: PipelineReport) -> str:
 
 def _ratio(value: Any) -> str:
     return "—" if value is None else f"{100 * float(value):.1f}%"
+
+
+# ---------------------------------------------------------------------- step 4 and the judgement
+
+
+def held_out_words(config: PipelineConfig) -> str:
+    """How the held-out variants were chosen, from the strategist's ``train.held_out``: ``N held-out variants
+    drawn from the variant generator with seed S (none of them the actual game's map)``, or ``held-out
+    variants``."""
+    held_out = (config.strategist.train or {}).get("held_out")
+    if isinstance(held_out, dict) and "draw" in held_out and "seed" in held_out:
+        return (
+            f"{held_out['draw']} held-out variants drawn from the variant generator with seed {held_out['seed']} "
+            "(a seed used nowhere else; none of them the actual game's map)"
+        )
+    if isinstance(held_out, list):
+        return f"the held-out variants {', '.join(map(str, held_out))}"
+    return "held-out variants"
+
+
+def strategist_section(data: PipelineReport, success: SuccessInfo) -> list[str]:
+    """Step 4's lines: the pick on the actual game (and the master policy's alone, for a strategist that chooses
+    otherwise) and the held-out shares of the best per-variant choice."""
+    config, strategist = data.config, data.strategist
+    choice = strategist.choice
+    lines = ["## Step 4: the strategist", ""]
+    if not strategist.trained:
+        lines += [
+            f"On the actual game the strategist `{config.strategist.label}` picks leader `{choice.leader}` "
+            f"with followers `{choice.follower}` (it does not learn).",
+            "",
+        ]
+        return lines
+    alone = (
+        f"; its master policy alone would pick `{data.master_policy_pick}`"
+        if data.master_policy_pick is not None
+        else ""
+    )
+    lines.append(
+        f"On the actual game {strategist_name(config)} picks leader `{choice.leader}` with followers "
+        f"`{choice.follower}`{alone}."
+    )
+    if strategist.held_out_ratio is None:
+        lines.append("It was not scored on held-out variants (details: `steps/4_strategist/strategist.md`).")
+    else:
+        mine = f"its choices reach {_ratio(strategist.held_out_ratio)} of the best per-variant choice"
+        if strategist.master_policy_ratio is not None:
+            mine += f", its master policy's alone {_ratio(strategist.master_policy_ratio)}"
+        measured = (
+            f" (measured on {data.objective.describe(_labels(success))}"
+            f"{', its first criterion' if data.objective.lexicographic else ''})"
+            if data.objective is not None
+            else ""
+        )
+        lines.append(
+            f"On {held_out_words(config)}, every candidate pair played on each variant's own episodes, {mine}"
+            f"{measured} (details: `steps/4_strategist/strategist.md`)."
+        )
+    return [*lines, ""]
+
+
+def _labels(success: SuccessInfo) -> dict[str, str]:
+    return {success.name: success.label, "apples_per_agent": "apples per agent", "speed": "speed"}
+
+
+def _row_values(row: dict[str, Any], success: SuccessInfo) -> dict[str, float]:
+    """An evaluation row's means by metric name (what an objective compares)."""
+    values = {success.name: float(row["crossed_mean"]), "apples_per_agent": float(row["apples_per_agent_mean"])}
+    if row.get("speed_mean") is not None:
+        values["speed"] = float(row["speed_mean"])
+    return values
+
+
+def _pair_rows(rows: dict[str, dict[str, Any]], team: str) -> dict[str, tuple[str, dict[str, Any]]]:
+    """The evaluation rows of candidate pairs by pair name (``leader+follower``), with their labels."""
+    pairs: dict[str, tuple[str, dict[str, Any]]] = {}
+    for label, row in rows.items():
+        if label.startswith("fixed: "):
+            pairs[label.removeprefix("fixed: ")] = (label, row)
+        elif label == team and label.endswith(")") and "(" in label:
+            pairs[label[label.index("(") + 1 : -1]] = (label, row)
+    return pairs
+
+
+def comparison_words(
+    objective: Objective,
+    success: SuccessInfo,
+    better: tuple[str, dict[str, Any]],
+    worse: tuple[str, dict[str, Any]],
+) -> str:
+    """Why ``better`` beats ``worse`` on ``objective``, from their rows: the deciding metric's means, the
+    difference, and whether it lies inside the episodes' 95% CI of the difference (the two means' half-widths
+    combined as independent, √(h₁² + h₂²)); a weighted objective's: the two sums."""
+    labels = _labels(success)
+    (name_b, row_b), (_, row_w) = better, worse
+    values_b, values_w = _row_values(row_b, success), _row_values(row_w, success)
+    metric = objective.deciding(values_b, values_w)
+    if metric is None:
+        score_b = float(objective.scalar({k: [v] for k, v in values_b.items()})[0])
+        score_w = float(objective.scalar({k: [v] for k, v in values_w.items()})[0])
+        return f"`{name_b}` scores {score_b:.2f} against {score_w:.2f} ({score_b - score_w:+.2f})"
+    key = "crossed" if metric == success.name else metric
+    mean_b, mean_w = values_b[metric], values_w[metric]
+    half_b, half_w = row_b.get(f"{key}_ci"), row_w.get(f"{key}_ci")
+    if half_b is None or half_w is None:
+        inside = "no CI (a single episode)"
+    else:
+        half = math.hypot(float(half_b), float(half_w))
+        where = "inside" if abs(mean_b - mean_w) <= half else "outside"
+        inside = f"{where} the episodes' 95% CI of the difference (±{half:.2f})"
+    return (
+        f"`{name_b}` beats it on {labels.get(metric, metric)}: {mean_b:.2f} against {mean_w:.2f} "
+        f"({mean_b - mean_w:+.2f}, {inside})"
+    )
+
+
+def judged_section(data: PipelineReport, success: SuccessInfo) -> list[str]:
+    """The report's verdicts on the score the strategist optimises, generated from the evaluation rows: is the
+    CTMA team at least as good as every fixed pair, and is each learned leader at least as good as the best
+    hand-set leader with the same followers; where not, which row beat it, by how much, and whether the
+    difference is inside the episodes' CI."""
+    objective = data.objective
+    assert objective is not None
+    pairs = _pair_rows(data.rows, data.team)
+    described = objective.describe(_labels(success))
+    lines = ["## Judged on the strategist's score", "", f"The score the strategist optimises: {described}.", ""]
+    team_row = data.rows[data.team]
+    values = {pair: _row_values(row, success) for pair, (_, row) in pairs.items()}
+    team_values = _row_values(team_row, success)
+    beaten_by = [pair for pair in pairs if objective.compare(values[pair], team_values) > 0]
+    if not beaten_by:
+        lines.append("The CTMA team is at least as good as every fixed pair of this report on it.")
+    else:
+        order = objective.ranking({k: [values[p][k] for p in beaten_by] for k in team_values})
+        best = beaten_by[order[0]]
+        others = len(beaten_by) - 1
+        more = f" ({others} other fixed pair{'s' if others != 1 else ''} beat it too)" if others else ""
+        why = comparison_words(objective, success, pairs[best], (data.team, team_row))
+        lines.append(f"The CTMA team is not the best on it: {why}{more}.")
+    learned = [name for name, row in data.leaders.leaders.items() if row.training is not None]
+    hand_set = [name for name, row in data.leaders.leaders.items() if row.training is None]
+    for leader in learned:
+        for pair in [p for p in pairs if p.split("+", 1)[0] == leader]:
+            follower = pair.split("+", 1)[1]
+            rivals = [f"{h}+{follower}" for h in hand_set if f"{h}+{follower}" in pairs]
+            if not rivals:
+                continue
+            order = objective.ranking({k: [values[r][k] for r in rivals] for k in values[pair]})
+            rival = rivals[order[0]]
+            verdict = objective.compare(values[pair], values[rival])
+            if verdict >= 0:
+                lines.append(
+                    f"The learned leader `{leader}` (with `{follower}`) is at least as good as the best hand-set "
+                    f"leader with the same followers, `{rival.split('+', 1)[0]}`."
+                )
+            else:
+                lines.append(
+                    f"The learned leader `{leader}` (with `{follower}`) is not as good as the best hand-set leader "
+                    f"with the same followers: {comparison_words(objective, success, pairs[rival], pairs[pair])}."
+                )
+    return [*lines, ""]

@@ -108,6 +108,7 @@ class StrategistResult(StepResult):
     held_out_ratio: float | None = None
     best_fixed: str | None = None
     best_fixed_ratio: float | None = None
+    master_policy_ratio: float | None = Field(None, description="a rehearsing strategist's master policy's, alone")
     report: str | None = Field(None, description="the training report (markdown)")
 
 

@@ -367,7 +367,7 @@ def evaluation_seed(config: PipelineConfig) -> int:
 def evaluate_step(context: StepContext) -> EvaluateResult:
     """Train the temperature baseline in the actual game, then evaluate it and the teams on one set of
     episodes."""
-    from ctma.eval.leader import evaluate_leader
+    from ctma.eval.leader import LeaderScore, evaluate_leader
     from ctma.io.runs import RunDir
     from ctma.report import PipelineReport, pipeline_report, plot_learning_curves, team_gif
     from ctma.roles.leaders import NoLeader
@@ -377,6 +377,9 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
     config, layout, messages = context.config, context.layout, context.messages
     evaluation = config.evaluation
     game = evaluation_game(config)
+    # Each episode scored by its speed alone (the early-majority bonus): the rows keep it for an objective
+    # that names it (crossed and apples come with every row).
+    speed_score = LeaderScore(crossed=0.0, apples_per_agent=0.0, speed=1.0)
     region = config.crossed_region
 
     baseline_config = context.plan.baseline
@@ -410,7 +413,14 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
     messages.progress("evaluate", 0, teams, "teams", "temperature baseline")
     rows["temperature baseline"] = _strip(
         evaluate_leader(
-            NoLeader(), baseline_factory, game, evaluation.episodes, evaluation.steps, region, eval_seed
+            NoLeader(),
+            baseline_factory,
+            game,
+            evaluation.episodes,
+            evaluation.steps,
+            region,
+            eval_seed,
+            score=speed_score,
         )
     )
     problem = strategist.perceive(load_world(layout))
@@ -424,7 +434,15 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
         label = team_label if pair == choice else f"fixed: {pair_name(pair)}"
         rows[label] = _strip(
             evaluate_leader(
-                leader, actor, game, evaluation.episodes, evaluation.steps, region, eval_seed, problem=problem
+                leader,
+                actor,
+                game,
+                evaluation.episodes,
+                evaluation.steps,
+                region,
+                eval_seed,
+                problem=problem,
+                score=speed_score,
             )
         )
     messages.progress("evaluate", teams, teams, "teams", "")
@@ -449,6 +467,8 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
             strategist=context.result("strategist", StrategistResult),
             curves=curves,
             gif=gif,
+            objective=strategist_objective(context),
+            master_policy_pick=master_policy_pick(strategist, problem),
         )
     )
     atomic_write_text(layout.report, report)
@@ -461,6 +481,28 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
         baseline_apples_per_agent=base["apples_per_agent_mean"],
         report=str(layout.report),
     )
+
+
+def strategist_objective(context: StepContext) -> Any:
+    """The score the strategist optimises (:class:`~ctma.roles.strategist.objective.Objective`), from its
+    ``train:`` section (``objective(success)``, the game's success metric's name), or ``None`` for a strategist
+    that states none (one that does not learn): the report judges the team on it."""
+    from ctma.report import success_words
+
+    settings = context.plan.strategist
+    stated = getattr(settings, "objective", None)
+    if not callable(stated):
+        return None
+    return stated(success_words(context.config)[0].name)
+
+
+def master_policy_pick(strategist: Any, problem: Problem) -> str | None:
+    """What a strategist that chooses otherwise (the rehearsal) would pick with its master policy alone
+    (``master_policy_choice``), as ``leader+follower``; ``None`` for one without."""
+    from ctma.roles.strategist import pair_name
+
+    alone = getattr(strategist, "master_policy_choice", None)
+    return pair_name(alone(problem)) if callable(alone) else None
 
 
 def _episodes_trained(run_dir: Path) -> int:
@@ -506,6 +548,8 @@ def kept_baseline_run(config: PipelineConfig, layout: RunLayout) -> list[Path]:
 
 
 def _strip(result: dict[str, Any]) -> dict[str, Any]:
+    # Scored by its speed alone (step 5), an episode's score is its speed: the mean is kept as the row's speed_mean.
+    speed = {"speed_mean": result["score_mean"]} if "score_mean" in result else {}
     keep = (
         "crossed_mean",
         "crossed_ci",
@@ -516,7 +560,7 @@ def _strip(result: dict[str, Any]) -> dict[str, Any]:
         "episodes",
         "steps",
     )
-    return {k: result[k] for k in keep}
+    return {k: result[k] for k in keep} | speed
 
 
 # ---------------------------------------------------------------------------------------------- the steps

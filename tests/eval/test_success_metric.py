@@ -421,7 +421,7 @@ def test_the_second_games_report_names_its_own_metric_and_team_size(gathering: A
     report = _report(config)
     assert (
         f"| Team | Agents gathered (of {config.game.num_agents}) | Apples per agent | Steps to first "
-        "`gathered` | Episodes |" in report
+        "gathering | Episodes |" in report  # worded from the declared label, "agents gathered"
     )
     assert "Success = agents gathered (`gathered`, each agent counted once per episode)." in report
     assert "rossed" not in report and "(of 10)" not in report and "crossing" not in report

@@ -14,6 +14,8 @@ One room per concern, none naming a game:
 * :mod:`~ctma.roles.strategist.simulate` — ``"simulate"`` (:class:`SimulateStrategist`), for any game: every
   candidate pair played in the sims the scouts built, the pick lexicographic in success, then food.
 * :mod:`~ctma.roles.strategist.lesson` — :class:`LessonCandidates`: the pairs of a pipeline's lesson.
+* :mod:`~ctma.roles.strategist.objective` — :class:`Objective`: the score a strategist optimises, stated once
+  (weights, or a lexicographic order with caps), for every strategist that scores pairs and for the report.
 
 The Crossing's strategists are the game's own (:mod:`ctma.games.crossing.strategist`, registered with the game):
 ``"master-policy"`` (:class:`~ctma.games.crossing.strategist.MasterPolicyStrategist`, learned on a family of
@@ -41,6 +43,7 @@ from ctma.roles.strategist.candidates import (
 )
 from ctma.roles.strategist.lesson import LessonCandidates
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
+from ctma.roles.strategist.objective import Criterion, LexicographicScore, Objective, lexicographic, objective_of
 from ctma.roles.strategist.perception import (
     FEATURE_NAMES,
     PerceivedProblem,
@@ -93,12 +96,15 @@ __all__ = [
     "FEATURE_NAMES",
     "CandidateSetConfig",
     "CandidateStrategist",
+    "Criterion",
     "FixedStrategist",
     "FollowerCandidate",
     "LeaderCandidate",
     "LessonCandidates",
+    "LexicographicScore",
     "MasterPolicy",
     "MasterPolicyConfig",
+    "Objective",
     "PerceivedProblem",
     "SimulateStrategist",
     "SimulateTrainConfig",
@@ -109,7 +115,9 @@ __all__ = [
     "candidate_team",
     "default_candidates",
     "make_candidate_follower",
+    "lexicographic",
     "make_candidate_leader",
+    "objective_of",
     "pair_name",
     "perceive",
     "register_perception_source",

@@ -12,7 +12,10 @@ scored by two criteria read off the protocol's events:
 
 The pick is lexicographic in the configured ``objective`` (default ``[success, food]``: most success, then
 most food among the pairs that tie on it), each criterion the mean over the episodes and the sims played;
-pairs that tie on every criterion go to the first in candidate order. There is no weight to tune.
+pairs that tie on every criterion go to the first in candidate order. There is no weight to tune. The score may
+instead be stated in the form every strategist shares (:mod:`ctma.roles.strategist.objective`), ``score:``
+weights or a lexicographic list with caps, by the game's metric names (its success metric's, ``apples_per_agent``
+or ``food``, and ``speed``: 1 - the step at which more than half the team had succeeded / the steps, else 0).
 
 Every pair plays the same seeded episodes of a sim (common random numbers: the sim's, the leader's and the
 follower's seeds derive from the strategist's seed and the sim's name only), so a difference in the table is
@@ -48,6 +51,8 @@ from ctma.roles.strategist.candidates import (
     pair_name,
 )
 from ctma.roles.strategist.lesson import LessonCandidates
+from ctma.roles.strategist.objective import FOOD, SPEED, LexicographicScore, Objective, objective_of
+from ctma.roles.strategist.objective import Criterion as ObjectiveCriterion
 from ctma.roles.trainable import LearnedStrategist, Progress, StrategistLesson, StrategistSummary
 from ctma.roles.world import DEFAULT_WINDOW, Problem, SimSpec
 from ctma.seeding import derive_seed
@@ -95,6 +100,12 @@ class SimulationSettings(StrictModel):
         min_length=1,
         description="the criteria, most important first: the pick is lexicographic in them",
     )
+    score: LexicographicScore | dict[str, float] | None = Field(
+        None,
+        union_mode="left_to_right",
+        description="the objective in the shared form instead of `objective`: weights by the game's metric names, "
+        "or {lexicographic: [{metric, at_least}, ...]} (ctma.roles.strategist.objective)",
+    )
 
     @field_validator("objective")
     @classmethod
@@ -103,12 +114,34 @@ class SimulationSettings(StrictModel):
             raise ValueError(f"objective names a criterion twice: {objective}; criteria: {', '.join(CRITERIA)}")
         return objective
 
+    @model_validator(mode="after")
+    def _one_objective(self) -> SimulationSettings:
+        if self.score is not None and "objective" in self.model_fields_set:
+            raise ValueError("give either `objective` (criteria) or `score` (the shared form), not both")
+        return self
+
+    def ranked_by(self, success: str = "success") -> Objective:
+        """The objective the pairs are ranked by, with ``success`` the game's success metric's name: ``score``
+        where given, else ``objective``'s criteria in order (``food``: food per agent).
+
+        Raises:
+            ConfigError: If ``score`` names a metric the game lacks (naming the allowed ones), in one line.
+        """
+        if self.score is not None:
+            return objective_of(self.score, success)
+        criteria = tuple(ObjectiveCriterion(metric=success if c == "success" else FOOD) for c in self.objective)
+        return Objective(criteria=criteria, success=success)
+
 
 class SimulateTrainConfig(LessonCandidates, SimulationSettings):
     """The simulate strategist's ``train:`` section: the pairs (the pipeline's leaders and followers, plus
     ``scripted_followers``; ``pairs`` picks some), the sims, episodes and objective, and the seed."""
 
     seed: int | None = Field(None, description="root seed of every episode (default: derived from the pipeline)")
+
+    def objective(self, success: str = "success") -> Objective:
+        """The score it picks by, ``success`` the game's success metric's name (:meth:`ranked_by`)."""
+        return self.ranked_by(success)
 
 
 class SimulateStrategistConfig(StrictModel):
@@ -148,6 +181,9 @@ class SimulationTable(StrictModel):
         episodes: Episodes per (sim, pair).
         steps: Steps per episode of each sim.
         seed: The root seed.
+        speed: Mean early-majority bonus per episode, ``speed[s][k]`` (``None`` in tables made before it was
+            measured).
+        success_name: The games' success metric's name (``"crossed"``), which a ``score`` names it by.
     """
 
     sims: list[str]
@@ -158,34 +194,51 @@ class SimulationTable(StrictModel):
     episodes: int
     steps: list[int]
     seed: int
+    speed: list[list[float]] | None = None
+    success_name: str = "success"
 
-    def criterion(self, name: Criterion) -> np.ndarray:
-        """Float (K,): a criterion's mean over the sims, per pair."""
-        values = self.success if name == "success" else self.food
+    def criterion(self, name: str) -> np.ndarray:
+        """Float (K,): a criterion's mean over the sims, per pair (``success``, ``food``, or ``speed``)."""
+        values = {"success": self.success, "food": self.food, SPEED: self.speed}[name]
+        if values is None:
+            raise ConfigError(f"this table did not measure {name!r}")
         return np.asarray(values, dtype=np.float64).reshape(len(self.sims), len(self.pairs)).mean(axis=0)
 
-    def ranking(self, objective: Sequence[Criterion]) -> list[int]:
-        """Pair indices, best first: lexicographic in ``objective``, ties kept in candidate order."""
-        columns = [self.criterion(name) for name in objective]
-        keys = [tuple(-float(column[k]) for column in columns) for k in range(len(self.pairs))]
-        return sorted(range(len(self.pairs)), key=lambda k: keys[k])  # sorted is stable: ties stay in order
+    def values(self) -> dict[str, np.ndarray]:
+        """The pairs' means over the sims by metric name (the success metric's own, ``apples_per_agent``,
+        ``speed`` where measured): what an :class:`~ctma.roles.strategist.objective.Objective` compares."""
+        found = {self.success_name: self.criterion("success"), FOOD: self.criterion("food")}
+        if self.speed is not None:
+            found[SPEED] = self.criterion(SPEED)
+        return found
 
-    def best(self, objective: Sequence[Criterion]) -> int:
+    def _objective(self, objective: Sequence[Criterion] | Objective) -> Objective:
+        if isinstance(objective, Objective):
+            return objective
+        return SimulationSettings(objective=list(objective)).ranked_by(self.success_name)
+
+    def ranking(self, objective: Sequence[Criterion] | Objective) -> list[int]:
+        """Pair indices, best first: lexicographic in ``objective`` (criteria, or an
+        :class:`~ctma.roles.strategist.objective.Objective`), ties kept in candidate order."""
+        return self._objective(objective).ranking(self.values())
+
+    def best(self, objective: Sequence[Criterion] | Objective) -> int:
         """The index of the pair the objective ranks first."""
         return self.ranking(objective)[0]
 
-    def to_markdown(self, objective: Sequence[Criterion], digits: int = 2) -> str:
+    def to_markdown(self, objective: Sequence[Criterion] | Objective, digits: int = 2) -> str:
         """The pairs ranked by ``objective``, their criteria over the sims, the pick in bold."""
         f = f"{{:.{digits}f}}"
         success, food = self.criterion("success"), self.criterion("food")
-        order = self.ranking(objective)
+        ranked = self._objective(objective)
+        order = self.ranking(ranked)
         lines = [
             "# Simulate-and-pick strategist",
             "",
             f"Every pair played {self.episodes} episodes in each of the sims {', '.join(self.sims)} "
             f"({', '.join(map(str, self.steps))} steps), seed {self.seed}. Success: {self.success_label}, "
             f"per episode; food: food eaten per agent per episode; both the mean over the sims. "
-            f"Ranked by {' then '.join(objective)}.",
+            f"Ranked by {ranked.describe({self.success_name: 'success', FOOD: 'food'})}.",
             "",
             "| rank | pair | success | food |",
             "|---:|---|---:|---:|",
@@ -232,8 +285,23 @@ def play_pair(
 
     Returns:
         Per episode: the success metric's value (float (E,); a latched metric's: the agents it held for) and
-        the food eaten per agent (float (E,)).
+        the food eaten per agent (float (E,)). :func:`play_pair_speed` gives the speed too.
     """
+    hits, food, _ = play_pair_speed(sim, leader, follower, episodes, steps, seed, success)
+    return hits, food
+
+
+def play_pair_speed(
+    sim: SimSpec,
+    leader: LeaderCandidate,
+    follower: FollowerCandidate,
+    episodes: int,
+    steps: int,
+    seed: int,
+    success: SuccessMetric | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`play_pair`'s episodes, with each episode's speed: 1 - (the step at which more than half the team
+    had succeeded at least once) / ``steps``, 0 if it never did."""
     success = success or success_of(sim)
     config = with_episode_length(sim.config, steps)
     grid = config.grid
@@ -245,13 +313,20 @@ def play_pair(
     shape = (episodes, int(config.num_agents))
     hit = np.zeros(shape)
     ate = np.zeros(shape, dtype=np.int64)
+    ever = np.zeros(shape, dtype=bool)
+    majority = np.full(episodes, np.nan)
+    taken = 0
 
     def watch(step: EpisodeStep) -> None:
-        nonlocal hit
+        nonlocal hit, taken
         events = step.result.events
         hits = np.asarray(success.hits(events), dtype=np.float64).reshape(shape)
         hit = np.maximum(hit, hits != 0) if success.latch else hit + hits
         ate[:] += np.asarray(events.ate, dtype=bool).reshape(shape)
+        taken += 1
+        ever[:] |= hits != 0
+        reached = np.isnan(majority) & (ever.sum(axis=1) * 2 > shape[1])
+        majority[reached] = taken
 
     play_episodes(
         env,
@@ -262,7 +337,8 @@ def play_pair(
         on_step=watch,
         actor_name=f"follower {follower.name!r}",
     )
-    return hit.sum(axis=1), ate.sum(axis=1) / shape[1]
+    speed = np.where(np.isnan(majority), 0.0, 1.0 - majority / steps)
+    return hit.sum(axis=1), ate.sum(axis=1) / shape[1], speed
 
 
 def simulate_pairs(
@@ -290,17 +366,19 @@ def simulate_pairs(
     pairs = candidates.pair_list()
     success: list[list[float]] = []
     food: list[list[float]] = []
+    speed: list[list[float]] = []
     steps: list[int] = []
-    labels = set()
+    labels, names = set(), set()
     games, done = len(sims) * len(pairs), 0
     for sim in sims:
         length = settings.steps or sim.episode_length
         count = success_of(sim)
         labels.add(count.label)
+        names.add(count.name)
         sim_seed = derive_seed(seed, "simulate", sim.name)
-        row_success, row_food = [], []
+        row_success, row_food, row_speed = [], [], []
         for choice in pairs:
-            hits, apples = play_pair(
+            hits, apples, fast = play_pair_speed(
                 sim,
                 candidates.leader(choice.leader_id),
                 candidates.follower(choice.follower_id),
@@ -311,11 +389,13 @@ def simulate_pairs(
             )
             row_success.append(float(hits.mean()))
             row_food.append(float(apples.mean()))
+            row_speed.append(float(fast.mean()))
             done += 1
             if progress is not None:
                 progress(done, games, "sim x pair games", f"{sim.name}: {pair_name(choice)}")
         success.append(row_success)
         food.append(row_food)
+        speed.append(row_speed)
         steps.append(int(length))
     return SimulationTable(
         sims=[s.name for s in sims],
@@ -326,6 +406,8 @@ def simulate_pairs(
         episodes=settings.episodes,
         steps=steps,
         seed=seed,
+        speed=speed,
+        success_name=names.pop() if len(names) == 1 else "success",
     )
 
 
@@ -339,6 +421,7 @@ class SimulateReport(StrictModel):
     objective: list[Criterion]
     picked: str
     ranking: list[str]
+    score: str | None = Field(None, description="the objective in words, where `score` stated it")
 
 
 @register_role("strategist", "simulate", description="plays every candidate pair in the scouts' sims, picks the best")
@@ -375,7 +458,7 @@ class SimulateStrategist(CandidateStrategist):
         expected = [pair_name(c) for c in self.pairs()]
         if table.pairs != expected:
             raise ConfigError(f"the table's pairs {table.pairs} differ from the candidates' {expected}")
-        best = self.pairs()[table.best(self.config.simulation.objective)]
+        best = self.pairs()[table.best(self.config.simulation.ranked_by(table.success_name))]
         return type(self)(self.config.model_copy(update={"pick": (best.leader_id, best.follower_id)}))
 
     def choose(self, problem: Problem) -> PolicyChoice:
@@ -390,6 +473,8 @@ class SimulateStrategist(CandidateStrategist):
         settings.candidates(lesson)
         if lesson.sims:
             select_sims(lesson.sims, settings.sims)
+        if lesson.game is not None:
+            settings.ranked_by(success_metric(lesson.game).name)  # a metric the game lacks, before step 1
 
     def learn(self, lesson: StrategistLesson, settings: SimulateTrainConfig) -> LearnedStrategist:
         """Play every pair of the lesson's candidates in the lesson's sims and keep the objective's best."""
@@ -419,10 +504,15 @@ class SimulateStrategist(CandidateStrategist):
 
 def learned_by_simulation(strategist: SimulateStrategist, table: SimulationTable) -> LearnedStrategist:
     """What step 4 keeps of a simulate strategist: the role with its pick, the summary and the report."""
-    objective = strategist.config.simulation.objective
+    simulation = strategist.config.simulation
+    objective = simulation.ranked_by(table.success_name)
     order = table.ranking(objective)
     report = SimulateReport(
-        table=table, objective=list(objective), picked=table.pairs[order[0]], ranking=[table.pairs[k] for k in order]
+        table=table,
+        objective=list(simulation.objective),
+        picked=table.pairs[order[0]],
+        ranking=[table.pairs[k] for k in order],
+        score=objective.describe() if simulation.score is not None else None,
     )
     return LearnedStrategist(
         strategist=strategist,
@@ -443,6 +533,7 @@ __all__ = [
     "SimulationTable",
     "learned_by_simulation",
     "play_pair",
+    "play_pair_speed",
     "select_sims",
     "simulate_pairs",
     "success_of",

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
+from ctma.games.crossing.config import CROSSED
 from ctma.games.crossing.strategist.features import PerceivedProblem, perceive
 from ctma.games.crossing.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
 from ctma.games.crossing.strategist.strategists import MasterPolicyStrategist, StrategistConfig
@@ -42,6 +43,7 @@ from ctma.games.crossing.strategist.training import (
 from ctma.games.crossing.variants import Variant
 from ctma.roles.base import PolicyChoice, register_role
 from ctma.roles.strategist.candidates import CandidateSetConfig, pair_name
+from ctma.roles.strategist.objective import Objective
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson
 from ctma.roles.world import Problem
 from ctma.seeding import derive_seed
@@ -89,6 +91,10 @@ class RehearsalTrainConfig(MasterPolicyTrainConfig):
         None, description="episodes, steps, score and game of a rehearsal (default: `evaluation`)"
     )
 
+    def objective(self, success: str = CROSSED) -> Objective:
+        """The score its rehearsals choose by: ``rehearsal.score``, else ``evaluation.score``."""
+        return (self.rehearsal or self.evaluation).objective()
+
 
 @register_role("strategist", "rehearsal", description="plays every candidate pair in the perceived map first")
 class RehearsalStrategist(MasterPolicyStrategist):
@@ -105,11 +111,18 @@ class RehearsalStrategist(MasterPolicyStrategist):
         return rehearse(problem, self.config.candidates, self.config.rehearsal, seed)
 
     def choose(self, problem: Problem) -> PolicyChoice:
-        """The pair with the best rehearsal score (the master policy's choice without a perceived map)."""
+        """The pair the rehearsal ranks first by the rehearsal's objective (``rehearsal.score``: a weighted sum
+        or a lexicographic order; ties to the first in candidate order); the master policy's choice without a
+        perceived map."""
         if not isinstance(problem, PerceivedProblem) or not problem.map_text:
             return super().choose(problem)
-        scores = self.rehearsal(problem).score_array()[0]
-        return self.pairs()[int(np.argmax(scores))]
+        table = self.rehearsal(problem)
+        return self.pairs()[table.best_pairs(self.config.rehearsal.objective())[0]]
+
+    def master_policy_choice(self, problem: Problem) -> PolicyChoice:
+        """What its master policy alone picks for ``problem`` (the paper's step 4, reported beside the
+        rehearsal's choice)."""
+        return super().choose(problem)
 
     def learn(self, lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> LearnedStrategist:
         """Train the master policy (the fallback) as :class:`MasterPolicyStrategist` does, then report the
@@ -140,6 +153,7 @@ class RehearsalStrategist(MasterPolicyStrategist):
             report.seed,
             report.settings,
             chooser="rehearsal",
+            objective=settings.evaluation.objective(),
         )
         return learned_strategist(strategist, rehearsed.model_copy(update={"master_policy_ratio": report.ratio}))
 

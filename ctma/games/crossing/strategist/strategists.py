@@ -12,12 +12,13 @@ import numpy as np
 from ctma.config import ConfigError, StrictModel
 from ctma.games.crossing.strategist.features import FEATURE_NAMES, PerceivedProblem
 from ctma.games.crossing.strategist.payoffs import PayoffTable
-from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig, learn_master_policy
+from ctma.games.crossing.strategist.training import MasterPolicyTrainConfig, check_held_out, learn_master_policy
 from ctma.roles.base import PolicyChoice, register_role
 from ctma.roles.capabilities import CROSSING_VARIANTS
 from ctma.roles.strategist.base import CandidateStrategist, StrategistConfig
 from ctma.roles.strategist.candidates import pair_name
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
+from ctma.roles.strategist.objective import Objective
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson
 from ctma.roles.world import Problem
 
@@ -43,13 +44,18 @@ class MasterPolicyStrategist(CandidateStrategist):
             if self.policy.pairs != expected:
                 raise ConfigError(f"the policy's pairs {self.policy.pairs} differ from the candidates' {expected}")
 
-    def fit(self, table: PayoffTable, config: MasterPolicyConfig | None = None) -> dict[str, float]:
-        """Fit the master policy to a payoff table over this strategist's candidate pairs."""
+    def fit(
+        self, table: PayoffTable, config: MasterPolicyConfig | None = None, objective: Objective | None = None
+    ) -> dict[str, float]:
+        """Fit the master policy to a payoff table over this strategist's candidate pairs: to its scores, or
+        where ``objective`` is lexicographic to each variant's rank scores in its order
+        (:meth:`PayoffTable.fit_scores`), so the targets follow the objective exactly."""
         expected = [pair_name(c) for c in self.pairs()]
         if table.pairs != expected:
             raise ConfigError(f"the payoff table's pairs {table.pairs} differ from the candidates' {expected}")
         self.policy = MasterPolicy(expected, FEATURE_NAMES, config)
-        stats = self.policy.fit(table.feature_array(), table.score_array())
+        scores = table.score_array() if objective is None else table.fit_scores(objective)
+        stats = self.policy.fit(table.feature_array(), scores)
         self.config = self.config.model_copy(update={"policy": self.policy.to_dict()})
         return stats
 
@@ -59,8 +65,10 @@ class MasterPolicyStrategist(CandidateStrategist):
         return learn_master_policy(lesson, settings)
 
     def check_lesson(self, lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> None:
-        """Raise :class:`ConfigError` if ``settings`` name pairs the lesson's candidates do not have."""
+        """Raise :class:`ConfigError` if ``settings`` name pairs the lesson's candidates do not have, or held-out
+        variants that are not held out (the actual game's map; a fresh draw from the training variants' seed)."""
         settings.candidates(lesson)
+        check_held_out(lesson, settings)
 
     def choose(self, problem: Problem) -> PolicyChoice:
         """The pair for ``problem`` (a :class:`PerceivedProblem`; a plain Problem's features count as 0)."""
