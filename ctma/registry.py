@@ -272,23 +272,23 @@ def lookup(namespace: str, id: str, *, prefix: str = "") -> Spec:
 
 
 def for_game(namespace: str, game: str) -> Spec:
-    """The one :data:`DEMO` or :data:`REPRODUCTION` entry registered for the game ``game`` (a ``vec_sim_id``).
+    """The first :data:`DEMO` or :data:`REPRODUCTION` entry registered for the game ``game`` (a ``vec_sim_id``).
+
+    The game's own plugin registers before the ones a command line loads (``ctma --plugin``), so a plugin's
+    extra demo of that game is run by name and never replaces the game's own.
 
     Raises:
-        ConfigError: If no entry, or several, are for that game (naming the registered ones and how to choose).
+        ConfigError: If no entry is for that game, naming the registered ones and how to choose one.
     """
     from ctma.config import ConfigError
 
     every = entries(namespace)
-    mine = [spec for spec in every if spec.entry_point().game == game]
-    if len(mine) != 1:
-        kind = KIND_NAMES.get(namespace, namespace)
-        known = ", ".join(f"{spec.id} ({spec.entry_point().game})" for spec in every) or "none"
-        found = "no" if not mine else f"{len(mine)}"
-        raise ConfigError(
-            f"{found} {kind}s registered for the default game {game!r}: name one (registered {kind}s: {known})"
-        )
-    return mine[0]
+    for spec in every:
+        if spec.entry_point().game == game:
+            return spec
+    kind = KIND_NAMES.get(namespace, namespace)
+    known = ", ".join(f"{spec.id} ({spec.entry_point().game})" for spec in every) or "none"
+    raise ConfigError(f"no {kind} is registered for the default game {game!r}: name one (registered {kind}s: {known})")
 
 
 PLUGIN_GROUP = "ctma.plugins"
