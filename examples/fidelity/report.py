@@ -83,7 +83,8 @@ def outcome_table(data: dict[str, Any]) -> str:
     differences with their intervals."""
     sides = _sides(data)
     pairs = list(data["comparisons"])
-    head = ["measure", *(f"{SIDE_NAMES[s]} ({len(data['sides'][s])} seeds)" for s in sides), *pairs]
+    counts = {s: len(data["sides"][s]) for s in sides}
+    head = ["measure", *(f"{SIDE_NAMES[s]} ({counts[s]} seed{'' if counts[s] == 1 else 's'})" for s in sides), *pairs]
     rows = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
     trained = [_side_values(data, s, "episodes") for s in sides]
     rows.append(
