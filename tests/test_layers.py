@@ -24,9 +24,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("cultures",),  # reward shaping over a step's events
     ("eval",),  # the one episode loop, metrics, the evaluation protocol, leader rollouts
     ("learn",),  # networks, REINFORCE, the batched trainer, the CEM optimiser
-    ("training",),  # a training config trained into a run directory
+    ("training", "experiments"),  # a training config trained into a run directory; grids of runs on processes or Ray
     ("roles",),  # scouts, followers, leaders, strategists
-    ("pipeline", "report", "experiments", "teams"),  # the CTMA steps; the paper's grids; teams to evaluate
+    ("pipeline", "report", "teams"),  # the CTMA steps; teams to evaluate (shipped ones are registered by games)
     ("commands", "cli", "plugins", "testing", "__init__"),  # the command line, the built-ins, plugin tools
 )
 """ctma's sub-packages and top-level modules, bottom layer first."""
@@ -63,13 +63,13 @@ def alias_home(module: str) -> str | None:
             return new + module.removeprefix(old)
     return None
 
+
 GEOMETRY = ("ctma.sims.protocol", "ctma.sims.grid", "ctma.sims.paths", "ctma.sims.zones")
 """The generic geometry and the sim protocol: they never import a game (no entry of KNOWN_GAME_IMPORTS)."""
 
 _MOVE = "the Crossing's own: moves into ctma.games.crossing"
 _INVERT = "reaches the Crossing directly: must go through the sim protocol and the registry"
-KNOWN_GAME_IMPORTS: dict[str, str] = {
-}
+KNOWN_GAME_IMPORTS: dict[str, str] = {}
 """Core modules that still import the Crossing, each with the reason it must change (remove an entry once fixed)."""
 
 DEPRECATED_NAMES: dict[str, str] = {
@@ -85,8 +85,7 @@ DEPRECATED_NAMES: dict[str, str] = {
 }
 """Core modules that still give the names of a module moved to a game, from a module ``__getattr__`` only."""
 
-KNOWN_CYCLES: dict[frozenset[str], str] = {
-}
+KNOWN_CYCLES: dict[frozenset[str], str] = {}
 """Import cycles that remain, each with its reason (remove an entry once it is broken)."""
 
 
@@ -238,6 +237,11 @@ def getattr_only_imports(path: Path) -> set[str]:
     return inside - outside
 
 
+def game_importers(graph: dict[str, set[str]]) -> set[str]:
+    """The core modules of ``graph`` that import a game's module (or a deprecated alias of one)."""
+    return {m for m, targets in graph.items() if is_core(m) and any(not is_core(t) for t in targets)}
+
+
 def test_the_core_imports_no_game() -> None:
     graph = import_graph()
     for module, reason in DEPRECATED_NAMES.items():
@@ -249,7 +253,7 @@ def test_the_core_imports_no_game() -> None:
         outside = {t for t in aliased if not any(t == a or t.startswith(a + ".") for a in allowed)}
         assert not outside, f"{module} imports {sorted(outside)} outside its __getattr__ ({reason})"
         graph[module] = {t for t in graph[module] if is_core(t)}
-    importing = {m for m, targets in graph.items() if is_core(m) and any(not is_core(t) for t in targets)}
+    importing = game_importers(graph)
     new = sorted(importing - set(KNOWN_GAME_IMPORTS))
     assert not new, "core modules that import a game (go through ctma.sims.protocol and the registry):\n  " + (
         "\n  ".join(new)
@@ -293,3 +297,29 @@ def test_the_cycle_check_finds_a_cycle() -> None:
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
     assert cycles(graph) == {frozenset({"a", "b", "c"})}
     assert game_of("ctma.games.crossing.engine") == "ctma.games.crossing" and game_of("ctma.eval.metrics") is None
+
+
+PAPER = "ctma.games.crossing.paper"
+"""The paper's presets, printed numbers and grids: the Crossing's, no floor of the core."""
+
+
+def test_the_papers_experiments_and_shipped_teams_are_the_crossings() -> None:
+    """``ctma.experiments`` keeps only the game-free grid backends; the paper's modules live in the Crossing's wing
+    (their old paths alias it), the shipped teams are its package data, and a core module importing either the
+    new home or an old path is caught."""
+    graph = import_graph()
+    moved = {old: new for old, new in DEPRECATED_ALIASES.items() if old.startswith("ctma.experiments.")}
+    assert all(new.startswith("ctma.games.crossing.") for new in moved.values())
+    assert {m for m in graph if m.startswith("ctma.experiments")} - set(moved) == {
+        "ctma.experiments",
+        "ctma.experiments.backends",
+    }
+    assert all(is_core(t) for t in graph["ctma.experiments.backends"])
+    assert {m for m in graph if m.startswith(PAPER + ".")} >= set(moved.values()) - {
+        "ctma.games.crossing.ceiling_report"
+    }
+    assert not (PACKAGE / "pretrained").exists() and (PACKAGE / "games" / "crossing" / "pretrained").is_dir()
+    # The check sees a core module that reaches the paper, by its new home or by an old path.
+    for target in (f"{PAPER}.presets", "ctma.experiments.paper", "ctma.experiments.paper_numbers"):
+        assert game_importers({"ctma.commands.presets": {target, "ctma.registry"}}) == {"ctma.commands.presets"}
+    assert not game_importers({"ctma.commands.presets": {"ctma.registry", "ctma.experiments.backends"}})
