@@ -27,7 +27,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ctma.games.crossing.config import CROSSED
 from ctma.games.crossing.strategist.features import PerceivedProblem, perceive
@@ -88,11 +88,20 @@ class RehearsalTrainConfig(MasterPolicyTrainConfig):
     the payoff tables are played, ``evaluation``)."""
 
     rehearsal: EvaluationSettings | None = Field(
-        None, description="episodes, steps, score and game of a rehearsal (default: `evaluation`)"
+        None,
+        description="episodes, steps, score and game of a rehearsal (default: `evaluation`; its score, unless "
+        "stated here, the evaluation's)",
     )
 
+    @model_validator(mode="after")
+    def _score_stated_once(self) -> RehearsalTrainConfig:
+        # A rehearsal section that states no score ranks by the evaluation's: the score is stated once.
+        if self.rehearsal is not None and "score" not in self.rehearsal.model_fields_set:
+            self.rehearsal = self.rehearsal.model_copy(update={"score": self.evaluation.score})
+        return self
+
     def objective(self, success: str = CROSSED) -> Objective:
-        """The score its rehearsals choose by: ``rehearsal.score``, else ``evaluation.score``."""
+        """The score its rehearsals choose by: ``rehearsal.score`` (which defaults to ``evaluation.score``)."""
         return (self.rehearsal or self.evaluation).objective()
 
 
