@@ -65,7 +65,7 @@ BLOCK = re.compile(r"(<!-- begin generated: (?P<key>[\w.-]+) -->\n)(?P<body>.*?)
 
 
 def _grid():  # noqa: ANN202 - ReproduceResults, imported lazily so --help works without the package
-    from ctma.experiments.results import ReproduceResults
+    from ctma.games.crossing.paper.results import ReproduceResults
 
     return ReproduceResults.load(GRID)
 
@@ -78,7 +78,7 @@ def grid_block(preset: str) -> Callable[[], str]:
     """The checkpoint table, the last checkpoint's cases and the curve table of one preset of the grid."""
 
     def render() -> str:
-        from ctma.experiments.tables import case_table, checkpoint_table, curve_table
+        from ctma.games.crossing.paper.tables import case_table, checkpoint_table, curve_table
 
         results = _grid()
         seeds = results.seeds_of(preset)
@@ -105,8 +105,8 @@ def numerics_block(preset: str) -> Callable[[], str]:
     """The first 1000 episodes of one preset with ``stable_norm`` on (the default) and off, side by side."""
 
     def render() -> str:
-        from ctma.experiments.results import ReproduceResults
-        from ctma.experiments.tables import variants_checkpoint_table, variants_curve_table
+        from ctma.games.crossing.paper.results import ReproduceResults
+        from ctma.games.crossing.paper.tables import variants_checkpoint_table, variants_curve_table
 
         variants = {"stable_norm (default)": _grid(), "plain norm": ReproduceResults.load(PLAIN_NORM)}
         lines = ["Crossed EMA during training:", "", *variants_curve_table(variants, preset, NUMERICS_POINTS), "",
@@ -232,7 +232,7 @@ def _duration(seconds: float) -> str:
 
 def tour_times_block() -> str:
     """The README tour's table: each command's work at full budget and its time at the benchmarked rates."""
-    from ctma.experiments.paper import PRESETS
+    from ctma.games.crossing.paper.presets import PRESETS
 
     bench = _benchmark_figures("train_throughput")
     one_run, many_runs = bench["train_1run_agent_steps_per_s"], bench["train_8runs_agent_steps_per_s"]
@@ -276,7 +276,7 @@ def ceiling_block() -> str:
 def ceiling_teams_block() -> str:
     """Teams of the 500-step evaluation against the ceiling: the bounds, the scripted planners, the grid's
     baseline at its last checkpoint (mean over seeds) and the committed demo's teams."""
-    from ctma.experiments.results import seed_stats
+    from ctma.games.crossing.paper.results import seed_stats
 
     ceiling = json.loads(CEILING.read_text())
     plans, planners = ceiling["bounds"]["plans"], ceiling["planners"]
@@ -389,7 +389,7 @@ def keepers_block() -> str:
     examples/moonshot/moonshot_keepers.py``) against the same-budget baseline of docs/results/moonshot.json, and
     what it shows."""
     from ctma.eval.metrics import plus_minus
-    from ctma.experiments.results import seed_summary
+    from ctma.games.crossing.paper.results import seed_summary
 
     curves = moonshot_code("tradeoff_curves")
     keepers, moonshot = json.loads(KEEPERS.read_text()), json.loads(MOONSHOT.read_text())
@@ -485,7 +485,7 @@ def placement_block(preset: str) -> Callable[[], str]:
     """Each printed point of ``preset``'s curve among the grid's seeds (and the original code's own runs)."""
 
     def render() -> str:
-        from ctma.experiments.placement import curve_placements, placement_table, placement_verdict
+        from ctma.games.crossing.paper.placement import curve_placements, placement_table, placement_verdict
 
         placements = curve_placements(_grid(), preset)
         original = json.loads((RESULTS / "fidelity" / "original_code.json").read_text())
@@ -615,7 +615,7 @@ def regenerate(text: str, blocks: dict[str, Callable[[], str]] = BLOCKS) -> tupl
 
 def plots() -> list[Path]:
     """The seed-band plots of the grid's presets, written beside the results."""
-    from ctma.experiments.tables import band_plot
+    from ctma.games.crossing.paper.tables import band_plot
 
     results = _grid()
     written = [band_plot(results, preset, RESULTS / f"curves_{preset}.png") for preset in results.presets()]

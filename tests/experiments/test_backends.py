@@ -18,8 +18,8 @@ import torch
 from ctma.config import ConfigError, build
 from ctma.eval.protocol import EvalReport
 from ctma.experiments.backends import GridError, run_groups
-from ctma.experiments.paper import PRESETS
-from ctma.experiments.reproduce import run_group
+from ctma.games.crossing.paper.presets import PRESETS
+from ctma.games.crossing.paper.reproduce import run_group
 from ctma.io.checkpoint import load_checkpoint
 from ctma.io.runs import RunDir
 from ctma.training.config import TrainConfig
@@ -304,7 +304,7 @@ def test_ray_tasks_reserve_the_gpus_asked_for(ray_cluster: Any) -> None:
 
 
 def test_reproduce_reserves_a_gpu_per_group_for_cuda_on_ray_only() -> None:
-    from ctma.experiments.reproduce import _gpus_per_task
+    from ctma.games.crossing.paper.reproduce import _gpus_per_task
 
     # The driver of a cluster may have no GPU: on Ray only the name is checked, the workers resolve it.
     assert _gpus_per_task("ray", "cuda", None) == 1.0

@@ -1,4 +1,4 @@
-"""ctma.experiments.placement: a printed point's rank among seeds, the 10th-90th band, the verdict."""
+"""ctma.games.crossing.paper.placement: a printed point's rank among seeds, the 10th-90th band, the verdict."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from ctma.experiments import paper_numbers
-from ctma.experiments.placement import curve_placements, place, placement_table, placement_verdict
-from ctma.experiments.results import ReproduceResults
+from ctma.games.crossing.paper import numbers as paper_numbers
+from ctma.games.crossing.paper.placement import curve_placements, place, placement_table, placement_verdict
+from ctma.games.crossing.paper.results import ReproduceResults
 
 GRID = Path(__file__).resolve().parents[2] / "docs" / "results" / "reproduce.json"
 

@@ -11,9 +11,9 @@ import pytest
 from ctma.cli import main
 from ctma.config import ConfigError
 from ctma.eval.protocol import CaseResult, EvalProtocolConfig, EvalReport
-from ctma.experiments.reproduce import groups, plan, run_group, scaled, seed_groups
-from ctma.experiments.results import CurveRow, GridInfo, ReproduceResults, RunRow, curve_rows, run_rows
-from ctma.experiments.tables import checkpoint_table, curve_table, paper_checkpoint_value
+from ctma.games.crossing.paper.reproduce import groups, plan, run_group, scaled, seed_groups
+from ctma.games.crossing.paper.results import CurveRow, GridInfo, ReproduceResults, RunRow, curve_rows, run_rows
+from ctma.games.crossing.paper.tables import checkpoint_table, curve_table, paper_checkpoint_value
 from ctma.io.runs import RunDir
 
 TINY = ["steps=20", "evaluation.steps=40"]
@@ -208,3 +208,19 @@ def test_results_file_round_trips(tmp_path: Path) -> None:
     grid.save(tmp_path / "r.json")
     assert ReproduceResults.load(tmp_path / "r.json") == grid
     assert json.loads((tmp_path / "r.json").read_text())["runs"][0]["crossed_mean"] == 1.0
+
+
+def test_the_old_experiments_paths_are_the_papers_modules() -> None:
+    """Code written against ``ctma.experiments.*`` keeps working: each old path is its new home's module object."""
+    import importlib
+
+    moved = {"paper": "presets", "paper_numbers": "numbers", "reproduce": "reproduce", "results": "results",
+             "tables": "tables", "placement": "placement"}
+    for old, new in moved.items():
+        home = importlib.import_module(f"ctma.games.crossing.paper.{new}")
+        assert importlib.import_module(f"ctma.experiments.{old}") is home
+    from ctma.experiments.paper import PRESETS, preset
+    from ctma.experiments.results import ReproduceResults
+
+    assert len(PRESETS) == 26 and preset("baseline_t1.0_300").steps == 300
+    assert ReproduceResults.__module__ == "ctma.games.crossing.paper.results"

@@ -14,7 +14,7 @@ import torch
 
 from ctma.cli import main
 from ctma.config import ConfigError, build
-from ctma.experiments.paper import preset
+from ctma.games.crossing.paper.presets import preset
 from ctma.io.checkpoint import CheckpointError, load_checkpoint
 from ctma.io.runs import RunDir, RunDirError
 from ctma.training.config import TrainConfig
