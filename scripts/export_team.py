@@ -1,4 +1,4 @@
-"""Export one run's checkpoint of a ``ctma train`` run directory as a shipped team (``ctma/pretrained/NAME``).
+"""Export one run's checkpoint of a ``ctma train`` run directory as a shipped team (``pretrained:NAME``).
 
 Usage::
 
@@ -21,7 +21,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--run", type=int, help="which run of the config (needed when it has several)")
     parser.add_argument("--checkpoint", type=int, help="the checkpoint's episode count (default: the latest)")
     parser.add_argument("--name", required=True, help="the team's name: pretrained:NAME once shipped")
-    parser.add_argument("--out", help="the folder to write NAME/ into (default: the package's ctma/pretrained)")
+    parser.add_argument("--out", help="the folder to write NAME/ into (default: the shipped teams' folder)")
     args = parser.parse_args(argv)
     from ctma.config import ConfigError
     from ctma.teams import export_team
