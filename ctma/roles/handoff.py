@@ -42,7 +42,7 @@ from ctma.learn.networks import BatchedTeamPolicy
 from ctma.roles.assembled import TrainedRun, trained_policy
 from ctma.roles.base import TEAM_NETWORKS_FILE, Actor, ActorFactory, TeamExport, TeamExporter, register_role
 from ctma.roles.capabilities import CROSSING_OBSERVATIONS
-from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig
+from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, RuleRef
 
 THEN_NETWORKS_FILE = "then.safetensors"
 """A handoff team directory's second networks (``team.json``'s ``handoff.networks``)."""
@@ -85,6 +85,12 @@ class HandoffFollowerConfig(StrictModel):
     keeper_window: int = Field(
         32, ge=1, description="steps since an agent last ate outside the zone within which it counts as a keeper"
     )
+    follow_when: RuleRef | None = Field(
+        None,
+        description="a registered follower rule: an agent not yet handed off follows (acts with `first`) only "
+        "while it holds, and acts with `then` otherwise (e.g. the Crossing's sees-zone: the leader calls an "
+        "agent by bringing the zone into its view); none: it follows at every step",
+    )
     temperature: float = Field(
         1.0, gt=0, description="sampling temperature of every agent (annealed teams end at 1, the paper's)"
     )
@@ -104,13 +110,18 @@ def handoff_table(
     keepers_until: int | None = None,
     keeper_window: int = 32,
     after: bool = False,
+    follow_when: RuleRef | None = None,
 ) -> list[dict[str, Any]]:
     """The composed follower's table of a handoff team (policies ``first``, ``then`` and, with ``after``,
     ``after``): every agent acts with ``first``; once it has eaten in the zone (rule ``ate-in-zone``) with
     ``after`` (else ``then``); before ``follow_from`` (rule ``step-before``) and, until ``keepers_until``, while it
     ate outside the zone within ``keeper_window`` steps (rules ``step-before`` and ``ate-outside-zone-lately``)
-    with ``then``; the first case that holds wins."""
+    with ``then``; while ``follow_when`` does not hold (rule ``not``), with ``then``; the first case that holds
+    wins."""
     switch: list[dict[str, Any]] = [{"when": "ate-in-zone", "use": "after" if after else "then"}]
+    if follow_when is not None:
+        rule = follow_when.model_dump(mode="json")
+        switch.append({"when": {"id": "not", "params": {"rule": rule}}, "use": "then"})
     if follow_from:
         switch.append({"when": {"id": "step-before", "params": {"step": follow_from}}, "use": "then"})
     if keepers_until is not None:
@@ -133,6 +144,7 @@ def handoff_composition(config: HandoffFollowerConfig) -> ComposedFollowerConfig
             keepers_until=config.keepers_until,
             keeper_window=config.keeper_window,
             after=config.after_handoff is not None,
+            follow_when=config.follow_when,
         ),
         temperature=config.temperature,
     )

@@ -25,7 +25,7 @@ gives the configured strategist, if trainable, a :class:`StrategistLesson` and s
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
 from pydantic import BaseModel, Field, ValidationError
@@ -98,6 +98,8 @@ class LeaderLesson:
         seed: The seed of this leader's training (derived from the pipeline's seed and the leader's name).
         progress: Report progress (generations done of all) here.
         message: Report a line of news here.
+        follower_runs: The trained follower candidates' run directories by name (for a leader that learns to
+            lead a team composed of them); empty outside a pipeline.
     """
 
     sim: SimSpec
@@ -106,6 +108,7 @@ class LeaderLesson:
     seed: int
     progress: Progress | None = None
     message: Callable[[str], None] | None = None
+    follower_runs: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -175,9 +178,6 @@ class StrategistSummary(StrictModel):
     held_out_ratio: float | None = Field(None, description="its held-out score over the per-variant best's")
     best_fixed: str | None = Field(None, description="the best single pair on the held-out variants")
     best_fixed_ratio: float | None = None
-    master_policy_ratio: float | None = Field(
-        None, description="a strategist choosing otherwise (rehearsing): its master policy's held-out ratio alone"
-    )
 
 
 @dataclass

@@ -1,18 +1,18 @@
-# The moonshot team (docs/moonshot.md): followers that cross and then harvest, a team that eats at home, and
-# split teams of both, trained by the pipeline within the paper's follower budget, one pipeline run per seed:
+# The moonshot team with a LEARNED leader (docs/moonshot.md, "The learned leader"), one pipeline run per seed:
 #
-#   ctma run examples/moonshot/moonshot.yaml --set seed=0 --out runs/moonshot/s0
+#   ctma run examples/moonshot/moonshot.yaml --set seed=100 --out runs/moonshot_learned/s100
 #
-# The scouts build a harvest sim (the perceived map, the zone moved straight to the rich pile at the paper's
-# training pace, 100 steps per waypoint, and parked there); the harvesters learn as the paper's T8 followers do
-# (T0 = 1.5, lr 1e-3), but their culture counts an agent that has crossed as inside the zone from then on, so
-# crossing pays once and eating pays after. The eaters learn as the paper's temperature baseline does (no zone,
-# T0 = 1.0, lr 1e-3, 300-step episodes, the baseline's 3000 episodes) in the scouts' leader sim (the perceived
-# map). The strategist may also pick split teams (some agents act with the eaters' networks and stay to eat at
-# home, the rest with the harvesters' and follow the zone across), handoff teams (the harvesters' networks until
-# an agent eats in the zone, the eaters' afterwards), a late call (the eaters' first, the harvesters' for
-# those not yet across from step 300), keepers' late calls played by each phase's best member's clones (the
-# keepers of the home pile follow at a second call) and a team of the best eater's clones.
+# No call step, window, dwell or score weight is set by hand. The scouts, the harvesters and the eaters are those
+# of the hand-set form (moonshot_handset.yaml, behind the committed results). The leader is a `segment-policy`
+# leader: it sees what a drone over the map sees (the followers' positions, the food it perceives, the step) and
+# decides, segment by segment, which target the zone goes to (the goal or a food pile it sees), along which
+# route, and how many followers each segment waits for; its parameters are learned by the cross-entropy method in
+# the scouts' leader sim, within a budget of sim episodes, leading the team it will lead (frozen). Its followers
+# switch between their networks by rules over what each agent perceives: an agent acts with its eater network
+# (which sees no zone) while it does not see the zone, follows the zone with its harvester network while it sees
+# it, and eats with its eater network once it has eaten inside the zone: the leader calls an agent by bringing
+# the zone into its view. The strategist's score is the evaluation's objective: agents crossed up to 9.5 first,
+# then apples per agent. PROTOCOL.md freezes how it is judged against the hand-set leaders.
 name: moonshot
 seed: 0
 game: {map: food_d37, rules: paper}
@@ -40,72 +40,47 @@ followers:
       steps: 300
       checkpoint_every: 250
 leaders:
-  # Each leader is a segment schedule (docs/pipeline.md, step 3): where the zone is, how long it holds it;
-  # `rule: exact` holds a segment exactly its `steps`.
-  - {id: none}
-  - {id: paper-T8, name: T8}
-  - {id: trajectory, name: park, params: {rule: exact, segments: [
-      {at: [15, 0], steps: 40}, {at: [34, 2], steps: 40}, {at: [54, 4], steps: 420}]}}
-  - {id: trajectory, name: park_slow, params: {rule: exact, segments: [
-      {at: [15, 0], steps: 100}, {at: [34, 2], steps: 100}, {at: [54, 4], steps: 300}]}}
-  # Goal-directed: a route from the spawn to the goal the strategist perceives (around walls; over them where
-  # walls enclose it), a waypoint every 20 cells held 40 steps, then parked on the goal; on the paper's map it is
-  # `park`'s schedule, elsewhere it finds the rich pile.
-  - {id: trajectory, name: goal_park, params: {rule: exact, segments: [
-      {route: &route {step_cells: 20, include_end: false, blocked: straight}, steps: 40},
-      {at: goal, steps: 420}]}}
-  # A late call: the zone waits on the goal until step 300, then leads from the spawn along goal_park's route.
-  - {id: trajectory, name: goal_call, params: {rule: exact, segments: [
-      {at: goal, steps: 300}, {route: *route, steps: 40}, {at: goal, steps: 420}]}}
-  # Calls for the keepers: the zone waits on the goal until step 150, leads along goal_park's route, waits on the
-  # goal until step 350 (or 400) and leads once more, 20 steps per waypoint, for the agents that kept the home pile.
-  - {id: trajectory, name: goal_keepers350, params: {rule: exact, segments: [
-      {at: goal, steps: 150}, {route: *route, steps: 40}, {at: goal, until: 350}, {route: *route, steps: 20},
-      {at: goal, steps: 420}]}}
-  - {id: trajectory, name: goal_keepers400, params: {rule: exact, segments: [
-      {at: goal, steps: 150}, {route: *route, steps: 40}, {at: goal, until: 400}, {route: *route, steps: 20},
-      {at: goal, steps: 420}]}}
+  # The learned leader. Its training budget is stated in sim episodes: 1024 = 15 generations x 16 candidates x 4
+  # episodes + 64 episodes of the learned policy, in the scouts' leader sim (500 steps).
+  - id: segment-policy
+    name: learned
+    train:
+      episodes: 1024
+      population: 16
+      episodes_per_candidate: 4
+      final_episodes: 64
+      # The frozen team it learns to lead: the followers' own networks, switched by the same rules as the
+      # strategist's `called` team below (the `called_clones` team plays them with the trials' best members).
+      team:
+        policies:
+          harvester: {candidate: harvester}
+          eater: {candidate: eater, view: hide-zone}
+        table:
+          - agents: all
+            use: harvester
+            switch:
+              - {when: ate-in-zone, use: eater}
+              - {when: {id: not, params: {rule: sees-zone}}, use: eater}
 leader_eval_episodes: 4
 strategist:
   id: rehearsal
-  # Before it chooses, it plays every candidate pair in the game of the map it perceives (8 episodes each, as
-  # the payoff tables are played) and takes the best; its master policy, trained on 16 drawn variants (8
-  # episodes per variant and pair), is the fallback without a perceived map and is reported beside it. Both
-  # are reported on the default held-out variants (the paper's map, the rich pile in the south-east or
-  # north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's evaluation
-  # measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
+  # Before it chooses, it plays every candidate pair in the game of the map it perceives (8 episodes each) and
+  # takes the best by the evaluation's objective; its master policy, trained on 16 drawn variants, is the
+  # fallback without a perceived map and is reported beside it. Every pair is led by the learned leader: the
+  # team's result rests on it.
   train:
     variants: 16
-    scripted_followers: [food-seeking]
-    # Split teams: agents 0-1 (or 0-4) act with the eaters' networks, the others with the harvesters'.
-    split_followers:
-      - {name: mixed2, parts: {eater: [0, 1], harvester: [2, 3, 4, 5, 6, 7, 8, 9]}}
-      - {name: mixed5, parts: {eater: [0, 1, 2, 3, 4], harvester: [5, 6, 7, 8, 9]}}
-    # A handoff team: each agent follows the zone with its harvester network until it eats inside the zone,
-    # then harvests with its eater network (which sees no zone, as in its training).
+    # The called teams: each agent eats with its eater network while it does not see the zone, follows the zone
+    # with its harvester network while it does, and eats with its eater network once it has eaten in the zone.
+    # `called_clones` plays each phase with its best member's clones (trials of 8 episodes per member in the
+    # harvesters' sim, on the strategist's seeds); agents not yet handed off eat with their own eater networks.
     handoff_followers:
-      - {name: handoff, first: harvester, then: eater}
-      # A late call: every agent eats with its eater network until step 300; from then on those that have not
-      # eaten in the zone (parked on the rich pile) follow it with their harvester network, and eat again once
-      # they have.
-      - {name: late_handoff, first: harvester, then: eater, follow_from: 300}
-      # Late calls that keep the home pile's keepers, played by each phase's best members: from step 150 the
-      # agents not eating at home follow the zone, the keepers (agents that ate outside the zone in the last 32
-      # steps) eat on until step 350 (or 400) and then follow; every follower acts with the clone of the
-      # harvester member whose clones cross most, and once it has eaten in the zone with the clone of the eater
-      # member whose clones harvest most (trials of 8 episodes per member in the harvesters' sim).
-      - {name: keepers_clones350, first: harvester, then: eater, follow_from: 150, keepers_until: 350,
-         clone_best: true}
-      - {name: keepers_clones400, first: harvester, then: eater, follow_from: 150, keepers_until: 400,
-         clone_best: true}
-    # A team of the best eater's clones: every agent acts with the eater member whose clone team eats most in
-    # the eaters' own sim (trials of 8 episodes per member); it sees no zone, so it plays without a leader.
-    clone_followers:
-      - {name: eater_clones, of: eater}
-    pairs: [[none, harvester], [T8, harvester], [park, harvester], [park_slow, harvester], [none, food-seeking],
-            [none, eater], [park, mixed2], [park, mixed5], [goal_park, harvester], [goal_park, mixed2],
-            [goal_park, mixed5], [park, handoff], [goal_park, handoff], [goal_call, late_handoff],
-            [goal_keepers350, keepers_clones350], [goal_keepers400, keepers_clones400], [none, eater_clones]]
-    evaluation: {episodes: 8, steps: 500, score: {crossed: 1.0, apples_per_agent: 0.25, speed: 0.0}}
+      - {name: called, first: harvester, then: eater, follow_when: sees-zone}
+      - {name: called_clones, first: harvester, then: eater, follow_when: sees-zone, clone_best: true}
+    pairs: [[learned, harvester], [learned, called], [learned, called_clones]]
+    evaluation:
+      episodes: 8
+      steps: 500
+      score: {lexicographic: [{metric: crossed, at_least: 9.5}, {metric: apples_per_agent}]}
 baseline: {episodes: 300, steps: 300, t0: 1.0, lr: 0.003}
 evaluation: {episodes: 30, steps: 500, gif: true, gif_every: 3}

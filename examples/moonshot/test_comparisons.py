@@ -24,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def test_the_moonshot_config_spends_its_training_trials_leader_scores_and_rehearsal() -> None:
-    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot_handset.yaml").read_text())
     parts = pipeline_env_steps(config)
     # harvester 1000 x 500 + eater 3000 x 300; the two keepers' calls share one set of member trials (10 members x
     # 8 episodes, following and harvesting, 500-step harvest sim) and the eater clones have theirs (10 x 8 x 300);
@@ -37,10 +37,12 @@ def test_the_moonshot_config_spends_its_training_trials_leader_scores_and_rehear
 
 
 def test_what_cannot_be_counted_is_refused_by_name() -> None:
-    demo = yaml.safe_load((ROOT / "ctma" / "experiments" / "presets" / "demo.yaml").read_text())
+    from ctma.commands.demo import demo_config_path
+
+    demo = yaml.safe_load(demo_config_path().read_text())
     with pytest.raises(ConfigError, match=r"leaders \['learned'\] learn in the leader sim"):
         pipeline_env_steps(demo)
-    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot_handset.yaml").read_text())
     del config["strategist"]["train"]["pairs"]
     with pytest.raises(ConfigError, match="name the pairs"):
         pipeline_env_steps(config)

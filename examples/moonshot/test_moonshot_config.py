@@ -1,4 +1,6 @@
-"""examples/moonshot/moonshot.yaml: the moonshot's pipeline config (docs/moonshot.md), checked at a tiny budget."""
+"""examples/moonshot/moonshot_handset.yaml: the hand-set form of the moonshot's pipeline config, behind the committed
+results (docs/moonshot.md), checked at a tiny budget; its learned-leader form, moonshot.yaml, is checked in
+test_learned_moonshot.py."""
 
 from __future__ import annotations
 
@@ -14,10 +16,10 @@ HERE = Path(__file__).resolve().parent
 
 
 def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: Path) -> None:
-    """moonshot.yaml: the drone's harvest sim (zone parked on the goal at the paper's pace) and the
+    """moonshot_handset.yaml: the drone's harvest sim (zone parked on the goal at the paper's pace) and the
     harvest_follower culture reach the followers' training config; a tiny budget runs through step 2."""
     tiny = [f"followers.{i}.params.{key}" for i in (0, 1) for key in ("episodes=1", "steps=30", "checkpoint_every=1")]
-    config = load_config(PipelineConfig, HERE / "moonshot.yaml", tiny)
+    config = load_config(PipelineConfig, HERE / "moonshot_handset.yaml", tiny)
     results = Pipeline(config, tmp_path / "moon").run(stop_after="followers")
     assert [(s.name, s.episode_length) for s in results["scout"].sims if s.kind == "follower_harvest"] == [
         ("follower_harvest_3", 500)
@@ -64,7 +66,7 @@ def test_the_moonshot_config_trains_its_followers_in_the_harvest_sim(tmp_path: P
     assert call.params["segments"][0] == {"at": "goal", "steps": 300}
     assert ("goal_call", "late_handoff") in settings.pairs
     # The eaters train the temperature baseline's full budget (an extendable run: t0 = 1).
-    full = load_config(PipelineConfig, HERE / "moonshot.yaml")
+    full = load_config(PipelineConfig, HERE / "moonshot_handset.yaml")
     assert next(f for f in full.followers if f.name == "eater").params["episodes"] == 3000
 
 
@@ -74,12 +76,15 @@ def test_the_library_names_none_of_the_moonshots_own_candidates() -> None:
     paper's `T8` and the built-in role ids are others' too). The shipped team `pretrained:moonshot` is data."""
     import re
 
-    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
-    train = config["strategist"]["train"]
-    named = [entry.get("name") for entry in [*config["leaders"], *config["followers"]]]
-    named += [c["name"] for key in ("split_followers", "handoff_followers", "clone_followers") for c in train[key]]
+    named = []
+    for form in ("moonshot_handset.yaml", "moonshot.yaml"):
+        config = yaml.safe_load((HERE / form).read_text())
+        train = config["strategist"]["train"]
+        named += [entry.get("name") for entry in [*config["leaders"], *config["followers"]]]
+        named += [c["name"] for key in ("split_followers", "handoff_followers", "clone_followers")
+                  for c in train.get(key, [])]
     coined = sorted({name for name in named if name and name != "T8" and re.search(r"[_0-9]", name)})
-    assert {"goal_call", "late_handoff", "mixed2", "eater_clones"} <= set(coined)
+    assert {"goal_call", "late_handoff", "mixed2", "eater_clones", "called_clones"} <= set(coined)
     package = HERE.parents[1] / "ctma"
     found = [
         f"{path.relative_to(package.parent)}: {name}"
@@ -128,7 +133,7 @@ def _zone_rows(leader, problem, game, steps: int):  # type: ignore[no-untyped-de
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_every_leader_of_the_config_is_its_former_schedule_as_segments() -> None:
-    """Each trajectory leader of moonshot.yaml, written in segments, sets the zones its former fields set at every
+    """Each trajectory leader of moonshot_handset.yaml, written in segments, sets the zones its former fields set at every
     step of a 500-step episode: on the paper's map (food_d37) toward its rich pile, and on the held-out variant
     whose rich pile sits in a walled enclosure (the route goes round the walls to its opening)."""
     import numpy as np
@@ -137,7 +142,7 @@ def test_every_leader_of_the_config_is_its_former_schedule_as_segments() -> None
     from ctma.roles.base import make_role
     from ctma.roles.world import Problem
 
-    config = load_config(PipelineConfig, HERE / "moonshot.yaml")
+    config = load_config(PipelineConfig, HERE / "moonshot_handset.yaml")
     leaders = {spec.label: spec for spec in config.leaders if spec.id == "trajectory"}
     assert set(leaders) == set(LEGACY_LEADERS)
     assert not any(set(spec.params) - {"segments", "rule"} for spec in leaders.values())  # no former field left
@@ -165,7 +170,7 @@ def _segment_led(team, config):  # type: ignore[no-untyped-def]
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_the_shipped_team_led_by_its_leader_in_segments_plays_the_same_episodes() -> None:
-    """pretrained:moonshot ships its leader (goal_keepers400) in the former fields; led by moonshot.yaml's segment
+    """pretrained:moonshot ships its leader (goal_keepers400) in the former fields; led by moonshot_handset.yaml's segment
     form of it, the team sees the same zone rows at every step of its evaluation episodes and plays them to the
     same results, bit for bit (one evaluation episode here; the whole evaluation in the slow test below)."""
     import numpy as np
@@ -175,7 +180,7 @@ def test_the_shipped_team_led_by_its_leader_in_segments_plays_the_same_episodes(
     from ctma.teams import load_team
 
     team = load_team("pretrained:moonshot")
-    led, spec = _segment_led(team, load_config(PipelineConfig, HERE / "moonshot.yaml"))
+    led, spec = _segment_led(team, load_config(PipelineConfig, HERE / "moonshot_handset.yaml"))
     problem = Problem.model_validate(team.spec.problem)
     steps = team.spec.evaluation.protocol.steps
     shipped = _zone_rows(team.make_leader(), problem, team.spec.game, steps)
@@ -199,7 +204,7 @@ def test_the_shipped_team_led_by_its_leader_in_segments_reproduces_its_committed
 
     committed = json.loads((HERE.parents[1] / "docs" / "results" / "moonshot.json").read_text())
     row = next(r for r in committed["teams"]["moonshot"]["runs"] if r["seed"] == 0)
-    led, _ = _segment_led(load_team("pretrained:moonshot"), load_config(PipelineConfig, HERE / "moonshot.yaml"))
+    led, _ = _segment_led(load_team("pretrained:moonshot"), load_config(PipelineConfig, HERE / "moonshot_handset.yaml"))
     result = led.evaluate()
     assert result.episodes == row["episodes"] == 30
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci"):

@@ -188,7 +188,7 @@ def test_the_best_pair_is_the_highest_strategist_score_and_the_weights_are_the_c
         run["fixed_pairs"]["T8+harvester"] = {"crossed_mean": 9.8, "apples_per_agent_mean": 14.0}
     # 9 + 0.25 * 30 = 16.5 beats 9.8 + 3.5 = 13.3 and 4 + 6 = 10.
     assert best_pair(results)[0] == "park+harvester" and len(best_pair(results)[1]) == 3
-    config = yaml.safe_load((HERE / "moonshot.yaml").read_text())
+    config = yaml.safe_load((HERE / "moonshot_handset.yaml").read_text())  # the committed results' form
     score = config["strategist"]["train"]["evaluation"]["score"]
     assert {k: score[k] for k in SCORE_WEIGHTS} == SCORE_WEIGHTS and score["speed"] == 0.0
 
@@ -270,6 +270,45 @@ def test_the_keepers_curve_is_a_late_call_at_150_that_keeps_the_home_pile_s_keep
     assert kept_leader.params == {"step_cells": 20, "hold_goal_until": 150, "recall_at": 400,
                                   "recall_dwell": KEEPERS_RECALL_DWELL}
     assert kept_follower.params == {**follower.params, "follow_from": 150, "keepers_until": 400}
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_the_sweeps_edit_a_segment_form_leader_s_segments_and_set_the_zones_the_former_fields_did() -> None:
+    """Each sweep of a segment-form late call (moonshot_handset.yaml's `goal_call`) edits its segments, never the
+    deprecated fields the segment form refuses, and plays the zone its former fields' sweep played at every step
+    of a 500-step episode on the paper's map."""
+    import numpy as np
+    import yaml
+
+    from ctma.roles.base import make_role
+    from ctma.roles.strategist import FollowerCandidate, LeaderCandidate
+    from ctma.roles.world import Problem
+
+    config = yaml.safe_load((HERE / "moonshot_handset.yaml").read_text())
+    spec = next(leader for leader in config["leaders"] if leader.get("name") == "goal_call")
+    segment = LeaderCandidate(id="trajectory", name="goal_call", params=spec["params"])
+    former = LeaderCandidate(id="trajectory", name="goal_call", params={
+        "step_cells": 20, "dwell": 40, "final_dwell": 420, "rule": "exact", "hold_goal_until": 300})
+    follower = FollowerCandidate(id="handoff", name="late_handoff",
+                                 params={"first": {"run_dir": "h"}, "then": {"run_dir": "e"}, "follow_from": 300})
+    problem = Problem(goal=(54, 4), goal_zone=((54, 4), (5, 5)), map_size=(60, 20))
+
+    def zones(candidate: LeaderCandidate) -> np.ndarray:
+        leader = make_role("leader", "trajectory", candidate.params)
+        leader.reset(problem, num_envs=1, seed=0)
+        return np.stack([leader.zone_array(frame) for frame in range(500)])
+
+    for sweep, value in ((late_call_pair, 150), (late_call_pair, 400), (home_keepers_pair, 350),
+                         (home_keepers_pair, 150)):
+        (moved, moved_follower), (legacy, legacy_follower) = sweep(segment, follower, value), sweep(former, follower, value)
+        assert set(moved.params) == {"rule", "segments"}, sweep.__name__  # no deprecated field added
+        assert moved_follower == legacy_follower
+        assert np.array_equal(zones(moved), zones(legacy)), (sweep.__name__, value)
+    assert late_call_pair(segment, follower, 150)[0].params["segments"][0] == {"at": "goal", "steps": 150}
+    assert segment.params["segments"][0] == {"at": "goal", "steps": 300}  # the run's own candidate is left as it was
+    parked = LeaderCandidate(id="trajectory", name="goal_park", params={"segments": [{"at": [15, 0], "steps": 40}]})
+    with pytest.raises(ConfigError, match="'goal_park' is no late call: its first segment must wait on the goal"):
+        late_call_pair(parked, follower, 150)
 
 
 @pytest.fixture(scope="module")

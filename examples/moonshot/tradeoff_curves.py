@@ -43,15 +43,46 @@ SWEEPS = {
 
 def late_call_pair(leader: LeaderCandidate, follower: FollowerCandidate, step: int) -> tuple[LeaderCandidate,
                                                                                                  FollowerCandidate]:
-    """A late call (a ``hold_goal_until`` leader, a ``follow_from`` handoff team) moved to ``step``."""
-    return (leader.model_copy(update={"params": {**leader.params, "hold_goal_until": step}}),
+    """A late call (a leader whose zone waits on the goal first, a ``follow_from`` handoff team) moved to ``step``:
+    a segment-form leader's first segment ``{at: goal, steps: N}`` holds ``step`` steps (a leader of the deprecated
+    fields gets ``hold_goal_until``).
+
+    Raises:
+        ConfigError: If a segment-form leader's first segment is no wait on the goal.
+    """
+    params = dict(leader.params)
+    if "segments" in params:
+        segments = [dict(segment) for segment in params["segments"]]
+        if not segments or segments[0].get("at") != "goal" or "steps" not in segments[0]:
+            raise ConfigError(f"leader {leader.name!r} is no late call: its first segment must wait on the goal, "
+                              "{at: goal, steps: N}")
+        segments[0]["steps"] = step
+        params["segments"] = segments
+    else:
+        params["hold_goal_until"] = step
+    return (leader.model_copy(update={"params": params}),
             follower.model_copy(update={"params": {**follower.params, "follow_from": step}}))
+
+
+def recall_segments(segments: Sequence[Mapping[str, Any]], step: int, dwell: int) -> list[dict[str, Any]]:
+    """A late call's segments (a wait on the goal, the route, the park on the goal) with a second call: after the
+    route, the zone waits on the goal until ``step`` and leads along the route once more, ``dwell`` steps per
+    waypoint, before it parks.
+
+    Raises:
+        ConfigError: If the segments are not a wait, a route and a park.
+    """
+    if len(segments) != 3 or "route" not in segments[1] or segments[2].get("at") != "goal":
+        raise ConfigError("a second call needs a late call's three segments: {at: goal, ...}, {route: ...}, "
+                          f"{{at: goal, ...}}; got {len(segments)} segments")
+    wait, route, park = (dict(segment) for segment in segments)
+    return [wait, route, {"at": "goal", "until": step}, {**route, "steps": dwell}, park]
 
 
 def home_eaters_pair(leader: LeaderCandidate, follower: FollowerCandidate, count: int) -> tuple[
         LeaderCandidate, FollowerCandidate]:
     """A split team of two parts with agents 0..count-1 in its first part (the part of agent 0: the eaters in
-    examples/moonshot/moonshot.yaml) and the rest in the second; a part left without agents is dropped."""
+    examples/moonshot/moonshot_handset.yaml) and the rest in the second; a part left without agents is dropped."""
     parts = follower.params["parts"]
     if len(parts) != 2 or 0 not in parts[0]["agents"]:
         raise ConfigError(f"follower {follower.name!r} is no two-part split team whose first part holds agent 0")
@@ -64,12 +95,16 @@ def home_keepers_pair(leader: LeaderCandidate, follower: FollowerCandidate, step
         LeaderCandidate, FollowerCandidate]:
     """A late call at :data:`KEEPERS_FIRST_CALL` that keeps the agents eating at home (those that ate outside the
     zone in the last ``keeper_window`` steps) until ``step``, when the zone leads along the route once more
-    (:data:`KEEPERS_RECALL_DWELL` steps per waypoint); at the first call's step it is the plain late call."""
+    (:data:`KEEPERS_RECALL_DWELL` steps per waypoint: :func:`recall_segments`, or the deprecated ``recall_at``
+    for a leader of the deprecated fields); at the first call's step it is the plain late call."""
     leader, follower = late_call_pair(leader, follower, KEEPERS_FIRST_CALL)
     if step == KEEPERS_FIRST_CALL:
         return leader, follower
-    return (leader.model_copy(update={"params": {**leader.params, "recall_at": step,
-                                                 "recall_dwell": KEEPERS_RECALL_DWELL}}),
+    if "segments" in leader.params:
+        params = {**leader.params, "segments": recall_segments(leader.params["segments"], step, KEEPERS_RECALL_DWELL)}
+    else:
+        params = {**leader.params, "recall_at": step, "recall_dwell": KEEPERS_RECALL_DWELL}
+    return (leader.model_copy(update={"params": params}),
             follower.model_copy(update={"params": {**follower.params, "keepers_until": step}}))
 
 

@@ -9,6 +9,13 @@ in its team's target zone after the step):
 * ``ate-outside-zone-lately`` (``window``, default 32) — the agent ate an apple outside the zone within the last
   ``window`` steps (a keeper of a pile at home).
 
+One rule reads the agent's observation instead of its events:
+
+* ``sees-zone`` — a cell of its team's target zone lies in the agent's view now (the target-zone layer of its
+  observation is set somewhere): the zone is near enough to follow. A team whose agents eat with a network that
+  sees no zone and follow with another while they see the zone is called by its leader bringing the zone to them,
+  with no step of the call set in the followers.
+
 View (registry kind ``"follower-view"``): ``hide-zone`` — the observations with the Crossing's target-zone layer
 cleared (for networks that trained without a zone).
 
@@ -105,6 +112,21 @@ class AteOutsideZoneLately(_CrossingRule):
         self.last[np.asarray(events.ate, dtype=bool) & ~_in_zone(events)] = step
 
 
+class SeesZone(_CrossingRule):
+    """Holds for an agent whose view shows a cell of its team's target zone (its observation's target-zone layer)."""
+
+    def holds(self, step: int, observations: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observations)
+        if obs.ndim == 5:  # unpacked layers (E, N, L, W, D)
+            return obs[:, :, TARGET_ZONE_LAYER].reshape(obs.shape[0], obs.shape[1], -1).any(axis=2)
+        if obs.ndim != 4:
+            raise ValueError(
+                f"sees-zone: observations must be (E, N, W, D) packed or (E, N, L, W, D) unpacked, got {obs.shape}"
+            )
+        bit = np.asarray(1 << TARGET_ZONE_LAYER, dtype=obs.dtype)
+        return ((obs & bit) != 0).reshape(obs.shape[0], obs.shape[1], -1).any(axis=2)
+
+
 class HideZone(_CrossingRule):
     """The observations with the Crossing's target-zone layer cleared (networks trained without a zone)."""
 
@@ -123,6 +145,7 @@ def register_rules() -> None:
         (RULE_KIND, "in-zone", InZone),
         (RULE_KIND, "ate-in-zone", AteInZone),
         (RULE_KIND, "ate-outside-zone-lately", AteOutsideZoneLately),
+        (RULE_KIND, "sees-zone", SeesZone),
         (VIEW_KIND, "hide-zone", HideZone),
     )
     for kind, rule_id, cls in entries:
@@ -133,4 +156,12 @@ def register_rules() -> None:
 
 register_rules()
 
-__all__ = ["TARGET_ZONE_LAYER", "AteInZone", "AteOutsideZoneLately", "HideZone", "InZone", "register_rules"]
+__all__ = [
+    "TARGET_ZONE_LAYER",
+    "AteInZone",
+    "AteOutsideZoneLately",
+    "HideZone",
+    "InZone",
+    "SeesZone",
+    "register_rules",
+]

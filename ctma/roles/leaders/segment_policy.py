@@ -33,17 +33,18 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from ctma.config import ConfigError, StrictModel, coerce
+from ctma.config import ConfigError, SafeName, StrictModel, coerce
 from ctma.eval.leader import followers_with_zone, rollout_leader
 from ctma.learn.cem import CEMGeneration, cross_entropy_search
 from ctma.roles.base import register_role
+from ctma.roles.composed import ComposedActor, ComposedFollower, ComposedFollowerConfig, RuleRef, TableRow
 from ctma.roles.leaders.base import LeaderBase, LeaderConfig, LeaderMap
 from ctma.roles.leaders.leader_sim import leader_sim
 from ctma.roles.trainable import LeaderLesson, LeaderTrainConfig, LeaderTraining, LearnedLeader
@@ -122,14 +123,74 @@ class SegmentPolicyConfig(LeaderConfig):
         return targets
 
 
+class LessonPolicy(StrictModel):
+    """One policy of the team a leader learns to lead: a trained follower candidate of the pipeline (by name),
+    seen through an optional view (:class:`~ctma.roles.composed.ComposedPolicy` with the run named by its
+    candidate)."""
+
+    candidate: str = Field(..., min_length=1, description="the trained follower candidate whose networks it is")
+    view: RuleRef | None = Field(None, description="a registered view of the observations (default: as they are)")
+    members: list[int] | None = Field(None, description="the members each agent acts with (default: its own)")
+    checkpoint: int | None = Field(None, ge=0, description="the candidate's checkpoint (default: its last)")
+
+
+class LessonTeam(StrictModel):
+    """The frozen team a leader learns to lead in step 3: a composed follower (:mod:`ctma.roles.composed`) of the
+    pipeline's trained follower candidates, its agents switched between them by registered rules."""
+
+    policies: dict[SafeName, LessonPolicy] = Field(..., min_length=1, description="the policies by name")
+    table: list[TableRow] = Field(..., min_length=1, description="which agents act with which policies, when")
+    temperature: float = Field(1.0, gt=0, description="sampling temperature of every agent")
+
+    @model_validator(mode="after")
+    def _sound(self) -> LessonTeam:
+        self.composition({p.candidate: p.candidate for p in self.policies.values()})  # the table's own checks
+        return self
+
+    def composition(self, runs: Mapping[str, str]) -> ComposedFollowerConfig:
+        """The composed follower's config, each policy's run the directory ``runs`` names for its candidate.
+
+        Raises:
+            ConfigError: For a candidate ``runs`` does not hold (naming the trained ones).
+        """
+        unknown = sorted({p.candidate for p in self.policies.values()} - set(runs))
+        if unknown:
+            raise ConfigError(
+                f"segment-policy: the team it learns to lead names {unknown}, which are not trained follower "
+                f"candidates; trained: {', '.join(sorted(runs)) or 'none'}"
+            )
+        policies = {
+            name: {"run_dir": runs[p.candidate], **p.model_dump(mode="json", exclude={"candidate"}, exclude_none=True)}
+            for name, p in self.policies.items()
+        }
+        return ComposedFollowerConfig.model_validate(
+            {
+                "policies": policies,
+                "table": [row.model_dump(mode="json") for row in self.table],
+                "temperature": self.temperature,
+            }
+        )
+
+
 class SegmentPolicyTrainConfig(LeaderTrainConfig):
-    """The ``train:`` section of a ``segment-policy`` leader: a budget of sim episodes and the search.
+    """The ``train:`` section of a ``segment-policy`` leader: a budget of sim episodes, the search, and whom it
+    leads while it learns.
 
     The search plays ``population`` candidates for ``episodes_per_candidate`` episodes per generation, for as
     many generations as ``episodes`` (all included) leaves after ``final_episodes`` (the learned policy's
     score at the end, in the same sim). Candidate 0 of every generation is the search's current mean, so a
     generation whose draws are all worse keeps it among the elite.
+
+    The frozen followers are the ``follower`` candidate's team, or with ``team`` a composed team of the trained
+    candidates (:class:`LessonTeam`): the team the leader will lead, its agents switching between networks by
+    the rules it will play by.
     """
+
+    team: LessonTeam | None = Field(
+        None,
+        description="a composed team of the trained follower candidates to lead while learning (instead of "
+        "`follower`'s team)",
+    )
 
     episodes: int = Field(96, ge=1, le=1_000_000, description="the budget: sim episodes, all included")
     population: int = Field(8, ge=2, le=4096)
@@ -149,6 +210,8 @@ class SegmentPolicyTrainConfig(LeaderTrainConfig):
 
     @model_validator(mode="after")
     def _affordable(self) -> SegmentPolicyTrainConfig:
+        if self.team is not None and self.follower is not None:
+            raise ValueError("give the followers it learns with as `follower` or as `team`, not both")
         one = self.population * self.episodes_per_candidate
         if self.generations < 1:
             raise ValueError(
@@ -724,15 +787,31 @@ def train_segment_policy(
     )
 
 
+def lesson_team(team: LessonTeam, runs: Mapping[str, str]) -> Callable[[int, int], Any]:
+    """``factory(num_envs, seed) -> actor`` of ``team`` over the trained candidates' runs (loaded once; each
+    call a fresh :class:`~ctma.roles.composed.ComposedActor`, its rules' state its own).
+
+    Raises:
+        ConfigError: For a candidate ``runs`` does not hold, or networks the table cannot act with.
+    """
+    composition = team.composition(runs)
+    networks = ComposedFollower(composition.model_dump(mode="json")).networks()
+    ComposedActor(composition, networks)  # teams of other sizes or views fail here, before any episode
+
+    def factory(num_envs: int, seed: int) -> Any:
+        return ComposedActor(composition, networks, seed)
+
+    return factory
+
+
 def learn_segment_policy(
     lesson: LeaderLesson, settings: SegmentPolicyTrainConfig, config: SegmentPolicyConfig | None = None
 ) -> LearnedLeader:
     """:meth:`SegmentPolicyLeader.learn`: :func:`train_segment_policy` in the lesson's sim, seeded with the
     lesson's seed unless ``settings`` sets one; the learned params keep the leader's other fields."""
     base = config or SegmentPolicyConfig()
-    result = train_segment_policy(
-        lesson.sim, lesson.followers, settings, base, seed=lesson.seed, progress=lesson.progress
-    )
+    followers = lesson.followers if settings.team is None else lesson_team(settings.team, lesson.follower_runs)
+    result = train_segment_policy(lesson.sim, followers, settings, base, seed=lesson.seed, progress=lesson.progress)
     if lesson.message is not None:
         lesson.message(f"segment-policy: {result.episodes} sim episodes in {result.seconds:.1f} s")
     params = base.model_dump(mode="json", exclude={"goal"}, exclude_unset=True)
@@ -754,6 +833,8 @@ __all__ = [
     "FEATURES",
     "GOAL",
     "POLICY_BOUNDS",
+    "LessonPolicy",
+    "LessonTeam",
     "SegmentPolicyConfig",
     "SegmentPolicyLeader",
     "SegmentPolicyParams",
@@ -764,6 +845,7 @@ __all__ = [
     "food_piles",
     "lexicographic_ranks",
     "learn_segment_policy",
+    "lesson_team",
     "path_distances",
     "zone_cells",
     "train_segment_policy",
