@@ -124,7 +124,7 @@ TEAM = "team"
 DEMO = "demo"
 """Demo pipelines: each entry returns a :class:`Demo`, what ``ctma demo`` runs."""
 REPRODUCTION = "reproduction"
-"""Reproductions: each entry is a :class:`Reproduce` callable, the grid ``ctma reproduce`` trains."""
+"""Reproductions: each entry returns a :class:`Reproduction`, the grid ``ctma reproduce`` trains."""
 
 
 @dataclass(frozen=True)

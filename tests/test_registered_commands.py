@@ -48,6 +48,19 @@ PRESET = {preset}
 registry.register_preset("tiny_follower", lambda: dict(PRESET), description="two 20-step episodes")
 registry.register_team("mine", lambda: HERE / "mine")
 registry.register_demo("tiny", lambda: HERE / "tiny.yaml", game="crossing-vec-v0", showcase=("mine",))
+
+
+def echo(out, experiments=None, **options):
+    """A grid that trains nothing: its report is what it was asked."""
+    import json
+
+    report = Path(out) / "report.md"
+    report.parent.mkdir(parents=True, exist_ok=True)
+    report.write_text(json.dumps({{"experiments": experiments, **options}}, sort_keys=True))
+    return report
+
+
+registry.register_reproduction("echo", echo, game="crossing-vec-v0", experiments=("small", "large"))
 '''
 
 
@@ -137,10 +150,23 @@ def test_unknown_names_list_the_registered_ones_a_plugins_included(
     _, err = output(capsys, ["demo", "nope", "--out", "never"], code=2)
     assert err == "ctma demo: error: unknown demo 'nope'; registered demos: crossing, tiny\n"
     _, err = output(capsys, ["reproduce", "--of", "nope", "--out", "never"], code=2)
-    assert err == "ctma reproduce: error: unknown reproduction 'nope'; registered reproductions: crossing\n"
+    assert err == "ctma reproduce: error: unknown reproduction 'nope'; registered reproductions: crossing, echo\n"
+    _, err = output(capsys, ["reproduce", "--of", "echo", "--experiments", "baseline", "--out", "never"], code=2)
+    assert err == "ctma reproduce: error: unknown experiments ['baseline']; allowed: small, large\n"
     _, err = output(capsys, ["reproduce", "--experiments", "tables", "--out", "never"], code=2)
     assert err == "ctma reproduce: error: unknown experiments ['tables']; allowed: baseline, static, trajectory\n"
     assert not Path("never").exists()
+
+
+def test_reproduce_runs_a_plugins_reproduction_with_the_commands_options(
+    plugin: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["--plugin", str(plugin), "reproduce", "--of", "echo", "--experiments", "small", "--seeds", "2"]
+    out, _ = output(capsys, [*argv, "--seed", "4", "--episodes", "9", "--out", str(tmp_path / "grid"), "--no-progress"])
+    asked = json.loads((tmp_path / "grid" / "report.md").read_text())
+    assert asked["experiments"] == ["small"] and asked["seeds"] == [4, 5] and asked["episodes"] == 9
+    assert asked["backend"] == "local" and asked["progress"] is False and asked["presets"] is None
+    assert out.splitlines()[0] == json.dumps(asked, sort_keys=True)
 
 
 def test_demo_runs_the_named_demo_and_shows_its_teams(
