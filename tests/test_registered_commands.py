@@ -208,6 +208,9 @@ def test_the_crossings_entries_are_its_package_data() -> None:
     assert folder == Path(str(crossing_data() / "pretrained" / "baseline")) and (folder / "team.json").is_file()
     assert load_team("pretrained:baseline").spec.provenance.preset == "baseline_t1.0_300"
     assert demo_config_path() == Path(str(crossing_data() / "presets" / "demo.yaml"))
+    from ctma.teams.showcase import SHOWCASE, default_showcase
+
+    assert default_showcase() == SHOWCASE == ("moonshot", "baseline")  # the old constant reads the registered demo
 
 
 def test_a_default_game_without_a_demo_is_one_line(

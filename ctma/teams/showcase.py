@@ -13,8 +13,21 @@ from typing import Any
 
 from ctma.eval.metrics import plus_minus
 
-SHOWCASE = ("moonshot", "baseline")
-"""The shipped teams the demo shows, in order (the first one is drawn)."""
+
+def default_showcase() -> tuple[str, ...]:
+    """The shipped teams the default game's demo shows, in order (the Crossing's: moonshot, then baseline)."""
+    from ctma import registry
+    from ctma.sims.protocol import default_sim_id
+
+    demo = registry.for_game(registry.DEMO, default_sim_id()).make()
+    return tuple(demo.showcase)
+
+
+def __getattr__(name: str) -> Any:
+    # SHOWCASE was a fixed tuple of the Crossing's team names; the teams a demo shows are now registered with it.
+    if name == "SHOWCASE":
+        return default_showcase()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
@@ -33,14 +46,19 @@ def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
 
 
 def show_shipped(
-    out: Path, names: Sequence[str] = SHOWCASE, *, episodes: int | None = None, gif: bool = True, gif_every: int = 3
+    out: Path,
+    names: Sequence[str] | None = None,
+    *,
+    episodes: int | None = None,
+    gif: bool = True,
+    gif_every: int = 3,
 ) -> dict[str, dict[str, Any]]:
     """Evaluate shipped teams (each with its own evaluation; ``episodes`` overrides the count) into
     ``out/NAME.json``, and draw the first one's first episode as ``out/shipped.gif``.
 
     Args:
         out: The folder to write into (created).
-        names: Shipped team names (``pretrained:NAME``).
+        names: Shipped team names (``pretrained:NAME``; default: the default game's demo's, :func:`default_showcase`).
         episodes: Episodes per evaluation (default: each team's own, 30).
         gif: Whether to draw the GIF.
         gif_every: Render every n-th step into the GIF.
@@ -55,6 +73,7 @@ def show_shipped(
 
     from ctma.teams.loading import PRETRAINED_PREFIX, load_team
 
+    names = tuple(default_showcase() if names is None else names)
     teams = {name: load_team(PRETRAINED_PREFIX + name) for name in names}  # every name checked before any work
     out.mkdir(parents=True, exist_ok=True)
     rows: dict[str, dict[str, Any]] = {}
@@ -73,4 +92,4 @@ def show_shipped(
     return rows
 
 
-__all__ = ["SHOWCASE", "shipped_table", "show_shipped"]
+__all__ = ["default_showcase", "shipped_table", "show_shipped"]
