@@ -332,13 +332,13 @@ def _ratio(value: Any) -> str:
 
 def held_out_words(config: PipelineConfig) -> str:
     """How the held-out variants were chosen, from the strategist's ``train.held_out``: ``N held-out variants
-    drawn from the variant generator with seed S (none of them the actual game's map)``, or ``held-out
-    variants``."""
+    drawn from the variant generator with seed S (none of them the actual game's map or a training variant's)``,
+    the names, or ``held-out variants``."""
     held_out = (config.strategist.train or {}).get("held_out")
     if isinstance(held_out, dict) and "draw" in held_out and "seed" in held_out:
         return (
             f"{held_out['draw']} held-out variants drawn from the variant generator with seed {held_out['seed']} "
-            "(a seed used nowhere else; none of them the actual game's map)"
+            "(none of them the actual game's map or a training variant's)"
         )
     if isinstance(held_out, list):
         return f"the held-out variants {', '.join(map(str, held_out))}"
