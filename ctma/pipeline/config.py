@@ -23,7 +23,7 @@ from pydantic import (
 from ctma.config import ConfigError, SafeName, StrictModel, check_like, field_like
 from ctma.cultures import CultureConfig
 from ctma.eval.budget import budget_field
-from ctma.eval.metrics import default_region
+from ctma.eval.metrics import default_region, own_region
 from ctma.learn.reinforce import ReinforceConfig
 from ctma.roles.refs import RoleRef
 from ctma.sims.games import AnyGameConfig, default_game
@@ -164,6 +164,11 @@ class PipelineConfig(StrictModel):
 
     @model_validator(mode="after")
     def _region_on_the_map(self) -> PipelineConfig:
+        if "crossed_region" not in self.model_fields_set:
+            # The game's own region (the Crossing's: the paper's, as always), not the default game's: held and
+            # dumped, so a config on another map is not refused for a region it never named. (Set in __dict__:
+            # it stays unset, and assigning would validate again.)
+            self.__dict__["crossed_region"] = own_region(self.game)
         grid = getattr(self.game, "grid", None)  # a game of another sim without a grid map is its own to check
         if grid is not None:
             check_zone(self.crossed_region, grid.width, grid.height, what="crossed_region")

@@ -170,6 +170,27 @@ def test_a_plugin_declares_its_own_game_the_default(no_default: None) -> None:
     assert EvalProtocolConfig().crossed_region == FAR_SIDE and TrainConfig(env=TinyConfig()).crossed_region == FAR_SIDE
 
 
+def test_a_config_on_another_game_holds_that_games_region_and_reads_back_counting_it(isolated: None) -> None:
+    """The Crossing stays the default; a pipeline or training config on another game that names no region holds
+    the region that game's metric counts in (not the paper's, off its 6x4 map), and its dump reads back the same."""
+    register_game_config(TinyConfig, description="a test's game")
+    register_game_config(PlainTinyConfig, description="a test's game")
+    pipeline = build(PipelineConfig, {"game": {"sim": TINY}})
+    assert pipeline.crossed_region == FAR_SIDE and "crossed_region" not in pipeline.model_fields_set
+    again = build(PipelineConfig, pipeline.model_dump(mode="json"))
+    assert again.crossed_region == FAR_SIDE and again.model_dump() == pipeline.model_dump()
+    training = build(TrainConfig, {"env": {"sim": TINY}, "episodes": 4})
+    assert training.crossed_region == FAR_SIDE
+    assert build(TrainConfig, training.model_dump(mode="json")).model_dump() == training.model_dump()
+    plain = build(TrainConfig, {"env": {"sim": PlainTinyConfig.vec_sim_id}})
+    assert plain.crossed_region == PLACEHOLDER_REGION  # a metric in no region: a cell on every map, unread
+    assert build(TrainConfig, plain.model_dump(mode="json")).crossed_region == PLACEHOLDER_REGION
+    named = build(PipelineConfig, {"game": {"sim": TINY}, "crossed_region": [[0, 0], [2, 2]]})
+    assert named.crossed_region == ((0, 0), (2, 2)) and "crossed_region" in named.model_fields_set
+    with pytest.raises(ConfigError, match=r"crossed_region \(\(31, 0\), \(29, 20\)\) is outside the 6x4 map"):
+        build(PipelineConfig, {"game": {"sim": TINY}, "crossed_region": [[31, 0], [29, 20]]})
+
+
 def test_a_default_game_counting_in_no_region_gives_the_placeholder(no_default: None) -> None:
     register_game_config(PlainTinyConfig, description="a test's game")
     set_default_game(PlainTinyConfig.vec_sim_id)
