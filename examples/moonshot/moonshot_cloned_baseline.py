@@ -9,7 +9,7 @@ Usage::
 The cloned baseline is the moonshot's member selection applied to the baseline's networks, with no training:
 each of ``pretrained:baseline``'s ten members' clone teams (every agent acting with that member's network)
 plays 8 episodes of the baseline's own training game (food_d37, 300 steps, no zone) on a trial seed of its own,
-scored by apples per agent, as moonshot.yaml's ``eater_clones`` candidate chooses its eater; every agent
+scored by apples per agent, as moonshot_handset.yaml's ``eater_clones`` candidate chooses its eater; every agent
 then acts with the best member's network (``moonshot_report.cloned_baseline``). The three teams
 then play ``pretrained:moonshot``'s evaluation episodes (30 x 500 steps, `paper` rules) at evaluation seeds 0
 (the shipped teams' own), 777 and 2027; every episode's figures are written, so the teams are compared episode by

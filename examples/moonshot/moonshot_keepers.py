@@ -2,12 +2,12 @@
 
 Usage::
 
-    # one pipeline run per seed (examples/moonshot/moonshot.yaml), trained at least through its leaders step
-    ctma run examples/moonshot/moonshot.yaml --set seed=0 --out runs/moonshot/s0 --stop-after leaders
+    # one pipeline run per seed (examples/moonshot/moonshot_handset.yaml, the committed results' form), trained at least through its leaders step
+    ctma run examples/moonshot/moonshot_handset.yaml --set seed=0 --out runs/moonshot/s0 --stop-after leaders
     python examples/moonshot/moonshot_keepers.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2
     python scripts/gen_docs.py            # regenerate docs/moonshot.md's keepers table from the file
 
-The late call of moonshot.yaml (`goal_call+late_handoff`) moved to step 150 and made to keep the agents
+The late call of moonshot_handset.yaml (`goal_call+late_handoff`) moved to step 150 and made to keep the agents
 eating at home until a later step (``tradeoff_curves.home_keepers_pair``), each point played
 in the runs' evaluate step's game and episodes, beside the same runs' late call and eaters alone. Nothing is
 written unless every evaluation finished.

@@ -33,7 +33,7 @@ from ctma.seeding import derive_seed
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
 """The leader the paper's T8 followers are evaluated under: the zone on T8 with the evaluation durations."""
 SCORE_WEIGHTS = {"crossed": 1.0, "apples_per_agent": 0.25}
-"""The strategist's score in examples/moonshot/moonshot.yaml: agents crossed + 0.25 x apples per agent."""
+"""The strategist's score in examples/moonshot/moonshot_handset.yaml (the committed results' form): agents crossed + 0.25 x apples per agent."""
 HAS_RICH = {"no_rich": False}
 """Held-out variants without a rich pile (every other shipped variant has one)."""
 
@@ -219,7 +219,7 @@ def strategist_summary(run: Path) -> dict[str, Any]:
 SHIPPED_EVALUATION_SEEDS = (0, 777, 2027)
 """The evaluation seeds the shipped pair and the cloned baseline are played at (seed 0 is the shipped teams' own)."""
 CLONE_TRIAL_METRIC = "apples_per_agent"
-"""The cloned baseline's member selection: the best eater's clones of moonshot.yaml (``eater_clones``, a
+"""The cloned baseline's member selection: the best eater's clones of moonshot_handset.yaml (``eater_clones``, a
 :class:`~ctma.games.crossing.strategist.training.CloneCandidate` with its defaults: each member's clone team scored by
 its apples per agent in 8 episodes of the team's own training game)."""
 CLONE_TRIALS = 8

@@ -186,3 +186,25 @@ def test_paired_differences_over_seeds_carry_bootstrap_intervals() -> None:
     # The best hand-set team per seed by the objective: the keepers' call in every seed (T8 crosses < 9.5).
     assert result["best hand-set"]["teams"] == {"100": "keepers", "101": "keepers", "102": "keepers"}
     assert result["best hand-set"]["at_least_as_good"] == result["keepers"]["at_least_as_good"]
+
+
+def test_the_committed_protocol_cost_is_the_config_s_budget_at_the_timed_rates() -> None:
+    from protocol_cost import TRAINING_SEEDS, env_steps
+
+    committed = json.loads((HERE / "protocol_cost.json").read_text())
+    full = env_steps(yaml.safe_load(CONFIG.read_text()))
+    # harvester 1000 x 500 + eater 3000 x 300; the leader's 1024 sim episodes and 4 scoring episodes x 500; member
+    # trials 10 x 8 x 2 x 500, (16 + 5) variants' and (1 + 5) rehearsals' tables of 3 pairs x 8 x 500; baseline
+    # 300 x 300 and 4 teams x 30 x 500; the comparison's trials and 7 teams x 3 seeds x 30 x 500.
+    assert full == {
+        "followers": 1_400_000,
+        "leaders": 514_000,
+        "strategist": 404_000,
+        "evaluate": 150_000,
+        "comparison": 395_000,
+    }
+    assert committed["protocol"]["env_steps_per_seed"] == full
+    per_seed = committed["protocol"]["seconds_per_seed"]
+    rates = committed["seconds_per_env_step"]
+    assert all(per_seed[part] == pytest.approx(full[part] * rates[part]) for part in full)
+    assert committed["protocol"]["core_hours"] == pytest.approx(sum(per_seed.values()) * len(TRAINING_SEEDS) / 3600)
