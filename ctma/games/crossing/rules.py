@@ -118,13 +118,13 @@ class SeesZone(_CrossingRule):
     def holds(self, step: int, observations: np.ndarray) -> np.ndarray:
         obs = np.asarray(observations)
         if obs.ndim == 5:  # unpacked layers (E, N, L, W, D)
-            return obs[:, :, TARGET_ZONE_LAYER].reshape(obs.shape[0], obs.shape[1], -1).any(axis=2)
+            return np.asarray(obs[:, :, TARGET_ZONE_LAYER].reshape(obs.shape[0], obs.shape[1], -1).any(axis=2))
         if obs.ndim != 4:
             raise ValueError(
                 f"sees-zone: observations must be (E, N, W, D) packed or (E, N, L, W, D) unpacked, got {obs.shape}"
             )
         bit = np.asarray(1 << TARGET_ZONE_LAYER, dtype=obs.dtype)
-        return ((obs & bit) != 0).reshape(obs.shape[0], obs.shape[1], -1).any(axis=2)
+        return np.asarray(((obs & bit) != 0).reshape(obs.shape[0], obs.shape[1], -1).any(axis=2))
 
 
 class HideZone(_CrossingRule):

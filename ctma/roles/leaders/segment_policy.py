@@ -811,6 +811,11 @@ def learn_segment_policy(
     lesson's seed unless ``settings`` sets one; the learned params keep the leader's other fields."""
     base = config or SegmentPolicyConfig()
     followers = lesson.followers if settings.team is None else lesson_team(settings.team, lesson.follower_runs)
+    if settings.team is not None and lesson.message is not None:
+        lesson.message(
+            "segment-policy: leading a composed team of the candidates "
+            f"{sorted({p.candidate for p in settings.team.policies.values()})} while it learns"
+        )
     result = train_segment_policy(lesson.sim, followers, settings, base, seed=lesson.seed, progress=lesson.progress)
     if lesson.message is not None:
         lesson.message(f"segment-policy: {result.episodes} sim episodes in {result.seconds:.1f} s")
