@@ -110,7 +110,7 @@ def handoff_table(
     keepers_until: int | None = None,
     keeper_window: int = 32,
     after: bool = False,
-    follow_when: RuleRef | None = None,
+    follow_when: RuleRef | str | Mapping[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     """The composed follower's table of a handoff team (policies ``first``, ``then`` and, with ``after``,
     ``after``): every agent acts with ``first``; once it has eaten in the zone (rule ``ate-in-zone``) with
@@ -120,7 +120,7 @@ def handoff_table(
     wins."""
     switch: list[dict[str, Any]] = [{"when": "ate-in-zone", "use": "after" if after else "then"}]
     if follow_when is not None:
-        rule = follow_when.model_dump(mode="json")
+        rule = RuleRef.model_validate(follow_when).model_dump(mode="json")
         switch.append({"when": {"id": "not", "params": {"rule": rule}}, "use": "then"})
     if follow_from:
         switch.append({"when": {"id": "step-before", "params": {"step": follow_from}}, "use": "then"})

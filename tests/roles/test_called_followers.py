@@ -53,6 +53,10 @@ def test_a_handoff_that_follows_while_it_sees_the_zone_switches_by_what_each_age
         "id": "not",
         "params": {"rule": {"id": "sees-zone", "params": {}}},
     }
+    from ctma.roles.composed import TableRow
+    from ctma.roles.handoff import handoff_table
+
+    assert [TableRow.model_validate(row) for row in handoff_table(follow_when="sees-zone")] == config.table
     nets = recorder().shipped_networks()
     actor = ComposedActor(config, {"first": nets["first"], "then": nets["baseline"]})
     first, then = config.table[0].use, "then"
