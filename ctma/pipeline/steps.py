@@ -251,7 +251,6 @@ def leaders_step(context: StepContext) -> LeadersResult:
                 seed=derive_seed(config.seed, "leaders", spec.label),
                 progress=context.messages.task(f"leader {spec.label}"),
                 message=context.messages.message,
-                follower_runs={f.label: str(layout.follower_run(f.label)) for f in config.followers},
             )
             learned = leader.learn(lesson, settings)  # type: ignore[attr-defined]
             params, training = learned.params, learned.training
@@ -486,12 +485,12 @@ def evaluate_step(context: StepContext) -> EvaluateResult:
 
 def strategist_objective(context: StepContext) -> Any:
     """The score the strategist optimises (:class:`~ctma.roles.strategist.objective.Objective`), from its
-    ``train:`` section (``objective(success)``, the game's success metric's name), or ``None`` for a strategist
+    ``train:`` section (``scored_by(success)``, the game's success metric's name), or ``None`` for a strategist
     that states none (one that does not learn): the report judges the team on it."""
     from ctma.report import success_words
 
     settings = context.plan.strategist
-    stated = getattr(settings, "objective", None)
+    stated = getattr(settings, "scored_by", None)
     if not callable(stated):
         return None
     return stated(success_words(context.config)[0].name)

@@ -177,8 +177,8 @@ def test_a_rehearsal_that_states_no_score_ranks_by_the_evaluations() -> None:
     from ctma.games.crossing.strategist import RehearsalTrainConfig
 
     settings = RehearsalTrainConfig(evaluation={"score": MOONSHOT}, rehearsal={"episodes": 8})
-    assert settings.objective().ranking(MEANS) == [1, 0, 2]  # the moonshot's order, not a weighted sum's
+    assert settings.scored_by().ranking(MEANS) == [1, 0, 2]  # the moonshot's order, not a weighted sum's
     own = RehearsalTrainConfig(
         evaluation={"score": MOONSHOT}, rehearsal={"score": {"crossed": 1.0, "apples_per_agent": 0.0, "speed": 0.0}}
     )
-    assert own.objective().ranking(MEANS) == [0, 1, 2]
+    assert own.scored_by().ranking(MEANS) == [0, 1, 2]

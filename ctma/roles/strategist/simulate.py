@@ -139,7 +139,7 @@ class SimulateTrainConfig(LessonCandidates, SimulationSettings):
 
     seed: int | None = Field(None, description="root seed of every episode (default: derived from the pipeline)")
 
-    def objective(self, success: str = "success") -> Objective:
+    def scored_by(self, success: str = "success") -> Objective:
         """The score it picks by, ``success`` the game's success metric's name (:meth:`ranked_by`)."""
         return self.ranked_by(success)
 

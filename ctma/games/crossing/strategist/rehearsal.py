@@ -100,7 +100,7 @@ class RehearsalTrainConfig(MasterPolicyTrainConfig):
             self.rehearsal = self.rehearsal.model_copy(update={"score": self.evaluation.score})
         return self
 
-    def objective(self, success: str = CROSSED) -> Objective:
+    def scored_by(self, success: str = CROSSED) -> Objective:
         """The score its rehearsals choose by: ``rehearsal.score`` (which defaults to ``evaluation.score``)."""
         return (self.rehearsal or self.evaluation).objective()
 
@@ -164,7 +164,8 @@ class RehearsalStrategist(MasterPolicyStrategist):
             chooser="rehearsal",
             objective=settings.evaluation.objective(),
         )
-        return learned_strategist(strategist, rehearsed.model_copy(update={"master_policy_ratio": report.ratio}))
+        update = {"master_policy_ratio": report.ratio, "objective": report.objective}
+        return learned_strategist(strategist, rehearsed.model_copy(update=update))
 
 
 __all__ = [

@@ -16,6 +16,8 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from ctma.config import ConfigError, StrictModel, coerce
+from ctma.eval.budget import budget_field
+from ctma.games.crossing.config import CROSSED
 from ctma.games.crossing.strategist.payoffs import EvaluationSettings, PayoffTable, payoff_table
 from ctma.games.crossing.variants import Variant, VariantSpec, variant_family
 from ctma.roles.base import make_role
@@ -29,6 +31,7 @@ from ctma.roles.strategist.candidates import (
     default_candidates,
 )
 from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
+from ctma.roles.strategist.objective import Objective
 from ctma.roles.trainable import LearnedStrategist, StrategistLesson, StrategistSummary
 from ctma.seeding import derive_seed
 
@@ -50,6 +53,9 @@ class StrategistTrainConfig(StrictModel):
     evaluation: EvaluationSettings = Field(default_factory=EvaluationSettings)
     policy: MasterPolicyConfig = Field(default_factory=MasterPolicyConfig)
     seed: int = Field(0, description="root seed of every episode")
+    held_out_episodes: int | None = Field(
+        None, ge=1, description="episodes per (held-out variant, pair) (default: the evaluation's)"
+    )
 
 
 class VariantOutcome(StrictModel):
@@ -100,6 +106,7 @@ class StrategistReport(StrictModel):
     settings: dict[str, Any] = Field(default_factory=dict)
     chooser: str = "master policy"
     master_policy_ratio: float | None = None
+    objective: str | None = Field(None, description="the score in words, where it is not a weighted sum")
 
     def to_json(self, indent: int | None = 2) -> str:
         """The report as JSON."""
@@ -113,7 +120,12 @@ class StrategistReport(StrictModel):
             "",
             f"{len(self.train.variants)} training variants, {len(self.test.variants)} held-out, "
             f"{len(self.pairs)} candidate pairs, seed {self.seed}. "
-            "Score = mean episode score (higher is better).",
+            + (
+                "Score = mean episode score (higher is better)."
+                if self.objective is None
+                else f"Pairs ranked by {self.objective}; score = its first criterion's mean (a share of the best's "
+                "is of it)."
+            ),
             "",
             *(
                 [
@@ -155,12 +167,14 @@ def report_on(
     train_fit: dict[str, float],
     seed: int = 0,
     settings: dict[str, Any] | None = None,
+    objective: Objective | None = None,
 ) -> StrategistReport:
-    """Compare a fitted strategist's held-out choices with every fixed choice and the per-variant best."""
+    """Compare a fitted strategist's held-out choices with every fixed choice and the per-variant best (by
+    ``objective``, default the tables' scores)."""
     if strategist.policy is None:
         raise ConfigError("the strategist has no master policy: fit it first")
     chosen = strategist.policy.choose(test.feature_array())
-    return report_choices(np.asarray(chosen), train, test, train_fit, seed, settings)
+    return report_choices(np.asarray(chosen), train, test, train_fit, seed, settings, objective=objective)
 
 
 def report_choices(
@@ -171,15 +185,27 @@ def report_choices(
     seed: int = 0,
     settings: dict[str, Any] | None = None,
     chooser: str = "master policy",
+    objective: Objective | None = None,
 ) -> StrategistReport:
     """The report of held-out choices ``chosen`` (a pair index per held-out variant) against every fixed
-    choice and the per-variant best of the held-out table."""
+    choice and the per-variant best of the held-out table.
+
+    The best pair of a variant is the one ``objective`` ranks first (default: the highest score); shares are
+    of the table's scores (a lexicographic objective's: its first criterion, capped), and a choice counts as
+    a best one where it ties the best on every criterion.
+    """
     S = test.score_array()
+    if objective is not None and objective.lexicographic:  # its scalar: the first criterion, capped
+        S = np.stack([objective.scalar(test.values(v)) for v in range(len(test.variants))])
     chosen = np.asarray(chosen, dtype=np.int64)
     if chosen.shape != (len(S),):
         raise ValueError(f"chosen must hold one pair index per held-out variant ({len(S)}), got {chosen.shape}")
     rows = np.arange(len(S))
-    best = S.argmax(axis=1)
+    best = S.argmax(axis=1) if objective is None else test.best_pairs(objective)
+    if objective is None or not objective.lexicographic:
+        hit = S[rows, chosen] >= S[rows, best] - 1e-12
+    else:
+        hit = np.asarray([objective.compare(*_pair_means(test, v, chosen[v], best[v])) >= 0 for v in rows])
     strategist_score = float(S[rows, chosen].mean())
     oracle = float(S[rows, best].mean())
     fixed = {name: float(S[:, k].mean()) for k, name in enumerate(test.pairs)}
@@ -206,11 +232,17 @@ def report_choices(
         best_fixed=best_fixed,
         best_fixed_ratio=fixed[best_fixed] / oracle if oracle else math.nan,
         train_fit=dict(train_fit),
-        test_accuracy=float(np.mean(S[rows, chosen] >= S[rows, best] - 1e-12)),
+        test_accuracy=float(np.mean(hit)),
         seed=seed,
         settings=dict(settings or {}),
         chooser=chooser,
     )
+
+
+def _pair_means(table: PayoffTable, variant: int, a: int, b: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Two pairs' means on one variant, by metric name."""
+    values = table.values(variant)
+    return {k: float(v[a]) for k, v in values.items()}, {k: float(v[b]) for k, v in values.items()}
 
 
 def train_strategist(
@@ -245,9 +277,17 @@ def train_strategist(
         "strategist", "master-policy", candidates=candidates, window=settings.window, near_spawn=settings.near_spawn
     )
     train = payoff_table(train_variants, candidates, settings, derive_seed(config.seed, "train"), progress)
-    test = payoff_table(test_variants, candidates, settings, derive_seed(config.seed, "test"), progress)
-    fit = strategist.fit(train, config.policy)
-    report = report_on(strategist, train, test, fit, config.seed, config.model_dump(mode="json"))
+    held_out = (
+        settings
+        if config.held_out_episodes is None
+        else settings.model_copy(update={"episodes": config.held_out_episodes})
+    )
+    test = payoff_table(test_variants, candidates, held_out, derive_seed(config.seed, "test"), progress)
+    objective = settings.objective()
+    fit = strategist.fit(train, config.policy, objective)
+    report = report_on(strategist, train, test, fit, config.seed, config.model_dump(mode="json"), objective)
+    if objective.lexicographic:
+        report = report.model_copy(update={"objective": objective.describe()})
     return strategist, report
 
 
@@ -258,6 +298,50 @@ HELD_OUT_VARIANTS: tuple[str, ...] = ("food_d37", "south_east", "north_east", "n
 
 VariantChoice = int | list[str | VariantSpec]
 """A variant family: a count of variants drawn from the seed, or named presets and specs."""
+
+
+class HeldOutDraw(StrictModel):
+    """``held_out: {draw: N, seed: S}``: N held-out variants drawn from the variant generator with a seed of
+    their own, none of them the actual game's map or a training variant's (those draws are skipped and the
+    next ones taken), so that nothing was designed on them.
+
+    ``episodes`` plays every candidate pair that many episodes on each of them (default: the ``evaluation``'s),
+    the variant's own evaluation episodes the best per-variant choice is measured on.
+    """
+
+    draw: int = Field(..., ge=1, le=256, description="how many held-out variants to draw")
+    seed: int = Field(..., ge=0, description="the draws' seed: one used nowhere else (not the training variants')")
+    episodes: int | None = budget_field(
+        "episodes", None, "episodes per (held-out variant, pair) (default: the evaluation's)", at_most=10_000
+    )
+
+
+HeldOutChoice = HeldOutDraw | VariantChoice
+"""The held-out family: a fresh draw (:class:`HeldOutDraw`), a count drawn from the pipeline's seed, or names."""
+
+DRAW_SKIPS = 64
+"""How many draws a held-out family may skip (the actual game's map, a training map) before it is refused."""
+
+
+def draw_held_out(draw: HeldOutDraw, excluded: Sequence[str] = ()) -> list[Variant]:
+    """``draw.draw`` variants drawn from ``draw.seed`` (:func:`variant_family`), skipping any whose map text is
+    in ``excluded`` (the actual game's and the training variants' maps): the draws after them are taken instead.
+
+    Raises:
+        ConfigError: If more than :data:`DRAW_SKIPS` draws had to be skipped.
+    """
+    banned = set(excluded)
+    count = draw.draw
+    while True:
+        kept = [v for v in variant_family(count, seed=draw.seed) if v.map_text not in banned]
+        if len(kept) >= draw.draw:
+            return kept[: draw.draw]
+        if count - draw.draw > DRAW_SKIPS:
+            raise ConfigError(
+                f"held_out: {count - len(kept)} of {count} draws from seed {draw.seed} are the actual game's or a "
+                "training variant's map; draw from another seed"
+            )
+        count += draw.draw - len(kept)
 
 
 class SplitCandidate(StrictModel):
@@ -489,8 +573,10 @@ class MasterPolicyTrainConfig(StrictModel):
     """
 
     variants: VariantChoice = Field(8, description="training variants: a count (drawn) or names")
-    held_out: VariantChoice = Field(
-        default_factory=lambda: list(HELD_OUT_VARIANTS), description="the held-out variants it is reported on"
+    held_out: HeldOutChoice = Field(
+        default_factory=lambda: list(HELD_OUT_VARIANTS),
+        description="the held-out variants it is reported on: {draw: N, seed: S} (a fresh draw, never the "
+        "actual game's map), a count or names",
     )
     variant_seed: int | None = Field(None, description="seed of drawn variants (default: the pipeline's)")
     scripted_followers: list[str] = Field(
@@ -516,8 +602,9 @@ class MasterPolicyTrainConfig(StrictModel):
 
     @field_validator("variants", "held_out")
     @classmethod
-    def _known_variants(cls, family: VariantChoice) -> VariantChoice:
-        variant_family(family)  # unknown names and bad counts fail here, naming the known ones
+    def _known_variants(cls, family: HeldOutChoice) -> HeldOutChoice:
+        if not isinstance(family, HeldOutDraw):
+            variant_family(family)  # unknown names and bad counts fail here, naming the known ones
         return family
 
     @field_validator("scripted_followers")
@@ -530,6 +617,11 @@ class MasterPolicyTrainConfig(StrictModel):
         if unknown:
             raise ValueError(f"unknown scripted followers {unknown}; known: {', '.join(known)}")
         return names
+
+    def scored_by(self, success: str = CROSSED) -> Objective:
+        """The score it optimises: ``evaluation.score`` (the payoff tables' and the master policy's targets);
+        ``success`` is the Crossing's metric name either way."""
+        return self.evaluation.objective()
 
     def candidates(self, lesson: StrategistLesson, trials: MemberTrials | None = None) -> CandidateSetConfig:
         """The candidate set: the lesson's leaders and followers, the scripted followers and the pairs; the
@@ -655,13 +747,44 @@ def fit_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainConfi
         evaluation=settings.evaluation,
         policy=settings.policy,
         seed=lesson.seed if settings.seed is None else settings.seed,
+        held_out_episodes=settings.held_out.episodes if isinstance(settings.held_out, HeldOutDraw) else None,
     )
     return train_strategist(train_variants, test_variants, candidates, config, on_game)
 
 
 def held_out_variants(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> list[Variant]:
-    """The held-out variants of ``settings`` (drawn ones from the lesson's seed), as the training used them."""
-    return variant_family(settings.held_out, seed=derive_seed(_variant_seed(lesson, settings), "held-out"))
+    """The held-out variants of ``settings``, as the training uses them: a fresh draw (:func:`draw_held_out`,
+    skipping the actual game's map and the training variants'), or a count drawn from the lesson's seed, or
+    the named ones.
+
+    Raises:
+        ConfigError: If a draw's seed is the training variants'.
+    """
+    held_out = settings.held_out
+    if isinstance(held_out, HeldOutDraw):
+        check_held_out(lesson, settings)
+        train = variant_family(settings.variants, seed=_variant_seed(lesson, settings))
+        return draw_held_out(held_out, [*_game_maps(lesson), *(v.map_text for v in train)])
+    return variant_family(held_out, seed=derive_seed(_variant_seed(lesson, settings), "held-out"))
+
+
+def check_held_out(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> None:
+    """Refuse, in one line, a fresh draw (:class:`HeldOutDraw`) whose seed the training variants are drawn from
+    (they would not be held out). Draws nothing. (A named family is the config's own choice, kept as named: the
+    fresh draw is the form that excludes the actual game's map.)"""
+    held_out = settings.held_out
+    if isinstance(held_out, HeldOutDraw) and isinstance(settings.variants, int):
+        if held_out.seed == _variant_seed(lesson, settings):
+            raise ConfigError(
+                f"held_out.seed {held_out.seed} is the seed the training variants are drawn from; draw the held-out "
+                "ones from a seed used nowhere else"
+            )
+
+
+def _game_maps(lesson: StrategistLesson) -> list[str]:
+    """The actual game's map text (none for a game without a grid map)."""
+    grid = getattr(lesson.game, "grid", None)
+    return [grid.to_text()] if grid is not None else []
 
 
 def _variant_seed(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> int:
@@ -677,6 +800,7 @@ def learned_strategist(strategist: Any, report: StrategistReport) -> LearnedStra
             held_out_ratio=report.ratio,
             best_fixed=report.best_fixed,
             best_fixed_ratio=report.best_fixed_ratio,
+            master_policy_ratio=report.master_policy_ratio,
         ),
         report_json=report.to_json(),
         report_markdown=report.to_markdown(),
