@@ -180,7 +180,7 @@ def load_game(spec: str | None, rules: str | None = None) -> Any:
             for a game without that field, naming what is allowed.
     """
     from ctma.config import CONFIG_DIR, ConfigError, build, load_yaml
-    from ctma.sims.protocol import DEFAULT_SIM, SIM_KEY, game_config_class
+    from ctma.sims.protocol import SIM_KEY, default_sim_id, game_config_class
 
     where = f"--game {spec}" if spec is not None else "the default game"
     context: dict[str, Any] | None = None
@@ -193,7 +193,7 @@ def load_game(spec: str | None, rules: str | None = None) -> Any:
         context = {CONFIG_DIR: Path(spec).parent}
     else:
         data = {SIM_KEY: spec}
-    sim_id = str(data.pop(SIM_KEY, DEFAULT_SIM))
+    sim_id = str(data.pop(SIM_KEY, None) or default_sim_id())
     try:
         config_class = game_config_class(sim_id)
     except KeyError as error:

@@ -222,10 +222,12 @@ class TeamSpec(StrictModel):
     def _region_on_the_map(self) -> TeamSpec:
         from ctma.sims.protocol import check_zone
 
+        # Only a region the team names is checked: one left unset counts the game's own metric over the game's
+        # own region, and the default it holds is the default game's, which need not fit another game's map.
         grid = getattr(self.game, "grid", None)
-        if grid is not None:
-            check_zone(self.evaluation.protocol.crossed_region, grid.width, grid.height,
-                       what="evaluation.protocol.crossed_region")
+        protocol = self.evaluation.protocol
+        if grid is not None and "crossed_region" in protocol.model_fields_set:
+            check_zone(protocol.crossed_region, grid.width, grid.height, what="evaluation.protocol.crossed_region")
         return self
 
     @model_validator(mode="after")
