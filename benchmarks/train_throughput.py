@@ -205,7 +205,7 @@ def training_cases(args: argparse.Namespace, steps: int, reps: int) -> None:
 def evaluation_cases(args: argparse.Namespace) -> None:
     """The 8-trajectory evaluation of one traj_T8_t1.5 checkpoint (fresh networks: the speed is the same)."""
     from ctma.eval.protocol import evaluate
-    from ctma.experiments.paper import preset
+    from ctma.games.crossing.paper.presets import preset
     from ctma.training.run import build_trainer
 
     config = preset("traj_T8_t1.5")

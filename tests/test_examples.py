@@ -20,9 +20,9 @@ import ctma
 from ctma import registry
 from ctma.config import ConfigError, load_config
 from ctma.cultures import make_culture
-from ctma.experiments.paper import preset
 from ctma.games.crossing.config import CrossingConfig
 from ctma.games.crossing.engine import CrossingVecEnv
+from ctma.games.crossing.paper.presets import preset
 from ctma.games.crossing.types import CrossingEvents
 from ctma.learn.networks import BatchedTeamPolicy
 from ctma.learn.rollout import collect_rollout

@@ -1,7 +1,7 @@
 """Random play in both PettingZoo forms of the Crossing, reading the infos."""
 
-from ctma.eval.metrics import PAPER_CROSSED_REGION
 from ctma.games.crossing import env, parallel_env
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
 
 (CROSSED_X, _), _ = PAPER_CROSSED_REGION  # the paper's "crossed": ate an apple at map x >= 31
 

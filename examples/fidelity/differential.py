@@ -50,8 +50,8 @@ def _rows_done(path: Path) -> int:
 def run_ctma(side: str, seeds: list[int], episodes: int, out: Path, save_every: int) -> None:
     """Train ``seeds`` as runs of one batched trainer; write each seed's rows every ``save_every`` episodes."""
     from ctma.config import build
-    from ctma.experiments.paper import preset_dict
     from ctma.games.crossing.config import LASER
+    from ctma.games.crossing.paper.presets import preset_dict
     from ctma.learn.diagnostics import update_diagnostics
     from ctma.training.config import TrainConfig
     from ctma.training.run import build_trainer

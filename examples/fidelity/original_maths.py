@@ -29,8 +29,8 @@ import torch
 from torch import Tensor, nn
 
 from ctma.cultures import make_culture
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics
-from ctma.games.crossing.config import LASER, CrossingConfig
+from ctma.eval.metrics import EpisodeMetrics
+from ctma.games.crossing.config import LASER, PAPER_CROSSED_REGION, CrossingConfig
 from ctma.games.crossing.engine import unpack_observations
 from ctma.learn.diagnostics import WATCHED_PARAMETERS, rollout_diagnostics
 from ctma.learn.networks import init_parameters, parameter_shapes, policy_generator

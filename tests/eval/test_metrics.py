@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ctma.eval.metrics import PAPER_CROSSED_REGION, EpisodeMetrics, betainc_regularized, mean_ci, t_quantile
+from ctma.eval.metrics import EpisodeMetrics, betainc_regularized, mean_ci, t_quantile
+from ctma.games.crossing.config import PAPER_CROSSED_REGION
 from ctma.games.crossing.types import CrossingEvents
 
 

@@ -9,8 +9,7 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError
-from ctma.eval.metrics import PAPER_CROSSED_REGION
-from ctma.games.crossing.config import CrossingConfig
+from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
 from ctma.games.crossing.scripted import ZoneSeekingActor
 from ctma.games.crossing.types import CrossingEvents
 from ctma.games.crossing.variants import VariantSpec, make_variant

@@ -292,7 +292,7 @@ def test_bad_inputs_raise_clear_errors() -> None:
 @pytest.mark.slow
 def test_strategist_on_variant_families_is_near_the_best_choice_per_variant() -> None:
     """Slow: a CEM leader on food_d37, then 6 pairs x 41 variants x 8 episodes of 600 steps."""
-    from ctma.eval.metrics import PAPER_CROSSED_REGION
+    from ctma.games.crossing.config import PAPER_CROSSED_REGION
     from ctma.games.crossing.scripted import ZoneSeekingActor
     from ctma.games.crossing.variants import NAMED_VARIANTS, variant_family
     from ctma.roles.leaders import CEMConfig, train_feedback_leader
