@@ -27,8 +27,7 @@ TINY: list[str] = [
     "followers.0.params.steps=20",
     "followers.0.params.checkpoint_every=1",
     "scout.params.sims.leader_length=100",
-    "leaders.3.train={generations: 1, population: 2, episodes_per_candidate: 1, final_episodes: 1,"
-    " steps: 50}",
+    "leaders.3.train={episodes: 3, population: 2, episodes_per_candidate: 1, final_episodes: 1, steps: 50}",
     "leader_eval_episodes=1",
     "strategist.train.variants=[south_east]",
     "strategist.train.held_out=[food_d37]",
@@ -133,9 +132,9 @@ def test_a_tiny_run_writes_consistent_artifacts(straight_run: tuple[Path, dict, 
     assert [c["id"] for c in leaders] == [s.id for s in tiny_config().leaders]
     assert set(results["leaders"].leaders) == {c["name"] for c in leaders}
     training = results["leaders"].leaders["learned"].training
-    assert training is not None and training.generations == 1 and training.method == "CEM"
+    assert training is not None and training.generations == 1 and training.method.startswith("CEM")
     assert all(results["leaders"].leaders[c["name"]].training is None for c in leaders[:-1])
-    assert "advance_fraction" in leaders[-1]["params"]
+    assert "policy" in leaders[-1]["params"]
 
     # Step 4: the strategist's choice is one of its candidate pairs, and it is the team evaluated in step 5;
     # its artifact names the followers' run directories relative to the run directory.
@@ -144,7 +143,7 @@ def test_a_tiny_run_writes_consistent_artifacts(straight_run: tuple[Path, dict, 
     assert results["evaluate"].team == f"CTMA team ({choice.leader}+{choice.follower})"
     assert (pipeline.step_dir("strategist") / "strategist.md").is_file()
     strategist = json.loads((pipeline.step_dir("strategist") / "strategist.json").read_text())
-    assert strategist["id"] == "master-policy"
+    assert strategist["id"] == "rehearsal"
     trained = [f for f in strategist["config"]["candidates"]["followers"] if f["id"] == "reinforce"]
     assert [f["params"]["run_dir"] for f in trained] == ["steps/2_followers/zone_follower"]
     assert str(path) not in "".join(p.read_text() for p in path.rglob("*.json"))
@@ -311,7 +310,7 @@ def test_ctma_run_applies_overrides_and_stops_after_a_step(
     assert "step followers: finished" in printed and "step leaders" not in printed
     stored = load_config(PipelineConfig, out / "config.yaml")
     assert stored == tiny_config("seed=3")
-    assert stored.followers[0].params["episodes"] == 2 and stored.leaders[3].train["generations"] == 1
+    assert stored.followers[0].params["episodes"] == 2 and stored.leaders[3].train["episodes"] == 3
     pipeline = Pipeline(stored, out)
     assert pipeline.is_finished("followers") and not pipeline.is_finished("leaders")
 
@@ -375,8 +374,8 @@ def test_ctma_run_reports_a_bad_config_in_one_line(
 
 BAD_TRAINING: list[tuple[str, str]] = [
     ("strategist.train.held_ot=[food_d37]", "strategist.train.held_ot: unknown field; allowed fields: "
-     "clone_followers, evaluation, handoff_followers, held_out, pairs, policy, scripted_followers, seed, "
-     "split_followers, variant_seed, variants"),
+     "clone_followers, evaluation, handoff_followers, held_out, pairs, policy, rehearsal, scripted_followers, "
+     "seed, split_followers, variant_seed, variants"),
     ("strategist.train.held_out=[food_d37, nope]",
      "strategist.train.held_out: unknown variant 'nope'; named variants:"),
     ("strategist.train.variants=[south_east, eats]", "strategist.train.variants: unknown variant 'eats'"),
@@ -389,7 +388,7 @@ BAD_TRAINING: list[tuple[str, str]] = [
      "strategist.train.evaluation.game: rulez: unknown field; allowed"),
     ("strategist.train.evaluation.game={view_width: 0}",
      "strategist.train.evaluation.game: view_width: Input should be"),
-    ("leaders.3.train.generatons=2", "leaders.3.train.generatons: unknown field; allowed fields: bounds, "),
+    ("leaders.3.train.generatons=2", "leaders.3.train.generatons: unknown field; allowed fields: elite_fraction, "),
     ("leaders.3.train.population=1", "leaders.3.train.population: Input should be greater than or equal to 2"),
     ("leaders.3.train.follower=ghost", "leaders.3.train.follower: 'ghost' is not a follower candidate; candidates: "
      "zone_follower"),
@@ -461,7 +460,7 @@ def _copy(source: Path, target: Path) -> Path:
      ("evaluation.gif_every=25", ["evaluate"]),
      ("leader_eval_episodes=2", ["leaders", "strategist", "evaluate"]),
      # Another strategist that perceives alike: the scouts' sims, followers and leaders are kept.
-     ("strategist.id=rehearsal", ["strategist", "evaluate"])],
+     ("strategist.id=master-policy", ["strategist", "evaluate"])],
 )
 def test_a_changed_step_config_reruns_that_step_and_later_ones_only(
     override: str, rerun: list[str], straight_run: tuple[Path, dict, Recorder, EndsOnly], tmp_path: Path
@@ -512,7 +511,7 @@ def test_a_run_fingerprinted_by_the_strategist_s_config_goes_on_and_is_refingerp
     assert {name: pipeline.layout.step_fingerprint(name) for name in STEP_ORDER} == current
     # Once rewritten, a strategist that perceives alike keeps steps 1-3 as in a run made today.
     swapped = Recorder()
-    Pipeline(tiny_config("strategist.id=rehearsal"), path, callbacks=[swapped]).run()
+    Pipeline(tiny_config("strategist.id=master-policy"), path, callbacks=[swapped]).run()
     assert swapped.started == ["strategist", "evaluate"]
 
 

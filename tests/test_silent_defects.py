@@ -135,8 +135,8 @@ def _demo_report(config, **changes):  # type: ignore[no-untyped-def]
     from ctma.report import PipelineReport, pipeline_report
 
     summary = json.loads((DEMO / "summary.json").read_text())
-    cem = {"method": "CEM", "initial_score": 2.89, "final_score": 5.29, "generations": 4,
-           "history": [{"generation": g, "mean_score": 0.0, "best_score": 0.0} for g in range(4)]}
+    cem = {"method": "CEM ranked by (success, food)", "initial_score": 4.3125, "final_score": 5.375, "generations": 5,
+           "history": [{"generation": g, "success_mean": 0.0, "food_mean": 0.0} for g in range(5)]}
     parts = {
         "scout": ScoutResult(goal=(54, 4), goal_zone=((54, 4), (5, 5)), food_in_goal=13, window=(5, 5),
                              apples_seen=16, cells_known=1441,
@@ -145,12 +145,13 @@ def _demo_report(config, **changes):  # type: ignore[no-untyped-def]
                                     "follower_trajectory_3", "leader")]),
         "leaders": LeadersResult(sim="leader", follower="zone_follower", leaders={
             "none": _leader_row((4.0, 2.91), (13.2, 4.0), 81.0),
-            "straight": _leader_row((4.75, 1.52), (11.78, 1.36), 95.0),
-            "T8": _leader_row((4.75, 1.52), (10.12, 1.95), 151.0),
-            "learned": _leader_row((4.75, 2.72), (16.8, 1.72), 102.0, cem),
+            "straight": _leader_row((4.75, 1.52), (11.78, 1.36), 95.25),
+            "T8": _leader_row((4.75, 1.52), (10.12, 1.95), 151.25),
+            "learned": _leader_row((4.5, 1.59), (14.12, 4.57), 127.0, cem),
         }),
-        "strategist": StrategistResult(choice={"leader": "none", "follower": "food-seeking"}, trained=True,
-                                       held_out_ratio=summary["held_out_ratio"]),
+        "strategist": StrategistResult(choice={"leader": "T8", "follower": "zone_follower"}, trained=True,
+                                       held_out_ratio=summary["held_out_ratio"],
+                                       master_policy_ratio=0.7217391304347827),
     }
     parts.update(changes)
     return pipeline_report(PipelineReport(
@@ -164,9 +165,12 @@ def test_the_demos_report_renders_byte_identical_from_its_committed_results() ->
     from ctma.commands.demo import demo_config_path
     from ctma.config import load_config
     from ctma.pipeline.config import PipelineConfig
+    from ctma.pipeline.plan import make_plan
 
     config = load_config(PipelineConfig, demo_config_path())
-    assert _demo_report(config) == (DEMO / "report.md").read_text()
+    objective = make_plan(config).strategist.scored_by("crossed")  # type: ignore[union-attr]
+    report = _demo_report(config, objective=objective, master_policy_pick="T8+zone_follower")
+    assert report == (DEMO / "report.md").read_text()
 
 
 def test_the_report_prints_the_games_own_team_size_window_strategist_baseline_and_learner_unit() -> None:
