@@ -178,6 +178,9 @@ class StrategistSummary(StrictModel):
     held_out_ratio: float | None = Field(None, description="its held-out score over the per-variant best's")
     best_fixed: str | None = Field(None, description="the best single pair on the held-out variants")
     best_fixed_ratio: float | None = None
+    master_policy_ratio: float | None = Field(
+        None, description="a strategist choosing otherwise (rehearsing): its master policy's held-out ratio alone"
+    )
 
 
 @dataclass
