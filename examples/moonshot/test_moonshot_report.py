@@ -604,9 +604,14 @@ def test_the_moonshot_script_reuses_recorded_grid_rows_and_merges_runs_played_si
     moon = single["teams"]["moonshot"]["runs"][0]
     assert {k: per_seed["moonshot"][k] for k in ("seed", "crossed_mean", "apples_per_agent_mean")} == {
         k: moon[k] for k in ("seed", "crossed_mean", "apples_per_agent_mean")}
-    parts = pipeline_env_steps(load_yaml(late_call_run / "config.yaml"))
-    assert parts["followers"] == 2 * 2 * 20 and parts["rehearsal"] == 0  # a master policy does not rehearse
-    assert per_seed["moonshot"]["env_steps"] == team_env_steps(parts) == sum(parts.values())
+    run_config = load_yaml(late_call_run / "config.yaml")
+    parts = pipeline_env_steps(run_config)
+    # A rehearsing strategist (the demo config's) plays its 3 pairs x 1 episode x 50 steps; a master policy none.
+    rehearses = run_config["strategist"]["id"] == "rehearsal"
+    assert parts["followers"] == 2 * 2 * 20 and parts["rehearsal"] == (3 * 1 * 50 if rehearses else 0)
+    # A rehearsal's choice does not use the master policy's tables: they are not the team's compute then.
+    counted = sum(v for k, v in parts.items() if not (rehearses and k == "master policy"))
+    assert per_seed["moonshot"]["env_steps"] == team_env_steps(parts) == counted
     with pytest.raises(SystemExit):
         script.main(["--runs", str(late_call_run), "--grid-rows", str(recorded), "--episodes", "3",
                      "--out", str(tmp_path / "x.json")])  # the file was evaluated on 1 episode

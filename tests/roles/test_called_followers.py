@@ -19,6 +19,24 @@ from ctma.roles.handoff import HandoffFollowerConfig, handoff_composition
 from ctma.roles.leaders.segment_policy import LessonTeam, SegmentPolicyTrainConfig, lesson_team
 
 ZONE = (5, 5)
+TINY = {
+    "seed": 4,
+    "episodes": 2,
+    "steps": 20,
+    "checkpoint_every": 1,
+    "culture": {"id": "pacifist"},
+    "zones": {"kind": "none"},
+    "evaluation": {"kind": "baseline", "steps": 30},
+}
+"""A tiny training config (2 episodes of 20 steps)."""
+
+
+class Events:
+    """What the agents perceived of a step: the protocol's ``ate`` and the Crossing's ``in_target_zone``."""
+
+    def __init__(self, ate: list[list[bool]], in_zone: list[list[bool]]) -> None:
+        self.ate = np.asarray(ate)
+        self.in_target_zone = np.asarray(in_zone)
 
 
 def observations(corner: tuple[int, int], packed: bool = True) -> np.ndarray:
@@ -44,8 +62,6 @@ def test_sees_zone_holds_for_the_agents_whose_view_holds_a_zone_cell() -> None:
 
 
 def test_a_handoff_that_follows_while_it_sees_the_zone_switches_by_what_each_agent_perceives() -> None:
-    from tests.roles.test_composed_follower import Events, recorder
-
     config = handoff_composition(
         HandoffFollowerConfig(first={"run_dir": "first"}, then={"run_dir": "then"}, follow_when="sees-zone")
     )
@@ -57,8 +73,10 @@ def test_a_handoff_that_follows_while_it_sees_the_zone_switches_by_what_each_age
     from ctma.roles.handoff import handoff_table
 
     assert [TableRow.model_validate(row) for row in handoff_table(follow_when="sees-zone")] == config.table
-    nets = recorder().shipped_networks()
-    actor = ComposedActor(config, {"first": nets["first"], "then": nets["baseline"]})
+    from ctma.teams import load_team
+
+    moonshot, baseline = load_team("pretrained:moonshot"), load_team("pretrained:baseline")
+    actor = ComposedActor(config, {"first": moonshot.policy, "then": baseline.policy})
     first, then = config.table[0].use, "then"
     names = actor.names
     # Zone at x = 12: agents 8 and 9 see it and follow with `first`; the others eat with `then`.
@@ -112,7 +130,6 @@ TEAM = {
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """Two tiny trained follower runs (2 episodes of 20 steps), by candidate name."""
     from ctma.cli import main
-    from tests.roles.test_composed_follower import TINY
 
     path = tmp_path_factory.mktemp("called")
     out = {}
