@@ -300,7 +300,8 @@ def test_the_sweeps_edit_a_segment_form_leader_s_segments_and_set_the_zones_the_
 
     for sweep, value in ((late_call_pair, 150), (late_call_pair, 400), (home_keepers_pair, 350),
                          (home_keepers_pair, 150)):
-        (moved, moved_follower), (legacy, legacy_follower) = sweep(segment, follower, value), sweep(former, follower, value)
+        moved, moved_follower = sweep(segment, follower, value)
+        legacy, legacy_follower = sweep(former, follower, value)
         assert set(moved.params) == {"rule", "segments"}, sweep.__name__  # no deprecated field added
         assert moved_follower == legacy_follower
         assert np.array_equal(zones(moved), zones(legacy)), (sweep.__name__, value)
