@@ -2,7 +2,7 @@
 
 Usage::
 
-    # one pipeline run per seed (examples/moonshot/moonshot_handset.yaml, the committed results' form), then the grid's run directories
+    # one pipeline run per seed (examples/moonshot/moonshot_handset.yaml), then the grid's run directories
     python examples/moonshot/moonshot.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2 --grid runs/grid
     python scripts/gen_docs.py            # regenerate docs/moonshot.md and the trade-off plot from the file
 

@@ -2,7 +2,7 @@
 
 Usage::
 
-    # one pipeline run per seed (examples/moonshot/moonshot_handset.yaml, the committed results' form), trained at least through its leaders step
+    # one pipeline run per seed (examples/moonshot/moonshot_handset.yaml), trained at least through its leaders step
     ctma run examples/moonshot/moonshot_handset.yaml --set seed=0 --out runs/moonshot/s0 --stop-after leaders
     python examples/moonshot/moonshot_keepers.py --runs runs/moonshot/s0 runs/moonshot/s1 runs/moonshot/s2
     python scripts/gen_docs.py            # regenerate docs/moonshot.md's keepers table from the file

@@ -33,7 +33,7 @@ from ctma.seeding import derive_seed
 FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
 """The leader the paper's T8 followers are evaluated under: the zone on T8 with the evaluation durations."""
 SCORE_WEIGHTS = {"crossed": 1.0, "apples_per_agent": 0.25}
-"""The strategist's score in examples/moonshot/moonshot_handset.yaml (the committed results' form): agents crossed + 0.25 x apples per agent."""
+"""The strategist's score in examples/moonshot/moonshot_handset.yaml: agents crossed + 0.25 x apples per agent."""
 HAS_RICH = {"no_rich": False}
 """Held-out variants without a rich pile (every other shipped variant has one)."""
 

@@ -133,7 +133,7 @@ def _zone_rows(leader, problem, game, steps: int):  # type: ignore[no-untyped-de
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_every_leader_of_the_config_is_its_former_schedule_as_segments() -> None:
-    """Each trajectory leader of moonshot_handset.yaml, written in segments, sets the zones its former fields set at every
+    """Each trajectory leader of moonshot_handset.yaml, in segments, sets the zones its former fields set at every
     step of a 500-step episode: on the paper's map (food_d37) toward its rich pile, and on the held-out variant
     whose rich pile sits in a walled enclosure (the route goes round the walls to its opening)."""
     import numpy as np
@@ -170,8 +170,8 @@ def _segment_led(team, config):  # type: ignore[no-untyped-def]
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_the_shipped_team_led_by_its_leader_in_segments_plays_the_same_episodes() -> None:
-    """pretrained:moonshot ships its leader (goal_keepers400) in the former fields; led by moonshot_handset.yaml's segment
-    form of it, the team sees the same zone rows at every step of its evaluation episodes and plays them to the
+    """pretrained:moonshot ships its leader (goal_keepers400) in the former fields; led by the segment form of it
+    in moonshot_handset.yaml, the team sees the same zone rows at every step of its evaluation episodes and plays them to the
     same results, bit for bit (one evaluation episode here; the whole evaluation in the slow test below)."""
     import numpy as np
 
