@@ -251,6 +251,7 @@ def leaders_step(context: StepContext) -> LeadersResult:
                 seed=derive_seed(config.seed, "leaders", spec.label),
                 progress=context.messages.task(f"leader {spec.label}"),
                 message=context.messages.message,
+                follower_runs={f.label: str(layout.follower_run(f.label)) for f in config.followers},
             )
             learned = leader.learn(lesson, settings)  # type: ignore[attr-defined]
             params, training = learned.params, learned.training
