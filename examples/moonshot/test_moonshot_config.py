@@ -171,8 +171,9 @@ def _segment_led(team, config):  # type: ignore[no-untyped-def]
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_the_shipped_team_led_by_its_leader_in_segments_plays_the_same_episodes() -> None:
     """pretrained:moonshot ships its leader (goal_keepers400) in the former fields; led by the segment form of
-    it in moonshot_handset.yaml, the team sees the same zone rows at every step of its evaluation episodes and plays them to the
-    same results, bit for bit (one evaluation episode here; the whole evaluation in the slow test below)."""
+    it in moonshot_handset.yaml, the team sees the same zone rows at every step of its evaluation episodes and
+    plays them to the same results, bit for bit (one evaluation episode here; the whole evaluation in the slow
+    test below)."""
     import numpy as np
 
     from ctma.roles.base import make_role
