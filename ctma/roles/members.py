@@ -2,7 +2,7 @@
 trained in.
 
 A follower team trains one network per agent (``share_parameters: false``, the paper's), and its agents learn
-different trades from their spawns: in examples/moonshot/moonshot.yaml's eaters one network harvests the rich pile all
+different trades from their spawns: in the hand-set moonshot's eaters one network harvests the rich pile all
 episode while another never leaves home, and some harvester networks follow the zone across in every episode
 while others lose it. A handoff team (:mod:`ctma.roles.handoff`) can give a phase to the member that does it
 best: every agent follows with the clone of the best follower (``first``'s ``members``), and once across harvests

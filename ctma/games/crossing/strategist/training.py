@@ -509,7 +509,7 @@ class CloneCandidate(StrictModel):
     ``of`` whose clone team scores most ``by`` in ``of``'s own training sim (trials of ``trials`` episodes,
     :func:`ctma.roles.members.clone_scores`), built as a one-part split team (:class:`~ctma.roles.split.SplitFollower`).
 
-    A team trains one network per agent, and its members learn different trades: in examples/moonshot/moonshot.yaml's
+    A team trains one network per agent, and its members learn different trades: in the hand-set moonshot's
     eaters some members harvest the rich pile all episode while others stay home; a team of the best
     harvester's clones takes that trade to every agent.
     """
