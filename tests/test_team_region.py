@@ -8,31 +8,37 @@ import importlib.util
 import json
 import sys
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import pytest
 from pydantic import ValidationError
 
+from ctma import registry
 from ctma.teams.spec import TeamSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_MAP = "#######\n#..G..#\n#.....#\n#######"
 
 
-def _second_game() -> Any:
-    if "second_game" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("second_game", ROOT / "examples" / "second_game.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["second_game"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["second_game"]
+@pytest.fixture
+def gathering(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
+    """examples/second_game.py, imported into copies of the registry's tables (its plugins vanish after)."""
+    registry.namespaces()
+    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
+        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    spec = importlib.util.spec_from_file_location("second_game", ROOT / "examples" / "second_game.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
 
 
-def _team_on_small_map(region: Any) -> dict[str, Any]:
+def _team_on_small_map(gathering: ModuleType, region: Any) -> dict[str, Any]:
     data = json.loads((ROOT / "ctma/games/crossing/pretrained/baseline/team.json").read_text())
     data.pop("sha256", None)
-    data["game"] = {"sim": _second_game().SIM_ID, "map": SMALL_MAP, "num_agents": 10,
+    data["game"] = {"sim": gathering.SIM_ID, "map": SMALL_MAP, "num_agents": 10,
                     "spawn_points": [(1 + i % 5, 1 + i // 5) for i in range(10)]}
     protocol = dict(data["evaluation"]["protocol"])
     protocol.pop("crossed_region", None)
@@ -42,16 +48,16 @@ def _team_on_small_map(region: Any) -> dict[str, Any]:
     return data
 
 
-def test_a_team_naming_no_region_validates_on_a_small_map() -> None:
-    team = TeamSpec.model_validate(_team_on_small_map(None))
+def test_a_team_naming_no_region_validates_on_a_small_map(gathering: ModuleType) -> None:
+    team = TeamSpec.model_validate(_team_on_small_map(gathering, None))
     assert team.game.grid.width == 7
 
 
-def test_a_region_the_team_names_off_its_map_is_refused() -> None:
+def test_a_region_the_team_names_off_its_map_is_refused(gathering: ModuleType) -> None:
     with pytest.raises(ValidationError, match="crossed_region"):
-        TeamSpec.model_validate(_team_on_small_map([[31, 0], [29, 20]]))
+        TeamSpec.model_validate(_team_on_small_map(gathering, [[31, 0], [29, 20]]))
 
 
-def test_a_region_the_team_names_on_its_map_is_kept() -> None:
-    team = TeamSpec.model_validate(_team_on_small_map([[1, 1], [2, 2]]))
+def test_a_region_the_team_names_on_its_map_is_kept(gathering: ModuleType) -> None:
+    team = TeamSpec.model_validate(_team_on_small_map(gathering, [[1, 1], [2, 2]]))
     assert tuple(map(tuple, team.evaluation.protocol.crossed_region)) == ((1, 1), (2, 2))
