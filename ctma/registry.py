@@ -115,6 +115,16 @@ def entries(namespace: str) -> list[Spec]:
     return list(_REGISTRY.get(namespace, {}).values())
 
 
+def registered(namespace: str, id: str) -> Spec | None:
+    """The :class:`Spec` registered under ``namespace``/``id`` so far, or ``None``; imports no plugin.
+
+    The lookups above import the declared plugins first; this one reads only what is registered already, for
+    code that runs while a plugin is being imported (a registration checking the entries before it), where a
+    lookup would start importing the other plugins from inside that import. It never calls the entry point.
+    """
+    return _REGISTRY.get(namespace, {}).get(id)
+
+
 # ------------------------------------------------------------- what the commands serve (presets, teams, ...)
 
 PRESET = "preset"

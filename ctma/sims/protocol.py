@@ -348,8 +348,8 @@ def set_default_game(sim_id: str) -> None:
 
 
 def _claim_default(sim_id: str, claimant: str) -> None:
-    # Read without a registry lookup: a lookup imports the plugins, and this runs while one is being imported.
-    held = registry._REGISTRY.get(DEFAULT_GAME_NAMESPACE, {}).get(DEFAULT_GAME_ID)
+    # registered(), not spec(): a lookup imports the plugins, and this runs while one is being imported.
+    held = registry.registered(DEFAULT_GAME_NAMESPACE, DEFAULT_GAME_ID)
     if held is not None and held.kwargs["sim_id"] == sim_id:
         return  # the same game again (its plugin imported twice): the first claimant stays the one named
     if held is not None:
@@ -683,8 +683,8 @@ def _metric_declaration_problem(game: Any, shapes: dict[str, int]) -> str | None
 def _sim_problem(config_class: type, shapes: dict[str, int]) -> str | None:
     """A shape the registered sim's class declares otherwise than the config."""
     sim_id = config_class.vec_sim_id  # type: ignore[attr-defined]
-    # Read without a registry lookup: a lookup imports the plugins, and this runs while one is being imported.
-    held = registry._REGISTRY.get("sim", {}).get(sim_id)
+    # registered(), not spec(): a lookup imports the plugins, and this runs while one is being imported.
+    held = registry.registered("sim", sim_id)
     entry = getattr(held, "entry_point", None)
     if not isinstance(entry, type):
         return None
