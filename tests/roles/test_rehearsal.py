@@ -112,7 +112,8 @@ def test_a_pipeline_rehearsal_strategist_reports_both_choosers_and_its_team_is_i
     # The held-out choice is the rehearsal's best on the held-out variant's map.
     rebuilt = load_strategist(RunLayout(path))
     assert isinstance(rebuilt, RehearsalStrategist)
-    problem = perceive(make_variant("food_d37"))
+    assert [outcome.variant for outcome in report.outcomes] == ["north_east"]  # the tiny config's held-out one
+    problem = perceive(make_variant("north_east"))
     table = rebuilt.rehearsal(problem)
     assert report.outcomes[0].chosen == table.pairs[int(np.argmax(table.score_array()[0]))]
     choice = results["strategist"].choice

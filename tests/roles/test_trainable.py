@@ -6,8 +6,7 @@ import pytest
 
 from ctma import registry
 from ctma.config import ConfigError
-from ctma.games.crossing.strategist import MasterPolicyStrategist
-from ctma.games.crossing.strategist.training import HELD_OUT_VARIANTS, MasterPolicyTrainConfig
+from ctma.games.crossing.strategist import HELD_OUT_SEED, HeldOutDraw, MasterPolicyStrategist, MasterPolicyTrainConfig
 from ctma.roles.leaders import CEMConfig, DroneLeader, DroneTrainConfig, FeedbackLeader, NoLeader, TrajectoryLeader
 from ctma.roles.leaders.cem_settings import FeedbackTrainConfig
 from ctma.roles.leaders.drone import DroneLeaderTrainConfig
@@ -58,8 +57,10 @@ def test_the_drone_training_trains_the_leaders_own_network_seeded_by_the_lesson_
         train_settings(DroneLeader, {"hidden": 0}, "leaders.2.train")
 
 
-def test_the_master_policy_train_config_names_its_held_out_variants_and_checks_names() -> None:
-    assert MasterPolicyTrainConfig().held_out == list(HELD_OUT_VARIANTS)
+def test_the_master_policy_train_config_draws_its_held_out_variants_by_default_and_checks_names() -> None:
+    # The default is a fresh draw of five from a seed of its own, not a named list (which held the paper's map).
+    assert MasterPolicyTrainConfig().held_out == HeldOutDraw(draw=5, seed=HELD_OUT_SEED)
+    assert train_settings(MasterPolicyStrategist, {}, "strategist.train").held_out == HeldOutDraw(draw=5, seed=7411)
     with pytest.raises(ConfigError, match=r"^strategist.train.held_out: unknown variant 'nope'"):
         train_settings(MasterPolicyStrategist, {"held_out": ["food_d37", "nope"]}, "strategist.train")
     with pytest.raises(ConfigError, match=r"scripted_followers: unknown scripted followers \['walker'\]"):

@@ -35,9 +35,12 @@ from ctma.games.crossing.strategist.rehearsal import (
 )
 from ctma.games.crossing.strategist.strategists import MasterPolicyStrategist
 from ctma.games.crossing.strategist.training import (
+    DEFAULT_HELD_OUT,
+    HELD_OUT_SEED,
     HELD_OUT_VARIANTS,
     CloneCandidate,
     HandoffCandidate,
+    HeldOutDraw,
     MasterPolicyTrainConfig,
     SplitCandidate,
     StrategistReport,
@@ -49,11 +52,14 @@ from ctma.games.crossing.strategist.training import (
 )
 
 __all__ = [
+    "DEFAULT_HELD_OUT",
     "FEATURE_NAMES",
+    "HELD_OUT_SEED",
     "HELD_OUT_VARIANTS",
     "CloneCandidate",
     "EvaluationSettings",
     "HandoffCandidate",
+    "HeldOutDraw",
     "MasterPolicyStrategist",
     "MasterPolicyTrainConfig",
     "PayoffTable",

@@ -66,7 +66,9 @@ class MasterPolicyStrategist(CandidateStrategist):
 
     def check_lesson(self, lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> None:
         """Raise :class:`ConfigError` if ``settings`` name pairs the lesson's candidates do not have, or held-out
-        variants that are not held out (the actual game's map; a fresh draw from the training variants' seed)."""
+        variants that are not held out (:func:`~ctma.games.crossing.strategist.training.check_held_out`: a named
+        or counted family holding the actual game's map or a training variant's; a fresh draw from the training
+        variants' seed)."""
         settings.candidates(lesson)
         check_held_out(lesson, settings)
 

@@ -293,8 +293,11 @@ def train_strategist(
 
 # ---------------------------------------------------------------------- the pipeline's step 4
 
-HELD_OUT_VARIANTS: tuple[str, ...] = ("food_d37", "south_east", "north_east", "no_rich", "walled_east")
-"""The held-out variants a master-policy strategist is reported on unless ``train.held_out`` names others."""
+HELD_OUT_VARIANTS: tuple[str, ...] = ("south_east", "north_east", "no_rich", "walled_east")
+"""Four shipped variants that are not the paper's map (food_d37), for a config that names its held-out family
+(``held_out: [south_east, ...]``). Not the default, which is a fresh draw (:data:`DEFAULT_HELD_OUT`); the shipped
+list was the default once and then held food_d37 too, the paper's evaluation map, which a named family may no
+longer hold on that map (:func:`check_held_out`)."""
 
 VariantChoice = int | list[str | VariantSpec]
 """A variant family: a count of variants drawn from the seed, or named presets and specs."""
@@ -315,6 +318,15 @@ class HeldOutDraw(StrictModel):
         "episodes", None, "episodes per (held-out variant, pair) (default: the evaluation's)", at_most=10_000
     )
 
+
+HELD_OUT_SEED = 7411
+"""The seed of the default held-out draw (:data:`DEFAULT_HELD_OUT`): used for nothing else in ctma, so no
+training family, episode or candidate is drawn from it (a pipeline whose training variants are drawn from this
+seed is refused, :func:`check_held_out`)."""
+
+DEFAULT_HELD_OUT = HeldOutDraw(draw=5, seed=HELD_OUT_SEED)
+"""The held-out family of a strategist whose ``train.held_out`` is not set: 5 variants drawn from the variant
+generator with :data:`HELD_OUT_SEED`, the actual game's map and the training variants' skipped."""
 
 HeldOutChoice = HeldOutDraw | VariantChoice
 """The held-out family: a fresh draw (:class:`HeldOutDraw`), a count drawn from the pipeline's seed, or names."""
@@ -574,9 +586,10 @@ class MasterPolicyTrainConfig(StrictModel):
 
     variants: VariantChoice = Field(8, description="training variants: a count (drawn) or names")
     held_out: HeldOutChoice = Field(
-        default_factory=lambda: list(HELD_OUT_VARIANTS),
-        description="the held-out variants it is reported on: {draw: N, seed: S} (a fresh draw, never the "
-        "actual game's map), a count or names",
+        default_factory=DEFAULT_HELD_OUT.model_copy,
+        description="the held-out variants it is reported on: {draw: N, seed: S} (a fresh draw, the actual game's "
+        f"map and the training variants' skipped; default {{draw: {DEFAULT_HELD_OUT.draw}, seed: {HELD_OUT_SEED}}}), "
+        "a count or names (neither the actual game's map nor a training variant's)",
     )
     variant_seed: int | None = Field(None, description="seed of drawn variants (default: the pipeline's)")
     scripted_followers: list[str] = Field(
@@ -729,7 +742,7 @@ def fit_master_policy(lesson: StrategistLesson, settings: MasterPolicyTrainConfi
     """The fitted master-policy strategist of a pipeline's lesson and its held-out report: the candidates'
     member trials (:func:`member_trials`) played first, once."""
     candidates = settings.candidates(lesson, member_trials(settings, lesson))
-    train_variants = variant_family(settings.variants, seed=_variant_seed(lesson, settings))
+    train_variants = _training_variants(lesson, settings)
     test_variants = held_out_variants(lesson, settings)
     pairs = len(candidates.pair_list())
     if lesson.message is not None:
@@ -758,27 +771,73 @@ def held_out_variants(lesson: StrategistLesson, settings: MasterPolicyTrainConfi
     the named ones.
 
     Raises:
-        ConfigError: If a draw's seed is the training variants'.
+        ConfigError: If the family is not held out (:func:`check_held_out`).
     """
+    check_held_out(lesson, settings)
     held_out = settings.held_out
     if isinstance(held_out, HeldOutDraw):
-        check_held_out(lesson, settings)
-        train = variant_family(settings.variants, seed=_variant_seed(lesson, settings))
+        train = _training_variants(lesson, settings)
         return draw_held_out(held_out, [*_game_maps(lesson), *(v.map_text for v in train)])
-    return variant_family(held_out, seed=derive_seed(_variant_seed(lesson, settings), "held-out"))
+    return _counted_or_named(lesson, settings, held_out)
 
 
 def check_held_out(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> None:
-    """Refuse, in one line, a fresh draw (:class:`HeldOutDraw`) whose seed the training variants are drawn from
-    (they would not be held out). Draws nothing. (A named family is the config's own choice, kept as named: the
-    fresh draw is the form that excludes the actual game's map.)"""
+    """Refuse, in one line, a held-out family that is not held out: a fresh draw (:class:`HeldOutDraw`) whose
+    seed the training variants are drawn from, or a count or list of names holding the actual game's map or a
+    training variant's map (the line names each such variant, why, and what is allowed). A draw is not drawn
+    here (:func:`draw_held_out` skips those maps); a count or names are built, which draws no episode.
+
+    Raises:
+        ConfigError: For a family that is not held out.
+    """
     held_out = settings.held_out
-    if isinstance(held_out, HeldOutDraw) and isinstance(settings.variants, int):
-        if held_out.seed == _variant_seed(lesson, settings):
+    if isinstance(held_out, HeldOutDraw):
+        if isinstance(settings.variants, int) and held_out.seed == _variant_seed(lesson, settings):
+            whose = "" if "held_out" in settings.model_fields_set else " (the default held-out draw's)"
             raise ConfigError(
-                f"held_out.seed {held_out.seed} is the seed the training variants are drawn from; draw the held-out "
-                "ones from a seed used nowhere else"
+                f"held_out.seed {held_out.seed}{whose} is the seed the training variants are drawn from; draw the "
+                "held-out ones from a seed used nowhere else (held_out: {draw: N, seed: S})"
             )
+        return
+    seen = _seen_before(lesson, settings, _counted_or_named(lesson, settings, held_out))
+    if seen:
+        family = "a held-out family drawn by count" if isinstance(held_out, int) else "a named held-out family"
+        raise ConfigError(
+            f"held_out: {'; '.join(seen)}; {family} may hold neither the actual game's map nor a "
+            "training variant's: name other variants, or draw fresh ones with {draw: N, seed: S} (those maps "
+            "skipped)"
+        )
+
+
+def _seen_before(lesson: StrategistLesson, settings: MasterPolicyTrainConfig, held: Sequence[Variant]) -> list[str]:
+    """Each variant of ``held`` whose map is the actual game's or a training variant's, with why, in words."""
+    game = set(_game_maps(lesson))
+    train: dict[str, list[str]] = {}
+    for variant in _training_variants(lesson, settings):
+        train.setdefault(variant.map_text, []).append(variant.name)
+    seen = []
+    for variant in held:
+        why = ["the actual game's map"] if variant.map_text in game else []
+        same = train.get(variant.map_text, [])
+        if variant.name in same:
+            why.append("a training variant")
+        elif same:
+            why.append(f"the map of training variant {', '.join(same)}")
+        if why:
+            seen.append(f"{variant.name} is {' and '.join(why)}")
+    return seen
+
+
+def _counted_or_named(
+    lesson: StrategistLesson, settings: MasterPolicyTrainConfig, family: VariantChoice
+) -> list[Variant]:
+    """A held-out family given as a count (drawn from the lesson's held-out seed) or as names."""
+    return variant_family(family, seed=derive_seed(_variant_seed(lesson, settings), "held-out"))
+
+
+def _training_variants(lesson: StrategistLesson, settings: MasterPolicyTrainConfig) -> list[Variant]:
+    """The training variants of ``settings``, as the training draws or names them."""
+    return variant_family(settings.variants, seed=_variant_seed(lesson, settings))
 
 
 def _game_maps(lesson: StrategistLesson) -> list[str]:
