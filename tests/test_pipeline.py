@@ -395,6 +395,8 @@ BAD_TRAINING: list[tuple[str, str]] = [
     ("leaders.1.train={}", "leaders.1.train: leader 'straight' ('goal-straight') does not learn; trainable leaders: "
      "drone, feedback"),
     ("strategist.id=fixed", "strategist.train.variants: unknown field; allowed fields: pairs, scripted_followers"),
+    ("leaders.3.train.team={policies: {h: {candidate: ghost}}, table: [{agents: all, use: h}]}",
+     "leaders.3.train.team: 'ghost' is not a follower candidate; candidates: zone_follower"),
 ]
 """Bad ``train`` sections (``ctma run --set`` syntax) and the one line that names each."""
 

@@ -107,11 +107,12 @@ def leader_settings(config: PipelineConfig, index: int, spec: RoleSpec) -> Leade
             f"{where}: {cls.__name__}.TrainConfig must derive from ctma.roles.trainable.LeaderTrainConfig"
         )
     followers = [f.label for f in config.followers]
-    if settings.follower is not None and settings.follower not in followers:
-        raise ConfigError(
-            f"{where}.follower: {settings.follower!r} is not a follower candidate; "
-            f"candidates: {', '.join(followers)}"
-        )
+    for field_name, names in settings.named_followers().items():
+        unknown = [name for name in names if name not in followers]
+        if unknown:
+            named = repr(unknown[0]) if len(unknown) == 1 else ", ".join(map(repr, unknown))
+            verb = "is not a follower candidate" if len(unknown) == 1 else "are not follower candidates"
+            raise ConfigError(f"{where}.{field_name}: {named} {verb}; candidates: {', '.join(followers)}")
     return settings
 
 

@@ -64,6 +64,12 @@ class LeaderTrainConfig(StrictModel):
         None, description="the follower candidate kept frozen while the leader learns (default: the first)"
     )
 
+    def named_followers(self) -> dict[str, list[str]]:
+        """The follower candidates this section names, by the field that names them (e.g. ``{"follower":
+        ["zone_follower"]}``), so that the pipeline refuses an unknown one before anything runs. A subclass
+        whose other fields name candidates adds them."""
+        return {"follower": [self.follower]} if self.follower is not None else {}
+
 
 class LeaderTraining(StrictModel):
     """How a leader's training went (stored in step 3's result and shown in the report)."""

@@ -203,6 +203,13 @@ class SegmentPolicyTrainConfig(LeaderTrainConfig):
     min_std: float = Field(0.03, ge=0.0, description="std floor as a fraction of each range")
     seed: int | None = Field(None, description="root seed (default: the pipeline's, derived for this leader)")
 
+    def named_followers(self) -> dict[str, list[str]]:
+        """The ``follower`` candidate, or the trained candidates ``team``'s policies are (by field)."""
+        named = super().named_followers()
+        if self.team is not None:
+            named["team"] = sorted({policy.candidate for policy in self.team.policies.values()})
+        return named
+
     @property
     def generations(self) -> int:
         """Generations the budget pays for."""
