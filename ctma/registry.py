@@ -225,7 +225,7 @@ def register_demo(
         description: One line for listings.
         override: Replace a demo of the same name.
     """
-    names = tuple(showcase)
+    names = _names("showcase", showcase, f"demo {id!r}")
 
     def demo() -> Demo:
         return Demo(config=Path(str(config())), game=game, showcase=names)
@@ -252,8 +252,18 @@ def register_reproduction(
         description: One line for listings.
         override: Replace a reproduction of the same name.
     """
-    record = Reproduction(run=run, game=game, experiments=tuple(experiments))
+    record = Reproduction(run=run, game=game, experiments=_names("experiments", experiments, f"reproduction {id!r}"))
     return register(REPRODUCTION, id, lambda: record, description=description, override=override)
+
+
+def _names(argument: str, names: Sequence[str], owner: str) -> tuple[str, ...]:
+    """``names`` as a tuple of non-empty strings; a bare string (whose letters a tuple would take as names) or
+    anything else is refused in one line, naming ``owner`` and the argument."""
+    if isinstance(names, str):
+        raise TypeError(f"{owner}: {argument} must be a list of names, e.g. [{names!r}], not the string {names!r}")
+    if not all(isinstance(name, str) and name for name in names):
+        raise TypeError(f"{owner}: {argument} must be a list of non-empty strings, got {list(names)!r}")
+    return tuple(names)
 
 
 KIND_NAMES = {PRESET: "preset", TEAM: "shipped team", DEMO: "demo", REPRODUCTION: "reproduction"}

@@ -62,3 +62,19 @@ def test_registered_imports_no_declared_plugin() -> None:
     # spec() is the lookup that imports the plugins: it reaches the missing module, which registered() never did.
     with pytest.raises(ModuleNotFoundError, match="ctma_test_lookup_no_such_module"):
         registry.spec(NAMESPACE, "known")
+
+
+@pytest.mark.parametrize(
+    ("register", "argument"),
+    [
+        (lambda names: registry.register_demo("d", lambda: "demo.yaml", game="g", showcase=names), "showcase"),
+        (lambda names: registry.register_reproduction("r", print, game="g", experiments=names), "experiments"),
+    ],
+)
+def test_a_bare_string_for_a_list_of_names_is_refused_not_split_into_letters(register, argument: str) -> None:
+    with pytest.raises(TypeError, match=rf"^(demo 'd'|reproduction 'r'): {argument} must be a list of names, "
+                       r"e\.g\. \['team-a'\], not the string 'team-a'$"):
+        register("team-a")
+    with pytest.raises(TypeError, match=f"{argument} must be a list of non-empty strings"):
+        register(["team-a", ""])
+    assert registry.registered(registry.DEMO, "d") is None and registry.registered(registry.REPRODUCTION, "r") is None
