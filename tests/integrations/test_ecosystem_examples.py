@@ -56,11 +56,12 @@ def test_supersuit_example(monkeypatch: pytest.MonkeyPatch) -> None:
     assert result["num_envs"] == 20 and result["shape"] == (20, 14, 10, 20) and result["tags"] > 0
 
 
-def test_stable_baselines3_example(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_stable_baselines3_example(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     pytest.importorskip("supersuit", reason="SuperSuit is not installed (pip install -e '.[test]')")
     pytest.importorskip(
         "stable_baselines3", reason="Stable-Baselines3 is not installed (pip install -e '.[test]')"
     )
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path / "sb3"))  # its logger's folder (default: a new one in /tmp)
     model = _run_example(
         "sb3_ppo.py", monkeypatch, total_timesteps=160, n_steps=16, batch_size=80, num_copies=1, max_cycles=20
     )
