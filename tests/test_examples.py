@@ -15,6 +15,7 @@ from types import ModuleType
 import numpy as np
 import pytest
 import yaml
+from support.registry_tables import copy_registry_tables
 
 import ctma
 from ctma import registry
@@ -55,9 +56,7 @@ def load_module(path: Path, name: str) -> ModuleType:
 @pytest.fixture
 def example(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
     """The example module, imported into copies of the registry's tables so that its plugins vanish after."""
-    registry.namespaces()  # load the built-ins first: they must stay in the real tables
-    for namespace in ("sim", "culture", "leader"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    copy_registry_tables(monkeypatch, ("sim", "culture", "leader"))
     return load_module(SCRIPT, "extend_custom_game")
 
 
@@ -249,23 +248,8 @@ def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) 
 
 # ------------------------------------------------------------------------------------------ the second game
 
-SECOND = EXAMPLES / "second_game.py"
 SECOND_TINY_COMMAND = "python examples/second_game.py --tiny"
 """The command docs/extending.md shows for the second game (the end-to-end test below runs it)."""
-
-
-@pytest.fixture
-def gathering(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    """examples/second_game.py, imported into copies of the registry's tables (its plugins vanish after)."""
-    registry.namespaces()
-    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
-    spec = importlib.util.spec_from_file_location("second_game", SECOND)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_gathering_is_a_sim_of_the_protocol_with_its_own_rules(gathering: ModuleType) -> None:

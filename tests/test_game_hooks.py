@@ -11,10 +11,10 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 from pydantic import Field
+from support.tiny_game import Board, OneTeamGame, Step
 
 from ctma import registry
 from ctma.cli import main
-from ctma.config import StrictModel
 from ctma.eval.episodes import RandomActor, record_episode
 from ctma.report import gif_skipped, team_gif
 from ctma.roles.base import make_role
@@ -32,23 +32,10 @@ FOOD_BIT, WALL_BIT = 2, 4
 # ------------------------------------------------------------------ two small games that are not the Crossing
 
 
-@dataclass(frozen=True)
-class DotsMap:
-    width: int
-    height: int
-    walls: np.ndarray
-    apples: np.ndarray
-
-
-class BlankConfig(StrictModel):
+class BlankConfig(OneTeamGame):
     """Dots without hooks: agents step on an open grid; no renderer, no cell bits."""
 
     vec_sim_id: ClassVar[str] = BLANK
-    num_teams: ClassVar[int] = 1
-    view_width: ClassVar[int] = 3
-    view_depth: ClassVar[int] = 3
-    observation_layers: ClassVar[int] = 2
-    num_actions: ClassVar[int] = 5
 
     width: int = Field(8, ge=2)
     height: int = Field(4, ge=2)
@@ -56,18 +43,14 @@ class BlankConfig(StrictModel):
     episode_length: int = Field(30, ge=1)
 
     @property
-    def grid(self) -> DotsMap:
+    def grid(self) -> Board:
         walls = np.zeros((self.width, self.height), dtype=bool)
         walls[-1, 0] = True
-        return DotsMap(self.width, self.height, walls, np.zeros_like(walls))
+        return Board(self.width, self.height, walls, np.zeros_like(walls))
 
     @property
     def spawns(self) -> list[tuple[int, int]]:
         return [(i, self.height - 1) for i in range(self.num_agents)]
-
-    @property
-    def team_of(self) -> list[int]:
-        return [0] * self.num_agents
 
 
 class DotsConfig(BlankConfig):
@@ -83,14 +66,6 @@ class DotsConfig(BlankConfig):
 class DotsEvents:
     ate: np.ndarray
     position: np.ndarray
-
-
-@dataclass
-class DotsStep:
-    observations: np.ndarray
-    rewards: np.ndarray
-    events: DotsEvents
-    truncated: bool
 
 
 class DotsVecEnv:
@@ -112,7 +87,7 @@ class DotsVecEnv:
         self.frame = 0
         return self._observations()
 
-    def step(self, actions: np.ndarray, packed: bool = False) -> DotsStep:
+    def step(self, actions: np.ndarray, packed: bool = False) -> Step:
         moved = self.positions + self.MOVES[np.asarray(actions)]
         limit = np.array([self.config.width - 1, self.config.height - 1])
         self.positions = np.clip(moved, 0, limit)
@@ -120,7 +95,7 @@ class DotsVecEnv:
         none = np.zeros((self.num_envs, self.num_agents), dtype=bool)
         events = DotsEvents(none, self.positions.copy())
         done = self.frame >= self.config.episode_length
-        return DotsStep(self._observations(), none.astype(np.float32), events, done)
+        return Step(self._observations(), none.astype(np.float32), events, done)
 
     def set_target_zone(self, zone: Any, team: int = 0, envs: Any = None) -> None:
         for env in range(self.num_envs) if envs is None else np.atleast_1d(envs):

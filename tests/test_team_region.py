@@ -4,9 +4,7 @@ another game that names none counts that game's own metric, so the default game'
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -14,25 +12,10 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
-from ctma import registry
 from ctma.teams.spec import TeamSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_MAP = "#######\n#..G..#\n#.....#\n#######"
-
-
-@pytest.fixture
-def gathering(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    """examples/second_game.py, imported into copies of the registry's tables (its plugins vanish after)."""
-    registry.namespaces()
-    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
-    spec = importlib.util.spec_from_file_location("second_game", ROOT / "examples" / "second_game.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def _team_on_small_map(gathering: ModuleType, region: Any) -> dict[str, Any]:

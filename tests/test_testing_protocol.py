@@ -4,9 +4,7 @@ a sim, culture or role broken on purpose."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -17,6 +15,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 from pydantic import Field
+from support.registry_tables import PLUGIN_NAMESPACES, copy_registry_tables
+from support.tiny_game import Step
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel
@@ -36,9 +36,6 @@ from ctma.testing import (
     check_role,
     check_sim,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
-NAMESPACES = ("sim", "game", "culture", "scout", "follower", "leader", "strategist")
 
 # ------------------------------------------------------------------------------------- a minimal game: Dots
 
@@ -110,14 +107,6 @@ class DotsEvents:
     FIELDS: ClassVar[tuple[str, ...]] = ("ate", "position", "bumped", "in_target_zone")
 
 
-@dataclass
-class DotsStep:
-    observations: np.ndarray
-    rewards: np.ndarray
-    events: DotsEvents
-    truncated: bool
-
-
 class DotsVecEnv:
     """The batched Dots (a :class:`~ctma.sims.protocol.VecSim`); each method is a hook a broken variant
     overrides."""
@@ -137,7 +126,7 @@ class DotsVecEnv:
         self.frame = 0
         return self.observe(packed)
 
-    def step(self, actions: np.ndarray, packed: bool = False) -> DotsStep:
+    def step(self, actions: np.ndarray, packed: bool = False) -> Step:
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs, self.num_agents) or actions.min() < 0 or actions.max() > 4:
             raise ValueError(f"actions must be ints 0..4 of shape {(self.num_envs, self.num_agents)}")
@@ -156,7 +145,7 @@ class DotsVecEnv:
         in_zone = (w > 0) & (px >= x0) & (px < x0 + w) & (py >= y0) & (py < y0 + h)
         self.frame += 1
         events = DotsEvents(ate, self.positions.copy(), bumped, in_zone)
-        return DotsStep(self.observe(packed), ate.astype(np.float32), events, self.frame >= self.config.episode_length)
+        return Step(self.observe(packed), ate.astype(np.float32), events, self.frame >= self.config.episode_length)
 
     def set_target_zone(self, zone: Zone | None, team: int = 0, envs: Any = None) -> None:
         row = np.zeros(4, dtype=np.int64) if zone is None else np.array([*zone[0], *zone[1]], dtype=np.int64)
@@ -272,9 +261,7 @@ class Wanderer(Follower):
 @pytest.fixture
 def tables(monkeypatch: pytest.MonkeyPatch) -> None:
     """Copies of the registry's tables: whatever a test registers vanishes after it."""
-    registry.namespaces()
-    for namespace in NAMESPACES:
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    copy_registry_tables(monkeypatch, PLUGIN_NAMESPACES)
 
 
 @pytest.fixture
@@ -326,16 +313,6 @@ def test_the_culture_check_feeds_the_game_under_tests_events(dots: DotsConfig) -
 # ------------------------------------------------------------------------------------------- examples' games
 
 
-@pytest.fixture
-def gathering(tables: None, monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    spec = importlib.util.spec_from_file_location("second_game", ROOT / "examples" / "second_game.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_second_game_passes_every_check(gathering: ModuleType) -> None:
     game = gathering.load_pipeline_config().game
     check_sim(gathering.SIM_ID, game=game)
@@ -385,8 +362,8 @@ def _events_without_ate(self: DotsVecEnv, actions: np.ndarray, packed: bool = Fa
     return step
 
 
-def _edit_step(edit: Callable[[DotsStep, DotsVecEnv], None]) -> Callable[..., DotsStep]:
-    def step(self: DotsVecEnv, actions: np.ndarray, packed: bool = False) -> DotsStep:
+def _edit_step(edit: Callable[[Step, DotsVecEnv], None]) -> Callable[..., Step]:
+    def step(self: DotsVecEnv, actions: np.ndarray, packed: bool = False) -> Step:
         result = DotsVecEnv.step(self, actions, packed)
         edit(result, self)
         return result
@@ -394,11 +371,11 @@ def _edit_step(edit: Callable[[DotsStep, DotsVecEnv], None]) -> Callable[..., Do
     return step
 
 
-def _set(attribute: str, value: Callable[[DotsStep, DotsVecEnv], Any]) -> Callable[[DotsStep, DotsVecEnv], None]:
+def _set(attribute: str, value: Callable[[Step, DotsVecEnv], Any]) -> Callable[[Step, DotsVecEnv], None]:
     return lambda step, sim: setattr(step, attribute, value(step, sim))
 
 
-def _set_event(field: str, value: Callable[[DotsStep], Any]) -> Callable[[DotsStep, DotsVecEnv], None]:
+def _set_event(field: str, value: Callable[[Step], Any]) -> Callable[[Step, DotsVecEnv], None]:
     return lambda step, sim: setattr(step.events, field, value(step))
 
 

@@ -4,16 +4,15 @@ CROSSED_INFO) are deprecated re-exports of the Crossing's own, and the learning 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import matplotlib.axes
-import numpy as np
 import pytest
+from support.registry_tables import copy_registry_tables
+from support.tiny_game import TinyGame
 
-from ctma import registry
-from ctma.config import StrictModel, dump_yaml
+from ctma.config import dump_yaml
 from ctma.eval.metrics import EpisodeMetrics, default_region, metric_region
 from ctma.eval.protocol import SuccessInfo, default_success
 from ctma.games.crossing.config import CROSSED, CROSSED_LABEL, PAPER_CROSSED_REGION, CrossingConfig
@@ -22,37 +21,10 @@ from ctma.sims.protocol import SuccessMetric, register_game_config
 from ctma.training.config import TrainConfig
 
 
-@dataclass(frozen=True)
-class Board:
-    width: int
-    height: int
-    walls: np.ndarray
-    apples: np.ndarray
-
-
-class CatchConfig(StrictModel):
+class CatchConfig(TinyGame):
     """A 6x4 game of two agents whose success is evaders caught, summed over the episode."""
 
     vec_sim_id: ClassVar[str] = "test-catch-vec-v0"
-    observation_layers: ClassVar[int] = 2
-    view_width: ClassVar[int] = 3
-    view_depth: ClassVar[int] = 3
-    num_actions: ClassVar[int] = 5
-    num_teams: ClassVar[int] = 1
-    num_agents: int = 2
-    episode_length: int = 10
-
-    @property
-    def grid(self) -> Board:
-        return Board(6, 4, np.zeros((6, 4), bool), np.ones((6, 4), bool))
-
-    @property
-    def team_of(self) -> list[int]:
-        return [0] * self.num_agents
-
-    @property
-    def spawns(self) -> list[tuple[int, int]]:
-        return [(i, 0) for i in range(self.num_agents)]
 
     def success_metric(self) -> SuccessMetric:
         return SuccessMetric("caught", "evaders caught", False, lambda events: events.ate)
@@ -91,9 +63,7 @@ def test_the_default_region_is_the_default_games_metric_region() -> None:
 
 @pytest.fixture
 def catch_game(monkeypatch: pytest.MonkeyPatch) -> type[CatchConfig]:
-    registry.namespaces()
-    for namespace in ("sim", "game"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    copy_registry_tables(monkeypatch, ("sim", "game"))
     register_game_config(CatchConfig, description="a test's game")
     return CatchConfig
 

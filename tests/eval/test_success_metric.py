@@ -11,16 +11,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pytest
+from support.registry_tables import copy_registry_tables
+from support.tiny_game import Step, TinyGame
 
 from ctma import registry
-from ctma.config import StrictModel
 from ctma.eval.leader import evaluate_leader
 from ctma.eval.metrics import EpisodeMetrics, game_metric
 from ctma.eval.protocol import EvalReport, evaluate
 from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
 from ctma.sims import FOOD_EATEN, SuccessMetric, make_vec_sim, success_metric
-
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 # A small Crossing map with apples next to the spawn row, so that random agents eat on both halves of it.
 FIELD = "\n".join(["............", "OOOOOOOOOOOO", "OOOOOOOOOOOO", "OOOO....OOOO", "OOOOOOOOOOOO"]) + "\n"
@@ -102,20 +101,6 @@ def test_a_crossing_evaluation_report_keeps_its_bytes_and_names_agents_crossed(t
 # ------------------------------------------------------------------------------------------ a test-defined game
 
 
-@dataclass(frozen=True)
-class TokenMap:
-    width: int
-    height: int
-
-    @property
-    def walls(self) -> np.ndarray:
-        return np.zeros((self.width, self.height), dtype=bool)
-
-    @property
-    def apples(self) -> np.ndarray:
-        return np.ones((self.width, self.height), dtype=bool)
-
-
 @dataclass
 class TokenEvents:
     ate: np.ndarray
@@ -123,39 +108,16 @@ class TokenEvents:
     tokens: np.ndarray
 
 
-@dataclass
-class TokenStep:
-    observations: np.ndarray
-    rewards: np.ndarray
-    events: TokenEvents
-    truncated: bool
-
-
-class TokenConfig(StrictModel):
+class TokenConfig(TinyGame):
     """Tokens: each step an agent that plays action 1 picks a token worth 0.5 (it also counts as eating)."""
 
     vec_sim_id: ClassVar[str] = "test-tokens-v0"
-    num_teams: ClassVar[int] = 1
     observation_layers: ClassVar[int] = 1
-    view_width: ClassVar[int] = 3
-    view_depth: ClassVar[int] = 3
     num_actions: ClassVar[int] = 2
 
     num_agents: int = 3
     episode_length: int = 12
     latch: bool = True
-
-    @property
-    def grid(self) -> TokenMap:
-        return TokenMap(6, 4)
-
-    @property
-    def team_of(self) -> list[int]:
-        return [0] * self.num_agents
-
-    @property
-    def spawns(self) -> list[tuple[int, int]]:
-        return [(i, 0) for i in range(self.num_agents)]
 
     def success_metric(self) -> SuccessMetric:
         if self.latch:
@@ -175,13 +137,13 @@ class TokenSim:
         self.frame = 0
         return np.zeros((self.num_envs, self.num_agents, 3, 3), dtype=np.uint8)
 
-    def step(self, actions: np.ndarray, packed: bool = False) -> TokenStep:
+    def step(self, actions: np.ndarray, packed: bool = False) -> Step:
         self.frame += 1
         picked = np.asarray(actions) == 1
         position = np.zeros((self.num_envs, self.num_agents, 2), dtype=np.int64)
         events = TokenEvents(ate=picked, position=position, tokens=np.where(picked, 0.5, 0.0))
         observations = np.zeros((self.num_envs, self.num_agents, 3, 3), dtype=np.uint8)
-        return TokenStep(observations, picked.astype(np.float32), events, self.frame >= self.config.episode_length)
+        return Step(observations, picked.astype(np.float32), events, self.frame >= self.config.episode_length)
 
     def set_target_zone(self, zone: Any, team: int = 0, envs: Any = None) -> None:
         pass
@@ -192,8 +154,7 @@ class TokenSim:
 
 @pytest.fixture
 def tokens(monkeypatch: pytest.MonkeyPatch) -> type[TokenConfig]:
-    registry.namespaces()
-    monkeypatch.setitem(registry._REGISTRY, "sim", dict(registry._REGISTRY.get("sim", {})))
+    copy_registry_tables(monkeypatch, ("sim",))
     registry.register("sim", TokenConfig.vec_sim_id, TokenSim, description="tokens (a test's game)")
     return TokenConfig
 
@@ -353,23 +314,6 @@ def test_hits_of_another_shape_or_kind_are_refused_naming_the_metric() -> None:
 
 
 # ----------------------------------------------------------------------------------- reports of another game
-
-
-@pytest.fixture
-def gathering(monkeypatch: pytest.MonkeyPatch) -> Any:
-    """examples/second_game.py, imported into copies of the registry's tables (its plugins vanish after)."""
-    import importlib.util
-    import sys
-
-    registry.namespaces()
-    for namespace in ("sim", "game", "culture", "scout", "follower", "leader", "strategist"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
-    spec = importlib.util.spec_from_file_location("second_game", EXAMPLES / "second_game.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "second_game", module)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _row(crossed: float) -> dict:

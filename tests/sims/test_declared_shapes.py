@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import pytest
+from support.registry_tables import copy_registry_tables
+from support.tiny_game import TinyGame
 
 from ctma import registry
 from ctma.config import StrictModel
@@ -23,37 +24,10 @@ ROOT = Path(__file__).resolve().parents[2]
 MODULE = f"(module {__name__})"
 
 
-@dataclass(frozen=True)
-class Board:
-    width: int
-    height: int
-    walls: np.ndarray
-    apples: np.ndarray
-
-
-class TinyConfig(StrictModel):
+class TinyConfig(TinyGame):
     """A consistent 6x4 game of two agents in one team."""
 
     vec_sim_id: ClassVar[str] = "test-tiny-shapes-vec-v0"
-    observation_layers: ClassVar[int] = 2
-    view_width: ClassVar[int] = 3
-    view_depth: ClassVar[int] = 3
-    num_actions: ClassVar[int] = 5
-    num_teams: ClassVar[int] = 1
-    num_agents: int = 2
-    episode_length: int = 10
-
-    @property
-    def grid(self) -> Board:
-        return Board(6, 4, np.zeros((6, 4), bool), np.ones((6, 4), bool))
-
-    @property
-    def team_of(self) -> list[int]:
-        return [0] * self.num_agents
-
-    @property
-    def spawns(self) -> list[tuple[int, int]]:
-        return [(i, 0) for i in range(self.num_agents)]
 
     def success_metric(self) -> SuccessMetric:
         return ate_inside(((3, 0), (3, 4)), "reached", "agents on the far side")
@@ -61,9 +35,7 @@ class TinyConfig(StrictModel):
 
 @pytest.fixture(autouse=True)
 def _isolated(monkeypatch: pytest.MonkeyPatch) -> None:
-    registry.namespaces()
-    for namespace in ("sim", "game"):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    copy_registry_tables(monkeypatch, ("sim", "game"))
 
 
 def _variant(name: str, **members: Any) -> type:

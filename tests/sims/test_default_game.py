@@ -10,13 +10,13 @@ from __future__ import annotations
 import subprocess
 import sys
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-import numpy as np
 import pytest
 from pydantic import Field
+from support.registry_tables import copy_registry_tables
+from support.tiny_game import TinyGame
 
 from ctma import registry
 from ctma.config import ConfigError, StrictModel, build
@@ -40,38 +40,12 @@ TINY = "test-tiny-vec-v0"
 FAR_SIDE = ((3, 0), (3, 4))
 
 
-@dataclass(frozen=True)
-class Board:
-    width: int
-    height: int
-    walls: np.ndarray
-    apples: np.ndarray
-
-
-class TinyConfig(StrictModel):
+class TinyConfig(TinyGame):
     """A 6x4 game of two agents; its success is eating on the far side (map x >= 3)."""
 
     vec_sim_id: ClassVar[str] = TINY
-    observation_layers: ClassVar[int] = 2
-    view_width: ClassVar[int] = 3
-    view_depth: ClassVar[int] = 3
-    num_actions: ClassVar[int] = 5
-    num_teams: ClassVar[int] = 1
 
     num_agents: int = Field(2, ge=1, le=6)
-    episode_length: int = 10
-
-    @property
-    def grid(self) -> Board:
-        return Board(6, 4, np.zeros((6, 4), bool), np.ones((6, 4), bool))
-
-    @property
-    def team_of(self) -> list[int]:
-        return [0] * self.num_agents
-
-    @property
-    def spawns(self) -> list[tuple[int, int]]:
-        return [(i, 0) for i in range(self.num_agents)]
 
     def success_metric(self) -> SuccessMetric:
         return ate_inside(FAR_SIDE, "reached", "agents on the far side")
@@ -93,9 +67,7 @@ class Holder(StrictModel):
 @pytest.fixture
 def isolated(monkeypatch: pytest.MonkeyPatch) -> None:
     """The registry's games and the default's claim as they are, restored after the test."""
-    registry.namespaces()  # the built-ins and the Crossing's plugin first
-    for namespace in ("sim", "game", DEFAULT_GAME_NAMESPACE):
-        monkeypatch.setitem(registry._REGISTRY, namespace, dict(registry._REGISTRY.get(namespace, {})))
+    copy_registry_tables(monkeypatch, ("sim", "game", DEFAULT_GAME_NAMESPACE))
 
 
 @pytest.fixture
