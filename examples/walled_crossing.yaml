@@ -38,7 +38,7 @@ strategist:
   id: master-policy
   train:
     variants: [barrier_east, walled_east, food_d37, south_east]
-    held_out: [barrier_east, no_rich]
+    held_out: [north_east, no_rich]   # neither the actual game's map nor a training variant
     scripted_followers: [food-seeking]
     pairs: [[none, explorers], [straight, explorers], [doorway, explorers], [learned, explorers],
             [none, food-seeking]]

@@ -76,11 +76,13 @@ strategist:
   # Before it chooses, it plays every candidate pair in the game of the map it perceives (8 episodes each, as
   # the payoff tables are played) and takes the best; its master policy, trained on 16 drawn variants (8
   # episodes per variant and pair), is the fallback without a perceived map and is reported beside it. Both
-  # are reported on the default held-out variants (the paper's map, the rich pile in the south-east or
-  # north-east, no rich pile, the rich pile walled off). A pair's score weighs what the issue's evaluation
-  # measures: agents crossed + 0.25 x apples per agent (36 apples weigh about as much as 10 crossed).
+  # are reported on four named held-out variants (the rich pile in the south-east or north-east, no rich pile,
+  # the rich pile walled off): the shipped ones the committed results hold rows of, less the paper's map, which
+  # is the actual game. A pair's score weighs what the issue's evaluation measures: agents crossed + 0.25 x
+  # apples per agent (36 apples weigh about as much as 10 crossed).
   train:
     variants: 16
+    held_out: [south_east, north_east, no_rich, walled_east]
     scripted_followers: [food-seeking]
     # Split teams: agents 0-1 (or 0-4) act with the eaters' networks, the others with the harvesters'.
     split_followers:

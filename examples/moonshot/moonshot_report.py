@@ -35,7 +35,8 @@ FOLLOWER_LEADER = {"id": "paper-T8", "name": "T8"}
 SCORE_WEIGHTS = {"crossed": 1.0, "apples_per_agent": 0.25}
 """The strategist's score in examples/moonshot/moonshot_handset.yaml: agents crossed + 0.25 x apples per agent."""
 HAS_RICH = {"no_rich": False}
-"""Held-out variants without a rich pile (every other shipped variant has one)."""
+"""Shipped held-out variants without a rich pile (every other shipped variant has one; a drawn variant has one
+where it has a rich region)."""
 
 
 # ---------------------------------------------------------------------- evaluating (needs the run directories)
@@ -126,7 +127,6 @@ def held_out_against_baseline(
     """
     from ctma.config import load_config, load_yaml
     from ctma.eval.leader import evaluate_leader
-    from ctma.games.crossing.variants import variant_family
     from ctma.pipeline import PipelineConfig, RunLayout
     from ctma.pipeline.steps import load_strategist
     from ctma.roles.leaders import NoLeader
@@ -146,7 +146,7 @@ def held_out_against_baseline(
     if reuse_candidates and recorded is None:
         raise ConfigError("reusing the candidates' held-out scores needs the recorded rows")
     rows = []
-    for variant in variant_family(train.held_out):
+    for variant in strategist_held_out(layout, config, train):
         game = variant.config(**settings.game, episode_length=steps)
         problem = perceive(variant, settings.window, settings.near_spawn)
         choice = strategist.choose(problem)
@@ -181,7 +181,7 @@ def held_out_against_baseline(
             )
         rows.append({
             "variant": variant.name,
-            "rich_pile": HAS_RICH.get(variant.name, True),
+            "rich_pile": HAS_RICH.get(variant.name, variant.rich_region is not None),
             "chosen": pair_name(choice),
             **{f"chosen_{k}": chosen[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
             **{f"baseline_{k}": base[k] for k in ("score_mean", "crossed_mean", "apples_per_agent_mean")},
@@ -190,6 +190,43 @@ def held_out_against_baseline(
             "scores": {name: played[name]["score_mean"] for name in names},
         })
     return rows
+
+
+def strategist_held_out(layout: Any, config: Any, train: Any) -> list[Any]:
+    """The held-out variants a pipeline run's strategist was reported on (its step-4 ``report.json`` names them):
+    those its config gives, as the strategist drew or named them
+    (:func:`~ctma.games.crossing.strategist.training.held_out_variants`); a run whose report names others, made
+    while the default family was a named list, is held to the shipped variants its report names.
+
+    Args:
+        layout: The run's :class:`~ctma.pipeline.RunLayout`.
+        config: The run's pipeline config.
+        train: Its strategist's ``train:`` section, validated.
+
+    Raises:
+        ConfigError: If the report names variants that are neither the config's nor shipped ones.
+    """
+    from ctma.games.crossing.strategist.training import held_out_variants
+    from ctma.games.crossing.variants import variant_family
+    from ctma.pipeline.plan import planned_lesson
+
+    report = layout.strategist_report_json
+    recorded = json.loads(report.read_text())["test"]["variants"] if report.is_file() else None
+    try:
+        configured = held_out_variants(planned_lesson(config), train)
+    except ConfigError:
+        if recorded is None:
+            raise
+        configured = []  # a family the strategist's check now refuses: the report says what was played
+    if recorded is None or recorded == [variant.name for variant in configured]:
+        return configured
+    try:
+        return variant_family(recorded)
+    except ConfigError:
+        raise ConfigError(
+            f"{report}: its strategist was reported on {recorded}, not on its config's held-out variants "
+            f"{[variant.name for variant in configured]}"
+        ) from None
 
 
 def _recorded_scores(row: Mapping[str, Any], choice: str) -> dict[str, dict[str, float]]:
@@ -672,6 +709,7 @@ __all__ = [
     "seed_table",
     "shipped_baseline_trial_game",
     "shipped_comparison",
+    "strategist_held_out",
     "strategist_summary",
     "team_table",
     "tradeoff_plot",

@@ -210,3 +210,31 @@ def test_the_shipped_team_led_by_its_leader_in_segments_reproduces_its_committed
     assert result.episodes == row["episodes"] == 30
     for key in ("crossed_mean", "crossed_ci", "apples_per_agent_mean", "apples_per_agent_ci"):
         assert getattr(result, key) == row[key], key
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_strategists_held_out_variants_are_neither_the_actual_game_nor_trained_on(seed: int) -> None:
+    """moonshot_handset.yaml names four of the shipped variants the committed results hold rows of (moonshot.py
+    reuses those rows by name), without the paper's map: the actual game. moonshot.yaml keeps the default fresh
+    draw. Both pass the pipeline's plan, and no held-out map is the game's or a training variant's."""
+    import json
+
+    from ctma.games.crossing.strategist import HELD_OUT_SEED, HeldOutDraw
+    from ctma.games.crossing.strategist.training import held_out_variants
+    from ctma.games.crossing.variants import variant_family
+    from ctma.pipeline.plan import make_plan, planned_lesson
+
+    recorded = json.loads((HERE.parents[1] / "docs" / "results" / "moonshot.json").read_text())["held_out"]
+    names = {row["variant"] for entry in recorded for row in entry["variants"]}
+    handset = load_config(PipelineConfig, HERE / "moonshot_handset.yaml", [f"seed={seed}"])
+    learned = load_config(PipelineConfig, HERE / "moonshot.yaml", [f"seed={seed}"])
+    assert handset.strategist.train["held_out"] == ["south_east", "north_east", "no_rich", "walled_east"]
+    assert set(handset.strategist.train["held_out"]) < names and "food_d37" not in handset.strategist.train["held_out"]
+    assert "held_out" not in learned.strategist.train
+    for config in (handset, learned):
+        settings = make_plan(config).strategist
+        assert settings is not None
+        held = held_out_variants(planned_lesson(config), settings)  # type: ignore[arg-type]
+        training = {v.map_text for v in variant_family(settings.variants, seed=seed)}  # type: ignore[attr-defined]
+        assert held and all(v.map_text != config.game.grid.to_text() and v.map_text not in training for v in held)
+    assert make_plan(learned).strategist.held_out == HeldOutDraw(draw=5, seed=HELD_OUT_SEED)  # type: ignore[union-attr]

@@ -528,6 +528,45 @@ def test_the_held_out_choice_is_measured_against_the_best_candidate_on_the_evalu
     assert held_out_losses(results) == [] and "**Held-out, seed" not in findings_text(results, _cloned())
 
 
+def test_the_held_out_rows_are_played_on_the_variants_the_strategist_was_reported_on(
+    late_call_run: Path, tmp_path: Path
+) -> None:
+    """held_out_against_baseline plays the variants of the run's step-4 report: the config's named ones, a fresh
+    draw regenerated, or (a run made while the default was a named list) the shipped ones its report names."""
+    import json
+
+    from moonshot_report import strategist_held_out
+
+    from ctma.config import load_config, load_yaml
+    from ctma.games.crossing.strategist import HeldOutDraw, RehearsalTrainConfig
+    from ctma.games.crossing.strategist.training import held_out_variants
+    from ctma.pipeline import PipelineConfig, RunLayout
+    from ctma.pipeline.plan import planned_lesson
+
+    layout = RunLayout(late_call_run)
+    config = load_config(PipelineConfig, load_yaml(late_call_run / "config.yaml"))
+    train = RehearsalTrainConfig.model_validate(config.strategist.train)
+    report = json.loads(layout.strategist_report_json.read_text())
+    assert [v.name for v in strategist_held_out(layout, config, train)] == report["test"]["variants"] == ["north_east"]
+    # A fresh draw: its variants regenerated from the seed, the maps the strategist was reported on.
+    drawn = train.model_copy(update={"held_out": HeldOutDraw(draw=2, seed=99)})
+    expected = held_out_variants(planned_lesson(config), drawn)
+    elsewhere = RunLayout(tmp_path / "run")
+    elsewhere.strategist_report_json.parent.mkdir(parents=True)
+    elsewhere.strategist_report_json.write_text(json.dumps({"test": {"variants": [v.name for v in expected]}}))
+    got = strategist_held_out(elsewhere, config, drawn)
+    assert [(v.name, v.map_text) for v in got] == [(v.name, v.map_text) for v in expected]
+    assert not {v.name for v in got} & {"food_d37", "south_east", "north_east", "no_rich", "walled_east"}
+    # The same run read with the default family (a draw of five): its report's shipped variant, not the draw.
+    default = RehearsalTrainConfig.model_validate({k: v for k, v in config.strategist.train.items() if k != "held_out"})
+    assert isinstance(default.held_out, HeldOutDraw)
+    assert [v.name for v in strategist_held_out(layout, config, default)] == ["north_east"]
+    # A report naming a variant that is neither the config's nor shipped: refused, naming both lists.
+    elsewhere.strategist_report_json.write_text(json.dumps({"test": {"variants": ["rich_pile-nowhere-000000"]}}))
+    with pytest.raises(ConfigError, match=r"reported on \['rich_pile-nowhere-000000'\], not on its config's"):
+        strategist_held_out(elsewhere, config, drawn)
+
+
 def test_the_harvest_of_a_pipelines_pairs_adds_up_to_their_evaluation(late_call_run: Path) -> None:
     import json
 
