@@ -232,8 +232,17 @@ def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) 
     root = Path(__file__).resolve().parents[1]
     out = tmp_path / "walled"
     command = [
-        sys.executable, "-m", "ctma.cli", "--plugin", str(root / "examples" / "extend_custom_game.py"), "run",
-        str(root / "examples" / "walled_crossing.yaml"), "--stop-after", "scout", "--out", str(out),
+        sys.executable,
+        "-m",
+        "ctma.cli",
+        "--plugin",
+        str(root / "examples" / "extend_custom_game.py"),
+        "run",
+        str(root / "examples" / "walled_crossing.yaml"),
+        "--stop-after",
+        "scout",
+        "--out",
+        str(out),
     ]
     done = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -241,7 +250,10 @@ def test_cli_runs_the_example_yaml_with_the_example_as_a_plugin(tmp_path: Path) 
     assert (out / "steps" / "1_scout" / "world_model.json").is_file()
     missing = subprocess.run(
         [sys.executable, "-m", "ctma.cli", "--plugin", "nope_plugin.py", "presets"],
-        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
     )
     assert missing.returncode == 2 and "plugin file 'nope_plugin.py' does not exist" in missing.stderr
 
@@ -256,8 +268,9 @@ def test_gathering_is_a_sim_of_the_protocol_with_its_own_rules(gathering: Module
     from ctma.sims.protocol import VecSim, make_vec_sim
 
     field = "\n".join(["......", "..G...", "......", "##....", "......"]) + "\n"
-    config = gathering.GatheringConfig(map=field, num_agents=2, spawn_points=[(0, 0), (5, 0)], quorum=2,
-                                       regrowth=3, view=5, episode_length=20)
+    config = gathering.GatheringConfig(
+        map=field, num_agents=2, spawn_points=[(0, 0), (5, 0)], quorum=2, regrowth=3, view=5, episode_length=20
+    )
     sim = make_vec_sim(config, 2)
     assert isinstance(sim, gathering.GatheringVecEnv) and isinstance(sim, VecSim)
     obs = sim.reset(packed=True)
@@ -376,8 +389,6 @@ def test_the_second_games_leader_and_strategist_pass_the_role_checks(gathering: 
 
     check_role("leader", "rally")  # a leader written on the public hooks leads on the Crossing too
     check_role("strategist", "simulate")
-
-
 
 
 def test_the_readmes_bring_your_own_blocks_are_example_excerpts() -> None:

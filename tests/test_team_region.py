@@ -21,8 +21,12 @@ SMALL_MAP = "#######\n#..G..#\n#.....#\n#######"
 def _team_on_small_map(gathering: ModuleType, region: Any) -> dict[str, Any]:
     data = json.loads((ROOT / "ctma/games/crossing/pretrained/baseline/team.json").read_text())
     data.pop("sha256", None)
-    data["game"] = {"sim": gathering.SIM_ID, "map": SMALL_MAP, "num_agents": 10,
-                    "spawn_points": [(1 + i % 5, 1 + i // 5) for i in range(10)]}
+    data["game"] = {
+        "sim": gathering.SIM_ID,
+        "map": SMALL_MAP,
+        "num_agents": 10,
+        "spawn_points": [(1 + i % 5, 1 + i // 5) for i in range(10)],
+    }
     protocol = dict(data["evaluation"]["protocol"])
     protocol.pop("crossed_region", None)
     if region is not None:

@@ -202,8 +202,9 @@ class Surveyor(Scout):
             x, y = (int(v) for v in sim.positions[0, 0])
             cells = np.stack(np.meshgrid(x + span, y + span, indexing="ij"), axis=-1).reshape(-1, 2)
             seen = obs[0, 0].reshape(-1)
-            world.record(cells, (np.where(seen & BLOCK, WALL, 0) | np.where(seen & DOT, FOOD, 0)).astype(np.uint8),
-                         frame)
+            world.record(
+                cells, (np.where(seen & BLOCK, WALL, 0) | np.where(seen & DOT, FOOD, 0)).astype(np.uint8), frame
+            )
             world.visit(x, y)
             if move is None:
                 break
@@ -217,11 +218,23 @@ class Surveyor(Scout):
         width, height = world_model.extent()
         game = DotsConfig(map=perceived_map(world_model, width, height))
         return [
-            SimSpec(kind="follower_static", name="dots_static", config=game, episode_length=game.episode_length,
-                    zones=ZoneScheduleConfig(kind="static", zone=problem.goal_zone), goal=problem.goal,
-                    goal_zone=problem.goal_zone),
-            SimSpec(kind="leader", name="dots_leader", config=game, episode_length=game.episode_length,
-                    goal=problem.goal, goal_zone=problem.goal_zone),
+            SimSpec(
+                kind="follower_static",
+                name="dots_static",
+                config=game,
+                episode_length=game.episode_length,
+                zones=ZoneScheduleConfig(kind="static", zone=problem.goal_zone),
+                goal=problem.goal,
+                goal_zone=problem.goal_zone,
+            ),
+            SimSpec(
+                kind="leader",
+                name="dots_leader",
+                config=game,
+                episode_length=game.episode_length,
+                goal=problem.goal,
+                goal_zone=problem.goal_zone,
+            ),
         ]
 
 
@@ -281,8 +294,12 @@ def test_a_minimal_game_passes_every_check(dots: DotsConfig) -> None:
     check_sim(SIM_ID, game=DotsConfig(episode_length=30), num_envs=3)
     check_culture("test_careful", game=dots, params={"bump_penalty": -2.0})  # fed Dots' steps: its own fields
     check_role("scout", "test-surveyor", game=dots)
-    for kind, role_id in [("follower", "test-wanderer"), ("leader", "none"), ("leader", "test-rally"),
-                          ("strategist", "fixed")]:
+    for kind, role_id in [
+        ("follower", "test-wanderer"),
+        ("leader", "none"),
+        ("leader", "test-rally"),
+        ("strategist", "fixed"),
+    ]:
         if role_id == "test-rally":
             register_role("leader", "test-rally")(StepLeader)
         check_role(kind, role_id, game=dots, scout="test-surveyor")
@@ -302,11 +319,17 @@ class StepLeader(LeaderBase):
 def test_the_culture_check_feeds_the_game_under_tests_events(dots: DotsConfig) -> None:
     """Each culture reads its own game's fields: Dots has no `fired`, the Crossing no `bumped`."""
     check_culture("pacifist")  # on the Crossing, its game
-    with pytest.raises(ConformanceError, match=r"culture 'test_careful' on CrossingConfig's steps, step 0 .*raised "
-                                               r"AttributeError: .*'bumped'"):
+    with pytest.raises(
+        ConformanceError,
+        match=r"culture 'test_careful' on CrossingConfig's steps, step 0 .*raised "
+        r"AttributeError: .*'bumped'",
+    ):
         check_culture("test_careful")  # the default game is the Crossing
-    with pytest.raises(ConformanceError, match=r"culture 'pacifist' on DotsConfig's steps, step 0 .*raised "
-                                               r"AttributeError: .*'fired'"):
+    with pytest.raises(
+        ConformanceError,
+        match=r"culture 'pacifist' on DotsConfig's steps, step 0 .*raised "
+        r"AttributeError: .*'fired'",
+    ):
         check_culture("pacifist", game=dots)
 
 
@@ -316,14 +339,22 @@ def test_the_culture_check_feeds_the_game_under_tests_events(dots: DotsConfig) -
 def test_the_second_game_passes_every_check(gathering: ModuleType) -> None:
     game = gathering.load_pipeline_config().game
     check_sim(gathering.SIM_ID, game=game)
-    with pytest.raises(ValueError, match=r"GatheringConfig\(\) does not build from its defaults \(map: Field "
-                                         r"required\); pass game=GatheringConfig"):
+    with pytest.raises(
+        ValueError,
+        match=r"GatheringConfig\(\) does not build from its defaults \(map: Field "
+        r"required\); pass game=GatheringConfig",
+    ):
         check_sim(gathering.SIM_ID)
     for culture_id in ("gathering_follower", "pacifist"):  # pacifist: the pipeline's baseline trains with it
         check_culture(culture_id, game=game)
     check_role("scout", "walker", game=game)
-    for kind, role_id in [("follower", "gathering-reinforce"), ("leader", "rally"), ("leader", "none"),
-                          ("leader", "goal-straight"), ("strategist", "simulate")]:
+    for kind, role_id in [
+        ("follower", "gathering-reinforce"),
+        ("leader", "rally"),
+        ("leader", "none"),
+        ("leader", "goal-straight"),
+        ("strategist", "simulate"),
+    ]:
         check_role(kind, role_id, game=game, scout="walker")
 
 
@@ -394,36 +425,67 @@ def _three_agents(self: DotsVecEnv, num_envs: int, config: DotsConfig) -> None:
 
 
 BROKEN_SIMS: dict[str, tuple[dict[str, Callable[..., Any]], str]] = {
-    "no-ate": ({"step": _events_without_ate}, r"events \(NoAte\) declare no ate: every game reports ate and "
-               r"position \(see SimEvents\); declared: position, bumped"),
-    "own-field-per-env": ({"step": _edit_step(_set_event("bumped", lambda s: s.events.bumped.any(axis=1)))},
-                          r"events.bumped must be a per-agent array of shape \(2, 2\) \+ \(...\), got bool \(2,\)"),
-    "ate-counts": ({"step": _edit_step(_set_event("ate", lambda s: s.events.ate.astype(np.int64)))},
-                   "events.ate must be bool, got int64"),
-    "position-off-map": ({"step": _edit_step(_set_event("position", lambda s: s.events.position + 8))},
-                         r"events.position holds \(8, 8\), off the 8x6 map \(out of play is \(-1, -1\)\)"),
-    "int-rewards": ({"step": _edit_step(_set("rewards", lambda s, sim: s.rewards.astype(np.int64)))},
-                    r"rewards must be a float array of shape \(2, 2\), got int64 \(2, 2\)"),
-    "team-rewards": ({"step": _edit_step(_set("rewards", lambda s, sim: s.rewards.sum(axis=1)))},
-                     r"rewards must be a float array of shape \(2, 2\), got float32 \(2,\)"),
-    "never-truncated": ({"step": _edit_step(_set("truncated", lambda s, sim: False))},
-                        "step 11 after reset: truncated is False with episode_length 12: it must turn true"),
-    "truncated-early": ({"step": _edit_step(_set("truncated", lambda s, sim: sim.frame >= 5))},
-                        "step 4 after reset: truncated is True with episode_length 12"),
-    "truncated-int": ({"step": _edit_step(_set("truncated", lambda s, sim: int(s.truncated)))},
-                      "truncated is a int, not a bool"),
-    "random": ({"step": _edit_step(_set("rewards", lambda s, sim: s.rewards + np.random.default_rng().random()))},
-               "step 0 after reset: the same seed and actions gave other rewards"),  # an unseeded stream
-    "zone-everywhere": ({"set_target_zone": _zone_everywhere},
-                        r"set_target_zone\(\(\(0, 0\), \(2, 2\)\), team=0, envs=\[1\]\) must set env 1's zone only"),
-    "zone-sticks": ({"set_target_zone": _zone_never_cleared},
-                    r"set_target_zone\(None, envs=1\) did not clear env 1's zone"),
-    "packed-bits": ({"observe": lambda self, packed: DotsVecEnv.observe(self, packed) ^ (1 if not packed else 0)},
-                    r"bit k is not layer k"),
-    "view": ({"observe": lambda self, packed: DotsVecEnv.observe(self, packed)[..., :2]},
-             r"observations of shape \(2, 2, 2, 3, 2\); the game declares 2 layers of a 3x3 view"),
-    "crashes": ({"step": _edit_step(lambda s, sim: 1 / 0 if sim.frame == 7 else None)},
-                r"step 6 after reset \(step\(actions, packed=True\)\) raised ZeroDivisionError"),
+    "no-ate": (
+        {"step": _events_without_ate},
+        r"events \(NoAte\) declare no ate: every game reports ate and "
+        r"position \(see SimEvents\); declared: position, bumped",
+    ),
+    "own-field-per-env": (
+        {"step": _edit_step(_set_event("bumped", lambda s: s.events.bumped.any(axis=1)))},
+        r"events.bumped must be a per-agent array of shape \(2, 2\) \+ \(...\), got bool \(2,\)",
+    ),
+    "ate-counts": (
+        {"step": _edit_step(_set_event("ate", lambda s: s.events.ate.astype(np.int64)))},
+        "events.ate must be bool, got int64",
+    ),
+    "position-off-map": (
+        {"step": _edit_step(_set_event("position", lambda s: s.events.position + 8))},
+        r"events.position holds \(8, 8\), off the 8x6 map \(out of play is \(-1, -1\)\)",
+    ),
+    "int-rewards": (
+        {"step": _edit_step(_set("rewards", lambda s, sim: s.rewards.astype(np.int64)))},
+        r"rewards must be a float array of shape \(2, 2\), got int64 \(2, 2\)",
+    ),
+    "team-rewards": (
+        {"step": _edit_step(_set("rewards", lambda s, sim: s.rewards.sum(axis=1)))},
+        r"rewards must be a float array of shape \(2, 2\), got float32 \(2,\)",
+    ),
+    "never-truncated": (
+        {"step": _edit_step(_set("truncated", lambda s, sim: False))},
+        "step 11 after reset: truncated is False with episode_length 12: it must turn true",
+    ),
+    "truncated-early": (
+        {"step": _edit_step(_set("truncated", lambda s, sim: sim.frame >= 5))},
+        "step 4 after reset: truncated is True with episode_length 12",
+    ),
+    "truncated-int": (
+        {"step": _edit_step(_set("truncated", lambda s, sim: int(s.truncated)))},
+        "truncated is a int, not a bool",
+    ),
+    "random": (
+        {"step": _edit_step(_set("rewards", lambda s, sim: s.rewards + np.random.default_rng().random()))},
+        "step 0 after reset: the same seed and actions gave other rewards",
+    ),  # an unseeded stream
+    "zone-everywhere": (
+        {"set_target_zone": _zone_everywhere},
+        r"set_target_zone\(\(\(0, 0\), \(2, 2\)\), team=0, envs=\[1\]\) must set env 1's zone only",
+    ),
+    "zone-sticks": (
+        {"set_target_zone": _zone_never_cleared},
+        r"set_target_zone\(None, envs=1\) did not clear env 1's zone",
+    ),
+    "packed-bits": (
+        {"observe": lambda self, packed: DotsVecEnv.observe(self, packed) ^ (1 if not packed else 0)},
+        r"bit k is not layer k",
+    ),
+    "view": (
+        {"observe": lambda self, packed: DotsVecEnv.observe(self, packed)[..., :2]},
+        r"observations of shape \(2, 2, 2, 3, 2\); the game declares 2 layers of a 3x3 view",
+    ),
+    "crashes": (
+        {"step": _edit_step(lambda s, sim: 1 / 0 if sim.frame == 7 else None)},
+        r"step 6 after reset \(step\(actions, packed=True\)\) raised ZeroDivisionError",
+    ),
     "no-zone-getter": ({"target_zone": None}, r"built a BrokenNo-Zone-Getter without target_zone\(\) \(see VecSim\)"),
     "agents": ({"__init__": _three_agents}, "num_agents is 3, its game's is 2"),
 }
@@ -470,16 +532,20 @@ def test_the_game_config_check_catches_a_broken_config(dots: DotsConfig, game: D
 
 
 def test_a_config_of_an_unregistered_sim_fails(tables: None) -> None:
-    with pytest.raises(ConformanceError, match="game config DotsConfig names the sim 'test-dots-vec-v0', which is "
-                                               "not registered"):
+    with pytest.raises(
+        ConformanceError, match="game config DotsConfig names the sim 'test-dots-vec-v0', which is not registered"
+    ):
         check_game_config(DotsConfig())
 
 
 def test_check_sim_refuses_bad_arguments(dots: DotsConfig) -> None:
     with pytest.raises(ValueError, match="check_sim needs num_envs >= 2, got 1"):
         check_sim(SIM_ID, num_envs=1)
-    with pytest.raises(ValueError, match=r"check_sim\('crossing-vec-v0'\) was given a game config of sim "
-                                         r"'test-dots-vec-v0'"):
+    with pytest.raises(
+        ValueError,
+        match=r"check_sim\('crossing-vec-v0'\) was given a game config of sim "
+        r"'test-dots-vec-v0'",
+    ):
         check_sim("crossing-vec-v0", game=dots)
 
 
@@ -532,10 +598,15 @@ def _envs_leak(events: Any, rewards: np.ndarray) -> np.ndarray:
 BROKEN_CULTURES: dict[str, tuple[Callable[..., Any], str]] = {
     "float64": (_plain(lambda events, rewards: np.zeros(rewards.shape)), "it returned dtype float64, expected float32"),
     "list": (_plain(lambda events, rewards: [0.0] * rewards.shape[-1]), "it returned a list, not a numpy array"),
-    "team-sum": (_plain(lambda events, rewards: np.zeros(rewards.shape[:-1], np.float32)),
-                 r"it returned shape \(5,\), expected \(5, 2\)"),
-    "too-many": (_TooMany, r"raised ValueError: culture 'test_careful' returned shape \(3,\), expected the env "
-                 r"rewards' shape \(5, 2\)"),
+    "team-sum": (
+        _plain(lambda events, rewards: np.zeros(rewards.shape[:-1], np.float32)),
+        r"it returned shape \(5,\), expected \(5, 2\)",
+    ),
+    "too-many": (
+        _TooMany,
+        r"raised ValueError: culture 'test_careful' returned shape \(3,\), expected the env "
+        r"rewards' shape \(5, 2\)",
+    ),
     "remembers": (_Remembers, "it gave two results for the same step"),
     "scribbles": (_plain(_scribbles), "it changed events.bumped"),
     "pays-itself": (_plain(_pays_itself), "it changed the env rewards it was given"),
@@ -586,25 +657,55 @@ class _Fixed(Strategist):
 
 
 BROKEN_ROLES: dict[str, tuple[str, type, dict[str, Any], str]] = {
-    "leader-off-map": ("leader", LeaderBase, {"plan_zones": _jumpy},
-                       r"at frame 5: zone \(\(7, 5\), \(2, 2\)\) is outside the 8x6 map"),
+    "leader-off-map": (
+        "leader",
+        LeaderBase,
+        {"plan_zones": _jumpy},
+        r"at frame 5: zone \(\(7, 5\), \(2, 2\)\) is outside the 8x6 map",
+    ),
     "leader-random": ("leader", LeaderBase, {"plan_zones": _random_zone}, "gave other zones for the same seed"),
-    "leader-rows": ("leader", LeaderBase, {"plan_zones": lambda self, frame, events: np.zeros((1, 3), np.int64)},
-                    r"zone\(0, ...\) raised ValueError: .*plan_zones\(\) returned shape \(1, 3\), expected \(1, 4\)"),
-    "strategist-goal": ("strategist", _Fixed, {"perceive": lambda self, world: Problem(goal=(9, 0))},
-                        r"perceived the goal \(9, 0\), off the 8x6 map"),
-    "strategist-type": ("strategist", _Fixed, {"choose": lambda self, problem: ("none", "test-wanderer")},
-                        "choose\\(\\) returned a tuple"),
-    "strategist-fickle": ("strategist", _Fixed,
-                          {"choose": lambda self, problem: PolicyChoice(str(np.random.default_rng().random()), "x")},
-                          "chose another pair for the same problem"),
-    "follower-actions": ("follower", Wanderer, {"actor": lambda self, **options: lambda obs: np.full(obs.shape[:2], 7)},
-                         r"after train\(\): actions outside 0..4"),
-    "follower-no-run": ("follower", Wanderer, {"train": lambda self, sims, **options: {"trained": True}},
-                        "train\\(\\) wrote no run directory"),
-    "scout-no-leader-sim": ("scout", Surveyor, {"build_sims": lambda self, world, problem=None:
-                                                Surveyor.build_sims(self, world, problem)[:1]},
-                            r"built no leader sim \(kinds built: follower_static\)"),
+    "leader-rows": (
+        "leader",
+        LeaderBase,
+        {"plan_zones": lambda self, frame, events: np.zeros((1, 3), np.int64)},
+        r"zone\(0, ...\) raised ValueError: .*plan_zones\(\) returned shape \(1, 3\), expected \(1, 4\)",
+    ),
+    "strategist-goal": (
+        "strategist",
+        _Fixed,
+        {"perceive": lambda self, world: Problem(goal=(9, 0))},
+        r"perceived the goal \(9, 0\), off the 8x6 map",
+    ),
+    "strategist-type": (
+        "strategist",
+        _Fixed,
+        {"choose": lambda self, problem: ("none", "test-wanderer")},
+        "choose\\(\\) returned a tuple",
+    ),
+    "strategist-fickle": (
+        "strategist",
+        _Fixed,
+        {"choose": lambda self, problem: PolicyChoice(str(np.random.default_rng().random()), "x")},
+        "chose another pair for the same problem",
+    ),
+    "follower-actions": (
+        "follower",
+        Wanderer,
+        {"actor": lambda self, **options: lambda obs: np.full(obs.shape[:2], 7)},
+        r"after train\(\): actions outside 0..4",
+    ),
+    "follower-no-run": (
+        "follower",
+        Wanderer,
+        {"train": lambda self, sims, **options: {"trained": True}},
+        "train\\(\\) wrote no run directory",
+    ),
+    "scout-no-leader-sim": (
+        "scout",
+        Surveyor,
+        {"build_sims": lambda self, world, problem=None: Surveyor.build_sims(self, world, problem)[:1]},
+        r"built no leader sim \(kinds built: follower_static\)",
+    ),
 }
 
 
