@@ -12,9 +12,7 @@ that stands still eats nothing.
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -416,16 +414,6 @@ def test_the_crossings_rehearsal_picks_as_before() -> None:
 
 
 # ------------------------------------------------------------------------------------------ the second game
-
-
-@pytest.fixture
-def gathering(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    spec = importlib.util.spec_from_file_location("second_game", ROOT / "examples" / "second_game.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "second_game", module)  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_second_games_pipeline_picks_through_it(
