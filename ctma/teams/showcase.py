@@ -31,9 +31,11 @@ def __getattr__(name: str) -> Any:
 
 
 def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
-    """A markdown table of shipped teams' evaluations (``TeamEvaluation`` JSON dicts by team name)."""
+    """A markdown table of shipped teams' evaluations (``TeamEvaluation`` JSON dicts by team name), its success
+    column named by the rows' metric (the default game's where a row names none) and, for a count of agents,
+    out of the team size the rows' games share."""
     lines = [
-        "| shipped team | what it is | evaluation | agents crossed (of 10) | apples per agent |",
+        f"| shipped team | what it is | evaluation | {_success_heading(rows)} | apples per agent |",
         "|---|---|---|---:|---:|",
     ]
     for name, row in rows.items():
@@ -43,6 +45,21 @@ def shipped_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
             f"{plus_minus(row['apples_per_agent_mean'], row['apples_per_agent_ci'])} |"
         )
     return "\n".join(lines)
+
+
+def _success_heading(rows: Mapping[str, Mapping[str, Any]]) -> str:
+    """The success column's heading: the metric's label, with "(of N)" where it counts agents of a team of N."""
+    from ctma.eval.protocol import SuccessInfo, default_success
+
+    metrics = [
+        SuccessInfo.model_validate(row["success"]) if "success" in row else default_success() for row in rows.values()
+    ]
+    if not metrics or any(metric != metrics[0] for metric in metrics):
+        return "success (each row's own metric)"
+    metric = metrics[0]
+    sizes = {row.get("protocol", {}).get("game", {}).get("num_agents") for row in rows.values()}
+    size = sizes.pop() if len(sizes) == 1 else None
+    return f"{metric.label} (of {size})" if metric.latch and isinstance(size, int) else metric.label
 
 
 def show_shipped(
