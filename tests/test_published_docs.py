@@ -348,8 +348,10 @@ def test_the_moonshot_claims_are_worded_from_the_paired_intervals_of_the_committ
     cells: dict[str, list[tuple[float, float]]] = {}
     for entry in results["held_out"]:
         for row in entry["variants"]:
-            if row["rich_pile"]:
+            # The actual game's map (food_d37, in the rows of results made under the old default) is not held out.
+            if row["rich_pile"] and row["variant"] != results["evaluation"]["map"]:
                 cells.setdefault(row["variant"], []).append((row["chosen_score_mean"], row["baseline_score_mean"]))
+    assert "food_d37, the actual game's map, is not held out and is left out of these figures" in findings
     higher = [v for v, pairs in cells.items()
               if paired_comparison([c for c, _ in pairs], [b for _, b in pairs]).difference.low > 0]
     assert (f"its score is higher (the interval above zero) on {len(higher)} of {len(cells)} such variants"

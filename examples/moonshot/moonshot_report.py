@@ -428,8 +428,38 @@ def seed_table(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def actual_game_variants(results: dict[str, Any]) -> list[str]:
+    """The "held-out" variants of ``results`` that are the actual game's map (its evaluation map by name): results
+    made when the default held-out family still named food_d37 hold them; they are not held out."""
+    actual = results.get("evaluation", {}).get("map")
+    named = {row["variant"] for entry in results["held_out"] for row in entry["variants"]}
+    return sorted(name for name in named if name == actual)
+
+
+def held_out_only(results: dict[str, Any]) -> dict[str, Any]:
+    """``results`` with its held-out figures restricted to variants that are held out: the rows and the
+    strategist's outcomes of the actual game's map (:func:`actual_game_variants`) left out, and the strategist's
+    share of the best per-variant choice recomputed from the outcomes that remain (its master policy's share,
+    recorded over all its tables, is kept as recorded)."""
+    excluded = set(actual_game_variants(results))
+    if not excluded:
+        return results
+    entries = []
+    for entry in results["held_out"]:
+        strategist = dict(entry["strategist"])
+        outcomes = [o for o in strategist.get("outcomes", []) if o["variant"] not in excluded]
+        if outcomes:
+            strategist["outcomes"] = outcomes
+            strategist["ratio"] = sum(o["chosen_score"] for o in outcomes) / sum(o["best_score"] for o in outcomes)
+        variants = [row for row in entry["variants"] if row["variant"] not in excluded]
+        entries.append({**entry, "variants": variants, "strategist": strategist})
+    return {**results, "held_out": entries}
+
+
 def held_out_table(results: dict[str, Any]) -> str:
-    """The strategist's choice against the baseline on each held-out variant, every seed."""
+    """The strategist's choice against the baseline on each held-out variant, every seed (a row of the actual
+    game's map marked as such; the shares below are of the variants held out)."""
+    actual = set(actual_game_variants(results))
     lines = [
         "| seed | variant | rich pile | chosen team | its score | baseline's score | crossed: chosen / baseline | "
         "apples: chosen / baseline | best candidate there (score) |",
@@ -437,14 +467,21 @@ def held_out_table(results: dict[str, Any]) -> str:
     ]
     for entry in results["held_out"]:
         for row in entry["variants"]:
+            marked = f"{row['variant']} (the actual game: not held out)" if row["variant"] in actual else row["variant"]
             lines.append(
-                f"| {entry['seed']} | {row['variant']} | {'yes' if row['rich_pile'] else 'no'} | {row['chosen']} | "
+                f"| {entry['seed']} | {marked} "
+                f"| {'yes' if row['rich_pile'] else 'no'} | {row['chosen']} | "
                 f"{row['chosen_score_mean']:.2f} | {row['baseline_score_mean']:.2f} | "
                 f"{row['chosen_crossed_mean']:.2f} / {row['baseline_crossed_mean']:.2f} | "
                 f"{row['chosen_apples_per_agent_mean']:.2f} / {row['baseline_apples_per_agent_mean']:.2f} | "
                 + (f"{row['best']} ({row['best_score_mean']:.2f}) |" if "best_score_mean" in row else "- |")
             )
+    recorded = results
+    results = held_out_only(results)
     evaluated = held_out_evaluation_ratios(results)
+    if actual:
+        lines += ["", f"{', '.join(sorted(actual))} is the actual game's map, not a held-out variant: the shares "
+                  "below leave it out."]
     if evaluated:
         lines += ["", "Played as above, on the baseline's episodes, the choice scores "
                   + ", ".join(f"{100 * r:.1f}%" for r in evaluated)
@@ -457,7 +494,8 @@ def held_out_table(results: dict[str, Any]) -> str:
     masters = [s.get("master_policy_ratio") for s in summaries]
     if all(m is not None for m in masters):
         lines[-1] += " Its master policy alone, on the same tables: " + ", ".join(
-            f"{100 * m:.1f}%" for m in masters if m is not None) + "."
+            f"{100 * m:.1f}%" for m in masters if m is not None) + (
+            f" (as recorded, {', '.join(sorted(actual))} included)." if actual and recorded is not results else ".")
     return "\n".join(lines) + "\n"
 
 
@@ -469,6 +507,7 @@ def findings(results: dict[str, Any]) -> dict[str, Any]:
 
     from ctma.eval.stats import compared_word
 
+    results = held_out_only(results)
     teams = results["teams"]
     rows = committed_rows(results)
     moon_c = seed_summary(teams["moonshot"]["runs"], "crossed_mean")
@@ -498,7 +537,7 @@ def held_out_paired(results: dict[str, Any]) -> dict[str, str]:
     from ctma.eval.stats import compared_word, paired_comparison
 
     cells: dict[str, list[tuple[float, float]]] = {}
-    for entry in results["held_out"]:
+    for entry in held_out_only(results)["held_out"]:
         for row in entry["variants"]:
             if row["rich_pile"]:
                 cells.setdefault(row["variant"], []).append((row["chosen_score_mean"], row["baseline_score_mean"]))
@@ -521,7 +560,7 @@ def held_out_evaluation_ratios(results: dict[str, Any]) -> list[float]:
     evaluation's episodes (the strategist report's ratio, measured on them); empty for results without
     every candidate's scores."""
     ratios = []
-    for entry in results["held_out"]:
+    for entry in held_out_only(results)["held_out"]:
         rows = entry["variants"]
         if not all("best_score_mean" in row for row in rows):
             return []
@@ -533,6 +572,7 @@ def held_out_losses(results: dict[str, Any]) -> list[dict[str, Any]]:
     """The held-out cells with a rich pile where the choice does not score above the baseline: seed, variant,
     the choice's, the baseline's and the best candidate's score, and how many candidates beat the baseline
     (none listed for results made before every candidate was played there)."""
+    results = held_out_only(results)
     if not all("scores" in row for entry in results["held_out"] for row in entry["variants"]):
         return []
     return [
@@ -564,7 +604,8 @@ def findings_text(results: dict[str, Any], cloned: dict[str, Any]) -> str:
 
     facts = findings(results)
     goal = goal_verdict(results, cloned)
-    rich = [row for entry in results["held_out"] for row in entry["variants"] if row["rich_pile"]]
+    actual = actual_game_variants(results)
+    rich = [row for entry in held_out_only(results)["held_out"] for row in entry["variants"] if row["rich_pile"]]
     won = sum(row["chosen_score_mean"] > row["baseline_score_mean"] for row in rich)
     against = "; ".join(f"{TEAM_LABELS[team].split(':')[0]}: {word}" for team, word in goal["apples"].items())
     lines = [
@@ -589,7 +630,9 @@ def findings_text(results: dict[str, Any], cloned: dict[str, Any]) -> str:
         f"{won} of {len(rich)} (variant, seed) cells; {held_out_paired_text(results)}; the strategist's own "
         "held-out report reaches at least "
         f"{100 * facts['held_out_ratio_min']:.1f}% of the best per-variant choice (goal ≥ 95%: "
-        f"{'met' if facts['held_out_ratio_min'] >= 0.95 else 'not met'}).",
+        f"{'met' if facts['held_out_ratio_min'] >= 0.95 else 'not met'})"
+        + (f"; {', '.join(actual)}, the actual game's map, is not held out and is left out of these figures."
+           if actual else "."),
     ]
     for loss in held_out_losses(results):
         lines.append(
@@ -699,9 +742,11 @@ __all__ = [
     "evaluate_trajectory_followers",
     "findings",
     "findings_text",
+    "actual_game_variants",
     "held_out_against_baseline",
     "held_out_evaluation_ratios",
     "held_out_losses",
+    "held_out_only",
     "held_out_paired",
     "held_out_paired_text",
     "held_out_table",

@@ -786,3 +786,33 @@ def test_the_cloned_baseline_script_refuses_bad_arguments_before_playing(tmp_pat
         with pytest.raises(SystemExit):
             script.main([*argv, "--out", str(out)])
     assert not out.exists()
+
+
+def test_the_actual_games_map_among_held_out_rows_is_marked_and_left_out_of_the_held_out_figures() -> None:
+    from moonshot_report import actual_game_variants, held_out_only, held_out_paired, held_out_table
+
+    def row(variant: str, chosen: float, base: float) -> dict:
+        return {"variant": variant, "rich_pile": True, "chosen": "a+b", "chosen_score_mean": chosen,
+                "chosen_crossed_mean": 1.0, "chosen_apples_per_agent_mean": 2.0, "baseline_score_mean": base,
+                "baseline_crossed_mean": 1.0, "baseline_apples_per_agent_mean": 2.0}
+
+    def outcome(variant: str, chosen: float, best: float) -> dict:
+        return {"variant": variant, "chosen": "a+b", "chosen_score": chosen, "best": "c+d", "best_score": best}
+
+    results = {"evaluation": {"map": "food_d37"}, "held_out": [
+        {"seed": s, "variants": [row("food_d37", 1.0, 9.0), row("south_east", 9.0 + s, 1.0)],
+         "strategist": {"ratio": 0.5, "master_policy_ratio": 0.4,
+                        "outcomes": [outcome("food_d37", 1.0, 9.0), outcome("south_east", 4.0, 5.0)]}}
+        for s in range(3)]}
+    assert actual_game_variants(results) == ["food_d37"]
+    held = held_out_only(results)
+    assert [[r["variant"] for r in e["variants"]] for e in held["held_out"]] == [["south_east"]] * 3
+    assert [e["strategist"]["ratio"] for e in held["held_out"]] == [0.8] * 3  # 4 of 5, without food_d37's 1 of 9
+    assert results["held_out"][0]["strategist"]["ratio"] == 0.5  # the recorded results are not changed
+    assert held_out_paired(results) == {"south_east": "higher"}
+    table = held_out_table(results)
+    assert table.count("| food_d37 (the actual game: not held out) |") == 3
+    assert "share of the best per-variant choice per seed: 80.0%, 80.0%, 80.0%" in table
+    assert "40.0%, 40.0%, 40.0% (as recorded, food_d37 included)." in table
+    results["evaluation"]["map"] = "another_map"
+    assert actual_game_variants(results) == [] and held_out_only(results) is results
