@@ -9,7 +9,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from pydantic import BaseModel
 
+from ctma.config import ConfigError
 from ctma.eval.metrics import game_metric, plus_minus
 from ctma.eval.protocol import SuccessInfo, default_success
 from ctma.sims.protocol import takes_region
@@ -335,6 +337,8 @@ def held_out_words(config: PipelineConfig) -> str:
     drawn from the variant generator with seed S (none of them the actual game's map or a training variant's)``,
     the names, or ``held-out variants``."""
     held_out = (config.strategist.train or {}).get("held_out")
+    if held_out is None:
+        held_out = _default_held_out(config)
     if isinstance(held_out, dict) and "draw" in held_out and "seed" in held_out:
         return (
             f"{held_out['draw']} held-out variants drawn from the variant generator with seed {held_out['seed']} "
@@ -343,6 +347,19 @@ def held_out_words(config: PipelineConfig) -> str:
     if isinstance(held_out, list):
         return f"the held-out variants {', '.join(map(str, held_out))}"
     return "held-out variants"
+
+
+def _default_held_out(config: PipelineConfig) -> Any:
+    """The strategist's own default ``held_out`` (its validated ``train`` section's, as JSON), for a config that
+    names none; ``None`` where the strategist has no such field."""
+    from ctma.pipeline.plan import strategist_settings
+
+    try:
+        settings = strategist_settings(config)
+    except ConfigError:  # the run was checked when it started; a report of it still renders
+        return None
+    held_out = getattr(settings, "held_out", None)
+    return held_out.model_dump(mode="json") if isinstance(held_out, BaseModel) else held_out
 
 
 def strategist_section(data: PipelineReport, success: SuccessInfo) -> list[str]:

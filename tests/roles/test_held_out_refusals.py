@@ -139,3 +139,20 @@ def test_ctma_run_refuses_it_in_one_line_and_writes_nothing(
     assert len(lines) == 1 and "Traceback" not in captured.err
     assert lines[0].startswith(f"ctma run: error: strategist.train: held_out: {named}; ") and ALLOWED in lines[0]
     assert not out.exists()
+
+
+def test_the_run_report_names_the_default_held_out_draw_of_a_config_that_names_none() -> None:
+    from ctma.config import load_config
+    from ctma.games.crossing.strategist import DEFAULT_HELD_OUT
+    from ctma.pipeline.config import PipelineConfig
+    from ctma.report import held_out_words
+
+    root = Path(__file__).resolve().parents[2]
+    learned = load_config(PipelineConfig, root / "examples" / "moonshot" / "moonshot.yaml", [])
+    assert "held_out" not in learned.strategist.train
+    assert held_out_words(learned) == (
+        f"{DEFAULT_HELD_OUT.draw} held-out variants drawn from the variant generator with seed {DEFAULT_HELD_OUT.seed} "
+        "(none of them the actual game's map or a training variant's)"
+    )
+    named = load_config(PipelineConfig, root / "examples" / "moonshot" / "moonshot_handset.yaml", [])
+    assert held_out_words(named) == "the held-out variants south_east, north_east, no_rich, walled_east"
