@@ -13,7 +13,11 @@ driver of the original implementation's own code, see examples/fidelity/README.m
 
 Usage::
 
-    python examples/fidelity/summarize.py runs/fidelity [--out docs/results/fidelity/differential.json]
+    python examples/fidelity/summarize.py runs/fidelity [--out docs/results/fidelity/differential.json] \
+        [--keep docs/results/fidelity/differential.json]
+
+``--keep`` carries over the seeds an earlier results file summarised whose rows the folder no longer holds (a
+run folder does not move to the next machine; the committed summaries do).
 """
 
 from __future__ import annotations
@@ -124,12 +128,46 @@ def _values(summaries: dict[int, dict[str, Any]], path: tuple[str, ...]) -> list
     return values
 
 
-def summarize(runs: dict[str, dict[int, list[dict[str, float]]]]) -> dict[str, Any]:
+def kept_seeds(
+    previous: dict[str, Any], runs: dict[str, dict[int, list[dict[str, float]]]]
+) -> dict[str, dict[int, Any]]:
+    """The (side, seed) summaries of an earlier results file whose rows ``runs`` does not hold (a machine's run
+    folder is not kept; the committed summaries are), to be compared beside the rows that are there."""
+    kept: dict[str, dict[int, Any]] = {}
+    for side, seeds in previous.get("sides", {}).items():
+        for seed, summary in seeds.items():
+            if int(seed) not in runs.get(side, {}):
+                kept.setdefault(side, {})[int(seed)] = summary
+    return kept
+
+
+def summarize(
+    runs: dict[str, dict[int, list[dict[str, float]]]], kept: dict[str, dict[int, Any]] | None = None
+) -> dict[str, Any]:
     """The results file's content, every seed cut to the episodes all of them have reached (so that the sides
-    are compared on the same episodes)."""
-    common = min(len(rows) for seeds in runs.values() for rows in seeds.values())
+    are compared on the same episodes); ``kept`` adds seeds summarised before (:func:`kept_seeds`), each of
+    which must have reached exactly that many episodes.
+
+    Raises:
+        ValueError: If a kept seed's episodes differ from the rows' common length (its summary cannot be cut).
+    """
+    kept = kept or {}
+    lengths = [len(rows) for seeds in runs.values() for rows in seeds.values()]
+    kept_lengths = {(side, seed): int(s["episodes"]) for side, seeds in kept.items() for seed, s in seeds.items()}
+    common = min(lengths) if lengths else min(kept_lengths.values())
+    wrong = sorted(f"{side} seed {seed} ({n})" for (side, seed), n in kept_lengths.items() if n != common)
+    if wrong:
+        raise ValueError(
+            f"kept seeds {', '.join(wrong)} were summarised at other episode counts than the rows' {common}: "
+            "give their rows, or train the other seeds to the same episodes"
+        )
     runs = {side: {seed: rows[:common] for seed, rows in seeds.items()} for side, seeds in runs.items()}
-    sides = {side: {seed: seed_summary(rows) for seed, rows in sorted(seeds.items())} for side, seeds in runs.items()}
+    sides: dict[str, dict[int, Any]] = {
+        side: {seed: seed_summary(rows) for seed, rows in seeds.items()} for side, seeds in runs.items()
+    }
+    for side, seeds in kept.items():
+        sides.setdefault(side, {}).update(seeds)
+    sides = {side: dict(sorted(seeds.items())) for side, seeds in sides.items()}
     headline = [("crossed_ema", str(c)) for c in CHECKPOINTS] + [("apples_100", str(c)) for c in CHECKPOINTS]
     headline += [("apples_last_100",), ("first_crossing_episode",)]
     comparisons: dict[str, Any] = {}
@@ -165,18 +203,31 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", type=Path)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument(
+        "--keep", type=Path, default=None, metavar="RESULTS",
+        help="an earlier results file (e.g. the committed one) whose seeds without rows here are kept",
+    )
     args = parser.parse_args(argv)
     if not args.runs.is_dir():
         parser.error(f"{args.runs} is not a directory of differential rows")
+    if args.keep is not None and not args.keep.is_file():
+        parser.error(f"--keep {args.keep}: no such results file")
     runs = load_runs(args.runs)
-    if not runs:
+    kept = kept_seeds(json.loads(args.keep.read_text()), runs) if args.keep is not None else {}
+    if not runs and not kept:
         parser.error(f"{args.runs} holds no <side>_s<seed>.jsonl file")
-    content = json.dumps(summarize(runs), indent=1, sort_keys=True) + "\n"
+    try:
+        summary = summarize(runs, kept)
+    except ValueError as error:
+        parser.error(str(error))
+    content = json.dumps(summary, indent=1, sort_keys=True) + "\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_suffix(".tmp")
     tmp.write_text(content)
     os.replace(tmp, args.out)
-    print(f"wrote {args.out}: sides {', '.join(f'{s} ({len(v)} seeds)' for s, v in sorted(runs.items()))}")
+    counts = {side: len(seeds) for side, seeds in summary["sides"].items()}
+    print(f"wrote {args.out}: sides {', '.join(f'{s} ({n} seeds)' for s, n in sorted(counts.items()))}"
+          + (f"; kept from {args.keep}: {sum(len(v) for v in kept.values())} seeds" if kept else ""))
 
 
 if __name__ == "__main__":

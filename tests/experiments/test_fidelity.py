@@ -202,3 +202,20 @@ def test_the_original_code_verdict_applies_the_criterion_at_five_seeds() -> None
     assert all(
         "not shown indistinguishable (fails: crossed at 600, crossed at 800, crossed at 1000)" in v for v in failed
     )
+
+
+def test_seeds_kept_from_an_earlier_results_file_compare_as_their_rows_did() -> None:
+    import json
+
+    from summarize import kept_seeds, summarize
+
+    runs = _runs({100: (5.0, 18.0), 101: (4.0, 17.0)})
+    whole = summarize(runs)
+    previous = json.loads(json.dumps(whole))  # as committed: a JSON file
+    only_new = {"original_code": {101: runs["original_code"][101]}}  # the other rows are gone with their machine
+    kept = kept_seeds(previous, only_new)
+    assert sorted(kept) == ["ctma", "ctma_plain_norm", "original_code"] and sorted(kept["original_code"]) == [100]
+    assert json.loads(json.dumps(summarize(only_new, kept))) == previous
+    short = {"original_code": {102: _constant_rows(4.0, 17.0, n=900)}}
+    with pytest.raises(ValueError, match=r"^kept seeds .*ctma seed 100 \(1000\).* than the rows' 900: give their"):
+        summarize(short, kept_seeds(previous, short))
