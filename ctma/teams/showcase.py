@@ -59,7 +59,8 @@ def _success_heading(rows: Mapping[str, Mapping[str, Any]]) -> str:
     metric = metrics[0]
     sizes = {row.get("protocol", {}).get("game", {}).get("num_agents") for row in rows.values()}
     size = sizes.pop() if len(sizes) == 1 else None
-    return f"{metric.label} (of {size})" if metric.latch and isinstance(size, int) else metric.label
+    # SuccessInfo.header's "(of N)" rule, on the label as written (the header capitalises it).
+    return metric.label + metric.header(size if isinstance(size, int) else None)[len(metric.label) :]
 
 
 def show_shipped(
