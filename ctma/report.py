@@ -502,4 +502,42 @@ def judged_section(data: PipelineReport, success: SuccessInfo) -> list[str]:
                     f"The learned leader `{leader}` (with `{follower}`) is not as good as the best hand-set leader "
                     f"with the same followers: {comparison_words(objective, success, pairs[rival], pairs[pair])}."
                 )
+                reason = leader_sim_words(objective, success, data.leaders, leader, rival.split("+", 1)[0])
+                if reason is not None and follower == data.leaders.follower:
+                    lines.append(reason)
     return [*lines, ""]
+
+
+def leader_sim_words(
+    objective: Objective, success: SuccessInfo, leaders: LeadersResult, learned: str, rival: str
+) -> str | None:
+    """Why a learned leader trails the hand-set ``rival`` on the actual game, read from step 3's rows in the
+    leader sim it learned in: if it trails there too, its training found nothing better even in its own sim
+    (and the CI says whether the sim's episodes could tell the two apart); if it does not, the sim ranks the two
+    otherwise than the actual game. None when step 3 scored either leader nowhere."""
+    if learned not in leaders.leaders or rival not in leaders.leaders:
+        return None
+    learned_row, rival_row = leaders.leaders[learned].model_dump(), leaders.leaders[rival].model_dump()
+    learned_values, rival_values = _row_values(learned_row, success), _row_values(rival_row, success)
+    verdict = objective.compare(learned_values, rival_values)
+    where = (
+        f"in the leader sim it learned in (`{leaders.sim}`, followers frozen, {learned_row['episodes']} episodes "
+        f"a leader)"
+    )
+    if verdict < 0:
+        training = leaders.leaders[learned].training
+        how = f" ({training.method}, {training.generations} {training.counted()})" if training is not None else ""
+        beaten = comparison_words(objective, success, (rival, rival_row), (learned, learned_row))
+        return (
+            f"Why: {where} it trails `{rival}` too — {beaten} — so its training{how} found no schedule there "
+            f"better than the hand-set one."
+        )
+    if verdict == 0:
+        standing = f"ties `{rival}`"
+    else:
+        ahead = comparison_words(objective, success, (learned, learned_row), (rival, rival_row))
+        standing = f"is ahead of `{rival}` — {ahead}"
+    return (
+        f"Why: {where} it {standing}: the sim does not rank the two as the actual game does, so what it learned "
+        f"there does not carry over to the actual game."
+    )

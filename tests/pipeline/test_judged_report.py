@@ -32,10 +32,12 @@ def _row(crossed: float, crossed_ci: float, apples: float, apples_ci: float) -> 
     }
 
 
-def _leaders(learned: str, hand_set: list[str]) -> LeadersResult:
-    def scored(training: LeaderTraining | None) -> LeaderScoreRow:
+def _leaders(learned: str, hand_set: list[str], sim_rows: dict[str, dict] | None = None) -> LeadersResult:
+    """Step 3's rows: every leader 5.0 ± 1.0 crossed and 10.0 ± 1.0 apples in the sim, unless ``sim_rows`` says."""
+
+    def scored(training: LeaderTraining | None, name: str) -> LeaderScoreRow:
         return LeaderScoreRow(
-            **_row(5.0, 1.0, 10.0, 1.0),
+            **(sim_rows or {}).get(name, _row(5.0, 1.0, 10.0, 1.0)) | {"episodes": 4},
             score_mean=5.0,
             score_ci=1.0,
             episodes_with_crossing=4,
@@ -44,17 +46,17 @@ def _leaders(learned: str, hand_set: list[str]) -> LeadersResult:
         )
 
     training = LeaderTraining(method="CEM", initial_score=1.0, final_score=2.0, generations=3)
-    rows = {name: scored(None) for name in hand_set} | {learned: scored(training)}
+    rows = {name: scored(None, name) for name in hand_set} | {learned: scored(training, learned)}
     return LeadersResult(sim="leader", follower="zone_follower", leaders=rows)
 
 
-def _report(rows: dict, team: str, objective) -> PipelineReport:  # noqa: ANN001
+def _report(rows: dict, team: str, objective, sim_rows: dict[str, dict] | None = None) -> PipelineReport:  # noqa: ANN001
     return PipelineReport(
         config=PipelineConfig(),
         rows=rows,
         team=team,
         scout=None,  # type: ignore[arg-type]  # the judgement reads the rows and the leaders only
-        leaders=_leaders("learned", ["none", "T8"]),
+        leaders=_leaders("learned", ["none", "T8"], sim_rows),
         strategist=None,  # type: ignore[arg-type]
         objective=objective,
     )
@@ -119,3 +121,31 @@ def test_headings_are_worded_from_the_games_declared_label() -> None:
     caught = SuccessInfo(name="caught", label="evaders caught", latch=False)
     assert success_gerund(caught) is None and first_words(caught) == "`caught`"
     assert first_words(SuccessInfo(name="scored", label="goals scored", latch=False)) == "scoring"
+
+
+def test_a_trailing_learned_leader_is_explained_from_the_leader_sim_it_learned_in(results_file: Path) -> None:
+    rows = json.loads(results_file.read_text())
+    crossed_first = lexicographic("crossed", "food")
+    # In its own sim it trails T8 too (4.50 against 4.75; sqrt(1.52^2 + 1.59^2) = 2.20 is the CI of the difference).
+    trailing = {"T8": _row(4.75, 1.52, 10.12, 1.95), "learned": _row(4.50, 1.59, 14.12, 4.57)}
+    text = "\n".join(judged_section(_report(rows, "CTMA team (none+food-seeking)", crossed_first, trailing), CROSSED))
+    assert (
+        "Why: in the leader sim it learned in (`leader`, followers frozen, 4 episodes a leader) it trails `T8` too — "
+        "`T8` beats it on agents crossed: 4.75 against 4.50 (+0.25, inside the episodes' 95% CI of the difference "
+        "(±2.20)) — so its training (CEM, 3 generations) found no schedule there better than the hand-set one."
+    ) in text
+    # Ahead in the sim, behind on the actual game: the sim ranks them otherwise.
+    ahead = {"T8": _row(4.50, 1.0, 10.0, 1.0), "learned": _row(5.50, 1.0, 10.0, 1.0)}
+    text = "\n".join(judged_section(_report(rows, "CTMA team (none+food-seeking)", crossed_first, ahead), CROSSED))
+    assert "it is ahead of `T8` — `learned` beats it on agents crossed: 5.50 against 4.50" in text
+    assert "the sim does not rank the two as the actual game does" in text
+    # Level in the sim (the default rows: equal means): a tie, said so.
+    text = "\n".join(judged_section(_report(rows, "CTMA team (none+food-seeking)", crossed_first), CROSSED))
+    assert "it ties `T8`: the sim does not rank the two" in text
+
+
+def test_a_learned_leader_at_least_as_good_gets_no_explanation(results_file: Path) -> None:
+    rows = json.loads(results_file.read_text())
+    rows["fixed: learned+zone_follower"] = _row(6.50, 0.41, 15.79, 1.34)
+    text = "\n".join(judged_section(_report(rows, "CTMA team (none+food-seeking)", lexicographic("crossed")), CROSSED))
+    assert "is at least as good as the best hand-set leader" in text and "Why:" not in text
