@@ -137,6 +137,45 @@ def demo_block() -> str:
     ])
 
 
+def demo_budget_block() -> str:
+    """What the demo trains, worded from its config (``ctma/games/crossing/presets/demo.yaml``), so that the
+    words cannot drift from the file."""
+    from ctma.commands.demo import demo_config_path
+    from ctma.config import load_config
+    from ctma.pipeline.config import PipelineConfig
+
+    path = demo_config_path()
+    config = load_config(PipelineConfig, path)
+    followers = "; ".join(
+        f"follower team `{f.label}` {f.params['episodes']} episodes in the scout's sims" for f in config.followers
+    )
+    learned = [
+        f"leader `{leader.label}` (`{leader.id}`) learned in the leader sim with those followers frozen, within "
+        f"{leader.train['episodes']} sim episodes ({leader.train['population']} candidates a generation, "
+        f"{leader.train['episodes_per_candidate']} episodes each)"
+        for leader in config.leaders
+        if leader.train
+    ]
+    hand_set = [f"`{leader.label}`" for leader in config.leaders if not leader.train]
+    strategist = config.strategist
+    train = dict(strategist.train or {}) if strategist is not None else {}
+    held_out = train.get("held_out") or {}
+    words = [f"{followers}; the hand-set leaders {', '.join(hand_set)}"]
+    words += learned
+    if strategist is not None:
+        words.append(
+            f"the `{strategist.id}` strategist, its master policy fitted on {train.get('variants')} generated variants "
+            f"and both judged on {held_out.get('draw')} held out (drawn with seed {held_out.get('seed')})"
+        )
+    baseline = config.baseline
+    words.append(
+        f"the temperature baseline {baseline.episodes} episodes of {baseline.steps} steps in the actual game "
+        f"(T0 = {baseline.t0}, lr {baseline.lr})"
+    )
+    rel = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.name
+    return _lines([f"The demo config (`{rel}`) trains for minutes: {'; '.join(words)}."])
+
+
 def _apart(team: dict, other: dict, key: str) -> str:
     """``more``/``fewer`` where two rows' 95% t-intervals over episodes do not overlap, else ``not resolved``."""
     low, high = team[f"{key}_mean"] - team[f"{key}_ci"], team[f"{key}_mean"] + team[f"{key}_ci"]
@@ -586,6 +625,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "bench-pettingzoo_adapter": benchmark_block("pettingzoo_adapter"),
     "bench-learner_scale": benchmark_block("learner_scale"),
     "demo-table": demo_block,
+    "demo-budget": demo_budget_block,
     "demo-findings": demo_findings_block,
     "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
     "grid-traj_T8_t1.5": grid_block("traj_T8_t1.5"),

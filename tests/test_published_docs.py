@@ -403,3 +403,21 @@ def test_the_copied_moonshot_reports_show_images_that_are_committed_beside_them(
         assert sorted(linked) == ["curves.png", "team.gif"], report
         for name in linked:
             assert (report.parent / name).stat().st_size > 1000, report.parent / name
+
+
+def test_the_demo_budget_words_follow_the_demo_config(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """docs/results.md's account of what the demo trains is worded from demo.yaml: a changed budget changes it."""
+    import yaml
+
+    from ctma.commands import demo
+
+    config = yaml.safe_load(demo.demo_config_path().read_text())
+    config["strategist"]["train"].update(variants=12, held_out={"draw": 6, "seed": 9999, "episodes": 8})
+    config["followers"][0]["params"]["episodes"] = 777
+    changed = tmp_path / "demo.yaml"
+    changed.write_text(yaml.safe_dump(config))
+    monkeypatch.setattr(demo, "demo_config_path", lambda name=None: changed)
+    text = GEN.demo_budget_block()
+    assert "follower team `zone_follower` 777 episodes in the scout's sims" in text
+    assert "master policy fitted on 12 generated variants and both judged on 6 held out (drawn with seed 9999)" in text
+    assert "within 96 sim episodes (8 candidates a generation, 2 episodes each)" in text  # the learned leader's
