@@ -41,7 +41,11 @@ def share_interval(shares: list[float]) -> tuple[float, float]:
     if len(shares) < 2 or max(shares) == min(shares):
         return min(shares), max(shares)
     result = stats.bootstrap(
-        (np.asarray(shares),), np.mean, confidence_level=0.95, method="percentile", n_resamples=10_000,
+        (np.asarray(shares),),
+        np.mean,
+        confidence_level=0.95,
+        method="percentile",
+        n_resamples=10_000,
         random_state=np.random.default_rng(BOOTSTRAP_SEED),
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
@@ -57,8 +61,14 @@ def summary(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         shares = [float(r["choosers"][chooser]["ratio"]) for r in data["replicates"]]
         low, high = share_interval(shares)
         pooled = pooled_share(data, chooser)
-        out[chooser] = {"shares": shares, "mean": float(np.mean(shares)), "ci": (low, high), "pooled": pooled,
-                        "met": pooled >= goal, "confident": low >= goal}
+        out[chooser] = {
+            "shares": shares,
+            "mean": float(np.mean(shares)),
+            "ci": (low, high),
+            "pooled": pooled,
+            "met": pooled >= goal,
+            "confident": low >= goal,
+        }
     fixed = [float(r["best_fixed_ratio"]) for r in data["replicates"]]
     out["best fixed pair"] = {"shares": fixed, "mean": float(np.mean(fixed)), "ci": share_interval(fixed)}
     return out
@@ -87,8 +97,11 @@ def table(data: Mapping[str, Any] | None = None) -> str:
     for r in replicates:
         shares = " | ".join(f"{100 * r['choosers'][c]['ratio']:.1f}%" for c in CHOOSERS)
         lines.append(f"| {r['seed']} | {shares} | `{r['best_fixed']}` {100 * r['best_fixed_ratio']:.1f}% |")
-    lines += ["", "| chooser | mean share [95% CI over families] | pooled share | goal ≥ "
-              f"{100 * design['goal']:.0f}% |", "|---|---|---:|---|"]
+    lines += [
+        "",
+        f"| chooser | mean share [95% CI over families] | pooled share | goal ≥ {100 * design['goal']:.0f}% |",
+        "|---|---|---:|---|",
+    ]
     for chooser in (*CHOOSERS, "best fixed pair"):
         f = figures[chooser]
         interval = f"{100 * f['mean']:.1f}% [{100 * f['ci'][0]:.1f}%, {100 * f['ci'][1]:.1f}%]"
@@ -108,8 +121,10 @@ def findings(data: Mapping[str, Any] | None = None) -> str:
     for chooser in CHOOSERS:
         f = summary(data)[chooser]
         state = (
-            f"meets the {goal:.0f}% goal with its interval above it" if f["confident"]
-            else f"meets the {goal:.0f}% goal in the pooled share, its interval reaching below it" if f["met"]
+            f"meets the {goal:.0f}% goal with its interval above it"
+            if f["confident"]
+            else f"meets the {goal:.0f}% goal in the pooled share, its interval reaching below it"
+            if f["met"]
             else f"falls short of the {goal:.0f}% goal"
         )
         words.append(f"The {chooser} {state} ({100 * f['pooled']:.1f}% pooled).")

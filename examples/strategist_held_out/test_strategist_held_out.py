@@ -55,8 +55,14 @@ def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed() ->
 
 def _tiny_design(tmp_path: Path) -> Path:
     data = yaml.safe_load(run.DESIGN.read_text())
-    data["candidates"]["feedback_cem"] = {"generations": 1, "population": 2, "episodes_per_candidate": 1,
-                                          "final_episodes": 1, "seed": 0, "steps": 40}
+    data["candidates"]["feedback_cem"] = {
+        "generations": 1,
+        "population": 2,
+        "episodes_per_candidate": 1,
+        "final_episodes": 1,
+        "seed": 0,
+        "steps": 40,
+    }
     data["training"] = {"named": False, "drawn": 3, "drawn_seed": 1}
     data["evaluation"].update(episodes=1, steps=40)
     data["held_out"] = {"draw": 2, "seeds": [6101, 6102]}
@@ -70,7 +76,11 @@ def test_the_driver_runs_every_stage_and_resumes_to_the_same_results(tmp_path: P
     assert run.main(["--design", str(design), "--work", str(work), "--out", str(out)]) == 0
     data = json.loads(out.read_text())
     assert sorted(p.name for p in work.iterdir()) == [
-        "feedback_leader.json", "replicate_6101.json", "replicate_6102.json", "train_table.json"]
+        "feedback_leader.json",
+        "replicate_6101.json",
+        "replicate_6102.json",
+        "train_table.json",
+    ]
     assert len(data["training_variants"]) == 3 and len(data["pairs"]) == 6
     for replicate in data["replicates"]:
         assert len(replicate["variants"]) == 2
@@ -105,15 +115,35 @@ def _crafted(shares: dict[str, list[float]]) -> dict:
     """Results of len(shares[...]) replicates of one variant each, best score 1, chosen score = the share."""
     replicates = []
     for i in range(len(shares["rehearsal"])):
-        choosers = {c: {"ratio": s[i], "score": s[i], "accuracy": 1.0,
-                        "outcomes": [{"variant": f"v{i}", "chosen": "a", "chosen_score": s[i], "best": "a",
-                                      "best_score": 1.0}]} for c, s in shares.items()}
-        replicates.append({"seed": 9000 + i, "variants": [f"v{i}"], "oracle_score": 1.0, "best_fixed": "a",
-                           "best_fixed_ratio": 0.9, "fixed_scores": {"a": 0.9}, "choosers": choosers})
+        choosers = {
+            c: {
+                "ratio": s[i],
+                "score": s[i],
+                "accuracy": 1.0,
+                "outcomes": [{"variant": f"v{i}", "chosen": "a", "chosen_score": s[i], "best": "a", "best_score": 1.0}],
+            }
+            for c, s in shares.items()
+        }
+        replicates.append(
+            {
+                "seed": 9000 + i,
+                "variants": [f"v{i}"],
+                "oracle_score": 1.0,
+                "best_fixed": "a",
+                "best_fixed_ratio": 0.9,
+                "fixed_scores": {"a": 0.9},
+                "choosers": choosers,
+            }
+        )
     design = run.load_design().model_dump(mode="json")
     design["held_out"]["draw"] = 1
-    return {"command": "python examples/strategist_held_out/run.py", "design": design, "pairs": ["a", "b"],
-            "training_variants": ["t"], "replicates": replicates}
+    return {
+        "command": "python examples/strategist_held_out/run.py",
+        "design": design,
+        "pairs": ["a", "b"],
+        "training_variants": ["t"],
+        "replicates": replicates,
+    }
 
 
 def test_the_verdicts_follow_the_pooled_share_and_the_interval() -> None:
