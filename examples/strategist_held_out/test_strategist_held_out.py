@@ -34,6 +34,16 @@ run = _module("run")
 results = _module("results")
 
 
+OWN_REPORT = re.compile(
+    r"<!-- begin generated: strategist-held-out -->\n.*?<!-- end generated: strategist-held-out -->", re.DOTALL
+)
+
+
+def _without_own_report(text: str) -> str:
+    """The text less this test's own generated report (docs/results.md prints the seeds it drew from)."""
+    return OWN_REPORT.sub("", text)
+
+
 def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed() -> None:
     design = run.load_design()
     from ctma.games.crossing.strategist.training import HELD_OUT_SEED
@@ -48,7 +58,7 @@ def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed() ->
             continue
         if not path.endswith((".py", ".yaml", ".yml", ".md", ".json", ".toml")):
             continue
-        text = (ROOT / path).read_text(errors="replace")
+        text = _without_own_report((ROOT / path).read_text(errors="replace"))
         elsewhere += [f"{path}: {s}" for s in seeds if re.search(rf"(?<![\d.]){s}(?![\d.])", text)]
     assert not elsewhere, elsewhere
 
