@@ -15,9 +15,12 @@ Stages are cached in ``--work`` (the CEM leader and the payoff table), so a reru
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import sys
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -29,10 +32,20 @@ from ctma.roles.strategist.master_policy import MasterPolicy, MasterPolicyConfig
 from ctma.roles.strategist.perception import FEATURE_NAMES
 from ctma.seeding import derive_seed
 
-try:  # run as a script: the sibling module
-    from run import Design, _cached, candidate_set, load_design  # type: ignore[import-not-found]
-except ImportError:  # imported by the tests under another name
-    from examples.strategist_held_out.run import Design, _cached, candidate_set, load_design  # type: ignore
+
+def _driver() -> ModuleType:
+    """The sibling run.py, under the name the tests give it too (other examples have a run.py of their own)."""
+    name = "strategist_held_out_run"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parent / "run.py")
+        assert spec is not None and spec.loader is not None
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name]
+
+
+driver = _driver()
+Design, _cached, candidate_set, load_design = driver.Design, driver._cached, driver.candidate_set, driver.load_design
 
 FITS: dict[str, tuple[str, dict[str, Any]]] = {
     # name: (targets, MasterPolicyConfig fields). targets "rank": each variant's rank scores in the objective's

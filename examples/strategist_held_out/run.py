@@ -15,10 +15,11 @@ import argparse
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
+from pydantic import Field
 
 from ctma.config import ConfigError, StrictModel, build
 from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
@@ -32,6 +33,7 @@ from ctma.io.files import atomic_write_text
 from ctma.roles import make_role
 from ctma.roles.leaders import CEMConfig, train_feedback_leader
 from ctma.roles.strategist.candidates import CandidateSetConfig, default_candidates, pair_name
+from ctma.roles.strategist.master_policy import MasterPolicyConfig
 from ctma.seeding import derive_seed
 
 HERE = Path(__file__).resolve().parent
@@ -53,6 +55,17 @@ class HeldOutReplicates(StrictModel):
     seeds: list[int]
 
 
+class MasterPolicyFit(StrictModel):
+    """How the master policy is fitted to the training table (the defaults: design.yaml's fit)."""
+
+    targets: Literal["rank", "score"] = Field(
+        "rank",
+        description="rank: each variant's rank scores in the objective's order; score: the cells' scores (the "
+        "objective's first criterion, capped)",
+    )
+    config: MasterPolicyConfig = Field(default_factory=MasterPolicyConfig)
+
+
 class Design(StrictModel):
     """design.yaml (PROTOCOL.md)."""
 
@@ -62,6 +75,7 @@ class Design(StrictModel):
     seed: int
     held_out: HeldOutReplicates
     goal: float
+    master_policy: MasterPolicyFit = Field(default_factory=MasterPolicyFit)
 
 
 def load_design(path: Path = DESIGN) -> Design:
@@ -165,7 +179,9 @@ def run(design: Design, work: Path) -> dict[str, Any]:
         window=design.evaluation.window,
         near_spawn=design.evaluation.near_spawn,
     )
-    fit = strategist.fit(train, None, design.evaluation.objective())
+    fitting = design.master_policy
+    objective = design.evaluation.objective() if fitting.targets == "rank" else None
+    fit = strategist.fit(train, fitting.config, objective)
     replicates = [
         _cached(
             work / f"replicate_{seed}.json", lambda seed=seed: replicate(design, candidates, train, strategist, seed)

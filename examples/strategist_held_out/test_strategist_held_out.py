@@ -12,7 +12,9 @@ import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -32,6 +34,7 @@ def _module(name: str) -> ModuleType:
 
 run = _module("run")
 results = _module("results")
+study = _module("design_study")
 
 
 OWN_REPORT = re.compile(
@@ -44,17 +47,23 @@ def _without_own_report(text: str) -> str:
     return OWN_REPORT.sub("", text)
 
 
-def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed() -> None:
-    design = run.load_design()
+DESIGNS = [run.DESIGN, HERE / "design_v2.yaml"]
+
+
+@pytest.mark.parametrize("design_path", DESIGNS, ids=lambda p: p.name)
+def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed(design_path: Path) -> None:
+    design = run.load_design(design_path)
     from ctma.games.crossing.strategist.training import HELD_OUT_SEED
 
     seeds = design.held_out.seeds
     assert len(set(seeds)) == len(seeds) >= 5
     assert not {design.training.drawn_seed, HELD_OUT_SEED, design.seed} & set(seeds)
+    others = [run.load_design(p) for p in DESIGNS if p != design_path]
+    assert not any(set(other.held_out.seeds) & set(seeds) for other in others)  # a revision draws new families
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
     elsewhere = []
     for path in tracked.splitlines():
-        if path.startswith("examples/strategist_held_out/") or path == "docs/results/strategist_held_out.json":
+        if path.startswith("examples/strategist_held_out/") or path.startswith("docs/results/strategist_held_out"):
             continue
         if not path.endswith((".py", ".yaml", ".yml", ".md", ".json", ".toml")):
             continue
@@ -63,8 +72,8 @@ def test_the_held_out_seeds_are_used_nowhere_else_and_skip_no_training_seed() ->
     assert not elsewhere, elsewhere
 
 
-def _tiny_design(tmp_path: Path) -> Path:
-    data = yaml.safe_load(run.DESIGN.read_text())
+def _tiny_design(tmp_path: Path, source: Path = run.DESIGN) -> Path:
+    data = yaml.safe_load(source.read_text())
     data["candidates"]["feedback_cem"] = {
         "generations": 1,
         "population": 2,
@@ -81,10 +90,12 @@ def _tiny_design(tmp_path: Path) -> Path:
     return path
 
 
-def test_the_driver_runs_every_stage_and_resumes_to_the_same_results(tmp_path: Path) -> None:
-    design, work, out = _tiny_design(tmp_path), tmp_path / "work", tmp_path / "out.json"
+@pytest.mark.parametrize("source", DESIGNS, ids=lambda p: p.name)
+def test_the_driver_runs_every_stage_and_resumes_to_the_same_results(tmp_path: Path, source: Path) -> None:
+    design, work, out = _tiny_design(tmp_path, source), tmp_path / "work", tmp_path / "out.json"
     assert run.main(["--design", str(design), "--work", str(work), "--out", str(out)]) == 0
     data = json.loads(out.read_text())
+    assert data["design"]["master_policy"] == run.load_design(source).master_policy.model_dump(mode="json")
     assert sorted(p.name for p in work.iterdir()) == [
         "feedback_leader.json",
         "replicate_6101.json",
@@ -173,3 +184,36 @@ def test_the_verdicts_follow_the_pooled_share_and_the_interval() -> None:
         r["choosers"]["master policy"]["ratio"] = s
         r["choosers"]["master policy"]["outcomes"][0]["chosen_score"] = s
     assert "meets the 95% goal in the pooled share, its interval reaching below it" in results.findings(borderline)
+
+
+def _study_table(rule_follows_features: bool) -> Any:
+    """A payoff table of 13 named and 60 drawn variants whose best pair is pair 0 where feature 0 > 0, else pair 1;
+    with ``rule_follows_features`` false, feature 0 is noise unrelated to which pair is best."""
+    from ctma.games.crossing.strategist.payoffs import PayoffTable
+    from ctma.games.crossing.variants import NAMED_VARIANTS
+    from ctma.roles.strategist.perception import FEATURE_NAMES
+
+    rng = np.random.default_rng(0)
+    names = list(NAMED_VARIANTS) + [f"drawn-{i}" for i in range(60)]
+    features = rng.normal(size=(len(names), len(FEATURE_NAMES)))
+    features[:, 0] += np.sign(features[:, 0])  # a margin around the rule's boundary
+    first_best = features[:, 0] > 0 if rule_follows_features else rng.random(len(names)) < 0.5
+    crossed = np.where(first_best[:, None], [8.0, 2.0], [2.0, 8.0])
+    return PayoffTable(
+        variants=names,
+        pairs=["a", "b"],
+        scores=crossed.tolist(),
+        crossed=crossed.tolist(),
+        apples_per_agent=np.zeros_like(crossed).tolist(),
+        features=features.tolist(),
+    )
+
+
+@pytest.mark.parametrize("targets", ["rank", "score"])
+def test_the_design_studys_cross_validation_scores_what_the_features_can_tell(targets: str) -> None:
+    design = run.load_design()
+    config = study.MasterPolicyConfig()
+    telling = study.cross_validated_share(_study_table(True), design, targets, config, 50, folds=5, seed=0)
+    noise = study.cross_validated_share(_study_table(False), design, targets, config, 50, folds=5, seed=0)
+    assert telling > 0.95  # a linear rule of the features: learned from the other folds
+    assert noise < 0.8  # best pairs the features cannot tell: about half the choices right, 0.5 * 1 + 0.5 * 0.25

@@ -48,9 +48,7 @@ def full_world_model(config: CrossingConfig) -> WorldModel:
     bits = []
     for x, y in cells:
         on_map = grid.inside(x, y)
-        bits.append(
-            (FOOD if on_map and grid.apples[x, y] else 0) | (WALL if not on_map or grid.walls[x, y] else 0)
-        )
+        bits.append((FOOD if on_map and grid.apples[x, y] else 0) | (WALL if not on_map or grid.walls[x, y] else 0))
     model.record(np.array(cells), np.array(bits), frame=0)
     return model
 
@@ -64,9 +62,7 @@ def test_favourability_goal_on_food_d37_is_54_4() -> None:
     assert fav[59, 19] == 0 and fav[58, 6] == 1  # windows truncated at the edge
     for source in (PAPER, "food_d37", make_variant("food_d37"), full_world_model(PAPER)):
         problem = perceive(source)
-        assert (
-            problem.goal == (54, 4) and problem.goal_zone == ((54, 4), (5, 5)) and problem.food_in_goal == 13
-        )
+        assert problem.goal == (54, 4) and problem.goal_zone == ((54, 4), (5, 5)) and problem.food_in_goal == 13
 
 
 def test_features_tell_problems_apart() -> None:
@@ -111,6 +107,20 @@ def test_master_policy_learns_a_crafted_payoff_table_and_generalises(objective: 
     assert held_out >= 0.9
     clone = MasterPolicy.from_dict(json.loads(json.dumps(policy.to_dict())))
     assert np.array_equal(clone.choose(test_x), policy.choose(test_x))
+
+
+def test_an_unnormalised_master_policy_weighs_variants_by_how_much_their_choice_matters() -> None:
+    # Ten variants the features cannot tell apart: on nine, pair a is better by 0.1; on one, b is better by 5.
+    features = np.zeros((10, 1))
+    scores = np.array([[1.0, 0.9]] * 9 + [[0.0, 5.0]])
+    normalised = MasterPolicy(["a", "b"], ["x"], MasterPolicyConfig(objective="expected_score"))
+    normalised.fit(features, scores)
+    assert normalised.choose(features[:1]).tolist() == [0]  # each variant counts the same: a wins 9 of 10
+    weighted = MasterPolicy(["a", "b"], ["x"], MasterPolicyConfig(objective="expected_score", normalise=False))
+    weighted.fit(features, scores)
+    assert weighted.choose(features[:1]).tolist() == [1]  # b's total is higher: 13.1 against 9.0
+    with pytest.raises(ConfigError, match="normalise=false needs objective=expected_score"):
+        build(MasterPolicyConfig, {"normalise": False})
 
 
 def test_master_policy_with_ties_prefers_a_best_pair() -> None:
@@ -194,9 +204,7 @@ def test_train_strategist_end_to_end_on_tiny_variants() -> None:
     again = train_strategist(train, test, candidates, settings)[1]
     assert again.model_dump() == report.model_dump()  # same seeds, same report
     problem = perceive(test[0])
-    leader, actor = strategist.team(
-        strategist.choose(problem), problem, test[0].config(num_agents=4), num_envs=2
-    )
+    leader, actor = strategist.team(strategist.choose(problem), problem, test[0].config(num_agents=4), num_envs=2)
     assert leader.num_envs == 2 and callable(actor)
 
 
@@ -233,12 +241,8 @@ def test_default_candidates_and_fixed_strategist() -> None:
 
 def test_food_seeking_actor_ignores_zones_and_is_deterministic() -> None:
     leader = TrajectoryLeader(preset="T8")
-    first = evaluate_leader(
-        leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1
-    )
-    again = evaluate_leader(
-        leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1
-    )
+    first = evaluate_leader(leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1)
+    again = evaluate_leader(leader, lambda n, s: FoodSeekingActor(seed=s), PAPER, episodes=3, steps=150, seed=1)
     assert first == again and first["apples_per_agent_mean"] > 0
     assert first["crossed_mean"] <= 2  # it stays by the first pile: the local optimum
 

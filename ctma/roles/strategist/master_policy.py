@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel, build
 from ctma.roles.strategist.perception import FEATURE_NAMES
@@ -32,9 +32,21 @@ class MasterPolicyConfig(StrictModel):
         "expected_score: maximise the expected normalised score (contextual-bandit policy gradient)",
     )
     target_temperature: float = Field(0.05, gt=0.0, description="softness of the cross-entropy targets")
+    normalise: bool = Field(
+        True,
+        description="true: each variant's scores range-normalised to [0, 1], so every variant counts the same; "
+        "false (expected_score only): the scores' own differences, so a variant weighs by how much its choice "
+        "matters",
+    )
     l2: float = Field(1e-2, ge=0.0, description="weight decay on the non-bias weights")
     lr: float = Field(0.5, gt=0.0)
     iterations: int = Field(3000, ge=1, le=1_000_000)
+
+    @model_validator(mode="after")
+    def _normalised_cross_entropy(self) -> MasterPolicyConfig:
+        if not self.normalise and self.objective != "expected_score":
+            raise ValueError("normalise=false needs objective=expected_score (cross-entropy targets are normalised)")
+        return self
 
 
 class MasterPolicy:
@@ -104,6 +116,10 @@ class MasterPolicy:
         low, high = S.min(axis=1, keepdims=True), S.max(axis=1, keepdims=True)
         normalised = (S - low) / np.where(high - low > 1e-12, high - low, 1.0)  # 1 = the variant's best
         cfg = self.config
+        # What the expected-score objective maximises: the normalised scores, or the scores less each variant's
+        # lowest over the mean range (each variant weighted by its range; the mean scale of 1 keeps ``lr`` apt).
+        ranges = (high - low)[:, 0]
+        payoff = normalised if cfg.normalise else (S - low) / max(float(ranges.mean()), 1e-12)
         if cfg.objective == "cross_entropy":
             z = (normalised - 1.0) / cfg.target_temperature
             targets = np.exp(z)
@@ -122,8 +138,8 @@ class MasterPolicy:
                 grad_logits = (p - targets) / V
                 loss = float(-(targets * np.log(p + 1e-300)).sum() / V)
             else:
-                expected = (p * normalised).sum(axis=1, keepdims=True)
-                grad_logits = -p * (normalised - expected) / V  # d(-E[score]) / d logits
+                expected = (p * payoff).sum(axis=1, keepdims=True)
+                grad_logits = -p * (payoff - expected) / V  # d(-E[score]) / d logits
                 loss = float(-expected.mean())
             grad = design.T @ grad_logits + cfg.l2 * penalty * weights
             loss += 0.5 * cfg.l2 * float((penalty * weights**2).sum())
