@@ -176,18 +176,23 @@ def demo_budget_block() -> str:
     return _lines([f"The demo config (`{rel}`) trains for minutes: {'; '.join(words)}."])
 
 
-def strategist_held_out_block() -> str:
-    """The strategist's held-out test (examples/strategist_held_out/results.py), from
-    docs/results/strategist_held_out.json (``python examples/strategist_held_out/run.py``)."""
-    import importlib.util
+def strategist_held_out_block(results_name: str) -> Callable[[], str]:
+    """A design of the strategist's held-out test (examples/strategist_held_out/results.py), from its results file
+    in docs/results/ (``python examples/strategist_held_out/run.py [--design ...]``)."""
 
-    spec = importlib.util.spec_from_file_location(
-        "strategist_held_out_results", ROOT / "examples" / "strategist_held_out" / "results.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return _lines([module.table().rstrip("\n"), "", module.findings()])
+    def render() -> str:
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location(
+            "strategist_held_out_results", ROOT / "examples" / "strategist_held_out" / "results.py"
+        )
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        data = module.load(ROOT / "docs" / "results" / results_name)
+        return _lines([module.table(data).rstrip("\n"), "", module.findings(data)])
+
+    return render
 
 
 def _apart(team: dict, other: dict, key: str) -> str:
@@ -640,7 +645,8 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "bench-learner_scale": benchmark_block("learner_scale"),
     "demo-table": demo_block,
     "demo-budget": demo_budget_block,
-    "strategist-held-out": strategist_held_out_block,
+    "strategist-held-out": strategist_held_out_block("strategist_held_out.json"),
+    "strategist-held-out-v2": strategist_held_out_block("strategist_held_out_v2.json"),
     "demo-findings": demo_findings_block,
     "grid-baseline_t1.0_300": grid_block("baseline_t1.0_300"),
     "grid-traj_T8_t1.5": grid_block("traj_T8_t1.5"),

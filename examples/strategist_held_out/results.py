@@ -19,6 +19,13 @@ from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results" / "strategist_held_out.json"
+RESULTS_V2 = ROOT / "docs" / "results" / "strategist_held_out_v2.json"
+FITS = {
+    ("rank", "cross_entropy"): "by cross-entropy to each variant's rank scores",
+    ("score", "cross_entropy"): "by cross-entropy to the cells' scores",
+    ("score", "expected_score"): "by the expected-score objective on the cells' scores",
+    ("rank", "expected_score"): "by the expected-score objective on each variant's rank scores",
+}
 CHOOSERS = ("rehearsal", "master policy")
 BOOTSTRAP_SEED = 2026
 
@@ -74,6 +81,13 @@ def summary(data: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def fitted(design: Mapping[str, Any]) -> str:
+    """How the design fits its master policy, in words (a design without the field: design.yaml's fit)."""
+    fit = design.get("master_policy", {"targets": "rank", "config": {"objective": "cross_entropy"}})
+    words = FITS[(fit["targets"], fit["config"]["objective"])]
+    return words if fit["config"].get("normalise", True) else f"{words}, unnormalised"
+
+
 def table(data: Mapping[str, Any] | None = None) -> str:
     """The generated block: per-replicate shares, the summary and the verdicts."""
     data = load() if data is None else data
@@ -82,8 +96,9 @@ def table(data: Mapping[str, Any] | None = None) -> str:
     replicates = data["replicates"]
     n_variants = sum(len(r["variants"]) for r in replicates)
     lines = [
-        f"`{data['command']}`: {len(data['pairs'])} candidate pairs; a master policy fitted on "
-        f"{len(data['training_variants'])} training variants; {len(replicates)} held-out families of "
+        f"`{data['command']}`: {len(data['pairs'])} candidate pairs; a master policy fitted "
+        f"{fitted(design)} of {len(data['training_variants'])} training variants; {len(replicates)} held-out "
+        "families of "
         f"{design['held_out']['draw']} variants each ({n_variants} in all), drawn from seeds "
         f"{', '.join(str(s) for s in design['held_out']['seeds'])} (the actual game's map and the training maps "
         f"skipped); every pair played {design['evaluation']['episodes']} episodes of "

@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ctma.config import ConfigError, StrictModel, build
 from ctma.games.crossing.config import PAPER_CROSSED_REGION, CrossingConfig
@@ -64,6 +64,18 @@ class MasterPolicyFit(StrictModel):
         "objective's first criterion, capped)",
     )
     config: MasterPolicyConfig = Field(default_factory=MasterPolicyConfig)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_targets(cls, data: Any) -> Any:
+        """The config's ``targets`` is this section's (one place says it)."""
+        if not isinstance(data, dict):
+            return data
+        targets = data.get("targets", "rank")
+        config = dict(data.get("config") or {})
+        if config.setdefault("targets", targets) != targets:
+            raise ValueError(f"master_policy: targets {targets!r} and config.targets {config['targets']!r} differ")
+        return {**data, "config": config}
 
 
 class Design(StrictModel):
@@ -161,7 +173,17 @@ def replicate(
     }
 
 
-def run(design: Design, work: Path) -> dict[str, Any]:
+def command(design_path: Path) -> str:
+    """The command line that runs ``design_path`` (``--design`` named unless it is design.yaml)."""
+    base = "python examples/strategist_held_out/run.py"
+    if design_path.resolve() == DESIGN:
+        return base
+    shown = design_path.resolve()
+    shown_text = str(shown.relative_to(HERE.parents[1])) if shown.is_relative_to(HERE.parents[1]) else shown.name
+    return f"{base} --design {shown_text}"
+
+
+def run(design: Design, work: Path, command_line: str = command(DESIGN)) -> dict[str, Any]:
     """Every stage of the design (each reused from ``work`` where a run already wrote it); the results."""
     work.mkdir(parents=True, exist_ok=True)
     candidates = candidate_set(design, work)
@@ -180,8 +202,7 @@ def run(design: Design, work: Path) -> dict[str, Any]:
         near_spawn=design.evaluation.near_spawn,
     )
     fitting = design.master_policy
-    objective = design.evaluation.objective() if fitting.targets == "rank" else None
-    fit = strategist.fit(train, fitting.config, objective)
+    fit = strategist.fit(train, fitting.config, design.evaluation.objective())
     replicates = [
         _cached(
             work / f"replicate_{seed}.json", lambda seed=seed: replicate(design, candidates, train, strategist, seed)
@@ -189,7 +210,7 @@ def run(design: Design, work: Path) -> dict[str, Any]:
         for seed in design.held_out.seeds
     ]
     return {
-        "command": "python examples/strategist_held_out/run.py",
+        "command": command_line,
         "design": design.model_dump(mode="json"),
         "pairs": list(train.pairs),
         "training_variants": list(train.variants),
@@ -208,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         design = load_design(args.design)
     except (ConfigError, OSError, yaml.YAMLError) as error:
         parser.error(f"{args.design}: {' '.join(str(error).split())}")
-    results = run(design, args.work)
+    results = run(design, args.work, command(args.design))
     atomic_write_text(args.out, json.dumps(results, indent=1) + "\n")
     print(f"wrote {args.out}")
     return 0

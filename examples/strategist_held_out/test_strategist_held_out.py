@@ -38,12 +38,12 @@ study = _module("design_study")
 
 
 OWN_REPORT = re.compile(
-    r"<!-- begin generated: strategist-held-out -->\n.*?<!-- end generated: strategist-held-out -->", re.DOTALL
+    r"<!-- begin generated: (strategist-held-out(?:-v2)?) -->\n.*?<!-- end generated: \1 -->", re.DOTALL
 )
 
 
 def _without_own_report(text: str) -> str:
-    """The text less this test's own generated report (docs/results.md prints the seeds it drew from)."""
+    """The text less this test's own generated reports (docs/results.md prints the seeds they drew from)."""
     return OWN_REPORT.sub("", text)
 
 

@@ -32,6 +32,8 @@ from ctma.roles.strategist import (
     MasterPolicyConfig,
     PerceivedProblem,
     default_candidates,
+    lexicographic,
+    pair_name,
     perceive,
 )
 from ctma.roles.world import Problem, WorldModel, favourability, goal
@@ -171,6 +173,32 @@ def test_strategist_fits_crafted_tables_and_reports_against_fixed_choices() -> N
     # The trained strategist round-trips through its config.
     clone = MasterPolicyStrategist(json.loads(json.dumps(strategist.state_dict()))["config"])
     assert clone.choose(perceive(PAPER)) == strategist.choose(perceive(PAPER))
+
+
+def test_a_strategist_fits_the_scores_or_the_ranks_of_a_lexicographic_objective_as_its_config_says() -> None:
+    candidates = CandidateSetConfig(
+        leaders=[{"name": "none", "id": "none"}],
+        followers=[{"name": "zone", "id": "zone-seeking"}, {"name": "food", "id": "food-seeking"}],
+        pairs=[("none", "zone"), ("none", "food")],
+    )
+    # Variants the features cannot tell apart: on nine `none+zone` crosses 0.1 more, on one `none+food` 5 more.
+    crossed = [[1.0, 0.9]] * 9 + [[0.0, 5.0]]
+    table = PayoffTable(
+        variants=[f"v{i}" for i in range(10)],
+        pairs=["none+zone", "none+food"],
+        scores=crossed,
+        crossed=crossed,
+        apples_per_agent=[[0.0, 0.0]] * 10,
+        features=[[0.0] * len(FEATURE_NAMES)] * 10,
+    )
+    order = lexicographic("crossed", "apples_per_agent")
+    chosen = {}
+    for targets in ("rank", "score"):
+        strategist = MasterPolicyStrategist(candidates=candidates)
+        config = MasterPolicyConfig(targets=targets, objective="expected_score", normalise=False)
+        strategist.fit(table, config, order)
+        chosen[targets] = pair_name(strategist.choose(perceive(PAPER)))
+    assert chosen == {"rank": "none+zone", "score": "none+food"}  # ranks: 9 of 10; scores: 13.1 against 9.0
 
 
 def test_train_strategist_end_to_end_on_tiny_variants() -> None:

@@ -26,6 +26,12 @@ from ctma.roles.strategist.perception import FEATURE_NAMES
 class MasterPolicyConfig(StrictModel):
     """How the softmax-linear master policy is fitted (full-batch gradient descent from zero weights)."""
 
+    targets: Literal["rank", "score"] = Field(
+        "rank",
+        description="what a lexicographic objective's payoff table is fitted to: rank: each variant's rank scores "
+        "in the objective's order; score: the cells' scores (its first criterion, capped), whose differences "
+        "say how much a choice matters",
+    )
     objective: Literal["cross_entropy", "expected_score"] = Field(
         "cross_entropy",
         description="cross_entropy: to soft targets softmax(normalised score / target_temperature); "

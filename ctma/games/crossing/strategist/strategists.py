@@ -48,13 +48,14 @@ class MasterPolicyStrategist(CandidateStrategist):
         self, table: PayoffTable, config: MasterPolicyConfig | None = None, objective: Objective | None = None
     ) -> dict[str, float]:
         """Fit the master policy to a payoff table over this strategist's candidate pairs: to its scores, or
-        where ``objective`` is lexicographic to each variant's rank scores in its order
-        (:meth:`PayoffTable.fit_scores`), so the targets follow the objective exactly."""
+        where ``objective`` is lexicographic and ``config.targets`` is ``rank`` (the default) to each variant's
+        rank scores in its order (:meth:`PayoffTable.fit_scores`), so the targets follow the objective exactly."""
         expected = [pair_name(c) for c in self.pairs()]
         if table.pairs != expected:
             raise ConfigError(f"the payoff table's pairs {table.pairs} differ from the candidates' {expected}")
         self.policy = MasterPolicy(expected, FEATURE_NAMES, config)
-        scores = table.score_array() if objective is None else table.fit_scores(objective)
+        ranked = self.policy.config.targets == "rank"
+        scores = table.fit_scores(objective) if objective is not None and ranked else table.score_array()
         stats = self.policy.fit(table.feature_array(), scores)
         self.config = self.config.model_copy(update={"policy": self.policy.to_dict()})
         return stats
