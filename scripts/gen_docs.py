@@ -33,6 +33,7 @@ docs/results/demo/ and the docs it changed.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import re
 import shutil
@@ -176,19 +177,26 @@ def demo_budget_block() -> str:
     return _lines([f"The demo config (`{rel}`) trains for minutes: {'; '.join(words)}."])
 
 
+@functools.cache
+def _held_out_results() -> ModuleType:
+    """examples/strategist_held_out/results.py, loaded once for every design's block."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "strategist_held_out_results", ROOT / "examples" / "strategist_held_out" / "results.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def strategist_held_out_block(results_name: str) -> Callable[[], str]:
     """A design of the strategist's held-out test (examples/strategist_held_out/results.py), from its results file
     in docs/results/ (``python examples/strategist_held_out/run.py [--design ...]``)."""
 
     def render() -> str:
-        import importlib.util
-
-        spec = importlib.util.spec_from_file_location(
-            "strategist_held_out_results", ROOT / "examples" / "strategist_held_out" / "results.py"
-        )
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        module = _held_out_results()
         data = module.load(ROOT / "docs" / "results" / results_name)
         return _lines([module.table(data).rstrip("\n"), "", module.findings(data)])
 

@@ -19,7 +19,6 @@ from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results" / "strategist_held_out.json"
-RESULTS_V2 = ROOT / "docs" / "results" / "strategist_held_out_v2.json"
 FITS = {
     ("rank", "cross_entropy"): "by cross-entropy to each variant's rank scores",
     ("score", "cross_entropy"): "by cross-entropy to the cells' scores",

@@ -175,12 +175,10 @@ def replicate(
 
 def command(design_path: Path) -> str:
     """The command line that runs ``design_path`` (``--design`` named unless it is design.yaml)."""
-    base = "python examples/strategist_held_out/run.py"
-    if design_path.resolve() == DESIGN:
+    base, path, root = "python examples/strategist_held_out/run.py", design_path.resolve(), HERE.parents[1]
+    if path == DESIGN:
         return base
-    shown = design_path.resolve()
-    shown_text = str(shown.relative_to(HERE.parents[1])) if shown.is_relative_to(HERE.parents[1]) else shown.name
-    return f"{base} --design {shown_text}"
+    return f"{base} --design {path.relative_to(root) if path.is_relative_to(root) else path.name}"
 
 
 def run(design: Design, work: Path, command_line: str = command(DESIGN)) -> dict[str, Any]:

@@ -124,8 +124,7 @@ class MasterPolicy:
         cfg = self.config
         # What the expected-score objective maximises: the normalised scores, or the scores less each variant's
         # lowest over the mean range (each variant weighted by its range; the mean scale of 1 keeps ``lr`` apt).
-        ranges = (high - low)[:, 0]
-        payoff = normalised if cfg.normalise else (S - low) / max(float(ranges.mean()), 1e-12)
+        payoff = normalised if cfg.normalise else (S - low) / max(float((high - low).mean()), 1e-12)
         if cfg.objective == "cross_entropy":
             z = (normalised - 1.0) / cfg.target_temperature
             targets = np.exp(z)
